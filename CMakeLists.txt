@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(nlrheo VERSION 0.1.0 LANGUAGES C CXX)
+
+# nlrheo: non-local rheology of dense granular flows (Bouzid et al., PRL 111, 238301, 2013).
+#
+# Targets, and the dependency rule the build enforces:
+#   nlrheo_core         errors, scene reader, output writers, friction laws   (fmt, toml++, json)
+#   nlrheo_dem          the 2D DEM kernel                      (core only: no PETSc, no SUNDIALS)
+#   nlrheo_calibration  profile fits, mu(I) and nu fits        (core + Eigen: no PETSc, no SUNDIALS)
+#   nlrheo_solvers      1D/2D discretisations, SNES, pseudo-time (core + PETSc + SUNDIALS + Eigen)
+#   nlrheo              the command-line program (all of the above)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+include(CTest)
+find_package(PkgConfig REQUIRED)
+find_package(fmt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS REQUIRED)
+find_package(Threads REQUIRED)
+pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+# Version and git revision are baked into one generated header; summaries echo them.
+execute_process(COMMAND git rev-parse --short=12 HEAD
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE NLRHEO_GIT_REVISION
+  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT NLRHEO_GIT_REVISION)
+  set(NLRHEO_GIT_REVISION "unknown")
+endif()
+configure_file(include/nlrheo/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/nlrheo/core/version.hpp @ONLY)
+
+add_subdirectory(src)
+add_subdirectory(solvers)
+add_subdirectory(src/cli)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
+add_subdirectory(benchmarks)

@@ -1,0 +1,39 @@
+#pragma once
+/// Writing results so that nothing is lost or half-written.
+///
+/// Each file is written to a temporary name in the same folder and renamed into place, so a
+/// reader sees either the old file or the complete new one. Output folders are created only
+/// after a scene has been validated.
+#include <filesystem>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace nlrheo::io {
+
+/// Writes `content` to `path` atomically (temporary file + fsync + rename). ExternalError on failure.
+void write_file_atomic(const std::filesystem::path& path, std::string_view content);
+
+/// Creates `dir` (and parents) if needed; ExternalError naming the folder if that fails.
+void ensure_directory(const std::filesystem::path& dir);
+
+/// JSON text with a trailing newline; non-finite numbers become null (JSON has no NaN).
+std::string to_json_text(const nlohmann::json& j);
+
+/// A CSV table of named double columns, written in round-trip precision (%.17g).
+struct CsvTable {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> columns;  // columns[k][row]
+
+  void add(std::string name, std::vector<double> values);
+  std::string to_text(std::string_view comment = {}) const;  ///< comment lines start with '#'
+};
+
+/// Reads a CSV table written by CsvTable (or any numeric CSV with a header row; '#' lines are
+/// comments). InputError naming the file, line and column on malformed content.
+CsvTable read_csv(const std::filesystem::path& path);
+
+}  // namespace nlrheo::io

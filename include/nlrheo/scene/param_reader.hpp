@@ -1,0 +1,74 @@
+#pragma once
+/// Typed, validating access to a TOML scene.
+///
+/// Every key is read through this class, which records it. After the scene has been built,
+/// `finish()` rejects any key in the file that nothing read: a misspelt key is an error naming
+/// the key, its file and line and the nearest key that *is* read, never a silent default.
+/// `--set section.key=value` overrides go through `apply_override()` before reading.
+/// `resolved()` returns every key that was read, with the value used (defaults included), as
+/// the JSON that summaries echo.
+#include <filesystem>
+#include <initializer_list>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace nlrheo {
+
+class ParamReader {
+ public:
+  /// Parses a TOML file. Missing file or syntax error: InputError.
+  static ParamReader from_file(const std::filesystem::path& path);
+  /// Parses TOML text; `source_name` is used in messages (e.g. "<embedded default>").
+  static ParamReader from_string(std::string_view text, std::string source_name);
+
+  ParamReader(ParamReader&&) noexcept;
+  ParamReader& operator=(ParamReader&&) noexcept;
+  ~ParamReader();
+
+  /// `section.key=value`: the value is parsed as a TOML value (number, bool, "string", array);
+  /// a bare word that is not a TOML value is taken as a string. Creates the key if absent.
+  void apply_override(std::string_view assignment);
+
+  bool has(std::string_view key) const;
+
+  /// Reads a number (integers are accepted). Non-finite values are rejected.
+  double get_double(std::string_view key) ;
+  double get_double(std::string_view key, double fallback);
+  long long get_int(std::string_view key);
+  long long get_int(std::string_view key, long long fallback);
+  bool get_bool(std::string_view key, bool fallback);
+  std::string get_string(std::string_view key);
+  std::string get_string(std::string_view key, std::string fallback);
+  /// A string that must be one of `allowed`.
+  std::string get_choice(std::string_view key, std::initializer_list<std::string_view> allowed,
+                         std::optional<std::string> fallback = std::nullopt);
+
+  /// Validation helpers: throw InputError "`key` = value: rule".
+  [[noreturn]] void fail(std::string_view key, std::string_view rule) const;
+  double positive(std::string_view key, double value) const;      ///< value > 0
+  double non_negative(std::string_view key, double value) const;  ///< value >= 0
+
+  /// Throws InputError for the first key present in the scene that was never read.
+  void finish() const;
+
+  /// Every key read, with the value used, as nested JSON.
+  const nlohmann::json& resolved() const;
+  /// "file:line" of a key, or "--set" / "default".
+  std::string where(std::string_view key) const;
+  const std::string& source_name() const;
+
+ private:
+  ParamReader();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Levenshtein distance, used to suggest the nearest valid key.
+std::size_t edit_distance(std::string_view a, std::string_view b);
+
+}  // namespace nlrheo

@@ -1,0 +1,51 @@
+// nlrheo: non-local rheology of dense granular flows (Bouzid et al., PRL 111, 238301, 2013).
+//
+// Sample runs:
+//   nlrheo solve data/scenes/shear_cell_frictional.toml -o out/
+//   nlrheo solve data/scenes/slab.toml --set slab.Y=1.1 -o out/
+//   nlrheo dem data/scenes/dem_shear_cell_frictional.toml -o run/
+#include <iostream>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/core/version.hpp"
+
+namespace nlrheo::cli {
+void warn(const std::string& message) { std::cerr << "nlrheo: warning: " << message << "\n"; }
+}  // namespace nlrheo::cli
+
+int main(int argc, char** argv) {
+  using namespace nlrheo;
+  CLI::App app{"nlrheo: non-local rheology of dense granular flows (Bouzid et al. 2013)"};
+  app.set_version_flag("--version", fmt::format("nlrheo {} ({})", kVersion, kGitRevision));
+  app.require_subcommand(1);
+
+  std::vector<cli::Subcommand> commands{cli::add_solve_command(app), cli::add_dem_command(app)};
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // CLI11 prints help/version with exit code 0 and usage errors with its own codes; usage
+    // errors are bad input, which is exit 2 everywhere in nlrheo.
+    const int code = app.exit(e);
+    return code == 0 ? 0 : kExitInput;
+  }
+
+  try {
+    for (auto& c : commands)
+      if (c.app->parsed()) return c.run();
+  } catch (const InputError& e) {
+    std::cerr << "nlrheo: error: " << e.what() << "\n";
+    return kExitInput;
+  } catch (const Error& e) {
+    std::cerr << "nlrheo: failed: " << e.what() << "\n";
+    return kExitNumerical;
+  } catch (const std::exception& e) {
+    std::cerr << "nlrheo: internal error: " << e.what() << "\n";
+    return kExitNumerical;
+  }
+  return kExitInput;
+}

@@ -1,0 +1,283 @@
+#include "nlrheo/scene/param_reader.hpp"
+
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "nlrheo/core/error.hpp"
+
+namespace nlrheo {
+
+struct ParamReader::Impl {
+  toml::table root;
+  std::string source;
+  std::set<std::string, std::less<>> read;       // keys consumed by the model builders
+  std::set<std::string, std::less<>> overridden; // keys set with --set
+  nlohmann::json resolved = nlohmann::json::object();
+
+  const toml::node* find(std::string_view key) const { return root.at_path(key).node(); }
+
+  void record(std::string_view key, nlohmann::json value) {
+    read.emplace(key);
+    nlohmann::json* node = &resolved;
+    std::string_view rest = key;
+    while (true) {
+      auto dot = rest.find('.');
+      std::string part(rest.substr(0, dot));
+      if (dot == std::string_view::npos) {
+        (*node)[part] = std::move(value);
+        return;
+      }
+      node = &(*node)[part];
+      rest.remove_prefix(dot + 1);
+    }
+  }
+};
+
+ParamReader::ParamReader() : impl_(std::make_unique<Impl>()) {}
+ParamReader::ParamReader(ParamReader&&) noexcept = default;
+ParamReader& ParamReader::operator=(ParamReader&&) noexcept = default;
+ParamReader::~ParamReader() = default;
+
+ParamReader ParamReader::from_file(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(fmt::format("scene file '{}': not found or not a regular file", path.string()));
+  ParamReader r;
+  r.impl_->source = path.string();
+  try {
+    r.impl_->root = toml::parse_file(path.string());
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", path.string(),
+                                 e.source().begin.line, e.source().begin.column, e.description()));
+  }
+  return r;
+}
+
+ParamReader ParamReader::from_string(std::string_view text, std::string source_name) {
+  ParamReader r;
+  r.impl_->source = std::move(source_name);
+  try {
+    r.impl_->root = toml::parse(text, r.impl_->source);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", r.impl_->source,
+                                 e.source().begin.line, e.source().begin.column, e.description()));
+  }
+  return r;
+}
+
+void ParamReader::apply_override(std::string_view assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string_view::npos || eq == 0)
+    throw InputError(fmt::format("--set '{}': must have the form section.key=value", assignment));
+  std::string key(assignment.substr(0, eq));
+  std::string value(assignment.substr(eq + 1));
+  while (!key.empty() && key.back() == ' ') key.pop_back();
+  while (!value.empty() && value.front() == ' ') value.erase(value.begin());
+
+  // Parse the value as TOML; a bare word that is not a TOML value is a string.
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + value);
+  } catch (const toml::parse_error&) {
+    parsed = toml::table{{"v", value}};
+  }
+  toml::table* table = &impl_->root;
+  std::string_view rest = key;
+  while (true) {
+    const auto dot = rest.find('.');
+    const std::string part(rest.substr(0, dot));
+    if (part.empty()) throw InputError(fmt::format("--set '{}': empty key component", assignment));
+    if (dot == std::string_view::npos) {
+      table->insert_or_assign(part, *parsed.get("v"));
+      break;
+    }
+    auto* child = table->get(part);
+    if (child == nullptr) {
+      table->insert_or_assign(part, toml::table{});
+      child = table->get(part);
+    }
+    if (!child->is_table())
+      throw InputError(fmt::format("--set '{}': '{}' is a value, not a section", assignment, part));
+    table = child->as_table();
+    rest.remove_prefix(dot + 1);
+  }
+  impl_->overridden.insert(key);
+}
+
+bool ParamReader::has(std::string_view key) const { return impl_->find(key) != nullptr; }
+
+void ParamReader::fail(std::string_view key, std::string_view rule) const {
+  const toml::node* n = impl_->find(key);
+  std::string value = "(missing)";
+  if (n != nullptr) {
+    if (auto s = n->value<std::string>()) {
+      value = fmt::format("\"{}\"", *s);
+    } else {
+      std::ostringstream os;
+      os << *n;
+      value = os.str();
+    }
+  }
+  throw InputError(fmt::format("{} = {}: {} ({})", key, value, rule, where(key)));
+}
+
+namespace {
+const char* type_name(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    case toml::node_type::table: return "a section";
+    case toml::node_type::array: return "an array";
+    default: return "a date/time";
+  }
+}
+}  // namespace
+
+double ParamReader::get_double(std::string_view key) {
+  const toml::node* n = impl_->find(key);
+  if (n == nullptr) fail(key, "required key is missing");
+  std::optional<double> v;
+  if (n->is_integer()) v = static_cast<double>(*n->value<long long>());
+  else if (n->is_floating_point()) v = *n->value<double>();
+  if (!v) fail(key, fmt::format("must be a number, got {}", type_name(*n)));
+  if (!std::isfinite(*v)) fail(key, "must be finite");
+  impl_->record(key, *v);
+  return *v;
+}
+
+double ParamReader::get_double(std::string_view key, double fallback) {
+  if (!has(key)) {
+    impl_->record(key, fallback);
+    return fallback;
+  }
+  return get_double(key);
+}
+
+long long ParamReader::get_int(std::string_view key) {
+  const toml::node* n = impl_->find(key);
+  if (n == nullptr) fail(key, "required key is missing");
+  std::optional<long long> v;
+  if (n->is_integer()) v = *n->value<long long>();
+  else if (n->is_floating_point()) {
+    // 1e5 is a fine way to write an integer; 2.5 is not.
+    const double d = *n->value<double>();
+    if (std::isfinite(d) && d == std::floor(d) && std::fabs(d) < 9e15) v = static_cast<long long>(d);
+  }
+  if (!v) fail(key, "must be an integer");
+  impl_->record(key, *v);
+  return *v;
+}
+
+long long ParamReader::get_int(std::string_view key, long long fallback) {
+  if (!has(key)) {
+    impl_->record(key, fallback);
+    return fallback;
+  }
+  return get_int(key);
+}
+
+bool ParamReader::get_bool(std::string_view key, bool fallback) {
+  const toml::node* n = impl_->find(key);
+  if (n == nullptr) {
+    impl_->record(key, fallback);
+    return fallback;
+  }
+  if (!n->is_boolean()) fail(key, fmt::format("must be true or false, got {}", type_name(*n)));
+  const bool v = *n->value<bool>();
+  impl_->record(key, v);
+  return v;
+}
+
+std::string ParamReader::get_string(std::string_view key) {
+  const toml::node* n = impl_->find(key);
+  if (n == nullptr) fail(key, "required key is missing");
+  if (!n->is_string()) fail(key, fmt::format("must be a string, got {}", type_name(*n)));
+  std::string v = *n->value<std::string>();
+  impl_->record(key, v);
+  return v;
+}
+
+std::string ParamReader::get_string(std::string_view key, std::string fallback) {
+  if (!has(key)) {
+    impl_->record(key, fallback);
+    return fallback;
+  }
+  return get_string(key);
+}
+
+std::string ParamReader::get_choice(std::string_view key,
+                                    std::initializer_list<std::string_view> allowed,
+                                    std::optional<std::string> fallback) {
+  std::string v = (fallback && !has(key)) ? get_string(key, *fallback) : get_string(key);
+  for (auto a : allowed)
+    if (a == v) return v;
+  fail(key, fmt::format("must be one of \"{}\"", fmt::join(allowed, "\", \"")));
+}
+
+double ParamReader::positive(std::string_view key, double value) const {
+  if (!(value > 0)) fail(key, "must be > 0");
+  return value;
+}
+
+double ParamReader::non_negative(std::string_view key, double value) const {
+  if (!(value >= 0)) fail(key, "must be >= 0");
+  return value;
+}
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1] ? 1u : 0u)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+void ParamReader::finish() const {
+  // Walk every leaf of the scene in file order; the first one nothing read is the error.
+  std::optional<std::string> unused;
+  auto walk = [&](auto&& self, const toml::table& t, const std::string& prefix) -> void {
+    for (auto&& [k, node] : t) {
+      if (unused) return;
+      const std::string full = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+      if (const auto* sub = node.as_table()) {
+        self(self, *sub, full);
+      } else if (!impl_->read.contains(full)) {
+        unused = full;
+      }
+    }
+  };
+  walk(walk, impl_->root, "");
+  if (!unused) return;
+
+  std::string best;
+  std::size_t best_d = std::string::npos;
+  for (const auto& k : impl_->read) {
+    const auto d = edit_distance(*unused, k);
+    if (d < best_d) best_d = d, best = k;
+  }
+  std::string hint = best.empty() ? "" : fmt::format("; did you mean '{}'?", best);
+  throw InputError(fmt::format("{}: unknown key '{}' (not used by this scene){}", where(*unused), *unused, hint));
+}
+
+const nlohmann::json& ParamReader::resolved() const { return impl_->resolved; }
+
+std::string ParamReader::where(std::string_view key) const {
+  if (impl_->overridden.contains(key)) return "--set";
+  const toml::node* n = impl_->find(key);
+  if (n == nullptr) return impl_->source;
+  return fmt::format("{}:{}", impl_->source, n->source().begin.line);
+}
+
+const std::string& ParamReader::source_name() const { return impl_->source; }
+
+}  // namespace nlrheo

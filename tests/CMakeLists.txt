@@ -1,0 +1,26 @@
+# One GoogleTest executable per folder; the folder name is the ctest label:
+#   unit, solver, dem, calibration, cli  (default run)     slow (own command: ctest -L slow)
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(NLRHEO_TEST_LINK_unit nlrheo_core)
+set(NLRHEO_TEST_LINK_solver nlrheo_solvers)
+set(NLRHEO_TEST_LINK_dem nlrheo_dem)
+set(NLRHEO_TEST_LINK_calibration nlrheo_calibration)
+set(NLRHEO_TEST_LINK_cli nlrheo_core)
+set(NLRHEO_TEST_LINK_slow nlrheo_solvers nlrheo_dem nlrheo_calibration)
+
+foreach(label unit solver dem calibration cli slow)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*.cpp)
+  if(NOT sources OR NOT TARGET ${NLRHEO_TEST_LINK_${label}})
+    continue()
+  endif()
+  add_executable(test_${label} ${sources})
+  target_link_libraries(test_${label} PRIVATE ${NLRHEO_TEST_LINK_${label}} GTest::gtest_main)
+  target_compile_definitions(test_${label} PRIVATE
+    NLRHEO_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLRHEO_BINARY="$<TARGET_FILE:nlrheo>")
+  if(label STREQUAL "cli")
+    add_dependencies(test_cli nlrheo)
+  endif()
+  gtest_discover_tests(test_${label} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+endforeach()

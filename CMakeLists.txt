@@ -27,6 +27,7 @@ find_package(CLI11 REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS REQUIRED)
 find_package(Threads REQUIRED)
+find_package(MPI REQUIRED COMPONENTS C)   # PETSc is built with OpenMPI; its .pc file omits mpi.h
 pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
 
 add_compile_options(-Wall -Wextra -Wpedantic)

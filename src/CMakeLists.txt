@@ -12,6 +12,7 @@ add_library(nlrheo_core
   io/output.cpp
   io/plot.cpp ${EMBEDDED_PLOTS}
   rheology/friction_law.cpp
+  scene/scene.cpp
 )
 add_library(nlrheo::core ALIAS nlrheo_core)
 target_include_directories(nlrheo_core PUBLIC

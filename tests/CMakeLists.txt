@@ -12,7 +12,7 @@ set(NLRHEO_TEST_LINK_slow nlrheo_solvers nlrheo_dem nlrheo_calibration)
 
 foreach(label unit solver dem calibration cli slow)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*.cpp)
-  if(NOT sources OR NOT TARGET ${NLRHEO_TEST_LINK_${label}})
+  if(NOT sources)
     continue()
   endif()
   add_executable(test_${label} ${sources})

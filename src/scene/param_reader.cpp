@@ -113,12 +113,24 @@ bool ParamReader::has(std::string_view key) const { return impl_->find(key) != n
 void ParamReader::fail(std::string_view key, std::string_view rule) const {
   const toml::node* n = impl_->find(key);
   std::string value = "(missing)";
-  if (n != nullptr) {
+  if (n == nullptr) {
+    // A default that fails a rule: show the default.
+    const nlohmann::json* j = &impl_->resolved;
+    std::string_view rest = key;
+    while (j != nullptr) {
+      const auto dot = rest.find('.');
+      const std::string part(rest.substr(0, dot));
+      j = (j->is_object() && j->contains(part)) ? &(*j)[part] : nullptr;
+      if (dot == std::string_view::npos) break;
+      rest.remove_prefix(dot + 1);
+    }
+    if (j != nullptr) value = j->dump() + " (default)";
+  } else {
     if (auto s = n->value<std::string>()) {
       value = fmt::format("\"{}\"", *s);
     } else {
       std::ostringstream os;
-      os << *n;
+      n->visit([&os](const auto& v) { os << v; });
       value = os.str();
     }
   }

@@ -1,0 +1,76 @@
+#pragma once
+/// The discrete 1D non-local law in the log variable s = ln I.
+///
+/// Continuous form (PHYSICS.md):  nu d^2 I'' = I g(z, I),   g = 1 - mu_a(z)/mu(I).
+/// Dividing by I_i makes only differences of s appear, so a creeping zone where I spans
+/// hundreds of decades stays well scaled. With a = s_{i+1} - s_i, b = s_{i-1} - s_i,
+/// c = h^2/nu and g_j = g(z_j, s_j), the residual of row i is
+///
+///   second_order:  R_i = expm1(a) + expm1(b) - c g_i
+///   compact4:      R_i = expm1(a) + expm1(b) - (c/12) (e^a g_{i+1} + 10 g_i + e^b g_{i-1})
+///
+/// (compact4 is Numerov's scheme for I'' = F(z, I), fourth order, still tridiagonal).
+/// expm1 keeps the tiny curvature of nearly uniform profiles free of cancellation.
+/// R is dimensionless and O(h^2) at a solution's neighbourhood; round-off is ~1e-16.
+///
+/// Boundary rows: dirichlet/local  R_0 = s_D - s_0;  neumann  mirror ghost s_{-1} = s_1
+/// (dI/dz = 0 to second order; the ghost's g is mirrored too).
+///
+/// The sign convention makes the Jacobian's diagonal negative, so ds/dt = (nu/h^2) R is the
+/// stable pseudo-time flow of the same law (see pseudo_time.hpp).
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "nlrheo/rheology/friction_law.hpp"
+#include "nlrheo/scene/scene.hpp"
+
+namespace nlrheo {
+
+/// Tridiagonal matrix in three arrays: row i is lower[i] * x[i-1] + diag[i] * x[i] + upper[i] * x[i+1].
+struct Tridiagonal {
+  std::vector<double> lower, diag, upper;
+  explicit Tridiagonal(std::size_t n = 0) : lower(n), diag(n), upper(n) {}
+  std::size_t size() const { return diag.size(); }
+};
+
+/// One end of the grid as the discretisation sees it.
+struct DiscreteBoundary {
+  bool neumann = false;
+  double s_value = 0;  ///< ln I imposed (dirichlet and local)
+};
+
+/// The discrete residual and its exact Jacobian. The friction law is chosen once, at
+/// construction (a template instantiated per law); evaluation is a plain loop over spans.
+class Discretization1D {
+ public:
+  virtual ~Discretization1D() = default;
+
+  std::size_t size() const { return n_; }
+  double h() const { return h_; }
+
+  /// Rows [first, last) of R(s). `s` is indexed globally and must be readable at first-1 and
+  /// last (when those exist): that is the ghost layer of a distributed vector.
+  virtual void residual(const double* s, double* R, std::size_t first, std::size_t last) const = 0;
+  /// Rows [first, last) of dR/ds into J (sized n; other rows untouched).
+  virtual void jacobian(const double* s, Tridiagonal& J, std::size_t first, std::size_t last) const = 0;
+
+  void residual(std::span<const double> s, std::span<double> R) const { residual(s.data(), R.data(), 0, n_); }
+  void jacobian(std::span<const double> s, Tridiagonal& J) const { jacobian(s.data(), J, 0, n_); }
+
+  /// nu/h^2: the factor between R and the physical residual nu I''/I - g.
+  double rate() const { return rate_; }
+
+ protected:
+  std::size_t n_ = 0;
+  double h_ = 0, rate_ = 0;
+};
+
+/// Builds the discretisation of `scene` on the stress field `field` (which it copies what it needs from).
+std::unique_ptr<Discretization1D> make_discretization(const Rheology& rheology, const StressField1D& field,
+                                                      Scheme scheme, DiscreteBoundary bottom, DiscreteBoundary top);
+
+/// The boundary values a scene imposes (local: ln I_loc(Y) at the wall).
+DiscreteBoundary discrete_boundary(const Rheology& r, const BoundaryCondition& bc, double Y_wall);
+
+}  // namespace nlrheo

@@ -1,0 +1,198 @@
+#include "nlrheo/solvers/newton1d.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <exception>
+
+#include <petscdmda.h>
+#include <petscsnes.h>
+
+#include "petsc_support.hpp"
+
+namespace nlrheo {
+
+struct Newton1D::Impl {
+  const Discretization1D& disc;
+  NewtonOptions options;
+  DM da = nullptr;
+  SNES snes = nullptr;
+  Mat J = nullptr;
+  Tridiagonal tri;
+  std::vector<PetscReal> history;
+  int residual_evaluations = 0;
+  double last_inf_norm = 0;
+  std::exception_ptr error;  // exceptions never cross the C callbacks
+
+  Impl(const Discretization1D& d, NewtonOptions o) : disc(d), options(o), tri(d.size()) {}
+
+  static PetscErrorCode residual(DMDALocalInfo* info, void* s_, void* R_, void* ctx) {
+    auto* self = static_cast<Impl*>(ctx);
+    try {
+      auto* s = static_cast<const double*>(s_);
+      auto* R = static_cast<double*>(R_);
+      const auto first = static_cast<std::size_t>(info->xs), last = first + static_cast<std::size_t>(info->xm);
+      self->disc.residual(s, R, first, last);
+      ++self->residual_evaluations;
+      for (std::size_t i = first; i < last; ++i) {
+        if (!std::isfinite(R[i])) {
+          // A trial step overflowed exp(): tell the line search to back off.
+          SNES snes = self->snes;
+          SNESSetFunctionDomainError(snes);
+          break;
+        }
+      }
+    } catch (...) {
+      self->error = std::current_exception();
+      return PETSC_ERR_LIB;
+    }
+    return PETSC_SUCCESS;
+  }
+
+  static PetscErrorCode jacobian(DMDALocalInfo* info, void* s_, Mat, Mat P, void* ctx) {
+    auto* self = static_cast<Impl*>(ctx);
+    try {
+      auto* s = static_cast<const double*>(s_);
+      const auto first = static_cast<std::size_t>(info->xs), last = first + static_cast<std::size_t>(info->xm);
+      self->disc.jacobian(s, self->tri, first, last);
+      const PetscInt n = info->mx;
+      for (std::size_t i = first; i < last; ++i) {
+        MatStencil row{}, cols[3]{};
+        PetscScalar vals[3];
+        PetscInt k = 0;
+        row.i = static_cast<PetscInt>(i);
+        if (row.i > 0) cols[k].i = row.i - 1, vals[k++] = self->tri.lower[i];
+        cols[k].i = row.i, vals[k++] = self->tri.diag[i];
+        if (row.i + 1 < n) cols[k].i = row.i + 1, vals[k++] = self->tri.upper[i];
+        NLRHEO_PETSC(MatSetValuesStencil(P, 1, &row, k, cols, vals, INSERT_VALUES));
+      }
+      NLRHEO_PETSC(MatAssemblyBegin(P, MAT_FINAL_ASSEMBLY));
+      NLRHEO_PETSC(MatAssemblyEnd(P, MAT_FINAL_ASSEMBLY));
+    } catch (...) {
+      self->error = std::current_exception();
+      return PETSC_ERR_LIB;
+    }
+    return PETSC_SUCCESS;
+  }
+
+  // Converged when max|R_i| <= tolerance; or, at the round-off floor, when the Newton step no
+  // longer changes s and the residual is already tiny. Iteration cap -> diverged.
+  static PetscErrorCode converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm, PetscReal fnorm,
+                                  SNESConvergedReason* reason, void* ctx) {
+    auto* self = static_cast<Impl*>(ctx);
+    Vec F;
+    PetscReal inf = 0;
+    PetscCall(SNESGetFunction(snes, &F, nullptr, nullptr));
+    PetscCall(VecNorm(F, NORM_INFINITY, &inf));
+    self->last_inf_norm = inf;
+    if (self->options.verbose) std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e\n", (int)it, inf, fnorm);
+    *reason = SNES_CONVERGED_ITERATING;
+    if (!std::isfinite(fnorm)) *reason = SNES_DIVERGED_FNORM_NAN;
+    else if (inf <= self->options.tolerance) *reason = SNES_CONVERGED_FNORM_ABS;
+    else if (it > 0 && step_norm <= 1e-14 * std::sqrt(static_cast<double>(self->disc.size())) && inf <= 1e-9)
+      *reason = SNES_CONVERGED_SNORM_RELATIVE;
+    else if (it >= self->options.max_iterations) *reason = SNES_DIVERGED_MAX_IT;
+    return PETSC_SUCCESS;
+  }
+};
+
+Newton1D::Newton1D(const Discretization1D& disc, NewtonOptions options)
+    : impl_(std::make_unique<Impl>(disc, options)) {
+  petsc::ensure_initialized();
+  auto& m = *impl_;
+  const auto n = static_cast<PetscInt>(disc.size());
+  if (static_cast<std::size_t>(n) != disc.size() || n < 3)
+    throw InputError(fmt::format("grid.n = {}: must be in [3, 2^31) for PETSc's 32-bit indices", disc.size()));
+  NLRHEO_PETSC(DMDACreate1d(PETSC_COMM_WORLD, DM_BOUNDARY_NONE, n, 1, 1, nullptr, &m.da));
+  NLRHEO_PETSC(DMSetUp(m.da));
+  NLRHEO_PETSC(SNESCreate(PETSC_COMM_WORLD, &m.snes));
+  NLRHEO_PETSC(SNESSetDM(m.snes, m.da));
+  NLRHEO_PETSC(SNESSetType(m.snes, SNESNEWTONLS));
+  NLRHEO_PETSC(DMDASNESSetFunctionLocal(m.da, INSERT_VALUES, &Impl::residual, &m));
+  NLRHEO_PETSC(DMCreateMatrix(m.da, &m.J));
+  NLRHEO_PETSC(SNESSetJacobian(m.snes, m.J, m.J, nullptr, nullptr));
+  NLRHEO_PETSC(DMDASNESSetJacobianLocal(m.da, &Impl::jacobian, &m));
+  NLRHEO_PETSC(SNESSetConvergenceTest(m.snes, &Impl::converged, &m, nullptr));
+  NLRHEO_PETSC(SNESSetTolerances(m.snes, 0, 0, 0, options.max_iterations + 1, 100000));
+
+  SNESLineSearch ls;
+  NLRHEO_PETSC(SNESGetLineSearch(m.snes, &ls));
+  NLRHEO_PETSC(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
+
+  KSP ksp;
+  PC pc;
+  NLRHEO_PETSC(SNESGetKSP(m.snes, &ksp));
+  NLRHEO_PETSC(KSPSetType(ksp, KSPPREONLY));
+  NLRHEO_PETSC(KSPGetPC(ksp, &pc));
+  PetscMPIInt size = 1;
+  MPI_Comm_size(PETSC_COMM_WORLD, &size);
+  if (size == 1) {
+    // Tridiagonal: LU in natural ordering has no fill and costs O(n).
+    NLRHEO_PETSC(PCSetType(pc, PCLU));
+    NLRHEO_PETSC(PCFactorSetMatOrderingType(pc, MATORDERINGNATURAL));
+  } else {
+    NLRHEO_PETSC(PCSetType(pc, PCREDUNDANT));
+  }
+  m.history.assign(static_cast<std::size_t>(options.max_iterations) + 2, 0.0);
+  NLRHEO_PETSC(SNESSetConvergenceHistory(m.snes, m.history.data(), nullptr,
+                                         static_cast<PetscInt>(m.history.size()), PETSC_TRUE));
+  NLRHEO_PETSC(SNESSetFromOptions(m.snes));  // PETSC_OPTIONS may override (e.g. -snes_test_jacobian)
+}
+
+Newton1D::~Newton1D() {
+  if (!impl_) return;
+  if (impl_->J) MatDestroy(&impl_->J);
+  if (impl_->snes) SNESDestroy(&impl_->snes);
+  if (impl_->da) DMDestroy(&impl_->da);
+}
+
+NewtonResult Newton1D::solve(std::span<double> s) {
+  auto& m = *impl_;
+  m.residual_evaluations = 0;
+  m.error = nullptr;
+  Vec x;
+  NLRHEO_PETSC(DMCreateGlobalVector(m.da, &x));
+  PetscInt lo = 0, hi = 0;
+  NLRHEO_PETSC(VecGetOwnershipRange(x, &lo, &hi));
+  PetscScalar* xa;
+  NLRHEO_PETSC(VecGetArray(x, &xa));
+  for (PetscInt i = lo; i < hi; ++i) xa[i - lo] = s[static_cast<std::size_t>(i)];
+  NLRHEO_PETSC(VecRestoreArray(x, &xa));
+
+  const PetscErrorCode ierr = SNESSolve(m.snes, nullptr, x);
+  if (m.error) {
+    VecDestroy(&x);
+    std::rethrow_exception(m.error);
+  }
+  NLRHEO_PETSC(ierr);
+
+  NewtonResult r;
+  SNESConvergedReason reason;
+  PetscInt its = 0, nhist = 0;
+  NLRHEO_PETSC(SNESGetConvergedReason(m.snes, &reason));
+  NLRHEO_PETSC(SNESGetIterationNumber(m.snes, &its));
+  PetscReal* hist = nullptr;
+  NLRHEO_PETSC(SNESGetConvergenceHistory(m.snes, &hist, nullptr, &nhist));
+  r.converged = reason > 0;
+  r.reason = SNESConvergedReasons[reason];
+  r.iterations = static_cast<int>(its);
+  r.residual_evaluations = m.residual_evaluations;
+  r.residual_norm = m.last_inf_norm;
+  r.history.assign(hist, hist + nhist);
+
+  // Gather the solution (all of it on every rank: the 1D problem is small).
+  VecScatter scatter;
+  Vec all;
+  NLRHEO_PETSC(VecScatterCreateToAll(x, &scatter, &all));
+  NLRHEO_PETSC(VecScatterBegin(scatter, x, all, INSERT_VALUES, SCATTER_FORWARD));
+  NLRHEO_PETSC(VecScatterEnd(scatter, x, all, INSERT_VALUES, SCATTER_FORWARD));
+  const PetscScalar* aa;
+  NLRHEO_PETSC(VecGetArrayRead(all, &aa));
+  for (std::size_t i = 0; i < s.size(); ++i) s[i] = aa[i];
+  NLRHEO_PETSC(VecRestoreArrayRead(all, &aa));
+  VecScatterDestroy(&scatter);
+  VecDestroy(&all);
+  VecDestroy(&x);
+  return r;
+}
+
+}  // namespace nlrheo

@@ -1,0 +1,38 @@
+#include "petsc_support.hpp"
+
+#include <chrono>
+#include <cstdlib>
+
+namespace nlrheo::petsc {
+
+namespace {
+void finalize_at_exit() {
+  PetscBool finalized = PETSC_FALSE;
+  PetscFinalized(&finalized);
+  if (!finalized) PetscFinalize();
+}
+}  // namespace
+
+double ensure_initialized() {
+  PetscBool initialized = PETSC_FALSE;
+  PetscInitialized(&initialized);
+  if (initialized) return 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  // No command-line arguments: nlrheo owns argv; PETSc options come from PETSC_OPTIONS.
+  const PetscErrorCode ierr = PetscInitializeNoArguments();
+  if (ierr != 0) throw ExternalError(fmt::format("PetscInitialize failed (error {})", static_cast<int>(ierr)));
+  // PETSc's own signal handler would turn a SIGINT into an abort with a traceback; the
+  // program handles interruption itself.
+  PetscPopSignalHandler();
+  std::atexit(finalize_at_exit);
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void throw_error(PetscErrorCode code, const char* call, const char* file, int line) {
+  const char* text = nullptr;
+  PetscErrorMessage(code, &text, nullptr);
+  throw ExternalError(fmt::format("PETSc error {} ({}) in {} at {}:{}", static_cast<int>(code),
+                                  text ? text : "?", call, file, line));
+}
+
+}  // namespace nlrheo::petsc

@@ -1,0 +1,99 @@
+#include "nlrheo/solvers/report.hpp"
+
+#include <cmath>
+
+#include "nlrheo/core/version.hpp"
+
+namespace nlrheo {
+
+namespace {
+// Linear interpolation of ln I at z (grid is uniform and increasing); -inf-safe for I = 0.
+double interpolate_I(const Solution1D& sol, double z) {
+  const auto& zz = sol.field.z;
+  const double h = sol.field.h;
+  double x = (z - zz.front()) / h;
+  x = std::clamp(x, 0.0, static_cast<double>(zz.size() - 1));
+  const auto i = std::min(static_cast<std::size_t>(x), zz.size() - 2);
+  const double t = x - static_cast<double>(i);
+  const double a = sol.I[i], b = sol.I[i + 1];
+  if (a <= 0 || b <= 0) return (1 - t) * a + t * b;
+  return std::exp((1 - t) * std::log(a) + t * std::log(b));
+}
+}  // namespace
+
+BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
+  BulkAnalysis b;
+  const bool cell = scene.geometry == Geometry::ShearCell;
+  b.Y_bulk = cell ? scene.cell.Y_b : scene.slab.Y;
+  b.analytic_ell = relaxation_length(scene.rheology, b.Y_bulk);
+  const double mu_c = critical_friction(scene.rheology.law);
+  const double mu_a = b.Y_bulk * mu_c;
+  b.I_bulk_local = I_loc_of(scene.rheology.law, mu_a);
+  if (sol.status == FlowStatus::Failed || sol.I.empty()) return b;
+  const double z_mid = cell ? 0.0 : 0.5 * scene.slab.L;
+  const double z_edge = cell ? scene.cell.H / 2 : scene.slab.L;
+  b.I_center = interpolate_I(sol, z_mid);
+  b.I_edge = interpolate_I(sol, z_edge);
+  b.edge_nonlinearity = (mu_a == mu_c) ? std::numeric_limits<double>::infinity()
+                                       : std::fabs(mu_of(scene.rheology.law, b.I_edge) - mu_of(scene.rheology.law, b.I_bulk_local)) /
+                                             std::fabs(mu_a - mu_c);
+  b.linear_regime = b.edge_nonlinearity < 0.1;
+  if (cell && sol.status == FlowStatus::Flowing && scene.rheology.nu > 0) {
+    b.fit = calibration::fit_sinh_profile(sol.field.z, sol.u, {}, scene.cell.H);
+    b.has_fit = true;
+  }
+  return b;
+}
+
+io::CsvTable profile_table(const Solution1D& sol) {
+  io::CsvTable t;
+  t.add("z", sol.field.z);
+  t.add("P", sol.field.P);
+  t.add("Y", sol.field.Y);
+  t.add("I", sol.I);
+  t.add("gamma_dot", sol.gamma_dot);
+  t.add("u", sol.u);
+  return t;
+}
+
+nlohmann::json summary_json(const Scene& scene, const nlohmann::json& resolved, const Solution1D& sol,
+                            const BulkAnalysis& b) {
+  using nlohmann::json;
+  json j;
+  j["status"] = to_string(sol.status);
+  j["message"] = sol.message;
+  j["units"] = "d = rho = 1; stresses in the scene's pressure unit; time d sqrt(rho/P); u in d/time";
+  j["geometry"] = to_string(scene.geometry);
+  j["grid"] = {{"n", sol.field.z.size()}, {"h", sol.field.h}, {"scheme", to_string(scene.solver.scheme)}};
+  j["solver"] = {{"method", sol.method},
+                 {"newton_iterations", sol.newton.iterations},
+                 {"residual_evaluations", sol.newton.residual_evaluations},
+                 {"residual_norm", sol.newton.residual_norm},
+                 {"residual_history", sol.newton.history},
+                 {"reason", sol.newton.reason},
+                 {"pseudo_time_used", sol.used_pseudo_time}};
+  if (sol.used_pseudo_time)
+    j["solver"]["pseudo_time"] = {{"t", sol.pseudo_time.t}, {"steps", sol.pseudo_time.steps},
+                                  {"max_ds_dt", sol.pseudo_time.rate_norm}, {"message", sol.pseudo_time.message}};
+  if (std::isfinite(sol.lambda_min)) j["lambda_min"] = sol.lambda_min;
+  j["tau"] = sol.field.tau;
+  if (sol.status != FlowStatus::Failed) j["wall_velocity"] = sol.wall_velocity;
+  j["analytic"] = {{"Y", b.Y_bulk}, {"ell", b.analytic_ell}, {"I_local", b.I_bulk_local}};
+  if (sol.status != FlowStatus::Failed)
+    j["bulk"] = {{"I_center", b.I_center}, {"I_edge", b.I_edge}, {"edge_nonlinearity", b.edge_nonlinearity},
+                 {"linear_regime", b.linear_regime}};
+  if (b.has_fit) {
+    const auto& f = b.fit;
+    j["fit"] = {{"ell", f.ell}, {"ell_err", f.ell_err}, {"gamma_dot_inf", f.gamma_dot_inf},
+                {"gamma_dot_inf_err", f.gamma_dot_inf_err}, {"covariance", f.covariance},
+                {"correlation", f.correlation}, {"u_edge", f.u_edge}, {"u_center", f.u_center},
+                {"rms_residual", f.rms_residual}, {"points", f.points}, {"converged", f.converged},
+                {"degenerate", f.degenerate}, {"message", f.message}};
+  }
+  j["scene"] = resolved;
+  j["version"] = kVersion;
+  j["git_revision"] = kGitRevision;
+  return j;
+}
+
+}  // namespace nlrheo

@@ -1,0 +1,84 @@
+// `nlrheo solve SCENE -o OUT`: one steady 1D profile of the non-local law.
+//
+// Order of work, so that nothing is half-written: read and validate the whole scene (exit 2
+// on any problem, before the output folder is touched), solve, then write each file
+// atomically. A numerical failure writes summary.json with status "failed" and diagnostics,
+// removes any stale profile from an earlier run, and exits 3.
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/io/output.hpp"
+#include "nlrheo/io/plot.hpp"
+#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/scene/scene.hpp"
+#include "nlrheo/solvers/report.hpp"
+#include "nlrheo/solvers/solve1d.hpp"
+
+namespace nlrheo::cli {
+
+namespace {
+struct SolveArgs {
+  std::string scene;
+  std::string out = "out";
+  std::vector<std::string> sets;
+  bool no_plot = false;
+  bool quiet = false;
+};
+
+int run_solve(const SolveArgs& a) {
+  ParamReader reader = ParamReader::from_file(a.scene);
+  for (const auto& s : a.sets) reader.apply_override(s);
+  const Scene scene = read_scene(reader);
+  reader.finish();
+
+  const Solution1D sol = solve_scene(scene);
+  const BulkAnalysis bulk = analyse_bulk(scene, sol);
+  const auto summary = summary_json(scene, reader.resolved(), sol, bulk);
+
+  const std::filesystem::path out(a.out);
+  io::ensure_directory(out);
+  if (sol.status == FlowStatus::Failed) {
+    std::filesystem::remove(out / "profile.csv");
+    std::filesystem::remove(out / "profile.png");
+    io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
+  }
+  io::write_file_atomic(out / "profile.csv",
+                        profile_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1", a.scene)));
+  io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+  if (!a.no_plot) {
+    const auto plot = io::run_plot("profile", {(out / "profile.csv").string(), (out / "summary.json").string(),
+                                               (out / "profile.png").string()});
+    if (!plot.ok) warn(plot.message);
+  }
+  if (!a.quiet) {
+    std::cout << fmt::format("{}: {} ({})\n", a.scene, to_string(sol.status), sol.message);
+    if (sol.status == FlowStatus::Flowing) std::cout << fmt::format("  wall velocity U_w = {:.10g}\n", sol.wall_velocity);
+    if (bulk.has_fit)
+      std::cout << fmt::format("  bulk fit: ell = {:.6g} +- {:.2g}, gamma_dot_inf = {:.6g} +- {:.2g}; analytic ell = {:.6g}{}\n",
+                               bulk.fit.ell, bulk.fit.ell_err, bulk.fit.gamma_dot_inf, bulk.fit.gamma_dot_inf_err,
+                               bulk.analytic_ell, bulk.linear_regime ? "" : "  [bulk edge outside the linear window]");
+    std::cout << fmt::format("  wrote {}\n", out.string());
+  }
+  return kExitOk;
+}
+}  // namespace
+
+Subcommand add_solve_command(CLI::App& app) {
+  auto args = std::make_shared<SolveArgs>();
+  CLI::App* sub = app.add_subcommand("solve", "Solve the 1D non-local law for a scene (profile.csv, summary.json, profile.png)");
+  sub->add_option("scene", args->scene, "Scene file (TOML)")->required();
+  sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
+  sub->add_option("--set", args->sets, "Override a scene key: section.key=value (repeatable)");
+  sub->add_flag("--no-plot", args->no_plot, "Do not make profile.png");
+  sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");
+  return {sub, [args] { return run_solve(*args); }};
+}
+
+}  // namespace nlrheo::cli

@@ -1,0 +1,51 @@
+"""profile.png for `nlrheo solve`: I(z) on a log scale and u(z), bulk and buffers marked,
+the paper's sinh fit of the bulk overlaid. Arguments: profile.csv summary.json out.png"""
+import json
+import sys
+
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+csv, summary_path, out = sys.argv[1:4]
+data = np.genfromtxt(csv, delimiter=",", names=True, comments="#")
+with open(summary_path) as f:
+    summary = json.load(f)
+z, I, u = data["z"], data["I"], data["u"]
+
+fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
+positive = I > 0
+ax1.semilogy(z[positive], I[positive], color="C0", lw=1.5, label="non-local solution")
+ax2.plot(z, u, color="C0", lw=1.5, label="non-local solution")
+
+scene = summary.get("scene", {})
+if summary.get("geometry") == "shear_cell":
+    H = scene["cell"]["H"]
+    for ax in (ax1, ax2):
+        ax.axvspan(z[0], -H / 2, color="0.9", zorder=0)
+        ax.axvspan(H / 2, z[-1], color="0.9", zorder=0, label="buffers")
+    fit = summary.get("fit")
+    if fit and fit.get("converged"):
+        zb = np.linspace(-H / 2, H / 2, 400)
+        gd, ell, ue, uc = fit["gamma_dot_inf"], fit["ell"], fit["u_edge"], fit["u_center"]
+        x = H / (2 * ell)
+        if x < 700:
+            model = uc + gd * zb + (ue - gd * H / 2) * np.sinh(zb / ell) / np.sinh(x)
+        else:  # sinh ratio without overflow
+            model = uc + gd * zb + (ue - gd * H / 2) * np.sign(zb) * np.exp((np.abs(zb) - H / 2) / ell)
+        ax2.plot(zb, model, "k--", lw=1, label=f"sinh fit: $\\ell$ = {ell:.3g}")
+    ell_a = summary["analytic"]["ell"]
+    title = f"$Y_b$ = {summary['analytic']['Y']:.4g}, analytic $\\ell$ = {ell_a:.4g}" if ell_a else ""
+else:
+    title = f"slab, Y = {summary['analytic']['Y']:.4g}"
+
+ax1.set_xlabel("z / d")
+ax1.set_ylabel("inertial number I")
+ax2.set_xlabel("z / d")
+ax2.set_ylabel(r"velocity $u_x$ / $(d\,\sqrt{P/\rho})$")
+ax1.set_title(title)
+ax2.set_title(f"status: {summary['status']}, $U_w$ = {summary.get('wall_velocity', float('nan')):.4g}")
+ax1.legend(loc="best", fontsize=8)
+ax2.legend(loc="best", fontsize=8)
+fig.savefig(out, dpi=120)

@@ -1,0 +1,303 @@
+#include "nlrheo/calibration/profile_fit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <numeric>
+#include <sstream>
+
+#include "validate.hpp"
+
+namespace nlrheo::calibration {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+const std::string kFn = "fit_sinh_profile";
+
+/// cosh(a)/sinh(c), |a| <= c, c > 0.
+double cosh_over_sinh(double a, double c) {
+  const double x = std::abs(a);
+  return std::exp(x - c) * (1.0 + std::exp(-2.0 * x)) / (-std::expm1(-2.0 * c));
+}
+
+/// c coth(c), c > 0.
+double c_coth(double c) { return c * (1.0 + std::exp(-2.0 * c)) / (-std::expm1(-2.0 * c)); }
+
+struct Shape {
+  double S, dS_dq;
+};
+
+/// S = sinh(zeta/lam)/sinh(1/lam), lam = e^q, and dS/dq.
+Shape shape(double zeta, double q) {
+  const double c = std::exp(-q);
+  const double a = zeta * c;
+  const double S = detail::sinh_ratio(a, c);
+  return {S, -a * cosh_over_sinh(a, c) + c_coth(c) * S};
+}
+
+/// Linear-interpolation weights of u at z_star on sorted, distinct z (indices into z_sorted).
+struct Interp {
+  std::size_t i0, i1;
+  double w0, w1;
+  bool extrapolated;
+};
+
+Interp interpolation(const std::vector<double>& zs, double z_star, const char* which) {
+  const std::size_t n = zs.size();
+  const double tol = 1e-12 * std::max(std::abs(z_star), 1.0);
+  std::size_t i;
+  bool extra = false;
+  if (z_star < zs.front() - tol) {
+    i = 0;
+    extra = true;
+  } else if (z_star > zs.back() + tol) {
+    i = n - 2;
+    extra = true;
+  } else {
+    i = static_cast<std::size_t>(std::upper_bound(zs.begin(), zs.end(), z_star) - zs.begin());
+    i = std::clamp<std::size_t>(i == 0 ? 0 : i - 1, 0, n - 2);
+  }
+  const double h = zs[i + 1] - zs[i];
+  if (extra) {
+    const double dist = z_star < zs.front() ? zs.front() - z_star : z_star - zs.back();
+    if (dist > h * (1 + 1e-9)) {
+      std::ostringstream os;
+      os << "z spans [" << zs.front() << ", " << zs.back() << "]: " << which << " = " << z_star
+         << " lies " << dist << " outside, more than one point spacing (" << h
+         << "); u there cannot be read off the profile";
+      internal::fail(kFn, os.str());
+    }
+  }
+  const double t = (z_star - zs[i]) / h;
+  Interp in{i, i + 1, 1.0 - t, t, extra};
+  if (std::abs(z_star - zs[i]) <= tol) in = {i, i + 1, 1.0, 0.0, false};
+  if (std::abs(z_star - zs[i + 1]) <= tol) in = {i, i + 1, 0.0, 1.0, false};
+  return in;
+}
+
+}  // namespace
+
+double detail::sinh_ratio(double a, double c) {
+  const double x = std::abs(a);
+  const double r = std::exp(x - c) * std::expm1(-2.0 * x) / std::expm1(-2.0 * c);
+  return a < 0 ? -r : r;
+}
+
+double sinh_profile(double z, double gd, double ell, double u_center, double u_edge, double H) {
+  const double h = 0.5 * H;
+  return u_center + gd * z + (u_edge - gd * h) * detail::sinh_ratio(z / ell, h / ell);
+}
+
+LeastSquaresProblem detail::sinh_problem(std::vector<double> zeta, std::vector<double> v,
+                                         std::vector<double> sigma, double v_edge) {
+  struct Data {
+    std::vector<double> zeta, v, sigma;
+    double ve;
+  };
+  auto d = std::make_shared<const Data>(Data{std::move(zeta), std::move(v), std::move(sigma), v_edge});
+  LeastSquaresProblem pr;
+  pr.n_params = 2;
+  pr.n_residuals = d->zeta.size();
+  pr.residual = [d](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
+    const double g = p[0], q = p[1];
+    const double c = std::exp(-q);
+    for (std::size_t k = 0; k < d->zeta.size(); ++k) {
+      const double S = sinh_ratio(d->zeta[k] * c, c);
+      const double m = g * d->zeta[k] + (d->ve - g) * S;
+      r[static_cast<Eigen::Index>(k)] = (m - d->v[k]) / d->sigma[k];
+    }
+  };
+  pr.jacobian = [d](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
+    const double g = p[0], q = p[1];
+    for (std::size_t k = 0; k < d->zeta.size(); ++k) {
+      const Shape s = shape(d->zeta[k], q);
+      const auto i = static_cast<Eigen::Index>(k);
+      J(i, 0) = (d->zeta[k] - s.S) / d->sigma[k];
+      J(i, 1) = (d->ve - g) * s.dS_dq / d->sigma[k];
+    }
+  };
+  return pr;
+}
+
+SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u_in,
+                         std::span<const double> err_in, double H) {
+  using internal::fail;
+  internal::same_length(kFn, "z", z_in.size(), "u", u_in.size());
+  internal::sigmas(kFn, "u_err", err_in, "z", z_in.size());
+  internal::all_finite(kFn, "z", z_in);
+  internal::all_finite(kFn, "u", u_in);
+  if (!(std::isfinite(H) && H > 0)) {
+    std::ostringstream os;
+    os << "H = " << H << ": must be finite and > 0";
+    fail(kFn, os.str());
+  }
+  const bool weighted = !err_in.empty();
+  const std::size_t N = z_in.size();
+  const double h = 0.5 * H;
+
+  // Sort by z; z must be distinct.
+  std::vector<std::size_t> order(N);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return z_in[a] < z_in[b]; });
+  std::vector<double> zs(N), us(N), es(N, 1.0);
+  for (std::size_t k = 0; k < N; ++k) {
+    zs[k] = z_in[order[k]];
+    us[k] = u_in[order[k]];
+    if (weighted) es[k] = err_in[order[k]];
+  }
+  for (std::size_t k = 1; k < N; ++k)
+    if (zs[k] == zs[k - 1]) {
+      std::ostringstream os;
+      os << "z = " << zs[k] << " appears twice: z values must be distinct";
+      fail(kFn, os.str());
+    }
+  const double tol = 1e-12 * h;
+  std::vector<std::size_t> fit;  // indices into sorted arrays
+  std::size_t interior = 0;
+  for (std::size_t k = 0; k < N; ++k) {
+    if (std::abs(zs[k]) <= h + tol) fit.push_back(k);
+    if (std::abs(zs[k]) < h - tol) ++interior;
+  }
+  internal::enough_points(kFn, interior, 3, "points with |z| < H/2");
+
+  const Interp ip = interpolation(zs, h, "H/2");
+  const Interp im = interpolation(zs, -h, "-H/2");
+  const double u_plus = ip.w0 * us[ip.i0] + ip.w1 * us[ip.i1];
+  const double u_minus = im.w0 * us[im.i0] + im.w1 * us[im.i1];
+
+  SinhFit out;
+  out.u_center = 0.5 * (u_plus + u_minus);
+  out.u_edge = 0.5 * (u_plus - u_minus);
+  out.points = fit.size();
+  out.u_edge_extrapolated = ip.extrapolated || im.extrapolated;
+
+  // Dimensionless data.
+  double U = std::abs(out.u_edge);
+  for (std::size_t k : fit) U = std::max(U, std::abs(us[k] - out.u_center));
+  if (!(U > 0)) U = 1;
+  const std::size_t nF = fit.size();
+  std::vector<double> zeta(nF), v(nF), sig(nF);
+  for (std::size_t j = 0; j < nF; ++j) {
+    zeta[j] = std::clamp(zs[fit[j]] / h, -1.0, 1.0);
+    v[j] = (us[fit[j]] - out.u_center) / U;
+    sig[j] = weighted ? es[fit[j]] / U : 1.0;
+  }
+  const double ve = out.u_edge / U;
+
+  // Start: scan ln(lambda), gd in closed form at each.
+  const int n_scan = 120;
+  const double q_lo = std::log(1e-3), q_hi = std::log(1e2);
+  double best_chi2 = kInf, best_q = 0, best_g = 0;
+  for (int i = 0; i < n_scan; ++i) {
+    const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
+    const double c = std::exp(-q);
+    double xx = 0, xy = 0, yy = 0;
+    for (std::size_t j = 0; j < nF; ++j) {
+      const double S = detail::sinh_ratio(zeta[j] * c, c);
+      const double x = (zeta[j] - S) / sig[j], y = (v[j] - ve * S) / sig[j];
+      xx += x * x;
+      xy += x * y;
+      yy += y * y;
+    }
+    const double g = xx > 0 ? xy / xx : 0.0;
+    const double chi2 = std::max(yy - g * xy, 0.0);
+    if (chi2 < best_chi2) {
+      best_chi2 = chi2;
+      best_q = q;
+      best_g = g;
+    }
+  }
+
+  const LeastSquaresProblem pr = detail::sinh_problem(zeta, v, sig, ve);
+  Eigen::VectorXd p0(2);
+  p0 << best_g, best_q;
+  const LeastSquaresResult ls = solve_least_squares(pr, p0, {}, /*scale_by_residual=*/false);
+  const double g = ls.params[0], q = ls.params[1];
+  out.converged = ls.converged;
+  out.iterations = ls.iterations;
+  out.condition_number = ls.condition_number;
+  out.chi2 = ls.chi2;
+  out.gamma_dot_inf = g * U / h;
+  out.ell = h * std::exp(q);
+
+  // Linear propagation of all data noise (including through u(+-H/2)).
+  // Noise on the sorted data, in units of sig: delta v_k = sig_k eps_k (sig_k = 1 unweighted).
+  const auto nFi = static_cast<Eigen::Index>(nF);
+  const auto Ni = static_cast<Eigen::Index>(N);
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(nFi, Ni);
+  const double c = std::exp(-q);
+  for (std::size_t j = 0; j < nF; ++j) {
+    const auto jj = static_cast<Eigen::Index>(j);
+    M(jj, static_cast<Eigen::Index>(fit[j])) -= 1.0;
+    const double S = detail::sinh_ratio(zeta[j] * c, c);
+    const double kp = 0.5 * (1.0 + S) / sig[j], km = 0.5 * (1.0 - S) / sig[j];
+    auto sig_all = [&](std::size_t i) { return weighted ? es[i] / U : 1.0; };
+    M(jj, static_cast<Eigen::Index>(ip.i0)) += kp * ip.w0 * sig_all(ip.i0);
+    M(jj, static_cast<Eigen::Index>(ip.i1)) += kp * ip.w1 * sig_all(ip.i1);
+    M(jj, static_cast<Eigen::Index>(im.i0)) += km * im.w0 * sig_all(im.i0);
+    M(jj, static_cast<Eigen::Index>(im.i1)) += km * im.w1 * sig_all(im.i1);
+  }
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Constant(kInf);
+  double dof_eff = kNaN;
+  if (std::isfinite(ls.condition_number) && ls.covariance.allFinite()) {
+    const Eigen::MatrixXd& J = ls.jacobian;
+    const Eigen::MatrixXd G = -ls.covariance * (J.transpose() * M);  // 2 x N
+    cov = G * G.transpose();
+    const Eigen::MatrixXd R = M + J * G;  // residual response (I - J (J^T J)^-1 J^T) M
+    dof_eff = R.squaredNorm();
+    if (!weighted) cov *= dof_eff > 0 ? ls.chi2 / dof_eff : kNaN;
+  }
+  out.dof_effective = dof_eff;
+  const double sg = U / h, sl = out.ell;  // d gd/d g, d ell/d q
+  out.gamma_dot_inf_err = std::sqrt(cov(0, 0)) * sg;
+  out.ell_err = std::sqrt(cov(1, 1)) * sl;
+  out.covariance = cov(0, 1) * sg * sl;
+  out.correlation = cov(0, 1) / std::sqrt(cov(0, 0) * cov(1, 1));
+  if (!std::isfinite(out.correlation)) out.correlation = kNaN;
+
+  double ss = 0;
+  for (std::size_t j = 0; j < nF; ++j) {
+    const double rr = ls.residuals[static_cast<Eigen::Index>(j)] * sig[j] * U;
+    ss += rr * rr;
+  }
+  out.rms_residual = std::sqrt(ss / static_cast<double>(nF));
+
+  out.gamma_dot_edge =
+      out.gamma_dot_inf + (out.u_edge - out.gamma_dot_inf * h) * c_coth(h / out.ell) / h;
+  out.edge_nonlinearity = out.gamma_dot_inf != 0
+                              ? std::abs(out.gamma_dot_edge - out.gamma_dot_inf) / std::abs(out.gamma_dot_inf)
+                              : kInf;
+
+  std::ostringstream os;
+  os << ls.message;
+  std::string why;
+  if (!ls.converged) why = "fit failed";
+  if (out.ell > h) why += std::string(why.empty() ? "" : ", ") + "ell > H/2 (profile nearly linear)";
+  if (!(std::abs(out.correlation) <= 0.99))
+    why += std::string(why.empty() ? "" : ", ") + "|correlation(gd, ell)| > 0.99 or undefined";
+  if (!(std::isfinite(out.gamma_dot_inf_err) && std::isfinite(out.ell_err)))
+    why += std::string(why.empty() ? "" : ", ") + "errors not finite";
+  out.degenerate = !why.empty();
+  if (out.degenerate) os << "; DEGENERATE: " << why;
+  if (out.u_edge_extrapolated) os << "; u(+-H/2) extrapolated beyond the data";
+  out.message = os.str();
+  return out;
+}
+
+double linear_window_measure(const SinhFit& fit, const PowerLaw& law, double Y_b, double P_b) {
+  if (!(std::isfinite(Y_b) && Y_b > 0))
+    throw InputError("linear_window_measure: Y_b must be finite and > 0");
+  if (!(std::isfinite(P_b) && P_b > 0))
+    throw InputError("linear_window_measure: P_b must be finite and > 0");
+  const double I_edge = std::abs(fit.gamma_dot_edge) / std::sqrt(P_b);
+  if (Y_b == 1) return kInf;
+  if (Y_b > 1) {
+    const double I_loc = law.I_loc(Y_b * law.mu_c);
+    return std::abs(I_edge - I_loc) / I_loc;
+  }
+  return law.b * std::pow(I_edge, law.alpha) / (law.mu_c * (1.0 - Y_b));
+}
+
+}  // namespace nlrheo::calibration

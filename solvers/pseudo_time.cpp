@@ -104,6 +104,10 @@ PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<doubl
   check(CVodeSetJacFn(cv.mem, jac), "CVodeSetJacFn");
   check(CVodeSetMaxNumSteps(cv.mem, opt.max_steps), "CVodeSetMaxNumSteps");
   check(CVodeSetMaxErrTestFails(cv.mem, 20), "CVodeSetMaxErrTestFails");
+  check(CVodeSetMaxConvFails(cv.mem, 50), "CVodeSetMaxConvFails");
+  // A poor guess can have jumps of tens in s between neighbours (I off by e^60): the first
+  // steps must resolve the diffusion time of one cell, h^2/nu, and much less near such a jump.
+  check(CVodeSetInitStep(cv.mem, 1e-6 / disc.rate()), "CVodeSetInitStep");
 
   PseudoTimeResult res;
   std::vector<double> f(n);

@@ -1,11 +1,12 @@
 # ---- nlrheo_core: errors, scene reader, output, plots, friction laws -------------------------
 file(GLOB PLOT_SCRIPTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/*.py)
 set(EMBEDDED_PLOTS ${CMAKE_BINARY_DIR}/generated/embedded_plots.hpp)
+string(REPLACE ";" "|" PLOT_SCRIPT_LIST "${PLOT_SCRIPTS}")  # a ';' would split the argument
 add_custom_command(
   OUTPUT ${EMBEDDED_PLOTS}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${EMBEDDED_PLOTS} "-DSCRIPTS=${PLOT_SCRIPTS}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_plots.cmake
+  COMMAND ${CMAKE_COMMAND} -DOUT=${EMBEDDED_PLOTS} "-DSCRIPTS=${PLOT_SCRIPT_LIST}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_plots.cmake
   DEPENDS ${PLOT_SCRIPTS} ${CMAKE_SOURCE_DIR}/cmake/embed_plots.cmake
-  COMMENT "Embedding plot scripts")
+  COMMENT "Embedding plot scripts" VERBATIM)
 
 add_library(nlrheo_core
   scene/param_reader.cpp

@@ -1,0 +1,86 @@
+// The scene reader: typos never silently switch physics off; every message names key, value, rule.
+#include <gtest/gtest.h>
+
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/scene/scene.hpp"
+
+namespace nlrheo {
+namespace {
+
+std::string error_of(const std::string& toml, const std::vector<std::string>& sets = {}) {
+  try {
+    ParamReader p = ParamReader::from_string(toml, "scene.toml");
+    for (const auto& s : sets) p.apply_override(s);
+    read_scene(p);
+    p.finish();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const std::string kGood = "[rheology]\nmu_c=0.267\nb=1.148\nalpha=1.0\nnu=8.08\n[cell]\nY_b=0.9\nP_w=0.6\n";
+
+TEST(ParamReader, GoodSceneHasNoError) { EXPECT_EQ(error_of(kGood), ""); }
+
+TEST(ParamReader, MisspeltKeyNamesFileLineAndNearestKey) {
+  const auto e = error_of(kGood + "[grid]\nnn=100\n");
+  EXPECT_NE(e.find("scene.toml:10"), std::string::npos) << e;
+  EXPECT_NE(e.find("grid.nn"), std::string::npos) << e;
+  EXPECT_NE(e.find("did you mean 'grid.n'"), std::string::npos) << e;
+}
+
+TEST(ParamReader, RuleViolationsNameKeyValueAndRule) {
+  EXPECT_NE(error_of("[rheology]\nmu_c=0.267\nb=1.148\nalpha=-1\nnu=8\n[cell]\nY_b=0.9\nP_w=0.6\n")
+                .find("rheology.alpha = -1: must be > 0"),
+            std::string::npos);
+  EXPECT_NE(error_of(kGood, {"rheology.nu=-2"}).find("rheology.nu = -2: must be >= 0 (--set)"), std::string::npos);
+  EXPECT_NE(error_of(kGood, {"cell.P_w=1.5"}).find("cell.P_w = 1.5: must be <= cell.P_b"), std::string::npos);
+  EXPECT_NE(error_of(kGood, {"grid.n=2"}).find("grid.n = 2: must be >= 3"), std::string::npos);
+  EXPECT_NE(error_of(kGood, {"cell.Y_b=nan"}).find("cell.Y_b = nan: must be finite"), std::string::npos);
+  EXPECT_NE(error_of(kGood, {"cell.H=\"wide\""}).find("cell.H = \"wide\": must be a number, got a string"),
+            std::string::npos);
+  EXPECT_NE(error_of(kGood, {"solver.scheme=fourth"}).find("must be one of \"compact4\", \"second_order\""),
+            std::string::npos);
+}
+
+TEST(ParamReader, MissingRequiredKey) {
+  EXPECT_NE(error_of("[rheology]\nmu_c=0.267\nb=1.148\nalpha=1\n[cell]\nY_b=0.9\nP_w=0.6\n")
+                .find("rheology.nu = (missing): required key is missing"),
+            std::string::npos);
+}
+
+TEST(ParamReader, LocalWallBelowYieldIsRefused) {
+  // P_w = P_b: Y at the wall is Y_b < 1, so I_loc = 0 and the "local" condition cannot hold.
+  const auto e = error_of(kGood, {"cell.P_w=1"});
+  EXPECT_NE(e.find("boundary.bottom.type"), std::string::npos) << e;
+  EXPECT_NE(e.find("needs Y > 1 at the wall"), std::string::npos) << e;
+}
+
+TEST(ParamReader, OverrideSetsAndCreatesKeys) {
+  ParamReader p = ParamReader::from_string(kGood, "scene.toml");
+  p.apply_override("grid.n=77");
+  p.apply_override("solver.scheme = second_order");  // a bare word is a string
+  const Scene s = read_scene(p);
+  p.finish();
+  EXPECT_EQ(s.n, 77);
+  EXPECT_EQ(s.solver.scheme, Scheme::SecondOrder);
+  EXPECT_EQ(p.resolved()["grid"]["n"], 77);
+  EXPECT_EQ(p.resolved()["cell"]["H"], 45.0);  // defaults are echoed too
+  EXPECT_EQ(p.where("grid.n"), "--set");
+}
+
+TEST(ParamReader, SyntaxErrorAndMissingFile) {
+  EXPECT_THROW(ParamReader::from_string("[cell\nH=1", "x.toml"), InputError);
+  EXPECT_THROW(ParamReader::from_file("/nonexistent/scene.toml"), InputError);
+}
+
+TEST(EditDistance, Basics) {
+  EXPECT_EQ(edit_distance("grid.n", "grid.n"), 0u);
+  EXPECT_EQ(edit_distance("cell.Yb", "cell.Y_b"), 1u);
+  EXPECT_EQ(edit_distance("", "abc"), 3u);
+}
+
+}  // namespace
+}  // namespace nlrheo

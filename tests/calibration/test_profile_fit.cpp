@@ -10,6 +10,7 @@
 
 #include "nlrheo/calibration/profile_fit.hpp"
 #include "nlrheo/core/error.hpp"
+#include "coverage.hpp"
 
 namespace nc = nlrheo::calibration;
 
@@ -138,13 +139,15 @@ TEST(SinhFit, EdgeValueInterpolatedOrExtrapolatedWithinOneSpacing) {
 }
 
 TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
-  // 100 seeds, unweighted (sigma from scatter) and weighted (sigma given), two ell.
+  // Unweighted (sigma from scatter) and weighted (sigma given), ell = H/10 and ell ~ H/4.
+  using nlrheo_test::kSeeds;
   struct Case { double ell; bool weighted; };
   const double H = 45, gd = 0.02, ue = 1.0, sigma = 0.004;
   for (const Case c : {Case{4.5, false}, Case{4.5, true}, Case{12.0, false}, Case{12.0, true}}) {
-    int in_gd = 0, in_ell = 0, degenerate = 0, converged = 0;
+    nlrheo_test::Coverage cov_gd, cov_ell;
+    int degenerate = 0, converged = 0;
     double pull2_gd = 0, pull2_ell = 0;
-    for (int seed = 0; seed < 100; ++seed) {
+    for (int seed = 0; seed < kSeeds; ++seed) {
       std::mt19937_64 rng(1000 + seed);
       std::normal_distribution<double> noise(0.0, sigma);
       Profile p = exact_profile(gd, c.ell, H, 0.0, ue, 46);
@@ -156,35 +159,35 @@ TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
       degenerate += f.degenerate;
       const double pg = (f.gamma_dot_inf - gd) / f.gamma_dot_inf_err;
       const double pl = (f.ell - c.ell) / f.ell_err;
-      if (!f.converged) continue;  // counts as a miss
-      in_gd += std::abs(pg) <= 2;
-      in_ell += std::abs(pl) <= 2;
+      cov_gd.add(seed, f.converged && std::abs(pg) <= 2);  // a failed fit counts as a miss
+      cov_ell.add(seed, f.converged && std::abs(pl) <= 2);
+      if (!f.converged) continue;
       pull2_gd += pg * pg;
       pull2_ell += pl * pl;
     }
     pull2_gd /= converged;
     pull2_ell /= converged;
-    std::printf("[ sinh coverage ] ell=%g %s: 2-sigma gd %d%%, ell %d%%; rms pull gd %.2f ell %.2f\n",
-                c.ell, c.weighted ? "weighted" : "unweighted", in_gd, in_ell, std::sqrt(pull2_gd),
-                std::sqrt(pull2_ell));
-    std::printf("[ sinh coverage ]   converged %d/100, flagged degenerate %d/100\n", converged, degenerate);
+    std::printf("[ sinh coverage ] ell=%g %s: 2-sigma gd %.1f%% (first 100: %d%%), ell %.1f%% (%d%%); "
+                "rms pull gd %.2f ell %.2f; converged %d/%d, degenerate %d/%d\n",
+                c.ell, c.weighted ? "weighted" : "unweighted", 100 * cov_gd.fraction(), cov_gd.in_first100,
+                100 * cov_ell.fraction(), cov_ell.in_first100, std::sqrt(pull2_gd), std::sqrt(pull2_ell),
+                converged, kSeeds, degenerate, kSeeds);
     if (c.ell < H / 8) {
-      EXPECT_EQ(converged, 100);
+      EXPECT_EQ(converged, kSeeds);
       EXPECT_EQ(degenerate, 0);
+      // Errors neither grossly over- nor under-estimated.
+      EXPECT_GT(std::sqrt(pull2_gd), 0.85);
+      EXPECT_LT(std::sqrt(pull2_gd), 1.15);
+      EXPECT_GT(std::sqrt(pull2_ell), 0.85);
+      EXPECT_LT(std::sqrt(pull2_ell), 1.15);
     } else {
       // ell ~ H/4: |correlation| > 0.99, gd known to ~40 %; a rare noise draw curves the
       // profile the "wrong" way (gd H/2 > u_edge) and ell runs away: reported, not hidden.
-      EXPECT_GE(converged, 98);
-      EXPECT_EQ(degenerate, 100);
+      EXPECT_GE(converged, 0.98 * kSeeds);
+      EXPECT_EQ(degenerate, kSeeds);
     }
-    EXPECT_GE(in_gd, 90);
-    EXPECT_GE(in_ell, 90);
-    if (c.ell < H / 8) {  // errors neither grossly over- nor under-estimated
-      EXPECT_GT(std::sqrt(pull2_gd), 0.8);
-      EXPECT_LT(std::sqrt(pull2_gd), 1.2);
-      EXPECT_GT(std::sqrt(pull2_ell), 0.8);
-      EXPECT_LT(std::sqrt(pull2_ell), 1.2);
-    }
+    EXPECT_GE(cov_gd.fraction(), 0.90);
+    EXPECT_GE(cov_ell.fraction(), 0.90);
   }
 }
 
@@ -192,9 +195,10 @@ TEST(SinhFit, EdgeNoiseIsPropagated) {
   // The fitted points are nearly exact (sigma 1e-7) and only the two edge points, which fix
   // u(+-H/2), are noisy (sigma 0.01): (J^T J)^-1 alone would report errors ~1e-5 times too
   // small. The propagated errors must cover the edge-induced scatter.
+  using nlrheo_test::kSeeds;
   const double H = 45, gd = 0.02, ell = 4.5, ue = 1.0, s_in = 1e-7, s_edge = 0.01;
-  int in_gd = 0, in_ell = 0;
-  for (int seed = 0; seed < 100; ++seed) {
+  nlrheo_test::Coverage cov_gd, cov_ell;
+  for (int seed = 0; seed < kSeeds; ++seed) {
     std::mt19937_64 rng(77 + seed);
     std::normal_distribution<double> noise(0.0, 1.0);
     Profile p = exact_profile(gd, ell, H, 0.0, ue, 46);
@@ -202,12 +206,13 @@ TEST(SinhFit, EdgeNoiseIsPropagated) {
     err.front() = err.back() = s_edge;
     for (std::size_t k = 0; k < p.u.size(); ++k) p.u[k] += err[k] * noise(rng);
     const nc::SinhFit f = nc::fit_sinh_profile(p.z, p.u, err, H);
-    in_gd += f.converged && std::abs(f.gamma_dot_inf - gd) <= 2 * f.gamma_dot_inf_err;
-    in_ell += f.converged && std::abs(f.ell - ell) <= 2 * f.ell_err;
+    cov_gd.add(seed, f.converged && std::abs(f.gamma_dot_inf - gd) <= 2 * f.gamma_dot_inf_err);
+    cov_ell.add(seed, f.converged && std::abs(f.ell - ell) <= 2 * f.ell_err);
   }
-  std::printf("[ sinh edge noise ] 2-sigma coverage gd %d%%, ell %d%%\n", in_gd, in_ell);
-  EXPECT_GE(in_gd, 90);
-  EXPECT_GE(in_ell, 90);
+  std::printf("[ sinh edge noise ] 2-sigma coverage gd %.1f%% (first 100: %d%%), ell %.1f%% (%d%%)\n",
+              100 * cov_gd.fraction(), cov_gd.in_first100, 100 * cov_ell.fraction(), cov_ell.in_first100);
+  EXPECT_GE(cov_gd.fraction(), 0.90);
+  EXPECT_GE(cov_ell.fraction(), 0.90);
 }
 
 TEST(SinhFit, JacobianMatchesCentralDifferences) {

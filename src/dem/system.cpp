@@ -408,19 +408,27 @@ struct Stepper {
 
   // Wall kick by half a step from the current wall forces (serial).
   template <WallMode M>
-  void wall_kick() {
+  void wall_kick(bool end_of_step) {
     if constexpr (M == WallMode::kNone) return;
     else {
       const double hdt = 0.5 * dt;
       double top_fz = 0;
       for (std::size_t p = s->n_free + s->n_bottom; p < s->size(); ++p) top_fz += s->fz[p];
       s->top_vz += (top_fz - d.P_w * s->Lx) / I->M_top * hdt;
+      if (end_of_step) {
+        s->sum_top_fz += top_fz;
+        ++s->sum_steps;
+      }
       if constexpr (M == WallMode::kStress) {
         double bfx = 0, tfx = 0;
         for (std::size_t p = s->n_free; p < s->n_free + s->n_bottom; ++p) bfx += s->fx[p];
         for (std::size_t p = s->n_free + s->n_bottom; p < s->size(); ++p) tfx += s->fx[p];
         s->bottom_vx += (bfx - d.tau * s->Lx) / I->M_bottom * hdt;
         s->top_vx += (tfx + d.tau * s->Lx) / I->M_top * hdt;
+        if (end_of_step) {
+          s->sum_top_fx += tfx;
+          s->sum_bottom_fx += bfx;
+        }
       }
     }
   }
@@ -450,7 +458,7 @@ struct Stepper {
         if (tid == 0) {
           halt = done >= nsteps || (stop != nullptr && *stop != 0);
           if (!halt) {
-            wall_kick<M>();
+            wall_kick<M>(false);
             if constexpr (M != WallMode::kNone) s->top_dz += s->top_vz * dt;
           }
         }
@@ -513,7 +521,7 @@ struct Stepper {
         }
         team.barrier(tid);
         if (tid == 0) {
-          wall_kick<M>();
+          wall_kick<M>(true);
           ++done;
           ++s->step;
         }

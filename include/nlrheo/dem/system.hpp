@@ -87,6 +87,11 @@ struct State {
   std::vector<History> history;  ///< pairs (i < j) with a non-zero tangential spring
   std::uint64_t step = 0;
   bool forces_valid = false;     ///< fx, fz, tq correspond to the positions
+  /// Running sums over steps of the contact force on the walls (walls only): top F_z always,
+  /// top and bottom F_x with stress-controlled walls. Callers may reset them (not used by the
+  /// dynamics), e.g. at the start of an averaging window.
+  double sum_top_fz = 0, sum_top_fx = 0, sum_bottom_fx = 0;
+  std::uint64_t sum_steps = 0;
 
   std::size_t size() const { return x.size(); }
 };

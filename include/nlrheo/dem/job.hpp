@@ -1,0 +1,48 @@
+#pragma once
+/// `nlrheo dem`: prepare (or load) a packing, shear it to steady state, average profiles.
+///
+/// Outputs in the run folder (created only after the scene is fully validated):
+///   profiles.csv   z, phi, u_x, sigma_zz, sigma_xz, sigma_xx, Y, each with its standard error
+///                  (block averages; see measure.hpp for the estimators)
+///   run.json       resolved scene, seed, version, git revision, grains, dt, steps, transient,
+///                  averaging window, wall stresses and velocities, particle-steps per second
+///   checkpoint.bin restart file (every run.checkpoint_every, on SIGINT/SIGTERM, and at the end)
+///   final.data     the final packing as a LAMMPS data file
+///   profiles.png   u_x, phi, sigma_zz and Y across the cell (a failed plot is only a warning)
+/// An interrupted run leaves only checkpoint.bin (and the files of an earlier completed run
+/// are removed first), so nothing half-done looks complete. `resume` continues from the
+/// checkpoint with the identical trajectory, bit for bit (for any thread count).
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace nlrheo::dem {
+
+struct DemJobOptions {
+  std::filesystem::path scene;          ///< scene file (not used with resume)
+  std::vector<std::string> overrides;   ///< "section.key=value" (not allowed with resume)
+  std::filesystem::path output;         ///< run folder; with resume, defaults to the resume folder
+  std::filesystem::path resume;         ///< run folder holding checkpoint.bin
+  int threads = 1;                      ///< >= 1; results do not depend on it
+  bool progress = true;                 ///< progress line on stderr, only when it is a terminal
+  bool plot = true;                     ///< make profiles.png
+  /// For tests: act as if a SIGINT arrived once this many steps (counted from step 0 of the
+  /// run) are done. 0 = never.
+  std::uint64_t interrupt_at_step = 0;
+};
+
+struct DemJobResult {
+  bool completed = false;     ///< false: interrupted, checkpoint written
+  int signal = 0;             ///< the signal that interrupted it (SIGINT/SIGTERM), 0 otherwise
+  std::uint64_t steps_done = 0;
+  nlohmann::json summary;     ///< run.json content (completed runs)
+};
+
+/// Runs the job. InputError for a bad scene or option (nothing written), NumericalError if the
+/// state becomes non-finite, ExternalError for I/O failures.
+DemJobResult run_dem_job(const DemJobOptions& options);
+
+}  // namespace nlrheo::dem

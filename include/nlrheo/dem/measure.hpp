@@ -1,0 +1,67 @@
+#pragma once
+/// Time-averaged profiles across the cell, with standard errors from block averaging.
+///
+/// Bins are slabs [z_k, z_k + w) spanning the period L_x (area A = L_x w). Per sample:
+///   phi_k      = sum_i a_ik / A, a_ik = exact area of disk i inside slab k (circle segments)
+///   u_x,k      = sum_i a_ik v_x,i / sum_i a_ik                      (rho = 1: mass weights)
+///   sigma_k    = sigma_kin + sigma_con, compressive positive:
+///     sigma_kin,ab = (1/A) [ sum_i a_ik v_a v_b - (sum a v_a)(sum a v_b)/sum a ]
+///     sigma_con,ab = (1/A) sum_c s_ck l_a f_b,  l = x_i - x_j, f = force on i, s_ck = fraction
+///     of the branch line (centre to centre) inside slab k (Irving–Kirkwood / method of planes:
+///     the force carried across planes of constant z); sigma_xz symmetrised.
+/// Wall stresses per sample: normal = top F_z/L_x and -bottom F_z/L_x, shear = -top F_x/L_x and
+/// bottom F_x/L_x (positive when the top wall moves +x), from the contact forces on the walls.
+/// The averaging window is cut into `blocks` equal blocks of samples; the reported error of a
+/// mean is the standard deviation of block means / sqrt(blocks) (correlated samples within a
+/// block count once).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "nlrheo/dem/system.hpp"
+
+namespace nlrheo::dem {
+
+struct MeanErr { double mean = 0, err = 0; };
+
+struct Profiles {
+  std::vector<double> z;
+  std::vector<MeanErr> phi, u_x, sigma_zz, sigma_xz, sigma_xx;
+  MeanErr top_normal, bottom_normal, top_shear, bottom_shear, top_vx, bottom_vx, top_z;
+  std::uint64_t samples = 0;
+};
+
+class ProfileAccumulator {
+ public:
+  ProfileAccumulator() = default;
+  /// Slabs of width `bin` from z_lo up to z_hi (rounded up to whole slabs); `total_samples`
+  /// fixes the block boundaries.
+  ProfileAccumulator(double z_lo, double z_hi, double bin, int blocks, std::uint64_t total_samples);
+
+  /// One sample of the system just after advance() (uses its per-pair forces).
+  void sample(const System& sys);
+  Profiles result() const;
+
+  std::uint64_t samples() const { return samples_; }
+  std::size_t bins() const { return nbins_; }
+
+  /// Flat state for checkpoints.
+  std::vector<double> serialize() const;
+  static ProfileAccumulator deserialize(const std::vector<double>& data);
+
+ private:
+  // Per block, per bin sums (kQ quantities), and per block wall sums.
+  static constexpr std::size_t kQ = 8;  // a, a vx, kin xx, kin zz, kin xz, con xx, con zz, con xz
+  static constexpr std::size_t kW = 7;  // top n, bottom n, top s, bottom s, top vx, bottom vx, top z
+  double z_lo_ = 0, bin_ = 0.5, area_ = 0;  // area_ = L_x bin, set by the first sample
+  std::size_t nbins_ = 0;
+  int blocks_ = 0;
+  std::uint64_t total_ = 0, samples_ = 0;
+  std::vector<double> sums_;       // [block][bin][q]
+  std::vector<double> wall_;       // [block][w]
+  std::vector<std::uint64_t> count_;  // samples per block
+  // Per-sample scratch (no allocation while sampling).
+  std::vector<double> s_a_, s_vx_, s_vz_, s_vxx_, s_vzz_, s_vxz_;
+};
+
+}  // namespace nlrheo::dem

@@ -1,0 +1,73 @@
+#pragma once
+/// The paper's shear cell as a DEM scene (Bouzid et al., PRL 111, 238301, 2013; PHYSICS.md).
+///
+/// Geometry (units d = rho = 1, P = P_w): periodic in x with period L_x; the bulk |z| < H/2,
+/// buffers H/2 < |z| < H/2 + Delta, the wall surfaces nominally at z = -+(H/2 + Delta). Each
+/// wall is one layer of glued grains (diameters uniform in [0.8, 1.2] d, spacing ~1 d, centres
+/// 0.5 d behind the surface). The bottom wall is fixed in z; the top wall carries the normal
+/// load P_w L_x and moves freely in z.
+///
+/// Scene keys (all read through ParamReader; units in brackets):
+///   [dem]    N (2000; or from cell.L_x), mu_p (0.4) >= 0, e (0.9) in (0, 1],
+///            kn_over_P (1e4) > 0, n_c (50) >= 10, or dt (instead of n_c, <= t_c/10), seed (1)
+///   [cell]   H (45) > 0, Delta (5) >= 0, L_x (instead of N) [d]
+///   [walls]  U_w [sqrt(P/rho)] or tau [P] (exactly one), P_w (1) > 0 [P]
+///   [buffer] g (0) >= 0 [P/(rho d)]
+///   [init]   lammps_data: start from a LAMMPS data file (types 1 free, 2 bottom, 3 top wall)
+///   [run]    t_transient (200) >= 0, t_average (400) > 0, sample_every (0.1) > 0,
+///            checkpoint_every (100; 0 = only at the end and on a signal)  [d sqrt(rho/P)];
+///            or steps (run exactly that many steps; t_average is then not allowed)
+///   [measure] bin (0.5) in (0, 0.5] [d], blocks (10) >= 2, mu_c (paper's value for
+///            mu_p = 0 or 0.4; required otherwise) used for Y = |sigma_xz|/(mu_c sigma_zz)
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "nlrheo/dem/system.hpp"
+#include "nlrheo/scene/param_reader.hpp"
+
+namespace nlrheo::dem {
+
+struct ShearCellScene {
+  long long N = 2000;
+  double mu_p = 0.4, e = 0.9, kn_over_P = 1e4, n_c = 50, dt = 0;  ///< dt = 0: from n_c
+  std::uint64_t seed = 1;
+  double H = 45, Delta = 5, L_x = 0;
+  WallMode mode = WallMode::kVelocity;
+  double U_w = 0, tau = 0, P_w = 1;
+  double g = 0;
+  std::filesystem::path lammps_data;  ///< empty: prepare a packing
+  double t_transient = 200, t_average = 400, sample_every = 0.1, checkpoint_every = 100;
+  long long steps = 0;                ///< > 0: run exactly this many steps
+  double bin = 0.5;
+  int blocks = 10;
+  double mu_c = 0;
+
+  double half_gap() const { return 0.5 * H + Delta; }  ///< L = H/2 + Delta
+};
+
+/// Reads and validates the DEM keys. Relative paths (init.lammps_data) are taken relative to
+/// `scene_dir`. InputError names key, value and rule. Does not call finish().
+ShearCellScene read_shear_cell_scene(ParamReader& reader, const std::filesystem::path& scene_dir);
+
+/// Mean area of a free grain, pi <d^2>/4 with d uniform in [0.8, 1.2].
+double mean_grain_area();
+/// Packing fraction assumed when L_x is derived from N (or N from L_x): a sheared 2D
+/// polydisperse packing under P_w at k_n/P = 1e4 sits at phi ~ 0.80-0.83.
+constexpr double kPhiEstimate = 0.81;
+
+/// Box period in x for the scene (from N, or the given L_x).
+double box_length(const ShearCellScene& s);
+
+/// A fresh packing: free grains placed by random sequential addition (no overlaps, packing
+/// fraction ~0.5) above the bottom wall, small random velocities; the top wall starts just
+/// above the grains and compacts them under P_w during the transient. Deterministic for a seed.
+State prepare_packing(const ShearCellScene& s);
+
+ContactParams contact_params(const ShearCellScene& s);
+Drive drive(const ShearCellScene& s);
+
+/// Shortest contact time of a state (two lightest free grains) for the scene's k_n and e.
+double shortest_contact_time(const State& state, const ContactParams& c);
+
+}  // namespace nlrheo::dem

@@ -1,0 +1,62 @@
+// `nlrheo dem`: the built-in 2D DEM of the paper's shear cell. The job itself lives in the
+// library (nlrheo/dem/job.hpp); this file only maps options and exit codes.
+//
+// Sample runs:
+//   nlrheo dem data/scenes/dem_shear_cell_frictional.toml -o run/
+//   nlrheo dem data/scenes/dem_tiny.toml --set walls.U_w=0.2 --threads 2 -o tiny/
+//   nlrheo dem --resume run/
+#include <csignal>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "commands.hpp"
+#include "nlrheo/dem/job.hpp"
+
+namespace nlrheo::cli {
+
+Subcommand add_dem_command(CLI::App& app) {
+  auto opt = std::make_shared<dem::DemJobOptions>();
+  auto scene = std::make_shared<std::string>();
+  auto output = std::make_shared<std::string>();
+  auto resume = std::make_shared<std::string>();
+  auto no_plot = std::make_shared<bool>(false);
+  auto quiet = std::make_shared<bool>(false);
+  CLI::App* sub = app.add_subcommand(
+      "dem",
+      "2D DEM of the shear cell: prepare a packing, shear it to steady state, write time-averaged "
+      "profiles (profiles.csv), metadata (run.json), checkpoints and a plot");
+  sub->add_option("scene", *scene, "DEM scene file (TOML); not needed with --resume");
+  sub->add_option("-o,--output", *output, "run folder (default with --resume: the resumed folder)");
+  sub->add_option("--set", opt->overrides, "override a scene key, e.g. --set dem.N=500 (repeatable)")
+      ->take_all();
+  sub->add_option("--resume", *resume, "continue the run in this folder from its checkpoint.bin");
+  opt->threads = 1;
+  sub->add_option("--threads", opt->threads,
+                  "threads for the stepping loop (results do not depend on it)")
+      ->check(CLI::Range(1, 256));
+  sub->add_flag("--no-plot", *no_plot, "do not make profiles.png");
+  sub->add_flag("-q,--quiet", *quiet, "no progress line");
+  Subcommand c;
+  c.app = sub;
+  c.run = [=]() -> int {
+    opt->scene = *scene;
+    opt->output = *output;
+    opt->resume = *resume;
+    opt->plot = !*no_plot;
+    opt->progress = !*quiet;
+    const auto r = dem::run_dem_job(*opt);
+    if (!r.completed) {
+      const std::string dir = opt->output.empty() ? opt->resume.string() : opt->output.string();
+      std::cerr << "nlrheo: interrupted at step " << r.steps_done << "; checkpoint written, continue with "
+                << "`nlrheo dem --resume " << dir << "`\n";
+      return 128 + r.signal;
+    }
+    std::cerr << "nlrheo: dem done: " << r.steps_done << " steps, results in "
+              << (opt->output.empty() ? opt->resume.string() : opt->output.string()) << "\n";
+    return 0;
+  };
+  return c;
+}
+
+}  // namespace nlrheo::cli

@@ -1,0 +1,242 @@
+#include "nlrheo/dem/shear_cell.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <fmt/format.h>
+
+#include "nlrheo/core/error.hpp"
+
+namespace nlrheo::dem {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDMin = 0.8, kDMax = 1.2;  // grain diameters, uniform (the paper's +-20 %)
+// Fewer than 10 steps per contact time: Verlet on a spring of period 2 t_c is unstable at
+// omega dt = 2, and the restitution is already off by several per cent near n_c = 10.
+constexpr double kMinStepsPerContact = 10;
+
+// Paper's critical friction (PHYSICS.md table), used for Y when measure.mu_c is not given.
+constexpr double kMuCFrictionless = 0.094, kMuCFrictional = 0.267;
+
+double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+}  // namespace
+
+double mean_grain_area() {
+  // <d^2> for d uniform on [a, b] is (a^2 + a b + b^2)/3.
+  const double d2 = (kDMin * kDMin + kDMin * kDMax + kDMax * kDMax) / 3.0;
+  return kPi * d2 / 4.0;
+}
+
+ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path& scene_dir) {
+  ShearCellScene s;
+  s.mu_p = p.non_negative("dem.mu_p", p.get_double("dem.mu_p", s.mu_p));
+  s.e = p.get_double("dem.e", s.e);
+  if (!(s.e > 0 && s.e <= 1)) p.fail("dem.e", "must be in (0, 1]");
+  s.kn_over_P = p.positive("dem.kn_over_P", p.get_double("dem.kn_over_P", s.kn_over_P));
+  if (p.has("dem.dt") && p.has("dem.n_c"))
+    p.fail("dem.dt", "give either dem.dt or dem.n_c, not both");
+  if (p.has("dem.dt")) {
+    s.dt = p.positive("dem.dt", p.get_double("dem.dt"));
+  } else {
+    s.n_c = p.get_double("dem.n_c", s.n_c);
+    if (!(s.n_c >= kMinStepsPerContact))
+      p.fail("dem.n_c", fmt::format("must be >= {} (steps per contact time)", kMinStepsPerContact));
+  }
+  const long long seed = p.get_int("dem.seed", 1);
+  if (seed < 0) p.fail("dem.seed", "must be >= 0");
+  s.seed = static_cast<std::uint64_t>(seed);
+
+  s.H = p.positive("cell.H", p.get_double("cell.H", s.H));
+  s.Delta = p.non_negative("cell.Delta", p.get_double("cell.Delta", s.Delta));
+  if (!(2 * s.half_gap() >= 3)) p.fail("cell.H", "H + 2 Delta must be >= 3 d");
+
+  const bool from_file = p.has("init.lammps_data");
+  if (from_file) {
+    const std::filesystem::path f = p.get_string("init.lammps_data");
+    s.lammps_data = f.is_absolute() ? f : scene_dir / f;
+    if (p.has("dem.N")) p.fail("dem.N", "cannot be combined with init.lammps_data (N is the file's)");
+    if (p.has("cell.L_x"))
+      p.fail("cell.L_x", "cannot be combined with init.lammps_data (L_x is the file's)");
+    s.N = 0;
+  } else if (p.has("cell.L_x")) {
+    if (p.has("dem.N")) p.fail("cell.L_x", "give either cell.L_x or dem.N, not both");
+    s.L_x = p.positive("cell.L_x", p.get_double("cell.L_x"));
+    s.N = std::llround(kPhiEstimate * s.L_x * 2 * s.half_gap() / mean_grain_area());
+    if (s.N < 1) p.fail("cell.L_x", "box holds no grain");
+  } else {
+    s.N = p.get_int("dem.N", s.N);
+    if (s.N < 1 || s.N > 100000000) p.fail("dem.N", "must be in [1, 1e8]");
+  }
+
+  const bool has_u = p.has("walls.U_w"), has_tau = p.has("walls.tau");
+  if (has_u && has_tau) p.fail("walls.tau", "give either walls.U_w or walls.tau, not both");
+  if (!has_u && !has_tau)
+    p.fail("walls.U_w", "required key is missing (give walls.U_w or walls.tau)");
+  if (has_u) {
+    s.mode = WallMode::kVelocity;
+    s.U_w = p.get_double("walls.U_w");
+  } else {
+    s.mode = WallMode::kStress;
+    s.tau = p.get_double("walls.tau");
+  }
+  s.P_w = p.positive("walls.P_w", p.get_double("walls.P_w", s.P_w));
+  if (s.mode == WallMode::kStress && !(std::fabs(s.tau) < 10 * s.P_w))
+    p.fail("walls.tau", "must satisfy |tau| < 10 P_w (grains cannot hold a larger stress ratio)");
+  s.g = p.non_negative("buffer.g", p.get_double("buffer.g", s.g));
+
+  s.t_transient = p.non_negative("run.t_transient", p.get_double("run.t_transient", s.t_transient));
+  if (p.has("run.steps")) {
+    if (p.has("run.t_average"))
+      p.fail("run.steps", "give either run.steps or run.t_average, not both");
+    s.steps = p.get_int("run.steps");
+    if (s.steps < 1) p.fail("run.steps", "must be >= 1");
+    s.t_average = 0;
+  } else {
+    s.t_average = p.positive("run.t_average", p.get_double("run.t_average", s.t_average));
+  }
+  s.sample_every = p.positive("run.sample_every", p.get_double("run.sample_every", s.sample_every));
+  s.checkpoint_every =
+      p.non_negative("run.checkpoint_every", p.get_double("run.checkpoint_every", s.checkpoint_every));
+
+  s.bin = p.positive("measure.bin", p.get_double("measure.bin", s.bin));
+  if (s.bin > 0.5) p.fail("measure.bin", "must be <= 0.5 (half a grain diameter)");
+  const long long blocks = p.get_int("measure.blocks", s.blocks);
+  if (blocks < 2 || blocks > 10000) p.fail("measure.blocks", "must be in [2, 10000]");
+  s.blocks = static_cast<int>(blocks);
+  const double fallback = s.mu_p == 0 ? kMuCFrictionless : s.mu_p == 0.4 ? kMuCFrictional : 0;
+  if (fallback > 0) s.mu_c = p.positive("measure.mu_c", p.get_double("measure.mu_c", fallback));
+  else s.mu_c = p.positive("measure.mu_c", p.get_double("measure.mu_c"));
+  return s;
+}
+
+double box_length(const ShearCellScene& s) {
+  if (s.L_x > 0) return s.L_x;
+  return static_cast<double>(s.N) * mean_grain_area() / (kPhiEstimate * 2 * s.half_gap());
+}
+
+State prepare_packing(const ShearCellScene& sc) {
+  std::mt19937_64 rng(sc.seed);
+  auto diameter = [&] { return kDMin + (kDMax - kDMin) * uniform01(rng); };
+  const double Lx = box_length(sc);
+  const double L = sc.half_gap();
+  State s;
+  s.Lx = Lx;
+  // Free grains by random sequential addition at packing fraction ~0.5 (fast, no overlaps,
+  // disordered: a lattice start stays layered for a long time under slow shear) in a box
+  // taller than the cell; the top wall compacts them under P_w during the transient.
+  const std::size_t N = static_cast<std::size_t>(sc.N);
+  constexpr double kPhiInsert = 0.5;
+  double height = static_cast<double>(N) * mean_grain_area() / (kPhiInsert * Lx) + kDMax;
+  const double cs = kDMax;  // cell size: any overlapping pair is in adjacent cells
+  const int ncx = std::max(1, static_cast<int>(std::floor(Lx / cs)));
+  std::vector<std::vector<std::size_t>> cells;
+  int ncz = 0;
+  auto cell_index = [&](double x, double z, int& cx, int& cz) {
+    cx = std::min(ncx - 1, static_cast<int>(x / Lx * ncx));
+    cz = static_cast<int>((z + L) / cs);
+  };
+  auto grow = [&](double h) {
+    ncz = static_cast<int>(std::ceil(h / cs)) + 1;
+    cells.resize(static_cast<std::size_t>(ncx * ncz));
+  };
+  grow(height);
+  double z_top = -L;
+  for (std::size_t k = 0; k < N; ++k) {
+    const double d = diameter();
+    const double rr = 0.5 * d;
+    for (int attempt = 0;; ++attempt) {
+      if (attempt > 0 && attempt % 2000 == 0) {  // crowded: make room above (deterministic)
+        height += kDMax;
+        grow(height);
+      }
+      const double x = Lx * uniform01(rng);
+      const double z = -L + rr + (height - d) * uniform01(rng);
+      int cx, cz;
+      cell_index(x, z, cx, cz);
+      bool ok = true;
+      for (int oz = -1; oz <= 1 && ok; ++oz) {
+        const int qz = cz + oz;
+        if (qz < 0 || qz >= ncz) continue;
+        for (int ox = -1; ox <= 1 && ok; ++ox) {
+          const int qx = ((cx + ox) % ncx + ncx) % ncx;
+          for (std::size_t q : cells[static_cast<std::size_t>(qz * ncx + qx)]) {
+            double dx = x - s.x[q];
+            dx -= Lx * std::round(dx / Lx);
+            const double dz = z - s.z[q], rs = rr + s.r[q];
+            if (dx * dx + dz * dz < rs * rs) {
+              ok = false;
+              break;
+            }
+          }
+        }
+      }
+      if (!ok) continue;
+      cells[static_cast<std::size_t>(cz * ncx + cx)].push_back(k);
+      s.x.push_back(x);
+      s.z.push_back(z);
+      s.r.push_back(rr);
+      s.vx.push_back(0.1 * (uniform01(rng) - 0.5));
+      s.vz.push_back(0.1 * (uniform01(rng) - 0.5));
+      s.w.push_back(0);
+      s.type.push_back(GrainType::kFree);
+      z_top = std::max(z_top, z + rr);
+      break;
+    }
+  }
+  s.n_free = N;
+  // Walls: one layer each, centres 0.5 d behind the surface, spacing about 1 d.
+  const std::size_t nw = std::max<std::size_t>(3, static_cast<std::size_t>(std::llround(Lx)));
+  const double aw = Lx / static_cast<double>(nw);
+  for (int wall = 0; wall < 2; ++wall) {
+    const double zc = wall == 0 ? -L - 0.5 : z_top + 0.5 + 0.05;
+    for (std::size_t k = 0; k < nw; ++k) {
+      s.x.push_back((static_cast<double>(k) + 0.5) * aw);
+      s.z.push_back(zc);
+      s.r.push_back(0.5 * diameter());
+      s.vx.push_back(0);
+      s.vz.push_back(0);
+      s.w.push_back(0);
+      s.type.push_back(wall == 0 ? GrainType::kBottomWall : GrainType::kTopWall);
+    }
+  }
+  s.n_bottom = nw;
+  s.n_top = nw;
+  const std::size_t n = s.size();
+  s.fx.assign(n, 0);
+  s.fz.assign(n, 0);
+  s.tq.assign(n, 0);
+  return s;
+}
+
+ContactParams contact_params(const ShearCellScene& s) {
+  ContactParams c;
+  c.kn = s.kn_over_P * s.P_w;
+  c.e = s.e;
+  c.mu_p = s.mu_p;
+  c.n_c = s.n_c;
+  return c;
+}
+
+Drive drive(const ShearCellScene& s) {
+  Drive d;
+  d.mode = s.mode;
+  d.U_w = s.U_w;
+  d.tau = s.tau;
+  d.P_w = s.P_w;
+  d.g = s.g;
+  d.z_c = 0.5 * (s.H + s.Delta);
+  return d;
+}
+
+double shortest_contact_time(const State& state, const ContactParams& c) {
+  double m_min = 0;
+  for (std::size_t p = 0; p < state.n_free; ++p) {
+    const double m = disk_mass(state.r[p]);
+    m_min = (m_min == 0) ? m : std::min(m_min, m);
+  }
+  return contact_time(c.kn, c.e, state.n_free >= 2 ? 0.5 * m_min : m_min);
+}
+
+}  // namespace nlrheo::dem

@@ -439,18 +439,14 @@ struct Stepper {
     const int nt = team.size();
     const std::size_t n = s->size();
     const std::size_t nf = s->n_free;
-    // Grains whose gathered force is needed: free ones, plus the walls whose force drives them.
-    const std::size_t n_gather = (M == WallMode::kNone) ? nf
-                               : (M == WallMode::kVelocity) ? n : n;
     const double half_skin2 = 0.25 * kSkin * kSkin;
     std::uint64_t done = 0;
     bool halt = false;
 
     std::function<void(int)> body = [&](int tid) {
       Kernel K = kernel();
-      std::size_t fb, fe, gb, ge, wb, we;
+      std::size_t fb, fe, wb, we;
       detail::ThreadTeam::share(nf, tid, nt, fb, fe);
-      detail::ThreadTeam::share(n_gather, tid, nt, gb, ge);
       detail::ThreadTeam::share(n - nf, tid, nt, wb, we);
       wb += nf;
       we += nf;
@@ -508,8 +504,10 @@ struct Stepper {
           pair_forces<Friction>(K, pb, pe);
         }
         team.barrier(tid);
-        // Gather, body forces, second kick.
-        gather<Friction>(K, gb, ge);
+        // Gather, body forces, second kick. Each thread gathers exactly the grains it kicks
+        // next (same partition), so no barrier is needed in between.
+        gather<Friction>(K, fb, fe);
+        if constexpr (M != WallMode::kNone) gather<Friction>(K, wb, we);
         body_forces<Forcing, External>(K, fb, fe);
         {
           const double hdt = 0.5 * dt;

@@ -1,0 +1,276 @@
+// The shear cell through the job (run_dem_job): wall stress, bulk stress and velocity profile,
+// restart bit-identity, LAMMPS data round trip, and refusal of bad scenes.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include <gtest/gtest.h>
+
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/dem/checkpoint.hpp"
+#include "nlrheo/dem/job.hpp"
+#include "nlrheo/dem/lammps_data.hpp"
+#include "nlrheo/dem/shear_cell.hpp"
+#include "nlrheo/io/output.hpp"
+
+namespace nlrheo::dem {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kTiny = fs::path(NLRHEO_SOURCE_DIR) / "data/scenes/dem_tiny.toml";
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("nlrheo_test_dem_" + name);
+  fs::remove_all(d);
+  return d;
+}
+
+DemJobOptions tiny(const fs::path& out, std::vector<std::string> sets = {}) {
+  DemJobOptions o;
+  o.scene = kTiny;
+  o.output = out;
+  o.overrides = std::move(sets);
+  o.progress = false;
+  o.plot = false;
+  return o;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+// The tiny scene with one line replaced (to remove a key that an override cannot remove).
+fs::path tiny_variant(const std::string& name, const std::string& from, const std::string& to) {
+  const fs::path dir = fresh_dir(name + "_scene");
+  fs::create_directories(dir);
+  std::string text = slurp(kTiny);
+  const auto pos = text.find(from);
+  if (pos == std::string::npos) throw std::runtime_error("tiny scene has no '" + from + "'");
+  text.replace(pos, from.size(), to);
+  io::write_file_atomic(dir / "scene.toml", text);
+  return dir / "scene.toml";
+}
+
+std::vector<double> column(const io::CsvTable& t, const std::string& name) {
+  for (std::size_t k = 0; k < t.names.size(); ++k)
+    if (t.names[k] == name) return t.columns[k];
+  ADD_FAILURE() << "no column " << name;
+  return {};
+}
+
+TEST(ShearCell, WallAndBulkStressAndLinearProfile) {
+  const fs::path out = fresh_dir("steady");
+  const auto r = run_dem_job(tiny(out));
+  ASSERT_TRUE(r.completed);
+  for (const char* f : {"profiles.csv", "run.json", "checkpoint.bin", "final.data"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  const auto& w = r.summary["walls"];
+  // The bound: time-averaged normal stress on the top wall within 2 % of P_w = 1.
+  constexpr double kWallTol = 0.02;
+  EXPECT_NEAR(w["normal_stress_top_every_step"].get<double>(), 1.0, kWallTol);
+
+  const auto t = io::read_csv(out / "profiles.csv");
+  const auto z = column(t, "z"), szz = column(t, "sigma_zz"), u = column(t, "u_x"),
+             ue = column(t, "u_x_err");
+  const double half_H = 5.0;  // dem_tiny: H = 10
+  // Bulk sigma_zz transmits P_w (no buffer forcing): within 3 % (sampling noise ~1 %).
+  double s = 0;
+  int n = 0;
+  for (std::size_t k = 0; k < z.size(); ++k)
+    if (std::fabs(z[k]) < half_H) {
+      s += szz[k];
+      ++n;
+    }
+  constexpr double kBulkStressTol = 0.03;
+  EXPECT_NEAR(s / n, 1.0, kBulkStressTol);
+
+  // Without buffers the bulk profile is linear: weighted least-squares line, reduced chi^2.
+  double S = 0, Sz = 0, Szz = 0, Su = 0, Szu = 0;
+  std::vector<std::size_t> idx;
+  for (std::size_t k = 0; k < z.size(); ++k)
+    if (std::fabs(z[k]) < half_H && ue[k] > 0) {
+      const double wgt = 1 / (ue[k] * ue[k]);
+      S += wgt;
+      Sz += wgt * z[k];
+      Szz += wgt * z[k] * z[k];
+      Su += wgt * u[k];
+      Szu += wgt * z[k] * u[k];
+      idx.push_back(k);
+    }
+  const double D = S * Szz - Sz * Sz;
+  const double b = (S * Szu - Sz * Su) / D, a = (Szz * Su - Sz * Szu) / D;
+  double chi2 = 0;
+  for (auto k : idx) chi2 += std::pow((u[k] - a - b * z[k]) / ue[k], 2);
+  const double red = chi2 / static_cast<double>(idx.size() - 2);
+  std::printf("bulk: <sigma_zz> = %.4f, top wall %.4f; line slope %.4f, reduced chi2 %.2f\n",
+              s / n, w["normal_stress_top_every_step"].get<double>(), b, red);
+  // Neighbouring slabs (0.5 d) see the same grains, so their errors are correlated and chi^2
+  // per degree of freedom of a true line sits below 1; a shear band or a plug gives > 5.
+  constexpr double kMaxReducedChi2 = 3.0;
+  EXPECT_LT(red, kMaxReducedChi2);
+  EXPECT_GT(b, 0.0);  // top wall moves +x
+}
+
+TEST(ShearCell, ResumeIsBitIdentical) {
+  const std::vector<std::string> sets{"run.steps=3000", "run.t_transient=0.2", "run.sample_every=0.05",
+                                      "measure.blocks=5"};
+  const fs::path full = fresh_dir("full"), part = fresh_dir("part");
+  const fs::path scene = tiny_variant("steps", "t_average = 30", "");  // run.steps instead
+  auto o1 = tiny(full, sets);
+  o1.scene = scene;
+  ASSERT_TRUE(run_dem_job(o1).completed);
+
+  auto o2 = tiny(part, sets);
+  o2.scene = scene;
+  o2.interrupt_at_step = 1700;  // inside the averaging window, between samples
+  const auto r2 = run_dem_job(o2);
+  ASSERT_FALSE(r2.completed);
+  EXPECT_EQ(r2.steps_done, 1700u);
+  // An interrupted run leaves only its checkpoint.
+  EXPECT_TRUE(fs::exists(part / kCheckpointFile));
+  EXPECT_FALSE(fs::exists(part / "profiles.csv"));
+  EXPECT_FALSE(fs::exists(part / "run.json"));
+
+  DemJobOptions o3;
+  o3.resume = part;
+  o3.progress = false;
+  o3.plot = false;
+  o3.threads = 2;  // results do not depend on the thread count
+  const auto r3 = run_dem_job(o3);
+  ASSERT_TRUE(r3.completed);
+  EXPECT_EQ(r3.steps_done, 3000u);
+
+  const auto a = read_checkpoint(full / kCheckpointFile), b = read_checkpoint(part / kCheckpointFile);
+  ASSERT_EQ(a.state.size(), b.state.size());
+  for (std::size_t p = 0; p < a.state.size(); ++p) {
+    ASSERT_EQ(a.state.x[p], b.state.x[p]) << p;
+    ASSERT_EQ(a.state.z[p], b.state.z[p]) << p;
+    ASSERT_EQ(a.state.vx[p], b.state.vx[p]) << p;
+    ASSERT_EQ(a.state.w[p], b.state.w[p]) << p;
+  }
+  EXPECT_EQ(a.state.top_vz, b.state.top_vz);
+  EXPECT_EQ(slurp(full / "profiles.csv"), slurp(part / "profiles.csv"));
+}
+
+TEST(ShearCell, StateRestartThroughSystemIsBitIdentical) {
+  ParamReader p = ParamReader::from_file(kTiny);
+  const auto sc = read_shear_cell_scene(p, kTiny.parent_path());
+  System a(prepare_packing(sc), contact_params(sc), drive(sc));
+  a.advance(1500);
+  System b(a.state(), contact_params(sc), drive(sc));  // as if restored from a checkpoint
+  a.advance(1500);
+  b.advance(1500);
+  for (std::size_t k = 0; k < a.state().size(); ++k) {
+    ASSERT_EQ(a.state().x[k], b.state().x[k]);
+    ASSERT_EQ(a.state().vz[k], b.state().vz[k]);
+  }
+}
+
+TEST(ShearCell, StressControlledWallsCarryTau) {
+  const fs::path out = fresh_dir("stress");
+  DemJobOptions o = tiny(out, {"run.t_transient=20", "run.t_average=20", "buffer.g=0.2"});
+  o.scene = tiny_variant("stress", "U_w = 0.5", "tau = 0.35");
+  const auto r = run_dem_job(o);
+  ASSERT_TRUE(r.completed);
+  const auto& w = r.summary["walls"];
+  EXPECT_EQ(w["mode"], "stress");
+  // Free walls in x: the grains carry the applied shear stress up to the walls' acceleration
+  // over the window, M dV/(T L_x): the walls of this small cell still speed up by ~0.3 over
+  // T = 20 (M ~ 8, L_x ~ 10.5), i.e. ~0.01-0.03 of stress.
+  constexpr double kTauTol = 0.035;
+  EXPECT_NEAR(w["shear_stress_top_every_step"].get<double>(), 0.35, kTauTol);
+  EXPECT_NEAR(w["shear_stress_bottom_every_step"].get<double>(), 0.35, kTauTol);
+  // tau/P_w = 0.35 is above mu_c = 0.267: the cell flows, walls in opposite directions.
+  EXPECT_GT(w["velocity_top"]["mean"].get<double>(), 0.0);
+  EXPECT_LT(w["velocity_bottom"]["mean"].get<double>(), 0.0);
+  std::printf("stress control: top shear %.4f, bottom %.4f, wall speeds %.4f %.4f\n",
+              w["shear_stress_top_every_step"].get<double>(),
+              w["shear_stress_bottom_every_step"].get<double>(),
+              w["velocity_top"]["mean"].get<double>(), w["velocity_bottom"]["mean"].get<double>());
+}
+
+TEST(ShearCell, LammpsDataRoundTripAndStart) {
+  ParamReader p = ParamReader::from_file(kTiny);
+  const auto sc = read_shear_cell_scene(p, kTiny.parent_path());
+  const State s = prepare_packing(sc);
+  const fs::path dir = fresh_dir("lammps");
+  fs::create_directories(dir);
+  io::write_file_atomic(dir / "packing.data", lammps_data_text(s, "test packing"));
+  const State t = read_lammps_data(dir / "packing.data");
+  ASSERT_EQ(t.size(), s.size());
+  EXPECT_EQ(t.n_free, s.n_free);
+  EXPECT_EQ(t.n_bottom, s.n_bottom);
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    EXPECT_EQ(t.x[k], s.x[k]);
+    EXPECT_EQ(t.z[k], s.z[k]);
+    EXPECT_EQ(t.r[k], s.r[k]);
+    EXPECT_EQ(t.type[k], s.type[k]);
+  }
+  // A job started from the file instead of a prepared packing.
+  const std::vector<std::string> sets{"init.lammps_data=\"" + (dir / "packing.data").string() + "\"",
+                                      "run.steps=500", "run.t_transient=0", "run.sample_every=0.01",
+                                      "measure.blocks=2"};
+  // dem.N is in the tiny scene: it cannot be combined with a data file.
+  DemJobOptions o = tiny(dir / "run", sets);
+  o.scene = tiny_variant("lammps_n", "t_average = 30", "");
+  EXPECT_THROW(run_dem_job(o), InputError);
+  {
+    std::string text = slurp(o.scene);
+    text.replace(text.find("N = 150"), 7, "");
+    io::write_file_atomic(o.scene, text);
+  }
+  const auto r = run_dem_job(o);
+  ASSERT_TRUE(r.completed);
+  EXPECT_EQ(r.summary["grains"]["free"].get<std::size_t>(), s.n_free);
+  EXPECT_EQ(r.summary["initial_state"], "lammps_data");
+}
+
+struct BadCase { std::vector<std::string> sets; std::string key; };
+
+TEST(ShearCell, BadScenesNameTheKeyAndWriteNothing) {
+  const std::vector<BadCase> cases = {
+      {{"dem.e=1.5"}, "dem.e"},
+      {{"dem.mu_p=-0.1"}, "dem.mu_p"},
+      {{"dem.n_c=5"}, "dem.n_c"},
+      {{"dem.kn_over_P=0"}, "dem.kn_over_P"},
+      {{"walls.tau=0.3"}, "walls.tau"},         // both U_w and tau
+      {{"walls.P_w=-1"}, "walls.P_w"},
+      {{"measure.bin=0.8"}, "measure.bin"},
+      {{"dem.N=10"}, "dem.N"},                  // box shorter than the minimum period
+      {{"cell.L_x=12"}, "cell.L_x"},            // both N and L_x
+      {{"buffer.gg=1"}, "buffer.gg"},           // misspelt key
+      {{"run.t_average=0"}, "run.t_average"},
+  };
+  for (const auto& c : cases) {
+    const fs::path out = fresh_dir("bad");
+    try {
+      run_dem_job(tiny(out, c.sets));
+      ADD_FAILURE() << "no error for " << c.sets[0];
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(c.key), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(out)) << "output written for " << c.sets[0];
+  }
+}
+
+TEST(ShearCell, TimeStepTooLargeIsRefusedUpFront) {
+  const fs::path out = fresh_dir("dt");
+  // An explicit dt instead of n_c; t_c/10 is about 1.6e-3 at k_n/P = 1e4.
+  DemJobOptions o = tiny(out);
+  o.scene = tiny_variant("dt", "n_c = 50", "dt = 0.01");
+  try {
+    run_dem_job(o);
+    ADD_FAILURE() << "dt = 0.01 accepted";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("dem.dt"), std::string::npos) << m;
+    EXPECT_NE(m.find("t_c/10"), std::string::npos) << m;
+  }
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
+}  // namespace nlrheo::dem

@@ -1,6 +1,7 @@
 #include "nlrheo/calibration/profile_fit.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -223,31 +224,87 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   out.ell = h * std::exp(q);
 
   // Linear propagation of all data noise (including through u(+-H/2)).
-  // Noise on the sorted data, in units of sig: delta v_k = sig_k eps_k (sig_k = 1 unweighted).
-  const auto nFi = static_cast<Eigen::Index>(nF);
+  // Normalised noise eps on the sorted data, delta u_i = sigma_i eps_i. The residual response
+  // is dr = J dp + M eps with M = -E_F + K W Sigma (E_F: fit-point selection, K = dr/du(+-H/2),
+  // W: interpolation weights); each row of M has at most 5 non-zeros, so M is never formed:
+  // only J^T M (2 x N) and |M|_F^2 are accumulated (O(N) memory and work).
+  //   dp = G eps, G = -(J^T J)^-1 J^T M,  cov = G G^T,
+  //   E[chi2] = |(I - J (J^T J)^-1 J^T) M|_F^2 = |M|_F^2 - tr((J^T J)^-1 (J^T M)(J^T M)^T).
   const auto Ni = static_cast<Eigen::Index>(N);
-  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(nFi, Ni);
   const double c = std::exp(-q);
+  auto sig_all = [&](std::size_t i) { return weighted ? es[i] / U : 1.0; };
+  Eigen::MatrixXd JtM = Eigen::MatrixXd::Zero(2, Ni);
+  double M2 = 0;
   for (std::size_t j = 0; j < nF; ++j) {
-    const auto jj = static_cast<Eigen::Index>(j);
-    M(jj, static_cast<Eigen::Index>(fit[j])) -= 1.0;
     const double S = detail::sinh_ratio(zeta[j] * c, c);
     const double kp = 0.5 * (1.0 + S) / sig[j], km = 0.5 * (1.0 - S) / sig[j];
-    auto sig_all = [&](std::size_t i) { return weighted ? es[i] / U : 1.0; };
-    M(jj, static_cast<Eigen::Index>(ip.i0)) += kp * ip.w0 * sig_all(ip.i0);
-    M(jj, static_cast<Eigen::Index>(ip.i1)) += kp * ip.w1 * sig_all(ip.i1);
-    M(jj, static_cast<Eigen::Index>(im.i0)) += km * im.w0 * sig_all(im.i0);
-    M(jj, static_cast<Eigen::Index>(im.i1)) += km * im.w1 * sig_all(im.i1);
+    std::array<std::pair<std::size_t, double>, 5> e{{{fit[j], -1.0},
+                                                     {ip.i0, kp * ip.w0 * sig_all(ip.i0)},
+                                                     {ip.i1, kp * ip.w1 * sig_all(ip.i1)},
+                                                     {im.i0, km * im.w0 * sig_all(im.i0)},
+                                                     {im.i1, km * im.w1 * sig_all(im.i1)}}};
+    for (std::size_t a = 0; a < e.size(); ++a)  // merge repeated columns
+      for (std::size_t b = a + 1; b < e.size(); ++b)
+        if (e[b].first == e[a].first && e[b].second != 0) {
+          e[a].second += e[b].second;
+          e[b].second = 0;
+        }
+    const auto jj = static_cast<Eigen::Index>(j);
+    for (const auto& [col, val] : e) {
+      if (val == 0) continue;
+      M2 += val * val;
+      JtM.col(static_cast<Eigen::Index>(col)) += ls.jacobian.row(jj).transpose() * val;
+    }
   }
   Eigen::Matrix2d cov = Eigen::Matrix2d::Constant(kInf);
   double dof_eff = kNaN;
+  std::string sigma_note;
   if (std::isfinite(ls.condition_number) && ls.covariance.allFinite()) {
-    const Eigen::MatrixXd& J = ls.jacobian;
-    const Eigen::MatrixXd G = -ls.covariance * (J.transpose() * M);  // 2 x N
-    cov = G * G.transpose();
-    const Eigen::MatrixXd R = M + J * G;  // residual response (I - J (J^T J)^-1 J^T) M
-    dof_eff = R.squaredNorm();
-    if (!weighted) cov *= dof_eff > 0 ? ls.chi2 / dof_eff : kNaN;
+    const Eigen::Matrix2d C = ls.covariance;
+    const Eigen::Matrix2d A = JtM * JtM.transpose();
+    cov = C * A * C;
+    dof_eff = M2 - (C * A).trace();
+  }
+  if (!weighted && cov.allFinite()) {
+    // sigma^2 from the scatter. The fixed-edge residuals are not white: the two edge draws move
+    // the model coherently over each boundary layer, so chi2 / dof_effective, though unbiased,
+    // rests on two random numbers when the points are dense. The residuals of the same model
+    // with u(+-H/2) free as well are white: s^2 = chi2_free / (points - 4).
+    double s2 = kNaN;
+    if (nF >= 5) {
+      const auto vz = std::make_shared<const std::vector<double>>(zeta);
+      const auto vv = std::make_shared<const std::vector<double>>(v);
+      LeastSquaresProblem fr;
+      fr.n_params = 4;
+      fr.n_residuals = nF;
+      fr.residual = [vz, vv](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
+        const double cc = std::exp(-p[1]), vc = 0.5 * (p[2] + p[3]), vee = 0.5 * (p[2] - p[3]);
+        for (std::size_t j = 0; j < vz->size(); ++j) {
+          const double S = detail::sinh_ratio((*vz)[j] * cc, cc);
+          r[static_cast<Eigen::Index>(j)] = vc + p[0] * (*vz)[j] + (vee - p[0]) * S - (*vv)[j];
+        }
+      };
+      fr.jacobian = [vz](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
+        for (std::size_t j = 0; j < vz->size(); ++j) {
+          const Shape sh = shape((*vz)[j], p[1]);
+          const auto i = static_cast<Eigen::Index>(j);
+          J(i, 0) = (*vz)[j] - sh.S;
+          J(i, 1) = (0.5 * (p[2] - p[3]) - p[0]) * sh.dS_dq;
+          J(i, 2) = 0.5 * (1.0 + sh.S);
+          J(i, 3) = 0.5 * (1.0 - sh.S);
+        }
+      };
+      Eigen::VectorXd p4(4);
+      p4 << g, q, ve, -ve;
+      const LeastSquaresResult lf = solve_least_squares(fr, p4, {}, false);
+      if (lf.converged) s2 = lf.chi2 / static_cast<double>(nF - 4);
+    }
+    if (!std::isfinite(s2)) {
+      s2 = dof_eff > 0 ? ls.chi2 / dof_eff : kNaN;
+      sigma_note = "; sigma from chi2 / dof_effective (free-edge fit unavailable)";
+    }
+    cov *= s2;
+    out.sigma_estimate = std::sqrt(s2) * U;
   }
   out.dof_effective = dof_eff;
   const double sg = U / h, sl = out.ell;  // d gd/d g, d ell/d q
@@ -282,6 +339,7 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   out.degenerate = !why.empty();
   if (out.degenerate) os << "; DEGENERATE: " << why;
   if (out.u_edge_extrapolated) os << "; u(+-H/2) extrapolated beyond the data";
+  os << sigma_note;
   out.message = os.str();
   return out;
 }

@@ -92,6 +92,41 @@ TEST(SinhFit, CertifiedRecoveryNoiseFree) {
   std::printf("[ sinh recovery ] worst relative error: gd %.2e, ell %.2e\n", worst_gd, worst_ell);
 }
 
+TEST(SinhFit, RecoveryOverAWideRangeOfEllWithoutAGuess) {
+  // No caller guess exists: the start comes from the ln(ell) scan. ell from H/200 to H/2.
+  const double H = 45;
+  for (double f_ell : {1.0 / 200, 1.0 / 50, 1.0 / 20, 1.0 / 7, 1.0 / 4, 1.0 / 2.5})
+    for (double gd : {0.03, -0.004}) {
+      const double ell = f_ell * H, ue = (gd > 0 ? 1.0 : -0.3);
+      const Profile p = exact_profile(gd, ell, H, 0.02, ue, 181);
+      const nc::SinhFit f = nc::fit_sinh_profile(p.z, p.u, {}, H);
+      EXPECT_TRUE(f.converged) << f.message;
+      EXPECT_NEAR(f.gamma_dot_inf / gd, 1.0, 1e-8) << "ell=" << ell << " " << f.message;
+      EXPECT_NEAR(f.ell / ell, 1.0, 1e-8) << "ell=" << ell << " " << f.message;
+    }
+}
+
+TEST(SinhFit, LargeProfilesAreCheap) {
+  // 5001 points (a fine continuum grid): O(N) error propagation, no N x N matrices.
+  const double H = 45, gd = 0.02, ell = 4.5;
+  const int n = 5001;
+  Profile p = exact_profile(gd, ell, H, 0.0, 1.0, n);
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  for (double& u : p.u) u += noise(rng);
+  const nc::SinhFit f = nc::fit_sinh_profile(p.z, p.u, {}, H);
+  EXPECT_TRUE(f.converged) << f.message;
+  EXPECT_NEAR(f.gamma_dot_inf, gd, 4 * f.gamma_dot_inf_err);
+  EXPECT_NEAR(f.ell, ell, 4 * f.ell_err);
+  // The noise of the two edge points, through u(+-H/2), moves the model coherently over the
+  // ~ell/dz points of each boundary layer: E[chi2] (dof_effective) exceeds N - 2 here, and
+  // chi2 / dof_effective would rest on two random numbers; sigma comes from the white
+  // residuals of the free-edge fit instead.
+  EXPECT_GT(f.dof_effective, n - 4);
+  EXPECT_NEAR(f.sigma_estimate, 1e-3, 3e-5);
+  EXPECT_TRUE(std::isnan(nc::fit_sinh_profile(p.z, p.u, std::vector<double>(n, 1e-3), H).sigma_estimate));
+}
+
 TEST(SinhFit, RecoveryIgnoresPointsBeyondHalfHeightAndIsOrderIndependent) {
   const double H = 45, gd = 0.01, ell = 6.0, ue = 1.0;
   Profile p = exact_profile(gd, ell, H, 0.0, ue, 46);
@@ -146,7 +181,7 @@ TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
   for (const Case c : {Case{4.5, false}, Case{4.5, true}, Case{12.0, false}, Case{12.0, true}}) {
     nlrheo_test::Coverage cov_gd, cov_ell;
     int degenerate = 0, converged = 0;
-    double pull2_gd = 0, pull2_ell = 0;
+    double pull2_gd = 0, pull2_ell = 0, chi2_over_dof = 0;
     for (int seed = 0; seed < kSeeds; ++seed) {
       std::mt19937_64 rng(1000 + seed);
       std::normal_distribution<double> noise(0.0, sigma);
@@ -157,6 +192,7 @@ TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
       const nc::SinhFit f = nc::fit_sinh_profile(p.z, p.u, err, H);
       converged += f.converged;
       degenerate += f.degenerate;
+      chi2_over_dof += f.chi2 / f.dof_effective / kSeeds;
       const double pg = (f.gamma_dot_inf - gd) / f.gamma_dot_inf_err;
       const double pl = (f.ell - c.ell) / f.ell_err;
       cov_gd.add(seed, f.converged && std::abs(pg) <= 2);  // a failed fit counts as a miss
@@ -172,6 +208,11 @@ TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
                 c.ell, c.weighted ? "weighted" : "unweighted", 100 * cov_gd.fraction(), cov_gd.in_first100,
                 100 * cov_ell.fraction(), cov_ell.in_first100, std::sqrt(pull2_gd), std::sqrt(pull2_ell),
                 converged, kSeeds, degenerate, kSeeds);
+    // Weighted: the mean chi2 equals the expected chi2 dof_effective (spread 0.01 here).
+    if (c.weighted) {
+      std::printf("[ sinh coverage ]   mean chi2 / dof_effective = %.3f\n", chi2_over_dof);
+      EXPECT_NEAR(chi2_over_dof, 1.0, 0.05);
+    }
     if (c.ell < H / 8) {
       EXPECT_EQ(converged, kSeeds);
       EXPECT_EQ(degenerate, 0);

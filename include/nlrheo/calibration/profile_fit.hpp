@@ -16,9 +16,11 @@
 ///
 /// Errors include the uncertainty of u(+-H/2), which are data too: the covariance is the
 /// linear propagation of the data noise through the whole estimator (sandwich form), which
-/// reduces to (J^T J)^-1 when the edge values are exact. Unweighted (u_err empty): sigma is
-/// estimated from the residual scatter, chi2 / dof_effective, where dof_effective is the
-/// expected chi2 for unit noise (about points - 2 minus what the edge interpolation absorbs).
+/// reduces to (J^T J)^-1 when the edge values are exact. Unweighted (u_err empty): one sigma
+/// for all points, estimated from the residual scatter of the same model with u(+-H/2) free
+/// too (chi2_free / (points - 4); the fixed-edge residuals are not white, the two edge draws
+/// shift the model coherently over each boundary layer). dof_effective is the expected chi2
+/// of the fixed-edge fit for unit noise (compare chi2 with it for goodness of fit).
 ///
 /// Diagnostics (PHYSICS.md "Facts about the model"): `degenerate` when ell > H/2 (gd and ell
 /// become fully correlated, the profile is nearly linear), |correlation| > 0.99, or the fit
@@ -27,6 +29,7 @@
 /// bulk edge inside the linear window (above yield, edge_nonlinearity << 1); see
 /// linear_window_measure for the rheology-aware measure.
 #include <cstddef>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -50,6 +53,8 @@ struct SinhFit {
   // --- additions ---
   double chi2 = 0;             ///< weighted (or, unweighted, plain) sum of squared residuals
   double dof_effective = 0;    ///< expected chi2 for unit noise (see header)
+  double sigma_estimate = std::numeric_limits<double>::quiet_NaN();  ///< unweighted: the
+                               ///< per-point sigma from the scatter (velocity units); NaN if weighted
   double condition_number = 0; ///< of J^T J in the dimensionless parameters (g, ln ell)
   int iterations = 0;
   bool u_edge_extrapolated = false;  ///< +-H/2 outside the data range (within one spacing)

@@ -312,7 +312,10 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   out.ell_err = std::sqrt(cov(1, 1)) * sl;
   out.covariance = cov(0, 1) * sg * sl;
   out.correlation = cov(0, 1) / std::sqrt(cov(0, 0) * cov(1, 1));
-  if (!std::isfinite(out.correlation)) out.correlation = kNaN;
+  if (std::isfinite(out.correlation))
+    out.correlation = std::clamp(out.correlation, -1.0, 1.0);  // rounding when nearly singular
+  else
+    out.correlation = kNaN;
 
   double ss = 0;
   for (std::size_t j = 0; j < nF; ++j) {
@@ -338,6 +341,8 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
     why += std::string(why.empty() ? "" : ", ") + "errors not finite";
   out.degenerate = !why.empty();
   if (out.degenerate) os << "; DEGENERATE: " << why;
+  if (best_q >= q_hi) os << "; the ln(ell) scan preferred its upper bound (50 H): the profile is "
+                           "indistinguishable from linear";
   if (out.u_edge_extrapolated) os << "; u(+-H/2) extrapolated beyond the data";
   os << sigma_note;
   out.message = os.str();

@@ -91,9 +91,11 @@ MuFit fit_mu_power_law(std::span<const double> I, std::span<const double> mu,
     internal::fail(fn, os.str());
   }
   const std::size_t np = fixed_alpha ? 2 : 3;
-  internal::enough_points(fn, I.size(), np + 1, "points (I, mu)");
-
   const bool weighted = !mu_err.empty();
+  // Unweighted errors come from the scatter and need dof >= 1; weighted ones do not.
+  internal::enough_points(fn, I.size(), weighted ? np : np + 1,
+                          weighted ? "points (I, mu)" : "points (I, mu) with mu_err empty");
+
   const std::size_t n = I.size();
   std::vector<double> Iv(I.begin(), I.end()), muv(mu.begin(), mu.end()), sig(n, 1.0), w(n, 1.0);
   for (std::size_t k = 0; k < n; ++k) {
@@ -213,9 +215,10 @@ NuFit fit_nu(std::span<const double> Y, std::span<const double> ell, std::span<c
     }
     (Y[k] < 1 ? out.points_below : out.points_above)++;
   }
-  internal::enough_points(fn, Y.size(), 2, "points (Y, ell)");
-
   const bool weighted = !ell_err.empty();
+  internal::enough_points(fn, Y.size(), weighted ? 1 : 2,
+                          weighted ? "points (Y, ell)" : "points (Y, ell) with ell_err empty");
+
   const std::size_t n = Y.size();
   std::vector<double> Yv(Y.begin(), Y.end()), lv(ell.begin(), ell.end()), sig(n, 1.0);
   if (weighted) sig.assign(ell_err.begin(), ell_err.end());

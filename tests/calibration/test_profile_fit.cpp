@@ -291,6 +291,7 @@ TEST(SinhFit, NearlyLinearProfileIsDegenerate) {
     EXPECT_TRUE(f.degenerate);
     EXPECT_NE(f.message.find("DEGENERATE"), std::string::npos);
     EXPECT_GT(std::abs(f.correlation), 0.99);
+    EXPECT_LE(std::abs(f.correlation), 1.0);
   }
   // A well-resolved profile is not degenerate, and its correlation is moderate.
   const Profile p = exact_profile(gd, 4.5, H, 0.0, 0.7, 46);

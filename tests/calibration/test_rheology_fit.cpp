@@ -162,6 +162,12 @@ TEST(MuFit, BadInputIsInputError) {
   const std::vector<double> I3(I.begin(), I.begin() + 3), mu3(mu.begin(), mu.begin() + 3);
   EXPECT_THROW(nc::fit_mu_power_law(I3, mu3, {}), nlrheo::InputError);
   EXPECT_NO_THROW(nc::fit_mu_power_law(I3, mu3, {}, 1.0));
+  // Weighted, 3 points for 3 parameters: exactly determined, errors from the sigmas.
+  const nc::MuFit w3 = nc::fit_mu_power_law(I3, mu3, std::vector<double>(3, 1e-3));
+  EXPECT_EQ(w3.dof, 0);
+  EXPECT_TRUE(std::isfinite(w3.mu_c.error) && w3.mu_c.error > 0);
+  const std::vector<double> I2(I.begin(), I.begin() + 2), mu2(mu.begin(), mu.begin() + 2);
+  EXPECT_THROW(nc::fit_mu_power_law(I2, mu2, std::vector<double>(2, 1e-3)), nlrheo::InputError);
   try {
     nc::fit_mu_power_law(I, mu, err);
     ADD_FAILURE() << "no throw";
@@ -281,4 +287,8 @@ TEST(NuFit, BadInputIsInputError) {
   EXPECT_THROW(nc::fit_nu(Y, ell, err, 1.0), nlrheo::InputError);
   EXPECT_THROW(nc::fit_nu(Y, ell, {}, 0.0), nlrheo::InputError);
   EXPECT_THROW(nc::fit_nu(std::vector<double>{0.8}, std::vector<double>{6.0}, {}, 1.0), nlrheo::InputError);
+  const nc::NuFit one = nc::fit_nu(std::vector<double>{0.8}, std::vector<double>{6.0}, std::vector<double>{0.3}, 1.0);
+  EXPECT_NEAR(one.nu.value, 36.0 * 0.2, 1e-12);          // l_< = sqrt(nu / 0.2)
+  EXPECT_NEAR(one.nu.error, 2 * 0.3 / 6.0 * 7.2, 1e-9);  // d nu / nu = 2 d l / l
+  EXPECT_THROW(nc::fit_nu(std::vector<double>{}, std::vector<double>{}, std::vector<double>{}, 1.0), nlrheo::InputError);
 }

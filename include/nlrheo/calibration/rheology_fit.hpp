@@ -52,7 +52,8 @@ struct MuFit {
 /// mu = mu_c + b I^alpha from points (I_k, mu_k, mu_err_k); alpha fixed when fixed_alpha has a
 /// value (its error 0). mu_err empty: unweighted.
 /// InputError: mismatched lengths; I not finite and > 0; mu not finite; mu_err not finite and
-/// > 0; fewer points than free parameters + 1 (so that dof >= 1); fixed_alpha not finite > 0.
+/// > 0; fewer points than free parameters (weighted) or than free parameters + 1 (unweighted:
+/// the scatter needs dof >= 1); fixed_alpha not finite and > 0.
 MuFit fit_mu_power_law(std::span<const double> I, std::span<const double> mu,
                        std::span<const double> mu_err, std::optional<double> fixed_alpha = {});
 
@@ -68,7 +69,8 @@ struct NuFit {
 /// nu from relaxation lengths l(Y_k) on both sides of 1: l_< = sqrt(nu/(1-Y)),
 /// l_> = sqrt(Y nu/(alpha (Y-1))). ell_err empty: unweighted.
 /// InputError: mismatched lengths; Y not finite and > 0, or Y == 1; ell not finite and > 0;
-/// ell_err not finite and > 0; fewer than 2 points; alpha not finite and > 0.
+/// ell_err not finite and > 0; no point (weighted) or fewer than 2 (unweighted); alpha not
+/// finite and > 0.
 NuFit fit_nu(std::span<const double> Y, std::span<const double> ell, std::span<const double> ell_err,
              double alpha);
 

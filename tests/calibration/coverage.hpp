@@ -8,6 +8,7 @@
 // Over 400 seeds (spread 1.2 %) a 90 % floor is 3.5 sigma below the expected value, yet
 // errors underestimated by 15 % (coverage ~88 %) are caught. The first 100 seeds are reported
 // as well.
+#include <cmath>
 #include <cstdio>
 
 namespace nlrheo_test {
@@ -15,13 +16,24 @@ namespace nlrheo_test {
 constexpr int kSeeds = 400;
 
 struct Coverage {
-  int n = 0, in = 0, in_first100 = 0;
+  int n = 0, in = 0, in_first100 = 0, n_pull = 0;
+  double pull2 = 0;
   void add(int seed, bool inside) {
     ++n;
     in += inside;
     if (seed < 100) in_first100 += inside;
   }
+  /// pull = (estimate - truth) / error; a failed fit counts as a miss.
+  void add_pull(int seed, bool converged, double pull) {
+    add(seed, converged && std::abs(pull) <= 2);
+    if (converged && std::isfinite(pull)) {
+      ++n_pull;
+      pull2 += pull * pull;
+    }
+  }
   double fraction() const { return n ? static_cast<double>(in) / n : 0.0; }
+  /// rms pull: ~1 when the errors are right; catches over-estimated errors too.
+  double rms_pull() const { return n_pull ? std::sqrt(pull2 / n_pull) : 0.0; }
 };
 
 }  // namespace nlrheo_test

@@ -104,19 +104,30 @@ TEST(MuFit, SeededNoiseTwoSigmaCoverage) {
           const std::optional<double> fa = fix ? std::optional<double>(l.alpha) : std::nullopt;
           const nc::MuFit f = nc::fit_mu_power_law(I, mu, err, fa);
           conv += f.converged;
-          c_mc.add(seed, f.converged && std::abs(f.mu_c.value - l.mu_c) <= 2 * f.mu_c.error);
-          c_b.add(seed, f.converged && std::abs(f.b.value - l.b) <= 2 * f.b.error);
-          c_a.add(seed, f.converged && (fix || std::abs(f.alpha.value - l.alpha) <= 2 * f.alpha.error));
+          c_mc.add_pull(seed, f.converged, (f.mu_c.value - l.mu_c) / f.mu_c.error);
+          c_b.add_pull(seed, f.converged, (f.b.value - l.b) / f.b.error);
+          if (fix)
+            c_a.add(seed, f.converged && f.alpha.value == l.alpha && f.alpha.error == 0);
+          else
+            c_a.add_pull(seed, f.converged, (f.alpha.value - l.alpha) / f.alpha.error);
         }
         std::printf("[ mu coverage ] (%.3f, %.3f, %.1f) %s alpha %s: converged %d/%d, 2-sigma mu_c %.1f%% "
-                    "(first 100: %d%%) b %.1f%% (%d%%) alpha %.1f%% (%d%%)\n",
+                    "(first 100: %d%%) b %.1f%% (%d%%) alpha %.1f%% (%d%%); rms pull %.2f %.2f %.2f\n",
                     l.mu_c, l.b, l.alpha, weighted ? "weighted  " : "unweighted", fix ? "fixed" : "free ", conv,
                     kSeeds, 100 * c_mc.fraction(), c_mc.in_first100, 100 * c_b.fraction(), c_b.in_first100,
-                    100 * c_a.fraction(), c_a.in_first100);
+                    100 * c_a.fraction(), c_a.in_first100, c_mc.rms_pull(), c_b.rms_pull(), c_a.rms_pull());
         EXPECT_EQ(conv, kSeeds);
         EXPECT_GE(c_mc.fraction(), 0.90);
         EXPECT_GE(c_b.fraction(), 0.90);
         EXPECT_GE(c_a.fraction(), 0.90);
+        for (const auto* c : {&c_mc, &c_b}) {
+          EXPECT_GT(c->rms_pull(), 0.85);
+          EXPECT_LT(c->rms_pull(), 1.15);
+        }
+        if (!fix) {
+          EXPECT_GT(c_a.rms_pull(), 0.85);
+          EXPECT_LT(c_a.rms_pull(), 1.15);
+        }
       }
 }
 
@@ -225,13 +236,16 @@ TEST(NuFit, SeededNoiseTwoSigmaCoverage) {
         }
         const nc::NuFit f = nc::fit_nu(d.Y, d.ell, err, l.alpha);
         conv += f.converged;
-        c.add(seed, f.converged && std::abs(f.nu.value - nu) <= 2 * f.nu.error);
+        c.add_pull(seed, f.converged, (f.nu.value - nu) / f.nu.error);
       }
-      std::printf("[ nu coverage ] nu=%.2f alpha=%.1f %s: converged %d/%d, 2-sigma %.1f%% (first 100: %d%%)\n",
+      std::printf("[ nu coverage ] nu=%.2f alpha=%.1f %s: converged %d/%d, 2-sigma %.1f%% (first 100: %d%%); "
+                  "rms pull %.2f\n",
                   nu, l.alpha, weighted ? "weighted  " : "unweighted", conv, kSeeds, 100 * c.fraction(),
-                  c.in_first100);
+                  c.in_first100, c.rms_pull());
       EXPECT_EQ(conv, kSeeds);
       EXPECT_GE(c.fraction(), 0.90);
+      EXPECT_GT(c.rms_pull(), 0.85);
+      EXPECT_LT(c.rms_pull(), 1.15);
     }
 }
 

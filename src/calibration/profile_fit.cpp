@@ -219,7 +219,7 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   out.converged = ls.converged;
   out.iterations = ls.iterations;
   out.condition_number = ls.condition_number;
-  out.chi2 = ls.chi2;
+  out.chi2 = weighted ? ls.chi2 : ls.chi2 * U * U;  // unweighted: plain sum of squares, velocity^2
   out.gamma_dot_inf = g * U / h;
   out.ell = h * std::exp(q);
 

@@ -124,6 +124,7 @@ TEST(SinhFit, LargeProfilesAreCheap) {
   // residuals of the free-edge fit instead.
   EXPECT_GT(f.dof_effective, n - 4);
   EXPECT_NEAR(f.sigma_estimate, 1e-3, 3e-5);
+  EXPECT_NEAR(f.chi2, f.rms_residual * f.rms_residual * static_cast<double>(f.points), 1e-12);
   EXPECT_TRUE(std::isnan(nc::fit_sinh_profile(p.z, p.u, std::vector<double>(n, 1e-3), H).sigma_estimate));
 }
 

@@ -51,7 +51,7 @@ struct SinhFit {
   bool degenerate = false; ///< ell > H/2 or |correlation| > 0.99 or fit failed
   std::string message;
   // --- additions ---
-  double chi2 = 0;             ///< weighted (or, unweighted, plain) sum of squared residuals
+  double chi2 = 0;             ///< sum ((u_model - u)/u_err)^2; unweighted: sum (u_model - u)^2
   double dof_effective = 0;    ///< expected chi2 for unit noise (see header)
   double sigma_estimate = std::numeric_limits<double>::quiet_NaN();  ///< unweighted: the
                                ///< per-point sigma from the scatter (velocity units); NaN if weighted

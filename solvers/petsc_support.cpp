@@ -18,6 +18,14 @@ double ensure_initialized() {
   PetscInitialized(&initialized);
   if (initialized) return 0;
   const auto t0 = std::chrono::steady_clock::now();
+  if (std::getenv("OMPI_COMM_WORLD_SIZE") == nullptr) {
+    // Not started by mpirun: a single process. OpenMPI's singleton start-up would otherwise
+    // spawn a run-time daemon and probe the network (measured: 0.9 s of a 1.1 s solve);
+    // isolated with shared-memory-free self transport it takes 0.2 s. The user's settings win.
+    setenv("OMPI_MCA_ess_singleton_isolated", "1", 0);
+    setenv("OMPI_MCA_btl", "self", 0);
+    setenv("OMPI_MCA_pml", "ob1", 0);
+  }
   // No command-line arguments: nlrheo owns argv; PETSc options come from PETSC_OPTIONS.
   const PetscErrorCode ierr = PetscInitializeNoArguments();
   if (ierr != 0) throw ExternalError(fmt::format("PetscInitialize failed (error {})", static_cast<int>(ierr)));

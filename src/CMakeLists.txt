@@ -1,17 +1,24 @@
 # ---- nlrheo_core: errors, scene reader, output, plots, friction laws -------------------------
+# Plot scripts and the default scenes are compiled into the program (see cmake/embed_text.cmake).
+function(nlrheo_embed_text out array)
+  string(REPLACE ";" "|" list "${ARGN}")
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DOUT=${out} -DARRAY=${array} "-DFILES=${list}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+    DEPENDS ${ARGN} ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+    COMMENT "Embedding ${array}" VERBATIM)
+endfunction()
 file(GLOB PLOT_SCRIPTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/*.py)
 set(EMBEDDED_PLOTS ${CMAKE_BINARY_DIR}/generated/embedded_plots.hpp)
-string(REPLACE ";" "|" PLOT_SCRIPT_LIST "${PLOT_SCRIPTS}")  # a ';' would split the argument
-add_custom_command(
-  OUTPUT ${EMBEDDED_PLOTS}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${EMBEDDED_PLOTS} "-DSCRIPTS=${PLOT_SCRIPT_LIST}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_plots.cmake
-  DEPENDS ${PLOT_SCRIPTS} ${CMAKE_SOURCE_DIR}/cmake/embed_plots.cmake
-  COMMENT "Embedding plot scripts" VERBATIM)
+nlrheo_embed_text(${EMBEDDED_PLOTS} kPlotScripts ${PLOT_SCRIPTS})
+set(EMBEDDED_SCENES ${CMAKE_BINARY_DIR}/generated/embedded_scenes.hpp)
+nlrheo_embed_text(${EMBEDDED_SCENES} kDefaultScenes ${CMAKE_SOURCE_DIR}/data/scenes/shear_cell_frictional.toml)
 
 add_library(nlrheo_core
   scene/param_reader.cpp
   io/output.cpp
   io/plot.cpp ${EMBEDDED_PLOTS}
+  scene/default_scenes.cpp ${EMBEDDED_SCENES}
   rheology/friction_law.cpp
   scene/scene.cpp
 )

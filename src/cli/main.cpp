@@ -28,10 +28,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    // CLI11 prints help/version with exit code 0 and usage errors with its own codes; usage
-    // errors are bad input, which is exit 2 everywhere in nlrheo.
-    const int code = app.exit(e);
-    return code == 0 ? 0 : kExitInput;
+    // Help and version exit 0; a usage error is bad input: one line, exit 2, as everywhere.
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::cerr << "nlrheo: error: " << e.what() << " (run with --help)\n";
+    return kExitInput;
   }
 
   try {

@@ -32,7 +32,10 @@ struct SolveArgs {
 };
 
 int run_solve(const SolveArgs& a) {
-  ParamReader reader = ParamReader::from_file(a.scene);
+  ParamReader reader = a.scene.empty()
+                           ? ParamReader::from_string(embedded_scene("shear_cell_frictional"),
+                                                      "<embedded default: data/scenes/shear_cell_frictional.toml>")
+                           : ParamReader::from_file(a.scene);
   for (const auto& s : a.sets) reader.apply_override(s);
   const Scene scene = read_scene(reader);
   reader.finish();
@@ -50,7 +53,7 @@ int run_solve(const SolveArgs& a) {
     throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
   }
   io::write_file_atomic(out / "profile.csv",
-                        profile_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1", a.scene)));
+                        profile_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1", reader.source_name())));
   io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
   if (!a.no_plot) {
     const auto plot = io::run_plot("profile", {(out / "profile.csv").string(), (out / "summary.json").string(),
@@ -58,7 +61,7 @@ int run_solve(const SolveArgs& a) {
     if (!plot.ok) warn(plot.message);
   }
   if (!a.quiet) {
-    std::cout << fmt::format("{}: {} ({})\n", a.scene, to_string(sol.status), sol.message);
+    std::cout << fmt::format("{}: {} ({})\n", reader.source_name(), to_string(sol.status), sol.message);
     if (sol.status == FlowStatus::Flowing) std::cout << fmt::format("  wall velocity U_w = {:.10g}\n", sol.wall_velocity);
     if (bulk.has_fit)
       std::cout << fmt::format("  bulk fit: ell = {:.6g} +- {:.2g}, gamma_dot_inf = {:.6g} +- {:.2g}; analytic ell = {:.6g}{}\n",
@@ -73,7 +76,8 @@ int run_solve(const SolveArgs& a) {
 Subcommand add_solve_command(CLI::App& app) {
   auto args = std::make_shared<SolveArgs>();
   CLI::App* sub = app.add_subcommand("solve", "Solve the 1D non-local law for a scene (profile.csv, summary.json, profile.png)");
-  sub->add_option("scene", args->scene, "Scene file (TOML)")->required();
+  sub->add_option("scene", args->scene,
+                  "Scene file (TOML); without one, the embedded default (the paper's frictional shear cell)");
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
   sub->add_option("--set", args->sets, "Override a scene key: section.key=value (repeatable)");
   sub->add_flag("--no-plot", args->no_plot, "Do not make profile.png");

@@ -72,3 +72,9 @@ class ParamReader {
 std::size_t edit_distance(std::string_view a, std::string_view b);
 
 }  // namespace nlrheo
+
+namespace nlrheo {
+/// The scene compiled into the program for commands run without a scene file:
+/// data/scenes/<name>.toml at build time (e.g. "shear_cell_frictional"). Empty if unknown.
+std::string_view embedded_scene(std::string_view name);
+}  // namespace nlrheo

@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Installs, builds and runs the default test suite (every label but `slow`).
+# `bash scripts/test.sh -L slow` runs the long physics checks instead; other ctest arguments pass through.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${BUILD_DIR:-$root/build}
+bash "$root/scripts/build.sh"
+if [ $# -eq 0 ]; then set -- -LE slow; fi
+ctest --test-dir "$build" --output-on-failure -j "$(nproc)" "$@"

@@ -1,0 +1,128 @@
+// The nlrheo program as a user meets it: exit codes, one-line messages, complete outputs.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct RunResult {
+  int code;
+  std::string out, err;
+};
+
+fs::path scratch(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("nlrheo-cli-" + std::to_string(::getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p.parent_path());
+  return p;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+RunResult run(const std::string& args) {
+  const fs::path o = scratch("stdout.txt"), e = scratch("stderr.txt");
+  const std::string cmd = std::string(NLRHEO_BINARY) + " " + args + " >" + o.string() + " 2>" + e.string();
+  const int status = std::system(cmd.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(o), slurp(e)};
+}
+
+const std::string kScene = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/shear_cell_frictional.toml";
+
+fs::path write_scene(const std::string& name, const std::string& text) {
+  const fs::path p = scratch(name);
+  std::ofstream(p) << text;
+  return p;
+}
+
+// A bad scene: exit 2, exactly one line on stderr naming the problem, no output folder.
+void expect_input_error(const std::string& args, const std::string& needle) {
+  const fs::path out = scratch("out-bad");
+  const RunResult r = run("solve " + args + " -o " + out.string());
+  EXPECT_EQ(r.code, 2) << args << "\n" << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(out)) << "output written for a bad scene: " << args;
+}
+
+TEST(Cli, BadScenesExitTwoAndWriteNothing) {
+  expect_input_error(write_scene("typo.toml", slurp(kScene) + "\n[grid]\nnn = 5\n").string(), "");
+  expect_input_error(kScene + " --set rheology.nux=1", "unknown key 'rheology.nux'");
+  expect_input_error(kScene + " --set rheology.nu=-1", "rheology.nu = -1: must be >= 0");
+  expect_input_error(kScene + " --set rheology.alpha=0", "rheology.alpha = 0: must be > 0");
+  expect_input_error(kScene + " --set cell.P_w=2", "cell.P_w = 2: must be <= cell.P_b");
+  expect_input_error(kScene + " --set grid.n=2", "grid.n = 2: must be >= 3");
+  expect_input_error(kScene + " --set cell.Y_b=nan", "cell.Y_b = nan: must be finite");
+  expect_input_error("/nonexistent/scene.toml", "not found");
+  expect_input_error("--no-such-option", "");
+}
+
+TEST(Cli, DuplicateKeyIsASyntaxError) {
+  expect_input_error(write_scene("dup.toml", slurp(kScene) + "\n[cell]\nH = 3\n").string(), "TOML syntax error");
+}
+
+TEST(Cli, SolveWritesCompleteOutputs) {
+  const fs::path out = scratch("out-good");
+  const RunResult r = run("solve " + kScene + " --no-plot -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(summary["status"], "flowing");
+  EXPECT_GT(summary["wall_velocity"].get<double>(), 0);
+  EXPECT_TRUE(summary["fit"].contains("ell"));
+  EXPECT_TRUE(summary["fit"].contains("ell_err"));
+  EXPECT_TRUE(summary["fit"].contains("gamma_dot_inf_err"));
+  EXPECT_TRUE(summary["analytic"].contains("ell"));
+  EXPECT_EQ(summary["scene"]["rheology"]["nu"], 8.08);
+  EXPECT_TRUE(summary.contains("version"));
+  EXPECT_TRUE(summary.contains("git_revision"));
+  const std::string csv = slurp(out / "profile.csv");
+  EXPECT_NE(csv.find("z,P,Y,I,gamma_dot,u\n"), std::string::npos);
+  // 2201 rows + header + one comment line.
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 2203);
+}
+
+TEST(Cli, EmbeddedDefaultSceneRunsWithoutAFile) {
+  const fs::path out = scratch("out-default");
+  const RunResult r = run("solve --no-plot -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("embedded default"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(out / "profile.csv"));
+}
+
+TEST(Cli, StaticIsAResultNotAFailure) {
+  const fs::path out = scratch("out-static");
+  const RunResult r = run("solve " + kScene +
+                    " --no-plot --set boundary.bottom.type=neumann --set boundary.top.type=neumann --set cell.P_w=0.9 -o " +
+                    out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(summary["status"], "static");
+  EXPECT_GT(summary["lambda_min"].get<double>(), 0);
+}
+
+TEST(Cli, NumericalFailureExitsThreeWithDiagnostics) {
+  // One Newton iteration and no pseudo-time fallback cannot converge from the cold guess.
+  const fs::path out = scratch("out-fail");
+  const RunResult r = run("solve " + kScene + " --no-plot --set solver.max_iterations=1 --set solver.pseudo_time=never -o " +
+                    out.string());
+  EXPECT_EQ(r.code, 3) << r.err;
+  const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(summary["status"], "failed");
+  EXPECT_FALSE(fs::exists(out / "profile.csv"));
+  EXPECT_FALSE(summary["solver"]["residual_history"].empty());
+}
+
+}  // namespace

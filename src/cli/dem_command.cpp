@@ -29,7 +29,7 @@ Subcommand add_dem_command(CLI::App& app) {
   sub->add_option("scene", *scene, "DEM scene file (TOML); not needed with --resume");
   sub->add_option("-o,--output", *output, "run folder (default with --resume: the resumed folder)");
   sub->add_option("--set", opt->overrides, "override a scene key, e.g. --set dem.N=500 (repeatable)")
-      ->take_all();
+      ->allow_extra_args(false);
   sub->add_option("--resume", *resume, "continue the run in this folder from its checkpoint.bin");
   opt->threads = 1;
   sub->add_option("--threads", opt->threads,

@@ -9,7 +9,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 csv, summary_path, out = sys.argv[1:4]
-data = np.genfromtxt(csv, delimiter=",", names=True, comments="#")
+with open(csv) as f:  # '#' lines are provenance comments, the first other line the header
+    lines = [line for line in f if not line.startswith("#")]
+data = np.genfromtxt(lines, delimiter=",", names=True)
 with open(summary_path) as f:
     summary = json.load(f)
 z, I, u = data["z"], data["I"], data["u"]

@@ -110,7 +110,10 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   // The state: restored, read from a LAMMPS file, or prepared.
   State state;
   if (ck) state = ck->state;
-  else if (!sc.lammps_data.empty()) state = read_lammps_data(sc.lammps_data);
+  else if (!sc.lammps_data.empty()) {
+    state = read_lammps_data(sc.lammps_data);
+    sort_for_locality(state);
+  }
   else state = prepare_packing(sc);
   if (!(state.Lx >= kMinLx)) {
     if (!sc.lammps_data.empty())

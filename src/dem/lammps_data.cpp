@@ -25,8 +25,11 @@ std::string lammps_data_text(const State& s, const std::string& title) {
   for (std::size_t p = 0; p < s.size(); ++p) {
     double x = std::fmod(s.x[p], s.Lx);
     if (x < 0) x += s.Lx;
-    out += fmt::format("{} {} {:.17g} 1 {:.17g} {:.17g} 0\n", p + 1, static_cast<int>(s.type[p]),
-                       2 * s.r[p], x, s.z[p]);
+    // LAMMPS (checked with the Debian 2022 build) takes mass = density * pi d^3/6 even in 2D;
+    // density 1.5/d makes that pi d^2/4, the disk mass at rho = 1.
+    const double d = 2 * s.r[p];
+    out += fmt::format("{} {} {:.17g} {:.17g} {:.17g} {:.17g} 0\n", p + 1,
+                       static_cast<int>(s.type[p]), d, 1.5 / d, x, s.z[p]);
   }
   out += "\nVelocities\n\n";
   for (std::size_t p = 0; p < s.size(); ++p)
@@ -81,7 +84,13 @@ State read_lammps_data(const std::filesystem::path& path) {
         throw bad(ln, "expected 'id type diameter density x y z'");
       if (a.type < 1 || a.type > 3) throw bad(ln, fmt::format("atom type {} is not 1, 2 or 3", a.type));
       if (!(a.d > 0)) throw bad(ln, "diameter must be > 0");
-      if (std::fabs(density - 1.0) > 1e-12) throw bad(ln, "density must be 1 (rho = 1 units)");
+      // Either convention must give the disk mass at rho = 1: 3D-volume (density 1.5/d, what
+      // lammps_data_text writes) or per-area (density 1).
+      const bool volume_form = std::fabs(density * a.d / 1.5 - 1.0) < 1e-9;
+      const bool area_form = std::fabs(density - 1.0) < 1e-9;
+      if (!volume_form && !area_form)
+        throw bad(ln, fmt::format("density {} gives a mass other than rho pi r^2 with rho = 1 "
+                                  "(expected 1.5/diameter = {}, or 1)", density, 1.5 / a.d));
       if (!atoms.emplace(a.id, a).second) throw bad(ln, fmt::format("duplicate atom id {}", a.id));
     } else {
       long id;

@@ -29,6 +29,31 @@ double mean_grain_area() {
   return kPi * d2 / 4.0;
 }
 
+void sort_for_locality(State& s) {
+  // Rows of 1.5 d in z, then x: threads own contiguous index ranges, which are then slabs of
+  // the cell, and the grains of a slab share few contacts with the other thread's. Grains
+  // diffuse slowly across z under shear, so the order keeps its value for a long run.
+  const std::size_t n = s.n_free;
+  std::vector<std::size_t> order(n);
+  for (std::size_t k = 0; k < n; ++k) order[k] = k;
+  auto row = [&](std::size_t k) { return std::floor(s.z[k] / 1.5); };
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const double ra = row(a), rb = row(b);
+    return ra < rb || (ra == rb && s.x[a] < s.x[b]);
+  });
+  auto permute = [&](auto& v) {
+    auto copy = v;
+    for (std::size_t k = 0; k < n; ++k) v[k] = copy[order[k]];
+  };
+  permute(s.x);
+  permute(s.z);
+  permute(s.r);
+  permute(s.vx);
+  permute(s.vz);
+  permute(s.w);
+  permute(s.type);
+}
+
 ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path& scene_dir) {
   ShearCellScene s;
   s.mu_p = p.non_negative("dem.mu_p", p.get_double("dem.mu_p", s.mu_p));
@@ -186,6 +211,7 @@ State prepare_packing(const ShearCellScene& sc) {
     }
   }
   s.n_free = N;
+  sort_for_locality(s);
   // Walls: one layer each, centres 0.5 d behind the surface, spacing about 1 d.
   const std::size_t nw = std::max<std::size_t>(3, static_cast<std::size_t>(std::llround(Lx)));
   const double aw = Lx / static_cast<double>(nw);

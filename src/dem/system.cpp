@@ -441,39 +441,35 @@ struct Stepper {
     const std::size_t nf = s->n_free;
     const double half_skin2 = 0.25 * kSkin * kSkin;
     std::uint64_t done = 0;
-    bool halt = false;
+    if (nsteps == 0) return 0;
 
+    // Two meeting points per step: after the drift (all positions known) and after the pair
+    // forces (all pair forces known). Everything else touches only a thread's own grains; thread
+    // 0 owns the walls and the wall bookkeeping, so no other barrier is needed.
+    bool stop_requested = false;
     std::function<void(int)> body = [&](int tid) {
       Kernel K = kernel();
-      std::size_t fb, fe, wb, we;
+      std::size_t fb, fe;
       detail::ThreadTeam::share(nf, tid, nt, fb, fe);
-      detail::ThreadTeam::share(n - nf, tid, nt, wb, we);
-      wb += nf;
-      we += nf;
-      for (;;) {
-        if (tid == 0) {
-          halt = done >= nsteps || (stop != nullptr && *stop != 0);
-          if (!halt) {
-            wall_kick<M>(false);
-            if constexpr (M != WallMode::kNone) s->top_dz += s->top_vz * dt;
-          }
+      const std::size_t wb = tid == 0 ? nf : n, we = n;  // walls: thread 0
+      const double hdt = 0.5 * dt;
+      for (std::uint64_t k = 0; k < nsteps; ++k) {
+        // Phase 1: first kick and drift of own grains.
+        double md = 0;
+        for (std::size_t p = fb; p < fe; ++p) {
+          K.vx[p] += K.fx[p] * K.inv_m[p] * hdt;
+          K.vz[p] += K.fz[p] * K.inv_m[p] * hdt;
+          K.w[p] += K.tq[p] * K.inv_I[p] * hdt;
+          K.x[p] += K.vx[p] * dt;
+          K.z[p] += K.vz[p] * dt;
+          const double ex = K.x[p] - K.xr[p], ez = K.z[p] - K.zr[p];
+          md = std::max(md, ex * ex + ez * ez);
         }
-        team.barrier(tid);
-        if (halt) break;
-        // Kick and drift.
-        {
-          const double hdt = 0.5 * dt;
-          double md = 0;
-          for (std::size_t p = fb; p < fe; ++p) {
-            K.vx[p] += K.fx[p] * K.inv_m[p] * hdt;
-            K.vz[p] += K.fz[p] * K.inv_m[p] * hdt;
-            K.w[p] += K.tq[p] * K.inv_I[p] * hdt;
-            K.x[p] += K.vx[p] * dt;
-            K.z[p] += K.vz[p] * dt;
-            const double ex = K.x[p] - K.xr[p], ez = K.z[p] - K.zr[p];
-            md = std::max(md, ex * ex + ez * ez);
-          }
-          if constexpr (M != WallMode::kNone) {
+        if constexpr (M != WallMode::kNone) {
+          if (tid == 0) {
+            stop_requested = stop != nullptr && *stop != 0;
+            wall_kick<M>(false);
+            s->top_dz += s->top_vz * dt;
             const double bvx = s->bottom_vx, tvx = s->top_vx, tvz = s->top_vz;
             const std::size_t top0 = nf + s->n_bottom;
             for (std::size_t p = wb; p < we; ++p) {
@@ -486,43 +482,44 @@ struct Stepper {
               md = std::max(md, ex * ex + ez * ez);
             }
           }
-          I->max_disp2[static_cast<std::size_t>(tid)].v = md;
+        } else {
+          if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
         }
+        I->max_disp2[static_cast<std::size_t>(tid)].v = md;
         team.barrier(tid);
-        // Every thread reaches the same decision from the same numbers.
-        double md = 0;
-        for (int t = 0; t < nt; ++t) md = std::max(md, I->max_disp2[static_cast<std::size_t>(t)].v);
-        if (md > half_skin2) {
+        // Every thread reaches the same decisions from the same numbers.
+        const bool last = stop_requested || k + 1 == nsteps;
+        double mx = 0;
+        for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
+        if (mx > half_skin2) {
           if (tid == 0) rebuild_now();
           team.barrier(tid);
           K = kernel();
         }
-        // Pair forces.
+        // Phase 2: pair forces.
         {
           std::size_t pb, pe;
           detail::ThreadTeam::share(I->pi.size(), tid, nt, pb, pe);
           pair_forces<Friction>(K, pb, pe);
         }
         team.barrier(tid);
-        // Gather, body forces, second kick. Each thread gathers exactly the grains it kicks
-        // next (same partition), so no barrier is needed in between.
+        // Phase 3: gather, body forces and second kick of own grains; walls on thread 0.
         gather<Friction>(K, fb, fe);
-        if constexpr (M != WallMode::kNone) gather<Friction>(K, wb, we);
         body_forces<Forcing, External>(K, fb, fe);
-        {
-          const double hdt = 0.5 * dt;
-          for (std::size_t p = fb; p < fe; ++p) {
-            K.vx[p] += K.fx[p] * K.inv_m[p] * hdt;
-            K.vz[p] += K.fz[p] * K.inv_m[p] * hdt;
-            K.w[p] += K.tq[p] * K.inv_I[p] * hdt;
-          }
+        for (std::size_t p = fb; p < fe; ++p) {
+          K.vx[p] += K.fx[p] * K.inv_m[p] * hdt;
+          K.vz[p] += K.fz[p] * K.inv_m[p] * hdt;
+          K.w[p] += K.tq[p] * K.inv_I[p] * hdt;
         }
-        team.barrier(tid);
         if (tid == 0) {
-          wall_kick<M>(true);
+          if constexpr (M != WallMode::kNone) {
+            gather<Friction>(K, wb, we);
+            wall_kick<M>(true);
+          }
           ++done;
           ++s->step;
         }
+        if (last) break;
       }
     };
     team.run(body);

@@ -64,6 +64,10 @@ double box_length(const ShearCellScene& s);
 /// above the grains and compacts them under P_w during the transient. Deterministic for a seed.
 State prepare_packing(const ShearCellScene& s);
 
+/// Reorders the free grains of a fresh state (no forces, no neighbour list yet) by rows of
+/// 1.5 d in z, then x, for memory locality and for thread partitions that are slabs.
+void sort_for_locality(State& s);
+
 ContactParams contact_params(const ShearCellScene& s);
 Drive drive(const ShearCellScene& s);
 

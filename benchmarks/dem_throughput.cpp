@@ -21,6 +21,8 @@
 #include <string>
 #include <vector>
 
+#include <time.h>
+
 #include <fmt/format.h>
 
 #include "nlrheo/dem/lammps_data.hpp"
@@ -51,16 +53,30 @@ P_w = 1
 g = 0
 )";
 
-double rate(const State& s0, const ContactParams& c, const Drive& d, int threads,
-            std::uint64_t steps) {
-  double best = 0;
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+struct Rate { double wall, cpu; };
+
+// Best of 3 by wall clock; with one thread also the rate by process CPU time, which a busy
+// machine (other jobs taking the core for a while) does not distort.
+Rate rate(const State& s0, const ContactParams& c, const Drive& d, int threads,
+          std::uint64_t steps) {
+  Rate best{0, 0};
   for (int rep = 0; rep < 3; ++rep) {
     System sys(s0, c, d, threads);
     sys.advance(200);  // warm caches and the thread team
+    const double c0 = cpu_seconds();
     const auto t0 = std::chrono::steady_clock::now();
     sys.advance(steps);
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    best = std::max(best, static_cast<double>(s0.size()) * static_cast<double>(steps) / sec);
+    const double cpu = cpu_seconds() - c0;
+    const double work = static_cast<double>(s0.size()) * static_cast<double>(steps);
+    best.wall = std::max(best.wall, work / sec);
+    best.cpu = std::max(best.cpu, work / cpu);
   }
   return best;
 }
@@ -97,15 +113,17 @@ int main(int argc, char** argv) {
       io::write_file_atomic(out / "lammps_params.txt", params);
     }
   }
-  std::printf("%-10s %-8s %18s\n", "forcing", "threads", "particle-steps/s");
-  std::string csv = "g,threads,particle_steps_per_second\n";
+  std::printf("%-10s %-8s %18s %22s\n", "forcing", "threads", "particle-steps/s",
+              "(per CPU-second)");
+  std::string csv = "g,threads,particle_steps_per_second,per_cpu_second\n";
   double r[2][2];
   for (int f = 0; f < 2; ++f) {
     d.g = f == 0 ? 0.0 : 0.5;
     for (int t = 0; t < 2; ++t) {
-      r[f][t] = rate(s0, c, d, t + 1, steps);
-      std::printf("%-10s %-8d %18.4g\n", f == 0 ? "off" : "g=0.5", t + 1, r[f][t]);
-      csv += fmt::format("{},{},{:.6g}\n", d.g, t + 1, r[f][t]);
+      const Rate q = rate(s0, c, d, t + 1, steps);
+      r[f][t] = q.wall;
+      std::printf("%-10s %-8d %18.4g %22.4g\n", f == 0 ? "off" : "g=0.5", t + 1, q.wall, q.cpu);
+      csv += fmt::format("{},{},{:.6g},{:.6g}\n", d.g, t + 1, q.wall, q.cpu);
     }
   }
   std::printf("# speed-up 2 threads / 1 thread: forcing off %.2f, on %.2f\n", r[0][1] / r[0][0],

@@ -220,20 +220,14 @@ void System::Impl::rebuild(const std::vector<double>& X, const std::vector<doubl
   pft.assign(np, 0.0);
   transfer_history(old_history);
 
+  // Incidence of each grain as the second grain j of a pair, in pair order.
   inc_off.assign(n + 1, 0);
-  for (std::size_t k = 0; k < np; ++k) {
-    ++inc_off[static_cast<std::size_t>(pi[k]) + 1];
-    ++inc_off[static_cast<std::size_t>(pj[k]) + 1];
-  }
+  for (std::size_t k = 0; k < np; ++k) ++inc_off[static_cast<std::size_t>(pj[k]) + 1];
   for (std::size_t i = 0; i < n; ++i) inc_off[i + 1] += inc_off[i];
-  inc.resize(2 * np);
+  inc.resize(np);
   fill_.assign(inc_off.begin(), inc_off.end() - 1);
-  for (std::size_t k = 0; k < np; ++k) {
-    inc[static_cast<std::size_t>(fill_[static_cast<std::size_t>(pi[k])]++)] =
-        static_cast<std::int32_t>(2 * k);
-    inc[static_cast<std::size_t>(fill_[static_cast<std::size_t>(pj[k])]++)] =
-        static_cast<std::int32_t>(2 * k + 1);
-  }
+  for (std::size_t k = 0; k < np; ++k)
+    inc[static_cast<std::size_t>(fill_[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
   s.x_ref = X;
   s.z_ref = Z;
 }
@@ -263,66 +257,83 @@ struct Kernel {
   const double* __restrict sx; const double* __restrict sz; const double* __restrict damp;
   double* __restrict xi; double* __restrict pfx; double* __restrict pfz; double* __restrict pft;
   const std::int32_t* __restrict inc_off; const std::int32_t* __restrict inc;
+  const std::int32_t* __restrict pair_start;
   const double* __restrict ext_fx; const double* __restrict ext_fz; const double* __restrict ext_tq;
   double kn, kt, mu, dt, g, z_c;
 };
 
-// Contact forces of pairs [b, e), written per pair (never accumulated here: see gather).
+// Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i).
+// The force on i is summed here in pair order and stored; the force on j is written per pair
+// and gathered by j later (gather), so no two threads ever add to the same grain and the sums
+// do not depend on the thread count.
+// Branch-free: in a dense packing about half of the listed pairs touch, in no predictable
+// order, and a mispredicted branch costs more than the arithmetic of a non-touching pair.
 template <bool Friction>
 inline void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
-  for (std::size_t k = b; k < e; ++k) {
-    const std::size_t i = static_cast<std::size_t>(K.pi[k]);
-    const std::size_t j = static_cast<std::size_t>(K.pj[k]);
-    const double dx = K.x[i] - K.x[j] + K.sx[k];
-    const double dz = K.z[i] - K.z[j] + K.sz[k];
-    const double rs = K.r[i] + K.r[j];
-    const double d2 = dx * dx + dz * dz;
-    if (d2 >= rs * rs) {
-      K.pfx[k] = 0;
-      K.pfz[k] = 0;
+  const double inv_kt = 1.0 / K.kt;
+  for (std::size_t i = b; i < e; ++i) {
+    const double xi_ = K.x[i], zi = K.z[i], ri = K.r[i], vxi = K.vx[i], vzi = K.vz[i];
+    const double rwi = ri * K.w[i];
+    double fx = 0, fz = 0, ft = 0;
+    for (std::int32_t kk = K.pair_start[i]; kk < K.pair_start[i + 1]; ++kk) {
+      const std::size_t k = static_cast<std::size_t>(kk);
+      const std::size_t j = static_cast<std::size_t>(K.pj[k]);
+      const double dx = xi_ - K.x[j] + K.sx[k];
+      const double dz = zi - K.z[j] + K.sz[k];
+      const double rs = ri + K.r[j];
+      const double d2 = dx * dx + dz * dz;
+      const bool touch = d2 < rs * rs;
+      const double dist = std::sqrt(std::max(d2, 1e-300));
+      const double inv = 1.0 / dist;
+      const double nx = dx * inv, nz = dz * inv;
+      const double dvx = vxi - K.vx[j], dvz = vzi - K.vz[j];
+      const double vn = dvx * nx + dvz * nz;
+      const double Fn = touch ? K.kn * (rs - dist) - K.damp[k] * vn : 0.0;
       if constexpr (Friction) {
-        K.pft[k] = 0;
-        K.xi[k] = 0;
+        const double vt = dvz * nx - dvx * nz - (rwi + K.r[j] * K.w[j]);
+        const double s0 = touch ? K.xi[k] + vt * K.dt : 0.0;
+        const double Ft0 = -K.kt * s0;
+        const double cap = K.mu * (Fn > 0 ? Fn : 0.0);
+        const bool slide = std::fabs(Ft0) > cap;
+        const double Ft = slide ? std::copysign(cap, Ft0) : Ft0;
+        K.xi[k] = slide ? -Ft * inv_kt : s0;
+        const double px = Fn * nx - Ft * nz, pz = Fn * nz + Ft * nx;
+        K.pft[k] = Ft;
+        K.pfx[k] = px;
+        K.pfz[k] = pz;
+        fx += px;
+        fz += pz;
+        ft += Ft;
+      } else {
+        const double px = Fn * nx, pz = Fn * nz;
+        K.pfx[k] = px;
+        K.pfz[k] = pz;
+        fx += px;
+        fz += pz;
       }
-      continue;
     }
-    const double dist = std::sqrt(d2);
-    const double inv = 1.0 / dist;
-    const double nx = dx * inv, nz = dz * inv;
-    const double dvx = K.vx[i] - K.vx[j], dvz = K.vz[i] - K.vz[j];
-    const double vn = dvx * nx + dvz * nz;
-    const double Fn = K.kn * (rs - dist) - K.damp[k] * vn;
-    if constexpr (Friction) {
-      const double vt = dvz * nx - dvx * nz - (K.r[i] * K.w[i] + K.r[j] * K.w[j]);
-      double s = K.xi[k] + vt * K.dt;
-      double Ft = -K.kt * s;
-      const double cap = K.mu * (Fn > 0 ? Fn : 0.0);
-      if (std::fabs(Ft) > cap) {
-        Ft = std::copysign(cap, Ft);
-        s = -Ft / K.kt;
-      }
-      K.xi[k] = s;
-      K.pft[k] = Ft;
-      K.pfx[k] = Fn * nx - Ft * nz;
-      K.pfz[k] = Fn * nz + Ft * nx;
-    } else {
-      K.pfx[k] = Fn * nx;
-      K.pfz[k] = Fn * nz;
-    }
+    K.fx[i] = fx;
+    K.fz[i] = fz;
+    K.tq[i] = ft;  // sum of F_t over i's pairs; gather adds j's and multiplies by -r
   }
 }
 
-// Sum of pair forces on grains [b, e), in the fixed order of the incidence list.
+// Adds to grains [b, e) the forces of the pairs where they are the second grain j, in the
+// fixed order of the incidence list, and turns the summed tangential forces into torques.
+// Grains without pairs as i (walls) start from zero.
 template <bool Friction>
-inline void gather(const Kernel& K, std::size_t b, std::size_t e) {
+inline void gather(const Kernel& K, std::size_t b, std::size_t e, std::size_t n_with_pairs) {
   for (std::size_t p = b; p < e; ++p) {
     double fx = 0, fz = 0, ft = 0;
+    if (p < n_with_pairs) {
+      fx = K.fx[p];
+      fz = K.fz[p];
+      ft = K.tq[p];
+    }
     for (std::int32_t a = K.inc_off[p]; a < K.inc_off[p + 1]; ++a) {
-      const std::int32_t code = K.inc[a];
-      const std::size_t k = static_cast<std::size_t>(code >> 1);
-      const double sgn = (code & 1) ? -1.0 : 1.0;
-      fx += sgn * K.pfx[k];
-      fz += sgn * K.pfz[k];
+      const std::size_t k = static_cast<std::size_t>(K.inc[a]);
+      fx -= K.pfx[k];
+      fz -= K.pfz[k];
       if constexpr (Friction) ft += K.pft[k];
     }
     K.fx[p] = fx;
@@ -387,6 +398,7 @@ struct Stepper {
     K.pi = I->pi.data(); K.pj = I->pj.data(); K.sx = I->sx.data(); K.sz = I->sz.data();
     K.damp = I->damp.data(); K.xi = I->xi.data(); K.pfx = I->pfx.data(); K.pfz = I->pfz.data();
     K.pft = I->pft.data(); K.inc_off = I->inc_off.data(); K.inc = I->inc.data();
+    K.pair_start = I->pair_start.data();
     K.ext_fx = I->ext_fx.data(); K.ext_fz = I->ext_fz.data(); K.ext_tq = I->ext_tq.data();
     K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.g = d.g; K.z_c = d.z_c;
     return K;
@@ -496,15 +508,11 @@ struct Stepper {
           team.barrier(tid);
           K = kernel();
         }
-        // Phase 2: pair forces.
-        {
-          std::size_t pb, pe;
-          detail::ThreadTeam::share(I->pi.size(), tid, nt, pb, pe);
-          pair_forces<Friction>(K, pb, pe);
-        }
+        // Phase 2: pair forces of own grains (as first grain of a pair).
+        pair_forces<Friction>(K, fb, fe);
         team.barrier(tid);
         // Phase 3: gather, body forces and second kick of own grains; walls on thread 0.
-        gather<Friction>(K, fb, fe);
+        gather<Friction>(K, fb, fe, nf);
         body_forces<Forcing, External>(K, fb, fe);
         for (std::size_t p = fb; p < fe; ++p) {
           K.vx[p] += K.fx[p] * K.inv_m[p] * hdt;
@@ -513,7 +521,7 @@ struct Stepper {
         }
         if (tid == 0) {
           if constexpr (M != WallMode::kNone) {
-            gather<Friction>(K, wb, we);
+            gather<Friction>(K, wb, we, nf);
             wall_kick<M>(true);
           }
           ++done;
@@ -545,10 +553,10 @@ void System::invalidate_forces() {
   // Initial forces with zero increment of the tangential springs.
   Kernel K0 = K;
   K0.dt = 0;
-  if (contact_.mu_p > 0) pair_forces<true>(K0, 0, I.pi.size());
-  else pair_forces<false>(K0, 0, I.pi.size());
-  if (contact_.mu_p > 0) gather<true>(K, 0, n);
-  else gather<false>(K, 0, n);
+  if (contact_.mu_p > 0) pair_forces<true>(K0, 0, state_.n_free);
+  else pair_forces<false>(K0, 0, state_.n_free);
+  if (contact_.mu_p > 0) gather<true>(K, 0, n, state_.n_free);
+  else gather<false>(K, 0, n, state_.n_free);
   const bool forcing = drive_.mode != WallMode::kNone && drive_.g != 0;
   if (forcing && I.has_external) body_forces<true, true>(K, 0, state_.n_free);
   else if (forcing) body_forces<true, false>(K, 0, state_.n_free);

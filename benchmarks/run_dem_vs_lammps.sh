@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# DEM throughput, nlrheo vs LAMMPS, on the same packing of the paper's cell (issue 3).
+#
+#   benchmarks/run_dem_vs_lammps.sh            # BUILD=build STEPS=20000 by default
+#
+# 1. builds and runs benchmarks/dem_throughput, which prepares the cell (2000 frictional grains,
+#    k_n/P = 1e4, dt = t_c/50), times our stepping loop (forcing off/on, 1 and 2 threads) and
+#    exports the packing as a LAMMPS data file with the contact parameters;
+# 2. runs LAMMPS (Debian package `lammps`, installed here if missing) on that data file:
+#    pair_style gran/hooke/history with the same k_n, k_t = k_n/2, mu_p, dt and no tangential
+#    damping, nve/sphere disc, enforce2d, wall grains moving at +-U_w (fix move: frozen walls,
+#    the top wall does not move in z), neighbour skin 0.3 d as ours; 1 process, and 2 OpenMP
+#    threads through the OMP package when LAMMPS has it;
+# 3. prints particle-steps per second side by side (particles = all atoms, wall grains included).
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+BUILD=${BUILD:-$ROOT/build}
+OUT=${OUT:-$BUILD/bench_dem}
+mkdir -p "$OUT"
+OUT=$(cd "$OUT" && pwd)
+BUILD=$(cd "$BUILD" && pwd)
+STEPS=${STEPS:-20000}
+
+if ! command -v lmp >/dev/null 2>&1; then
+  echo "LAMMPS not found: installing the Debian package lammps"
+  apt-get install -y lammps >/dev/null
+fi
+
+cmake --build "$BUILD" --target dem_throughput >/dev/null
+mkdir -p "$OUT"
+"$BUILD/benchmarks/dem_throughput" --out "$OUT" --steps "$STEPS" | tee "$OUT/nlrheo.txt"
+
+param() { awk -v k="$1" '$1 == k { print $2 }' "$OUT/lammps_params.txt"; }
+cat > "$OUT/in.shear" <<LMP
+dimension 2
+units lj
+atom_style sphere
+atom_modify map array
+boundary p f p
+comm_modify vel yes
+read_data $OUT/packing.data
+neighbor 0.3 bin
+neigh_modify delay 0 every 1 check yes exclude type 2 2 exclude type 3 3 exclude type 2 3
+pair_style gran/hooke/history $(param kn) $(param kt) $(param gamma_n) 0.0 $(param mu) 0
+pair_coeff * *
+timestep $(param dt)
+group free type 1
+group bot type 2
+group top type 3
+fix 1 free nve/sphere disc
+fix 2 bot move linear -$(param U_w) 0 0
+fix 3 top move linear $(param U_w) 0 0
+fix 4 all enforce2d
+thermo 10000
+run 200
+run $STEPS
+LMP
+
+rate_of() {  # particle-steps/s from the last "Loop time" line of a LAMMPS log
+  awk '/^Loop time of/ { t = $4; n = $9; m = $12 } END { if (t > 0) printf "%.4g", m * n / t }' "$1"
+}
+(cd "$OUT" && lmp -in in.shear -log log.serial -screen none)
+R1=$(rate_of "$OUT/log.serial")
+R2="n/a"
+if (cd "$OUT" && OMP_NUM_THREADS=2 lmp -sf omp -pk omp 2 -in in.shear -log log.omp2 -screen none) 2>/dev/null; then
+  R2=$(rate_of "$OUT/log.omp2")
+fi
+echo
+echo "LAMMPS $(lmp -h | awk '/^Large-scale/ {getline; print; exit}' || true)"
+printf "%-28s %18s\n" "code (forcing off)" "particle-steps/s"
+awk '$1 == "off" { printf "%-28s %18s\n", "nlrheo, " $2 " thread(s)", $3 }' "$OUT/nlrheo.txt"
+printf "%-28s %18s\n" "LAMMPS, 1 process" "$R1"
+printf "%-28s %18s\n" "LAMMPS, OMP 2 threads" "$R2"
+N1=$(awk '$1 == "off" && $2 == 1 { print $3 }' "$OUT/nlrheo.txt")
+awk -v a="$N1" -v b="$R1" 'BEGIN { if (b > 0) printf "nlrheo 1 thread / LAMMPS 1 process: %.2f\n", a / b }'

@@ -21,26 +21,38 @@ class LawDiscretization final : public Discretization1D {
     h_ = f.h;
     c_ = h_ * h_ / nu;
     rate_ = nu / (h_ * h_);
+    no_flow_lo_ = bottom.no_flow;
+    no_flow_hi_ = top.no_flow;
+    if (!f.r.empty()) {
+      // Polar weights r_{i+-1/2}/r_i; at a wall the ghost's half-point mirrors the inner one.
+      wp_.resize(n_), wm_.resize(n_);
+      for (std::size_t i = 0; i < n_; ++i) {
+        wp_[i] = (f.r[i] + 0.5 * h_) / f.r[i];
+        wm_[i] = (f.r[i] - 0.5 * h_) / f.r[i];
+      }
+    }
   }
 
   void residual(const double* s, double* R, std::size_t first, std::size_t last) const override {
     for (std::size_t i = first; i < last; ++i) {
       if (const DiscreteBoundary* bc = dirichlet_at(i)) {
-        R[i] = bc->s_value - s[i];
+        R[i] = (bc->no_flow ? 0.0 : bc->s_value) - s[i];
         continue;
       }
-      const bool mirror_lo = (i == 0), mirror_hi = (i + 1 == n_);
-      const std::size_t ip = mirror_hi ? i - 1 : i + 1;  // a Neumann wall mirrors its neighbour
-      const std::size_t im = mirror_lo ? i + 1 : i - 1;
-      const double a = s[ip] - s[i], b = s[im] - s[i];
+      const Stencil st = stencil(i);
+      const double a = s[st.ip] - s[i], b = s[st.im] - s[i];
+      // e^b is I_{i-1}/I_i: exactly 0 next to a no-flow wall.
+      const double ea = st.zero_p ? 0.0 : std::exp(a), eb = st.zero_m ? 0.0 : std::exp(b);
       const double g0 = eval(i, s[i]).g;
       double source;
       if (compact_) {
-        source = (c_ / 12) * (std::exp(a) * eval(ip, s[ip]).g + 10 * g0 + std::exp(b) * eval(im, s[im]).g);
+        source = (c_ / 12) * ((st.zero_p ? 0.0 : ea * eval(st.ip, s[st.ip]).g) + 10 * g0 +
+                              (st.zero_m ? 0.0 : eb * eval(st.im, s[st.im]).g));
       } else {
         source = c_ * g0;
       }
-      R[i] = std::expm1(a) + std::expm1(b) - source;
+      const double ta = st.zero_p ? -1.0 : std::expm1(a), tb = st.zero_m ? -1.0 : std::expm1(b);
+      R[i] = weight_p(i) * ta + weight_m(i) * tb - source;
     }
   }
 
@@ -51,32 +63,71 @@ class LawDiscretization final : public Discretization1D {
         J.diag[i] = -1;
         continue;
       }
-      const bool mirror_lo = (i == 0), mirror_hi = (i + 1 == n_);
-      const std::size_t ip = mirror_hi ? i - 1 : i + 1;
-      const std::size_t im = mirror_lo ? i + 1 : i - 1;
-      const double ea = std::exp(s[ip] - s[i]), eb = std::exp(s[im] - s[i]);
+      const Stencil st = stencil(i);
+      const double ea = st.zero_p ? 0.0 : std::exp(s[st.ip] - s[i]);
+      const double eb = st.zero_m ? 0.0 : std::exp(s[st.im] - s[i]);
+      const double wp = weight_p(i), wm = weight_m(i);
       const GEval G0 = eval(i, s[i]);
       double d_ip, d_im, d_i;
       if (compact_) {
-        const GEval Gp = eval(ip, s[ip]), Gm = eval(im, s[im]);
+        const GEval Gp = st.zero_p ? GEval{0, 0} : eval(st.ip, s[st.ip]);
+        const GEval Gm = st.zero_m ? GEval{0, 0} : eval(st.im, s[st.im]);
         const double k = c_ / 12;
-        d_ip = ea - k * ea * (Gp.g + Gp.dg);
-        d_im = eb - k * eb * (Gm.g + Gm.dg);
-        d_i = -ea - eb - k * (-ea * Gp.g + 10 * G0.dg - eb * Gm.g);
+        d_ip = wp * ea - k * ea * (Gp.g + Gp.dg);
+        d_im = wm * eb - k * eb * (Gm.g + Gm.dg);
+        d_i = -wp * ea - wm * eb - k * (-ea * Gp.g + 10 * G0.dg - eb * Gm.g);
       } else {
-        d_ip = ea;
-        d_im = eb;
-        d_i = -ea - eb - c_ * G0.dg;
+        d_ip = wp * ea;
+        d_im = wm * eb;
+        d_i = -wp * ea - wm * eb - c_ * G0.dg;
       }
       J.diag[i] = d_i;
       // A mirrored ghost is the same unknown as the neighbour: its derivative adds there.
-      if (mirror_lo) J.upper[i] = d_ip + d_im;
-      else if (mirror_hi) J.lower[i] = d_ip + d_im;
+      if (st.mirror_lo) J.upper[i] = d_ip + d_im;
+      else if (st.mirror_hi) J.lower[i] = d_ip + d_im;
       else J.upper[i] = d_ip, J.lower[i] = d_im;
     }
   }
 
+  void stress_derivative(const double* s, double* dR) const override {
+    // mu_a -> lambda mu_a: dg/dln(lambda) = -mu_a/mu = g - 1.
+    for (std::size_t i = 0; i < n_; ++i) {
+      if (const DiscreteBoundary* bc = dirichlet_at(i)) {
+        dR[i] = bc->ds_dlnstress;
+        continue;
+      }
+      const Stencil st = stencil(i);
+      const double dg0 = eval(i, s[i]).g - 1;
+      if (compact_) {
+        const double ep = st.zero_p ? 0.0 : std::exp(s[st.ip] - s[i]) * (eval(st.ip, s[st.ip]).g - 1);
+        const double em = st.zero_m ? 0.0 : std::exp(s[st.im] - s[i]) * (eval(st.im, s[st.im]).g - 1);
+        dR[i] = -(c_ / 12) * (ep + 10 * dg0 + em);
+      } else {
+        dR[i] = -c_ * dg0;
+      }
+    }
+  }
+
  private:
+  struct Stencil {
+    std::size_t ip, im;
+    bool mirror_lo, mirror_hi, zero_p, zero_m;
+  };
+  Stencil stencil(std::size_t i) const {
+    Stencil st{};
+    st.mirror_lo = (i == 0);
+    st.mirror_hi = (i + 1 == n_);
+    st.ip = st.mirror_hi ? i - 1 : i + 1;  // a Neumann wall mirrors its neighbour
+    st.im = st.mirror_lo ? i + 1 : i - 1;
+    st.zero_m = (i == 1 && no_flow_lo_);
+    st.zero_p = (i + 2 == n_ && no_flow_hi_);
+    return st;
+  }
+  // A mirrored ghost keeps its own half-point radius: the wall row is (r_{+1/2} + r_{-1/2})/r_0 = 2
+  // times the one-sided difference, as in the planar case.
+  double weight_p(std::size_t i) const { return wp_.empty() ? 1.0 : wp_[i]; }
+  double weight_m(std::size_t i) const { return wm_.empty() ? 1.0 : wm_[i]; }
+
   const DiscreteBoundary* dirichlet_at(std::size_t i) const {
     if (i == 0 && !bottom_.neumann) return &bottom_;
     if (i + 1 == n_ && !top_.neumann) return &top_;
@@ -91,6 +142,7 @@ class LawDiscretization final : public Discretization1D {
 
   Law law_;
   std::vector<double> mu_a_;
+  std::vector<double> wp_, wm_;  // polar weights; empty when planar
   bool compact_;
   DiscreteBoundary bottom_, top_;
   double c_ = 0;
@@ -109,12 +161,24 @@ std::unique_ptr<Discretization1D> make_discretization(const Rheology& r, const S
 }
 
 DiscreteBoundary discrete_boundary(const Rheology& r, const BoundaryCondition& bc, double Y_wall) {
+  DiscreteBoundary d;
   switch (bc.type) {
-    case BoundaryType::Neumann: return {true, 0};
-    case BoundaryType::Dirichlet: return {false, std::log(bc.I)};
-    case BoundaryType::Local: return {false, std::log(I_loc_of(r.law, Y_wall * critical_friction(r.law)))};
+    case BoundaryType::Neumann: d.neumann = true; break;
+    case BoundaryType::Dirichlet:
+      if (bc.I == 0) d.no_flow = true;
+      else d.s_value = std::log(bc.I);
+      break;
+    case BoundaryType::Local: {
+      const double mu = Y_wall * critical_friction(r.law);
+      const double I = I_loc_of(r.law, mu);
+      d.s_value = std::log(I);
+      // d ln I_loc / d ln mu = mu / (I dmu/dI) at I_loc.
+      const MuEval e = std::visit([&](const auto& l) { return l.at_log(d.s_value); }, r.law);
+      d.ds_dlnstress = mu / e.I_dmu_dI;
+      break;
+    }
   }
-  return {};
+  return d;
 }
 
 }  // namespace nlrheo

@@ -12,7 +12,7 @@
 namespace nlrheo {
 
 struct Newton1D::Impl {
-  const Discretization1D& disc;
+  const Discretization1D* disc;
   NewtonOptions options;
   DM da = nullptr;
   SNES snes = nullptr;
@@ -23,7 +23,7 @@ struct Newton1D::Impl {
   double last_inf_norm = 0;
   std::exception_ptr error;  // exceptions never cross the C callbacks
 
-  Impl(const Discretization1D& d, NewtonOptions o) : disc(d), options(o), tri(d.size()) {}
+  Impl(const Discretization1D& d, NewtonOptions o) : disc(&d), options(o), tri(d.size()) {}
 
   static PetscErrorCode residual(DMDALocalInfo* info, void* s_, void* R_, void* ctx) {
     auto* self = static_cast<Impl*>(ctx);
@@ -31,7 +31,7 @@ struct Newton1D::Impl {
       auto* s = static_cast<const double*>(s_);
       auto* R = static_cast<double*>(R_);
       const auto first = static_cast<std::size_t>(info->xs), last = first + static_cast<std::size_t>(info->xm);
-      self->disc.residual(s, R, first, last);
+      self->disc->residual(s, R, first, last);
       ++self->residual_evaluations;
       for (std::size_t i = first; i < last; ++i) {
         if (!std::isfinite(R[i])) {
@@ -53,7 +53,7 @@ struct Newton1D::Impl {
     try {
       auto* s = static_cast<const double*>(s_);
       const auto first = static_cast<std::size_t>(info->xs), last = first + static_cast<std::size_t>(info->xm);
-      self->disc.jacobian(s, self->tri, first, last);
+      self->disc->jacobian(s, self->tri, first, last);
       const PetscInt n = info->mx;
       for (std::size_t i = first; i < last; ++i) {
         MatStencil row{}, cols[3]{};
@@ -88,7 +88,7 @@ struct Newton1D::Impl {
     *reason = SNES_CONVERGED_ITERATING;
     if (!std::isfinite(fnorm)) *reason = SNES_DIVERGED_FNORM_NAN;
     else if (inf <= self->options.tolerance) *reason = SNES_CONVERGED_FNORM_ABS;
-    else if (it > 0 && step_norm <= 1e-14 * std::sqrt(static_cast<double>(self->disc.size())) && inf <= 1e-9)
+    else if (it > 0 && step_norm <= 1e-14 * std::sqrt(static_cast<double>(self->disc->size())) && inf <= 1e-9)
       *reason = SNES_CONVERGED_SNORM_RELATIVE;
     else if (it >= self->options.max_iterations) *reason = SNES_DIVERGED_MAX_IT;
     return PETSC_SUCCESS;
@@ -143,6 +143,11 @@ Newton1D::~Newton1D() {
   if (impl_->J) MatDestroy(&impl_->J);
   if (impl_->snes) SNESDestroy(&impl_->snes);
   if (impl_->da) DMDestroy(&impl_->da);
+}
+
+void Newton1D::set_discretization(const Discretization1D& disc) {
+  if (disc.size() != impl_->tri.size()) throw NumericalError("Newton1D: discretisation size changed");
+  impl_->disc = &disc;
 }
 
 NewtonResult Newton1D::solve(std::span<double> s) {

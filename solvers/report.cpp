@@ -24,14 +24,16 @@ double interpolate_I(const Solution1D& sol, double z) {
 BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
   BulkAnalysis b;
   const bool cell = scene.geometry == Geometry::ShearCell;
-  b.Y_bulk = cell ? scene.cell.Y_b : scene.slab.Y;
+  // Under velocity control the solve found the stress; otherwise it is the scene's.
+  b.Y_bulk = (sol.Y_parameter > 0 && scene.geometry != Geometry::Incline) ? sol.Y_parameter : bulk_Y(scene);
   b.analytic_ell = relaxation_length(scene.rheology, b.Y_bulk);
   const double mu_c = critical_friction(scene.rheology.law);
   const double mu_a = b.Y_bulk * mu_c;
   b.I_bulk_local = I_loc_of(scene.rheology.law, mu_a);
   if (sol.status == FlowStatus::Failed || sol.I.empty()) return b;
-  const double z_mid = cell ? 0.0 : 0.5 * scene.slab.L;
-  const double z_edge = cell ? scene.cell.H / 2 : scene.slab.L;
+  // Centre and bulk edge: the cell's z = 0 and H/2; elsewhere the middle and the top of the domain.
+  const double z_mid = cell ? 0.0 : 0.5 * (sol.field.z.front() + sol.field.z.back());
+  const double z_edge = cell ? scene.cell.H / 2 : sol.field.z.back();
   b.I_center = interpolate_I(sol, z_mid);
   b.I_edge = interpolate_I(sol, z_edge);
   b.edge_nonlinearity = (mu_a == mu_c) ? std::numeric_limits<double>::infinity()
@@ -47,12 +49,14 @@ BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
 
 io::CsvTable profile_table(const Solution1D& sol) {
   io::CsvTable t;
-  t.add("z", sol.field.z);
+  const bool polar = !sol.field.r.empty();
+  t.add(polar ? "r" : "z", sol.field.z);
   t.add("P", sol.field.P);
   t.add("Y", sol.field.Y);
   t.add("I", sol.I);
   t.add("gamma_dot", sol.gamma_dot);
-  t.add("u", sol.u);
+  if (polar) t.add("omega", sol.omega);
+  t.add(polar ? "u_theta" : "u", sol.u);
   return t;
 }
 
@@ -76,7 +80,10 @@ nlohmann::json summary_json(const Scene& scene, const nlohmann::json& resolved, 
     j["solver"]["pseudo_time"] = {{"t", sol.pseudo_time.t}, {"steps", sol.pseudo_time.steps},
                                   {"max_ds_dt", sol.pseudo_time.rate_norm}, {"message", sol.pseudo_time.message}};
   if (std::isfinite(sol.lambda_min)) j["lambda_min"] = sol.lambda_min;
-  j["tau"] = sol.field.tau;
+  j["tau"] = sol.tau;
+  j["Y_parameter"] = {{"key", stress_parameter_key(scene.geometry)}, {"value", sol.Y_parameter}};
+  if (scene.U_target)
+    j["velocity_control"] = {{"U_target", *scene.U_target}, {"outer_iterations", sol.outer_iterations}};
   if (sol.status != FlowStatus::Failed) j["wall_velocity"] = sol.wall_velocity;
   j["analytic"] = {{"Y", b.Y_bulk}, {"ell", b.analytic_ell}, {"I_local", b.I_bulk_local}};
   if (sol.status != FlowStatus::Failed)

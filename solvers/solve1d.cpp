@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include <fmt/format.h>
 
@@ -22,20 +23,51 @@ const char* to_string(FlowStatus s) {
 namespace {
 constexpr double kNegInf = -std::numeric_limits<double>::infinity();
 
-bool both_neumann(const Scene& s) {
-  return s.bottom.type == BoundaryType::Neumann && s.top.type == BoundaryType::Neumann;
+bool imposes_flow(const BoundaryCondition& bc) {
+  return bc.type == BoundaryType::Local || (bc.type == BoundaryType::Dirichlet && bc.I > 0);
+}
+
+/// Solves the tridiagonal system J x = b in place (Thomas; J's rows are diagonally dominant
+/// or identity rows at walls, so no pivoting is needed).
+void solve_tridiagonal(const Tridiagonal& J, std::vector<double>& b) {
+  const std::size_t n = J.size();
+  std::vector<double> c(n);
+  double d = J.diag[0];
+  c[0] = J.upper[0] / d;
+  b[0] /= d;
+  for (std::size_t i = 1; i < n; ++i) {
+    d = J.diag[i] - J.lower[i] * c[i - 1];
+    c[i] = J.upper[i] / d;
+    b[i] = (b[i] - J.lower[i] * b[i - 1]) / d;
+  }
+  for (std::size_t i = n - 1; i-- > 0;) b[i] -= c[i] * b[i + 1];
 }
 }  // namespace
 
-Solver1D::Solver1D(Scene scene) : scene_(std::move(scene)), field_(build_stress_field(scene_)) {
+Solver1D::Solver1D(Scene scene) : scene_(std::move(scene)), field_(build_stress_field(scene_)) { rebuild(); }
+Solver1D::Solver1D(Scene scene, StressField1D field) : scene_(std::move(scene)), field_(std::move(field)) {
+  if (field_.mu_a.size() != static_cast<std::size_t>(scene_.n)) throw InputError("stress field size differs from grid.n");
+  rebuild();
+}
+Solver1D::~Solver1D() = default;
+Solver1D::Solver1D(Solver1D&&) noexcept = default;
+
+void Solver1D::set_scene(Scene scene) {
+  const bool same_grid = scene.n == scene_.n;
+  scene_ = std::move(scene);
+  field_ = build_stress_field(scene_);
+  if (!same_grid) newton_.reset();
+  rebuild();
+}
+
+void Solver1D::rebuild() {
   if (scene_.rheology.nu > 0) {
     disc_ = make_discretization(scene_.rheology, field_, scene_.solver.scheme,
                                 discrete_boundary(scene_.rheology, scene_.bottom, field_.Y.front()),
                                 discrete_boundary(scene_.rheology, scene_.top, field_.Y.back()));
+    if (newton_) newton_->set_discretization(*disc_);
   }
 }
-Solver1D::~Solver1D() = default;
-Solver1D::Solver1D(Solver1D&&) noexcept = default;
 
 std::vector<double> Solver1D::initial_guess() const {
   const std::size_t n = field_.Y.size();
@@ -45,8 +77,8 @@ std::vector<double> Solver1D::initial_guess() const {
     if (field_.Y[i] > 1) seed[i] = std::log(I_loc_of(scene_.rheology.law, field_.mu_a[i]));
   const DiscreteBoundary lo = discrete_boundary(scene_.rheology, scene_.bottom, field_.Y.front());
   const DiscreteBoundary hi = discrete_boundary(scene_.rheology, scene_.top, field_.Y.back());
-  if (!lo.neumann) seed.front() = lo.s_value;
-  if (!hi.neumann) seed.back() = hi.s_value;
+  if (!lo.neumann) seed.front() = lo.no_flow ? kNegInf : lo.s_value;
+  if (!hi.neumann) seed.back() = hi.no_flow ? kNegInf : hi.s_value;
   auto decay = [&](std::size_t i) { return h * std::sqrt(std::max(1 - field_.Y[i], 0.0) / nu); };
   fwd[0] = seed[0];
   for (std::size_t i = 1; i < n; ++i) fwd[i] = std::max(seed[i], fwd[i - 1] - decay(i));
@@ -58,18 +90,22 @@ std::vector<double> Solver1D::initial_guess() const {
     s[i] = (b == kNegInf) ? a : a + std::log1p(std::exp(b - a));
     if (s[i] == kNegInf) s[i] = std::log(1e-300);
   }
-  if (!lo.neumann) s.front() = lo.s_value;
-  if (!hi.neumann) s.back() = hi.s_value;
+  // Next to a no-flow wall I grows linearly from 0: start from a finite slope.
+  if (lo.no_flow) s[0] = 0, s[1] = std::min(s[1], s[2] - std::log(2.0));
+  if (hi.no_flow) s[n - 1] = 0, s[n - 2] = std::min(s[n - 2], s[n - 3] - std::log(2.0));
+  if (!lo.neumann && !lo.no_flow) s.front() = lo.s_value;
+  if (!hi.neumann && !hi.no_flow) s.back() = hi.s_value;
   return s;
 }
 
-Solution1D Solver1D::solve() {
-  if (scene_.rheology.nu == 0 || both_neumann(scene_)) return solve(std::span<const double>{});
-  const auto guess = initial_guess();
-  return solve(guess);
-}
+Solution1D Solver1D::solve() { return solve(std::span<const double>{}); }
 
 Solution1D Solver1D::solve(std::span<const double> s_guess) {
+  if (scene_.U_target) return solve_velocity_controlled(s_guess);
+  return solve_at_fixed_stress(s_guess);
+}
+
+Solution1D Solver1D::solve_at_fixed_stress(std::span<const double> s_guess) {
   Solution1D sol;
   sol.field = field_;
   const std::size_t n = field_.Y.size();
@@ -89,8 +125,12 @@ Solution1D Solver1D::solve(std::span<const double> s_guess) {
     return finish(std::move(sol));
   }
 
-  if (both_neumann(scene_)) {
-    sol.lambda_min = lowest_eigenvalue_neumann(field_.Y, scene_.rheology.nu, field_.h);
+  if (!imposes_flow(scene_.bottom) && !imposes_flow(scene_.top)) {
+    ThresholdProblem tp;
+    tp.Y = field_.Y, tp.nu = scene_.rheology.nu, tp.h = field_.h, tp.r = field_.r;
+    tp.bottom = scene_.bottom.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
+    tp.top = scene_.top.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
+    sol.lambda_min = lowest_eigenvalue(tp);
     if (sol.lambda_min >= 0) {
       sol.status = FlowStatus::Static;
       sol.method = "eigenvalue";
@@ -113,9 +153,9 @@ Solution1D Solver1D::solve(std::span<const double> s_guess) {
     sol.method = "newton";
   }
   if (!ok && opt.pseudo_time != PseudoTimeMode::Never) {
-    // Start again from the guess (a diverged Newton iterate is no better), march, and let
-    // Newton finish; tighten the switch if Newton still fails.
-    sol.s = guess;
+    // Start again from the built-in guess (a diverged Newton iterate, or a warm start that
+    // failed, is no better), march, and let Newton finish; tighten the switch if Newton fails.
+    sol.s = initial_guess();
     PseudoTimeOptions pto;
     pto.verbose = opt.verbose;
     for (int attempt = 0; attempt < 3 && !ok; ++attempt) {
@@ -129,7 +169,8 @@ Solution1D Solver1D::solve(std::span<const double> s_guess) {
     sol.method = "pseudo_time+newton";
   }
   bool finite = true;
-  for (double v : sol.s) finite = finite && std::isfinite(v);
+  for (std::size_t i = 0; i < n; ++i)
+    finite = finite && std::isfinite(sol.s[i]);
   if (!ok || !finite) {
     sol.status = FlowStatus::Failed;
     sol.message = fmt::format("Newton did not converge: {} after {} iterations, max|R| = {:.3e}{}",
@@ -142,41 +183,194 @@ Solution1D Solver1D::solve(std::span<const double> s_guess) {
                             sol.newton.residual_norm);
   sol.I.resize(n);
   for (std::size_t i = 0; i < n; ++i) sol.I[i] = std::exp(sol.s[i]);
+  if (disc_->no_flow_at_bottom()) sol.I.front() = 0;
+  if (disc_->no_flow_at_top()) sol.I.back() = 0;
   return finish(std::move(sol));
+}
+
+Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) {
+  // F(x) = ln U(tau) - ln U_target with x = ln(stress parameter): U grows monotonically with
+  // the stress, so a bracket, once found, stays valid.
+  const double target = std::log(*scene_.U_target);
+  const std::size_t n = field_.Y.size();
+  const std::vector<double> W = quadrature_weights(n, field_.h);
+  std::vector<double> guess(s_guess.begin(), s_guess.end());
+  double lo = kNegInf, hi = -kNegInf;  // bracket of the root in x
+  double x = std::log(stress_parameter(scene_));
+  Solution1D sol;
+  constexpr int kMaxOuter = 80;
+  // On |ln U - ln U_target|: the inner solve's round-off floor in ln U is ~1e-13 (measured), and
+  // dU/dln(tau) = O(1..10), so this fixes tau to ~1e-13 relative.
+  constexpr double kTolerance = 1e-12;
+  for (int it = 0; it < kMaxOuter; ++it) {
+    stress_parameter(scene_) = std::exp(x);
+    field_ = build_stress_field(scene_);
+    rebuild();
+    sol = solve_at_fixed_stress(guess);
+    sol.outer_iterations = it + 1;
+    if (sol.status == FlowStatus::Failed) {
+      sol.message = fmt::format("velocity control at {} = {:.6g}: {}", stress_parameter_key(scene_.geometry), std::exp(x),
+                                sol.message);
+      return sol;
+    }
+    if (sol.status == FlowStatus::Static || sol.wall_velocity <= 0) {
+      // No flow at this stress: the target needs more.
+      lo = std::max(lo, x);
+      x = std::isfinite(hi) ? 0.5 * (lo + hi) : x + 0.5;
+      guess.clear();
+      continue;
+    }
+    guess = sol.s;
+    const double F = std::log(sol.wall_velocity) - target;
+    if (std::fabs(F) <= kTolerance) {
+      sol.message += fmt::format("; velocity control: {} = {:.12g} in {} outer steps", stress_parameter_key(scene_.geometry),
+                                 std::exp(x), it + 1);
+      return sol;
+    }
+    (F < 0 ? lo : hi) = x;
+    // dU/dx = -(dU/ds)^T J^{-1} dR/dx: one tridiagonal solve with the converged Jacobian.
+    Tridiagonal J(n);
+    disc_->jacobian(sol.s, J);
+    std::vector<double> v(n);
+    disc_->stress_derivative(sol.s.data(), v.data());
+    solve_tridiagonal(J, v);
+    double dU = 0;
+    {
+      // U is linear in I: U = sum_i q_i I_i, so dU/ds_i = q_i I_i. q from the velocity rule.
+      for (std::size_t i = 0; i < n; ++i) {
+        double q = W[i] * field_.sign[i] * std::sqrt(field_.P[i]);
+        if (field_.origin == VelocityOrigin::OppositeWalls) q *= 0.5;
+        if (field_.origin == VelocityOrigin::FixedOuter) q *= field_.r.front() / field_.r[i];
+        dU -= q * sol.I[i] * v[i];
+      }
+    }
+    const double dF = dU / sol.wall_velocity;
+    if (scene_.solver.verbose)
+      std::fprintf(stderr, "  velocity control %2d: x = %.15g  F = %.3e  dF/dx = %.6g\n", it, x, F, dF);
+    double step = (dF > 0 && std::isfinite(dF)) ? -F / dF : (F < 0 ? 0.5 : -0.5);
+    step = std::clamp(step, -1.0, 1.0);
+    double next = x + step;
+    if (!(next > lo && next < hi)) next = (std::isfinite(lo) && std::isfinite(hi)) ? 0.5 * (lo + hi) : x + std::clamp(step, -0.5, 0.5);
+    x = next;
+  }
+  sol.status = FlowStatus::Failed;
+  sol.message = fmt::format("velocity control did not converge in {} outer steps (U = {:.6g}, target {:.6g})", kMaxOuter,
+                            sol.wall_velocity, *scene_.U_target);
+  return sol;
 }
 
 Solution1D Solver1D::finish(Solution1D sol) const {
   const std::size_t n = field_.Y.size();
   sol.gamma_dot.resize(n);
   sol.u.assign(n, 0.0);
-  // gamma_dot = sign(tau) I sqrt(P/rho)/d; tau > 0 in every scene.
-  for (std::size_t i = 0; i < n; ++i) sol.gamma_dot[i] = sol.I[i] * std::sqrt(field_.P[i]);
-  sol.wall_velocity = integrate_velocity(sol.gamma_dot, field_.h, sol.u);
+  for (std::size_t i = 0; i < n; ++i) sol.gamma_dot[i] = field_.sign[i] * sol.I[i] * std::sqrt(field_.P[i]);
+  sol.wall_velocity = integrate_velocity(field_, sol.gamma_dot, sol.u, field_.r.empty() ? nullptr : &sol.omega);
+  sol.tau = field_.tau;
+  sol.Y_parameter = stress_parameter(scene_);
   return sol;
 }
 
 Solution1D solve_scene(const Scene& scene) { return Solver1D(scene).solve(); }
 
-double integrate_velocity(std::span<const double> f, double h, std::span<double> u) {
+namespace {
+/// The fourth-order rule over interval [z_i, z_{i+1}]: four points and their weights (x h/24).
+struct IntervalRule {
+  std::size_t first;
+  double w[4];
+};
+IntervalRule interval_rule(std::size_t i, std::size_t n) {
+  if (i == 0) return {0, {9, 19, -5, 1}};
+  if (i + 2 == n) return {n - 4, {1, -5, 19, 9}};
+  return {i - 1, {-1, 13, 13, -1}};
+}
+}  // namespace
+
+void cumulative_integral(std::span<const double> f, double h, std::span<double> C) {
   const std::size_t n = f.size();
-  u[0] = 0;
+  C[0] = 0;
   for (std::size_t i = 0; i + 1 < n; ++i) {
-    double step;
+    double step = 0;
     if (n < 4) {
       step = 0.5 * h * (f[i] + f[i + 1]);
-    } else if (i == 0) {
-      // Cubic through the first four points, integrated over [z_0, z_1].
-      step = h / 24 * (9 * f[0] + 19 * f[1] - 5 * f[2] + f[3]);
-    } else if (i + 2 == n) {
-      step = h / 24 * (9 * f[n - 1] + 19 * f[n - 2] - 5 * f[n - 3] + f[n - 4]);
     } else {
-      step = h / 24 * (-f[i - 1] + 13 * f[i] + 13 * f[i + 1] - f[i + 2]);
+      const IntervalRule r = interval_rule(i, n);
+      for (int k = 0; k < 4; ++k) step += r.w[k] * f[r.first + k];
+      step *= h / 24;
     }
-    u[i + 1] = u[i] + step;
+    C[i + 1] = C[i] + step;
   }
-  const double U = 0.5 * u[n - 1];
-  for (auto& v : u) v -= U;
-  return U;
+}
+
+std::vector<double> quadrature_weights(std::size_t n, double h) {
+  std::vector<double> W(n, 0.0);
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    if (n < 4) {
+      W[i] += 0.5 * h, W[i + 1] += 0.5 * h;
+      continue;
+    }
+    const IntervalRule r = interval_rule(i, n);
+    for (int k = 0; k < 4; ++k) W[r.first + k] += r.w[k] * h / 24;
+  }
+  return W;
+}
+
+namespace {
+/// Cumulative integral of gamma_dot where the shear direction flips (the chute's centre): the
+/// velocity has a kink there, and a four-point stencil across it would smear the jump of
+/// gamma_dot. Each constant-sign segment gets the fourth-order rule on its own. A flip at a
+/// node (tau = 0 there) makes that node the shared end of both segments, each side using its
+/// own limit sign * |gamma_dot|; a flip between nodes gets the trapezoid on that one interval.
+void integrate_piecewise(const StressField1D& field, std::span<const double> gamma_dot, std::span<double> C) {
+  const std::size_t n = gamma_dot.size();
+  C[0] = 0;
+  std::size_t a = 0;          // first node of the segment
+  double sign = field.sign[0];
+  while (a + 1 < n) {
+    std::size_t b = a;
+    while (b + 1 < n && field.sign[b + 1] == sign) ++b;
+    std::vector<double> f(b - a + 1), c(b - a + 1);
+    for (std::size_t j = a; j <= b; ++j) f[j - a] = sign * std::fabs(gamma_dot[j]);
+    cumulative_integral(f, field.h, c);
+    for (std::size_t j = a + 1; j <= b; ++j) C[j] = C[a] + c[j - a];
+    if (b + 1 >= n) break;
+    sign = field.sign[b + 1];
+    if (field.mu_a[b] == 0) {
+      a = b;  // flip at node b
+    } else {
+      C[b + 1] = C[b] + 0.5 * field.h * (gamma_dot[b] + gamma_dot[b + 1]);
+      a = b + 1;
+    }
+  }
+}
+}  // namespace
+
+double integrate_velocity(const StressField1D& field, std::span<const double> gamma_dot, std::span<double> u,
+                          std::vector<double>* omega) {
+  const std::size_t n = gamma_dot.size();
+  switch (field.origin) {
+    case VelocityOrigin::OppositeWalls: {
+      cumulative_integral(gamma_dot, field.h, u);
+      const double U = 0.5 * u[n - 1];
+      for (auto& v : u) v -= U;
+      return U;
+    }
+    case VelocityOrigin::FixedBottom:
+      integrate_piecewise(field, gamma_dot, u);
+      return u[n - 1];
+    case VelocityOrigin::FixedOuter: {
+      // gamma_dot = -r d(omega)/dr: omega(r) = integral from r to R_o of gamma_dot/r'.
+      std::vector<double> f(n), C(n);
+      for (std::size_t i = 0; i < n; ++i) f[i] = gamma_dot[i] / field.r[i];
+      cumulative_integral(f, field.h, C);
+      omega->resize(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        (*omega)[i] = C[n - 1] - C[i];
+        u[i] = (*omega)[i] * field.r[i];
+      }
+      return u[0];
+    }
+  }
+  return 0;
 }
 
 }  // namespace nlrheo

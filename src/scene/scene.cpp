@@ -18,19 +18,59 @@ const char* to_string(BoundaryType t) {
   return "?";
 }
 const char* to_string(Scheme s) { return s == Scheme::Compact4 ? "compact4" : "second_order"; }
-const char* to_string(Geometry g) { return g == Geometry::ShearCell ? "shear_cell" : "slab"; }
+const char* to_string(Geometry g) {
+  switch (g) {
+    case Geometry::ShearCell: return "shear_cell";
+    case Geometry::Slab: return "slab";
+    case Geometry::Incline: return "incline";
+    case Geometry::Annulus: return "annulus";
+    case Geometry::Chute: return "chute";
+    case Geometry::PlanarGravity: return "planar_gravity";
+  }
+  return "?";
+}
+
+const char* stress_parameter_key(Geometry g) {
+  switch (g) {
+    case Geometry::ShearCell: return "cell.Y_b";
+    case Geometry::Slab: return "slab.Y";
+    case Geometry::Incline: return "incline.theta";
+    case Geometry::Annulus: return "annulus.Y_i";
+    case Geometry::Chute: return "chute.Y_w";
+    case Geometry::PlanarGravity: return "planar_gravity.Y_top";
+  }
+  return "?";
+}
+
+double& stress_parameter(Scene& s) {
+  switch (s.geometry) {
+    case Geometry::ShearCell: return s.cell.Y_b;
+    case Geometry::Slab: return s.slab.Y;
+    case Geometry::Incline: return s.incline.theta;  // not proportional: no velocity control
+    case Geometry::Annulus: return s.annulus.Y_i;
+    case Geometry::Chute: return s.chute.Y_w;
+    case Geometry::PlanarGravity: return s.gravity.Y_top;
+  }
+  return s.cell.Y_b;
+}
+double stress_parameter(const Scene& s) { return stress_parameter(const_cast<Scene&>(s)); }
+
+double bulk_Y(const Scene& s) {
+  if (s.geometry == Geometry::Incline)
+    return std::tan(s.incline.theta * M_PI / 180) / critical_friction(s.rheology.law);
+  return stress_parameter(s);
+}
 
 namespace {
 
-BoundaryCondition read_boundary(ParamReader& p, const std::string& side) {
+BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const std::string& fallback) {
   const std::string prefix = "boundary." + side;
   BoundaryCondition bc;
-  const std::string type = p.get_choice(prefix + ".type", {"dirichlet", "local", "neumann"}, std::string("local"));
+  const std::string type = p.get_choice(prefix + ".type", {"dirichlet", "local", "neumann"}, fallback);
   if (type == "dirichlet") {
     bc.type = BoundaryType::Dirichlet;
-    bc.I = p.get_double(prefix + ".I");
-    // The log formulation s = ln I needs I > 0 on every Dirichlet side.
-    if (!(bc.I > 0)) p.fail(prefix + ".I", "must be > 0 (the solver works with ln I)");
+    // I = 0 is a no-flow wall (the incline's rough base is the default one).
+    bc.I = p.non_negative(prefix + ".I", fallback == "dirichlet" ? p.get_double(prefix + ".I", 0.0) : p.get_double(prefix + ".I"));
   } else if (type == "local") {
     bc.type = BoundaryType::Local;
   } else {
@@ -43,34 +83,98 @@ BoundaryCondition read_boundary(ParamReader& p, const std::string& side) {
 
 Scene read_scene(ParamReader& p) {
   Scene s;
-  const std::string geometry = p.get_choice("scene.geometry", {"shear_cell", "slab"}, std::string("shear_cell"));
-  s.geometry = geometry == "slab" ? Geometry::Slab : Geometry::ShearCell;
+  const std::string geometry = p.get_choice(
+      "scene.geometry", {"shear_cell", "slab", "incline", "annulus", "chute", "planar_gravity"}, std::string("shear_cell"));
+  for (Geometry g : {Geometry::ShearCell, Geometry::Slab, Geometry::Incline, Geometry::Annulus, Geometry::Chute,
+                     Geometry::PlanarGravity})
+    if (geometry == to_string(g)) s.geometry = g;
   s.rheology = read_rheology(p);
   const double mu_c = critical_friction(s.rheology.law);
   const double mu_max = max_friction(s.rheology.law);
 
-  if (s.geometry == Geometry::ShearCell) {
-    auto& c = s.cell;
-    c.H = p.positive("cell.H", p.get_double("cell.H", c.H));
-    c.Delta = p.non_negative("cell.Delta", p.get_double("cell.Delta", c.Delta));
-    c.Y_b = p.positive("cell.Y_b", p.get_double("cell.Y_b"));
-    c.P_b = p.positive("cell.P_b", p.get_double("cell.P_b", c.P_b));
-    c.P_w = p.positive("cell.P_w", p.get_double("cell.P_w"));
-    if (c.P_w > c.P_b) p.fail("cell.P_w", fmt::format("must be <= cell.P_b = {} (the buffers raise P towards the bulk)", c.P_b));
-    if (c.Y_b * mu_c * c.P_b / c.P_w >= mu_max)
-      p.fail("cell.Y_b", fmt::format("stress ratio at the walls {:.6g} reaches mu_2 = {}: no steady flow",
-                                     c.Y_b * mu_c * c.P_b / c.P_w, mu_max));
-  } else {
-    auto& sl = s.slab;
-    sl.L = p.positive("slab.L", p.get_double("slab.L", sl.L));
-    sl.Y = p.positive("slab.Y", p.get_double("slab.Y"));
-    sl.P = p.positive("slab.P", p.get_double("slab.P", sl.P));
-    if (sl.Y * mu_c >= mu_max)
-      p.fail("slab.Y", fmt::format("stress ratio {:.6g} reaches mu_2 = {}: no steady flow", sl.Y * mu_c, mu_max));
+  // Stress control (the Y key) or velocity control (the U key): exactly one of them.
+  auto stress_or_velocity = [&](const std::string& Y_key, const std::string& U_key, double& Y) {
+    const bool has_Y = p.has(Y_key), has_U = p.has(U_key);
+    if (has_Y == has_U)
+      p.fail(has_Y ? U_key : Y_key, fmt::format("give exactly one of {} (stress control) and {} (velocity control)", Y_key, U_key));
+    if (has_Y) {
+      Y = p.positive(Y_key, p.get_double(Y_key));
+    } else {
+      s.U_target = p.positive(U_key, p.get_double(U_key));
+      Y = 1.2;  // a seed for the stress search
+    }
+  };
+  auto below_mu_max = [&](const std::string& key, double mu) {
+    if (mu >= mu_max) p.fail(key, fmt::format("stress ratio {:.6g} reaches mu_2 = {}: no steady flow", mu, mu_max));
+  };
+
+  switch (s.geometry) {
+    case Geometry::ShearCell: {
+      auto& c = s.cell;
+      c.H = p.positive("cell.H", p.get_double("cell.H", c.H));
+      c.Delta = p.non_negative("cell.Delta", p.get_double("cell.Delta", c.Delta));
+      c.P_b = p.positive("cell.P_b", p.get_double("cell.P_b", c.P_b));
+      c.P_w = p.positive("cell.P_w", p.get_double("cell.P_w"));
+      stress_or_velocity("cell.Y_b", "cell.U_w", c.Y_b);
+      if (c.P_w > c.P_b) p.fail("cell.P_w", fmt::format("must be <= cell.P_b = {} (the buffers raise P towards the bulk)", c.P_b));
+      if (!s.U_target) below_mu_max("cell.Y_b", c.Y_b * mu_c * c.P_b / c.P_w);
+      break;
+    }
+    case Geometry::Slab: {
+      auto& sl = s.slab;
+      sl.L = p.positive("slab.L", p.get_double("slab.L", sl.L));
+      sl.P = p.positive("slab.P", p.get_double("slab.P", sl.P));
+      stress_or_velocity("slab.Y", "slab.U_w", sl.Y);
+      if (!s.U_target) below_mu_max("slab.Y", sl.Y * mu_c);
+      break;
+    }
+    case Geometry::Incline: {
+      auto& in = s.incline;
+      in.h = p.positive("incline.h", p.get_double("incline.h"));
+      in.theta = p.get_double("incline.theta");
+      if (!(in.theta > 0 && in.theta < 90)) p.fail("incline.theta", "must be in (0, 90) degrees");
+      in.phi = p.get_double("incline.phi", in.phi);
+      if (!(in.phi > 0 && in.phi <= 1)) p.fail("incline.phi", "must be in (0, 1]");
+      below_mu_max("incline.theta", std::tan(in.theta * M_PI / 180));
+      break;
+    }
+    case Geometry::Annulus: {
+      auto& a = s.annulus;
+      a.R_i = p.positive("annulus.R_i", p.get_double("annulus.R_i"));
+      a.R_o = p.get_double("annulus.R_o");
+      if (!(a.R_o > a.R_i)) p.fail("annulus.R_o", fmt::format("must be > annulus.R_i = {}", a.R_i));
+      a.P = p.positive("annulus.P", p.get_double("annulus.P", a.P));
+      stress_or_velocity("annulus.Y_i", "annulus.U_i", a.Y_i);
+      if (!s.U_target) below_mu_max("annulus.Y_i", a.Y_i * mu_c);
+      break;
+    }
+    case Geometry::Chute: {
+      auto& c = s.chute;
+      c.W = p.positive("chute.W", p.get_double("chute.W"));
+      c.P = p.positive("chute.P", p.get_double("chute.P", c.P));
+      c.Y_w = p.positive("chute.Y_w", p.get_double("chute.Y_w"));
+      below_mu_max("chute.Y_w", c.Y_w * mu_c);
+      break;
+    }
+    case Geometry::PlanarGravity: {
+      auto& g = s.gravity;
+      g.L = p.positive("planar_gravity.L", p.get_double("planar_gravity.L"));
+      g.P_top = p.positive("planar_gravity.P_top", p.get_double("planar_gravity.P_top", g.P_top));
+      g.phi_g = p.non_negative("planar_gravity.phi_g", p.get_double("planar_gravity.phi_g"));
+      stress_or_velocity("planar_gravity.Y_top", "planar_gravity.U_w", g.Y_top);
+      if (!s.U_target) below_mu_max("planar_gravity.Y_top", g.Y_top * mu_c);
+      break;
+    }
   }
 
-  s.bottom = read_boundary(p, "bottom");
-  s.top = read_boundary(p, "top");
+  // Defaults: what a user of each geometry expects (rough no-flow base and free surface on an
+  // incline, a driven inner and free outer side in the annulus, ...).
+  std::string bottom_default = "local", top_default = "local";
+  if (s.geometry == Geometry::Incline) bottom_default = "dirichlet", top_default = "neumann";
+  if (s.geometry == Geometry::Annulus) top_default = "neumann";
+  if (s.geometry == Geometry::PlanarGravity) bottom_default = "neumann";
+  s.bottom = read_boundary(p, "bottom", bottom_default);
+  s.top = read_boundary(p, "top", top_default);
 
   const long long n = p.get_int("grid.n", s.n);
   if (n < 3) p.fail("grid.n", "must be >= 3");
@@ -78,8 +182,14 @@ Scene read_scene(ParamReader& p) {
   s.n = static_cast<int>(n);
 
   auto& o = s.solver;
-  o.scheme = p.get_choice("solver.scheme", {"compact4", "second_order"}, std::string("compact4")) == "compact4"
+  // Numerov's compact scheme is for I'' = F(z, I); the polar Laplacian has a first-derivative
+  // term, so the annulus is second order.
+  const bool polar = s.geometry == Geometry::Annulus;
+  o.scheme = p.get_choice("solver.scheme", {"compact4", "second_order"}, std::string(polar ? "second_order" : "compact4")) ==
+                     "compact4"
                  ? Scheme::Compact4 : Scheme::SecondOrder;
+  if (polar && o.scheme == Scheme::Compact4)
+    p.fail("solver.scheme", "\"compact4\" is not available for the annulus (polar Laplacian); use \"second_order\"");
   o.tolerance = p.positive("solver.tolerance", p.get_double("solver.tolerance", o.tolerance));
   const long long it = p.get_int("solver.max_iterations", o.max_iterations);
   if (it < 1 || it > 10000) p.fail("solver.max_iterations", "must be in [1, 10000]");
@@ -97,7 +207,13 @@ Scene read_scene(ParamReader& p) {
   };
   check_local(s.bottom, "bottom", f.Y.front());
   check_local(s.top, "top", f.Y.back());
-  if (s.rheology.nu == 0 && (s.bottom.type == BoundaryType::Dirichlet || s.top.type == BoundaryType::Dirichlet)) {
+  if (s.U_target && s.geometry != Geometry::ShearCell && s.geometry != Geometry::Slab &&
+      s.geometry != Geometry::Annulus && s.geometry != Geometry::PlanarGravity)
+    p.fail(stress_parameter_key(s.geometry), "velocity control is not defined for this geometry");
+  if (s.U_target && s.rheology.nu == 0)
+    p.fail("rheology.nu", "= 0 (local rheology) with velocity control is not supported");
+  if (s.rheology.nu == 0 && ((s.bottom.type == BoundaryType::Dirichlet && s.bottom.I > 0) ||
+                             (s.top.type == BoundaryType::Dirichlet && s.top.I > 0))) {
     // The local rheology is algebraic: a Dirichlet value could not be honoured.
     p.fail("rheology.nu", "= 0 is the local rheology, which cannot take a dirichlet wall value; use \"local\" or \"neumann\"");
   }
@@ -117,26 +233,71 @@ StressField1D build_stress_field(const Scene& s) {
   StressField1D f;
   const int n = s.n;
   const double mu_c = critical_friction(s.rheology.law);
-  double z0, z1;
-  if (s.geometry == Geometry::ShearCell) {
-    z0 = -s.cell.half_width();
-    z1 = s.cell.half_width();
-    f.tau = s.cell.Y_b * mu_c * s.cell.P_b;
-  } else {
-    z0 = 0;
-    z1 = s.slab.L;
-    f.tau = s.slab.Y * mu_c * s.slab.P;
+  double z0 = 0, z1 = 0;
+  switch (s.geometry) {
+    case Geometry::ShearCell: z0 = -s.cell.half_width(), z1 = s.cell.half_width(); break;
+    case Geometry::Slab: z1 = s.slab.L; break;
+    case Geometry::Incline: z1 = s.incline.h; break;
+    case Geometry::Annulus: z0 = s.annulus.R_i, z1 = s.annulus.R_o; break;
+    case Geometry::Chute: z0 = -s.chute.W / 2, z1 = s.chute.W / 2; break;
+    case Geometry::PlanarGravity: z1 = s.gravity.L; break;
   }
+  const bool symmetric = s.geometry == Geometry::ShearCell || s.geometry == Geometry::Chute;
   f.h = (z1 - z0) / (n - 1);
-  f.z.resize(n), f.P.resize(n), f.Y.resize(n), f.mu_a.resize(n);
-  for (int i = 0; i < n; ++i) {
-    // z from both ends so that a symmetric grid is symmetric to the last bit.
+  f.z.resize(n), f.P.resize(n), f.Y.resize(n), f.mu_a.resize(n), f.sign.assign(n, 1.0);
+  for (int i = 0; i < n; ++i)  // from both ends, so a symmetric grid is symmetric to the last bit
     f.z[i] = (i <= (n - 1) / 2) ? z0 + i * f.h : z1 - (n - 1 - i) * f.h;
-    f.P[i] = s.geometry == Geometry::ShearCell ? shear_cell_pressure(s.cell, f.z[i]) : s.slab.P;
-    f.mu_a[i] = f.tau / f.P[i];
-    f.Y[i] = f.mu_a[i] / mu_c;
+  if (symmetric && n % 2 == 1) f.z[(n - 1) / 2] = 0.0;
+
+  for (int i = 0; i < n; ++i) {
+    const double z = f.z[i];
+    double P = 1, mu = 0;
+    switch (s.geometry) {
+      case Geometry::ShearCell:
+        f.tau = s.cell.Y_b * mu_c * s.cell.P_b;
+        P = shear_cell_pressure(s.cell, z), mu = f.tau / P;
+        break;
+      case Geometry::Slab:
+        f.tau = s.slab.Y * mu_c * s.slab.P;
+        P = s.slab.P, mu = f.tau / P;
+        break;
+      case Geometry::Incline: {
+        // Free surface at z = h: P = phi rho g cos(theta) (h - z) with rho = g = d = 1; the
+        // stress ratio is tan(theta) at every depth.
+        const double th = s.incline.theta * M_PI / 180;
+        P = s.incline.phi * std::cos(th) * (s.incline.h - z), mu = std::tan(th);
+        f.tau = mu * s.incline.phi * std::cos(th) * s.incline.h;  // at the base
+        f.origin = VelocityOrigin::FixedBottom;
+        break;
+      }
+      case Geometry::Annulus: {
+        // Torque balance: tau r^2 = const; tau at R_i is Y_i mu_c P.
+        f.tau = s.annulus.Y_i * mu_c * s.annulus.P;
+        const double q = s.annulus.R_i / z;
+        P = s.annulus.P, mu = f.tau * q * q / P;
+        f.origin = VelocityOrigin::FixedOuter;
+        break;
+      }
+      case Geometry::Chute: {
+        // Weight balanced by the walls: tau linear across the gap, zero in the middle; the flow
+        // is downward, so u peaks at the centre: du/dz = -sign(z) gamma_dot.
+        f.tau = s.chute.Y_w * mu_c * s.chute.P;
+        P = s.chute.P, mu = f.tau * std::fabs(2 * z / s.chute.W) / P;
+        f.sign[i] = z > 0 ? -1.0 : 1.0;
+        f.origin = VelocityOrigin::FixedBottom;
+        break;
+      }
+      case Geometry::PlanarGravity:
+        f.tau = s.gravity.Y_top * mu_c * s.gravity.P_top;
+        P = s.gravity.P_top + s.gravity.phi_g * (s.gravity.L - z), mu = f.tau / P;
+        f.origin = VelocityOrigin::FixedBottom;
+        break;
+    }
+    f.P[i] = P;
+    f.mu_a[i] = mu;
+    f.Y[i] = mu / mu_c;
   }
-  if (s.geometry == Geometry::ShearCell && n % 2 == 1) f.z[(n - 1) / 2] = 0.0;
+  if (s.geometry == Geometry::Annulus) f.r = f.z;
   return f;
 }
 

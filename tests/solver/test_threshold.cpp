@@ -30,9 +30,11 @@ TEST(Threshold, LowestEigenvalueMatchesDenseSolve) {
   w_inv_sqrt(0) = w_inv_sqrt(n - 1) = std::sqrt(2.0);
   const Eigen::MatrixXd A = w_inv_sqrt.asDiagonal() * S * w_inv_sqrt.asDiagonal();
   const double dense = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A).eigenvalues()(0);
-  EXPECT_NEAR(lowest_eigenvalue_neumann(Y, nu, h), dense, 1e-10);
-  EXPECT_EQ(count_eigenvalues_below(Y, nu, h, dense + 1e-8), 1u);
-  EXPECT_EQ(count_eigenvalues_below(Y, nu, h, dense - 1e-8), 0u);
+  ThresholdProblem p;
+  p.Y = Y, p.nu = nu, p.h = h;
+  EXPECT_NEAR(lowest_eigenvalue(p), dense, 1e-10);
+  EXPECT_EQ(count_eigenvalues_below(p, dense + 1e-8), 1u);
+  EXPECT_EQ(count_eigenvalues_below(p, dense - 1e-8), 0u);
 }
 
 }  // namespace

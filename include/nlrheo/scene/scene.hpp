@@ -6,15 +6,27 @@
 /// (P_b for the shear cell), time in d sqrt(rho/P).
 ///
 /// Keys:
-///   [scene]    geometry = "shear_cell" | "slab"
+///   [scene]    geometry = "shear_cell" | "slab" | "incline" | "annulus" | "chute" | "planar_gravity"
 ///   [rheology] law = "power" (mu_c, b, alpha) | "jop" (mu_s, mu_2, I_0); nu
-///   [cell]     H, Delta, Y_b, P_b, P_w        shear cell of Bouzid et al. (2013), z in [-H/2-Delta, H/2+Delta]
-///   [slab]     L, Y, P                         uniform stress, z in [0, L]
+///   [cell]     H, Delta, P_b, P_w, and Y_b or U_w   the paper's shear cell, z in [-H/2-Delta, H/2+Delta]
+///   [slab]     L, P, and Y or U_w                   uniform stress, z in [0, L]
+///   [incline]  h, theta (degrees), phi              gravity-driven layer on a rough base, z in [0, h],
+///                                                   P = phi cos(theta) (h - z) (units rho g d), Y = tan(theta)/mu_c
+///   [annulus]  R_i, R_o, P, and Y_i or U_i          annular Couette, r in [R_i, R_o], tau ~ 1/r^2, uniform P;
+///                                                   outer wall fixed, inner wall moving (bottom = inner, top = outer)
+///   [chute]    W, P, Y_w                            vertical chute, z in [-W/2, W/2], tau linear across the gap
+///   [planar_gravity] L, P_top, phi_g, and Y_top or U_w   plane shear under gravity: P = P_top + phi_g (L - z),
+///                                                   uniform tau, top wall moving, bottom fixed
 ///   [boundary.bottom], [boundary.top]
-///              type = "dirichlet" (key I > 0) | "local" (I = I_loc(Y) at the wall) | "neumann" (dI/dz = 0)
+///              type = "dirichlet" (key I >= 0; I = 0 is a no-flow wall) | "local" (I = I_loc(Y) at the wall)
+///                   | "neumann" (dI/dn = 0)
 ///   [grid]     n                               grid points (>= 3), uniform
 ///   [solver]   scheme = "compact4" | "second_order"; tolerance; max_iterations;
 ///              pseudo_time = "auto" | "always" | "never"; verbose
+///
+/// Velocity control (U_w / U_i instead of the Y key): the shear stress becomes an unknown fixed
+/// by the wall velocity; the summary reports tau and the resulting Y.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,14 +37,14 @@
 namespace nlrheo {
 class ParamReader;
 
-enum class Geometry { ShearCell, Slab };
+enum class Geometry { ShearCell, Slab, Incline, Annulus, Chute, PlanarGravity };
 enum class BoundaryType { Dirichlet, Local, Neumann };
 enum class Scheme { SecondOrder, Compact4 };
 enum class PseudoTimeMode { Auto, Always, Never };
 
 struct BoundaryCondition {
   BoundaryType type = BoundaryType::Local;
-  double I = 0;  ///< for Dirichlet
+  double I = 0;  ///< for Dirichlet; 0 is a no-flow wall (the solver's s = ln I is then -inf there)
 };
 
 /// The paper's shear cell: bulk |z| < H/2 at pressure P_b, buffers of width Delta next to walls at P_w.
@@ -43,6 +55,29 @@ struct ShearCellParams {
 
 struct SlabParams {
   double L = 20, Y = 1.1, P = 1;
+};
+
+struct InclineParams {
+  double h = 20, theta = 25, phi = 0.6;  ///< thickness (d), angle (degrees), packing fraction
+};
+
+struct AnnulusParams {
+  double R_i = 20, R_o = 60, P = 1, Y_i = 1.5;  ///< radii (d), pressure, Y at the inner wall
+};
+
+struct ChuteParams {
+  double W = 40, P = 1, Y_w = 1.5;  ///< gap (d), pressure, Y at the walls
+};
+
+struct PlanarGravityParams {
+  double L = 40, P_top = 1, phi_g = 0.05, Y_top = 1.5;  ///< depth, top pressure, weight per volume, Y at the top
+};
+
+/// How velocity is integrated from the shear rate.
+enum class VelocityOrigin {
+  OppositeWalls,  ///< walls at -U_w and +U_w (shear cell, slab)
+  FixedBottom,    ///< u = 0 at the bottom (incline base, chute walls, planar gravity)
+  FixedOuter,     ///< polar: omega = 0 at the outer wall (annulus)
 };
 
 struct SolverOptions {
@@ -58,6 +93,13 @@ struct Scene {
   Rheology rheology;
   ShearCellParams cell;
   SlabParams slab;
+  InclineParams incline;
+  AnnulusParams annulus;
+  ChuteParams chute;
+  PlanarGravityParams gravity;
+  /// Velocity control: the wall velocity to reach (U_w; U_i for the annulus). The geometry's Y
+  /// key then only seeds the search for the stress.
+  std::optional<double> U_target;
   BoundaryCondition bottom, top;
   int n = 1001;
   SolverOptions solver;
@@ -70,14 +112,27 @@ Scene read_scene(ParamReader& p);
 /// The applied stress field on the grid: everything the solver needs that does not change
 /// between iterations, computed once.
 struct StressField1D {
-  std::vector<double> z, P, Y, mu_a;  ///< mu_a = tau/P = mu_c Y
-  double tau = 0;                      ///< shear stress (uniform across the gap)
+  std::vector<double> z, P, Y, mu_a;  ///< mu_a = |tau|/P = mu_c Y
+  std::vector<double> sign;            ///< direction of the shear rate, +-1 (sign of tau)
+  std::vector<double> r;               ///< radius for the polar Laplacian (annulus); empty when planar
+  double tau = 0;                      ///< the stress scale: tau (uniform), tau at R_i, or tau at the wall
   double h = 0;                        ///< grid spacing
+  VelocityOrigin origin = VelocityOrigin::OppositeWalls;
 };
+
+/// The stress parameter of a scene (Y_b, Y, Y_i, Y_w, Y_top, tan(theta)/mu_c): the field is
+/// proportional to it, which is what velocity control and sweeps vary.
+double& stress_parameter(Scene& scene);
+double stress_parameter(const Scene& scene);
+/// The scene key of that parameter, e.g. "cell.Y_b".
+const char* stress_parameter_key(Geometry g);
 
 /// Grid and stress field of a scene. For the shear cell P(z) is the hydrostatic integral of the
 /// buffer forcing (PHYSICS.md): P(z) = P_w + (P_b - P_w) F(z)/F(0).
 StressField1D build_stress_field(const Scene& scene);
+
+/// The Y of the bulk region whose relaxation length the summary reports (Y_b, Y, Y_i, ...).
+double bulk_Y(const Scene& scene);
 
 /// Shear-cell pressure profile (exposed for tests and for the DEM comparison).
 double shear_cell_pressure(const ShearCellParams& c, double z);

@@ -14,7 +14,11 @@
 /// R is dimensionless and O(h^2) at a solution's neighbourhood; round-off is ~1e-16.
 ///
 /// Boundary rows: dirichlet/local  R_0 = s_D - s_0;  neumann  mirror ghost s_{-1} = s_1
-/// (dI/dz = 0 to second order; the ghost's g is mirrored too).
+/// (dI/dz = 0 to second order; the ghost's g is mirrored too). A no-flow wall (I = 0, s = -inf)
+/// keeps a dummy row R_0 = -s_0 and its neighbour sees e^{s_0 - s_1} = 0: I/I_1 there is 0.
+///
+/// Polar (annulus, r = radius): the conservative Laplacian (1/r)(r I')' gives
+///   R_i = w+ expm1(a) + w- expm1(b) - c g_i,  w+- = r_{i+-1/2}/r_i  (second order only).
 ///
 /// The sign convention makes the Jacobian's diagonal negative, so ds/dt = (nu/h^2) R is the
 /// stable pseudo-time flow of the same law (see pseudo_time.hpp).
@@ -37,7 +41,10 @@ struct Tridiagonal {
 /// One end of the grid as the discretisation sees it.
 struct DiscreteBoundary {
   bool neumann = false;
-  double s_value = 0;  ///< ln I imposed (dirichlet and local)
+  bool no_flow = false;  ///< I = 0 at the wall
+  double s_value = 0;    ///< ln I imposed (dirichlet and local)
+  /// d s_value / d ln(stress scale): nonzero for "local" walls, whose I_loc moves with the stress.
+  double ds_dlnstress = 0;
 };
 
 /// The discrete residual and its exact Jacobian. The friction law is chosen once, at
@@ -58,12 +65,20 @@ class Discretization1D {
   void residual(std::span<const double> s, std::span<double> R) const { residual(s.data(), R.data(), 0, n_); }
   void jacobian(std::span<const double> s, Tridiagonal& J) const { jacobian(s.data(), J, 0, n_); }
 
+  /// dR/d ln(lambda) when the applied stress field is scaled as mu_a -> lambda mu_a (velocity
+  /// control: the stress is an unknown fixed by the wall velocity).
+  virtual void stress_derivative(const double* s, double* dR) const = 0;
+
+  bool no_flow_at_bottom() const { return no_flow_lo_; }
+  bool no_flow_at_top() const { return no_flow_hi_; }
+
   /// nu/h^2: the factor between R and the physical residual nu I''/I - g.
   double rate() const { return rate_; }
 
  protected:
   std::size_t n_ = 0;
   double h_ = 0, rate_ = 0;
+  bool no_flow_lo_ = false, no_flow_hi_ = false;
 };
 
 /// Builds the discretisation of `scene` on the stress field `field` (which it copies what it needs from).

@@ -37,6 +37,10 @@ class Newton1D {
   Newton1D(const Newton1D&) = delete;
   Newton1D& operator=(const Newton1D&) = delete;
 
+  /// Points the solver at another discretisation of the same size (continuation: the grid, the
+  /// SNES and the matrices stay; only the residual changes).
+  void set_discretization(const Discretization1D& disc);
+
   /// Solves R(s) = 0 from the initial guess in `s` (overwritten by the result on success and
   /// left at the last iterate on failure).
   NewtonResult solve(std::span<double> s);

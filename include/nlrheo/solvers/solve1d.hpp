@@ -2,14 +2,20 @@
 /// The 1D solve of a scene, start to end: the one place that decides how a scene is solved.
 ///
 ///   nu = 0                  local rheology, I = I_loc(Y(z)), algebraic (no PDE)
-///   neumann at both walls   lowest eigenvalue of the linearisation about I = 0 decides:
-///                           lambda_min >= 0 -> "static" (a result, not a failure)
+///   no wall imposes I > 0   (neumann or no-flow walls) the lowest eigenvalue of the
+///                           linearisation about I = 0 decides: lambda_min >= 0 -> "static"
+///                           (a result, not a failure)
 ///   otherwise               Newton (PETSc SNES) from a WKB-like initial guess; if it fails,
 ///                           pseudo-time (SUNDIALS CVODE) brings the guess into the basin and
 ///                           Newton finishes. `solver.pseudo_time = "always"` forces the march.
 ///
-/// Then I = e^s, gamma_dot = I sqrt(P/rho)/d, and u = integral of gamma_dot (fourth-order
-/// quadrature), with the walls moving at -U_w and +U_w.
+/// Velocity control (scene.U_target): Newton on ln(tau) for ln U(tau) = ln U_target, each step
+/// a warm-started inner solve; dU/dln(tau) is exact, from one tridiagonal solve with the
+/// converged Jacobian (implicit function theorem), so the outer iteration converges
+/// quadratically too. Safeguarded by bisection once the root is bracketed.
+///
+/// Then I = e^s, gamma_dot = sign(tau) I sqrt(P/rho)/d, and u = integral of gamma_dot
+/// (fourth-order quadrature) from the velocity origin of the geometry.
 #include <limits>
 #include <span>
 #include <string>
@@ -29,19 +35,27 @@ struct Solution1D {
   StressField1D field;
   std::vector<double> s;  ///< ln I (empty when static)
   std::vector<double> I, gamma_dot, u;
-  double wall_velocity = 0;  ///< U_w: walls at -U_w (bottom) and +U_w (top)
+  std::vector<double> omega;  ///< angular velocity (annulus); u is then u_theta = omega r
+  /// The moving wall's speed: U_w for opposite walls (at -U_w and +U_w), u(top) - u(bottom) with
+  /// a fixed bottom, u_theta(R_i) for the annulus.
+  double wall_velocity = 0;
+  double tau = 0;            ///< the stress scale used (found, under velocity control)
+  double Y_parameter = 0;    ///< the geometry's Y key at that stress
+  int outer_iterations = 0;  ///< velocity control: Newton steps on ln(tau)
   FlowStatus status = FlowStatus::Failed;
   std::string method;        ///< "local", "eigenvalue", "newton", "pseudo_time+newton"
   std::string message;       ///< one line for humans; diagnostics on failure
   NewtonResult newton;       ///< the last Newton solve
   PseudoTimeResult pseudo_time;
   bool used_pseudo_time = false;
-  double lambda_min = std::numeric_limits<double>::quiet_NaN();  ///< when both walls are neumann
+  double lambda_min = std::numeric_limits<double>::quiet_NaN();  ///< when no wall imposes I > 0
 };
 
 class Solver1D {
  public:
   explicit Solver1D(Scene scene);
+  /// With a given stress field on the scene's grid (manufactured solutions, fields from elsewhere).
+  Solver1D(Scene scene, StressField1D field);
   ~Solver1D();
   Solver1D(Solver1D&&) noexcept;
 
@@ -49,6 +63,10 @@ class Solver1D {
   Solution1D solve();
   /// Warm start from a previous ln I (same grid), e.g. the last point of a sweep.
   Solution1D solve(std::span<const double> s_guess);
+
+  /// Continuation: the next scene of a sweep. Keeps the Newton solver when the grid size is
+  /// unchanged, so a warm start costs only residual and Jacobian evaluations.
+  void set_scene(Scene scene);
 
   const Scene& scene() const { return scene_; }
   const StressField1D& field() const { return field_; }
@@ -58,6 +76,9 @@ class Solver1D {
   std::vector<double> initial_guess() const;
 
  private:
+  Solution1D solve_at_fixed_stress(std::span<const double> s_guess);
+  Solution1D solve_velocity_controlled(std::span<const double> s_guess);
+  void rebuild();  // field-dependent parts: discretisation (and Newton's pointer to it)
   Solution1D finish(Solution1D sol) const;
   Scene scene_;
   StressField1D field_;
@@ -68,8 +89,14 @@ class Solver1D {
 /// Convenience: Solver1D(scene).solve().
 Solution1D solve_scene(const Scene& scene);
 
-/// u(z) = integral of gamma_dot, fourth order on a uniform grid, shifted so that the walls move
-/// with opposite velocities. Returns U_w.
-double integrate_velocity(std::span<const double> gamma_dot, double h, std::span<double> u);
+/// Cumulative integral C_i = integral from z_0 to z_i of f, fourth order on a uniform grid
+/// (cubic through four points per interval; trapezoid when n < 4).
+void cumulative_integral(std::span<const double> f, double h, std::span<double> C);
+/// The weights W of the same rule for the whole interval: C_{n-1} = sum_i W_i f_i.
+std::vector<double> quadrature_weights(std::size_t n, double h);
+
+/// Velocity from the shear rate for the field's origin; returns the wall velocity (see Solution1D).
+double integrate_velocity(const StressField1D& field, std::span<const double> gamma_dot, std::span<double> u,
+                          std::vector<double>* omega);
 
 }  // namespace nlrheo

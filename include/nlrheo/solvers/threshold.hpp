@@ -1,21 +1,33 @@
 #pragma once
-/// Flow threshold with dI/dn = 0 at both walls (stress control).
+/// Flow threshold when no wall imposes I > 0 (every wall "neumann" or a no-flow wall I = 0).
 ///
-/// I = 0 is always a solution. Linearising nu I'' = I (1 - mu_a/mu(I)) about I = 0 (where
-/// mu -> mu_c) gives the operator A psi = -nu psi'' + (1 - Y(z)) psi with Neumann ends; a
-/// flowing solution branches off only when its lowest eigenvalue is negative (PHYSICS.md).
-/// Discretised with second-order differences and mirror ghosts, A is similar to a symmetric
-/// tridiagonal pencil (S, W), W = diag(1/2, 1, ..., 1, 1/2), so Sylvester's law of inertia
-/// (the signs of the LDL^T pivots of S - lambda W) counts eigenvalues below lambda in O(n);
-/// bisection then gives lambda_min to round-off.
+/// I = 0 is then always a solution. Linearising nu Laplacian(I) = I (1 - mu_a/mu(I)) about
+/// I = 0 (where mu -> mu_c) gives the operator A psi = -nu Laplacian(psi) + (1 - Y) psi; a
+/// flowing solution branches off only when its lowest eigenvalue is negative (PHYSICS.md; on
+/// an incline with I = 0 at the base and dI/dz = 0 at the surface this is h > h_stop =
+/// (pi/2) sqrt(nu/(Y - 1))). Discretised with second-order differences (mirror ghosts at
+/// Neumann ends, no-flow ends removed, conservative polar form when r is given), A is similar
+/// to a symmetric tridiagonal pencil (S, W), so Sylvester's law of inertia (the signs of the
+/// LDL^T pivots of S - lambda W) counts eigenvalues below lambda in O(n); bisection then gives
+/// lambda_min to round-off.
 #include <span>
 
 namespace nlrheo {
 
-/// Number of eigenvalues of A below lambda.
-std::size_t count_eigenvalues_below(std::span<const double> Y, double nu, double h, double lambda);
+enum class ThresholdEnd { Neumann, NoFlow };
 
-/// Lowest eigenvalue of A (units of the law's 1 - Y: dimensionless). Lies in [min(1-Y), max(1-Y)].
-double lowest_eigenvalue_neumann(std::span<const double> Y, double nu, double h);
+struct ThresholdProblem {
+  std::span<const double> Y;  ///< Y at the grid points
+  double nu = 0, h = 0;
+  std::span<const double> r;  ///< radii (polar); empty when planar
+  ThresholdEnd bottom = ThresholdEnd::Neumann, top = ThresholdEnd::Neumann;
+};
+
+/// Number of eigenvalues of A below lambda.
+std::size_t count_eigenvalues_below(const ThresholdProblem& p, double lambda);
+
+/// Lowest eigenvalue of A (dimensionless, as 1 - Y). For Neumann ends it lies in
+/// [min(1 - Y), max(1 - Y)]; no-flow ends raise it.
+double lowest_eigenvalue(const ThresholdProblem& p);
 
 }  // namespace nlrheo

@@ -1,0 +1,70 @@
+#pragma once
+/// The 2D solve of a `field2d` scene, start to end (issue 5).
+///
+///   nu = 0                      local rheology, I = I_loc(Y(x, z)), algebraic
+///   no fixed side, Y <= 1       "static": the lowest eigenvalue of -nu Laplacian + (1 - Y) is
+///   everywhere                  >= 0, so I = 0 is the only solution (a result, not a failure)
+///   otherwise                   Newton (PETSc SNES, 2D DMDA, GMRES + GAMG by default) from a
+///                               guess: ln I_loc where Y > 1 and the side values, continued into
+///                               creeping regions with the local decay rate sqrt((1 - Y)/nu);
+///                               on failure, pseudo-time (SUNDIALS CVODE) then Newton again.
+///
+/// Then I = e^s, gamma_dot = I sqrt(P/rho)/d and, for anti-plane scenes, u_y(x, z): the
+/// least-squares potential of grad u_y = gamma_dot (cos theta, sin theta), theta the direction
+/// of the shear stress (a Poisson solve on the same DMDA; `velocity_mismatch` reports how far the
+/// field is from a gradient, 0 for an exact anti-plane flow).
+///
+/// Everything is collective over PETSC_COMM_WORLD: call on every rank (`mpirun -n N` runs
+/// unchanged); results are gathered on every rank and written by rank 0.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "nlrheo/io/output.hpp"
+#include "nlrheo/scene/scene2d.hpp"
+#include "nlrheo/solvers/newton2d.hpp"
+
+namespace nlrheo {
+class ParamReader;
+
+enum class Status2D { Flowing, Static, Failed };
+const char* to_string(Status2D s);
+
+struct Solution2D {
+  const StressField2D* field = nullptr;  ///< the scene's field (the scene outlives the solution)
+  std::vector<double> s;                 ///< ln I (full grid, index j * n_x + i; empty unless solved)
+  std::vector<double> I, gamma_dot, u;   ///< u: anti-plane velocity u_y (empty otherwise)
+  double velocity_mismatch = 0;          ///< rms |grad u - gamma_dot e_theta| / rms |gamma_dot|
+  Status2D status = Status2D::Failed;
+  std::string method;                    ///< "local", "static", "newton", "pseudo_time+newton"
+  std::string message;
+  Newton2DResult newton;
+  PseudoTime2DResult pseudo_time;
+  bool used_pseudo_time = false;
+  int ranks = 1;
+  double seconds = 0;                    ///< wall time of the solve (set-up included)
+};
+
+/// Solves `scene` (collective). `on_world = false` solves on this rank alone (tests compare).
+Solution2D solve_scene2d(const Scene2D& scene, bool on_world = true);
+
+/// The initial guess described above (full grid).
+std::vector<double> initial_guess2d(const Scene2D& scene);
+
+/// Columns x, z, P, Y, I, gamma_dot [, u] (one row per node, x fastest).
+io::CsvTable field_table(const Solution2D& sol);
+/// VTK XML RectilinearGrid (.vtr, raw appended Float64) with point fields I, gamma_dot, Y, P [, u];
+/// VTK's y axis is our z.
+std::string field_vtr(const Solution2D& sol);
+/// status, solver diagnostics, ranges of the fields, the resolved scene, version, git revision.
+nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolved, const Solution2D& sol);
+
+/// `nlrheo solve` for `[scene] geometry = "field2d"`: reads the 2D scene from `reader`, calls
+/// `reader.finish()`, solves, and writes field.vtr, field.csv, summary.json, field.png to `out`
+/// atomically (rank 0). On a numerical failure: summary.json with status "failed", stale field
+/// files removed, SolverError thrown. Returns kExitOk.
+int run_solve2d(ParamReader& reader, const std::filesystem::path& out, bool no_plot, bool quiet);
+
+}  // namespace nlrheo

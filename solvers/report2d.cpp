@@ -1,0 +1,130 @@
+// Outputs of a 2D solve: the VTK RectilinearGrid, the CSV table and the summary JSON.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#include <fmt/format.h>
+
+#include "nlrheo/core/version.hpp"
+#include "nlrheo/solvers/solve2d.hpp"
+
+namespace nlrheo {
+
+namespace {
+std::vector<double> full_x(const StressField2D& f) {
+  std::vector<double> v(f.size());
+  for (int j = 0; j < f.n_z; ++j)
+    for (int i = 0; i < f.n_x; ++i) v[f.index(i, j)] = f.x[i];
+  return v;
+}
+std::vector<double> full_z(const StressField2D& f) {
+  std::vector<double> v(f.size());
+  for (int j = 0; j < f.n_z; ++j)
+    for (int i = 0; i < f.n_x; ++i) v[f.index(i, j)] = f.z[j];
+  return v;
+}
+nlohmann::json range(const std::vector<double>& v) {
+  if (v.empty()) return nullptr;
+  const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+  return {{"min", *lo}, {"max", *hi}};
+}
+}  // namespace
+
+io::CsvTable field_table(const Solution2D& sol) {
+  const StressField2D& f = *sol.field;
+  io::CsvTable t;
+  t.add("x", full_x(f));
+  t.add("z", full_z(f));
+  t.add("P", f.P);
+  t.add("Y", f.Y);
+  t.add("I", sol.I);
+  t.add("gamma_dot", sol.gamma_dot);
+  if (!sol.u.empty()) t.add("u", sol.u);
+  return t;
+}
+
+std::string field_vtr(const Solution2D& sol) {
+  // VTK XML, raw appended binary (UInt64 byte count + little-endian Float64 data per array):
+  // compact and exact, read by ParaView and by VTK's vtkXMLRectilinearGridReader.
+  const StressField2D& f = *sol.field;
+  struct Array {
+    std::string name;
+    const std::vector<double>* data;
+  };
+  const std::vector<double> zero{0.0};
+  std::vector<Array> points = {{"I", &sol.I}, {"gamma_dot", &sol.gamma_dot}, {"Y", &f.Y}, {"P", &f.P}};
+  if (!sol.u.empty()) points.push_back({"u", &sol.u});
+  if (!sol.s.empty()) points.push_back({"log_I", &sol.s});
+  const std::vector<Array> coords = {{"x", &f.x}, {"z", &f.z}, {"y0", &zero}};
+
+  std::string head, blob;
+  std::uint64_t offset = 0;
+  auto declare = [&](const Array& a) {
+    head += fmt::format("        <DataArray type=\"Float64\" Name=\"{}\" format=\"appended\" offset=\"{}\"/>\n", a.name, offset);
+    const std::uint64_t bytes = a.data->size() * sizeof(double);
+    blob.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
+    blob.append(reinterpret_cast<const char*>(a.data->data()), bytes);
+    offset += sizeof bytes + bytes;
+  };
+  const std::string extent = fmt::format("0 {} 0 {} 0 0", f.n_x - 1, f.n_z - 1);
+  head += "<?xml version=\"1.0\"?>\n";
+  head += "<!-- nlrheo 2D field: units d = rho = 1; VTK y is the scene's z -->\n";
+  head += "<VTKFile type=\"RectilinearGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n";
+  head += fmt::format("  <RectilinearGrid WholeExtent=\"{}\">\n    <Piece Extent=\"{}\">\n", extent, extent);
+  head += "      <PointData Scalars=\"I\">\n";
+  for (const auto& a : points) declare(a);
+  head += "      </PointData>\n      <Coordinates>\n";
+  for (const auto& a : coords) declare(a);
+  head += "      </Coordinates>\n    </Piece>\n  </RectilinearGrid>\n  <AppendedData encoding=\"raw\">\n   _";
+  return head + blob + "\n  </AppendedData>\n</VTKFile>\n";
+}
+
+nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolved, const Solution2D& sol) {
+  using nlohmann::json;
+  const StressField2D& f = scene.field;
+  json j;
+  j["status"] = to_string(sol.status);
+  j["message"] = sol.message;
+  j["units"] = "d = rho = 1; stresses in the scene's pressure unit; time d sqrt(rho/P); u in d/time";
+  j["geometry"] = "field2d";
+  j["grid"] = {{"n_x", f.n_x}, {"n_z", f.n_z}, {"h_x", f.h_x}, {"h_z", f.h_z}, {"L_x", f.L_x}, {"L_z", f.L_z},
+               {"periodic_x", f.periodic_x}, {"periodic_z", f.periodic_z}, {"scheme", "second_order"}};
+  j["boundary"] = json::object();
+  for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top}) j["boundary"][to_string(side)] = to_string(scene.side(side).type);
+  j["stress_source"] = scene.stress_source;
+  j["solver"] = {{"method", sol.method},
+                 {"ranks", sol.ranks},
+                 {"seconds", sol.seconds},
+                 {"preconditioner", to_string(scene.solver.preconditioner)},
+                 {"ksp", "gmres"},
+                 {"newton_iterations", sol.newton.iterations},
+                 {"krylov_iterations", sol.newton.linear_iterations},
+                 {"residual_evaluations", sol.newton.residual_evaluations},
+                 {"residual_norm", sol.newton.residual_norm},
+                 {"residual_history", sol.newton.history},
+                 {"reason", sol.newton.reason},
+                 {"pseudo_time_used", sol.used_pseudo_time}};
+  if (sol.used_pseudo_time)
+    j["solver"]["pseudo_time"] = {{"t", sol.pseudo_time.t}, {"steps", sol.pseudo_time.steps},
+                                  {"max_ds_dt", sol.pseudo_time.rate_norm}, {"message", sol.pseudo_time.message}};
+  j["ranges"] = {{"Y", range(f.Y)}, {"P", range(f.P)}};
+  if (sol.status != Status2D::Failed) {
+    j["ranges"]["I"] = range(sol.I);
+    j["ranges"]["gamma_dot"] = range(sol.gamma_dot);
+    std::size_t above = 0;
+    for (double y : f.Y) above += y > 1;
+    j["fraction_above_yield"] = static_cast<double>(above) / static_cast<double>(f.size());
+  }
+  if (!sol.u.empty()) {
+    j["velocity"] = {{"component", "u_y (anti-plane)"}, {"range", range(sol.u)},
+                     {"gradient_mismatch", sol.velocity_mismatch},
+                     {"note", "least-squares potential of gamma_dot along the shear-stress direction; zero mean"}};
+  }
+  j["scene"] = resolved;
+  j["version"] = kVersion;
+  j["git_revision"] = kGitRevision;
+  return j;
+}
+
+}  // namespace nlrheo

@@ -1,0 +1,208 @@
+#include "nlrheo/solvers/solve2d.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <iostream>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/io/plot.hpp"
+#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/solvers/discretization2d.hpp"
+#include "petsc_support.hpp"
+
+namespace nlrheo {
+
+const char* to_string(Status2D s) {
+  switch (s) {
+    case Status2D::Flowing: return "flowing";
+    case Status2D::Static: return "static";
+    case Status2D::Failed: return "failed";
+  }
+  return "?";
+}
+
+namespace {
+constexpr double kNegInf = -std::numeric_limits<double>::infinity();
+/// Floor of the guess where nothing reaches (I = e^-690 ~ 1e-300): still a finite ln I.
+constexpr double kGuessFloor = -690.0;
+}  // namespace
+
+std::vector<double> initial_guess2d(const Scene2D& scene) {
+  const StressField2D& f = scene.field;
+  const double nu = scene.rheology.nu;
+  const std::size_t N = f.size();
+  std::vector<double> s(N, kNegInf), seed(N, kNegInf), decay_x(N), decay_z(N);
+  for (std::size_t k = 0; k < N; ++k) {
+    if (!std::isnan(f.s_fixed[k])) seed[k] = f.s_fixed[k];
+    else if (f.Y[k] > 1) seed[k] = std::log(I_loc_of(scene.rheology.law, f.mu_a[k]));
+    const double rate = std::sqrt(std::max(1 - f.Y[k], 0.0) / nu);  // ln I falls by this per unit length
+    decay_x[k] = f.h_x * rate;
+    decay_z[k] = f.h_z * rate;
+  }
+  s = seed;
+  // Fast sweeping (four orderings, twice): s = max(seed, neighbour - local decay), the 2D
+  // version of the 1D guess's WKB continuation into creeping regions.
+  auto relax = [&](int i, int j) {
+    const std::size_t k = f.index(i, j);
+    if (!std::isnan(f.s_fixed[k])) return;
+    double best = s[k];
+    auto from = [&](int ii, int jj, double d) {
+      if (f.periodic_x) ii = (ii + f.n_x) % f.n_x;
+      if (f.periodic_z) jj = (jj + f.n_z) % f.n_z;
+      if (ii < 0 || ii >= f.n_x || jj < 0 || jj >= f.n_z) return;
+      best = std::max(best, s[f.index(ii, jj)] - d);
+    };
+    from(i - 1, j, decay_x[k]), from(i + 1, j, decay_x[k]), from(i, j - 1, decay_z[k]), from(i, j + 1, decay_z[k]);
+    s[k] = best;
+  };
+  for (int pass = 0; pass < 2; ++pass)
+    for (int order = 0; order < 4; ++order) {
+      const bool fx = order & 1, fz = order & 2;
+      for (int jj = 0; jj < f.n_z; ++jj)
+        for (int ii = 0; ii < f.n_x; ++ii) relax(fx ? f.n_x - 1 - ii : ii, fz ? f.n_z - 1 - jj : jj);
+    }
+  for (auto& v : s) v = std::max(v, kGuessFloor);
+  return s;
+}
+
+Solution2D solve_scene2d(const Scene2D& scene, bool on_world) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const StressField2D& f = scene.field;
+  const std::size_t N = f.size();
+  Solution2D sol;
+  sol.field = &f;
+  const auto& opt = scene.solver;
+  auto finish = [&](Solution2D& r) {
+    r.gamma_dot.resize(N);
+    // gamma_dot = I sqrt(P/rho)/d; tau is the magnitude of the shear stress (>= 0).
+    for (std::size_t k = 0; k < N; ++k) r.gamma_dot[k] = r.I[k] * std::sqrt(f.P[k]);
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+
+  bool any_fixed = false, any_yield = false;
+  for (std::size_t k = 0; k < N; ++k) any_fixed = any_fixed || !std::isnan(f.s_fixed[k]), any_yield = any_yield || f.Y[k] > 1;
+
+  if (scene.rheology.nu == 0) {
+    sol.I.resize(N);
+    for (std::size_t k = 0; k < N; ++k) sol.I[k] = I_loc_of(scene.rheology.law, f.mu_a[k]);
+    sol.status = any_yield ? Status2D::Flowing : Status2D::Static;
+    sol.method = "local";
+    sol.message = any_yield ? "local rheology (nu = 0)" : "local rheology (nu = 0): Y <= 1 everywhere";
+    finish(sol);
+    return sol;
+  }
+  if (!any_fixed && !any_yield) {
+    sol.I.assign(N, 0.0);
+    sol.status = Status2D::Static;
+    sol.method = "static";
+    sol.message = "static: no side fixes I and Y <= 1 everywhere, so -nu Laplacian + (1 - Y) has no negative "
+                  "eigenvalue and I = 0 is the only solution";
+    finish(sol);
+    return sol;
+  }
+
+  const auto disc = make_discretization2d(scene.rheology, f);
+  Newton2D newton(*disc, opt, on_world);
+  sol.ranks = newton.ranks();
+  const std::vector<double> guess = initial_guess2d(scene);
+  sol.s = guess;
+  bool ok = false;
+  using PT = Solver2DOptions::PseudoTime;
+  if (opt.pseudo_time != PT::Always) {
+    sol.newton = newton.solve(sol.s);
+    ok = sol.newton.converged;
+    sol.method = "newton";
+  }
+  if (!ok && opt.pseudo_time != PT::Never) {
+    sol.s = guess;  // a diverged Newton iterate is no better than the guess
+    double switch_tolerance = 1e-5;
+    for (int attempt = 0; attempt < 3 && !ok; ++attempt) {
+      sol.pseudo_time = newton.march(sol.s, switch_tolerance);
+      sol.used_pseudo_time = true;
+      sol.newton = newton.solve(sol.s);
+      ok = sol.newton.converged;
+      switch_tolerance *= 1e-2;
+      if (!sol.pseudo_time.reached && !ok) break;
+    }
+    sol.method = "pseudo_time+newton";
+  }
+  bool finite = true;
+  for (double v : sol.s) finite = finite && std::isfinite(v);
+  if (!ok || !finite) {
+    sol.status = Status2D::Failed;
+    sol.message = fmt::format("Newton did not converge: {} after {} iterations, max|R| = {:.3e}{}", sol.newton.reason,
+                              sol.newton.iterations, sol.newton.residual_norm,
+                              sol.used_pseudo_time ? "; pseudo-time: " + sol.pseudo_time.message : std::string());
+    if (!any_fixed)
+      sol.message += " (no side fixes I: below the flow threshold the answer is I = 0, which ln I cannot reach)";
+    sol.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return sol;
+  }
+  sol.status = Status2D::Flowing;
+  sol.message = fmt::format("converged in {} Newton iterations ({} Krylov), max|R| = {:.2e}", sol.newton.iterations,
+                            sol.newton.linear_iterations, sol.newton.residual_norm);
+  sol.I.resize(N);
+  for (std::size_t k = 0; k < N; ++k) sol.I[k] = std::exp(sol.s[k]);
+  finish(sol);
+  if (scene.antiplane) {
+    std::vector<double> gx(N), gz(N);
+    for (std::size_t k = 0; k < N; ++k) {
+      gx[k] = sol.gamma_dot[k] * std::cos(f.direction[k]);
+      gz[k] = sol.gamma_dot[k] * std::sin(f.direction[k]);
+    }
+    sol.velocity_mismatch = newton.integrate_gradient(gx, gz, sol.u);
+    sol.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return sol;
+}
+
+int run_solve2d(ParamReader& reader, const std::filesystem::path& out, bool no_plot, bool quiet) {
+  const Scene2D scene = read_scene2d(reader);
+  reader.finish();
+  petsc::ensure_initialized();
+  int rank = 0;
+  MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
+
+  const Solution2D sol = solve_scene2d(scene);
+  const auto summary = summary2d_json(scene, reader.resolved(), sol);
+  const char* fields[] = {"field.vtr", "field.csv", "field.png"};
+  if (sol.status == Status2D::Failed) {
+    if (rank == 0) {
+      io::ensure_directory(out);
+      for (const char* name : fields) std::filesystem::remove(out / name);
+      io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+    }
+    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
+  }
+  if (rank == 0) {
+    io::ensure_directory(out);
+    io::write_file_atomic(out / "field.vtr", field_vtr(sol));
+    io::write_file_atomic(out / "field.csv",
+                          field_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1; node (i, j) in row j * n_x + i"
+                                                               " (n_x = {}, n_z = {})",
+                                                               reader.source_name(), scene.field.n_x, scene.field.n_z)));
+    io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+    if (!no_plot) {
+      const auto plot = io::run_plot("field", {(out / "field.csv").string(), (out / "summary.json").string(),
+                                               (out / "field.png").string()});
+      if (!plot.ok) std::cerr << "warning: " << plot.message << "\n";
+    }
+    if (!quiet) {
+      std::cout << fmt::format("{}: {} ({})\n", reader.source_name(), to_string(sol.status), sol.message);
+      std::cout << fmt::format("  {} x {} nodes on {} rank(s), {:.3g} s\n", scene.field.n_x, scene.field.n_z, sol.ranks,
+                               sol.seconds);
+      if (!sol.u.empty())
+        std::cout << fmt::format("  anti-plane velocity: u_y in [{:.6g}, {:.6g}], gradient mismatch {:.2e}\n",
+                                 *std::min_element(sol.u.begin(), sol.u.end()),
+                                 *std::max_element(sol.u.begin(), sol.u.end()), sol.velocity_mismatch);
+      std::cout << fmt::format("  wrote {}\n", out.string());
+    }
+  }
+  return kExitOk;
+}
+
+}  // namespace nlrheo

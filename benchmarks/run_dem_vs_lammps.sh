@@ -9,7 +9,7 @@
 # 2. runs LAMMPS (Debian package `lammps`, installed here if missing) on that data file:
 #    pair_style gran/hooke/history with the same k_n, k_t = k_n/2, mu_p, dt and no tangential
 #    damping, nve/sphere disc, enforce2d, wall grains moving at +-U_w (fix move: frozen walls,
-#    the top wall does not move in z), neighbour skin 0.3 d as ours; 1 process, and 2 OpenMP
+#    the top wall does not move in z), neighbour skin 0.2 d as ours; 1 process, and 2 OpenMP
 #    threads through the OMP package when LAMMPS has it;
 # 3. prints particle-steps per second side by side (particles = all atoms, wall grains included).
 set -euo pipefail
@@ -39,7 +39,7 @@ atom_modify map array
 boundary p f p
 comm_modify vel yes
 read_data $OUT/packing.data
-neighbor 0.3 bin
+neighbor 0.2 bin
 neigh_modify delay 0 every 1 check yes exclude type 2 2 exclude type 3 3 exclude type 2 3
 pair_style gran/hooke/history $(param kn) $(param kt) $(param gamma_n) 0.0 $(param mu) 0
 pair_coeff * *

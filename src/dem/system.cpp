@@ -7,13 +7,17 @@
 
 #include "thread_team.hpp"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace nlrheo::dem {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-// Neighbour-list skin [d]. With 0.3 d the list of a dense packing holds about 3 pairs per grain
-// and is rebuilt every few hundred steps at the paper's wall speeds.
-constexpr double kSkin = 0.3;
+// Neighbour-list skin [d]. 0.2 d was measured ~6 % faster than 0.3 d on the paper's cell (fewer
+// listed pairs that do not touch); the list is then rebuilt every ~600 steps at U_w = 0.5.
+constexpr double kSkin = 0.2;
 // The buffer Gaussians are dropped beyond 9 d from their centres, where exp(-81/2) = 2.6e-18
 // is below the round-off of the forces they would be added to.
 constexpr double kForcingRange = 9.0;
@@ -262,6 +266,16 @@ struct Kernel {
   double kn, kt, mu, dt, g, z_c;
 };
 
+// sqrt without the errno branch that std::sqrt carries under the default -fmath-errno (the
+// argument is never negative here).
+inline double sqrt_nonneg(double v) {
+#if defined(__SSE2__)
+  return _mm_cvtsd_f64(_mm_sqrt_sd(_mm_setzero_pd(), _mm_set_sd(v)));
+#else
+  return std::sqrt(v);
+#endif
+}
+
 // Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i).
 // The force on i is summed here in pair order and stored; the force on j is written per pair
 // and gathered by j later (gather), so no two threads ever add to the same grain and the sums
@@ -283,7 +297,7 @@ inline void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
       const double rs = ri + K.r[j];
       const double d2 = dx * dx + dz * dz;
       const bool touch = d2 < rs * rs;
-      const double dist = std::sqrt(std::max(d2, 1e-300));
+      const double dist = sqrt_nonneg(std::max(d2, 1e-300));
       const double inv = 1.0 / dist;
       const double nx = dx * inv, nz = dz * inv;
       const double dvx = vxi - K.vx[j], dvz = vzi - K.vz[j];

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <limits>
 
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
@@ -469,7 +470,7 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
 
   PseudoTime2DResult res;
   N_Vector rate = N_VClone(cv.y);
-  double t = 0, tout = 1e-2;
+  double t = 0, tout = 1e-2, previous_rate = std::numeric_limits<double>::infinity();
   while (true) {
     const int flag = CVode(cv.mem, tout, cv.y, &t, CV_NORMAL);
     if (mr.error) {
@@ -493,6 +494,15 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
       res.message = fmt::format("steady to {:.1e} at t = {:.3e} after {} steps", res.rate_norm, t, nst);
       break;
     }
+    // The integrator's own accuracy (1e-6 in s) puts a floor under max|ds/dt| of ~rate * 1e-6:
+    // once the rate stops falling below 1e-3, the march has done its job (Newton's basin).
+    if (res.rate_norm < 1e-3 && res.rate_norm > 0.5 * previous_rate) {
+      res.reached = true;
+      res.message = fmt::format("steady to the integrator's accuracy (max|ds/dt| = {:.1e}) at t = {:.3e} after {} steps",
+                                res.rate_norm, t, nst);
+      break;
+    }
+    previous_rate = res.rate_norm;
     if (tout >= t_max) {
       res.message = fmt::format("not steady at t_max = {:.3e} (max|ds/dt| = {:.3e})", t, res.rate_norm);
       break;

@@ -21,12 +21,15 @@ add_library(nlrheo_core
   scene/default_scenes.cpp ${EMBEDDED_SCENES}
   rheology/friction_law.cpp
   scene/scene.cpp
+  scene/scene2d.cpp
 )
 add_library(nlrheo::core ALIAS nlrheo_core)
 target_include_directories(nlrheo_core PUBLIC
   ${CMAKE_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(nlrheo_core PUBLIC fmt::fmt nlohmann_json::nlohmann_json
   PRIVATE tomlplusplus::tomlplusplus)
+find_package(muparser REQUIRED)  # field2d expressions (Debian: libmuparser-dev)
+target_link_libraries(nlrheo_core PRIVATE muparser::muparser)
 
 # ---- nlrheo_dem: the 2D DEM kernel (no PETSc, no SUNDIALS) -----------------------------------
 file(GLOB DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/*.cpp)

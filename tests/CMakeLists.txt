@@ -8,9 +8,10 @@ set(NLRHEO_TEST_LINK_solver nlrheo_solvers)
 set(NLRHEO_TEST_LINK_dem nlrheo_dem)
 set(NLRHEO_TEST_LINK_calibration nlrheo_calibration)
 set(NLRHEO_TEST_LINK_cli nlrheo_core)
+set(NLRHEO_TEST_LINK_solver2d nlrheo_solvers)
 set(NLRHEO_TEST_LINK_slow nlrheo_solvers nlrheo_dem nlrheo_calibration)
 
-foreach(label unit solver dem calibration cli slow)
+foreach(label unit solver solver2d dem calibration cli slow)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*.cpp)
   if(NOT sources)
     continue()
@@ -24,3 +25,17 @@ foreach(label unit solver dem calibration cli slow)
   endif()
   gtest_discover_tests(test_${label} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endforeach()
+
+# mpi: the 2D solver on two ranks against one rank (issue 5). OpenMPI refuses root without the
+# two variables; --oversubscribe lets 2 ranks run on any machine.
+file(GLOB MPI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpi/*.cpp)
+if(MPI_TEST_SOURCES)
+  find_program(NLRHEO_MPIEXEC NAMES mpirun mpiexec REQUIRED)
+  add_executable(test_mpi ${MPI_TEST_SOURCES})
+  target_include_directories(test_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/solver2d)
+  target_compile_definitions(test_mpi PRIVATE OMPI_SKIP_MPICXX=1)  # C API only, as PETSc
+  target_link_libraries(test_mpi PRIVATE nlrheo_solvers MPI::MPI_C GTest::gtest_main)
+  add_test(NAME mpi.two_ranks COMMAND ${NLRHEO_MPIEXEC} -n 2 --oversubscribe $<TARGET_FILE:test_mpi>)
+  set_tests_properties(mpi.two_ranks PROPERTIES LABELS mpi TIMEOUT 120
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+endif()

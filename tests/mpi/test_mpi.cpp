@@ -1,0 +1,68 @@
+// Run with `mpirun -n 2` (ctest label mpi): the 2D solver distributed over the ranks gives the
+// field one rank gives, to solver tolerance, for Newton, the pseudo-time march and the
+// anti-plane velocity. Every rank runs every test (the solves are collective).
+#include <gtest/gtest.h>
+
+#include <mpi.h>
+
+#include <cstdio>
+
+#include "scene2d_helpers.hpp"
+
+namespace nlrheo {
+namespace {
+
+// Both solves stop at max|R| <= 1e-11 with different Krylov histories: the fields differ by
+// about the conditioning times that, ~1e-10 relative here.
+constexpr double kRankAgreement = 1e-8;
+
+int world_size() {
+  int initialized = 0;
+  MPI_Initialized(&initialized);
+  if (!initialized) (void)solve_scene2d(test2d::scene_from(test2d::step_scene(5, 5)));  // starts PETSc (and MPI)
+  int n = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &n);
+  return n;
+}
+
+void expect_same_field(const Scene2D& scene) {
+  const Solution2D distributed = solve_scene2d(scene, true);
+  const Solution2D alone = solve_scene2d(scene, false);
+  ASSERT_EQ(distributed.status, Status2D::Flowing) << distributed.message;
+  ASSERT_EQ(alone.status, Status2D::Flowing) << alone.message;
+  EXPECT_EQ(distributed.ranks, world_size());
+  EXPECT_EQ(alone.ranks, 1);
+  const double e = test2d::max_relative_difference(distributed.I, alone.I);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (rank == 0) std::printf("[ measured ] %d ranks vs 1: max relative difference in I = %.2e\n", world_size(), e);
+  EXPECT_LT(e, kRankAgreement);
+  if (!alone.u.empty()) {
+    double umax = 0, e = 0;
+    for (std::size_t k = 0; k < alone.u.size(); ++k)
+      umax = std::max(umax, std::fabs(alone.u[k])), e = std::max(e, std::fabs(alone.u[k] - distributed.u[k]));
+    EXPECT_LT(e, kRankAgreement * umax);
+  }
+}
+
+TEST(Mpi, RunsOnSeveralRanks) { EXPECT_GE(world_size(), 2) << "run this test with mpirun -n 2"; }
+
+TEST(Mpi, NewtonFieldIndependentOfRankCount) { expect_same_field(test2d::scene_from(test2d::step_scene(97, 61))); }
+
+TEST(Mpi, PseudoTimeFieldIndependentOfRankCount) {
+  expect_same_field(test2d::scene_from(test2d::step_scene(65, 33, "[solver]\npseudo_time='always'\n")));
+}
+
+TEST(Mpi, GeometricMultigridAndVelocity) {
+  expect_same_field(test2d::scene_from(test2d::step_scene(
+      65, 65, "[solver]\npreconditioner='mg'\n")));
+  expect_same_field(test2d::scene_from(std::string(test2d::kFrictional) +
+                                       "[field2d]\nL_x=20\nL_z=30\nmu_a='mu_c*(1.2 - 0.4*z/L_z + 0.1*sin(2*pi*x/L_x))'\n"
+                                       "velocity='antiplane'\ndirection='pi/2 + 0.2*sin(2*pi*x/L_x)'\n"
+                                       "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
+                                       "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n"
+                                       "[grid]\nn_x=40\nn_z=61\n"));
+}
+
+}  // namespace
+}  // namespace nlrheo

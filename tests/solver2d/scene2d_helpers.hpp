@@ -1,0 +1,39 @@
+#pragma once
+// 2D scenes built in code for the solver2d and mpi tests (the same TOML keys users write).
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/scene/scene2d.hpp"
+#include "nlrheo/solvers/solve2d.hpp"
+
+namespace nlrheo::test2d {
+
+inline const char* kFrictional = "[rheology]\nlaw='power'\nmu_c=0.267\nb=1.148\nalpha=1.0\nnu=8.08\n";
+inline const char* kFrictionless = "[rheology]\nlaw='power'\nmu_c=0.094\nb=0.518\nalpha=0.5\nnu=7.83\n";
+
+inline Scene2D scene_from(const std::string& toml) {
+  ParamReader p = ParamReader::from_string(toml, "<test>");
+  Scene2D s = read_scene2d(p);
+  p.finish();
+  return s;
+}
+
+/// A field with a step in Y across the line x = L_x/2: flowing (Y = 1.3) on the left, creeping
+/// (Y = 0.7) on the right; periodic in x, I_loc at the bottom, neumann at the top.
+inline std::string step_scene(int n_x, int n_z, const std::string& extra = "") {
+  return std::string(kFrictional) +
+         "[field2d]\nL_x=40\nL_z=20\nmu_a='mu_c*(abs(x - L_x/2) < L_x/4 ? 1.3 : 0.7)'\n"
+         "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
+         "[boundary.bottom]\ntype='dirichlet'\nI='0.05*(1 + 0.5*cos(2*pi*x/L_x))'\n[boundary.top]\ntype='neumann'\n" +
+         "[grid]\nn_x=" + std::to_string(n_x) + "\nn_z=" + std::to_string(n_z) + "\n" + extra;
+}
+
+inline double max_relative_difference(const std::vector<double>& a, const std::vector<double>& b) {
+  double e = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) e = std::max(e, std::fabs(a[k] - b[k]) / std::fabs(b[k]));
+  return e;
+}
+
+}  // namespace nlrheo::test2d

@@ -280,7 +280,8 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
       "nlrheo dem {} ({}): time-averaged profiles of the 2D shear cell\n"
       "units: d = rho = 1, stress in P, velocity in sqrt(P/rho); z = slab centre, slab width {} d\n"
       "phi: exact disk area in the slab; u_x: area(mass)-weighted; sigma = kinetic + contact "
-      "(contact virial spread along the centre-to-centre branch line), compressive positive\n"
+      "(contact virial spread along the centre-to-centre branch line), compressive positive, so "
+      "sigma_xz < 0 when the top wall moves +x\n"
       "Y = |sigma_xz| / (mu_c sigma_zz), mu_c = {}; *_err: standard error from {} block averages "
       "of {} samples",
       kVersion, kGitRevision, sc.bin, sc.mu_c, sc.blocks, pr.samples);
@@ -329,6 +330,32 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     const double n = static_cast<double>(std::max<std::uint64_t>(st.sum_steps, 1));
     j["walls"]["shear_stress_top_every_step"] = -st.sum_top_fx / (lx * n);
     j["walls"]["shear_stress_bottom_every_step"] = st.sum_bottom_fx / (lx * n);
+  }
+  {
+    // Bulk shear rate: least-squares slope of u_x over the bulk slabs (|z| < H/2), block by
+    // block; its standard error is that of the block slopes. For a window T = m blocks the
+    // error of uncorrelated blocks falls as 1/sqrt(T): per_block lets one check that.
+    std::vector<double> slopes;
+    for (const auto& ub : acc.block_u_x()) {
+      double S = 0, Sz = 0, Szz = 0, Su = 0, Szu = 0;
+      for (std::size_t k = 0; k < ub.size(); ++k)
+        if (std::fabs(pr.z[k]) < 0.5 * sc.H && std::isfinite(ub[k])) {
+          S += 1; Sz += pr.z[k]; Szz += pr.z[k] * pr.z[k]; Su += ub[k]; Szu += pr.z[k] * ub[k];
+        }
+      const double D = S * Szz - Sz * Sz;
+      if (S >= 2 && D > 0) slopes.push_back((S * Szu - Sz * Su) / D);
+    }
+    double m = 0, q = 0;
+    for (double v : slopes) m += v;
+    if (!slopes.empty()) m /= static_cast<double>(slopes.size());
+    for (double v : slopes) q += (v - m) * (v - m);
+    const double nb = static_cast<double>(slopes.size());
+    j["bulk_shear_rate"] = {
+        {"mean", m},
+        {"stderr", nb > 1 ? std::sqrt(q / (nb - 1) / nb) : 0.0},
+        {"per_block", slopes},
+        {"block_time", static_cast<double>(total - transient) * dt / sc.blocks},
+        {"note", "slope of u_x over |z| < H/2 [1/time], one per averaging block"}};
   }
   const double grains = static_cast<double>(st.size());
   j["performance"] = {

@@ -171,6 +171,16 @@ Profiles ProfileAccumulator::result() const {
   return out;
 }
 
+std::vector<std::vector<double>> ProfileAccumulator::block_u_x() const {
+  std::vector<std::vector<double>> out(static_cast<std::size_t>(blocks_));
+  for (std::size_t b = 0; b < out.size(); ++b)
+    for (std::size_t k = 0; k < nbins_; ++k) {
+      const double a = sums_[(b * nbins_ + k) * kQ], av = sums_[(b * nbins_ + k) * kQ + 1];
+      out[b].push_back(a > 0 ? av / a : std::numeric_limits<double>::quiet_NaN());
+    }
+  return out;
+}
+
 std::vector<double> ProfileAccumulator::serialize() const {
   std::vector<double> d{z_lo_, bin_, static_cast<double>(nbins_), static_cast<double>(blocks_),
                         static_cast<double>(total_), static_cast<double>(samples_), area_};

@@ -41,6 +41,9 @@ class ProfileAccumulator {
   /// One sample of the system just after advance() (uses its per-pair forces).
   void sample(const System& sys);
   Profiles result() const;
+  /// u_x per block and slab ([block][slab]; NaN where a slab held no grain), e.g. to fit the
+  /// bulk shear rate block by block.
+  std::vector<std::vector<double>> block_u_x() const;
 
   std::uint64_t samples() const { return samples_; }
   std::size_t bins() const { return nbins_; }

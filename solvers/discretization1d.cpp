@@ -172,9 +172,11 @@ DiscreteBoundary discrete_boundary(const Rheology& r, const BoundaryCondition& b
       const double mu = Y_wall * critical_friction(r.law);
       const double I = I_loc_of(r.law, mu);
       d.s_value = std::log(I);
+      const double log_factor = std::log(bc.factor);
       // d ln I_loc / d ln mu = mu / (I dmu/dI) at I_loc.
       const MuEval e = std::visit([&](const auto& l) { return l.at_log(d.s_value); }, r.law);
       d.ds_dlnstress = mu / e.I_dmu_dI;
+      d.s_value += log_factor;
       break;
     }
   }

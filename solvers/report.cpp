@@ -7,6 +7,25 @@
 namespace nlrheo {
 
 namespace {
+constexpr double kFitSpacing = 0.25;  // d: the bulk fit's sampling of u(z)
+
+// Four-point Lagrange interpolation of f at z on the uniform grid (fourth order).
+double interpolate_cubic(const StressField1D& field, const std::vector<double>& f, double z) {
+  const double x = (z - field.z.front()) / field.h;
+  const auto n = static_cast<long>(f.size());
+  long i = static_cast<long>(std::floor(x)) - 1;
+  i = std::clamp(i, 0L, n - 4);
+  const double t = x - static_cast<double>(i);
+  double result = 0;
+  for (int k = 0; k < 4; ++k) {
+    double w = 1;
+    for (int j = 0; j < 4; ++j)
+      if (j != k) w *= (t - j) / (k - j);
+    result += w * f[static_cast<std::size_t>(i + k)];
+  }
+  return result;
+}
+
 // Linear interpolation of ln I at z (grid is uniform and increasing); -inf-safe for I = 0.
 double interpolate_I(const Solution1D& sol, double z) {
   const auto& zz = sol.field.z;
@@ -41,7 +60,18 @@ BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
                                              std::fabs(mu_a - mu_c);
   b.linear_regime = b.edge_nonlinearity < 0.1;
   if (cell && sol.status == FlowStatus::Flowing && scene.rheology.nu > 0) {
-    b.fit = calibration::fit_sinh_profile(sol.field.z, sol.u, {}, scene.cell.H);
+    // Sample u at fixed heights z_k = -H/2 + k d/4 (like DEM bins a quarter grain wide),
+    // interpolated with a cubic from the grid: the fit then sees the same data whatever the
+    // resolution, so fit.ell converges with the grid, and it costs the same at n = 10^5.
+    const double H = scene.cell.H;
+    const int m = static_cast<int>(std::floor(H / kFitSpacing + 1e-9));
+    std::vector<double> zs, us;
+    for (int k = 0; k <= m; ++k) {
+      const double z = -H / 2 + (k == m ? H : k * kFitSpacing);
+      zs.push_back(z);
+      us.push_back(interpolate_cubic(sol.field, sol.u, z));
+    }
+    b.fit = calibration::fit_sinh_profile(zs, us, {}, H);
     b.has_fit = true;
   }
   return b;

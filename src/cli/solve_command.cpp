@@ -79,7 +79,7 @@ Subcommand add_solve_command(CLI::App& app) {
   sub->add_option("scene", args->scene,
                   "Scene file (TOML); without one, the embedded default (the paper's frictional shear cell)");
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
-  sub->add_option("--set", args->sets, "Override a scene key: section.key=value (repeatable)");
+  sub->add_option("--set", args->sets, "Override a scene key: section.key=value (repeatable)")->allow_extra_args(false);
   sub->add_flag("--no-plot", args->no_plot, "Do not make profile.png");
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");
   return {sub, [args] { return run_solve(*args); }};

@@ -73,6 +73,7 @@ BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const s
     bc.I = p.non_negative(prefix + ".I", fallback == "dirichlet" ? p.get_double(prefix + ".I", 0.0) : p.get_double(prefix + ".I"));
   } else if (type == "local") {
     bc.type = BoundaryType::Local;
+    bc.factor = p.positive(prefix + ".factor", p.get_double(prefix + ".factor", 1.0));
   } else {
     bc.type = BoundaryType::Neumann;
   }

@@ -18,7 +18,8 @@
 ///   [planar_gravity] L, P_top, phi_g, and Y_top or U_w   plane shear under gravity: P = P_top + phi_g (L - z),
 ///                                                   uniform tau, top wall moving, bottom fixed
 ///   [boundary.bottom], [boundary.top]
-///              type = "dirichlet" (key I >= 0; I = 0 is a no-flow wall) | "local" (I = I_loc(Y) at the wall)
+///              type = "dirichlet" (key I >= 0; I = 0 is a no-flow wall) | "local" (I = factor I_loc(Y)
+///                   at the wall; key factor, default 1)
 ///                   | "neumann" (dI/dn = 0)
 ///   [grid]     n                               grid points (>= 3), uniform
 ///   [solver]   scheme = "compact4" | "second_order"; tolerance; max_iterations;
@@ -45,6 +46,7 @@ enum class PseudoTimeMode { Auto, Always, Never };
 struct BoundaryCondition {
   BoundaryType type = BoundaryType::Local;
   double I = 0;  ///< for Dirichlet; 0 is a no-flow wall (the solver's s = ln I is then -inf there)
+  double factor = 1;  ///< for local: I = factor I_loc(Y) (a controlled perturbation of the wall)
 };
 
 /// The paper's shear cell: bulk |z| < H/2 at pressure P_b, buffers of width Delta next to walls at P_w.

@@ -12,7 +12,9 @@ namespace nlrheo {
 
 struct BulkAnalysis {
   bool has_fit = false;            ///< shear cell and flowing
-  calibration::SinhFit fit;        ///< eq. (proloc) on |z| <= H/2
+  /// eq. (proloc) on |z| <= H/2, fitted to u sampled every d/4 (cubic interpolation from the
+  /// grid): resolution-independent data, like DEM bins.
+  calibration::SinhFit fit;
   double Y_bulk = 0;               ///< Y_b (cell) or Y (slab)
   double analytic_ell = 0;         ///< l_< or l_> at Y_bulk (+inf at Y = 1)
   double I_bulk_local = 0;         ///< I_loc(Y_bulk): 0 below yield

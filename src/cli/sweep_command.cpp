@@ -1,0 +1,140 @@
+// `nlrheo sweep SCENE --param KEY --from A --to B --steps N` (or --values a,b,c): one solve per
+// value with continuation, one row each in sweep.csv, a summary in sweep.json, and sweep.png.
+//
+// Every value's scene is read like a scene of its own (the file plus --set plus param=value),
+// so a value outside a key's range is the same exit-2 error as in a scene file, reported
+// before any output is written (all values are validated first).
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <unistd.h>
+
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/core/version.hpp"
+#include "nlrheo/io/output.hpp"
+#include "nlrheo/io/plot.hpp"
+#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/solvers/sweep.hpp"
+
+namespace nlrheo::cli {
+
+namespace {
+struct SweepArgs {
+  std::string scene, param, out = "out-sweep";
+  double from = 0, to = 0;
+  int steps = 0;
+  std::vector<double> values;
+  std::vector<std::string> sets;
+  bool log_spacing = false, no_plot = false, quiet = false;
+};
+
+int run_sweep_command(const SweepArgs& a) {
+  std::string text, source;
+  if (a.scene.empty()) {
+    text = std::string(embedded_scene("shear_cell_frictional"));
+    source = "<embedded default: data/scenes/shear_cell_frictional.toml>";
+  } else {
+    std::ifstream in(a.scene);
+    if (!in) throw InputError(fmt::format("scene file '{}': not found or not readable", a.scene));
+    std::stringstream ss;
+    ss << in.rdbuf();
+    text = ss.str(), source = a.scene;
+  }
+  std::vector<double> values = a.values;
+  if (values.empty()) {
+    if (a.steps < 1) throw InputError("--steps: must be >= 1 (or give --values)");
+    if (a.log_spacing && !(a.from > 0 && a.to > 0)) throw InputError("--log: --from and --to must be > 0");
+    for (int k = 0; k < a.steps; ++k) {
+      const double t = a.steps == 1 ? 0.0 : static_cast<double>(k) / (a.steps - 1);
+      values.push_back(a.log_spacing ? a.from * std::pow(a.to / a.from, t) : a.from + (a.to - a.from) * t);
+    }
+  }
+  nlohmann::json resolved;
+  auto scene_at = [&](double v) {
+    ParamReader r = ParamReader::from_string(text, source);
+    for (const auto& s : a.sets) r.apply_override(s);
+    r.apply_override(fmt::format("{}={:.17g}", a.param, v));
+    Scene scene = read_scene(r);
+    r.finish();
+    if (resolved.is_null()) resolved = r.resolved();
+    return scene;
+  };
+  for (double v : values) scene_at(v);  // validate every value before any work or output
+
+  const bool tty = ::isatty(STDERR_FILENO) && !a.quiet;
+  SweepOptions opt;
+  opt.progress = [&](std::size_t done, std::size_t total, const SweepRow& row) {
+    if (tty) std::cerr << fmt::format("\r  sweep {:4d}/{:<4d} {} = {:<12.6g} {:<10}", done, total, a.param, row.value, row.status)
+                       << std::flush;
+  };
+  const SweepResult r = run_sweep(a.param, values, scene_at, opt);
+  if (tty) std::cerr << "\n";
+
+  const std::filesystem::path out(a.out);
+  io::ensure_directory(out);
+  io::write_file_atomic(out / "sweep.csv", sweep_csv(r));
+  int failed = 0, flowing = 0, stat = 0, transitions = 0;
+  for (const auto& row : r.rows) {
+    failed += row.status == "failed";
+    flowing += row.status == "flowing";
+    stat += row.status == "static";
+    transitions += row.status == "transition";
+  }
+  nlohmann::json j;
+  j["param"] = a.param;
+  j["values"] = values.size();
+  j["rows"] = {{"flowing", flowing}, {"static", stat}, {"failed", failed}, {"transition", transitions}};
+  j["solves"] = r.solves;
+  j["seconds"] = r.seconds;
+  j["divergence_exponent"] = {{"below", r.exponent_below}, {"points_below", r.exponent_points_below},
+                              {"above", r.exponent_above}, {"points_above", r.exponent_points_above},
+                              {"expected", -0.5},
+                              {"note", "slope of ln(fitted ell) vs ln|Y - 1|; -1/2 in linear response (small buffers)"}};
+  j["scene_first_value"] = resolved;
+  j["version"] = kVersion;
+  j["git_revision"] = kGitRevision;
+  io::write_file_atomic(out / "sweep.json", io::to_json_text(j));
+  if (!a.no_plot) {
+    const auto plot = io::run_plot("sweep", {(out / "sweep.csv").string(), (out / "sweep.json").string(),
+                                             (out / "sweep.png").string()});
+    if (!plot.ok) warn(plot.message);
+  }
+  if (!a.quiet) {
+    std::cout << fmt::format("{} values of {} in {:.3f} s ({} solves): {} flowing, {} static, {} failed, {} transitions\n",
+                             values.size(), a.param, r.seconds, r.solves, flowing, stat, failed, transitions);
+    if (std::isfinite(r.exponent_below) || std::isfinite(r.exponent_above))
+      std::cout << fmt::format("  divergence exponent of the fitted ell: below yield {:.4f} ({} points), above {:.4f} ({} points); linear theory -1/2\n",
+                               r.exponent_below, r.exponent_points_below, r.exponent_above, r.exponent_points_above);
+    std::cout << fmt::format("  wrote {}\n", out.string());
+  }
+  if (failed > 0) throw SolverError(fmt::format("{} of {} values failed (see {})", failed, values.size(), (out / "sweep.csv").string()));
+  return kExitOk;
+}
+}  // namespace
+
+Subcommand add_sweep_command(CLI::App& app) {
+  auto args = std::make_shared<SweepArgs>();
+  CLI::App* sub = app.add_subcommand("sweep", "Sweep one scene key with continuation (sweep.csv, sweep.json, sweep.png)");
+  sub->add_option("scene", args->scene, "Scene file (TOML); without one, the embedded default");
+  sub->add_option("--param", args->param, "The numeric scene key to vary, e.g. cell.Y_b, rheology.nu, incline.h")->required();
+  auto* from = sub->add_option("--from", args->from, "First value");
+  auto* to = sub->add_option("--to", args->to, "Last value");
+  auto* steps = sub->add_option("--steps", args->steps, "Number of values from --from to --to");
+  auto* values = sub->add_option("--values", args->values, "Explicit values (comma separated)")->delimiter(',');
+  from->needs(to)->needs(steps)->excludes(values);
+  values->excludes(steps);
+  sub->add_flag("--log", args->log_spacing, "Geometric spacing between --from and --to");
+  sub->add_option("--set", args->sets, "Override a scene key: section.key=value (repeatable)")->allow_extra_args(false);
+  sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
+  sub->add_flag("--no-plot", args->no_plot, "Do not make sweep.png");
+  sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");
+  return {sub, [args] { return run_sweep_command(*args); }};
+}
+
+}  // namespace nlrheo::cli

@@ -9,8 +9,8 @@
 # 2. runs LAMMPS (Debian package `lammps`, installed here if missing) on that data file:
 #    pair_style gran/hooke/history with the same k_n, k_t = k_n/2, mu_p, dt and no tangential
 #    damping, nve/sphere disc, enforce2d, wall grains moving at +-U_w (fix move: frozen walls,
-#    the top wall does not move in z), neighbour skin 0.2 d as ours; 1 process, and 2 OpenMP
-#    threads through the OMP package when LAMMPS has it;
+#    the top wall does not move in z), neighbour skin 0.2 d as ours; 1 process, and 2 MPI
+#    ranks (Debian's build has no OPENMP package);
 # 3. prints particle-steps per second side by side (particles = all atoms, wall grains included).
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -59,17 +59,25 @@ LMP
 rate_of() {  # particle-steps/s from the last "Loop time" line of a LAMMPS log
   awk '/^Loop time of/ { t = $4; n = $9; m = $12 } END { if (t > 0) printf "%.4g", m * n / t }' "$1"
 }
+cpu_rate_of() {  # the same per CPU-second of the process (LAMMPS prints "% CPU use")
+  awk '/^Loop time of/ { t = $4; n = $9; m = $12 } /CPU use with/ { c = $1 } \
+       END { sub("%", "", c); if (t > 0 && c > 0) printf "%.4g", m * n / (t * c / 100) }' "$1"
+}
 (cd "$OUT" && lmp -in in.shear -log log.serial -screen none)
 R1=$(rate_of "$OUT/log.serial")
+C1=$(cpu_rate_of "$OUT/log.serial")
+# Debian's LAMMPS has no OPENMP package; it is an MPI build, so 2 cores means 2 ranks.
 R2="n/a"
-if (cd "$OUT" && OMP_NUM_THREADS=2 lmp -sf omp -pk omp 2 -in in.shear -log log.omp2 -screen none) 2>/dev/null; then
-  R2=$(rate_of "$OUT/log.omp2")
+if command -v mpirun >/dev/null 2>&1 && (cd "$OUT" && OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
+    mpirun -np 2 lmp -in in.shear -log log.mpi2 -screen none) >/dev/null 2>&1; then
+  R2=$(rate_of "$OUT/log.mpi2")
 fi
 echo
 echo "LAMMPS $(lmp -h | awk '/^Large-scale/ {getline; print; exit}' || true)"
-printf "%-28s %18s\n" "code (forcing off)" "particle-steps/s"
-awk '$1 == "off" { printf "%-28s %18s\n", "nlrheo, " $2 " thread(s)", $3 }' "$OUT/nlrheo.txt"
-printf "%-28s %18s\n" "LAMMPS, 1 process" "$R1"
-printf "%-28s %18s\n" "LAMMPS, OMP 2 threads" "$R2"
+printf "%-28s %18s %18s\n" "code (forcing off)" "particle-steps/s" "per CPU-second"
+awk '$1 == "off" { printf "%-28s %18s %18s\n", "nlrheo, " $2 " thread(s)", $3, ($2 == 1 ? $4 : "-") }' "$OUT/nlrheo.txt"
+printf "%-28s %18s %18s\n" "LAMMPS, 1 process" "$R1" "$C1"
+printf "%-28s %18s %18s\n" "LAMMPS, 2 MPI ranks" "$R2" "-"
 N1=$(awk '$1 == "off" && $2 == 1 { print $3 }' "$OUT/nlrheo.txt")
-awk -v a="$N1" -v b="$R1" 'BEGIN { if (b > 0) printf "nlrheo 1 thread / LAMMPS 1 process: %.2f\n", a / b }'
+M1=$(awk '$1 == "off" && $2 == 1 { print $4 }' "$OUT/nlrheo.txt")
+awk -v a="$N1" -v b="$R1" -v c="$M1" -v d="$C1" 'BEGIN { if (b > 0) printf "nlrheo 1 thread / LAMMPS 1 process: %.2f (wall clock), %.2f (per CPU-second)\n", a / b, c / d }'

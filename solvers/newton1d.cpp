@@ -86,9 +86,10 @@ struct Newton1D::Impl {
     self->last_inf_norm = inf;
     if (self->options.verbose) std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e\n", (int)it, inf, fnorm);
     *reason = SNES_CONVERGED_ITERATING;
+    const double scale = self->disc->residual_scale();
     if (!std::isfinite(fnorm)) *reason = SNES_DIVERGED_FNORM_NAN;
-    else if (inf <= self->options.tolerance) *reason = SNES_CONVERGED_FNORM_ABS;
-    else if (it > 0 && step_norm <= 1e-14 * std::sqrt(static_cast<double>(self->disc->size())) && inf <= 1e-9)
+    else if (inf <= self->options.tolerance * scale) *reason = SNES_CONVERGED_FNORM_ABS;
+    else if (it > 0 && step_norm <= 1e-14 * std::sqrt(static_cast<double>(self->disc->size())) && inf <= 1e-9 * scale)
       *reason = SNES_CONVERGED_SNORM_RELATIVE;
     else if (it >= self->options.max_iterations) *reason = SNES_DIVERGED_MAX_IT;
     return PETSC_SUCCESS;

@@ -63,6 +63,9 @@ double bulk_Y(const Scene& s) {
 
 namespace {
 
+// Largest h^2/(12 nu) accepted for the compact scheme (positivity needs < 1; margin for Newton).
+constexpr double kCompact4Limit = 0.75;
+
 BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const std::string& fallback) {
   const std::string prefix = "boundary." + side;
   BoundaryCondition bc;
@@ -201,6 +204,15 @@ Scene read_scene(ParamReader& p) {
 
   // A "local" wall needs flow there: I_loc(Y_wall) > 0.
   const StressField1D f = build_stress_field(s);
+  if (o.scheme == Scheme::Compact4 && s.rheology.nu > 0 && f.h * f.h / (12 * s.rheology.nu) > kCompact4Limit) {
+    // Numerov's off-diagonal weight is 1 - h^2 g/(12 nu) with g <= 1: at h^2/(12 nu) -> 1 the
+    // scheme loses positivity (no solution with I > 0) and stiffens badly before that.
+    const double h_max = std::sqrt(12 * s.rheology.nu * kCompact4Limit);
+    const double span = f.z.back() - f.z.front();
+    p.fail("grid.n", fmt::format("grid too coarse for \"compact4\": h = {:.4g} d > sqrt(12 nu * {}) = {:.4g} d; "
+                                 "use grid.n >= {} or solver.scheme = \"second_order\"",
+                                 f.h, kCompact4Limit, h_max, static_cast<long long>(std::ceil(span / h_max)) + 1));
+  }
   auto check_local = [&](const BoundaryCondition& bc, const std::string& side, double Y) {
     if (bc.type == BoundaryType::Local && !(Y > 1))
       p.fail("boundary." + side + ".type",

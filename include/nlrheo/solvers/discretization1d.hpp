@@ -22,6 +22,7 @@
 ///
 /// The sign convention makes the Jacobian's diagonal negative, so ds/dt = (nu/h^2) R is the
 /// stable pseudo-time flow of the same law (see pseudo_time.hpp).
+#include <algorithm>
 #include <memory>
 #include <span>
 #include <vector>
@@ -71,6 +72,10 @@ class Discretization1D {
 
   bool no_flow_at_bottom() const { return no_flow_lo_; }
   bool no_flow_at_top() const { return no_flow_hi_; }
+
+  /// The size of R's largest terms: the differences are O(1) and the source c g with |g| <= 1, so
+  /// round-off in R is ~1e-16 max(1, h^2/nu). Convergence tolerances are relative to it.
+  double residual_scale() const { return std::max(1.0, 1.0 / rate_); }
 
   /// nu/h^2: the factor between R and the physical residual nu I''/I - g.
   double rate() const { return rate_; }

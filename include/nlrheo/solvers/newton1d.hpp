@@ -16,7 +16,7 @@
 namespace nlrheo {
 
 struct NewtonOptions {
-  double tolerance = 1e-13;  ///< max |R_i| at convergence
+  double tolerance = 1e-13;  ///< max |R_i| at convergence, relative to Discretization1D::residual_scale()
   int max_iterations = 50;
   bool verbose = false;      ///< print each iteration's residual on stderr
 };

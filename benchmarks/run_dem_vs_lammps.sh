@@ -73,7 +73,7 @@ if command -v mpirun >/dev/null 2>&1 && (cd "$OUT" && OMPI_ALLOW_RUN_AS_ROOT=1 O
   R2=$(rate_of "$OUT/log.mpi2")
 fi
 echo
-echo "LAMMPS $(lmp -h | awk '/^Large-scale/ {getline; print; exit}' || true)"
+echo "LAMMPS: $(lmp -h | awk '/^Large-scale/ { sub(/^.*Simulator - /, ""); print; exit }' || true)"
 printf "%-28s %18s %18s\n" "code (forcing off)" "particle-steps/s" "per CPU-second"
 awk '$1 == "off" { printf "%-28s %18s %18s\n", "nlrheo, " $2 " thread(s)", $3, ($2 == 1 ? $4 : "-") }' "$OUT/nlrheo.txt"
 printf "%-28s %18s %18s\n" "LAMMPS, 1 process" "$R1" "$C1"

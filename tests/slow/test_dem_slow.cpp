@@ -28,7 +28,7 @@ DemJobResult run(const std::string& name, std::vector<std::string> sets) {
   o.overrides = std::move(sets);
   o.progress = false;
   o.plot = false;
-  o.threads = 2;
+  o.threads = 1;
   return run_dem_job(o);
 }
 

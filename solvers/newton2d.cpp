@@ -28,6 +28,19 @@ int mg_levels(int n, bool periodic) {
   return levels;
 }
 
+}  // namespace
+
+Preconditioner resolve_preconditioner(const StressField2D& f, Preconditioner choice, bool with_dm) {
+  const int levels = std::min(mg_levels(f.n_x, f.periodic_x), mg_levels(f.n_z, f.periodic_z));
+  // Measured (benchmarks/RESULTS.md, 64^2 .. 2048^2): MG with Galerkin coarse operators is the
+  // cheapest per unknown where the grid coarsens; BoomerAMG is close and takes any grid.
+  if (choice == Preconditioner::Auto) choice = (with_dm && levels >= 3) ? Preconditioner::MG : Preconditioner::Hypre;
+  if (choice == Preconditioner::MG && (!with_dm || levels < 2)) choice = Preconditioner::Hypre;
+  return choice;
+}
+
+namespace {
+
 /// Configures `pc` for the 2D Jacobian. `with_dm`: the KSP carries the DMDA (geometric MG possible).
 void configure_pc(KSP ksp, const StressField2D& f, Preconditioner choice, bool with_dm, MPI_Comm comm) {
   PC pc;
@@ -35,8 +48,9 @@ void configure_pc(KSP ksp, const StressField2D& f, Preconditioner choice, bool w
   PetscMPIInt size = 1;
   MPI_Comm_size(comm, &size);
   const int levels = std::min(mg_levels(f.n_x, f.periodic_x), mg_levels(f.n_z, f.periodic_z));
-  if (choice == Preconditioner::MG && (!with_dm || levels < 2)) choice = Preconditioner::GAMG;
+  choice = resolve_preconditioner(f, choice, with_dm);
   switch (choice) {
+    case Preconditioner::Auto:  // resolved above
     case Preconditioner::GAMG:
       NLRHEO_PETSC(PCSetType(pc, PCGAMG));
       break;

@@ -96,7 +96,7 @@ nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolv
   j["solver"] = {{"method", sol.method},
                  {"ranks", sol.ranks},
                  {"seconds", sol.seconds},
-                 {"preconditioner", to_string(scene.solver.preconditioner)},
+                 {"preconditioner", to_string(resolve_preconditioner(f, scene.solver.preconditioner))},
                  {"ksp", "gmres"},
                  {"newton_iterations", sol.newton.iterations},
                  {"krylov_iterations", sol.newton.linear_iterations},

@@ -30,6 +30,7 @@ const char* to_string(Side s) {
 }
 const char* to_string(Preconditioner p) {
   switch (p) {
+    case Preconditioner::Auto: return "auto";
     case Preconditioner::GAMG: return "gamg";
     case Preconditioner::MG: return "mg";
     case Preconditioner::Hypre: return "hypre";
@@ -57,6 +58,8 @@ Expression2D::Expression2D(const std::string& text, const std::string& key, doub
     p.DefineConst("L_x", L_x);
     p.DefineConst("L_z", L_z);
     p.DefineConst("mu_c", mu_c);
+    p.DefineFun("erf", static_cast<double (*)(double)>(&std::erf));
+    p.DefineFun("erfc", static_cast<double (*)(double)>(&std::erfc));
     p.SetExpr(text);
     p.Eval();  // parse now: syntax errors and unknown names surface here, with the key
   } catch (const mu::Parser::exception_type& e) {
@@ -319,9 +322,11 @@ Scene2D read_scene2d(ParamReader& p) {
   const std::string pt = p.get_choice("solver.pseudo_time", {"auto", "always", "never"}, std::string("auto"));
   o.pseudo_time = pt == "always" ? Solver2DOptions::PseudoTime::Always
                   : pt == "never" ? Solver2DOptions::PseudoTime::Never : Solver2DOptions::PseudoTime::Auto;
-  const std::string pc = p.get_choice("solver.preconditioner", {"gamg", "mg", "hypre", "ilu", "lu"}, std::string("gamg"));
+  const std::string pc =
+      p.get_choice("solver.preconditioner", {"auto", "mg", "hypre", "gamg", "ilu", "lu"}, std::string("auto"));
   o.preconditioner = pc == "mg" ? Preconditioner::MG : pc == "hypre" ? Preconditioner::Hypre
-                     : pc == "ilu" ? Preconditioner::ILU : pc == "lu" ? Preconditioner::LU : Preconditioner::GAMG;
+                     : pc == "gamg" ? Preconditioner::GAMG : pc == "ilu" ? Preconditioner::ILU
+                     : pc == "lu" ? Preconditioner::LU : Preconditioner::Auto;
   o.ksp_rtol = p.get_double("solver.ksp_rtol", o.ksp_rtol);
   if (!(o.ksp_rtol > 0 && o.ksp_rtol < 1)) p.fail("solver.ksp_rtol", "must be in (0, 1)");
   o.verbose = p.get_bool("solver.verbose", false);

@@ -287,7 +287,7 @@ TEST(Solver2D, PreconditionersAgree) {
   const Scene2D ref = scene_from(test2d::step_scene(65, 65, "[solver]\npreconditioner='lu'\n"));
   const Solution2D sr = solve_scene2d(ref);
   ASSERT_EQ(sr.status, Status2D::Flowing) << sr.message;
-  for (const char* pc : {"gamg", "mg", "hypre", "ilu"}) {
+  for (const char* pc : {"auto", "gamg", "mg", "hypre", "ilu"}) {
     const Scene2D sc = scene_from(test2d::step_scene(65, 65, fmt::format("[solver]\npreconditioner='{}'\n", pc)));
     const Solution2D s = solve_scene2d(sc);
     ASSERT_EQ(s.status, Status2D::Flowing) << pc << ": " << s.message;
@@ -354,6 +354,30 @@ TEST(Solver2D, FailureWritesFailedSummaryAndThrows) {
   std::ifstream js(out / "summary.json");
   EXPECT_EQ(nlohmann::json::parse(js)["status"], "failed");
   std::filesystem::remove_all(out);
+}
+
+TEST(Solver2D, ShippedExampleScenesSolve) {
+  // data/scenes/field2d_*.toml at a coarser grid: they parse, converge and give a velocity.
+  for (const char* name : {"field2d_modulated_cell", "field2d_shear_band"}) {
+    ParamReader p = ParamReader::from_file(std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/" + name + ".toml");
+    p.apply_override("grid.n_x=56");
+    p.apply_override("grid.n_z=41");
+    ASSERT_EQ(p.get_string("scene.geometry"), "field2d");
+    const Scene2D sc = read_scene2d(p);
+    p.finish();
+    const Solution2D sol = solve_scene2d(sc);
+    ASSERT_EQ(sol.status, Status2D::Flowing) << name << ": " << sol.message;
+    EXPECT_TRUE(all_finite(sol.I)) << name;
+    ASSERT_EQ(sol.u.size(), sc.field.size()) << name;
+    // These fields vary along the shear direction's normal, so gamma_dot e_theta is not exactly a
+    // gradient: the least-squares u_y is a best fit whose mismatch is reported (here ~0.06-0.1).
+    EXPECT_LT(sol.velocity_mismatch, 0.25) << name;
+    std::printf("[ measured ] %s: velocity gradient mismatch %.3f\n", name, sol.velocity_mismatch);
+    double ymin = 1e300, ymax = 0;
+    for (double y : sc.field.Y) ymin = std::min(ymin, y), ymax = std::max(ymax, y);
+    EXPECT_LT(ymin, 1) << name << ": a creeping region";
+    EXPECT_GT(ymax, 1) << name << ": a flowing region";
+  }
 }
 
 // ---- validation -----------------------------------------------------------------------------

@@ -22,10 +22,10 @@
 ///              type = "dirichlet" (I = number or EXPR, > 0) | "local" (I = I_loc(Y), needs Y > 1)
 ///                   | "neumann" (dI/dn = 0) | "periodic" (left with right, bottom with top)
 ///   [solver]   tolerance (max |R|, default 1e-11), max_iterations, pseudo_time = auto|always|never,
-///              preconditioner = "gamg" | "mg" | "hypre" | "ilu" | "lu", ksp_rtol, verbose
+///              preconditioner = "auto" | "mg" | "hypre" | "gamg" | "ilu" | "lu", ksp_rtol, verbose
 ///
-/// Expressions are muparser syntax (sin, exp, tanh, ^, ?: ...) in x and z, with the constants
-/// pi, L_x, L_z and mu_c (the law's critical friction). Corners belong to the bottom/top side
+/// Expressions are muparser syntax (sin, exp, tanh, ^, ?: ...; erf and erfc added) in x and z,
+/// with the constants pi, L_x, L_z and mu_c (the law's critical friction). Corners belong to the bottom/top side
 /// when both adjacent sides fix I.
 #include <array>
 #include <cstdint>
@@ -47,14 +47,16 @@ struct Boundary2D {
   std::string I_expression;  ///< dirichlet: the expression (or number) for I
 };
 
-enum class Preconditioner { GAMG, MG, Hypre, ILU, LU };
+enum class Preconditioner { Auto, GAMG, MG, Hypre, ILU, LU };
 const char* to_string(Preconditioner p);
 
 struct Solver2DOptions {
   double tolerance = 1e-11;   ///< on max |R| of the scaled residual (O(1) terms)
   int max_iterations = 50;
   enum class PseudoTime { Auto, Always, Never } pseudo_time = PseudoTime::Auto;
-  Preconditioner preconditioner = Preconditioner::GAMG;  ///< measured default (benchmarks/RESULTS.md)
+  /// auto (measured, benchmarks/RESULTS.md): geometric multigrid on the DMDA when the grid
+  /// coarsens at least twice (N intervals divisible by 4), else hypre BoomerAMG.
+  Preconditioner preconditioner = Preconditioner::Auto;
   double ksp_rtol = 1e-8;     ///< relative tolerance of each linear solve (GMRES)
   bool verbose = false;
 };

@@ -1,7 +1,8 @@
 #pragma once
 /// Newton's method on the 2D discrete law: PETSc SNES (newtonls, backtracking) on a 2D DMDA
 /// (star stencil, width 1, periodic where the scene says), the analytic 5-point Jacobian,
-/// GMRES with a scalable preconditioner (default GAMG, see benchmarks/RESULTS.md), and the
+/// GMRES with a scalable preconditioner (default: geometric MG on the DMDA, else BoomerAMG; see
+/// benchmarks/RESULTS.md), and the
 /// convergence test on max|R| of the scaled residual as in 1D. Distributed over the ranks of
 /// PETSC_COMM_WORLD (or one rank: `on_world = false`), with the same results to tolerance.
 ///
@@ -16,6 +17,10 @@
 #include "nlrheo/solvers/discretization2d.hpp"
 
 namespace nlrheo {
+
+/// The preconditioner `choice` becomes on this grid (auto -> mg or hypre; mg -> hypre where the
+/// grid does not coarsen or no DMDA is attached).
+Preconditioner resolve_preconditioner(const StressField2D& field, Preconditioner choice, bool with_dm = true);
 
 struct Newton2DResult {
   bool converged = false;

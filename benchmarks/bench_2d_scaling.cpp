@@ -1,0 +1,91 @@
+// 2D solver scaling (issue 5): wall time, Newton and Krylov iterations and peak memory of one
+// cold solve of a field2d scene on an N x N grid. One solve per process, so the peak RSS is that
+// solve's. Prints one CSV row (rank 0):
+//   n_x,n_z,unknowns,ranks,preconditioner,seconds,newton,krylov,peak_rss_mib,us_per_unknown,residual
+//
+// Sample runs:
+//   bench_2d_scaling --n 256                       # default scene and preconditioner (auto)
+//   bench_2d_scaling --n 512 --pc mg --scene data/scenes/field2d_shear_band.toml
+//   mpirun -n 2 bench_2d_scaling --n 1024          # (as root: OMPI_ALLOW_RUN_AS_ROOT=1 ...)
+//   benchmarks/run_2d_scaling.sh                   # the whole table and plot of RESULTS.md
+//   bench_2d_scaling --scene S.toml --out DIR      # run_solve2d (what `nlrheo solve` does) on S as written
+#include <sys/resource.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/solvers/solve2d.hpp"
+
+int main(int argc, char** argv) {
+  // The source tree, from this file's own path (CMake compiles it by absolute path).
+  std::string scene_path =
+      (std::filesystem::path(__FILE__).parent_path().parent_path() / "data/scenes/field2d_modulated_cell.toml").string();
+  std::string pc = "auto";
+  int n = 128;
+  bool header = false;
+  std::string out_dir;  // --out DIR: the whole `nlrheo solve` path (run_solve2d) at the scene's own grid
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--n" && i + 1 < argc) n = std::atoi(argv[++i]);
+    else if (a == "--pc" && i + 1 < argc) pc = argv[++i];
+    else if (a == "--scene" && i + 1 < argc) scene_path = argv[++i];
+    else if (a == "--header") header = true;
+    else if (a == "--out" && i + 1 < argc) out_dir = argv[++i];
+    else {
+      std::cerr << "usage: bench_2d_scaling [--n N] [--pc auto|mg|hypre|gamg|ilu|lu] [--scene FILE] [--header] [--out DIR]\n";
+      return 2;
+    }
+  }
+  try {
+    if (!out_dir.empty()) {
+      nlrheo::ParamReader r = nlrheo::ParamReader::from_file(scene_path);
+      (void)r.get_string("scene.geometry");
+      return nlrheo::run_solve2d(r, out_dir, false, false);
+    }
+    // Warm-up: PETSc/MPI start-up (0.1-0.2 s) is not part of the solve being measured.
+    {
+      nlrheo::ParamReader w = nlrheo::ParamReader::from_file(scene_path);
+      w.apply_override("grid.n_x=8");
+      w.apply_override("grid.n_z=9");
+      if (w.has("field2d.velocity")) w.apply_override("field2d.velocity=\"none\"");
+      (void)w.get_string("scene.geometry");
+      const nlrheo::Scene2D s = nlrheo::read_scene2d(w);
+      (void)nlrheo::solve_scene2d(s);
+    }
+    nlrheo::ParamReader r = nlrheo::ParamReader::from_file(scene_path);
+    // A non-periodic direction gets N + 1 nodes (N intervals), so that geometric multigrid can
+    // coarsen it; a periodic one N nodes (N intervals too).
+    const bool periodic_x = r.has("boundary.left.type") && r.get_string("boundary.left.type") == "periodic";
+    const bool periodic_z = r.has("boundary.bottom.type") && r.get_string("boundary.bottom.type") == "periodic";
+    r.apply_override(fmt::format("grid.n_x={}", periodic_x ? n : n + 1));
+    r.apply_override(fmt::format("grid.n_z={}", periodic_z ? n : n + 1));
+    r.apply_override(fmt::format("solver.preconditioner=\"{}\"", pc));
+    if (r.has("field2d.velocity")) r.apply_override("field2d.velocity=\"none\"");  // the solve only: velocity is a separate Poisson solve
+    (void)r.get_string("scene.geometry");
+    const nlrheo::Scene2D scene = nlrheo::read_scene2d(r);
+    if (r.has("field2d.direction")) (void)r.get_string("field2d.direction");  // unused without velocity
+    r.finish();
+    const nlrheo::Solution2D sol = nlrheo::solve_scene2d(scene);
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    const char* rank = std::getenv("OMPI_COMM_WORLD_RANK");
+    if (rank == nullptr || std::strcmp(rank, "0") == 0) {
+      const double unknowns = static_cast<double>(scene.field.size());
+      if (header) std::printf("n_x,n_z,unknowns,ranks,preconditioner,seconds,newton,krylov,peak_rss_mib,us_per_unknown,residual,status\n");
+      std::printf("%d,%d,%.0f,%d,%s,%.4f,%d,%d,%.1f,%.4f,%.3e,%s\n", scene.field.n_x, scene.field.n_z, unknowns, sol.ranks,
+                  pc.c_str(), sol.seconds, sol.newton.iterations, sol.newton.linear_iterations, ru.ru_maxrss / 1024.0,
+                  1e6 * sol.seconds / unknowns, sol.newton.residual_norm, nlrheo::to_string(sol.status));
+    }
+    return sol.status == nlrheo::Status2D::Failed ? 3 : 0;
+  } catch (const std::exception& e) {
+    std::cerr << "bench_2d_scaling: " << e.what() << "\n";
+    return 3;
+  }
+}

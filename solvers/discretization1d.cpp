@@ -21,6 +21,7 @@ class LawDiscretization final : public Discretization1D {
     h_ = f.h;
     c_ = h_ * h_ / nu;
     rate_ = nu / (h_ * h_);
+    g_.resize(n_);
     no_flow_lo_ = bottom.no_flow;
     no_flow_hi_ = top.no_flow;
     if (!f.r.empty()) {
@@ -34,6 +35,9 @@ class LawDiscretization final : public Discretization1D {
   }
 
   void residual(const double* s, double* R, std::size_t first, std::size_t last) const override {
+    // The law is evaluated once per node (rows share their neighbours' g in compact4).
+    const std::size_t lo = first > 0 ? first - 1 : 0, hi = std::min(last + 1, n_);
+    fill_g(s, lo, hi);
     for (std::size_t i = first; i < last; ++i) {
       if (const DiscreteBoundary* bc = dirichlet_at(i)) {
         R[i] = (bc->no_flow ? 0.0 : bc->s_value) - s[i];
@@ -42,12 +46,11 @@ class LawDiscretization final : public Discretization1D {
       const Stencil st = stencil(i);
       const double a = s[st.ip] - s[i], b = s[st.im] - s[i];
       // e^b is I_{i-1}/I_i: exactly 0 next to a no-flow wall.
-      const double ea = st.zero_p ? 0.0 : std::exp(a), eb = st.zero_m ? 0.0 : std::exp(b);
-      const double g0 = eval(i, s[i]).g;
+      const double g0 = g_[i].g;
       double source;
       if (compact_) {
-        source = (c_ / 12) * ((st.zero_p ? 0.0 : ea * eval(st.ip, s[st.ip]).g) + 10 * g0 +
-                              (st.zero_m ? 0.0 : eb * eval(st.im, s[st.im]).g));
+        source = (c_ / 12) * ((st.zero_p ? 0.0 : std::exp(a) * g_[st.ip].g) + 10 * g0 +
+                              (st.zero_m ? 0.0 : std::exp(b) * g_[st.im].g));
       } else {
         source = c_ * g0;
       }
@@ -57,6 +60,7 @@ class LawDiscretization final : public Discretization1D {
   }
 
   void jacobian(const double* s, Tridiagonal& J, std::size_t first, std::size_t last) const override {
+    fill_g(s, first > 0 ? first - 1 : 0, std::min(last + 1, n_));
     for (std::size_t i = first; i < last; ++i) {
       J.lower[i] = J.upper[i] = 0;
       if (dirichlet_at(i)) {
@@ -67,11 +71,11 @@ class LawDiscretization final : public Discretization1D {
       const double ea = st.zero_p ? 0.0 : std::exp(s[st.ip] - s[i]);
       const double eb = st.zero_m ? 0.0 : std::exp(s[st.im] - s[i]);
       const double wp = weight_p(i), wm = weight_m(i);
-      const GEval G0 = eval(i, s[i]);
+      const GEval G0 = g_[i];
       double d_ip, d_im, d_i;
       if (compact_) {
-        const GEval Gp = st.zero_p ? GEval{0, 0} : eval(st.ip, s[st.ip]);
-        const GEval Gm = st.zero_m ? GEval{0, 0} : eval(st.im, s[st.im]);
+        const GEval Gp = st.zero_p ? GEval{0, 0} : g_[st.ip];
+        const GEval Gm = st.zero_m ? GEval{0, 0} : g_[st.im];
         const double k = c_ / 12;
         d_ip = wp * ea - k * ea * (Gp.g + Gp.dg);
         d_im = wm * eb - k * eb * (Gm.g + Gm.dg);
@@ -134,6 +138,12 @@ class LawDiscretization final : public Discretization1D {
     return nullptr;
   }
 
+  // g and dg/ds at nodes [lo, hi) into the scratch array (one law evaluation per node; the
+  // scratch makes an evaluation not reentrant, which no caller needs).
+  void fill_g(const double* s, std::size_t lo, std::size_t hi) const {
+    for (std::size_t j = lo; j < hi; ++j) g_[j] = eval(j, s[j]);
+  }
+
   GEval eval(std::size_t j, double s) const {
     const MuEval m = law_.at_log(s);
     const double q = mu_a_[j] / m.mu;
@@ -143,6 +153,7 @@ class LawDiscretization final : public Discretization1D {
   Law law_;
   std::vector<double> mu_a_;
   std::vector<double> wp_, wm_;  // polar weights; empty when planar
+  mutable std::vector<GEval> g_;  // scratch: g, dg/ds per node
   bool compact_;
   DiscreteBoundary bottom_, top_;
   double c_ = 0;

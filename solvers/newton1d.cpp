@@ -1,5 +1,6 @@
 #include "nlrheo/solvers/newton1d.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -18,12 +19,15 @@ struct Newton1D::Impl {
   SNES snes = nullptr;
   Mat J = nullptr;
   Tridiagonal tri;
+  std::vector<double> thomas_c;  // Thomas scratch
+  bool serial = true;
+  Vec x = nullptr;               // the iterate, kept between solves
   std::vector<PetscReal> history;
   int residual_evaluations = 0;
   double last_inf_norm = 0;
   std::exception_ptr error;  // exceptions never cross the C callbacks
 
-  Impl(const Discretization1D& d, NewtonOptions o) : disc(&d), options(o), tri(d.size()) {}
+  Impl(const Discretization1D& d, NewtonOptions o) : disc(&d), options(o), tri(d.size()), thomas_c(d.size()) {}
 
   static PetscErrorCode residual(DMDALocalInfo* info, void* s_, void* R_, void* ctx) {
     auto* self = static_cast<Impl*>(ctx);
@@ -55,15 +59,29 @@ struct Newton1D::Impl {
       const auto first = static_cast<std::size_t>(info->xs), last = first + static_cast<std::size_t>(info->xm);
       self->disc->jacobian(s, self->tri, first, last);
       const PetscInt n = info->mx;
-      for (std::size_t i = first; i < last; ++i) {
-        MatStencil row{}, cols[3]{};
-        PetscScalar vals[3];
-        PetscInt k = 0;
-        row.i = static_cast<PetscInt>(i);
-        if (row.i > 0) cols[k].i = row.i - 1, vals[k++] = self->tri.lower[i];
-        cols[k].i = row.i, vals[k++] = self->tri.diag[i];
-        if (row.i + 1 < n) cols[k].i = row.i + 1, vals[k++] = self->tri.upper[i];
-        NLRHEO_PETSC(MatSetValuesStencil(P, 1, &row, k, cols, vals, INSERT_VALUES));
+      if (self->serial) {
+        // One rank: the AIJ rows of the 1D star stencil are (i-1, i, i+1), sorted, so the values
+        // array is written in place (measured: MatSetValuesStencil per row cost 6x the Jacobian).
+        PetscScalar* v;
+        NLRHEO_PETSC(MatSeqAIJGetArray(P, &v));
+        std::size_t k = 0;
+        for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
+          if (i > 0) v[k++] = self->tri.lower[i];
+          v[k++] = self->tri.diag[i];
+          if (i + 1 < static_cast<std::size_t>(n)) v[k++] = self->tri.upper[i];
+        }
+        NLRHEO_PETSC(MatSeqAIJRestoreArray(P, &v));
+      } else {
+        for (std::size_t i = first; i < last; ++i) {
+          MatStencil row{}, cols[3]{};
+          PetscScalar vals[3];
+          PetscInt k = 0;
+          row.i = static_cast<PetscInt>(i);
+          if (row.i > 0) cols[k].i = row.i - 1, vals[k++] = self->tri.lower[i];
+          cols[k].i = row.i, vals[k++] = self->tri.diag[i];
+          if (row.i + 1 < n) cols[k].i = row.i + 1, vals[k++] = self->tri.upper[i];
+          NLRHEO_PETSC(MatSetValuesStencil(P, 1, &row, k, cols, vals, INSERT_VALUES));
+        }
       }
       NLRHEO_PETSC(MatAssemblyBegin(P, MAT_FINAL_ASSEMBLY));
       NLRHEO_PETSC(MatAssemblyEnd(P, MAT_FINAL_ASSEMBLY));
@@ -71,6 +89,37 @@ struct Newton1D::Impl {
       self->error = std::current_exception();
       return PETSC_ERR_LIB;
     }
+    return PETSC_SUCCESS;
+  }
+
+  // The linear solve on one rank: the Thomas algorithm on the tridiagonal Jacobian the callback
+  // just computed (O(n), no symbolic factorisation; like PETSc's LU it does not pivot). Any
+  // -pc_type given in PETSC_OPTIONS replaces it.
+  static PetscErrorCode thomas(PC pc, Vec b, Vec x) {
+    void* ctx;
+    PetscCall(PCShellGetContext(pc, &ctx));
+    auto* self = static_cast<Impl*>(ctx);
+    const PetscScalar* bb;
+    PetscScalar* xx;
+    PetscCall(VecGetArrayRead(b, &bb));
+    PetscCall(VecGetArray(x, &xx));
+    const auto& T = self->tri;
+    const std::size_t n = T.size();
+    auto& c = self->thomas_c;
+    double d = T.diag[0];
+    bool ok = d != 0;
+    c[0] = T.upper[0] / d;
+    xx[0] = bb[0] / d;
+    for (std::size_t i = 1; i < n && ok; ++i) {
+      d = T.diag[i] - T.lower[i] * c[i - 1];
+      ok = d != 0 && std::isfinite(d);
+      c[i] = T.upper[i] / d;
+      xx[i] = (bb[i] - T.lower[i] * xx[i - 1]) / d;
+    }
+    for (std::size_t i = n - 1; ok && i-- > 0;) xx[i] -= c[i] * xx[i + 1];
+    PetscCall(VecRestoreArray(x, &xx));
+    PetscCall(VecRestoreArrayRead(b, &bb));
+    if (!ok) PetscCall(PCSetFailedReason(pc, PC_FACTOR_NUMERIC_ZEROPIVOT));
     return PETSC_SUCCESS;
   }
 
@@ -126,13 +175,16 @@ Newton1D::Newton1D(const Discretization1D& disc, NewtonOptions options)
   NLRHEO_PETSC(KSPGetPC(ksp, &pc));
   PetscMPIInt size = 1;
   MPI_Comm_size(PETSC_COMM_WORLD, &size);
-  if (size == 1) {
-    // Tridiagonal: LU in natural ordering has no fill and costs O(n).
-    NLRHEO_PETSC(PCSetType(pc, PCLU));
-    NLRHEO_PETSC(PCFactorSetMatOrderingType(pc, MATORDERINGNATURAL));
+  m.serial = size == 1;
+  if (m.serial) {
+    NLRHEO_PETSC(PCSetType(pc, PCSHELL));
+    NLRHEO_PETSC(PCShellSetContext(pc, &m));
+    NLRHEO_PETSC(PCShellSetApply(pc, &Impl::thomas));
+    NLRHEO_PETSC(PCShellSetName(pc, "nlrheo tridiagonal (Thomas)"));
   } else {
     NLRHEO_PETSC(PCSetType(pc, PCREDUNDANT));
   }
+  NLRHEO_PETSC(DMCreateGlobalVector(m.da, &m.x));
   m.history.assign(static_cast<std::size_t>(options.max_iterations) + 2, 0.0);
   NLRHEO_PETSC(SNESSetConvergenceHistory(m.snes, m.history.data(), nullptr,
                                          static_cast<PetscInt>(m.history.size()), PETSC_TRUE));
@@ -141,6 +193,7 @@ Newton1D::Newton1D(const Discretization1D& disc, NewtonOptions options)
 
 Newton1D::~Newton1D() {
   if (!impl_) return;
+  if (impl_->x) VecDestroy(&impl_->x);
   if (impl_->J) MatDestroy(&impl_->J);
   if (impl_->snes) SNESDestroy(&impl_->snes);
   if (impl_->da) DMDestroy(&impl_->da);
@@ -155,8 +208,7 @@ NewtonResult Newton1D::solve(std::span<double> s) {
   auto& m = *impl_;
   m.residual_evaluations = 0;
   m.error = nullptr;
-  Vec x;
-  NLRHEO_PETSC(DMCreateGlobalVector(m.da, &x));
+  Vec x = m.x;
   PetscInt lo = 0, hi = 0;
   NLRHEO_PETSC(VecGetOwnershipRange(x, &lo, &hi));
   PetscScalar* xa;
@@ -165,10 +217,7 @@ NewtonResult Newton1D::solve(std::span<double> s) {
   NLRHEO_PETSC(VecRestoreArray(x, &xa));
 
   const PetscErrorCode ierr = SNESSolve(m.snes, nullptr, x);
-  if (m.error) {
-    VecDestroy(&x);
-    std::rethrow_exception(m.error);
-  }
+  if (m.error) std::rethrow_exception(m.error);
   NLRHEO_PETSC(ierr);
 
   NewtonResult r;
@@ -185,19 +234,25 @@ NewtonResult Newton1D::solve(std::span<double> s) {
   r.residual_norm = m.last_inf_norm;
   r.history.assign(hist, hist + nhist);
 
-  // Gather the solution (all of it on every rank: the 1D problem is small).
-  VecScatter scatter;
-  Vec all;
-  NLRHEO_PETSC(VecScatterCreateToAll(x, &scatter, &all));
-  NLRHEO_PETSC(VecScatterBegin(scatter, x, all, INSERT_VALUES, SCATTER_FORWARD));
-  NLRHEO_PETSC(VecScatterEnd(scatter, x, all, INSERT_VALUES, SCATTER_FORWARD));
-  const PetscScalar* aa;
-  NLRHEO_PETSC(VecGetArrayRead(all, &aa));
-  for (std::size_t i = 0; i < s.size(); ++i) s[i] = aa[i];
-  NLRHEO_PETSC(VecRestoreArrayRead(all, &aa));
-  VecScatterDestroy(&scatter);
-  VecDestroy(&all);
-  VecDestroy(&x);
+  if (m.serial) {
+    const PetscScalar* aa;
+    NLRHEO_PETSC(VecGetArrayRead(x, &aa));
+    std::copy(aa, aa + s.size(), s.begin());
+    NLRHEO_PETSC(VecRestoreArrayRead(x, &aa));
+  } else {
+    // Gather the solution (all of it on every rank: the 1D problem is small).
+    VecScatter scatter;
+    Vec all;
+    NLRHEO_PETSC(VecScatterCreateToAll(x, &scatter, &all));
+    NLRHEO_PETSC(VecScatterBegin(scatter, x, all, INSERT_VALUES, SCATTER_FORWARD));
+    NLRHEO_PETSC(VecScatterEnd(scatter, x, all, INSERT_VALUES, SCATTER_FORWARD));
+    const PetscScalar* aa;
+    NLRHEO_PETSC(VecGetArrayRead(all, &aa));
+    for (std::size_t i = 0; i < s.size(); ++i) s[i] = aa[i];
+    NLRHEO_PETSC(VecRestoreArrayRead(all, &aa));
+    VecScatterDestroy(&scatter);
+    VecDestroy(&all);
+  }
   return r;
 }
 

@@ -233,14 +233,24 @@ Scene read_scene(ParamReader& p) {
   return s;
 }
 
-double shear_cell_pressure(const ShearCellParams& c, double z) {
+namespace {
+/// P(z) of the shear cell with the z-independent parts of F computed once (two erfc per point).
+struct ShearCellPressure {
+  explicit ShearCellPressure(const ShearCellParams& c)
+      : P_w(c.P_w), dP(c.P_b - c.P_w), zc((c.H + c.Delta) / 2), L(c.half_width()) {
+    offset = -Phi(zc - L) + Phi(-L - zc);
+    F0 = F(0);
+  }
   // PHYSICS.md: F(z) = Phi(z+z_c) - Phi(z_c-L) - Phi(z-z_c) + Phi(-L-z_c), d = 1,
   // the hydrostatic integral of the two Gaussian buffer forces centred at +-z_c.
-  const double zc = (c.H + c.Delta) / 2, L = c.half_width();
-  auto Phi = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
-  auto F = [&](double x) { return Phi(x + zc) - Phi(zc - L) - Phi(x - zc) + Phi(-L - zc); };
-  return c.P_w + (c.P_b - c.P_w) * F(z) / F(0);
-}
+  static double Phi(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+  double F(double z) const { return Phi(z + zc) - Phi(z - zc) + offset; }
+  double operator()(double z) const { return P_w + dP * F(z) / F0; }
+  double P_w, dP, zc, L, offset = 0, F0 = 1;
+};
+}  // namespace
+
+double shear_cell_pressure(const ShearCellParams& c, double z) { return ShearCellPressure(c)(z); }
 
 StressField1D build_stress_field(const Scene& s) {
   StressField1D f;
@@ -262,13 +272,14 @@ StressField1D build_stress_field(const Scene& s) {
     f.z[i] = (i <= (n - 1) / 2) ? z0 + i * f.h : z1 - (n - 1 - i) * f.h;
   if (symmetric && n % 2 == 1) f.z[(n - 1) / 2] = 0.0;
 
+  const ShearCellPressure cell_pressure(s.cell);
   for (int i = 0; i < n; ++i) {
     const double z = f.z[i];
     double P = 1, mu = 0;
     switch (s.geometry) {
       case Geometry::ShearCell:
         f.tau = s.cell.Y_b * mu_c * s.cell.P_b;
-        P = shear_cell_pressure(s.cell, z), mu = f.tau / P;
+        P = cell_pressure(z), mu = f.tau / P;
         break;
       case Geometry::Slab:
         f.tau = s.slab.Y * mu_c * s.slab.P;

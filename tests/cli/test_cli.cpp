@@ -126,3 +126,30 @@ TEST(Cli, NumericalFailureExitsThreeWithDiagnostics) {
 }
 
 }  // namespace
+
+namespace {
+TEST(Cli, SweepWritesOneRowPerValueAndRejectsBadValuesUpFront) {
+  const fs::path out = scratch("out-sweep");
+  const RunResult r = run("sweep " + kScene + " --param cell.Y_b --values 0.7,1.0,1.3 --set cell.P_w=0.4 --no-plot -o " +
+                          out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string csv = slurp(out / "sweep.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4);  // header + 3 rows
+  // Non-finite values are blank fields, never "nan"/"inf" (the header has "gamma_dot_inf").
+  const std::string rows = csv.substr(csv.find('\n') + 1);
+  EXPECT_EQ(rows.find("nan"), std::string::npos);
+  EXPECT_EQ(rows.find("inf"), std::string::npos);
+  const auto summary = nlohmann::json::parse(slurp(out / "sweep.json"));
+  EXPECT_EQ(summary["rows"]["flowing"], 3);
+
+  // A value outside the key's range fails before anything is written.
+  const fs::path bad = scratch("out-sweep-bad");
+  const RunResult e = run("sweep " + kScene + " --param rheology.nu --values 8,-1 --no-plot -o " + bad.string());
+  EXPECT_EQ(e.code, 2) << e.err;
+  EXPECT_NE(e.err.find("rheology.nu = -1: must be >= 0"), std::string::npos) << e.err;
+  EXPECT_FALSE(fs::exists(bad));
+  const RunResult k = run("sweep " + kScene + " --param cell.Yb --values 1 --no-plot -o " + bad.string());
+  EXPECT_EQ(k.code, 2);
+  EXPECT_NE(k.err.find("did you mean 'cell.Y_b'"), std::string::npos) << k.err;
+}
+}  // namespace

@@ -112,3 +112,26 @@ TEST(Sweep, ContinuationNeedsFewerNewtonIterationsThanColdStarts) {
 
 }  // namespace
 }  // namespace nlrheo
+
+namespace nlrheo {
+namespace {
+TEST(Sweep, InclineThicknessSweepLocatesHStop) {
+  // Sweeping h at fixed theta: the static -> flowing row sits at h_stop = (pi/2) sqrt(nu/(Y-1)).
+  const double Y = 1.2, theta = std::atan(Y * 0.267) * 180 / M_PI;
+  const double h_stop = M_PI / 2 * std::sqrt(8.08 / (Y - 1));
+  const std::string base = fmt::format(
+      "[scene]\ngeometry='incline'\n{}[incline]\nh=10\ntheta={:.17g}\n[grid]\nn=2001\n[solver]\nscheme='second_order'\n",
+      test::kFrictional, theta);
+  const SweepResult r = run_sweep("incline.h", linspace(5, 20, 7), builder(base, "incline.h"));
+  int found = 0;
+  for (const auto& row : r.rows) {
+    EXPECT_NE(row.status, "failed") << row.message;
+    if (row.status == "transition") {
+      ++found;
+      EXPECT_NEAR(row.value / h_stop, 1.0, 1e-3);
+    }
+  }
+  EXPECT_EQ(found, 1);
+}
+}  // namespace
+}  // namespace nlrheo

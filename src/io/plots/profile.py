@@ -14,7 +14,10 @@ with open(csv) as f:  # '#' lines are provenance comments, the first other line 
 data = np.genfromtxt(lines, delimiter=",", names=True)
 with open(summary_path) as f:
     summary = json.load(f)
-z, I, u = data["z"], data["I"], data["u"]
+polar = "r" in data.dtype.names  # annulus: r, omega, u_theta
+z = data["r"] if polar else data["z"]
+I = data["I"]
+u = data["u_theta"] if polar else data["u"]
 
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
 positive = I > 0
@@ -40,12 +43,13 @@ if summary.get("geometry") == "shear_cell":
     ell_a = summary["analytic"]["ell"]
     title = f"$Y_b$ = {summary['analytic']['Y']:.4g}, analytic $\\ell$ = {ell_a:.4g}" if ell_a else ""
 else:
-    title = f"slab, Y = {summary['analytic']['Y']:.4g}"
+    key = summary.get("Y_parameter", {}).get("key", "Y")
+    title = f"{summary['geometry']}: {key} = {summary['Y_parameter']['value']:.4g}" if "Y_parameter" in summary else summary["geometry"]
 
-ax1.set_xlabel("z / d")
+ax1.set_xlabel("r / d" if polar else "z / d")
 ax1.set_ylabel("inertial number I")
-ax2.set_xlabel("z / d")
-ax2.set_ylabel(r"velocity $u_x$ / $(d\,\sqrt{P/\rho})$")
+ax2.set_xlabel("r / d" if polar else "z / d")
+ax2.set_ylabel(r"$u_\theta$" if polar else r"velocity $u_x$ / $(d\,\sqrt{P/\rho})$")
 ax1.set_title(title)
 ax2.set_title(f"status: {summary['status']}, $U_w$ = {summary.get('wall_velocity', float('nan')):.4g}")
 ax1.legend(loc="best", fontsize=8)

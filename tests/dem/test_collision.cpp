@@ -84,6 +84,41 @@ TEST(Collision, LowRestitutionAndElastic) {
   }
 }
 
+TEST(Collision, WallGrainActsAsInfiniteMass) {
+  // A free grain hits a bottom-wall grain head-on: the wall does not recoil, and the closed
+  // form holds with m_eff = m of the free grain.
+  using testing::Grain;
+  const double r = 0.5, R = 0.6, v = 0.1, gap0 = 0.05, e = 0.9;
+  State s = testing::make_state({Grain{5, R + r + gap0, r, 0, -v},
+                                 Grain{5, 0, R, 0, 0, 0, GrainType::kBottomWall},
+                                 Grain{5, 50, R, 0, 0, 0, GrainType::kTopWall}},
+                                20);
+  ContactParams c;
+  c.e = e;
+  c.mu_p = 0.4;
+  Drive d;
+  d.mode = WallMode::kVelocity;
+  d.P_w = 0;
+  System sys(std::move(s), c, d);
+  const double dt = sys.dt();
+  double t = 0;
+  bool touched = false;
+  for (int k = 0; k < 100000; ++k) {
+    sys.advance(1);
+    t += dt;
+    const double gap = sys.state().z[0] - sys.state().z[1] - (r + R);
+    if (gap < 0) touched = true;
+    if (touched && gap > 0) break;
+  }
+  const auto& st = sys.state();
+  const double gap = st.z[0] - st.z[1] - (r + R);
+  const double t_c = t - gap / st.vz[0] - gap0 / v;
+  EXPECT_EQ(st.z[1], 0.0);  // the bottom wall does not move
+  EXPECT_NEAR(st.vz[0] / v / e, 1.0, kRelTol);
+  EXPECT_NEAR(t_c / contact_time(c.kn, e, disk_mass(r)), 1.0, kRelTol);
+  EXPECT_EQ(st.vx[0], 0.0);  // head-on: no tangential force
+}
+
 TEST(Collision, TimeStepFromStiffestPair) {
   // dt = t_c(lightest pair) / n_c, independent of the impact speed.
   using testing::Grain;

@@ -295,6 +295,23 @@ TEST(Solver2D, PreconditionersAgree) {
   }
 }
 
+TEST(Solver2D, LocalRheologyAndJopLaw) {
+  // nu = 0: I = I_loc(mu_a) node by node, no PDE. Jop law with nu > 0: converges, finite.
+  const Scene2D local = scene_from("[rheology]\nlaw='power'\nmu_c=0.267\nb=1.148\nalpha=1.0\nnu=0\n"
+                                   "[field2d]\nL_x=10\nL_z=10\nmu_a='mu_c*(0.8 + 0.05*x)'\n[grid]\nn_x=11\nn_z=4\n");
+  const Solution2D sl = solve_scene2d(local);
+  ASSERT_EQ(sl.status, Status2D::Flowing) << sl.message;
+  for (std::size_t k = 0; k < sl.I.size(); ++k)
+    EXPECT_DOUBLE_EQ(sl.I[k], std::max(0.0, (local.field.mu_a[k] - 0.267) / 1.148));
+  const Scene2D jop = scene_from("[rheology]\nlaw='jop'\nmu_s=0.38\nmu_2=0.64\nI_0=0.28\nnu=5\n"
+                                 "[field2d]\nL_x=20\nL_z=20\nmu_a='0.38*(1.2 - 0.3*z/L_z + 0.1*sin(2*pi*x/L_x))'\n"
+                                 "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
+                                 "[boundary.bottom]\ntype='local'\n[grid]\nn_x=32\nn_z=33\n");
+  const Solution2D sj = solve_scene2d(jop);
+  ASSERT_EQ(sj.status, Status2D::Flowing) << sj.message;
+  EXPECT_TRUE(all_finite(sj.I));
+}
+
 TEST(Solver2D, StaticWhenNothingDrivesTheFlow) {
   const Scene2D sc = scene_from(std::string(kFrictional) +
                                 "[field2d]\nL_x=10\nL_z=10\nmu_a='0.9*mu_c'\n[grid]\nn_x=5\nn_z=5\n");

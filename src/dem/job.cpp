@@ -22,7 +22,7 @@
 #include "nlrheo/dem/system.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/param_reader.hpp"
-#include "plot.hpp"
+#include "nlrheo/io/plot.hpp"
 
 namespace nlrheo::dem {
 
@@ -369,7 +369,8 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   io::write_file_atomic(out / "final.data",
                         lammps_data_text(st, fmt::format("nlrheo dem final state, step {}", st.step)));
   if (opt.plot) {
-    const std::string why = detail::plot_profiles(out / "profiles.csv", out / "profiles.png");
+    const io::PlotResult plot = io::run_plot("dem_profiles", {(out / "profiles.csv").string(), (out / "profiles.png").string()});
+    const std::string why = plot.ok ? std::string() : plot.message;
     if (!why.empty()) {
       j["plot_warning"] = why;
       std::fprintf(stderr, "nlrheo: warning: %s\n", why.c_str());

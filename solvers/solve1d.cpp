@@ -202,9 +202,19 @@ Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) 
   // On |ln U - ln U_target|: the inner solve's round-off floor in ln U is ~1e-13 (measured), and
   // dU/dln(tau) = O(1..10), so this fixes tau to ~1e-13 relative.
   constexpr double kTolerance = 1e-12;
+  double previous_x = std::numeric_limits<double>::quiet_NaN();
   for (int it = 0; it < kMaxOuter; ++it) {
     stress_parameter(scene_) = std::exp(x);
     field_ = build_stress_field(scene_);
+    // A "local" wall needs Y > 1 there: a lower stress is outside the admissible range, which
+    // bounds the search from below (the target then needs more stress).
+    const bool admissible = (scene_.bottom.type != BoundaryType::Local || field_.Y.front() > 1) &&
+                            (scene_.top.type != BoundaryType::Local || field_.Y.back() > 1);
+    if (!admissible) {
+      lo = std::max(lo, x);
+      x = std::isfinite(hi) ? 0.5 * (lo + hi) : x + 0.5;
+      continue;
+    }
     rebuild();
     sol = solve_at_fixed_stress(guess);
     sol.outer_iterations = it + 1;
@@ -222,7 +232,11 @@ Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) 
     }
     guess = sol.s;
     const double F = std::log(sol.wall_velocity) - target;
-    if (std::fabs(F) <= kTolerance) {
+    // Converged; or stalled at the inner solves' round-off (large grids: ln U to ~1e-11) with
+    // the stress no longer moving.
+    const bool stalled = std::fabs(F) <= 1e-9 && std::fabs(x - previous_x) <= 1e-13 * (1 + std::fabs(x));
+    previous_x = x;
+    if (std::fabs(F) <= kTolerance || stalled) {
       sol.message += fmt::format("; velocity control: {} = {:.12g} in {} outer steps", stress_parameter_key(scene_.geometry),
                                  std::exp(x), it + 1);
       return sol;

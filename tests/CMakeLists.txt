@@ -6,7 +6,7 @@ include(GoogleTest)
 set(NLRHEO_TEST_LINK_unit nlrheo_core)
 set(NLRHEO_TEST_LINK_solver nlrheo_solvers)
 set(NLRHEO_TEST_LINK_dem nlrheo_dem)
-set(NLRHEO_TEST_LINK_calibration nlrheo_calibration)
+set(NLRHEO_TEST_LINK_calibration nlrheo_calibration nlrheo_solvers)  # solver: synthetic profiles
 set(NLRHEO_TEST_LINK_cli nlrheo_core)
 set(NLRHEO_TEST_LINK_solver2d nlrheo_solvers)
 set(NLRHEO_TEST_LINK_slow nlrheo_solvers nlrheo_dem nlrheo_calibration)

@@ -17,6 +17,7 @@ struct Subcommand {
 Subcommand add_solve_command(CLI::App& app);
 Subcommand add_dem_command(CLI::App& app);
 Subcommand add_sweep_command(CLI::App& app);
+Subcommand add_calibrate_command(CLI::App& app);
 
 /// Prints "nlrheo: warning: ..." on stderr.
 void warn(const std::string& message);

@@ -1,0 +1,137 @@
+#pragma once
+/// Calibration of the non-local rheology from a set of shear-cell velocity profiles
+/// (Bouzid et al., PRL 111, 238301, 2013; PHYSICS.md "Measurement"): steps 1-3 of issue 6.
+///
+/// Inputs (read_profile_inputs), one profile each, d = rho = 1 unless the metadata says otherwise:
+///   - an `nlrheo dem` run folder: profiles.csv (z, u_x, u_x_err, sigma_zz, sigma_zz_err, ...)
+///     and run.json (scene.cell.H, scene.cell.Delta, walls.shear_stress_{top,bottom}).
+///     tau = mean of the two wall shear stresses (tau is uniform across the cell: the buffer
+///     forcing is along z only), error half their quadrature sum; P_b = mean sigma_zz over the
+///     bins with |z| <= H/2, error = mean of their errors (bins treated as fully correlated:
+///     conservative); u errors = u_x_err (block standard errors).
+///   - a profile file with a metadata file next to it, `<file>.meta.toml` (or the metadata file
+///     itself given as the input; a data file and its metadata given together count once):
+///       format  = "lammps" | "csv"     (default: "lammps" unless the file ends in .csv)
+///       tau, P_b, H, Delta             required; tau_err, P_b_err optional (default 0)
+///       z_column        default "Coord1" (lammps) / "z" (csv)
+///       velocity_column default "vx" (lammps) / "u_x" (csv)
+///       velocity_error_column  csv only, optional (lammps: errors from the timestep blocks)
+///       z_center        coordinate of the cell centre; default: midpoint of the z range
+///       d, rho          grain diameter and density (default 1); I = |gd_inf| d / sqrt(P_b/rho)
+///     "csv": a header row of column names, then numbers ('#' lines are comments).
+///     "lammps": `fix ave/chunk ... bin/1d` output: '#' comment lines, the last of which names
+///     the per-chunk columns ("# Chunk Coord1 Ncount vx ..."); then per output timestep a line
+///     "timestep Nchunks total_count" followed by Nchunks rows. Columns are matched by name
+///     (case-insensitive). The profile is the mean over the timestep blocks; with >= 2 blocks
+///     the standard error of that mean is the velocity error (each block is already a time
+///     average, so blocks are taken as independent), with one block the fit is unweighted.
+///   - files ending in .md, .txt, .png, .pdf, .json (not metadata) are skipped with a warning, so
+///     `nlrheo calibrate folder/*` works on a folder with a README.
+///
+/// Per profile: mu = tau/P_b, the sinh fit of u on |z| <= H/2 (fit_sinh_profile),
+/// I = |gd_inf| d / sqrt(P_b/rho) (error from gd_inf_err), Y_b = mu/mu_c once mu_c is known,
+/// and the linear-window measure of the bulk edge (linear_window_measure).
+///
+/// mu(I) = mu_c + b I^alpha on the above-yield points. Selection: start from the upper half of
+/// the points by mu (at least n_free + 1), fit, keep the points with mu > fitted mu_c (and
+/// I > 0), refit, until the set is stable (at most 20 rounds; a cycle ends with the last set).
+/// Degenerate fits (l > H/2, or the fit failed) are excluded unless include_degenerate;
+/// |corr(gd, l)| > 0.99 is flagged "correlated" only (the errors already carry it).
+/// Weighted when every selected point has an error (effective variance
+/// sigma^2 = sigma_mu^2 + (dmu/dI sigma_I)^2, dmu/dI from the previous round), else unweighted.
+///
+/// nu from l(Y_b) on both sides (fit_nu), Y_b = mu/mu_c. Excluded by default: degenerate fits,
+/// fits outside the linear regime (linear_window_measure > linear_window_max), failed fits and
+/// Y_b within 1e-9 of 1. The error combines the fit's statistical error and the propagation of
+/// the (mu_c, b, alpha) covariance (central differences of the nu fit in mu_c and alpha).
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <nlohmann/json.hpp>
+
+#include "nlrheo/calibration/profile_fit.hpp"
+#include "nlrheo/calibration/rheology_fit.hpp"
+
+namespace nlrheo::calibration {
+
+/// One measured velocity profile with its stresses (z relative to the cell centre).
+struct ProfileData {
+  std::string source;  ///< input path as given
+  std::string format;  ///< "nlrheo_dem", "lammps", "csv"
+  std::vector<double> z, u, u_err;  ///< u_err empty: no errors (unweighted fit)
+  double tau = 0, tau_err = 0, P_b = 0, P_b_err = 0, H = 0, Delta = 0;
+  double d = 1, rho = 1;
+  int blocks = 0;  ///< lammps: timestep blocks averaged
+};
+
+/// Reads one profile from a DEM run folder, a metadata file or a data file with metadata.
+/// InputError naming the file and the column or key on anything malformed.
+ProfileData read_profile(const std::filesystem::path& input);
+
+/// Resolves and reads a list of inputs (skipping documentation files, deduplicating a data
+/// file given with its metadata). `skipped` receives one line per skipped input.
+/// InputError if nothing is left or any input is malformed (all are read before returning).
+std::vector<ProfileData> read_profile_inputs(const std::vector<std::filesystem::path>& inputs,
+                                             std::vector<std::string>* skipped = nullptr);
+
+/// Parses LAMMPS fix ave/chunk text (exposed for tests); `name` is used in messages.
+/// Returns column name -> per-chunk mean over the timestep blocks, and the standard errors.
+struct ChunkAverage {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> mean, stderr_;  ///< [column][chunk]; stderr_ empty if 1 block
+  int blocks = 0;
+};
+ChunkAverage parse_lammps_chunk(const std::string& text, const std::string& name);
+
+struct CampaignOptions {
+  std::optional<double> fixed_alpha;
+  bool include_degenerate = false;  ///< also use degenerate / non-linear fits (flags stay)
+  double linear_window_max = 0.1;   ///< linear_window_measure above this: "nonlinear"
+};
+
+struct ProfileResult {
+  std::string source;
+  double tau = 0, P_b = 0, H = 0, Delta = 0;
+  double mu = 0, mu_err = 0, I = 0, I_err = 0, Y_b = 0;
+  SinhFit fit;
+  double linear_window = 0;  ///< linear_window_measure with the fitted law (+inf at Y_b = 1)
+  bool degenerate = false;  ///< l > H/2 or no converged fit
+  bool nonlinear = false;   ///< linear_window > linear_window_max
+  bool in_mu_fit = false, in_nu_fit = false;
+  std::vector<std::string> flags;  ///< "degenerate", "nonlinear", "fit_failed", "at_yield", "correlated"
+};
+
+struct CampaignResult {
+  std::vector<ProfileResult> profiles;
+  MuFit mu_fit;
+  NuFit nu_fit;
+  ParamEstimate nu;               ///< nu_linear with the propagated error
+  double nu_error_statistical = 0, nu_error_propagated = 0;
+  Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  ///< (mu_c, b, alpha, nu)
+  int selection_rounds = 0;
+  std::vector<std::string> warnings;
+};
+
+/// Steps 1-3. InputError if fewer than 3 (alpha fixed: 2) usable above-yield points (+1
+/// unweighted) or no point for nu. NumericalError if the mu or nu fit does not converge.
+CampaignResult calibrate(const std::vector<ProfileData>& profiles, const CampaignOptions& options = {});
+
+/// calibration.json content:
+///   mu_c, b, nu: {value, error}; alpha: {value, error, fixed}; nu also has method = "linear"
+///   nu_linear: {value, error, error_statistical, error_propagated_from_mu_fit, chi2, dof,
+///               points_below, points_above}
+///   covariance: {parameters: [mu_c, b, alpha, nu], matrix: 4x4}
+///   mu_fit: {points, chi2, dof, selection_rounds, correlation, condition_number, message}
+///   options, program, units, model, warnings
+///   profiles: one row per input: source, tau, P_b, H, Delta, mu, mu_err, Y_b, I, I_err,
+///     gamma_dot_inf(_err), ell(_err), covariance_gd_ell, correlation_gd_ell, u_edge, u_center,
+///     rms_residual, chi2, dof_effective, points, converged, message, degenerate,
+///     edge_nonlinearity, linear_window, nonlinear, in_mu_fit, in_nu_fit, flags
+nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& options);
+/// The `[rheology]` TOML snippet (law, mu_c, b, alpha, nu) that `nlrheo solve` accepts.
+std::string rheology_toml(const CampaignResult& r);
+
+}  // namespace nlrheo::calibration

@@ -1,0 +1,118 @@
+"""Plots for `nlrheo calibrate`: mu_I.png (mu vs I, linear and log of mu - mu_c, as Fig. 3 of
+Bouzid et al. 2013), ell_Y.png (relaxation length vs Y_b, both branches and the fitted l_<, l_>,
+as Fig. 4) and profiles.png (each bulk profile with its sinh fit).
+Arguments: calibration.json profiles_data.json out_dir"""
+import json
+import math
+import os
+import sys
+
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+cal_path, data_path, out_dir = sys.argv[1:4]
+with open(cal_path) as f:
+    cal = json.load(f)
+with open(data_path) as f:
+    data = json.load(f)
+mu_c, b, alpha, nu = (cal[k]["value"] for k in ("mu_c", "b", "alpha", "nu"))
+rows = cal["profiles"]
+
+
+def num(x):
+    return float("nan") if x is None else float(x)
+
+
+# ---- mu(I) ----
+fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+for r in rows:
+    I, mu = num(r["I"]), num(r["mu"])
+    if not (I > 0):
+        continue
+    style = dict(marker="o" if r["in_mu_fit"] else "x", color="C0" if r["in_mu_fit"] else "0.6", linestyle="none")
+    ax1.errorbar(I, mu, yerr=num(r["mu_err"]), xerr=num(r["I_err"]), **style)
+    if mu > mu_c:
+        ax2.errorbar(I, mu - mu_c, yerr=num(r["mu_err"]), **style)
+Is = [r["I"] for r in rows if r["in_mu_fit"] and r["I"]]
+if Is:
+    lo, hi = min(Is) / 2, max(Is) * 2
+    grid = [lo * (hi / lo) ** (k / 100) for k in range(101)]
+    ax1.plot(grid, [mu_c + b * I ** alpha for I in grid], "C1-", label=f"$\\mu_c$={mu_c:.4g}, b={b:.4g}, $\\alpha$={alpha:.3g}")
+    ax2.plot(grid, [b * I ** alpha for I in grid], "C1-")
+ax1.axhline(mu_c, color="0.5", lw=0.8, ls="--")
+ax1.set_xlabel("I"), ax1.set_ylabel(r"$\mu = \tau/P_b$"), ax1.legend(fontsize=8)
+ax2.set_xscale("log"), ax2.set_yscale("log")
+ax2.set_xlabel("I"), ax2.set_ylabel(r"$\mu - \mu_c$")
+ax1.set_title("mu(I): o fitted, x not used (below yield / flagged)", fontsize=9)
+fig.tight_layout()
+fig.savefig(os.path.join(out_dir, "mu_I.png"), dpi=120)
+plt.close(fig)
+
+# ---- ell(Y_b) ----
+fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+for r in rows:
+    Y, ell = num(r["Y_b"]), num(r["ell"])
+    if not (ell > 0) or not math.isfinite(Y):
+        continue
+    used = r["in_nu_fit"]
+    style = dict(marker="o" if used else "x", color=("C0" if Y < 1 else "C3") if used else "0.6", linestyle="none")
+    ax1.errorbar(Y, ell, yerr=num(r["ell_err"]), **style)
+    if Y != 1:
+        ax2.errorbar(abs(Y - 1), ell, yerr=num(r["ell_err"]), **style)
+Ys = [num(r["Y_b"]) for r in rows if num(r["Y_b"]) > 0]
+if Ys:
+    below = [min(Ys) * 0.95 + k * (0.995 - min(Ys) * 0.95) / 100 for k in range(101)] if min(Ys) < 1 else []
+    above = [1.005 + k * (max(Ys) * 1.05 - 1.005) / 100 for k in range(101)] if max(Ys) > 1 else []
+    ax1.plot(below, [math.sqrt(nu / (1 - Y)) for Y in below], "C0-", label=r"$\ell_<=\sqrt{\nu/(1-Y)}$")
+    ax1.plot(above, [math.sqrt(Y * nu / (alpha * (Y - 1))) for Y in above], "C3-", label=r"$\ell_>=\sqrt{Y\nu/(\alpha(Y-1))}$")
+    ax2.plot([1 - Y for Y in below], [math.sqrt(nu / (1 - Y)) for Y in below], "C0-")
+    ax2.plot([Y - 1 for Y in above], [math.sqrt(Y * nu / (alpha * (Y - 1))) for Y in above], "C3-")
+H = max((num(r["H"]) for r in rows), default=float("nan"))
+if math.isfinite(H):
+    ax1.axhline(H / 2, color="0.5", lw=0.8, ls=":", label="H/2 (degenerate above)")
+ax1.set_xlabel(r"$Y_b = \mu/\mu_c$"), ax1.set_ylabel(r"$\ell / d$"), ax1.legend(fontsize=8)
+ax1.set_title(f"nu = {nu:.4g} +- {cal['nu']['error']:.2g} (o used, x flagged)", fontsize=9)
+ax2.set_xscale("log"), ax2.set_yscale("log")
+ax2.set_xlabel(r"$|Y_b - 1|$"), ax2.set_ylabel(r"$\ell / d$")
+fig.tight_layout()
+fig.savefig(os.path.join(out_dir, "ell_Y.png"), dpi=120)
+plt.close(fig)
+
+
+# ---- profiles ----
+def sinh_model(z, gd, ell, uc, ue, H):
+    h = H / 2
+    c = h / ell
+    a = z / ell
+    # sinh(a)/sinh(c) without overflow
+    ratio = math.copysign(math.exp(abs(a) - c) * (1 - math.exp(-2 * abs(a))) / (1 - math.exp(-2 * c)), a)
+    return uc + gd * z + (ue - gd * h) * ratio
+
+
+n = len(data)
+cols = min(4, n)
+nrows = (n + cols - 1) // cols
+fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.8 * nrows), squeeze=False)
+for k, (d, r) in enumerate(zip(data, rows)):
+    ax = axes[k // cols][k % cols]
+    z, u = d["z"], d["u"]
+    if d["u_err"]:
+        ax.errorbar(z, u, yerr=d["u_err"], fmt=".", ms=3, color="0.3")
+    else:
+        ax.plot(z, u, ".", ms=3, color="0.3")
+    Hk = num(r["H"])
+    zs = [-Hk / 2 + Hk * j / 200 for j in range(201)]
+    ell = num(r["ell"])
+    if ell > 0:
+        ax.plot(zs, [sinh_model(x, num(r["gamma_dot_inf"]), ell, num(r["u_center"]), num(r["u_edge"]), Hk) for x in zs], "C1-")
+    ax.axvline(-Hk / 2, color="0.7", lw=0.6), ax.axvline(Hk / 2, color="0.7", lw=0.6)
+    flags = ",".join(r["flags"])
+    ax.set_title(f"Y_b={num(r['Y_b']):.3f} l={ell:.3g} {flags}", fontsize=8)
+    ax.tick_params(labelsize=7)
+for k in range(n, nrows * cols):
+    axes[k // cols][k % cols].axis("off")
+fig.supxlabel("z / d"), fig.supylabel("u_x")
+fig.tight_layout()
+fig.savefig(os.path.join(out_dir, "profiles.png"), dpi=110)
+plt.close(fig)

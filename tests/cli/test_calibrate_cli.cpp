@@ -1,0 +1,111 @@
+// `nlrheo calibrate` as a user meets it: the example data set out of the box, exit codes, one-line
+// messages, nothing written for bad input, and a rheology.toml that `nlrheo solve` accepts.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CalRun {
+  int code;
+  std::string out, err;
+};
+
+fs::path cal_scratch(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("nlrheo-cli-calibrate-" + std::to_string(::getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p.parent_path());
+  return p;
+}
+
+std::string cal_slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+CalRun cal_run(const std::string& args) {
+  const fs::path o = cal_scratch("stdout.txt"), e = cal_scratch("stderr.txt");
+  const std::string cmd = std::string(NLRHEO_BINARY) + " " + args + " >" + o.string() + " 2>" + e.string();
+  const int status = std::system(cmd.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, cal_slurp(o), cal_slurp(e)};
+}
+
+const std::string kSynthetic = std::string(NLRHEO_SOURCE_DIR) + "/data/calibration/synthetic/*";
+
+TEST(CalibrateCli, ExampleDataSetCalibratesAndTheSnippetSolves) {
+  const fs::path out = cal_scratch("cal");
+  const CalRun r = cal_run("calibrate " + kSynthetic + " -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(cal_slurp(out / "calibration.json"));
+  for (const char* k : {"mu_c", "b", "alpha", "nu"}) {
+    ASSERT_TRUE(j.contains(k)) << k;
+    EXPECT_TRUE(j[k]["value"].is_number()) << k;
+    EXPECT_TRUE(j[k]["error"].is_number()) << k;
+  }
+  EXPECT_NEAR(j["mu_c"]["value"].get<double>(), 0.267, 1e-5);
+  EXPECT_NEAR(j["nu"]["value"].get<double>(), 8.08, 0.05);
+  EXPECT_EQ(j["covariance"]["matrix"].size(), 4u);
+  EXPECT_EQ(j["profiles"].size(), 9u);
+  EXPECT_TRUE(j.contains("nu_linear"));
+  if (r.err.find("warning") == std::string::npos) {  // a plot that cannot be made is only a warning
+    for (const char* png : {"mu_I.png", "ell_Y.png", "profiles.png"}) EXPECT_TRUE(fs::exists(out / png)) << png << r.err;
+  }
+
+  // The snippet in a scene: nlrheo solve accepts it (unknown keys would be exit 2).
+  const std::string snippet = cal_slurp(out / "rheology.toml");
+  ASSERT_NE(snippet.find("[rheology]"), std::string::npos);
+  const fs::path scene = cal_scratch("scene.toml");
+  std::ofstream(scene) << snippet
+                       << "[scene]\ngeometry = \"shear_cell\"\n[cell]\nH = 45.0\nDelta = 5.0\nY_b = 0.9\nP_b = 1.0\nP_w = 0.6\n"
+                          "[grid]\nn = 401\n";
+  const fs::path solved = cal_scratch("solved");
+  const CalRun s = cal_run("solve " + scene.string() + " --no-plot -o " + solved.string());
+  EXPECT_EQ(s.code, 0) << s.err;
+  EXPECT_TRUE(fs::exists(solved / "summary.json"));
+}
+
+TEST(CalibrateCli, FixedAlphaIsReported) {
+  const fs::path out = cal_scratch("cal-alpha");
+  const CalRun r = cal_run("calibrate " + kSynthetic + " --alpha 1 --no-plot -q -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(cal_slurp(out / "calibration.json"));
+  EXPECT_EQ(j["alpha"]["value"].get<double>(), 1.0);
+  EXPECT_TRUE(j["alpha"]["fixed"].get<bool>());
+}
+
+void expect_cal_input_error(const std::string& args, const std::vector<std::string>& needles) {
+  const fs::path out = cal_scratch("cal-bad");
+  const CalRun r = cal_run("calibrate " + args + " -o " + out.string());
+  EXPECT_EQ(r.code, 2) << args << "\n" << r.err;
+  for (const auto& n : needles) EXPECT_NE(r.err.find(n), std::string::npos) << n << " not in: " << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(out)) << "output written for bad input: " << args;
+}
+
+TEST(CalibrateCli, BadInputExitsTwoWithOneLineAndNoOutput) {
+  const fs::path dir = cal_scratch("bad-inputs");
+  fs::create_directories(dir);
+  std::ofstream(dir / "p.csv") << "z,u_x\n-1,-1\n0,0\n1,1\n";
+  std::ofstream(dir / "p.csv.meta.toml") << "P_b = 1\nH = 2\nDelta = 1\n";
+  expect_cal_input_error((dir / "p.csv").string(), {"p.csv.meta.toml", "tau"});
+  std::ofstream(dir / "q.csv") << "z,v\n-1,-1\n0,0\n1,1\n";
+  std::ofstream(dir / "q.csv.meta.toml") << "tau = 0.3\nP_b = 1\nH = 2\nDelta = 1\n";
+  expect_cal_input_error((dir / "q.csv").string(), {"q.csv", "u_x"});
+  expect_cal_input_error((dir / "missing.dat").string(), {"missing.dat"});
+  expect_cal_input_error(kSynthetic + " --alpha -1", {"--alpha"});
+  expect_cal_input_error("", {"inputs"});
+}
+
+}  // namespace

@@ -1,6 +1,6 @@
 """Plots for `nlrheo calibrate`: mu_I.png (mu vs I, linear and log of mu - mu_c, as Fig. 3 of
 Bouzid et al. 2013), ell_Y.png (relaxation length vs Y_b, both branches and the fitted l_<, l_>,
-as Fig. 4) and profiles.png (each bulk profile with its sinh fit).
+as Fig. 4) and profiles.png (each profile minus its linear part gd_inf z, with the sinh fit: the relaxation).
 Arguments: calibration.json profiles_data.json out_dir"""
 import json
 import math
@@ -96,7 +96,11 @@ nrows = (n + cols - 1) // cols
 fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.8 * nrows), squeeze=False)
 for k, (d, r) in enumerate(zip(data, rows)):
     ax = axes[k // cols][k % cols]
-    z, u = d["z"], d["u"]
+    # The relaxation shows in u - u_center - gd_inf z (above yield the sinh part is small next to
+    # the linear profile), so that is what is drawn, data and fit alike.
+    gd, uc = num(r["gamma_dot_inf"]), num(r["u_center"])
+    z = d["z"]
+    u = [ui - uc - gd * zi for zi, ui in zip(z, d["u"])]
     if d["u_err"]:
         ax.errorbar(z, u, yerr=d["u_err"], fmt=".", ms=3, color="0.3")
     else:
@@ -105,14 +109,14 @@ for k, (d, r) in enumerate(zip(data, rows)):
     zs = [-Hk / 2 + Hk * j / 200 for j in range(201)]
     ell = num(r["ell"])
     if ell > 0:
-        ax.plot(zs, [sinh_model(x, num(r["gamma_dot_inf"]), ell, num(r["u_center"]), num(r["u_edge"]), Hk) for x in zs], "C1-")
+        ax.plot(zs, [sinh_model(x, gd, ell, uc, num(r["u_edge"]), Hk) - uc - gd * x for x in zs], "C1-")
     ax.axvline(-Hk / 2, color="0.7", lw=0.6), ax.axvline(Hk / 2, color="0.7", lw=0.6)
     flags = ",".join(r["flags"])
     ax.set_title(f"Y_b={num(r['Y_b']):.3f} l={ell:.3g} {flags}", fontsize=8)
     ax.tick_params(labelsize=7)
 for k in range(n, nrows * cols):
     axes[k // cols][k % cols].axis("off")
-fig.supxlabel("z / d"), fig.supylabel("u_x")
+fig.supxlabel("z / d"), fig.supylabel(r"$u_x - u_c - \dot\gamma_\infty z$ (data, sinh fit)")
 fig.tight_layout()
 fig.savefig(os.path.join(out_dir, "profiles.png"), dpi=110)
 plt.close(fig)

@@ -232,9 +232,9 @@ Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) 
     }
     guess = sol.s;
     const double F = std::log(sol.wall_velocity) - target;
-    // Converged; or stalled at the inner solves' round-off (large grids: ln U to ~1e-11) with
-    // the stress no longer moving.
-    const bool stalled = std::fabs(F) <= 1e-9 && std::fabs(x - previous_x) <= 1e-13 * (1 + std::fabs(x));
+    // Converged; or stalled at the inner solves' round-off (n = 1e5, nu = 1000: ln U only to
+    // ~1e-11, measured) with the stress moving by less than 1e-11 between steps.
+    const bool stalled = std::fabs(F) <= 1e-9 && std::fabs(x - previous_x) <= 1e-11 * (1 + std::fabs(x));
     previous_x = x;
     if (std::fabs(F) <= kTolerance || stalled) {
       sol.message += fmt::format("; velocity control: {} = {:.12g} in {} outer steps", stress_parameter_key(scene_.geometry),

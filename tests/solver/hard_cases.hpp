@@ -5,6 +5,7 @@
 // `slow` (full) tests.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -56,6 +57,9 @@ inline void expect_truncation_level_residual(const Scene& scene, const Solution1
   std::vector<double> F(I.size());
   for (std::size_t i = 0; i < I.size(); ++i) F[i] = I[i] * (1 - sol.field.mu_a[i] / mu_of(scene.rheology.law, I[i]));
   for (std::size_t i = 1; i + 1 < I.size(); ++i) {
+    // Below ~1e-280 double I loses digits (subnormals near 1e-308): only the solver's s = ln I
+    // still carries the creep there, so the I-form check stops.
+    if (std::min({I[i - 1], I[i], I[i + 1]}) < 1e-280) continue;
     const double lap = nu * (I[i + 1] - 2 * I[i] + I[i - 1]) / (h * h);
     const double scale = nu * (I[i + 1] + 2 * I[i] + I[i - 1]) / (h * h) + std::fabs(F[i - 1]) + std::fabs(F[i]) + std::fabs(F[i + 1]);
     const double own = lap - (compact ? (F[i + 1] + 10 * F[i] + F[i - 1]) / 12 : F[i]);

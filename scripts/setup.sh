@@ -8,6 +8,7 @@ PKGS=(
   build-essential cmake pkg-config git
   petsc-dev libsundials-dev libeigen3-dev       # numerics: SNES/DMDA, pseudo-time, dense algebra
   libtomlplusplus-dev libcli11-dev libfmt-dev nlohmann-json3-dev   # scenes, CLI, output
+  libmuparser-dev                               # expressions in 2D scenes
   libopenmpi-dev                                # PETSc is built with it
   libgtest-dev libgmock-dev libbenchmark-dev    # tests and micro-benchmarks
   python3-matplotlib python3-numpy python3-scipy  # PNG plots; scipy is the benchmark peer

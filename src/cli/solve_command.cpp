@@ -1,4 +1,5 @@
-// `nlrheo solve SCENE -o OUT`: one steady 1D profile of the non-local law.
+// `nlrheo solve SCENE -o OUT`: one steady profile of the non-local law (1D geometries here,
+// `geometry = "field2d"` handed to the 2D solver).
 //
 // Order of work, so that nothing is half-written: read and validate the whole scene (exit 2
 // on any problem, before the output folder is touched), solve, then write each file
@@ -19,6 +20,7 @@
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/report.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
+#include "nlrheo/solvers/solve2d.hpp"
 
 namespace nlrheo::cli {
 
@@ -37,6 +39,9 @@ int run_solve(const SolveArgs& a) {
                                                       "<embedded default: data/scenes/shear_cell_frictional.toml>")
                            : ParamReader::from_file(a.scene);
   for (const auto& s : a.sets) reader.apply_override(s);
+  // 2D fields have their own scene reader and outputs (field.vtr, field.csv, field.png).
+  if (reader.has("scene.geometry") && reader.get_string("scene.geometry") == "field2d")
+    return run_solve2d(reader, a.out, a.no_plot, a.quiet);
   const Scene scene = read_scene(reader);
   reader.finish();
 

@@ -153,3 +153,18 @@ TEST(Cli, SweepWritesOneRowPerValueAndRejectsBadValuesUpFront) {
   EXPECT_NE(k.err.find("did you mean 'cell.Y_b'"), std::string::npos) << k.err;
 }
 }  // namespace
+
+namespace {
+TEST(Cli, Field2dScenesGoToThe2dSolver) {
+  const fs::path out = scratch("out-2d");
+  const std::string scene = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/field2d_shear_band.toml";
+  const RunResult r = run("solve " + scene + " --no-plot --set grid.n_x=81 --set grid.n_z=40 -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(out / "field.vtr"));
+  EXPECT_TRUE(fs::exists(out / "field.csv"));
+  EXPECT_EQ(nlohmann::json::parse(slurp(out / "summary.json"))["status"], "flowing");
+  const RunResult bad = run("solve " + scene + " --no-plot --set field2d.L_xx=3 -o " + scratch("out-2d-bad").string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("did you mean 'field2d.L_x'"), std::string::npos) << bad.err;
+}
+}  // namespace

@@ -124,8 +124,7 @@ struct Newton1D::Impl {
     return PETSC_SUCCESS;
   }
 
-  // Converged when max|R_i| <= tolerance; or, at the round-off floor, when the Newton step no
-  // longer changes s and the residual is already tiny. Iteration cap -> diverged.
+  // petsc::classify_convergence decides (shared with the 2D solver).
   static PetscErrorCode converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm, PetscReal fnorm,
                                   SNESConvergedReason* reason, void* ctx) {
     auto* self = static_cast<Impl*>(ctx);
@@ -135,21 +134,13 @@ struct Newton1D::Impl {
     PetscCall(VecNorm(F, NORM_INFINITY, &inf));
     self->last_inf_norm = inf;
     if (self->options.verbose) std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e\n", (int)it, inf, fnorm);
-    *reason = SNES_CONVERGED_ITERATING;
-    // Attainable accuracy: R's terms are O(max(1, h^2/nu)), and the differences s_{i+1} - s_i
-    // carry the rounding of s itself, eps |s| (a creep over 3000 e-folds has |s| ~ 3000, so
-    // its floor is ~3e-13, measured).
     Vec x;
     PetscReal s_inf = 0;
     PetscCall(SNESGetSolution(snes, &x));
     PetscCall(VecNorm(x, NORM_INFINITY, &s_inf));
-    const double scale = self->disc->residual_scale();
-    const double floor = 16 * std::numeric_limits<double>::epsilon() * s_inf;
-    if (!std::isfinite(fnorm)) *reason = SNES_DIVERGED_FNORM_NAN;
-    else if (inf <= std::max(self->options.tolerance * scale, floor)) *reason = SNES_CONVERGED_FNORM_ABS;
-    else if (it > 0 && step_norm <= 1e-14 * std::sqrt(static_cast<double>(self->disc->size())) && inf <= 1e-9 * scale)
-      *reason = SNES_CONVERGED_SNORM_RELATIVE;
-    else if (it >= self->options.max_iterations) *reason = SNES_DIVERGED_MAX_IT;
+    *reason = petsc::classify_convergence({static_cast<int>(it), inf, fnorm, step_norm, s_inf,
+                                           static_cast<double>(self->disc->size()), self->options.tolerance,
+                                           self->disc->residual_scale(), self->options.max_iterations});
     return PETSC_SUCCESS;
   }
 };

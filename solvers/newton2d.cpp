@@ -198,7 +198,7 @@ struct Newton2D::Impl {
     return PETSC_SUCCESS;
   }
 
-  // As in 1D: max|R| <= tolerance, or a vanishing step at a tiny residual (round-off floor).
+  // The rule shared with 1D: petsc::classify_convergence.
   static PetscErrorCode converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm, PetscReal fnorm,
                                   SNESConvergedReason* reason, void* ctx) {
     auto* self = static_cast<Impl*>(ctx);
@@ -214,12 +214,14 @@ struct Newton2D::Impl {
       PetscCall(PetscPrintf(self->comm, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e  krylov (total) %d\n", (int)it,
                             (double)inf, (double)fnorm, (int)lits));
     }
-    const double n = static_cast<double>(self->disc.field().size());
-    *reason = SNES_CONVERGED_ITERATING;
-    if (!std::isfinite(fnorm)) *reason = SNES_DIVERGED_FNORM_NAN;
-    else if (inf <= self->options.tolerance) *reason = SNES_CONVERGED_FNORM_ABS;
-    else if (it > 0 && step_norm <= 1e-14 * std::sqrt(n) && inf <= 1e-9) *reason = SNES_CONVERGED_SNORM_RELATIVE;
-    else if (it >= self->options.max_iterations) *reason = SNES_DIVERGED_MAX_IT;
+    Vec x;
+    PetscReal s_inf = 0;
+    PetscCall(SNESGetSolution(snes, &x));
+    PetscCall(VecNorm(x, NORM_INFINITY, &s_inf));
+    // The 2D residual is not scaled by h^2/nu the way 1D's is: its scale is 1.
+    *reason = petsc::classify_convergence({static_cast<int>(it), inf, fnorm, step_norm, s_inf,
+                                           static_cast<double>(self->disc.field().size()), self->options.tolerance,
+                                           1.0, self->options.max_iterations});
     return PETSC_SUCCESS;
   }
 

@@ -1,7 +1,10 @@
 #include "petsc_support.hpp"
 
 #include <chrono>
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
+#include <limits>
 
 namespace nlrheo::petsc {
 
@@ -34,6 +37,16 @@ double ensure_initialized() {
   PetscPopSignalHandler();
   std::atexit(finalize_at_exit);
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+SNESConvergedReason classify_convergence(const ConvergenceInput& in) {
+  const double floor = 16 * std::numeric_limits<double>::epsilon() * in.s_inf;
+  if (!std::isfinite(in.residual_2)) return SNES_DIVERGED_FNORM_NAN;
+  if (in.residual_inf <= std::max(in.tolerance * in.scale, floor)) return SNES_CONVERGED_FNORM_ABS;
+  if (in.iteration > 0 && in.step_2 <= 1e-14 * std::sqrt(in.unknowns) && in.residual_inf <= 1e-9 * in.scale)
+    return SNES_CONVERGED_SNORM_RELATIVE;
+  if (in.iteration >= in.max_iterations) return SNES_DIVERGED_MAX_IT;
+  return SNES_CONVERGED_ITERATING;
 }
 
 void throw_error(PetscErrorCode code, const char* call, const char* file, int line) {

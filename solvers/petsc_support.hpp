@@ -1,6 +1,7 @@
 #pragma once
 // PETSc glue kept in one place: initialisation, the error-checking macro, version shims.
 // Private to the solvers layer: no PETSc type appears in a public header.
+#include <petscsnes.h>
 #include <petscsys.h>
 
 #include <string>
@@ -22,6 +23,23 @@ namespace nlrheo::petsc {
 double ensure_initialized();
 
 [[noreturn]] void throw_error(PetscErrorCode code, const char* call, const char* file, int line);
+
+/// The one convergence rule of the 1D and 2D Newton solvers, for residuals in s = ln I.
+struct ConvergenceInput {
+  int iteration;
+  double residual_inf;   ///< max |R_i|
+  double residual_2;     ///< ||R||_2 (non-finite: diverged)
+  double step_2;         ///< ||last Newton step||_2
+  double s_inf;          ///< max |s_i|
+  double unknowns;       ///< number of unknowns
+  double tolerance;      ///< the user's tolerance on max |R_i|, relative to `scale`
+  double scale;          ///< size of R's largest terms, max(1, h^2/nu)
+  int max_iterations;
+};
+/// Converged when max|R| <= max(tolerance * scale, 16 eps max|s|) — attainable: the differences
+/// s_{i+1} - s_i carry the rounding of s itself (a creep over 3000 e-folds floors at ~3e-13) —
+/// or, at the round-off floor, when the step vanishes at a residual below 1e-9 * scale.
+SNESConvergedReason classify_convergence(const ConvergenceInput& in);
 
 }  // namespace nlrheo::petsc
 

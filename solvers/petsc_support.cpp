@@ -42,7 +42,12 @@ double ensure_initialized() {
 SNESConvergedReason classify_convergence(const ConvergenceInput& in) {
   const double floor = 16 * std::numeric_limits<double>::epsilon() * in.s_inf;
   if (!std::isfinite(in.residual_2)) return SNES_DIVERGED_FNORM_NAN;
-  if (in.residual_inf <= std::max(in.tolerance * in.scale, floor)) return SNES_CONVERGED_FNORM_ABS;
+  // A small residual alone does not bound the error: R = J ds with ||J^-1|| ~ (n/pi)^2 h^2/nu-ish,
+  // so a warm start at |R| = 1e-13 on n = 1e5 points can be 1e-6 off in s (measured: ln U off by
+  // 2e-6 at nu = 1000). So it takes one Newton step (quadratic: the error is then squared)
+  // unless the residual is already at the round-off floor.
+  if (in.residual_inf <= std::max(in.tolerance * in.scale, floor) && (in.iteration > 0 || in.residual_inf <= floor))
+    return SNES_CONVERGED_FNORM_ABS;
   if (in.iteration > 0 && in.step_2 <= 1e-14 * std::sqrt(in.unknowns) && in.residual_inf <= 1e-9 * in.scale)
     return SNES_CONVERGED_SNORM_RELATIVE;
   if (in.iteration >= in.max_iterations) return SNES_DIVERGED_MAX_IT;

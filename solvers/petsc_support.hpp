@@ -38,8 +38,9 @@ struct ConvergenceInput {
 };
 /// Converged when max|R| <= max(tolerance * scale, 16 eps max|s|) — attainable: the differences
 /// s_{i+1} - s_i carry the rounding of s itself (a creep over 3000 e-folds floors at ~3e-13) —
-/// or, at the round-off floor, when the step vanishes at a residual below 1e-9 * scale. At
-/// iteration 0 (a warm start) only the round-off floor counts: one Newton step is always taken.
+/// together with a last Newton step <= 1e-6 (the error is then ~ its square), or, at the
+/// round-off floor, when the step vanishes at a residual below 1e-9 * scale. At iteration 0 (a
+/// warm start) only the round-off floor counts.
 SNESConvergedReason classify_convergence(const ConvergenceInput& in);
 
 }  // namespace nlrheo::petsc

@@ -125,7 +125,7 @@ nlohmann::json summary_json(const Scene& scene, const nlohmann::json& resolved, 
                 {"gamma_dot_inf_err", f.gamma_dot_inf_err}, {"covariance", f.covariance},
                 {"correlation", f.correlation}, {"u_edge", f.u_edge}, {"u_center", f.u_center},
                 {"rms_residual", f.rms_residual}, {"points", f.points}, {"converged", f.converged},
-                {"degenerate", f.degenerate}, {"message", f.message}};
+                {"degenerate", f.degenerate}, {"correlated", f.correlated}, {"message", f.message}};
   }
   j["scene"] = resolved;
   j["version"] = kVersion;

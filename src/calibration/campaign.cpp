@@ -341,7 +341,7 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     r.degenerate = !r.fit.converged || !(r.fit.ell <= 0.5 * p.H);
     if (!r.fit.converged) r.flags.push_back("fit_failed");
     if (r.degenerate) r.flags.push_back("degenerate");
-    if (!(std::fabs(r.fit.correlation) <= 0.99)) r.flags.push_back("correlated");
+    if (r.fit.correlated) r.flags.push_back("correlated");
     has_errors.push_back(!p.u_err.empty() || r.mu_err > 0);
     res.profiles.push_back(std::move(r));
   }

@@ -335,12 +335,14 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   std::string why;
   if (!ls.converged) why = "fit failed";
   if (out.ell > h) why += std::string(why.empty() ? "" : ", ") + "ell > H/2 (profile nearly linear)";
-  if (!(std::abs(out.correlation) <= 0.99))
-    why += std::string(why.empty() ? "" : ", ") + "|correlation(gd, ell)| > 0.99 or undefined";
   if (!(std::isfinite(out.gamma_dot_inf_err) && std::isfinite(out.ell_err)))
     why += std::string(why.empty() ? "" : ", ") + "errors not finite";
   out.degenerate = !why.empty();
+  // Strong correlation is geometry (ell above ~H/6 with the edges held fixed), not failure:
+  // reported separately, the errors already carry it.
+  out.correlated = !(std::abs(out.correlation) <= 0.99);
   if (out.degenerate) os << "; DEGENERATE: " << why;
+  if (out.correlated) os << "; |correlation(gd, ell)| > 0.99: gd and ell strongly correlated";
   if (best_q >= q_hi) os << "; the ln(ell) scan preferred its upper bound (50 H): the profile is "
                            "indistinguishable from linear";
   if (out.u_edge_extrapolated) os << "; u(+-H/2) extrapolated beyond the data";

@@ -80,12 +80,14 @@ TEST(SinhFit, CertifiedRecoveryNoiseFree) {
       worst_ell = std::max(worst_ell, e_ell);
       // |correlation(gd, ell)| depends only on ell/H and the point layout (not on the noise):
       // for 91 uniform points it passes 0.99 near ell = H/6, so ell = H/3 is flagged
-      // degenerate (correctly: gd is then poorly determined by the paper's fixed-edge model).
+      // correlated (gd is then poorly determined by the paper's fixed-edge model); degenerate
+      // is kept for ell > H/2 and failed fits.
+      EXPECT_FALSE(f.degenerate);
       if (c.ell <= c.H / 8) {
-        EXPECT_FALSE(f.degenerate);
+        EXPECT_FALSE(f.correlated);
       }
       if (c.ell >= c.H / 4) {
-        EXPECT_TRUE(f.degenerate);
+        EXPECT_TRUE(f.correlated);
         EXPECT_GT(std::abs(f.correlation), 0.99);
       }
     }
@@ -181,7 +183,7 @@ TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
   const double H = 45, gd = 0.02, ue = 1.0, sigma = 0.004;
   for (const Case c : {Case{4.5, false}, Case{4.5, true}, Case{12.0, false}, Case{12.0, true}}) {
     nlrheo_test::Coverage cov_gd, cov_ell;
-    int degenerate = 0, converged = 0;
+    int degenerate = 0, correlated = 0, converged = 0;
     double pull2_gd = 0, pull2_ell = 0, chi2_over_dof = 0;
     for (int seed = 0; seed < kSeeds; ++seed) {
       std::mt19937_64 rng(1000 + seed);
@@ -193,6 +195,7 @@ TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
       const nc::SinhFit f = nc::fit_sinh_profile(p.z, p.u, err, H);
       converged += f.converged;
       degenerate += f.degenerate;
+      correlated += f.correlated;
       chi2_over_dof += f.chi2 / f.dof_effective / kSeeds;
       const double pg = (f.gamma_dot_inf - gd) / f.gamma_dot_inf_err;
       const double pl = (f.ell - c.ell) / f.ell_err;
@@ -226,7 +229,7 @@ TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
       // ell ~ H/4: |correlation| > 0.99, gd known to ~40 %; a rare noise draw curves the
       // profile the "wrong" way (gd H/2 > u_edge) and ell runs away: reported, not hidden.
       EXPECT_GE(converged, 0.98 * kSeeds);
-      EXPECT_EQ(degenerate, kSeeds);
+      EXPECT_EQ(correlated, kSeeds);
     }
     EXPECT_GE(cov_gd.fraction(), 0.90);
     EXPECT_GE(cov_ell.fraction(), 0.90);

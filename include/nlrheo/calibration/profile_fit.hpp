@@ -23,7 +23,8 @@
 /// of the fixed-edge fit for unit noise (compare chi2 with it for goodness of fit).
 ///
 /// Diagnostics (PHYSICS.md "Facts about the model"): `degenerate` when ell > H/2 (gd and ell
-/// become fully correlated, the profile is nearly linear), |correlation| > 0.99, or the fit
+/// become fully correlated, the profile is nearly linear) or the fit failed; `correlated` when
+/// |correlation| > 0.99 (geometry: ell above ~H/6 with fixed edges); or the fit
 /// failed; `gamma_dot_edge` = u'(H/2) of the fitted profile and `edge_nonlinearity` =
 /// |gamma_dot_edge - gd| / |gd|: the linearised (exponential) picture behind ell needs the
 /// bulk edge inside the linear window (above yield, edge_nonlinearity << 1); see
@@ -48,7 +49,8 @@ struct SinhFit {
   double rms_residual = 0; ///< sqrt(mean (u_model - u)^2) over the fitted points, velocity units
   std::size_t points = 0;  ///< points with |z| <= H/2 used in the fit
   bool converged = false;
-  bool degenerate = false; ///< ell > H/2 or |correlation| > 0.99 or fit failed
+  bool degenerate = false; ///< ell > H/2 (PHYSICS.md), fit failed or errors not finite
+  bool correlated = false; ///< |correlation| > 0.99 (by geometry for ell above ~H/6; errors carry it)
   std::string message;
   // --- additions ---
   double chi2 = 0;             ///< sum ((u_model - u)/u_err)^2; unweighted: sum (u_model - u)^2

@@ -232,9 +232,11 @@ Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) 
     }
     guess = sol.s;
     const double F = std::log(sol.wall_velocity) - target;
-    // Converged; or stalled at the inner solves' round-off (n = 1e5, nu = 1000: ln U only to
-    // ~1e-11, measured) with the stress moving by less than 1e-11 between steps.
-    const bool stalled = std::fabs(F) <= 1e-9 && std::fabs(x - previous_x) <= 1e-11 * (1 + std::fabs(x));
+    // Converged; or stalled at the inner solves' attainable accuracy with the stress moving by
+    // less than 1e-11 between steps. At n = 1e5 the conditioning of the discrete law (||J^-1|| up
+    // to 1e9) leaves ln U noisy at the 1e-8 level (measured: jumps of 1.7e-8 between stresses
+    // 3.5e-10 apart), so |F| cannot go lower there; tau is then still fixed to ~1e-9.
+    const bool stalled = std::fabs(F) <= 1e-7 && std::fabs(x - previous_x) <= 1e-11 * (1 + std::fabs(x));
     previous_x = x;
     if (std::fabs(F) <= kTolerance || stalled) {
       sol.message += fmt::format("; velocity control: {} = {:.12g} in {} outer steps", stress_parameter_key(scene_.geometry),

@@ -45,7 +45,7 @@ TEST_P(VelocityControl, RecoversTheStressOfAStressControlledRun) {
   const Solution1D b = Solver1D(velocity).solve();
   ASSERT_EQ(b.status, FlowStatus::Flowing) << b.message;
   EXPECT_NEAR(b.tau / a.tau, 1.0, kVelocityControlTolerance) << c.name << ": " << b.message;
-  EXPECT_NEAR(b.wall_velocity / a.wall_velocity, 1.0, 1e-9);  // the outer loop stops at |ln U - ln U_w| <= 1e-9 on a stall
+  EXPECT_NEAR(b.wall_velocity / a.wall_velocity, 1.0, 1e-7);  // the outer loop may stop at |ln U - ln U_w| <= 1e-7 on a stall
   EXPECT_LT(b.outer_iterations, 20) << "outer Newton on ln tau should converge fast";
 }
 

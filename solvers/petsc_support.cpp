@@ -4,15 +4,28 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include <unistd.h>
 #include <limits>
 
 namespace nlrheo::petsc {
 
 namespace {
+std::filesystem::path& session_base() {
+  static std::filesystem::path base;
+  return base;
+}
+
 void finalize_at_exit() {
   PetscBool finalized = PETSC_FALSE;
   PetscFinalized(&finalized);
   if (!finalized) PetscFinalize();
+  if (!session_base().empty()) {
+    std::error_code ec;
+    std::filesystem::remove_all(session_base(), ec);
+  }
 }
 }  // namespace
 
@@ -28,6 +41,18 @@ double ensure_initialized() {
     setenv("OMPI_MCA_ess_singleton_isolated", "1", 0);
     setenv("OMPI_MCA_btl", "self", 0);
     setenv("OMPI_MCA_pml", "ob1", 0);
+    // Singletons started at the same moment (ctest -j, sweeps in parallel) share OpenMPI's
+    // session directory tree in /tmp and race on creating and removing it (seen in CI:
+    // "mkdir ... /tmp/ompi.vm.0/jf.0/1: No such file or directory", orte_init failed). Each
+    // process gets its own base, removed at exit.
+    if (std::getenv("OMPI_MCA_orte_tmpdir_base") == nullptr) {
+      std::error_code ec;
+      const auto base = std::filesystem::temp_directory_path(ec) / ("nlrheo-ompi-" + std::to_string(::getpid()));
+      if (!ec && std::filesystem::create_directories(base, ec) && !ec) {
+        setenv("OMPI_MCA_orte_tmpdir_base", base.c_str(), 1);
+        session_base() = base;
+      }
+    }
   }
   // No command-line arguments: nlrheo owns argv; PETSc options come from PETSC_OPTIONS.
   const PetscErrorCode ierr = PetscInitializeNoArguments();

@@ -128,16 +128,10 @@ struct Newton1D::Impl {
   static PetscErrorCode converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm, PetscReal fnorm,
                                   SNESConvergedReason* reason, void* ctx) {
     auto* self = static_cast<Impl*>(ctx);
-    Vec F;
-    PetscReal inf = 0;
-    PetscCall(SNESGetFunction(snes, &F, nullptr, nullptr));
-    PetscCall(VecNorm(F, NORM_INFINITY, &inf));
+    PetscReal inf = 0, s_inf = 0;
+    PetscCall(petsc::max_norms(snes, &inf, &s_inf));
     self->last_inf_norm = inf;
     if (self->options.verbose) std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e\n", (int)it, inf, fnorm);
-    Vec x;
-    PetscReal s_inf = 0;
-    PetscCall(SNESGetSolution(snes, &x));
-    PetscCall(VecNorm(x, NORM_INFINITY, &s_inf));
     *reason = petsc::classify_convergence({static_cast<int>(it), inf, fnorm, step_norm, s_inf,
                                            static_cast<double>(self->disc->size()), self->options.tolerance,
                                            self->disc->residual_scale(), self->options.max_iterations});

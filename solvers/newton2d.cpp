@@ -202,10 +202,8 @@ struct Newton2D::Impl {
   static PetscErrorCode converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm, PetscReal fnorm,
                                   SNESConvergedReason* reason, void* ctx) {
     auto* self = static_cast<Impl*>(ctx);
-    Vec F;
-    PetscReal inf = 0;
-    PetscCall(SNESGetFunction(snes, &F, nullptr, nullptr));
-    PetscCall(VecNorm(F, NORM_INFINITY, &inf));
+    PetscReal inf = 0, s_inf = 0;
+    PetscCall(petsc::max_norms(snes, &inf, &s_inf));
     self->last_inf_norm = inf;
     self->history.push_back(inf);
     if (self->options.verbose) {
@@ -214,10 +212,6 @@ struct Newton2D::Impl {
       PetscCall(PetscPrintf(self->comm, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e  krylov (total) %d\n", (int)it,
                             (double)inf, (double)fnorm, (int)lits));
     }
-    Vec x;
-    PetscReal s_inf = 0;
-    PetscCall(SNESGetSolution(snes, &x));
-    PetscCall(VecNorm(x, NORM_INFINITY, &s_inf));
     // The 2D residual is not scaled by h^2/nu the way 1D's is: its scale is 1.
     *reason = petsc::classify_convergence({static_cast<int>(it), inf, fnorm, step_norm, s_inf,
                                            static_cast<double>(self->disc.field().size()), self->options.tolerance,
@@ -262,6 +256,17 @@ struct Newton2D::Impl {
     Mat M = nullptr;
     KSP ksp = nullptr;
     std::exception_ptr error;
+    /// CVODE's state y as the ghosted local patch (restore with DMDAVecRestoreArrayRead).
+    PetscScalar** ghosted(N_Vector y, DMDALocalInfo* info) {
+      NLRHEO_PETSC(VecPlaceArray(global, N_VGetArrayPointer(y)));
+      NLRHEO_PETSC(DMGlobalToLocalBegin(self->da, global, INSERT_VALUES, local));
+      NLRHEO_PETSC(DMGlobalToLocalEnd(self->da, global, INSERT_VALUES, local));
+      NLRHEO_PETSC(VecResetArray(global));
+      NLRHEO_PETSC(DMDAGetLocalInfo(self->da, info));
+      PetscScalar** s;
+      NLRHEO_PETSC(DMDAVecGetArrayRead(self->da, local, &s));
+      return s;
+    }
     ~March() {
       if (ksp) KSPDestroy(&ksp);
       if (M) MatDestroy(&M);
@@ -276,14 +281,8 @@ struct Newton2D::Impl {
     int bad = 0;
     try {
       Impl& self = *m->self;
-      NLRHEO_PETSC(VecPlaceArray(m->global, N_VGetArrayPointer(y)));
-      NLRHEO_PETSC(DMGlobalToLocalBegin(self.da, m->global, INSERT_VALUES, m->local));
-      NLRHEO_PETSC(DMGlobalToLocalEnd(self.da, m->global, INSERT_VALUES, m->local));
-      NLRHEO_PETSC(VecResetArray(m->global));
       DMDALocalInfo info;
-      NLRHEO_PETSC(DMDAGetLocalInfo(self.da, &info));
-      PetscScalar** s;
-      NLRHEO_PETSC(DMDAVecGetArrayRead(self.da, m->local, &s));
+      PetscScalar** s = m->ghosted(y, &info);
       double* f = N_VGetArrayPointer(ydot);
       self.disc.residual(&s[info.gys][info.gxs], patch_of(&info), f);
       NLRHEO_PETSC(DMDAVecRestoreArrayRead(self.da, m->local, &s));
@@ -307,14 +306,8 @@ struct Newton2D::Impl {
     auto* m = static_cast<March*>(user);
     try {
       Impl& self = *m->self;
-      NLRHEO_PETSC(VecPlaceArray(m->global, N_VGetArrayPointer(y)));
-      NLRHEO_PETSC(DMGlobalToLocalBegin(self.da, m->global, INSERT_VALUES, m->local));
-      NLRHEO_PETSC(DMGlobalToLocalEnd(self.da, m->global, INSERT_VALUES, m->local));
-      NLRHEO_PETSC(VecResetArray(m->global));
       DMDALocalInfo info;
-      NLRHEO_PETSC(DMDAGetLocalInfo(self.da, &info));
-      PetscScalar** s;
-      NLRHEO_PETSC(DMDAVecGetArrayRead(self.da, m->local, &s));
+      PetscScalar** s = m->ghosted(y, &info);
       self.assemble(&info, s, m->M);
       NLRHEO_PETSC(DMDAVecRestoreArrayRead(self.da, m->local, &s));
       NLRHEO_PETSC(MatScale(m->M, -gamma * self.disc.rate()));

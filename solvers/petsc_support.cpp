@@ -82,6 +82,15 @@ SNESConvergedReason classify_convergence(const ConvergenceInput& in) {
   return SNES_CONVERGED_ITERATING;
 }
 
+PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf) {
+  Vec F, x;
+  PetscCall(SNESGetFunction(snes, &F, nullptr, nullptr));
+  PetscCall(VecNorm(F, NORM_INFINITY, residual_inf));
+  PetscCall(SNESGetSolution(snes, &x));
+  PetscCall(VecNorm(x, NORM_INFINITY, s_inf));
+  return PETSC_SUCCESS;
+}
+
 void throw_error(PetscErrorCode code, const char* call, const char* file, int line) {
   const char* text = nullptr;
   PetscErrorMessage(code, &text, nullptr);

@@ -43,6 +43,9 @@ struct ConvergenceInput {
 /// warm start) only the round-off floor counts.
 SNESConvergedReason classify_convergence(const ConvergenceInput& in);
 
+/// The two norms the rule needs from a SNES in its convergence test: max |R| and max |s|.
+PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf);
+
 }  // namespace nlrheo::petsc
 
 /// Every PETSc call made from C++ goes through this: an error becomes nlrheo::ExternalError.

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <mutex>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
@@ -31,10 +32,15 @@ namespace {
 volatile std::sig_atomic_t g_signal = 0;
 extern "C" void on_signal(int sig) { g_signal = sig; }
 
-// Installs SIGINT/SIGTERM handlers for the lifetime of a job and restores the previous ones.
+// Installs SIGINT/SIGTERM handlers while at least one job runs and restores the previous ones
+// when the last ends. Counted, because `nlrheo pipeline` runs several jobs at once on threads:
+// a signal then reaches every running job (each checkpoints and returns), and the handlers
+// stay installed until the last of them has finished.
 class SignalGuard {
  public:
   SignalGuard() {
+    std::lock_guard lock(mutex_);
+    if (count_++ > 0) return;
     g_signal = 0;
     struct sigaction sa {};
     sa.sa_handler = on_signal;
@@ -43,12 +49,18 @@ class SignalGuard {
     sigaction(SIGTERM, &sa, &old_term_);
   }
   ~SignalGuard() {
+    std::lock_guard lock(mutex_);
+    if (--count_ > 0) return;
     sigaction(SIGINT, &old_int_, nullptr);
     sigaction(SIGTERM, &old_term_, nullptr);
   }
+  SignalGuard(const SignalGuard&) = delete;
+  SignalGuard& operator=(const SignalGuard&) = delete;
 
  private:
-  struct sigaction old_int_ {}, old_term_ {};
+  static inline std::mutex mutex_;
+  static inline int count_ = 0;
+  static inline struct sigaction old_int_ {}, old_term_ {};
 };
 
 // Minimum period: the min-image convention needs L_x > 2 (2 r_max + skin) = 3 d.
@@ -239,6 +251,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
       return res;
     }
     if (ckpt_steps > 0 && st.step % ckpt_steps == 0 && st.step < total) make_checkpoint();
+    if (opt.on_progress) opt.on_progress(st.step, total);
     if (show) {
       const auto now = std::chrono::steady_clock::now();
       if (std::chrono::duration<double>(now - last_print).count() > 0.5 || st.step == total) {

@@ -14,6 +14,7 @@
 /// checkpoint with the identical trajectory, bit for bit (for any thread count).
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,9 @@ struct DemJobOptions {
   int threads = 1;                      ///< >= 1; results do not depend on it
   bool progress = true;                 ///< progress line on stderr, only when it is a terminal
   bool plot = true;                     ///< make profiles.png
+  /// Called from the job's thread after every chunk of steps (at most 2000) with the steps done
+  /// and the total: lets a caller running several jobs (`nlrheo pipeline`) show their progress.
+  std::function<void(std::uint64_t done, std::uint64_t total)> on_progress;
   /// For tests: act as if a SIGINT arrived once this many steps (counted from step 0 of the
   /// run) are done. 0 = never.
   std::uint64_t interrupt_at_step = 0;

@@ -98,10 +98,19 @@ ProfileData read_dem_run(const fs::path& dir) {
     if (std::fabs(p.z[k]) <= 0.5 * p.H) sum += szz[k], sum_err += szz_err[k], ++n;
   if (n == 0) throw InputError(fmt::format("'{}': no bin with |z| <= H/2 = {}", csv.string(), 0.5 * p.H));
   p.P_b = sum / n, p.P_b_err = sum_err / n;
+  p.P = szz, p.P_err = szz_err;
+  // Wall pressure for the forward model: the measured wall normal stresses (else the imposed P_w).
+  if (j.contains("walls") && j["walls"].contains("normal_stress_top") && j["walls"].contains("normal_stress_bottom"))
+    p.P_w = 0.5 * (std::fabs(json_number(j, "walls.normal_stress_top.mean", run)) +
+                   std::fabs(json_number(j, "walls.normal_stress_bottom.mean", run)));
+  else if (j.contains("walls") && j["walls"].contains("P_w"))
+    p.P_w = std::fabs(json_number(j, "walls.P_w", run));
+  if (!(p.P_w > 0)) p.P_w = 0;
   // Bins of zero error (e.g. a bin no grain entered) would get infinite weight: drop them.
   for (std::size_t k = p.z.size(); k-- > 0;)
     if (!(p.u_err[k] > 0)) {
       p.z.erase(p.z.begin() + k), p.u.erase(p.u.begin() + k), p.u_err.erase(p.u_err.begin() + k);
+      p.P.erase(p.P.begin() + k), p.P_err.erase(p.P_err.begin() + k);
     }
   return p;
 }
@@ -124,6 +133,11 @@ ProfileData read_with_metadata(const fs::path& data, const fs::path& meta) {
   const std::string zc = r.get_string("z_column", lammps ? "Coord1" : "z");
   const std::string uc = r.get_string("velocity_column", lammps ? "vx" : "u_x");
   const std::string ec = lammps ? std::string() : r.get_string("velocity_error_column", "");
+  const std::string pc = r.get_string("pressure_column", "");
+  if (r.has("P_w")) {
+    p.P_w = r.positive("P_w", r.get_double("P_w"));
+    if (p.P_w > p.P_b) r.fail("P_w", fmt::format("must be <= P_b = {} (the buffers raise P towards the bulk)", p.P_b));
+  }
   const bool has_center = r.has("z_center");
   const double z_center = has_center ? r.get_double("z_center") : 0.0;
   if (r.has("file")) r.get_string("file");  // read by resolve(); mark as used
@@ -143,11 +157,21 @@ ProfileData read_with_metadata(const fs::path& data, const fs::path& meta) {
     const std::size_t iz = find(zc), iu = find(uc);
     p.z = a.mean[iz], p.u = a.mean[iu], p.blocks = a.blocks;
     if (!a.stderr_.empty()) p.u_err = a.stderr_[iu];
+    if (!pc.empty()) {
+      const std::size_t ip = find(pc);
+      p.P = a.mean[ip];
+      if (!a.stderr_.empty()) p.P_err = a.stderr_[ip];
+    }
   } else {
     const io::CsvTable t = io::read_csv(data);
     p.z = csv_column(t, zc, data), p.u = csv_column(t, uc, data);
     if (!ec.empty()) p.u_err = csv_column(t, ec, data);
+    if (!pc.empty()) p.P = csv_column(t, pc, data);
   }
+  for (std::size_t k = 0; k < p.P.size(); ++k)
+    if (!(p.P[k] > 0) || !std::isfinite(p.P[k]))
+      throw InputError(fmt::format("'{}': pressure_column '{}' row {}: P = {}: must be > 0 (set in '{}')", data.string(), pc,
+                                   k + 1, p.P[k], meta.string()));
   if (p.z.size() < 3) throw InputError(fmt::format("'{}': {} profile points: need at least 3", data.string(), p.z.size()));
   const auto [lo, hi] = std::minmax_element(p.z.begin(), p.z.end());
   const double c = has_center ? z_center : 0.5 * (*lo + *hi);
@@ -544,6 +568,21 @@ std::string rheology_toml(const CampaignResult& r) {
       "[rheology]\nlaw = \"power\"\nmu_c = {:.17g}\nb = {:.17g}\nalpha = {:.17g}\nnu = {:.17g}\n",
       kVersion, kGitRevision, r.mu_fit.mu_c.error, r.mu_fit.b.error, r.mu_fit.alpha.error, r.nu.error,
       r.mu_fit.mu_c.value, r.mu_fit.b.value, r.mu_fit.alpha.value, r.nu.value);
+}
+
+std::string rheology_toml(const nlohmann::json& c) {
+  auto value = [&](const char* k) { return c.at(k).at("value").get<double>(); };
+  auto error = [&](const char* k) { return c.at(k).at("error").get<double>(); };
+  auto method = [&](const char* k) {
+    return c.at(k).contains("method") ? c.at(k).at("method").get<std::string>() : std::string("local mu(I) fit");
+  };
+  return fmt::format(
+      "# nlrheo calibrate {} ({}): paste into a scene, or pass each key with --set rheology.KEY=VALUE\n"
+      "# errors (1 sigma): mu_c {:.3g}, b {:.3g}, alpha {:.3g}, nu {:.3g}\n"
+      "# methods: mu_c, b, alpha: {}; nu: {}\n"
+      "[rheology]\nlaw = \"power\"\nmu_c = {:.17g}\nb = {:.17g}\nalpha = {:.17g}\nnu = {:.17g}\n",
+      kVersion, kGitRevision, error("mu_c"), error("b"), error("alpha"), error("nu"), method("mu_c"), method("nu"),
+      value("mu_c"), value("b"), value("alpha"), value("nu"));
 }
 
 }  // namespace nlrheo::calibration

@@ -1,10 +1,13 @@
 #include "nlrheo/scene/scene.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 
 namespace nlrheo {
@@ -83,7 +86,60 @@ BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const s
   return bc;
 }
 
+/// cell.pressure_profile: columns z and P (or sigma_zz), path relative to the scene file.
+void read_pressure_profile(ParamReader& p, ShearCellParams& c) {
+  const std::string key = "cell.pressure_profile";
+  std::filesystem::path path(p.get_string(key));
+  const std::filesystem::path source(p.source_name());
+  std::error_code ec;
+  if (path.is_relative() && std::filesystem::is_regular_file(source, ec)) path = source.parent_path() / path;
+  io::CsvTable t;
+  try {
+    t = io::read_csv(path);
+  } catch (const InputError& e) {
+    p.fail(key, fmt::format("cannot read the pressure table '{}': {}", path.string(), e.what()));
+  }
+  auto column = [&](const std::string& name) -> const std::vector<double>* {
+    for (std::size_t k = 0; k < t.names.size(); ++k)
+      if (t.names[k] == name) return &t.columns[k];
+    return nullptr;
+  };
+  const std::vector<double>* z = column("z");
+  const std::vector<double>* P = column("P");
+  if (P == nullptr) P = column("sigma_zz");
+  if (z == nullptr || P == nullptr) {
+    std::string have;
+    for (const auto& n : t.names) have += (have.empty() ? "" : ", ") + n;
+    p.fail(key, fmt::format("'{}' needs columns z and P (or z and sigma_zz); has: {}", path.string(), have));
+  }
+  const std::string broken = check_pressure_table(*z, *P, c.half_width());
+  if (!broken.empty()) p.fail(key, fmt::format("'{}': {}", path.string(), broken));
+  c.pressure_z = *z, c.pressure_P = *P;
+}
+
 }  // namespace
+
+std::string check_pressure_table(const std::vector<double>& z, const std::vector<double>& P, double L) {
+  if (z.size() != P.size()) return fmt::format("{} z values but {} pressures", z.size(), P.size());
+  if (z.size() < 2) return fmt::format("{} rows: need at least 2", z.size());
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    if (!std::isfinite(z[k]) || !std::isfinite(P[k])) return fmt::format("row {}: non-finite value", k + 1);
+    if (!(P[k] > 0)) return fmt::format("row {}: P = {}: must be > 0", k + 1, P[k]);
+    if (std::fabs(z[k]) > L * (1 + 1e-12))
+      return fmt::format("row {}: z = {}: outside the cell [-L, L], L = H/2 + Delta = {}", k + 1, z[k], L);
+    if (k > 0 && !(z[k] > z[k - 1]))
+      return fmt::format("row {}: z = {} after {}: z must be strictly increasing", k + 1, z[k], z[k - 1]);
+  }
+  return {};
+}
+
+double interpolate_table(const std::vector<double>& z, const std::vector<double>& v, double x) {
+  if (x <= z.front()) return v.front();
+  if (x >= z.back()) return v.back();
+  const auto k = static_cast<std::size_t>(std::upper_bound(z.begin(), z.end(), x) - z.begin());  // z[k-1] <= x < z[k]
+  const double t = (x - z[k - 1]) / (z[k] - z[k - 1]);
+  return v[k - 1] + t * (v[k] - v[k - 1]);
+}
 
 Scene read_scene(ParamReader& p) {
   Scene s;
@@ -117,6 +173,17 @@ Scene read_scene(ParamReader& p) {
       auto& c = s.cell;
       c.H = p.positive("cell.H", p.get_double("cell.H", c.H));
       c.Delta = p.non_negative("cell.Delta", p.get_double("cell.Delta", c.Delta));
+      if (p.has("cell.pressure_profile")) {
+        // Measured P(z): P_b (the stress scale, tau = Y_b mu_c P_b) defaults to the table at z = 0.
+        read_pressure_profile(p, c);
+        if (p.has("cell.P_w")) p.fail("cell.P_w", "not used with cell.pressure_profile (the table gives P at the walls)");
+        c.P_b = p.positive("cell.P_b", p.get_double("cell.P_b", interpolate_table(c.pressure_z, c.pressure_P, 0.0)));
+        c.P_w = std::min(c.pressure_P.front(), c.pressure_P.back());
+        stress_or_velocity("cell.Y_b", "cell.U_w", c.Y_b);
+        const double P_min = *std::min_element(c.pressure_P.begin(), c.pressure_P.end());
+        if (!s.U_target) below_mu_max("cell.Y_b", c.Y_b * mu_c * c.P_b / P_min);
+        break;
+      }
       c.P_b = p.positive("cell.P_b", p.get_double("cell.P_b", c.P_b));
       c.P_w = p.positive("cell.P_w", p.get_double("cell.P_w"));
       stress_or_velocity("cell.Y_b", "cell.U_w", c.Y_b);
@@ -250,7 +317,10 @@ struct ShearCellPressure {
 };
 }  // namespace
 
-double shear_cell_pressure(const ShearCellParams& c, double z) { return ShearCellPressure(c)(z); }
+double shear_cell_pressure(const ShearCellParams& c, double z) {
+  if (c.tabulated_pressure()) return interpolate_table(c.pressure_z, c.pressure_P, z);
+  return ShearCellPressure(c)(z);
+}
 
 StressField1D build_stress_field(const Scene& s) {
   StressField1D f;
@@ -279,7 +349,8 @@ StressField1D build_stress_field(const Scene& s) {
     switch (s.geometry) {
       case Geometry::ShearCell:
         f.tau = s.cell.Y_b * mu_c * s.cell.P_b;
-        P = cell_pressure(z), mu = f.tau / P;
+        P = s.cell.tabulated_pressure() ? interpolate_table(s.cell.pressure_z, s.cell.pressure_P, z) : cell_pressure(z);
+        mu = f.tau / P;
         break;
       case Geometry::Slab:
         f.tau = s.slab.Y * mu_c * s.slab.P;

@@ -8,7 +8,9 @@
 ///     tau = mean of the two wall shear stresses (tau is uniform across the cell: the buffer
 ///     forcing is along z only), error half their quadrature sum; P_b = mean sigma_zz over the
 ///     bins with |z| <= H/2, error = mean of their errors (bins treated as fully correlated:
-///     conservative); u errors = u_x_err (block standard errors).
+///     conservative); u errors = u_x_err (block standard errors). For the non-local forward
+///     model: P(z) = sigma_zz per bin (P_err = sigma_zz_err) and P_w = mean |wall normal stress|
+///     (walls.normal_stress_{top,bottom}.mean; else walls.P_w).
 ///   - a profile file with a metadata file next to it, `<file>.meta.toml` (or the metadata file
 ///     itself given as the input; a data file and its metadata given together count once):
 ///       format  = "lammps" | "csv"     (default: "lammps" unless the file ends in .csv)
@@ -17,6 +19,10 @@
 ///       velocity_column default "vx" (lammps) / "u_x" (csv)
 ///       velocity_error_column  csv only, optional (lammps: errors from the timestep blocks)
 ///       z_center        coordinate of the cell centre; default: midpoint of the z range
+///       pressure_column optional: the measured P(z) (e.g. sigma_zz) per bin, for the
+///                       non-local forward model (lammps: its block standard error is P_err)
+///       P_w             optional, > 0, <= P_b: wall pressure of the analytic P(z) that the
+///                       forward model uses without pressure_column (default P_w = P_b: uniform)
 ///       d, rho          grain diameter and density (default 1); I = |gd_inf| d / sqrt(P_b/rho)
 ///     "csv": a header row of column names, then numbers ('#' lines are comments).
 ///     "lammps": `fix ave/chunk ... bin/1d` output: '#' comment lines, the last of which names
@@ -62,7 +68,12 @@ struct ProfileData {
   std::string source;  ///< input path as given
   std::string format;  ///< "nlrheo_dem", "lammps", "csv"
   std::vector<double> z, u, u_err;  ///< u_err empty: no errors (unweighted fit)
+  /// Measured P(z) per bin (sigma_zz of an nlrheo dem run, or the metadata's pressure_column);
+  /// empty: not measured (the forward model then uses the analytic P(z) from P_b and P_w).
+  /// P_err may be empty even when P is not.
+  std::vector<double> P, P_err;
   double tau = 0, tau_err = 0, P_b = 0, P_b_err = 0, H = 0, Delta = 0;
+  double P_w = 0;  ///< analytic wall pressure for the forward model; 0: not given (P_w = P_b)
   double d = 1, rho = 1;
   int blocks = 0;  ///< lammps: timestep blocks averaged
 };
@@ -133,5 +144,8 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
 nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& options);
 /// The `[rheology]` TOML snippet (law, mu_c, b, alpha, nu) that `nlrheo solve` accepts.
 std::string rheology_toml(const CampaignResult& r);
+/// The same from the top-level mu_c, b, alpha, nu {value, error} of a calibration.json (after
+/// the non-local fit may have replaced them; nu.method and the others' method are quoted).
+std::string rheology_toml(const nlohmann::json& calibration);
 
 }  // namespace nlrheo::calibration

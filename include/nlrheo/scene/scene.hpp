@@ -9,6 +9,12 @@
 ///   [scene]    geometry = "shear_cell" | "slab" | "incline" | "annulus" | "chute" | "planar_gravity"
 ///   [rheology] law = "power" (mu_c, b, alpha) | "jop" (mu_s, mu_2, I_0); nu
 ///   [cell]     H, Delta, P_b, P_w, and Y_b or U_w   the paper's shear cell, z in [-H/2-Delta, H/2+Delta]
+///              pressure_profile = "file.csv"   measured P(z) instead of the analytic buffer profile:
+///                   columns z (from the cell centre) and P, or z and sigma_zz (an `nlrheo dem`
+///                   profiles.csv works as is); path relative to the scene file. P > 0, z strictly
+///                   increasing, inside [-L, L], >= 2 rows. Linear interpolation, constant beyond
+///                   the table's ends. P_b then defaults to the table's P(0) (it sets tau =
+///                   Y_b mu_c P_b) and P_w is not read (an error if given).
 ///   [slab]     L, P, and Y or U_w                   uniform stress, z in [0, L]
 ///   [incline]  h, theta (degrees), phi              gravity-driven layer on a rough base, z in [0, h],
 ///                                                   P = phi cos(theta) (h - z) (units rho g d), Y = tan(theta)/mu_c
@@ -50,9 +56,13 @@ struct BoundaryCondition {
 };
 
 /// The paper's shear cell: bulk |z| < H/2 at pressure P_b, buffers of width Delta next to walls at P_w.
+/// A tabulated pressure (pressure_z non-empty) replaces the analytic P(z): linear interpolation,
+/// constant beyond the ends; P_w is then unused.
 struct ShearCellParams {
   double H = 45, Delta = 5, Y_b = 0.9, P_b = 1, P_w = 0.6;
+  std::vector<double> pressure_z, pressure_P;  ///< measured P(z) (z from the centre, increasing)
   double half_width() const { return H / 2 + Delta; }  ///< L: walls at z = +-L
+  bool tabulated_pressure() const { return !pressure_z.empty(); }
 };
 
 struct SlabParams {
@@ -136,8 +146,14 @@ StressField1D build_stress_field(const Scene& scene);
 /// The Y of the bulk region whose relaxation length the summary reports (Y_b, Y, Y_i, ...).
 double bulk_Y(const Scene& scene);
 
-/// Shear-cell pressure profile (exposed for tests and for the DEM comparison).
+/// Shear-cell pressure profile (exposed for tests and for the DEM comparison): the table when
+/// c.pressure_z is set, else the analytic profile.
 double shear_cell_pressure(const ShearCellParams& c, double z);
+/// Linear interpolation in a table (z strictly increasing), constant beyond the ends.
+double interpolate_table(const std::vector<double>& z, const std::vector<double>& v, double x);
+/// Checks a pressure table for the shear cell of half-width L: >= 2 rows, finite, z strictly
+/// increasing and inside [-L, L], P > 0. Returns "" or the first rule broken (for InputError).
+std::string check_pressure_table(const std::vector<double>& z, const std::vector<double>& P, double L);
 
 const char* to_string(BoundaryType t);
 const char* to_string(Scheme s);

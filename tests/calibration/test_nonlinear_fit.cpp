@@ -1,0 +1,308 @@
+// Issue 6, step 4: the non-local fit of whole profiles (solvers/nonlinear_fit) and its forward
+// model (solvers/profile_model), on synthetic shear-cell profiles from our own solver with
+// STRONG buffers (P_w = P_b/2: the walls sit at Y = 2 Y_b and inject an inertial number far
+// above the bulk's linear window), where the linearised route (sinh fits -> l(Y_b) -> nu) is
+// biased; and the tabulated-pressure scene path (cell.pressure_profile).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include "coverage.hpp"
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/solvers/nonlinear_fit.hpp"
+#include "synthetic_profiles.hpp"
+
+namespace nlrheo {
+namespace {
+namespace fs = std::filesystem;
+using calibration::ProfileData;
+
+constexpr double kStrongPw = 0.5;  // P_b = 1
+constexpr int kGrid = 1101;        // h = 0.05 d on L = 27.5: what ProfileModel picks by default
+
+std::string strong_scene(const test::PaperLaw& law, double Y_b, double nu) {
+  return fmt::format(
+      "[rheology]\nlaw='power'\nmu_c={:.17g}\nb={:.17g}\nalpha={:.17g}\nnu={:.17g}\n"
+      "[cell]\nH={}\nDelta={}\nP_b=1\nP_w={}\nY_b={:.17g}\n[grid]\nn={}\n",
+      law.mu_c, law.b, law.alpha, nu, test::kCellH, test::kCellDelta, kStrongPw, Y_b, kGrid);
+}
+
+Solution1D solve_text(const std::string& text) {
+  ParamReader p = ParamReader::from_string(text, "<test>");
+  Scene s = read_scene(p);
+  p.finish();
+  return solve_scene(s);
+}
+
+/// A DEM-like profile: bins of width 1 d (their centres are solver nodes), local walls, the
+/// analytic strong-buffer P(z) (P_w in the metadata), u with an arbitrary offset.
+ProfileData strong_profile(const test::PaperLaw& law, double Y_b) {
+  const Solution1D sol = solve_text(strong_scene(law, Y_b, law.nu));
+  if (sol.status != FlowStatus::Flowing) throw NumericalError("synthetic profile not flowing: " + sol.message);
+  ProfileData d;
+  d.source = fmt::format("strong_{}_Y{:.2f}", law.name, Y_b);
+  d.format = "csv";
+  for (std::size_t i = 10; i < sol.field.z.size(); i += 20) {
+    d.z.push_back(sol.field.z[i]);
+    d.u.push_back(sol.u[i] + 0.37);  // the DEM's offset is arbitrary
+    d.P.push_back(sol.field.P[i]);
+  }
+  d.tau = sol.tau, d.P_b = 1, d.P_w = kStrongPw, d.H = test::kCellH, d.Delta = test::kCellDelta;
+  return d;
+}
+
+std::vector<double> strong_Y() { return {0.7, 0.8, 0.9, 1.1, 1.2, 1.3}; }
+
+const std::vector<ProfileData>& strong_set() {
+  static const auto v = [] {
+    std::vector<ProfileData> s;
+    for (double Y : strong_Y()) s.push_back(strong_profile(test::kFrictionalLaw, Y));
+    return s;
+  }();
+  return v;
+}
+
+Rheology true_rheology(const test::PaperLaw& law) {
+  return {PowerLaw{law.mu_c, law.b, law.alpha}, law.nu};
+}
+
+NonlinearFitOptions exact_options() {
+  NonlinearFitOptions o;
+  o.model.measured_pressure = false;  // the analytic P(z) the profiles were solved with
+  return o;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+TEST(NonlinearFit, LinearEstimateIsBiasedByStrongBuffers) {
+  calibration::CampaignOptions o;
+  o.include_degenerate = true;  // the strong-buffer fits are all flagged "nonlinear"
+  const auto r = calibration::calibrate(strong_set(), o);
+  const double bias = r.nu.value / test::kFrictionalLaw.nu - 1;
+  std::printf("[ linear   ] strong buffers: nu_linear = %.5g +- %.2g (truth %.3g): relative bias %+.1f %%\n", r.nu.value,
+              r.nu.error, test::kFrictionalLaw.nu, 100 * bias);
+  EXPECT_GT(std::fabs(bias), 0.05);
+}
+
+TEST(NonlinearFit, PredictProfileReproducesTheGeneratingSolve) {
+  const ProfileData& d = strong_set().front();
+  ProfileModelOptions mo;
+  mo.measured_pressure = false;
+  const ProfilePrediction p = predict_profile(true_rheology(test::kFrictionalLaw), d, mo);
+  ASSERT_EQ(p.status, FlowStatus::Flowing) << p.message;
+  EXPECT_EQ(p.grid_points, kGrid);
+  EXPECT_EQ(p.pressure, "analytic");
+  EXPECT_EQ(p.points, static_cast<int>(d.z.size()) - 2);  // the bins at +-27 are within 1 d of the walls
+  EXPECT_FALSE(p.used.front());
+  EXPECT_NEAR(p.offset, 0.37, 1e-12);
+  double umax = 0;
+  for (double u : d.u) umax = std::max(umax, std::fabs(u));
+  for (std::size_t k = 0; k < d.z.size(); ++k) EXPECT_NEAR(p.u_at_data[k], d.u[k], 1e-12 * umax) << d.z[k];
+  EXPECT_LT(p.chi2, 1e-20);
+  // Mirrored data: the orientation flips, the model follows.
+  ProfileData m = d;
+  for (auto& u : m.u) u = -u;
+  const ProfilePrediction q = predict_profile(true_rheology(test::kFrictionalLaw), m, mo);
+  EXPECT_EQ(q.orientation, -1.0);
+  EXPECT_LT(q.chi2, 1e-20);
+  // Failures are results: walls below yield cannot take the local condition.
+  ProfileData below = d;
+  below.P_w = 1;  // uniform P: Y_wall = Y_b = 0.7
+  const ProfilePrediction f = predict_profile(true_rheology(test::kFrictionalLaw), below, mo);
+  EXPECT_EQ(f.status, FlowStatus::Failed);
+  EXPECT_NE(f.message.find("Y ="), std::string::npos) << f.message;
+}
+
+TEST(NonlinearFit, RecoversNuNoiseFree) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Rheology start = true_rheology(test::kFrictionalLaw);
+  start.nu = 5;
+  const auto r = fit_nonlinear(strong_set(), start, exact_options());
+  ASSERT_TRUE(r.converged) << r.message;
+  const double err = r.values[0] / test::kFrictionalLaw.nu - 1;
+  std::printf("[ nonlin   ] nu alone, noise-free: nu = %.10g, relative error %.2e, %d iterations, %d evaluations, %.2f s\n",
+              r.values[0], err, r.iterations, r.evaluations, seconds_since(t0));
+  EXPECT_LT(std::fabs(err), 1e-6);
+  EXPECT_EQ(r.failed_solves, 0);
+  EXPECT_EQ(r.names, std::vector<std::string>{"nu"});
+  EXPECT_EQ(r.profiles.size(), strong_set().size());
+}
+
+TEST(NonlinearFit, RecoversAllFourNoiseFree) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& law = test::kFrictionalLaw;
+  Rheology start{PowerLaw{law.mu_c * 1.05, law.b * 0.9, law.alpha * 1.1}, 6.0};
+  NonlinearFitOptions o = exact_options();
+  o.parameters = NonlinearFitParameters::All;
+  const auto r = fit_nonlinear(strong_set(), start, o);
+  ASSERT_TRUE(r.converged) << r.message;
+  const double truth[] = {law.mu_c, law.b, law.alpha, law.nu};
+  std::printf("[ nonlin   ] all four, noise-free (%.2f s, %d iterations):", seconds_since(t0), r.iterations);
+  for (int j = 0; j < 4; ++j) {
+    const double e = r.values[j] / truth[j] - 1;
+    std::printf(" %s %.2e", r.names[j].c_str(), e);
+    EXPECT_LT(std::fabs(e), 1e-6) << r.names[j];
+  }
+  std::printf("\n");
+}
+
+TEST(NonlinearFit, SeededNoiseCoverage) {
+  // 30 seeds, u noise sigma = 1e-3 of each profile's velocity range, errors given: the truth
+  // must be inside 2 reported sigma in >= 90 % of the seeds (expected 95 %).
+  constexpr int kSeedsHere = 30;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& law = test::kFrictionalLaw;
+  std::vector<ProfileData> base;
+  for (std::size_t k : {0u, 2u, 3u, 5u}) base.push_back(strong_set()[k]);
+  nlrheo_test::Coverage cov;
+  for (int seed = 0; seed < kSeedsHere; ++seed) {
+    std::mt19937_64 rng(1000 + seed);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<ProfileData> noisy = base;
+    for (auto& p : noisy) {
+      const auto [lo, hi] = std::minmax_element(p.u.begin(), p.u.end());
+      const double sigma = 1e-3 * (*hi - *lo);
+      p.u_err.assign(p.u.size(), sigma);
+      for (auto& u : p.u) u += sigma * g(rng);
+    }
+    Rheology start = true_rheology(law);
+    start.nu = 6;
+    const auto r = fit_nonlinear(noisy, start, exact_options());
+    cov.add_pull(seed, r.converged, (r.values[0] - law.nu) / r.errors[0]);
+    if (seed == 0)
+      std::printf("[ nonlin   ] seed 0: nu = %.5g +- %.2g, chi2/dof = %.1f/%d\n", r.values[0], r.errors[0], r.chi2, r.dof);
+  }
+  std::printf("[ coverage ] nu within 2 sigma: %d/%d, rms pull %.2f, %.1f s\n", cov.in, cov.n, cov.rms_pull(), seconds_since(t0));
+  EXPECT_GE(cov.fraction(), 0.9);
+  EXPECT_LT(cov.rms_pull(), 1.5);
+  EXPECT_GT(cov.rms_pull(), 0.6);
+}
+
+TEST(NonlinearFit, MeasuredPressureAtBinResolution) {
+  // The DEM path: P(z) from the bins (width 1 d, linear interpolation, P_w at the walls) instead
+  // of the analytic profile. Not exact (the buffers' Gaussian spans ~2 bins): measured 4.3e-4.
+  // Without the P_w end points (the table stopping at the last bin kept, |z| = 26, and extended
+  // constant to the wall) it was 34 %: the wall pressure sets the injected I.
+  Rheology start = true_rheology(test::kFrictionalLaw);
+  start.nu = 5;
+  NonlinearFitOptions o;
+  const auto r = fit_nonlinear(strong_set(), start, o);
+  ASSERT_TRUE(r.converged) << r.message;
+  EXPECT_EQ(r.predictions.front().pressure, "measured");
+  const double err = r.values[0] / test::kFrictionalLaw.nu - 1;
+  std::printf("[ nonlin   ] measured P(z) at 1 d bins: nu relative error %.2e\n", err);
+  EXPECT_LT(std::fabs(err), 3e-3);
+}
+
+// ---- cell.pressure_profile ----------------------------------------------------------------
+
+fs::path scratch_dir() {
+  const fs::path p = fs::temp_directory_path() / fmt::format("nlrheo-pressure-{}", ::getpid());
+  fs::create_directories(p);
+  return p;
+}
+
+fs::path write_file(const std::string& name, const std::string& text) {
+  const fs::path p = scratch_dir() / name;
+  std::ofstream(p) << text;
+  return p;
+}
+
+TEST(PressureProfile, TabulatedAnalyticReproducesTheAnalyticCell) {
+  // Table of the analytic P(z) at spacing dz = 0.05 d (the solver's nodes): linear interpolation
+  // error <= dz^2/8 max|P''| ~ 3e-4 * (P_b - P_w) * 0.24 ~ 4e-5; at the nodes it is exact.
+  const auto& law = test::kFrictionalLaw;
+  const Solution1D a = solve_text(strong_scene(law, 0.8, law.nu));
+  ASSERT_EQ(a.status, FlowStatus::Flowing);
+  std::string csv = "z,P\n";
+  for (std::size_t i = 0; i < a.field.z.size(); ++i) csv += fmt::format("{:.17g},{:.17g}\n", a.field.z[i], a.field.P[i]);
+  const fs::path table = write_file("analytic.csv", csv);
+  std::string text = strong_scene(law, 0.8, law.nu);
+  text.replace(text.find("P_w=0.5\n"), 8, fmt::format("pressure_profile='{}'\n", table.string()));
+  const Solution1D t = solve_text(text);
+  ASSERT_EQ(t.status, FlowStatus::Flowing) << t.message;
+  double dP = 0, du = 0, umax = 0;
+  for (std::size_t i = 0; i < a.u.size(); ++i) {
+    dP = std::max(dP, std::fabs(t.field.P[i] - a.field.P[i]));
+    du = std::max(du, std::fabs(t.u[i] - a.u[i]));
+    umax = std::max(umax, std::fabs(a.u[i]));
+  }
+  // Same nodes: the table returns the analytic values up to the printed 17 digits.
+  EXPECT_LT(dP, 1e-14);
+  EXPECT_LT(du, 1e-10 * umax);
+  // A coarser table (every other node): between nodes the interpolation error shows.
+  std::string coarse = "z,sigma_zz\n";
+  for (std::size_t i = 0; i < a.field.z.size(); i += 2) coarse += fmt::format("{:.17g},{:.17g}\n", a.field.z[i], a.field.P[i]);
+  const fs::path ct = write_file("coarse.csv", coarse);
+  std::string text2 = strong_scene(law, 0.8, law.nu);
+  text2.replace(text2.find("P_w=0.5\n"), 8, fmt::format("pressure_profile='{}'\n", ct.string()));
+  const Solution1D c = solve_text(text2);
+  ASSERT_EQ(c.status, FlowStatus::Flowing) << c.message;
+  double dPc = 0, duc = 0;
+  for (std::size_t i = 0; i < a.u.size(); ++i) {
+    dPc = std::max(dPc, std::fabs(c.field.P[i] - a.field.P[i]));
+    duc = std::max(duc, std::fabs(c.u[i] - a.u[i]));
+  }
+  std::printf("[ pressure ] table at 0.05 d: max|dP| %.1e, max|du|/max|u| %.1e; at 0.1 d: %.1e, %.1e\n", dP, du / umax, dPc,
+              duc / umax);
+  EXPECT_LT(dPc, 0.1 * 0.1 / 8 * 0.5 * 0.25);  // dz^2/8 max|P''|, P'' <= (P_b - P_w) phi(0)/F(0)
+  EXPECT_LT(duc, 1e-3 * umax);
+}
+
+TEST(PressureProfile, BadTablesAreInputErrorsNamingTheKey) {
+  const auto& law = test::kFrictionalLaw;
+  auto scene_with = [&](const std::string& file) {
+    std::string text = strong_scene(law, 0.8, law.nu);
+    text.replace(text.find("P_w=0.5\n"), 8, fmt::format("pressure_profile='{}'\n", file));
+    return text;
+  };
+  auto expect_error = [&](const std::string& file, const std::string& what) {
+    ParamReader p = ParamReader::from_string(scene_with(file), "<test>");
+    try {
+      read_scene(p);
+      ADD_FAILURE() << "no error for " << what;
+    } catch (const InputError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("cell.pressure_profile"), std::string::npos) << m;
+      EXPECT_NE(m.find(what), std::string::npos) << m;
+    }
+  };
+  expect_error(write_file("neg.csv", "z,P\n-1,1\n0,-0.5\n1,1\n").string(), "must be > 0");
+  expect_error(write_file("dec.csv", "z,P\n-1,1\n1,1\n0,1\n").string(), "strictly increasing");
+  expect_error(write_file("out.csv", "z,P\n-30,1\n0,1\n").string(), "outside the cell");
+  expect_error(write_file("cols.csv", "z,Q\n-1,1\n0,1\n").string(), "needs columns z and P");
+  expect_error(write_file("one.csv", "z,P\n0,1\n").string(), "at least 2");
+  expect_error((scratch_dir() / "missing.csv").string(), "cannot read");
+  // P_w makes no sense with a table.
+  std::string text = scene_with(write_file("ok.csv", "z,P\n-1,1\n1,1\n").string()) ;
+  text.replace(text.find("P_b=1\n"), 6, "P_b=1\nP_w=0.5\n");
+  ParamReader p = ParamReader::from_string(text, "<test>");
+  EXPECT_THROW(read_scene(p), InputError);
+}
+
+TEST(PressureProfile, RelativePathIsRelativeToTheSceneFile) {
+  const auto& law = test::kFrictionalLaw;
+  write_file("rel.csv", "z,P\n-20,0.6\n0,1\n20,0.6\n");
+  std::string text = strong_scene(law, 0.8, law.nu);
+  text.replace(text.find("P_w=0.5\n"), 8, "pressure_profile='rel.csv'\n");
+  const fs::path scene = write_file("scene.toml", text);
+  ParamReader p = ParamReader::from_file(scene);
+  const Scene s = read_scene(p);
+  p.finish();
+  EXPECT_TRUE(s.cell.tabulated_pressure());
+  EXPECT_DOUBLE_EQ(s.cell.P_b, 1.0);
+  EXPECT_DOUBLE_EQ(shear_cell_pressure(s.cell, 10), 0.8);
+  EXPECT_DOUBLE_EQ(shear_cell_pressure(s.cell, 27), 0.6);  // constant beyond the table
+}
+
+}  // namespace
+}  // namespace nlrheo

@@ -43,6 +43,7 @@ configure_file(include/nlrheo/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/
 
 add_subdirectory(src)
 add_subdirectory(solvers)
+add_subdirectory(src/pipeline)
 add_subdirectory(src/cli)
 if(BUILD_TESTING)
   add_subdirectory(tests)

@@ -1,5 +1,5 @@
 # One GoogleTest executable per folder; the folder name is the ctest label:
-#   unit, solver, dem, calibration, cli  (default run)     slow (own command: ctest -L slow)
+#   unit, solver, solver2d, dem, calibration, cli, pipeline  (default run)     slow (own command: ctest -L slow)
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -9,9 +9,10 @@ set(NLRHEO_TEST_LINK_dem nlrheo_dem)
 set(NLRHEO_TEST_LINK_calibration nlrheo_calibration nlrheo_solvers)  # solver: synthetic profiles
 set(NLRHEO_TEST_LINK_cli nlrheo_core)
 set(NLRHEO_TEST_LINK_solver2d nlrheo_solvers)
-set(NLRHEO_TEST_LINK_slow nlrheo_solvers nlrheo_dem nlrheo_calibration)
+set(NLRHEO_TEST_LINK_pipeline nlrheo_pipeline)
+set(NLRHEO_TEST_LINK_slow nlrheo_pipeline)
 
-foreach(label unit solver solver2d dem calibration cli slow)
+foreach(label unit solver solver2d dem calibration cli pipeline slow)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*.cpp)
   if(NOT sources)
     continue()

@@ -18,6 +18,7 @@ Subcommand add_solve_command(CLI::App& app);
 Subcommand add_dem_command(CLI::App& app);
 Subcommand add_sweep_command(CLI::App& app);
 Subcommand add_calibrate_command(CLI::App& app);
+Subcommand add_pipeline_command(CLI::App& app);
 
 /// Prints "nlrheo: warning: ..." on stderr.
 void warn(const std::string& message);

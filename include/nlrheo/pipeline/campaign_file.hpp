@@ -1,0 +1,69 @@
+#pragma once
+/// A calibration campaign: groups of DEM runs of the shear cell, each group one material.
+///
+/// File format (TOML; every key is checked, unknown keys are an error naming file and line):
+///   [campaign]
+///   title = "..."                       optional
+///   set   = ["section.key=value", ...]  optional: scene overrides applied to every run
+///   [[group]]                           one or more
+///   name      = "frictional"            required; a folder name ([A-Za-z0-9._-]), unique
+///   scene     = "../scenes/x.toml"      required: a DEM scene file, relative to the campaign
+///                                       file, or "embedded:<name>" (a scene compiled into
+///                                       the program, e.g. embedded:dem_shear_cell_frictional)
+///   calibrate = true                    default true: fit mu(I) and nu from the group's runs
+///                                       and predict each run with the calibrated model;
+///                                       false: a study (e.g. rigidity), tabulated only
+///   alpha     = 1.0                     optional: hold alpha fixed in the mu(I) fit
+///   paper     = { mu_c, b, alpha, nu, nu_error }   optional reference values for the report
+///   set       = [...]                   optional: overrides for every run of the group
+///   runs      = [ { name = "...", set = [...] }, ... ]   required, >= 1, names unique in the group
+/// A run's overrides are the campaign's, then the group's, then its own; a key given again
+/// replaces the earlier value (one entry per key, in first-seen order).
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace nlrheo::pipeline {
+
+struct ReferenceValues {  ///< published calibration (the paper's table) for the report
+  double mu_c = 0, b = 0, alpha = 0, nu = 0, nu_error = 0;
+};
+
+struct CampaignRun {
+  std::string name;
+  std::vector<std::string> overrides;  ///< merged, "section.key=value"
+};
+
+struct CampaignGroup {
+  std::string name;
+  std::string scene;        ///< as written in the campaign file
+  std::string scene_text;   ///< the scene's TOML
+  std::string scene_name;   ///< for messages and run.json (a path, or "<embedded NAME>")
+  std::filesystem::path scene_dir;  ///< relative paths inside the scene resolve here
+  bool calibrate = true;
+  std::optional<double> fixed_alpha;
+  std::optional<ReferenceValues> paper;
+  std::vector<CampaignRun> runs;
+};
+
+struct Campaign {
+  std::string title;
+  std::string source_name;  ///< file path or "<embedded default campaign>"
+  std::string text;         ///< the campaign file as read (copied to the output for provenance)
+  std::vector<CampaignGroup> groups;
+  std::size_t run_count() const;
+};
+
+/// Reads and validates a campaign file. InputError naming file, key, value and rule.
+Campaign read_campaign_file(const std::filesystem::path& path);
+/// The same from text; relative scene paths resolve against `base_dir`.
+Campaign read_campaign_text(const std::string& text, const std::string& source_name,
+                            const std::filesystem::path& base_dir);
+/// The embedded default campaign (data/campaigns/laptop.toml at build time).
+Campaign default_campaign();
+
+/// Merges override lists: later entries replace earlier ones with the same key.
+std::vector<std::string> merge_overrides(const std::vector<std::vector<std::string>>& lists);
+
+}  // namespace nlrheo::pipeline

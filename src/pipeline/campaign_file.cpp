@@ -1,0 +1,233 @@
+// Reading and validating campaign files (format in include/nlrheo/pipeline/campaign_file.hpp).
+// toml++ directly rather than ParamReader: a campaign has arrays of tables (groups, runs),
+// which scenes never have. The same rules hold: every key known, every value checked, the
+// message names file:line, key, value and rule.
+#include "nlrheo/pipeline/campaign_file.hpp"
+
+#include <fstream>
+#include <set>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/scene/param_reader.hpp"
+
+namespace nlrheo::pipeline {
+
+namespace {
+
+class Reader {
+ public:
+  Reader(std::string source, std::filesystem::path base) : source_(std::move(source)), base_(std::move(base)) {}
+
+  [[noreturn]] void fail(const toml::node* n, const std::string& key, const std::string& rule) const {
+    const std::string where = n ? fmt::format("{}:{}", source_, n->source().begin.line) : source_;
+    throw InputError(fmt::format("{}: {}: {}", where, key, rule));
+  }
+
+  // Rejects keys of `t` not in `allowed`, suggesting the nearest one.
+  void only(const toml::table& t, const std::string& prefix, std::initializer_list<std::string_view> allowed) const {
+    for (const auto& [k, v] : t) {
+      const std::string_view key = k.str();
+      bool ok = false;
+      std::string_view best;
+      std::size_t best_d = 1000;
+      for (auto a : allowed) {
+        if (a == key) ok = true;
+        const std::size_t d = edit_distance(a, key);
+        if (d < best_d) best_d = d, best = a;
+      }
+      if (!ok)
+        fail(&v, prefix + std::string(key),
+             fmt::format("unknown key{}", best_d <= 3 ? fmt::format(" (did you mean '{}{}'?)", prefix, best) : ""));
+    }
+  }
+
+  std::string string(const toml::table& t, const std::string& prefix, std::string_view key, bool required) const {
+    const toml::node* n = t.get(key);
+    if (!n) {
+      if (required) fail(&t, prefix + std::string(key), "required key is missing");
+      return {};
+    }
+    if (!n->is_string()) fail(n, prefix + std::string(key), "must be a string");
+    return std::string(**n->as_string());
+  }
+
+  std::vector<std::string> overrides(const toml::table& t, const std::string& prefix) const {
+    std::vector<std::string> out;
+    const toml::node* n = t.get("set");
+    if (!n) return out;
+    const std::string key = prefix + "set";
+    if (!n->is_array()) fail(n, key, "must be an array of \"section.key=value\" strings");
+    for (const auto& e : *n->as_array()) {
+      if (!e.is_string()) fail(&e, key, "every entry must be a string \"section.key=value\"");
+      const std::string s(**e.as_string());
+      const auto eq = s.find('=');
+      if (eq == std::string::npos || eq == 0 || s.substr(0, eq).find('.') == std::string::npos)
+        fail(&e, key, fmt::format("'{}' must have the form section.key=value", s));
+      out.push_back(s);
+    }
+    return out;
+  }
+
+  double number(const toml::node* n, const std::string& key) const {
+    if (!n || !(n->is_floating_point() || n->is_integer())) fail(n, key, "must be a number");
+    const double v = n->value<double>().value();
+    if (!std::isfinite(v)) fail(n, key, "must be finite");
+    return v;
+  }
+
+  static bool safe_name(const std::string& s) {
+    if (s.empty() || s == "." || s == "..") return false;
+    for (char c : s)
+      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-')) return false;
+    return true;
+  }
+
+  const std::string& source() const { return source_; }
+  const std::filesystem::path& base() const { return base_; }
+
+ private:
+  std::string source_;
+  std::filesystem::path base_;
+};
+
+std::string read_file_text(const std::filesystem::path& p, const std::string& what) {
+  std::ifstream f(p);
+  if (!f) throw InputError(fmt::format("{}: cannot open {}", p.string(), what));
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+void load_scene(const Reader& rd, const toml::node* n, const std::string& key, CampaignGroup& g) {
+  static constexpr std::string_view kEmbedded = "embedded:";
+  if (g.scene.rfind(kEmbedded, 0) == 0) {
+    const std::string name = g.scene.substr(kEmbedded.size());
+    const std::string_view text = embedded_scene(name);
+    if (text.empty()) rd.fail(n, key, fmt::format("'{}': no scene of that name is compiled into the program", g.scene));
+    g.scene_text = std::string(text);
+    g.scene_name = fmt::format("<embedded {}>", name);
+    g.scene_dir = std::filesystem::current_path();
+    return;
+  }
+  std::filesystem::path p(g.scene);
+  if (p.is_relative()) p = rd.base() / p;
+  if (!std::filesystem::is_regular_file(p)) rd.fail(n, key, fmt::format("'{}': no such scene file ({})", g.scene, p.string()));
+  g.scene_text = read_file_text(p, "scene file");
+  g.scene_name = p.lexically_normal().string();
+  g.scene_dir = p.parent_path();
+}
+
+}  // namespace
+
+std::size_t Campaign::run_count() const {
+  std::size_t n = 0;
+  for (const auto& g : groups) n += g.runs.size();
+  return n;
+}
+
+std::vector<std::string> merge_overrides(const std::vector<std::vector<std::string>>& lists) {
+  std::vector<std::string> keys, values;
+  for (const auto& l : lists)
+    for (const auto& s : l) {
+      const auto eq = s.find('=');
+      const std::string k = s.substr(0, eq);
+      std::size_t i = 0;
+      while (i < keys.size() && keys[i] != k) ++i;
+      if (i == keys.size()) keys.push_back(k), values.push_back(s);
+      else values[i] = s;
+    }
+  return values;
+}
+
+Campaign read_campaign_text(const std::string& text, const std::string& source_name,
+                            const std::filesystem::path& base_dir) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source_name);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}:{}: {}", source_name, e.source().begin.line, e.source().begin.column,
+                                 e.description()));
+  }
+  const Reader rd(source_name, base_dir);
+  rd.only(root, "", {"campaign", "group"});
+  Campaign c;
+  c.source_name = source_name;
+  c.text = text;
+  std::vector<std::string> campaign_set;
+  if (const toml::node* n = root.get("campaign")) {
+    if (!n->is_table()) rd.fail(n, "campaign", "must be a table [campaign]");
+    const toml::table& t = *n->as_table();
+    rd.only(t, "campaign.", {"title", "set"});
+    c.title = rd.string(t, "campaign.", "title", false);
+    campaign_set = rd.overrides(t, "campaign.");
+  }
+  const toml::node* groups = root.get("group");
+  if (!groups || !groups->is_array_of_tables() || groups->as_array()->empty())
+    rd.fail(groups ? groups : &root, "group", "at least one [[group]] table is required");
+  std::set<std::string> group_names;
+  for (const auto& gn : *groups->as_array()) {
+    const toml::table& t = *gn.as_table();
+    CampaignGroup g;
+    g.name = rd.string(t, "group.", "name", true);
+    const std::string p = fmt::format("group.{}.", g.name);
+    if (!Reader::safe_name(g.name)) rd.fail(t.get("name"), "group.name", fmt::format("'{}' must be a folder name of letters, digits, '.', '_' or '-'", g.name));
+    if (!group_names.insert(g.name).second) rd.fail(t.get("name"), "group.name", fmt::format("'{}' is used twice; names must be unique", g.name));
+    rd.only(t, p, {"name", "scene", "calibrate", "alpha", "paper", "set", "runs"});
+    g.scene = rd.string(t, p, "scene", true);
+    load_scene(rd, t.get("scene"), p + "scene", g);
+    if (const toml::node* n = t.get("calibrate")) {
+      if (!n->is_boolean()) rd.fail(n, p + "calibrate", "must be true or false");
+      g.calibrate = **n->as_boolean();
+    }
+    if (const toml::node* n = t.get("alpha")) {
+      const double a = rd.number(n, p + "alpha");
+      if (!(a > 0)) rd.fail(n, p + "alpha", fmt::format("= {}: must be > 0", a));
+      g.fixed_alpha = a;
+    }
+    if (const toml::node* n = t.get("paper")) {
+      if (!n->is_table()) rd.fail(n, p + "paper", "must be a table { mu_c, b, alpha, nu, nu_error }");
+      const toml::table& pt = *n->as_table();
+      rd.only(pt, p + "paper.", {"mu_c", "b", "alpha", "nu", "nu_error"});
+      ReferenceValues v;
+      v.mu_c = rd.number(pt.get("mu_c"), p + "paper.mu_c");
+      v.b = rd.number(pt.get("b"), p + "paper.b");
+      v.alpha = rd.number(pt.get("alpha"), p + "paper.alpha");
+      v.nu = rd.number(pt.get("nu"), p + "paper.nu");
+      if (pt.get("nu_error")) v.nu_error = rd.number(pt.get("nu_error"), p + "paper.nu_error");
+      g.paper = v;
+    }
+    const auto group_set = rd.overrides(t, p);
+    const toml::node* runs = t.get("runs");
+    if (!runs || !runs->is_array() || runs->as_array()->empty())
+      rd.fail(runs ? runs : &t, p + "runs", "must be a non-empty array of { name = \"...\", set = [...] }");
+    std::set<std::string> run_names;
+    for (const auto& rn : *runs->as_array()) {
+      if (!rn.is_table()) rd.fail(&rn, p + "runs", "every run must be a table { name = \"...\", set = [...] }");
+      const toml::table& rt = *rn.as_table();
+      CampaignRun r;
+      r.name = rd.string(rt, p + "runs.", "name", true);
+      const std::string rp = fmt::format("{}runs.{}.", p, r.name);
+      if (!Reader::safe_name(r.name)) rd.fail(rt.get("name"), p + "runs.name", fmt::format("'{}' must be a folder name of letters, digits, '.', '_' or '-'", r.name));
+      if (!run_names.insert(r.name).second) rd.fail(rt.get("name"), p + "runs.name", fmt::format("'{}' is used twice in the group", r.name));
+      rd.only(rt, rp, {"name", "set"});
+      r.overrides = merge_overrides({campaign_set, group_set, rd.overrides(rt, rp)});
+      g.runs.push_back(std::move(r));
+    }
+    c.groups.push_back(std::move(g));
+  }
+  return c;
+}
+
+Campaign read_campaign_file(const std::filesystem::path& path) {
+  const std::string text = read_file_text(path, "campaign file");
+  return read_campaign_text(text, path.string(), path.parent_path());
+}
+
+Campaign default_campaign() {
+  const std::string_view text = embedded_scene("laptop");
+  if (text.empty()) throw Error("the default campaign is not compiled into this program");
+  return read_campaign_text(std::string(text), "<embedded default campaign>", std::filesystem::current_path());
+}
+
+}  // namespace nlrheo::pipeline

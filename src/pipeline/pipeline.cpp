@@ -1,0 +1,362 @@
+// `nlrheo pipeline`: the stages of include/nlrheo/pipeline/pipeline.hpp.
+#include "nlrheo/pipeline/pipeline.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <ctime>
+#include <fstream>
+#include <mutex>
+#include <ostream>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/core/version.hpp"
+#include "nlrheo/dem/job.hpp"
+#include "nlrheo/dem/shear_cell.hpp"
+#include "nlrheo/io/output.hpp"
+#include "nlrheo/io/plot.hpp"
+#include "nlrheo/pipeline/report.hpp"
+#include "nlrheo/scene/param_reader.hpp"
+
+namespace nlrheo::pipeline {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// ---- stage 1: plan ----------------------------------------------------------------------------
+
+enum class RunState { Pending, Resume, Reuse };
+
+struct PlannedRun {
+  const CampaignGroup* group = nullptr;
+  const CampaignRun* run = nullptr;
+  fs::path dir;
+  fs::path scene_path;   ///< what the DEM job reads
+  nlohmann::json resolved;
+  RunState state = RunState::Pending;
+  std::uint64_t steps_total = 0;
+};
+
+nlohmann::json resolve_scene(const CampaignGroup& g, const CampaignRun& r) {
+  ParamReader reader = ParamReader::from_string(g.scene_text, g.scene_name);
+  for (const auto& o : r.overrides) reader.apply_override(o);
+  try {
+    (void)dem::read_shear_cell_scene(reader, g.scene_dir);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("group {} run {}: {}", g.name, r.name, e.what()));
+  }
+  return reader.resolved();
+}
+
+// First key where two resolved scenes differ, "section.key: a -> b".
+std::string first_difference(const nlohmann::json& a, const nlohmann::json& b, const std::string& prefix = "") {
+  if (a.is_object() && b.is_object()) {
+    for (const auto& [k, v] : a.items()) {
+      if (!b.contains(k)) return fmt::format("{}{}: {} -> (absent)", prefix, k, v.dump());
+      const std::string d = first_difference(v, b.at(k), prefix + k + ".");
+      if (!d.empty()) return d;
+    }
+    for (const auto& [k, v] : b.items())
+      if (!a.contains(k)) return fmt::format("{}{}: (absent) -> {}", prefix, k, v.dump());
+    return {};
+  }
+  if (a == b) return {};
+  return fmt::format("{}: {} -> {}", prefix.empty() ? "scene" : prefix.substr(0, prefix.size() - 1), a.dump(), b.dump());
+}
+
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream f(p);
+  try {
+    return nlohmann::json::parse(f);
+  } catch (const std::exception& e) {
+    throw InputError(fmt::format("{}: not readable JSON ({})", p.string(), e.what()));
+  }
+}
+
+std::vector<PlannedRun> plan(const Campaign& c, const fs::path& out) {
+  std::vector<PlannedRun> runs;
+  for (const auto& g : c.groups)
+    for (const auto& r : g.runs) {
+      PlannedRun p;
+      p.group = &g;
+      p.run = &r;
+      p.dir = out / g.name / r.name;
+      p.resolved = resolve_scene(g, r);
+      const bool embedded = g.scene.rfind("embedded:", 0) == 0;
+      p.scene_path = embedded ? out / g.name / "scene.toml" : fs::path(g.scene_name);
+      const fs::path run_json = p.dir / "run.json";
+      if (fs::exists(run_json)) {
+        const nlohmann::json j = read_json(run_json);
+        if (j.value("status", "") == "completed") {
+          const std::string d = first_difference(j.value("scene", nlohmann::json::object()), p.resolved);
+          if (!d.empty())
+            throw InputError(fmt::format("{}: holds a completed run of a different scene ({}); remove the folder "
+                                         "or choose another -o (nothing was changed)", p.dir.string(), d));
+          p.state = RunState::Reuse;
+        }
+      }
+      if (p.state != RunState::Reuse && fs::exists(p.dir / "checkpoint.bin")) p.state = RunState::Resume;
+      runs.push_back(std::move(p));
+    }
+  return runs;
+}
+
+// ---- stage 2: DEM runs, `jobs` at a time ------------------------------------------------------
+
+struct Progress {
+  std::mutex m;
+  std::vector<double> fraction;  // per planned run, 0..1
+};
+
+std::string format_seconds(double s) {
+  if (!(s >= 0) || !std::isfinite(s)) return "?";
+  const long t = std::lround(s);
+  if (t >= 3600) return fmt::format("{}h{:02}m", t / 3600, (t % 3600) / 60);
+  if (t >= 60) return fmt::format("{}m{:02}s", t / 60, t % 60);
+  return fmt::format("{}s", t);
+}
+
+struct DemStageResult {
+  int done = 0;
+  int signal = 0;
+};
+
+DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot, std::ostream* log,
+                             double progress_every) {
+  std::vector<std::size_t> todo;
+  for (std::size_t k = 0; k < runs.size(); ++k)
+    if (runs[k].state != RunState::Reuse) todo.push_back(k);
+  DemStageResult out;
+  if (todo.empty()) return out;
+  if (jobs <= 0) jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  jobs = std::min<int>(jobs, static_cast<int>(todo.size()));
+
+  Progress progress;
+  progress.fraction.assign(runs.size(), 0.0);
+  std::atomic<std::size_t> next{0};
+  std::atomic<int> signal{0}, done{0};
+  std::mutex log_m, err_m;
+  std::exception_ptr error;
+  std::condition_variable finished_cv;
+  std::mutex finished_m;
+  int workers_left = jobs;
+  const auto t_start = std::chrono::steady_clock::now();
+  auto say = [&](const std::string& s) {
+    if (!log) return;
+    std::lock_guard lock(log_m);
+    *log << s << std::endl;
+  };
+  say(fmt::format("pipeline: {} DEM run(s) to do, {} at a time", todo.size(), jobs));
+
+  auto worker = [&] {
+    for (;;) {
+      if (signal.load() != 0 || error) break;
+      const std::size_t i = next.fetch_add(1);
+      if (i >= todo.size()) break;
+      PlannedRun& p = runs[todo[i]];
+      const std::string label = fmt::format("{}/{}", p.group->name, p.run->name);
+      dem::DemJobOptions o;
+      if (p.state == RunState::Resume) {
+        o.resume = p.dir;
+      } else {
+        o.scene = p.scene_path;
+        o.overrides = p.run->overrides;
+        o.output = p.dir;
+      }
+      o.progress = false;
+      o.plot = plot;
+      const std::size_t slot = todo[i];
+      o.on_progress = [&progress, slot](std::uint64_t d, std::uint64_t t) {
+        std::lock_guard lock(progress.m);
+        progress.fraction[slot] = t > 0 ? static_cast<double>(d) / static_cast<double>(t) : 1.0;
+      };
+      say(fmt::format("pipeline: start {}{}", label, p.state == RunState::Resume ? " (resuming from its checkpoint)" : ""));
+      const auto t0 = std::chrono::steady_clock::now();
+      try {
+        const dem::DemJobResult r = dem::run_dem_job(o);
+        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (!r.completed) {
+          signal = r.signal;
+          say(fmt::format("pipeline: {} interrupted at step {} (checkpoint written)", label, r.steps_done));
+          continue;
+        }
+        {
+          std::lock_guard lock(progress.m);
+          progress.fraction[slot] = 1.0;
+        }
+        ++done;
+        const double rate = r.summary.value("/performance/particle_steps_per_second"_json_pointer, 0.0);
+        say(fmt::format("pipeline: done  {}: {} steps in {} ({:.3g} particle-steps/s) [{}/{}]", label, r.steps_done,
+                        format_seconds(secs), rate, done.load(), todo.size()));
+      } catch (...) {
+        std::lock_guard lock(err_m);
+        if (!error) error = std::current_exception();
+      }
+    }
+    std::lock_guard lock(finished_m);
+    --workers_left;
+    finished_cv.notify_all();
+  };
+
+  std::vector<std::thread> threads;
+  for (int k = 0; k < jobs; ++k) threads.emplace_back(worker);
+  // Progress line every progress_every seconds: overall fraction of the steps to do, ETA.
+  {
+    std::unique_lock lock(finished_m);
+    while (workers_left > 0) {
+      if (finished_cv.wait_for(lock, std::chrono::duration<double>(progress_every), [&] { return workers_left == 0; }))
+        break;
+      double f = 0;
+      {
+        std::lock_guard pl(progress.m);
+        for (std::size_t k : todo) f += progress.fraction[k];
+      }
+      f /= static_cast<double>(todo.size());
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+      say(fmt::format("pipeline: DEM {:5.1f}%  ({} of {} runs done)  elapsed {}  ETA {}", 100 * f, done.load(),
+                      todo.size(), format_seconds(el), f > 0.01 ? format_seconds(el * (1 - f) / f) : "?"));
+    }
+  }
+  for (auto& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
+  out.done = done.load();
+  out.signal = signal.load();
+  return out;
+}
+
+// ---- stage 3: calibration ---------------------------------------------------------------------
+
+struct GroupCalibration {
+  std::vector<calibration::ProfileData> profiles;
+  calibration::CampaignResult result;
+  calibration::CampaignOptions options;
+  nlohmann::json json;
+};
+
+GroupCalibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun>& runs, const fs::path& out,
+                                 bool plot, std::vector<std::string>& warnings) {
+  GroupCalibration gc;
+  std::vector<fs::path> inputs;
+  for (const auto& p : runs)
+    if (p.group == &g) inputs.push_back(p.dir);
+  gc.profiles = calibration::read_profile_inputs(inputs);
+  gc.options.fixed_alpha = g.fixed_alpha;
+  gc.result = calibration::calibrate(gc.profiles, gc.options);
+  gc.json = calibration::campaign_json(gc.result, gc.options);
+  const fs::path dir = out / g.name / "calibration";
+  io::ensure_directory(dir);
+  nlohmann::json data = nlohmann::json::array();
+  for (const auto& p : gc.profiles)
+    data.push_back({{"source", p.source}, {"z", p.z}, {"u", p.u}, {"u_err", p.u_err}, {"H", p.H}});
+  io::write_file_atomic(dir / "calibration.json", io::to_json_text(gc.json));
+  io::write_file_atomic(dir / "profiles_data.json", io::to_json_text(data));
+  io::write_file_atomic(dir / "rheology.toml", calibration::rheology_toml(gc.result));
+  if (plot) {
+    const auto r = io::run_plot("calibration", {(dir / "calibration.json").string(), (dir / "profiles_data.json").string(),
+                                                dir.string()});
+    if (!r.ok) warnings.push_back(r.message);
+  }
+  for (const auto& w : gc.result.warnings) warnings.push_back(fmt::format("{}: {}", g.name, w));
+  return gc;
+}
+
+// A study group (calibrate = false): one row per run from its run.json.
+nlohmann::json study_rows(const CampaignGroup& g, const std::vector<PlannedRun>& runs) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& p : runs) {
+    if (p.group != &g) continue;
+    const nlohmann::json j = read_json(p.dir / "run.json");
+    const auto& w = j.at("walls");
+    const double st = std::fabs(w.at("shear_stress_top").at("mean").get<double>());
+    const double sb = std::fabs(w.at("shear_stress_bottom").at("mean").get<double>());
+    const double est = w.at("shear_stress_top").at("stderr").get<double>();
+    const double esb = w.at("shear_stress_bottom").at("stderr").get<double>();
+    const double P = w.at("normal_stress_top").at("mean").get<double>();
+    const double eP = w.at("normal_stress_top").at("stderr").get<double>();
+    const double tau = 0.5 * (st + sb), etau = 0.5 * std::hypot(est, esb);
+    const double gd = std::fabs(j.at("bulk_shear_rate").at("mean").get<double>());
+    const double egd = j.at("bulk_shear_rate").at("stderr").get<double>();
+    const double mu = tau / P, emu = mu * std::hypot(etau / tau, eP / P);
+    const double I = gd / std::sqrt(P), eI = I * std::hypot(egd / gd, 0.5 * eP / P);
+    rows.push_back({{"run", p.run->name},
+                    {"kn_over_P", j.at("scene").at("dem").at("kn_over_P")},
+                    {"mu_p", j.at("scene").at("dem").at("mu_p")},
+                    {"I", I}, {"I_err", eI}, {"mu", mu}, {"mu_err", emu}, {"tau", tau}, {"P", P},
+                    {"dt", j.at("time_step").at("dt")},
+                    {"steps", j.at("steps").at("done")},
+                    {"stepping_seconds", j.at("performance").at("stepping_seconds_this_process")},
+                    {"particle_steps_per_second", j.at("performance").at("particle_steps_per_second")}});
+  }
+  return rows;
+}
+
+}  // namespace
+
+PipelineResult run_pipeline(const PipelineOptions& opt) {
+  if (opt.out.empty()) throw InputError("-o/--output: an output folder is required");
+  std::ostream* log = opt.log;
+  auto say = [&](const std::string& s) {
+    if (log) *log << s << std::endl;
+  };
+  PipelineResult res;
+  std::vector<PlannedRun> runs = plan(opt.campaign, opt.out);  // validates everything first
+  res.runs_total = static_cast<int>(runs.size());
+  for (const auto& p : runs) res.runs_reused += p.state == RunState::Reuse;
+  say(fmt::format("pipeline: {} ({} groups, {} runs; {} already complete)",
+                  opt.campaign.title.empty() ? opt.campaign.source_name : opt.campaign.title,
+                  opt.campaign.groups.size(), runs.size(), res.runs_reused));
+
+  io::ensure_directory(opt.out);
+  io::write_file_atomic(opt.out / "campaign.toml", opt.campaign.text);
+  for (const auto& g : opt.campaign.groups) {
+    io::ensure_directory(opt.out / g.name);
+    io::write_file_atomic(opt.out / g.name / "scene.toml", g.scene_text);
+  }
+
+  const DemStageResult dem = run_dem_stage(runs, opt.jobs, opt.plot, log, opt.progress_every);
+  res.runs_done = dem.done;
+  if (dem.signal != 0) {
+    res.completed = false;
+    res.signal = dem.signal;
+    return res;
+  }
+
+  ReportInput report;
+  report.campaign = &opt.campaign;
+  report.out = opt.out;
+  for (const auto& g : opt.campaign.groups) {
+    GroupReport gr;
+    gr.group = &g;
+    for (const auto& p : runs)
+      if (p.group == &g) gr.run_dirs.push_back(p.dir);
+    if (g.calibrate) {
+      say(fmt::format("pipeline: calibrating {} ({} runs)", g.name, gr.run_dirs.size()));
+      try {
+        GroupCalibration gc = calibrate_group(g, runs, opt.out, opt.plot, report.warnings);
+        gr.calibration = gc.json;
+        gr.calibrated = true;
+        gr.predictions = predict_group(g, gc.profiles, gc.json, opt.out, opt.plot, report.warnings);
+      } catch (const InputError& e) {
+        // Too few usable points is a result of the campaign, not a bad input: report it.
+        gr.calibration_error = e.what();
+        report.warnings.push_back(fmt::format("{}: calibration not possible: {}", g.name, e.what()));
+      }
+    } else {
+      gr.study = study_rows(g, runs);
+    }
+    report.groups.push_back(std::move(gr));
+  }
+  res.summary = write_report(report, opt.plot);
+  for (const auto& w : report.warnings) say("pipeline: warning: " + w);
+  say(fmt::format("pipeline: report in {}", (opt.out / "report.md").string()));
+  res.completed = true;
+  return res;
+}
+
+}  // namespace nlrheo::pipeline

@@ -1,0 +1,92 @@
+// Pipeline stage 4: each DEM profile of a calibrated group predicted by the continuum model
+// with the calibrated rheology, in the run's own measured P(z) and tau (ProfileModel,
+// include/nlrheo/solvers/profile_model.hpp). Nothing is fitted here: the prediction uses the
+// group's calibration only, so its deviation from the DEM is the test of the calibrated model.
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "nlrheo/io/output.hpp"
+#include "nlrheo/io/plot.hpp"
+#include "nlrheo/pipeline/report.hpp"
+#include "nlrheo/solvers/profile_model.hpp"
+
+namespace nlrheo::pipeline {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+Rheology calibrated_rheology(const nlohmann::json& cal) {
+  Rheology r;
+  r.law = PowerLaw{cal.at("mu_c").at("value").get<double>(), cal.at("b").at("value").get<double>(),
+                   cal.at("alpha").at("value").get<double>()};
+  r.nu = cal.at("nu").at("value").get<double>();
+  return r;
+}
+
+}  // namespace
+
+nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibration::ProfileData>& profiles,
+                             const nlohmann::json& calibration, const fs::path& out, bool plot,
+                             std::vector<std::string>& warnings) {
+  const Rheology rheology = calibrated_rheology(calibration);
+  const fs::path dir = out / g.name / "predictions";
+  io::ensure_directory(dir);
+  nlohmann::json rows = nlohmann::json::array();
+  nlohmann::json plot_data = nlohmann::json::array();
+  for (const auto& p : profiles) {
+    const std::string run = fs::path(p.source).filename().string();
+    const ProfilePrediction m = predict_profile(rheology, p);
+    nlohmann::json row = {{"run", run}, {"status", to_string(m.status)}, {"pressure", m.pressure},
+                          {"Y_b", m.Y_b}, {"tau", m.tau}, {"points", m.points}, {"grid_points", m.grid_points}};
+    if (m.status != FlowStatus::Flowing) {
+      row["message"] = m.message;
+      warnings.push_back(fmt::format("{}/{}: no continuum prediction ({}: {})", g.name, run, to_string(m.status), m.message));
+      rows.push_back(row);
+      continue;
+    }
+    // Deviation over the compared bins: rms of u_model - u_dem and chi2 per point (u_err).
+    double sq = 0, wall_model = 0, wall_dem = 0;
+    for (std::size_t k = 0; k < p.z.size(); ++k)
+      if (m.used[k]) sq += (m.u_at_data[k] - p.u[k]) * (m.u_at_data[k] - p.u[k]);
+    row["rms_u"] = m.points > 0 ? std::sqrt(sq / m.points) : std::nan("");
+    row["chi2_per_point"] = m.points > 0 ? m.chi2 / m.points : std::nan("");
+    row["weighted"] = m.weighted;
+    // Velocity difference across the compared window: model against DEM.
+    std::size_t lo = p.z.size(), hi = 0;
+    for (std::size_t k = 0; k < p.z.size(); ++k)
+      if (m.used[k]) lo = std::min(lo, k), hi = k;
+    if (lo < hi) {
+      wall_model = m.u_at_data[hi] - m.u_at_data[lo];
+      wall_dem = p.u[hi] - p.u[lo];
+      row["delta_u_model"] = wall_model;
+      row["delta_u_dem"] = wall_dem;
+    }
+    io::CsvTable t;
+    t.add("z", p.z);
+    t.add("u_dem", p.u);
+    if (!p.u_err.empty()) t.add("u_dem_err", p.u_err);
+    t.add("u_model", m.u_at_data);
+    std::vector<double> used(m.used.begin(), m.used.end());
+    t.add("compared", used);
+    io::write_file_atomic(dir / (run + ".csv"),
+                          t.to_text(fmt::format("nlrheo pipeline: DEM profile {} and the continuum prediction with the "
+                                                "calibrated rheology (mu_c = {:.5g}, b = {:.5g}, alpha = {:.5g}, nu = {:.5g}); "
+                                                "model velocity offset {:.4g} eliminated; units d = rho = 1",
+                                                p.source, calibration.at("mu_c").at("value").get<double>(),
+                                                calibration.at("b").at("value").get<double>(),
+                                                calibration.at("alpha").at("value").get<double>(), rheology.nu, m.offset)));
+    rows.push_back(row);
+    plot_data.push_back({{"run", run}, {"Y_b", m.Y_b}, {"z", p.z}, {"u", p.u}, {"u_err", p.u_err},
+                         {"z_model", m.z}, {"u_model", m.u}, {"I_model", m.I}, {"H", p.H}, {"Delta", p.Delta}});
+  }
+  if (plot && !plot_data.empty()) {
+    io::write_file_atomic(dir / "predictions_data.json", io::to_json_text(plot_data));
+    const auto r = io::run_plot("predictions", {(dir / "predictions_data.json").string(), (dir / "predictions.png").string()});
+    if (!r.ok) warnings.push_back(r.message);
+  }
+  return rows;
+}
+
+}  // namespace nlrheo::pipeline

@@ -28,15 +28,35 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
   NonlinearFitResult res;
   res.model = options.model;
   res.weighted = std::all_of(profiles.begin(), profiles.end(), [](const auto& p) { return !p.u_err.empty(); });
+  // Profiles the model cannot represent at the start (a wall below yield: no local wall
+  // condition; a failed solve) are excluded and listed, not fitted.
   std::vector<ProfileModel> models;
+  std::vector<std::size_t> index;  // models[i] is profiles[index[i]]
   std::vector<std::size_t> first;  // offset of each profile's block in the residual vector
   std::size_t n_res = 0;
-  for (const auto& p : profiles) {
-    calibration::ProfileData d = p;
+  std::vector<NonlinearProfileResult> excluded;
+  for (std::size_t k = 0; k < profiles.size(); ++k) {
+    calibration::ProfileData d = profiles[k];
     if (!res.weighted) d.u_err.clear();  // one weighting for all: unweighted if any profile lacks errors
-    models.emplace_back(std::move(d), options.model);
+    ProfileModel m(std::move(d), options.model);
+    const ProfilePrediction p0 = m.predict(start);
+    if (p0.status != FlowStatus::Flowing) {
+      NonlinearProfileResult e;
+      e.source = profiles[k].source, e.status = p0.status, e.Y_b = p0.Y_b, e.included = false;
+      e.message = "excluded: the model cannot represent it at the start parameters: " + p0.message;
+      excluded.push_back(std::move(e));
+      continue;
+    }
+    models.push_back(std::move(m));
+    index.push_back(k);
     first.push_back(n_res);
     n_res += static_cast<std::size_t>(models.back().used_points());
+  }
+  if (models.empty()) {
+    res.message = fmt::format("no profile can be modelled (all {} excluded; first: {})", excluded.size(),
+                              excluded.front().message);
+    res.profiles = std::move(excluded);
+    return res;
   }
 
   // Parameters: x = ln(values), in the order of names.
@@ -56,7 +76,7 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
     if (!(v > 0)) throw InputError(fmt::format("non-local fit: start {} = {}: must be > 0", slot_names[slots[j]], v));
     x0[j] = std::log(v);
   }
-  const int n_offsets = static_cast<int>(profiles.size());
+  const int n_offsets = static_cast<int>(models.size());
   res.points = static_cast<int>(n_res);
   res.dof = static_cast<int>(n_res) - n_offsets - static_cast<int>(np);
   if (res.dof < 0)
@@ -85,7 +105,7 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
       if (!models[i].residuals(rh, block, &why)) {
         ++res.failed_solves;
         if (res.failures.size() < kMaxListedFailures)
-          res.failures.push_back(fmt::format("{} (nu = {:.6g}): {}", profiles[i].source, rh.nu, why));
+          res.failures.push_back(fmt::format("{} (nu = {:.6g}): {}", profiles[index[i]].source, rh.nu, why));
       }
     }
   };
@@ -148,7 +168,7 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
   for (std::size_t i = 0; i < models.size(); ++i) {
     ProfilePrediction pred = models[i].predict(res.rheology);
     NonlinearProfileResult pr_i;
-    pr_i.source = profiles[i].source;
+    pr_i.source = profiles[index[i]].source;
     pr_i.status = pred.status;
     pr_i.message = pred.message;
     pr_i.chi2 = pred.chi2;
@@ -159,6 +179,9 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
     res.profiles.push_back(std::move(pr_i));
     res.predictions.push_back(std::move(pred));
   }
+  if (!excluded.empty())
+    res.message += fmt::format("; {} profiles excluded (see profiles)", excluded.size());
+  for (auto& e : excluded) res.profiles.push_back(std::move(e));
   return res;
 }
 
@@ -206,11 +229,12 @@ nlohmann::json nonlinear_fit_json(const NonlinearFitResult& r) {
   for (std::size_t i = 0; i < r.profiles.size(); ++i) {
     const auto& p = r.profiles[i];
     rows.push_back({{"source", p.source},
+                    {"included", p.included},
                     {"chi2", num(p.chi2)},
                     {"points", p.points},
                     {"offset", num(p.offset)},
                     {"Y_b", num(p.Y_b)},
-                    {"pressure", i < r.predictions.size() ? r.predictions[i].pressure : ""},
+                    {"pressure", p.included && i < r.predictions.size() ? r.predictions[i].pressure : ""},
                     {"status", to_string(p.status)},
                     {"message", p.message}});
   }
@@ -224,6 +248,14 @@ void apply_nonlinear_fit(nlohmann::json& c, const NonlinearFitResult& r) {
     c["warnings"].push_back("non-local fit did not converge (" + r.message + "): nu is the linear estimate");
     return;
   }
+  for (Eigen::Index a = 0; a < r.errors.size(); ++a)
+    if (!(r.errors[a] > 0) || !std::isfinite(r.errors[a])) {
+      c["warnings"].push_back(fmt::format(
+          "non-local fit: {} is not determined by the profiles (error {}; e.g. walls that inject no relaxation "
+          "in the model): the top level keeps the linear estimate",
+          r.names[static_cast<std::size_t>(a)], r.errors[a]));
+      return;
+    }
   nlohmann::json local = nlohmann::json::object();
   for (std::size_t a = 0; a < r.names.size(); ++a) {
     const std::string& name = r.names[a];

@@ -446,6 +446,17 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     }
     return fit_nu(Y, ell, err, alpha);
   };
+  if ((nu_set.empty() || (!nu_weighted && nu_set.size() < 2)) && options.allow_missing_nu) {
+    // The caller has another estimator of nu (the non-local fit): report the gap, not an error.
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    res.nu = {nan, nan};
+    res.nu_error_statistical = res.nu_error_propagated = nan;
+    res.covariance.topLeftCorner<3, 3>() = fit.covariance;
+    res.covariance.row(3).setConstant(nan), res.covariance.col(3).setConstant(nan);
+    res.warnings.push_back(fmt::format("no linear estimate of nu: {} profiles usable for l(Y_b) (linear regime, "
+                                       "non-degenerate, Y_b != 1)", nu_set.size()));
+    return res;
+  }
   if (nu_set.empty() || (!nu_weighted && nu_set.size() < 2))
     throw InputError(fmt::format("{} profiles usable for nu (linear regime, non-degenerate, Y_b != 1): need at least {}{}",
                                  nu_set.size(), nu_weighted ? 1 : 2,

@@ -1,5 +1,13 @@
-// `nlrheo calibrate INPUT... -o OUT [--alpha A] [--include-degenerate]`: mu(I) and nu from a set
-// of shear-cell velocity profiles (issue 6, steps 1-3; see include/nlrheo/calibration/campaign.hpp).
+// `nlrheo calibrate INPUT... -o OUT [--alpha A] [--include-degenerate] [--no-nonlinear]
+//  [--nonlinear-fit nu|all] [--wall-exclusion D] [--analytic-pressure]`: mu(I) and nu from a set
+// of shear-cell velocity profiles (issue 6, steps 1-3: include/nlrheo/calibration/campaign.hpp;
+// step 4, the non-local fit of the whole profiles with our own solver in the measured P(z) and
+// tau: include/nlrheo/solvers/nonlinear_fit.hpp).
+//
+// calibration.json keeps nu_linear and gains nu_nonlinear; the top-level nu is the non-local
+// estimate when that fit converged (nu.method = "nonlinear"), else the linear one (method
+// "linear"); with --nonlinear-fit all, mu_c, b (and alpha unless --alpha) too, the step-2 values
+// kept under mu_law_local_fit. rheology.toml takes the top-level values.
 //
 // Sample runs:
 //   nlrheo calibrate data/calibration/synthetic/* -o calib/
@@ -11,12 +19,14 @@
 #include <iostream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "commands.hpp"
 #include "nlrheo/calibration/campaign.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
+#include "nlrheo/solvers/nonlinear_fit.hpp"
 
 namespace nlrheo::cli {
 
@@ -27,7 +37,13 @@ struct CalibrateArgs {
   double alpha = 0;
   bool include_degenerate = false, no_plot = false, quiet = false;
   double linear_window_max = 0.1;
+  bool no_nonlinear = false, analytic_pressure = false;
+  std::string nonlinear_fit = "nu";
+  double wall_exclusion = 1.0;
 };
+
+// The start of the non-local fit when there is no linear estimate of nu (all lengths flagged).
+constexpr double kDefaultStartNu = 5.0;
 
 int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   calibration::CampaignOptions opt;
@@ -38,30 +54,62 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   if (!(a.linear_window_max > 0)) throw InputError(fmt::format("--linear-window = {}: must be > 0", a.linear_window_max));
   opt.linear_window_max = a.linear_window_max;
   opt.include_degenerate = a.include_degenerate;
+  opt.allow_missing_nu = !a.no_nonlinear;  // the non-local fit can still estimate nu
+  if (!(a.wall_exclusion >= 0) || !std::isfinite(a.wall_exclusion))
+    throw InputError(fmt::format("--wall-exclusion = {}: must be >= 0 (grain diameters)", a.wall_exclusion));
 
   std::vector<std::filesystem::path> inputs(a.inputs.begin(), a.inputs.end());
   std::vector<std::string> skipped;
   const auto profiles = calibration::read_profile_inputs(inputs, &skipped);
   for (const auto& s : skipped) warn(s);
   const auto r = calibration::calibrate(profiles, opt);
+  nlohmann::json cal = calibration::campaign_json(r, opt);
+
+  // Step 4: the non-local fit, from the step-2 law and nu_linear.
+  NonlinearFitResult nl;
+  if (!a.no_nonlinear) {
+    NonlinearFitOptions no;
+    no.parameters = a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
+    no.fix_alpha = opt.fixed_alpha.has_value();
+    no.model.wall_exclusion = a.wall_exclusion;
+    no.model.measured_pressure = !a.analytic_pressure;
+    const Rheology start{PowerLaw{r.mu_fit.mu_c.value, r.mu_fit.b.value, r.mu_fit.alpha.value},
+                         r.nu.value > 0 && std::isfinite(r.nu.value) ? r.nu.value : kDefaultStartNu};
+    nl = fit_nonlinear(profiles, start, no);
+    apply_nonlinear_fit(cal, nl);
+  }
+  cal["options"]["nonlinear"] = a.no_nonlinear ? "off" : a.nonlinear_fit;
+  cal["options"]["wall_exclusion"] = a.wall_exclusion;
+  cal["options"]["pressure"] = a.analytic_pressure ? "analytic" : "measured where available";
+  if (!cal["nu"]["value"].is_number())
+    throw NumericalError("no estimate of nu: no profile usable for the linear estimate and the non-local fit did not "
+                         "converge (" + nl.message + ")");
 
   nlohmann::json data = nlohmann::json::array();
   for (std::size_t k = 0; k < profiles.size(); ++k) {
     const auto& p = profiles[k];
-    data.push_back({{"source", p.source}, {"z", p.z}, {"u", p.u}, {"u_err", p.u_err}, {"H", p.H}});
+    nlohmann::json row = {{"source", p.source}, {"z", p.z}, {"u", p.u}, {"u_err", p.u_err}, {"H", p.H}};
+    for (std::size_t i = 0; i < nl.predictions.size(); ++i) {
+      const auto& pred = nl.predictions[i];
+      if (nl.profiles[i].source != p.source || pred.status != FlowStatus::Flowing) continue;
+      std::vector<double> mz, mu;  // every 5th node is plenty for a plot
+      for (std::size_t j = 0; j < pred.z.size(); j += 5) mz.push_back(pred.z[j]), mu.push_back(pred.u[j]);
+      row["model_z"] = mz, row["model_u"] = mu;
+    }
+    data.push_back(row);
   }
 
   const std::filesystem::path out(a.out);
   io::ensure_directory(out);
-  io::write_file_atomic(out / "calibration.json", io::to_json_text(calibration::campaign_json(r, opt)));
+  io::write_file_atomic(out / "calibration.json", io::to_json_text(cal));
   io::write_file_atomic(out / "profiles_data.json", io::to_json_text(data));
-  io::write_file_atomic(out / "rheology.toml", calibration::rheology_toml(r));
+  io::write_file_atomic(out / "rheology.toml", calibration::rheology_toml(cal));
   if (!a.no_plot) {
     const auto plot = io::run_plot("calibration", {(out / "calibration.json").string(), (out / "profiles_data.json").string(),
                                                    out.string()});
     if (!plot.ok) warn(plot.message);
   }
-  for (const auto& w : r.warnings) warn(w);
+  for (const auto& w : cal["warnings"]) warn(w.get<std::string>());
   if (!a.quiet) {
     int flagged = 0;
     for (const auto& p : r.profiles) flagged += p.degenerate || p.nonlinear;
@@ -69,8 +117,17 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     std::cout << fmt::format("  mu_c  = {:.6g} +- {:.2g}\n  b     = {:.6g} +- {:.2g}\n  alpha = {:.6g} +- {:.2g}{}\n",
                              r.mu_fit.mu_c.value, r.mu_fit.mu_c.error, r.mu_fit.b.value, r.mu_fit.b.error,
                              r.mu_fit.alpha.value, r.mu_fit.alpha.error, opt.fixed_alpha ? " (fixed)" : "");
-    std::cout << fmt::format("  nu    = {:.6g} +- {:.2g}  (from l_< and l_>: {} points below yield, {} above)\n", r.nu.value,
-                             r.nu.error, r.nu_fit.points_below, r.nu_fit.points_above);
+    std::cout << fmt::format("  nu_linear    = {:.6g} +- {:.2g}  (from l_< and l_>: {} points below yield, {} above)\n",
+                             r.nu.value, r.nu.error, r.nu_fit.points_below, r.nu_fit.points_above);
+    if (!a.no_nonlinear) {
+      const auto& j = cal["nu_nonlinear"];
+      auto v = [](const nlohmann::json& x) { return x.is_number() ? x.get<double>() : std::nan(""); };
+      std::cout << fmt::format("  nu_nonlinear = {:.6g} +- {:.2g}  (whole profiles, fitted: {}; chi2/dof = {:.4g}/{}; {})\n",
+                               v(j["value"]), v(j["error"]), fmt::join(nl.names, ", "), v(j["chi2"]), nl.dof,
+                               nl.converged ? "converged" : "NOT converged");
+    }
+    std::cout << fmt::format("  nu           = {:.6g}  ({})\n", cal["nu"]["value"].get<double>(),
+                             cal["nu"]["method"].get<std::string>());
     std::cout << fmt::format("  wrote {}\n", out.string());
   }
   return kExitOk;
@@ -85,7 +142,12 @@ Subcommand add_calibrate_command(CLI::App& app) {
       "Each INPUT is an `nlrheo dem` run folder, or a profile file FILE with metadata FILE.meta.toml (keys tau,\n"
       "P_b, H, Delta; optional format = lammps|csv, z_column, velocity_column, velocity_error_column, z_center,\n"
       "tau_err, P_b_err, d, rho), or that metadata file. LAMMPS files are fix ave/chunk bin/1d output, averaged\n"
-      "over their timesteps. Documentation files (.md, .txt, .png, .json ...) are skipped.");
+      "over their timesteps. Documentation files (.md, .txt, .png, .json ...) are skipped.\n"
+      "nu: the linear estimate (sinh-fit lengths l(Y_b), nu_linear) and the non-local fit of the whole profiles\n"
+      "(nu_nonlinear: the full law solved by nlrheo in each profile's measured P(z) and tau, local walls, bins\n"
+      "within --wall-exclusion of the walls ignored, velocity offsets eliminated; unbiased by strong buffers).\n"
+      "The top-level nu is the non-local one when it converged, else the linear one (nu.method says which).\n"
+      "Metadata keys for the non-local fit: pressure_column (measured P per bin), P_w (analytic P(z) otherwise).");
   sub->add_option("inputs", args->inputs, "Profile inputs (run folders, profile files, metadata files)")->required();
   auto* alpha = sub->add_option("--alpha", args->alpha, "Fix the exponent alpha (default: fitted)");
   sub->add_flag("--include-degenerate", args->include_degenerate,
@@ -93,6 +155,16 @@ Subcommand add_calibrate_command(CLI::App& app) {
   sub->add_option("--linear-window", args->linear_window_max,
                   "Largest linear-window measure of the bulk edge for a length to enter the nu fit")
       ->capture_default_str();
+  sub->add_flag("--no-nonlinear", args->no_nonlinear, "Skip the non-local fit of the whole profiles (nu = nu_linear)");
+  sub->add_option("--nonlinear-fit", args->nonlinear_fit,
+                  "Parameters of the non-local fit: nu (mu_c, b, alpha fixed at the mu(I) fit) or all")
+      ->check(CLI::IsMember({"nu", "all"}))
+      ->capture_default_str();
+  sub->add_option("--wall-exclusion", args->wall_exclusion,
+                  "Non-local fit: ignore bins within this distance (d) of the walls (wall slip, partial bins)")
+      ->capture_default_str();
+  sub->add_flag("--analytic-pressure", args->analytic_pressure,
+                "Non-local fit: use the analytic buffer P(z) (P_b, P_w) even where P(z) was measured");
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
   sub->add_flag("--no-plot", args->no_plot, "Do not make the PNG plots");
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");

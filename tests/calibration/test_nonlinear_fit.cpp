@@ -12,7 +12,12 @@
 #include <random>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <cstdlib>
+#include <sstream>
 
 #include "coverage.hpp"
 #include "nlrheo/core/error.hpp"
@@ -156,9 +161,9 @@ TEST(NonlinearFit, RecoversAllFourNoiseFree) {
 }
 
 TEST(NonlinearFit, SeededNoiseCoverage) {
-  // 30 seeds, u noise sigma = 1e-3 of each profile's velocity range, errors given: the truth
+  // 100 seeds, u noise sigma = 1e-3 of each profile's velocity range, errors given: the truth
   // must be inside 2 reported sigma in >= 90 % of the seeds (expected 95 %).
-  constexpr int kSeedsHere = 30;
+  constexpr int kSeedsHere = 100;
   const auto t0 = std::chrono::steady_clock::now();
   const auto& law = test::kFrictionalLaw;
   std::vector<ProfileData> base;
@@ -302,6 +307,86 @@ TEST(PressureProfile, RelativePathIsRelativeToTheSceneFile) {
   EXPECT_DOUBLE_EQ(s.cell.P_b, 1.0);
   EXPECT_DOUBLE_EQ(shear_cell_pressure(s.cell, 10), 0.8);
   EXPECT_DOUBLE_EQ(shear_cell_pressure(s.cell, 27), 0.6);  // constant beyond the table
+}
+
+// ---- the command line ---------------------------------------------------------------------
+
+struct CliRun {
+  int code;
+  std::string err;
+};
+CliRun run_nlrheo(const std::string& args) {
+  const fs::path e = scratch_dir() / "stderr.txt";
+  const int status = std::system((std::string(NLRHEO_BINARY) + " " + args + " >/dev/null 2>" + e.string()).c_str());
+  std::ifstream in(e);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
+}
+
+TEST(NonlinearFitCli, CalibrateStrongBuffersReportsBothEstimates) {
+  // csv + metadata (P_w, pressure_column) for the strong-buffer set, unweighted; steps 1-3 find
+  // no length in the linear window (nu_linear = null, a warning), the non-local fit finds nu.
+  const fs::path dir = scratch_dir() / "strong";
+  fs::create_directories(dir);
+  std::string inputs;
+  for (double Y : {0.7, 0.8, 0.9, 1.1, 1.2, 1.3, 1.4, 1.5}) {
+    const ProfileData d = strong_profile(test::kFrictionalLaw, Y);
+    std::string csv = "z,u_x,P\n";
+    for (std::size_t k = 0; k < d.z.size(); ++k) csv += fmt::format("{:.17g},{:.17g},{:.17g}\n", d.z[k], d.u[k], d.P[k]);
+    const fs::path f = dir / fmt::format("Y{:.2f}.csv", Y);
+    std::ofstream(f) << csv;
+    std::ofstream(f.string() + ".meta.toml") << fmt::format(
+        "tau = {:.17g}\nP_b = 1\nP_w = {}\nH = {}\nDelta = {}\nz_center = 0\npressure_column = 'P'\n", d.tau, kStrongPw,
+        test::kCellH, test::kCellDelta);
+    inputs += " " + f.string();
+  }
+  const fs::path out = dir / "out";
+  const CliRun r = run_nlrheo("calibrate" + inputs + " --analytic-pressure --no-plot -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(out / "calibration.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["nu"]["method"], "nonlinear");
+  const double nu = j["nu"]["value"].get<double>();
+  std::printf("[ cli      ] strong buffers: nu_linear %s, nu_nonlinear %.6g (mu law from the sinh fits: mu_c %.6g, b %.6g, "
+              "alpha %.6g)\n", j["nu_linear"]["value"].dump().c_str(), nu, j["mu_c"]["value"].get<double>(),
+              j["b"]["value"].get<double>(), j["alpha"]["value"].get<double>());
+  EXPECT_TRUE(j["nu_nonlinear"]["converged"].get<bool>());
+  EXPECT_EQ(j["nu_nonlinear"]["parameters_fitted"], nlohmann::json({"nu"}));
+  EXPECT_EQ(j["nu_nonlinear"]["profiles"].size(), 8u);
+  // nu alone is only as good as the step-2 law it is conditioned on, and with strong buffers the
+  // sinh-fit gamma_dot_inf (so mu_c, b, alpha) is biased too: measured mu_c -6 %, alpha -11 %,
+  // nu -14 %. Fitting all four removes it (below).
+  EXPECT_NEAR(nu / test::kFrictionalLaw.nu, 1.0, 0.25);
+  std::ifstream toml(out / "rheology.toml");
+  std::stringstream ts;
+  ts << toml.rdbuf();
+  EXPECT_NE(ts.str().find(fmt::format("nu = {:.17g}", nu)), std::string::npos) << ts.str();
+
+  // All four, and the switch-off.
+  const CliRun all = run_nlrheo("calibrate" + inputs + " --analytic-pressure --nonlinear-fit all --no-plot -o " + (dir / "all").string());
+  ASSERT_EQ(all.code, 0) << all.err;
+  std::ifstream in_all(dir / "all" / "calibration.json");
+  const auto ja = nlohmann::json::parse(in_all);
+  EXPECT_EQ(ja["mu_c"]["method"], "nonlinear");
+  EXPECT_TRUE(ja.contains("mu_law_local_fit"));
+  std::printf("[ cli      ] all four: mu_c %.8g b %.8g alpha %.8g nu %.8g\n", ja["mu_c"]["value"].get<double>(),
+              ja["b"]["value"].get<double>(), ja["alpha"]["value"].get<double>(), ja["nu"]["value"].get<double>());
+  EXPECT_NEAR(ja["nu"]["value"].get<double>() / test::kFrictionalLaw.nu, 1.0, 1e-6);
+  EXPECT_NEAR(ja["mu_c"]["value"].get<double>() / test::kFrictionalLaw.mu_c, 1.0, 1e-6);
+  const CliRun off = run_nlrheo("calibrate" + inputs + " --no-nonlinear --no-plot -o " + (dir / "off").string());
+  EXPECT_EQ(off.code, 2) << off.err;  // no linear estimate either: the old InputError
+}
+
+TEST(NonlinearFitCli, BadPressureProfileExitsTwoNamingTheKey) {
+  const fs::path table = write_file("bad_cli.csv", "z,P\n-1,1\n0,0\n1,1\n");
+  std::string text = strong_scene(test::kFrictionalLaw, 0.8, 8.08);
+  text.replace(text.find("P_w=0.5\n"), 8, "pressure_profile='bad_cli.csv'\n");
+  const fs::path scene = write_file("bad_cli.toml", text);
+  const CliRun r = run_nlrheo("solve " + scene.string() + " --no-plot -o " + (scratch_dir() / "bad_out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("cell.pressure_profile"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("must be > 0"), std::string::npos) << r.err;
 }
 
 }  // namespace

@@ -101,6 +101,9 @@ struct CampaignOptions {
   std::optional<double> fixed_alpha;
   bool include_degenerate = false;  ///< also use degenerate / non-linear fits (flags stay)
   double linear_window_max = 0.1;   ///< linear_window_measure above this: "nonlinear"
+  /// No profile usable for l(Y_b): nu_linear = NaN and a warning instead of an InputError (for
+  /// callers with another estimator of nu, e.g. the non-local fit).
+  bool allow_missing_nu = false;
 };
 
 struct ProfileResult {
@@ -127,7 +130,7 @@ struct CampaignResult {
 };
 
 /// Steps 1-3. InputError if fewer than 3 (alpha fixed: 2) usable above-yield points (+1
-/// unweighted) or no point for nu. NumericalError if the mu or nu fit does not converge.
+/// unweighted) or no point for nu (unless allow_missing_nu). NumericalError if the mu or nu fit does not converge.
 CampaignResult calibrate(const std::vector<ProfileData>& profiles, const CampaignOptions& options = {});
 
 /// calibration.json content:

@@ -19,6 +19,8 @@
 /// unweighted for all (sigma = 1) and the covariance IS scaled by chi2/dof.
 /// dof = compared bins - profiles (offsets) - fitted parameters.
 ///
+/// Profiles the model cannot represent at the start parameters (a wall at Y <= 1, where the
+/// local wall condition has no flow; a failed solve) are excluded and listed with the reason.
 /// Failed forward solves are counted and listed (failures); a step into a region where a solve
 /// fails is rejected by the LM (non-finite chi2), a failure at the start or in the final
 /// Jacobian ends the fit with converged = false.
@@ -59,6 +61,7 @@ struct NonlinearProfileResult {
   std::string message;
   double chi2 = 0, offset = 0, Y_b = 0;
   int points = 0;
+  bool included = true;  ///< false: excluded at the start (message says why)
 };
 
 struct NonlinearFitResult {
@@ -73,8 +76,9 @@ struct NonlinearFitResult {
   int dof = 0, points = 0, iterations = 0, evaluations = 0, failed_solves = 0;
   bool weighted = false, errors_scaled = false;
   std::vector<std::string> failures;   ///< "source: message" of the failed solves (first 20)
+  /// The fitted profiles (in input order), then the excluded ones (included = false).
   std::vector<NonlinearProfileResult> profiles;
-  std::vector<ProfilePrediction> predictions;  ///< each profile at the final parameters
+  std::vector<ProfilePrediction> predictions;  ///< each fitted profile at the final parameters
   ProfileModelOptions model;
   std::string method;  ///< one line naming the estimator
 };
@@ -93,7 +97,8 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
 /// {source, chi2, points, offset, status, message}.
 nlohmann::json nonlinear_fit_json(const NonlinearFitResult& r);
 
-/// Adds nu_nonlinear to a campaign_json and, when the fit converged, makes the top-level nu
+/// Adds nu_nonlinear to a campaign_json and, when the fit converged with finite, positive
+/// errors on every fitted parameter, makes the top-level nu
 /// (and mu_c, b, alpha when they were fitted) the non-linear estimate with method =
 /// "nonlinear"; otherwise the top level keeps the linear values and a warning is appended.
 void apply_nonlinear_fit(nlohmann::json& calibration, const NonlinearFitResult& r);

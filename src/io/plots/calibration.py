@@ -72,7 +72,7 @@ H = max((num(r["H"]) for r in rows), default=float("nan"))
 if math.isfinite(H):
     ax1.axhline(H / 2, color="0.5", lw=0.8, ls=":", label="H/2 (degenerate above)")
 ax1.set_xlabel(r"$Y_b = \mu/\mu_c$"), ax1.set_ylabel(r"$\ell / d$"), ax1.legend(fontsize=8)
-ax1.set_title(f"nu = {nu:.4g} +- {cal['nu']['error']:.2g} (o used, x flagged)", fontsize=9)
+ax1.set_title(f"nu = {nu:.4g} +- {num(cal['nu']['error']):.2g} ({cal['nu'].get('method', 'linear')}; o used, x flagged)", fontsize=9)
 ax2.set_xscale("log"), ax2.set_yscale("log")
 ax2.set_xlabel(r"$|Y_b - 1|$"), ax2.set_ylabel(r"$\ell / d$")
 fig.tight_layout()
@@ -110,13 +110,15 @@ for k, (d, r) in enumerate(zip(data, rows)):
     ell = num(r["ell"])
     if ell > 0:
         ax.plot(zs, [sinh_model(x, gd, ell, uc, num(r["u_edge"]), Hk) - uc - gd * x for x in zs], "C1-")
+    if d.get("model_z"):  # the non-local model (nlrheo's solver in the measured stresses), whole cell
+        ax.plot(d["model_z"], [mu - uc - gd * mz for mz, mu in zip(d["model_z"], d["model_u"])], "C2--", lw=1)
     ax.axvline(-Hk / 2, color="0.7", lw=0.6), ax.axvline(Hk / 2, color="0.7", lw=0.6)
     flags = ",".join(r["flags"])
     ax.set_title(f"Y_b={num(r['Y_b']):.3f} l={ell:.3g} {flags}", fontsize=8)
     ax.tick_params(labelsize=7)
 for k in range(n, nrows * cols):
     axes[k // cols][k % cols].axis("off")
-fig.supxlabel("z / d"), fig.supylabel(r"$u_x - u_c - \dot\gamma_\infty z$ (data, sinh fit)")
+fig.supxlabel("z / d"), fig.supylabel(r"$u_x - u_c - \dot\gamma_\infty z$ (data, sinh fit, -- non-local model)")
 fig.tight_layout()
 fig.savefig(os.path.join(out_dir, "profiles.png"), dpi=110)
 plt.close(fig)

@@ -114,9 +114,12 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     int flagged = 0;
     for (const auto& p : r.profiles) flagged += p.degenerate || p.nonlinear;
     std::cout << fmt::format("{} profiles ({} flagged degenerate or outside the linear regime; see calibration.json)\n", r.profiles.size(), flagged);
-    std::cout << fmt::format("  mu_c  = {:.6g} +- {:.2g}\n  b     = {:.6g} +- {:.2g}\n  alpha = {:.6g} +- {:.2g}{}\n",
-                             r.mu_fit.mu_c.value, r.mu_fit.mu_c.error, r.mu_fit.b.value, r.mu_fit.b.error,
-                             r.mu_fit.alpha.value, r.mu_fit.alpha.error, opt.fixed_alpha ? " (fixed)" : "");
+    for (const char* k : {"mu_c", "b", "alpha"}) {
+      const auto& e = cal[k];
+      std::cout << fmt::format("  {:<5} = {:.6g} +- {:.2g}{}{}\n", k, e["value"].get<double>(), e["error"].get<double>(),
+                               std::string(k) == "alpha" && opt.fixed_alpha ? " (fixed)" : "",
+                               e.contains("method") ? " (nonlinear; mu(I) fit: see mu_law_local_fit)" : "");
+    }
     std::cout << fmt::format("  nu_linear    = {:.6g} +- {:.2g}  (from l_< and l_>: {} points below yield, {} above)\n",
                              r.nu.value, r.nu.error, r.nu_fit.points_below, r.nu_fit.points_above);
     if (!a.no_nonlinear) {

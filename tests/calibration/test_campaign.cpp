@@ -44,8 +44,8 @@ const std::vector<ProfileData>& frictional_set() {
 // larger makes the mu-law errors 100x larger), and the lengths carry that plus the grid error
 // of the solve. Measured relative errors: mu_c 7e-11, b 1.6e-10, alpha 1.3e-10, nu 1.6e-5.
 // The 1e-6 for nu is therefore not reached by the linearised l(Y_b) route on these
-// profiles; it needs smaller perturbations and finer grids, or the full non-linear fit (step 4,
-// not done).
+// profiles; the full non-local fit (tests/calibration/test_nonlinear_fit.cpp) recovers nu to
+// ~1e-12 from profiles made with the same wall condition as its forward model.
 constexpr double kMuLawRelTol = 1e-9;  // mu_c, b, alpha
 constexpr double kNuRelTol = 1e-4;     // nu from the linear-response lengths
 

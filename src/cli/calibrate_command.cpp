@@ -26,7 +26,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
-#include "nlrheo/solvers/nonlinear_fit.hpp"
+#include "nlrheo/solvers/calibration_run.hpp"
 
 namespace nlrheo::cli {
 
@@ -46,69 +46,32 @@ struct CalibrateArgs {
 constexpr double kDefaultStartNu = 5.0;
 
 int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
-  calibration::CampaignOptions opt;
+  CalibrationOptions opt;
   if (alpha_given) {
     if (!(a.alpha > 0) || !std::isfinite(a.alpha)) throw InputError(fmt::format("--alpha = {}: must be > 0", a.alpha));
-    opt.fixed_alpha = a.alpha;
+    opt.steps.fixed_alpha = a.alpha;
   }
   if (!(a.linear_window_max > 0)) throw InputError(fmt::format("--linear-window = {}: must be > 0", a.linear_window_max));
-  opt.linear_window_max = a.linear_window_max;
-  opt.include_degenerate = a.include_degenerate;
-  opt.allow_missing_nu = !a.no_nonlinear;  // the non-local fit can still estimate nu
+  opt.steps.linear_window_max = a.linear_window_max;
+  opt.steps.include_degenerate = a.include_degenerate;
   if (!(a.wall_exclusion >= 0) || !std::isfinite(a.wall_exclusion))
     throw InputError(fmt::format("--wall-exclusion = {}: must be >= 0 (grain diameters)", a.wall_exclusion));
+  opt.nonlinear = !a.no_nonlinear;
+  opt.nonlinear_parameters = a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
+  opt.wall_exclusion = a.wall_exclusion;
+  opt.analytic_pressure = a.analytic_pressure;
 
   std::vector<std::filesystem::path> inputs(a.inputs.begin(), a.inputs.end());
   std::vector<std::string> skipped;
-  const auto profiles = calibration::read_profile_inputs(inputs, &skipped);
+  auto profiles = calibration::read_profile_inputs(inputs, &skipped);
   for (const auto& s : skipped) warn(s);
-  const auto r = calibration::calibrate(profiles, opt);
-  nlohmann::json cal = calibration::campaign_json(r, opt);
-
-  // Step 4: the non-local fit, from the step-2 law and nu_linear.
-  NonlinearFitResult nl;
-  if (!a.no_nonlinear) {
-    NonlinearFitOptions no;
-    no.parameters = a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
-    no.fix_alpha = opt.fixed_alpha.has_value();
-    no.model.wall_exclusion = a.wall_exclusion;
-    no.model.measured_pressure = !a.analytic_pressure;
-    const Rheology start{PowerLaw{r.mu_fit.mu_c.value, r.mu_fit.b.value, r.mu_fit.alpha.value},
-                         r.nu.value > 0 && std::isfinite(r.nu.value) ? r.nu.value : kDefaultStartNu};
-    nl = fit_nonlinear(profiles, start, no);
-    apply_nonlinear_fit(cal, nl);
-  }
-  cal["options"]["nonlinear"] = a.no_nonlinear ? "off" : a.nonlinear_fit;
-  cal["options"]["wall_exclusion"] = a.wall_exclusion;
-  cal["options"]["pressure"] = a.analytic_pressure ? "analytic" : "measured where available";
-  if (!cal["nu"]["value"].is_number())
-    throw NumericalError("no estimate of nu: no profile usable for the linear estimate and the non-local fit did not "
-                         "converge (" + nl.message + ")");
-
-  nlohmann::json data = nlohmann::json::array();
-  for (std::size_t k = 0; k < profiles.size(); ++k) {
-    const auto& p = profiles[k];
-    nlohmann::json row = {{"source", p.source}, {"z", p.z}, {"u", p.u}, {"u_err", p.u_err}, {"H", p.H}};
-    for (std::size_t i = 0; i < nl.predictions.size(); ++i) {
-      const auto& pred = nl.predictions[i];
-      if (nl.profiles[i].source != p.source || pred.status != FlowStatus::Flowing) continue;
-      std::vector<double> mz, mu;  // every 5th node is plenty for a plot
-      for (std::size_t j = 0; j < pred.z.size(); j += 5) mz.push_back(pred.z[j]), mu.push_back(pred.u[j]);
-      row["model_z"] = mz, row["model_u"] = mu;
-    }
-    data.push_back(row);
-  }
+  const Calibration c = run_calibration(std::move(profiles), opt);
+  const auto& r = c.steps;
+  const auto& nl = c.nonlinear;
+  const nlohmann::json& cal = c.json;
 
   const std::filesystem::path out(a.out);
-  io::ensure_directory(out);
-  io::write_file_atomic(out / "calibration.json", io::to_json_text(cal));
-  io::write_file_atomic(out / "profiles_data.json", io::to_json_text(data));
-  io::write_file_atomic(out / "rheology.toml", calibration::rheology_toml(cal));
-  if (!a.no_plot) {
-    const auto plot = io::run_plot("calibration", {(out / "calibration.json").string(), (out / "profiles_data.json").string(),
-                                                   out.string()});
-    if (!plot.ok) warn(plot.message);
-  }
+  for (const auto& w : write_calibration(out, c, !a.no_plot)) warn(w);
   for (const auto& w : cal["warnings"]) warn(w.get<std::string>());
   if (!a.quiet) {
     int flagged = 0;
@@ -117,7 +80,7 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     for (const char* k : {"mu_c", "b", "alpha"}) {
       const auto& e = cal[k];
       std::cout << fmt::format("  {:<5} = {:.6g} +- {:.2g}{}{}\n", k, e["value"].get<double>(), e["error"].get<double>(),
-                               std::string(k) == "alpha" && opt.fixed_alpha ? " (fixed)" : "",
+                               std::string(k) == "alpha" && opt.steps.fixed_alpha ? " (fixed)" : "",
                                e.contains("method") ? " (nonlinear; mu(I) fit: see mu_law_local_fit)" : "");
     }
     std::cout << fmt::format("  nu_linear    = {:.6g} +- {:.2g}  (from l_< and l_>: {} points below yield, {} above)\n",

@@ -21,6 +21,7 @@
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/pipeline/report.hpp"
+#include "nlrheo/solvers/calibration_run.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 
 namespace nlrheo::pipeline {
@@ -232,38 +233,18 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
 
 // ---- stage 3: calibration ---------------------------------------------------------------------
 
-struct GroupCalibration {
-  std::vector<calibration::ProfileData> profiles;
-  calibration::CampaignResult result;
-  calibration::CampaignOptions options;
-  nlohmann::json json;
-};
-
-GroupCalibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun>& runs, const fs::path& out,
-                                 bool plot, std::vector<std::string>& warnings) {
-  GroupCalibration gc;
+Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun>& runs, const fs::path& out,
+                            bool plot, std::vector<std::string>& warnings) {
   std::vector<fs::path> inputs;
   for (const auto& p : runs)
     if (p.group == &g) inputs.push_back(p.dir);
-  gc.profiles = calibration::read_profile_inputs(inputs);
-  gc.options.fixed_alpha = g.fixed_alpha;
-  gc.result = calibration::calibrate(gc.profiles, gc.options);
-  gc.json = calibration::campaign_json(gc.result, gc.options);
-  const fs::path dir = out / g.name / "calibration";
-  io::ensure_directory(dir);
-  nlohmann::json data = nlohmann::json::array();
-  for (const auto& p : gc.profiles)
-    data.push_back({{"source", p.source}, {"z", p.z}, {"u", p.u}, {"u_err", p.u_err}, {"H", p.H}});
-  io::write_file_atomic(dir / "calibration.json", io::to_json_text(gc.json));
-  io::write_file_atomic(dir / "profiles_data.json", io::to_json_text(data));
-  io::write_file_atomic(dir / "rheology.toml", calibration::rheology_toml(gc.result));
-  if (plot) {
-    const auto r = io::run_plot("calibration", {(dir / "calibration.json").string(), (dir / "profiles_data.json").string(),
-                                                dir.string()});
-    if (!r.ok) warnings.push_back(r.message);
-  }
-  for (const auto& w : gc.result.warnings) warnings.push_back(fmt::format("{}: {}", g.name, w));
-  return gc;
+  CalibrationOptions o;
+  o.steps.fixed_alpha = g.fixed_alpha;
+  o.nonlinear_parameters = g.nonlinear_fit_all ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
+  Calibration c = run_calibration(calibration::read_profile_inputs(inputs), o);
+  for (auto& w : write_calibration(out / g.name / "calibration", c, plot)) warnings.push_back(std::move(w));
+  for (const auto& w : c.json["warnings"]) warnings.push_back(fmt::format("{}: {}", g.name, w.get<std::string>()));
+  return c;
 }
 
 // A study group (calibrate = false): one row per run from its run.json.
@@ -338,7 +319,7 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
     if (g.calibrate) {
       say(fmt::format("pipeline: calibrating {} ({} runs)", g.name, gr.run_dirs.size()));
       try {
-        GroupCalibration gc = calibrate_group(g, runs, opt.out, opt.plot, report.warnings);
+        const Calibration gc = calibrate_group(g, runs, opt.out, opt.plot, report.warnings);
         gr.calibration = gc.json;
         gr.calibrated = true;
         gr.predictions = predict_group(g, gc.profiles, gc.json, opt.out, opt.plot, report.warnings);

@@ -14,6 +14,9 @@
 ///                                       and predict each run with the calibrated model;
 ///                                       false: a study (e.g. rigidity), tabulated only
 ///   alpha     = 1.0                     optional: hold alpha fixed in the mu(I) fit
+///   nonlinear_fit = "all"               the non-local fit of the whole profiles (step 4) fits
+///                                       "all" of mu_c, b, alpha (unless fixed), nu (default:
+///                                       strong buffers bias the sinh-fit mu(I) too) or "nu"
 ///   paper     = { mu_c, b, alpha, nu, nu_error }   optional reference values for the report
 ///   set       = [...]                   optional: overrides for every run of the group
 ///   runs      = [ { name = "...", set = [...] }, ... ]   required, >= 1, names unique in the group
@@ -43,6 +46,7 @@ struct CampaignGroup {
   std::filesystem::path scene_dir;  ///< relative paths inside the scene resolve here
   bool calibrate = true;
   std::optional<double> fixed_alpha;
+  bool nonlinear_fit_all = true;
   std::optional<ReferenceValues> paper;
   std::vector<CampaignRun> runs;
 };

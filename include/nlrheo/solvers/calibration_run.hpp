@@ -1,0 +1,45 @@
+#pragma once
+/// One calibration, steps 1-4 of issue 6, and its output folder: what `nlrheo calibrate` and
+/// each calibrated group of `nlrheo pipeline` run, so both give the same calibration.json.
+///   steps 1-3  calibration::calibrate (sinh fits, mu(I), nu_linear; campaign.hpp)
+///   step 4     fit_nonlinear (the whole profiles, our own solver; nonlinear_fit.hpp), started
+///              from the step-2 law and nu_linear (or `start_nu` when no length is usable)
+/// The top-level values of calibration.json are the non-local ones when that fit converged
+/// with finite errors (apply_nonlinear_fit), else steps 1-3's.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/solvers/nonlinear_fit.hpp"
+
+namespace nlrheo {
+
+struct CalibrationOptions {
+  calibration::CampaignOptions steps;  ///< steps 1-3 (fixed alpha, degenerate fits, linear window)
+  bool nonlinear = true;               ///< step 4
+  NonlinearFitParameters nonlinear_parameters = NonlinearFitParameters::Nu;
+  double wall_exclusion = 1.0;         ///< d; bins this close to a wall are not compared
+  bool analytic_pressure = false;      ///< use P_b, P_w even where P(z) was measured
+  double start_nu = 5.0;               ///< step 4's start when there is no linear estimate
+};
+
+struct Calibration {
+  std::vector<calibration::ProfileData> profiles;
+  calibration::CampaignResult steps;
+  NonlinearFitResult nonlinear;  ///< empty when options.nonlinear is false
+  nlohmann::json json;           ///< calibration.json
+  nlohmann::json plot_data;      ///< profiles_data.json (data and model curves for the plots)
+};
+
+/// InputError if the profiles cannot be calibrated (too few usable points; campaign.hpp),
+/// NumericalError if no estimate of nu results.
+Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options);
+
+/// Writes calibration.json, profiles_data.json, rheology.toml and (plot) mu_I.png, ell_Y.png,
+/// profiles.png into `dir`. A failed plot is returned as a warning, not thrown.
+std::vector<std::string> write_calibration(const std::filesystem::path& dir, const Calibration& c, bool plot);
+
+}  // namespace nlrheo

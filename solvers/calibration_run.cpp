@@ -1,0 +1,70 @@
+// One calibration (steps 1-4) and its output folder; see include/nlrheo/solvers/calibration_run.hpp.
+#include "nlrheo/solvers/calibration_run.hpp"
+
+#include <cmath>
+
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/io/output.hpp"
+#include "nlrheo/io/plot.hpp"
+
+namespace nlrheo {
+
+Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options) {
+  Calibration c;
+  c.profiles = std::move(profiles);
+  calibration::CampaignOptions steps = options.steps;
+  steps.allow_missing_nu = options.nonlinear;  // the non-local fit can still estimate nu
+  c.steps = calibration::calibrate(c.profiles, steps);
+  c.json = calibration::campaign_json(c.steps, steps);
+
+  if (options.nonlinear) {
+    NonlinearFitOptions no;
+    no.parameters = options.nonlinear_parameters;
+    no.fix_alpha = steps.fixed_alpha.has_value();
+    no.model.wall_exclusion = options.wall_exclusion;
+    no.model.measured_pressure = !options.analytic_pressure;
+    const auto& r = c.steps;
+    const Rheology start{PowerLaw{r.mu_fit.mu_c.value, r.mu_fit.b.value, r.mu_fit.alpha.value},
+                         r.nu.value > 0 && std::isfinite(r.nu.value) ? r.nu.value : options.start_nu};
+    c.nonlinear = fit_nonlinear(c.profiles, start, no);
+    apply_nonlinear_fit(c.json, c.nonlinear);
+  }
+  c.json["options"]["nonlinear"] =
+      !options.nonlinear ? "off" : (options.nonlinear_parameters == NonlinearFitParameters::All ? "all" : "nu");
+  c.json["options"]["wall_exclusion"] = options.wall_exclusion;
+  c.json["options"]["pressure"] = options.analytic_pressure ? "analytic" : "measured where available";
+  if (!c.json["nu"]["value"].is_number())
+    throw NumericalError("no estimate of nu: no profile usable for the linear estimate and the non-local fit did not "
+                         "converge (" + c.nonlinear.message + ")");
+
+  c.plot_data = nlohmann::json::array();
+  const auto& nl = c.nonlinear;
+  for (const auto& p : c.profiles) {
+    nlohmann::json row = {{"source", p.source}, {"z", p.z}, {"u", p.u}, {"u_err", p.u_err}, {"H", p.H}};
+    for (std::size_t i = 0; i < nl.predictions.size(); ++i) {
+      const auto& pred = nl.predictions[i];
+      if (nl.profiles[i].source != p.source || pred.status != FlowStatus::Flowing) continue;
+      std::vector<double> mz, mu;  // every 5th node is plenty for a plot
+      for (std::size_t j = 0; j < pred.z.size(); j += 5) mz.push_back(pred.z[j]), mu.push_back(pred.u[j]);
+      row["model_z"] = mz, row["model_u"] = mu;
+    }
+    c.plot_data.push_back(row);
+  }
+  return c;
+}
+
+std::vector<std::string> write_calibration(const std::filesystem::path& dir, const Calibration& c, bool plot) {
+  std::vector<std::string> warnings;
+  io::ensure_directory(dir);
+  io::write_file_atomic(dir / "calibration.json", io::to_json_text(c.json));
+  io::write_file_atomic(dir / "profiles_data.json", io::to_json_text(c.plot_data));
+  io::write_file_atomic(dir / "rheology.toml", calibration::rheology_toml(c.json));
+  if (plot) {
+    const auto r = io::run_plot("calibration", {(dir / "calibration.json").string(), (dir / "profiles_data.json").string(),
+                                                dir.string()});
+    if (!r.ok) warnings.push_back(r.message);
+  }
+  return warnings;
+}
+
+}  // namespace nlrheo

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <stdexcept>
+#include <string>
 #include <type_traits>
 
 #include "thread_team.hpp"
@@ -84,6 +86,18 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
     if (s.type[k] == GrainType::kBottomWall) I.M_bottom += m;
     if (s.type[k] == GrainType::kTopWall) I.M_top += m;
   }
+  // The list keeps one periodic image per pair, fixed between rebuilds. It cannot miss a contact
+  // (or meet a second image of the same grain) only if every other image stays farther than
+  // r_i + r_j + skin, i.e. the period is at least twice that. Checked for pairs of free grains
+  // (an oversized wall grain, as in the friction tests, is the caller's responsibility).
+  {
+    double r_free = 0;
+    for (std::size_t k = 0; k < s.n_free; ++k) r_free = std::max(r_free, s.r[k]);
+    const double min_period = 2.0 * (2.0 * r_free + kSkin);
+    if (s.Lx < min_period || (drive.mode == WallMode::kNone && s.Lz < min_period))
+      throw std::invalid_argument("dem::System: periods must be at least 2 (2 r_max,free + skin) = " +
+                                  std::to_string(min_period) + " d");
+  }
   I.zeta = damping_ratio(contact.e);
   I.kt = 0.5 * contact.kn;
   // Stiffest pair: two of the lightest free grains (m_ij = m/2); with a single free grain the
@@ -106,7 +120,9 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
     // and periodic shifts are those of the uninterrupted run.
     const std::vector<double> xr = s.x_ref, zr = s.z_ref;
     I.rebuild(xr, zr, drive.mode == WallMode::kNone);
-    I.transfer_history(s.history);
+    // Without friction there is no tangential spring: a history from a frictional run would
+    // only add energy that no force corresponds to.
+    if (contact.mu_p > 0) I.transfer_history(s.history);
     I.need_rebuild = false;
   }
   if (!s.forces_valid) invalidate_forces();
@@ -646,12 +662,15 @@ double System::kinetic_energy() const {
 double System::elastic_energy() const {
   const auto& s = state_;
   const auto& I = *impl_;
+  const bool friction = contact_.mu_p > 0;
   double E = 0;
   for (std::size_t k = 0; k < I.pi.size(); ++k) {
     const std::size_t i = static_cast<std::size_t>(I.pi[k]), j = static_cast<std::size_t>(I.pj[k]);
     const double dx = s.x[i] - s.x[j] + I.sx[k], dz = s.z[i] - s.z[j] + I.sz[k];
     const double ov = s.r[i] + s.r[j] - std::sqrt(dx * dx + dz * dz);
-    if (ov > 0) E += 0.5 * contact_.kn * ov * ov + 0.5 * I.kt * I.xi[k] * I.xi[k];
+    // The tangential spring exists only with friction (mu_p = 0: no tangential force at all).
+    if (ov > 0)
+      E += 0.5 * contact_.kn * ov * ov + (friction ? 0.5 * I.kt * I.xi[k] * I.xi[k] : 0.0);
   }
   return E;
 }

@@ -104,7 +104,10 @@ inline double disk_mass(double r) { return 3.14159265358979323846 * r * r; }
 /// Owns a State and advances it. Not copyable (it owns threads).
 class System {
  public:
-  /// `threads` >= 1 worker threads (the caller's thread is one of them).
+  /// `threads` >= 1 worker threads (the caller's thread is one of them). Throws
+  /// std::invalid_argument if a period (L_x; L_z without walls) is below 2 (2 r_max + 0.2 d)
+  /// (r_max over free grains),
+  /// where the neighbour list's single periodic image per pair could miss a contact.
   System(State state, ContactParams contact, Drive drive, int threads = 1);
   ~System();
   System(const System&) = delete;
@@ -140,7 +143,7 @@ class System {
   WallForces wall_forces() const;
 
   /// Total kinetic energy (translation + rotation) of free grains and elastic energy of contacts
-  /// (normal and tangential springs).
+  /// (normal springs, and tangential springs when mu_p > 0; with mu_p = 0 there are none).
   double kinetic_energy() const;
   double elastic_energy() const;
 

@@ -1,6 +1,7 @@
 // Elastic, frictionless grains in a periodic box: energy has no drift, momentum is conserved.
 #include <cmath>
 #include <random>
+#include <stdexcept>
 
 #include <gtest/gtest.h>
 
@@ -88,16 +89,108 @@ TEST(Conservation, ElasticFrictionlessEnergyDoesNotDrift) {
   EXPECT_LT(r.drift, kMaxDrift);
 }
 
-TEST(Conservation, ElasticFrictionlessRandomPackingStaysBounded) {
-  // In a disordered packing contacts open and close between steps; each such event carries an
-  // O(dt^2) energy error of random sign (the force has a kink at zero overlap), measured here
-  // at a few 1e-4 over 1e5 steps at n_c = 50. The bound guards against a systematic error
-  // (e.g. a wrong half-step velocity), which shows as a drift of order 1e-2 and more.
-  constexpr double kMaxEventDrift = 2e-3;
-  const auto r = energy_drift(dense_box(7, 0.97));
-  std::printf("random packing: E0 %.10g, windowed drift %.3e, max deviation %.3e\n", r.E0,
-              r.drift, r.max_dev);
-  EXPECT_LT(r.drift, kMaxEventDrift);
+// Modified ("shadow") energy of velocity Verlet, conserved to O(dt^4) while no contact opens
+// or closes: H~ = H + dt^2/12 v.V''.v - dt^2/24 sum_i |F_i|^2/m_i, with on-step velocities and
+// forces. For a pair V = k_n/2 (r_i + r_j - r)^2 and relative velocity u:
+// u.V''.u = k_n u_n^2 - (k_n delta/r)(|u|^2 - u_n^2).
+double shadow_energy(const System& sys) {
+  const auto& s = sys.state();
+  const auto pv = sys.pairs();
+  const double kn = sys.contact().kn;
+  double hvv = 0;
+  for (std::size_t k = 0; k < pv.n; ++k) {
+    const auto i = static_cast<std::size_t>(pv.i[k]), j = static_cast<std::size_t>(pv.j[k]);
+    const double dx = s.x[i] - s.x[j] + pv.sx[k], dz = s.z[i] - s.z[j] + pv.sz[k];
+    const double r = std::hypot(dx, dz), ov = s.r[i] + s.r[j] - r;
+    if (ov <= 0) continue;
+    const double ux = s.vx[i] - s.vx[j], uz = s.vz[i] - s.vz[j];
+    const double un = (ux * dx + uz * dz) / r;
+    hvv += kn * un * un - kn * ov / r * (ux * ux + uz * uz - un * un);
+  }
+  double ff = 0;
+  for (std::size_t p = 0; p < s.n_free; ++p)
+    ff += (s.fx[p] * s.fx[p] + s.fz[p] * s.fz[p]) / disk_mass(s.r[p]);
+  const double h = sys.dt();
+  return totals(sys).E + h * h / 12 * hvv - h * h / 24 * ff;
+}
+
+struct PackingRun {
+  double fluct;      ///< rms of E - H~ (the bounded O(dt^2) oscillation), relative to E0
+  double secular;    ///< H~: mean of the last 10 % of the run minus that of the first 10 %, relative
+  double momentum;   ///< largest change of a momentum component over the run, relative to sum m|v|
+};
+
+PackingRun packing_run(double n_c, std::uint64_t steps) {
+  ContactParams c;
+  c.kn = 1e4;
+  c.e = 1.0;
+  c.mu_p = 0;
+  c.n_c = n_c;
+  System sys(dense_box(7, 0.97), c, Drive{});
+  constexpr std::uint64_t kEvery = 10;
+  const std::uint64_t window = steps / 10;
+  const Totals t0 = totals(sys);
+  double scale = 0;
+  for (std::size_t p = 0; p < sys.state().n_free; ++p)
+    scale += disk_mass(sys.state().r[p]) * std::hypot(sys.state().vx[p], sys.state().vz[p]);
+  double fl2 = 0, first = 0, last = 0, dp = 0;
+  std::uint64_t nf = 0, nl = 0, ns = 0;
+  for (std::uint64_t k = 0; k < steps; k += kEvery) {
+    sys.advance(kEvery);
+    const Totals t = totals(sys);
+    const double S = shadow_energy(sys);
+    fl2 += (t.E - S) * (t.E - S);
+    ++ns;
+    if (k < window) { first += S; ++nf; }
+    if (k >= steps - window) { last += S; ++nl; }
+    dp = std::max({dp, std::fabs(t.px - t0.px), std::fabs(t.pz - t0.pz)});
+  }
+  first /= static_cast<double>(nf);
+  last /= static_cast<double>(nl);
+  return {std::sqrt(fl2 / static_cast<double>(ns)) / t0.E, (last - first) / t0.E,
+          dp / scale};
+}
+
+// A disordered, overcompressed packing released with random velocities: a hot dense fluid
+// (kinetic ~ half of E) where contacts open and close all the time. Two different errors:
+//  - the bounded oscillation of the on-step energy E around the shadow energy H~, O((omega dt)^2);
+//  - at each opening or closing the force has a kink (k_n delta is continuous, its derivative
+//    is not), H~ is only piecewise conserved and jumps by O((omega dt)^2) x the pair's energy,
+//    of either sign depending on where in the step the contact starts or ends. (In a head-on
+//    collision at integer n_c the entry and exit jumps cancel, since the contact then lasts an
+//    integer number of steps; here m_ij and geometry vary and they do not.) Their sum is a
+//    random walk, not a systematic drift: measured on five seeds over 1e5 steps at n_c = 50 the
+//    secular change of H~ is -7e-4 ... +1.2e-3 with both signs (n_c = 100: -4e-4 ... +6e-4;
+//    n_c = 25, beyond the default, is systematically positive, +1.4e-3 ... +1e-2).
+// So the 1e-6 bound on the drift over 1e5 steps holds only without contact events (the
+// crystal above, 6e-13); with events it is not met at n_c = 50 by some three orders of magnitude,
+// and what is tested here is that every error is of the integrator's order:
+//  - the oscillation E - H~ is second order in dt (observed order 2.00: 8.8e-5 at n_c = 50,
+//    2.2e-5 at 100, 5.6e-6 at 200, 1.4e-6 at 400);
+//  - the secular change of H~ over 1e5 steps stays within the spread measured over seeds at
+//    n_c = 50 (and at n_c = 100 over the same physical time). A missed contact, an energy term
+//    without a force or damping at e = 1 would show as jumps or a drift that do not shrink with
+//    dt; a brute-force check of every step (all pairs, minimum image) found none.
+TEST(Conservation, ElasticFrictionlessRandomPackingErrorsAreSecondOrder) {
+  const std::uint64_t steps50 = 100000;
+  const auto a = packing_run(50, steps50);
+  const auto b = packing_run(100, 2 * steps50);  // same physical time
+  const double order_fluct = std::log2(a.fluct / b.fluct);
+  std::printf("random packing, n_c 50: rms(E - H~) %.3e, secular change of H~ %+.3e, "
+              "momentum %.1e\n", a.fluct, a.secular, a.momentum);
+  std::printf("random packing, n_c 100: rms(E - H~) %.3e, secular change of H~ %+.3e, "
+              "momentum %.1e\n", b.fluct, b.secular, b.momentum);
+  std::printf("observed order of the oscillation: %.2f\n", order_fluct);
+  EXPECT_LT(a.fluct, 2e-4);
+  EXPECT_NEAR(order_fluct, 2.0, 0.3);
+  // Measured spread of the secular change over seeds at n_c = 50 (see above), with margin.
+  EXPECT_LT(std::fabs(a.secular), 3e-3);
+  EXPECT_LT(std::fabs(b.secular), 3e-3);
+  // Momentum: the e = 1, mu_p = 0 case of MomentumToRoundOff below; the round-off walk of
+  // 1e5-2e5 steps reaches ~1e-12 of the initial sum m|v| (small: the overlaps only then turn
+  // into motion).
+  EXPECT_LT(a.momentum, 5e-12);
+  EXPECT_LT(b.momentum, 5e-12);
 }
 
 TEST(Conservation, MomentumToRoundOff) {
@@ -119,6 +212,42 @@ TEST(Conservation, MomentumToRoundOff) {
   EXPECT_LT(std::fabs(t1.px - t0.px), kRoundOff * scale);
   EXPECT_LT(std::fabs(t1.pz - t0.pz), kRoundOff * scale);
   std::printf("momentum change: %.3e %.3e (scale %.3e)\n", t1.px - t0.px, t1.pz - t0.pz, scale);
+}
+
+TEST(Conservation, FrictionlessEnergyHasNoTangentialSpring) {
+  // A state carrying tangential history (e.g. from a frictional run) restored with mu_p = 0:
+  // no tangential force acts, so no tangential spring energy may be counted either.
+  ContactParams fr;
+  fr.e = 1.0;
+  fr.mu_p = 0.4;
+  System a(dense_box(3, 0.97), fr, Drive{});
+  a.advance(200);
+  ASSERT_FALSE(a.state().history.empty());
+  ContactParams c = fr;
+  c.mu_p = 0;
+  System b(a.state(), c, Drive{});
+  double E = 0;
+  const auto& s = b.state();
+  const auto pv = b.pairs();
+  for (std::size_t k = 0; k < pv.n; ++k) {
+    const auto i = static_cast<std::size_t>(pv.i[k]), j = static_cast<std::size_t>(pv.j[k]);
+    const double ov = s.r[i] + s.r[j] -
+                      std::hypot(s.x[i] - s.x[j] + pv.sx[k], s.z[i] - s.z[j] + pv.sz[k]);
+    if (ov > 0) E += 0.5 * c.kn * ov * ov;
+  }
+  EXPECT_NEAR(b.elastic_energy(), E, 1e-12 * E);
+}
+
+TEST(Conservation, BoxTooSmallForTheNeighbourListIsRefused) {
+  // One periodic image per pair is kept between rebuilds: below 2 (2 r_max + skin) another
+  // image could come into contact unseen.
+  using testing::Grain;
+  ContactParams c;
+  EXPECT_THROW(System(testing::make_state({Grain{0.5, 0.5, 0.5}, Grain{1.6, 0.5, 0.5}}, 2.3, 20), c,
+                      Drive{}),
+               std::invalid_argument);
+  EXPECT_NO_THROW(System(testing::make_state({Grain{0.5, 0.5, 0.5}, Grain{1.6, 0.5, 0.5}}, 2.4, 2.3),
+                         c, Drive{WallMode::kVelocity}));
 }
 
 TEST(Conservation, ResultsDoNotDependOnThreadCount) {

@@ -359,11 +359,17 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     const double scale = p.d / std::sqrt(p.P_b / p.rho);
     r.I = std::fabs(r.fit.gamma_dot_inf) * scale;
     r.I_err = r.fit.gamma_dot_inf_err * scale;
-    // Degenerate here means l > H/2 (or no fit): fit_sinh_profile's own flag also fires for
+    // Degenerate here means l > H/2, l below the bin spacing, or no fit: fit_sinh_profile's own flag also fires for
     // |corr(gd, l)| > 0.99, which a precise small-amplitude profile reaches with l still
     // determined to 1e-7; that is reported as "correlated", not excluded.
-    r.degenerate = !r.fit.converged || !(r.fit.ell <= 0.5 * p.H);
+    // A length below the data's spacing is not resolved by the profile either (a DEM profile
+    // with a kink at the bulk edge gives l -> 0 and an arbitrary gd).
+    double spacing = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 1; k < p.z.size(); ++k) spacing = std::min(spacing, std::fabs(p.z[k] - p.z[k - 1]));
+    const bool unresolved = r.fit.converged && r.fit.ell < spacing;
+    r.degenerate = !r.fit.converged || !(r.fit.ell <= 0.5 * p.H) || unresolved;
     if (!r.fit.converged) r.flags.push_back("fit_failed");
+    if (unresolved) r.flags.push_back("unresolved");
     if (r.degenerate) r.flags.push_back("degenerate");
     if (r.fit.correlated) r.flags.push_back("correlated");
     has_errors.push_back(!p.u_err.empty() || r.mu_err > 0);

@@ -241,6 +241,7 @@ Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun
   CalibrationOptions o;
   o.steps.fixed_alpha = g.fixed_alpha;
   o.nonlinear_parameters = g.nonlinear_fit_all ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
+  o.wall_exclusion = g.wall_exclusion;
   Calibration c = run_calibration(calibration::read_profile_inputs(inputs), o);
   for (auto& w : write_calibration(out / g.name / "calibration", c, plot)) warnings.push_back(std::move(w));
   for (const auto& w : c.json["warnings"]) warnings.push_back(fmt::format("{}: {}", g.name, w.get<std::string>()));

@@ -37,7 +37,9 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
   nlohmann::json plot_data = nlohmann::json::array();
   for (const auto& p : profiles) {
     const std::string run = fs::path(p.source).filename().string();
-    const ProfilePrediction m = predict_profile(rheology, p);
+    ProfileModelOptions mo;
+    mo.wall_exclusion = g.wall_exclusion;  // the same bins as the calibration compared
+    const ProfilePrediction m = predict_profile(rheology, p, mo);
     nlohmann::json row = {{"run", run}, {"status", to_string(m.status)}, {"pressure", m.pressure},
                           {"Y_b", m.Y_b}, {"tau", m.tau}, {"points", m.points}, {"grid_points", m.grid_points}};
     if (m.status != FlowStatus::Flowing) {

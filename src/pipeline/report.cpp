@@ -81,10 +81,16 @@ void calibrated_section(std::ostringstream& md, const GroupReport& g, const fs::
 
   std::map<std::string, nlohmann::json> pred;
   for (const auto& p : g.predictions) pred[p.value("run", "")] = p;
+  md << "Y_b = tau/(mu_c P_b) with the calibrated mu_c; I and l from the paper's sinh fit of the bulk; "
+        "l model = l_< or l_> of the calibrated law at Y_b; the prediction compares u over the bins used by the "
+        "non-local fit.\n\n";
   md << "| run | Y_b | P_b | tau | I | l (sinh fit) [d] | l model [d] | flags | mu fit | nu fit | prediction rms(u) / chi2 per point |\n"
      << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  // Y_b with the calibrated (top-level) mu_c; calibration.json's rows carry the step-2 one.
+  const double mu_c = cal.at("mu_c").at("value").get<double>();
   for (const auto& p : cal.at("profiles")) {
     const std::string name = run_name(p.value("source", ""));
+    const double Y_b = num(p, "mu") / mu_c;
     std::string flags;
     for (const auto& f : p.value("flags", nlohmann::json::array())) flags += (flags.empty() ? "" : ", ") + f.get<std::string>();
     std::string prediction = "–";
@@ -95,8 +101,8 @@ void calibrated_section(std::ostringstream& md, const GroupReport& g, const fs::
                        : q.value("status", "failed");
     }
     md << fmt::format("| {} | {:.3f} | {:.3f} | {:.4f} | {} | {} | {:.3g} | {} | {} | {} | {} |\n", name,
-                      num(p, "Y_b"), num(p, "P_b"), num(p, "tau"), pm(num(p, "I"), num(p, "I_err")),
-                      pm(num(p, "ell"), num(p, "ell_err")), model_length(cal, num(p, "Y_b")),
+                      Y_b, num(p, "P_b"), num(p, "tau"), pm(num(p, "I"), num(p, "I_err")),
+                      pm(num(p, "ell"), num(p, "ell_err")), model_length(cal, Y_b),
                       flags.empty() ? "–" : flags, p.value("in_mu_fit", false) ? "yes" : "no",
                       p.value("in_nu_fit", false) ? "yes" : "no", prediction);
   }

@@ -112,10 +112,10 @@ struct ProfileResult {
   double mu = 0, mu_err = 0, I = 0, I_err = 0, Y_b = 0;
   SinhFit fit;
   double linear_window = 0;  ///< linear_window_measure with the fitted law (+inf at Y_b = 1)
-  bool degenerate = false;  ///< l > H/2 or no converged fit
+  bool degenerate = false;  ///< l > H/2, l below the data spacing ("unresolved") or no converged fit
   bool nonlinear = false;   ///< linear_window > linear_window_max
   bool in_mu_fit = false, in_nu_fit = false;
-  std::vector<std::string> flags;  ///< "degenerate", "nonlinear", "fit_failed", "at_yield", "correlated"
+  std::vector<std::string> flags;  ///< "degenerate", "unresolved", "nonlinear", "fit_failed", "at_yield", "correlated"
 };
 
 struct CampaignResult {

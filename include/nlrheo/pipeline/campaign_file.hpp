@@ -17,6 +17,8 @@
 ///   nonlinear_fit = "all"               the non-local fit of the whole profiles (step 4) fits
 ///                                       "all" of mu_c, b, alpha (unless fixed), nu (default:
 ///                                       strong buffers bias the sinh-fit mu(I) too) or "nu"
+///   wall_exclusion = 7                  d: that fit compares u only farther than this from the
+///                                       walls (default 1; see data/campaigns/paper.toml)
 ///   paper     = { mu_c, b, alpha, nu, nu_error }   optional reference values for the report
 ///   set       = [...]                   optional: overrides for every run of the group
 ///   runs      = [ { name = "...", set = [...] }, ... ]   required, >= 1, names unique in the group
@@ -47,6 +49,7 @@ struct CampaignGroup {
   bool calibrate = true;
   std::optional<double> fixed_alpha;
   bool nonlinear_fit_all = true;
+  double wall_exclusion = 1.0;
   std::optional<ReferenceValues> paper;
   std::vector<CampaignRun> runs;
 };

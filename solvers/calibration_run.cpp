@@ -26,14 +26,34 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
     const auto& r = c.steps;
     const Rheology start{PowerLaw{r.mu_fit.mu_c.value, r.mu_fit.b.value, r.mu_fit.alpha.value},
                          r.nu.value > 0 && std::isfinite(r.nu.value) ? r.nu.value : options.start_nu};
-    c.nonlinear = fit_nonlinear(c.profiles, start, no);
+    std::vector<Rheology> starts{start};
+    for (const auto& s : options.extra_starts) starts.push_back(s);
+    nlohmann::json tried = nlohmann::json::array();
+    std::size_t best = 0;
+    std::vector<NonlinearFitResult> fits;
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      Rheology s0 = starts[k];
+      // A fixed alpha stays fixed whatever the start says.
+      if (steps.fixed_alpha) std::get<PowerLaw>(s0.law).alpha = *steps.fixed_alpha;
+      fits.push_back(fit_nonlinear(c.profiles, s0, no));
+      const auto& f = fits.back();
+      const auto& law = std::get<PowerLaw>(s0.law);
+      tried.push_back({{"start", {{"mu_c", law.mu_c}, {"b", law.b}, {"alpha", law.alpha}, {"nu", s0.nu}}},
+                       {"from", k == 0 ? "steps 1-3" : "extra start"}, {"converged", f.converged}, {"chi2", f.chi2}});
+      const auto& b = fits[best];
+      if (k > 0 && f.converged && (!b.converged || f.chi2 < b.chi2)) best = k;
+    }
+    c.nonlinear = std::move(fits[best]);
     apply_nonlinear_fit(c.json, c.nonlinear);
+    c.json["nu_nonlinear"]["starts"] = tried;
+    c.json["nu_nonlinear"]["start_used"] = best;
   }
   c.json["options"]["nonlinear"] =
       !options.nonlinear ? "off" : (options.nonlinear_parameters == NonlinearFitParameters::All ? "all" : "nu");
   c.json["options"]["wall_exclusion"] = options.wall_exclusion;
   c.json["options"]["pressure"] = options.analytic_pressure ? "analytic" : "measured where available";
-  if (!c.json["nu"]["value"].is_number())
+  const auto& nu = c.json["nu"]["value"];
+  if (!nu.is_number() || !std::isfinite(nu.get<double>()))
     throw NumericalError("no estimate of nu: no profile usable for the linear estimate and the non-local fit did not "
                          "converge (" + c.nonlinear.message + ")");
 

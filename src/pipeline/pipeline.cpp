@@ -242,6 +242,9 @@ Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun
   o.steps.fixed_alpha = g.fixed_alpha;
   o.nonlinear_parameters = g.nonlinear_fit_all ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   o.wall_exclusion = g.wall_exclusion;
+  // The published calibration, when the campaign gives one, is a second start of the non-local
+  // fit (only a start: the lower chi2 on this campaign's profiles decides).
+  if (g.paper) o.extra_starts.push_back(Rheology{PowerLaw{g.paper->mu_c, g.paper->b, g.paper->alpha}, g.paper->nu});
   Calibration c = run_calibration(calibration::read_profile_inputs(inputs), o);
   for (auto& w : write_calibration(out / g.name / "calibration", c, plot)) warnings.push_back(std::move(w));
   for (const auto& w : c.json["warnings"]) warnings.push_back(fmt::format("{}: {}", g.name, w.get<std::string>()));
@@ -324,8 +327,9 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
         gr.calibration = gc.json;
         gr.calibrated = true;
         gr.predictions = predict_group(g, gc.profiles, gc.json, opt.out, opt.plot, report.warnings);
-      } catch (const InputError& e) {
-        // Too few usable points is a result of the campaign, not a bad input: report it.
+      } catch (const Error& e) {
+        // Too few usable points (InputError) or no estimate of nu (NumericalError) is a result
+        // of the campaign's data, not a bad campaign: the report says so, the other groups go on.
         gr.calibration_error = e.what();
         report.warnings.push_back(fmt::format("{}: calibration not possible: {}", g.name, e.what()));
       }

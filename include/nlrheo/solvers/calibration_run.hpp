@@ -3,7 +3,11 @@
 /// each calibrated group of `nlrheo pipeline` run, so both give the same calibration.json.
 ///   steps 1-3  calibration::calibrate (sinh fits, mu(I), nu_linear; campaign.hpp)
 ///   step 4     fit_nonlinear (the whole profiles, our own solver; nonlinear_fit.hpp), started
-///              from the step-2 law and nu_linear (or `start_nu` when no length is usable)
+///              from the step-2 law and nu_linear (or `start_nu` when no length is usable), and
+///              from each of `extra_starts` (e.g. a published calibration): Levenberg-Marquardt
+///              finds the minimum of its basin only, and a step-2 law from a few noisy sinh fits
+///              can sit in the wrong one. The converged fit of lowest chi2 wins; every start is
+///              listed in calibration.json (nu_nonlinear.starts).
 /// The top-level values of calibration.json are the non-local ones when that fit converged
 /// with finite errors (apply_nonlinear_fit), else steps 1-3's.
 #include <filesystem>
@@ -24,6 +28,7 @@ struct CalibrationOptions {
   double wall_exclusion = 1.0;         ///< d; bins this close to a wall are not compared
   bool analytic_pressure = false;      ///< use P_b, P_w even where P(z) was measured
   double start_nu = 5.0;               ///< step 4's start when there is no linear estimate
+  std::vector<Rheology> extra_starts;  ///< further starts of step 4 (power laws)
 };
 
 struct Calibration {

@@ -1,0 +1,38 @@
+// The main job end to end (label `slow`: a few minutes on 2 cores): the embedded default
+// campaign of `nlrheo pipeline` runs its five DEM runs, calibrates, predicts every profile and
+// writes the report. Asserts what the campaign is for: a calibration that recovers the
+// frictional mu_c of the paper (our DEM: 0.2585 +- 0.002 on 2026-12-13, the paper 0.267) and a
+// continuum prediction for every run.
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "nlrheo/pipeline/pipeline.hpp"
+
+namespace fs = std::filesystem;
+using namespace nlrheo::pipeline;
+
+TEST(PipelineDefault, CalibratesAndPredictsEveryRun) {
+  const fs::path out = fs::temp_directory_path() / "nlrheo_slow_pipeline_default";
+  fs::remove_all(out);
+  PipelineOptions o;
+  o.campaign = default_campaign();
+  o.out = out;
+  o.plot = false;
+  o.jobs = 2;
+  const PipelineResult r = run_pipeline(o);
+  ASSERT_TRUE(r.completed);
+  EXPECT_EQ(r.runs_done, r.runs_total);
+  const auto& g = r.summary.at("groups").at(0);
+  ASSERT_TRUE(g.contains("calibration")) << g.dump(1);
+  const double mu_c = g.at("calibration").at("mu_c").at("value").get<double>();
+  const double nu = g.at("calibration").at("nu").at("value").get<double>();
+  EXPECT_NEAR(mu_c, 0.267, 0.1 * 0.267);
+  EXPECT_GT(nu, 0.5);
+  EXPECT_LT(nu, 30.0);
+  ASSERT_EQ(g.at("predictions").size(), o.campaign.groups[0].runs.size());
+  for (const auto& p : g.at("predictions")) EXPECT_EQ(p.at("status"), "flowing") << p.dump();
+  EXPECT_TRUE(fs::exists(out / "report.md"));
+  EXPECT_TRUE(fs::exists(out / "frictional/calibration/rheology.toml"));
+}

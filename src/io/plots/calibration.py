@@ -28,10 +28,12 @@ def num(x):
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
 for r in rows:
     I, mu = num(r["I"]), num(r["mu"])
-    if not (I > 0):
+    # Failed or unresolved sinh fits have no meaningful I (and errors of 1e10 would flatten the axes).
+    if not (I > 0) or set(r.get("flags") or []) & {"fit_failed", "unresolved"}:
         continue
     style = dict(marker="o" if r["in_mu_fit"] else "x", color="C0" if r["in_mu_fit"] else "0.6", linestyle="none")
-    ax1.errorbar(I, mu, yerr=num(r["mu_err"]), xerr=num(r["I_err"]), **style)
+    I_err = num(r["I_err"])
+    ax1.errorbar(I, mu, yerr=num(r["mu_err"]), xerr=I_err if I_err < I else None, **style)
     if mu > mu_c:
         ax2.errorbar(I, mu - mu_c, yerr=num(r["mu_err"]), **style)
 Is = [r["I"] for r in rows if r["in_mu_fit"] and r["I"]]

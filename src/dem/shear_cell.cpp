@@ -107,6 +107,14 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     s.tau = p.get_double("walls.tau");
   }
   s.P_w = p.positive("walls.P_w", p.get_double("walls.P_w", s.P_w));
+  // Read only when given, so scenes (and run.json files) without it stay as they were.
+  if (p.has("walls.spacing")) {
+    s.wall_spacing = p.get_double("walls.spacing");
+    // Upper bound: the widest gap (spacing - smallest wall grain 0.8) must stay below the
+    // smallest free grain (0.8), or grains could pass through the wall.
+    if (!(s.wall_spacing >= 1.0 && s.wall_spacing <= 1.55))
+      p.fail("walls.spacing", "must be in [1, 1.55] d (wider gaps would let grains through the wall)");
+  }
   if (s.mode == WallMode::kStress && !(std::fabs(s.tau) < 10 * s.P_w))
     p.fail("walls.tau", "must satisfy |tau| < 10 P_w (grains cannot hold a larger stress ratio)");
   s.g = p.non_negative("buffer.g", p.get_double("buffer.g", s.g));
@@ -212,8 +220,8 @@ State prepare_packing(const ShearCellScene& sc) {
   }
   s.n_free = N;
   sort_for_locality(s);
-  // Walls: one layer each, centres 0.5 d behind the surface, spacing about 1 d.
-  const std::size_t nw = std::max<std::size_t>(3, static_cast<std::size_t>(std::llround(Lx)));
+  // Walls: one layer each, centres 0.5 d behind the surface, spacing about walls.spacing (1 d).
+  const std::size_t nw = std::max<std::size_t>(3, static_cast<std::size_t>(std::llround(Lx / sc.wall_spacing)));
   const double aw = Lx / static_cast<double>(nw);
   for (int wall = 0; wall < 2; ++wall) {
     const double zc = wall == 0 ? -L - 0.5 : z_top + 0.5 + 0.05;

@@ -272,5 +272,30 @@ TEST(ShearCell, TimeStepTooLargeIsRefusedUpFront) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+TEST(ShearCell, WallSpacingSetsTheWallGrainsAndIsChecked) {
+  ParamReader p = ParamReader::from_file(kTiny);
+  const auto sc = read_shear_cell_scene(p, kTiny.parent_path());
+  const State flat = prepare_packing(sc);
+  EXPECT_EQ(flat.n_bottom, static_cast<std::size_t>(std::llround(flat.Lx)));  // ~1 d apart (default)
+  EXPECT_FALSE(p.resolved()["walls"].contains("spacing"));  // absent stays absent (old run.json match)
+
+  ParamReader q = ParamReader::from_file(kTiny);
+  q.apply_override("walls.spacing=1.5");
+  const auto rough = read_shear_cell_scene(q, kTiny.parent_path());
+  const State r = prepare_packing(rough);
+  EXPECT_EQ(r.n_bottom, static_cast<std::size_t>(std::llround(r.Lx / 1.5)));
+  EXPECT_EQ(r.n_top, r.n_bottom);
+  EXPECT_EQ(r.n_free, flat.n_free);
+
+  ParamReader bad = ParamReader::from_file(kTiny);
+  bad.apply_override("walls.spacing=1.7");
+  try {
+    (void)read_shear_cell_scene(bad, kTiny.parent_path());
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("walls.spacing"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace nlrheo::dem

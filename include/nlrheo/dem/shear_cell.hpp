@@ -11,7 +11,10 @@
 ///   [dem]    N (2000; or from cell.L_x), mu_p (0.4) >= 0, e (0.9) in (0, 1],
 ///            kn_over_P (1e4) > 0, n_c (50) >= 10, or dt (instead of n_c, <= t_c/10), seed (1)
 ///   [cell]   H (45) > 0, Delta (5) >= 0, L_x (instead of N) [d]
-///   [walls]  U_w [sqrt(P/rho)] or tau [P] (exactly one), P_w (1) > 0 [P]
+///   [walls]  U_w [sqrt(P/rho)] or tau [P] (exactly one), P_w (1) > 0 [P],
+///            spacing (optional, in [1, 1.55]) [d]: centre spacing of the glued wall grains;
+///            absent: about 1 d (touching grains, a shallow bumpiness). Wider spacing seats free
+///            grains between wall grains: rougher walls (frictionless grains slip on the default)
 ///   [buffer] g (0) >= 0 [P/(rho d)]
 ///   [init]   lammps_data: start from a LAMMPS data file (types 1 free, 2 bottom, 3 top wall)
 ///   [run]    t_transient (200) >= 0, t_average (400) > 0, sample_every (0.1) > 0,
@@ -35,6 +38,7 @@ struct ShearCellScene {
   double H = 45, Delta = 5, L_x = 0;
   WallMode mode = WallMode::kVelocity;
   double U_w = 0, tau = 0, P_w = 1;
+  double wall_spacing = 1;  ///< d; walls.spacing
   double g = 0;
   std::filesystem::path lammps_data;  ///< empty: prepare a packing
   double t_transient = 200, t_average = 400, sample_every = 0.1, checkpoint_every = 100;

@@ -2,9 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
+#include <limits>
 
 #include <petscdmda.h>
 #include <petscsnes.h>
@@ -13,22 +14,92 @@
 
 namespace nlrheo {
 
+namespace {
+// The Thomas algorithm on J x = b (no pivoting, like PETSc's LU; J's rows are diagonally
+// dominant or identity rows at walls). c is scratch of size n. False on a zero or non-finite
+// pivot. Shared by the PCSHELL and the serial path, so both take bit-identical steps.
+bool thomas_solve(const Tridiagonal& T, const double* b, double* x, double* c) {
+  const std::size_t n = T.size();
+  double d = T.diag[0];
+  bool ok = d != 0;
+  c[0] = T.upper[0] / d;
+  x[0] = b[0] / d;
+  for (std::size_t i = 1; i < n && ok; ++i) {
+    d = T.diag[i] - T.lower[i] * c[i - 1];
+    ok = d != 0 && std::isfinite(d);
+    c[i] = T.upper[i] / d;
+    x[i] = (b[i] - T.lower[i] * x[i - 1]) / d;
+  }
+  for (std::size_t i = n - 1; ok && i-- > 0;) x[i] -= c[i] * x[i + 1];
+  return ok;
+}
+
+double norm2(const std::vector<double>& v) {
+  double sum = 0;
+  for (double x : v) sum += x * x;
+  return std::sqrt(sum);
+}
+double norm_inf(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m = std::max(m, std::fabs(x));
+  return m;
+}
+bool all_finite(const std::vector<double>& v) {
+  for (double x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+}  // namespace
+
 struct Newton1D::Impl {
   const Discretization1D* disc;
   NewtonOptions options;
+  bool use_serial = false;  // the serial path first (see choose_backend)
+  bool one_rank = true;
+  // PETSc path (created on first use)
   DM da = nullptr;
   SNES snes = nullptr;
   Mat J = nullptr;
-  Tridiagonal tri;
-  std::vector<double> thomas_c;  // Thomas scratch
-  bool serial = true;
   Vec x = nullptr;               // the iterate, kept between solves
   std::vector<PetscReal> history;
+  Tridiagonal tri;
+  std::vector<double> thomas_c;  // Thomas scratch
+  // serial path: iterate, residual, step, trial point, its residual
+  std::vector<double> sx, sR, sy, sw, sG;
   int residual_evaluations = 0;
   double last_inf_norm = 0;
   std::exception_ptr error;  // exceptions never cross the C callbacks
 
   Impl(const Discretization1D& d, NewtonOptions o) : disc(&d), options(o), tri(d.size()), thomas_c(d.size()) {}
+
+  ~Impl() {
+    if (x) VecDestroy(&x);
+    if (J) MatDestroy(&J);
+    if (snes) SNESDestroy(&snes);
+    if (da) DMDestroy(&da);
+  }
+
+  // The one place that picks the path. The serial path needs the whole grid on this rank; the
+  // PETSc path is kept whenever the user talks to PETSc (PETSC_OPTIONS), so that its options
+  // (monitors, -snes_test_jacobian, another -pc_type, -log_view) act as documented.
+  static bool choose_backend(NewtonBackend b, bool one_rank) {
+    if (!one_rank || b == NewtonBackend::Petsc) return false;
+    if (b == NewtonBackend::Serial) return true;
+    const char* env = std::getenv("PETSC_OPTIONS");
+    return env == nullptr || *env == '\0';
+  }
+
+  // The convergence rule, shared by both paths (petsc::classify_convergence decides).
+  SNESConvergedReason classify(int it, double inf, double fnorm, double step_norm, double s_inf) {
+    last_inf_norm = inf;
+    if (options.verbose) std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e\n", it, inf, fnorm);
+    return petsc::classify_convergence({it, inf, fnorm, step_norm, s_inf, static_cast<double>(disc->size()),
+                                        options.tolerance, disc->residual_scale(), options.max_iterations});
+  }
+
+  void create_petsc();
+  NewtonResult solve_petsc(std::span<double> s);
+  bool solve_serial(std::span<double> s, NewtonResult& r);
 
   static PetscErrorCode residual(DMDALocalInfo* info, void* s_, void* R_, void* ctx) {
     auto* self = static_cast<Impl*>(ctx);
@@ -60,7 +131,7 @@ struct Newton1D::Impl {
       const auto first = static_cast<std::size_t>(info->xs), last = first + static_cast<std::size_t>(info->xm);
       self->disc->jacobian(s, self->tri, first, last);
       const PetscInt n = info->mx;
-      if (self->serial) {
+      if (self->one_rank) {
         // One rank: the AIJ rows of the 1D star stencil are (i-1, i, i+1), sorted, so the values
         // array is written in place (measured: MatSetValuesStencil per row cost 6x the Jacobian).
         PetscScalar* v;
@@ -104,20 +175,7 @@ struct Newton1D::Impl {
     PetscScalar* xx;
     PetscCall(VecGetArrayRead(b, &bb));
     PetscCall(VecGetArray(x, &xx));
-    const auto& T = self->tri;
-    const std::size_t n = T.size();
-    auto& c = self->thomas_c;
-    double d = T.diag[0];
-    bool ok = d != 0;
-    c[0] = T.upper[0] / d;
-    xx[0] = bb[0] / d;
-    for (std::size_t i = 1; i < n && ok; ++i) {
-      d = T.diag[i] - T.lower[i] * c[i - 1];
-      ok = d != 0 && std::isfinite(d);
-      c[i] = T.upper[i] / d;
-      xx[i] = (bb[i] - T.lower[i] * xx[i - 1]) / d;
-    }
-    for (std::size_t i = n - 1; ok && i-- > 0;) xx[i] -= c[i] * xx[i + 1];
+    const bool ok = thomas_solve(self->tri, bb, xx, self->thomas_c.data());
     PetscCall(VecRestoreArray(x, &xx));
     PetscCall(VecRestoreArrayRead(b, &bb));
     if (!ok) PetscCall(PCSetFailedReason(pc, PC_FACTOR_NUMERIC_ZEROPIVOT));
@@ -130,11 +188,7 @@ struct Newton1D::Impl {
     auto* self = static_cast<Impl*>(ctx);
     PetscReal inf = 0, s_inf = 0;
     PetscCall(petsc::max_norms(snes, &inf, &s_inf));
-    self->last_inf_norm = inf;
-    if (self->options.verbose) std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e\n", (int)it, inf, fnorm);
-    *reason = petsc::classify_convergence({static_cast<int>(it), inf, fnorm, step_norm, s_inf,
-                                           static_cast<double>(self->disc->size()), self->options.tolerance,
-                                           self->disc->residual_scale(), self->options.max_iterations});
+    *reason = self->classify(static_cast<int>(it), inf, fnorm, step_norm, s_inf);
     return PETSC_SUCCESS;
   }
 };
@@ -146,6 +200,16 @@ Newton1D::Newton1D(const Discretization1D& disc, NewtonOptions options)
   const auto n = static_cast<PetscInt>(disc.size());
   if (static_cast<std::size_t>(n) != disc.size() || n < 3)
     throw InputError(fmt::format("grid.n = {}: must be in [3, 2^31) for PETSc's 32-bit indices", disc.size()));
+  PetscMPIInt size = 1;
+  MPI_Comm_size(PETSC_COMM_WORLD, &size);
+  m.one_rank = size == 1;
+  m.use_serial = Impl::choose_backend(options.backend, m.one_rank);
+  if (!m.use_serial) m.create_petsc();
+}
+
+void Newton1D::Impl::create_petsc() {
+  auto& m = *this;
+  const auto n = static_cast<PetscInt>(disc->size());
   NLRHEO_PETSC(DMDACreate1d(PETSC_COMM_WORLD, DM_BOUNDARY_NONE, n, 1, 1, nullptr, &m.da));
   NLRHEO_PETSC(DMSetUp(m.da));
   NLRHEO_PETSC(SNESCreate(PETSC_COMM_WORLD, &m.snes));
@@ -167,10 +231,7 @@ Newton1D::Newton1D(const Discretization1D& disc, NewtonOptions options)
   NLRHEO_PETSC(SNESGetKSP(m.snes, &ksp));
   NLRHEO_PETSC(KSPSetType(ksp, KSPPREONLY));
   NLRHEO_PETSC(KSPGetPC(ksp, &pc));
-  PetscMPIInt size = 1;
-  MPI_Comm_size(PETSC_COMM_WORLD, &size);
-  m.serial = size == 1;
-  if (m.serial) {
+  if (m.one_rank) {
     NLRHEO_PETSC(PCSetType(pc, PCSHELL));
     NLRHEO_PETSC(PCShellSetContext(pc, &m));
     NLRHEO_PETSC(PCShellSetApply(pc, &Impl::thomas));
@@ -185,13 +246,7 @@ Newton1D::Newton1D(const Discretization1D& disc, NewtonOptions options)
   NLRHEO_PETSC(SNESSetFromOptions(m.snes));  // PETSC_OPTIONS may override (e.g. -snes_test_jacobian)
 }
 
-Newton1D::~Newton1D() {
-  if (!impl_) return;
-  if (impl_->x) VecDestroy(&impl_->x);
-  if (impl_->J) MatDestroy(&impl_->J);
-  if (impl_->snes) SNESDestroy(&impl_->snes);
-  if (impl_->da) DMDestroy(&impl_->da);
-}
+Newton1D::~Newton1D() = default;
 
 void Newton1D::set_discretization(const Discretization1D& disc) {
   if (disc.size() != impl_->tri.size()) throw NumericalError("Newton1D: discretisation size changed");
@@ -200,6 +255,82 @@ void Newton1D::set_discretization(const Discretization1D& disc) {
 
 NewtonResult Newton1D::solve(std::span<double> s) {
   auto& m = *impl_;
+  if (s.size() != m.disc->size()) throw NumericalError("Newton1D: initial guess size differs from the grid");
+  m.error = nullptr;
+  NewtonResult r;
+  if (m.use_serial) {
+    if (m.solve_serial(s, r)) return r;
+    // Not a plain full-step Newton convergence: SNES redoes the solve from the same guess.
+    if (!m.snes) m.create_petsc();
+    r = m.solve_petsc(s);
+    r.backend = "serial->petsc";
+    return r;
+  }
+  r = m.solve_petsc(s);
+  r.backend = "petsc";
+  return r;
+}
+
+// newtonls with full steps, as PETSc runs it: R(x0), test at iteration 0; then per iteration
+// J(x), y = J^-1 R, the bt line search's full-step test on w = x - y, x = w, test. Returns
+// false (and leaves `s` alone) whenever SNES would do anything else, or the iteration does not
+// converge; the caller then hands the solve to SNES.
+bool Newton1D::Impl::solve_serial(std::span<double> s, NewtonResult& r) {
+  const std::size_t n = disc->size();
+  sx.assign(s.begin(), s.end());
+  sR.resize(n), sy.resize(n), sw.resize(n), sG.resize(n);
+  residual_evaluations = 0;
+  r.history.clear();
+  disc->residual(sx.data(), sR.data(), 0, n);
+  ++residual_evaluations;
+  if (!all_finite(sR)) return false;  // SNES: domain error at the guess
+  double fnorm = norm2(sR);
+  r.history.push_back(fnorm);
+  SNESConvergedReason reason = classify(0, norm_inf(sR), fnorm, 0, norm_inf(sx));
+  int it = 0;
+  constexpr double kAlpha = 1e-4;     // bt's sufficient-decrease parameter (PETSc's default)
+  constexpr double kMaxStep = 1e8;    // bt's maxstep (PETSc's default): larger steps get scaled
+  while (reason == SNES_CONVERGED_ITERATING) {
+    disc->jacobian(sx.data(), tri, 0, n);
+    if (!thomas_solve(tri, sR.data(), sy.data(), thomas_c.data())) return false;
+    const double ynorm = norm2(sy);
+    if (!(ynorm > 0 && ynorm <= kMaxStep)) return false;
+    // The bt line search's initial slope (F, J y), then its test of the full step.
+    double slope = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      double jy = tri.diag[i] * sy[i];
+      if (i > 0) jy = tri.lower[i] * sy[i - 1] + jy;
+      if (i + 1 < n) jy += tri.upper[i] * sy[i + 1];
+      slope += sR[i] * jy;
+    }
+    if (slope > 0) slope = -slope;
+    if (slope == 0) slope = -1;
+    for (std::size_t i = 0; i < n; ++i) sw[i] = sx[i] - sy[i];
+    disc->residual(sw.data(), sG.data(), 0, n);
+    ++residual_evaluations;
+    if (!all_finite(sG)) return false;
+    const double gnorm = norm2(sG);
+    if (!(0.5 * gnorm * gnorm <= 0.5 * fnorm * fnorm + kAlpha * slope)) return false;  // would backtrack
+    std::swap(sx, sw);
+    std::swap(sR, sG);
+    fnorm = gnorm;
+    ++it;
+    r.history.push_back(fnorm);
+    reason = classify(it, norm_inf(sR), fnorm, ynorm, norm_inf(sx));
+  }
+  if (reason <= 0) return false;  // diverged or out of iterations: SNES's verdict and diagnostics
+  r.converged = true;
+  r.reason = SNESConvergedReasons[reason];
+  r.iterations = it;
+  r.residual_evaluations = residual_evaluations;
+  r.residual_norm = last_inf_norm;
+  r.backend = "serial";
+  std::copy(sx.begin(), sx.end(), s.begin());
+  return true;
+}
+
+NewtonResult Newton1D::Impl::solve_petsc(std::span<double> s) {
+  auto& m = *this;
   m.residual_evaluations = 0;
   m.error = nullptr;
   Vec x = m.x;
@@ -228,7 +359,7 @@ NewtonResult Newton1D::solve(std::span<double> s) {
   r.residual_norm = m.last_inf_norm;
   r.history.assign(hist, hist + nhist);
 
-  if (m.serial) {
+  if (m.one_rank) {
     const PetscScalar* aa;
     NLRHEO_PETSC(VecGetArrayRead(x, &aa));
     std::copy(aa, aa + s.size(), s.begin());

@@ -1,11 +1,25 @@
 #pragma once
-/// Newton's method on the 1D discrete law: PETSc SNES (newtonls, backtracking line search) on
-/// a 1D DMDA with the analytic tridiagonal Jacobian and a direct (LU, natural ordering) solve.
+/// Newton's method on the 1D discrete law with the analytic tridiagonal Jacobian. Two paths, one
+/// answer (the choice is made in one place, `Newton1D::Impl::choose_backend`):
 ///
-/// The SNES, DMDA and matrices are built once and reused: warm-started sweeps pay only for
-/// residual and Jacobian evaluations. Convergence is tested on the max-norm of the scaled
-/// residual (attainable: its terms are O(1), so ~1e-15 is the round-off floor), with a
-/// step-size test as the round-off safety net.
+///  - PETSc SNES (newtonls, backtracking line search "bt") on a 1D DMDA; on one rank the linear
+///    solve is a Thomas PCSHELL, on several PCREDUNDANT. Used on more than one rank, when
+///    PETSC_OPTIONS is set (so -snes_monitor, -snes_test_jacobian, -log_view ... keep working), or
+///    when asked for (NewtonBackend::Petsc).
+///  - Serial (default on one rank): the same iteration without the PETSc layer. Each step is the
+///    full Newton step x - J^-1 R with the same Thomas solve, accepted by the same sufficient-
+///    decrease test that PETSc's bt line search applies to a full step (0.5|G|^2 <= 0.5|F|^2 +
+///    1e-4 (F, J y)), and the same convergence rule (petsc::classify_convergence). So whenever it
+///    finishes, it has taken exactly the iterates SNES takes. Anything else (a step that would
+///    need backtracking, a non-finite residual, a zero pivot, no convergence) hands the solve, from
+///    the caller's initial guess, to the SNES path, created then: failures and backtracking behave
+///    exactly as with SNES. It saves the DMDA/SNES set-up (~40 us) and PETSc's per-iteration
+///    overhead (~12 us, and ~half the time at large n).
+///
+/// The solver objects are built once and reused: warm-started sweeps pay only for residual and
+/// Jacobian evaluations. Convergence is tested on the max-norm of the scaled residual
+/// (attainable: its terms are O(1), so ~1e-15 is the round-off floor), with a step-size test as
+/// the round-off safety net.
 #include <memory>
 #include <span>
 #include <string>
@@ -15,10 +29,17 @@
 
 namespace nlrheo {
 
+enum class NewtonBackend {
+  Automatic,  ///< serial on one rank without PETSC_OPTIONS, else PETSc SNES
+  Petsc,      ///< always PETSc SNES
+  Serial,     ///< the serial path (with the SNES hand-over); PETSc SNES on more than one rank
+};
+
 struct NewtonOptions {
   double tolerance = 1e-13;  ///< max |R_i| at convergence, relative to Discretization1D::residual_scale()
   int max_iterations = 50;
   bool verbose = false;      ///< print each iteration's residual on stderr
+  NewtonBackend backend = NewtonBackend::Automatic;
 };
 
 struct NewtonResult {
@@ -28,6 +49,8 @@ struct NewtonResult {
   int residual_evaluations = 0;
   double residual_norm = 0;        ///< max |R_i| at the end
   std::vector<double> history;     ///< 2-norm of R per iteration (PETSc's history)
+  /// "serial", "petsc", or "serial->petsc" (the serial path handed the solve to SNES)
+  std::string backend;
 };
 
 class Newton1D {

@@ -1,6 +1,7 @@
 #include "nlrheo/solvers/discretization1d.hpp"
 
 #include <cmath>
+#include <limits>
 
 namespace nlrheo {
 
@@ -22,6 +23,9 @@ class LawDiscretization final : public Discretization1D {
     c_ = h_ * h_ / nu;
     rate_ = nu / (h_ * h_);
     g_.resize(n_);
+    // NaN keys: nothing cached yet (NaN equals nothing, not even an s that is NaN).
+    g_s_.assign(n_, std::numeric_limits<double>::quiet_NaN());
+    if (compact_) rows_.assign(n_, RowExp{std::numeric_limits<double>::quiet_NaN(), 0, 0, 0});
     no_flow_lo_ = bottom.no_flow;
     no_flow_hi_ = top.no_flow;
     if (!f.r.empty()) {
@@ -49,8 +53,9 @@ class LawDiscretization final : public Discretization1D {
       const double g0 = g_[i].g;
       double source;
       if (compact_) {
-        source = (c_ / 12) * ((st.zero_p ? 0.0 : std::exp(a) * g_[st.ip].g) + 10 * g0 +
-                              (st.zero_m ? 0.0 : std::exp(b) * g_[st.im].g));
+        const double ea = st.zero_p ? 0.0 : std::exp(a), eb = st.zero_m ? 0.0 : std::exp(b);
+        rows_[i] = {a, b, ea, eb};  // for a Jacobian at the same point
+        source = (c_ / 12) * ((st.zero_p ? 0.0 : ea * g_[st.ip].g) + 10 * g0 + (st.zero_m ? 0.0 : eb * g_[st.im].g));
       } else {
         source = c_ * g0;
       }
@@ -68,8 +73,14 @@ class LawDiscretization final : public Discretization1D {
         continue;
       }
       const Stencil st = stencil(i);
-      const double ea = st.zero_p ? 0.0 : std::exp(s[st.ip] - s[i]);
-      const double eb = st.zero_m ? 0.0 : std::exp(s[st.im] - s[i]);
+      const double a = s[st.ip] - s[i], b = s[st.im] - s[i];
+      double ea, eb;
+      if (compact_ && rows_[i].a == a && rows_[i].b == b) {
+        ea = rows_[i].ea, eb = rows_[i].eb;  // the residual's, at the same differences
+      } else {
+        ea = st.zero_p ? 0.0 : std::exp(a);
+        eb = st.zero_m ? 0.0 : std::exp(b);
+      }
       const double wp = weight_p(i), wm = weight_m(i);
       const GEval G0 = g_[i];
       double d_ip, d_im, d_i;
@@ -139,9 +150,15 @@ class LawDiscretization final : public Discretization1D {
   }
 
   // g and dg/ds at nodes [lo, hi) into the scratch array (one law evaluation per node; the
-  // scratch makes an evaluation not reentrant, which no caller needs).
+  // scratch makes an evaluation not reentrant, which no caller needs). A node whose s is the
+  // one of the last evaluation keeps its values: Newton's Jacobian comes at the point of the
+  // last residual, and the values are exactly those a new evaluation would give.
   void fill_g(const double* s, std::size_t lo, std::size_t hi) const {
-    for (std::size_t j = lo; j < hi; ++j) g_[j] = eval(j, s[j]);
+    for (std::size_t j = lo; j < hi; ++j) {
+      if (g_s_[j] == s[j]) continue;
+      g_[j] = eval(j, s[j]);
+      g_s_[j] = s[j];
+    }
   }
 
   GEval eval(std::size_t j, double s) const {
@@ -154,6 +171,11 @@ class LawDiscretization final : public Discretization1D {
   std::vector<double> mu_a_;
   std::vector<double> wp_, wm_;  // polar weights; empty when planar
   mutable std::vector<GEval> g_;  // scratch: g, dg/ds per node
+  mutable std::vector<double> g_s_;  // the s each g_ was evaluated at
+  struct RowExp {
+    double a, b, ea, eb;  // compact4: a row's differences and their exponentials, from the residual
+  };
+  mutable std::vector<RowExp> rows_;
   bool compact_;
   DiscreteBoundary bottom_, top_;
   double c_ = 0;

@@ -34,20 +34,15 @@ bool thomas_solve(const Tridiagonal& T, const double* b, double* x, double* c) {
   return ok;
 }
 
-double norm2(const std::vector<double>& v) {
-  double sum = 0;
-  for (double x : v) sum += x * x;
-  return std::sqrt(sum);
-}
-double norm_inf(const std::vector<double>& v) {
-  double m = 0;
-  for (double x : v) m = std::max(m, std::fabs(x));
-  return m;
-}
-bool all_finite(const std::vector<double>& v) {
-  for (double x : v)
-    if (!std::isfinite(x)) return false;
-  return true;
+// Sum of squares and max |.| in one pass (the sum in index order). A non-finite entry makes
+// the sum non-finite.
+struct Norms {
+  double sq = 0, inf = 0;
+};
+Norms norms(const std::vector<double>& v) {
+  Norms r;
+  for (double x : v) r.sq += x * x, r.inf = std::max(r.inf, std::fabs(x));
+  return r;
 }
 }  // namespace
 
@@ -283,40 +278,46 @@ bool Newton1D::Impl::solve_serial(std::span<double> s, NewtonResult& r) {
   r.history.clear();
   disc->residual(sx.data(), sR.data(), 0, n);
   ++residual_evaluations;
-  if (!all_finite(sR)) return false;  // SNES: domain error at the guess
-  double fnorm = norm2(sR);
+  const Norms r0 = norms(sR);
+  if (!std::isfinite(r0.sq)) return false;  // SNES: domain error at the guess (or an overflowing norm)
+  double fnorm = std::sqrt(r0.sq);
   r.history.push_back(fnorm);
-  SNESConvergedReason reason = classify(0, norm_inf(sR), fnorm, 0, norm_inf(sx));
+  SNESConvergedReason reason = classify(0, r0.inf, fnorm, 0, norms(sx).inf);
   int it = 0;
   constexpr double kAlpha = 1e-4;     // bt's sufficient-decrease parameter (PETSc's default)
   constexpr double kMaxStep = 1e8;    // bt's maxstep (PETSc's default): larger steps get scaled
   while (reason == SNES_CONVERGED_ITERATING) {
     disc->jacobian(sx.data(), tri, 0, n);
     if (!thomas_solve(tri, sR.data(), sy.data(), thomas_c.data())) return false;
-    const double ynorm = norm2(sy);
-    if (!(ynorm > 0 && ynorm <= kMaxStep)) return false;
-    // The bt line search's initial slope (F, J y), then its test of the full step.
-    double slope = 0;
+    // One pass: |y|, the bt line search's initial slope (F, J y), the trial point w = x - y, |w|.
+    double ysq = 0, slope = 0, w_inf = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      double jy = tri.diag[i] * sy[i];
+      const double y = sy[i];
+      double jy = tri.diag[i] * y;
       if (i > 0) jy = tri.lower[i] * sy[i - 1] + jy;
       if (i + 1 < n) jy += tri.upper[i] * sy[i + 1];
+      ysq += y * y;
       slope += sR[i] * jy;
+      sw[i] = sx[i] - y;
+      w_inf = std::max(w_inf, std::fabs(sw[i]));
     }
+    const double ynorm = std::sqrt(ysq);
+    if (!(ynorm > 0 && ynorm <= kMaxStep)) return false;
     if (slope > 0) slope = -slope;
     if (slope == 0) slope = -1;
-    for (std::size_t i = 0; i < n; ++i) sw[i] = sx[i] - sy[i];
     disc->residual(sw.data(), sG.data(), 0, n);
     ++residual_evaluations;
-    if (!all_finite(sG)) return false;
-    const double gnorm = norm2(sG);
+    const Norms g = norms(sG);
+    if (!std::isfinite(g.sq)) return false;
+    const double gnorm = std::sqrt(g.sq);
+    // bt's test of the full step
     if (!(0.5 * gnorm * gnorm <= 0.5 * fnorm * fnorm + kAlpha * slope)) return false;  // would backtrack
     std::swap(sx, sw);
     std::swap(sR, sG);
     fnorm = gnorm;
     ++it;
     r.history.push_back(fnorm);
-    reason = classify(it, norm_inf(sR), fnorm, ynorm, norm_inf(sx));
+    reason = classify(it, g.inf, fnorm, ynorm, w_inf);
   }
   if (reason <= 0) return false;  // diverged or out of iterations: SNES's verdict and diagnostics
   r.converged = true;

@@ -25,7 +25,7 @@ class LawDiscretization final : public Discretization1D {
     g_.resize(n_);
     // NaN keys: nothing cached yet (NaN equals nothing, not even an s that is NaN).
     g_s_.assign(n_, std::numeric_limits<double>::quiet_NaN());
-    rows_.assign(n_, RowExp{std::numeric_limits<double>::quiet_NaN(), 0, 0, 0});
+    if (compact_) rows_.assign(n_, RowExp{std::numeric_limits<double>::quiet_NaN(), 0, 0, 0});
     no_flow_lo_ = bottom.no_flow;
     no_flow_hi_ = top.no_flow;
     if (!f.r.empty()) {
@@ -51,17 +51,15 @@ class LawDiscretization final : public Discretization1D {
       const double a = s[st.ip] - s[i], b = s[st.im] - s[i];
       // e^b is I_{i-1}/I_i: exactly 0 next to a no-flow wall.
       const double g0 = g_[i].g;
-      // e^a - 1 (free of cancellation for the differences) and e^a = 1 + (e^a - 1) (to 1 ulp:
-      // it only multiplies g): one exponential per neighbour.
-      const double ta = st.zero_p ? -1.0 : std::expm1(a), tb = st.zero_m ? -1.0 : std::expm1(b);
-      const double ea = 1 + ta, eb = 1 + tb;
-      rows_[i] = {a, b, ea, eb};  // for a Jacobian at the same point
       double source;
       if (compact_) {
+        const double ea = st.zero_p ? 0.0 : std::exp(a), eb = st.zero_m ? 0.0 : std::exp(b);
+        rows_[i] = {a, b, ea, eb};  // for a Jacobian at the same point
         source = (c_ / 12) * ((st.zero_p ? 0.0 : ea * g_[st.ip].g) + 10 * g0 + (st.zero_m ? 0.0 : eb * g_[st.im].g));
       } else {
         source = c_ * g0;
       }
+      const double ta = st.zero_p ? -1.0 : std::expm1(a), tb = st.zero_m ? -1.0 : std::expm1(b);
       R[i] = weight_p(i) * ta + weight_m(i) * tb - source;
     }
   }
@@ -77,11 +75,11 @@ class LawDiscretization final : public Discretization1D {
       const Stencil st = stencil(i);
       const double a = s[st.ip] - s[i], b = s[st.im] - s[i];
       double ea, eb;
-      if (rows_[i].a == a && rows_[i].b == b) {
+      if (compact_ && rows_[i].a == a && rows_[i].b == b) {
         ea = rows_[i].ea, eb = rows_[i].eb;  // the residual's, at the same differences
       } else {
-        ea = st.zero_p ? 0.0 : 1 + std::expm1(a);  // exactly as the residual computes them
-        eb = st.zero_m ? 0.0 : 1 + std::expm1(b);
+        ea = st.zero_p ? 0.0 : std::exp(a);
+        eb = st.zero_m ? 0.0 : std::exp(b);
       }
       const double wp = weight_p(i), wm = weight_m(i);
       const GEval G0 = g_[i];
@@ -165,9 +163,8 @@ class LawDiscretization final : public Discretization1D {
 
   GEval eval(std::size_t j, double s) const {
     const MuEval m = law_.at_log(s);
-    const double inv_mu = 1 / m.mu;  // one division per node
-    const double q = mu_a_[j] * inv_mu;
-    return {1.0 - q, q * m.I_dmu_dI * inv_mu};
+    const double q = mu_a_[j] / m.mu;
+    return {1.0 - q, q * m.I_dmu_dI / m.mu};
   }
 
   Law law_;
@@ -176,7 +173,7 @@ class LawDiscretization final : public Discretization1D {
   mutable std::vector<GEval> g_;  // scratch: g, dg/ds per node
   mutable std::vector<double> g_s_;  // the s each g_ was evaluated at
   struct RowExp {
-    double a, b, ea, eb;  // a row's differences and their exponentials, from the residual
+    double a, b, ea, eb;  // compact4: a row's differences and their exponentials, from the residual
   };
   mutable std::vector<RowExp> rows_;
   bool compact_;

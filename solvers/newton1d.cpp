@@ -22,15 +22,13 @@ bool thomas_solve(const Tridiagonal& T, const double* b, double* x, double* c) {
   const std::size_t n = T.size();
   double d = T.diag[0];
   bool ok = d != 0;
-  double inv = 1 / d;  // one division per row
-  c[0] = T.upper[0] * inv;
-  x[0] = b[0] * inv;
+  c[0] = T.upper[0] / d;
+  x[0] = b[0] / d;
   for (std::size_t i = 1; i < n && ok; ++i) {
     d = T.diag[i] - T.lower[i] * c[i - 1];
     ok = d != 0 && std::isfinite(d);
-    inv = 1 / d;
-    c[i] = T.upper[i] * inv;
-    x[i] = (b[i] - T.lower[i] * x[i - 1]) * inv;
+    c[i] = T.upper[i] / d;
+    x[i] = (b[i] - T.lower[i] * x[i - 1]) / d;
   }
   for (std::size_t i = n - 1; ok && i-- > 0;) x[i] -= c[i] * x[i + 1];
   return ok;

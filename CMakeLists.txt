@@ -32,14 +32,15 @@ pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
-# Version and git revision are baked into one generated header; summaries echo them.
-execute_process(COMMAND git rev-parse --short=12 HEAD
-  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE NLRHEO_GIT_REVISION
-  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT NLRHEO_GIT_REVISION)
-  set(NLRHEO_GIT_REVISION "unknown")
-endif()
-configure_file(include/nlrheo/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/nlrheo/core/version.hpp @ONLY)
+# Version and git revision are baked into one generated header; summaries echo them. The
+# revision is re-read at every build (cmake/git_revision.cmake), not only at configure time.
+set(NLRHEO_VERSION_ARGS -DSRC=${CMAKE_SOURCE_DIR} -DIN=${CMAKE_SOURCE_DIR}/include/nlrheo/core/version.hpp.in
+  -DOUT=${CMAKE_BINARY_DIR}/generated/nlrheo/core/version.hpp -DPROJECT_VERSION=${PROJECT_VERSION})
+execute_process(COMMAND ${CMAKE_COMMAND} ${NLRHEO_VERSION_ARGS} -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake)
+add_custom_target(nlrheo_version
+  COMMAND ${CMAKE_COMMAND} ${NLRHEO_VERSION_ARGS} -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/nlrheo/core/version.hpp
+  COMMENT "git revision for the version header" VERBATIM)
 
 add_subdirectory(src)
 add_subdirectory(solvers)

@@ -30,6 +30,7 @@ add_library(nlrheo_core
   scene/scene2d.cpp
 )
 add_library(nlrheo::core ALIAS nlrheo_core)
+add_dependencies(nlrheo_core nlrheo_version)  # the git revision, re-read at every build
 target_include_directories(nlrheo_core PUBLIC
   ${CMAKE_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(nlrheo_core PUBLIC fmt::fmt nlohmann_json::nlohmann_json

@@ -9,6 +9,28 @@
 
 namespace nlrheo {
 
+namespace {
+
+nlohmann::json window_scan(const Calibration& c, NonlinearFitOptions no, const std::vector<double>& exclusions) {
+  nlohmann::json rows = nlohmann::json::array();
+  const Rheology start = c.nonlinear.converged ? c.nonlinear.rheology : Rheology{};
+  if (!c.nonlinear.converged) return rows;
+  for (double w : exclusions) {
+    no.model.wall_exclusion = w;
+    const NonlinearFitResult f = fit_nonlinear(c.profiles, start, no);
+    nlohmann::json row = {{"wall_exclusion", w}, {"converged", f.converged}, {"chi2", f.chi2}, {"dof", f.dof},
+                          {"points", f.points}};
+    for (std::size_t a = 0; a < f.names.size(); ++a) {
+      const auto ia = static_cast<Eigen::Index>(a);
+      row[f.names[a]] = {{"value", f.values[ia]}, {"error", f.errors[ia]}};
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+}  // namespace
+
 Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options) {
   Calibration c;
   c.profiles = std::move(profiles);
@@ -47,6 +69,7 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
     apply_nonlinear_fit(c.json, c.nonlinear);
     c.json["nu_nonlinear"]["starts"] = tried;
     c.json["nu_nonlinear"]["start_used"] = best;
+    if (!options.window_scan.empty()) c.json["window_scan"] = window_scan(c, no, options.window_scan);
   }
   c.json["options"]["nonlinear"] =
       !options.nonlinear ? "off" : (options.nonlinear_parameters == NonlinearFitParameters::All ? "all" : "nu");

@@ -40,6 +40,7 @@ struct CalibrateArgs {
   bool no_nonlinear = false, analytic_pressure = false;
   std::string nonlinear_fit = "nu";
   double wall_exclusion = 1.0;
+  std::vector<double> window_scan;
 };
 
 // The start of the non-local fit when there is no linear estimate of nu (all lengths flagged).
@@ -60,6 +61,10 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   opt.nonlinear_parameters = a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   opt.wall_exclusion = a.wall_exclusion;
   opt.analytic_pressure = a.analytic_pressure;
+  for (double w : a.window_scan)
+    if (!(w >= 0) || !std::isfinite(w))
+      throw InputError(fmt::format("--window-scan: {} must be >= 0 (grain diameters)", w));
+  opt.window_scan = a.window_scan;
 
   std::vector<std::filesystem::path> inputs(a.inputs.begin(), a.inputs.end());
   std::vector<std::string> skipped;
@@ -129,6 +134,9 @@ Subcommand add_calibrate_command(CLI::App& app) {
   sub->add_option("--wall-exclusion", args->wall_exclusion,
                   "Non-local fit: ignore bins within this distance (d) of the walls (wall slip, partial bins)")
       ->capture_default_str();
+  sub->add_option("--window-scan", args->window_scan,
+                  "Non-local fit repeated at these wall exclusions (d, comma-separated): calibration.json window_scan")
+      ->delimiter(',');
   sub->add_flag("--analytic-pressure", args->analytic_pressure,
                 "Non-local fit: use the analytic buffer P(z) (P_b, P_w) even where P(z) was measured");
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();

@@ -173,7 +173,7 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
     const std::string p = fmt::format("group.{}.", g.name);
     if (!Reader::safe_name(g.name)) rd.fail(t.get("name"), "group.name", fmt::format("'{}' must be a folder name of letters, digits, '.', '_' or '-'", g.name));
     if (!group_names.insert(g.name).second) rd.fail(t.get("name"), "group.name", fmt::format("'{}' is used twice; names must be unique", g.name));
-    rd.only(t, p, {"name", "scene", "calibrate", "alpha", "nonlinear_fit", "wall_exclusion", "paper", "set", "runs"});
+    rd.only(t, p, {"name", "scene", "calibrate", "alpha", "nonlinear_fit", "wall_exclusion", "window_scan", "paper", "set", "runs"});
     g.scene = rd.string(t, p, "scene", true);
     load_scene(rd, t.get("scene"), p + "scene", g);
     if (const toml::node* n = t.get("calibrate")) {
@@ -194,6 +194,14 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       const double w = rd.number(n, p + "wall_exclusion");
       if (!(w >= 0)) rd.fail(n, p + "wall_exclusion", fmt::format("= {}: must be >= 0 (grain diameters)", w));
       g.wall_exclusion = w;
+    }
+    if (const toml::node* n = t.get("window_scan")) {
+      if (!n->is_array()) rd.fail(n, p + "window_scan", "must be an array of wall exclusions in d, e.g. [1, 4, 7]");
+      for (const auto& e : *n->as_array()) {
+        const double w = rd.number(&e, p + "window_scan");
+        if (!(w >= 0)) rd.fail(&e, p + "window_scan", fmt::format("= {}: every entry must be >= 0 (grain diameters)", w));
+        g.window_scan.push_back(w);
+      }
     }
     if (const toml::node* n = t.get("paper")) {
       if (!n->is_table()) rd.fail(n, p + "paper", "must be a table { mu_c, b, alpha, nu, nu_error }");

@@ -106,6 +106,20 @@ void calibrated_section(std::ostringstream& md, const GroupReport& g, const fs::
                       flags.empty() ? "–" : flags, p.value("in_mu_fit", false) ? "yes" : "no",
                       p.value("in_nu_fit", false) ? "yes" : "no", prediction);
   }
+  if (cal.contains("window_scan") && !cal.at("window_scan").empty()) {
+    md << fmt::format("\nThe non-local fit repeated with other comparison windows (u compared farther than w from the "
+                      "walls; the calibration uses w = {:g} d). Values that move with w mean the model does not "
+                      "describe the profiles near the walls:\n\n",
+                      cal.at("options").value("wall_exclusion", 1.0));
+    md << "| w [d] | mu_c | b | alpha | nu | chi2 / dof |\n| --- | --- | --- | --- | --- | --- |\n";
+    for (const auto& r : cal.at("window_scan")) {
+      auto cell = [&](const char* k) {
+        return r.contains(k) ? pm(num(r.at(k), "value"), num(r.at(k), "error")) : std::string("(fixed)");
+      };
+      md << fmt::format("| {:g} | {} | {} | {} | {} | {:.4g} / {}{} |\n", num(r, "wall_exclusion"), cell("mu_c"), cell("b"),
+                        cell("alpha"), cell("nu"), num(r, "chi2"), r.value("dof", 0), r.value("converged", false) ? "" : " (not converged)");
+    }
+  }
   const fs::path rel_cal = fs::path(g.group->name) / "calibration";
   md << fmt::format("\n![mu(I)]({0}/mu_I.png)\n![l(Y_b)]({0}/ell_Y.png)\n![sinh fits]({0}/profiles.png)\n", rel_cal.string());
   if (!g.predictions.empty())

@@ -21,6 +21,7 @@
 
 #include "coverage.hpp"
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/solvers/calibration_run.hpp"
 #include "nlrheo/solvers/nonlinear_fit.hpp"
 #include "synthetic_profiles.hpp"
 
@@ -387,6 +388,27 @@ TEST(NonlinearFitCli, BadPressureProfileExitsTwoNamingTheKey) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("cell.pressure_profile"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("must be > 0"), std::string::npos) << r.err;
+}
+
+
+// The window scan (calibration.json "window_scan") is a diagnostic of model error: on profiles
+// the model describes exactly, every comparison window gives the same parameters.
+TEST(NonlinearFit, WindowScanIsFlatWhenTheModelDescribesTheProfiles) {
+  CalibrationOptions o;
+  o.analytic_pressure = true;  // the P(z) the profiles were solved with
+  o.nonlinear_parameters = NonlinearFitParameters::All;
+  o.steps.include_degenerate = true;
+  o.window_scan = {1.0, 6.0};
+  const Calibration c = run_calibration(strong_set(), o);
+  ASSERT_TRUE(c.json.contains("window_scan"));
+  const auto& rows = c.json["window_scan"];
+  ASSERT_EQ(rows.size(), 2u);
+  for (const auto& r : rows) {
+    EXPECT_TRUE(r["converged"].get<bool>()) << r.dump();
+    EXPECT_NEAR(r["nu"]["value"].get<double>(), test::kFrictionalLaw.nu, 1e-6 * test::kFrictionalLaw.nu) << r.dump();
+    EXPECT_NEAR(r["mu_c"]["value"].get<double>(), test::kFrictionalLaw.mu_c, 1e-6 * test::kFrictionalLaw.mu_c);
+  }
+  EXPECT_LT(rows[1]["points"].get<int>(), rows[0]["points"].get<int>());  // the wider exclusion compares fewer bins
 }
 
 }  // namespace

@@ -82,6 +82,10 @@ TEST(CampaignFile, ErrorsNameFileLineKeyAndRule) {
   e = error_of(base + "alpha = -1\nruns = [ { name = \"a\" } ]\n");
   EXPECT_NE(e.find("group.g.alpha"), std::string::npos) << e;
   EXPECT_NE(e.find("must be > 0"), std::string::npos) << e;
+  e = error_of(base + "window_scan = [1, -2]\nruns = [ { name = \"a\" } ]\n");
+  EXPECT_NE(e.find("group.g.window_scan"), std::string::npos) << e;
+  e = error_of(base + "nonlinear_fit = \"some\"\nruns = [ { name = \"a\" } ]\n");
+  EXPECT_NE(e.find("group.g.nonlinear_fit"), std::string::npos) << e;
   e = error_of(base + "runs = []\n");
   EXPECT_NE(e.find("group.g.runs"), std::string::npos) << e;
   e = error_of("[[group]]\nname = \"g\"\nscene = \"no/such/scene.toml\"\nruns = [ { name = \"a\" } ]\n");

@@ -19,6 +19,8 @@
 ///                                       strong buffers bias the sinh-fit mu(I) too) or "nu"
 ///   wall_exclusion = 7                  d: that fit compares u only farther than this from the
 ///                                       walls (default 1; see data/campaigns/paper.toml)
+///   window_scan = [1, 4, 7, 10]         optional: that fit repeated at these exclusions, a
+///                                       diagnostic table in calibration.json and the report
 ///   paper     = { mu_c, b, alpha, nu, nu_error }   optional reference values for the report
 ///   set       = [...]                   optional: overrides for every run of the group
 ///   runs      = [ { name = "...", set = [...] }, ... ]   required, >= 1, names unique in the group
@@ -50,6 +52,7 @@ struct CampaignGroup {
   std::optional<double> fixed_alpha;
   bool nonlinear_fit_all = true;
   double wall_exclusion = 1.0;
+  std::vector<double> window_scan;
   std::optional<ReferenceValues> paper;
   std::vector<CampaignRun> runs;
 };

@@ -29,6 +29,10 @@ struct CalibrationOptions {
   bool analytic_pressure = false;      ///< use P_b, P_w even where P(z) was measured
   double start_nu = 5.0;               ///< step 4's start when there is no linear estimate
   std::vector<Rheology> extra_starts;  ///< further starts of step 4 (power laws)
+  /// Diagnostic: step 4 again at each of these wall exclusions (d), started from its result,
+  /// as calibration.json "window_scan" rows (parameters, errors, chi2, dof). A nu that moves
+  /// with the window means the model does not describe the profiles near the walls.
+  std::vector<double> window_scan;
 };
 
 struct Calibration {

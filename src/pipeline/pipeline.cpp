@@ -143,7 +143,8 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
   std::atomic<std::size_t> next{0};
   std::atomic<int> signal{0}, done{0};
   std::mutex log_m, err_m;
-  std::exception_ptr error;
+  std::exception_ptr error;  // guarded by err_m
+  std::atomic<bool> failed{false};
   std::condition_variable finished_cv;
   std::mutex finished_m;
   int workers_left = jobs;
@@ -157,7 +158,7 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
 
   auto worker = [&] {
     for (;;) {
-      if (signal.load() != 0 || error) break;
+      if (signal.load() != 0 || failed.load()) break;
       const std::size_t i = next.fetch_add(1);
       if (i >= todo.size()) break;
       PlannedRun& p = runs[todo[i]];
@@ -198,6 +199,7 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
       } catch (...) {
         std::lock_guard lock(err_m);
         if (!error) error = std::current_exception();
+        failed = true;
       }
     }
     std::lock_guard lock(finished_m);
@@ -339,7 +341,7 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
     }
     report.groups.push_back(std::move(gr));
   }
-  res.summary = write_report(report, opt.plot);
+  res.summary = write_report(report);
   for (const auto& w : report.warnings) say("pipeline: warning: " + w);
   say(fmt::format("pipeline: report in {}", (opt.out / "report.md").string()));
   res.completed = true;

@@ -53,7 +53,7 @@ double model_length(const nlohmann::json& cal, double Y) {
 
 std::string run_name(const std::string& source) { return fs::path(source).filename().string(); }
 
-void calibrated_section(std::ostringstream& md, const GroupReport& g, const fs::path& out) {
+void calibrated_section(std::ostringstream& md, const GroupReport& g) {
   const auto& cal = g.calibration;
   const auto* paper = g.group->paper ? &*g.group->paper : nullptr;
   md << "| parameter | this campaign | paper | difference |\n| --- | --- | --- | --- |\n";
@@ -124,7 +124,6 @@ void calibrated_section(std::ostringstream& md, const GroupReport& g, const fs::
   md << fmt::format("\n![mu(I)]({0}/mu_I.png)\n![l(Y_b)]({0}/ell_Y.png)\n![sinh fits]({0}/profiles.png)\n", rel_cal.string());
   if (!g.predictions.empty())
     md << fmt::format("![DEM and continuum]({}/predictions/predictions.png)\n", g.group->name);
-  (void)out;
 }
 
 void study_section(std::ostringstream& md, const GroupReport& g) {
@@ -139,8 +138,7 @@ void study_section(std::ostringstream& md, const GroupReport& g) {
 
 }  // namespace
 
-nlohmann::json write_report(const ReportInput& in, bool plot) {
-  (void)plot;
+nlohmann::json write_report(const ReportInput& in) {
   const Campaign& c = *in.campaign;
   std::ostringstream md;
   md << "# nlrheo pipeline report\n\n";
@@ -165,7 +163,7 @@ nlohmann::json write_report(const ReportInput& in, bool plot) {
     }
     if (g.group->calibrate) {
       if (g.calibrated) {
-        calibrated_section(md, g, in.out);
+        calibrated_section(md, g);
         nlohmann::json v;
         for (const char* k : {"mu_c", "b", "alpha", "nu", "nu_linear", "nu_nonlinear"})
           if (g.calibration.contains(k)) v[k] = g.calibration.at(k);

@@ -37,6 +37,6 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
                              bool plot, std::vector<std::string>& warnings);
 
 /// Stage 5: writes report.md and pipeline.json (returned).
-nlohmann::json write_report(const ReportInput& in, bool plot);
+nlohmann::json write_report(const ReportInput& in);
 
 }  // namespace nlrheo::pipeline

@@ -2,8 +2,8 @@
 # Copies the small, re-usable part of a pipeline output folder into the repository's data
 # layout, so the calibration can be re-run without re-running the DEM:
 #   bash scripts/export_campaign.sh campaign/ data/calibration/
-# For each group G: DEST/G/runs/<run>/{profiles.csv,run.json} (profiles and provenance: resolved
-# scene, seed, version, git revision), DEST/G/scene.toml, DEST/G/calibration/ and
+# For each group G: DEST/G/runs/<run>/{profiles.csv,profiles_blocks.csv,run.json} (profiles, their
+# averaging blocks, and provenance: resolved scene, seed, version, git revision), DEST/G/scene.toml, DEST/G/calibration/ and
 # DEST/G/predictions/; DEST/campaign_report.md and campaign.toml. Checkpoints, final packings
 # and per-run plots stay behind. Re-calibrate with: nlrheo calibrate DEST/G/runs/* -o out/
 set -euo pipefail
@@ -22,6 +22,7 @@ for g in "$src"/*/; do
     [ -f "$r/run.json" ] || continue
     mkdir -p "$dest/$name/runs/$(basename "$r")"
     cp "$r/profiles.csv" "$r/run.json" "$dest/$name/runs/$(basename "$r")/"
+    [ -f "$r/profiles_blocks.csv" ] && cp "$r/profiles_blocks.csv" "$dest/$name/runs/$(basename "$r")/"
   done
   for sub in calibration predictions; do
     [ -d "$g/$sub" ] && { rm -rf "$dest/$name/$sub"; cp -r "$g/$sub" "$dest/$name/$sub"; }

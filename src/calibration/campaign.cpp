@@ -90,6 +90,14 @@ ProfileData read_dem_run(const fs::path& dir) {
   p.z = csv_column(t, "z", csv);
   p.u = csv_column(t, "u_x", csv);
   p.u_err = csv_column(t, "u_x_err", csv);
+  p.u_err_kind = "block_mean";
+  if (const fs::path bf = dir / "profiles_blocks.csv"; fs::exists(bf)) {
+    const io::CsvTable tb = io::read_csv(bf);
+    const auto& zb = csv_column(tb, "z", bf);
+    if (zb != p.z) throw InputError(fmt::format("'{}': its z column differs from profiles.csv's", bf.string()));
+    for (std::size_t c = 0; c < tb.names.size(); ++c)
+      if (tb.names[c].rfind("u_x_block", 0) == 0) p.u_blocks.push_back(tb.columns[c]);
+  }
   const auto& szz = csv_column(t, "sigma_zz", csv);
   const auto& szz_err = csv_column(t, "sigma_zz_err", csv);
   double sum = 0, sum_err = 0;
@@ -106,11 +114,28 @@ ProfileData read_dem_run(const fs::path& dir) {
   else if (j.contains("walls") && j["walls"].contains("P_w"))
     p.P_w = std::fabs(json_number(j, "walls.P_w", run));
   if (!(p.P_w > 0)) p.P_w = 0;
-  // Bins of zero error (e.g. a bin no grain entered) would get infinite weight: drop them.
+  return p;
+}
+
+// Common to every reader: errors from the averaging blocks when there are some (block_errors.hpp),
+// then bins without a usable error (no grain entered them, or < 2 finite blocks) are dropped:
+// a zero or NaN error cannot weight a fit.
+ProfileData finish_profile(ProfileData p) {
+  if (p.u_blocks.size() >= 2) {
+    p.u_err = deviation_errors(p.u_blocks, p.z, p.H);
+    p.u_err_kind = "block_deviation";
+  }
+  if (p.u_err.empty()) {
+    p.u_err_kind = "none";
+    return p;
+  }
+  auto drop = [](auto& v, std::size_t k) {
+    if (k < v.size()) v.erase(v.begin() + static_cast<std::ptrdiff_t>(k));
+  };
   for (std::size_t k = p.z.size(); k-- > 0;)
-    if (!(p.u_err[k] > 0)) {
-      p.z.erase(p.z.begin() + k), p.u.erase(p.u.begin() + k), p.u_err.erase(p.u_err.begin() + k);
-      p.P.erase(p.P.begin() + k), p.P_err.erase(p.P_err.begin() + k);
+    if (!(p.u_err[k] > 0) || !std::isfinite(p.u_err[k])) {
+      drop(p.z, k), drop(p.u, k), drop(p.u_err, k), drop(p.P, k), drop(p.P_err, k);
+      for (auto& b : p.u_blocks) drop(b, k);
     }
   return p;
 }
@@ -156,7 +181,7 @@ ProfileData read_with_metadata(const fs::path& data, const fs::path& meta) {
     };
     const std::size_t iz = find(zc), iu = find(uc);
     p.z = a.mean[iz], p.u = a.mean[iu], p.blocks = a.blocks;
-    if (!a.stderr_.empty()) p.u_err = a.stderr_[iu];
+    if (!a.stderr_.empty()) p.u_err = a.stderr_[iu], p.u_err_kind = "block_mean", p.u_blocks = a.per_block[iu];
     if (!pc.empty()) {
       const std::size_t ip = find(pc);
       p.P = a.mean[ip];
@@ -165,7 +190,7 @@ ProfileData read_with_metadata(const fs::path& data, const fs::path& meta) {
   } else {
     const io::CsvTable t = io::read_csv(data);
     p.z = csv_column(t, zc, data), p.u = csv_column(t, uc, data);
-    if (!ec.empty()) p.u_err = csv_column(t, ec, data);
+    if (!ec.empty()) p.u_err = csv_column(t, ec, data), p.u_err_kind = "column";
     if (!pc.empty()) p.P = csv_column(t, pc, data);
   }
   for (std::size_t k = 0; k < p.P.size(); ++k)
@@ -176,7 +201,8 @@ ProfileData read_with_metadata(const fs::path& data, const fs::path& meta) {
   const auto [lo, hi] = std::minmax_element(p.z.begin(), p.z.end());
   const double c = has_center ? z_center : 0.5 * (*lo + *hi);
   for (auto& z : p.z) z -= c;
-  if (!p.u_err.empty() && std::any_of(p.u_err.begin(), p.u_err.end(), [](double e) { return !(e > 0); }))
+  if (p.u_blocks.empty() && !p.u_err.empty() &&
+      std::any_of(p.u_err.begin(), p.u_err.end(), [](double e) { return !(e > 0); }))
     p.u_err.clear();  // a zero error (e.g. an empty chunk) cannot weight a fit: fit unweighted
   return p;
 }
@@ -273,22 +299,26 @@ ChunkAverage parse_lammps_chunk(const std::string& text, const std::string& name
     for (auto& col : out.stderr_)
       for (auto& v : col) v = std::sqrt(v / static_cast<double>((nb - 1) * nb));
   }
+  out.per_block.assign(ncol, std::vector<std::vector<double>>(nb, std::vector<double>(nch)));
+  for (std::size_t b = 0; b < nb; ++b)
+    for (std::size_t k = 0; k < nch; ++k)
+      for (std::size_t c = 0; c < ncol; ++c) out.per_block[c][b][k] = blocks[b][k][c];
   return out;
 }
 
 ProfileData read_profile(const fs::path& input) {
-  if (fs::is_directory(input)) return read_dem_run(input);
+  if (fs::is_directory(input)) return finish_profile(read_dem_run(input));
   if (!fs::exists(input)) throw InputError(fmt::format("'{}': no such file or folder", input.string()));
   if (is_metadata(input)) {
     const fs::path data = data_of_metadata(input);
     if (!fs::exists(data)) throw InputError(fmt::format("'{}': data file '{}' not found", input.string(), data.string()));
-    return read_with_metadata(data, input);
+    return finish_profile(read_with_metadata(data, input));
   }
   const fs::path meta = fs::path(input.string() + ".meta.toml");
   if (!fs::exists(meta))
     throw InputError(fmt::format("'{}': no metadata file '{}' (keys tau, P_b, H, Delta; see nlrheo calibrate --help)",
                                  input.string(), meta.string()));
-  return read_with_metadata(input, meta);
+  return finish_profile(read_with_metadata(input, meta));
 }
 
 std::vector<ProfileData> read_profile_inputs(const std::vector<fs::path>& inputs, std::vector<std::string>* skipped) {
@@ -349,6 +379,7 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
   for (const auto& p : profiles) {
     ProfileResult r;
     r.source = p.source, r.tau = p.tau, r.P_b = p.P_b, r.H = p.H, r.Delta = p.Delta;
+    r.u_err_kind = p.u_err_kind;
     r.mu = p.tau / p.P_b;
     r.mu_err = r.mu * std::hypot(p.tau_err / p.tau, p.P_b_err / p.P_b);
     try {
@@ -356,9 +387,17 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     } catch (const InputError& e) {
       throw InputError(fmt::format("'{}': {}", p.source, e.what()));
     }
+    r.ell_err = r.fit.ell_err, r.gamma_dot_inf_err = r.fit.gamma_dot_inf_err;
+    if (p.u_blocks.size() >= 2 && r.fit.converged) {
+      r.bootstrap = bootstrap_sinh_fit(p.z, p.u_blocks, p.u_err, p.H);
+      // The larger error: the fit's assumes independent bins, the bootstrap is coarse with few blocks.
+      if (std::isfinite(r.bootstrap.ell_err)) r.ell_err = std::max(r.ell_err, r.bootstrap.ell_err);
+      if (std::isfinite(r.bootstrap.gamma_dot_inf_err))
+        r.gamma_dot_inf_err = std::max(r.gamma_dot_inf_err, r.bootstrap.gamma_dot_inf_err);
+    }
     const double scale = p.d / std::sqrt(p.P_b / p.rho);
     r.I = std::fabs(r.fit.gamma_dot_inf) * scale;
-    r.I_err = r.fit.gamma_dot_inf_err * scale;
+    r.I_err = r.gamma_dot_inf_err * scale;
     // Degenerate here means l > H/2, l below the bin spacing, or no fit: fit_sinh_profile's own flag also fires for
     // |corr(gd, l)| > 0.99, which a precise small-amplitude profile reaches with l still
     // determined to 1e-7; that is reported as "correlated", not excluded.
@@ -389,8 +428,11 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
                                  candidates.size(), n_free + 1,
                                  options.include_degenerate ? "" : " (--include-degenerate uses degenerate fits too)"));
   const bool weighted = std::all_of(candidates.begin(), candidates.end(), [&](std::size_t k) { return has_errors[k]; });
-  std::vector<std::size_t> set(candidates.begin(),
-                               candidates.begin() + std::max<std::size_t>(n_free + 1, (candidates.size() + 1) / 2));
+  // Start from the fewest points that determine the law, those of highest mu: they are the
+  // surest to be above yield. A creeping below-yield run has a small I with a small error too
+  // (gd_inf ~ 1e-4 in our DEM), and starting from half the points could admit it, drag mu_c
+  // below its mu and then keep it.
+  std::vector<std::size_t> set(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(n_free + 1));
   std::sort(set.begin(), set.end());
   MuFit fit;
   bool have_fit = false;
@@ -442,13 +484,13 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     nu_set.push_back(k);
   }
   const bool nu_weighted = std::all_of(nu_set.begin(), nu_set.end(), [&](std::size_t k) {
-    return has_errors[k] && pr[k].fit.ell_err > 0 && std::isfinite(pr[k].fit.ell_err);
+    return has_errors[k] && pr[k].ell_err > 0 && std::isfinite(pr[k].ell_err);
   });
   auto nu_at = [&](double mu_c, double alpha) {
     std::vector<double> Y, ell, err;
     for (std::size_t k : nu_set) {
       Y.push_back(pr[k].mu / mu_c), ell.push_back(pr[k].fit.ell);
-      if (nu_weighted) err.push_back(pr[k].fit.ell_err);
+      if (nu_weighted) err.push_back(pr[k].ell_err);
     }
     return fit_nu(Y, ell, err, alpha);
   };
@@ -552,9 +594,18 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
                     {"I", p.I},
                     {"I_err", p.I_err},
                     {"gamma_dot_inf", f.gamma_dot_inf},
-                    {"gamma_dot_inf_err", f.gamma_dot_inf_err},
+                    {"gamma_dot_inf_err", p.gamma_dot_inf_err},
                     {"ell", f.ell},
-                    {"ell_err", f.ell_err},
+                    {"ell_err", p.ell_err},
+                    {"u_err_kind", p.u_err_kind},
+                    {"fit_errors", {{"gamma_dot_inf_err", f.gamma_dot_inf_err}, {"ell_err", f.ell_err}}},
+                    {"bootstrap",
+                     {{"resamples", p.bootstrap.resamples},
+                      {"converged", p.bootstrap.converged},
+                      {"ell_err", p.bootstrap.ell_err},
+                      {"gamma_dot_inf_err", p.bootstrap.gamma_dot_inf_err},
+                      {"ell_p16", p.bootstrap.ell_p16},
+                      {"ell_p84", p.bootstrap.ell_p84}}},
                     {"covariance_gd_ell", f.covariance},
                     {"correlation_gd_ell", f.correlation},
                     {"u_edge", f.u_edge},

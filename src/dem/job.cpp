@@ -173,7 +173,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   reader.finish();
   // -------- validated: from here on output may be created --------
   io::ensure_directory(out);
-  for (const char* f : {"profiles.csv", "run.json", "final.data", "profiles.png"})
+  for (const char* f : {"profiles.csv", "profiles_blocks.csv", "run.json", "final.data", "profiles.png"})
     std::filesystem::remove(out / f);
 
   System sys(std::move(state), contact, drive(sc), opt.threads);
@@ -299,6 +299,22 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
       "of {} samples",
       kVersion, kGitRevision, sc.bin, sc.mu_c, sc.blocks, pr.samples);
   io::write_file_atomic(out / "profiles.csv", t.to_text(comment));
+  {
+    // The block means behind the *_err columns, for u_x: the calibration needs them for errors
+    // that a mean error per bin cannot give (the common-mode drift of a creeping plug moves
+    // every bin of a block together; a block bootstrap of fitted lengths).
+    io::CsvTable tb;
+    tb.add("z", c_z);
+    const auto blocks = acc.block_u_x();
+    for (std::size_t b = 0; b < blocks.size(); ++b) tb.add(fmt::format("u_x_block{}", b), blocks[b]);
+    io::write_file_atomic(
+        out / "profiles_blocks.csv",
+        tb.to_text(fmt::format("nlrheo dem {} ({}): u_x per averaging block (area-weighted, as u_x in "
+                               "profiles.csv, whose u_x and u_x_err are the mean and standard error "
+                               "of these columns); {} blocks of {} time units, slabs of {} d",
+                               kVersion, kGitRevision, sc.blocks,
+                               static_cast<double>(total - transient) * dt / sc.blocks, sc.bin)));
+  }
 
   const double lx = st.Lx;
   double bottom_surface = 0, top_surface = 0;

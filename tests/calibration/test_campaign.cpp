@@ -190,11 +190,13 @@ std::string lammps_text(const ProfileData& d, double e) {
   std::string s =
       "# Chunk-averaged data for fix prof and group all\n# Timestep Number-of-chunks Total-count\n"
       "# Chunk Coord1 Ncount vx density/mass\n";
+  // Three timestep blocks: the profile shifted by 0, +e, -e (common mode) and tilted by 0, +e, -e
+  // per 45 d (a fluctuation of the shear rate).
   for (int b = 0; b < 3; ++b) {
     const double shift = b == 0 ? 0 : (b == 1 ? e : -e);
     s += fmt::format("{} {} {}\n", 1000 * (b + 1), d.z.size(), 40 * d.z.size());
     for (std::size_t k = 0; k < d.z.size(); ++k)
-      s += fmt::format("  {} {:.17g} 40 {:.17g} 0.8\n", k + 1, d.z[k] + 30, d.u[k] + shift);
+      s += fmt::format("  {} {:.17g} 40 {:.17g} 0.8\n", k + 1, d.z[k] + 30, d.u[k] + shift * (1 + d.z[k] / 45));
   }
   return s;
 }
@@ -209,10 +211,20 @@ TEST(CampaignInput, LammpsChunkFileParsesAndAveragesTheTimesteps) {
   EXPECT_EQ(p.format, "lammps");
   EXPECT_EQ(p.blocks, 3);
   ASSERT_EQ(p.z.size(), d.z.size());
+  EXPECT_EQ(p.u_err_kind, "block_deviation");
+  ASSERT_EQ(p.u_blocks.size(), 3u);
+  double zbar = 0;  // the bulk mean of z, which the block's common mode removes with the shift
+  int nbulk = 0;
+  for (double z : d.z)
+    if (std::fabs(z) <= 22.5) zbar += z, ++nbulk;
+  zbar /= nbulk;
   for (std::size_t k = 0; k < d.z.size(); k += 100) {
     EXPECT_NEAR(p.z[k], d.z[k], 1e-12);  // centred on the midpoint of the coordinate range
     EXPECT_NEAR(p.u[k], d.u[k], 1e-15 + 1e-14 * std::fabs(d.u[k]));
-    EXPECT_NEAR(p.u_err[k], e * std::sqrt(2.0 / 6.0), 1e-12);  // sqrt(sum dev^2/((n-1) n)), n = 3
+    // Blocks deviate from their bulk mean by 0, +-e (z - zbar)/45: standard error e |z - zbar|/45
+    // sqrt(2/6) (sqrt(sum dev^2/((n-1) n)), n = 3); the common-mode shift is gone.
+    EXPECT_NEAR(p.u_err[k], std::max(e * std::fabs(d.z[k] - zbar) / 45 * std::sqrt(2.0 / 6.0), 1e-12 * 1.0),
+                1e-12);
   }
   // Metadata given as the input names the same profile; both together count once.
   const auto both = calibration::read_profile_inputs({t.path / "prof.dat", t.path / "prof.dat.meta.toml"});

@@ -112,6 +112,26 @@ TEST(ShearCell, WallAndBulkStressAndLinearProfile) {
   constexpr double kMaxReducedChi2 = 3.0;
   EXPECT_LT(red, kMaxReducedChi2);
   EXPECT_GT(b, 0.0);  // top wall moves +x
+
+  // profiles_blocks.csv holds the blocks behind u_x and u_x_err: their mean and standard error.
+  const auto tb = io::read_csv(out / "profiles_blocks.csv");
+  ASSERT_EQ(column(tb, "z"), z);
+  std::vector<std::vector<double>> blocks;
+  for (std::size_t c = 0; c < tb.names.size(); ++c)
+    if (tb.names[c].rfind("u_x_block", 0) == 0) blocks.push_back(tb.columns[c]);
+  ASSERT_EQ(blocks.size(), static_cast<std::size_t>(r.summary["averaging"]["blocks"].get<int>()));
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    double m = 0, q = 0;
+    int nf = 0;
+    for (const auto& bk : blocks)
+      if (std::isfinite(bk[k])) m += bk[k], ++nf;
+    if (nf < 2) continue;
+    m /= nf;
+    for (const auto& bk : blocks)
+      if (std::isfinite(bk[k])) q += (bk[k] - m) * (bk[k] - m);
+    EXPECT_NEAR(m, u[k], 1e-14 * (1 + std::fabs(u[k])));
+    EXPECT_NEAR(std::sqrt(q / (nf - 1) / nf), ue[k], 1e-13 * (1 + ue[k]));
+  }
 }
 
 TEST(ShearCell, ResumeIsBitIdentical) {

@@ -8,7 +8,9 @@
 ///     tau = mean of the two wall shear stresses (tau is uniform across the cell: the buffer
 ///     forcing is along z only), error half their quadrature sum; P_b = mean sigma_zz over the
 ///     bins with |z| <= H/2, error = mean of their errors (bins treated as fully correlated:
-///     conservative); u errors = u_x_err (block standard errors). For the non-local forward
+///     conservative); u errors = u_x_err (block standard errors), or, when the run has
+///     profiles_blocks.csv, the common-mode free deviation errors from its blocks (u_blocks).
+///     For the non-local forward
 ///     model: P(z) = sigma_zz per bin (P_err = sigma_zz_err) and P_w = mean |wall normal stress|
 ///     (walls.normal_stress_{top,bottom}.mean; else walls.P_w).
 ///   - a profile file with a metadata file next to it, `<file>.meta.toml` (or the metadata file
@@ -29,17 +31,20 @@
 ///     the per-chunk columns ("# Chunk Coord1 Ncount vx ..."); then per output timestep a line
 ///     "timestep Nchunks total_count" followed by Nchunks rows. Columns are matched by name
 ///     (case-insensitive). The profile is the mean over the timestep blocks; with >= 2 blocks
-///     the standard error of that mean is the velocity error (each block is already a time
-///     average, so blocks are taken as independent), with one block the fit is unweighted.
+///     the blocks give the velocity errors (the common-mode free deviation errors, see u_blocks;
+///     each block is already a time average, so blocks are taken as independent), with one
+///     block the fit is unweighted.
 ///   - files ending in .md, .txt, .png, .pdf, .json (not metadata) are skipped with a warning, so
 ///     `nlrheo calibrate folder/*` works on a folder with a README.
 ///
 /// Per profile: mu = tau/P_b, the sinh fit of u on |z| <= H/2 (fit_sinh_profile),
 /// I = |gd_inf| d / sqrt(P_b/rho) (error from gd_inf_err), Y_b = mu/mu_c once mu_c is known,
+/// with >= 2 averaging blocks a block bootstrap of the fit (ell and gd_inf then carry the larger
+/// of the fit's and the bootstrap's error),
 /// and the linear-window measure of the bulk edge (linear_window_measure).
 ///
-/// mu(I) = mu_c + b I^alpha on the above-yield points. Selection: start from the upper half of
-/// the points by mu (at least n_free + 1), fit, keep the points with mu > fitted mu_c (and
+/// mu(I) = mu_c + b I^alpha on the above-yield points. Selection: start from the n_free + 1
+/// points of highest mu, fit, keep the points with mu > fitted mu_c (and
 /// I > 0), refit, until the set is stable (at most 20 rounds; a cycle ends with the last set).
 /// Degenerate fits (l > H/2, or the fit failed) are excluded unless include_degenerate;
 /// |corr(gd, l)| > 0.99 is flagged "correlated" only (the errors already carry it).
@@ -58,6 +63,7 @@
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
+#include "nlrheo/calibration/block_errors.hpp"
 #include "nlrheo/calibration/profile_fit.hpp"
 #include "nlrheo/calibration/rheology_fit.hpp"
 
@@ -76,6 +82,11 @@ struct ProfileData {
   double P_w = 0;  ///< analytic wall pressure for the forward model; 0: not given (P_w = P_b)
   double d = 1, rho = 1;
   int blocks = 0;  ///< lammps: timestep blocks averaged
+  /// u per averaging block, [block][bin] (nlrheo dem: profiles_blocks.csv; lammps: the timestep
+  /// blocks); empty if the input has none. With >= 2 blocks u_err is replaced by the common-mode
+  /// free deviation_errors (block_errors.hpp) and the sinh fit gets a block bootstrap.
+  std::vector<std::vector<double>> u_blocks;
+  std::string u_err_kind;  ///< what u_err is: "block_deviation", "block_mean", "column", "none"
 };
 
 /// Reads one profile from a DEM run folder, a metadata file or a data file with metadata.
@@ -93,6 +104,7 @@ std::vector<ProfileData> read_profile_inputs(const std::vector<std::filesystem::
 struct ChunkAverage {
   std::vector<std::string> names;
   std::vector<std::vector<double>> mean, stderr_;  ///< [column][chunk]; stderr_ empty if 1 block
+  std::vector<std::vector<std::vector<double>>> per_block;  ///< [column][block][chunk]
   int blocks = 0;
 };
 ChunkAverage parse_lammps_chunk(const std::string& text, const std::string& name);
@@ -111,6 +123,10 @@ struct ProfileResult {
   double tau = 0, P_b = 0, H = 0, Delta = 0;
   double mu = 0, mu_err = 0, I = 0, I_err = 0, Y_b = 0;
   SinhFit fit;
+  std::string u_err_kind;  ///< ProfileData::u_err_kind of the input
+  BootstrapFit bootstrap;  ///< block bootstrap of the sinh fit (resamples = 0: no blocks)
+  /// Errors used downstream (mu(I) and l(Y_b) fits): the larger of the fit's and the bootstrap's.
+  double ell_err = 0, gamma_dot_inf_err = 0;
   double linear_window = 0;  ///< linear_window_measure with the fitted law (+inf at Y_b = 1)
   bool degenerate = false;  ///< l > H/2, l below the data spacing ("unresolved") or no converged fit
   bool nonlinear = false;   ///< linear_window > linear_window_max

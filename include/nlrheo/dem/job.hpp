@@ -4,6 +4,9 @@
 /// Outputs in the run folder (created only after the scene is fully validated):
 ///   profiles.csv   z, phi, u_x, sigma_zz, sigma_xz, sigma_xx, Y, each with its standard error
 ///                  (block averages; see measure.hpp for the estimators)
+///   profiles_blocks.csv  z and u_x of every averaging block (the data behind u_x, u_x_err):
+///                  `calibrate` takes errors free of the plug's common-mode drift and a block
+///                  bootstrap of the fitted lengths from it
 ///   run.json       resolved scene, seed, version, git revision, grains, dt, steps, transient,
 ///                  averaging window, wall stresses and velocities, particle-steps per second
 ///   checkpoint.bin restart file (every run.checkpoint_every, on SIGINT/SIGTERM, and at the end)

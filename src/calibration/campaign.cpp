@@ -371,6 +371,38 @@ MuFit fit_subset(const std::vector<ProfileResult>& pr, const std::vector<std::si
   return fit_mu_power_law(I, mu, sig, fixed_alpha);
 }
 
+// Weighted line through (ln|Y-1|, ln l); see DivergenceFit.
+DivergenceFit fit_divergence(const std::vector<double>& Y, const std::vector<double>& ell, const std::vector<double>& ell_err) {
+  DivergenceFit d;
+  d.points = Y.size();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (d.points < 2) {
+    d.exponent = d.exponent_err = d.prefactor = d.chi2 = nan;
+    return d;
+  }
+  double S = 0, Sx = 0, Sxx = 0, Sy = 0, Sxy = 0;
+  for (std::size_t k = 0; k < Y.size(); ++k) {
+    const double x = std::log(std::fabs(Y[k] - 1)), y = std::log(ell[k]);
+    const double w = ell_err.empty() ? 1.0 : std::pow(ell[k] / ell_err[k], 2);
+    S += w, Sx += w * x, Sxx += w * x * x, Sy += w * y, Sxy += w * x * y;
+  }
+  const double D = S * Sxx - Sx * Sx;
+  if (!(D > 0)) {
+    d.exponent = d.exponent_err = d.prefactor = d.chi2 = nan;
+    return d;
+  }
+  d.exponent = (S * Sxy - Sx * Sy) / D;
+  const double a = (Sxx * Sy - Sx * Sxy) / D;
+  d.prefactor = std::exp(a);
+  for (std::size_t k = 0; k < Y.size(); ++k) {
+    const double r = std::log(ell[k]) - a - d.exponent * std::log(std::fabs(Y[k] - 1));
+    d.chi2 += r * r * (ell_err.empty() ? 1.0 : std::pow(ell[k] / ell_err[k], 2));
+  }
+  d.exponent_err = d.points == 2 ? 0.0 : std::sqrt(S / D);
+  if (ell_err.empty() && d.points > 2) d.exponent_err *= std::sqrt(d.chi2 / static_cast<double>(d.points - 2));
+  return d;
+}
+
 }  // namespace
 
 CampaignResult calibrate(const std::vector<ProfileData>& profiles, const CampaignOptions& options) {
@@ -512,6 +544,18 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
   res.nu_fit = nu_at(law.mu_c, law.alpha);
   if (!res.nu_fit.converged) throw NumericalError("nu fit did not converge: " + res.nu_fit.message);
   for (std::size_t k : nu_set) pr[k].in_nu_fit = true;
+  for (int side = 0; side < 2; ++side) {
+    std::vector<double> Y, ell, err;
+    for (std::size_t k : nu_set) {
+      const double y = pr[k].mu / law.mu_c;
+      if ((side == 0) != (y < 1)) continue;
+      // Above yield l_> sqrt(alpha/Y) is the pure power of (Y - 1) (l_> itself carries sqrt(Y)).
+      const double reduce = side == 0 ? 1.0 : std::sqrt(law.alpha / y);
+      Y.push_back(y), ell.push_back(pr[k].fit.ell * reduce);
+      if (nu_weighted) err.push_back(pr[k].ell_err * reduce);
+    }
+    (side == 0 ? res.divergence_below : res.divergence_above) = fit_divergence(Y, ell, err);
+  }
 
   // Propagation of the (mu_c, b, alpha) covariance into nu (b does not enter l(Y_b)).
   Eigen::RowVector3d J = Eigen::RowVector3d::Zero();
@@ -560,6 +604,18 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
                     {"points_below", r.nu_fit.points_below},
                     {"points_above", r.nu_fit.points_above},
                     {"note", "fit of the sinh-fit lengths to l_<, l_> (linear response); flagged profiles excluded unless include_degenerate"}};
+  auto divergence = [](const DivergenceFit& d) {
+    const bool ok = d.points >= 2;
+    return nlohmann::json{{"points", d.points},
+                          {"exponent", ok ? nlohmann::json(d.exponent) : nlohmann::json()},
+                          {"exponent_error", ok && d.points > 2 ? nlohmann::json(d.exponent_err) : nlohmann::json()},
+                          {"prefactor", ok ? nlohmann::json(d.prefactor) : nlohmann::json()},
+                          {"chi2", ok ? nlohmann::json(d.chi2) : nlohmann::json()}};
+  };
+  j["divergence"] = {{"below", divergence(r.divergence_below)},
+                     {"above", divergence(r.divergence_above)},
+                     {"expected_exponent", -0.5},
+                     {"note", "l ~ |Y_b - 1|^exponent, weighted line in log-log through the points used for nu_linear on each side; above yield l sqrt(alpha/Y_b), the pure power in l_>"}};
   nlohmann::json m = nlohmann::json::array();
   for (int a = 0; a < 4; ++a) {
     nlohmann::json row = nlohmann::json::array();

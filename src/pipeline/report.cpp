@@ -78,6 +78,20 @@ void calibrated_section(std::ostringstream& md, const GroupReport& g) {
   if (cal.contains("nu_nonlinear")) nu_row("nu from the full non-linear fit", cal.at("nu_nonlinear"));
   md << fmt::format("\nThe calibrated `nu` (used below and in `rheology.toml`) is the {} estimate.\n\n",
                     cal.at("nu").value("method", "linear"));
+  if (cal.contains("divergence")) {
+    // The paper's divergence l ~ |Y_b - 1|^(-1/2), checked on the sinh-fit lengths of each side.
+    for (const char* side : {"below", "above"}) {
+      const auto& d = cal.at("divergence").at(side);
+      const std::size_t n = d.value("points", std::size_t{0});
+      md << fmt::format("- l ~ |Y_b - 1|^p {} yield: {}\n", side,
+                        n < 2 ? fmt::format("not determined ({} usable sinh length{})", n, n == 1 ? "" : "s")
+                              : fmt::format("p = {} from {} points (paper: -1/2)",
+                                            d.at("exponent_error").is_number() ? pm(num(d, "exponent"), num(d, "exponent_error"))
+                                                                               : fmt::format("{:.3g} (two points, exact)", num(d, "exponent")),
+                                            n));
+    }
+    md << "\n";
+  }
 
   std::map<std::string, nlohmann::json> pred;
   for (const auto& p : g.predictions) pred[p.value("run", "")] = p;

@@ -73,6 +73,12 @@ TEST(Campaign, RecoversFrictionlessLawFromSyntheticProfiles) {
   }
   EXPECT_EQ(r.nu_fit.points_below, 4u);
   EXPECT_EQ(r.nu_fit.points_above, 5u);
+  // The paper's divergence l ~ |Y_b - 1|^(-1/2) on both sides (the lengths are exact to ~1e-5).
+  EXPECT_EQ(r.divergence_below.points, 4u);
+  EXPECT_EQ(r.divergence_above.points, 5u);
+  EXPECT_NEAR(r.divergence_below.exponent, -0.5, 1e-4);
+  EXPECT_NEAR(r.divergence_above.exponent, -0.5, 1e-4);
+  EXPECT_NEAR(r.divergence_below.prefactor, std::sqrt(test::kFrictionlessLaw.nu), 1e-4);
 }
 
 TEST(Campaign, RecoversFrictionalLawWithAlphaFreeAndFixed) {

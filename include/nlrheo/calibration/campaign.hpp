@@ -134,6 +134,15 @@ struct ProfileResult {
   std::vector<std::string> flags;  ///< "degenerate", "unresolved", "nonlinear", "fit_failed", "at_yield", "correlated"
 };
 
+/// The paper's divergence check, l ~ |Y_b - 1|^p with p = -1/2 expected on each side: weighted
+/// least squares of ln l = ln A + p ln|Y_b - 1| (sigma of ln l = ell_err/ell) over the points
+/// usable for nu on that side; above yield of l sqrt(alpha/Y_b), since l_> = sqrt(nu Y/(alpha (Y-1)))
+/// carries sqrt(Y). points < 2: not determined (NaN); points == 2: exact, no error.
+struct DivergenceFit {
+  std::size_t points = 0;
+  double exponent = 0, exponent_err = 0, prefactor = 0, chi2 = 0;
+};
+
 struct CampaignResult {
   std::vector<ProfileResult> profiles;
   MuFit mu_fit;
@@ -142,6 +151,7 @@ struct CampaignResult {
   double nu_error_statistical = 0, nu_error_propagated = 0;
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  ///< (mu_c, b, alpha, nu)
   int selection_rounds = 0;
+  DivergenceFit divergence_below, divergence_above;  ///< l ~ |Y_b - 1|^p, per side
   std::vector<std::string> warnings;
 };
 

@@ -371,6 +371,40 @@ MuFit fit_subset(const std::vector<ProfileResult>& pr, const std::vector<std::si
   return fit_mu_power_law(I, mu, sig, fixed_alpha);
 }
 
+struct BulkSlope {
+  double slope = 0, error = 0;
+  std::size_t points = 0;
+};
+
+// Straight line u = a + g z over |z| <= H/2, weighted by u_err (unweighted if empty); the error
+// is scaled by sqrt(chi2/dof) when that exceeds 1 (scatter beyond the errors).
+BulkSlope bulk_slope(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& u_err, double H) {
+  BulkSlope b;
+  double S = 0, Sz = 0, Szz = 0, Su = 0, Szu = 0;
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    if (!(std::fabs(z[k]) <= 0.5 * H)) continue;
+    const double w = u_err.empty() ? 1.0 : 1.0 / (u_err[k] * u_err[k]);
+    S += w, Sz += w * z[k], Szz += w * z[k] * z[k], Su += w * u[k], Szu += w * z[k] * u[k];
+    ++b.points;
+  }
+  const double D = S * Szz - Sz * Sz;
+  if (b.points < 3 || !(D > 0)) {
+    b.slope = b.error = std::numeric_limits<double>::quiet_NaN();
+    return b;
+  }
+  b.slope = (S * Szu - Sz * Su) / D;
+  const double a = (Szz * Su - Sz * Szu) / D;
+  double chi2 = 0;
+  for (std::size_t k = 0; k < z.size(); ++k)
+    if (std::fabs(z[k]) <= 0.5 * H) {
+      const double r = u[k] - a - b.slope * z[k];
+      chi2 += r * r * (u_err.empty() ? 1.0 : 1.0 / (u_err[k] * u_err[k]));
+    }
+  const double red = chi2 / static_cast<double>(b.points - 2);
+  b.error = std::sqrt(S / D) * (u_err.empty() ? std::sqrt(red) : std::sqrt(std::max(1.0, red)));
+  return b;
+}
+
 // Weighted line through (ln|Y-1|, ln l); see DivergenceFit.
 DivergenceFit fit_divergence(const std::vector<double>& Y, const std::vector<double>& ell, const std::vector<double>& ell_err) {
   DivergenceFit d;
@@ -434,7 +468,7 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     // |corr(gd, l)| > 0.99, which a precise small-amplitude profile reaches with l still
     // determined to 1e-7; that is reported as "correlated", not excluded.
     // A length below the data's spacing is not resolved by the profile either (a DEM profile
-    // with a kink at the bulk edge gives l -> 0 and an arbitrary gd).
+    // with a kink at the bulk edge gives l -> 0).
     double spacing = std::numeric_limits<double>::infinity();
     for (std::size_t k = 1; k < p.z.size(); ++k) spacing = std::min(spacing, std::fabs(p.z[k] - p.z[k - 1]));
     const bool unresolved = r.fit.converged && r.fit.ell < spacing;
@@ -442,6 +476,19 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     if (!r.fit.converged) r.flags.push_back("fit_failed");
     if (unresolved) r.flags.push_back("unresolved");
     if (r.degenerate) r.flags.push_back("degenerate");
+    if (unresolved || (!(r.fit.ell <= 0.5 * p.H) && !std::isnan(r.fit.ell))) {
+      // l > H/2 or l below the spacing: either way the bulk is a straight line within its
+      // errors (boundary layers wider than the bulk, or thinner than a bin), and the fixed-edge
+      // sinh form does not pin gd_inf (for l > H/2 only (u_edge - gd H/2)/l^2 is determined,
+      // and it is ~0). A linear bulk has gd_inf = its slope: I from a weighted straight line
+      // over |z| <= H/2.
+      const BulkSlope bs = bulk_slope(p.z, p.u, p.u_err, p.H);
+      if (bs.points >= 3 && std::isfinite(bs.slope) && std::isfinite(bs.error)) {
+        r.linear_bulk = true;
+        r.I = std::fabs(bs.slope) * scale, r.I_err = bs.error * scale;
+        r.flags.push_back("linear_bulk");
+      }
+    }
     if (r.fit.correlated) r.flags.push_back("correlated");
     has_errors.push_back(!p.u_err.empty() || r.mu_err > 0);
     res.profiles.push_back(std::move(r));
@@ -452,7 +499,8 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
   // --- mu(I) on the above-yield points (selection documented in the header) ---
   std::vector<std::size_t> candidates;
   for (std::size_t k = 0; k < pr.size(); ++k)
-    if (pr[k].fit.converged && pr[k].I > 0 && std::isfinite(pr[k].I) && (options.include_degenerate || !pr[k].degenerate))
+    if ((pr[k].fit.converged || pr[k].linear_bulk) && pr[k].I > 0 && std::isfinite(pr[k].I) &&
+        (options.include_degenerate || !pr[k].degenerate || pr[k].linear_bulk))
       candidates.push_back(k);
   std::sort(candidates.begin(), candidates.end(), [&](std::size_t a, std::size_t b) { return pr[a].mu > pr[b].mu; });
   if (candidates.size() < n_free + 1)
@@ -678,6 +726,7 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
                     {"nonlinear", p.nonlinear},
                     {"in_mu_fit", p.in_mu_fit},
                     {"in_nu_fit", p.in_nu_fit},
+                    {"linear_bulk", p.linear_bulk},
                     {"flags", p.flags}});
   }
   j["profiles"] = rows;

@@ -126,6 +126,27 @@ TEST(Campaign, DegenerateAndNonlinearFitsAreFlaggedAndExcludedFromNu) {
       << "the non-linear profile biases the linearised nu estimate (why it is excluded by default)";
 }
 
+TEST(Campaign, ALinearBulkGivesIFromItsSlopeAndEntersOnlyMuOfI) {
+  // The bulk of an above-yield profile made exactly linear: the sinh fit runs to l > H/2, where
+  // the fixed-edge form does not determine gd_inf; I is then the slope's (flag linear_bulk).
+  auto set = frictional_set();
+  ProfileData& d = set.back();  // the highest Y_b: kept in the mu(I) selection
+  // The local law's shear rate at this profile's mu, so that the point stays on the law.
+  const auto& law = test::kFrictionalLaw;
+  const double gd = std::pow((d.tau / d.P_b - law.mu_c) / law.b, 1 / law.alpha) * std::sqrt(d.P_b);
+  for (std::size_t k = 0; k < d.z.size(); ++k) d.u[k] = gd * d.z[k];
+  d.u_err.assign(d.z.size(), 1e-6);
+  const auto r = calibration::calibrate(set);
+  const auto& p = r.profiles.back();
+  EXPECT_TRUE(p.linear_bulk) << "ell " << p.fit.ell << ": " << p.fit.message;
+  EXPECT_TRUE(p.degenerate);
+  EXPECT_NE(std::find(p.flags.begin(), p.flags.end(), "linear_bulk"), p.flags.end());
+  EXPECT_NEAR(p.I, gd / std::sqrt(d.P_b), 1e-9 * gd);
+  EXPECT_TRUE(p.in_mu_fit);
+  EXPECT_FALSE(p.in_nu_fit);
+  for (std::size_t k = 0; k + 1 < r.profiles.size(); ++k) EXPECT_FALSE(r.profiles[k].linear_bulk);
+}
+
 TEST(Campaign, SeededNoiseIsCoveredByTheReportedErrors) {
   // Gaussian noise on every point, sigma = kNoise x the profile's largest |u|, given as u_err:
   // the estimates must lie within 2 reported sigma of the noise-free estimates in >= 90 % of

@@ -46,7 +46,9 @@
 /// mu(I) = mu_c + b I^alpha on the above-yield points. Selection: start from the n_free + 1
 /// points of highest mu, fit, keep the points with mu > fitted mu_c (and
 /// I > 0), refit, until the set is stable (at most 20 rounds; a cycle ends with the last set).
-/// Degenerate fits (l > H/2, or the fit failed) are excluded unless include_degenerate;
+/// Degenerate fits (l > H/2, or the fit failed) are excluded unless include_degenerate, except
+/// a linear bulk (l > H/2, or l below the bin spacing), whose I is then the bulk slope's (flag
+/// "linear_bulk");
 /// |corr(gd, l)| > 0.99 is flagged "correlated" only (the errors already carry it).
 /// Weighted when every selected point has an error (effective variance
 /// sigma^2 = sigma_mu^2 + (dmu/dI sigma_I)^2, dmu/dI from the previous round), else unweighted.
@@ -131,7 +133,11 @@ struct ProfileResult {
   bool degenerate = false;  ///< l > H/2, l below the data spacing ("unresolved") or no converged fit
   bool nonlinear = false;   ///< linear_window > linear_window_max
   bool in_mu_fit = false, in_nu_fit = false;
-  std::vector<std::string> flags;  ///< "degenerate", "unresolved", "nonlinear", "fit_failed", "at_yield", "correlated"
+  /// l > H/2 or l below the bin spacing (the bulk is linear within its errors): I is the weighted
+  /// bulk slope's, not gd_inf's (which the fixed-edge sinh form then does not pin); the point may
+  /// enter mu(I), never nu.
+  bool linear_bulk = false;
+  std::vector<std::string> flags;  ///< "degenerate", "unresolved", "nonlinear", "fit_failed", "at_yield", "correlated", "linear_bulk"
 };
 
 /// The paper's divergence check, l ~ |Y_b - 1|^p with p = -1/2 expected on each side: weighted

@@ -28,8 +28,9 @@ def num(x):
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
 for r in rows:
     I, mu = num(r["I"]), num(r["mu"])
-    # Failed or unresolved sinh fits have no meaningful I (and errors of 1e10 would flatten the axes).
-    if not (I > 0) or set(r.get("flags") or []) & {"fit_failed", "unresolved"}:
+    # Failed or unresolved sinh fits have no meaningful I (and errors of 1e10 would flatten the axes),
+    # unless I came from the slope of a linear bulk.
+    if not (I > 0) or (set(r.get("flags") or []) & {"fit_failed", "unresolved"} and not r.get("linear_bulk")):
         continue
     style = dict(marker="o" if r["in_mu_fit"] else "x", color="C0" if r["in_mu_fit"] else "0.6", linestyle="none")
     I_err = num(r["I_err"])

@@ -592,17 +592,28 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
   res.nu_fit = nu_at(law.mu_c, law.alpha);
   if (!res.nu_fit.converged) throw NumericalError("nu fit did not converge: " + res.nu_fit.message);
   for (std::size_t k : nu_set) pr[k].in_nu_fit = true;
-  for (int side = 0; side < 2; ++side) {
+  // The divergence check, on the lengths used for nu and on every resolved length (the
+  // "nonlinear" flag included: a length set partly by the buffers still diverges if the bulk does).
+  std::vector<std::size_t> resolved_set;
+  for (std::size_t k = 0; k < pr.size(); ++k)
+    if (pr[k].fit.converged && !pr[k].degenerate && std::fabs(pr[k].Y_b - 1) >= kAtYield && pr[k].ell_err > 0 &&
+        std::isfinite(pr[k].ell_err))
+      resolved_set.push_back(k);
+  for (int side = 0; side < 4; ++side) {
     std::vector<double> Y, ell, err;
-    for (std::size_t k : nu_set) {
+    const bool all = side >= 2;
+    for (std::size_t k : all ? resolved_set : nu_set) {
       const double y = pr[k].mu / law.mu_c;
-      if ((side == 0) != (y < 1)) continue;
+      const bool below = side % 2 == 0;
+      if (below != (y < 1)) continue;
       // Above yield l_> sqrt(alpha/Y) is the pure power of (Y - 1) (l_> itself carries sqrt(Y)).
-      const double reduce = side == 0 ? 1.0 : std::sqrt(law.alpha / y);
+      const double reduce = below ? 1.0 : std::sqrt(law.alpha / y);
       Y.push_back(y), ell.push_back(pr[k].fit.ell * reduce);
-      if (nu_weighted) err.push_back(pr[k].ell_err * reduce);
+      if (all || nu_weighted) err.push_back(pr[k].ell_err * reduce);
     }
-    (side == 0 ? res.divergence_below : res.divergence_above) = fit_divergence(Y, ell, err);
+    DivergenceFit* out[4] = {&res.divergence_below, &res.divergence_above, &res.divergence_below_resolved,
+                             &res.divergence_above_resolved};
+    *out[side] = fit_divergence(Y, ell, err);
   }
 
   // Propagation of the (mu_c, b, alpha) covariance into nu (b does not enter l(Y_b)).
@@ -662,8 +673,10 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
   };
   j["divergence"] = {{"below", divergence(r.divergence_below)},
                      {"above", divergence(r.divergence_above)},
+                     {"below_all_resolved", divergence(r.divergence_below_resolved)},
+                     {"above_all_resolved", divergence(r.divergence_above_resolved)},
                      {"expected_exponent", -0.5},
-                     {"note", "l ~ |Y_b - 1|^exponent, weighted line in log-log through the points used for nu_linear on each side; above yield l sqrt(alpha/Y_b), the pure power in l_>"}};
+                     {"note", "l ~ |Y_b - 1|^exponent, weighted line in log-log through the points used for nu_linear on each side (*_all_resolved: every converged, non-degenerate length, the nonlinear flag ignored); above yield l sqrt(alpha/Y_b), the pure power in l_>"}};
   nlohmann::json m = nlohmann::json::array();
   for (int a = 0; a < 4; ++a) {
     nlohmann::json row = nlohmann::json::array();

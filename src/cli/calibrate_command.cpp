@@ -90,10 +90,14 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     }
     std::cout << fmt::format("  nu_linear    = {:.6g} +- {:.2g}  (from l_< and l_>: {} points below yield, {} above)\n",
                              r.nu.value, r.nu.error, r.nu_fit.points_below, r.nu_fit.points_above);
-    for (const auto* d : {&r.divergence_below, &r.divergence_above})
+    for (const auto* d : {&r.divergence_below, &r.divergence_above, &r.divergence_below_resolved,
+                          &r.divergence_above_resolved})
       if (d->points >= 2)
-        std::cout << fmt::format("  l ~ |Y_b - 1|^p {} yield: p = {:.3g}{} from {} points (paper: -1/2)\n",
-                                 d == &r.divergence_below ? "below" : "above", d->exponent,
+        std::cout << fmt::format("  l ~ |Y_b - 1|^p {} yield{}: p = {:.3g}{} from {} points (paper: -1/2)\n",
+                                 d == &r.divergence_below || d == &r.divergence_below_resolved ? "below" : "above",
+                                 d == &r.divergence_below_resolved || d == &r.divergence_above_resolved
+                                     ? " (all resolved lengths)" : "",
+                                 d->exponent,
                                  d->points > 2 ? fmt::format(" +- {:.2g}", d->exponent_err) : std::string(" (exact)"),
                                  d->points);
     if (!a.no_nonlinear) {

@@ -80,10 +80,13 @@ void calibrated_section(std::ostringstream& md, const GroupReport& g) {
                     cal.at("nu").value("method", "linear"));
   if (cal.contains("divergence")) {
     // The paper's divergence l ~ |Y_b - 1|^(-1/2), checked on the sinh-fit lengths of each side.
-    for (const char* side : {"below", "above"}) {
+    for (const char* side : {"below", "above", "below_all_resolved", "above_all_resolved"}) {
+      if (!cal.at("divergence").contains(side)) continue;
       const auto& d = cal.at("divergence").at(side);
       const std::size_t n = d.value("points", std::size_t{0});
-      md << fmt::format("- l ~ |Y_b - 1|^p {} yield: {}\n", side,
+      const std::string s(side);
+      md << fmt::format("- l ~ |Y_b - 1|^p {} yield{}: {}\n", s.substr(0, 5),
+                        s.size() > 5 ? " (every resolved length, nonlinear ones included)" : "",
                         n < 2 ? fmt::format("not determined ({} usable sinh length{})", n, n == 1 ? "" : "s")
                               : fmt::format("p = {} from {} points (paper: -1/2)",
                                             d.at("exponent_error").is_number() ? pm(num(d, "exponent"), num(d, "exponent_error"))

@@ -79,6 +79,8 @@ TEST(Campaign, RecoversFrictionlessLawFromSyntheticProfiles) {
   EXPECT_NEAR(r.divergence_below.exponent, -0.5, 1e-4);
   EXPECT_NEAR(r.divergence_above.exponent, -0.5, 1e-4);
   EXPECT_NEAR(r.divergence_below.prefactor, std::sqrt(test::kFrictionlessLaw.nu), 1e-4);
+  EXPECT_EQ(r.divergence_below_resolved.points, 4u);  // every length is usable here
+  EXPECT_NEAR(r.divergence_above_resolved.exponent, -0.5, 1e-4);
 }
 
 TEST(Campaign, RecoversFrictionalLawWithAlphaFreeAndFixed) {

@@ -157,7 +157,9 @@ struct CampaignResult {
   double nu_error_statistical = 0, nu_error_propagated = 0;
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  ///< (mu_c, b, alpha, nu)
   int selection_rounds = 0;
-  DivergenceFit divergence_below, divergence_above;  ///< l ~ |Y_b - 1|^p, per side
+  DivergenceFit divergence_below, divergence_above;  ///< l ~ |Y_b - 1|^p, per side, lengths used for nu
+  /// The same on every converged, non-degenerate length (the "nonlinear" flag ignored).
+  DivergenceFit divergence_below_resolved, divergence_above_resolved;
   std::vector<std::string> warnings;
 };
 

@@ -35,35 +35,53 @@ double contact_time(double kn, double e, double m_eff) {
   return kPi / (std::sqrt(kn / m_eff) * std::sqrt(1.0 - zeta * zeta));
 }
 
+// Layout. The kernel works on its own copy of the grains, in an internal order: free grains
+// sorted by neighbour-list cell (rows of cells in z, x within a row) at every list rebuild, so
+// that the neighbours of a grain are a few hundred bytes away in every array and each thread's
+// grains form a compact slab; wall grains keep their places after the free grains. State keeps
+// the caller's order: it is read at construction and by invalidate_forces(), and written back at
+// the end of advance(). The order is a function of the positions at the last rebuild only
+// (State::x_ref, z_ref; ties in a cell by grain number), so a run restored from a checkpoint
+// finds the same order, pair list and summation order.
 struct System::Impl {
   State state;
   detail::ThreadTeam team;
-  // Per-grain constants.
-  std::vector<double> inv_m, inv_I, mass;
+  std::size_t n = 0, nf = 0, nb = 0;
+  // Per grain, internal order.
+  std::vector<double> x, z, vx, vz, w, fx, fz, tq, r, inv_m, inv_I, mass, xr, zr;
+  std::vector<double> efx, efz, etq;     // external loads (tests)
+  std::vector<std::int32_t> ext;         // internal index -> State index
   double M_bottom = 0, M_top = 0;
   double zeta = 0, kt = 0, r_max = 0;
-  // Neighbour list: pairs (i < j), never wall–wall.
-  std::vector<std::int32_t> pi, pj;
+  // Neighbour list: pairs (i < j in internal order), never wall–wall, so i is always a free
+  // grain. Grouped by i (CSR: pairs of i are pair_start[i] .. pair_start[i+1]), j ascending.
+  std::vector<std::int32_t> pair_start, pj;
   std::vector<double> sx, sz, damp, xi, pfx, pfz, pft;
-  std::vector<std::int32_t> pair_start;     // first pair of grain i (pairs are grouped by i)
-  std::vector<std::int32_t> inc_off, inc;   // incidence: 2k (grain is i of pair k) or 2k+1 (is j)
-  // Cell-list scratch.
-  std::vector<std::int32_t> cell_of, cell_start, cell_items;
-  std::vector<State::History> old_history;
-  std::vector<std::int32_t> fill_;
+  std::vector<std::int32_t> inc_off, inc;   // pairs where a grain is j, in pair order
+  std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
+  // Thread shares of the free grains (balanced by pair count; results do not depend on them).
+  std::vector<std::size_t> split;
+  // Scratch.
+  std::vector<std::int32_t> cell_of, cell_start, cell_items, fill, order, hist_off;
+  std::vector<double> tmp;
+  std::vector<std::int32_t> tmpi;
+  struct Key { std::int32_t b; double xi; };
+  std::vector<Key> hist_keys;
   // Per-thread scratch for the displacement check, padded against false sharing.
   struct alignas(64) Slot { double v = 0; };
   std::vector<Slot> max_disp2;
-  // External loads (tests).
-  std::vector<double> ext_fx, ext_fz, ext_tq;
+  std::vector<double> ext_fx, ext_fz, ext_tq;  // external loads, State order
   bool has_external = false;
-  bool need_rebuild = true;
 
   explicit Impl(State s, int threads) : state(std::move(s)), team(threads),
       max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {}
 
-  void rebuild(const std::vector<double>& X, const std::vector<double>& Z, bool periodic_z);
-  void transfer_history(const std::vector<State::History>& h);
+  void import_state();
+  void export_state();
+  void rebuild(bool geometry_from_ref, bool periodic_z, const std::vector<State::History>& h);
+  void wrap(bool periodic_z);
+  std::vector<State::History> current_history() const;
+  void permute(const std::vector<std::int32_t>& order);
 };
 
 System::System(State state, ContactParams contact, Drive drive, int threads)
@@ -72,15 +90,12 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
   auto& I = *impl_;
   auto& s = state_;
   const std::size_t n = s.size();
-  I.inv_m.resize(n);
-  I.inv_I.resize(n);
-  I.mass.resize(n);
+  I.n = n;
+  I.nf = s.n_free;
+  I.nb = s.n_bottom;
   double m_min = 0;
   for (std::size_t k = 0; k < n; ++k) {
     const double m = disk_mass(s.r[k]);
-    I.mass[k] = m;
-    I.inv_m[k] = 1.0 / m;
-    I.inv_I[k] = 2.0 / (m * s.r[k] * s.r[k]);
     I.r_max = std::max(I.r_max, s.r[k]);
     if (s.type[k] == GrainType::kFree) m_min = (m_min == 0) ? m : std::min(m_min, m);
     if (s.type[k] == GrainType::kBottomWall) I.M_bottom += m;
@@ -109,38 +124,110 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
     s.bottom_vx = -drive.U_w;
     s.top_vx = drive.U_w;
   }
-  const std::size_t cap = 8 * n + 16;
-  for (auto* v : {&I.sx, &I.sz, &I.damp, &I.xi, &I.pfx, &I.pfz, &I.pft}) v->reserve(cap);
-  I.pi.reserve(cap);
-  I.pj.reserve(cap);
-  I.old_history.reserve(cap);
+  I.ext.resize(n);
+  for (std::size_t k = 0; k < n; ++k) I.ext[k] = static_cast<std::int32_t>(k);
+  I.import_state();
 
   if (!s.x_ref.empty() && s.x_ref.size() == n) {
-    // Restored state: rebuild the list from the positions of its last build, so that pair order
-    // and periodic shifts are those of the uninterrupted run.
-    const std::vector<double> xr = s.x_ref, zr = s.z_ref;
-    I.rebuild(xr, zr, drive.mode == WallMode::kNone);
+    // Restored state: rebuild the list from the positions of its last build, so that grain
+    // order, pair order and periodic shifts are those of the uninterrupted run.
     // Without friction there is no tangential spring: a history from a frictional run would
     // only add energy that no force corresponds to.
-    if (contact.mu_p > 0) I.transfer_history(s.history);
-    I.need_rebuild = false;
+    const std::vector<State::History> none;
+    I.rebuild(true, drive.mode == WallMode::kNone, contact.mu_p > 0 ? s.history : none);
   }
-  if (!s.forces_valid) invalidate_forces();
+  if (!s.forces_valid || I.split.empty()) invalidate_forces();
 }
 
 System::~System() = default;
 
 int System::threads() const { return impl_->team.size(); }
 
-void System::Impl::rebuild(const std::vector<double>& X, const std::vector<double>& Z,
-                           bool periodic_z) {
+// State (caller's order) -> internal arrays, in the current internal order.
+void System::Impl::import_state() {
+  const auto& s = state;
+  auto load = [&](std::vector<double>& dst, const std::vector<double>& src) {
+    dst.resize(n);
+    if (src.size() != n) {
+      std::fill(dst.begin(), dst.end(), 0.0);
+      return;
+    }
+    for (std::size_t q = 0; q < n; ++q) dst[q] = src[static_cast<std::size_t>(ext[q])];
+  };
+  load(x, s.x); load(z, s.z); load(vx, s.vx); load(vz, s.vz); load(w, s.w);
+  load(fx, s.fx); load(fz, s.fz); load(tq, s.tq); load(r, s.r);
+  load(xr, s.x_ref.size() == n ? s.x_ref : s.x);
+  load(zr, s.z_ref.size() == n ? s.z_ref : s.z);
+  load(efx, ext_fx); load(efz, ext_fz); load(etq, ext_tq);
+  mass.resize(n);
+  inv_m.resize(n);
+  inv_I.resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    const double m = disk_mass(r[q]);
+    mass[q] = m;
+    inv_m[q] = 1.0 / m;
+    inv_I[q] = 2.0 / (m * r[q] * r[q]);
+  }
+}
+
+std::vector<State::History> System::Impl::current_history() const {
+  std::vector<State::History> h;
+  for (std::size_t k = 0; k < xi.size(); ++k)
+    if (xi[k] != 0.0) {
+      const std::int32_t a = pi_ext[k], b = pj_ext[k];
+      h.push_back({std::min(a, b), std::max(a, b), xi[k]});
+    }
+  return h;
+}
+
+// Internal arrays -> State. The tangential spring of a pair does not depend on which grain is
+// called i (swapping them flips both n and t, and v_t is unchanged), so the history is kept
+// with i < j in State order.
+void System::Impl::export_state() {
   auto& s = state;
-  const std::size_t n = s.size();
-  const double Lx = s.Lx, Lz = s.Lz;
-  // Keep the springs of current contacts.
-  old_history.clear();
-  for (std::size_t k = 0; k < pi.size(); ++k)
-    if (xi[k] != 0.0) old_history.push_back({pi[k], pj[k], xi[k]});
+  auto store = [&](std::vector<double>& dst, const std::vector<double>& src) {
+    dst.resize(n);
+    for (std::size_t q = 0; q < n; ++q) dst[static_cast<std::size_t>(ext[q])] = src[q];
+  };
+  store(s.x, x); store(s.z, z); store(s.vx, vx); store(s.vz, vz); store(s.w, w);
+  store(s.fx, fx); store(s.fz, fz); store(s.tq, tq); store(s.x_ref, xr); store(s.z_ref, zr);
+  s.history = current_history();
+}
+
+void System::Impl::wrap(bool periodic_z) {
+  const double Lx = state.Lx, Lz = state.Lz;
+  for (std::size_t p = 0; p < n; ++p) {
+    if (x[p] >= Lx) x[p] -= Lx;
+    else if (x[p] < 0) x[p] += Lx;
+    if (periodic_z) {
+      if (z[p] >= Lz) z[p] -= Lz;
+      else if (z[p] < 0) z[p] += Lz;
+    }
+  }
+}
+
+// New internal position q holds the grain that was at order[q].
+void System::Impl::permute(const std::vector<std::int32_t>& ord) {
+  tmp.resize(n);
+  for (auto* v : {&x, &z, &vx, &vz, &w, &fx, &fz, &tq, &r, &inv_m, &inv_I, &mass, &xr, &zr,
+                  &efx, &efz, &etq}) {
+    if (v->size() != n) continue;
+    for (std::size_t q = 0; q < n; ++q) tmp[q] = (*v)[static_cast<std::size_t>(ord[q])];
+    v->swap(tmp);
+  }
+  tmpi.resize(n);
+  for (std::size_t q = 0; q < n; ++q) tmpi[q] = ext[static_cast<std::size_t>(ord[q])];
+  ext.swap(tmpi);
+}
+
+// Sorts the free grains by cell and rebuilds the neighbour list from the current positions
+// (geometry_from_ref: from xr, zr, the positions of a previous build being restored), carrying
+// over the tangential springs h (pairs in State indices, i < j).
+void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
+                           const std::vector<State::History>& h) {
+  const double Lx = state.Lx, Lz = state.Lz;
+  const std::vector<double>& X = geometry_from_ref ? xr : x;
+  const std::vector<double>& Z = geometry_from_ref ? zr : z;
 
   const double cut = 2.0 * r_max + kSkin;
   const int ncx = std::max(1, static_cast<int>(std::floor(Lx / cut)));
@@ -157,17 +244,53 @@ void System::Impl::rebuild(const std::vector<double>& X, const std::vector<doubl
   const bool brute = ncx < 3 || (periodic_z && ncz < 3);
   const double csx = Lx / ncx;
   const double csz = periodic_z ? Lz / ncz : cut;
+  const std::size_t ncell = static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncz);
+  auto cell_index = [&](std::size_t i) {
+    int cx = static_cast<int>(X[i] / csx);
+    cx = std::clamp(cx, 0, ncx - 1);
+    int cz = static_cast<int>((Z[i] - zmin) / csz);
+    cz = std::clamp(cz, 0, ncz - 1);
+    return cz * ncx + cx;
+  };
 
-  pi.clear();
+  // 1. New order of the free grains: by cell, ties by State index (a function of the positions
+  // only, not of the previous order). Brute-force boxes: State order.
+  {
+    order.resize(n);
+    // Internal index of each State index.
+    tmpi.resize(n);
+    for (std::size_t q = 0; q < n; ++q) tmpi[static_cast<std::size_t>(ext[q])] = static_cast<std::int32_t>(q);
+    if (brute) {
+      for (std::size_t e = 0; e < n; ++e) order[e] = tmpi[e];
+    } else {
+      cell_start.assign(ncell + 1, 0);
+      cell_of.resize(n);
+      for (std::size_t q = 0; q < nf; ++q) {
+        cell_of[q] = cell_index(q);
+        ++cell_start[static_cast<std::size_t>(cell_of[q]) + 1];
+      }
+      for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+      fill.assign(cell_start.begin(), cell_start.end() - 1);
+      for (std::size_t e = 0; e < nf; ++e) {  // State indices of free grains are 0 .. nf-1
+        const std::int32_t q = tmpi[e];
+        order[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[static_cast<std::size_t>(q)])]++)] = q;
+      }
+      for (std::size_t e = nf; e < n; ++e) order[e] = tmpi[e];
+    }
+    // Old pairs are forgotten (their springs are in h, by State index).
+    permute(order);
+  }
+  const std::vector<double>& Xs = geometry_from_ref ? xr : x;
+  const std::vector<double>& Zs = geometry_from_ref ? zr : z;
+
+  // 2. Pairs.
   pj.clear();
   sx.clear();
   sz.clear();
   damp.clear();
-  pair_start.assign(n + 1, 0);
-
+  pair_start.assign(nf + 1, 0);
   auto consider = [&](std::size_t i, std::size_t j) {
-    if (s.type[i] != GrainType::kFree && s.type[j] != GrainType::kFree) return;
-    double dx = X[i] - X[j], dz = Z[i] - Z[j];
+    double dx = Xs[i] - Xs[j], dz = Zs[i] - Zs[j];
     double shx = 0, shz = 0;
     if (dx > 0.5 * Lx) shx = -Lx;
     else if (dx < -0.5 * Lx) shx = Lx;
@@ -177,45 +300,48 @@ void System::Impl::rebuild(const std::vector<double>& X, const std::vector<doubl
     }
     dx += shx;
     dz += shz;
-    const double rc = s.r[i] + s.r[j] + kSkin;
+    const double rc = r[i] + r[j] + kSkin;
     if (dx * dx + dz * dz >= rc * rc) return;
-    pi.push_back(static_cast<std::int32_t>(i));
     pj.push_back(static_cast<std::int32_t>(j));
     sx.push_back(shx);
     sz.push_back(shz);
     const double mi = mass[i], mj = mass[j];
-    const double m_ij = (s.type[j] == GrainType::kFree) ? mi * mj / (mi + mj) : mi;
+    const double m_ij = (j < nf) ? mi * mj / (mi + mj) : mi;
     damp.push_back(2.0 * zeta * std::sqrt(m_ij * (2.0 * kt)));
   };
-
+  // Pairs of grain i (from its first pair to the end) sorted by j, with their data.
+  auto sort_tail = [&](std::size_t first) {
+    const std::size_t m = pj.size() - first;
+    for (std::size_t a = 1; a < m; ++a)
+      for (std::size_t b = first + a; b > first && pj[b - 1] > pj[b]; --b) {
+        std::swap(pj[b - 1], pj[b]);
+        std::swap(sx[b - 1], sx[b]);
+        std::swap(sz[b - 1], sz[b]);
+        std::swap(damp[b - 1], damp[b]);
+      }
+  };
   if (brute) {
-    for (std::size_t i = 0; i < n; ++i) {
-      pair_start[i] = static_cast<std::int32_t>(pi.size());
+    for (std::size_t i = 0; i < nf; ++i) {
+      pair_start[i] = static_cast<std::int32_t>(pj.size());
       for (std::size_t j = i + 1; j < n; ++j) consider(i, j);
     }
   } else {
-    const std::size_t ncell = static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncz);
-    cell_of.resize(n);
+    // Cell lists of all grains in the new order.
     cell_start.assign(ncell + 1, 0);
-    cell_items.resize(n);
+    cell_of.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
-      int cx = static_cast<int>(X[i] / csx);
-      cx = std::clamp(cx, 0, ncx - 1);
-      int cz = static_cast<int>((Z[i] - zmin) / csz);
-      cz = std::clamp(cz, 0, ncz - 1);
-      cell_of[i] = cz * ncx + cx;
+      cell_of[i] = cell_index(i);
       ++cell_start[static_cast<std::size_t>(cell_of[i]) + 1];
     }
     for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
-    {
-      std::vector<std::int32_t>& fill = fill_;
-      fill.assign(cell_start.begin(), cell_start.end() - 1);
-      for (std::size_t i = 0; i < n; ++i)
-        cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
-            static_cast<std::int32_t>(i);
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      pair_start[i] = static_cast<std::int32_t>(pi.size());
+    cell_items.resize(n);
+    fill.assign(cell_start.begin(), cell_start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
+          static_cast<std::int32_t>(i);
+    for (std::size_t i = 0; i < nf; ++i) {
+      const std::size_t first = pj.size();
+      pair_start[i] = static_cast<std::int32_t>(first);
       const int cx = cell_of[i] % ncx, cz = cell_of[i] / ncx;
       for (int oz = -1; oz <= 1; ++oz) {
         int qz = cz + oz;
@@ -230,57 +356,91 @@ void System::Impl::rebuild(const std::vector<double>& X, const std::vector<doubl
           }
         }
       }
+      sort_tail(first);
     }
   }
-  pair_start[n] = static_cast<std::int32_t>(pi.size());
-  const std::size_t np = pi.size();
+  pair_start[nf] = static_cast<std::int32_t>(pj.size());
+  const std::size_t np = pj.size();
   xi.assign(np, 0.0);
   pfx.assign(np, 0.0);
   pfz.assign(np, 0.0);
   pft.assign(np, 0.0);
-  transfer_history(old_history);
+  pi_ext.resize(np);
+  pj_ext.resize(np);
+  for (std::size_t i = 0; i < nf; ++i)
+    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
+      pi_ext[static_cast<std::size_t>(k)] = ext[i];
+      pj_ext[static_cast<std::size_t>(k)] = ext[static_cast<std::size_t>(pj[static_cast<std::size_t>(k)])];
+    }
 
-  // Incidence of each grain as the second grain j of a pair, in pair order.
+  // 3. Springs carried over: h bucketed by its first (smaller) State index, then each new pair
+  // looks its key up among the few entries of that bucket.
+  if (!h.empty()) {
+    hist_off.assign(n + 1, 0);
+    for (const auto& c : h)
+      if (c.i >= 0 && static_cast<std::size_t>(c.i) < n) ++hist_off[static_cast<std::size_t>(c.i) + 1];
+    for (std::size_t e = 0; e < n; ++e) hist_off[e + 1] += hist_off[e];
+    hist_keys.resize(static_cast<std::size_t>(hist_off[n]));
+    fill.assign(hist_off.begin(), hist_off.end() - 1);
+    for (const auto& c : h)
+      if (c.i >= 0 && static_cast<std::size_t>(c.i) < n)
+        hist_keys[static_cast<std::size_t>(fill[static_cast<std::size_t>(c.i)]++)] = {c.j, c.xi};
+    for (std::size_t k = 0; k < np; ++k) {
+      const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
+      for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
+        if (hist_keys[static_cast<std::size_t>(u)].b == b) {
+          xi[k] = hist_keys[static_cast<std::size_t>(u)].xi;
+          break;
+        }
+    }
+  }
+
+  // 4. Incidence of each grain as the second grain j of a pair, in pair order.
   inc_off.assign(n + 1, 0);
   for (std::size_t k = 0; k < np; ++k) ++inc_off[static_cast<std::size_t>(pj[k]) + 1];
   for (std::size_t i = 0; i < n; ++i) inc_off[i + 1] += inc_off[i];
   inc.resize(np);
-  fill_.assign(inc_off.begin(), inc_off.end() - 1);
+  fill.assign(inc_off.begin(), inc_off.end() - 1);
   for (std::size_t k = 0; k < np; ++k)
-    inc[static_cast<std::size_t>(fill_[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
-  s.x_ref = X;
-  s.z_ref = Z;
-}
+    inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
+  if (geometry_from_ref) {
+    // xr, zr are already the geometry of this build.
+  } else {
+    xr = x;
+    zr = z;
+  }
 
-void System::Impl::transfer_history(const std::vector<State::History>& h) {
-  for (const auto& c : h) {
-    const std::size_t i = static_cast<std::size_t>(c.i);
-    if (i + 1 >= pair_start.size()) continue;
-    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k)
-      if (pj[static_cast<std::size_t>(k)] == c.j) {
-        xi[static_cast<std::size_t>(k)] = c.xi;
-        break;
+  // 5. Thread shares: equal work (pairs as i and as j, plus the grain's own updates), cut at
+  // multiples of 8 grains so that no two threads write into one cache line.
+  const int nt = team.size();
+  split.assign(static_cast<std::size_t>(nt) + 1, nf);
+  split[0] = 0;
+  if (nt > 1) {
+    auto cost = [&](std::size_t i) {
+      return 2.0 + static_cast<double>(pair_start[i + 1] - pair_start[i]) +
+             0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
+    };
+    double total = 0;
+    for (std::size_t i = 0; i < nf; ++i) total += cost(i);
+    // Thread 0 also moves and gathers the walls.
+    for (std::size_t i = nf; i < n; ++i) total += 1.0 + 0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
+    double acc = 0;
+    for (std::size_t i = nf; i < n; ++i) acc += 1.0 + 0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
+    int t = 1;
+    for (std::size_t i = 0; i < nf && t < nt; ++i) {
+      acc += cost(i);
+      while (t < nt && acc >= total * t / nt) {
+        split[static_cast<std::size_t>(t)] = std::min(nf, (i + 1 + 7) / 8 * 8);
+        ++t;
       }
+    }
+    for (std::size_t u = 1; u <= static_cast<std::size_t>(nt); ++u)
+      split[u] = std::max(split[u], split[u - 1]);
   }
 }
 
 
 namespace {
-
-// Everything the step loop reads, gathered once so that the loop works on raw pointers.
-struct Kernel {
-  double* __restrict x; double* __restrict z; double* __restrict vx; double* __restrict vz;
-  double* __restrict w; double* __restrict fx; double* __restrict fz; double* __restrict tq;
-  const double* __restrict r; const double* __restrict inv_m; const double* __restrict inv_I;
-  const double* __restrict mass; const double* __restrict xr; const double* __restrict zr;
-  const std::int32_t* __restrict pi; const std::int32_t* __restrict pj;
-  const double* __restrict sx; const double* __restrict sz; const double* __restrict damp;
-  double* __restrict xi; double* __restrict pfx; double* __restrict pfz; double* __restrict pft;
-  const std::int32_t* __restrict inc_off; const std::int32_t* __restrict inc;
-  const std::int32_t* __restrict pair_start;
-  const double* __restrict ext_fx; const double* __restrict ext_fz; const double* __restrict ext_tq;
-  double kn, kt, mu, dt, g, z_c;
-};
 
 // sqrt without the errno branch that std::sqrt carries under the default -fmath-errno (the
 // argument is never negative here).
@@ -292,52 +452,87 @@ inline double sqrt_nonneg(double v) {
 #endif
 }
 
+// Everything the step loop reads, gathered once so that the loop works on raw pointers.
+struct Kernel {
+  double *x, *z, *vx, *vz, *w, *fx, *fz, *tq;
+  const double *r, *inv_m, *inv_I, *mass, *xr, *zr;
+  const std::int32_t *pj, *pair_start, *inc_off, *inc;
+  const double *sx, *sz, *damp;
+  double *xi, *pfx, *pfz, *pft;
+  const double *efx, *efz, *etq;
+  double kn, kt, mu, dt, g, z_c;
+};
+
 // Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i).
 // The force on i is summed here in pair order and stored; the force on j is written per pair
 // and gathered by j later (gather), so no two threads ever add to the same grain and the sums
 // do not depend on the thread count.
-// Branch-free: in a dense packing about half of the listed pairs touch, in no predictable
-// order, and a mispredicted branch costs more than the arithmetic of a non-touching pair.
+// Pairs that do not touch (about 60 % of the listed ones on the paper's cell) leave early: their
+// outcome rarely changes from one step to the next, so the branch is well predicted, and they
+// cost no sqrt or division.
 template <bool Friction>
-inline void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
-  const double inv_kt = 1.0 / K.kt;
+void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
+  const double* __restrict X = K.x;
+  const double* __restrict Z = K.z;
+  const double* __restrict VX = K.vx;
+  const double* __restrict VZ = K.vz;
+  const double* __restrict W = K.w;
+  const double* __restrict R = K.r;
+  const std::int32_t* __restrict PJ = K.pj;
+  const double* __restrict SX = K.sx;
+  const double* __restrict SZ = K.sz;
+  const double* __restrict DAMP = K.damp;
+  double* __restrict XI = K.xi;
+  double* __restrict PFX = K.pfx;
+  double* __restrict PFZ = K.pfz;
+  double* __restrict PFT = K.pft;
+  const double kn = K.kn, kt = K.kt, mu = K.mu, dt = K.dt;
+  const double inv_kt = 1.0 / kt;
   for (std::size_t i = b; i < e; ++i) {
-    const double xi_ = K.x[i], zi = K.z[i], ri = K.r[i], vxi = K.vx[i], vzi = K.vz[i];
-    const double rwi = ri * K.w[i];
+    const double xi_ = X[i], zi = Z[i], ri = R[i], vxi = VX[i], vzi = VZ[i];
+    const double rwi = ri * W[i];
     double fx = 0, fz = 0, ft = 0;
-    for (std::int32_t kk = K.pair_start[i]; kk < K.pair_start[i + 1]; ++kk) {
-      const std::size_t k = static_cast<std::size_t>(kk);
-      const std::size_t j = static_cast<std::size_t>(K.pj[k]);
-      const double dx = xi_ - K.x[j] + K.sx[k];
-      const double dz = zi - K.z[j] + K.sz[k];
-      const double rs = ri + K.r[j];
+    const std::size_t k1 = static_cast<std::size_t>(K.pair_start[i + 1]);
+    for (std::size_t k = static_cast<std::size_t>(K.pair_start[i]); k < k1; ++k) {
+      const std::size_t j = static_cast<std::size_t>(PJ[k]);
+      const double dx = xi_ - X[j] + SX[k];
+      const double dz = zi - Z[j] + SZ[k];
+      const double rs = ri + R[j];
       const double d2 = dx * dx + dz * dz;
-      const bool touch = d2 < rs * rs;
+      if (!(d2 < rs * rs)) {
+        if constexpr (Friction) {
+          XI[k] = 0.0;
+          PFT[k] = 0.0;
+        }
+        PFX[k] = 0.0;
+        PFZ[k] = 0.0;
+        continue;
+      }
       const double dist = sqrt_nonneg(std::max(d2, 1e-300));
       const double inv = 1.0 / dist;
       const double nx = dx * inv, nz = dz * inv;
-      const double dvx = vxi - K.vx[j], dvz = vzi - K.vz[j];
+      const double dvx = vxi - VX[j], dvz = vzi - VZ[j];
       const double vn = dvx * nx + dvz * nz;
-      const double Fn = touch ? K.kn * (rs - dist) - K.damp[k] * vn : 0.0;
+      const double Fn = kn * (rs - dist) - DAMP[k] * vn;
       if constexpr (Friction) {
-        const double vt = dvz * nx - dvx * nz - (rwi + K.r[j] * K.w[j]);
-        const double s0 = touch ? K.xi[k] + vt * K.dt : 0.0;
-        const double Ft0 = -K.kt * s0;
-        const double cap = K.mu * (Fn > 0 ? Fn : 0.0);
+        const double vt = dvz * nx - dvx * nz - (rwi + R[j] * W[j]);
+        const double s0 = XI[k] + vt * dt;
+        const double Ft0 = -kt * s0;
+        const double cap = mu * (Fn > 0 ? Fn : 0.0);
         const bool slide = std::fabs(Ft0) > cap;
         const double Ft = slide ? std::copysign(cap, Ft0) : Ft0;
-        K.xi[k] = slide ? -Ft * inv_kt : s0;
+        XI[k] = slide ? -Ft * inv_kt : s0;
         const double px = Fn * nx - Ft * nz, pz = Fn * nz + Ft * nx;
-        K.pft[k] = Ft;
-        K.pfx[k] = px;
-        K.pfz[k] = pz;
+        PFT[k] = Ft;
+        PFX[k] = px;
+        PFZ[k] = pz;
         fx += px;
         fz += pz;
         ft += Ft;
       } else {
         const double px = Fn * nx, pz = Fn * nz;
-        K.pfx[k] = px;
-        K.pfz[k] = pz;
+        PFX[k] = px;
+        PFZ[k] = pz;
         fx += px;
         fz += pz;
       }
@@ -348,48 +543,89 @@ inline void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
   }
 }
 
-// Adds to grains [b, e) the forces of the pairs where they are the second grain j, in the
-// fixed order of the incidence list, and turns the summed tangential forces into torques.
-// Grains without pairs as i (walls) start from zero.
+// The force on grain p: its sum as first grain (fx, fz, tq after pair_forces; zero for walls,
+// which are never first) minus the pair forces where it is the second grain, in the fixed order
+// of the incidence list; the summed tangential forces become the torque.
 template <bool Friction>
-inline void gather(const Kernel& K, std::size_t b, std::size_t e, std::size_t n_with_pairs) {
-  for (std::size_t p = b; p < e; ++p) {
-    double fx = 0, fz = 0, ft = 0;
-    if (p < n_with_pairs) {
-      fx = K.fx[p];
-      fz = K.fz[p];
-      ft = K.tq[p];
-    }
-    for (std::int32_t a = K.inc_off[p]; a < K.inc_off[p + 1]; ++a) {
-      const std::size_t k = static_cast<std::size_t>(K.inc[a]);
-      fx -= K.pfx[k];
-      fz -= K.pfz[k];
-      if constexpr (Friction) ft += K.pft[k];
-    }
-    K.fx[p] = fx;
-    K.fz[p] = fz;
-    K.tq[p] = Friction ? -K.r[p] * ft : 0.0;
+inline void gather_one(const Kernel& K, std::size_t p, bool first_grain, double& fx, double& fz,
+                       double& tq) {
+  double gx = 0, gz = 0, gt = 0;
+  if (first_grain) {
+    gx = K.fx[p];
+    gz = K.fz[p];
+    gt = K.tq[p];
   }
+  const std::int32_t a1 = K.inc_off[p + 1];
+  for (std::int32_t a = K.inc_off[p]; a < a1; ++a) {
+    const std::size_t k = static_cast<std::size_t>(K.inc[a]);
+    gx -= K.pfx[k];
+    gz -= K.pfz[k];
+    if constexpr (Friction) gt += K.pft[k];
+  }
+  fx = gx;
+  fz = gz;
+  tq = Friction ? -K.r[p] * gt : 0.0;
 }
 
 template <bool Forcing, bool External>
-inline void body_forces(const Kernel& K, std::size_t b, std::size_t e) {
+inline void body_force_one(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
   if constexpr (Forcing) {
-    for (std::size_t p = b; p < e; ++p) {
-      const double d1 = K.z[p] - K.z_c, d2 = K.z[p] + K.z_c;
-      double f = 0;
-      if (std::fabs(d1) < kForcingRange) f -= std::exp(-0.5 * d1 * d1);
-      if (std::fabs(d2) < kForcingRange) f += std::exp(-0.5 * d2 * d2);
-      K.fz[p] += K.mass[p] * K.g * f;
-    }
+    const double d1 = K.z[p] - K.z_c, d2 = K.z[p] + K.z_c;
+    double f = 0;
+    if (std::fabs(d1) < kForcingRange) f -= std::exp(-0.5 * d1 * d1);
+    if (std::fabs(d2) < kForcingRange) f += std::exp(-0.5 * d2 * d2);
+    fz += K.mass[p] * K.g * f;
   }
   if constexpr (External) {
-    for (std::size_t p = b; p < e; ++p) {
-      K.fx[p] += K.ext_fx[p];
-      K.fz[p] += K.ext_fz[p];
-      K.tq[p] += K.ext_tq[p];
-    }
+    fx += K.efx[p];
+    fz += K.efz[p];
+    tq += K.etq[p];
   }
+}
+
+// First half kick and drift of free grains [b, e); returns the largest squared displacement
+// since the last list build.
+double kick_drift(double* __restrict vx, double* __restrict vz, double* __restrict w,
+                  double* __restrict x, double* __restrict z, const double* __restrict fx,
+                  const double* __restrict fz, const double* __restrict tq,
+                  const double* __restrict inv_m, const double* __restrict inv_I,
+                  const double* __restrict xr, const double* __restrict zr, std::size_t b,
+                  std::size_t e, double hdt, double dt) {
+  double md = 0;
+#if defined(__SSE2__)
+  const __m128d H = _mm_set1_pd(hdt), D = _mm_set1_pd(dt);
+  __m128d M = _mm_setzero_pd();
+  std::size_t p = b;
+  for (; p + 2 <= e; p += 2) {
+    const __m128d im = _mm_loadu_pd(inv_m + p);
+    const __m128d nvx = _mm_add_pd(_mm_loadu_pd(vx + p), _mm_mul_pd(_mm_mul_pd(_mm_loadu_pd(fx + p), im), H));
+    const __m128d nvz = _mm_add_pd(_mm_loadu_pd(vz + p), _mm_mul_pd(_mm_mul_pd(_mm_loadu_pd(fz + p), im), H));
+    const __m128d nw = _mm_add_pd(_mm_loadu_pd(w + p),
+                                  _mm_mul_pd(_mm_mul_pd(_mm_loadu_pd(tq + p), _mm_loadu_pd(inv_I + p)), H));
+    const __m128d nx = _mm_add_pd(_mm_loadu_pd(x + p), _mm_mul_pd(nvx, D));
+    const __m128d nz = _mm_add_pd(_mm_loadu_pd(z + p), _mm_mul_pd(nvz, D));
+    _mm_storeu_pd(vx + p, nvx);
+    _mm_storeu_pd(vz + p, nvz);
+    _mm_storeu_pd(w + p, nw);
+    _mm_storeu_pd(x + p, nx);
+    _mm_storeu_pd(z + p, nz);
+    const __m128d ex = _mm_sub_pd(nx, _mm_loadu_pd(xr + p)), ez = _mm_sub_pd(nz, _mm_loadu_pd(zr + p));
+    M = _mm_max_pd(M, _mm_add_pd(_mm_mul_pd(ex, ex), _mm_mul_pd(ez, ez)));
+  }
+  md = std::max(_mm_cvtsd_f64(M), _mm_cvtsd_f64(_mm_unpackhi_pd(M, M)));
+  for (; p < e; ++p) {
+#else
+  for (std::size_t p = b; p < e; ++p) {
+#endif
+    vx[p] += fx[p] * inv_m[p] * hdt;
+    vz[p] += fz[p] * inv_m[p] * hdt;
+    w[p] += tq[p] * inv_I[p] * hdt;
+    x[p] += vx[p] * dt;
+    z[p] += vz[p] * dt;
+    const double ex = x[p] - xr[p], ez = z[p] - zr[p];
+    md = std::max(md, ex * ex + ez * ez);
+  }
+  return md;
 }
 
 }  // namespace
@@ -421,31 +657,27 @@ struct Stepper {
 
   Kernel kernel() {
     Kernel K{};
-    K.x = s->x.data(); K.z = s->z.data(); K.vx = s->vx.data(); K.vz = s->vz.data();
-    K.w = s->w.data(); K.fx = s->fx.data(); K.fz = s->fz.data(); K.tq = s->tq.data();
-    K.r = s->r.data(); K.inv_m = I->inv_m.data(); K.inv_I = I->inv_I.data();
-    K.mass = I->mass.data(); K.xr = s->x_ref.data(); K.zr = s->z_ref.data();
-    K.pi = I->pi.data(); K.pj = I->pj.data(); K.sx = I->sx.data(); K.sz = I->sz.data();
-    K.damp = I->damp.data(); K.xi = I->xi.data(); K.pfx = I->pfx.data(); K.pfz = I->pfz.data();
-    K.pft = I->pft.data(); K.inc_off = I->inc_off.data(); K.inc = I->inc.data();
-    K.pair_start = I->pair_start.data();
-    K.ext_fx = I->ext_fx.data(); K.ext_fz = I->ext_fz.data(); K.ext_tq = I->ext_tq.data();
+    K.x = I->x.data(); K.z = I->z.data(); K.vx = I->vx.data(); K.vz = I->vz.data();
+    K.w = I->w.data(); K.fx = I->fx.data(); K.fz = I->fz.data(); K.tq = I->tq.data();
+    K.r = I->r.data(); K.inv_m = I->inv_m.data(); K.inv_I = I->inv_I.data();
+    K.mass = I->mass.data(); K.xr = I->xr.data(); K.zr = I->zr.data();
+    K.pj = I->pj.data(); K.pair_start = I->pair_start.data(); K.sx = I->sx.data();
+    K.sz = I->sz.data(); K.damp = I->damp.data(); K.xi = I->xi.data(); K.pfx = I->pfx.data();
+    K.pfz = I->pfz.data(); K.pft = I->pft.data(); K.inc_off = I->inc_off.data();
+    K.inc = I->inc.data();
+    K.efx = I->efx.data(); K.efz = I->efz.data(); K.etq = I->etq.data();
     K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.g = d.g; K.z_c = d.z_c;
     return K;
   }
 
-  // Wraps positions into the box and rebuilds the neighbour list (serial, rare).
+  // Wraps positions into the box, re-sorts the grains and rebuilds the neighbour list (serial,
+  // rare).
   void rebuild_now() {
     const bool pz = d.mode == WallMode::kNone;
-    for (std::size_t p = 0; p < s->size(); ++p) {
-      if (s->x[p] >= s->Lx) s->x[p] -= s->Lx;
-      else if (s->x[p] < 0) s->x[p] += s->Lx;
-      if (pz) {
-        if (s->z[p] >= s->Lz) s->z[p] -= s->Lz;
-        else if (s->z[p] < 0) s->z[p] += s->Lz;
-      }
-    }
-    I->rebuild(s->x, s->z, pz);
+    I->wrap(pz);
+    const std::vector<State::History> none;
+    if (c.mu_p > 0) I->rebuild(false, pz, I->current_history());
+    else I->rebuild(false, pz, none);
   }
 
   // Wall kick by half a step from the current wall forces (serial).
@@ -454,8 +686,11 @@ struct Stepper {
     if constexpr (M == WallMode::kNone) return;
     else {
       const double hdt = 0.5 * dt;
+      const std::size_t n = I->n, nf = I->nf, nb = I->nb;
+      const double* fx = I->fx.data();
+      const double* fz = I->fz.data();
       double top_fz = 0;
-      for (std::size_t p = s->n_free + s->n_bottom; p < s->size(); ++p) top_fz += s->fz[p];
+      for (std::size_t p = nf + nb; p < n; ++p) top_fz += fz[p];
       s->top_vz += (top_fz - d.P_w * s->Lx) / I->M_top * hdt;
       if (end_of_step) {
         s->sum_top_fz += top_fz;
@@ -463,8 +698,8 @@ struct Stepper {
       }
       if constexpr (M == WallMode::kStress) {
         double bfx = 0, tfx = 0;
-        for (std::size_t p = s->n_free; p < s->n_free + s->n_bottom; ++p) bfx += s->fx[p];
-        for (std::size_t p = s->n_free + s->n_bottom; p < s->size(); ++p) tfx += s->fx[p];
+        for (std::size_t p = nf; p < nf + nb; ++p) bfx += fx[p];
+        for (std::size_t p = nf + nb; p < n; ++p) tfx += fx[p];
         s->bottom_vx += (bfx - d.tau * s->Lx) / I->M_bottom * hdt;
         s->top_vx += (tfx + d.tau * s->Lx) / I->M_top * hdt;
         if (end_of_step) {
@@ -475,87 +710,115 @@ struct Stepper {
     }
   }
 
+  // Walls: first half kick and drift (thread 0); returns their largest squared displacement.
+  template <WallMode M>
+  double walls_start(const Kernel& K) {
+    if constexpr (M == WallMode::kNone) return 0.0;
+    else {
+      const std::size_t n = I->n, nf = I->nf;
+      wall_kick<M>(false);
+      s->top_dz += s->top_vz * dt;
+      const double bvx = s->bottom_vx, tvx = s->top_vx, tvz = s->top_vz;
+      const std::size_t top0 = nf + I->nb;
+      double md = 0;
+      for (std::size_t p = nf; p < n; ++p) {
+        const bool top = p >= top0;
+        K.vx[p] = top ? tvx : bvx;
+        K.vz[p] = top ? tvz : 0.0;
+        K.x[p] += K.vx[p] * dt;
+        K.z[p] += K.vz[p] * dt;
+        const double ex = K.x[p] - K.xr[p], ez = K.z[p] - K.zr[p];
+        md = std::max(md, ex * ex + ez * ez);
+      }
+      return md;
+    }
+  }
+
   template <bool Friction, bool Forcing, bool External, WallMode M>
   std::uint64_t run(std::uint64_t nsteps, const volatile int* stop) {
     auto& team = I->team;
     const int nt = team.size();
-    const std::size_t n = s->size();
-    const std::size_t nf = s->n_free;
+    const std::size_t n = I->n;
+    const std::size_t nf = I->nf;
     const double half_skin2 = 0.25 * kSkin * kSkin;
     std::uint64_t done = 0;
     if (nsteps == 0) return 0;
 
     // Two meeting points per step: after the drift (all positions known) and after the pair
     // forces (all pair forces known). Everything else touches only a thread's own grains; thread
-    // 0 owns the walls and the wall bookkeeping, so no other barrier is needed.
+    // 0 owns the walls and the wall bookkeeping, so no other barrier is needed. The end of a step
+    // (gather, second kick) and the start of the next (first kick, drift) run in one pass over a
+    // thread's grains, with the same operations in the same order as two passes.
     bool stop_requested = false;
     std::function<void(int)> body = [&](int tid) {
+      const std::size_t tix = static_cast<std::size_t>(tid);
       Kernel K = kernel();
-      std::size_t fb, fe;
-      detail::ThreadTeam::share(nf, tid, nt, fb, fe);
-      const std::size_t wb = tid == 0 ? nf : n, we = n;  // walls: thread 0
+      std::size_t fb = I->split[tix], fe = I->split[tix + 1];
       const double hdt = 0.5 * dt;
-      for (std::uint64_t k = 0; k < nsteps; ++k) {
-        // Phase 1: first kick and drift of own grains.
-        double md = 0;
-        for (std::size_t p = fb; p < fe; ++p) {
-          K.vx[p] += K.fx[p] * K.inv_m[p] * hdt;
-          K.vz[p] += K.fz[p] * K.inv_m[p] * hdt;
-          K.w[p] += K.tq[p] * K.inv_I[p] * hdt;
-          K.x[p] += K.vx[p] * dt;
-          K.z[p] += K.vz[p] * dt;
-          const double ex = K.x[p] - K.xr[p], ez = K.z[p] - K.zr[p];
-          md = std::max(md, ex * ex + ez * ez);
-        }
-        if constexpr (M != WallMode::kNone) {
-          if (tid == 0) {
-            stop_requested = stop != nullptr && *stop != 0;
-            wall_kick<M>(false);
-            s->top_dz += s->top_vz * dt;
-            const double bvx = s->bottom_vx, tvx = s->top_vx, tvz = s->top_vz;
-            const std::size_t top0 = nf + s->n_bottom;
-            for (std::size_t p = wb; p < we; ++p) {
-              const bool top = p >= top0;
-              K.vx[p] = top ? tvx : bvx;
-              K.vz[p] = top ? tvz : 0.0;
-              K.x[p] += K.vx[p] * dt;
-              K.z[p] += K.vz[p] * dt;
-              const double ex = K.x[p] - K.xr[p], ez = K.z[p] - K.zr[p];
-              md = std::max(md, ex * ex + ez * ez);
-            }
-          }
-        } else {
-          if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
-        }
-        I->max_disp2[static_cast<std::size_t>(tid)].v = md;
+      double md = kick_drift(K.vx, K.vz, K.w, K.x, K.z, K.fx, K.fz, K.tq, K.inv_m, K.inv_I,
+                             K.xr, K.zr, fb, fe, hdt, dt);
+      if (tid == 0) md = std::max(md, walls_start<M>(K));
+      for (std::uint64_t k = 0;; ++k) {
+        I->max_disp2[tix].v = md;
         team.barrier(tid);
         // Every thread reaches the same decisions from the same numbers.
-        const bool last = stop_requested || k + 1 == nsteps;
         double mx = 0;
         for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
         if (mx > half_skin2) {
+          team.barrier(tid);  // all have read max_disp2
           if (tid == 0) rebuild_now();
           team.barrier(tid);
           K = kernel();
+          fb = I->split[tix];
+          fe = I->split[tix + 1];
         }
-        // Phase 2: pair forces of own grains (as first grain of a pair).
+        // Pair forces of own grains (as first grain of a pair).
         pair_forces<Friction>(K, fb, fe);
+        if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
         team.barrier(tid);
-        // Phase 3: gather, body forces and second kick of own grains; walls on thread 0.
-        gather<Friction>(K, fb, fe, nf);
-        body_forces<Forcing, External>(K, fb, fe);
+        const bool last = stop_requested || k + 1 == nsteps;
+        // Gather, body forces and second kick of own grains; unless this was the last step,
+        // also the first kick and drift of the next step.
+        md = 0;
         for (std::size_t p = fb; p < fe; ++p) {
-          K.vx[p] += K.fx[p] * K.inv_m[p] * hdt;
-          K.vz[p] += K.fz[p] * K.inv_m[p] * hdt;
-          K.w[p] += K.tq[p] * K.inv_I[p] * hdt;
+          double gx, gz, gt;
+          gather_one<Friction>(K, p, true, gx, gz, gt);
+          body_force_one<Forcing, External>(K, p, gx, gz, gt);
+          K.fx[p] = gx;
+          K.fz[p] = gz;
+          K.tq[p] = gt;
+          const double im = K.inv_m[p], ii = K.inv_I[p];
+          double vx = K.vx[p] + gx * im * hdt;
+          double vz = K.vz[p] + gz * im * hdt;
+          double w = K.w[p] + gt * ii * hdt;
+          if (!last) {
+            vx += gx * im * hdt;
+            vz += gz * im * hdt;
+            w += gt * ii * hdt;
+            const double x = K.x[p] + vx * dt, z = K.z[p] + vz * dt;
+            K.x[p] = x;
+            K.z[p] = z;
+            const double ex = x - K.xr[p], ez = z - K.zr[p];
+            md = std::max(md, ex * ex + ez * ez);
+          }
+          K.vx[p] = vx;
+          K.vz[p] = vz;
+          K.w[p] = w;
         }
         if (tid == 0) {
           if constexpr (M != WallMode::kNone) {
-            gather<Friction>(K, wb, we, nf);
+            for (std::size_t p = nf; p < n; ++p) {
+              double gx, gz, gt;
+              gather_one<Friction>(K, p, false, gx, gz, gt);
+              K.fx[p] = gx;
+              K.fz[p] = gz;
+              K.tq[p] = gt;
+            }
             wall_kick<M>(true);
           }
           ++done;
           ++s->step;
+          if (!last) md = std::max(md, walls_start<M>(K));
         }
         if (last) break;
       }
@@ -569,29 +832,37 @@ struct Stepper {
 
 void System::invalidate_forces() {
   auto& I = *impl_;
+  // The caller may have edited the State: read it again (springs: those of the current list).
+  const std::vector<State::History> h = I.current_history();
+  I.import_state();
+  const bool pz = drive_.mode == WallMode::kNone;
+  I.wrap(pz);
+  const std::vector<State::History> none;
+  I.rebuild(false, pz, contact_.mu_p > 0 ? h : none);
   Stepper st{&I, &state_, contact_, drive_, dt_};
-  st.rebuild_now();
-  I.need_rebuild = false;
   Kernel K = st.kernel();
-  const std::size_t n = state_.size();
-  state_.fx.assign(n, 0.0);
-  state_.fz.assign(n, 0.0);
-  state_.tq.assign(n, 0.0);
-  K.fx = state_.fx.data();
-  K.fz = state_.fz.data();
-  K.tq = state_.tq.data();
+  const std::size_t n = I.n, nf = I.nf;
   // Initial forces with zero increment of the tangential springs.
   Kernel K0 = K;
   K0.dt = 0;
-  if (contact_.mu_p > 0) pair_forces<true>(K0, 0, state_.n_free);
-  else pair_forces<false>(K0, 0, state_.n_free);
-  if (contact_.mu_p > 0) gather<true>(K, 0, n, state_.n_free);
-  else gather<false>(K, 0, n, state_.n_free);
+  if (contact_.mu_p > 0) pair_forces<true>(K0, 0, nf);
+  else pair_forces<false>(K0, 0, nf);
   const bool forcing = drive_.mode != WallMode::kNone && drive_.g != 0;
-  if (forcing && I.has_external) body_forces<true, true>(K, 0, state_.n_free);
-  else if (forcing) body_forces<true, false>(K, 0, state_.n_free);
-  else if (I.has_external) body_forces<false, true>(K, 0, state_.n_free);
+  for (std::size_t p = 0; p < n; ++p) {
+    double gx, gz, gt;
+    if (contact_.mu_p > 0) gather_one<true>(K, p, p < nf, gx, gz, gt);
+    else gather_one<false>(K, p, p < nf, gx, gz, gt);
+    if (p < nf) {
+      if (forcing && I.has_external) body_force_one<true, true>(K, p, gx, gz, gt);
+      else if (forcing) body_force_one<true, false>(K, p, gx, gz, gt);
+      else if (I.has_external) body_force_one<false, true>(K, p, gx, gz, gt);
+    }
+    K.fx[p] = gx;
+    K.fz[p] = gz;
+    K.tq[p] = gt;
+  }
   state_.forces_valid = true;
+  I.export_state();
 }
 
 std::uint64_t System::advance(std::uint64_t n, const volatile int* stop) {
@@ -622,17 +893,15 @@ std::uint64_t System::advance(std::uint64_t n, const volatile int* stop) {
     if (fo) done = ex ? by_mode(F{}, T{}, T{}) : by_mode(F{}, T{}, F{});
     else done = ex ? by_mode(F{}, F{}, T{}) : by_mode(F{}, F{}, F{});
   }
-  // Keep the reference for checkpoints: the history of current contacts.
-  state_.history.clear();
-  for (std::size_t k = 0; k < I.pi.size(); ++k)
-    if (I.xi[k] != 0.0) state_.history.push_back({I.pi[k], I.pj[k], I.xi[k]});
+  // The State in the caller's order, with the springs of current contacts (checkpoints).
+  I.export_state();
   return done;
 }
 
 System::PairView System::pairs() const {
   const auto& I = *impl_;
-  return {I.pi.data(), I.pj.data(), I.sx.data(), I.sz.data(), I.pfx.data(), I.pfz.data(),
-          I.pi.size()};
+  return {I.pi_ext.data(), I.pj_ext.data(), I.sx.data(), I.sz.data(), I.pfx.data(), I.pfz.data(),
+          I.pj.size()};
 }
 
 System::WallForces System::wall_forces() const {
@@ -651,27 +920,29 @@ System::WallForces System::wall_forces() const {
 
 double System::kinetic_energy() const {
   const auto& s = state_;
-  const auto& I = *impl_;
   double E = 0;
-  for (std::size_t p = 0; p < s.n_free; ++p)
-    E += 0.5 * I.mass[p] * (s.vx[p] * s.vx[p] + s.vz[p] * s.vz[p]) +
-         0.5 * s.w[p] * s.w[p] / I.inv_I[p];
+  for (std::size_t p = 0; p < s.n_free; ++p) {
+    const double m = disk_mass(s.r[p]);
+    const double inv_I = 2.0 / (m * s.r[p] * s.r[p]);
+    E += 0.5 * m * (s.vx[p] * s.vx[p] + s.vz[p] * s.vz[p]) + 0.5 * s.w[p] * s.w[p] / inv_I;
+  }
   return E;
 }
 
 double System::elastic_energy() const {
-  const auto& s = state_;
   const auto& I = *impl_;
   const bool friction = contact_.mu_p > 0;
   double E = 0;
-  for (std::size_t k = 0; k < I.pi.size(); ++k) {
-    const std::size_t i = static_cast<std::size_t>(I.pi[k]), j = static_cast<std::size_t>(I.pj[k]);
-    const double dx = s.x[i] - s.x[j] + I.sx[k], dz = s.z[i] - s.z[j] + I.sz[k];
-    const double ov = s.r[i] + s.r[j] - std::sqrt(dx * dx + dz * dz);
-    // The tangential spring exists only with friction (mu_p = 0: no tangential force at all).
-    if (ov > 0)
-      E += 0.5 * contact_.kn * ov * ov + (friction ? 0.5 * I.kt * I.xi[k] * I.xi[k] : 0.0);
-  }
+  for (std::size_t i = 0; i < I.nf; ++i)
+    for (std::int32_t kk = I.pair_start[i]; kk < I.pair_start[i + 1]; ++kk) {
+      const std::size_t k = static_cast<std::size_t>(kk);
+      const std::size_t j = static_cast<std::size_t>(I.pj[k]);
+      const double dx = I.x[i] - I.x[j] + I.sx[k], dz = I.z[i] - I.z[j] + I.sz[k];
+      const double ov = I.r[i] + I.r[j] - std::sqrt(dx * dx + dz * dz);
+      // The tangential spring exists only with friction (mu_p = 0: no tangential force at all).
+      if (ov > 0)
+        E += 0.5 * contact_.kn * ov * ov + (friction ? 0.5 * I.kt * I.xi[k] * I.xi[k] : 0.0);
+    }
   return E;
 }
 

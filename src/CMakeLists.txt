@@ -44,6 +44,8 @@ if(DEM_SOURCES)
   add_library(nlrheo_dem ${DEM_SOURCES})
   add_library(nlrheo::dem ALIAS nlrheo_dem)
   target_link_libraries(nlrheo_dem PUBLIC nlrheo_core Threads::Threads)
+  # sqrt as one instruction (no errno branch); results are the same, sqrt is exactly rounded.
+  target_compile_options(nlrheo_dem PRIVATE -fno-math-errno)
 endif()
 
 # ---- nlrheo_calibration: fits (Eigen; no PETSc, no SUNDIALS) ---------------------------------

@@ -37,18 +37,30 @@ double contact_time(double kn, double e, double m_eff) {
 
 // Layout. The kernel works on its own copy of the grains, in an internal order: free grains
 // sorted by neighbour-list cell (rows of cells in z, x within a row) at every list rebuild, so
-// that the neighbours of a grain are a few hundred bytes away in every array and each thread's
-// grains form a compact slab; wall grains keep their places after the free grains. State keeps
-// the caller's order: it is read at construction and by invalidate_forces(), and written back at
-// the end of advance(). The order is a function of the positions at the last rebuild only
-// (State::x_ref, z_ref; ties in a cell by grain number), so a run restored from a checkpoint
-// finds the same order, pair list and summation order.
+// that the neighbours of a grain are a few hundred bytes away and each thread's grains form a
+// compact slab; wall grains keep their places after the free grains. What the pair loop reads of
+// a grain (position, velocity, spin, radius) is one 48-byte record, and what it reads of a pair
+// (periodic shift, damping, spring) another, so that the loop needs few address registers;
+// the integration works on (x, z) pairs with SSE2. State keeps the caller's order: it is read
+// at construction and by invalidate_forces(), and written back at the end of advance(). The
+// order is a function of the positions at the last rebuild only (State::x_ref, z_ref; ties in
+// a cell by grain number), so a run restored from a checkpoint finds the same order, pair list
+// and summation order.
+namespace {
+struct Body { double x, z, vx, vz, w, r; };
+struct Vec2 { double x, z; };
+struct PairGeo { double sx, sz, damp, xi; };  // xi: tangential spring (friction only)
+struct PairForce { double fx, fz, ft; };      // force on i from j, F_t
+}  // namespace
+
 struct System::Impl {
   State state;
   detail::ThreadTeam team;
   std::size_t n = 0, nf = 0, nb = 0;
   // Per grain, internal order.
-  std::vector<double> x, z, vx, vz, w, fx, fz, tq, r, inv_m, inv_I, mass, xr, zr;
+  std::vector<Body> g;
+  std::vector<Vec2> f, ref;              // forces; positions at the last list build
+  std::vector<double> tq, inv_m, inv_I, mass;
   std::vector<double> efx, efz, etq;     // external loads (tests)
   std::vector<std::int32_t> ext;         // internal index -> State index
   double M_bottom = 0, M_top = 0;
@@ -56,15 +68,18 @@ struct System::Impl {
   // Neighbour list: pairs (i < j in internal order), never wall–wall, so i is always a free
   // grain. Grouped by i (CSR: pairs of i are pair_start[i] .. pair_start[i+1]), j ascending.
   std::vector<std::int32_t> pair_start, pj;
-  std::vector<double> sx, sz, damp, xi, pfx, pfz, pft;
-  std::vector<std::int32_t> inc_off, inc;   // pairs where a grain is j, in pair order
+  std::vector<PairGeo> geo;
+  // Pair forces are stored grouped by the second grain j (CSR inc_off), each j's pairs in pair
+  // order, so that the gather reads them contiguously; slot[k] is where pair k's force goes.
+  std::vector<std::int32_t> slot, inc_off;
+  std::vector<PairForce> pf;
   std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
+  // pairs(): the per-pair view in pair order, filled on request.
+  mutable std::vector<double> view_sx, view_sz, view_fx, view_fz;
   // Thread shares of the free grains (balanced by pair count; results do not depend on them).
   std::vector<std::size_t> split;
   // Scratch.
-  std::vector<std::int32_t> cell_of, cell_start, cell_items, fill, order, hist_off;
-  std::vector<double> tmp;
-  std::vector<std::int32_t> tmpi;
+  std::vector<std::int32_t> cell_of, cell_start, cell_items, fill, order, hist_off, tmpi;
   struct Key { std::int32_t b; double xi; };
   std::vector<Key> hist_keys;
   // Per-thread scratch for the displacement check, padded against false sharing.
@@ -146,36 +161,34 @@ int System::threads() const { return impl_->team.size(); }
 // State (caller's order) -> internal arrays, in the current internal order.
 void System::Impl::import_state() {
   const auto& s = state;
-  auto load = [&](std::vector<double>& dst, const std::vector<double>& src) {
-    dst.resize(n);
-    if (src.size() != n) {
-      std::fill(dst.begin(), dst.end(), 0.0);
-      return;
-    }
-    for (std::size_t q = 0; q < n; ++q) dst[q] = src[static_cast<std::size_t>(ext[q])];
-  };
-  load(x, s.x); load(z, s.z); load(vx, s.vx); load(vz, s.vz); load(w, s.w);
-  load(fx, s.fx); load(fz, s.fz); load(tq, s.tq); load(r, s.r);
-  load(xr, s.x_ref.size() == n ? s.x_ref : s.x);
-  load(zr, s.z_ref.size() == n ? s.z_ref : s.z);
-  load(efx, ext_fx); load(efz, ext_fz); load(etq, ext_tq);
-  mass.resize(n);
-  inv_m.resize(n);
-  inv_I.resize(n);
+  auto at = [&](const std::vector<double>& v, std::size_t e) { return v.size() == n ? v[e] : 0.0; };
+  const bool has_ref = s.x_ref.size() == n && s.z_ref.size() == n;
+  g.resize(n);
+  f.resize(n);
+  ref.resize(n);
+  for (auto* v : {&tq, &inv_m, &inv_I, &mass, &efx, &efz, &etq}) v->resize(n);
   for (std::size_t q = 0; q < n; ++q) {
-    const double m = disk_mass(r[q]);
+    const std::size_t e = static_cast<std::size_t>(ext[q]);
+    g[q] = {s.x[e], s.z[e], s.vx[e], s.vz[e], s.w[e], s.r[e]};
+    f[q] = {at(s.fx, e), at(s.fz, e)};
+    tq[q] = at(s.tq, e);
+    ref[q] = has_ref ? Vec2{s.x_ref[e], s.z_ref[e]} : Vec2{s.x[e], s.z[e]};
+    efx[q] = at(ext_fx, e);
+    efz[q] = at(ext_fz, e);
+    etq[q] = at(ext_tq, e);
+    const double m = disk_mass(s.r[e]);
     mass[q] = m;
     inv_m[q] = 1.0 / m;
-    inv_I[q] = 2.0 / (m * r[q] * r[q]);
+    inv_I[q] = 2.0 / (m * s.r[e] * s.r[e]);
   }
 }
 
 std::vector<State::History> System::Impl::current_history() const {
   std::vector<State::History> h;
-  for (std::size_t k = 0; k < xi.size(); ++k)
-    if (xi[k] != 0.0) {
+  for (std::size_t k = 0; k < geo.size(); ++k)
+    if (geo[k].xi != 0.0) {
       const std::int32_t a = pi_ext[k], b = pj_ext[k];
-      h.push_back({std::min(a, b), std::max(a, b), xi[k]});
+      h.push_back({std::min(a, b), std::max(a, b), geo[k].xi});
     }
   return h;
 }
@@ -185,49 +198,56 @@ std::vector<State::History> System::Impl::current_history() const {
 // with i < j in State order.
 void System::Impl::export_state() {
   auto& s = state;
-  auto store = [&](std::vector<double>& dst, const std::vector<double>& src) {
-    dst.resize(n);
-    for (std::size_t q = 0; q < n; ++q) dst[static_cast<std::size_t>(ext[q])] = src[q];
-  };
-  store(s.x, x); store(s.z, z); store(s.vx, vx); store(s.vz, vz); store(s.w, w);
-  store(s.fx, fx); store(s.fz, fz); store(s.tq, tq); store(s.x_ref, xr); store(s.z_ref, zr);
+  for (auto* v : {&s.x, &s.z, &s.vx, &s.vz, &s.w, &s.fx, &s.fz, &s.tq, &s.x_ref, &s.z_ref})
+    v->resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::size_t e = static_cast<std::size_t>(ext[q]);
+    s.x[e] = g[q].x;
+    s.z[e] = g[q].z;
+    s.vx[e] = g[q].vx;
+    s.vz[e] = g[q].vz;
+    s.w[e] = g[q].w;
+    s.fx[e] = f[q].x;
+    s.fz[e] = f[q].z;
+    s.tq[e] = tq[q];
+    s.x_ref[e] = ref[q].x;
+    s.z_ref[e] = ref[q].z;
+  }
   s.history = current_history();
 }
 
 void System::Impl::wrap(bool periodic_z) {
   const double Lx = state.Lx, Lz = state.Lz;
   for (std::size_t p = 0; p < n; ++p) {
-    if (x[p] >= Lx) x[p] -= Lx;
-    else if (x[p] < 0) x[p] += Lx;
+    double& x = g[p].x;
+    double& z = g[p].z;
+    if (x >= Lx) x -= Lx;
+    else if (x < 0) x += Lx;
     if (periodic_z) {
-      if (z[p] >= Lz) z[p] -= Lz;
-      else if (z[p] < 0) z[p] += Lz;
+      if (z >= Lz) z -= Lz;
+      else if (z < 0) z += Lz;
     }
   }
 }
 
-// New internal position q holds the grain that was at order[q].
+// New internal position q holds the grain that was at ord[q].
 void System::Impl::permute(const std::vector<std::int32_t>& ord) {
-  tmp.resize(n);
-  for (auto* v : {&x, &z, &vx, &vz, &w, &fx, &fz, &tq, &r, &inv_m, &inv_I, &mass, &xr, &zr,
-                  &efx, &efz, &etq}) {
-    if (v->size() != n) continue;
-    for (std::size_t q = 0; q < n; ++q) tmp[q] = (*v)[static_cast<std::size_t>(ord[q])];
-    v->swap(tmp);
-  }
-  tmpi.resize(n);
-  for (std::size_t q = 0; q < n; ++q) tmpi[q] = ext[static_cast<std::size_t>(ord[q])];
-  ext.swap(tmpi);
+  auto apply = [&](auto& v) {
+    auto t = v;
+    for (std::size_t q = 0; q < n; ++q) v[q] = t[static_cast<std::size_t>(ord[q])];
+  };
+  apply(g); apply(f); apply(ref); apply(tq); apply(inv_m); apply(inv_I); apply(mass);
+  apply(efx); apply(efz); apply(etq); apply(ext);
 }
 
 // Sorts the free grains by cell and rebuilds the neighbour list from the current positions
-// (geometry_from_ref: from xr, zr, the positions of a previous build being restored), carrying
+// (geometry_from_ref: from ref, the positions of a previous build being restored), carrying
 // over the tangential springs h (pairs in State indices, i < j).
 void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
                            const std::vector<State::History>& h) {
   const double Lx = state.Lx, Lz = state.Lz;
-  const std::vector<double>& X = geometry_from_ref ? xr : x;
-  const std::vector<double>& Z = geometry_from_ref ? zr : z;
+  auto X = [&](std::size_t i) { return geometry_from_ref ? ref[i].x : g[i].x; };
+  auto Z = [&](std::size_t i) { return geometry_from_ref ? ref[i].z : g[i].z; };
 
   const double cut = 2.0 * r_max + kSkin;
   const int ncx = std::max(1, static_cast<int>(std::floor(Lx / cut)));
@@ -236,8 +256,11 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     zmin = 0;
     zmax = Lz;
   } else if (n > 0) {
-    zmin = *std::min_element(Z.begin(), Z.end());
-    zmax = *std::max_element(Z.begin(), Z.end());
+    zmin = zmax = Z(0);
+    for (std::size_t i = 1; i < n; ++i) {
+      zmin = std::min(zmin, Z(i));
+      zmax = std::max(zmax, Z(i));
+    }
   }
   const int ncz = periodic_z ? std::max(1, static_cast<int>(std::floor(Lz / cut)))
                              : static_cast<int>(std::floor((zmax - zmin) / cut)) + 1;
@@ -246,9 +269,9 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
   const double csz = periodic_z ? Lz / ncz : cut;
   const std::size_t ncell = static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncz);
   auto cell_index = [&](std::size_t i) {
-    int cx = static_cast<int>(X[i] / csx);
+    int cx = static_cast<int>(X(i) / csx);
     cx = std::clamp(cx, 0, ncx - 1);
-    int cz = static_cast<int>((Z[i] - zmin) / csz);
+    int cz = static_cast<int>((Z(i) - zmin) / csz);
     cz = std::clamp(cz, 0, ncz - 1);
     return cz * ncx + cx;
   };
@@ -257,8 +280,7 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
   // only, not of the previous order). Brute-force boxes: State order.
   {
     order.resize(n);
-    // Internal index of each State index.
-    tmpi.resize(n);
+    tmpi.resize(n);  // internal index of each State index
     for (std::size_t q = 0; q < n; ++q) tmpi[static_cast<std::size_t>(ext[q])] = static_cast<std::int32_t>(q);
     if (brute) {
       for (std::size_t e = 0; e < n; ++e) order[e] = tmpi[e];
@@ -277,20 +299,15 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
       }
       for (std::size_t e = nf; e < n; ++e) order[e] = tmpi[e];
     }
-    // Old pairs are forgotten (their springs are in h, by State index).
     permute(order);
   }
-  const std::vector<double>& Xs = geometry_from_ref ? xr : x;
-  const std::vector<double>& Zs = geometry_from_ref ? zr : z;
 
   // 2. Pairs.
   pj.clear();
-  sx.clear();
-  sz.clear();
-  damp.clear();
+  geo.clear();
   pair_start.assign(nf + 1, 0);
   auto consider = [&](std::size_t i, std::size_t j) {
-    double dx = Xs[i] - Xs[j], dz = Zs[i] - Zs[j];
+    double dx = X(i) - X(j), dz = Z(i) - Z(j);
     double shx = 0, shz = 0;
     if (dx > 0.5 * Lx) shx = -Lx;
     else if (dx < -0.5 * Lx) shx = Lx;
@@ -300,24 +317,19 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     }
     dx += shx;
     dz += shz;
-    const double rc = r[i] + r[j] + kSkin;
+    const double rc = g[i].r + g[j].r + kSkin;
     if (dx * dx + dz * dz >= rc * rc) return;
     pj.push_back(static_cast<std::int32_t>(j));
-    sx.push_back(shx);
-    sz.push_back(shz);
     const double mi = mass[i], mj = mass[j];
     const double m_ij = (j < nf) ? mi * mj / (mi + mj) : mi;
-    damp.push_back(2.0 * zeta * std::sqrt(m_ij * (2.0 * kt)));
+    geo.push_back({shx, shz, 2.0 * zeta * std::sqrt(m_ij * (2.0 * kt)), 0.0});
   };
-  // Pairs of grain i (from its first pair to the end) sorted by j, with their data.
+  // Pairs of grain i (from its first pair to the end) sorted by j.
   auto sort_tail = [&](std::size_t first) {
-    const std::size_t m = pj.size() - first;
-    for (std::size_t a = 1; a < m; ++a)
-      for (std::size_t b = first + a; b > first && pj[b - 1] > pj[b]; --b) {
+    for (std::size_t a = first + 1; a < pj.size(); ++a)
+      for (std::size_t b = a; b > first && pj[b - 1] > pj[b]; --b) {
         std::swap(pj[b - 1], pj[b]);
-        std::swap(sx[b - 1], sx[b]);
-        std::swap(sz[b - 1], sz[b]);
-        std::swap(damp[b - 1], damp[b]);
+        std::swap(geo[b - 1], geo[b]);
       }
   };
   if (brute) {
@@ -361,10 +373,7 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
   }
   pair_start[nf] = static_cast<std::int32_t>(pj.size());
   const std::size_t np = pj.size();
-  xi.assign(np, 0.0);
-  pfx.assign(np, 0.0);
-  pfz.assign(np, 0.0);
-  pft.assign(np, 0.0);
+  pf.assign(np, PairForce{0, 0, 0});
   pi_ext.resize(np);
   pj_ext.resize(np);
   for (std::size_t i = 0; i < nf; ++i)
@@ -389,43 +398,35 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
       const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
       for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
         if (hist_keys[static_cast<std::size_t>(u)].b == b) {
-          xi[k] = hist_keys[static_cast<std::size_t>(u)].xi;
+          geo[k].xi = hist_keys[static_cast<std::size_t>(u)].xi;
           break;
         }
     }
   }
 
-  // 4. Incidence of each grain as the second grain j of a pair, in pair order.
+  // 4. Slots of the pair forces: grouped by j, in pair order within a j.
   inc_off.assign(n + 1, 0);
   for (std::size_t k = 0; k < np; ++k) ++inc_off[static_cast<std::size_t>(pj[k]) + 1];
   for (std::size_t i = 0; i < n; ++i) inc_off[i + 1] += inc_off[i];
-  inc.resize(np);
+  slot.resize(np);
   fill.assign(inc_off.begin(), inc_off.end() - 1);
-  for (std::size_t k = 0; k < np; ++k)
-    inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
-  if (geometry_from_ref) {
-    // xr, zr are already the geometry of this build.
-  } else {
-    xr = x;
-    zr = z;
-  }
+  for (std::size_t k = 0; k < np; ++k) slot[k] = fill[static_cast<std::size_t>(pj[k])]++;
+  if (!geometry_from_ref)
+    for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
 
   // 5. Thread shares: equal work (pairs as i and as j, plus the grain's own updates), cut at
-  // multiples of 8 grains so that no two threads write into one cache line.
+  // multiples of 8 grains so that threads rarely write into one cache line.
   const int nt = team.size();
   split.assign(static_cast<std::size_t>(nt) + 1, nf);
   split[0] = 0;
   if (nt > 1) {
     auto cost = [&](std::size_t i) {
-      return 2.0 + static_cast<double>(pair_start[i + 1] - pair_start[i]) +
+      return 2.0 + static_cast<double>(i < nf ? pair_start[i + 1] - pair_start[i] : 0) +
              0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
     };
-    double total = 0;
-    for (std::size_t i = 0; i < nf; ++i) total += cost(i);
-    // Thread 0 also moves and gathers the walls.
-    for (std::size_t i = nf; i < n; ++i) total += 1.0 + 0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
-    double acc = 0;
-    for (std::size_t i = nf; i < n; ++i) acc += 1.0 + 0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
+    double total = 0, acc = 0;
+    for (std::size_t i = 0; i < n; ++i) total += cost(i);
+    for (std::size_t i = nf; i < n; ++i) acc += cost(i);  // thread 0 also has the walls
     int t = 1;
     for (std::size_t i = 0; i < nf && t < nt; ++i) {
       acc += cost(i);
@@ -442,25 +443,15 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
 
 namespace {
 
-// sqrt without the errno branch that std::sqrt carries under the default -fmath-errno (the
-// argument is never negative here).
-inline double sqrt_nonneg(double v) {
-#if defined(__SSE2__)
-  return _mm_cvtsd_f64(_mm_sqrt_sd(_mm_setzero_pd(), _mm_set_sd(v)));
-#else
-  return std::sqrt(v);
-#endif
-}
-
 // Everything the step loop reads, gathered once so that the loop works on raw pointers.
 struct Kernel {
-  double *x, *z, *vx, *vz, *w, *fx, *fz, *tq;
-  const double *r, *inv_m, *inv_I, *mass, *xr, *zr;
-  const std::int32_t *pj, *pair_start, *inc_off, *inc;
-  const double *sx, *sz, *damp;
-  double *xi, *pfx, *pfz, *pft;
+  Body* g; Vec2* f; double* tq;
+  const double *inv_m, *inv_I, *mass;
+  const Vec2* ref;
+  const std::int32_t *pair_start, *pj, *slot, *inc_off;
+  PairGeo* geo; PairForce* pf;
   const double *efx, *efz, *etq;
-  double kn, kt, mu, dt, g, z_c;
+  double kn, kt, mu, dt, grav, z_c;
 };
 
 // Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i).
@@ -472,109 +463,95 @@ struct Kernel {
 // cost no sqrt or division.
 template <bool Friction>
 void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
-  const double* __restrict X = K.x;
-  const double* __restrict Z = K.z;
-  const double* __restrict VX = K.vx;
-  const double* __restrict VZ = K.vz;
-  const double* __restrict W = K.w;
-  const double* __restrict R = K.r;
+  const Body* __restrict G = K.g;
   const std::int32_t* __restrict PJ = K.pj;
-  const double* __restrict SX = K.sx;
-  const double* __restrict SZ = K.sz;
-  const double* __restrict DAMP = K.damp;
-  double* __restrict XI = K.xi;
-  double* __restrict PFX = K.pfx;
-  double* __restrict PFZ = K.pfz;
-  double* __restrict PFT = K.pft;
+  const std::int32_t* __restrict SL = K.slot;
+  PairGeo* __restrict GEO = K.geo;
+  PairForce* __restrict PF = K.pf;
   const double kn = K.kn, kt = K.kt, mu = K.mu, dt = K.dt;
   const double inv_kt = 1.0 / kt;
   for (std::size_t i = b; i < e; ++i) {
-    const double xi_ = X[i], zi = Z[i], ri = R[i], vxi = VX[i], vzi = VZ[i];
-    const double rwi = ri * W[i];
+    const Body bi = G[i];
+    const double rwi = bi.r * bi.w;
     double fx = 0, fz = 0, ft = 0;
     const std::size_t k1 = static_cast<std::size_t>(K.pair_start[i + 1]);
     for (std::size_t k = static_cast<std::size_t>(K.pair_start[i]); k < k1; ++k) {
-      const std::size_t j = static_cast<std::size_t>(PJ[k]);
-      const double dx = xi_ - X[j] + SX[k];
-      const double dz = zi - Z[j] + SZ[k];
-      const double rs = ri + R[j];
+      const Body& bj = G[PJ[k]];
+      PairGeo& q = GEO[k];
+      PairForce& o = PF[SL[k]];
+      const double dx = bi.x - bj.x + q.sx;
+      const double dz = bi.z - bj.z + q.sz;
+      const double rs = bi.r + bj.r;
       const double d2 = dx * dx + dz * dz;
       if (!(d2 < rs * rs)) {
-        if constexpr (Friction) {
-          XI[k] = 0.0;
-          PFT[k] = 0.0;
-        }
-        PFX[k] = 0.0;
-        PFZ[k] = 0.0;
+        if constexpr (Friction) q.xi = 0.0;
+        o = PairForce{0.0, 0.0, 0.0};
         continue;
       }
-      const double dist = sqrt_nonneg(std::max(d2, 1e-300));
+      const double dist = std::sqrt(std::max(d2, 1e-300));
       const double inv = 1.0 / dist;
       const double nx = dx * inv, nz = dz * inv;
-      const double dvx = vxi - VX[j], dvz = vzi - VZ[j];
+      const double dvx = bi.vx - bj.vx, dvz = bi.vz - bj.vz;
       const double vn = dvx * nx + dvz * nz;
-      const double Fn = kn * (rs - dist) - DAMP[k] * vn;
+      const double Fn = kn * (rs - dist) - q.damp * vn;
       if constexpr (Friction) {
-        const double vt = dvz * nx - dvx * nz - (rwi + R[j] * W[j]);
-        const double s0 = XI[k] + vt * dt;
+        const double vt = dvz * nx - dvx * nz - (rwi + bj.r * bj.w);
+        const double s0 = q.xi + vt * dt;
         const double Ft0 = -kt * s0;
         const double cap = mu * (Fn > 0 ? Fn : 0.0);
         const bool slide = std::fabs(Ft0) > cap;
         const double Ft = slide ? std::copysign(cap, Ft0) : Ft0;
-        XI[k] = slide ? -Ft * inv_kt : s0;
+        q.xi = slide ? -Ft * inv_kt : s0;
         const double px = Fn * nx - Ft * nz, pz = Fn * nz + Ft * nx;
-        PFT[k] = Ft;
-        PFX[k] = px;
-        PFZ[k] = pz;
+        o = PairForce{px, pz, Ft};
         fx += px;
         fz += pz;
         ft += Ft;
       } else {
         const double px = Fn * nx, pz = Fn * nz;
-        PFX[k] = px;
-        PFZ[k] = pz;
+        o = PairForce{px, pz, 0.0};
         fx += px;
         fz += pz;
       }
     }
-    K.fx[i] = fx;
-    K.fz[i] = fz;
+    K.f[i] = Vec2{fx, fz};
     K.tq[i] = ft;  // sum of F_t over i's pairs; gather adds j's and multiplies by -r
   }
 }
 
-// The force on grain p: its sum as first grain (fx, fz, tq after pair_forces; zero for walls,
-// which are never first) minus the pair forces where it is the second grain, in the fixed order
-// of the incidence list; the summed tangential forces become the torque.
+// The force on grain p: its sum as first grain (f, tq after pair_forces; zero for walls, which
+// are never first) minus the pair forces where it is the second grain, in pair order; the
+// summed tangential forces become the torque.
 template <bool Friction>
 inline void gather_one(const Kernel& K, std::size_t p, bool first_grain, double& fx, double& fz,
                        double& tq) {
   double gx = 0, gz = 0, gt = 0;
   if (first_grain) {
-    gx = K.fx[p];
-    gz = K.fz[p];
+    gx = K.f[p].x;
+    gz = K.f[p].z;
     gt = K.tq[p];
   }
+  const PairForce* __restrict PF = K.pf;
   const std::int32_t a1 = K.inc_off[p + 1];
   for (std::int32_t a = K.inc_off[p]; a < a1; ++a) {
-    const std::size_t k = static_cast<std::size_t>(K.inc[a]);
-    gx -= K.pfx[k];
-    gz -= K.pfz[k];
-    if constexpr (Friction) gt += K.pft[k];
+    gx -= PF[a].fx;
+    gz -= PF[a].fz;
+    if constexpr (Friction) gt += PF[a].ft;
   }
   fx = gx;
   fz = gz;
-  tq = Friction ? -K.r[p] * gt : 0.0;
+  tq = Friction ? -K.g[p].r * gt : 0.0;
 }
 
 template <bool Forcing, bool External>
 inline void body_force_one(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
   if constexpr (Forcing) {
-    const double d1 = K.z[p] - K.z_c, d2 = K.z[p] + K.z_c;
-    double f = 0;
-    if (std::fabs(d1) < kForcingRange) f -= std::exp(-0.5 * d1 * d1);
-    if (std::fabs(d2) < kForcingRange) f += std::exp(-0.5 * d2 * d2);
-    fz += K.mass[p] * K.g * f;
+    const double zp = K.g[p].z;
+    const double d1 = zp - K.z_c, d2 = zp + K.z_c;
+    double fs = 0;
+    if (std::fabs(d1) < kForcingRange) fs -= std::exp(-0.5 * d1 * d1);
+    if (std::fabs(d2) < kForcingRange) fs += std::exp(-0.5 * d2 * d2);
+    fz += K.mass[p] * K.grav * fs;
   }
   if constexpr (External) {
     fx += K.efx[p];
@@ -583,46 +560,71 @@ inline void body_force_one(const Kernel& K, std::size_t p, double& fx, double& f
   }
 }
 
-// First half kick and drift of free grains [b, e); returns the largest squared displacement
-// since the last list build.
-double kick_drift(double* __restrict vx, double* __restrict vz, double* __restrict w,
-                  double* __restrict x, double* __restrict z, const double* __restrict fx,
-                  const double* __restrict fz, const double* __restrict tq,
-                  const double* __restrict inv_m, const double* __restrict inv_I,
-                  const double* __restrict xr, const double* __restrict zr, std::size_t b,
-                  std::size_t e, double hdt, double dt) {
-  double md = 0;
+// Velocity Verlet pieces on one free grain, (x, z) components as one SSE2 pair: each lane does
+// exactly the scalar operations v += (F / m-factor) hdt, x += v dt.
 #if defined(__SSE2__)
-  const __m128d H = _mm_set1_pd(hdt), D = _mm_set1_pd(dt);
-  __m128d M = _mm_setzero_pd();
-  std::size_t p = b;
-  for (; p + 2 <= e; p += 2) {
-    const __m128d im = _mm_loadu_pd(inv_m + p);
-    const __m128d nvx = _mm_add_pd(_mm_loadu_pd(vx + p), _mm_mul_pd(_mm_mul_pd(_mm_loadu_pd(fx + p), im), H));
-    const __m128d nvz = _mm_add_pd(_mm_loadu_pd(vz + p), _mm_mul_pd(_mm_mul_pd(_mm_loadu_pd(fz + p), im), H));
-    const __m128d nw = _mm_add_pd(_mm_loadu_pd(w + p),
-                                  _mm_mul_pd(_mm_mul_pd(_mm_loadu_pd(tq + p), _mm_loadu_pd(inv_I + p)), H));
-    const __m128d nx = _mm_add_pd(_mm_loadu_pd(x + p), _mm_mul_pd(nvx, D));
-    const __m128d nz = _mm_add_pd(_mm_loadu_pd(z + p), _mm_mul_pd(nvz, D));
-    _mm_storeu_pd(vx + p, nvx);
-    _mm_storeu_pd(vz + p, nvz);
-    _mm_storeu_pd(w + p, nw);
-    _mm_storeu_pd(x + p, nx);
-    _mm_storeu_pd(z + p, nz);
-    const __m128d ex = _mm_sub_pd(nx, _mm_loadu_pd(xr + p)), ez = _mm_sub_pd(nz, _mm_loadu_pd(zr + p));
-    M = _mm_max_pd(M, _mm_add_pd(_mm_mul_pd(ex, ex), _mm_mul_pd(ez, ez)));
-  }
-  md = std::max(_mm_cvtsd_f64(M), _mm_cvtsd_f64(_mm_unpackhi_pd(M, M)));
-  for (; p < e; ++p) {
-#else
-  for (std::size_t p = b; p < e; ++p) {
+inline __m128d load2(const double* p) { return _mm_loadu_pd(p); }
+inline void store2(double* p, __m128d v) { _mm_storeu_pd(p, v); }
 #endif
-    vx[p] += fx[p] * inv_m[p] * hdt;
-    vz[p] += fz[p] * inv_m[p] * hdt;
-    w[p] += tq[p] * inv_I[p] * hdt;
-    x[p] += vx[p] * dt;
-    z[p] += vz[p] * dt;
-    const double ex = x[p] - xr[p], ez = z[p] - zr[p];
+
+// Second half kick of grain p with its new force (fx, fz) and torque tq; with `twice`, also the
+// first half kick of the next step and its drift, returning the squared displacement since the
+// last build.
+inline double kick(const Kernel& K, std::size_t p, double fx, double fz, double tq, double hdt,
+                   double dt, bool twice) {
+  Body& b = K.g[p];
+  const double im = K.inv_m[p], ii = K.inv_I[p];
+#if defined(__SSE2__)
+  const __m128d F = _mm_set_pd(fz, fx), IM = _mm_set1_pd(im), H = _mm_set1_pd(hdt);
+  const __m128d a = _mm_mul_pd(_mm_mul_pd(F, IM), H);
+  __m128d V = _mm_add_pd(load2(&b.vx), a);
+#else
+  double vx = b.vx + fx * im * hdt, vz = b.vz + fz * im * hdt;
+#endif
+  const double aw = tq * ii * hdt;
+  double w = b.w + aw;
+  double md = 0;
+  if (twice) {
+#if defined(__SSE2__)
+    V = _mm_add_pd(V, a);
+    const __m128d P = _mm_add_pd(load2(&b.x), _mm_mul_pd(V, _mm_set1_pd(dt)));
+    store2(&b.x, P);
+    const __m128d E = _mm_sub_pd(P, load2(&K.ref[p].x));
+    const __m128d E2 = _mm_mul_pd(E, E);
+    md = _mm_cvtsd_f64(E2) + _mm_cvtsd_f64(_mm_unpackhi_pd(E2, E2));
+#else
+    vx += fx * im * hdt;
+    vz += fz * im * hdt;
+    b.x += vx * dt;
+    b.z += vz * dt;
+    const double ex = b.x - K.ref[p].x, ez = b.z - K.ref[p].z;
+    md = ex * ex + ez * ez;
+#endif
+    w += aw;
+  }
+#if defined(__SSE2__)
+  store2(&b.vx, V);
+#else
+  b.vx = vx;
+  b.vz = vz;
+#endif
+  b.w = w;
+  return md;
+}
+
+// First half kick and drift of free grains [b, e) from the stored forces; returns the largest
+// squared displacement since the last list build.
+inline double kick_drift(const Kernel& K, std::size_t b, std::size_t e, double hdt, double dt) {
+  double md = 0;
+  for (std::size_t p = b; p < e; ++p) {
+    Body& g = K.g[p];
+    const double im = K.inv_m[p];
+    g.vx += K.f[p].x * im * hdt;
+    g.vz += K.f[p].z * im * hdt;
+    g.w += K.tq[p] * K.inv_I[p] * hdt;
+    g.x += g.vx * dt;
+    g.z += g.vz * dt;
+    const double ex = g.x - K.ref[p].x, ez = g.z - K.ref[p].z;
     md = std::max(md, ex * ex + ez * ez);
   }
   return md;
@@ -657,16 +659,13 @@ struct Stepper {
 
   Kernel kernel() {
     Kernel K{};
-    K.x = I->x.data(); K.z = I->z.data(); K.vx = I->vx.data(); K.vz = I->vz.data();
-    K.w = I->w.data(); K.fx = I->fx.data(); K.fz = I->fz.data(); K.tq = I->tq.data();
-    K.r = I->r.data(); K.inv_m = I->inv_m.data(); K.inv_I = I->inv_I.data();
-    K.mass = I->mass.data(); K.xr = I->xr.data(); K.zr = I->zr.data();
-    K.pj = I->pj.data(); K.pair_start = I->pair_start.data(); K.sx = I->sx.data();
-    K.sz = I->sz.data(); K.damp = I->damp.data(); K.xi = I->xi.data(); K.pfx = I->pfx.data();
-    K.pfz = I->pfz.data(); K.pft = I->pft.data(); K.inc_off = I->inc_off.data();
-    K.inc = I->inc.data();
+    K.g = I->g.data(); K.f = I->f.data(); K.tq = I->tq.data();
+    K.inv_m = I->inv_m.data(); K.inv_I = I->inv_I.data(); K.mass = I->mass.data();
+    K.ref = I->ref.data();
+    K.pair_start = I->pair_start.data(); K.pj = I->pj.data(); K.slot = I->slot.data();
+    K.inc_off = I->inc_off.data(); K.geo = I->geo.data(); K.pf = I->pf.data();
     K.efx = I->efx.data(); K.efz = I->efz.data(); K.etq = I->etq.data();
-    K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.g = d.g; K.z_c = d.z_c;
+    K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.grav = d.g; K.z_c = d.z_c;
     return K;
   }
 
@@ -687,10 +686,9 @@ struct Stepper {
     else {
       const double hdt = 0.5 * dt;
       const std::size_t n = I->n, nf = I->nf, nb = I->nb;
-      const double* fx = I->fx.data();
-      const double* fz = I->fz.data();
+      const Vec2* f = I->f.data();
       double top_fz = 0;
-      for (std::size_t p = nf + nb; p < n; ++p) top_fz += fz[p];
+      for (std::size_t p = nf + nb; p < n; ++p) top_fz += f[p].z;
       s->top_vz += (top_fz - d.P_w * s->Lx) / I->M_top * hdt;
       if (end_of_step) {
         s->sum_top_fz += top_fz;
@@ -698,8 +696,8 @@ struct Stepper {
       }
       if constexpr (M == WallMode::kStress) {
         double bfx = 0, tfx = 0;
-        for (std::size_t p = nf; p < nf + nb; ++p) bfx += fx[p];
-        for (std::size_t p = nf + nb; p < n; ++p) tfx += fx[p];
+        for (std::size_t p = nf; p < nf + nb; ++p) bfx += f[p].x;
+        for (std::size_t p = nf + nb; p < n; ++p) tfx += f[p].x;
         s->bottom_vx += (bfx - d.tau * s->Lx) / I->M_bottom * hdt;
         s->top_vx += (tfx + d.tau * s->Lx) / I->M_top * hdt;
         if (end_of_step) {
@@ -722,12 +720,13 @@ struct Stepper {
       const std::size_t top0 = nf + I->nb;
       double md = 0;
       for (std::size_t p = nf; p < n; ++p) {
+        Body& b = K.g[p];
         const bool top = p >= top0;
-        K.vx[p] = top ? tvx : bvx;
-        K.vz[p] = top ? tvz : 0.0;
-        K.x[p] += K.vx[p] * dt;
-        K.z[p] += K.vz[p] * dt;
-        const double ex = K.x[p] - K.xr[p], ez = K.z[p] - K.zr[p];
+        b.vx = top ? tvx : bvx;
+        b.vz = top ? tvz : 0.0;
+        b.x += b.vx * dt;
+        b.z += b.vz * dt;
+        const double ex = b.x - K.ref[p].x, ez = b.z - K.ref[p].z;
         md = std::max(md, ex * ex + ez * ez);
       }
       return md;
@@ -755,8 +754,7 @@ struct Stepper {
       Kernel K = kernel();
       std::size_t fb = I->split[tix], fe = I->split[tix + 1];
       const double hdt = 0.5 * dt;
-      double md = kick_drift(K.vx, K.vz, K.w, K.x, K.z, K.fx, K.fz, K.tq, K.inv_m, K.inv_I,
-                             K.xr, K.zr, fb, fe, hdt, dt);
+      double md = kick_drift(K, fb, fe, hdt, dt);
       if (tid == 0) md = std::max(md, walls_start<M>(K));
       for (std::uint64_t k = 0;; ++k) {
         I->max_disp2[tix].v = md;
@@ -765,7 +763,6 @@ struct Stepper {
         double mx = 0;
         for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
         if (mx > half_skin2) {
-          team.barrier(tid);  // all have read max_disp2
           if (tid == 0) rebuild_now();
           team.barrier(tid);
           K = kernel();
@@ -784,34 +781,16 @@ struct Stepper {
           double gx, gz, gt;
           gather_one<Friction>(K, p, true, gx, gz, gt);
           body_force_one<Forcing, External>(K, p, gx, gz, gt);
-          K.fx[p] = gx;
-          K.fz[p] = gz;
+          K.f[p] = Vec2{gx, gz};
           K.tq[p] = gt;
-          const double im = K.inv_m[p], ii = K.inv_I[p];
-          double vx = K.vx[p] + gx * im * hdt;
-          double vz = K.vz[p] + gz * im * hdt;
-          double w = K.w[p] + gt * ii * hdt;
-          if (!last) {
-            vx += gx * im * hdt;
-            vz += gz * im * hdt;
-            w += gt * ii * hdt;
-            const double x = K.x[p] + vx * dt, z = K.z[p] + vz * dt;
-            K.x[p] = x;
-            K.z[p] = z;
-            const double ex = x - K.xr[p], ez = z - K.zr[p];
-            md = std::max(md, ex * ex + ez * ez);
-          }
-          K.vx[p] = vx;
-          K.vz[p] = vz;
-          K.w[p] = w;
+          md = std::max(md, kick(K, p, gx, gz, gt, hdt, dt, !last));
         }
         if (tid == 0) {
           if constexpr (M != WallMode::kNone) {
             for (std::size_t p = nf; p < n; ++p) {
               double gx, gz, gt;
               gather_one<Friction>(K, p, false, gx, gz, gt);
-              K.fx[p] = gx;
-              K.fz[p] = gz;
+              K.f[p] = Vec2{gx, gz};
               K.tq[p] = gt;
             }
             wall_kick<M>(true);
@@ -857,8 +836,7 @@ void System::invalidate_forces() {
       else if (forcing) body_force_one<true, false>(K, p, gx, gz, gt);
       else if (I.has_external) body_force_one<false, true>(K, p, gx, gz, gt);
     }
-    K.fx[p] = gx;
-    K.fz[p] = gz;
+    K.f[p] = Vec2{gx, gz};
     K.tq[p] = gt;
   }
   state_.forces_valid = true;
@@ -900,8 +878,20 @@ std::uint64_t System::advance(std::uint64_t n, const volatile int* stop) {
 
 System::PairView System::pairs() const {
   const auto& I = *impl_;
-  return {I.pi_ext.data(), I.pj_ext.data(), I.sx.data(), I.sz.data(), I.pfx.data(), I.pfz.data(),
-          I.pj.size()};
+  const std::size_t np = I.pj.size();
+  I.view_sx.resize(np);
+  I.view_sz.resize(np);
+  I.view_fx.resize(np);
+  I.view_fz.resize(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    I.view_sx[k] = I.geo[k].sx;
+    I.view_sz[k] = I.geo[k].sz;
+    const PairForce& o = I.pf[static_cast<std::size_t>(I.slot[k])];
+    I.view_fx[k] = o.fx;
+    I.view_fz[k] = o.fz;
+  }
+  return {I.pi_ext.data(), I.pj_ext.data(), I.view_sx.data(), I.view_sz.data(),
+          I.view_fx.data(), I.view_fz.data(), np};
 }
 
 System::WallForces System::wall_forces() const {
@@ -936,12 +926,14 @@ double System::elastic_energy() const {
   for (std::size_t i = 0; i < I.nf; ++i)
     for (std::int32_t kk = I.pair_start[i]; kk < I.pair_start[i + 1]; ++kk) {
       const std::size_t k = static_cast<std::size_t>(kk);
-      const std::size_t j = static_cast<std::size_t>(I.pj[k]);
-      const double dx = I.x[i] - I.x[j] + I.sx[k], dz = I.z[i] - I.z[j] + I.sz[k];
-      const double ov = I.r[i] + I.r[j] - std::sqrt(dx * dx + dz * dz);
+      const Body& a = I.g[i];
+      const Body& b = I.g[static_cast<std::size_t>(I.pj[k])];
+      const double dx = a.x - b.x + I.geo[k].sx, dz = a.z - b.z + I.geo[k].sz;
+      const double ov = a.r + b.r - std::sqrt(dx * dx + dz * dz);
       // The tangential spring exists only with friction (mu_p = 0: no tangential force at all).
       if (ov > 0)
-        E += 0.5 * contact_.kn * ov * ov + (friction ? 0.5 * I.kt * I.xi[k] * I.xi[k] : 0.0);
+        E += 0.5 * contact_.kn * ov * ov +
+             (friction ? 0.5 * I.kt * I.geo[k].xi * I.geo[k].xi : 0.0);
     }
   return E;
 }

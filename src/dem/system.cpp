@@ -39,7 +39,7 @@ double contact_time(double kn, double e, double m_eff) {
 // sorted by neighbour-list cell (rows of cells in z, x within a row) at every list rebuild, so
 // that the neighbours of a grain are a few hundred bytes away and each thread's grains form a
 // compact slab; wall grains keep their places after the free grains. What the pair loop reads of
-// a grain (position, velocity, spin, radius) is one 48-byte record, and what it reads of a pair
+// a grain (position, velocity, spin, radius; and its inverse mass and inertia) is one 64-byte record, and what it reads of a pair
 // (periodic shift, damping, spring) another, so that the loop needs few address registers;
 // the integration works on (x, z) pairs with SSE2. State keeps the caller's order: it is read
 // at construction and by invalidate_forces(), and written back at the end of advance(). The
@@ -47,7 +47,8 @@ double contact_time(double kn, double e, double m_eff) {
 // a cell by grain number), so a run restored from a checkpoint finds the same order, pair list
 // and summation order.
 namespace {
-struct Body { double x, z, vx, vz, w, r; };
+// One cache line per grain: what the pair loop reads of j, and what the kicks need.
+struct alignas(64) Body { double x, z, vx, vz, w, r, inv_m, inv_I; };
 struct Vec2 { double x, z; };
 struct PairGeo { double sx, sz, damp, xi; };  // xi: tangential spring (friction only)
 struct PairForce { double fx, fz, ft; };      // force on i from j, F_t
@@ -60,7 +61,7 @@ struct System::Impl {
   // Per grain, internal order.
   std::vector<Body> g;
   std::vector<Vec2> f, ref;              // forces; positions at the last list build
-  std::vector<double> tq, inv_m, inv_I, mass;
+  std::vector<double> tq, mass;
   std::vector<double> efx, efz, etq;     // external loads (tests)
   std::vector<std::int32_t> ext;         // internal index -> State index
   double M_bottom = 0, M_top = 0;
@@ -72,6 +73,8 @@ struct System::Impl {
   // Pair forces are stored grouped by the second grain j (CSR inc_off), each j's pairs in pair
   // order, so that the gather reads them contiguously; slot[k] is where pair k's force goes.
   std::vector<std::int32_t> slot, inc_off;
+  // The pair loop's indices as byte offsets (j into the grains, slot into the pair forces).
+  std::vector<std::int32_t> pj_off, slot_off;
   std::vector<PairForce> pf;
   std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
   // pairs(): the per-pair view in pair order, filled on request.
@@ -106,6 +109,9 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
   auto& s = state_;
   const std::size_t n = s.size();
   I.n = n;
+  // The pair loop addresses grains and pair forces by 32-bit byte offsets.
+  if (n > (std::size_t{1} << 31) / (8 * sizeof(PairForce)))
+    throw std::invalid_argument("dem::System: too many grains for 32-bit pair offsets");
   I.nf = s.n_free;
   I.nb = s.n_bottom;
   double m_min = 0;
@@ -166,20 +172,18 @@ void System::Impl::import_state() {
   g.resize(n);
   f.resize(n);
   ref.resize(n);
-  for (auto* v : {&tq, &inv_m, &inv_I, &mass, &efx, &efz, &etq}) v->resize(n);
+  for (auto* v : {&tq, &mass, &efx, &efz, &etq}) v->resize(n);
   for (std::size_t q = 0; q < n; ++q) {
     const std::size_t e = static_cast<std::size_t>(ext[q]);
-    g[q] = {s.x[e], s.z[e], s.vx[e], s.vz[e], s.w[e], s.r[e]};
+    const double m = disk_mass(s.r[e]);
+    g[q] = {s.x[e], s.z[e], s.vx[e], s.vz[e], s.w[e], s.r[e], 1.0 / m, 2.0 / (m * s.r[e] * s.r[e])};
+    mass[q] = m;
     f[q] = {at(s.fx, e), at(s.fz, e)};
     tq[q] = at(s.tq, e);
     ref[q] = has_ref ? Vec2{s.x_ref[e], s.z_ref[e]} : Vec2{s.x[e], s.z[e]};
     efx[q] = at(ext_fx, e);
     efz[q] = at(ext_fz, e);
     etq[q] = at(ext_tq, e);
-    const double m = disk_mass(s.r[e]);
-    mass[q] = m;
-    inv_m[q] = 1.0 / m;
-    inv_I[q] = 2.0 / (m * s.r[e] * s.r[e]);
   }
 }
 
@@ -236,7 +240,7 @@ void System::Impl::permute(const std::vector<std::int32_t>& ord) {
     auto t = v;
     for (std::size_t q = 0; q < n; ++q) v[q] = t[static_cast<std::size_t>(ord[q])];
   };
-  apply(g); apply(f); apply(ref); apply(tq); apply(inv_m); apply(inv_I); apply(mass);
+  apply(g); apply(f); apply(ref); apply(tq); apply(mass);
   apply(efx); apply(efz); apply(etq); apply(ext);
 }
 
@@ -411,6 +415,12 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
   slot.resize(np);
   fill.assign(inc_off.begin(), inc_off.end() - 1);
   for (std::size_t k = 0; k < np; ++k) slot[k] = fill[static_cast<std::size_t>(pj[k])]++;
+  pj_off.resize(np);
+  slot_off.resize(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    pj_off[k] = pj[k] * static_cast<std::int32_t>(sizeof(Body));
+    slot_off[k] = slot[k] * static_cast<std::int32_t>(sizeof(PairForce));
+  }
   if (!geometry_from_ref)
     for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
 
@@ -446,9 +456,9 @@ namespace {
 // Everything the step loop reads, gathered once so that the loop works on raw pointers.
 struct Kernel {
   Body* g; Vec2* f; double* tq;
-  const double *inv_m, *inv_I, *mass;
+  const double* mass;
   const Vec2* ref;
-  const std::int32_t *pair_start, *pj, *slot, *inc_off;
+  const std::int32_t *pair_start, *pj_off, *slot_off, *inc_off;
   PairGeo* geo; PairForce* pf;
   const double *efx, *efz, *etq;
   double kn, kt, mu, dt, grav, z_c;
@@ -464,8 +474,8 @@ struct Kernel {
 template <bool Friction>
 void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
   const Body* __restrict G = K.g;
-  const std::int32_t* __restrict PJ = K.pj;
-  const std::int32_t* __restrict SL = K.slot;
+  const std::int32_t* __restrict PJ = K.pj_off;
+  const std::int32_t* __restrict SL = K.slot_off;
   PairGeo* __restrict GEO = K.geo;
   PairForce* __restrict PF = K.pf;
   const double kn = K.kn, kt = K.kt, mu = K.mu, dt = K.dt;
@@ -476,9 +486,9 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
     double fx = 0, fz = 0, ft = 0;
     const std::size_t k1 = static_cast<std::size_t>(K.pair_start[i + 1]);
     for (std::size_t k = static_cast<std::size_t>(K.pair_start[i]); k < k1; ++k) {
-      const Body& bj = G[PJ[k]];
+      const Body& bj = *reinterpret_cast<const Body*>(reinterpret_cast<const char*>(G) + PJ[k]);
       PairGeo& q = GEO[k];
-      PairForce& o = PF[SL[k]];
+      PairForce& o = *reinterpret_cast<PairForce*>(reinterpret_cast<char*>(PF) + SL[k]);
       const double dx = bi.x - bj.x + q.sx;
       const double dz = bi.z - bj.z + q.sz;
       const double rs = bi.r + bj.r;
@@ -573,7 +583,7 @@ inline void store2(double* p, __m128d v) { _mm_storeu_pd(p, v); }
 inline double kick(const Kernel& K, std::size_t p, double fx, double fz, double tq, double hdt,
                    double dt, bool twice) {
   Body& b = K.g[p];
-  const double im = K.inv_m[p], ii = K.inv_I[p];
+  const double im = b.inv_m, ii = b.inv_I;
 #if defined(__SSE2__)
   const __m128d F = _mm_set_pd(fz, fx), IM = _mm_set1_pd(im), H = _mm_set1_pd(hdt);
   const __m128d a = _mm_mul_pd(_mm_mul_pd(F, IM), H);
@@ -618,10 +628,10 @@ inline double kick_drift(const Kernel& K, std::size_t b, std::size_t e, double h
   double md = 0;
   for (std::size_t p = b; p < e; ++p) {
     Body& g = K.g[p];
-    const double im = K.inv_m[p];
+    const double im = g.inv_m;
     g.vx += K.f[p].x * im * hdt;
     g.vz += K.f[p].z * im * hdt;
-    g.w += K.tq[p] * K.inv_I[p] * hdt;
+    g.w += K.tq[p] * g.inv_I * hdt;
     g.x += g.vx * dt;
     g.z += g.vz * dt;
     const double ex = g.x - K.ref[p].x, ez = g.z - K.ref[p].z;
@@ -660,9 +670,9 @@ struct Stepper {
   Kernel kernel() {
     Kernel K{};
     K.g = I->g.data(); K.f = I->f.data(); K.tq = I->tq.data();
-    K.inv_m = I->inv_m.data(); K.inv_I = I->inv_I.data(); K.mass = I->mass.data();
+    K.mass = I->mass.data();
     K.ref = I->ref.data();
-    K.pair_start = I->pair_start.data(); K.pj = I->pj.data(); K.slot = I->slot.data();
+    K.pair_start = I->pair_start.data(); K.pj_off = I->pj_off.data(); K.slot_off = I->slot_off.data();
     K.inc_off = I->inc_off.data(); K.geo = I->geo.data(); K.pf = I->pf.data();
     K.efx = I->efx.data(); K.efz = I->efz.data(); K.etq = I->etq.data();
     K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.grav = d.g; K.z_c = d.z_c;

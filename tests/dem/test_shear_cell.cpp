@@ -169,6 +169,35 @@ TEST(ShearCell, StateRestartThroughSystemIsBitIdentical) {
   }
 }
 
+TEST(ShearCell, ResultsDoNotDependOnThreadCount) {
+  // Walls, friction and buffer forcing, through several list rebuilds (grains re-sorted at
+  // each): every thread count must give the same bits.
+  ParamReader p = ParamReader::from_file(kTiny);
+  p.apply_override("buffer.g=0.3");
+  const auto sc = read_shear_cell_scene(p, kTiny.parent_path());
+  const State s0 = prepare_packing(sc);
+  System one(s0, contact_params(sc), drive(sc), 1);
+  one.advance(2500);
+  for (int threads : {2, 3}) {
+    System many(s0, contact_params(sc), drive(sc), threads);
+    many.advance(1000);
+    many.advance(1500);
+    const auto& a = one.state();
+    const auto& b = many.state();
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      ASSERT_EQ(a.x[k], b.x[k]) << threads << " threads, grain " << k;
+      ASSERT_EQ(a.z[k], b.z[k]) << threads << " threads, grain " << k;
+      ASSERT_EQ(a.vx[k], b.vx[k]) << threads << " threads, grain " << k;
+      ASSERT_EQ(a.w[k], b.w[k]) << threads << " threads, grain " << k;
+      ASSERT_EQ(a.fz[k], b.fz[k]) << threads << " threads, grain " << k;
+    }
+    EXPECT_EQ(a.top_vz, b.top_vz);
+    EXPECT_EQ(a.sum_top_fz, b.sum_top_fz);
+    ASSERT_EQ(a.history.size(), b.history.size());
+    for (std::size_t k = 0; k < a.history.size(); ++k) EXPECT_EQ(a.history[k].xi, b.history[k].xi);
+  }
+}
+
 TEST(ShearCell, StressControlledWallsCarryTau) {
   const fs::path out = fresh_dir("stress");
   DemJobOptions o = tiny(out, {"run.t_transient=20", "run.t_average=20", "buffer.g=0.2"});

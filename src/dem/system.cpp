@@ -478,14 +478,17 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
   const std::int32_t* __restrict SL = K.slot_off;
   PairGeo* __restrict GEO = K.geo;
   PairForce* __restrict PF = K.pf;
+  const std::int32_t* __restrict PS = K.pair_start;
+  Vec2* __restrict FF = K.f;
+  double* __restrict TQ = K.tq;
   const double kn = K.kn, kt = K.kt, mu = K.mu, dt = K.dt;
   const double inv_kt = 1.0 / kt;
   for (std::size_t i = b; i < e; ++i) {
     const Body bi = G[i];
     const double rwi = bi.r * bi.w;
     double fx = 0, fz = 0, ft = 0;
-    const std::size_t k1 = static_cast<std::size_t>(K.pair_start[i + 1]);
-    for (std::size_t k = static_cast<std::size_t>(K.pair_start[i]); k < k1; ++k) {
+    const std::size_t k1 = static_cast<std::size_t>(PS[i + 1]);
+    for (std::size_t k = static_cast<std::size_t>(PS[i]); k < k1; ++k) {
       const Body& bj = *reinterpret_cast<const Body*>(reinterpret_cast<const char*>(G) + PJ[k]);
       PairGeo& q = GEO[k];
       PairForce& o = *reinterpret_cast<PairForce*>(reinterpret_cast<char*>(PF) + SL[k]);
@@ -524,8 +527,8 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
         fz += pz;
       }
     }
-    K.f[i] = Vec2{fx, fz};
-    K.tq[i] = ft;  // sum of F_t over i's pairs; gather adds j's and multiplies by -r
+    FF[i] = Vec2{fx, fz};
+    TQ[i] = ft;  // sum of F_t over i's pairs; gather adds j's and multiplies by -r
   }
 }
 
@@ -570,55 +573,79 @@ inline void body_force_one(const Kernel& K, std::size_t p, double& fx, double& f
   }
 }
 
-// Velocity Verlet pieces on one free grain, (x, z) components as one SSE2 pair: each lane does
-// exactly the scalar operations v += (F / m-factor) hdt, x += v dt.
+// (x, z) pairs as one SSE2 register where available; each lane does exactly the scalar
+// operations, so results do not depend on it.
 #if defined(__SSE2__)
-inline __m128d load2(const double* p) { return _mm_loadu_pd(p); }
-inline void store2(double* p, __m128d v) { _mm_storeu_pd(p, v); }
+struct V2 { __m128d v; };
+inline V2 ld(const double* p) { return {_mm_loadu_pd(p)}; }
+inline void st(double* p, V2 a) { _mm_storeu_pd(p, a.v); }
+inline V2 operator+(V2 a, V2 b) { return {_mm_add_pd(a.v, b.v)}; }
+inline V2 operator-(V2 a, V2 b) { return {_mm_sub_pd(a.v, b.v)}; }
+inline V2 operator*(V2 a, V2 b) { return {_mm_mul_pd(a.v, b.v)}; }
+inline V2 splat(double a) { return {_mm_set1_pd(a)}; }
+inline V2 make(double x, double z) { return {_mm_set_pd(z, x)}; }
+inline double lo(V2 a) { return _mm_cvtsd_f64(a.v); }
+inline double hi(V2 a) { return _mm_cvtsd_f64(_mm_unpackhi_pd(a.v, a.v)); }
+#else
+struct V2 { double x, z; };
+inline V2 ld(const double* p) { return {p[0], p[1]}; }
+inline void st(double* p, V2 a) { p[0] = a.x; p[1] = a.z; }
+inline V2 operator+(V2 a, V2 b) { return {a.x + b.x, a.z + b.z}; }
+inline V2 operator-(V2 a, V2 b) { return {a.x - b.x, a.z - b.z}; }
+inline V2 operator*(V2 a, V2 b) { return {a.x * b.x, a.z * b.z}; }
+inline V2 splat(double a) { return {a, a}; }
+inline V2 make(double x, double z) { return {x, z}; }
+inline double lo(V2 a) { return a.x; }
+inline double hi(V2 a) { return a.z; }
 #endif
 
-// Second half kick of grain p with its new force (fx, fz) and torque tq; with `twice`, also the
-// first half kick of the next step and its drift, returning the squared displacement since the
-// last build.
-inline double kick(const Kernel& K, std::size_t p, double fx, double fz, double tq, double hdt,
-                   double dt, bool twice) {
-  Body& b = K.g[p];
-  const double im = b.inv_m, ii = b.inv_I;
-#if defined(__SSE2__)
-  const __m128d F = _mm_set_pd(fz, fx), IM = _mm_set1_pd(im), H = _mm_set1_pd(hdt);
-  const __m128d a = _mm_mul_pd(_mm_mul_pd(F, IM), H);
-  __m128d V = _mm_add_pd(load2(&b.vx), a);
-#else
-  double vx = b.vx + fx * im * hdt, vz = b.vz + fz * im * hdt;
-#endif
-  const double aw = tq * ii * hdt;
-  double w = b.w + aw;
+// End of a step for free grains [b, e): gather of the pair forces (as gather_one), body forces,
+// second half kick; with Next, also the first half kick of the next step and its drift,
+// returning the largest squared displacement since the last list build.
+template <bool Friction, bool Forcing, bool External, bool Next>
+double end_step(const Kernel& K, std::size_t b, std::size_t e, double hdt, double dt) {
+  const V2 H = splat(hdt), D = splat(dt);
+  // Local restrict copies: stores through them cannot change the Kernel's pointers.
+  const PairForce* __restrict PF = K.pf;
+  Body* __restrict G = K.g;
+  Vec2* __restrict FF = K.f;
+  double* __restrict TQ = K.tq;
+  const Vec2* __restrict REF = K.ref;
+  const std::int32_t* __restrict IO = K.inc_off;
   double md = 0;
-  if (twice) {
-#if defined(__SSE2__)
-    V = _mm_add_pd(V, a);
-    const __m128d P = _mm_add_pd(load2(&b.x), _mm_mul_pd(V, _mm_set1_pd(dt)));
-    store2(&b.x, P);
-    const __m128d E = _mm_sub_pd(P, load2(&K.ref[p].x));
-    const __m128d E2 = _mm_mul_pd(E, E);
-    md = _mm_cvtsd_f64(E2) + _mm_cvtsd_f64(_mm_unpackhi_pd(E2, E2));
-#else
-    vx += fx * im * hdt;
-    vz += fz * im * hdt;
-    b.x += vx * dt;
-    b.z += vz * dt;
-    const double ex = b.x - K.ref[p].x, ez = b.z - K.ref[p].z;
-    md = ex * ex + ez * ez;
-#endif
-    w += aw;
+  for (std::size_t p = b; p < e; ++p) {
+    Body& g = G[p];
+    V2 F = ld(&FF[p].x);
+    double t = TQ[p];
+    const std::int32_t a1 = IO[p + 1];
+    for (std::int32_t a = IO[p]; a < a1; ++a) {
+      F = F - ld(&PF[a].fx);
+      if constexpr (Friction) t += PF[a].ft;
+    }
+    double tqp = Friction ? -g.r * t : 0.0;
+    if constexpr (Forcing || External) {
+      double fx = lo(F), fz = hi(F);
+      body_force_one<Forcing, External>(K, p, fx, fz, tqp);
+      F = make(fx, fz);
+    }
+    st(&FF[p].x, F);
+    TQ[p] = tqp;
+    const V2 A = (F * splat(g.inv_m)) * H;
+    V2 V = ld(&g.vx) + A;
+    const double aw = tqp * g.inv_I * hdt;
+    double w = g.w + aw;
+    if constexpr (Next) {
+      V = V + A;
+      w += aw;
+      const V2 P = ld(&g.x) + V * D;
+      st(&g.x, P);
+      const V2 E = P - ld(&REF[p].x);
+      const V2 E2 = E * E;
+      md = std::max(md, lo(E2) + hi(E2));
+    }
+    st(&g.vx, V);
+    g.w = w;
   }
-#if defined(__SSE2__)
-  store2(&b.vx, V);
-#else
-  b.vx = vx;
-  b.vz = vz;
-#endif
-  b.w = w;
   return md;
 }
 
@@ -786,15 +813,8 @@ struct Stepper {
         const bool last = stop_requested || k + 1 == nsteps;
         // Gather, body forces and second kick of own grains; unless this was the last step,
         // also the first kick and drift of the next step.
-        md = 0;
-        for (std::size_t p = fb; p < fe; ++p) {
-          double gx, gz, gt;
-          gather_one<Friction>(K, p, true, gx, gz, gt);
-          body_force_one<Forcing, External>(K, p, gx, gz, gt);
-          K.f[p] = Vec2{gx, gz};
-          K.tq[p] = gt;
-          md = std::max(md, kick(K, p, gx, gz, gt, hdt, dt, !last));
-        }
+        md = last ? end_step<Friction, Forcing, External, false>(K, fb, fe, hdt, dt)
+                  : end_step<Friction, Forcing, External, true>(K, fb, fe, hdt, dt);
         if (tid == 0) {
           if constexpr (M != WallMode::kNone) {
             for (std::size_t p = nf; p < n; ++p) {

@@ -76,6 +76,9 @@ struct System::Impl {
   // The pair loop's indices as byte offsets (j into the grains, slot into the pair forces).
   std::vector<std::int32_t> pj_off, slot_off;
   std::vector<PairForce> pf;
+  // 1 if the pair touched at its last evaluation (or the list is new): only then must a pair
+  // that does not touch clear its force and spring, which are otherwise already zero.
+  std::vector<std::uint8_t> touched;
   std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
   // pairs(): the per-pair view in pair order, filled on request.
   mutable std::vector<double> view_sx, view_sz, view_fx, view_fz;
@@ -378,6 +381,7 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
   pair_start[nf] = static_cast<std::int32_t>(pj.size());
   const std::size_t np = pj.size();
   pf.assign(np, PairForce{0, 0, 0});
+  touched.assign(np, 1);
   pi_ext.resize(np);
   pj_ext.resize(np);
   for (std::size_t i = 0; i < nf; ++i)
@@ -459,7 +463,7 @@ struct Kernel {
   const double* mass;
   const Vec2* ref;
   const std::int32_t *pair_start, *pj_off, *slot_off, *inc_off;
-  PairGeo* geo; PairForce* pf;
+  PairGeo* geo; PairForce* pf; std::uint8_t* touched;
   const double *efx, *efz, *etq;
   double kn, kt, mu, dt, grav, z_c;
 };
@@ -470,7 +474,7 @@ struct Kernel {
 // do not depend on the thread count.
 // Pairs that do not touch (about 60 % of the listed ones on the paper's cell) leave early: their
 // outcome rarely changes from one step to the next, so the branch is well predicted, and they
-// cost no sqrt or division.
+// cost no sqrt or division, and no store unless they touched at their last evaluation.
 template <bool Friction>
 void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
   const Body* __restrict G = K.g;
@@ -479,6 +483,7 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
   PairGeo* __restrict GEO = K.geo;
   PairForce* __restrict PF = K.pf;
   const std::int32_t* __restrict PS = K.pair_start;
+  std::uint8_t* __restrict TOUCHED = K.touched;
   Vec2* __restrict FF = K.f;
   double* __restrict TQ = K.tq;
   const double kn = K.kn, kt = K.kt, mu = K.mu, dt = K.dt;
@@ -491,16 +496,22 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
     for (std::size_t k = static_cast<std::size_t>(PS[i]); k < k1; ++k) {
       const Body& bj = *reinterpret_cast<const Body*>(reinterpret_cast<const char*>(G) + PJ[k]);
       PairGeo& q = GEO[k];
-      PairForce& o = *reinterpret_cast<PairForce*>(reinterpret_cast<char*>(PF) + SL[k]);
+      auto force_slot = [&]() -> PairForce& {
+        return *reinterpret_cast<PairForce*>(reinterpret_cast<char*>(PF) + SL[k]);
+      };
       const double dx = bi.x - bj.x + q.sx;
       const double dz = bi.z - bj.z + q.sz;
       const double rs = bi.r + bj.r;
       const double d2 = dx * dx + dz * dz;
       if (!(d2 < rs * rs)) {
-        if constexpr (Friction) q.xi = 0.0;
-        o = PairForce{0.0, 0.0, 0.0};
+        if (TOUCHED[k]) {
+          TOUCHED[k] = 0;
+          if constexpr (Friction) q.xi = 0.0;
+          force_slot() = PairForce{0.0, 0.0, 0.0};
+        }
         continue;
       }
+      TOUCHED[k] = 1;
       const double dist = std::sqrt(std::max(d2, 1e-300));
       const double inv = 1.0 / dist;
       const double nx = dx * inv, nz = dz * inv;
@@ -516,13 +527,13 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
         const double Ft = slide ? std::copysign(cap, Ft0) : Ft0;
         q.xi = slide ? -Ft * inv_kt : s0;
         const double px = Fn * nx - Ft * nz, pz = Fn * nz + Ft * nx;
-        o = PairForce{px, pz, Ft};
+        force_slot() = PairForce{px, pz, Ft};
         fx += px;
         fz += pz;
         ft += Ft;
       } else {
         const double px = Fn * nx, pz = Fn * nz;
-        o = PairForce{px, pz, 0.0};
+        force_slot() = PairForce{px, pz, 0.0};
         fx += px;
         fz += pz;
       }
@@ -701,6 +712,7 @@ struct Stepper {
     K.ref = I->ref.data();
     K.pair_start = I->pair_start.data(); K.pj_off = I->pj_off.data(); K.slot_off = I->slot_off.data();
     K.inc_off = I->inc_off.data(); K.geo = I->geo.data(); K.pf = I->pf.data();
+    K.touched = I->touched.data();
     K.efx = I->efx.data(); K.efz = I->efz.data(); K.etq = I->etq.data();
     K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.grav = d.g; K.z_c = d.z_c;
     return K;

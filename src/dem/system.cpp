@@ -468,6 +468,37 @@ struct Kernel {
   double kn, kt, mu, dt, grav, z_c;
 };
 
+// (x, z) pairs as one SSE2 register where available; each lane does exactly the scalar
+// operations, so results do not depend on it.
+#if defined(__SSE2__)
+struct V2 { __m128d v; };
+inline V2 ld(const double* p) { return {_mm_loadu_pd(p)}; }
+inline void st(double* p, V2 a) { _mm_storeu_pd(p, a.v); }
+inline V2 operator+(V2 a, V2 b) { return {_mm_add_pd(a.v, b.v)}; }
+inline V2 operator-(V2 a, V2 b) { return {_mm_sub_pd(a.v, b.v)}; }
+inline V2 operator*(V2 a, V2 b) { return {_mm_mul_pd(a.v, b.v)}; }
+inline V2 splat(double a) { return {_mm_set1_pd(a)}; }
+inline V2 make(double x, double z) { return {_mm_set_pd(z, x)}; }
+inline double lo(V2 a) { return _mm_cvtsd_f64(a.v); }
+inline double hi(V2 a) { return _mm_cvtsd_f64(_mm_unpackhi_pd(a.v, a.v)); }
+inline V2 swap(V2 a) { return {_mm_shuffle_pd(a.v, a.v, 1)}; }
+// (-a.x, a.z): exact negation of the first lane.
+inline V2 neg_lo(V2 a) { return {_mm_xor_pd(a.v, _mm_set_pd(0.0, -0.0))}; }
+#else
+struct V2 { double x, z; };
+inline V2 ld(const double* p) { return {p[0], p[1]}; }
+inline void st(double* p, V2 a) { p[0] = a.x; p[1] = a.z; }
+inline V2 operator+(V2 a, V2 b) { return {a.x + b.x, a.z + b.z}; }
+inline V2 operator-(V2 a, V2 b) { return {a.x - b.x, a.z - b.z}; }
+inline V2 operator*(V2 a, V2 b) { return {a.x * b.x, a.z * b.z}; }
+inline V2 splat(double a) { return {a, a}; }
+inline V2 make(double x, double z) { return {x, z}; }
+inline double lo(V2 a) { return a.x; }
+inline double hi(V2 a) { return a.z; }
+inline V2 swap(V2 a) { return {a.z, a.x}; }
+inline V2 neg_lo(V2 a) { return {-a.x, a.z}; }
+#endif
+
 // Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i).
 // The force on i is summed here in pair order and stored; the force on j is written per pair
 // and gathered by j later (gather), so no two threads ever add to the same grain and the sums
@@ -489,9 +520,11 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
   const double kn = K.kn, kt = K.kt, mu = K.mu, dt = K.dt;
   const double inv_kt = 1.0 / kt;
   for (std::size_t i = b; i < e; ++i) {
-    const Body bi = G[i];
-    const double rwi = bi.r * bi.w;
-    double fx = 0, fz = 0, ft = 0;
+    const Body& bi = G[i];
+    const V2 Pi = ld(&bi.x), Vi = ld(&bi.vx);
+    const double ri = bi.r, rwi = bi.r * bi.w;
+    V2 Fi = splat(0.0);
+    double ft = 0;
     const std::size_t k1 = static_cast<std::size_t>(PS[i + 1]);
     for (std::size_t k = static_cast<std::size_t>(PS[i]); k < k1; ++k) {
       const Body& bj = *reinterpret_cast<const Body*>(reinterpret_cast<const char*>(G) + PJ[k]);
@@ -499,10 +532,10 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
       auto force_slot = [&]() -> PairForce& {
         return *reinterpret_cast<PairForce*>(reinterpret_cast<char*>(PF) + SL[k]);
       };
-      const double dx = bi.x - bj.x + q.sx;
-      const double dz = bi.z - bj.z + q.sz;
-      const double rs = bi.r + bj.r;
-      const double d2 = dx * dx + dz * dz;
+      const V2 Dx = (Pi - ld(&bj.x)) + ld(&q.sx);  // (dx, dz)
+      const double rs = ri + bj.r;
+      const V2 D2 = Dx * Dx;
+      const double d2 = lo(D2) + hi(D2);
       if (!(d2 < rs * rs)) {
         if (TOUCHED[k]) {
           TOUCHED[k] = 0;
@@ -514,31 +547,37 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
       TOUCHED[k] = 1;
       const double dist = std::sqrt(std::max(d2, 1e-300));
       const double inv = 1.0 / dist;
-      const double nx = dx * inv, nz = dz * inv;
-      const double dvx = bi.vx - bj.vx, dvz = bi.vz - bj.vz;
-      const double vn = dvx * nx + dvz * nz;
+      const V2 N = Dx * splat(inv);        // (nx, nz)
+      const V2 DV = Vi - ld(&bj.vx);       // (dvx, dvz)
+      const V2 VN = DV * N;
+      const double vn = lo(VN) + hi(VN);   // dvx nx + dvz nz
       const double Fn = kn * (rs - dist) - q.damp * vn;
+      const V2 NS = swap(N);               // (nz, nx)
       if constexpr (Friction) {
-        const double vt = dvz * nx - dvx * nz - (rwi + bj.r * bj.w);
+        const V2 C = DV * NS;              // (dvx nz, dvz nx)
+        const double vt = hi(C) - lo(C) - (rwi + bj.r * bj.w);
         const double s0 = q.xi + vt * dt;
         const double Ft0 = -kt * s0;
         const double cap = mu * (Fn > 0 ? Fn : 0.0);
         const bool slide = std::fabs(Ft0) > cap;
         const double Ft = slide ? std::copysign(cap, Ft0) : Ft0;
         q.xi = slide ? -Ft * inv_kt : s0;
-        const double px = Fn * nx - Ft * nz, pz = Fn * nz + Ft * nx;
-        force_slot() = PairForce{px, pz, Ft};
-        fx += px;
-        fz += pz;
+        // (Fn nx - Ft nz, Fn nz + Ft nx)
+        const V2 P = splat(Fn) * N + neg_lo(splat(Ft) * NS);
+        PairForce& o = force_slot();
+        st(&o.fx, P);
+        o.ft = Ft;
+        Fi = Fi + P;
         ft += Ft;
       } else {
-        const double px = Fn * nx, pz = Fn * nz;
-        force_slot() = PairForce{px, pz, 0.0};
-        fx += px;
-        fz += pz;
+        const V2 P = splat(Fn) * N;
+        PairForce& o = force_slot();
+        st(&o.fx, P);
+        o.ft = 0.0;
+        Fi = Fi + P;
       }
     }
-    FF[i] = Vec2{fx, fz};
+    FF[i] = Vec2{lo(Fi), hi(Fi)};
     TQ[i] = ft;  // sum of F_t over i's pairs; gather adds j's and multiplies by -r
   }
 }
@@ -583,32 +622,6 @@ inline void body_force_one(const Kernel& K, std::size_t p, double& fx, double& f
     tq += K.etq[p];
   }
 }
-
-// (x, z) pairs as one SSE2 register where available; each lane does exactly the scalar
-// operations, so results do not depend on it.
-#if defined(__SSE2__)
-struct V2 { __m128d v; };
-inline V2 ld(const double* p) { return {_mm_loadu_pd(p)}; }
-inline void st(double* p, V2 a) { _mm_storeu_pd(p, a.v); }
-inline V2 operator+(V2 a, V2 b) { return {_mm_add_pd(a.v, b.v)}; }
-inline V2 operator-(V2 a, V2 b) { return {_mm_sub_pd(a.v, b.v)}; }
-inline V2 operator*(V2 a, V2 b) { return {_mm_mul_pd(a.v, b.v)}; }
-inline V2 splat(double a) { return {_mm_set1_pd(a)}; }
-inline V2 make(double x, double z) { return {_mm_set_pd(z, x)}; }
-inline double lo(V2 a) { return _mm_cvtsd_f64(a.v); }
-inline double hi(V2 a) { return _mm_cvtsd_f64(_mm_unpackhi_pd(a.v, a.v)); }
-#else
-struct V2 { double x, z; };
-inline V2 ld(const double* p) { return {p[0], p[1]}; }
-inline void st(double* p, V2 a) { p[0] = a.x; p[1] = a.z; }
-inline V2 operator+(V2 a, V2 b) { return {a.x + b.x, a.z + b.z}; }
-inline V2 operator-(V2 a, V2 b) { return {a.x - b.x, a.z - b.z}; }
-inline V2 operator*(V2 a, V2 b) { return {a.x * b.x, a.z * b.z}; }
-inline V2 splat(double a) { return {a, a}; }
-inline V2 make(double x, double z) { return {x, z}; }
-inline double lo(V2 a) { return a.x; }
-inline double hi(V2 a) { return a.z; }
-#endif
 
 // End of a step for free grains [b, e): gather of the pair forces (as gather_one), body forces,
 // second half kick; with Next, also the first half kick of the next step and its drift,

@@ -484,6 +484,8 @@ inline double hi(V2 a) { return _mm_cvtsd_f64(_mm_unpackhi_pd(a.v, a.v)); }
 inline V2 swap(V2 a) { return {_mm_shuffle_pd(a.v, a.v, 1)}; }
 // (-a.x, a.z): exact negation of the first lane.
 inline V2 neg_lo(V2 a) { return {_mm_xor_pd(a.v, _mm_set_pd(0.0, -0.0))}; }
+// a > b ? a : b, one instruction (maxsd), no branch.
+inline double max_gt(double a, double b) { return _mm_cvtsd_f64(_mm_max_sd(_mm_set_sd(a), _mm_set_sd(b))); }
 #else
 struct V2 { double x, z; };
 inline V2 ld(const double* p) { return {p[0], p[1]}; }
@@ -497,6 +499,7 @@ inline double lo(V2 a) { return a.x; }
 inline double hi(V2 a) { return a.z; }
 inline V2 swap(V2 a) { return {a.z, a.x}; }
 inline V2 neg_lo(V2 a) { return {-a.x, a.z}; }
+inline double max_gt(double a, double b) { return a > b ? a : b; }
 #endif
 
 // Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i).
@@ -545,7 +548,7 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
         continue;
       }
       TOUCHED[k] = 1;
-      const double dist = std::sqrt(std::max(d2, 1e-300));
+      const double dist = std::sqrt(max_gt(d2, 1e-300));
       const double inv = 1.0 / dist;
       const V2 N = Dx * splat(inv);        // (nx, nz)
       const V2 DV = Vi - ld(&bj.vx);       // (dvx, dvz)
@@ -558,7 +561,7 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
         const double vt = hi(C) - lo(C) - (rwi + bj.r * bj.w);
         const double s0 = q.xi + vt * dt;
         const double Ft0 = -kt * s0;
-        const double cap = mu * (Fn > 0 ? Fn : 0.0);
+        const double cap = mu * max_gt(Fn, 0.0);
         const bool slide = std::fabs(Ft0) > cap;
         const double Ft = slide ? std::copysign(cap, Ft0) : Ft0;
         q.xi = slide ? -Ft * inv_kt : s0;

@@ -36,6 +36,11 @@
 /// Determinism: forces are first written per pair, then gathered per grain in an order fixed by
 /// the neighbour list, so results are bit-identical for any number of threads, and a run
 /// restored from a checkpoint (State) continues bit for bit.
+///
+/// Layout: the kernel steps its own copy of the grains, free grains sorted by neighbour-list cell
+/// at every list rebuild (an order that depends only on the positions at that rebuild, which
+/// State keeps in x_ref, z_ref); State stays in the caller's order and is brought up to date at
+/// the end of advance().
 #include <cstdint>
 #include <memory>
 #include <vector>

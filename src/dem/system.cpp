@@ -63,6 +63,7 @@ struct System::Impl {
   std::vector<Vec2> f, ref;              // forces; positions at the last list build
   std::vector<double> tq, mass;
   std::vector<double> efx, efz, etq;     // external loads (tests)
+  std::vector<double> bf;                // buffer forcing term of the step (z), per grain
   std::vector<std::int32_t> ext;         // internal index -> State index
   double M_bottom = 0, M_top = 0;
   double zeta = 0, kt = 0, r_max = 0;
@@ -175,7 +176,7 @@ void System::Impl::import_state() {
   g.resize(n);
   f.resize(n);
   ref.resize(n);
-  for (auto* v : {&tq, &mass, &efx, &efz, &etq}) v->resize(n);
+  for (auto* v : {&tq, &mass, &efx, &efz, &etq, &bf}) v->resize(n);
   for (std::size_t q = 0; q < n; ++q) {
     const std::size_t e = static_cast<std::size_t>(ext[q]);
     const double m = disk_mass(s.r[e]);
@@ -464,6 +465,7 @@ struct Kernel {
   const Vec2* ref;
   const std::int32_t *pair_start, *pj_off, *slot_off, *inc_off;
   PairGeo* geo; PairForce* pf; std::uint8_t* touched;
+  double* bf;
   const double *efx, *efz, *etq;
   double kn, kt, mu, dt, grav, z_c;
 };
@@ -609,16 +611,26 @@ inline void gather_one(const Kernel& K, std::size_t p, bool first_grain, double&
   tq = Friction ? -K.g[p].r * gt : 0.0;
 }
 
-template <bool Forcing, bool External>
+// The buffer forcing on grain p: m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)].
+inline double forcing_term(const Kernel& K, std::size_t p) {
+  const double zp = K.g[p].z;
+  const double d1 = zp - K.z_c, d2 = zp + K.z_c;
+  double fs = 0;
+  if (std::fabs(d1) < kForcingRange) fs -= std::exp(-0.5 * d1 * d1);
+  if (std::fabs(d2) < kForcingRange) fs += std::exp(-0.5 * d2 * d2);
+  return K.mass[p] * K.grav * fs;
+}
+
+// The forcing terms of grains [b, e) into bf, in a loop of their own: a call to exp inside the
+// end-of-step pass would make it save and restore its vector registers around every call.
+inline void forcing_terms(const Kernel& K, std::size_t b, std::size_t e) {
+  for (std::size_t p = b; p < e; ++p) K.bf[p] = forcing_term(K, p);
+}
+
+// Body forces on grain p; Precomputed: the forcing term is taken from bf (forcing_terms).
+template <bool Forcing, bool External, bool Precomputed = false>
 inline void body_force_one(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
-  if constexpr (Forcing) {
-    const double zp = K.g[p].z;
-    const double d1 = zp - K.z_c, d2 = zp + K.z_c;
-    double fs = 0;
-    if (std::fabs(d1) < kForcingRange) fs -= std::exp(-0.5 * d1 * d1);
-    if (std::fabs(d2) < kForcingRange) fs += std::exp(-0.5 * d2 * d2);
-    fz += K.mass[p] * K.grav * fs;
-  }
+  if constexpr (Forcing) fz += Precomputed ? K.bf[p] : forcing_term(K, p);
   if constexpr (External) {
     fx += K.efx[p];
     fz += K.efz[p];
@@ -652,7 +664,7 @@ double end_step(const Kernel& K, std::size_t b, std::size_t e, double hdt, doubl
     double tqp = Friction ? -g.r * t : 0.0;
     if constexpr (Forcing || External) {
       double fx = lo(F), fz = hi(F);
-      body_force_one<Forcing, External>(K, p, fx, fz, tqp);
+      body_force_one<Forcing, External, true>(K, p, fx, fz, tqp);
       F = make(fx, fz);
     }
     st(&FF[p].x, F);
@@ -729,6 +741,7 @@ struct Stepper {
     K.pair_start = I->pair_start.data(); K.pj_off = I->pj_off.data(); K.slot_off = I->slot_off.data();
     K.inc_off = I->inc_off.data(); K.geo = I->geo.data(); K.pf = I->pf.data();
     K.touched = I->touched.data();
+    K.bf = I->bf.data();
     K.efx = I->efx.data(); K.efz = I->efz.data(); K.etq = I->etq.data();
     K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.grav = d.g; K.z_c = d.z_c;
     return K;
@@ -836,6 +849,7 @@ struct Stepper {
         }
         // Pair forces of own grains (as first grain of a pair).
         pair_forces<Friction>(K, fb, fe);
+        if constexpr (Forcing) forcing_terms(K, fb, fe);
         if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
         team.barrier(tid);
         const bool last = stop_requested || k + 1 == nsteps;

@@ -35,35 +35,75 @@ double contact_time(double kn, double e, double m_eff) {
   return kPi / (std::sqrt(kn / m_eff) * std::sqrt(1.0 - zeta * zeta));
 }
 
+// Layout. The kernel works on its own copy of the grains, in an internal order: free grains
+// sorted by neighbour-list cell (rows of cells in z, x within a row) at every list rebuild, so
+// that the neighbours of a grain are a few hundred bytes away and each thread's grains form a
+// compact slab; wall grains keep their places after the free grains. What the pair loop reads of
+// a grain (position, velocity, spin, radius; and its inverse mass and inertia) is one 64-byte record, and what it reads of a pair
+// (periodic shift, damping, spring) another, so that the loop needs few address registers;
+// the integration works on (x, z) pairs with SSE2. State keeps the caller's order: it is read
+// at construction and by invalidate_forces(), and written back at the end of advance(). The
+// order is a function of the positions at the last rebuild only (State::x_ref, z_ref; ties in
+// a cell by grain number), so a run restored from a checkpoint finds the same order, pair list
+// and summation order.
+namespace {
+// One cache line per grain: what the pair loop reads of j, and what the kicks need.
+struct alignas(64) Body { double x, z, vx, vz, w, r, inv_m, inv_I; };
+struct Vec2 { double x, z; };
+struct PairGeo { double sx, sz, damp, xi; };  // xi: tangential spring (friction only)
+struct PairForce { double fx, fz, ft; };      // force on i from j, F_t
+}  // namespace
+
 struct System::Impl {
   State state;
   detail::ThreadTeam team;
-  // Per-grain constants.
-  std::vector<double> inv_m, inv_I, mass;
+  std::size_t n = 0, nf = 0, nb = 0;
+  // Per grain, internal order.
+  std::vector<Body> g;
+  std::vector<Vec2> f, ref;              // forces; positions at the last list build
+  std::vector<double> tq, mass;
+  std::vector<double> efx, efz, etq;     // external loads (tests)
+  std::vector<double> bf;                // buffer forcing term of the step (z), per grain
+  std::vector<std::int32_t> ext;         // internal index -> State index
   double M_bottom = 0, M_top = 0;
   double zeta = 0, kt = 0, r_max = 0;
-  // Neighbour list: pairs (i < j), never wall–wall.
-  std::vector<std::int32_t> pi, pj;
-  std::vector<double> sx, sz, damp, xi, pfx, pfz, pft;
-  std::vector<std::int32_t> pair_start;     // first pair of grain i (pairs are grouped by i)
-  std::vector<std::int32_t> inc_off, inc;   // incidence: 2k (grain is i of pair k) or 2k+1 (is j)
-  // Cell-list scratch.
-  std::vector<std::int32_t> cell_of, cell_start, cell_items;
-  std::vector<State::History> old_history;
-  std::vector<std::int32_t> fill_;
+  // Neighbour list: pairs (i < j in internal order), never wall–wall, so i is always a free
+  // grain. Grouped by i (CSR: pairs of i are pair_start[i] .. pair_start[i+1]), j ascending.
+  std::vector<std::int32_t> pair_start, pj;
+  std::vector<PairGeo> geo;
+  // Pair forces are stored grouped by the second grain j (CSR inc_off), each j's pairs in pair
+  // order, so that the gather reads them contiguously; slot[k] is where pair k's force goes.
+  std::vector<std::int32_t> slot, inc_off;
+  // The pair loop's indices as byte offsets (j into the grains, slot into the pair forces).
+  std::vector<std::int32_t> pj_off, slot_off;
+  std::vector<PairForce> pf;
+  // 1 if the pair touched at its last evaluation (or the list is new): only then must a pair
+  // that does not touch clear its force and spring, which are otherwise already zero.
+  std::vector<std::uint8_t> touched;
+  std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
+  // pairs(): the per-pair view in pair order, filled on request.
+  mutable std::vector<double> view_sx, view_sz, view_fx, view_fz;
+  // Thread shares of the free grains (balanced by pair count; results do not depend on them).
+  std::vector<std::size_t> split;
+  // Scratch.
+  std::vector<std::int32_t> cell_of, cell_start, cell_items, fill, order, hist_off, tmpi;
+  struct Key { std::int32_t b; double xi; };
+  std::vector<Key> hist_keys;
   // Per-thread scratch for the displacement check, padded against false sharing.
   struct alignas(64) Slot { double v = 0; };
   std::vector<Slot> max_disp2;
-  // External loads (tests).
-  std::vector<double> ext_fx, ext_fz, ext_tq;
+  std::vector<double> ext_fx, ext_fz, ext_tq;  // external loads, State order
   bool has_external = false;
-  bool need_rebuild = true;
 
   explicit Impl(State s, int threads) : state(std::move(s)), team(threads),
       max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {}
 
-  void rebuild(const std::vector<double>& X, const std::vector<double>& Z, bool periodic_z);
-  void transfer_history(const std::vector<State::History>& h);
+  void import_state();
+  void export_state();
+  void rebuild(bool geometry_from_ref, bool periodic_z, const std::vector<State::History>& h);
+  void wrap(bool periodic_z);
+  std::vector<State::History> current_history() const;
+  void permute(const std::vector<std::int32_t>& order);
 };
 
 System::System(State state, ContactParams contact, Drive drive, int threads)
@@ -72,15 +112,15 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
   auto& I = *impl_;
   auto& s = state_;
   const std::size_t n = s.size();
-  I.inv_m.resize(n);
-  I.inv_I.resize(n);
-  I.mass.resize(n);
+  I.n = n;
+  // The pair loop addresses grains and pair forces by 32-bit byte offsets.
+  if (n > (std::size_t{1} << 31) / (8 * sizeof(PairForce)))
+    throw std::invalid_argument("dem::System: too many grains for 32-bit pair offsets");
+  I.nf = s.n_free;
+  I.nb = s.n_bottom;
   double m_min = 0;
   for (std::size_t k = 0; k < n; ++k) {
     const double m = disk_mass(s.r[k]);
-    I.mass[k] = m;
-    I.inv_m[k] = 1.0 / m;
-    I.inv_I[k] = 2.0 / (m * s.r[k] * s.r[k]);
     I.r_max = std::max(I.r_max, s.r[k]);
     if (s.type[k] == GrainType::kFree) m_min = (m_min == 0) ? m : std::min(m_min, m);
     if (s.type[k] == GrainType::kBottomWall) I.M_bottom += m;
@@ -109,38 +149,113 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
     s.bottom_vx = -drive.U_w;
     s.top_vx = drive.U_w;
   }
-  const std::size_t cap = 8 * n + 16;
-  for (auto* v : {&I.sx, &I.sz, &I.damp, &I.xi, &I.pfx, &I.pfz, &I.pft}) v->reserve(cap);
-  I.pi.reserve(cap);
-  I.pj.reserve(cap);
-  I.old_history.reserve(cap);
+  I.ext.resize(n);
+  for (std::size_t k = 0; k < n; ++k) I.ext[k] = static_cast<std::int32_t>(k);
+  I.import_state();
 
   if (!s.x_ref.empty() && s.x_ref.size() == n) {
-    // Restored state: rebuild the list from the positions of its last build, so that pair order
-    // and periodic shifts are those of the uninterrupted run.
-    const std::vector<double> xr = s.x_ref, zr = s.z_ref;
-    I.rebuild(xr, zr, drive.mode == WallMode::kNone);
+    // Restored state: rebuild the list from the positions of its last build, so that grain
+    // order, pair order and periodic shifts are those of the uninterrupted run.
     // Without friction there is no tangential spring: a history from a frictional run would
     // only add energy that no force corresponds to.
-    if (contact.mu_p > 0) I.transfer_history(s.history);
-    I.need_rebuild = false;
+    const std::vector<State::History> none;
+    I.rebuild(true, drive.mode == WallMode::kNone, contact.mu_p > 0 ? s.history : none);
   }
-  if (!s.forces_valid) invalidate_forces();
+  if (!s.forces_valid || I.split.empty()) invalidate_forces();
 }
 
 System::~System() = default;
 
 int System::threads() const { return impl_->team.size(); }
 
-void System::Impl::rebuild(const std::vector<double>& X, const std::vector<double>& Z,
-                           bool periodic_z) {
+// State (caller's order) -> internal arrays, in the current internal order.
+void System::Impl::import_state() {
+  const auto& s = state;
+  auto at = [&](const std::vector<double>& v, std::size_t e) { return v.size() == n ? v[e] : 0.0; };
+  const bool has_ref = s.x_ref.size() == n && s.z_ref.size() == n;
+  g.resize(n);
+  f.resize(n);
+  ref.resize(n);
+  for (auto* v : {&tq, &mass, &efx, &efz, &etq, &bf}) v->resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::size_t e = static_cast<std::size_t>(ext[q]);
+    const double m = disk_mass(s.r[e]);
+    g[q] = {s.x[e], s.z[e], s.vx[e], s.vz[e], s.w[e], s.r[e], 1.0 / m, 2.0 / (m * s.r[e] * s.r[e])};
+    mass[q] = m;
+    f[q] = {at(s.fx, e), at(s.fz, e)};
+    tq[q] = at(s.tq, e);
+    ref[q] = has_ref ? Vec2{s.x_ref[e], s.z_ref[e]} : Vec2{s.x[e], s.z[e]};
+    efx[q] = at(ext_fx, e);
+    efz[q] = at(ext_fz, e);
+    etq[q] = at(ext_tq, e);
+  }
+}
+
+std::vector<State::History> System::Impl::current_history() const {
+  std::vector<State::History> h;
+  for (std::size_t k = 0; k < geo.size(); ++k)
+    if (geo[k].xi != 0.0) {
+      const std::int32_t a = pi_ext[k], b = pj_ext[k];
+      h.push_back({std::min(a, b), std::max(a, b), geo[k].xi});
+    }
+  return h;
+}
+
+// Internal arrays -> State. The tangential spring of a pair does not depend on which grain is
+// called i (swapping them flips both n and t, and v_t is unchanged), so the history is kept
+// with i < j in State order.
+void System::Impl::export_state() {
   auto& s = state;
-  const std::size_t n = s.size();
-  const double Lx = s.Lx, Lz = s.Lz;
-  // Keep the springs of current contacts.
-  old_history.clear();
-  for (std::size_t k = 0; k < pi.size(); ++k)
-    if (xi[k] != 0.0) old_history.push_back({pi[k], pj[k], xi[k]});
+  for (auto* v : {&s.x, &s.z, &s.vx, &s.vz, &s.w, &s.fx, &s.fz, &s.tq, &s.x_ref, &s.z_ref})
+    v->resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::size_t e = static_cast<std::size_t>(ext[q]);
+    s.x[e] = g[q].x;
+    s.z[e] = g[q].z;
+    s.vx[e] = g[q].vx;
+    s.vz[e] = g[q].vz;
+    s.w[e] = g[q].w;
+    s.fx[e] = f[q].x;
+    s.fz[e] = f[q].z;
+    s.tq[e] = tq[q];
+    s.x_ref[e] = ref[q].x;
+    s.z_ref[e] = ref[q].z;
+  }
+  s.history = current_history();
+}
+
+void System::Impl::wrap(bool periodic_z) {
+  const double Lx = state.Lx, Lz = state.Lz;
+  for (std::size_t p = 0; p < n; ++p) {
+    double& x = g[p].x;
+    double& z = g[p].z;
+    if (x >= Lx) x -= Lx;
+    else if (x < 0) x += Lx;
+    if (periodic_z) {
+      if (z >= Lz) z -= Lz;
+      else if (z < 0) z += Lz;
+    }
+  }
+}
+
+// New internal position q holds the grain that was at ord[q].
+void System::Impl::permute(const std::vector<std::int32_t>& ord) {
+  auto apply = [&](auto& v) {
+    auto t = v;
+    for (std::size_t q = 0; q < n; ++q) v[q] = t[static_cast<std::size_t>(ord[q])];
+  };
+  apply(g); apply(f); apply(ref); apply(tq); apply(mass);
+  apply(efx); apply(efz); apply(etq); apply(ext);
+}
+
+// Sorts the free grains by cell and rebuilds the neighbour list from the current positions
+// (geometry_from_ref: from ref, the positions of a previous build being restored), carrying
+// over the tangential springs h (pairs in State indices, i < j).
+void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
+                           const std::vector<State::History>& h) {
+  const double Lx = state.Lx, Lz = state.Lz;
+  auto X = [&](std::size_t i) { return geometry_from_ref ? ref[i].x : g[i].x; };
+  auto Z = [&](std::size_t i) { return geometry_from_ref ? ref[i].z : g[i].z; };
 
   const double cut = 2.0 * r_max + kSkin;
   const int ncx = std::max(1, static_cast<int>(std::floor(Lx / cut)));
@@ -149,25 +264,58 @@ void System::Impl::rebuild(const std::vector<double>& X, const std::vector<doubl
     zmin = 0;
     zmax = Lz;
   } else if (n > 0) {
-    zmin = *std::min_element(Z.begin(), Z.end());
-    zmax = *std::max_element(Z.begin(), Z.end());
+    zmin = zmax = Z(0);
+    for (std::size_t i = 1; i < n; ++i) {
+      zmin = std::min(zmin, Z(i));
+      zmax = std::max(zmax, Z(i));
+    }
   }
   const int ncz = periodic_z ? std::max(1, static_cast<int>(std::floor(Lz / cut)))
                              : static_cast<int>(std::floor((zmax - zmin) / cut)) + 1;
   const bool brute = ncx < 3 || (periodic_z && ncz < 3);
   const double csx = Lx / ncx;
   const double csz = periodic_z ? Lz / ncz : cut;
+  const std::size_t ncell = static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncz);
+  auto cell_index = [&](std::size_t i) {
+    int cx = static_cast<int>(X(i) / csx);
+    cx = std::clamp(cx, 0, ncx - 1);
+    int cz = static_cast<int>((Z(i) - zmin) / csz);
+    cz = std::clamp(cz, 0, ncz - 1);
+    return cz * ncx + cx;
+  };
 
-  pi.clear();
+  // 1. New order of the free grains: by cell, ties by State index (a function of the positions
+  // only, not of the previous order). Brute-force boxes: State order.
+  {
+    order.resize(n);
+    tmpi.resize(n);  // internal index of each State index
+    for (std::size_t q = 0; q < n; ++q) tmpi[static_cast<std::size_t>(ext[q])] = static_cast<std::int32_t>(q);
+    if (brute) {
+      for (std::size_t e = 0; e < n; ++e) order[e] = tmpi[e];
+    } else {
+      cell_start.assign(ncell + 1, 0);
+      cell_of.resize(n);
+      for (std::size_t q = 0; q < nf; ++q) {
+        cell_of[q] = cell_index(q);
+        ++cell_start[static_cast<std::size_t>(cell_of[q]) + 1];
+      }
+      for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+      fill.assign(cell_start.begin(), cell_start.end() - 1);
+      for (std::size_t e = 0; e < nf; ++e) {  // State indices of free grains are 0 .. nf-1
+        const std::int32_t q = tmpi[e];
+        order[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[static_cast<std::size_t>(q)])]++)] = q;
+      }
+      for (std::size_t e = nf; e < n; ++e) order[e] = tmpi[e];
+    }
+    permute(order);
+  }
+
+  // 2. Pairs.
   pj.clear();
-  sx.clear();
-  sz.clear();
-  damp.clear();
-  pair_start.assign(n + 1, 0);
-
+  geo.clear();
+  pair_start.assign(nf + 1, 0);
   auto consider = [&](std::size_t i, std::size_t j) {
-    if (s.type[i] != GrainType::kFree && s.type[j] != GrainType::kFree) return;
-    double dx = X[i] - X[j], dz = Z[i] - Z[j];
+    double dx = X(i) - X(j), dz = Z(i) - Z(j);
     double shx = 0, shz = 0;
     if (dx > 0.5 * Lx) shx = -Lx;
     else if (dx < -0.5 * Lx) shx = Lx;
@@ -177,45 +325,43 @@ void System::Impl::rebuild(const std::vector<double>& X, const std::vector<doubl
     }
     dx += shx;
     dz += shz;
-    const double rc = s.r[i] + s.r[j] + kSkin;
+    const double rc = g[i].r + g[j].r + kSkin;
     if (dx * dx + dz * dz >= rc * rc) return;
-    pi.push_back(static_cast<std::int32_t>(i));
     pj.push_back(static_cast<std::int32_t>(j));
-    sx.push_back(shx);
-    sz.push_back(shz);
     const double mi = mass[i], mj = mass[j];
-    const double m_ij = (s.type[j] == GrainType::kFree) ? mi * mj / (mi + mj) : mi;
-    damp.push_back(2.0 * zeta * std::sqrt(m_ij * (2.0 * kt)));
+    const double m_ij = (j < nf) ? mi * mj / (mi + mj) : mi;
+    geo.push_back({shx, shz, 2.0 * zeta * std::sqrt(m_ij * (2.0 * kt)), 0.0});
   };
-
+  // Pairs of grain i (from its first pair to the end) sorted by j.
+  auto sort_tail = [&](std::size_t first) {
+    for (std::size_t a = first + 1; a < pj.size(); ++a)
+      for (std::size_t b = a; b > first && pj[b - 1] > pj[b]; --b) {
+        std::swap(pj[b - 1], pj[b]);
+        std::swap(geo[b - 1], geo[b]);
+      }
+  };
   if (brute) {
-    for (std::size_t i = 0; i < n; ++i) {
-      pair_start[i] = static_cast<std::int32_t>(pi.size());
+    for (std::size_t i = 0; i < nf; ++i) {
+      pair_start[i] = static_cast<std::int32_t>(pj.size());
       for (std::size_t j = i + 1; j < n; ++j) consider(i, j);
     }
   } else {
-    const std::size_t ncell = static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncz);
-    cell_of.resize(n);
+    // Cell lists of all grains in the new order.
     cell_start.assign(ncell + 1, 0);
-    cell_items.resize(n);
+    cell_of.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
-      int cx = static_cast<int>(X[i] / csx);
-      cx = std::clamp(cx, 0, ncx - 1);
-      int cz = static_cast<int>((Z[i] - zmin) / csz);
-      cz = std::clamp(cz, 0, ncz - 1);
-      cell_of[i] = cz * ncx + cx;
+      cell_of[i] = cell_index(i);
       ++cell_start[static_cast<std::size_t>(cell_of[i]) + 1];
     }
     for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
-    {
-      std::vector<std::int32_t>& fill = fill_;
-      fill.assign(cell_start.begin(), cell_start.end() - 1);
-      for (std::size_t i = 0; i < n; ++i)
-        cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
-            static_cast<std::int32_t>(i);
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      pair_start[i] = static_cast<std::int32_t>(pi.size());
+    cell_items.resize(n);
+    fill.assign(cell_start.begin(), cell_start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
+          static_cast<std::int32_t>(i);
+    for (std::size_t i = 0; i < nf; ++i) {
+      const std::size_t first = pj.size();
+      pair_start[i] = static_cast<std::int32_t>(first);
       const int cx = cell_of[i] % ncx, cz = cell_of[i] / ncx;
       for (int oz = -1; oz <= 1; ++oz) {
         int qz = cz + oz;
@@ -230,37 +376,82 @@ void System::Impl::rebuild(const std::vector<double>& X, const std::vector<doubl
           }
         }
       }
+      sort_tail(first);
     }
   }
-  pair_start[n] = static_cast<std::int32_t>(pi.size());
-  const std::size_t np = pi.size();
-  xi.assign(np, 0.0);
-  pfx.assign(np, 0.0);
-  pfz.assign(np, 0.0);
-  pft.assign(np, 0.0);
-  transfer_history(old_history);
+  pair_start[nf] = static_cast<std::int32_t>(pj.size());
+  const std::size_t np = pj.size();
+  pf.assign(np, PairForce{0, 0, 0});
+  touched.assign(np, 1);
+  pi_ext.resize(np);
+  pj_ext.resize(np);
+  for (std::size_t i = 0; i < nf; ++i)
+    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
+      pi_ext[static_cast<std::size_t>(k)] = ext[i];
+      pj_ext[static_cast<std::size_t>(k)] = ext[static_cast<std::size_t>(pj[static_cast<std::size_t>(k)])];
+    }
 
-  // Incidence of each grain as the second grain j of a pair, in pair order.
+  // 3. Springs carried over: h bucketed by its first (smaller) State index, then each new pair
+  // looks its key up among the few entries of that bucket.
+  if (!h.empty()) {
+    hist_off.assign(n + 1, 0);
+    for (const auto& c : h)
+      if (c.i >= 0 && static_cast<std::size_t>(c.i) < n) ++hist_off[static_cast<std::size_t>(c.i) + 1];
+    for (std::size_t e = 0; e < n; ++e) hist_off[e + 1] += hist_off[e];
+    hist_keys.resize(static_cast<std::size_t>(hist_off[n]));
+    fill.assign(hist_off.begin(), hist_off.end() - 1);
+    for (const auto& c : h)
+      if (c.i >= 0 && static_cast<std::size_t>(c.i) < n)
+        hist_keys[static_cast<std::size_t>(fill[static_cast<std::size_t>(c.i)]++)] = {c.j, c.xi};
+    for (std::size_t k = 0; k < np; ++k) {
+      const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
+      for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
+        if (hist_keys[static_cast<std::size_t>(u)].b == b) {
+          geo[k].xi = hist_keys[static_cast<std::size_t>(u)].xi;
+          break;
+        }
+    }
+  }
+
+  // 4. Slots of the pair forces: grouped by j, in pair order within a j.
   inc_off.assign(n + 1, 0);
   for (std::size_t k = 0; k < np; ++k) ++inc_off[static_cast<std::size_t>(pj[k]) + 1];
   for (std::size_t i = 0; i < n; ++i) inc_off[i + 1] += inc_off[i];
-  inc.resize(np);
-  fill_.assign(inc_off.begin(), inc_off.end() - 1);
-  for (std::size_t k = 0; k < np; ++k)
-    inc[static_cast<std::size_t>(fill_[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
-  s.x_ref = X;
-  s.z_ref = Z;
-}
+  slot.resize(np);
+  fill.assign(inc_off.begin(), inc_off.end() - 1);
+  for (std::size_t k = 0; k < np; ++k) slot[k] = fill[static_cast<std::size_t>(pj[k])]++;
+  pj_off.resize(np);
+  slot_off.resize(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    pj_off[k] = pj[k] * static_cast<std::int32_t>(sizeof(Body));
+    slot_off[k] = slot[k] * static_cast<std::int32_t>(sizeof(PairForce));
+  }
+  if (!geometry_from_ref)
+    for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
 
-void System::Impl::transfer_history(const std::vector<State::History>& h) {
-  for (const auto& c : h) {
-    const std::size_t i = static_cast<std::size_t>(c.i);
-    if (i + 1 >= pair_start.size()) continue;
-    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k)
-      if (pj[static_cast<std::size_t>(k)] == c.j) {
-        xi[static_cast<std::size_t>(k)] = c.xi;
-        break;
+  // 5. Thread shares: equal work (pairs as i and as j, plus the grain's own updates), cut at
+  // multiples of 8 grains so that threads rarely write into one cache line.
+  const int nt = team.size();
+  split.assign(static_cast<std::size_t>(nt) + 1, nf);
+  split[0] = 0;
+  if (nt > 1) {
+    auto cost = [&](std::size_t i) {
+      return 2.0 + static_cast<double>(i < nf ? pair_start[i + 1] - pair_start[i] : 0) +
+             0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
+    };
+    double total = 0, acc = 0;
+    for (std::size_t i = 0; i < n; ++i) total += cost(i);
+    for (std::size_t i = nf; i < n; ++i) acc += cost(i);  // thread 0 also has the walls
+    int t = 1;
+    for (std::size_t i = 0; i < nf && t < nt; ++i) {
+      acc += cost(i);
+      while (t < nt && acc >= total * t / nt) {
+        split[static_cast<std::size_t>(t)] = std::min(nf, (i + 1 + 7) / 8 * 8);
+        ++t;
       }
+    }
+    for (std::size_t u = 1; u <= static_cast<std::size_t>(nt); ++u)
+      split[u] = std::max(split[u], split[u - 1]);
   }
 }
 
@@ -269,127 +460,250 @@ namespace {
 
 // Everything the step loop reads, gathered once so that the loop works on raw pointers.
 struct Kernel {
-  double* __restrict x; double* __restrict z; double* __restrict vx; double* __restrict vz;
-  double* __restrict w; double* __restrict fx; double* __restrict fz; double* __restrict tq;
-  const double* __restrict r; const double* __restrict inv_m; const double* __restrict inv_I;
-  const double* __restrict mass; const double* __restrict xr; const double* __restrict zr;
-  const std::int32_t* __restrict pi; const std::int32_t* __restrict pj;
-  const double* __restrict sx; const double* __restrict sz; const double* __restrict damp;
-  double* __restrict xi; double* __restrict pfx; double* __restrict pfz; double* __restrict pft;
-  const std::int32_t* __restrict inc_off; const std::int32_t* __restrict inc;
-  const std::int32_t* __restrict pair_start;
-  const double* __restrict ext_fx; const double* __restrict ext_fz; const double* __restrict ext_tq;
-  double kn, kt, mu, dt, g, z_c;
+  Body* g; Vec2* f; double* tq;
+  const double* mass;
+  const Vec2* ref;
+  const std::int32_t *pair_start, *pj_off, *slot_off, *inc_off;
+  PairGeo* geo; PairForce* pf; std::uint8_t* touched;
+  double* bf;
+  const double *efx, *efz, *etq;
+  double kn, kt, mu, dt, grav, z_c;
 };
 
-// sqrt without the errno branch that std::sqrt carries under the default -fmath-errno (the
-// argument is never negative here).
-inline double sqrt_nonneg(double v) {
+// (x, z) pairs as one SSE2 register where available; each lane does exactly the scalar
+// operations, so results do not depend on it.
 #if defined(__SSE2__)
-  return _mm_cvtsd_f64(_mm_sqrt_sd(_mm_setzero_pd(), _mm_set_sd(v)));
+struct V2 { __m128d v; };
+inline V2 ld(const double* p) { return {_mm_loadu_pd(p)}; }
+inline void st(double* p, V2 a) { _mm_storeu_pd(p, a.v); }
+inline V2 operator+(V2 a, V2 b) { return {_mm_add_pd(a.v, b.v)}; }
+inline V2 operator-(V2 a, V2 b) { return {_mm_sub_pd(a.v, b.v)}; }
+inline V2 operator*(V2 a, V2 b) { return {_mm_mul_pd(a.v, b.v)}; }
+inline V2 splat(double a) { return {_mm_set1_pd(a)}; }
+inline V2 make(double x, double z) { return {_mm_set_pd(z, x)}; }
+inline double lo(V2 a) { return _mm_cvtsd_f64(a.v); }
+inline double hi(V2 a) { return _mm_cvtsd_f64(_mm_unpackhi_pd(a.v, a.v)); }
+inline V2 swap(V2 a) { return {_mm_shuffle_pd(a.v, a.v, 1)}; }
+// (-a.x, a.z): exact negation of the first lane.
+inline V2 neg_lo(V2 a) { return {_mm_xor_pd(a.v, _mm_set_pd(0.0, -0.0))}; }
+// a > b ? a : b, one instruction (maxsd), no branch.
+inline double max_gt(double a, double b) { return _mm_cvtsd_f64(_mm_max_sd(_mm_set_sd(a), _mm_set_sd(b))); }
 #else
-  return std::sqrt(v);
+struct V2 { double x, z; };
+inline V2 ld(const double* p) { return {p[0], p[1]}; }
+inline void st(double* p, V2 a) { p[0] = a.x; p[1] = a.z; }
+inline V2 operator+(V2 a, V2 b) { return {a.x + b.x, a.z + b.z}; }
+inline V2 operator-(V2 a, V2 b) { return {a.x - b.x, a.z - b.z}; }
+inline V2 operator*(V2 a, V2 b) { return {a.x * b.x, a.z * b.z}; }
+inline V2 splat(double a) { return {a, a}; }
+inline V2 make(double x, double z) { return {x, z}; }
+inline double lo(V2 a) { return a.x; }
+inline double hi(V2 a) { return a.z; }
+inline V2 swap(V2 a) { return {a.z, a.x}; }
+inline V2 neg_lo(V2 a) { return {-a.x, a.z}; }
+inline double max_gt(double a, double b) { return a > b ? a : b; }
 #endif
-}
 
 // Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i).
 // The force on i is summed here in pair order and stored; the force on j is written per pair
 // and gathered by j later (gather), so no two threads ever add to the same grain and the sums
 // do not depend on the thread count.
-// Branch-free: in a dense packing about half of the listed pairs touch, in no predictable
-// order, and a mispredicted branch costs more than the arithmetic of a non-touching pair.
+// Pairs that do not touch (about 60 % of the listed ones on the paper's cell) leave early: their
+// outcome rarely changes from one step to the next, so the branch is well predicted, and they
+// cost no sqrt or division, and no store unless they touched at their last evaluation.
 template <bool Friction>
-inline void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
-  const double inv_kt = 1.0 / K.kt;
+void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
+  const Body* __restrict G = K.g;
+  const std::int32_t* __restrict PJ = K.pj_off;
+  const std::int32_t* __restrict SL = K.slot_off;
+  PairGeo* __restrict GEO = K.geo;
+  PairForce* __restrict PF = K.pf;
+  const std::int32_t* __restrict PS = K.pair_start;
+  std::uint8_t* __restrict TOUCHED = K.touched;
+  Vec2* __restrict FF = K.f;
+  double* __restrict TQ = K.tq;
+  const double kn = K.kn, kt = K.kt, mu = K.mu, dt = K.dt;
+  const double inv_kt = 1.0 / kt;
   for (std::size_t i = b; i < e; ++i) {
-    const double xi_ = K.x[i], zi = K.z[i], ri = K.r[i], vxi = K.vx[i], vzi = K.vz[i];
-    const double rwi = ri * K.w[i];
-    double fx = 0, fz = 0, ft = 0;
-    for (std::int32_t kk = K.pair_start[i]; kk < K.pair_start[i + 1]; ++kk) {
-      const std::size_t k = static_cast<std::size_t>(kk);
-      const std::size_t j = static_cast<std::size_t>(K.pj[k]);
-      const double dx = xi_ - K.x[j] + K.sx[k];
-      const double dz = zi - K.z[j] + K.sz[k];
-      const double rs = ri + K.r[j];
-      const double d2 = dx * dx + dz * dz;
-      const bool touch = d2 < rs * rs;
-      const double dist = sqrt_nonneg(std::max(d2, 1e-300));
+    const Body& bi = G[i];
+    const V2 Pi = ld(&bi.x), Vi = ld(&bi.vx);
+    const double ri = bi.r, rwi = bi.r * bi.w;
+    V2 Fi = splat(0.0);
+    double ft = 0;
+    const std::size_t k1 = static_cast<std::size_t>(PS[i + 1]);
+    for (std::size_t k = static_cast<std::size_t>(PS[i]); k < k1; ++k) {
+      const Body& bj = *reinterpret_cast<const Body*>(reinterpret_cast<const char*>(G) + PJ[k]);
+      PairGeo& q = GEO[k];
+      auto force_slot = [&]() -> PairForce& {
+        return *reinterpret_cast<PairForce*>(reinterpret_cast<char*>(PF) + SL[k]);
+      };
+      const V2 Dx = (Pi - ld(&bj.x)) + ld(&q.sx);  // (dx, dz)
+      const double rs = ri + bj.r;
+      const V2 D2 = Dx * Dx;
+      const double d2 = lo(D2) + hi(D2);
+      if (!(d2 < rs * rs)) {
+        if (TOUCHED[k]) {
+          TOUCHED[k] = 0;
+          if constexpr (Friction) q.xi = 0.0;
+          force_slot() = PairForce{0.0, 0.0, 0.0};
+        }
+        continue;
+      }
+      TOUCHED[k] = 1;
+      const double dist = std::sqrt(max_gt(d2, 1e-300));
       const double inv = 1.0 / dist;
-      const double nx = dx * inv, nz = dz * inv;
-      const double dvx = vxi - K.vx[j], dvz = vzi - K.vz[j];
-      const double vn = dvx * nx + dvz * nz;
-      const double Fn = touch ? K.kn * (rs - dist) - K.damp[k] * vn : 0.0;
+      const V2 N = Dx * splat(inv);        // (nx, nz)
+      const V2 DV = Vi - ld(&bj.vx);       // (dvx, dvz)
+      const V2 VN = DV * N;
+      const double vn = lo(VN) + hi(VN);   // dvx nx + dvz nz
+      const double Fn = kn * (rs - dist) - q.damp * vn;
+      const V2 NS = swap(N);               // (nz, nx)
       if constexpr (Friction) {
-        const double vt = dvz * nx - dvx * nz - (rwi + K.r[j] * K.w[j]);
-        const double s0 = touch ? K.xi[k] + vt * K.dt : 0.0;
-        const double Ft0 = -K.kt * s0;
-        const double cap = K.mu * (Fn > 0 ? Fn : 0.0);
+        const V2 C = DV * NS;              // (dvx nz, dvz nx)
+        const double vt = hi(C) - lo(C) - (rwi + bj.r * bj.w);
+        const double s0 = q.xi + vt * dt;
+        const double Ft0 = -kt * s0;
+        const double cap = mu * max_gt(Fn, 0.0);
         const bool slide = std::fabs(Ft0) > cap;
         const double Ft = slide ? std::copysign(cap, Ft0) : Ft0;
-        K.xi[k] = slide ? -Ft * inv_kt : s0;
-        const double px = Fn * nx - Ft * nz, pz = Fn * nz + Ft * nx;
-        K.pft[k] = Ft;
-        K.pfx[k] = px;
-        K.pfz[k] = pz;
-        fx += px;
-        fz += pz;
+        q.xi = slide ? -Ft * inv_kt : s0;
+        // (Fn nx - Ft nz, Fn nz + Ft nx)
+        const V2 P = splat(Fn) * N + neg_lo(splat(Ft) * NS);
+        PairForce& o = force_slot();
+        st(&o.fx, P);
+        o.ft = Ft;
+        Fi = Fi + P;
         ft += Ft;
       } else {
-        const double px = Fn * nx, pz = Fn * nz;
-        K.pfx[k] = px;
-        K.pfz[k] = pz;
-        fx += px;
-        fz += pz;
+        const V2 P = splat(Fn) * N;
+        PairForce& o = force_slot();
+        st(&o.fx, P);
+        o.ft = 0.0;
+        Fi = Fi + P;
       }
     }
-    K.fx[i] = fx;
-    K.fz[i] = fz;
-    K.tq[i] = ft;  // sum of F_t over i's pairs; gather adds j's and multiplies by -r
+    FF[i] = Vec2{lo(Fi), hi(Fi)};
+    TQ[i] = ft;  // sum of F_t over i's pairs; gather adds j's and multiplies by -r
   }
 }
 
-// Adds to grains [b, e) the forces of the pairs where they are the second grain j, in the
-// fixed order of the incidence list, and turns the summed tangential forces into torques.
-// Grains without pairs as i (walls) start from zero.
+// The force on grain p: its sum as first grain (f, tq after pair_forces; zero for walls, which
+// are never first) minus the pair forces where it is the second grain, in pair order; the
+// summed tangential forces become the torque.
 template <bool Friction>
-inline void gather(const Kernel& K, std::size_t b, std::size_t e, std::size_t n_with_pairs) {
-  for (std::size_t p = b; p < e; ++p) {
-    double fx = 0, fz = 0, ft = 0;
-    if (p < n_with_pairs) {
-      fx = K.fx[p];
-      fz = K.fz[p];
-      ft = K.tq[p];
-    }
-    for (std::int32_t a = K.inc_off[p]; a < K.inc_off[p + 1]; ++a) {
-      const std::size_t k = static_cast<std::size_t>(K.inc[a]);
-      fx -= K.pfx[k];
-      fz -= K.pfz[k];
-      if constexpr (Friction) ft += K.pft[k];
-    }
-    K.fx[p] = fx;
-    K.fz[p] = fz;
-    K.tq[p] = Friction ? -K.r[p] * ft : 0.0;
+inline void gather_one(const Kernel& K, std::size_t p, bool first_grain, double& fx, double& fz,
+                       double& tq) {
+  double gx = 0, gz = 0, gt = 0;
+  if (first_grain) {
+    gx = K.f[p].x;
+    gz = K.f[p].z;
+    gt = K.tq[p];
+  }
+  const PairForce* __restrict PF = K.pf;
+  const std::int32_t a1 = K.inc_off[p + 1];
+  for (std::int32_t a = K.inc_off[p]; a < a1; ++a) {
+    gx -= PF[a].fx;
+    gz -= PF[a].fz;
+    if constexpr (Friction) gt += PF[a].ft;
+  }
+  fx = gx;
+  fz = gz;
+  tq = Friction ? -K.g[p].r * gt : 0.0;
+}
+
+// The buffer forcing on grain p: m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)].
+inline double forcing_term(const Kernel& K, std::size_t p) {
+  const double zp = K.g[p].z;
+  const double d1 = zp - K.z_c, d2 = zp + K.z_c;
+  double fs = 0;
+  if (std::fabs(d1) < kForcingRange) fs -= std::exp(-0.5 * d1 * d1);
+  if (std::fabs(d2) < kForcingRange) fs += std::exp(-0.5 * d2 * d2);
+  return K.mass[p] * K.grav * fs;
+}
+
+// The forcing terms of grains [b, e) into bf, in a loop of their own: a call to exp inside the
+// end-of-step pass would make it save and restore its vector registers around every call.
+inline void forcing_terms(const Kernel& K, std::size_t b, std::size_t e) {
+  for (std::size_t p = b; p < e; ++p) K.bf[p] = forcing_term(K, p);
+}
+
+// Body forces on grain p; Precomputed: the forcing term is taken from bf (forcing_terms).
+template <bool Forcing, bool External, bool Precomputed = false>
+inline void body_force_one(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
+  if constexpr (Forcing) fz += Precomputed ? K.bf[p] : forcing_term(K, p);
+  if constexpr (External) {
+    fx += K.efx[p];
+    fz += K.efz[p];
+    tq += K.etq[p];
   }
 }
 
-template <bool Forcing, bool External>
-inline void body_forces(const Kernel& K, std::size_t b, std::size_t e) {
-  if constexpr (Forcing) {
-    for (std::size_t p = b; p < e; ++p) {
-      const double d1 = K.z[p] - K.z_c, d2 = K.z[p] + K.z_c;
-      double f = 0;
-      if (std::fabs(d1) < kForcingRange) f -= std::exp(-0.5 * d1 * d1);
-      if (std::fabs(d2) < kForcingRange) f += std::exp(-0.5 * d2 * d2);
-      K.fz[p] += K.mass[p] * K.g * f;
+// End of a step for free grains [b, e): gather of the pair forces (as gather_one), body forces,
+// second half kick; with Next, also the first half kick of the next step and its drift,
+// returning the largest squared displacement since the last list build.
+template <bool Friction, bool Forcing, bool External, bool Next>
+double end_step(const Kernel& K, std::size_t b, std::size_t e, double hdt, double dt) {
+  const V2 H = splat(hdt), D = splat(dt);
+  // Local restrict copies: stores through them cannot change the Kernel's pointers.
+  const PairForce* __restrict PF = K.pf;
+  Body* __restrict G = K.g;
+  Vec2* __restrict FF = K.f;
+  double* __restrict TQ = K.tq;
+  const Vec2* __restrict REF = K.ref;
+  const std::int32_t* __restrict IO = K.inc_off;
+  double md = 0;
+  for (std::size_t p = b; p < e; ++p) {
+    Body& g = G[p];
+    V2 F = ld(&FF[p].x);
+    double t = TQ[p];
+    const std::int32_t a1 = IO[p + 1];
+    for (std::int32_t a = IO[p]; a < a1; ++a) {
+      F = F - ld(&PF[a].fx);
+      if constexpr (Friction) t += PF[a].ft;
     }
-  }
-  if constexpr (External) {
-    for (std::size_t p = b; p < e; ++p) {
-      K.fx[p] += K.ext_fx[p];
-      K.fz[p] += K.ext_fz[p];
-      K.tq[p] += K.ext_tq[p];
+    double tqp = Friction ? -g.r * t : 0.0;
+    if constexpr (Forcing || External) {
+      double fx = lo(F), fz = hi(F);
+      body_force_one<Forcing, External, true>(K, p, fx, fz, tqp);
+      F = make(fx, fz);
     }
+    st(&FF[p].x, F);
+    TQ[p] = tqp;
+    const V2 A = (F * splat(g.inv_m)) * H;
+    V2 V = ld(&g.vx) + A;
+    const double aw = tqp * g.inv_I * hdt;
+    double w = g.w + aw;
+    if constexpr (Next) {
+      V = V + A;
+      w += aw;
+      const V2 P = ld(&g.x) + V * D;
+      st(&g.x, P);
+      const V2 E = P - ld(&REF[p].x);
+      const V2 E2 = E * E;
+      md = std::max(md, lo(E2) + hi(E2));
+    }
+    st(&g.vx, V);
+    g.w = w;
   }
+  return md;
+}
+
+// First half kick and drift of free grains [b, e) from the stored forces; returns the largest
+// squared displacement since the last list build.
+inline double kick_drift(const Kernel& K, std::size_t b, std::size_t e, double hdt, double dt) {
+  double md = 0;
+  for (std::size_t p = b; p < e; ++p) {
+    Body& g = K.g[p];
+    const double im = g.inv_m;
+    g.vx += K.f[p].x * im * hdt;
+    g.vz += K.f[p].z * im * hdt;
+    g.w += K.tq[p] * g.inv_I * hdt;
+    g.x += g.vx * dt;
+    g.z += g.vz * dt;
+    const double ex = g.x - K.ref[p].x, ez = g.z - K.ref[p].z;
+    md = std::max(md, ex * ex + ez * ez);
+  }
+  return md;
 }
 
 }  // namespace
@@ -421,31 +735,26 @@ struct Stepper {
 
   Kernel kernel() {
     Kernel K{};
-    K.x = s->x.data(); K.z = s->z.data(); K.vx = s->vx.data(); K.vz = s->vz.data();
-    K.w = s->w.data(); K.fx = s->fx.data(); K.fz = s->fz.data(); K.tq = s->tq.data();
-    K.r = s->r.data(); K.inv_m = I->inv_m.data(); K.inv_I = I->inv_I.data();
-    K.mass = I->mass.data(); K.xr = s->x_ref.data(); K.zr = s->z_ref.data();
-    K.pi = I->pi.data(); K.pj = I->pj.data(); K.sx = I->sx.data(); K.sz = I->sz.data();
-    K.damp = I->damp.data(); K.xi = I->xi.data(); K.pfx = I->pfx.data(); K.pfz = I->pfz.data();
-    K.pft = I->pft.data(); K.inc_off = I->inc_off.data(); K.inc = I->inc.data();
-    K.pair_start = I->pair_start.data();
-    K.ext_fx = I->ext_fx.data(); K.ext_fz = I->ext_fz.data(); K.ext_tq = I->ext_tq.data();
-    K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.g = d.g; K.z_c = d.z_c;
+    K.g = I->g.data(); K.f = I->f.data(); K.tq = I->tq.data();
+    K.mass = I->mass.data();
+    K.ref = I->ref.data();
+    K.pair_start = I->pair_start.data(); K.pj_off = I->pj_off.data(); K.slot_off = I->slot_off.data();
+    K.inc_off = I->inc_off.data(); K.geo = I->geo.data(); K.pf = I->pf.data();
+    K.touched = I->touched.data();
+    K.bf = I->bf.data();
+    K.efx = I->efx.data(); K.efz = I->efz.data(); K.etq = I->etq.data();
+    K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.grav = d.g; K.z_c = d.z_c;
     return K;
   }
 
-  // Wraps positions into the box and rebuilds the neighbour list (serial, rare).
+  // Wraps positions into the box, re-sorts the grains and rebuilds the neighbour list (serial,
+  // rare).
   void rebuild_now() {
     const bool pz = d.mode == WallMode::kNone;
-    for (std::size_t p = 0; p < s->size(); ++p) {
-      if (s->x[p] >= s->Lx) s->x[p] -= s->Lx;
-      else if (s->x[p] < 0) s->x[p] += s->Lx;
-      if (pz) {
-        if (s->z[p] >= s->Lz) s->z[p] -= s->Lz;
-        else if (s->z[p] < 0) s->z[p] += s->Lz;
-      }
-    }
-    I->rebuild(s->x, s->z, pz);
+    I->wrap(pz);
+    const std::vector<State::History> none;
+    if (c.mu_p > 0) I->rebuild(false, pz, I->current_history());
+    else I->rebuild(false, pz, none);
   }
 
   // Wall kick by half a step from the current wall forces (serial).
@@ -454,8 +763,10 @@ struct Stepper {
     if constexpr (M == WallMode::kNone) return;
     else {
       const double hdt = 0.5 * dt;
+      const std::size_t n = I->n, nf = I->nf, nb = I->nb;
+      const Vec2* f = I->f.data();
       double top_fz = 0;
-      for (std::size_t p = s->n_free + s->n_bottom; p < s->size(); ++p) top_fz += s->fz[p];
+      for (std::size_t p = nf + nb; p < n; ++p) top_fz += f[p].z;
       s->top_vz += (top_fz - d.P_w * s->Lx) / I->M_top * hdt;
       if (end_of_step) {
         s->sum_top_fz += top_fz;
@@ -463,8 +774,8 @@ struct Stepper {
       }
       if constexpr (M == WallMode::kStress) {
         double bfx = 0, tfx = 0;
-        for (std::size_t p = s->n_free; p < s->n_free + s->n_bottom; ++p) bfx += s->fx[p];
-        for (std::size_t p = s->n_free + s->n_bottom; p < s->size(); ++p) tfx += s->fx[p];
+        for (std::size_t p = nf; p < nf + nb; ++p) bfx += f[p].x;
+        for (std::size_t p = nf + nb; p < n; ++p) tfx += f[p].x;
         s->bottom_vx += (bfx - d.tau * s->Lx) / I->M_bottom * hdt;
         s->top_vx += (tfx + d.tau * s->Lx) / I->M_top * hdt;
         if (end_of_step) {
@@ -475,87 +786,90 @@ struct Stepper {
     }
   }
 
+  // Walls: first half kick and drift (thread 0); returns their largest squared displacement.
+  template <WallMode M>
+  double walls_start(const Kernel& K) {
+    if constexpr (M == WallMode::kNone) return 0.0;
+    else {
+      const std::size_t n = I->n, nf = I->nf;
+      wall_kick<M>(false);
+      s->top_dz += s->top_vz * dt;
+      const double bvx = s->bottom_vx, tvx = s->top_vx, tvz = s->top_vz;
+      const std::size_t top0 = nf + I->nb;
+      double md = 0;
+      for (std::size_t p = nf; p < n; ++p) {
+        Body& b = K.g[p];
+        const bool top = p >= top0;
+        b.vx = top ? tvx : bvx;
+        b.vz = top ? tvz : 0.0;
+        b.x += b.vx * dt;
+        b.z += b.vz * dt;
+        const double ex = b.x - K.ref[p].x, ez = b.z - K.ref[p].z;
+        md = std::max(md, ex * ex + ez * ez);
+      }
+      return md;
+    }
+  }
+
   template <bool Friction, bool Forcing, bool External, WallMode M>
   std::uint64_t run(std::uint64_t nsteps, const volatile int* stop) {
     auto& team = I->team;
     const int nt = team.size();
-    const std::size_t n = s->size();
-    const std::size_t nf = s->n_free;
+    const std::size_t n = I->n;
+    const std::size_t nf = I->nf;
     const double half_skin2 = 0.25 * kSkin * kSkin;
     std::uint64_t done = 0;
     if (nsteps == 0) return 0;
 
     // Two meeting points per step: after the drift (all positions known) and after the pair
     // forces (all pair forces known). Everything else touches only a thread's own grains; thread
-    // 0 owns the walls and the wall bookkeeping, so no other barrier is needed.
+    // 0 owns the walls and the wall bookkeeping, so no other barrier is needed. The end of a step
+    // (gather, second kick) and the start of the next (first kick, drift) run in one pass over a
+    // thread's grains, with the same operations in the same order as two passes.
     bool stop_requested = false;
     std::function<void(int)> body = [&](int tid) {
+      const std::size_t tix = static_cast<std::size_t>(tid);
       Kernel K = kernel();
-      std::size_t fb, fe;
-      detail::ThreadTeam::share(nf, tid, nt, fb, fe);
-      const std::size_t wb = tid == 0 ? nf : n, we = n;  // walls: thread 0
+      std::size_t fb = I->split[tix], fe = I->split[tix + 1];
       const double hdt = 0.5 * dt;
-      for (std::uint64_t k = 0; k < nsteps; ++k) {
-        // Phase 1: first kick and drift of own grains.
-        double md = 0;
-        for (std::size_t p = fb; p < fe; ++p) {
-          K.vx[p] += K.fx[p] * K.inv_m[p] * hdt;
-          K.vz[p] += K.fz[p] * K.inv_m[p] * hdt;
-          K.w[p] += K.tq[p] * K.inv_I[p] * hdt;
-          K.x[p] += K.vx[p] * dt;
-          K.z[p] += K.vz[p] * dt;
-          const double ex = K.x[p] - K.xr[p], ez = K.z[p] - K.zr[p];
-          md = std::max(md, ex * ex + ez * ez);
-        }
-        if constexpr (M != WallMode::kNone) {
-          if (tid == 0) {
-            stop_requested = stop != nullptr && *stop != 0;
-            wall_kick<M>(false);
-            s->top_dz += s->top_vz * dt;
-            const double bvx = s->bottom_vx, tvx = s->top_vx, tvz = s->top_vz;
-            const std::size_t top0 = nf + s->n_bottom;
-            for (std::size_t p = wb; p < we; ++p) {
-              const bool top = p >= top0;
-              K.vx[p] = top ? tvx : bvx;
-              K.vz[p] = top ? tvz : 0.0;
-              K.x[p] += K.vx[p] * dt;
-              K.z[p] += K.vz[p] * dt;
-              const double ex = K.x[p] - K.xr[p], ez = K.z[p] - K.zr[p];
-              md = std::max(md, ex * ex + ez * ez);
-            }
-          }
-        } else {
-          if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
-        }
-        I->max_disp2[static_cast<std::size_t>(tid)].v = md;
+      double md = kick_drift(K, fb, fe, hdt, dt);
+      if (tid == 0) md = std::max(md, walls_start<M>(K));
+      for (std::uint64_t k = 0;; ++k) {
+        I->max_disp2[tix].v = md;
         team.barrier(tid);
         // Every thread reaches the same decisions from the same numbers.
-        const bool last = stop_requested || k + 1 == nsteps;
         double mx = 0;
         for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
         if (mx > half_skin2) {
           if (tid == 0) rebuild_now();
           team.barrier(tid);
           K = kernel();
+          fb = I->split[tix];
+          fe = I->split[tix + 1];
         }
-        // Phase 2: pair forces of own grains (as first grain of a pair).
+        // Pair forces of own grains (as first grain of a pair).
         pair_forces<Friction>(K, fb, fe);
+        if constexpr (Forcing) forcing_terms(K, fb, fe);
+        if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
         team.barrier(tid);
-        // Phase 3: gather, body forces and second kick of own grains; walls on thread 0.
-        gather<Friction>(K, fb, fe, nf);
-        body_forces<Forcing, External>(K, fb, fe);
-        for (std::size_t p = fb; p < fe; ++p) {
-          K.vx[p] += K.fx[p] * K.inv_m[p] * hdt;
-          K.vz[p] += K.fz[p] * K.inv_m[p] * hdt;
-          K.w[p] += K.tq[p] * K.inv_I[p] * hdt;
-        }
+        const bool last = stop_requested || k + 1 == nsteps;
+        // Gather, body forces and second kick of own grains; unless this was the last step,
+        // also the first kick and drift of the next step.
+        md = last ? end_step<Friction, Forcing, External, false>(K, fb, fe, hdt, dt)
+                  : end_step<Friction, Forcing, External, true>(K, fb, fe, hdt, dt);
         if (tid == 0) {
           if constexpr (M != WallMode::kNone) {
-            gather<Friction>(K, wb, we, nf);
+            for (std::size_t p = nf; p < n; ++p) {
+              double gx, gz, gt;
+              gather_one<Friction>(K, p, false, gx, gz, gt);
+              K.f[p] = Vec2{gx, gz};
+              K.tq[p] = gt;
+            }
             wall_kick<M>(true);
           }
           ++done;
           ++s->step;
+          if (!last) md = std::max(md, walls_start<M>(K));
         }
         if (last) break;
       }
@@ -569,29 +883,36 @@ struct Stepper {
 
 void System::invalidate_forces() {
   auto& I = *impl_;
+  // The caller may have edited the State: read it again (springs: those of the current list).
+  const std::vector<State::History> h = I.current_history();
+  I.import_state();
+  const bool pz = drive_.mode == WallMode::kNone;
+  I.wrap(pz);
+  const std::vector<State::History> none;
+  I.rebuild(false, pz, contact_.mu_p > 0 ? h : none);
   Stepper st{&I, &state_, contact_, drive_, dt_};
-  st.rebuild_now();
-  I.need_rebuild = false;
   Kernel K = st.kernel();
-  const std::size_t n = state_.size();
-  state_.fx.assign(n, 0.0);
-  state_.fz.assign(n, 0.0);
-  state_.tq.assign(n, 0.0);
-  K.fx = state_.fx.data();
-  K.fz = state_.fz.data();
-  K.tq = state_.tq.data();
+  const std::size_t n = I.n, nf = I.nf;
   // Initial forces with zero increment of the tangential springs.
   Kernel K0 = K;
   K0.dt = 0;
-  if (contact_.mu_p > 0) pair_forces<true>(K0, 0, state_.n_free);
-  else pair_forces<false>(K0, 0, state_.n_free);
-  if (contact_.mu_p > 0) gather<true>(K, 0, n, state_.n_free);
-  else gather<false>(K, 0, n, state_.n_free);
+  if (contact_.mu_p > 0) pair_forces<true>(K0, 0, nf);
+  else pair_forces<false>(K0, 0, nf);
   const bool forcing = drive_.mode != WallMode::kNone && drive_.g != 0;
-  if (forcing && I.has_external) body_forces<true, true>(K, 0, state_.n_free);
-  else if (forcing) body_forces<true, false>(K, 0, state_.n_free);
-  else if (I.has_external) body_forces<false, true>(K, 0, state_.n_free);
+  for (std::size_t p = 0; p < n; ++p) {
+    double gx, gz, gt;
+    if (contact_.mu_p > 0) gather_one<true>(K, p, p < nf, gx, gz, gt);
+    else gather_one<false>(K, p, p < nf, gx, gz, gt);
+    if (p < nf) {
+      if (forcing && I.has_external) body_force_one<true, true>(K, p, gx, gz, gt);
+      else if (forcing) body_force_one<true, false>(K, p, gx, gz, gt);
+      else if (I.has_external) body_force_one<false, true>(K, p, gx, gz, gt);
+    }
+    K.f[p] = Vec2{gx, gz};
+    K.tq[p] = gt;
+  }
   state_.forces_valid = true;
+  I.export_state();
 }
 
 std::uint64_t System::advance(std::uint64_t n, const volatile int* stop) {
@@ -622,17 +943,27 @@ std::uint64_t System::advance(std::uint64_t n, const volatile int* stop) {
     if (fo) done = ex ? by_mode(F{}, T{}, T{}) : by_mode(F{}, T{}, F{});
     else done = ex ? by_mode(F{}, F{}, T{}) : by_mode(F{}, F{}, F{});
   }
-  // Keep the reference for checkpoints: the history of current contacts.
-  state_.history.clear();
-  for (std::size_t k = 0; k < I.pi.size(); ++k)
-    if (I.xi[k] != 0.0) state_.history.push_back({I.pi[k], I.pj[k], I.xi[k]});
+  // The State in the caller's order, with the springs of current contacts (checkpoints).
+  I.export_state();
   return done;
 }
 
 System::PairView System::pairs() const {
   const auto& I = *impl_;
-  return {I.pi.data(), I.pj.data(), I.sx.data(), I.sz.data(), I.pfx.data(), I.pfz.data(),
-          I.pi.size()};
+  const std::size_t np = I.pj.size();
+  I.view_sx.resize(np);
+  I.view_sz.resize(np);
+  I.view_fx.resize(np);
+  I.view_fz.resize(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    I.view_sx[k] = I.geo[k].sx;
+    I.view_sz[k] = I.geo[k].sz;
+    const PairForce& o = I.pf[static_cast<std::size_t>(I.slot[k])];
+    I.view_fx[k] = o.fx;
+    I.view_fz[k] = o.fz;
+  }
+  return {I.pi_ext.data(), I.pj_ext.data(), I.view_sx.data(), I.view_sz.data(),
+          I.view_fx.data(), I.view_fz.data(), np};
 }
 
 System::WallForces System::wall_forces() const {
@@ -651,27 +982,31 @@ System::WallForces System::wall_forces() const {
 
 double System::kinetic_energy() const {
   const auto& s = state_;
-  const auto& I = *impl_;
   double E = 0;
-  for (std::size_t p = 0; p < s.n_free; ++p)
-    E += 0.5 * I.mass[p] * (s.vx[p] * s.vx[p] + s.vz[p] * s.vz[p]) +
-         0.5 * s.w[p] * s.w[p] / I.inv_I[p];
+  for (std::size_t p = 0; p < s.n_free; ++p) {
+    const double m = disk_mass(s.r[p]);
+    const double inv_I = 2.0 / (m * s.r[p] * s.r[p]);
+    E += 0.5 * m * (s.vx[p] * s.vx[p] + s.vz[p] * s.vz[p]) + 0.5 * s.w[p] * s.w[p] / inv_I;
+  }
   return E;
 }
 
 double System::elastic_energy() const {
-  const auto& s = state_;
   const auto& I = *impl_;
   const bool friction = contact_.mu_p > 0;
   double E = 0;
-  for (std::size_t k = 0; k < I.pi.size(); ++k) {
-    const std::size_t i = static_cast<std::size_t>(I.pi[k]), j = static_cast<std::size_t>(I.pj[k]);
-    const double dx = s.x[i] - s.x[j] + I.sx[k], dz = s.z[i] - s.z[j] + I.sz[k];
-    const double ov = s.r[i] + s.r[j] - std::sqrt(dx * dx + dz * dz);
-    // The tangential spring exists only with friction (mu_p = 0: no tangential force at all).
-    if (ov > 0)
-      E += 0.5 * contact_.kn * ov * ov + (friction ? 0.5 * I.kt * I.xi[k] * I.xi[k] : 0.0);
-  }
+  for (std::size_t i = 0; i < I.nf; ++i)
+    for (std::int32_t kk = I.pair_start[i]; kk < I.pair_start[i + 1]; ++kk) {
+      const std::size_t k = static_cast<std::size_t>(kk);
+      const Body& a = I.g[i];
+      const Body& b = I.g[static_cast<std::size_t>(I.pj[k])];
+      const double dx = a.x - b.x + I.geo[k].sx, dz = a.z - b.z + I.geo[k].sz;
+      const double ov = a.r + b.r - std::sqrt(dx * dx + dz * dz);
+      // The tangential spring exists only with friction (mu_p = 0: no tangential force at all).
+      if (ov > 0)
+        E += 0.5 * contact_.kn * ov * ov +
+             (friction ? 0.5 * I.kt * I.geo[k].xi * I.geo[k].xi : 0.0);
+    }
   return E;
 }
 

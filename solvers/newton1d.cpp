@@ -63,6 +63,7 @@ struct Newton1D::Impl {
   std::vector<double> sx, sR, sy, sw, sG;
   int residual_evaluations = 0;
   double last_inf_norm = 0;
+  Newton1D::SolveControl control;  // of the current solve
   std::exception_ptr error;  // exceptions never cross the C callbacks
 
   Impl(const Discretization1D& d, NewtonOptions o) : disc(&d), options(o), tri(d.size()), thomas_c(d.size()) {}
@@ -88,8 +89,13 @@ struct Newton1D::Impl {
   SNESConvergedReason classify(int it, double inf, double fnorm, double step_norm, double s_inf) {
     last_inf_norm = inf;
     if (options.verbose) std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e\n", it, inf, fnorm);
-    return petsc::classify_convergence({it, inf, fnorm, step_norm, s_inf, static_cast<double>(disc->size()),
-                                        options.tolerance, disc->residual_scale(), options.max_iterations});
+    const SNESConvergedReason reason =
+        petsc::classify_convergence({it, inf, fnorm, step_norm, s_inf, static_cast<double>(disc->size()),
+                                     options.tolerance, disc->residual_scale(), options.max_iterations});
+    if (reason == SNES_CONVERGED_ITERATING && it > 0 && control.stop_residual > 0 &&
+        inf <= control.stop_residual * disc->residual_scale())
+      return SNES_CONVERGED_FNORM_ABS;
+    return reason;
   }
 
   void create_petsc();
@@ -248,8 +254,11 @@ void Newton1D::set_discretization(const Discretization1D& disc) {
   impl_->disc = &disc;
 }
 
-NewtonResult Newton1D::solve(std::span<double> s) {
+NewtonResult Newton1D::solve(std::span<double> s) { return solve(s, SolveControl{}); }
+
+NewtonResult Newton1D::solve(std::span<double> s, SolveControl control) {
   auto& m = *impl_;
+  m.control = control;
   if (s.size() != m.disc->size()) throw NumericalError("Newton1D: initial guess size differs from the grid");
   m.error = nullptr;
   NewtonResult r;

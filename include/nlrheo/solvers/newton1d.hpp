@@ -68,6 +68,15 @@ class Newton1D {
   /// left at the last iterate on failure).
   NewtonResult solve(std::span<double> s);
 
+  /// Per-solve changes to the options (both paths apply them through the same convergence test).
+  struct SolveControl {
+    /// > 0: the solve also ends (converged) after a step once max|R| <= stop_residual *
+    /// residual_scale(), without the final-step test: for a first solve that later Newton
+    /// steps continue (compact6's correction passes).
+    double stop_residual = 0;
+  };
+  NewtonResult solve(std::span<double> s, SolveControl control);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include "nlrheo/core/error.hpp"
+
 namespace nlrheo {
 
 namespace {
@@ -17,7 +19,9 @@ class LawDiscretization final : public Discretization1D {
  public:
   LawDiscretization(const Law& law, double nu, const StressField1D& f, Scheme scheme,
                     DiscreteBoundary bottom, DiscreteBoundary top)
-      : law_(law), mu_a_(f.mu_a), compact_(scheme == Scheme::Compact4), bottom_(bottom), top_(top) {
+      : law_(law), mu_a_(f.mu_a), compact_(scheme == Scheme::Compact4 || scheme == Scheme::Compact6),
+        bottom_(bottom), top_(top) {
+    sixth_ = scheme == Scheme::Compact6;
     n_ = f.mu_a.size();
     h_ = f.h;
     c_ = h_ * h_ / nu;
@@ -52,15 +56,19 @@ class LawDiscretization final : public Discretization1D {
       // e^b is I_{i-1}/I_i: exactly 0 next to a no-flow wall.
       const double g0 = g_[i].g;
       double source;
+      const double ta = st.zero_p ? -1.0 : std::expm1(a), tb = st.zero_m ? -1.0 : std::expm1(b);
       if (compact_) {
-        const double ea = st.zero_p ? 0.0 : std::exp(a), eb = st.zero_m ? 0.0 : std::exp(b);
+        // compact6 takes e^a = 1 + expm1(a) (within an ulp, one exponential less per neighbour);
+        // compact4 keeps its separate exp, so its results stay bit-identical to before compact6.
+        const double ea = st.zero_p ? 0.0 : (sixth_ ? 1.0 + ta : std::exp(a));
+        const double eb = st.zero_m ? 0.0 : (sixth_ ? 1.0 + tb : std::exp(b));
         rows_[i] = {a, b, ea, eb};  // for a Jacobian at the same point
         source = (c_ / 12) * ((st.zero_p ? 0.0 : ea * g_[st.ip].g) + 10 * g0 + (st.zero_m ? 0.0 : eb * g_[st.im].g));
       } else {
         source = c_ * g0;
       }
-      const double ta = st.zero_p ? -1.0 : std::expm1(a), tb = st.zero_m ? -1.0 : std::expm1(b);
       R[i] = weight_p(i) * ta + weight_m(i) * tb - source;
+      if (!tau_.empty()) R[i] += tau_[i];
     }
   }
 
@@ -121,6 +129,38 @@ class LawDiscretization final : public Discretization1D {
         dR[i] = -c_ * dg0;
       }
     }
+    if (!tau_.empty()) {
+      // tau_i = (c/240) sum_k w_k e^{s_k - s_i} g_k, and dg/dln(lambda) = g - 1.
+      for (std::size_t i = 0; i < n_; ++i) {
+        if (dirichlet_at(i)) continue;
+        dR[i] += correction_row(s, i, [&](std::size_t k) { return eval(k, s[k]).g - 1; });
+      }
+    }
+  }
+
+  void defect_correction(const double* s, double* tau) const override {
+    if (!sixth_) {
+      std::fill(tau, tau + n_, 0.0);
+      return;
+    }
+    if (n_ < 7) throw NumericalError("compact6 needs grid.n >= 7");
+    fill_g(s, 0, n_);
+    for (std::size_t i = 0; i < n_; ++i) {
+      if (dirichlet_at(i)) {
+        tau[i] = 0;
+      } else if (i >= 2 && i + 3 <= n_) {
+        // Centred row: F_k / I_i from neighbour ratios, e^{s_{i+2} - s_i} = e^{a_i} e^{a_{i+1}},
+        // taken from the residual's exponentials when it was evaluated at this s.
+        const double ep1 = up(s, i), ep2 = ep1 * up(s, i + 1);
+        const double em1 = down(s, i), em2 = em1 * down(s, i - 1);
+        const auto F = [&](std::size_t k, double e) {
+          return ((k == 0 && no_flow_lo_) || (k + 1 == n_ && no_flow_hi_)) ? 0.0 : e * g_[k].g;
+        };
+        tau[i] = (c_ / 240) * (F(i - 2, em2) - 4 * F(i - 1, em1) + 6 * g_[i].g - 4 * F(i + 1, ep1) + F(i + 2, ep2));
+      } else {
+        tau[i] = correction_row(s, i, [&](std::size_t k) { return g_[k].g; });
+      }
+    }
   }
 
  private:
@@ -142,6 +182,50 @@ class LawDiscretization final : public Discretization1D {
   // times the one-sided difference, as in the planar case.
   double weight_p(std::size_t i) const { return wp_.empty() ? 1.0 : wp_[i]; }
   double weight_m(std::size_t i) const { return wm_.empty() ? 1.0 : wm_[i]; }
+
+  // e^{s_{j+1} - s_j} and e^{s_{j-1} - s_j}: row j's cached exponentials when the last residual
+  // was at these differences (an interior row), else computed.
+  double up(const double* s, std::size_t j) const {
+    const double a = s[j + 1] - s[j];
+    return (compact_ && j > 0 && j + 1 < n_ && !dirichlet_at(j) && rows_[j].a == a && !stencil(j).zero_p)
+               ? rows_[j].ea : std::exp(a);
+  }
+  double down(const double* s, std::size_t j) const {
+    const double b = s[j - 1] - s[j];
+    return (compact_ && j > 0 && j + 1 < n_ && !dirichlet_at(j) && rows_[j].b == b && !stencil(j).zero_m)
+               ? rows_[j].eb : std::exp(b);
+  }
+
+  // (c/240) sum_k w_k e^{s_k - s_i} G(k): the fourth difference of F = I G / nu at row i, over I_i
+  // (see the header: centred, one-sided next to a Dirichlet wall, mirrored at a Neumann wall).
+  template <class G>
+  double correction_row(const double* s, std::size_t i, G&& G_at) const {
+    static constexpr double kCentred[5] = {1, -4, 6, -4, 1};
+    static constexpr double kOneSided[6] = {2, -9, 16, -14, 6, -1};  // at node 1 of nodes 0..5
+    // F_k / (nu I_i): exactly 0 at a no-flow wall (I = 0 there).
+    auto term = [&](std::size_t k) {
+      if ((k == 0 && no_flow_lo_) || (k + 1 == n_ && no_flow_hi_)) return 0.0;
+      return k == i ? G_at(k) : std::exp(s[k] - s[i]) * G_at(k);
+    };
+    const long last = static_cast<long>(n_) - 1, li = static_cast<long>(i);
+    double sum = 0;
+    if (li >= 2 && li + 2 <= last) {
+      for (int k = 0; k < 5; ++k) sum += kCentred[k] * term(i + k - 2);
+    } else if (li < 2 && !bottom_.neumann) {  // row 1 (row 0 is a Dirichlet row)
+      for (int k = 0; k < 6; ++k) sum += kOneSided[k] * term(static_cast<std::size_t>(k));
+    } else if (li + 2 > last && !top_.neumann) {  // row n-2
+      for (int k = 0; k < 6; ++k) sum += kOneSided[k] * term(static_cast<std::size_t>(last - k));
+    } else {
+      // Neumann wall: the ghost nodes mirror the inner ones.
+      for (int k = 0; k < 5; ++k) {
+        long j = li + k - 2;
+        if (j < 0) j = -j;
+        if (j > last) j = 2 * last - j;
+        sum += kCentred[k] * term(static_cast<std::size_t>(j));
+      }
+    }
+    return (c_ / 240) * sum;
+  }
 
   const DiscreteBoundary* dirichlet_at(std::size_t i) const {
     if (i == 0 && !bottom_.neumann) return &bottom_;

@@ -106,6 +106,7 @@ nlohmann::json summary_json(const Scene& scene, const nlohmann::json& resolved, 
                  {"residual_history", sol.newton.history},
                  {"reason", sol.newton.reason},
                  {"pseudo_time_used", sol.used_pseudo_time}};
+  if (scene.solver.scheme == Scheme::Compact6) j["solver"]["correction_passes"] = sol.corrections;
   if (sol.used_pseudo_time)
     j["solver"]["pseudo_time"] = {{"t", sol.pseudo_time.t}, {"steps", sol.pseudo_time.steps},
                                   {"max_ds_dt", sol.pseudo_time.rate_norm}, {"message", sol.pseudo_time.message}};

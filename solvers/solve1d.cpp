@@ -22,6 +22,9 @@ const char* to_string(FlowStatus s) {
 
 namespace {
 constexpr double kNegInf = -std::numeric_limits<double>::infinity();
+// compact6's first solve from a cold start (without the correction) stops at this scaled
+// residual, where Newton converges quadratically; the correction passes finish it (correct()).
+constexpr double kCompact6FirstStop = 1e-6;
 
 bool imposes_flow(const BoundaryCondition& bc) {
   return bc.type == BoundaryType::Local || (bc.type == BoundaryType::Dirichlet && bc.I > 0);
@@ -147,8 +150,23 @@ Solution1D Solver1D::solve_at_fixed_stress(std::span<const double> s_guess) {
 
   sol.s = guess;
   bool ok = false;
+  // compact6: a warm start takes the correction at its guess; a cold start (and the pseudo-time
+  // march below) begins without one, i.e. with compact4.
+  if (disc_->sixth_order()) {
+    if (s_guess.empty()) {
+      disc_->set_correction({});
+    } else {
+      std::vector<double> tau(n);
+      disc_->defect_correction(sol.s.data(), tau.data());
+      disc_->set_correction(tau);
+    }
+  }
+  // compact6 from a cold start: the first (compact4) solve only has to bring s close enough for
+  // the correction, whose passes then converge to the full tolerance.
+  Newton1D::SolveControl first;
+  if (disc_->sixth_order() && !disc_->has_correction()) first.stop_residual = kCompact6FirstStop;
   if (opt.pseudo_time != PseudoTimeMode::Always) {
-    sol.newton = newton_->solve(sol.s);
+    sol.newton = newton_->solve(sol.s, first);
     ok = sol.newton.converged;
     sol.method = "newton";
   }
@@ -156,18 +174,20 @@ Solution1D Solver1D::solve_at_fixed_stress(std::span<const double> s_guess) {
     // Start again from the built-in guess (a diverged Newton iterate, or a warm start that
     // failed, is no better), march, and let Newton finish; tighten the switch if Newton fails.
     sol.s = initial_guess();
+    disc_->set_correction({});
     PseudoTimeOptions pto;
     pto.verbose = opt.verbose;
     for (int attempt = 0; attempt < 3 && !ok; ++attempt) {
       sol.pseudo_time = pseudo_time_march(*disc_, sol.s, pto);
       sol.used_pseudo_time = true;
-      sol.newton = newton_->solve(sol.s);
+      sol.newton = newton_->solve(sol.s, first);
       ok = sol.newton.converged;
       pto.switch_tolerance *= 1e-2;
       if (!sol.pseudo_time.reached && !ok) break;
     }
     sol.method = "pseudo_time+newton";
   }
+  if (ok && disc_->sixth_order()) ok = correct(sol);
   bool finite = true;
   for (std::size_t i = 0; i < n; ++i)
     finite = finite && std::isfinite(sol.s[i]);
@@ -188,12 +208,68 @@ Solution1D Solver1D::solve_at_fixed_stress(std::span<const double> s_guess) {
   return finish(std::move(sol));
 }
 
+bool Solver1D::correct(Solution1D& sol) {
+  // Each pass is one Newton step on R4(s) + tau(s) = 0 with compact4's Jacobian: tau is
+  // recomputed at s and held fixed for the step. The step is taken even when the residual is at
+  // its round-off floor: tau often is below it (1e-15 at n = 2817 on the shear cell) while
+  // J^-1 tau is not (1e-11 there). tau moves with s only through h^2/240 times a fourth
+  // difference, so the passes converge like Newton's steps; they end when a step moves s by
+  // <= 1e-10 (2-norm). A last Newton solve with the final tau then confirms the convergence
+  // with the rule of every solve (usually at iteration 0) and gives the reported residual.
+  constexpr double kMaxFinalChange = 1e-10;
+  constexpr int kMaxPasses = 8;
+  const std::size_t n = sol.s.size();
+  std::vector<double> tau(n), dx(n);
+  Tridiagonal J(n);
+  bool settled = false;
+  for (int pass = 0; pass < kMaxPasses && !settled; ++pass) {
+    // R4 first (it leaves the exponentials that tau reuses), then R = R4 + tau as the residual
+    // with tau set computes it.
+    disc_->set_correction({});
+    disc_->residual(sol.s, dx);
+    disc_->defect_correction(sol.s.data(), tau.data());
+    disc_->set_correction(tau);
+    for (std::size_t i = 0; i < n; ++i) dx[i] += tau[i];
+    disc_->jacobian(sol.s, J);
+    double r2 = 0;
+    for (double v : dx) r2 += v * v;
+    solve_tridiagonal(J, dx);
+    double change = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      sol.s[i] -= dx[i];
+      change += dx[i] * dx[i];
+    }
+    change = std::sqrt(change);
+    ++sol.corrections;
+    ++sol.newton.iterations;
+    ++sol.newton.residual_evaluations;
+    sol.newton.history.push_back(std::sqrt(r2));
+    if (scene_.solver.verbose)
+      std::fprintf(stderr, "  compact6 correction %d: |R|_2 = %.3e, |ds|_2 = %.3e\n", pass + 1, std::sqrt(r2), change);
+    if (!std::isfinite(change)) break;
+    settled = change <= kMaxFinalChange;
+  }
+  if (!settled) {
+    sol.newton.converged = false;
+    sol.newton.reason = "compact6 correction did not settle";
+    return false;
+  }
+  const NewtonResult r = newton_->solve(sol.s);
+  sol.newton.iterations += r.iterations;
+  sol.newton.residual_evaluations += r.residual_evaluations;
+  sol.newton.history.insert(sol.newton.history.end(), r.history.begin(), r.history.end());
+  sol.newton.residual_norm = r.residual_norm;
+  sol.newton.reason = r.reason;
+  sol.newton.converged = r.converged;
+  return r.converged;
+}
+
 Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) {
   // F(x) = ln U(tau) - ln U_target with x = ln(stress parameter): U grows monotonically with
   // the stress, so a bracket, once found, stays valid.
   const double target = std::log(*scene_.U_target);
   const std::size_t n = field_.Y.size();
-  const std::vector<double> W = quadrature_weights(n, field_.h);
+  const std::vector<double> W = quadrature_weights(n, field_.h, quadrature_order(scene_.solver.scheme));
   std::vector<double> guess(s_guess.begin(), s_guess.end());
   double lo = kNegInf, hi = -kNegInf;  // bracket of the root in x
   double x = std::log(stress_parameter(scene_));
@@ -280,7 +356,8 @@ Solution1D Solver1D::finish(Solution1D sol) const {
   sol.gamma_dot.resize(n);
   sol.u.assign(n, 0.0);
   for (std::size_t i = 0; i < n; ++i) sol.gamma_dot[i] = field_.sign[i] * sol.I[i] * std::sqrt(field_.P[i]);
-  sol.wall_velocity = integrate_velocity(field_, sol.gamma_dot, sol.u, field_.r.empty() ? nullptr : &sol.omega);
+  sol.wall_velocity = integrate_velocity(field_, sol.gamma_dot, sol.u, field_.r.empty() ? nullptr : &sol.omega,
+                                         quadrature_order(scene_.solver.scheme));
   sol.tau = field_.tau;
   sol.Y_parameter = stress_parameter(scene_);
   return sol;
@@ -288,20 +365,35 @@ Solution1D Solver1D::finish(Solution1D sol) const {
 
 Solution1D solve_scene(const Scene& scene) { return Solver1D(scene).solve(); }
 
+int quadrature_order(Scheme scheme) { return scheme == Scheme::Compact6 ? 6 : 4; }
+
 namespace {
-/// The fourth-order rule over interval [z_i, z_{i+1}]: four points and their weights (x h/24).
+/// The rule over interval [z_i, z_{i+1}]: the integral of the polynomial through `points` nodes
+/// from `first` (four: cubic, weights x h/24; six: quintic, weights x h/1440), centred where the
+/// grid allows, shifted at its ends (n < 6: the four-point rule; n < 4: the trapezoid, in the callers).
 struct IntervalRule {
   std::size_t first;
-  double w[4];
+  int points;
+  double w[6];
+  double divisor;
 };
-IntervalRule interval_rule(std::size_t i, std::size_t n) {
-  if (i == 0) return {0, {9, 19, -5, 1}};
-  if (i + 2 == n) return {n - 4, {1, -5, 19, 9}};
-  return {i - 1, {-1, 13, 13, -1}};
+IntervalRule interval_rule(std::size_t i, std::size_t n, int order) {
+  if (order >= 6 && n >= 6) {
+    if (i == 0) return {0, 6, {475, 1427, -798, 482, -173, 27}, 1440};
+    if (i == 1) return {0, 6, {-27, 637, 1022, -258, 77, -11}, 1440};
+    if (i + 2 == n) return {n - 6, 6, {27, -173, 482, -798, 1427, 475}, 1440};
+    if (i + 3 == n) return {n - 6, 6, {-11, 77, -258, 1022, 637, -27}, 1440};
+    return {i - 2, 6, {11, -93, 802, 802, -93, 11}, 1440};
+  }
+  if (i == 0) return {0, 4, {9, 19, -5, 1}, 24};
+  if (i + 2 == n) return {n - 4, 4, {1, -5, 19, 9}, 24};
+  return {i - 1, 4, {-1, 13, 13, -1}, 24};
 }
 }  // namespace
 
-void cumulative_integral(std::span<const double> f, double h, std::span<double> C) {
+// (The fourth-order and trapezoid arithmetic is written exactly as before the sixth-order rule
+// was added, so their results are bit-identical.)
+void cumulative_integral(std::span<const double> f, double h, std::span<double> C, int order) {
   const std::size_t n = f.size();
   C[0] = 0;
   for (std::size_t i = 0; i + 1 < n; ++i) {
@@ -309,23 +401,23 @@ void cumulative_integral(std::span<const double> f, double h, std::span<double> 
     if (n < 4) {
       step = 0.5 * h * (f[i] + f[i + 1]);
     } else {
-      const IntervalRule r = interval_rule(i, n);
-      for (int k = 0; k < 4; ++k) step += r.w[k] * f[r.first + k];
-      step *= h / 24;
+      const IntervalRule r = interval_rule(i, n, order);
+      for (int k = 0; k < r.points; ++k) step += r.w[k] * f[r.first + k];
+      step *= h / r.divisor;
     }
     C[i + 1] = C[i] + step;
   }
 }
 
-std::vector<double> quadrature_weights(std::size_t n, double h) {
+std::vector<double> quadrature_weights(std::size_t n, double h, int order) {
   std::vector<double> W(n, 0.0);
   for (std::size_t i = 0; i + 1 < n; ++i) {
     if (n < 4) {
       W[i] += 0.5 * h, W[i + 1] += 0.5 * h;
       continue;
     }
-    const IntervalRule r = interval_rule(i, n);
-    for (int k = 0; k < 4; ++k) W[r.first + k] += r.w[k] * h / 24;
+    const IntervalRule r = interval_rule(i, n, order);
+    for (int k = 0; k < r.points; ++k) W[r.first + k] += r.w[k] * h / r.divisor;
   }
   return W;
 }
@@ -336,7 +428,7 @@ namespace {
 /// gamma_dot. Each constant-sign segment gets the fourth-order rule on its own. A flip at a
 /// node (tau = 0 there) makes that node the shared end of both segments, each side using its
 /// own limit sign * |gamma_dot|; a flip between nodes gets the trapezoid on that one interval.
-void integrate_piecewise(const StressField1D& field, std::span<const double> gamma_dot, std::span<double> C) {
+void integrate_piecewise(const StressField1D& field, std::span<const double> gamma_dot, std::span<double> C, int order) {
   const std::size_t n = gamma_dot.size();
   C[0] = 0;
   std::size_t a = 0;          // first node of the segment
@@ -346,7 +438,7 @@ void integrate_piecewise(const StressField1D& field, std::span<const double> gam
     while (b + 1 < n && field.sign[b + 1] == sign) ++b;
     std::vector<double> f(b - a + 1), c(b - a + 1);
     for (std::size_t j = a; j <= b; ++j) f[j - a] = sign * std::fabs(gamma_dot[j]);
-    cumulative_integral(f, field.h, c);
+    cumulative_integral(f, field.h, c, order);
     for (std::size_t j = a + 1; j <= b; ++j) C[j] = C[a] + c[j - a];
     if (b + 1 >= n) break;
     sign = field.sign[b + 1];
@@ -361,23 +453,23 @@ void integrate_piecewise(const StressField1D& field, std::span<const double> gam
 }  // namespace
 
 double integrate_velocity(const StressField1D& field, std::span<const double> gamma_dot, std::span<double> u,
-                          std::vector<double>* omega) {
+                          std::vector<double>* omega, int order) {
   const std::size_t n = gamma_dot.size();
   switch (field.origin) {
     case VelocityOrigin::OppositeWalls: {
-      cumulative_integral(gamma_dot, field.h, u);
+      cumulative_integral(gamma_dot, field.h, u, order);
       const double U = 0.5 * u[n - 1];
       for (auto& v : u) v -= U;
       return U;
     }
     case VelocityOrigin::FixedBottom:
-      integrate_piecewise(field, gamma_dot, u);
+      integrate_piecewise(field, gamma_dot, u, order);
       return u[n - 1];
     case VelocityOrigin::FixedOuter: {
       // gamma_dot = -r d(omega)/dr: omega(r) = integral from r to R_o of gamma_dot/r'.
       std::vector<double> f(n), C(n);
       for (std::size_t i = 0; i < n; ++i) f[i] = gamma_dot[i] / field.r[i];
-      cumulative_integral(f, field.h, C);
+      cumulative_integral(f, field.h, C, order);
       omega->resize(n);
       for (std::size_t i = 0; i < n; ++i) {
         (*omega)[i] = C[n - 1] - C[i];

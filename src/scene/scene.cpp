@@ -20,7 +20,14 @@ const char* to_string(BoundaryType t) {
   }
   return "?";
 }
-const char* to_string(Scheme s) { return s == Scheme::Compact4 ? "compact4" : "second_order"; }
+const char* to_string(Scheme s) {
+  switch (s) {
+    case Scheme::SecondOrder: return "second_order";
+    case Scheme::Compact4: return "compact4";
+    case Scheme::Compact6: return "compact6";
+  }
+  return "?";
+}
 const char* to_string(Geometry g) {
   switch (g) {
     case Geometry::ShearCell: return "shear_cell";
@@ -256,11 +263,15 @@ Scene read_scene(ParamReader& p) {
   // Numerov's compact scheme is for I'' = F(z, I); the polar Laplacian has a first-derivative
   // term, so the annulus is second order.
   const bool polar = s.geometry == Geometry::Annulus;
-  o.scheme = p.get_choice("solver.scheme", {"compact4", "second_order"}, std::string(polar ? "second_order" : "compact4")) ==
-                     "compact4"
-                 ? Scheme::Compact4 : Scheme::SecondOrder;
-  if (polar && o.scheme == Scheme::Compact4)
-    p.fail("solver.scheme", "\"compact4\" is not available for the annulus (polar Laplacian); use \"second_order\"");
+  const std::string scheme =
+      p.get_choice("solver.scheme", {"compact4", "second_order", "compact6"}, std::string(polar ? "second_order" : "compact4"));
+  o.scheme = scheme == "compact4" ? Scheme::Compact4 : scheme == "compact6" ? Scheme::Compact6 : Scheme::SecondOrder;
+  const bool numerov = o.scheme == Scheme::Compact4 || o.scheme == Scheme::Compact6;
+  if (polar && numerov)
+    p.fail("solver.scheme", fmt::format("\"{}\" is not available for the annulus (polar Laplacian); use \"second_order\"",
+                                        scheme));
+  // compact6's correction uses six-point one-sided stencils at the walls.
+  if (o.scheme == Scheme::Compact6 && s.n < 7) p.fail("grid.n", "must be >= 7 for \"compact6\"");
   o.tolerance = p.positive("solver.tolerance", p.get_double("solver.tolerance", o.tolerance));
   const long long it = p.get_int("solver.max_iterations", o.max_iterations);
   if (it < 1 || it > 10000) p.fail("solver.max_iterations", "must be in [1, 10000]");
@@ -271,14 +282,14 @@ Scene read_scene(ParamReader& p) {
 
   // A "local" wall needs flow there: I_loc(Y_wall) > 0.
   const StressField1D f = build_stress_field(s);
-  if (o.scheme == Scheme::Compact4 && s.rheology.nu > 0 && f.h * f.h / (12 * s.rheology.nu) > kCompact4Limit) {
+  if (numerov && s.rheology.nu > 0 && f.h * f.h / (12 * s.rheology.nu) > kCompact4Limit) {
     // Numerov's off-diagonal weight is 1 - h^2 g/(12 nu) with g <= 1: at h^2/(12 nu) -> 1 the
     // scheme loses positivity (no solution with I > 0) and stiffens badly before that.
     const double h_max = std::sqrt(12 * s.rheology.nu * kCompact4Limit);
     const double span = f.z.back() - f.z.front();
-    p.fail("grid.n", fmt::format("grid too coarse for \"compact4\": h = {:.4g} d > sqrt(12 nu * {}) = {:.4g} d; "
+    p.fail("grid.n", fmt::format("grid too coarse for \"{}\": h = {:.4g} d > sqrt(12 nu * {}) = {:.4g} d; "
                                  "use grid.n >= {} or solver.scheme = \"second_order\"",
-                                 f.h, kCompact4Limit, h_max, static_cast<long long>(std::ceil(span / h_max)) + 1));
+                                 scheme, f.h, kCompact4Limit, h_max, static_cast<long long>(std::ceil(span / h_max)) + 1));
   }
   auto check_local = [&](const BoundaryCondition& bc, const std::string& side, double Y) {
     if (bc.type == BoundaryType::Local && !(Y > 1))

@@ -28,7 +28,7 @@
 ///                   at the wall; key factor, default 1)
 ///                   | "neumann" (dI/dn = 0)
 ///   [grid]     n                               grid points (>= 3), uniform
-///   [solver]   scheme = "compact4" | "second_order"; tolerance; max_iterations;
+///   [solver]   scheme = "compact4" | "compact6" | "second_order"; tolerance; max_iterations;
 ///              pseudo_time = "auto" | "always" | "never"; verbose
 ///
 /// Velocity control (U_w / U_i instead of the Y key): the shear stress becomes an unknown fixed
@@ -46,7 +46,9 @@ class ParamReader;
 
 enum class Geometry { ShearCell, Slab, Incline, Annulus, Chute, PlanarGravity };
 enum class BoundaryType { Dirichlet, Local, Neumann };
-enum class Scheme { SecondOrder, Compact4 };
+/// compact6: compact4 plus a deferred correction of Numerov's h^6 truncation term (sixth order,
+/// see discretization1d.hpp), with a sixth-order velocity quadrature.
+enum class Scheme { SecondOrder, Compact4, Compact6 };
 enum class PseudoTimeMode { Auto, Always, Never };
 
 struct BoundaryCondition {

@@ -10,6 +10,19 @@
 ///   compact4:      R_i = expm1(a) + expm1(b) - (c/12) (e^a g_{i+1} + 10 g_i + e^b g_{i-1})
 ///
 /// (compact4 is Numerov's scheme for I'' = F(z, I), fourth order, still tridiagonal).
+///
+///   compact6:      R_i = compact4's R_i + tau_i,   tau_i = (c/240) sum_k w_k e^{s_k - s_i} g_k
+///
+/// Numerov's truncation error is  delta^2 I - (h^2/12)(F_{i+1} + 10 F_i + F_{i-1}) = -(h^6/240) I^(6)
+/// + O(h^8), and h^6 I^(6) = h^6 F'''' = h^2 delta^4 F + O(h^8): w is the fourth difference
+/// (1, -4, 6, -4, 1) centred on i, so the rows are the classical sixth-order five-point scheme
+/// (-F_{i-2} + 24 F_{i-1} + 194 F_i + 24 F_{i+1} - F_{i+2}) h^2/240. Next to a Dirichlet (local,
+/// no-flow) wall the fourth difference is the six-point one-sided one, second order in F'''', so
+/// the row's error stays O(h^8): (2, -9, 16, -14, 6, -1) on nodes 0..5 for row 1 (mirrored at
+/// the top). A Neumann wall mirrors the nodes (s_{-k} = s_k), as the compact4 row there does.
+/// tau is a deferred correction: it is computed from a solution (`defect_correction`) and then
+/// held fixed (`set_correction`) while Newton solves R = 0 with compact4's exact tridiagonal
+/// Jacobian; Solver1D repeats this until tau no longer moves the solution (see solve1d.hpp).
 /// expm1 keeps the tiny curvature of nearly uniform profiles free of cancellation.
 /// R is dimensionless and O(h^2) at a solution's neighbourhood; round-off is ~1e-16.
 ///
@@ -67,8 +80,19 @@ class Discretization1D {
   void jacobian(std::span<const double> s, Tridiagonal& J) const { jacobian(s.data(), J, 0, n_); }
 
   /// dR/d ln(lambda) when the applied stress field is scaled as mu_a -> lambda mu_a (velocity
-  /// control: the stress is an unknown fixed by the wall velocity).
+  /// control: the stress is an unknown fixed by the wall velocity). With a correction set
+  /// (compact6), tau's own dependence on the stress at s is included.
   virtual void stress_derivative(const double* s, double* dR) const = 0;
+
+  /// compact6: the correction tau(s) of every row (0 on Dirichlet rows); see the header comment.
+  /// Other schemes: zeros. Needs the whole grid (n >= 7).
+  virtual void defect_correction(const double* s, double* tau) const = 0;
+  /// Holds tau fixed in the residual (every row i gets + tau[i]); an empty span removes it. The
+  /// Jacobian is unchanged: it is exact for the residual at fixed tau.
+  void set_correction(std::span<const double> tau) { tau_.assign(tau.begin(), tau.end()); }
+  bool has_correction() const { return !tau_.empty(); }
+  /// True for compact6 (the scheme that uses the correction).
+  bool sixth_order() const { return sixth_; }
 
   bool no_flow_at_bottom() const { return no_flow_lo_; }
   bool no_flow_at_top() const { return no_flow_hi_; }
@@ -84,6 +108,8 @@ class Discretization1D {
   std::size_t n_ = 0;
   double h_ = 0, rate_ = 0;
   bool no_flow_lo_ = false, no_flow_hi_ = false;
+  bool sixth_ = false;
+  std::vector<double> tau_;  ///< frozen correction added to R (empty: none)
 };
 
 /// Builds the discretisation of `scene` on the stress field `field` (which it copies what it needs from).

@@ -14,8 +14,17 @@
 /// converged Jacobian (implicit function theorem), so the outer iteration converges
 /// quadratically too. Safeguarded by bisection once the root is bracketed.
 ///
+/// compact6 (deferred correction, see discretization1d.hpp): a cold start first runs Newton on
+/// compact4 alone down to a scaled residual of 1e-6; a warm start runs Newton with tau taken at
+/// its guess. Then correction passes: tau recomputed at s and one Newton step on R4 + tau with
+/// compact4's Jacobian, always taken, until a step moves s by <= 1e-10 (2-norm; tau depends on s
+/// only through h^2/240 times a fourth difference, so the passes converge like Newton steps:
+/// 2-3 passes on the shear cell). A last Newton solve with the final tau confirms convergence
+/// with the usual rule (at iteration 0 on the shear cell) and gives the reported residual. The
+/// passes count as Newton iterations.
+///
 /// Then I = e^s, gamma_dot = sign(tau) I sqrt(P/rho)/d, and u = integral of gamma_dot
-/// (fourth-order quadrature) from the velocity origin of the geometry.
+/// (fourth-order quadrature; sixth order for compact6) from the velocity origin of the geometry.
 #include <limits>
 #include <span>
 #include <string>
@@ -42,6 +51,9 @@ struct Solution1D {
   double tau = 0;            ///< the stress scale used (found, under velocity control)
   double Y_parameter = 0;    ///< the geometry's Y key at that stress
   int outer_iterations = 0;  ///< velocity control: Newton steps on ln(tau)
+  /// compact6: the correction passes (each one Newton step with tau updated; 0 for the other
+  /// schemes). `newton` sums the iterations of the Newton solves and the passes.
+  int corrections = 0;
   FlowStatus status = FlowStatus::Failed;
   std::string method;        ///< "local", "eigenvalue", "newton", "pseudo_time+newton"
   std::string message;       ///< one line for humans; diagnostics on failure
@@ -80,6 +92,7 @@ class Solver1D {
   Solution1D solve_velocity_controlled(std::span<const double> s_guess);
   void rebuild();  // field-dependent parts: discretisation (and Newton's pointer to it)
   Solution1D finish(Solution1D sol) const;
+  bool correct(Solution1D& sol);  // compact6's deferred-correction passes; false if a Newton solve failed
   Scene scene_;
   StressField1D field_;
   std::unique_ptr<Discretization1D> disc_;
@@ -89,14 +102,17 @@ class Solver1D {
 /// Convenience: Solver1D(scene).solve().
 Solution1D solve_scene(const Scene& scene);
 
-/// Cumulative integral C_i = integral from z_0 to z_i of f, fourth order on a uniform grid
-/// (cubic through four points per interval; trapezoid when n < 4).
-void cumulative_integral(std::span<const double> f, double h, std::span<double> C);
+/// Cumulative integral C_i = integral from z_0 to z_i of f on a uniform grid. order 4: cubic
+/// through four points per interval; order 6 (compact6's velocity): quintic through six points
+/// per interval; fewer points than the rule needs: the fourth-order rule, then the trapezoid.
+void cumulative_integral(std::span<const double> f, double h, std::span<double> C, int order = 4);
 /// The weights W of the same rule for the whole interval: C_{n-1} = sum_i W_i f_i.
-std::vector<double> quadrature_weights(std::size_t n, double h);
+std::vector<double> quadrature_weights(std::size_t n, double h, int order = 4);
+/// The velocity quadrature's order for a scheme: 6 for compact6, else 4.
+int quadrature_order(Scheme scheme);
 
 /// Velocity from the shear rate for the field's origin; returns the wall velocity (see Solution1D).
 double integrate_velocity(const StressField1D& field, std::span<const double> gamma_dot, std::span<double> u,
-                          std::vector<double>* omega);
+                          std::vector<double>* omega, int order = 4);
 
 }  // namespace nlrheo

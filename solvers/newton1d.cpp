@@ -88,12 +88,14 @@ struct Newton1D::Impl {
   // The convergence rule, shared by both paths (petsc::classify_convergence decides).
   SNESConvergedReason classify(int it, double inf, double fnorm, double step_norm, double s_inf) {
     last_inf_norm = inf;
-    if (options.verbose) std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e\n", it, inf, fnorm);
+    if (options.verbose)
+      std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e  |step|_2 = %.3e\n", it, inf, fnorm, step_norm);
     const SNESConvergedReason reason =
         petsc::classify_convergence({it, inf, fnorm, step_norm, s_inf, static_cast<double>(disc->size()),
                                      options.tolerance, disc->residual_scale(), options.max_iterations});
-    if (reason == SNES_CONVERGED_ITERATING && it > 0 && control.stop_residual > 0 &&
-        inf <= control.stop_residual * disc->residual_scale())
+    const double early = control.early_stop_step;
+    if (reason == SNES_CONVERGED_ITERATING && it > 0 && early > 0 && step_norm <= early &&
+        inf <= early * early * disc->residual_scale())
       return SNES_CONVERGED_FNORM_ABS;
     return reason;
   }

@@ -22,9 +22,10 @@ const char* to_string(FlowStatus s) {
 
 namespace {
 constexpr double kNegInf = -std::numeric_limits<double>::infinity();
-// compact6's first solve from a cold start (without the correction) stops at this scaled
-// residual, where Newton converges quadratically; the correction passes finish it (correct()).
-constexpr double kCompact6FirstStop = 1e-6;
+// compact6's first solve from a cold start (without the correction) stops after a step of at
+// most this size (2-norm) with max|R| <= its square (scaled), where Newton converges
+// quadratically; the correction passes, Newton steps themselves, finish it (correct()).
+constexpr double kCompact6FirstStop = 0.1;
 
 bool imposes_flow(const BoundaryCondition& bc) {
   return bc.type == BoundaryType::Local || (bc.type == BoundaryType::Dirichlet && bc.I > 0);
@@ -164,7 +165,7 @@ Solution1D Solver1D::solve_at_fixed_stress(std::span<const double> s_guess) {
   // compact6 from a cold start: the first (compact4) solve only has to bring s close enough for
   // the correction, whose passes then converge to the full tolerance.
   Newton1D::SolveControl first;
-  if (disc_->sixth_order() && !disc_->has_correction()) first.stop_residual = kCompact6FirstStop;
+  if (disc_->sixth_order() && !disc_->has_correction()) first.early_stop_step = kCompact6FirstStop;
   if (opt.pseudo_time != PseudoTimeMode::Always) {
     sol.newton = newton_->solve(sol.s, first);
     ok = sol.newton.converged;
@@ -214,54 +215,61 @@ bool Solver1D::correct(Solution1D& sol) {
   // its round-off floor: tau often is below it (1e-15 at n = 2817 on the shear cell) while
   // J^-1 tau is not (1e-11 there). tau moves with s only through h^2/240 times a fourth
   // difference, so the passes converge like Newton's steps; they end when a step moves s by
-  // <= 1e-10 (2-norm). A last Newton solve with the final tau then confirms the convergence
-  // with the rule of every solve (usually at iteration 0) and gives the reported residual.
+  // <= 1e-10 (2-norm). If they have not within kMaxPasses (the first solve stopped early on an
+  // ill-conditioned problem), Newton with its line search solves with the last tau and the
+  // passes start again once. A last Newton solve with the final tau then confirms the
+  // convergence with the rule of every solve (usually at iteration 0) and gives the reported
+  // residual.
   constexpr double kMaxFinalChange = 1e-10;
   constexpr int kMaxPasses = 8;
   const std::size_t n = sol.s.size();
   std::vector<double> tau(n), dx(n);
   Tridiagonal J(n);
+  auto absorb = [&](const NewtonResult& r) {
+    sol.newton.iterations += r.iterations;
+    sol.newton.residual_evaluations += r.residual_evaluations;
+    sol.newton.history.insert(sol.newton.history.end(), r.history.begin(), r.history.end());
+    sol.newton.residual_norm = r.residual_norm;
+    sol.newton.reason = r.reason;
+    sol.newton.converged = r.converged;
+    return r.converged;
+  };
   bool settled = false;
-  for (int pass = 0; pass < kMaxPasses && !settled; ++pass) {
-    // R4 first (it leaves the exponentials that tau reuses), then R = R4 + tau as the residual
-    // with tau set computes it.
-    disc_->set_correction({});
-    disc_->residual(sol.s, dx);
-    disc_->defect_correction(sol.s.data(), tau.data());
-    disc_->set_correction(tau);
-    for (std::size_t i = 0; i < n; ++i) dx[i] += tau[i];
-    disc_->jacobian(sol.s, J);
-    double r2 = 0;
-    for (double v : dx) r2 += v * v;
-    solve_tridiagonal(J, dx);
-    double change = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      sol.s[i] -= dx[i];
-      change += dx[i] * dx[i];
+  for (int round = 0; round < 2 && !settled; ++round) {
+    if (round > 0 && !absorb(newton_->solve(sol.s))) return false;
+    for (int pass = 0; pass < kMaxPasses && !settled; ++pass) {
+      // R4 first (it leaves the exponentials that tau reuses), then R = R4 + tau as the residual
+      // with tau set computes it.
+      disc_->set_correction({});
+      disc_->residual(sol.s, dx);
+      disc_->defect_correction(sol.s.data(), tau.data());
+      disc_->set_correction(tau);
+      for (std::size_t i = 0; i < n; ++i) dx[i] += tau[i];
+      disc_->jacobian(sol.s, J);
+      double r2 = 0;
+      for (double v : dx) r2 += v * v;
+      solve_tridiagonal(J, dx);
+      double change = 0;
+      for (std::size_t i = 0; i < n; ++i) change += dx[i] * dx[i];
+      change = std::sqrt(change);
+      if (!std::isfinite(change)) break;  // (s untouched: Newton takes over from it)
+      for (std::size_t i = 0; i < n; ++i) sol.s[i] -= dx[i];
+      ++sol.corrections;
+      ++sol.newton.iterations;
+      ++sol.newton.residual_evaluations;
+      sol.newton.history.push_back(std::sqrt(r2));
+      if (scene_.solver.verbose)
+        std::fprintf(stderr, "  compact6 correction %d: |R|_2 = %.3e, |ds|_2 = %.3e\n", sol.corrections, std::sqrt(r2),
+                     change);
+      settled = change <= kMaxFinalChange;
     }
-    change = std::sqrt(change);
-    ++sol.corrections;
-    ++sol.newton.iterations;
-    ++sol.newton.residual_evaluations;
-    sol.newton.history.push_back(std::sqrt(r2));
-    if (scene_.solver.verbose)
-      std::fprintf(stderr, "  compact6 correction %d: |R|_2 = %.3e, |ds|_2 = %.3e\n", pass + 1, std::sqrt(r2), change);
-    if (!std::isfinite(change)) break;
-    settled = change <= kMaxFinalChange;
   }
   if (!settled) {
     sol.newton.converged = false;
     sol.newton.reason = "compact6 correction did not settle";
     return false;
   }
-  const NewtonResult r = newton_->solve(sol.s);
-  sol.newton.iterations += r.iterations;
-  sol.newton.residual_evaluations += r.residual_evaluations;
-  sol.newton.history.insert(sol.newton.history.end(), r.history.begin(), r.history.end());
-  sol.newton.residual_norm = r.residual_norm;
-  sol.newton.reason = r.reason;
-  sol.newton.converged = r.converged;
-  return r.converged;
+  return absorb(newton_->solve(sol.s));
 }
 
 Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) {

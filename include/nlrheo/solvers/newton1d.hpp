@@ -70,10 +70,11 @@ class Newton1D {
 
   /// Per-solve changes to the options (both paths apply them through the same convergence test).
   struct SolveControl {
-    /// > 0: the solve also ends (converged) after a step once max|R| <= stop_residual *
-    /// residual_scale(), without the final-step test: for a first solve that later Newton
-    /// steps continue (compact6's correction passes).
-    double stop_residual = 0;
+    /// > 0: the solve also ends (converged) once a step was <= early_stop_step (2-norm) and
+    /// max|R| <= early_stop_step^2 * residual_scale(): Newton is then in its quadratic regime,
+    /// and the error is about the next step. For a first solve that later Newton steps continue
+    /// (compact6's correction passes).
+    double early_stop_step = 0;
   };
   NewtonResult solve(std::span<double> s, SolveControl control);
 

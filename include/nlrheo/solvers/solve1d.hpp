@@ -15,13 +15,14 @@
 /// quadratically too. Safeguarded by bisection once the root is bracketed.
 ///
 /// compact6 (deferred correction, see discretization1d.hpp): a cold start first runs Newton on
-/// compact4 alone down to a scaled residual of 1e-6; a warm start runs Newton with tau taken at
-/// its guess. Then correction passes: tau recomputed at s and one Newton step on R4 + tau with
-/// compact4's Jacobian, always taken, until a step moves s by <= 1e-10 (2-norm; tau depends on s
-/// only through h^2/240 times a fourth difference, so the passes converge like Newton steps:
-/// 2-3 passes on the shear cell). A last Newton solve with the final tau confirms convergence
-/// with the usual rule (at iteration 0 on the shear cell) and gives the reported residual. The
-/// passes count as Newton iterations.
+/// compact4 alone until a step <= 0.1 with max|R| <= 0.01 (scaled), i.e. into Newton's quadratic
+/// regime; a warm start runs Newton with tau taken at its guess. Then correction passes: tau
+/// recomputed at s and one Newton step on R4 + tau with compact4's Jacobian, always taken, until
+/// a step moves s by <= 1e-10 (2-norm; tau depends on s only through h^2/240 times a fourth
+/// difference, so the passes converge like Newton steps: 2-3 passes on the shear cell; after 8
+/// without settling, Newton with its line search takes over once). A last Newton solve with the
+/// final tau confirms convergence with the usual rule (at iteration 0 on the shear cell) and
+/// gives the reported residual. The passes count as Newton iterations.
 ///
 /// Then I = e^s, gamma_dot = sign(tau) I sqrt(P/rho)/d, and u = integral of gamma_dot
 /// (fourth-order quadrature; sixth order for compact6) from the velocity origin of the geometry.

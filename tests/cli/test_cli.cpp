@@ -66,6 +66,8 @@ TEST(Cli, BadScenesExitTwoAndWriteNothing) {
   expect_input_error(kScene + " --set cell.P_w=2", "cell.P_w = 2: must be <= cell.P_b");
   expect_input_error(kScene + " --set grid.n=2", "grid.n = 2: must be >= 3");
   expect_input_error(kScene + " --set cell.Y_b=nan", "cell.Y_b = nan: must be finite");
+  expect_input_error(kScene + " --set solver.scheme=compact8", "must be one of \"compact4\", \"second_order\", \"compact6\"");
+  expect_input_error(kScene + " --set solver.scheme=compact6 --set grid.n=5", "must be >= 7 for \"compact6\"");
   expect_input_error("/nonexistent/scene.toml", "not found");
   expect_input_error("--no-such-option", "");
 }

@@ -43,7 +43,9 @@ inline std::string hard_scene(const HardCase& c, const std::string& control_line
 // Independent check of a flowing output, in the I form nu I'' = F = I (1 - mu_a/mu(I)) (the solver
 // works in s = ln I):
 // 1. the solver's own scheme written in I (second order, or Numerov's
-//    nu (I+ - 2I + I-)/h^2 = (F+ + 10F + F-)/12) holds to round-off relative to its terms;
+//    nu (I+ - 2I + I-)/h^2 = (F+ + 10F + F-)/12, or compact6's five-point
+//    (-F-- + 24F- + 194F + 24F+ - F++)/240, one-sided next to a local wall and mirrored at a
+//    Neumann wall) holds to round-off relative to its terms;
 // 2. on resolved grids (h below a quarter of the shortest length sqrt(nu)), the plain second-order
 //    residual is at truncation level: within 10x its own estimate nu h^2 |d4 I/dz4|/12 (from the
 //    fourth difference of the output) plus round-off.
@@ -52,17 +54,52 @@ inline void expect_truncation_level_residual(const Scene& scene, const Solution1
   const double h = sol.field.h, nu = scene.rheology.nu;
   constexpr double kRoundOff = 1e-8;        // relative to the largest term of the row
   constexpr double kTruncationFactor = 10;  // the estimate's constant, with room
-  const bool compact = scene.solver.scheme == Scheme::Compact4;
+  const bool compact = scene.solver.scheme == Scheme::Compact4 || scene.solver.scheme == Scheme::Compact6;
+  const bool sixth = scene.solver.scheme == Scheme::Compact6;
   const bool resolved = h < 0.25 * std::sqrt(nu);
   std::vector<double> F(I.size());
   for (std::size_t i = 0; i < I.size(); ++i) F[i] = I[i] * (1 - sol.field.mu_a[i] / mu_of(scene.rheology.law, I[i]));
+  const long last = static_cast<long>(I.size()) - 1;
+  // compact6's fourth difference of F at row i, and the sum of its terms' sizes.
+  auto fourth_difference = [&](std::size_t i, double& size) {
+    static constexpr double kCentred[5] = {1, -4, 6, -4, 1};
+    static constexpr double kOneSided[6] = {2, -9, 16, -14, 6, -1};
+    const long li = static_cast<long>(i);
+    double d = 0;
+    size = 0;
+    auto add = [&](double w, long j) { d += w * F[static_cast<std::size_t>(j)], size += std::fabs(w * F[static_cast<std::size_t>(j)]); };
+    if (li >= 2 && li + 2 <= last) {
+      for (int k = 0; k < 5; ++k) add(kCentred[k], li + k - 2);
+    } else if (li < 2 && scene.bottom.type != BoundaryType::Neumann) {
+      for (int k = 0; k < 6; ++k) add(kOneSided[k], k);
+    } else if (li + 2 > last && scene.top.type != BoundaryType::Neumann) {
+      for (int k = 0; k < 6; ++k) add(kOneSided[k], last - k);
+    } else {
+      for (int k = 0; k < 5; ++k) {
+        long j = li + k - 2;
+        j = j < 0 ? -j : (j > last ? 2 * last - j : j);
+        add(kCentred[k], j);
+      }
+    }
+    return d;
+  };
   for (std::size_t i = 1; i + 1 < I.size(); ++i) {
     // Below ~1e-280 double I loses digits (subnormals near 1e-308): only the solver's s = ln I
     // still carries the creep there, so the I-form check stops.
     if (std::min({I[i - 1], I[i], I[i + 1]}) < 1e-280) continue;
     const double lap = nu * (I[i + 1] - 2 * I[i] + I[i - 1]) / (h * h);
-    const double scale = nu * (I[i + 1] + 2 * I[i] + I[i - 1]) / (h * h) + std::fabs(F[i - 1]) + std::fabs(F[i]) + std::fabs(F[i + 1]);
-    const double own = lap - (compact ? (F[i + 1] + 10 * F[i] + F[i - 1]) / 12 : F[i]);
+    double scale = nu * (I[i + 1] + 2 * I[i] + I[i - 1]) / (h * h) + std::fabs(F[i - 1]) + std::fabs(F[i]) + std::fabs(F[i + 1]);
+    double own = lap - (compact ? (F[i + 1] + 10 * F[i] + F[i - 1]) / 12 : F[i]);
+    if (sixth) {
+      double size = 0;
+      const double d4 = fourth_difference(i, size);
+      const long li = static_cast<long>(i);
+      bool tiny = false;  // the stencil reaches nodes where I lost its digits
+      for (long j = std::max(0L, li - 5); j <= std::min(last, li + 5); ++j) tiny = tiny || I[static_cast<std::size_t>(j)] < 1e-280;
+      if (tiny) continue;
+      own += d4 / 240;
+      scale += size / 240;
+    }
     ASSERT_LE(std::fabs(own), kRoundOff * scale) << what << ": discrete law not satisfied at i = " << i;
     if (!resolved || i < 2 || i + 2 >= I.size()) continue;
     const double d4 = std::fabs(I[i + 2] - 4 * I[i + 1] + 6 * I[i] - 4 * I[i - 1] + I[i - 2]);
@@ -78,20 +115,20 @@ inline void expect_finite(const Solution1D& sol, const std::string& what) {
   ASSERT_TRUE(std::isfinite(sol.wall_velocity)) << what;
 }
 
-inline void run_hard_case(const HardCase& c) {
-  std::string what = describe(c);
-  const char* scheme = "compact4";
+inline void run_hard_case(const HardCase& c, const char* first_scheme = "compact4") {
+  std::string what = describe(c) + " scheme=" + first_scheme;
+  const char* scheme = first_scheme;
   Scene stress;
   try {
-    stress = scene_from(hard_scene(c, fmt::format("Y_b={:.17g}", c.Y_b)));
+    stress = scene_from(hard_scene(c, fmt::format("Y_b={:.17g}", c.Y_b), scheme));
   } catch (const InputError& e) {
     // A clear error is an allowed outcome; it must name a key. The one expected here: a grid too
     // coarse for Numerov's scheme, which then must work with the second-order scheme it names.
     const std::string msg = e.what();
     EXPECT_NE(msg.find(" = "), std::string::npos) << what << ": " << msg;
-    ASSERT_NE(msg.find("too coarse for \"compact4\""), std::string::npos) << what << ": " << msg;
+    ASSERT_NE(msg.find(fmt::format("too coarse for \"{}\"", first_scheme)), std::string::npos) << what << ": " << msg;
     scheme = "second_order";
-    what += " scheme=second_order";
+    what += " -> second_order";
     stress = scene_from(hard_scene(c, fmt::format("Y_b={:.17g}", c.Y_b), scheme));
   }
   const Solution1D sol = solve_scene(stress);
@@ -141,6 +178,14 @@ inline std::vector<HardCase> hard_matrix(bool full) {
                 if (vc && std::string(walls) == "neumann") continue;  // a static cell has no wall velocity to aim at
                 cases.push_back({Y, nu, alpha, H, n, walls, vc});
               }
+  return cases;
+}
+
+/// compact6's share of the default run: the paper's nu at n = 16 and the n = 10^5 cases.
+inline std::vector<HardCase> hard_matrix_compact6() {
+  std::vector<HardCase> cases;
+  for (const HardCase& c : hard_matrix(false))
+    if (c.nu == 8.0) cases.push_back(c);
   return cases;
 }
 

@@ -1,7 +1,7 @@
 // Observed order of accuracy of both schemes on the smooth shear cell (Gaussian buffer
 // forcing, I = I_loc(Y) at the walls), from three nested grids h, h/2, h/4:
 // p = log2(|q_h - q_{h/2}| / |q_{h/2} - q_{h/4}|) for the nodal I (max over shared nodes) and
-// for the wall velocity (whose quadrature is fourth order too).
+// for the wall velocity (whose quadrature is fourth order too; sixth order with compact6).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -24,6 +24,10 @@ struct Case {
   const char* scheme;
   int n_coarse;
   double order;
+  // compact6: the wall velocity's h^6 error term is much smaller than its h^8 term on these grids
+  // (U_w error / h^8 is -5e-4 from n = 401 to 801), so its observed order is ~8 there; the test
+  // then asks for at least the formal order.
+  bool U_at_least = false;
 };
 
 class ConvergenceOrder : public ::testing::TestWithParam<Case> {};
@@ -50,11 +54,13 @@ TEST_P(ConvergenceOrder, MatchesFormalOrder) {
                                std::fabs(sols[1].wall_velocity - sols[2].wall_velocity));
   EXPECT_NEAR(p_I, c.order, kOrderTolerance) << c.scheme << ": differences " << nodal_difference(0) << ", "
                                              << nodal_difference(1);
-  EXPECT_NEAR(p_U, c.order, kOrderTolerance) << c.scheme;
+  if (c.U_at_least) EXPECT_GE(p_U, c.order - kOrderTolerance) << c.scheme;
+  else EXPECT_NEAR(p_U, c.order, kOrderTolerance) << c.scheme;
 }
 
 INSTANTIATE_TEST_SUITE_P(Schemes, ConvergenceOrder,
-                         ::testing::Values(Case{"second_order", 401, 2.0}, Case{"compact4", 1601, 4.0}));
+                         ::testing::Values(Case{"second_order", 401, 2.0}, Case{"compact4", 1601, 4.0},
+                                           Case{"compact6", 401, 6.0, true}));
 
 }  // namespace
 }  // namespace nlrheo

@@ -44,6 +44,12 @@ TEST_P(JacobianTest, MatchesCentralDifferences) {
   std::vector<double> s(n);
   for (auto& v : s) v = U(rng);
 
+  if (disc->sixth_order()) {
+    // compact6: the residual carries the frozen correction tau (here at s); J stays exact for it.
+    std::vector<double> tau(n);
+    disc->defect_correction(s.data(), tau.data());
+    disc->set_correction(tau);
+  }
   Tridiagonal J(n);
   disc->jacobian(s, J);
   std::vector<double> Rp(n), Rm(n);
@@ -74,7 +80,10 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{test::kFrictionless, "compact4", "dirichlet", "neumann"},
                       Case{test::kFrictionless, "compact4", "neumann", "neumann"},
                       Case{kJop, "second_order", "neumann", "neumann"},
-                      Case{kJop, "compact4", "local", "neumann"}));
+                      Case{kJop, "compact4", "local", "neumann"},
+                      Case{test::kFrictional, "compact6", "local", "local"},
+                      Case{test::kFrictionless, "compact6", "dirichlet", "neumann"},
+                      Case{kJop, "compact6", "neumann", "dirichlet"}));
 
 }  // namespace
 }  // namespace nlrheo

@@ -1,6 +1,6 @@
 // Accuracy versus cost of the 1D solver on the paper's shear cell (issue 2).
 //
-// For each scheme (second_order, compact4) and a ladder of nested grids, solves the cell of
+// For each scheme (second_order, compact4, compact6) and a ladder of nested grids, solves the cell of
 // data/scenes/shear_cell_frictional.toml and measures, against a much finer reference
 // (compact4 on the finest grid of the ladder refined once more; its error is checked against
 // compact4 on the finest ladder grid and against Richardson extrapolation of second_order):
@@ -16,6 +16,9 @@
 // nodes (h = 55/(n-1): 27.5/h = (n-1)/2 and 5/h = (n-1)/11 are integers) and every grid is a
 // subset of the finer ones. The sinh fit then sees u(+-H/2) at a node: the fit's own
 // quadrature (an unweighted sum over nodes) has no O(h) end effect.
+//
+// compact6 (compact4 plus the deferred correction of Numerov's h^6 term, sixth-order velocity
+// quadrature) is timed the same way: its cold solve includes the correction passes.
 //
 // Also times the pieces of a cold solve (Solver1D construction, initial guess, Newton1D
 // construction, SNESSolve) against one residual, one Jacobian and a Thomas tridiagonal solve.
@@ -315,7 +318,7 @@ int main(int argc, char** argv) try {
   std::vector<long> ladder;
   for (long m = 44; m + 1 <= opt.max_n; m *= 2) ladder.push_back(m + 1);
   const long n_ref = (ladder.back() - 1) * 2 + 1;
-  const std::vector<std::string> schemes = {"second_order", "compact4"};
+  const std::vector<std::string> schemes = {"second_order", "compact4", "compact6"};
 
   // ---- reference: compact4 at n_ref ----------------------------------------------------
   auto t0 = Clock::now();
@@ -360,8 +363,8 @@ int main(int argc, char** argv) try {
   // ---- the ladder -------------------------------------------------------------------------
   std::vector<Row> rows;
   // Kept for the reference checks: the two finest solutions of each scheme.
-  std::vector<double> I_fine[2][2];
-  double U_fine[2][2] = {{0, 0}, {0, 0}};
+  std::vector<double> I_fine[3][2];
+  double U_fine[3][2] = {{0, 0}, {0, 0}, {0, 0}};
   for (std::size_t k = 0; k < schemes.size(); ++k) {
     const std::string& scheme = schemes[k];
     for (std::size_t j = 0; j < ladder.size(); ++j) {
@@ -442,7 +445,8 @@ int main(int argc, char** argv) try {
 
   // ---- where the time goes ----------------------------------------------------------------
   std::vector<Breakdown> parts;
-  for (const std::string& scheme : schemes)
+  // (compact6 is left out: these pieces are a plain Newton solve, without its correction passes.)
+  for (const std::string& scheme : {std::string("second_order"), std::string("compact4")})
     for (long n : ladder)
       if (n == 45 || n == 705 || n == 5633 || n == ladder.back())
         parts.push_back(breakdown(make_scene(opt.scene, scheme, n), scheme, opt.budget));
@@ -464,6 +468,9 @@ int main(int argc, char** argv) try {
   const auto rich_check = ref_check(rich, (4 * U_fine[0][1] - U_fine[0][0]) / 3);
   std::printf("reference check: compact4 n = %ld vs reference: err_I = %.2e, err_Uw = %.2e\n", ladder.back(),
               c4_top.first, c4_top.second);
+  const auto c6_top = ref_check(I_fine[2][1], U_fine[2][1]);
+  std::printf("reference check: compact6 n = %ld vs reference: err_I = %.2e, err_Uw = %.2e\n", ladder.back(),
+              c6_top.first, c6_top.second);
   std::printf("reference check: Richardson of second_order (n = %ld, %ld) vs reference: err_I = %.2e, err_Uw = %.2e\n",
               ladder[ladder.size() - 2], ladder.back(), rich_check.first, rich_check.second);
 
@@ -567,6 +574,8 @@ int main(int argc, char** argv) try {
     j["max_residual"] = ref.newton.residual_norm;
     j["check_compact4_top_err_I"] = c4_top.first;
     j["check_compact4_top_err_Uw"] = c4_top.second;
+    j["check_compact6_top_err_I"] = c6_top.first;
+    j["check_compact6_top_err_Uw"] = c6_top.second;
     j["check_richardson_second_order_err_I"] = rich_check.first;
     j["check_richardson_second_order_err_Uw"] = rich_check.second;
     j["petsc_init_seconds"] = t_petsc;

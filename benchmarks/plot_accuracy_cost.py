@@ -69,7 +69,8 @@ def main():
 
     fig, axes = plt.subplots(1, 3, figsize=(16, 6.2), constrained_layout=True)
     style = {"second_order": ("tab:blue", "o", "nlrheo second_order"),
-             "compact4": ("tab:red", "s", "nlrheo compact4 (Numerov)")}
+             "compact4": ("tab:red", "s", "nlrheo compact4 (Numerov)"),
+             "compact6": ("tab:orange", "D", "nlrheo compact6 (Numerov + deferred correction)")}
     bvp_colors = ["tab:green", "tab:olive", "tab:purple", "tab:brown", "tab:cyan", "tab:gray"]
     meshes = sorted({int(r["initial_nodes"]) for r in bvp})
     for ax, (bkey, title, nkey) in zip(axes, QUANTITIES):
@@ -132,18 +133,21 @@ def main():
     print()
 
     # ---- speed-ups ---------------------------------------------------------------------------
-    for stat, nl_col, bvp_col in (("median wall", "t_cold_median_s", "t_median_s"), ("min wall", "t_cold_min_s", "t_min_s"),
-                                  ("median CPU", "t_cold_cpu_median_s", "t_cpu_median_s")):
-        v = []
-        for r in bvp:
-            for bkey, _, nkey in QUANTITIES:
-                pts = [(float(x[nl_col]), float(x[nkey])) for x in schemes["compact4"]]
-                t_n, _ = time_to_accuracy(pts, float(r[bkey]))
-                if t_n == t_n:
-                    v.append(float(r[bvp_col]) / t_n)
-        if v:
-            print(f"compact4 speed-up from {stat} times, all quantities and solve_bvp runs: min {min(v):.1f}, "
-                  f"median {sorted(v)[len(v) // 2]:.1f}, max {max(v):.1f}")
+    compact = [name for name in ("compact4", "compact6") if name in schemes]
+    for name in compact:
+        for stat, nl_col, bvp_col in (("median wall", "t_cold_median_s", "t_median_s"),
+                                      ("min wall", "t_cold_min_s", "t_min_s"),
+                                      ("median CPU", "t_cold_cpu_median_s", "t_cpu_median_s")):
+            v = []
+            for r in bvp:
+                for bkey, _, nkey in QUANTITIES:
+                    pts = [(float(x[nl_col]), float(x[nkey])) for x in schemes[name]]
+                    t_n, _ = time_to_accuracy(pts, float(r[bkey]))
+                    if t_n == t_n:
+                        v.append(float(r[bvp_col]) / t_n)
+            if v:
+                print(f"{name} speed-up from {stat} times, all quantities and solve_bvp runs: min {min(v):.1f}, "
+                      f"median {sorted(v)[len(v) // 2]:.1f}, max {max(v):.1f}")
     out_rows = []
     for r in bvp:
         t_b = float(r["t_median_s"])
@@ -171,13 +175,15 @@ def main():
             return "not reached"
         return (">=" if rec[f"{bkey}_{name}_lower_bound"] else "") + f"{s:.1f}"
 
-    print("| solve_bvp mesh0 | tol | t_bvp [ms] | err I | speed-up I (c4 / 2nd) | err U_w | speed-up U_w (c4 / 2nd) "
-          "| err ell | speed-up ell (c4 / 2nd) |")
+    order = [name for name in ("compact6", "compact4", "second_order") if name in schemes]
+    tag = " / ".join({"compact6": "c6", "compact4": "c4", "second_order": "2nd"}[x] for x in order)
+    print(f"| solve_bvp mesh0 | tol | t_bvp [ms] | err I | speed-up I ({tag}) | err U_w | speed-up U_w ({tag}) "
+          f"| err ell | speed-up ell ({tag}) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for rec in sorted(out_rows, key=lambda x: (int(x["initial_nodes"]), -float(x["tol"]))):
         cells = [rec["initial_nodes"], f"{float(rec['tol']):.0e}", f"{1e3 * rec['t_bvp_s']:.2f}"]
         for bkey, _, _ in QUANTITIES:
-            cells += [f"{rec[bkey]:.2e}", f"{fmt(rec, bkey, 'compact4')} / {fmt(rec, bkey, 'second_order')}"]
+            cells += [f"{rec[bkey]:.2e}", " / ".join(fmt(rec, bkey, x) for x in order)]
         print("| " + " | ".join(cells) + " |")
     for bkey, _, _ in QUANTITIES:
         for name in schemes:
@@ -189,16 +195,29 @@ def main():
     # the speed-up against solve_bvp at its best, at each accuracy level it reaches.
     print()
     print("Against solve_bvp's Pareto front (runs not beaten in both error and time by another run):")
-    print("| quantity | solve_bvp run (mesh0, tol) | error | t_bvp [ms] | compact4 time to that error [ms] | speed-up |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    head = "".join(f" {name} time to that error [ms] | speed-up |" for name in compact)
+    print(f"| quantity | solve_bvp run (mesh0, tol) | error | t_bvp [ms] |{head}")
+    print("| --- | --- | --- | --- |" + " --- | --- |" * len(compact))
+    summary = {}
     for bkey, _, nkey in QUANTITIES:
         pts = [(float(r[bkey]), float(r["t_median_s"]), r) for r in bvp]
         front = [p for p in pts if not any(q[0] <= p[0] and q[1] < p[1] or q[0] < p[0] and q[1] <= p[1] for q in pts)]
-        curve = [(float(x["t_cold_median_s"]), float(x[nkey])) for x in schemes["compact4"]]
+        curves = {name: [(float(x["t_cold_median_s"]), float(x[nkey])) for x in schemes[name]] for name in compact}
         for e, t_b, r in sorted(front, key=lambda p: -p[0]):
-            t_n, lb = time_to_accuracy(curve, e)
-            print(f"| {bkey} | {r['initial_nodes']}, {float(r['tol']):.0e} | {e:.2e} | {1e3 * t_b:.2f} "
-                  f"| {1e3 * t_n:.3f} | {'>=' if lb else ''}{t_b / t_n:.1f} |")
+            cells = ""
+            for name in compact:
+                t_n, lb = time_to_accuracy(curves[name], e)
+                cells += f" {1e3 * t_n:.3f} | {'>=' if lb else ''}{t_b / t_n:.1f} |"
+                summary.setdefault((bkey, name), []).append((t_b / t_n, e, r))
+            print(f"| {bkey} | {r['initial_nodes']}, {float(r['tol']):.0e} | {e:.2e} | {1e3 * t_b:.2f} |{cells}")
+    print()
+    print("Front summary (median wall times): speed-up range and the points below 20x")
+    for (bkey, name), v in summary.items():
+        lo = [(f"{x:.1f}x" if x == x else "not reached") + f" at {e:.1e} ({r['initial_nodes']}, {float(r['tol']):.0e})"
+              for x, e, r in v if not x >= 20]
+        ok = [x for x, _, _ in v if x == x]
+        print(f"  {bkey:7s} {name:9s}: {min(ok):.1f}-{max(ok):.1f}x over {len(v)} "
+              f"front points; below 20x: {len(lo)}" + (": " + ", ".join(lo) if lo else ""))
     print(f"wrote {png}")
 
 

@@ -19,7 +19,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr int kMaxSelectionRounds = 20;
 constexpr double kAtYield = 1e-9;  // |Y_b - 1| below this: l diverges, no nu information
 
 std::string lower(std::string s) {
@@ -508,41 +507,39 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
                                  candidates.size(), n_free + 1,
                                  options.include_degenerate ? "" : " (--include-degenerate uses degenerate fits too)"));
   const bool weighted = std::all_of(candidates.begin(), candidates.end(), [&](std::size_t k) { return has_errors[k]; });
-  // Start from the fewest points that determine the law, those of highest mu: they are the
-  // surest to be above yield. A creeping below-yield run has a small I with a small error too
-  // (gd_inf ~ 1e-4 in our DEM), and starting from half the points could admit it, drag mu_c
-  // below its mu and then keep it.
+  // Grow the set from the top by mu: start from the fewest points that determine the law (the
+  // n_free + 1 of highest mu, the surest to be above yield), then add the next point by mu while
+  // it lies above the current fit's mu_c, refitting each time; finally drop from the bottom any
+  // point the last fit puts below mu_c. Why not "every point above mu_c" from half the points:
+  // a creeping below-yield run has a small I with a small error too (gd_inf ~ 1e-4 in our DEM);
+  // once inside the starting set it drags mu_c below its own mu and stays. Why not a fixed top
+  // set: repeated runs at the highest stresses cluster in I and leave the law undetermined.
   std::vector<std::size_t> set(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(n_free + 1));
-  std::sort(set.begin(), set.end());
-  MuFit fit;
-  bool have_fit = false;
-  std::set<std::vector<std::size_t>> visited;
-  int rounds = 0;
-  for (; rounds < kMaxSelectionRounds; ++rounds) {
-    fit = fit_subset(pr, set, options.fixed_alpha, have_fit ? &fit : nullptr, weighted);
-    have_fit = true;
-    visited.insert(set);
-    std::vector<std::size_t> next;
-    for (std::size_t k : candidates)
-      if (pr[k].mu > fit.mu_c.value) next.push_back(k);
-    std::sort(next.begin(), next.end());
-    if (next == set) break;
-    if (next.size() < n_free + 1) {
-      res.warnings.push_back(fmt::format("only {} points above the fitted mu_c = {:.6g}: kept the previous {} points",
-                                         next.size(), fit.mu_c.value, set.size()));
+  MuFit fit = fit_subset(pr, set, options.fixed_alpha, nullptr, weighted);
+  int rounds = 1;
+  for (std::size_t i = n_free + 1; i < candidates.size(); ++i) {
+    if (!(pr[candidates[i]].mu > fit.mu_c.value)) break;
+    std::vector<std::size_t> trial = set;
+    trial.push_back(candidates[i]);
+    const MuFit f = fit_subset(pr, trial, options.fixed_alpha, &fit, weighted);
+    ++rounds;
+    if (!f.converged) {
+      res.warnings.push_back(fmt::format("mu(I) fit with '{}' added did not converge: kept {} points",
+                                         pr[candidates[i]].source, set.size()));
       break;
     }
-    if (visited.count(next)) {
-      res.warnings.push_back("above-yield selection cycles: kept the last set");
-      set = next;
-      fit = fit_subset(pr, set, options.fixed_alpha, &fit, weighted);
-      break;
-    }
-    set = next;
+    set = std::move(trial), fit = f;
   }
+  while (set.size() > n_free + 1 && !(pr[set.back()].mu > fit.mu_c.value)) {
+    set.pop_back();
+    fit = fit_subset(pr, set, options.fixed_alpha, &fit, weighted);
+    ++rounds;
+  }
+  std::sort(set.begin(), set.end());
+  const int selection_rounds = rounds;
   if (weighted) fit = fit_subset(pr, set, options.fixed_alpha, &fit, weighted);  // weights from the final law
   if (!fit.converged) throw NumericalError("mu(I) fit did not converge: " + fit.message);
-  res.mu_fit = fit, res.selection_rounds = rounds + 1;
+  res.mu_fit = fit, res.selection_rounds = selection_rounds;
   for (std::size_t k : set) pr[k].in_mu_fit = true;
 
   // --- flags that need the law: Y_b, the linear window ---
@@ -693,7 +690,7 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
                  {"correlation", {{"mu_c_b", r.mu_fit.correlation_mu_c_b}, {"mu_c_alpha", r.mu_fit.correlation_mu_c_alpha}, {"b_alpha", r.mu_fit.correlation_b_alpha}}},
                  {"condition_number", r.mu_fit.condition_number},
                  {"message", r.mu_fit.message},
-                 {"selection", "points with mu above the fitted mu_c, iterated to a stable set"}};
+                 {"selection", "grown from the n_free+1 points of highest mu, adding the next by mu while it lies above the current fit's mu_c"}};
   j["options"] = {{"alpha", options.fixed_alpha ? nlohmann::json(*options.fixed_alpha) : nlohmann::json("free")},
                   {"include_degenerate", options.include_degenerate},
                   {"linear_window_max", options.linear_window_max}};

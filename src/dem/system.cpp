@@ -283,6 +283,18 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     cz = std::clamp(cz, 0, ncz - 1);
     return cz * ncx + cx;
   };
+  // Counting sort of the grains 0 .. count-1 (current internal order) into cells: cell_of,
+  // cell_start (CSR offsets per cell) and fill (each cell's next free slot).
+  auto count_into_cells = [&](std::size_t count) {
+    cell_start.assign(ncell + 1, 0);
+    cell_of.resize(n);
+    for (std::size_t q = 0; q < count; ++q) {
+      cell_of[q] = cell_index(q);
+      ++cell_start[static_cast<std::size_t>(cell_of[q]) + 1];
+    }
+    for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+    fill.assign(cell_start.begin(), cell_start.end() - 1);
+  };
 
   // 1. New order of the free grains: by cell, ties by State index (a function of the positions
   // only, not of the previous order). Brute-force boxes: State order.
@@ -293,14 +305,7 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     if (brute) {
       for (std::size_t e = 0; e < n; ++e) order[e] = tmpi[e];
     } else {
-      cell_start.assign(ncell + 1, 0);
-      cell_of.resize(n);
-      for (std::size_t q = 0; q < nf; ++q) {
-        cell_of[q] = cell_index(q);
-        ++cell_start[static_cast<std::size_t>(cell_of[q]) + 1];
-      }
-      for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
-      fill.assign(cell_start.begin(), cell_start.end() - 1);
+      count_into_cells(nf);
       for (std::size_t e = 0; e < nf; ++e) {  // State indices of free grains are 0 .. nf-1
         const std::int32_t q = tmpi[e];
         order[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[static_cast<std::size_t>(q)])]++)] = q;
@@ -347,15 +352,8 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     }
   } else {
     // Cell lists of all grains in the new order.
-    cell_start.assign(ncell + 1, 0);
-    cell_of.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      cell_of[i] = cell_index(i);
-      ++cell_start[static_cast<std::size_t>(cell_of[i]) + 1];
-    }
-    for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+    count_into_cells(n);
     cell_items.resize(n);
-    fill.assign(cell_start.begin(), cell_start.end() - 1);
     for (std::size_t i = 0; i < n; ++i)
       cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
           static_cast<std::int32_t>(i);

@@ -370,6 +370,31 @@ MuFit fit_subset(const std::vector<ProfileResult>& pr, const std::vector<std::si
   return fit_mu_power_law(I, mu, sig, fixed_alpha);
 }
 
+// Weighted least-squares line y = a + g x: the two straight-line fits below (a linear bulk, the
+// divergence in log-log). ok = false for fewer than 2 points or coincident x.
+struct WeightedLine {
+  bool ok = false;
+  double slope = 0, intercept = 0, slope_variance = 0, chi2 = 0;  // slope_variance for unit-weight noise
+};
+
+WeightedLine fit_weighted_line(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& w) {
+  WeightedLine l;
+  double S = 0, Sx = 0, Sxx = 0, Sy = 0, Sxy = 0;
+  for (std::size_t k = 0; k < x.size(); ++k)
+    S += w[k], Sx += w[k] * x[k], Sxx += w[k] * x[k] * x[k], Sy += w[k] * y[k], Sxy += w[k] * x[k] * y[k];
+  const double D = S * Sxx - Sx * Sx;
+  if (x.size() < 2 || !(D > 0)) return l;
+  l.ok = true;
+  l.slope = (S * Sxy - Sx * Sy) / D;
+  l.intercept = (Sxx * Sy - Sx * Sxy) / D;
+  l.slope_variance = S / D;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    const double r = y[k] - l.intercept - l.slope * x[k];
+    l.chi2 += r * r * w[k];
+  }
+  return l;
+}
+
 struct BulkSlope {
   double slope = 0, error = 0;
   std::size_t points = 0;
@@ -378,60 +403,38 @@ struct BulkSlope {
 // Straight line u = a + g z over |z| <= H/2, weighted by u_err (unweighted if empty); the error
 // is scaled by sqrt(chi2/dof) when that exceeds 1 (scatter beyond the errors).
 BulkSlope bulk_slope(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& u_err, double H) {
+  std::vector<double> x, y, w;
+  for (std::size_t k = 0; k < z.size(); ++k)
+    if (std::fabs(z[k]) <= 0.5 * H)
+      x.push_back(z[k]), y.push_back(u[k]), w.push_back(u_err.empty() ? 1.0 : 1.0 / (u_err[k] * u_err[k]));
   BulkSlope b;
-  double S = 0, Sz = 0, Szz = 0, Su = 0, Szu = 0;
-  for (std::size_t k = 0; k < z.size(); ++k) {
-    if (!(std::fabs(z[k]) <= 0.5 * H)) continue;
-    const double w = u_err.empty() ? 1.0 : 1.0 / (u_err[k] * u_err[k]);
-    S += w, Sz += w * z[k], Szz += w * z[k] * z[k], Su += w * u[k], Szu += w * z[k] * u[k];
-    ++b.points;
-  }
-  const double D = S * Szz - Sz * Sz;
-  if (b.points < 3 || !(D > 0)) {
+  b.points = x.size();
+  const WeightedLine l = fit_weighted_line(x, y, w);
+  if (b.points < 3 || !l.ok) {
     b.slope = b.error = std::numeric_limits<double>::quiet_NaN();
     return b;
   }
-  b.slope = (S * Szu - Sz * Su) / D;
-  const double a = (Szz * Su - Sz * Szu) / D;
-  double chi2 = 0;
-  for (std::size_t k = 0; k < z.size(); ++k)
-    if (std::fabs(z[k]) <= 0.5 * H) {
-      const double r = u[k] - a - b.slope * z[k];
-      chi2 += r * r * (u_err.empty() ? 1.0 : 1.0 / (u_err[k] * u_err[k]));
-    }
-  const double red = chi2 / static_cast<double>(b.points - 2);
-  b.error = std::sqrt(S / D) * (u_err.empty() ? std::sqrt(red) : std::sqrt(std::max(1.0, red)));
+  b.slope = l.slope;
+  const double red = l.chi2 / static_cast<double>(b.points - 2);
+  b.error = std::sqrt(l.slope_variance) * (u_err.empty() ? std::sqrt(red) : std::sqrt(std::max(1.0, red)));
   return b;
 }
 
 // Weighted line through (ln|Y-1|, ln l); see DivergenceFit.
 DivergenceFit fit_divergence(const std::vector<double>& Y, const std::vector<double>& ell, const std::vector<double>& ell_err) {
+  std::vector<double> x, y, w;
+  for (std::size_t k = 0; k < Y.size(); ++k)
+    x.push_back(std::log(std::fabs(Y[k] - 1))), y.push_back(std::log(ell[k])),
+        w.push_back(ell_err.empty() ? 1.0 : std::pow(ell[k] / ell_err[k], 2));
   DivergenceFit d;
   d.points = Y.size();
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  if (d.points < 2) {
-    d.exponent = d.exponent_err = d.prefactor = d.chi2 = nan;
+  const WeightedLine l = fit_weighted_line(x, y, w);
+  if (!l.ok) {
+    d.exponent = d.exponent_err = d.prefactor = d.chi2 = std::numeric_limits<double>::quiet_NaN();
     return d;
   }
-  double S = 0, Sx = 0, Sxx = 0, Sy = 0, Sxy = 0;
-  for (std::size_t k = 0; k < Y.size(); ++k) {
-    const double x = std::log(std::fabs(Y[k] - 1)), y = std::log(ell[k]);
-    const double w = ell_err.empty() ? 1.0 : std::pow(ell[k] / ell_err[k], 2);
-    S += w, Sx += w * x, Sxx += w * x * x, Sy += w * y, Sxy += w * x * y;
-  }
-  const double D = S * Sxx - Sx * Sx;
-  if (!(D > 0)) {
-    d.exponent = d.exponent_err = d.prefactor = d.chi2 = nan;
-    return d;
-  }
-  d.exponent = (S * Sxy - Sx * Sy) / D;
-  const double a = (Sxx * Sy - Sx * Sxy) / D;
-  d.prefactor = std::exp(a);
-  for (std::size_t k = 0; k < Y.size(); ++k) {
-    const double r = std::log(ell[k]) - a - d.exponent * std::log(std::fabs(Y[k] - 1));
-    d.chi2 += r * r * (ell_err.empty() ? 1.0 : std::pow(ell[k] / ell_err[k], 2));
-  }
-  d.exponent_err = d.points == 2 ? 0.0 : std::sqrt(S / D);
+  d.exponent = l.slope, d.prefactor = std::exp(l.intercept), d.chi2 = l.chi2;
+  d.exponent_err = d.points == 2 ? 0.0 : std::sqrt(l.slope_variance);
   if (ell_err.empty() && d.points > 2) d.exponent_err *= std::sqrt(d.chi2 / static_cast<double>(d.points - 2));
   return d;
 }

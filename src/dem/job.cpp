@@ -124,6 +124,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   if (ck) state = ck->state;
   else if (!sc.lammps_data.empty()) {
     state = read_lammps_data(sc.lammps_data);
+    if (sc.both_walls_normal) centre_between_walls(state);
     sort_for_locality(state);
   }
   else state = prepare_packing(sc);
@@ -209,7 +210,16 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     double top = 0;
     for (std::size_t p = st.n_free + st.n_bottom; p < st.size(); ++p) top += st.z[p] - st.r[p];
     top /= static_cast<double>(std::max<std::size_t>(st.n_top, 1));
-    acc = ProfileAccumulator(-sc.half_gap(), top, sc.bin, sc.blocks, n_samples);
+    double z_lo = -sc.half_gap();  // the fixed bottom wall's surface
+    if (sc.both_walls_normal) {
+      // The bottom wall has moved too: start at its surface, on the bin grid through z = 0 so
+      // that the slabs are placed symmetrically about the buffers' centre.
+      double bottom = 0;
+      for (std::size_t p = st.n_free; p < st.n_free + st.n_bottom; ++p) bottom += st.z[p] + st.r[p];
+      bottom /= static_cast<double>(std::max<std::size_t>(st.n_bottom, 1));
+      z_lo = sc.bin * std::ceil(bottom / sc.bin);
+    }
+    acc = ProfileAccumulator(z_lo, top, sc.bin, sc.blocks, n_samples);
     averaging = true;
     State& ms = sys.mutable_state();  // the sums do not enter the dynamics
     ms.sum_top_fz = ms.sum_top_fx = ms.sum_bottom_fx = 0;

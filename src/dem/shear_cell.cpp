@@ -16,6 +16,9 @@ constexpr double kDMin = 0.8, kDMax = 1.2;  // grain diameters, uniform (the pap
 // Fewer than 10 steps per contact time: Verlet on a spring of period 2 t_c is unstable at
 // omega dt = 2, and the restitution is already off by several per cent near n_c = 10.
 constexpr double kMinStepsPerContact = 10;
+// Largest centre distance of neighbouring wall grains: the gap, distance minus the two smallest
+// wall radii (0.8 d), stays below the smallest free grain (0.8 d) with a margin.
+constexpr double kMaxWallReach = 1.55;
 
 // Paper's critical friction (PHYSICS.md table), used for Y when measure.mu_c is not given.
 constexpr double kMuCFrictionless = 0.094, kMuCFrictional = 0.267;
@@ -112,8 +115,28 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     s.wall_spacing = p.get_double("walls.spacing");
     // Upper bound: the widest gap (spacing - smallest wall grain 0.8) must stay below the
     // smallest free grain (0.8), or grains could pass through the wall.
-    if (!(s.wall_spacing >= 1.0 && s.wall_spacing <= 1.55))
+    if (!(s.wall_spacing >= 1.0 && s.wall_spacing <= kMaxWallReach))
       p.fail("walls.spacing", "must be in [1, 1.55] d (wider gaps would let grains through the wall)");
+  }
+  // Read only when given, so scenes (and run.json files) without it stay as they were.
+  if (p.has("walls.normal_control")) {
+    const std::string nc = p.get_string("walls.normal_control");
+    if (nc != "top" && nc != "both")
+      p.fail("walls.normal_control", "must be \"top\" (bottom wall fixed in z) or \"both\" (both walls carry P_w)");
+    s.both_walls_normal = nc == "both";
+  }
+  if (p.has("walls.roughness")) {
+    s.wall_roughness = p.get_double("walls.roughness");
+    // Wall grains sit up to `roughness` further back than their neighbours; the widest gap,
+    // between centres sqrt(spacing^2 + roughness^2) apart, must stay closed as for spacing.
+    const double reach = std::hypot(s.wall_spacing, s.wall_roughness);
+    if (!(s.wall_roughness >= 0 && reach <= kMaxWallReach))
+      p.fail("walls.roughness",
+             fmt::format("must be >= 0 with sqrt(spacing^2 + roughness^2) <= {} d (spacing {}: "
+                         "roughness <= {:.3g}); wider gaps would let grains through the wall",
+                         kMaxWallReach, s.wall_spacing,
+                         std::sqrt(std::max(0.0, kMaxWallReach * kMaxWallReach -
+                                                     s.wall_spacing * s.wall_spacing))));
   }
   if (s.mode == WallMode::kStress && !(std::fabs(s.tau) < 10 * s.P_w))
     p.fail("walls.tau", "must satisfy |tau| < 10 P_w (grains cannot hold a larger stress ratio)");
@@ -221,13 +244,20 @@ State prepare_packing(const ShearCellScene& sc) {
   s.n_free = N;
   sort_for_locality(s);
   // Walls: one layer each, centres 0.5 d behind the surface, spacing about walls.spacing (1 d).
+  // walls.roughness sets each wall grain back by a random depth in [0, roughness] (away from the
+  // cell, so nothing protrudes past the nominal surface): free grains then seat in pockets
+  // whose sides are steep, which a flat row of frictionless disks cannot offer. The depths come
+  // from their own generator, so walls without roughness are exactly as before.
   const std::size_t nw = std::max<std::size_t>(3, static_cast<std::size_t>(std::llround(Lx / sc.wall_spacing)));
   const double aw = Lx / static_cast<double>(nw);
+  std::mt19937_64 depth_rng(sc.seed ^ 0x5eedf0a11ULL);
   for (int wall = 0; wall < 2; ++wall) {
     const double zc = wall == 0 ? -L - 0.5 : z_top + 0.5 + 0.05;
+    const double outward = wall == 0 ? -1.0 : 1.0;
     for (std::size_t k = 0; k < nw; ++k) {
+      const double depth = sc.wall_roughness > 0 ? sc.wall_roughness * uniform01(depth_rng) : 0.0;
       s.x.push_back((static_cast<double>(k) + 0.5) * aw);
-      s.z.push_back(zc);
+      s.z.push_back(zc + outward * depth);
       s.r.push_back(0.5 * diameter());
       s.vx.push_back(0);
       s.vz.push_back(0);
@@ -237,11 +267,22 @@ State prepare_packing(const ShearCellScene& sc) {
   }
   s.n_bottom = nw;
   s.n_top = nw;
+  if (sc.both_walls_normal) centre_between_walls(s);
   const std::size_t n = s.size();
   s.fx.assign(n, 0);
   s.fz.assign(n, 0);
   s.tq.assign(n, 0);
   return s;
+}
+
+void centre_between_walls(State& s) {
+  double bottom = 0, top = 0;
+  for (std::size_t p = s.n_free; p < s.n_free + s.n_bottom; ++p) bottom += s.z[p];
+  for (std::size_t p = s.n_free + s.n_bottom; p < s.size(); ++p) top += s.z[p];
+  const double mid = 0.5 * (bottom / static_cast<double>(std::max<std::size_t>(s.n_bottom, 1)) +
+                            top / static_cast<double>(std::max<std::size_t>(s.n_top, 1)));
+  for (double& z : s.z) z -= mid;
+  for (double& z : s.z_ref) z -= mid;
 }
 
 ContactParams contact_params(const ShearCellScene& s) {
@@ -259,6 +300,7 @@ Drive drive(const ShearCellScene& s) {
   d.U_w = s.U_w;
   d.tau = s.tau;
   d.P_w = s.P_w;
+  d.both_walls_normal = s.both_walls_normal;
   d.g = s.g;
   d.z_c = 0.5 * (s.H + s.Delta);
   return d;

@@ -765,7 +765,15 @@ struct Stepper {
       const Vec2* f = I->f.data();
       double top_fz = 0;
       for (std::size_t p = nf + nb; p < n; ++p) top_fz += f[p].z;
-      s->top_vz += (top_fz - d.P_w * s->Lx) / I->M_top * hdt;
+      if (d.both_walls_normal) {
+        // The walls move as z_top = -z_bottom: one degree of freedom, the half gap, driven by
+        // the difference of the grains' pushes and the two loads P_w L_x.
+        double bottom_fz = 0;
+        for (std::size_t p = nf; p < nf + nb; ++p) bottom_fz += f[p].z;
+        s->top_vz += (top_fz - bottom_fz - 2.0 * d.P_w * s->Lx) / (I->M_top + I->M_bottom) * hdt;
+      } else {
+        s->top_vz += (top_fz - d.P_w * s->Lx) / I->M_top * hdt;
+      }
       if (end_of_step) {
         s->sum_top_fz += top_fz;
         ++s->sum_steps;
@@ -793,13 +801,14 @@ struct Stepper {
       wall_kick<M>(false);
       s->top_dz += s->top_vz * dt;
       const double bvx = s->bottom_vx, tvx = s->top_vx, tvz = s->top_vz;
+      const double bvz = d.both_walls_normal ? -tvz : 0.0;
       const std::size_t top0 = nf + I->nb;
       double md = 0;
       for (std::size_t p = nf; p < n; ++p) {
         Body& b = K.g[p];
         const bool top = p >= top0;
         b.vx = top ? tvx : bvx;
-        b.vz = top ? tvz : 0.0;
+        b.vz = top ? tvz : bvz;
         b.x += b.vx * dt;
         b.z += b.vz * dt;
         const double ex = b.x - K.ref[p].x, ez = b.z - K.ref[p].z;

@@ -241,6 +241,63 @@ TEST(ShearCell, StressControlledWallsCarryTau) {
               w["velocity_top"]["mean"].get<double>(), w["velocity_bottom"]["mean"].get<double>());
 }
 
+// Mid-plane of the two wall surfaces, and each wall's surface (mean over its grains).
+double wall_mid_plane(const State& st) {
+  double bottom = 0, top = 0;
+  for (std::size_t p = st.n_free; p < st.n_free + st.n_bottom; ++p) bottom += st.z[p] + st.r[p];
+  for (std::size_t p = st.n_free + st.n_bottom; p < st.size(); ++p) top += st.z[p] - st.r[p];
+  return 0.5 * (bottom / static_cast<double>(st.n_bottom) + top / static_cast<double>(st.n_top));
+}
+
+TEST(ShearCell, BothWallsCarryTheLoadAndKeepTheCellCentred) {
+  // The packing settles into a gap other than the nominal H + 2 Delta. With the bottom wall
+  // fixed, the mid-plane then sits off z = 0, where the buffer forcing is centred; with both
+  // walls loaded it stays at 0 and both walls carry P_w.
+  const std::vector<std::string> sets{"run.t_transient=20", "run.t_average=20", "buffer.g=0.5"};
+  auto with = [&](const std::string& control) {
+    const fs::path out = fresh_dir("normal_" + control);
+    std::vector<std::string> s = sets;
+    s.push_back("walls.normal_control=" + control);
+    const auto r = run_dem_job(tiny(out, s));
+    EXPECT_TRUE(r.completed);
+    return std::make_pair(r.summary, read_checkpoint(out / kCheckpointFile).state);
+  };
+  const auto [top_only, st_top] = with("top");
+  const auto [both, st_both] = with("both");
+  const double mid_top = wall_mid_plane(st_top), mid_both = wall_mid_plane(st_both);
+  std::printf("mid-plane: top-only %.3f, both %.3f; gap %.3f\n", mid_top, mid_both,
+              both["walls"]["final_gap"].get<double>());
+  EXPECT_GT(std::fabs(mid_top), 0.2);  // the set-up this option exists for
+  EXPECT_LT(std::fabs(mid_both), 0.05);
+  for (const char* w : {"normal_stress_top", "normal_stress_bottom"})
+    EXPECT_NEAR(both["walls"][w]["mean"].get<double>(), 1.0, 0.05) << w;
+
+  // Bit-identical for any thread count and through a restart, as with one loaded wall.
+  ParamReader p = ParamReader::from_file(kTiny);
+  p.apply_override("buffer.g=0.5");
+  p.apply_override("walls.normal_control=both");
+  const auto sc = read_shear_cell_scene(p, kTiny.parent_path());
+  System a(prepare_packing(sc), contact_params(sc), drive(sc), 1);
+  a.advance(1200);
+  System b(a.state(), contact_params(sc), drive(sc), 2);
+  a.advance(800);
+  b.advance(800);
+  for (std::size_t k = 0; k < a.state().size(); ++k) {
+    ASSERT_EQ(a.state().z[k], b.state().z[k]) << k;
+    ASSERT_EQ(a.state().vx[k], b.state().vx[k]) << k;
+  }
+  EXPECT_EQ(a.state().top_vz, b.state().top_vz);
+
+  ParamReader bad = ParamReader::from_file(kTiny);
+  bad.apply_override("walls.normal_control=bottom");
+  try {
+    (void)read_shear_cell_scene(bad, kTiny.parent_path());
+    ADD_FAILURE() << "accepted normal_control = bottom";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("walls.normal_control"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ShearCell, LammpsDataRoundTripAndStart) {
   ParamReader p = ParamReader::from_file(kTiny);
   const auto sc = read_shear_cell_scene(p, kTiny.parent_path());
@@ -343,6 +400,52 @@ TEST(ShearCell, WallSpacingSetsTheWallGrainsAndIsChecked) {
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("walls.spacing"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ShearCell, WallRoughnessSetsWallGrainsBackAndIsChecked) {
+  ParamReader p = ParamReader::from_file(kTiny);
+  const State flat = prepare_packing(read_shear_cell_scene(p, kTiny.parent_path()));
+  EXPECT_FALSE(p.resolved()["walls"].contains("roughness"));  // absent stays absent
+
+  ParamReader q = ParamReader::from_file(kTiny);
+  q.apply_override("walls.spacing=1.2");
+  q.apply_override("walls.roughness=0.9");
+  const State r = prepare_packing(read_shear_cell_scene(q, kTiny.parent_path()));
+  ASSERT_EQ(r.n_free, flat.n_free);
+  // The free grains are the same packing; only the wall grains move back.
+  for (std::size_t k = 0; k < r.n_free; ++k) ASSERT_EQ(r.z[k], flat.z[k]);
+  const double zb = flat.z[flat.n_free], zt = flat.z[flat.n_free + flat.n_bottom];
+  double lo_b = 0, lo_t = 0, max_reach = 0;
+  for (std::size_t k = 0; k < r.n_bottom; ++k) {
+    const std::size_t b = r.n_free + k, t = r.n_free + r.n_bottom + k;
+    const double db = zb - r.z[b], dt = r.z[t] - zt;  // depth behind the flat row's centres
+    EXPECT_GE(db, 0.0);
+    EXPECT_LE(db, 0.9);
+    EXPECT_GE(dt, 0.0);
+    EXPECT_LE(dt, 0.9);
+    lo_b = std::max(lo_b, db);
+    lo_t = std::max(lo_t, dt);
+    // Neighbouring wall grains (periodic in x) stay close enough that no free grain passes.
+    const std::size_t b2 = r.n_free + (k + 1) % r.n_bottom;
+    double dx = r.x[b2] - r.x[b];
+    dx -= r.Lx * std::round(dx / r.Lx);
+    const double gap = std::hypot(dx, r.z[b2] - r.z[b]) - r.r[b] - r.r[b2];
+    max_reach = std::max(max_reach, gap);
+  }
+  EXPECT_GT(lo_b, 0.3);  // really rough, not a flat row
+  EXPECT_GT(lo_t, 0.3);
+  EXPECT_LT(max_reach, 0.8);
+
+  for (const char* bad : {"walls.roughness=1.2", "walls.roughness=-0.1"}) {
+    ParamReader b = ParamReader::from_file(kTiny);
+    b.apply_override(bad);
+    try {
+      (void)read_shear_cell_scene(b, kTiny.parent_path());
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("walls.roughness"), std::string::npos) << e.what();
+    }
   }
 }
 

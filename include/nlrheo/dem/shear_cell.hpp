@@ -4,8 +4,8 @@
 /// Geometry (units d = rho = 1, P = P_w): periodic in x with period L_x; the bulk |z| < H/2,
 /// buffers H/2 < |z| < H/2 + Delta, the wall surfaces nominally at z = -+(H/2 + Delta). Each
 /// wall is one layer of glued grains (diameters uniform in [0.8, 1.2] d, spacing ~1 d, centres
-/// 0.5 d behind the surface). The bottom wall is fixed in z; the top wall carries the normal
-/// load P_w L_x and moves freely in z.
+/// 0.5 d behind the surface). By default the bottom wall is fixed in z and the top wall carries
+/// the normal load P_w L_x and moves freely in z; walls.normal_control = "both" loads both.
 ///
 /// Scene keys (all read through ParamReader; units in brackets):
 ///   [dem]    N (2000; or from cell.L_x), mu_p (0.4) >= 0, e (0.9) in (0, 1],
@@ -15,6 +15,11 @@
 ///            spacing (optional, in [1, 1.55]) [d]: centre spacing of the glued wall grains;
 ///            absent: about 1 d (touching grains, a shallow bumpiness). Wider spacing seats free
 ///            grains between wall grains: rougher walls (frictionless grains slip on the default)
+///            normal_control ("top"): "top" = the bottom wall is fixed in z and the top wall
+///            carries P_w; "both" = both walls carry P_w and move oppositely in z, so the cell
+///            stays centred on the buffer forcing (fixed at +-(H + Delta)/2) when it dilates
+///            roughness (optional, >= 0, sqrt(spacing^2 + roughness^2) <= 1.55) [d]: each wall
+///            grain set back from the surface by a random depth in [0, roughness]; absent: 0
 ///   [buffer] g (0) >= 0 [P/(rho d)]
 ///   [init]   lammps_data: start from a LAMMPS data file (types 1 free, 2 bottom, 3 top wall)
 ///   [run]    t_transient (200) >= 0, t_average (400) > 0, sample_every (0.1) > 0,
@@ -39,6 +44,8 @@ struct ShearCellScene {
   WallMode mode = WallMode::kVelocity;
   double U_w = 0, tau = 0, P_w = 1;
   double wall_spacing = 1;  ///< d; walls.spacing
+  double wall_roughness = 0;  ///< d; walls.roughness (0: a flat row of centres)
+  bool both_walls_normal = false;  ///< walls.normal_control = "both" (default "top")
   double g = 0;
   std::filesystem::path lammps_data;  ///< empty: prepare a packing
   double t_transient = 200, t_average = 400, sample_every = 0.1, checkpoint_every = 100;
@@ -71,6 +78,11 @@ State prepare_packing(const ShearCellScene& s);
 /// Reorders the free grains of a fresh state (no forces, no neighbour list yet) by rows of
 /// 1.5 d in z, then x, for memory locality and for thread partitions that are slabs.
 void sort_for_locality(State& s);
+
+/// Shifts every grain in z so that the mean centres of the two walls straddle z = 0. With
+/// walls.normal_control = "both" the walls move as z_top = -z_bottom about their initial
+/// mid-plane, which must therefore start at the centre of the buffer forcing.
+void centre_between_walls(State& s);
 
 ContactParams contact_params(const ShearCellScene& s);
 Drive drive(const ShearCellScene& s);

@@ -70,6 +70,11 @@ struct Drive {
   double U_w = 0;   ///< wall speed [sqrt(P/rho)] (kVelocity)
   double tau = 0;   ///< applied shear stress [P] (kStress)
   double P_w = 1;   ///< normal load on the top wall [P] (kVelocity, kStress)
+  /// false: the bottom wall is fixed in z and the top wall alone carries P_w. true: both walls
+  /// carry P_w and move oppositely in z, so the cell stays centred on z = 0, where the buffer
+  /// forcing is centred: the two buffers keep equal distances to their walls however much the
+  /// packing dilates or compacts.
+  bool both_walls_normal = false;
   double g = 0;     ///< buffer forcing amplitude [P/(rho d)]; 0 = no forcing term
   double z_c = 0;   ///< buffer centres at +-z_c [d]
 };

@@ -105,7 +105,7 @@ TEST(CampaignFile, EmbeddedDefaultAndPaperCampaignsParse) {
   EXPECT_GE(d.groups[0].runs.size(), 4u);
   EXPECT_TRUE(d.groups[0].paper.has_value());
   const Campaign p = read_campaign_file(std::string(NLRHEO_SOURCE_DIR) + "/data/campaigns/paper.toml");
-  EXPECT_EQ(p.groups.size(), 4u);
+  EXPECT_EQ(p.groups.size(), 3u);  // frictional, frictionless, rigidity_frictional
   EXPECT_GE(p.run_count(), 27u);
 }
 

@@ -65,6 +65,9 @@ class SignalGuard {
 
 // Minimum period: the min-image convention needs L_x > 2 (2 r_max + skin) = 3 d.
 constexpr double kMinLx = 3.0;
+// Largest offset of the cell's mid-plane from the forcing centre [d] before run.json warns:
+// half a grain moves each buffer by a quarter of its forcing width (2 d) relative to its wall.
+constexpr double kMidPlaneTolerance = 0.5;
 
 std::string read_text(const std::filesystem::path& p) {
   std::ifstream f(p);
@@ -361,7 +364,21 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
                 {"top_wall_centre_z", mean_err(pr.top_z)},
                 {"normal_stress_top_every_step",
                  st.sum_steps > 0 ? st.sum_top_fz / (lx * static_cast<double>(st.sum_steps)) : 0.0},
-                {"final_gap", top_surface - bottom_surface}};
+                {"final_gap", top_surface - bottom_surface},
+                {"final_mid_plane", 0.5 * (top_surface + bottom_surface)},
+                {"normal_control", sc.both_walls_normal ? "both" : "top"}};
+  // The buffer forcing is centred on z = 0. A cell whose mid-plane sits far from it has one
+  // buffer squeezed against its wall and the other set back: unequal buffers and, when the
+  // squeezed buffer pushes grains off a fixed wall, a wall that no longer shears them.
+  const double mid = 0.5 * (top_surface + bottom_surface);
+  if (sc.g > 0 && std::fabs(mid) > kMidPlaneTolerance) {
+    const std::string why = fmt::format(
+        "the cell's mid-plane ended {:.2f} d off the buffer forcing centre z = 0 (gap {:.2f} d "
+        "against H + 2 Delta = {:.4g} d); walls.normal_control = \"both\" keeps it centred",
+        mid, top_surface - bottom_surface, 2 * sc.half_gap());
+    j["geometry_warning"] = why;
+    std::fprintf(stderr, "nlrheo: warning: %s\n", why.c_str());
+  }
   if (sc.mode == WallMode::kVelocity) {
     j["walls"]["U_w"] = sc.U_w;
   } else {

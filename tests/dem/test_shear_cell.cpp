@@ -269,6 +269,11 @@ TEST(ShearCell, BothWallsCarryTheLoadAndKeepTheCellCentred) {
               both["walls"]["final_gap"].get<double>());
   EXPECT_GT(std::fabs(mid_top), 0.2);  // the set-up this option exists for
   EXPECT_LT(std::fabs(mid_both), 0.05);
+  // run.json reports the mid-plane (wall surfaces) and the control.
+  EXPECT_NEAR(top_only["walls"]["final_mid_plane"].get<double>(), mid_top, 1e-9);
+  EXPECT_NEAR(both["walls"]["final_mid_plane"].get<double>(), mid_both, 1e-9);
+  EXPECT_EQ(both["walls"]["normal_control"], "both");
+  EXPECT_EQ(top_only["walls"]["normal_control"], "top");
   for (const char* w : {"normal_stress_top", "normal_stress_bottom"})
     EXPECT_NEAR(both["walls"][w]["mean"].get<double>(), 1.0, 0.05) << w;
 

@@ -97,12 +97,24 @@ BootstrapFit bootstrap_sinh_fit(std::span<const double> z, const std::vector<std
   out.converged = static_cast<int>(ells.size());
   if (ells.size() < 10) {
     out.ell_err = out.gamma_dot_inf_err = out.ell_p16 = out.ell_p84 = kNaN;
+    out.gamma_dot_inf_p16 = out.gamma_dot_inf_p84 = out.ell_sd = out.gamma_dot_inf_sd = kNaN;
     return out;
   }
-  out.ell_err = stddev(ells), out.gamma_dot_inf_err = stddev(gds);
+  // Errors from the central 68 % of the resamples (half the 16-84 percentile range, the standard
+  // deviation for a normal spread): near the degenerate limit a few resamples run to lengths of
+  // hundreds of d, with gamma_dot_inf following through their correlation, and the standard
+  // deviation then measures those few (gamma_dot_inf errors 10^3 times the fit's were seen on
+  // above-yield DEM profiles whose central 68 % agreed with the fit within 2.5x).
   std::sort(ells.begin(), ells.end());
-  auto pct = [&](double p) { return ells[static_cast<std::size_t>(std::lround(p * static_cast<double>(ells.size() - 1)))]; };
-  out.ell_p16 = pct(0.16), out.ell_p84 = pct(0.84);
+  std::sort(gds.begin(), gds.end());
+  auto pct = [](const std::vector<double>& v, double p) {
+    return v[static_cast<std::size_t>(std::lround(p * static_cast<double>(v.size() - 1)))];
+  };
+  out.ell_p16 = pct(ells, 0.16), out.ell_p84 = pct(ells, 0.84);
+  out.gamma_dot_inf_p16 = pct(gds, 0.16), out.gamma_dot_inf_p84 = pct(gds, 0.84);
+  out.ell_err = 0.5 * (out.ell_p84 - out.ell_p16);
+  out.gamma_dot_inf_err = 0.5 * (out.gamma_dot_inf_p84 - out.gamma_dot_inf_p16);
+  out.ell_sd = stddev(ells), out.gamma_dot_inf_sd = stddev(gds);
   return out;
 }
 

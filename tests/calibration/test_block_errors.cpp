@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -83,10 +84,37 @@ TEST(BlockBootstrap, AgreesWithTheFitErrorForIndependentNoise) {
   EXPECT_LT(bs.gamma_dot_inf_err / fit.gamma_dot_inf_err, 1.4);
   EXPECT_LT(bs.ell_p16, fit.ell);
   EXPECT_GT(bs.ell_p84, fit.ell);
+  EXPECT_LT(bs.gamma_dot_inf_p16, fit.gamma_dot_inf);
+  EXPECT_GT(bs.gamma_dot_inf_p84, fit.gamma_dot_inf);
+  // For a normal spread the errors (half the 16-84 range) equal the standard deviations.
+  EXPECT_NEAR(bs.ell_err / bs.ell_sd, 1.0, 0.2);
+  EXPECT_NEAR(bs.gamma_dot_inf_err / bs.gamma_dot_inf_sd, 1.0, 0.2);
   EXPECT_LT(std::fabs(fit.ell - kEll), 3 * fit.ell_err);  // and the truth is inside the error
   // Reproducible: the same seed draws the same resamples.
   const auto again = bootstrap_sinh_fit(z, blocks, err, kH, 400);
   EXPECT_EQ(again.ell_err, bs.ell_err);
+}
+
+TEST(BlockBootstrap, AFewRunawayResamplesDoNotSetTheError) {
+  // 40 blocks of independent noise; in two of them the relaxing (sinh) part of the profile is
+  // reversed 19-fold, so that a resample drawing them twice in all has no relaxation left: its
+  // fit runs to the degenerate, linear limit. The error, from the central 68 % of the
+  // resamples, must stay below the standard deviation, which follows that tail.
+  const auto z = grid();
+  auto blocks = make_blocks(z, 40, 0.0, 2e-3, 11);
+  for (std::size_t b : {3u, 17u})
+    for (std::size_t k = 0; k < z.size(); ++k) {
+      const double linear = kGd * z[k];
+      blocks[b][k] = linear - 19.0 * (blocks[b][k] - linear);
+    }
+  const auto err = deviation_errors(blocks, z, kH);
+  const auto bs = bootstrap_sinh_fit(z, blocks, err, kH, 400);
+  ASSERT_GE(bs.converged, 100);
+  std::printf("runaway resamples: ell err %.3g (16-84), sd %.3g; gd err %.3g, sd %.3g\n", bs.ell_err, bs.ell_sd,
+              bs.gamma_dot_inf_err, bs.gamma_dot_inf_sd);
+  EXPECT_LT(bs.ell_err, 0.7 * bs.ell_sd);
+  EXPECT_LT(bs.gamma_dot_inf_err, 0.5 * bs.gamma_dot_inf_sd);
+  EXPECT_NEAR(bs.ell_err, 0.5 * (bs.ell_p84 - bs.ell_p16), 1e-12);
 }
 
 TEST(BlockBootstrap, ACommonModeDriftInflatesNeitherTheDeviationErrorsNorTheLength) {

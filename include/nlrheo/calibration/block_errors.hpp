@@ -30,8 +30,12 @@ std::vector<double> deviation_errors(const std::vector<std::vector<double>>& blo
 struct BootstrapFit {
   int resamples = 0;   ///< drawn
   int converged = 0;   ///< resampled fits that converged (the statistics use these only)
-  double ell_err = 0, gamma_dot_inf_err = 0;  ///< standard deviation over the converged resamples
+  /// Half the 16-84 percentile range over the converged resamples (robust: a few resamples
+  /// near the degenerate limit do not set it); equals the standard deviation for a normal spread.
+  double ell_err = 0, gamma_dot_inf_err = 0;
   double ell_p16 = 0, ell_p84 = 0;            ///< 16th/84th percentiles of ell (asymmetric spread)
+  double gamma_dot_inf_p16 = 0, gamma_dot_inf_p84 = 0;
+  double ell_sd = 0, gamma_dot_inf_sd = 0;    ///< plain standard deviations (reported, not used)
 };
 
 /// Block bootstrap of fit_sinh_profile(z, mean of the drawn blocks, u_err, H): `resamples`

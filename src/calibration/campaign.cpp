@@ -517,10 +517,23 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
   // a creeping below-yield run has a small I with a small error too (gd_inf ~ 1e-4 in our DEM);
   // once inside the starting set it drags mu_c below its own mu and stays. Why not a fixed top
   // set: repeated runs at the highest stresses cluster in I and leave the law undetermined.
-  std::vector<std::size_t> set(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(n_free + 1));
+  // The start: the fewest top points that determine the law. Repeated runs at the highest
+  // stresses can cluster in I, and a fit of n_free + 1 such points can run to mu_c ~ 1e-14 with
+  // an infinite error (seen on the symmetric-cell DEM campaign); the start then takes the next
+  // point by mu until the fit has a finite mu_c error (an exact fit may report NaN: accepted).
+  auto determined = [&](const MuFit& f) {
+    return f.converged && f.mu_c.value > 0 && !std::isinf(f.mu_c.error);
+  };
+  std::size_t start = n_free + 1;
+  std::vector<std::size_t> set(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(start));
   MuFit fit = fit_subset(pr, set, options.fixed_alpha, nullptr, weighted);
   int rounds = 1;
-  for (std::size_t i = n_free + 1; i < candidates.size(); ++i) {
+  while (!determined(fit) && start < candidates.size()) {
+    set.push_back(candidates[start++]);
+    fit = fit_subset(pr, set, options.fixed_alpha, nullptr, weighted);
+    ++rounds;
+  }
+  for (std::size_t i = start; i < candidates.size(); ++i) {
     if (!(pr[candidates[i]].mu > fit.mu_c.value)) break;
     std::vector<std::size_t> trial = set;
     trial.push_back(candidates[i]);
@@ -533,7 +546,7 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     }
     set = std::move(trial), fit = f;
   }
-  while (set.size() > n_free + 1 && !(pr[set.back()].mu > fit.mu_c.value)) {
+  while (set.size() > start && !(pr[set.back()].mu > fit.mu_c.value)) {
     set.pop_back();
     fit = fit_subset(pr, set, options.fixed_alpha, &fit, weighted);
     ++rounds;

@@ -93,6 +93,24 @@ TEST(Campaign, RecoversFrictionalLawWithAlphaFreeAndFixed) {
   EXPECT_EQ(r.covariance(2, 2), 0.0);
 }
 
+TEST(Campaign, MuSelectionStartsPastRepeatedTopRuns) {
+  // Repeats of the highest-stress run (the same profile three more times, with errors): the
+  // n_free + 1 = 4 highest-mu points then sit at two values of I, which leave mu_c, b, alpha
+  // undetermined (infinite errors). The start must take points until the law is determined,
+  // and the law is still recovered from the above-yield profiles.
+  auto set = frictionless_set();
+  for (auto& p : set) p.u_err.assign(p.u.size(), 1e-9);
+  const auto top = *std::max_element(set.begin(), set.end(), [](const auto& a, const auto& b) { return a.tau / a.P_b < b.tau / b.P_b; });
+  for (int k = 0; k < 3; ++k) {
+    set.push_back(top);
+    set.back().source = top.source + "_repeat" + std::to_string(k);
+  }
+  const auto r = calibration::calibrate(set);
+  EXPECT_NEAR(r.mu_fit.mu_c.value / test::kFrictionlessLaw.mu_c, 1.0, 1e-6);
+  EXPECT_NEAR(r.mu_fit.alpha.value / test::kFrictionlessLaw.alpha, 1.0, 1e-6);
+  for (const auto& p : r.profiles) EXPECT_EQ(p.in_mu_fit, p.Y_b > 1) << p.source;
+}
+
 TEST(Campaign, DegenerateAndNonlinearFitsAreFlaggedAndExcludedFromNu) {
   auto set = frictionless_set();
   // A strong wall perturbation below yield: the bulk edge is far outside the linear window.

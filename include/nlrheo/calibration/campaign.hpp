@@ -44,8 +44,9 @@
 /// and the linear-window measure of the bulk edge (linear_window_measure).
 ///
 /// mu(I) = mu_c + b I^alpha on the above-yield points. Selection: start from the n_free + 1
-/// points of highest mu (I > 0), then add the next point by mu while its mu exceeds the current
-/// fit's mu_c, refitting each time; finally drop from the bottom points below the last mu_c.
+/// points of highest mu (I > 0; more while their fit leaves mu_c with an infinite error), then
+/// add the next point by mu while its mu exceeds the current fit's mu_c, refitting each time;
+/// finally drop from the bottom points below the last mu_c.
 /// Degenerate fits (l > H/2, or the fit failed) are excluded unless include_degenerate, except
 /// a linear bulk (l > H/2, or l below the bin spacing), whose I is then the bulk slope's (flag
 /// "linear_bulk");

@@ -116,28 +116,27 @@ def main():
             if w in windows:
                 res.setdefault(windows[w], []).append(p)
 
-    print("| run | Y_b | T (time units) | windows | resolved (l < H/2, finite error) | l mean [d] | "
-          "l spread (s.d.) | l error per window (product) | gamma_dot_inf spread / mean | "
+    print("| run | T (time units) | windows | resolved (l < H/2, finite error) | l mean [d] | "
+          "l spread (s.d.) | l error per window (product) | gamma_dot_inf spread / mean (resolved) | "
           "CPU s per window (1 thread) |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     sd = lambda v, mu: math.sqrt(sum((x - mu) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else float("nan")
     for (name, k), ps in sorted(res.items()):
         m = meta[name]
         T = k * m["t_block"]
         ok = [p for p in ps if not p["degenerate"] and p.get("ell_err") is not None
               and math.isfinite(p["ell_err"]) and p["ell"] < 0.5 * p["H"]]
-        gs = [abs(p["gamma_dot_inf"]) for p in ps]
-        gm = sum(gs) / len(gs)
         cpu = T * m["steps_per_time"] * m["particles"] / m["rate"]
         if ok:
             ls = [p["ell"] for p in ok]
             lm = sum(ls) / len(ls)
             le = sum(p["ell_err"] for p in ok) / len(ok)
-            lcol = f"{lm:.2f} | {sd(ls, lm):.2f} | {le:.2f}"
+            gs = [abs(p["gamma_dot_inf"]) for p in ok]
+            gm = sum(gs) / len(gs)
+            lcol = f"{lm:.2f} | {sd(ls, lm):.2f} | {le:.2f} | {sd(gs, gm) / gm:.2f}"
         else:
-            lcol = "– | – | –"
-        print(f"| {name} | {ps[0]['Y_b']:.3f} | {T:.0f} | {len(ps)} | {len(ok)} | {lcol} "
-              f"| {sd(gs, gm) / gm:.2f} | {cpu:.0f} |")
+            lcol = "– | – | – | –"
+        print(f"| {name} | {T:.0f} | {len(ps)} | {len(ok)} | {lcol} | {cpu:.0f} |")
     if not a.out:
         shutil.rmtree(work)
 

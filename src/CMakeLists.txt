@@ -45,7 +45,14 @@ if(DEM_SOURCES)
   add_library(nlrheo::dem ALIAS nlrheo_dem)
   target_link_libraries(nlrheo_dem PUBLIC nlrheo_core Threads::Threads)
   # sqrt as one instruction (no errno branch); results are the same, sqrt is exactly rounded.
-  target_compile_options(nlrheo_dem PRIVATE -fno-math-errno)
+  # No contraction of a*b+c into a fused multiply-add: every kernel width must round alike.
+  target_compile_options(nlrheo_dem PRIVATE -fno-math-errno -ffp-contract=off)
+  # The wider pair loops (src/dem/kernel.hpp) get their instruction sets per file; which one
+  # runs is decided at run time from the CPU, so the library itself needs only the baseline.
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/dem/kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS -mavx2)
+    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/dem/kernel_avx512.cpp PROPERTIES COMPILE_OPTIONS -mavx512f)
+  endif()
 endif()
 
 # ---- nlrheo_calibration: fits (Eigen; no PETSc, no SUNDIALS) ---------------------------------

@@ -7,6 +7,7 @@
 #include <string>
 #include <type_traits>
 
+#include "kernel.hpp"
 #include "thread_team.hpp"
 
 #if defined(__SSE2__)
@@ -39,19 +40,18 @@ double contact_time(double kn, double e, double m_eff) {
 // sorted by neighbour-list cell (rows of cells in z, x within a row) at every list rebuild, so
 // that the neighbours of a grain are a few hundred bytes away and each thread's grains form a
 // compact slab; wall grains keep their places after the free grains. What the pair loop reads of
-// a grain (position, velocity, spin, radius; and its inverse mass and inertia) is one 64-byte record, and what it reads of a pair
-// (periodic shift, damping, spring) another, so that the loop needs few address registers;
-// the integration works on (x, z) pairs with SSE2. State keeps the caller's order: it is read
+// a grain (position, velocity, spin, radius; and its inverse mass and inertia) is one 64-byte
+// record (kernel.hpp), loaded whole and transposed by the W-lane pair loop; what it reads and
+// writes of a pair (indices, shift, damping, spring, force) are arrays in pair order, W pairs
+// per vector load or store. The integration works on (x, z) pairs with SSE2. State keeps the caller's order: it is read
 // at construction and by invalidate_forces(), and written back at the end of advance(). The
 // order is a function of the positions at the last rebuild only (State::x_ref, z_ref; ties in
 // a cell by grain number), so a run restored from a checkpoint finds the same order, pair list
 // and summation order.
 namespace {
-// One cache line per grain: what the pair loop reads of j, and what the kicks need.
-struct alignas(64) Body { double x, z, vx, vz, w, r, inv_m, inv_I; };
+using detail::Body;
 struct Vec2 { double x, z; };
-struct PairGeo { double sx, sz, damp, xi; };  // xi: tangential spring (friction only)
-struct PairForce { double fx, fz, ft; };      // force on i from j, F_t
+struct PairGeo { double sx, sz, damp, xi; };  // a pair while the list is built
 }  // namespace
 
 struct System::Impl {
@@ -69,17 +69,20 @@ struct System::Impl {
   double zeta = 0, kt = 0, r_max = 0;
   // Neighbour list: pairs (i < j in internal order), never wall–wall, so i is always a free
   // grain. Grouped by i (CSR: pairs of i are pair_start[i] .. pair_start[i+1]), j ascending.
-  std::vector<std::int32_t> pair_start, pj;
-  std::vector<PairGeo> geo;
-  // Pair forces are stored grouped by the second grain j (CSR inc_off), each j's pairs in pair
-  // order, so that the gather reads them contiguously; slot[k] is where pair k's force goes.
-  std::vector<std::int32_t> slot, inc_off;
-  // The pair loop's indices as byte offsets (j into the grains, slot into the pair forces).
-  std::vector<std::int32_t> pj_off, slot_off;
-  std::vector<PairForce> pf;
-  // 1 if the pair touched at its last evaluation (or the list is new): only then must a pair
-  // that does not touch clear its force and spring, which are otherwise already zero.
-  std::vector<std::uint8_t> touched;
+  // Per pair, in pair order: j, i and j as byte offsets into g (the pair loop's indices), the
+  // periodic shift, dashpot and tangential spring, and the force on i from j and F_t (zero
+  // when not touching).
+  std::vector<std::int32_t> pair_start, pj, pi_off, pj_off;
+  std::vector<double> sx, sz, damp, xi;
+  std::vector<double> pfx, pfz, pft;
+  // Pairs by their second grain (CSR inc_off; inc[a] = pair index, in pair order within a j):
+  // the gather subtracts these from j's force.
+  std::vector<std::int32_t> inc_off, inc;
+  // The same, per chunk of free grains, as the W-lane gather's table (kernel.hpp GatherArgs),
+  // and its output: each free grain's sums of pair forces.
+  std::vector<std::int32_t> entry, chunk_at;
+  std::vector<double> entry_sign, sum_fx, sum_fz, sum_ft;
+  std::vector<PairGeo> geo;  // scratch of rebuild()
   std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
   // pairs(): the per-pair view in pair order, filled on request.
   mutable std::vector<double> view_sx, view_sz, view_fx, view_fz;
@@ -114,7 +117,7 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
   const std::size_t n = s.size();
   I.n = n;
   // The pair loop addresses grains and pair forces by 32-bit byte offsets.
-  if (n > (std::size_t{1} << 31) / (8 * sizeof(PairForce)))
+  if (n > (std::size_t{1} << 31) / sizeof(Body))
     throw std::invalid_argument("dem::System: too many grains for 32-bit pair offsets");
   I.nf = s.n_free;
   I.nb = s.n_bottom;
@@ -193,10 +196,10 @@ void System::Impl::import_state() {
 
 std::vector<State::History> System::Impl::current_history() const {
   std::vector<State::History> h;
-  for (std::size_t k = 0; k < geo.size(); ++k)
-    if (geo[k].xi != 0.0) {
+  for (std::size_t k = 0; k < xi.size(); ++k)
+    if (xi[k] != 0.0) {
       const std::int32_t a = pi_ext[k], b = pj_ext[k];
-      h.push_back({std::min(a, b), std::max(a, b), geo[k].xi});
+      h.push_back({std::min(a, b), std::max(a, b), xi[k]});
     }
   return h;
 }
@@ -379,8 +382,18 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
   }
   pair_start[nf] = static_cast<std::int32_t>(pj.size());
   const std::size_t np = pj.size();
-  pf.assign(np, PairForce{0, 0, 0});
-  touched.assign(np, 1);
+  sx.resize(np);
+  sz.resize(np);
+  damp.resize(np);
+  xi.resize(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    sx[k] = geo[k].sx;
+    sz[k] = geo[k].sz;
+    damp[k] = geo[k].damp;
+    xi[k] = 0.0;
+  }
+  // One more pair force than pairs: the zero that pads the gather's table.
+  for (auto* v : {&pfx, &pfz, &pft}) v->assign(np + 1, 0.0);
   pi_ext.resize(np);
   pj_ext.resize(np);
   for (std::size_t i = 0; i < nf; ++i)
@@ -405,24 +418,52 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
       const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
       for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
         if (hist_keys[static_cast<std::size_t>(u)].b == b) {
-          geo[k].xi = hist_keys[static_cast<std::size_t>(u)].xi;
+          xi[k] = hist_keys[static_cast<std::size_t>(u)].xi;
           break;
         }
     }
   }
 
-  // 4. Slots of the pair forces: grouped by j, in pair order within a j.
+  // 4. Pairs by second grain, in pair order within a j; the pair loop's byte offsets.
   inc_off.assign(n + 1, 0);
   for (std::size_t k = 0; k < np; ++k) ++inc_off[static_cast<std::size_t>(pj[k]) + 1];
   for (std::size_t i = 0; i < n; ++i) inc_off[i + 1] += inc_off[i];
-  slot.resize(np);
+  inc.resize(np);
   fill.assign(inc_off.begin(), inc_off.end() - 1);
-  for (std::size_t k = 0; k < np; ++k) slot[k] = fill[static_cast<std::size_t>(pj[k])]++;
+  for (std::size_t k = 0; k < np; ++k)
+    inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
+  pi_off.resize(np);
   pj_off.resize(np);
-  slot_off.resize(np);
-  for (std::size_t k = 0; k < np; ++k) {
+  for (std::size_t i = 0; i < nf; ++i)
+    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k)
+      pi_off[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i * sizeof(Body));
+  for (std::size_t k = 0; k < np; ++k)
     pj_off[k] = pj[k] * static_cast<std::int32_t>(sizeof(Body));
-    slot_off[k] = slot[k] * static_cast<std::int32_t>(sizeof(PairForce));
+  // The gather's table: per chunk of kChunk free grains, rows of one entry per grain (own pairs
+  // with +1, then pairs as second grain with -1), as many rows as the chunk's longest list.
+  {
+    constexpr std::size_t C = detail::kChunk;
+    const std::size_t nchunk = (nf + C - 1) / C;
+    auto count = [&](std::size_t p) {
+      return p < nf ? (pair_start[p + 1] - pair_start[p]) + (inc_off[p + 1] - inc_off[p]) : 0;
+    };
+    chunk_at.assign(nchunk + 1, 0);
+    for (std::size_t c = 0; c < nchunk; ++c) {
+      std::int32_t rows = 0;
+      for (std::size_t l = 0; l < C; ++l) rows = std::max(rows, count(c * C + l));
+      chunk_at[c + 1] = chunk_at[c] + rows * static_cast<std::int32_t>(C);
+    }
+    entry.assign(static_cast<std::size_t>(chunk_at[nchunk]), static_cast<std::int32_t>(np));
+    entry_sign.assign(entry.size(), 1.0);
+    for (std::size_t p = 0; p < nf; ++p) {
+      std::size_t cell = static_cast<std::size_t>(chunk_at[p / C]) + p % C;
+      for (std::int32_t k = pair_start[p]; k < pair_start[p + 1]; ++k, cell += C) entry[cell] = k;
+      for (std::int32_t a = inc_off[p]; a < inc_off[p + 1]; ++a, cell += C) {
+        entry[cell] = inc[static_cast<std::size_t>(a)];
+        entry_sign[cell] = -1.0;
+      }
+    }
+    for (auto* v : {&sum_fx, &sum_fz, &sum_ft}) v->assign(nchunk * C, 0.0);
   }
   if (!geometry_from_ref)
     for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
@@ -461,11 +502,14 @@ struct Kernel {
   Body* g; Vec2* f; double* tq;
   const double* mass;
   const Vec2* ref;
-  const std::int32_t *pair_start, *pj_off, *slot_off, *inc_off;
-  PairGeo* geo; PairForce* pf; std::uint8_t* touched;
+  const std::int32_t *pair_start, *inc_off, *inc;
   double* bf;
   const double *efx, *efz, *etq;
-  double kn, kt, mu, dt, grav, z_c;
+  std::size_t nf;
+  const detail::KernelSet* isa;  // the W-lane loops
+  detail::PairArgs pa;           // their pair arrays and contact constants
+  detail::ForcingArgs fa;
+  detail::GatherArgs ga;
 };
 
 // (x, z) pairs as one SSE2 register where available; each lane does exactly the scalar
@@ -502,133 +546,67 @@ inline V2 neg_lo(V2 a) { return {-a.x, a.z}; }
 inline double max_gt(double a, double b) { return a > b ? a : b; }
 #endif
 
-// Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i).
-// The force on i is summed here in pair order and stored; the force on j is written per pair
-// and gathered by j later (gather), so no two threads ever add to the same grain and the sums
-// do not depend on the thread count.
-// Pairs that do not touch (about 60 % of the listed ones on the paper's cell) leave early: their
-// outcome rarely changes from one step to the next, so the branch is well predicted, and they
-// cost no sqrt or division, and no store unless they touched at their last evaluation.
+// Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i), by
+// the W-lane loop of kernel.hpp: each pair's force on i, F_t and spring are written in pair
+// order (zeros for pairs that do not touch: no branch per pair, so no misprediction on the
+// ~65 % of listed pairs that do not touch). Grain forces are summed afterwards by gather, each
+// grain's in a fixed order, so no two threads ever add to the same grain and the sums do not
+// depend on the thread count.
 template <bool Friction>
 void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
-  const Body* __restrict G = K.g;
-  const std::int32_t* __restrict PJ = K.pj_off;
-  const std::int32_t* __restrict SL = K.slot_off;
-  PairGeo* __restrict GEO = K.geo;
-  PairForce* __restrict PF = K.pf;
-  const std::int32_t* __restrict PS = K.pair_start;
-  std::uint8_t* __restrict TOUCHED = K.touched;
-  Vec2* __restrict FF = K.f;
-  double* __restrict TQ = K.tq;
-  const double kn = K.kn, kt = K.kt, mu = K.mu, dt = K.dt;
-  const double inv_kt = 1.0 / kt;
-  for (std::size_t i = b; i < e; ++i) {
-    const Body& bi = G[i];
-    const V2 Pi = ld(&bi.x), Vi = ld(&bi.vx);
-    const double ri = bi.r, rwi = bi.r * bi.w;
-    V2 Fi = splat(0.0);
-    double ft = 0;
-    const std::size_t k1 = static_cast<std::size_t>(PS[i + 1]);
-    for (std::size_t k = static_cast<std::size_t>(PS[i]); k < k1; ++k) {
-      const Body& bj = *reinterpret_cast<const Body*>(reinterpret_cast<const char*>(G) + PJ[k]);
-      PairGeo& q = GEO[k];
-      auto force_slot = [&]() -> PairForce& {
-        return *reinterpret_cast<PairForce*>(reinterpret_cast<char*>(PF) + SL[k]);
-      };
-      const V2 Dx = (Pi - ld(&bj.x)) + ld(&q.sx);  // (dx, dz)
-      const double rs = ri + bj.r;
-      const V2 D2 = Dx * Dx;
-      const double d2 = lo(D2) + hi(D2);
-      if (!(d2 < rs * rs)) {
-        if (TOUCHED[k]) {
-          TOUCHED[k] = 0;
-          if constexpr (Friction) q.xi = 0.0;
-          force_slot() = PairForce{0.0, 0.0, 0.0};
-        }
-        continue;
-      }
-      TOUCHED[k] = 1;
-      const double dist = std::sqrt(max_gt(d2, 1e-300));
-      const double inv = 1.0 / dist;
-      const V2 N = Dx * splat(inv);        // (nx, nz)
-      const V2 DV = Vi - ld(&bj.vx);       // (dvx, dvz)
-      const V2 VN = DV * N;
-      const double vn = lo(VN) + hi(VN);   // dvx nx + dvz nz
-      const double Fn = kn * (rs - dist) - q.damp * vn;
-      const V2 NS = swap(N);               // (nz, nx)
-      if constexpr (Friction) {
-        const V2 C = DV * NS;              // (dvx nz, dvz nx)
-        const double vt = hi(C) - lo(C) - (rwi + bj.r * bj.w);
-        const double s0 = q.xi + vt * dt;
-        const double Ft0 = -kt * s0;
-        const double cap = mu * max_gt(Fn, 0.0);
-        const bool slide = std::fabs(Ft0) > cap;
-        const double Ft = slide ? std::copysign(cap, Ft0) : Ft0;
-        q.xi = slide ? -Ft * inv_kt : s0;
-        // (Fn nx - Ft nz, Fn nz + Ft nx)
-        const V2 P = splat(Fn) * N + neg_lo(splat(Ft) * NS);
-        PairForce& o = force_slot();
-        st(&o.fx, P);
-        o.ft = Ft;
-        Fi = Fi + P;
-        ft += Ft;
-      } else {
-        const V2 P = splat(Fn) * N;
-        PairForce& o = force_slot();
-        st(&o.fx, P);
-        o.ft = 0.0;
-        Fi = Fi + P;
-      }
-    }
-    FF[i] = Vec2{lo(Fi), hi(Fi)};
-    TQ[i] = ft;  // sum of F_t over i's pairs; gather adds j's and multiplies by -r
-  }
+  const std::size_t k0 = static_cast<std::size_t>(K.pair_start[b]);
+  const std::size_t k1 = static_cast<std::size_t>(K.pair_start[e]);
+  if (Friction) K.isa->pairs_friction(K.pa, k0, k1);
+  else K.isa->pairs_frictionless(K.pa, k0, k1);
 }
 
-// The force on grain p: its sum as first grain (f, tq after pair_forces; zero for walls, which
-// are never first) minus the pair forces where it is the second grain, in pair order; the
-// summed tangential forces become the torque.
+// The contact force on grain p: the pair forces where it is the first grain (none for walls)
+// plus minus those where it is the second, each in pair order; the summed tangential forces
+// become the torque -r sum F_t.
 template <bool Friction>
-inline void gather_one(const Kernel& K, std::size_t p, bool first_grain, double& fx, double& fz,
-                       double& tq) {
-  double gx = 0, gz = 0, gt = 0;
-  if (first_grain) {
-    gx = K.f[p].x;
-    gz = K.f[p].z;
-    gt = K.tq[p];
+inline void gather_one(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
+  V2 F = splat(0.0);
+  double t = 0;
+  const double* __restrict PFX = K.pa.fx;
+  const double* __restrict PFZ = K.pa.fz;
+  const double* __restrict PFT = K.pa.ft;
+  if (p < K.nf) {
+    const std::int32_t k1 = K.pair_start[p + 1];
+    for (std::int32_t k = K.pair_start[p]; k < k1; ++k) {
+      F = F + make(PFX[k], PFZ[k]);
+      if constexpr (Friction) t += PFT[k];
+    }
   }
-  const PairForce* __restrict PF = K.pf;
+  const std::int32_t* __restrict INC = K.inc;
   const std::int32_t a1 = K.inc_off[p + 1];
   for (std::int32_t a = K.inc_off[p]; a < a1; ++a) {
-    gx -= PF[a].fx;
-    gz -= PF[a].fz;
-    if constexpr (Friction) gt += PF[a].ft;
+    const std::int32_t k = INC[a];
+    F = F - make(PFX[k], PFZ[k]);
+    if constexpr (Friction) t += PFT[k];
   }
-  fx = gx;
-  fz = gz;
-  tq = Friction ? -K.g[p].r * gt : 0.0;
+  fx = lo(F);
+  fz = hi(F);
+  tq = Friction ? -K.g[p].r * t : 0.0;
 }
 
-// The buffer forcing on grain p: m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)].
-inline double forcing_term(const Kernel& K, std::size_t p) {
-  const double zp = K.g[p].z;
-  const double d1 = zp - K.z_c, d2 = zp + K.z_c;
-  double fs = 0;
-  if (std::fabs(d1) < kForcingRange) fs -= std::exp(-0.5 * d1 * d1);
-  if (std::fabs(d2) < kForcingRange) fs += std::exp(-0.5 * d2 * d2);
-  return K.mass[p] * K.grav * fs;
+// The pair-force sums of free grains [b, e) into sum_fx, sum_fz, sum_ft (the W-lane loop of
+// kernel.hpp; b is a multiple of kChunk, e one or nf).
+template <bool Friction>
+inline void gather_sums(const Kernel& K, std::size_t b, std::size_t e) {
+  constexpr std::size_t C = detail::kChunk;
+  if (Friction) K.isa->gather_friction(K.ga, b / C, (e + C - 1) / C);
+  else K.isa->gather_frictionless(K.ga, b / C, (e + C - 1) / C);
 }
 
-// The forcing terms of grains [b, e) into bf, in a loop of their own: a call to exp inside the
-// end-of-step pass would make it save and restore its vector registers around every call.
+// The buffer-forcing terms of grains [b, e) into bf (the W-lane loop of kernel.hpp).
 inline void forcing_terms(const Kernel& K, std::size_t b, std::size_t e) {
-  for (std::size_t p = b; p < e; ++p) K.bf[p] = forcing_term(K, p);
+  K.isa->forcing(K.fa, b, e);
 }
 
-// Body forces on grain p; Precomputed: the forcing term is taken from bf (forcing_terms).
-template <bool Forcing, bool External, bool Precomputed = false>
+// Body forces on grain p (the forcing term from bf, filled by forcing_terms).
+template <bool Forcing, bool External>
 inline void body_force_one(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
-  if constexpr (Forcing) fz += Precomputed ? K.bf[p] : forcing_term(K, p);
+  if constexpr (Forcing) fz += K.bf[p];
   if constexpr (External) {
     fx += K.efx[p];
     fz += K.efz[p];
@@ -643,26 +621,23 @@ template <bool Friction, bool Forcing, bool External, bool Next>
 double end_step(const Kernel& K, std::size_t b, std::size_t e, double hdt, double dt) {
   const V2 H = splat(hdt), D = splat(dt);
   // Local restrict copies: stores through them cannot change the Kernel's pointers.
-  const PairForce* __restrict PF = K.pf;
+  gather_sums<Friction>(K, b, e);
+  const double* __restrict SX = K.ga.sum_fx;
+  const double* __restrict SZ = K.ga.sum_fz;
+  const double* __restrict ST = K.ga.sum_ft;
   Body* __restrict G = K.g;
   Vec2* __restrict FF = K.f;
   double* __restrict TQ = K.tq;
   const Vec2* __restrict REF = K.ref;
-  const std::int32_t* __restrict IO = K.inc_off;
   double md = 0;
   for (std::size_t p = b; p < e; ++p) {
     Body& g = G[p];
-    V2 F = ld(&FF[p].x);
-    double t = TQ[p];
-    const std::int32_t a1 = IO[p + 1];
-    for (std::int32_t a = IO[p]; a < a1; ++a) {
-      F = F - ld(&PF[a].fx);
-      if constexpr (Friction) t += PF[a].ft;
-    }
+    V2 F = make(SX[p], SZ[p]);
+    const double t = Friction ? ST[p] : 0.0;
     double tqp = Friction ? -g.r * t : 0.0;
     if constexpr (Forcing || External) {
       double fx = lo(F), fz = hi(F);
-      body_force_one<Forcing, External, true>(K, p, fx, fz, tqp);
+      body_force_one<Forcing, External>(K, p, fx, fz, tqp);
       F = make(fx, fz);
     }
     st(&FF[p].x, F);
@@ -736,12 +711,17 @@ struct Stepper {
     K.g = I->g.data(); K.f = I->f.data(); K.tq = I->tq.data();
     K.mass = I->mass.data();
     K.ref = I->ref.data();
-    K.pair_start = I->pair_start.data(); K.pj_off = I->pj_off.data(); K.slot_off = I->slot_off.data();
-    K.inc_off = I->inc_off.data(); K.geo = I->geo.data(); K.pf = I->pf.data();
-    K.touched = I->touched.data();
+    K.pair_start = I->pair_start.data(); K.inc_off = I->inc_off.data(); K.inc = I->inc.data();
     K.bf = I->bf.data();
     K.efx = I->efx.data(); K.efz = I->efz.data(); K.etq = I->etq.data();
-    K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.grav = d.g; K.z_c = d.z_c;
+    K.nf = I->nf;
+    K.isa = &detail::active_kernels();
+    K.pa = {I->g.data(), I->pi_off.data(), I->pj_off.data(), I->sx.data(), I->sz.data(),
+            I->damp.data(), I->xi.data(), I->pfx.data(), I->pfz.data(), I->pft.data(),
+            c.kn, I->kt, c.mu_p, dt};
+    K.fa = {I->g.data(), I->mass.data(), I->bf.data(), d.g, d.z_c, kForcingRange};
+    K.ga = {I->pfx.data(), I->pfz.data(), I->pft.data(), I->entry.data(), I->entry_sign.data(),
+            I->chunk_at.data(), I->sum_fx.data(), I->sum_fz.data(), I->sum_ft.data()};
     return K;
   }
 
@@ -859,7 +839,7 @@ struct Stepper {
           if constexpr (M != WallMode::kNone) {
             for (std::size_t p = nf; p < n; ++p) {
               double gx, gz, gt;
-              gather_one<Friction>(K, p, false, gx, gz, gt);
+              gather_one<Friction>(K, p, gx, gz, gt);
               K.f[p] = Vec2{gx, gz};
               K.tq[p] = gt;
             }
@@ -893,14 +873,24 @@ void System::invalidate_forces() {
   const std::size_t n = I.n, nf = I.nf;
   // Initial forces with zero increment of the tangential springs.
   Kernel K0 = K;
-  K0.dt = 0;
+  K0.pa.dt = 0;
   if (contact_.mu_p > 0) pair_forces<true>(K0, 0, nf);
   else pair_forces<false>(K0, 0, nf);
   const bool forcing = drive_.mode != WallMode::kNone && drive_.g != 0;
+  if (forcing) forcing_terms(K, 0, nf);
+  if (contact_.mu_p > 0) gather_sums<true>(K, 0, nf);
+  else gather_sums<false>(K, 0, nf);
   for (std::size_t p = 0; p < n; ++p) {
     double gx, gz, gt;
-    if (contact_.mu_p > 0) gather_one<true>(K, p, p < nf, gx, gz, gt);
-    else gather_one<false>(K, p, p < nf, gx, gz, gt);
+    if (p < nf) {
+      gx = I.sum_fx[p];
+      gz = I.sum_fz[p];
+      gt = contact_.mu_p > 0 ? -I.g[p].r * I.sum_ft[p] : 0.0;
+    } else if (contact_.mu_p > 0) {
+      gather_one<true>(K, p, gx, gz, gt);
+    } else {
+      gather_one<false>(K, p, gx, gz, gt);
+    }
     if (p < nf) {
       if (forcing && I.has_external) body_force_one<true, true>(K, p, gx, gz, gt);
       else if (forcing) body_force_one<true, false>(K, p, gx, gz, gt);
@@ -954,11 +944,10 @@ System::PairView System::pairs() const {
   I.view_fx.resize(np);
   I.view_fz.resize(np);
   for (std::size_t k = 0; k < np; ++k) {
-    I.view_sx[k] = I.geo[k].sx;
-    I.view_sz[k] = I.geo[k].sz;
-    const PairForce& o = I.pf[static_cast<std::size_t>(I.slot[k])];
-    I.view_fx[k] = o.fx;
-    I.view_fz[k] = o.fz;
+    I.view_sx[k] = I.sx[k];
+    I.view_sz[k] = I.sz[k];
+    I.view_fx[k] = I.pfx[k];
+    I.view_fz[k] = I.pfz[k];
   }
   return {I.pi_ext.data(), I.pj_ext.data(), I.view_sx.data(), I.view_sz.data(),
           I.view_fx.data(), I.view_fz.data(), np};
@@ -998,12 +987,12 @@ double System::elastic_energy() const {
       const std::size_t k = static_cast<std::size_t>(kk);
       const Body& a = I.g[i];
       const Body& b = I.g[static_cast<std::size_t>(I.pj[k])];
-      const double dx = a.x - b.x + I.geo[k].sx, dz = a.z - b.z + I.geo[k].sz;
+      const double dx = a.x - b.x + I.sx[k], dz = a.z - b.z + I.sz[k];
       const double ov = a.r + b.r - std::sqrt(dx * dx + dz * dz);
       // The tangential spring exists only with friction (mu_p = 0: no tangential force at all).
       if (ov > 0)
         E += 0.5 * contact_.kn * ov * ov +
-             (friction ? 0.5 * I.kt * I.geo[k].xi * I.geo[k].xi : 0.0);
+             (friction ? 0.5 * I.kt * I.xi[k] * I.xi[k] : 0.0);
     }
   return E;
 }

@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -216,6 +218,46 @@ TEST(ShearCell, ResultsDoNotDependOnThreadCount) {
     ASSERT_EQ(a.history.size(), b.history.size());
     for (std::size_t k = 0; k < a.history.size(); ++k) EXPECT_EQ(a.history[k].xi, b.history[k].xi);
   }
+}
+
+TEST(ShearCell, ResultsDoNotDependOnKernelWidth) {
+  // Every instruction set this CPU runs (the pair, gather and forcing loops, 2 to 8 lanes) must
+  // give the same bits, with friction, walls and forcing, with and without friction; the
+  // baseline is always among them, so this never depends on which path the machine takes.
+  const std::vector<std::string> isas = kernel_isas();
+  ASSERT_FALSE(isas.empty());
+  const std::string chosen = kernel_isa();
+  EXPECT_EQ(chosen, isas.front());
+  for (const char* mu : {"dem.mu_p=0.4", "dem.mu_p=0"}) {
+    ParamReader p = ParamReader::from_file(kTiny);
+    p.apply_override("buffer.g=0.3");
+    p.apply_override(mu);
+    const auto sc = read_shear_cell_scene(p, kTiny.parent_path());
+    const State s0 = prepare_packing(sc);
+    std::vector<State> out;
+    for (const auto& isa : isas) {
+      ASSERT_TRUE(select_kernel_isa(isa)) << isa;
+      System sys(s0, contact_params(sc), drive(sc), 2);
+      sys.advance(2000);
+      out.push_back(sys.state());
+    }
+    ASSERT_TRUE(select_kernel_isa(chosen));
+    for (std::size_t q = 1; q < out.size(); ++q) {
+      const State& a = out.front();
+      const State& b = out[q];
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        ASSERT_EQ(a.x[k], b.x[k]) << isas[q] << " vs " << isas[0] << ", " << mu << ", grain " << k;
+        ASSERT_EQ(a.z[k], b.z[k]) << isas[q] << ", grain " << k;
+        ASSERT_EQ(a.vz[k], b.vz[k]) << isas[q] << ", grain " << k;
+        ASSERT_EQ(a.w[k], b.w[k]) << isas[q] << ", grain " << k;
+        ASSERT_EQ(a.fz[k], b.fz[k]) << isas[q] << ", grain " << k;
+      }
+      EXPECT_EQ(a.top_vz, b.top_vz) << isas[q];
+      ASSERT_EQ(a.history.size(), b.history.size()) << isas[q];
+      for (std::size_t k = 0; k < a.history.size(); ++k) EXPECT_EQ(a.history[k].xi, b.history[k].xi);
+    }
+  }
+  EXPECT_FALSE(select_kernel_isa("no-such-isa"));
 }
 
 TEST(ShearCell, StressControlledWallsCarryTau) {

@@ -43,6 +43,7 @@
 /// the end of advance().
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace nlrheo::dem {
@@ -105,6 +106,16 @@ struct State {
 double damping_ratio(double e);                        ///< zeta(e)
 double contact_time(double kn, double e, double m_eff);  ///< t_c = pi/(omega_0 sqrt(1 - zeta^2))
 inline double disk_mass(double r) { return 3.14159265358979323846 * r * r; }
+
+/// The instruction sets the pair and forcing loops can use on this CPU, widest first (of
+/// "avx512", "avx2", and "sse2" or "generic"). Every one gives bit-identical results (the same
+/// IEEE operations in the same order, no fused multiply-add), so the choice is only speed.
+std::vector<std::string> kernel_isas();
+/// The one in use: the widest, unless select_kernel_isa chose another.
+std::string kernel_isa();
+/// Selects one of kernel_isas() for the whole process (tests and benchmarks); false if the CPU
+/// cannot run it. Takes effect at the next System::advance().
+bool select_kernel_isa(const std::string& name);
 
 /// Owns a State and advances it. Not copyable (it owns threads).
 class System {

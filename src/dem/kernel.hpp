@@ -1,0 +1,96 @@
+#pragma once
+// The DEM's inner loops that run on several pairs (or grains) per instruction: the contact law
+// of every listed pair, and the buffer-forcing term of every free grain.
+//
+// One source (kernel_impl.inc) is compiled once per instruction set, W lanes wide: SSE2 (W = 2,
+// the x86-64 baseline, or plain C++ elsewhere), AVX2 (W = 4) and AVX-512F (W = 8), each in a
+// translation unit of its own with its own -m flags, and the widest one the CPU supports is
+// chosen once per process at run time (the build never assumes more than the baseline).
+//
+// Every lane performs exactly the operations of the scalar contact law, in the same order, with
+// IEEE-exact add, multiply, divide and sqrt and no fused multiply-add (the library is compiled
+// with -ffp-contract=off, and neither -mavx2 nor -mavx512f enables FMA), so all widths give
+// bit-identical results: which path a machine takes changes the speed, never a trajectory, and
+// a run resumed on another machine continues bit for bit. The exponential of the forcing is our
+// own (exp_neg below), for the same reason: libm's exp is neither vectorised nor the same on
+// every system.
+#include <cstddef>
+#include <cstdint>
+
+namespace nlrheo::dem::detail {
+
+// One cache line per grain: what the pair loop reads of i and j, and what the kicks need.
+struct alignas(64) Body { double x, z, vx, vz, w, r, inv_m, inv_I; };
+
+// The pair loop's inputs and outputs, per pair k in list order (structure of arrays, so that W
+// consecutive pairs are one vector load or store). Pairs that do not touch get zero force (and
+// zero spring).
+struct PairArgs {
+  const Body* g;
+  const std::int32_t* i_off;   // byte offsets of grains i and j into g
+  const std::int32_t* j_off;
+  const double* sx;            // periodic shift added to x_i - x_j (and z)
+  const double* sz;
+  const double* damp;          // dashpot coefficient c_ij
+  double* xi;                  // tangential spring (friction only)
+  double* fx;                  // force on i from j
+  double* fz;
+  double* ft;                  // tangential force F_t (friction only)
+  double kn, kt, mu, dt;
+};
+
+// The buffer forcing m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)] of grains [b, e) into bf;
+// a Gaussian is dropped beyond `range` of its centre.
+struct ForcingArgs {
+  const Body* g;
+  const double* mass;
+  double* bf;
+  double grav, z_c, range;
+};
+
+// The contact force and torque sum of every free grain, from the pair forces: grains in
+// chunks of kChunk (internal order, from 0), a chunk's entries as a table [q][lane] of pair
+// indices with signs (+1 where the grain is the pair's first grain, then -1 where it is the
+// second, each in pair order), padded to the chunk's longest list with the index of a pair
+// whose force is always zero. Adding those zeros changes nothing (a sum that starts at +0
+// never becomes -0), so every width gives the sums of the scalar loop, bit for bit.
+constexpr int kChunk = 8;
+struct GatherArgs {
+  const double* fx;              // the pair forces (PairArgs), one zero entry past the end
+  const double* fz;
+  const double* ft;
+  const std::int32_t* entry;     // pair index of each table cell
+  const double* sign;            // +1 or -1 per table cell
+  const std::int32_t* chunk_at;  // first table cell of each chunk; chunk c has
+                                 // (chunk_at[c+1] - chunk_at[c]) / kChunk rows
+  double* sum_fx;                // per grain: sum of +-fx, +-fz, and of ft
+  double* sum_fz;
+  double* sum_ft;
+};
+
+struct KernelSet {
+  const char* name;  // "avx512", "avx2", "sse2" or "generic"
+  int width;         // lanes
+  void (*pairs_friction)(const PairArgs&, std::size_t k0, std::size_t k1);
+  void (*pairs_frictionless)(const PairArgs&, std::size_t k0, std::size_t k1);
+  void (*forcing)(const ForcingArgs&, std::size_t b, std::size_t e);
+  // Chunks [c0, c1) (friction: also the F_t sums).
+  void (*gather_friction)(const GatherArgs&, std::size_t c0, std::size_t c1);
+  void (*gather_frictionless)(const GatherArgs&, std::size_t c0, std::size_t c1);
+};
+
+// The kernel sets this build has, widest first; `supported` tells whether the CPU runs them.
+struct KernelChoice { const KernelSet* set; bool supported; };
+const KernelChoice* kernel_sets(std::size_t& count);
+
+// The set in use: the widest supported one, unless another was selected.
+const KernelSet& active_kernels();
+
+// Per ISA translation units.
+extern const KernelSet kBaselineKernels;
+#if defined(__x86_64__)
+extern const KernelSet kAvx2Kernels;
+extern const KernelSet kAvx512Kernels;
+#endif
+
+}  // namespace nlrheo::dem::detail

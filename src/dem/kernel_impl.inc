@@ -1,0 +1,309 @@
+// The W-lane pair and forcing loops (see kernel.hpp). Included by kernel_<isa>.cpp after
+// defining NLRHEO_KERNEL_W (lanes: 2, 4 or 8), NLRHEO_KERNEL_NS (a namespace of its own),
+// NLRHEO_KERNEL_NAME (a string) and NLRHEO_KERNEL_SET (the KernelSet of kernel.hpp it defines).
+//
+// Written with GCC/Clang vector extensions: `vd` is W doubles and + - * / and comparisons act
+// lane by lane, so the contact law below reads as the scalar one. Lane shuffles and sqrt use the
+// instruction set's intrinsics where there is one. Nothing from the standard library is used:
+// this file is compiled with -m flags the CPU may lack, and an inline library function emitted
+// here could be the copy the linker keeps for the whole program.
+#include "kernel.hpp"
+
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
+
+#define NLRHEO_AI inline __attribute__((always_inline))
+
+namespace nlrheo::dem::detail {
+namespace NLRHEO_KERNEL_NS {
+namespace {
+
+constexpr int W = NLRHEO_KERNEL_W;
+typedef double vd __attribute__((vector_size(8 * W)));
+typedef long long vi __attribute__((vector_size(8 * W)));
+typedef double vdu __attribute__((vector_size(8 * W), aligned(8)));  // unaligned access
+
+NLRHEO_AI vd load(const double* p) { return *reinterpret_cast<const vdu*>(p); }
+NLRHEO_AI void store(double* p, vd a) { *reinterpret_cast<vdu*>(p) = a; }
+NLRHEO_AI vd splat(double a) {
+  vd v;
+  for (int l = 0; l < W; ++l) v[l] = a;
+  return v;
+}
+// a > b ? a : b lane by lane: the scalar kernel's max (maxsd), not fmax.
+NLRHEO_AI vd max_gt(vd a, vd b) { return a > b ? a : b; }
+NLRHEO_AI vd abs(vd a) { return reinterpret_cast<vd>(reinterpret_cast<vi>(a) & 0x7fffffffffffffffLL); }
+// copysign(a, s) for a >= +0.
+NLRHEO_AI vd with_sign_of(vd a, vd s) {
+  return reinterpret_cast<vd>(reinterpret_cast<vi>(a) |
+                              (reinterpret_cast<vi>(s) & static_cast<long long>(0x8000000000000000ULL)));
+}
+NLRHEO_AI vd zero_unless(vi m, vd a) { return m ? a : splat(0.0); }
+
+NLRHEO_AI vd sqrt(vd a) {
+#if NLRHEO_KERNEL_W == 8 && defined(__AVX512F__)
+  const __m512d m = reinterpret_cast<__m512d>(a);  // (mask form: GCC 12 warns about the plain one)
+  return reinterpret_cast<vd>(_mm512_mask_sqrt_pd(m, 0xff, m));
+#elif NLRHEO_KERNEL_W == 4 && defined(__AVX__)
+  return reinterpret_cast<vd>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(a)));
+#elif NLRHEO_KERNEL_W == 2 && defined(__SSE2__)
+  return reinterpret_cast<vd>(_mm_sqrt_pd(reinterpret_cast<__m128d>(a)));
+#else
+  vd r;
+  for (int l = 0; l < W; ++l) r[l] = __builtin_sqrt(a[l]);
+  return r;
+#endif
+}
+
+// Position, velocity, spin and radius of the W grains at byte offsets off[0..W-1] of g: the
+// records are loaded whole and transposed (cheaper than one gather per field).
+struct Grains { vd x, z, vx, vz, w, r; };
+
+NLRHEO_AI Grains load_grains(const Body* g, const std::int32_t* off) {
+  const char* base = reinterpret_cast<const char*>(g);
+  auto rec = [&](int l) { return reinterpret_cast<const double*>(base + off[l]); };
+  Grains o;
+#if NLRHEO_KERNEL_W == 2
+  typedef double v2 __attribute__((vector_size(16)));
+  const double *a = rec(0), *b = rec(1);
+  const v2 a0 = *reinterpret_cast<const v2*>(a), b0 = *reinterpret_cast<const v2*>(b);
+  const v2 a1 = *reinterpret_cast<const v2*>(a + 2), b1 = *reinterpret_cast<const v2*>(b + 2);
+  const v2 a2 = *reinterpret_cast<const v2*>(a + 4), b2 = *reinterpret_cast<const v2*>(b + 4);
+  const vi lo = {0, 2}, hi = {1, 3};
+  o.x = __builtin_shuffle(a0, b0, lo);
+  o.z = __builtin_shuffle(a0, b0, hi);
+  o.vx = __builtin_shuffle(a1, b1, lo);
+  o.vz = __builtin_shuffle(a1, b1, hi);
+  o.w = __builtin_shuffle(a2, b2, lo);
+  o.r = __builtin_shuffle(a2, b2, hi);
+#elif NLRHEO_KERNEL_W == 4
+  // Each record as two halves (x, z, vx, vz) and (w, r, 1/m, 1/I); a 4x4 transpose of the first
+  // halves and half of one of the second.
+  vd h0[4], h1[4];
+  for (int l = 0; l < 4; ++l) {
+    h0[l] = *reinterpret_cast<const vd*>(rec(l));
+    h1[l] = *reinterpret_cast<const vd*>(rec(l) + 4);
+  }
+  const vi even = {0, 4, 2, 6}, odd = {1, 5, 3, 7}, low = {0, 1, 4, 5}, high = {2, 3, 6, 7};
+  const vd t0 = __builtin_shuffle(h0[0], h0[1], even), t1 = __builtin_shuffle(h0[0], h0[1], odd);
+  const vd t2 = __builtin_shuffle(h0[2], h0[3], even), t3 = __builtin_shuffle(h0[2], h0[3], odd);
+  o.x = __builtin_shuffle(t0, t2, low);
+  o.vx = __builtin_shuffle(t0, t2, high);
+  o.z = __builtin_shuffle(t1, t3, low);
+  o.vz = __builtin_shuffle(t1, t3, high);
+  const vd u0 = __builtin_shuffle(h1[0], h1[1], even), u1 = __builtin_shuffle(h1[0], h1[1], odd);
+  const vd u2 = __builtin_shuffle(h1[2], h1[3], even), u3 = __builtin_shuffle(h1[2], h1[3], odd);
+  o.w = __builtin_shuffle(u0, u2, low);
+  o.r = __builtin_shuffle(u1, u3, low);
+#elif NLRHEO_KERNEL_W == 8
+  // An 8x8 transpose of the records, skipping the outputs not needed (1/m, 1/I).
+  vd R[8];
+  for (int l = 0; l < 8; ++l) R[l] = *reinterpret_cast<const vd*>(rec(l));
+  const vi even = {0, 8, 2, 10, 4, 12, 6, 14}, odd = {1, 9, 3, 11, 5, 13, 7, 15};
+  const vi q_lo = {0, 1, 8, 9, 4, 5, 12, 13}, q_hi = {2, 3, 10, 11, 6, 7, 14, 15};
+  const vi h_lo = {0, 1, 2, 3, 8, 9, 10, 11}, h_hi = {4, 5, 6, 7, 12, 13, 14, 15};
+  vd L[4], H[4];  // L: (x, x, vx, vx, w, w, 1/m, 1/m) of grains 2q, 2q+1; H: (z, z, vz, vz, r, r, ..)
+  for (int q = 0; q < 4; ++q) {
+    L[q] = __builtin_shuffle(R[2 * q], R[2 * q + 1], even);
+    H[q] = __builtin_shuffle(R[2 * q], R[2 * q + 1], odd);
+  }
+  vd XW[2], VX[2], ZR[2], VZ[2];  // grains 4h .. 4h+3: (x x x x w w w w), (vx.. 1/m..), (z.. r..), (vz..)
+  for (int h = 0; h < 2; ++h) {
+    XW[h] = __builtin_shuffle(L[2 * h], L[2 * h + 1], q_lo);
+    VX[h] = __builtin_shuffle(L[2 * h], L[2 * h + 1], q_hi);
+    ZR[h] = __builtin_shuffle(H[2 * h], H[2 * h + 1], q_lo);
+    VZ[h] = __builtin_shuffle(H[2 * h], H[2 * h + 1], q_hi);
+  }
+  o.x = __builtin_shuffle(XW[0], XW[1], h_lo);
+  o.w = __builtin_shuffle(XW[0], XW[1], h_hi);
+  o.vx = __builtin_shuffle(VX[0], VX[1], h_lo);
+  o.z = __builtin_shuffle(ZR[0], ZR[1], h_lo);
+  o.r = __builtin_shuffle(ZR[0], ZR[1], h_hi);
+  o.vz = __builtin_shuffle(VZ[0], VZ[1], h_lo);
+#else
+#error "NLRHEO_KERNEL_W must be 2, 4 or 8"
+#endif
+  return o;
+}
+
+// What the contact law gives one lane: force on i (fx, fz), F_t, and the new spring.
+struct PairOut { vd fx, fz, ft, xi; };
+
+// The contact law of kernel.hpp / system.hpp for W pairs, every lane in the scalar order of
+// operations. Lanes that do not touch give zeros.
+template <bool Friction>
+NLRHEO_AI PairOut contact(const PairArgs& A, const std::int32_t* io, const std::int32_t* jo, vd sx,
+                          vd sz, vd damp, vd xi) {
+  const Grains a = load_grains(A.g, io), b = load_grains(A.g, jo);
+  const vd dx = (a.x - b.x) + sx, dz = (a.z - b.z) + sz;
+  const vd rs = a.r + b.r;
+  const vd d2 = dx * dx + dz * dz;
+  const vi touch = d2 < rs * rs;
+  const vd dist = sqrt(max_gt(d2, splat(1e-300)));
+  const vd inv = 1.0 / dist;
+  const vd nx = dx * inv, nz = dz * inv;
+  const vd dvx = a.vx - b.vx, dvz = a.vz - b.vz;
+  const vd vn = dvx * nx + dvz * nz;
+  const vd Fn = A.kn * (rs - dist) - damp * vn;
+  PairOut o;
+  if constexpr (Friction) {
+    const vd vt = (dvz * nx - dvx * nz) - (a.r * a.w + b.r * b.w);
+    const vd s0 = xi + vt * A.dt;
+    const vd Ft0 = -A.kt * s0;
+    const vd cap = A.mu * max_gt(Fn, splat(0.0));
+    const vi slide = abs(Ft0) > cap;
+    const vd Ft = slide ? with_sign_of(cap, Ft0) : Ft0;
+    const vd xi1 = slide ? -Ft * (1.0 / A.kt) : s0;
+    o.fx = zero_unless(touch, Fn * nx - Ft * nz);
+    o.fz = zero_unless(touch, Fn * nz + Ft * nx);
+    o.ft = zero_unless(touch, Ft);
+    o.xi = zero_unless(touch, xi1);
+  } else {
+    o.fx = zero_unless(touch, Fn * nx);
+    o.fz = zero_unless(touch, Fn * nz);
+    o.ft = splat(0.0);
+    o.xi = splat(0.0);
+  }
+  return o;
+}
+
+// Pairs [k0, k1): full chunks of W with vector loads and stores; the last, partial chunk repeats
+// its last pair in the missing lanes and stores only the lanes that exist (the next pairs may
+// belong to another thread).
+template <bool Friction>
+void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
+  std::size_t k = k0;
+  for (; k + W <= k1; k += W) {
+    const PairOut o = contact<Friction>(A, A.i_off + k, A.j_off + k, load(A.sx + k), load(A.sz + k),
+                                        load(A.damp + k), Friction ? load(A.xi + k) : splat(0.0));
+    store(A.fx + k, o.fx);
+    store(A.fz + k, o.fz);
+    if constexpr (Friction) {
+      store(A.ft + k, o.ft);
+      store(A.xi + k, o.xi);
+    }
+  }
+  if (k == k1) return;
+  const int n = static_cast<int>(k1 - k);
+  std::int32_t io[W], jo[W];
+  vd sx, sz, damp, xi;
+  for (int l = 0; l < W; ++l) {
+    const std::size_t q = k + static_cast<std::size_t>(l < n ? l : n - 1);
+    io[l] = A.i_off[q];
+    jo[l] = A.j_off[q];
+    sx[l] = A.sx[q];
+    sz[l] = A.sz[q];
+    damp[l] = A.damp[q];
+    xi[l] = Friction ? A.xi[q] : 0.0;
+  }
+  const PairOut o = contact<Friction>(A, io, jo, sx, sz, damp, xi);
+  for (int l = 0; l < n; ++l) {
+    A.fx[k + static_cast<std::size_t>(l)] = o.fx[l];
+    A.fz[k + static_cast<std::size_t>(l)] = o.fz[l];
+    if constexpr (Friction) {
+      A.ft[k + static_cast<std::size_t>(l)] = o.ft[l];
+      A.xi[k + static_cast<std::size_t>(l)] = o.xi[l];
+    }
+  }
+}
+
+void pairs_friction(const PairArgs& A, std::size_t k0, std::size_t k1) { pairs<true>(A, k0, k1); }
+void pairs_frictionless(const PairArgs& A, std::size_t k0, std::size_t k1) { pairs<false>(A, k0, k1); }
+
+// exp(x) for -80 <= x <= 0 (the forcing needs x > -40.5), to about 1 ulp: x = n ln 2 + r with
+// |r| <= ln 2 / 2 (n by the round-to-integer trick of adding 1.5 2^52, ln 2 in two parts so
+// that n ln2_hi is exact), exp(r) by its Taylor series to r^13 (truncation < 1e-17), and 2^n
+// built in the exponent bits.
+NLRHEO_AI vd exp_neg(vd x) {
+  x = max_gt(x, splat(-80.0));
+  const double shifter = 0x1.8p52;
+  const vd t = x * 0x1.71547652b82fep0 + shifter;  // x / ln 2 + 1.5 2^52, rounded: n in low bits
+  const vd n = t - shifter;
+  const vd r = (x - n * 0x1.62e42fee00000p-1) - n * 0x1.a39ef35793c76p-33;
+  vd p = splat(1.0 / 6227020800.0);  // 1/13!
+  const double c[13] = {1.0 / 479001600.0, 1.0 / 39916800.0, 1.0 / 3628800.0, 1.0 / 362880.0,
+                        1.0 / 40320.0, 1.0 / 5040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0,
+                        1.0 / 6.0, 0.5, 1.0, 1.0};
+  for (int q = 0; q < 13; ++q) p = p * r + c[q];
+  // t's bits are those of 1.5 2^52 plus n: adding the exponent bias and shifting by 52 leaves
+  // (n + 1023) in the exponent field of 2^n.
+  const vi scale = (reinterpret_cast<vi>(t) + 1023) << 52;
+  return p * reinterpret_cast<vd>(scale);
+}
+
+// The forcing terms of grains [b, e) (kernel.hpp). Grains are sorted by height, so most chunks
+// lie wholly outside both Gaussians and skip the exponentials.
+void forcing(const ForcingArgs& F, std::size_t b, std::size_t e) {
+  for (std::size_t p = b; p < e; p += W) {
+    const int n = e - p < static_cast<std::size_t>(W) ? static_cast<int>(e - p) : W;
+    vd z, m;
+    for (int l = 0; l < W; ++l) {
+      const std::size_t q = p + static_cast<std::size_t>(l < n ? l : n - 1);
+      z[l] = F.g[q].z;
+      m[l] = F.mass[q];
+    }
+    const vd d1 = z - F.z_c, d2 = z + F.z_c;
+    const vi in1 = abs(d1) < F.range, in2 = abs(d2) < F.range;
+    vd fs = splat(0.0);
+    bool any1 = false, any2 = false;
+    for (int l = 0; l < W; ++l) {
+      any1 = any1 || in1[l] != 0;
+      any2 = any2 || in2[l] != 0;
+    }
+    if (any1) fs = fs - zero_unless(in1, exp_neg(-0.5 * d1 * d1));
+    if (any2) fs = fs + zero_unless(in2, exp_neg(-0.5 * d2 * d2));
+    const vd bf = m * F.grav * fs;
+    for (int l = 0; l < n; ++l) F.bf[p + static_cast<std::size_t>(l)] = bf[l];
+  }
+}
+
+// W pair forces at the pair indices idx[0..W-1], as W loads into the lanes: measured 1.5x
+// faster for the whole step than the AVX2 / AVX-512 gather instructions on AMD Zen 5.
+NLRHEO_AI vd gather(const double* base, const std::int32_t* idx) {
+  vd v;
+  for (int l = 0; l < W; ++l) v[l] = base[idx[l]];
+  return v;
+}
+
+// The force sums of grain chunks [c0, c1) (kernel.hpp), W lanes of a chunk at a time; each
+// lane adds its grain's entries in table order.
+template <bool Friction>
+void gather_sums(const GatherArgs& G, std::size_t c0, std::size_t c1) {
+  static_assert(kChunk % W == 0, "a chunk must be whole vectors");
+  for (std::size_t c = c0; c < c1; ++c) {
+    const std::int32_t at = G.chunk_at[c];
+    const int rows = (G.chunk_at[c + 1] - at) / kChunk;
+    for (int h = 0; h < kChunk; h += W) {
+      vd fx = splat(0.0), fz = splat(0.0), ft = splat(0.0);
+      for (int q = 0; q < rows; ++q) {
+        const std::size_t cell = static_cast<std::size_t>(at + q * kChunk + h);
+        const std::int32_t* idx = G.entry + cell;
+        const vd s = load(G.sign + cell);
+        fx = fx + s * gather(G.fx, idx);
+        fz = fz + s * gather(G.fz, idx);
+        if constexpr (Friction) ft = ft + gather(G.ft, idx);
+      }
+      const std::size_t p = c * kChunk + static_cast<std::size_t>(h);
+      store(G.sum_fx + p, fx);
+      store(G.sum_fz + p, fz);
+      if constexpr (Friction) store(G.sum_ft + p, ft);
+    }
+  }
+}
+
+void gather_friction(const GatherArgs& G, std::size_t c0, std::size_t c1) { gather_sums<true>(G, c0, c1); }
+void gather_frictionless(const GatherArgs& G, std::size_t c0, std::size_t c1) { gather_sums<false>(G, c0, c1); }
+
+}  // namespace
+}  // namespace NLRHEO_KERNEL_NS
+
+// Declared in kernel.hpp (so of external linkage), constant-initialised.
+const KernelSet NLRHEO_KERNEL_SET = {NLRHEO_KERNEL_NAME, NLRHEO_KERNEL_W,
+                                     NLRHEO_KERNEL_NS::pairs_friction,
+                                     NLRHEO_KERNEL_NS::pairs_frictionless,
+                                     NLRHEO_KERNEL_NS::forcing,
+                                     NLRHEO_KERNEL_NS::gather_friction,
+                                     NLRHEO_KERNEL_NS::gather_frictionless};
+
+}  // namespace nlrheo::dem::detail

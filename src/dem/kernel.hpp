@@ -22,8 +22,14 @@ namespace nlrheo::dem::detail {
 // One cache line per grain: what the pair loop reads of i and j, and what the kicks need.
 struct alignas(64) Body { double x, z, vx, vz, w, r, inv_m, inv_I; };
 
-// The pair loop's inputs and outputs, per pair k in list order (structure of arrays, so that W
-// consecutive pairs are one vector load or store). Pairs that do not touch get zero force (and
+// What the pair loop writes per pair: the force on i from j with F_t, and the same as felt by
+// j (force negated, exactly), so that summing a grain's forces is only additions of records.
+struct alignas(64) PairForce { double fx, fz, ft, pad0, nfx, nfz, nft, pad1; };
+// The sums of pair forces on a grain, and of their F_t.
+struct alignas(32) ForceSum { double fx, fz, ft, pad; };
+
+// The pair loop's inputs and outputs, per pair k in list order (inputs as structure of arrays,
+// so that W consecutive pairs are one vector load). Pairs that do not touch get zero force (and
 // zero spring).
 struct PairArgs {
   const Body* g;
@@ -33,9 +39,7 @@ struct PairArgs {
   const double* sz;
   const double* damp;          // dashpot coefficient c_ij
   double* xi;                  // tangential spring (friction only)
-  double* fx;                  // force on i from j
-  double* fz;
-  double* ft;                  // tangential force F_t (friction only)
+  PairForce* out;
   double kn, kt, mu, dt;
 };
 
@@ -48,24 +52,20 @@ struct ForcingArgs {
   double grav, z_c, range;
 };
 
-// The contact force and torque sum of every free grain, from the pair forces: grains in
-// chunks of kChunk (internal order, from 0), a chunk's entries as a table [q][lane] of pair
-// indices with signs (+1 where the grain is the pair's first grain, then -1 where it is the
-// second, each in pair order), padded to the chunk's longest list with the index of a pair
-// whose force is always zero. Adding those zeros changes nothing (a sum that starts at +0
-// never becomes -0), so every width gives the sums of the scalar loop, bit for bit.
+// The contact force and F_t sums of every free grain, from the pair forces: grains in chunks
+// of kChunk (internal order, from 0), a chunk's terms as a table [row][lane] of byte offsets
+// into the PairForce records (the first half where the grain is the pair's first grain, then
+// the second half where it is its second grain, each in pair order), padded to the chunk's
+// longest list with a record that is always zero. Adding those zeros changes nothing (a sum
+// that starts at +0 never becomes -0), so the sums are those of the plain loop, bit for bit.
+// The rows loop is per chunk, so its exit is not mispredicted once per grain.
 constexpr int kChunk = 8;
 struct GatherArgs {
-  const double* fx;              // the pair forces (PairArgs), one zero entry past the end
-  const double* fz;
-  const double* ft;
-  const std::int32_t* entry;     // pair index of each table cell
-  const double* sign;            // +1 or -1 per table cell
+  const PairForce* pf;           // the pair forces, one zero record past the end
+  const std::int32_t* entry;     // byte offset into pf of each table cell
   const std::int32_t* chunk_at;  // first table cell of each chunk; chunk c has
                                  // (chunk_at[c+1] - chunk_at[c]) / kChunk rows
-  double* sum_fx;                // per grain: sum of +-fx, +-fz, and of ft
-  double* sum_fz;
-  double* sum_ft;
+  ForceSum* sum;                 // per grain
 };
 
 struct KernelSet {
@@ -74,9 +74,8 @@ struct KernelSet {
   void (*pairs_friction)(const PairArgs&, std::size_t k0, std::size_t k1);
   void (*pairs_frictionless)(const PairArgs&, std::size_t k0, std::size_t k1);
   void (*forcing)(const ForcingArgs&, std::size_t b, std::size_t e);
-  // Chunks [c0, c1) (friction: also the F_t sums).
-  void (*gather_friction)(const GatherArgs&, std::size_t c0, std::size_t c1);
-  void (*gather_frictionless)(const GatherArgs&, std::size_t c0, std::size_t c1);
+  // Chunks [c0, c1).
+  void (*gather)(const GatherArgs&, std::size_t c0, std::size_t c1);
 };
 
 // The kernel sets this build has, widest first; `supported` tells whether the CPU runs them.

@@ -168,6 +168,54 @@ NLRHEO_AI PairOut contact(const PairArgs& A, const std::int32_t* io, const std::
   return o;
 }
 
+// Pair force records of W pairs at out[0..W-1]: (fx, fz, ft, 0, -fx, -fz, ft, 0) per pair,
+// the lanes transposed into records with shuffles.
+NLRHEO_AI void store_forces(PairForce* out, vd fx, vd fz, vd ft) {
+  const vd zero = splat(0.0);
+  vi flip;  // the sign bits of x and z in each 4-double half record
+  for (int l = 0; l < W; ++l) flip[l] = (l % 4 < 2) ? static_cast<long long>(0x8000000000000000ULL) : 0;
+  double* o = reinterpret_cast<double*>(out);
+#if NLRHEO_KERNEL_W == 2
+  typedef double v2 __attribute__((vector_size(16)));
+  const vi lo = {0, 2}, hi = {1, 3};
+  const v2 xz[2] = {__builtin_shuffle(fx, fz, lo), __builtin_shuffle(fx, fz, hi)};
+  const v2 t0[2] = {__builtin_shuffle(ft, zero, lo), __builtin_shuffle(ft, zero, hi)};
+  for (int l = 0; l < 2; ++l) {
+    *reinterpret_cast<v2*>(o + 8 * l) = xz[l];
+    *reinterpret_cast<v2*>(o + 8 * l + 2) = t0[l];
+    *reinterpret_cast<v2*>(o + 8 * l + 4) = reinterpret_cast<v2>(reinterpret_cast<vi>(xz[l]) ^ flip);
+    *reinterpret_cast<v2*>(o + 8 * l + 6) = t0[l];
+  }
+#elif NLRHEO_KERNEL_W == 4
+  const vi a_lo = {0, 4, 1, 5}, a_hi = {2, 6, 3, 7}, r_lo = {0, 1, 4, 5}, r_hi = {2, 3, 6, 7};
+  const vd a = __builtin_shuffle(fx, fz, a_lo), b = __builtin_shuffle(fx, fz, a_hi);
+  const vd c = __builtin_shuffle(ft, zero, a_lo), d = __builtin_shuffle(ft, zero, a_hi);
+  const vd rec[4] = {__builtin_shuffle(a, c, r_lo), __builtin_shuffle(a, c, r_hi),
+                     __builtin_shuffle(b, d, r_lo), __builtin_shuffle(b, d, r_hi)};
+  for (int l = 0; l < 4; ++l) {
+    *reinterpret_cast<vd*>(o + 8 * l) = rec[l];
+    *reinterpret_cast<vd*>(o + 8 * l + 4) = reinterpret_cast<vd>(reinterpret_cast<vi>(rec[l]) ^ flip);
+  }
+#elif NLRHEO_KERNEL_W == 8
+  const vi a_lo = {0, 8, 1, 9, 2, 10, 3, 11}, a_hi = {4, 12, 5, 13, 6, 14, 7, 15};
+  const vi p_lo = {0, 1, 8, 9, 2, 3, 10, 11}, p_hi = {4, 5, 12, 13, 6, 7, 14, 15};
+  const vi r_lo = {0, 1, 2, 3, 8, 9, 10, 11}, r_hi = {4, 5, 6, 7, 12, 13, 14, 15};
+  const vd a = __builtin_shuffle(fx, fz, a_lo), b = __builtin_shuffle(fx, fz, a_hi);
+  const vd c = __builtin_shuffle(ft, zero, a_lo), d = __builtin_shuffle(ft, zero, a_hi);
+  const vd pos[4] = {__builtin_shuffle(a, c, p_lo), __builtin_shuffle(a, c, p_hi),
+                     __builtin_shuffle(b, d, p_lo), __builtin_shuffle(b, d, p_hi)};
+  for (int h = 0; h < 4; ++h) {  // pos[h]: first halves of records 2h, 2h+1
+    const vd neg = reinterpret_cast<vd>(reinterpret_cast<vi>(pos[h]) ^ flip);
+    *reinterpret_cast<vd*>(o + 16 * h) = __builtin_shuffle(pos[h], neg, r_lo);
+    *reinterpret_cast<vd*>(o + 16 * h + 8) = __builtin_shuffle(pos[h], neg, r_hi);
+  }
+#endif
+}
+
+NLRHEO_AI void store_force(PairForce& o, double fx, double fz, double ft) {
+  o = PairForce{fx, fz, ft, 0.0, -fx, -fz, ft, 0.0};
+}
+
 // Pairs [k0, k1): full chunks of W with vector loads and stores; the last, partial chunk repeats
 // its last pair in the missing lanes and stores only the lanes that exist (the next pairs may
 // belong to another thread).
@@ -177,12 +225,8 @@ void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
   for (; k + W <= k1; k += W) {
     const PairOut o = contact<Friction>(A, A.i_off + k, A.j_off + k, load(A.sx + k), load(A.sz + k),
                                         load(A.damp + k), Friction ? load(A.xi + k) : splat(0.0));
-    store(A.fx + k, o.fx);
-    store(A.fz + k, o.fz);
-    if constexpr (Friction) {
-      store(A.ft + k, o.ft);
-      store(A.xi + k, o.xi);
-    }
+    store_forces(A.out + k, o.fx, o.fz, o.ft);
+    if constexpr (Friction) store(A.xi + k, o.xi);
   }
   if (k == k1) return;
   const int n = static_cast<int>(k1 - k);
@@ -199,12 +243,8 @@ void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
   }
   const PairOut o = contact<Friction>(A, io, jo, sx, sz, damp, xi);
   for (int l = 0; l < n; ++l) {
-    A.fx[k + static_cast<std::size_t>(l)] = o.fx[l];
-    A.fz[k + static_cast<std::size_t>(l)] = o.fz[l];
-    if constexpr (Friction) {
-      A.ft[k + static_cast<std::size_t>(l)] = o.ft[l];
-      A.xi[k + static_cast<std::size_t>(l)] = o.xi[l];
-    }
+    store_force(A.out[k + static_cast<std::size_t>(l)], o.fx[l], o.fz[l], o.ft[l]);
+    if constexpr (Friction) A.xi[k + static_cast<std::size_t>(l)] = o.xi[l];
   }
 }
 
@@ -258,42 +298,23 @@ void forcing(const ForcingArgs& F, std::size_t b, std::size_t e) {
   }
 }
 
-// W pair forces at the pair indices idx[0..W-1], as W loads into the lanes: measured 1.5x
-// faster for the whole step than the AVX2 / AVX-512 gather instructions on AMD Zen 5.
-NLRHEO_AI vd gather(const double* base, const std::int32_t* idx) {
-  vd v;
-  for (int l = 0; l < W; ++l) v[l] = base[idx[l]];
-  return v;
-}
-
-// The force sums of grain chunks [c0, c1) (kernel.hpp), W lanes of a chunk at a time; each
-// lane adds its grain's entries in table order.
-template <bool Friction>
-void gather_sums(const GatherArgs& G, std::size_t c0, std::size_t c1) {
-  static_assert(kChunk % W == 0, "a chunk must be whole vectors");
+// The force sums of grain chunks [c0, c1) (kernel.hpp): each of the chunk's kChunk grains
+// adds its records (fx, fz, ft, 0) row by row, a record per vector operation (two with SSE2).
+void gather(const GatherArgs& G, std::size_t c0, std::size_t c1) {
+  typedef double v4 __attribute__((vector_size(32)));
+  const char* base = reinterpret_cast<const char*>(G.pf);
   for (std::size_t c = c0; c < c1; ++c) {
     const std::int32_t at = G.chunk_at[c];
     const int rows = (G.chunk_at[c + 1] - at) / kChunk;
-    for (int h = 0; h < kChunk; h += W) {
-      vd fx = splat(0.0), fz = splat(0.0), ft = splat(0.0);
-      for (int q = 0; q < rows; ++q) {
-        const std::size_t cell = static_cast<std::size_t>(at + q * kChunk + h);
-        const std::int32_t* idx = G.entry + cell;
-        const vd s = load(G.sign + cell);
-        fx = fx + s * gather(G.fx, idx);
-        fz = fz + s * gather(G.fz, idx);
-        if constexpr (Friction) ft = ft + gather(G.ft, idx);
-      }
-      const std::size_t p = c * kChunk + static_cast<std::size_t>(h);
-      store(G.sum_fx + p, fx);
-      store(G.sum_fz + p, fz);
-      if constexpr (Friction) store(G.sum_ft + p, ft);
-    }
+    v4 acc[kChunk];
+    for (int l = 0; l < kChunk; ++l) acc[l] = v4{0.0, 0.0, 0.0, 0.0};
+    const std::int32_t* e = G.entry + at;
+    for (int q = 0; q < rows; ++q, e += kChunk)
+      for (int l = 0; l < kChunk; ++l) acc[l] = acc[l] + *reinterpret_cast<const v4*>(base + e[l]);
+    v4* out = reinterpret_cast<v4*>(G.sum + c * kChunk);
+    for (int l = 0; l < kChunk; ++l) out[l] = acc[l];
   }
 }
-
-void gather_friction(const GatherArgs& G, std::size_t c0, std::size_t c1) { gather_sums<true>(G, c0, c1); }
-void gather_frictionless(const GatherArgs& G, std::size_t c0, std::size_t c1) { gather_sums<false>(G, c0, c1); }
 
 }  // namespace
 }  // namespace NLRHEO_KERNEL_NS
@@ -303,7 +324,6 @@ const KernelSet NLRHEO_KERNEL_SET = {NLRHEO_KERNEL_NAME, NLRHEO_KERNEL_W,
                                      NLRHEO_KERNEL_NS::pairs_friction,
                                      NLRHEO_KERNEL_NS::pairs_frictionless,
                                      NLRHEO_KERNEL_NS::forcing,
-                                     NLRHEO_KERNEL_NS::gather_friction,
-                                     NLRHEO_KERNEL_NS::gather_frictionless};
+                                     NLRHEO_KERNEL_NS::gather};
 
 }  // namespace nlrheo::dem::detail

@@ -70,18 +70,18 @@ struct System::Impl {
   // Neighbour list: pairs (i < j in internal order), never wall–wall, so i is always a free
   // grain. Grouped by i (CSR: pairs of i are pair_start[i] .. pair_start[i+1]), j ascending.
   // Per pair, in pair order: j, i and j as byte offsets into g (the pair loop's indices), the
-  // periodic shift, dashpot and tangential spring, and the force on i from j and F_t (zero
-  // when not touching).
+  // periodic shift, dashpot and tangential spring, and the pair's force record (kernel.hpp;
+  // zero when not touching).
   std::vector<std::int32_t> pair_start, pj, pi_off, pj_off;
   std::vector<double> sx, sz, damp, xi;
-  std::vector<double> pfx, pfz, pft;
+  std::vector<detail::PairForce> pf;
   // Pairs by their second grain (CSR inc_off; inc[a] = pair index, in pair order within a j):
   // the gather subtracts these from j's force.
   std::vector<std::int32_t> inc_off, inc;
   // The same, per chunk of free grains, as the W-lane gather's table (kernel.hpp GatherArgs),
   // and its output: each free grain's sums of pair forces.
   std::vector<std::int32_t> entry, chunk_at;
-  std::vector<double> entry_sign, sum_fx, sum_fz, sum_ft;
+  std::vector<detail::ForceSum> sums;
   std::vector<PairGeo> geo;  // scratch of rebuild()
   std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
   // pairs(): the per-pair view in pair order, filled on request.
@@ -117,7 +117,7 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
   const std::size_t n = s.size();
   I.n = n;
   // The pair loop addresses grains and pair forces by 32-bit byte offsets.
-  if (n > (std::size_t{1} << 31) / sizeof(Body))
+  if (n > (std::size_t{1} << 31) / (8 * sizeof(detail::PairForce)))
     throw std::invalid_argument("dem::System: too many grains for 32-bit pair offsets");
   I.nf = s.n_free;
   I.nb = s.n_bottom;
@@ -392,8 +392,13 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     damp[k] = geo[k].damp;
     xi[k] = 0.0;
   }
-  // One more pair force than pairs: the zero that pads the gather's table.
-  for (auto* v : {&pfx, &pfz, &pft}) v->assign(np + 1, 0.0);
+  // One more pair force than pairs: the zero that pads the gather's table. The others are all
+  // written by the pair loop before they are read. Grown with headroom: the list length
+  // changes at every rebuild, and a fresh allocation of this size (a cache line per pair) is
+  // new pages from the system, which cost more than the rest of the rebuild.
+  if (pf.capacity() < np + 1) pf.reserve((np + 1) * 5 / 4);
+  pf.resize(np + 1);
+  pf[np] = detail::PairForce{};
   pi_ext.resize(np);
   pj_ext.resize(np);
   for (std::size_t i = 0; i < nf; ++i)
@@ -439,8 +444,9 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
       pi_off[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i * sizeof(Body));
   for (std::size_t k = 0; k < np; ++k)
     pj_off[k] = pj[k] * static_cast<std::int32_t>(sizeof(Body));
-  // The gather's table: per chunk of kChunk free grains, rows of one entry per grain (own pairs
-  // with +1, then pairs as second grain with -1), as many rows as the chunk's longest list.
+  // The gather's table: per chunk of kChunk free grains, rows of one entry per grain (own pairs:
+  // the first half of their records, then pairs as second grain: the second half), as many rows
+  // as the chunk's longest list.
   {
     constexpr std::size_t C = detail::kChunk;
     const std::size_t nchunk = (nf + C - 1) / C;
@@ -453,17 +459,15 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
       for (std::size_t l = 0; l < C; ++l) rows = std::max(rows, count(c * C + l));
       chunk_at[c + 1] = chunk_at[c] + rows * static_cast<std::int32_t>(C);
     }
-    entry.assign(static_cast<std::size_t>(chunk_at[nchunk]), static_cast<std::int32_t>(np));
-    entry_sign.assign(entry.size(), 1.0);
+    constexpr std::int32_t rec = sizeof(detail::PairForce), half = rec / 2;
+    entry.assign(static_cast<std::size_t>(chunk_at[nchunk]), static_cast<std::int32_t>(np) * rec);
     for (std::size_t p = 0; p < nf; ++p) {
       std::size_t cell = static_cast<std::size_t>(chunk_at[p / C]) + p % C;
-      for (std::int32_t k = pair_start[p]; k < pair_start[p + 1]; ++k, cell += C) entry[cell] = k;
-      for (std::int32_t a = inc_off[p]; a < inc_off[p + 1]; ++a, cell += C) {
-        entry[cell] = inc[static_cast<std::size_t>(a)];
-        entry_sign[cell] = -1.0;
-      }
+      for (std::int32_t k = pair_start[p]; k < pair_start[p + 1]; ++k, cell += C) entry[cell] = k * rec;
+      for (std::int32_t a = inc_off[p]; a < inc_off[p + 1]; ++a, cell += C)
+        entry[cell] = inc[static_cast<std::size_t>(a)] * rec + half;
     }
-    for (auto* v : {&sum_fx, &sum_fz, &sum_ft}) v->assign(nchunk * C, 0.0);
+    sums.assign(nchunk * C, detail::ForceSum{});
   }
   if (!geometry_from_ref)
     for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
@@ -560,42 +564,30 @@ void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
   else K.isa->pairs_frictionless(K.pa, k0, k1);
 }
 
-// The contact force on grain p: the pair forces where it is the first grain (none for walls)
-// plus minus those where it is the second, each in pair order; the summed tangential forces
-// become the torque -r sum F_t.
+// The contact force on wall grain p: minus the pair forces where it is the second grain (walls
+// are never first), in pair order; the summed tangential forces become the torque -r sum F_t.
 template <bool Friction>
-inline void gather_one(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
+inline void gather_wall(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
   V2 F = splat(0.0);
   double t = 0;
-  const double* __restrict PFX = K.pa.fx;
-  const double* __restrict PFZ = K.pa.fz;
-  const double* __restrict PFT = K.pa.ft;
-  if (p < K.nf) {
-    const std::int32_t k1 = K.pair_start[p + 1];
-    for (std::int32_t k = K.pair_start[p]; k < k1; ++k) {
-      F = F + make(PFX[k], PFZ[k]);
-      if constexpr (Friction) t += PFT[k];
-    }
-  }
+  const detail::PairForce* __restrict PF = K.pa.out;
   const std::int32_t* __restrict INC = K.inc;
   const std::int32_t a1 = K.inc_off[p + 1];
   for (std::int32_t a = K.inc_off[p]; a < a1; ++a) {
-    const std::int32_t k = INC[a];
-    F = F - make(PFX[k], PFZ[k]);
-    if constexpr (Friction) t += PFT[k];
+    const detail::PairForce& o = PF[INC[a]];
+    F = F - ld(&o.fx);
+    if constexpr (Friction) t += o.ft;
   }
   fx = lo(F);
   fz = hi(F);
   tq = Friction ? -K.g[p].r * t : 0.0;
 }
 
-// The pair-force sums of free grains [b, e) into sum_fx, sum_fz, sum_ft (the W-lane loop of
-// kernel.hpp; b is a multiple of kChunk, e one or nf).
-template <bool Friction>
+// The pair-force sums (kernel.hpp ForceSum) of free grains [b, e): the W-lane gather; b is a
+// multiple of kChunk, e one or nf.
 inline void gather_sums(const Kernel& K, std::size_t b, std::size_t e) {
   constexpr std::size_t C = detail::kChunk;
-  if (Friction) K.isa->gather_friction(K.ga, b / C, (e + C - 1) / C);
-  else K.isa->gather_frictionless(K.ga, b / C, (e + C - 1) / C);
+  K.isa->gather(K.ga, b / C, (e + C - 1) / C);
 }
 
 // The buffer-forcing terms of grains [b, e) into bf (the W-lane loop of kernel.hpp).
@@ -621,10 +613,8 @@ template <bool Friction, bool Forcing, bool External, bool Next>
 double end_step(const Kernel& K, std::size_t b, std::size_t e, double hdt, double dt) {
   const V2 H = splat(hdt), D = splat(dt);
   // Local restrict copies: stores through them cannot change the Kernel's pointers.
-  gather_sums<Friction>(K, b, e);
-  const double* __restrict SX = K.ga.sum_fx;
-  const double* __restrict SZ = K.ga.sum_fz;
-  const double* __restrict ST = K.ga.sum_ft;
+  gather_sums(K, b, e);
+  const detail::ForceSum* __restrict S = K.ga.sum;
   Body* __restrict G = K.g;
   Vec2* __restrict FF = K.f;
   double* __restrict TQ = K.tq;
@@ -632,8 +622,8 @@ double end_step(const Kernel& K, std::size_t b, std::size_t e, double hdt, doubl
   double md = 0;
   for (std::size_t p = b; p < e; ++p) {
     Body& g = G[p];
-    V2 F = make(SX[p], SZ[p]);
-    const double t = Friction ? ST[p] : 0.0;
+    V2 F = ld(&S[p].fx);
+    const double t = Friction ? S[p].ft : 0.0;
     double tqp = Friction ? -g.r * t : 0.0;
     if constexpr (Forcing || External) {
       double fx = lo(F), fz = hi(F);
@@ -717,11 +707,10 @@ struct Stepper {
     K.nf = I->nf;
     K.isa = &detail::active_kernels();
     K.pa = {I->g.data(), I->pi_off.data(), I->pj_off.data(), I->sx.data(), I->sz.data(),
-            I->damp.data(), I->xi.data(), I->pfx.data(), I->pfz.data(), I->pft.data(),
+            I->damp.data(), I->xi.data(), I->pf.data(),
             c.kn, I->kt, c.mu_p, dt};
     K.fa = {I->g.data(), I->mass.data(), I->bf.data(), d.g, d.z_c, kForcingRange};
-    K.ga = {I->pfx.data(), I->pfz.data(), I->pft.data(), I->entry.data(), I->entry_sign.data(),
-            I->chunk_at.data(), I->sum_fx.data(), I->sum_fz.data(), I->sum_ft.data()};
+    K.ga = {I->pf.data(), I->entry.data(), I->chunk_at.data(), I->sums.data()};
     return K;
   }
 
@@ -839,7 +828,7 @@ struct Stepper {
           if constexpr (M != WallMode::kNone) {
             for (std::size_t p = nf; p < n; ++p) {
               double gx, gz, gt;
-              gather_one<Friction>(K, p, gx, gz, gt);
+              gather_wall<Friction>(K, p, gx, gz, gt);
               K.f[p] = Vec2{gx, gz};
               K.tq[p] = gt;
             }
@@ -878,18 +867,17 @@ void System::invalidate_forces() {
   else pair_forces<false>(K0, 0, nf);
   const bool forcing = drive_.mode != WallMode::kNone && drive_.g != 0;
   if (forcing) forcing_terms(K, 0, nf);
-  if (contact_.mu_p > 0) gather_sums<true>(K, 0, nf);
-  else gather_sums<false>(K, 0, nf);
+  gather_sums(K, 0, nf);
   for (std::size_t p = 0; p < n; ++p) {
     double gx, gz, gt;
     if (p < nf) {
-      gx = I.sum_fx[p];
-      gz = I.sum_fz[p];
-      gt = contact_.mu_p > 0 ? -I.g[p].r * I.sum_ft[p] : 0.0;
+      gx = I.sums[p].fx;
+      gz = I.sums[p].fz;
+      gt = contact_.mu_p > 0 ? -I.g[p].r * I.sums[p].ft : 0.0;
     } else if (contact_.mu_p > 0) {
-      gather_one<true>(K, p, gx, gz, gt);
+      gather_wall<true>(K, p, gx, gz, gt);
     } else {
-      gather_one<false>(K, p, gx, gz, gt);
+      gather_wall<false>(K, p, gx, gz, gt);
     }
     if (p < nf) {
       if (forcing && I.has_external) body_force_one<true, true>(K, p, gx, gz, gt);
@@ -946,8 +934,8 @@ System::PairView System::pairs() const {
   for (std::size_t k = 0; k < np; ++k) {
     I.view_sx[k] = I.sx[k];
     I.view_sz[k] = I.sz[k];
-    I.view_fx[k] = I.pfx[k];
-    I.view_fz[k] = I.pfz[k];
+    I.view_fx[k] = I.pf[k].fx;
+    I.view_fz[k] = I.pf[k].fz;
   }
   return {I.pi_ext.data(), I.pj_ext.data(), I.view_sx.data(), I.view_sz.data(),
           I.view_fx.data(), I.view_fz.data(), np};

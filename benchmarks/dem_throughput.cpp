@@ -53,6 +53,8 @@ P_w = 1
 g = 0
 )";
 
+constexpr double kForcingG = 0.5;  // buffer forcing of the forcing-on runs
+
 double cpu_seconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
@@ -107,18 +109,23 @@ int main(int argc, char** argv) {
       // effective mass, ours depends on the pair: take the pair of two mean grains (d = 1).
       const double m_eff = 0.5 * disk_mass(0.5);
       const double gamma_n = 2 * damping_ratio(c.e) * std::sqrt(c.kn / m_eff);
+      // g and z_c: the buffer forcing of the forcing-on runs (LAMMPS y is our z).
       const std::string params = fmt::format(
-          "kn {:.17g}\nkt {:.17g}\ngamma_n {:.17g}\nmu {:.17g}\ndt {:.17g}\nU_w {:.17g}\n", c.kn,
-          0.5 * c.kn, gamma_n, c.mu_p, prep.dt(), sc.U_w);
+          "kn {:.17g}\nkt {:.17g}\ngamma_n {:.17g}\nmu {:.17g}\ndt {:.17g}\nU_w {:.17g}\n"
+          "g {:.17g}\nz_c {:.17g}\n",
+          c.kn, 0.5 * c.kn, gamma_n, c.mu_p, prep.dt(), sc.U_w, kForcingG, d.z_c);
       io::write_file_atomic(out / "lammps_params.txt", params);
     }
   }
+  std::printf("# kernel instruction set: %s (of", kernel_isa().c_str());
+  for (const auto& isa : kernel_isas()) std::printf(" %s", isa.c_str());
+  std::printf(")\n");
   std::printf("%-10s %-8s %18s %22s\n", "forcing", "threads", "particle-steps/s",
               "(per CPU-second)");
   std::string csv = "g,threads,particle_steps_per_second,per_cpu_second\n";
   double r[2][2];
   for (int f = 0; f < 2; ++f) {
-    d.g = f == 0 ? 0.0 : 0.5;
+    d.g = f == 0 ? 0.0 : kForcingG;
     for (int t = 0; t < 2; ++t) {
       const Rate q = rate(s0, c, d, t + 1, steps);
       r[f][t] = q.wall;

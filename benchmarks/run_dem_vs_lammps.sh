@@ -10,7 +10,10 @@
 #    pair_style gran/hooke/history with the same k_n, k_t = k_n/2, mu_p, dt and no tangential
 #    damping, nve/sphere disc, enforce2d, wall grains moving at +-U_w (fix move: frozen walls,
 #    the top wall does not move in z), neighbour skin 0.2 d as ours; 1 process, and 2 MPI
-#    ranks (Debian's build has no OPENMP package);
+#    ranks (Debian's build has no OPENMP package); then 1 process with the buffer forcing of
+#    our forcing-on runs, f_y = m g [-exp(-(y - z_c)^2/2) + exp(-(y + z_c)^2/2)] on the free
+#    grains (an atom-style variable and fix addforce; LAMMPS y is our z, and its mass of a
+#    sphere atom, density * pi d^3/6 with the data file's density 1.5/d, is our pi r^2);
 # 3. prints particle-steps per second side by side (particles = all atoms, wall grains included).
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -31,7 +34,11 @@ mkdir -p "$OUT"
 "$BUILD/benchmarks/dem_throughput" --out "$OUT" --steps "$STEPS" | tee "$OUT/nlrheo.txt"
 
 param() { awk -v k="$1" '$1 == k { print $2 }' "$OUT/lammps_params.txt"; }
-cat > "$OUT/in.shear" <<LMP
+# The buffer forcing (forcing-on input only), before enforce2d, which must be the last fix.
+FORCING="variable fbuf atom mass*$(param g)*(-exp(-0.5*(y-$(param z_c))^2)+exp(-0.5*(y+$(param z_c))^2))
+fix 5 free addforce 0.0 v_fbuf 0.0"
+write_input() {  # $1: file, $2: extra fixes
+cat > "$1" <<LMP
 dimension 2
 units lj
 atom_style sphere
@@ -50,11 +57,15 @@ group top type 3
 fix 1 free nve/sphere disc
 fix 2 bot move linear -$(param U_w) 0 0
 fix 3 top move linear $(param U_w) 0 0
+$2
 fix 4 all enforce2d
 thermo 10000
 run 200
 run $STEPS
 LMP
+}
+write_input "$OUT/in.shear" ""
+write_input "$OUT/in.shear_forcing" "$FORCING"
 
 rate_of() {  # particle-steps/s from the last "Loop time" line of a LAMMPS log
   awk '/^Loop time of/ { t = $4; n = $9; m = $12 } END { if (t > 0) printf "%.4g", m * n / t }' "$1"
@@ -66,6 +77,9 @@ cpu_rate_of() {  # the same per CPU-second of the process (LAMMPS prints "% CPU 
 (cd "$OUT" && lmp -in in.shear -log log.serial -screen none)
 R1=$(rate_of "$OUT/log.serial")
 C1=$(cpu_rate_of "$OUT/log.serial")
+(cd "$OUT" && lmp -in in.shear_forcing -log log.serial_forcing -screen none)
+RF=$(rate_of "$OUT/log.serial_forcing")
+CF=$(cpu_rate_of "$OUT/log.serial_forcing")
 # Debian's LAMMPS has no OPENMP package; it is an MPI build, so 2 cores means 2 ranks.
 R2="n/a"
 if command -v mpirun >/dev/null 2>&1 && (cd "$OUT" && OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
@@ -78,6 +92,12 @@ printf "%-28s %18s %18s\n" "code (forcing off)" "particle-steps/s" "per CPU-seco
 awk '$1 == "off" { printf "%-28s %18s %18s\n", "nlrheo, " $2 " thread(s)", $3, ($2 == 1 ? $4 : "-") }' "$OUT/nlrheo.txt"
 printf "%-28s %18s %18s\n" "LAMMPS, 1 process" "$R1" "$C1"
 printf "%-28s %18s %18s\n" "LAMMPS, 2 MPI ranks" "$R2" "-"
+printf "%-28s %18s %18s\n" "code (forcing on, g = $(param g))" "" ""
+awk '$1 ~ /^g=/ { printf "%-28s %18s %18s\n", "nlrheo, " $2 " thread(s)", $3, ($2 == 1 ? $4 : "-") }' "$OUT/nlrheo.txt"
+printf "%-28s %18s %18s\n" "LAMMPS, 1 process" "$RF" "$CF"
 N1=$(awk '$1 == "off" && $2 == 1 { print $3 }' "$OUT/nlrheo.txt")
 M1=$(awk '$1 == "off" && $2 == 1 { print $4 }' "$OUT/nlrheo.txt")
-awk -v a="$N1" -v b="$R1" -v c="$M1" -v d="$C1" 'BEGIN { if (b > 0) printf "nlrheo 1 thread / LAMMPS 1 process: %.2f (wall clock), %.2f (per CPU-second)\n", a / b, c / d }'
+NF=$(awk '$1 ~ /^g=/ && $2 == 1 { print $3 }' "$OUT/nlrheo.txt")
+MF=$(awk '$1 ~ /^g=/ && $2 == 1 { print $4 }' "$OUT/nlrheo.txt")
+awk -v a="$N1" -v b="$R1" -v c="$M1" -v d="$C1" 'BEGIN { if (b > 0) printf "forcing off: nlrheo 1 thread / LAMMPS 1 process: %.2f (wall clock), %.2f (per CPU-second)\n", a / b, c / d }'
+awk -v a="$NF" -v b="$RF" -v c="$MF" -v d="$CF" 'BEGIN { if (b > 0) printf "forcing on:  nlrheo 1 thread / LAMMPS 1 process: %.2f (wall clock), %.2f (per CPU-second)\n", a / b, c / d }'

@@ -89,7 +89,9 @@ struct System::Impl {
   // Thread shares of the free grains (balanced by pair count; results do not depend on them).
   std::vector<std::size_t> split;
   // Scratch.
-  std::vector<std::int32_t> cell_of, cell_start, cell_items, fill, order, hist_off, tmpi;
+  std::vector<std::int32_t> cell_of, cell_start, cell_items, cell_walls, fill, order, hist_off, tmpi;
+  struct Pos { double x, z, r, pad; };
+  std::vector<Pos> pos;
   struct Key { std::int32_t b; double xi; };
   std::vector<Key> hist_keys;
   // Per-thread scratch for the displacement check, padded against false sharing.
@@ -322,18 +324,22 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
   pj.clear();
   geo.clear();
   pair_start.assign(nf + 1, 0);
+  // Positions and radii side by side (the candidate test reads nothing else).
+  pos.resize(n);
+  for (std::size_t i = 0; i < n; ++i) pos[i] = {X(i), Z(i), g[i].r, 0.0};
+  const double hLx = 0.5 * Lx, hLz = 0.5 * Lz;
   auto consider = [&](std::size_t i, std::size_t j) {
-    double dx = X(i) - X(j), dz = Z(i) - Z(j);
+    double dx = pos[i].x - pos[j].x, dz = pos[i].z - pos[j].z;
     double shx = 0, shz = 0;
-    if (dx > 0.5 * Lx) shx = -Lx;
-    else if (dx < -0.5 * Lx) shx = Lx;
+    if (dx > hLx) shx = -Lx;
+    else if (dx < -hLx) shx = Lx;
     if (periodic_z) {
-      if (dz > 0.5 * Lz) shz = -Lz;
-      else if (dz < -0.5 * Lz) shz = Lz;
+      if (dz > hLz) shz = -Lz;
+      else if (dz < -hLz) shz = Lz;
     }
     dx += shx;
     dz += shz;
-    const double rc = g[i].r + g[j].r + kSkin;
+    const double rc = pos[i].r + pos[j].r + kSkin;
     if (dx * dx + dz * dz >= rc * rc) return;
     pj.push_back(static_cast<std::int32_t>(j));
     const double mi = mass[i], mj = mass[j];
@@ -354,27 +360,40 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
       for (std::size_t j = i + 1; j < n; ++j) consider(i, j);
     }
   } else {
-    // Cell lists of all grains in the new order.
+    // Cell lists of all grains in the new order: in each cell its free grains (consecutive
+    // numbers, since they were just sorted by cell), then its wall grains (numbers >= nf).
     count_into_cells(n);
     cell_items.resize(n);
     for (std::size_t i = 0; i < n; ++i)
       cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
           static_cast<std::int32_t>(i);
+    cell_walls.resize(ncell);  // where each cell's wall grains begin in cell_items
+    for (std::size_t c = 0; c < ncell; ++c) {
+      std::int32_t a = cell_start[c];
+      while (a < cell_start[c + 1] && static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]) < nf) ++a;
+      cell_walls[c] = a;
+    }
+    // Partners j > i of free grain i in cell c: in c, the grains after i; in a neighbour cell
+    // numbered above c, all of them (its free grains come later in the sorted order); in one
+    // numbered below c, only its wall grains. No test of j > i per candidate.
     for (std::size_t i = 0; i < nf; ++i) {
       const std::size_t first = pj.size();
       pair_start[i] = static_cast<std::int32_t>(first);
-      const int cx = cell_of[i] % ncx, cz = cell_of[i] / ncx;
+      const int ci = cell_of[i];
+      const int cx = ci % ncx, cz = ci / ncx;
       for (int oz = -1; oz <= 1; ++oz) {
         int qz = cz + oz;
         if (periodic_z) qz = (qz + ncz) % ncz;
         else if (qz < 0 || qz >= ncz) continue;
         for (int ox = -1; ox <= 1; ++ox) {
           const int qx = (cx + ox + ncx) % ncx;
-          const std::size_t c = static_cast<std::size_t>(qz * ncx + qx);
-          for (std::int32_t a = cell_start[c]; a < cell_start[c + 1]; ++a) {
-            const std::size_t j = static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]);
-            if (j > i) consider(i, j);
-          }
+          const int c = qz * ncx + qx;
+          const std::size_t cu = static_cast<std::size_t>(c);
+          std::int32_t a0 = cell_walls[cu];
+          if (c > ci) a0 = cell_start[cu];
+          else if (c == ci) a0 = static_cast<std::int32_t>(i) - cell_items[static_cast<std::size_t>(cell_start[cu])] + cell_start[cu] + 1;
+          for (std::int32_t a = a0; a < cell_start[cu + 1]; ++a)
+            consider(i, static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]));
         }
       }
       sort_tail(first);

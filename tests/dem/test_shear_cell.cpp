@@ -16,6 +16,8 @@
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/io/output.hpp"
 
+#include "helpers.hpp"
+
 namespace nlrheo::dem {
 namespace {
 
@@ -258,6 +260,43 @@ TEST(ShearCell, ResultsDoNotDependOnKernelWidth) {
     }
   }
   EXPECT_FALSE(select_kernel_isa("no-such-isa"));
+}
+
+TEST(ShearCell, BufferForcingIsTheGaussianForce) {
+  // Grains apart from each other and from the walls feel only the buffer forcing,
+  // f_z = m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)], here next to libm's exp (the kernel
+  // has its own): within a few ulp, at every height, on every instruction set of this CPU.
+  using testing::Grain;
+  constexpr double kG = 0.7, kZc = 6.0, kR = 0.45;
+  std::vector<Grain> grains;
+  std::vector<double> zs;
+  for (int k = 0; k < 41; ++k) zs.push_back(-20.0 + 1.013 * k);
+  for (std::size_t k = 0; k < zs.size(); ++k)
+    grains.push_back({1.0 + 2.0 * static_cast<double>(k % 5), zs[k] + 0.3 * static_cast<double>(k % 5), kR});
+  grains.push_back({1.0, -60.0, 0.5, 0, 0, 0, GrainType::kBottomWall});
+  grains.push_back({1.0, 60.0, 0.5, 0, 0, 0, GrainType::kTopWall});
+  const State s0 = testing::make_state(grains, 10.0);
+  Drive d;
+  d.mode = WallMode::kVelocity;
+  d.P_w = 0;
+  d.g = kG;
+  d.z_c = kZc;
+  const std::string chosen = kernel_isa();
+  for (const auto& isa : kernel_isas()) {
+    ASSERT_TRUE(select_kernel_isa(isa));
+    System sys(s0, ContactParams{}, d, 1);
+    const State& s = sys.state();
+    for (std::size_t k = 0; k < s.n_free; ++k) {
+      const double z = s.z[k], m = disk_mass(s.r[k]);
+      double fs = 0;  // the kernel drops a Gaussian beyond 9 d of its centre
+      if (std::fabs(z - kZc) < 9) fs -= std::exp(-0.5 * (z - kZc) * (z - kZc));
+      if (std::fabs(z + kZc) < 9) fs += std::exp(-0.5 * (z + kZc) * (z + kZc));
+      const double want = m * kG * fs;
+      EXPECT_NEAR(s.fz[k], want, 1e-15 * m * kG) << isa << ", z = " << z;
+      EXPECT_EQ(s.fx[k], 0.0);
+    }
+  }
+  ASSERT_TRUE(select_kernel_isa(chosen));
 }
 
 TEST(ShearCell, StressControlledWallsCarryTau) {

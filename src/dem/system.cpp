@@ -92,6 +92,13 @@ struct System::Impl {
   std::vector<std::int32_t> cell_of, cell_start, cell_items, cell_walls, fill, order, hist_off, tmpi;
   struct Pos { double x, z, r, pad; };
   std::vector<Pos> pos;
+  struct Grid { bool periodic_z, brute; int ncx, ncz; };
+  Grid grid{};
+  // Pairs found by each thread during a rebuild (count of them; the vectors have slack).
+  struct alignas(64) PairBuf { std::vector<std::int32_t> pj; std::vector<PairGeo> geo; std::size_t count = 0; };
+  std::vector<PairBuf> pair_buf;
+  int pair_parts = 1;
+  std::vector<State::History> carried;  // springs carried over a rebuild in the step loop
   struct Key { std::int32_t b; double xi; };
   std::vector<Key> hist_keys;
   // Per-thread scratch for the displacement check, padded against false sharing.
@@ -101,11 +108,17 @@ struct System::Impl {
   bool has_external = false;
 
   explicit Impl(State s, int threads) : state(std::move(s)), team(threads),
-      max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {}
+      max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {
+    pair_buf.resize(static_cast<std::size_t>(std::max(threads, 1)));
+  }
 
   void import_state();
   void export_state();
   void rebuild(bool geometry_from_ref, bool periodic_z, const std::vector<State::History>& h);
+  // rebuild() in three parts, so that the team can share the second (Stepper::rebuild_now).
+  void rebuild_sort(bool geometry_from_ref, bool periodic_z, int parts);
+  void rebuild_pairs(int t);
+  void rebuild_finish(bool geometry_from_ref, const std::vector<State::History>& h);
   void wrap(bool periodic_z);
   std::vector<State::History> current_history() const;
   void permute(const std::vector<std::int32_t>& order);
@@ -258,6 +271,16 @@ void System::Impl::permute(const std::vector<std::int32_t>& ord) {
 // over the tangential springs h (pairs in State indices, i < j).
 void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
                            const std::vector<State::History>& h) {
+  rebuild_sort(geometry_from_ref, periodic_z, 1);
+  rebuild_pairs(0);
+  rebuild_finish(geometry_from_ref, h);
+}
+
+// Rebuild, part 1 (one thread): the new order of the grains and the cell lists; the pair search
+// is then done in `parts` parts (threads).
+void System::Impl::rebuild_sort(bool geometry_from_ref, bool periodic_z, int parts) {
+  Grid& G = grid;
+  pair_parts = parts;
   const double Lx = state.Lx, Lz = state.Lz;
   auto X = [&](std::size_t i) { return geometry_from_ref ? ref[i].x : g[i].x; };
   auto Z = [&](std::size_t i) { return geometry_from_ref ? ref[i].z : g[i].z; };
@@ -277,7 +300,7 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
   }
   const int ncz = periodic_z ? std::max(1, static_cast<int>(std::floor(Lz / cut)))
                              : static_cast<int>(std::floor((zmax - zmin) / cut)) + 1;
-  const bool brute = ncx < 3 || (periodic_z && ncz < 3);
+  G = {periodic_z, ncx < 3 || (periodic_z && ncz < 3), ncx, ncz};
   const double csx = Lx / ncx;
   const double csz = periodic_z ? Lz / ncz : cut;
   const std::size_t ncell = static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncz);
@@ -307,7 +330,7 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     order.resize(n);
     tmpi.resize(n);  // internal index of each State index
     for (std::size_t q = 0; q < n; ++q) tmpi[static_cast<std::size_t>(ext[q])] = static_cast<std::int32_t>(q);
-    if (brute) {
+    if (G.brute) {
       for (std::size_t e = 0; e < n; ++e) order[e] = tmpi[e];
     } else {
       count_into_cells(nf);
@@ -320,15 +343,49 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     permute(order);
   }
 
-  // 2. Pairs.
-  pj.clear();
-  geo.clear();
-  pair_start.assign(nf + 1, 0);
   // Positions and radii side by side (the candidate test reads nothing else).
   pos.resize(n);
   for (std::size_t i = 0; i < n; ++i) pos[i] = {X(i), Z(i), g[i].r, 0.0};
+  pair_start.assign(nf + 1, 0);
+  if (G.brute) return;
+  // Cell lists of all grains in the new order: in each cell its free grains (consecutive
+  // numbers, since they were just sorted by cell), then its wall grains (numbers >= nf).
+  count_into_cells(n);
+  cell_items.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
+        static_cast<std::int32_t>(i);
+  cell_walls.resize(ncell);  // where each cell's wall grains begin in cell_items
+  for (std::size_t c = 0; c < ncell; ++c) {
+    std::int32_t a = cell_start[c];
+    while (a < cell_start[c + 1] && static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]) < nf) ++a;
+    cell_walls[c] = a;
+  }
+}
+
+// Rebuild, part 2: the pairs of free grains [nf t/nt, nf (t+1)/nt) (nt = pair_parts) into
+// buffer t, and pair_start of those grains relative to it. Threads may run their parts at once
+// (each writes only its own buffer and grains); the list is the same for any nt.
+void System::Impl::rebuild_pairs(int t) {
+  const int nt = pair_parts;
+  const Grid& G = grid;
+  const bool periodic_z = G.periodic_z;
+  const int ncx = G.ncx, ncz = G.ncz;
+  const double Lx = state.Lx, Lz = state.Lz;
   const double hLx = 0.5 * Lx, hLz = 0.5 * Lz;
-  auto consider = [&](std::size_t i, std::size_t j) {
+  std::size_t i0 = 0, i1 = 0;
+  detail::ThreadTeam::share(nf, t, nt, i0, i1);
+  PairBuf& B = pair_buf[static_cast<std::size_t>(t)];
+  std::size_t m = 0;  // pairs found so far
+  // Candidates are written unconditionally and kept by advancing m (no branch on the distance
+  // test, which goes either way for about half of them); the buffer is first made long enough.
+  auto room = [&](std::size_t more) {
+    if (B.pj.size() < m + more) {
+      B.pj.resize((m + more) * 3 / 2 + 64);
+      B.geo.resize(B.pj.size());
+    }
+  };
+  auto consider = [&](std::size_t i, std::size_t j) __attribute__((always_inline)) {
     double dx = pos[i].x - pos[j].x, dz = pos[i].z - pos[j].z;
     double shx = 0, shz = 0;
     if (dx > hLx) shx = -Lx;
@@ -340,63 +397,85 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     dx += shx;
     dz += shz;
     const double rc = pos[i].r + pos[j].r + kSkin;
-    if (dx * dx + dz * dz >= rc * rc) return;
-    pj.push_back(static_cast<std::int32_t>(j));
     const double mi = mass[i], mj = mass[j];
     const double m_ij = (j < nf) ? mi * mj / (mi + mj) : mi;
-    geo.push_back({shx, shz, 2.0 * zeta * std::sqrt(m_ij * (2.0 * kt)), 0.0});
+    B.pj[m] = static_cast<std::int32_t>(j);
+    B.geo[m] = {shx, shz, 2.0 * zeta * std::sqrt(m_ij * (2.0 * kt)), 0.0};
+    m += (dx * dx + dz * dz < rc * rc) ? 1 : 0;
   };
   // Pairs of grain i (from its first pair to the end) sorted by j.
   auto sort_tail = [&](std::size_t first) {
-    for (std::size_t a = first + 1; a < pj.size(); ++a)
-      for (std::size_t b = a; b > first && pj[b - 1] > pj[b]; --b) {
-        std::swap(pj[b - 1], pj[b]);
-        std::swap(geo[b - 1], geo[b]);
+    for (std::size_t a = first + 1; a < m; ++a)
+      for (std::size_t b = a; b > first && B.pj[b - 1] > B.pj[b]; --b) {
+        std::swap(B.pj[b - 1], B.pj[b]);
+        std::swap(B.geo[b - 1], B.geo[b]);
       }
   };
-  if (brute) {
-    for (std::size_t i = 0; i < nf; ++i) {
-      pair_start[i] = static_cast<std::int32_t>(pj.size());
+  if (G.brute) {
+    for (std::size_t i = i0; i < i1; ++i) {
+      pair_start[i] = static_cast<std::int32_t>(m);
+      room(n - i);
       for (std::size_t j = i + 1; j < n; ++j) consider(i, j);
     }
   } else {
-    // Cell lists of all grains in the new order: in each cell its free grains (consecutive
-    // numbers, since they were just sorted by cell), then its wall grains (numbers >= nf).
-    count_into_cells(n);
-    cell_items.resize(n);
-    for (std::size_t i = 0; i < n; ++i)
-      cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
-          static_cast<std::int32_t>(i);
-    cell_walls.resize(ncell);  // where each cell's wall grains begin in cell_items
-    for (std::size_t c = 0; c < ncell; ++c) {
-      std::int32_t a = cell_start[c];
-      while (a < cell_start[c + 1] && static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]) < nf) ++a;
-      cell_walls[c] = a;
-    }
     // Partners j > i of free grain i in cell c: in c, the grains after i; in a neighbour cell
     // numbered above c, all of them (its free grains come later in the sorted order); in one
     // numbered below c, only its wall grains. No test of j > i per candidate.
-    for (std::size_t i = 0; i < nf; ++i) {
-      const std::size_t first = pj.size();
+    for (std::size_t i = i0; i < i1; ++i) {
+      const std::size_t first = m;
       pair_start[i] = static_cast<std::int32_t>(first);
       const int ci = cell_of[i];
       const int cx = ci % ncx, cz = ci / ncx;
+      std::int32_t from[9], to[9];
+      int nc = 0;
+      std::size_t cand = 0;
       for (int oz = -1; oz <= 1; ++oz) {
-        int qz = cz + oz;
-        if (periodic_z) qz = (qz + ncz) % ncz;
-        else if (qz < 0 || qz >= ncz) continue;
+        int qz = cz + oz;  // (no % here: an integer division per cell was a tenth of the search)
+        if (qz < 0 || qz >= ncz) {
+          if (!periodic_z) continue;
+          qz += qz < 0 ? ncz : -ncz;
+        }
         for (int ox = -1; ox <= 1; ++ox) {
-          const int qx = (cx + ox + ncx) % ncx;
+          int qx = cx + ox;
+          if (qx < 0) qx += ncx;
+          else if (qx >= ncx) qx -= ncx;
           const int c = qz * ncx + qx;
           const std::size_t cu = static_cast<std::size_t>(c);
           std::int32_t a0 = cell_walls[cu];
           if (c > ci) a0 = cell_start[cu];
           else if (c == ci) a0 = static_cast<std::int32_t>(i) - cell_items[static_cast<std::size_t>(cell_start[cu])] + cell_start[cu] + 1;
-          for (std::int32_t a = a0; a < cell_start[cu + 1]; ++a)
-            consider(i, static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]));
+          from[nc] = a0;
+          to[nc] = cell_start[cu + 1];
+          cand += static_cast<std::size_t>(std::max(0, to[nc] - a0));
+          ++nc;
         }
       }
+      room(cand);
+      for (int q = 0; q < nc; ++q)
+        for (std::int32_t a = from[q]; a < to[q]; ++a)
+          consider(i, static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]));
       sort_tail(first);
+    }
+  }
+  B.count = m;
+}
+
+// Rebuild, part 3 (one thread): the thread buffers joined into the list, springs carried over,
+// the gather's tables and the thread shares.
+void System::Impl::rebuild_finish(bool geometry_from_ref, const std::vector<State::History>& h) {
+  pj.clear();
+  geo.clear();
+  {
+    const int nb = pair_parts;
+    for (int t = 0; t < nb; ++t) {
+      const PairBuf& B = pair_buf[static_cast<std::size_t>(t)];
+      if (B.count == 0) continue;
+      std::size_t i0 = 0, i1 = 0;
+      detail::ThreadTeam::share(nf, t, nb, i0, i1);
+      const std::int32_t base = static_cast<std::int32_t>(pj.size());
+      for (std::size_t i = i0; i < i1; ++i) pair_start[i] += base;
+      pj.insert(pj.end(), B.pj.begin(), B.pj.begin() + static_cast<std::ptrdiff_t>(B.count));
+      geo.insert(geo.end(), B.geo.begin(), B.geo.begin() + static_cast<std::ptrdiff_t>(B.count));
     }
   }
   pair_start[nf] = static_cast<std::int32_t>(pj.size());
@@ -733,14 +812,22 @@ struct Stepper {
     return K;
   }
 
-  // Wraps positions into the box, re-sorts the grains and rebuilds the neighbour list (serial,
-  // rare).
-  void rebuild_now() {
+  // Wraps positions into the box, re-sorts the grains and rebuilds the neighbour list, the
+  // pair search shared by the team (rare: every few hundred steps). Called by all threads.
+  void rebuild_now(int tid) {
+    auto& team = I->team;
     const bool pz = d.mode == WallMode::kNone;
-    I->wrap(pz);
-    const std::vector<State::History> none;
-    if (c.mu_p > 0) I->rebuild(false, pz, I->current_history());
-    else I->rebuild(false, pz, none);
+    if (tid == 0) {
+      I->wrap(pz);
+      I->carried.clear();
+      if (c.mu_p > 0) I->carried = I->current_history();
+      I->rebuild_sort(false, pz, team.size());
+    }
+    team.barrier(tid);
+    I->rebuild_pairs(tid);
+    team.barrier(tid);
+    if (tid == 0) I->rebuild_finish(false, I->carried);
+    team.barrier(tid);
   }
 
   // Wall kick by half a step from the current wall forces (serial).
@@ -827,8 +914,7 @@ struct Stepper {
         double mx = 0;
         for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
         if (mx > half_skin2) {
-          if (tid == 0) rebuild_now();
-          team.barrier(tid);
+          rebuild_now(tid);
           K = kernel();
           fb = I->split[tix];
           fe = I->split[tix + 1];

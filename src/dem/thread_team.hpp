@@ -1,8 +1,8 @@
 #pragma once
 // A fixed team of threads that run one function together and meet at spinning barriers.
 //
-// Why not std::barrier or a condition variable: a DEM step of 2000 grains takes ~100 us and
-// needs four meeting points, so the wake-up latency of a futex (tens of us) would eat the gain
+// Why not std::barrier or a condition variable: a DEM step of 2000 grains takes ~20 us and
+// needs two meeting points, so the wake-up latency of a futex (tens of us) would eat the gain
 // of the second thread. Workers spin (with a pause hint) while a job runs and between jobs for
 // a short while, then yield, so an idle team does not hog a core forever.
 #include <atomic>
@@ -22,7 +22,7 @@ namespace nlrheo::dem::detail {
 
 class ThreadTeam {
  public:
-  explicit ThreadTeam(int n) : n_(n < 1 ? 1 : n), local_sense_(static_cast<std::size_t>(n_)) {
+  explicit ThreadTeam(int n) : n_(n < 1 ? 1 : n), arrived_(static_cast<std::size_t>(n_)) {
     for (int t = 1; t < n_; ++t) workers_.emplace_back([this, t] { worker(t); });
   }
   ~ThreadTeam() {
@@ -53,19 +53,23 @@ class ThreadTeam {
     }
   }
 
-  /// Sense-reversing barrier for the threads inside run().
+  /// Barrier for the threads inside run(). Each thread counts its arrivals in a cache line of
+  /// its own and waits until every other thread has arrived as often: no read-modify-write on
+  /// a shared line (with two threads, each arrival is one line passed to the other core).
+  /// Counts only grow, so a thread that is already at the next barrier lets a late one pass.
   void barrier(int tid) {
     if (n_ == 1) return;
-    bool& local_sense = local_sense_[static_cast<std::size_t>(tid)].v;
-    local_sense = !local_sense;
-    if (count_.fetch_add(1, std::memory_order_acq_rel) == n_ - 1) {
-      count_.store(0, std::memory_order_relaxed);
-      sense_.store(local_sense, std::memory_order_release);
-    } else {
+    Arrivals& mine = arrived_[static_cast<std::size_t>(tid)];
+    const std::uint64_t k = mine.local + 1;
+    mine.local = k;
+    mine.count.store(k, std::memory_order_release);
+    for (int t = 0; t < n_; ++t) {
+      if (t == tid) continue;
+      const std::atomic<std::uint64_t>& other = arrived_[static_cast<std::size_t>(t)].count;
       // On a busy machine the partner thread may be descheduled: after a short spin, give
       // the core away rather than burn the partner's time slice.
       int spins = 0;
-      while (sense_.load(std::memory_order_acquire) != local_sense) {
+      while (other.load(std::memory_order_acquire) < k) {
         if (++spins < 4000) NLRHEO_PAUSE();
         else std::this_thread::yield();
       }
@@ -95,15 +99,16 @@ class ThreadTeam {
     }
   }
 
-  struct alignas(64) Sense { bool v = false; };
+  struct alignas(64) Arrivals {
+    std::atomic<std::uint64_t> count{0};  // read by the other threads
+    std::uint64_t local = 0;              // the owner's copy
+  };
   int n_;
-  std::vector<Sense> local_sense_;
+  std::vector<Arrivals> arrived_;
   std::vector<std::thread> workers_;
   const std::function<void(int)>* job_ = nullptr;
   alignas(64) std::atomic<std::uint64_t> epoch_{0};
   alignas(64) std::atomic<int> done_{0};
-  alignas(64) std::atomic<int> count_{0};
-  alignas(64) std::atomic<bool> sense_{false};
   std::atomic<bool> quit_{false};
 };
 

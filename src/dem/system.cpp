@@ -1,6 +1,7 @@
 #include "nlrheo/dem/system.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <stdexcept>
@@ -104,12 +105,20 @@ struct System::Impl {
   // Per-thread scratch for the displacement check, padded against false sharing.
   struct alignas(64) Slot { double v = 0; };
   std::vector<Slot> max_disp2;
+  // Thread balance: each thread's seconds at work since the last rebuild (step loop), the model
+  // cost of its share, and its measured rate (model cost per second, smoothed).
+  std::vector<Slot> busy;
+  std::vector<double> share_cost, rate;
   std::vector<double> ext_fx, ext_fz, ext_tq;  // external loads, State order
   bool has_external = false;
 
   explicit Impl(State s, int threads) : state(std::move(s)), team(threads),
       max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {
-    pair_buf.resize(static_cast<std::size_t>(std::max(threads, 1)));
+    const std::size_t nt = static_cast<std::size_t>(std::max(threads, 1));
+    pair_buf.resize(nt);
+    busy.resize(nt);
+    share_cost.assign(nt, 0.0);
+    rate.assign(nt, 1.0);
   }
 
   void import_state();
@@ -570,12 +579,33 @@ void System::Impl::rebuild_finish(bool geometry_from_ref, const std::vector<Stat
   if (!geometry_from_ref)
     for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
 
-  // 5. Thread shares: equal work (pairs as i and as j, plus the grain's own updates), cut at
-  // multiples of 8 grains so that threads rarely write into one cache line.
+  // 5. Thread shares: equal work by a cost model (pairs as i and as j, plus the grain's own
+  // updates; thread 0 also has the walls), corrected by each thread's measured rate: a core
+  // that did its model cost in less time since the last rebuild gets more (another job on the
+  // other core, or a model that is off, would otherwise leave one thread waiting at every
+  // barrier). Cut at multiples of kChunk grains (the gather's chunks; threads then rarely write
+  // into one cache line). Results do not depend on the shares.
   const int nt = team.size();
   split.assign(static_cast<std::size_t>(nt) + 1, nf);
   split[0] = 0;
   if (nt > 1) {
+    const std::size_t ntu = static_cast<std::size_t>(nt);
+    bool measured = true;
+    for (std::size_t t = 0; t < ntu; ++t) measured = measured && busy[t].v > 0 && share_cost[t] > 0;
+    if (measured) {
+      double mean = 0;
+      for (std::size_t t = 0; t < ntu; ++t) mean += share_cost[t] / busy[t].v / nt;
+      for (std::size_t t = 0; t < ntu; ++t) {
+        // Smoothed, and kept within a factor 4 of the mean (a thread descheduled for a while
+        // must not lose all its work).
+        const double r = std::clamp(share_cost[t] / busy[t].v / mean, 0.25, 4.0);
+        rate[t] = 0.5 * rate[t] + 0.5 * r;
+      }
+    }
+    for (auto& b : busy) b.v = 0;
+    std::vector<double> target(ntu + 1, 0.0);  // cumulative fractions of the total cost
+    for (std::size_t t = 0; t < ntu; ++t) target[t + 1] = target[t] + rate[t];
+    for (auto& v : target) v /= target[ntu];
     auto cost = [&](std::size_t i) {
       return 2.0 + static_cast<double>(i < nf ? pair_start[i + 1] - pair_start[i] : 0) +
              0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
@@ -583,16 +613,22 @@ void System::Impl::rebuild_finish(bool geometry_from_ref, const std::vector<Stat
     double total = 0, acc = 0;
     for (std::size_t i = 0; i < n; ++i) total += cost(i);
     for (std::size_t i = nf; i < n; ++i) acc += cost(i);  // thread 0 also has the walls
-    int t = 1;
-    for (std::size_t i = 0; i < nf && t < nt; ++i) {
+    std::size_t t = 1;
+    for (std::size_t i = 0; i < nf && t < ntu; ++i) {
       acc += cost(i);
-      while (t < nt && acc >= total * t / nt) {
-        split[static_cast<std::size_t>(t)] = std::min(nf, (i + 1 + 7) / 8 * 8);
+      while (t < ntu && acc >= total * target[t]) {
+        split[t] = std::min(nf, (i + 1 + detail::kChunk - 1) / detail::kChunk * detail::kChunk);
         ++t;
       }
     }
-    for (std::size_t u = 1; u <= static_cast<std::size_t>(nt); ++u)
-      split[u] = std::max(split[u], split[u - 1]);
+    for (std::size_t u = 1; u <= ntu; ++u) split[u] = std::max(split[u], split[u - 1]);
+    for (std::size_t u = 0; u < ntu; ++u) {
+      double c = 0;
+      for (std::size_t i = split[u]; i < split[u + 1]; ++i) c += cost(i);
+      if (u == 0)
+        for (std::size_t i = nf; i < n; ++i) c += cost(i);
+      share_cost[u] = c;
+    }
   }
 }
 
@@ -907,6 +943,11 @@ struct Stepper {
       const double hdt = 0.5 * dt;
       double md = kick_drift(K, fb, fe, hdt, dt);
       if (tid == 0) md = std::max(md, walls_start<M>(K));
+      // With several threads, each one's time at work (not waiting) between list rebuilds, by
+      // which the next rebuild balances the shares (results never depend on the shares).
+      using Clock = std::chrono::steady_clock;
+      const bool timed = nt > 1;
+      Clock::duration busy{};
       for (std::uint64_t k = 0;; ++k) {
         I->max_disp2[tix].v = md;
         team.barrier(tid);
@@ -915,18 +956,22 @@ struct Stepper {
         for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
         if (mx > half_skin2) {
           rebuild_now(tid);
+          busy = Clock::duration{};
           K = kernel();
           fb = I->split[tix];
           fe = I->split[tix + 1];
         }
         // Pair forces of own grains (as first grain of a pair).
+        const auto t0 = timed ? Clock::now() : Clock::time_point{};
         pair_forces<Friction>(K, fb, fe);
         if constexpr (Forcing) forcing_terms(K, fb, fe);
         if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
+        if (timed) busy += Clock::now() - t0;
         team.barrier(tid);
         const bool last = stop_requested || k + 1 == nsteps;
         // Gather, body forces and second kick of own grains; unless this was the last step,
         // also the first kick and drift of the next step.
+        const auto t1 = timed ? Clock::now() : Clock::time_point{};
         md = last ? end_step<Friction, Forcing, External, false>(K, fb, fe, hdt, dt)
                   : end_step<Friction, Forcing, External, true>(K, fb, fe, hdt, dt);
         if (tid == 0) {
@@ -942,6 +987,10 @@ struct Stepper {
           ++done;
           ++s->step;
           if (!last) md = std::max(md, walls_start<M>(K));
+        }
+        if (timed) {
+          busy += Clock::now() - t1;
+          I->busy[tix].v = std::chrono::duration<double>(busy).count();
         }
         if (last) break;
       }

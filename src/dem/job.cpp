@@ -389,6 +389,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   const double grains = static_cast<double>(st.size());
   j["performance"] = {
       {"threads", sys.threads()},
+      {"kernel_isa", kernel_isa()},  // speed only: every instruction set gives the same bits
       {"stepping_seconds_this_process", loop_seconds},
       {"steps_this_process", loop_steps},
       {"particle_steps_per_second",

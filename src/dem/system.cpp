@@ -42,10 +42,11 @@ double contact_time(double kn, double e, double m_eff) {
 // that the neighbours of a grain are a few hundred bytes away and each thread's grains form a
 // compact slab; wall grains keep their places after the free grains. What the pair loop reads of
 // a grain (position, velocity, spin, radius; and its inverse mass and inertia) is one 64-byte
-// record (kernel.hpp), loaded whole and transposed by the W-lane pair loop; what it reads and
-// writes of a pair (indices, shift, damping, spring, force) are arrays in pair order, W pairs
-// per vector load or store. The integration works on (x, z) pairs with SSE2. State keeps the caller's order: it is read
-// at construction and by invalidate_forces(), and written back at the end of advance(). The
+// record (kernel.hpp), loaded whole and transposed by the W-lane pair loop; what it reads of a
+// pair (indices, shift, damping, spring) are arrays in pair order, W pairs per vector load, and
+// it writes one force record per pair. The integration works on (x, z) pairs with SSE2. State
+// keeps the caller's order: it is read at construction and by invalidate_forces(), and written
+// back at the end of advance(). The
 // order is a function of the positions at the last rebuild only (State::x_ref, z_ref; ties in
 // a cell by grain number), so a run restored from a checkpoint finds the same order, pair list
 // and summation order.
@@ -663,11 +664,6 @@ inline V2 splat(double a) { return {_mm_set1_pd(a)}; }
 inline V2 make(double x, double z) { return {_mm_set_pd(z, x)}; }
 inline double lo(V2 a) { return _mm_cvtsd_f64(a.v); }
 inline double hi(V2 a) { return _mm_cvtsd_f64(_mm_unpackhi_pd(a.v, a.v)); }
-inline V2 swap(V2 a) { return {_mm_shuffle_pd(a.v, a.v, 1)}; }
-// (-a.x, a.z): exact negation of the first lane.
-inline V2 neg_lo(V2 a) { return {_mm_xor_pd(a.v, _mm_set_pd(0.0, -0.0))}; }
-// a > b ? a : b, one instruction (maxsd), no branch.
-inline double max_gt(double a, double b) { return _mm_cvtsd_f64(_mm_max_sd(_mm_set_sd(a), _mm_set_sd(b))); }
 #else
 struct V2 { double x, z; };
 inline V2 ld(const double* p) { return {p[0], p[1]}; }
@@ -679,9 +675,6 @@ inline V2 splat(double a) { return {a, a}; }
 inline V2 make(double x, double z) { return {x, z}; }
 inline double lo(V2 a) { return a.x; }
 inline double hi(V2 a) { return a.z; }
-inline V2 swap(V2 a) { return {a.z, a.x}; }
-inline V2 neg_lo(V2 a) { return {-a.x, a.z}; }
-inline double max_gt(double a, double b) { return a > b ? a : b; }
 #endif
 
 // Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i), by

@@ -1,6 +1,6 @@
 #pragma once
 // The DEM's inner loops that run on several pairs (or grains) per instruction: the contact law
-// of every listed pair, and the buffer-forcing term of every free grain.
+// of every listed pair, and the sums of pair forces on every free grain.
 //
 // One source (kernel_impl.inc) is compiled once per instruction set, W lanes wide: SSE2 (W = 2,
 // the x86-64 baseline, or plain C++ elsewhere), AVX2 (W = 4) and AVX-512F (W = 8), each in a
@@ -11,9 +11,7 @@
 // IEEE-exact add, multiply, divide and sqrt and no fused multiply-add (the library is compiled
 // with -ffp-contract=off, and neither -mavx2 nor -mavx512f enables FMA), so all widths give
 // bit-identical results: which path a machine takes changes the speed, never a trajectory, and
-// a run resumed on another machine continues bit for bit. The exponential of the forcing is our
-// own (exp_neg below), for the same reason: libm's exp is neither vectorised nor the same on
-// every system.
+// a run resumed on a machine with another instruction set continues bit for bit.
 #include <cstddef>
 #include <cstdint>
 
@@ -43,15 +41,6 @@ struct PairArgs {
   double kn, kt, mu, dt;
 };
 
-// The buffer forcing m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)] of grains [b, e) into bf;
-// a Gaussian is dropped beyond `range` of its centre.
-struct ForcingArgs {
-  const Body* g;
-  const double* mass;
-  double* bf;
-  double grav, z_c, range;
-};
-
 // The contact force and F_t sums of every free grain, from the pair forces: grains in chunks
 // of kChunk (internal order, from 0), a chunk's terms as a table [row][lane] of byte offsets
 // into the PairForce records (the first half where the grain is the pair's first grain, then
@@ -73,7 +62,6 @@ struct KernelSet {
   int width;         // lanes
   void (*pairs_friction)(const PairArgs&, std::size_t k0, std::size_t k1);
   void (*pairs_frictionless)(const PairArgs&, std::size_t k0, std::size_t k1);
-  void (*forcing)(const ForcingArgs&, std::size_t b, std::size_t e);
   // Chunks [c0, c1).
   void (*gather)(const GatherArgs&, std::size_t c0, std::size_t c1);
 };

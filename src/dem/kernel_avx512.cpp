@@ -1,4 +1,4 @@
-// The pair and forcing loops with AVX-512F, 8 lanes (x86-64 only; this file is compiled with
+// The pair and gather loops with AVX-512F, 8 lanes (x86-64 only; this file is compiled with
 // -mavx512f and used only when the CPU has it). See kernel.hpp.
 #if defined(__x86_64__)
 #define NLRHEO_KERNEL_W 8

@@ -1,4 +1,4 @@
-// The pair and forcing loops for the build's baseline target (x86-64: SSE2, 2 lanes; elsewhere
+// The pair and gather loops for the build's baseline target (x86-64: SSE2, 2 lanes; elsewhere
 // plain C++ on pairs of doubles). See kernel.hpp.
 #define NLRHEO_KERNEL_W 2
 #define NLRHEO_KERNEL_NS baseline

@@ -1,8 +1,8 @@
-// The W-lane pair and forcing loops (see kernel.hpp). Included by kernel_<isa>.cpp after
+// The W-lane pair and gather loops (see kernel.hpp). Included by kernel_<isa>.cpp after
 // defining NLRHEO_KERNEL_W (lanes: 2, 4 or 8), NLRHEO_KERNEL_NS (a namespace of its own),
 // NLRHEO_KERNEL_NAME (a string) and NLRHEO_KERNEL_SET (the KernelSet of kernel.hpp it defines).
 //
-// Written with GCC/Clang vector extensions: `vd` is W doubles and + - * / and comparisons act
+// Written with GCC vector extensions: `vd` is W doubles and + - * / and comparisons act
 // lane by lane, so the contact law below reads as the scalar one. Lane shuffles and sqrt use the
 // instruction set's intrinsics where there is one. Nothing from the standard library is used:
 // this file is compiled with -m flags the CPU may lack, and an inline library function emitted
@@ -251,67 +251,6 @@ void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
 void pairs_friction(const PairArgs& A, std::size_t k0, std::size_t k1) { pairs<true>(A, k0, k1); }
 void pairs_frictionless(const PairArgs& A, std::size_t k0, std::size_t k1) { pairs<false>(A, k0, k1); }
 
-// exp(x) for -80 <= x <= 0 (the forcing needs x > -40.5), to about 1 ulp: x = n ln 2 + r with
-// |r| <= ln 2 / 2 (n by the round-to-integer trick of adding 1.5 2^52, ln 2 in two parts so
-// that n ln2_hi is exact), exp(r) by its Taylor series to r^13 (truncation < 1e-17) summed by
-// Estrin's scheme (pairs, then powers r^2, r^4, r^8: a dependency chain of 5 multiply-adds
-// instead of Horner's 13), and 2^n built in the exponent bits.
-NLRHEO_AI vd exp_neg(vd x) {
-  x = max_gt(x, splat(-80.0));
-  const double shifter = 0x1.8p52;
-  const vd t = x * 0x1.71547652b82fep0 + shifter;  // x / ln 2 + 1.5 2^52, rounded: n in low bits
-  const vd n = t - shifter;
-  const vd r = (x - n * 0x1.62e42fee00000p-1) - n * 0x1.a39ef35793c76p-33;
-  // 1/k!, k = 0 .. 13
-  constexpr double c[14] = {1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 / 720.0,
-                            1.0 / 5040.0, 1.0 / 40320.0, 1.0 / 362880.0, 1.0 / 3628800.0,
-                            1.0 / 39916800.0, 1.0 / 479001600.0, 1.0 / 6227020800.0};
-  const vd r2 = r * r, r4 = r2 * r2, r8 = r4 * r4;
-  vd q[7];
-  for (int k = 0; k < 7; ++k) q[k] = c[2 * k] + c[2 * k + 1] * r;
-  const vd s0 = q[0] + q[1] * r2, s1 = q[2] + q[3] * r2, s2 = q[4] + q[5] * r2;
-  const vd p = (s0 + s1 * r4) + (s2 + q[6] * r4) * r8;
-  // t's bits are those of 1.5 2^52 plus n: adding the exponent bias and shifting by 52 leaves
-  // (n + 1023) in the exponent field of 2^n.
-  const vi scale = (reinterpret_cast<vi>(t) + 1023) << 52;
-  return p * reinterpret_cast<vd>(scale);
-}
-
-// The forcing terms of W grains with heights z and masses m (kernel.hpp). Grains are sorted by
-// height, so most chunks lie wholly outside both Gaussians and skip the exponentials.
-NLRHEO_AI vd forcing_chunk(const ForcingArgs& F, vd z, vd m) {
-  const vd d1 = z - F.z_c, d2 = z + F.z_c;
-  const vi in1 = abs(d1) < F.range, in2 = abs(d2) < F.range;
-  bool any = false;
-  for (int l = 0; l < W; ++l) any = any || (in1[l] | in2[l]) != 0;
-  // As the scalar  fs = 0; if (in1) fs -= e1; if (in2) fs += e2;  (subtracting or adding a
-  // zero changes nothing); every lane out of range gets m g (+0), whatever its chunk.
-  vd fs = splat(0.0);
-  if (any)
-    fs = (fs - zero_unless(in1, exp_neg(-0.5 * d1 * d1))) + zero_unless(in2, exp_neg(-0.5 * d2 * d2));
-  return m * F.grav * fs;
-}
-
-// The forcing terms of grains [b, e); the last, partial chunk repeats its last grain.
-void forcing(const ForcingArgs& F, std::size_t b, std::size_t e) {
-  std::size_t p = b;
-  for (; p + W <= e; p += W) {
-    vd z;
-    for (int l = 0; l < W; ++l) z[l] = F.g[p + static_cast<std::size_t>(l)].z;
-    store(F.bf + p, forcing_chunk(F, z, load(F.mass + p)));
-  }
-  if (p == e) return;
-  const int n = static_cast<int>(e - p);
-  vd z, m;
-  for (int l = 0; l < W; ++l) {
-    const std::size_t q = p + static_cast<std::size_t>(l < n ? l : n - 1);
-    z[l] = F.g[q].z;
-    m[l] = F.mass[q];
-  }
-  const vd bf = forcing_chunk(F, z, m);
-  for (int l = 0; l < n; ++l) F.bf[p + static_cast<std::size_t>(l)] = bf[l];
-}
-
 // The force sums of grain chunks [c0, c1) (kernel.hpp): each of the chunk's kChunk grains
 // adds its records (fx, fz, ft, 0) row by row, a record per vector operation (two with SSE2).
 void gather(const GatherArgs& G, std::size_t c0, std::size_t c1) {
@@ -337,7 +276,6 @@ void gather(const GatherArgs& G, std::size_t c0, std::size_t c1) {
 const KernelSet NLRHEO_KERNEL_SET = {NLRHEO_KERNEL_NAME, NLRHEO_KERNEL_W,
                                      NLRHEO_KERNEL_NS::pairs_friction,
                                      NLRHEO_KERNEL_NS::pairs_frictionless,
-                                     NLRHEO_KERNEL_NS::forcing,
                                      NLRHEO_KERNEL_NS::gather};
 
 }  // namespace nlrheo::dem::detail

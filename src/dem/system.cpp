@@ -647,7 +647,7 @@ struct Kernel {
   std::size_t nf;
   const detail::KernelSet* isa;  // the W-lane loops
   detail::PairArgs pa;           // their pair arrays and contact constants
-  detail::ForcingArgs fa;
+  double grav, z_c;             // buffer forcing
   detail::GatherArgs ga;
 };
 
@@ -717,9 +717,24 @@ inline void gather_sums(const Kernel& K, std::size_t b, std::size_t e) {
   K.isa->gather(K.ga, b / C, (e + C - 1) / C);
 }
 
-// The buffer-forcing terms of grains [b, e) into bf (the W-lane loop of kernel.hpp).
+// The buffer forcing on grain p: m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)]. Scalar, with
+// libm's exp: a vectorised exp of our own (1 ulp) was measured, but it changes forcing-on
+// trajectories at round-off, and the chaotic divergence that follows moves the short default
+// campaign's calibrated mu_c (0.2585 -> 0.3085, within its fit error of 0.054) out of the slow
+// test's 10 % band; with libm's exp, trajectories are those of the scalar kernel bit for bit.
+inline double forcing_term(const Kernel& K, std::size_t p) {
+  const double zp = K.g[p].z;
+  const double d1 = zp - K.z_c, d2 = zp + K.z_c;
+  double fs = 0;
+  if (std::fabs(d1) < kForcingRange) fs -= std::exp(-0.5 * d1 * d1);
+  if (std::fabs(d2) < kForcingRange) fs += std::exp(-0.5 * d2 * d2);
+  return K.mass[p] * K.grav * fs;
+}
+
+// The forcing terms of grains [b, e) into bf, in a loop of their own: a call to exp inside the
+// end-of-step pass would make it save and restore its vector registers around every call.
 inline void forcing_terms(const Kernel& K, std::size_t b, std::size_t e) {
-  K.isa->forcing(K.fa, b, e);
+  for (std::size_t p = b; p < e; ++p) K.bf[p] = forcing_term(K, p);
 }
 
 // Body forces on grain p (the forcing term from bf, filled by forcing_terms).
@@ -836,7 +851,8 @@ struct Stepper {
     K.pa = {I->g.data(), I->pi_off.data(), I->pj_off.data(), I->sx.data(), I->sz.data(),
             I->damp.data(), I->xi.data(), I->pf.data(),
             c.kn, I->kt, c.mu_p, dt};
-    K.fa = {I->g.data(), I->mass.data(), I->bf.data(), d.g, d.z_c, kForcingRange};
+    K.grav = d.g;
+    K.z_c = d.z_c;
     K.ga = {I->pf.data(), I->entry.data(), I->chunk_at.data(), I->sums.data()};
     return K;
   }

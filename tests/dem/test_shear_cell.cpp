@@ -223,7 +223,7 @@ TEST(ShearCell, ResultsDoNotDependOnThreadCount) {
 }
 
 TEST(ShearCell, ResultsDoNotDependOnKernelWidth) {
-  // Every instruction set this CPU runs (the pair, gather and forcing loops, 2 to 8 lanes) must
+  // Every instruction set this CPU runs (the pair and gather loops, 2 to 8 lanes) must
   // give the same bits, with friction, walls and forcing, with and without friction; the
   // baseline is always among them, so this never depends on which path the machine takes.
   const std::vector<std::string> isas = kernel_isas();
@@ -264,8 +264,8 @@ TEST(ShearCell, ResultsDoNotDependOnKernelWidth) {
 
 TEST(ShearCell, BufferForcingIsTheGaussianForce) {
   // Grains apart from each other and from the walls feel only the buffer forcing,
-  // f_z = m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)], here next to libm's exp (the kernel
-  // has its own): within a few ulp, at every height, on every instruction set of this CPU.
+  // f_z = m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)]: exactly that (the same operations),
+  // at every height, on every instruction set of this CPU.
   using testing::Grain;
   constexpr double kG = 0.7, kZc = 6.0, kR = 0.45;
   std::vector<Grain> grains;
@@ -292,7 +292,7 @@ TEST(ShearCell, BufferForcingIsTheGaussianForce) {
       if (std::fabs(z - kZc) < 9) fs -= std::exp(-0.5 * (z - kZc) * (z - kZc));
       if (std::fabs(z + kZc) < 9) fs += std::exp(-0.5 * (z + kZc) * (z + kZc));
       const double want = m * kG * fs;
-      EXPECT_NEAR(s.fz[k], want, 1e-15 * m * kG) << isa << ", z = " << z;
+      EXPECT_EQ(s.fz[k], want) << isa << ", z = " << z;
       EXPECT_EQ(s.fx[k], 0.0);
     }
   }

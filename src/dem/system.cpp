@@ -1,12 +1,14 @@
 #include "nlrheo/dem/system.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
 
+#include "kernel.hpp"
 #include "thread_team.hpp"
 
 #if defined(__SSE2__)
@@ -39,19 +41,19 @@ double contact_time(double kn, double e, double m_eff) {
 // sorted by neighbour-list cell (rows of cells in z, x within a row) at every list rebuild, so
 // that the neighbours of a grain are a few hundred bytes away and each thread's grains form a
 // compact slab; wall grains keep their places after the free grains. What the pair loop reads of
-// a grain (position, velocity, spin, radius; and its inverse mass and inertia) is one 64-byte record, and what it reads of a pair
-// (periodic shift, damping, spring) another, so that the loop needs few address registers;
-// the integration works on (x, z) pairs with SSE2. State keeps the caller's order: it is read
-// at construction and by invalidate_forces(), and written back at the end of advance(). The
+// a grain (position, velocity, spin, radius; and its inverse mass and inertia) is one 64-byte
+// record (kernel.hpp), loaded whole and transposed by the W-lane pair loop; what it reads of a
+// pair (indices, shift, damping, spring) are arrays in pair order, W pairs per vector load, and
+// it writes one force record per pair. The integration works on (x, z) pairs with SSE2. State
+// keeps the caller's order: it is read at construction and by invalidate_forces(), and written
+// back at the end of advance(). The
 // order is a function of the positions at the last rebuild only (State::x_ref, z_ref; ties in
 // a cell by grain number), so a run restored from a checkpoint finds the same order, pair list
 // and summation order.
 namespace {
-// One cache line per grain: what the pair loop reads of j, and what the kicks need.
-struct alignas(64) Body { double x, z, vx, vz, w, r, inv_m, inv_I; };
+using detail::Body;
 struct Vec2 { double x, z; };
-struct PairGeo { double sx, sz, damp, xi; };  // xi: tangential spring (friction only)
-struct PairForce { double fx, fz, ft; };      // force on i from j, F_t
+struct PairGeo { double sx, sz, damp, xi; };  // a pair while the list is built
 }  // namespace
 
 struct System::Impl {
@@ -69,38 +71,64 @@ struct System::Impl {
   double zeta = 0, kt = 0, r_max = 0;
   // Neighbour list: pairs (i < j in internal order), never wall–wall, so i is always a free
   // grain. Grouped by i (CSR: pairs of i are pair_start[i] .. pair_start[i+1]), j ascending.
-  std::vector<std::int32_t> pair_start, pj;
-  std::vector<PairGeo> geo;
-  // Pair forces are stored grouped by the second grain j (CSR inc_off), each j's pairs in pair
-  // order, so that the gather reads them contiguously; slot[k] is where pair k's force goes.
-  std::vector<std::int32_t> slot, inc_off;
-  // The pair loop's indices as byte offsets (j into the grains, slot into the pair forces).
-  std::vector<std::int32_t> pj_off, slot_off;
-  std::vector<PairForce> pf;
-  // 1 if the pair touched at its last evaluation (or the list is new): only then must a pair
-  // that does not touch clear its force and spring, which are otherwise already zero.
-  std::vector<std::uint8_t> touched;
+  // Per pair, in pair order: j, i and j as byte offsets into g (the pair loop's indices), the
+  // periodic shift, dashpot and tangential spring, and the pair's force record (kernel.hpp;
+  // zero when not touching).
+  std::vector<std::int32_t> pair_start, pj, pi_off, pj_off;
+  std::vector<double> sx, sz, damp, xi;
+  std::vector<detail::PairForce> pf;
+  // Pairs by their second grain (CSR inc_off; inc[a] = pair index, in pair order within a j):
+  // the gather subtracts these from j's force.
+  std::vector<std::int32_t> inc_off, inc;
+  // The same, per chunk of free grains, as the W-lane gather's table (kernel.hpp GatherArgs),
+  // and its output: each free grain's sums of pair forces.
+  std::vector<std::int32_t> entry, chunk_at;
+  std::vector<detail::ForceSum> sums;
+  std::vector<PairGeo> geo;  // scratch of rebuild()
   std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
   // pairs(): the per-pair view in pair order, filled on request.
   mutable std::vector<double> view_sx, view_sz, view_fx, view_fz;
   // Thread shares of the free grains (balanced by pair count; results do not depend on them).
   std::vector<std::size_t> split;
   // Scratch.
-  std::vector<std::int32_t> cell_of, cell_start, cell_items, fill, order, hist_off, tmpi;
+  std::vector<std::int32_t> cell_of, cell_start, cell_items, cell_walls, fill, order, hist_off, tmpi;
+  struct Pos { double x, z, r, pad; };
+  std::vector<Pos> pos;
+  struct Grid { bool periodic_z, brute; int ncx, ncz; };
+  Grid grid{};
+  // Pairs found by each thread during a rebuild (count of them; the vectors have slack).
+  struct alignas(64) PairBuf { std::vector<std::int32_t> pj; std::vector<PairGeo> geo; std::size_t count = 0; };
+  std::vector<PairBuf> pair_buf;
+  int pair_parts = 1;
+  std::vector<State::History> carried;  // springs carried over a rebuild in the step loop
   struct Key { std::int32_t b; double xi; };
   std::vector<Key> hist_keys;
   // Per-thread scratch for the displacement check, padded against false sharing.
   struct alignas(64) Slot { double v = 0; };
   std::vector<Slot> max_disp2;
+  // Thread balance: each thread's seconds at work since the last rebuild (step loop), the model
+  // cost of its share, and its measured rate (model cost per second, smoothed).
+  std::vector<Slot> busy;
+  std::vector<double> share_cost, rate;
   std::vector<double> ext_fx, ext_fz, ext_tq;  // external loads, State order
   bool has_external = false;
 
   explicit Impl(State s, int threads) : state(std::move(s)), team(threads),
-      max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {}
+      max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {
+    const std::size_t nt = static_cast<std::size_t>(std::max(threads, 1));
+    pair_buf.resize(nt);
+    busy.resize(nt);
+    share_cost.assign(nt, 0.0);
+    rate.assign(nt, 1.0);
+  }
 
   void import_state();
   void export_state();
   void rebuild(bool geometry_from_ref, bool periodic_z, const std::vector<State::History>& h);
+  // rebuild() in three parts, so that the team can share the second (Stepper::rebuild_now).
+  void rebuild_sort(bool geometry_from_ref, bool periodic_z, int parts);
+  void rebuild_pairs(int t);
+  void rebuild_finish(bool geometry_from_ref, const std::vector<State::History>& h);
   void wrap(bool periodic_z);
   std::vector<State::History> current_history() const;
   void permute(const std::vector<std::int32_t>& order);
@@ -114,7 +142,7 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
   const std::size_t n = s.size();
   I.n = n;
   // The pair loop addresses grains and pair forces by 32-bit byte offsets.
-  if (n > (std::size_t{1} << 31) / (8 * sizeof(PairForce)))
+  if (n > (std::size_t{1} << 31) / (8 * sizeof(detail::PairForce)))
     throw std::invalid_argument("dem::System: too many grains for 32-bit pair offsets");
   I.nf = s.n_free;
   I.nb = s.n_bottom;
@@ -193,10 +221,10 @@ void System::Impl::import_state() {
 
 std::vector<State::History> System::Impl::current_history() const {
   std::vector<State::History> h;
-  for (std::size_t k = 0; k < geo.size(); ++k)
-    if (geo[k].xi != 0.0) {
+  for (std::size_t k = 0; k < xi.size(); ++k)
+    if (xi[k] != 0.0) {
       const std::int32_t a = pi_ext[k], b = pj_ext[k];
-      h.push_back({std::min(a, b), std::max(a, b), geo[k].xi});
+      h.push_back({std::min(a, b), std::max(a, b), xi[k]});
     }
   return h;
 }
@@ -253,6 +281,16 @@ void System::Impl::permute(const std::vector<std::int32_t>& ord) {
 // over the tangential springs h (pairs in State indices, i < j).
 void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
                            const std::vector<State::History>& h) {
+  rebuild_sort(geometry_from_ref, periodic_z, 1);
+  rebuild_pairs(0);
+  rebuild_finish(geometry_from_ref, h);
+}
+
+// Rebuild, part 1 (one thread): the new order of the grains and the cell lists; the pair search
+// is then done in `parts` parts (threads).
+void System::Impl::rebuild_sort(bool geometry_from_ref, bool periodic_z, int parts) {
+  Grid& G = grid;
+  pair_parts = parts;
   const double Lx = state.Lx, Lz = state.Lz;
   auto X = [&](std::size_t i) { return geometry_from_ref ? ref[i].x : g[i].x; };
   auto Z = [&](std::size_t i) { return geometry_from_ref ? ref[i].z : g[i].z; };
@@ -272,7 +310,7 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
   }
   const int ncz = periodic_z ? std::max(1, static_cast<int>(std::floor(Lz / cut)))
                              : static_cast<int>(std::floor((zmax - zmin) / cut)) + 1;
-  const bool brute = ncx < 3 || (periodic_z && ncz < 3);
+  G = {periodic_z, ncx < 3 || (periodic_z && ncz < 3), ncx, ncz};
   const double csx = Lx / ncx;
   const double csz = periodic_z ? Lz / ncz : cut;
   const std::size_t ncell = static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncz);
@@ -302,7 +340,7 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     order.resize(n);
     tmpi.resize(n);  // internal index of each State index
     for (std::size_t q = 0; q < n; ++q) tmpi[static_cast<std::size_t>(ext[q])] = static_cast<std::int32_t>(q);
-    if (brute) {
+    if (G.brute) {
       for (std::size_t e = 0; e < n; ++e) order[e] = tmpi[e];
     } else {
       count_into_cells(nf);
@@ -315,72 +353,160 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     permute(order);
   }
 
-  // 2. Pairs.
-  pj.clear();
-  geo.clear();
+  // Positions and radii side by side (the candidate test reads nothing else).
+  pos.resize(n);
+  for (std::size_t i = 0; i < n; ++i) pos[i] = {X(i), Z(i), g[i].r, 0.0};
   pair_start.assign(nf + 1, 0);
-  auto consider = [&](std::size_t i, std::size_t j) {
-    double dx = X(i) - X(j), dz = Z(i) - Z(j);
+  if (G.brute) return;
+  // Cell lists of all grains in the new order: in each cell its free grains (consecutive
+  // numbers, since they were just sorted by cell), then its wall grains (numbers >= nf).
+  count_into_cells(n);
+  cell_items.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
+        static_cast<std::int32_t>(i);
+  cell_walls.resize(ncell);  // where each cell's wall grains begin in cell_items
+  for (std::size_t c = 0; c < ncell; ++c) {
+    std::int32_t a = cell_start[c];
+    while (a < cell_start[c + 1] && static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]) < nf) ++a;
+    cell_walls[c] = a;
+  }
+}
+
+// Rebuild, part 2: the pairs of free grains [nf t/nt, nf (t+1)/nt) (nt = pair_parts) into
+// buffer t, and pair_start of those grains relative to it. Threads may run their parts at once
+// (each writes only its own buffer and grains); the list is the same for any nt.
+void System::Impl::rebuild_pairs(int t) {
+  const int nt = pair_parts;
+  const Grid& G = grid;
+  const bool periodic_z = G.periodic_z;
+  const int ncx = G.ncx, ncz = G.ncz;
+  const double Lx = state.Lx, Lz = state.Lz;
+  const double hLx = 0.5 * Lx, hLz = 0.5 * Lz;
+  std::size_t i0 = 0, i1 = 0;
+  detail::ThreadTeam::share(nf, t, nt, i0, i1);
+  PairBuf& B = pair_buf[static_cast<std::size_t>(t)];
+  std::size_t m = 0;  // pairs found so far
+  // Candidates are written unconditionally and kept by advancing m (no branch on the distance
+  // test, which goes either way for about half of them); the buffer is first made long enough.
+  auto room = [&](std::size_t more) {
+    if (B.pj.size() < m + more) {
+      B.pj.resize((m + more) * 3 / 2 + 64);
+      B.geo.resize(B.pj.size());
+    }
+  };
+  auto consider = [&](std::size_t i, std::size_t j) __attribute__((always_inline)) {
+    double dx = pos[i].x - pos[j].x, dz = pos[i].z - pos[j].z;
     double shx = 0, shz = 0;
-    if (dx > 0.5 * Lx) shx = -Lx;
-    else if (dx < -0.5 * Lx) shx = Lx;
+    if (dx > hLx) shx = -Lx;
+    else if (dx < -hLx) shx = Lx;
     if (periodic_z) {
-      if (dz > 0.5 * Lz) shz = -Lz;
-      else if (dz < -0.5 * Lz) shz = Lz;
+      if (dz > hLz) shz = -Lz;
+      else if (dz < -hLz) shz = Lz;
     }
     dx += shx;
     dz += shz;
-    const double rc = g[i].r + g[j].r + kSkin;
-    if (dx * dx + dz * dz >= rc * rc) return;
-    pj.push_back(static_cast<std::int32_t>(j));
+    const double rc = pos[i].r + pos[j].r + kSkin;
     const double mi = mass[i], mj = mass[j];
     const double m_ij = (j < nf) ? mi * mj / (mi + mj) : mi;
-    geo.push_back({shx, shz, 2.0 * zeta * std::sqrt(m_ij * (2.0 * kt)), 0.0});
+    B.pj[m] = static_cast<std::int32_t>(j);
+    B.geo[m] = {shx, shz, 2.0 * zeta * std::sqrt(m_ij * (2.0 * kt)), 0.0};
+    m += (dx * dx + dz * dz < rc * rc) ? 1 : 0;
   };
   // Pairs of grain i (from its first pair to the end) sorted by j.
   auto sort_tail = [&](std::size_t first) {
-    for (std::size_t a = first + 1; a < pj.size(); ++a)
-      for (std::size_t b = a; b > first && pj[b - 1] > pj[b]; --b) {
-        std::swap(pj[b - 1], pj[b]);
-        std::swap(geo[b - 1], geo[b]);
+    for (std::size_t a = first + 1; a < m; ++a)
+      for (std::size_t b = a; b > first && B.pj[b - 1] > B.pj[b]; --b) {
+        std::swap(B.pj[b - 1], B.pj[b]);
+        std::swap(B.geo[b - 1], B.geo[b]);
       }
   };
-  if (brute) {
-    for (std::size_t i = 0; i < nf; ++i) {
-      pair_start[i] = static_cast<std::int32_t>(pj.size());
+  if (G.brute) {
+    for (std::size_t i = i0; i < i1; ++i) {
+      pair_start[i] = static_cast<std::int32_t>(m);
+      room(n - i);
       for (std::size_t j = i + 1; j < n; ++j) consider(i, j);
     }
   } else {
-    // Cell lists of all grains in the new order.
-    count_into_cells(n);
-    cell_items.resize(n);
-    for (std::size_t i = 0; i < n; ++i)
-      cell_items[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[i])]++)] =
-          static_cast<std::int32_t>(i);
-    for (std::size_t i = 0; i < nf; ++i) {
-      const std::size_t first = pj.size();
+    // Partners j > i of free grain i in cell c: in c, the grains after i; in a neighbour cell
+    // numbered above c, all of them (its free grains come later in the sorted order); in one
+    // numbered below c, only its wall grains. No test of j > i per candidate.
+    for (std::size_t i = i0; i < i1; ++i) {
+      const std::size_t first = m;
       pair_start[i] = static_cast<std::int32_t>(first);
-      const int cx = cell_of[i] % ncx, cz = cell_of[i] / ncx;
+      const int ci = cell_of[i];
+      const int cx = ci % ncx, cz = ci / ncx;
+      std::int32_t from[9], to[9];
+      int nc = 0;
+      std::size_t cand = 0;
       for (int oz = -1; oz <= 1; ++oz) {
-        int qz = cz + oz;
-        if (periodic_z) qz = (qz + ncz) % ncz;
-        else if (qz < 0 || qz >= ncz) continue;
+        int qz = cz + oz;  // (no % here: an integer division per cell was a tenth of the search)
+        if (qz < 0 || qz >= ncz) {
+          if (!periodic_z) continue;
+          qz += qz < 0 ? ncz : -ncz;
+        }
         for (int ox = -1; ox <= 1; ++ox) {
-          const int qx = (cx + ox + ncx) % ncx;
-          const std::size_t c = static_cast<std::size_t>(qz * ncx + qx);
-          for (std::int32_t a = cell_start[c]; a < cell_start[c + 1]; ++a) {
-            const std::size_t j = static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]);
-            if (j > i) consider(i, j);
-          }
+          int qx = cx + ox;
+          if (qx < 0) qx += ncx;
+          else if (qx >= ncx) qx -= ncx;
+          const int c = qz * ncx + qx;
+          const std::size_t cu = static_cast<std::size_t>(c);
+          std::int32_t a0 = cell_walls[cu];
+          if (c > ci) a0 = cell_start[cu];
+          else if (c == ci) a0 = static_cast<std::int32_t>(i) - cell_items[static_cast<std::size_t>(cell_start[cu])] + cell_start[cu] + 1;
+          from[nc] = a0;
+          to[nc] = cell_start[cu + 1];
+          cand += static_cast<std::size_t>(std::max(0, to[nc] - a0));
+          ++nc;
         }
       }
+      room(cand);
+      for (int q = 0; q < nc; ++q)
+        for (std::int32_t a = from[q]; a < to[q]; ++a)
+          consider(i, static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]));
       sort_tail(first);
+    }
+  }
+  B.count = m;
+}
+
+// Rebuild, part 3 (one thread): the thread buffers joined into the list, springs carried over,
+// the gather's tables and the thread shares.
+void System::Impl::rebuild_finish(bool geometry_from_ref, const std::vector<State::History>& h) {
+  pj.clear();
+  geo.clear();
+  {
+    const int nb = pair_parts;
+    for (int t = 0; t < nb; ++t) {
+      const PairBuf& B = pair_buf[static_cast<std::size_t>(t)];
+      if (B.count == 0) continue;
+      std::size_t i0 = 0, i1 = 0;
+      detail::ThreadTeam::share(nf, t, nb, i0, i1);
+      const std::int32_t base = static_cast<std::int32_t>(pj.size());
+      for (std::size_t i = i0; i < i1; ++i) pair_start[i] += base;
+      pj.insert(pj.end(), B.pj.begin(), B.pj.begin() + static_cast<std::ptrdiff_t>(B.count));
+      geo.insert(geo.end(), B.geo.begin(), B.geo.begin() + static_cast<std::ptrdiff_t>(B.count));
     }
   }
   pair_start[nf] = static_cast<std::int32_t>(pj.size());
   const std::size_t np = pj.size();
-  pf.assign(np, PairForce{0, 0, 0});
-  touched.assign(np, 1);
+  sx.resize(np);
+  sz.resize(np);
+  damp.resize(np);
+  xi.resize(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    sx[k] = geo[k].sx;
+    sz[k] = geo[k].sz;
+    damp[k] = geo[k].damp;
+    xi[k] = 0.0;
+  }
+  // One more pair force than pairs: the zero that pads the gather's table. The others are all
+  // written by the pair loop before they are read. Grown with headroom: the list length
+  // changes at every rebuild, and a fresh allocation of this size (a cache line per pair) is
+  // new pages from the system, which cost more than the rest of the rebuild.
+  if (pf.capacity() < np + 1) pf.reserve((np + 1) * 5 / 4);
+  pf.resize(np + 1);
+  pf[np] = detail::PairForce{};
   pi_ext.resize(np);
   pj_ext.resize(np);
   for (std::size_t i = 0; i < nf; ++i)
@@ -405,34 +531,82 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
       const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
       for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
         if (hist_keys[static_cast<std::size_t>(u)].b == b) {
-          geo[k].xi = hist_keys[static_cast<std::size_t>(u)].xi;
+          xi[k] = hist_keys[static_cast<std::size_t>(u)].xi;
           break;
         }
     }
   }
 
-  // 4. Slots of the pair forces: grouped by j, in pair order within a j.
+  // 4. Pairs by second grain, in pair order within a j; the pair loop's byte offsets.
   inc_off.assign(n + 1, 0);
   for (std::size_t k = 0; k < np; ++k) ++inc_off[static_cast<std::size_t>(pj[k]) + 1];
   for (std::size_t i = 0; i < n; ++i) inc_off[i + 1] += inc_off[i];
-  slot.resize(np);
+  inc.resize(np);
   fill.assign(inc_off.begin(), inc_off.end() - 1);
-  for (std::size_t k = 0; k < np; ++k) slot[k] = fill[static_cast<std::size_t>(pj[k])]++;
+  for (std::size_t k = 0; k < np; ++k)
+    inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
+  pi_off.resize(np);
   pj_off.resize(np);
-  slot_off.resize(np);
-  for (std::size_t k = 0; k < np; ++k) {
+  for (std::size_t i = 0; i < nf; ++i)
+    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k)
+      pi_off[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i * sizeof(Body));
+  for (std::size_t k = 0; k < np; ++k)
     pj_off[k] = pj[k] * static_cast<std::int32_t>(sizeof(Body));
-    slot_off[k] = slot[k] * static_cast<std::int32_t>(sizeof(PairForce));
+  // The gather's table: per chunk of kChunk free grains, rows of one entry per grain (own pairs:
+  // the first half of their records, then pairs as second grain: the second half), as many rows
+  // as the chunk's longest list.
+  {
+    constexpr std::size_t C = detail::kChunk;
+    const std::size_t nchunk = (nf + C - 1) / C;
+    auto count = [&](std::size_t p) {
+      return p < nf ? (pair_start[p + 1] - pair_start[p]) + (inc_off[p + 1] - inc_off[p]) : 0;
+    };
+    chunk_at.assign(nchunk + 1, 0);
+    for (std::size_t c = 0; c < nchunk; ++c) {
+      std::int32_t rows = 0;
+      for (std::size_t l = 0; l < C; ++l) rows = std::max(rows, count(c * C + l));
+      chunk_at[c + 1] = chunk_at[c] + rows * static_cast<std::int32_t>(C);
+    }
+    constexpr std::int32_t rec = sizeof(detail::PairForce), half = rec / 2;
+    entry.assign(static_cast<std::size_t>(chunk_at[nchunk]), static_cast<std::int32_t>(np) * rec);
+    for (std::size_t p = 0; p < nf; ++p) {
+      std::size_t cell = static_cast<std::size_t>(chunk_at[p / C]) + p % C;
+      for (std::int32_t k = pair_start[p]; k < pair_start[p + 1]; ++k, cell += C) entry[cell] = k * rec;
+      for (std::int32_t a = inc_off[p]; a < inc_off[p + 1]; ++a, cell += C)
+        entry[cell] = inc[static_cast<std::size_t>(a)] * rec + half;
+    }
+    sums.assign(nchunk * C, detail::ForceSum{});
   }
   if (!geometry_from_ref)
     for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
 
-  // 5. Thread shares: equal work (pairs as i and as j, plus the grain's own updates), cut at
-  // multiples of 8 grains so that threads rarely write into one cache line.
+  // 5. Thread shares: equal work by a cost model (pairs as i and as j, plus the grain's own
+  // updates; thread 0 also has the walls), corrected by each thread's measured rate: a core
+  // that did its model cost in less time since the last rebuild gets more (another job on the
+  // other core, or a model that is off, would otherwise leave one thread waiting at every
+  // barrier). Cut at multiples of kChunk grains (the gather's chunks; threads then rarely write
+  // into one cache line). Results do not depend on the shares.
   const int nt = team.size();
   split.assign(static_cast<std::size_t>(nt) + 1, nf);
   split[0] = 0;
   if (nt > 1) {
+    const std::size_t ntu = static_cast<std::size_t>(nt);
+    bool measured = true;
+    for (std::size_t t = 0; t < ntu; ++t) measured = measured && busy[t].v > 0 && share_cost[t] > 0;
+    if (measured) {
+      double mean = 0;
+      for (std::size_t t = 0; t < ntu; ++t) mean += share_cost[t] / busy[t].v / nt;
+      for (std::size_t t = 0; t < ntu; ++t) {
+        // Smoothed, and kept within a factor 4 of the mean (a thread descheduled for a while
+        // must not lose all its work).
+        const double r = std::clamp(share_cost[t] / busy[t].v / mean, 0.25, 4.0);
+        rate[t] = 0.5 * rate[t] + 0.5 * r;
+      }
+    }
+    for (auto& b : busy) b.v = 0;
+    std::vector<double> target(ntu + 1, 0.0);  // cumulative fractions of the total cost
+    for (std::size_t t = 0; t < ntu; ++t) target[t + 1] = target[t] + rate[t];
+    for (auto& v : target) v /= target[ntu];
     auto cost = [&](std::size_t i) {
       return 2.0 + static_cast<double>(i < nf ? pair_start[i + 1] - pair_start[i] : 0) +
              0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
@@ -440,16 +614,22 @@ void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
     double total = 0, acc = 0;
     for (std::size_t i = 0; i < n; ++i) total += cost(i);
     for (std::size_t i = nf; i < n; ++i) acc += cost(i);  // thread 0 also has the walls
-    int t = 1;
-    for (std::size_t i = 0; i < nf && t < nt; ++i) {
+    std::size_t t = 1;
+    for (std::size_t i = 0; i < nf && t < ntu; ++i) {
       acc += cost(i);
-      while (t < nt && acc >= total * t / nt) {
-        split[static_cast<std::size_t>(t)] = std::min(nf, (i + 1 + 7) / 8 * 8);
+      while (t < ntu && acc >= total * target[t]) {
+        split[t] = std::min(nf, (i + 1 + detail::kChunk - 1) / detail::kChunk * detail::kChunk);
         ++t;
       }
     }
-    for (std::size_t u = 1; u <= static_cast<std::size_t>(nt); ++u)
-      split[u] = std::max(split[u], split[u - 1]);
+    for (std::size_t u = 1; u <= ntu; ++u) split[u] = std::max(split[u], split[u - 1]);
+    for (std::size_t u = 0; u < ntu; ++u) {
+      double c = 0;
+      for (std::size_t i = split[u]; i < split[u + 1]; ++i) c += cost(i);
+      if (u == 0)
+        for (std::size_t i = nf; i < n; ++i) c += cost(i);
+      share_cost[u] = c;
+    }
   }
 }
 
@@ -461,11 +641,14 @@ struct Kernel {
   Body* g; Vec2* f; double* tq;
   const double* mass;
   const Vec2* ref;
-  const std::int32_t *pair_start, *pj_off, *slot_off, *inc_off;
-  PairGeo* geo; PairForce* pf; std::uint8_t* touched;
+  const std::int32_t *pair_start, *inc_off, *inc;
   double* bf;
   const double *efx, *efz, *etq;
-  double kn, kt, mu, dt, grav, z_c;
+  std::size_t nf;
+  const detail::KernelSet* isa;  // the W-lane loops
+  detail::PairArgs pa;           // their pair arrays and contact constants
+  double grav, z_c;             // buffer forcing
+  detail::GatherArgs ga;
 };
 
 // (x, z) pairs as one SSE2 register where available; each lane does exactly the scalar
@@ -481,11 +664,6 @@ inline V2 splat(double a) { return {_mm_set1_pd(a)}; }
 inline V2 make(double x, double z) { return {_mm_set_pd(z, x)}; }
 inline double lo(V2 a) { return _mm_cvtsd_f64(a.v); }
 inline double hi(V2 a) { return _mm_cvtsd_f64(_mm_unpackhi_pd(a.v, a.v)); }
-inline V2 swap(V2 a) { return {_mm_shuffle_pd(a.v, a.v, 1)}; }
-// (-a.x, a.z): exact negation of the first lane.
-inline V2 neg_lo(V2 a) { return {_mm_xor_pd(a.v, _mm_set_pd(0.0, -0.0))}; }
-// a > b ? a : b, one instruction (maxsd), no branch.
-inline double max_gt(double a, double b) { return _mm_cvtsd_f64(_mm_max_sd(_mm_set_sd(a), _mm_set_sd(b))); }
 #else
 struct V2 { double x, z; };
 inline V2 ld(const double* p) { return {p[0], p[1]}; }
@@ -497,119 +675,53 @@ inline V2 splat(double a) { return {a, a}; }
 inline V2 make(double x, double z) { return {x, z}; }
 inline double lo(V2 a) { return a.x; }
 inline double hi(V2 a) { return a.z; }
-inline V2 swap(V2 a) { return {a.z, a.x}; }
-inline V2 neg_lo(V2 a) { return {-a.x, a.z}; }
-inline double max_gt(double a, double b) { return a > b ? a : b; }
 #endif
 
-// Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i).
-// The force on i is summed here in pair order and stored; the force on j is written per pair
-// and gathered by j later (gather), so no two threads ever add to the same grain and the sums
-// do not depend on the thread count.
-// Pairs that do not touch (about 60 % of the listed ones on the paper's cell) leave early: their
-// outcome rarely changes from one step to the next, so the branch is well predicted, and they
-// cost no sqrt or division, and no store unless they touched at their last evaluation.
+// Contact forces of the pairs of grains [b, e) (pairs are grouped by their first grain i), by
+// the W-lane loop of kernel.hpp: each pair's force on i, F_t and spring are written in pair
+// order (zeros for pairs that do not touch: no branch per pair, so no misprediction on the
+// ~65 % of listed pairs that do not touch). Grain forces are summed afterwards by gather, each
+// grain's in a fixed order, so no two threads ever add to the same grain and the sums do not
+// depend on the thread count.
 template <bool Friction>
 void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
-  const Body* __restrict G = K.g;
-  const std::int32_t* __restrict PJ = K.pj_off;
-  const std::int32_t* __restrict SL = K.slot_off;
-  PairGeo* __restrict GEO = K.geo;
-  PairForce* __restrict PF = K.pf;
-  const std::int32_t* __restrict PS = K.pair_start;
-  std::uint8_t* __restrict TOUCHED = K.touched;
-  Vec2* __restrict FF = K.f;
-  double* __restrict TQ = K.tq;
-  const double kn = K.kn, kt = K.kt, mu = K.mu, dt = K.dt;
-  const double inv_kt = 1.0 / kt;
-  for (std::size_t i = b; i < e; ++i) {
-    const Body& bi = G[i];
-    const V2 Pi = ld(&bi.x), Vi = ld(&bi.vx);
-    const double ri = bi.r, rwi = bi.r * bi.w;
-    V2 Fi = splat(0.0);
-    double ft = 0;
-    const std::size_t k1 = static_cast<std::size_t>(PS[i + 1]);
-    for (std::size_t k = static_cast<std::size_t>(PS[i]); k < k1; ++k) {
-      const Body& bj = *reinterpret_cast<const Body*>(reinterpret_cast<const char*>(G) + PJ[k]);
-      PairGeo& q = GEO[k];
-      auto force_slot = [&]() -> PairForce& {
-        return *reinterpret_cast<PairForce*>(reinterpret_cast<char*>(PF) + SL[k]);
-      };
-      const V2 Dx = (Pi - ld(&bj.x)) + ld(&q.sx);  // (dx, dz)
-      const double rs = ri + bj.r;
-      const V2 D2 = Dx * Dx;
-      const double d2 = lo(D2) + hi(D2);
-      if (!(d2 < rs * rs)) {
-        if (TOUCHED[k]) {
-          TOUCHED[k] = 0;
-          if constexpr (Friction) q.xi = 0.0;
-          force_slot() = PairForce{0.0, 0.0, 0.0};
-        }
-        continue;
-      }
-      TOUCHED[k] = 1;
-      const double dist = std::sqrt(max_gt(d2, 1e-300));
-      const double inv = 1.0 / dist;
-      const V2 N = Dx * splat(inv);        // (nx, nz)
-      const V2 DV = Vi - ld(&bj.vx);       // (dvx, dvz)
-      const V2 VN = DV * N;
-      const double vn = lo(VN) + hi(VN);   // dvx nx + dvz nz
-      const double Fn = kn * (rs - dist) - q.damp * vn;
-      const V2 NS = swap(N);               // (nz, nx)
-      if constexpr (Friction) {
-        const V2 C = DV * NS;              // (dvx nz, dvz nx)
-        const double vt = hi(C) - lo(C) - (rwi + bj.r * bj.w);
-        const double s0 = q.xi + vt * dt;
-        const double Ft0 = -kt * s0;
-        const double cap = mu * max_gt(Fn, 0.0);
-        const bool slide = std::fabs(Ft0) > cap;
-        const double Ft = slide ? std::copysign(cap, Ft0) : Ft0;
-        q.xi = slide ? -Ft * inv_kt : s0;
-        // (Fn nx - Ft nz, Fn nz + Ft nx)
-        const V2 P = splat(Fn) * N + neg_lo(splat(Ft) * NS);
-        PairForce& o = force_slot();
-        st(&o.fx, P);
-        o.ft = Ft;
-        Fi = Fi + P;
-        ft += Ft;
-      } else {
-        const V2 P = splat(Fn) * N;
-        PairForce& o = force_slot();
-        st(&o.fx, P);
-        o.ft = 0.0;
-        Fi = Fi + P;
-      }
-    }
-    FF[i] = Vec2{lo(Fi), hi(Fi)};
-    TQ[i] = ft;  // sum of F_t over i's pairs; gather adds j's and multiplies by -r
-  }
+  const std::size_t k0 = static_cast<std::size_t>(K.pair_start[b]);
+  const std::size_t k1 = static_cast<std::size_t>(K.pair_start[e]);
+  if (Friction) K.isa->pairs_friction(K.pa, k0, k1);
+  else K.isa->pairs_frictionless(K.pa, k0, k1);
 }
 
-// The force on grain p: its sum as first grain (f, tq after pair_forces; zero for walls, which
-// are never first) minus the pair forces where it is the second grain, in pair order; the
-// summed tangential forces become the torque.
+// The contact force on wall grain p: minus the pair forces where it is the second grain (walls
+// are never first), in pair order; the summed tangential forces become the torque -r sum F_t.
 template <bool Friction>
-inline void gather_one(const Kernel& K, std::size_t p, bool first_grain, double& fx, double& fz,
-                       double& tq) {
-  double gx = 0, gz = 0, gt = 0;
-  if (first_grain) {
-    gx = K.f[p].x;
-    gz = K.f[p].z;
-    gt = K.tq[p];
-  }
-  const PairForce* __restrict PF = K.pf;
+inline void gather_wall(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
+  V2 F = splat(0.0);
+  double t = 0;
+  const detail::PairForce* __restrict PF = K.pa.out;
+  const std::int32_t* __restrict INC = K.inc;
   const std::int32_t a1 = K.inc_off[p + 1];
   for (std::int32_t a = K.inc_off[p]; a < a1; ++a) {
-    gx -= PF[a].fx;
-    gz -= PF[a].fz;
-    if constexpr (Friction) gt += PF[a].ft;
+    const detail::PairForce& o = PF[INC[a]];
+    F = F - ld(&o.fx);
+    if constexpr (Friction) t += o.ft;
   }
-  fx = gx;
-  fz = gz;
-  tq = Friction ? -K.g[p].r * gt : 0.0;
+  fx = lo(F);
+  fz = hi(F);
+  tq = Friction ? -K.g[p].r * t : 0.0;
 }
 
-// The buffer forcing on grain p: m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)].
+// The pair-force sums (kernel.hpp ForceSum) of free grains [b, e): the W-lane gather; b is a
+// multiple of kChunk, e one or nf.
+inline void gather_sums(const Kernel& K, std::size_t b, std::size_t e) {
+  constexpr std::size_t C = detail::kChunk;
+  K.isa->gather(K.ga, b / C, (e + C - 1) / C);
+}
+
+// The buffer forcing on grain p: m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)]. Scalar, with
+// libm's exp: a vectorised exp of our own (1 ulp) was measured, but it changes forcing-on
+// trajectories at round-off, and the chaotic divergence that follows moves the short default
+// campaign's calibrated mu_c (0.2585 -> 0.3085, within its fit error of 0.054) out of the slow
+// test's 10 % band; with libm's exp, trajectories are those of the scalar kernel bit for bit.
 inline double forcing_term(const Kernel& K, std::size_t p) {
   const double zp = K.g[p].z;
   const double d1 = zp - K.z_c, d2 = zp + K.z_c;
@@ -625,10 +737,10 @@ inline void forcing_terms(const Kernel& K, std::size_t b, std::size_t e) {
   for (std::size_t p = b; p < e; ++p) K.bf[p] = forcing_term(K, p);
 }
 
-// Body forces on grain p; Precomputed: the forcing term is taken from bf (forcing_terms).
-template <bool Forcing, bool External, bool Precomputed = false>
+// Body forces on grain p (the forcing term from bf, filled by forcing_terms).
+template <bool Forcing, bool External>
 inline void body_force_one(const Kernel& K, std::size_t p, double& fx, double& fz, double& tq) {
-  if constexpr (Forcing) fz += Precomputed ? K.bf[p] : forcing_term(K, p);
+  if constexpr (Forcing) fz += K.bf[p];
   if constexpr (External) {
     fx += K.efx[p];
     fz += K.efz[p];
@@ -643,26 +755,21 @@ template <bool Friction, bool Forcing, bool External, bool Next>
 double end_step(const Kernel& K, std::size_t b, std::size_t e, double hdt, double dt) {
   const V2 H = splat(hdt), D = splat(dt);
   // Local restrict copies: stores through them cannot change the Kernel's pointers.
-  const PairForce* __restrict PF = K.pf;
+  gather_sums(K, b, e);
+  const detail::ForceSum* __restrict S = K.ga.sum;
   Body* __restrict G = K.g;
   Vec2* __restrict FF = K.f;
   double* __restrict TQ = K.tq;
   const Vec2* __restrict REF = K.ref;
-  const std::int32_t* __restrict IO = K.inc_off;
   double md = 0;
   for (std::size_t p = b; p < e; ++p) {
     Body& g = G[p];
-    V2 F = ld(&FF[p].x);
-    double t = TQ[p];
-    const std::int32_t a1 = IO[p + 1];
-    for (std::int32_t a = IO[p]; a < a1; ++a) {
-      F = F - ld(&PF[a].fx);
-      if constexpr (Friction) t += PF[a].ft;
-    }
+    V2 F = ld(&S[p].fx);
+    const double t = Friction ? S[p].ft : 0.0;
     double tqp = Friction ? -g.r * t : 0.0;
     if constexpr (Forcing || External) {
       double fx = lo(F), fz = hi(F);
-      body_force_one<Forcing, External, true>(K, p, fx, fz, tqp);
+      body_force_one<Forcing, External>(K, p, fx, fz, tqp);
       F = make(fx, fz);
     }
     st(&FF[p].x, F);
@@ -736,23 +843,36 @@ struct Stepper {
     K.g = I->g.data(); K.f = I->f.data(); K.tq = I->tq.data();
     K.mass = I->mass.data();
     K.ref = I->ref.data();
-    K.pair_start = I->pair_start.data(); K.pj_off = I->pj_off.data(); K.slot_off = I->slot_off.data();
-    K.inc_off = I->inc_off.data(); K.geo = I->geo.data(); K.pf = I->pf.data();
-    K.touched = I->touched.data();
+    K.pair_start = I->pair_start.data(); K.inc_off = I->inc_off.data(); K.inc = I->inc.data();
     K.bf = I->bf.data();
     K.efx = I->efx.data(); K.efz = I->efz.data(); K.etq = I->etq.data();
-    K.kn = c.kn; K.kt = I->kt; K.mu = c.mu_p; K.dt = dt; K.grav = d.g; K.z_c = d.z_c;
+    K.nf = I->nf;
+    K.isa = &detail::active_kernels();
+    K.pa = {I->g.data(), I->pi_off.data(), I->pj_off.data(), I->sx.data(), I->sz.data(),
+            I->damp.data(), I->xi.data(), I->pf.data(),
+            c.kn, I->kt, c.mu_p, dt};
+    K.grav = d.g;
+    K.z_c = d.z_c;
+    K.ga = {I->pf.data(), I->entry.data(), I->chunk_at.data(), I->sums.data()};
     return K;
   }
 
-  // Wraps positions into the box, re-sorts the grains and rebuilds the neighbour list (serial,
-  // rare).
-  void rebuild_now() {
+  // Wraps positions into the box, re-sorts the grains and rebuilds the neighbour list, the
+  // pair search shared by the team (rare: every few hundred steps). Called by all threads.
+  void rebuild_now(int tid) {
+    auto& team = I->team;
     const bool pz = d.mode == WallMode::kNone;
-    I->wrap(pz);
-    const std::vector<State::History> none;
-    if (c.mu_p > 0) I->rebuild(false, pz, I->current_history());
-    else I->rebuild(false, pz, none);
+    if (tid == 0) {
+      I->wrap(pz);
+      I->carried.clear();
+      if (c.mu_p > 0) I->carried = I->current_history();
+      I->rebuild_sort(false, pz, team.size());
+    }
+    team.barrier(tid);
+    I->rebuild_pairs(tid);
+    team.barrier(tid);
+    if (tid == 0) I->rebuild_finish(false, I->carried);
+    team.barrier(tid);
   }
 
   // Wall kick by half a step from the current wall forces (serial).
@@ -841,6 +961,11 @@ struct Stepper {
       const double hdt = 0.5 * dt;
       double md = kick_drift(K, fb, fe, hdt, dt);
       if (tid == 0) md = std::max(md, walls_start<M>(K));
+      // With several threads, each one's time at work (not waiting) between list rebuilds, by
+      // which the next rebuild balances the shares (results never depend on the shares).
+      using Clock = std::chrono::steady_clock;
+      const bool timed = nt > 1;
+      Clock::duration busy{};
       for (std::uint64_t k = 0;; ++k) {
         I->max_disp2[tix].v = md;
         team.barrier(tid);
@@ -848,27 +973,30 @@ struct Stepper {
         double mx = 0;
         for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
         if (mx > half_skin2) {
-          if (tid == 0) rebuild_now();
-          team.barrier(tid);
+          rebuild_now(tid);
+          busy = Clock::duration{};
           K = kernel();
           fb = I->split[tix];
           fe = I->split[tix + 1];
         }
         // Pair forces of own grains (as first grain of a pair).
+        const auto t0 = timed ? Clock::now() : Clock::time_point{};
         pair_forces<Friction>(K, fb, fe);
         if constexpr (Forcing) forcing_terms(K, fb, fe);
         if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
+        if (timed) busy += Clock::now() - t0;
         team.barrier(tid);
         const bool last = stop_requested || k + 1 == nsteps;
         // Gather, body forces and second kick of own grains; unless this was the last step,
         // also the first kick and drift of the next step.
+        const auto t1 = timed ? Clock::now() : Clock::time_point{};
         md = last ? end_step<Friction, Forcing, External, false>(K, fb, fe, hdt, dt)
                   : end_step<Friction, Forcing, External, true>(K, fb, fe, hdt, dt);
         if (tid == 0) {
           if constexpr (M != WallMode::kNone) {
             for (std::size_t p = nf; p < n; ++p) {
               double gx, gz, gt;
-              gather_one<Friction>(K, p, false, gx, gz, gt);
+              gather_wall<Friction>(K, p, gx, gz, gt);
               K.f[p] = Vec2{gx, gz};
               K.tq[p] = gt;
             }
@@ -877,6 +1005,10 @@ struct Stepper {
           ++done;
           ++s->step;
           if (!last) md = std::max(md, walls_start<M>(K));
+        }
+        if (timed) {
+          busy += Clock::now() - t1;
+          I->busy[tix].v = std::chrono::duration<double>(busy).count();
         }
         if (last) break;
       }
@@ -902,14 +1034,23 @@ void System::invalidate_forces() {
   const std::size_t n = I.n, nf = I.nf;
   // Initial forces with zero increment of the tangential springs.
   Kernel K0 = K;
-  K0.dt = 0;
+  K0.pa.dt = 0;
   if (contact_.mu_p > 0) pair_forces<true>(K0, 0, nf);
   else pair_forces<false>(K0, 0, nf);
   const bool forcing = drive_.mode != WallMode::kNone && drive_.g != 0;
+  if (forcing) forcing_terms(K, 0, nf);
+  gather_sums(K, 0, nf);
   for (std::size_t p = 0; p < n; ++p) {
     double gx, gz, gt;
-    if (contact_.mu_p > 0) gather_one<true>(K, p, p < nf, gx, gz, gt);
-    else gather_one<false>(K, p, p < nf, gx, gz, gt);
+    if (p < nf) {
+      gx = I.sums[p].fx;
+      gz = I.sums[p].fz;
+      gt = contact_.mu_p > 0 ? -I.g[p].r * I.sums[p].ft : 0.0;
+    } else if (contact_.mu_p > 0) {
+      gather_wall<true>(K, p, gx, gz, gt);
+    } else {
+      gather_wall<false>(K, p, gx, gz, gt);
+    }
     if (p < nf) {
       if (forcing && I.has_external) body_force_one<true, true>(K, p, gx, gz, gt);
       else if (forcing) body_force_one<true, false>(K, p, gx, gz, gt);
@@ -963,11 +1104,10 @@ System::PairView System::pairs() const {
   I.view_fx.resize(np);
   I.view_fz.resize(np);
   for (std::size_t k = 0; k < np; ++k) {
-    I.view_sx[k] = I.geo[k].sx;
-    I.view_sz[k] = I.geo[k].sz;
-    const PairForce& o = I.pf[static_cast<std::size_t>(I.slot[k])];
-    I.view_fx[k] = o.fx;
-    I.view_fz[k] = o.fz;
+    I.view_sx[k] = I.sx[k];
+    I.view_sz[k] = I.sz[k];
+    I.view_fx[k] = I.pf[k].fx;
+    I.view_fz[k] = I.pf[k].fz;
   }
   return {I.pi_ext.data(), I.pj_ext.data(), I.view_sx.data(), I.view_sz.data(),
           I.view_fx.data(), I.view_fz.data(), np};
@@ -1007,12 +1147,12 @@ double System::elastic_energy() const {
       const std::size_t k = static_cast<std::size_t>(kk);
       const Body& a = I.g[i];
       const Body& b = I.g[static_cast<std::size_t>(I.pj[k])];
-      const double dx = a.x - b.x + I.geo[k].sx, dz = a.z - b.z + I.geo[k].sz;
+      const double dx = a.x - b.x + I.sx[k], dz = a.z - b.z + I.sz[k];
       const double ov = a.r + b.r - std::sqrt(dx * dx + dz * dz);
       // The tangential spring exists only with friction (mu_p = 0: no tangential force at all).
       if (ov > 0)
         E += 0.5 * contact_.kn * ov * ov +
-             (friction ? 0.5 * I.kt * I.geo[k].xi * I.geo[k].xi : 0.0);
+             (friction ? 0.5 * I.kt * I.xi[k] * I.xi[k] : 0.0);
     }
   return E;
 }

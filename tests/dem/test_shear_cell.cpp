@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -13,6 +15,8 @@
 #include "nlrheo/dem/lammps_data.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/io/output.hpp"
+
+#include "helpers.hpp"
 
 namespace nlrheo::dem {
 namespace {
@@ -216,6 +220,83 @@ TEST(ShearCell, ResultsDoNotDependOnThreadCount) {
     ASSERT_EQ(a.history.size(), b.history.size());
     for (std::size_t k = 0; k < a.history.size(); ++k) EXPECT_EQ(a.history[k].xi, b.history[k].xi);
   }
+}
+
+TEST(ShearCell, ResultsDoNotDependOnKernelWidth) {
+  // Every instruction set this CPU runs (the pair and gather loops, 2 to 8 lanes) must
+  // give the same bits, with friction, walls and forcing, with and without friction; the
+  // baseline is always among them, so this never depends on which path the machine takes.
+  const std::vector<std::string> isas = kernel_isas();
+  ASSERT_FALSE(isas.empty());
+  const std::string chosen = kernel_isa();
+  EXPECT_EQ(chosen, isas.front());
+  for (const char* mu : {"dem.mu_p=0.4", "dem.mu_p=0"}) {
+    ParamReader p = ParamReader::from_file(kTiny);
+    p.apply_override("buffer.g=0.3");
+    p.apply_override(mu);
+    const auto sc = read_shear_cell_scene(p, kTiny.parent_path());
+    const State s0 = prepare_packing(sc);
+    std::vector<State> out;
+    for (const auto& isa : isas) {
+      ASSERT_TRUE(select_kernel_isa(isa)) << isa;
+      System sys(s0, contact_params(sc), drive(sc), 2);
+      sys.advance(2000);
+      out.push_back(sys.state());
+    }
+    ASSERT_TRUE(select_kernel_isa(chosen));
+    for (std::size_t q = 1; q < out.size(); ++q) {
+      const State& a = out.front();
+      const State& b = out[q];
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        ASSERT_EQ(a.x[k], b.x[k]) << isas[q] << " vs " << isas[0] << ", " << mu << ", grain " << k;
+        ASSERT_EQ(a.z[k], b.z[k]) << isas[q] << ", grain " << k;
+        ASSERT_EQ(a.vz[k], b.vz[k]) << isas[q] << ", grain " << k;
+        ASSERT_EQ(a.w[k], b.w[k]) << isas[q] << ", grain " << k;
+        ASSERT_EQ(a.fz[k], b.fz[k]) << isas[q] << ", grain " << k;
+      }
+      EXPECT_EQ(a.top_vz, b.top_vz) << isas[q];
+      ASSERT_EQ(a.history.size(), b.history.size()) << isas[q];
+      for (std::size_t k = 0; k < a.history.size(); ++k) EXPECT_EQ(a.history[k].xi, b.history[k].xi);
+    }
+  }
+  EXPECT_FALSE(select_kernel_isa("no-such-isa"));
+}
+
+TEST(ShearCell, BufferForcingIsTheGaussianForce) {
+  // Grains apart from each other and from the walls feel only the buffer forcing,
+  // f_z = m g [-exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2)]: exactly that (the same operations),
+  // at every height, on every instruction set of this CPU.
+  using testing::Grain;
+  constexpr double kG = 0.7, kZc = 6.0, kR = 0.45;
+  std::vector<Grain> grains;
+  std::vector<double> zs;
+  for (int k = 0; k < 41; ++k) zs.push_back(-20.0 + 1.013 * k);
+  for (std::size_t k = 0; k < zs.size(); ++k)
+    grains.push_back({1.0 + 2.0 * static_cast<double>(k % 5), zs[k] + 0.3 * static_cast<double>(k % 5), kR});
+  grains.push_back({1.0, -60.0, 0.5, 0, 0, 0, GrainType::kBottomWall});
+  grains.push_back({1.0, 60.0, 0.5, 0, 0, 0, GrainType::kTopWall});
+  const State s0 = testing::make_state(grains, 10.0);
+  Drive d;
+  d.mode = WallMode::kVelocity;
+  d.P_w = 0;
+  d.g = kG;
+  d.z_c = kZc;
+  const std::string chosen = kernel_isa();
+  for (const auto& isa : kernel_isas()) {
+    ASSERT_TRUE(select_kernel_isa(isa));
+    System sys(s0, ContactParams{}, d, 1);
+    const State& s = sys.state();
+    for (std::size_t k = 0; k < s.n_free; ++k) {
+      const double z = s.z[k], m = disk_mass(s.r[k]);
+      double fs = 0;  // the kernel drops a Gaussian beyond 9 d of its centre
+      if (std::fabs(z - kZc) < 9) fs -= std::exp(-0.5 * (z - kZc) * (z - kZc));
+      if (std::fabs(z + kZc) < 9) fs += std::exp(-0.5 * (z + kZc) * (z + kZc));
+      const double want = m * kG * fs;
+      EXPECT_EQ(s.fz[k], want) << isa << ", z = " << z;
+      EXPECT_EQ(s.fx[k], 0.0);
+    }
+  }
+  ASSERT_TRUE(select_kernel_isa(chosen));
 }
 
 TEST(ShearCell, StressControlledWallsCarryTau) {

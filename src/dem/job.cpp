@@ -65,6 +65,16 @@ class SignalGuard {
 
 // Minimum period: the min-image convention needs L_x > 2 (2 r_max + skin) = 3 d.
 constexpr double kMinLx = 3.0;
+
+// Mean surface heights of the two walls (wall-grain centres -+ radii).
+struct WallSurfaces { double bottom, top; };
+WallSurfaces wall_surfaces(const State& st) {
+  double bottom = 0, top = 0;
+  for (std::size_t p = st.n_free; p < st.n_free + st.n_bottom; ++p) bottom += st.z[p] + st.r[p];
+  for (std::size_t p = st.n_free + st.n_bottom; p < st.size(); ++p) top += st.z[p] - st.r[p];
+  return {bottom / static_cast<double>(std::max<std::size_t>(st.n_bottom, 1)),
+          top / static_cast<double>(std::max<std::size_t>(st.n_top, 1))};
+}
 // Largest offset of the cell's mid-plane from the forcing centre [d] before run.json warns:
 // half a grain moves each buffer by a quarter of its forcing width (2 d) relative to its wall.
 constexpr double kMidPlaneTolerance = 0.5;
@@ -210,19 +220,12 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     write_checkpoint(out / kCheckpointFile, c);
   };
   auto start_averaging = [&] {
-    double top = 0;
-    for (std::size_t p = st.n_free + st.n_bottom; p < st.size(); ++p) top += st.z[p] - st.r[p];
-    top /= static_cast<double>(std::max<std::size_t>(st.n_top, 1));
-    double z_lo = -sc.half_gap();  // the fixed bottom wall's surface
-    if (sc.both_walls_normal) {
-      // The bottom wall has moved too: start at its surface, on the bin grid through z = 0 so
-      // that the slabs are placed symmetrically about the buffers' centre.
-      double bottom = 0;
-      for (std::size_t p = st.n_free; p < st.n_free + st.n_bottom; ++p) bottom += st.z[p] + st.r[p];
-      bottom /= static_cast<double>(std::max<std::size_t>(st.n_bottom, 1));
-      z_lo = sc.bin * std::ceil(bottom / sc.bin);
-    }
-    acc = ProfileAccumulator(z_lo, top, sc.bin, sc.blocks, n_samples);
+    const WallSurfaces w = wall_surfaces(st);
+    // Slabs from the bottom wall's surface: the fixed wall's nominal -L, or, when the bottom wall
+    // moves too, its surface on the bin grid through z = 0, so that the slabs are placed
+    // symmetrically about the buffers' centre.
+    const double z_lo = sc.both_walls_normal ? sc.bin * std::ceil(w.bottom / sc.bin) : -sc.half_gap();
+    acc = ProfileAccumulator(z_lo, w.top, sc.bin, sc.blocks, n_samples);
     averaging = true;
     State& ms = sys.mutable_state();  // the sums do not enter the dynamics
     ms.sum_top_fz = ms.sum_top_fx = ms.sum_bottom_fx = 0;
@@ -330,11 +333,8 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   }
 
   const double lx = st.Lx;
-  double bottom_surface = 0, top_surface = 0;
-  for (std::size_t p = st.n_free; p < st.n_free + st.n_bottom; ++p) bottom_surface += st.z[p] + st.r[p];
-  for (std::size_t p = st.n_free + st.n_bottom; p < st.size(); ++p) top_surface += st.z[p] - st.r[p];
-  bottom_surface /= static_cast<double>(st.n_bottom);
-  top_surface /= static_cast<double>(st.n_top);
+  const WallSurfaces surfaces = wall_surfaces(st);
+  const double bottom_surface = surfaces.bottom, top_surface = surfaces.top;
   nlohmann::json j;
   j["status"] = "completed";
   j["program"] = {{"name", "nlrheo dem"}, {"version", kVersion}, {"git_revision", kGitRevision}};

@@ -35,11 +35,13 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
   Calibration c;
   c.profiles = std::move(profiles);
   calibration::CampaignOptions steps = options.steps;
-  steps.allow_missing_nu = options.nonlinear;  // the non-local fit can still estimate nu
+  // The non-local fit can still estimate nu; with mu_only nu is not asked for.
+  steps.allow_missing_nu = options.nonlinear || options.mu_only;
+  const bool nonlinear = options.nonlinear && !options.mu_only;
   c.steps = calibration::calibrate(c.profiles, steps);
   c.json = calibration::campaign_json(c.steps, steps);
 
-  if (options.nonlinear) {
+  if (nonlinear) {
     NonlinearFitOptions no;
     no.parameters = options.nonlinear_parameters;
     no.fix_alpha = steps.fixed_alpha.has_value();
@@ -72,13 +74,16 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
     if (!options.window_scan.empty()) c.json["window_scan"] = window_scan(c, no, options.window_scan);
   }
   c.json["options"]["nonlinear"] =
-      !options.nonlinear ? "off" : (options.nonlinear_parameters == NonlinearFitParameters::All ? "all" : "nu");
+      !nonlinear ? "off" : (options.nonlinear_parameters == NonlinearFitParameters::All ? "all" : "nu");
+  c.json["options"]["mu_only"] = options.mu_only;
   c.json["options"]["wall_exclusion"] = options.wall_exclusion;
   c.json["options"]["pressure"] = options.analytic_pressure ? "analytic" : "measured where available";
   const auto& nu = c.json["nu"]["value"];
-  if (!nu.is_number() || !std::isfinite(nu.get<double>()))
+  if (options.mu_only) {
+    c.json["nu"] = {{"value", nullptr}, {"error", nullptr}, {"method", "none (mu_only)"}};
+  } else if (!nu.is_number() || !std::isfinite(nu.get<double>()))
     throw NumericalError("no estimate of nu: no profile usable for the linear estimate and the non-local fit did not "
-                         "converge (" + c.nonlinear.message + ")");
+                         "converge (" + c.nonlinear.message + "); --mu-only fits mu(I) alone");
 
   c.plot_data = nlohmann::json::array();
   const auto& nl = c.nonlinear;
@@ -101,7 +106,14 @@ std::vector<std::string> write_calibration(const std::filesystem::path& dir, con
   io::ensure_directory(dir);
   io::write_file_atomic(dir / "calibration.json", io::to_json_text(c.json));
   io::write_file_atomic(dir / "profiles_data.json", io::to_json_text(c.plot_data));
-  io::write_file_atomic(dir / "rheology.toml", calibration::rheology_toml(c.json));
+  const auto& nu = c.json["nu"]["value"];
+  if (nu.is_number() && std::isfinite(nu.get<double>()))
+    io::write_file_atomic(dir / "rheology.toml", calibration::rheology_toml(c.json));
+  else {
+    // A rheology.toml left from an earlier calibration in this folder would contradict this one.
+    std::filesystem::remove(dir / "rheology.toml");
+    warnings.push_back("rheology.toml not written: the calibration has no nu (mu(I) only)");
+  }
   if (plot) {
     const auto r = io::run_plot("calibration", {(dir / "calibration.json").string(), (dir / "profiles_data.json").string(),
                                                 dir.string()});

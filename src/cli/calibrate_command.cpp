@@ -37,7 +37,7 @@ struct CalibrateArgs {
   double alpha = 0;
   bool include_degenerate = false, no_plot = false, quiet = false;
   double linear_window_max = 0.1;
-  bool no_nonlinear = false, analytic_pressure = false;
+  bool no_nonlinear = false, analytic_pressure = false, mu_only = false;
   std::string nonlinear_fit = "nu";
   double wall_exclusion = 1.0;
   std::vector<double> window_scan;
@@ -57,7 +57,8 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   opt.steps.include_degenerate = a.include_degenerate;
   if (!(a.wall_exclusion >= 0) || !std::isfinite(a.wall_exclusion))
     throw InputError(fmt::format("--wall-exclusion = {}: must be >= 0 (grain diameters)", a.wall_exclusion));
-  opt.nonlinear = !a.no_nonlinear;
+  opt.nonlinear = !a.no_nonlinear && !a.mu_only;
+  opt.mu_only = a.mu_only;
   opt.nonlinear_parameters = a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   opt.wall_exclusion = a.wall_exclusion;
   opt.analytic_pressure = a.analytic_pressure;
@@ -100,15 +101,18 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
                                  d->exponent,
                                  d->points > 2 ? fmt::format(" +- {:.2g}", d->exponent_err) : std::string(" (exact)"),
                                  d->points);
-    if (!a.no_nonlinear) {
+    if (opt.nonlinear) {
       const auto& j = cal["nu_nonlinear"];
       auto v = [](const nlohmann::json& x) { return x.is_number() ? x.get<double>() : std::nan(""); };
       std::cout << fmt::format("  nu_nonlinear = {:.6g} +- {:.2g}  (whole profiles, fitted: {}; chi2/dof = {:.4g}/{}; {})\n",
                                v(j["value"]), v(j["error"]), fmt::join(nl.names, ", "), v(j["chi2"]), nl.dof,
                                nl.converged ? "converged" : "NOT converged");
     }
-    std::cout << fmt::format("  nu           = {:.6g}  ({})\n", cal["nu"]["value"].get<double>(),
-                             cal["nu"]["method"].get<std::string>());
+    if (cal["nu"]["value"].is_number())
+      std::cout << fmt::format("  nu           = {:.6g}  ({})\n", cal["nu"]["value"].get<double>(),
+                               cal["nu"]["method"].get<std::string>());
+    else
+      std::cout << "  nu           = none (--mu-only)\n";
     std::cout << fmt::format("  wrote {}\n", out.string());
   }
   return kExitOk;
@@ -140,6 +144,9 @@ Subcommand add_calibrate_command(CLI::App& app) {
                   "Largest linear-window measure of the bulk edge for a length to enter the nu fit")
       ->capture_default_str();
   sub->add_flag("--no-nonlinear", args->no_nonlinear, "Skip the non-local fit of the whole profiles (nu = nu_linear)");
+  sub->add_flag("--mu-only", args->mu_only,
+                "Fit mu(I) only, no nu (profiles without relaxation lengths, e.g. uniform shear with buffer.g = 0); "
+                "no rheology.toml");
   sub->add_option("--nonlinear-fit", args->nonlinear_fit,
                   "Parameters of the non-local fit: nu (mu_c, b, alpha fixed at the mu(I) fit) or all")
       ->check(CLI::IsMember({"nu", "all"}))

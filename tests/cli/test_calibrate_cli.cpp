@@ -5,7 +5,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
+#include <iomanip>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -83,6 +85,47 @@ TEST(CalibrateCli, FixedAlphaIsReported) {
   const auto j = nlohmann::json::parse(cal_slurp(out / "calibration.json"));
   EXPECT_EQ(j["alpha"]["value"].get<double>(), 1.0);
   EXPECT_TRUE(j["alpha"]["fixed"].get<bool>());
+}
+
+void expect_cal_input_error(const std::string& args, const std::vector<std::string>& needles);
+
+// Uniform shear (no buffers): straight bulk profiles, one mu(I) point each from the slope, no
+// relaxation length. --mu-only fits the law alone; without it the missing nu is an input error
+// that names the option.
+TEST(CalibrateCli, MuOnlyFitsUniformShearProfilesWithoutNu) {
+  const fs::path dir = cal_scratch("uniform");
+  fs::create_directories(dir);
+  const double mu_c = 0.094, b = 0.518, alpha = 0.5;  // the paper's frictionless law
+  std::string inputs;
+  int k = 0;
+  for (double I : {1e-3, 3e-3, 1e-2, 3e-2, 1e-1}) {
+    const fs::path f = dir / ("u" + std::to_string(k++) + ".csv");
+    std::ofstream csv(f);
+    csv << std::setprecision(17) << "z,u_x,u_x_err\n";
+    for (int i = -44; i <= 44; ++i) csv << 0.5 * i << "," << I * 0.5 * i << ",1e-6\n";  // P_b = 1: gd = I
+    std::ofstream(f.string() + ".meta.toml") << std::setprecision(17) << "tau = " << mu_c + b * std::pow(I, alpha)
+                                             << "\nP_b = 1\nH = 45\nDelta = 5\n";
+    inputs += " " + f.string();
+  }
+  const fs::path out = cal_scratch("cal-mu-only");
+  fs::create_directories(out);
+  std::ofstream(out / "rheology.toml") << "[rheology]\nnu = 1\n";  // stale, from an earlier calibration
+  const CalRun r = cal_run("calibrate" + inputs + " --mu-only --no-plot -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(cal_slurp(out / "calibration.json"));
+  EXPECT_NEAR(j["mu_c"]["value"].get<double>(), mu_c, 1e-6);
+  EXPECT_NEAR(j["b"]["value"].get<double>(), b, 1e-6);
+  EXPECT_NEAR(j["alpha"]["value"].get<double>(), alpha, 1e-6);
+  EXPECT_TRUE(j["nu"]["value"].is_null());
+  EXPECT_EQ(j["mu_fit"]["points"].get<int>(), 5);
+  EXPECT_FALSE(fs::exists(out / "rheology.toml")) << "a law without nu is not a rheology";
+  EXPECT_NE(r.out.find("nu           = none"), std::string::npos) << r.out;
+
+  expect_cal_input_error(inputs.substr(1) + " --no-nonlinear", {"usable for nu", "--mu-only"});
+  // With the non-local fit on, nu is looked for there too (uniform profiles do not pin it).
+  const CalRun d = cal_run("calibrate" + inputs + " --no-plot -o " + cal_scratch("cal-nu").string());
+  EXPECT_EQ(d.code, 3) << d.err;
+  EXPECT_NE(d.err.find("--mu-only"), std::string::npos) << d.err;
 }
 
 void expect_cal_input_error(const std::string& args, const std::vector<std::string>& needles) {

@@ -28,6 +28,10 @@ struct CalibrationOptions {
   double wall_exclusion = 1.0;         ///< d; bins this close to a wall are not compared
   bool analytic_pressure = false;      ///< use P_b, P_w even where P(z) was measured
   double start_nu = 5.0;               ///< step 4's start when there is no linear estimate
+  /// mu(I) only (steps 1-2): for profiles without relaxation lengths, e.g. uniform shear with
+  /// no buffers. nu is null in calibration.json, step 4 is off and no rheology.toml is written
+  /// (the law is incomplete without nu).
+  bool mu_only = false;
   std::vector<Rheology> extra_starts;  ///< further starts of step 4 (power laws)
   /// Diagnostic: step 4 again at each of these wall exclusions (d), started from its result,
   /// as calibration.json "window_scan" rows (parameters, errors, chi2, dof). A nu that moves
@@ -44,7 +48,7 @@ struct Calibration {
 };
 
 /// InputError if the profiles cannot be calibrated (too few usable points; campaign.hpp),
-/// NumericalError if no estimate of nu results.
+/// NumericalError if no estimate of nu results (unless options.mu_only).
 Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options);
 
 /// Writes calibration.json, profiles_data.json, rheology.toml and (plot) mu_I.png, ell_Y.png,

@@ -17,6 +17,7 @@ with open(cal_path) as f:
 with open(data_path) as f:
     data = json.load(f)
 mu_c, b, alpha, nu = (cal[k]["value"] for k in ("mu_c", "b", "alpha", "nu"))
+nu = float("nan") if nu is None else nu  # --mu-only: no nu, no l(Y_b) curves
 rows = cal["profiles"]
 
 
@@ -64,7 +65,7 @@ for r in rows:
     if Y != 1:
         ax2.errorbar(abs(Y - 1), ell, yerr=num(r["ell_err"]), **style)
 Ys = [num(r["Y_b"]) for r in rows if num(r["Y_b"]) > 0]
-if Ys:
+if Ys and math.isfinite(nu):
     below = [min(Ys) * 0.95 + k * (0.995 - min(Ys) * 0.95) / 100 for k in range(101)] if min(Ys) < 1 else []
     above = [1.005 + k * (max(Ys) * 1.05 - 1.005) / 100 for k in range(101)] if max(Ys) > 1 else []
     ax1.plot(below, [math.sqrt(nu / (1 - Y)) for Y in below], "C0-", label=r"$\ell_<=\sqrt{\nu/(1-Y)}$")

@@ -3,7 +3,7 @@
 length l and the asymptotic shear rate gamma_dot_inf of the paper's sinh fit, measured over
 averaging windows of T time units cut out of long runs.
 
-    benchmarks/dem_length_vs_time.py RUN [RUN ...] --anchor RUN [...] [--nlrheo BIN] [--out DIR]
+    benchmarks/dem_length_vs_time.py RUN [RUN ...] --anchor RUN [...] [--nlrheo BIN] [--out DIR] [--sequence K]
 
 Each RUN is an `nlrheo dem` run folder with profiles_blocks.csv (u_x of every averaging block).
 For every window length T = k blocks (k = 1, 2, 4, ... up to all blocks) the run is cut into
@@ -77,6 +77,8 @@ def main():
     ap.add_argument("--nlrheo", default="build/src/cli/nlrheo")
     ap.add_argument("--out", default=None, help="keep the window folders and calibration here")
     ap.add_argument("--min-blocks", type=int, default=2, help="shortest window, in blocks")
+    ap.add_argument("--sequence", type=int, default=0, metavar="K",
+                    help="also list every window of K blocks in time order (does l drift as the run goes on?)")
     a = ap.parse_args()
 
     work = a.out or tempfile.mkdtemp(prefix="nlrheo_lvt_")
@@ -93,15 +95,20 @@ def main():
         name = os.path.basename(os.path.normpath(run))
         meta[name] = dict(nb=nb, t_block=t_block, rate=perf["particle_steps_per_second"],
                           particles=particles, steps_per_time=steps_per_time)
+        ks = set()
         k = a.min_blocks
         while k <= nb:
+            ks.add(k)
+            k *= 2
+        if 0 < a.sequence <= nb:
+            ks.add(a.sequence)
+        for k in sorted(ks):
             for w in range(nb // k):
                 dest = os.path.join(work, f"{name}__k{k}_w{w}")
                 if os.path.exists(dest):
                     shutil.rmtree(dest)
                 cut_window(run, list(range(w * k, (w + 1) * k)), dest)
                 windows[os.path.basename(dest)] = (name, k)
-            k *= 2
     # One calibration per run: its windows and the anchors. alpha is fixed at 1 so that the
     # mu(I) fit, which these numbers do not use, cannot fail on clustered windows.
     res = {}
@@ -137,6 +144,24 @@ def main():
         else:
             lcol = "– | – | – | –"
         print(f"| {name} | {T:.0f} | {len(ps)} | {len(ok)} | {lcol} | {cpu:.0f} |")
+    if a.sequence:
+        print()
+        print(f"Windows of {a.sequence} blocks in time order (t from the end of the transient):")
+        print()
+        print("| run | window t [time units] | l [d] | l error | gamma_dot_inf | flags |")
+        print("| --- | --- | --- | --- | --- | --- |")
+        for (name, k), ps in sorted(res.items()):
+            if k != a.sequence:
+                continue
+            m = meta[name]
+            order = lambda p: int(os.path.basename(os.path.normpath(p["source"])).rsplit("_w", 1)[1])
+            for p in sorted(ps, key=order):
+                w = order(p)
+                t0, t1 = w * k * m["t_block"], (w + 1) * k * m["t_block"]
+                err = p.get("ell_err")
+                err = f"{err:.2f}" if err is not None and math.isfinite(err) else "inf"
+                print(f"| {name} | {t0:.0f}-{t1:.0f} | {p['ell']:.2f} | {err} | {p['gamma_dot_inf']:.2e} | "
+                      f"{' '.join(p['flags']) or '-'} |")
     if not a.out:
         shutil.rmtree(work)
 

@@ -524,7 +524,7 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
   auto determined = [&](const MuFit& f) {
     return f.converged && f.mu_c.value > 0 && !std::isinf(f.mu_c.error);
   };
-  std::size_t start = n_free + 1;
+  std::size_t start = options.all_flowing ? candidates.size() : n_free + 1;
   std::vector<std::size_t> set(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(start));
   MuFit fit = fit_subset(pr, set, options.fixed_alpha, nullptr, weighted);
   int rounds = 1;
@@ -546,7 +546,7 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     }
     set = std::move(trial), fit = f;
   }
-  while (set.size() > start && !(pr[set.back()].mu > fit.mu_c.value)) {
+  while (!options.all_flowing && set.size() > start && !(pr[set.back()].mu > fit.mu_c.value)) {
     set.pop_back();
     fit = fit_subset(pr, set, options.fixed_alpha, &fit, weighted);
     ++rounds;
@@ -707,8 +707,11 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
                  {"correlation", {{"mu_c_b", r.mu_fit.correlation_mu_c_b}, {"mu_c_alpha", r.mu_fit.correlation_mu_c_alpha}, {"b_alpha", r.mu_fit.correlation_b_alpha}}},
                  {"condition_number", r.mu_fit.condition_number},
                  {"message", r.mu_fit.message},
-                 {"selection", "grown from the n_free+1 points of highest mu, adding the next by mu while it lies above the current fit's mu_c"}};
+                 {"selection", options.all_flowing
+                                   ? "every usable profile (all_flowing)"
+                                   : "grown from the n_free+1 points of highest mu, adding the next by mu while it lies above the current fit's mu_c"}};
   j["options"] = {{"alpha", options.fixed_alpha ? nlohmann::json(*options.fixed_alpha) : nlohmann::json("free")},
+                  {"all_flowing", options.all_flowing},
                   {"include_degenerate", options.include_degenerate},
                   {"linear_window_max", options.linear_window_max}};
   nlohmann::json rows = nlohmann::json::array();

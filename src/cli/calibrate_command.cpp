@@ -37,7 +37,7 @@ struct CalibrateArgs {
   double alpha = 0;
   bool include_degenerate = false, no_plot = false, quiet = false;
   double linear_window_max = 0.1;
-  bool no_nonlinear = false, analytic_pressure = false, mu_only = false;
+  bool no_nonlinear = false, analytic_pressure = false, mu_only = false, all_flowing = false;
   std::string nonlinear_fit = "nu";
   double wall_exclusion = 1.0;
   std::vector<double> window_scan;
@@ -55,6 +55,7 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   if (!(a.linear_window_max > 0)) throw InputError(fmt::format("--linear-window = {}: must be > 0", a.linear_window_max));
   opt.steps.linear_window_max = a.linear_window_max;
   opt.steps.include_degenerate = a.include_degenerate;
+  opt.steps.all_flowing = a.all_flowing;
   if (!(a.wall_exclusion >= 0) || !std::isfinite(a.wall_exclusion))
     throw InputError(fmt::format("--wall-exclusion = {}: must be >= 0 (grain diameters)", a.wall_exclusion));
   opt.nonlinear = !a.no_nonlinear && !a.mu_only;
@@ -144,6 +145,9 @@ Subcommand add_calibrate_command(CLI::App& app) {
                   "Largest linear-window measure of the bulk edge for a length to enter the nu fit")
       ->capture_default_str();
   sub->add_flag("--no-nonlinear", args->no_nonlinear, "Skip the non-local fit of the whole profiles (nu = nu_linear)");
+  sub->add_flag("--all-flowing", args->all_flowing,
+                "Every profile enters mu(I), none is set aside as below yield (uniform shear at imposed wall "
+                "velocities flows at every stress)");
   sub->add_flag("--mu-only", args->mu_only,
                 "Fit mu(I) only, no nu (profiles without relaxation lengths, e.g. uniform shear with buffer.g = 0); "
                 "no rheology.toml");

@@ -122,6 +122,25 @@ TEST(CalibrateCli, MuOnlyFitsUniformShearProfilesWithoutNu) {
   EXPECT_NE(r.out.find("nu           = none"), std::string::npos) << r.out;
 
   expect_cal_input_error(inputs.substr(1) + " --no-nonlinear", {"usable for nu", "--mu-only"});
+
+  // A slow run whose mu came out a little below mu_c (noise near the yield point): the default
+  // selection sets it aside as a bulk below yield; --all-flowing keeps it.
+  const fs::path slow = dir / "slow.csv";
+  {
+    std::ofstream csv(slow);
+    csv << std::setprecision(17) << "z,u_x,u_x_err\n";
+    for (int i = -44; i <= 44; ++i) csv << 0.5 * i << "," << 1e-4 * 0.5 * i << ",1e-6\n";
+    std::ofstream(slow.string() + ".meta.toml") << "tau = 0.093\nP_b = 1\nH = 45\nDelta = 5\n";
+  }
+  for (const bool all : {false, true}) {
+    const fs::path o = cal_scratch(all ? "cal-all" : "cal-selected");
+    const CalRun s = cal_run("calibrate" + inputs + " " + slow.string() + " --mu-only --no-plot -q -o " + o.string() +
+                             (all ? " --all-flowing" : ""));
+    ASSERT_EQ(s.code, 0) << s.err;
+    const auto js = nlohmann::json::parse(cal_slurp(o / "calibration.json"));
+    EXPECT_EQ(js["mu_fit"]["points"].get<int>(), all ? 6 : 5);
+    EXPECT_EQ(js["options"]["all_flowing"].get<bool>(), all);
+  }
   // With the non-local fit on, nu is looked for there too (uniform profiles do not pin it).
   const CalRun d = cal_run("calibrate" + inputs + " --no-plot -o " + cal_scratch("cal-nu").string());
   EXPECT_EQ(d.code, 3) << d.err;

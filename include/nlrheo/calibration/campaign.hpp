@@ -119,6 +119,10 @@ struct CampaignOptions {
   /// No profile usable for l(Y_b): nu_linear = NaN and a warning instead of an InputError (for
   /// callers with another estimator of nu, e.g. the non-local fit).
   bool allow_missing_nu = false;
+  /// Every usable profile enters mu(I), with no selection by mu_c: for data that flow at every
+  /// stress by construction (uniform shear at imposed wall velocities, no buffers), where a point
+  /// near mu_c is a measurement of the law, not a creeping bulk below yield.
+  bool all_flowing = false;
 };
 
 struct ProfileResult {

@@ -88,8 +88,6 @@ struct System::Impl {
   std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
   // pairs(): the per-pair view in pair order, filled on request.
   mutable std::vector<double> view_sx, view_sz, view_fx, view_fz;
-  // Thread shares of the free grains (balanced by pair count; results do not depend on them).
-  std::vector<std::size_t> split;
   // Scratch.
   std::vector<std::int32_t> cell_of, cell_start, cell_items, cell_walls, fill, order, hist_off, tmpi;
   struct Pos { double x, z, r, pad; };
@@ -106,10 +104,20 @@ struct System::Impl {
   // Per-thread scratch for the displacement check, padded against false sharing.
   struct alignas(64) Slot { double v = 0; };
   std::vector<Slot> max_disp2;
-  // Thread balance: each thread's seconds at work since the last rebuild (step loop), the model
-  // cost of its share, and its measured rate (model cost per second, smoothed).
-  std::vector<Slot> busy;
-  std::vector<double> share_cost, rate;
+  // Thread shares of the free grains, one per phase of a step (results do not depend on them):
+  // the pair phase (pair forces and forcing terms, between the two barriers) and the end phase
+  // (gather, body forces, kicks and drift; thread 0 also does the walls). Each phase is balanced
+  // on its own: one split balancing the sum left each thread idle ~1 us per step at one of the
+  // barriers (thread 0's end phase, with the walls, was longer, so thread 1 got more pairs).
+  // Per phase: the cuts (split[t] .. split[t+1] is thread t's), each thread's seconds at work in
+  // the phase since the last rebuild (step loop), the model cost of its share, and its measured
+  // rate (model cost per second, smoothed).
+  struct Shares {
+    std::vector<std::size_t> split;
+    std::vector<Slot> busy;
+    std::vector<double> cost, rate;
+  };
+  Shares pair_share, end_share;
   std::vector<double> ext_fx, ext_fz, ext_tq;  // external loads, State order
   bool has_external = false;
 
@@ -117,9 +125,11 @@ struct System::Impl {
       max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {
     const std::size_t nt = static_cast<std::size_t>(std::max(threads, 1));
     pair_buf.resize(nt);
-    busy.resize(nt);
-    share_cost.assign(nt, 0.0);
-    rate.assign(nt, 1.0);
+    for (Shares* S : {&pair_share, &end_share}) {
+      S->busy.resize(nt);
+      S->cost.assign(nt, 0.0);
+      S->rate.assign(nt, 1.0);
+    }
   }
 
   void import_state();
@@ -132,6 +142,8 @@ struct System::Impl {
   void wrap(bool periodic_z);
   std::vector<State::History> current_history() const;
   void permute(const std::vector<std::int32_t>& order);
+  template <class Cost>
+  void balance(Shares& S, Cost cost, double cost_thread0, std::size_t grain);
 };
 
 System::System(State state, ContactParams contact, Drive drive, int threads)
@@ -189,7 +201,7 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
     const std::vector<State::History> none;
     I.rebuild(true, drive.mode == WallMode::kNone, contact.mu_p > 0 ? s.history : none);
   }
-  if (!s.forces_valid || I.split.empty()) invalidate_forces();
+  if (!s.forces_valid || I.end_share.split.empty()) invalidate_forces();
 }
 
 System::~System() = default;
@@ -580,56 +592,63 @@ void System::Impl::rebuild_finish(bool geometry_from_ref, const std::vector<Stat
   if (!geometry_from_ref)
     for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
 
-  // 5. Thread shares: equal work by a cost model (pairs as i and as j, plus the grain's own
-  // updates; thread 0 also has the walls), corrected by each thread's measured rate: a core
-  // that did its model cost in less time since the last rebuild gets more (another job on the
-  // other core, or a model that is off, would otherwise leave one thread waiting at every
-  // barrier). Cut at multiples of kChunk grains (the gather's chunks; threads then rarely write
-  // into one cache line). Results do not depend on the shares.
+  // 5. Thread shares of each phase of a step: pair forces (per grain: its pairs as first grain,
+  // and its forcing term), and the end of the step (the gather's entries, and the grain's
+  // updates; thread 0 also gathers and moves the walls, whose gather is scalar).
+  auto pairs_of = [&](std::size_t i) { return static_cast<double>(pair_start[i + 1] - pair_start[i]); };
+  auto incoming = [&](std::size_t i) { return static_cast<double>(inc_off[i + 1] - inc_off[i]); };
+  double walls = 0;
+  for (std::size_t i = nf; i < n; ++i) walls += 6.0 + 2.0 * incoming(i);
+  balance(pair_share, [&](std::size_t i) { return 1.0 + pairs_of(i); }, 0.0, 1);
+  balance(end_share, [&](std::size_t i) { return 4.0 + pairs_of(i) + incoming(i); }, walls,
+          detail::kChunk);
+}
+
+// Thread shares of one phase: equal work by the model cost(i) of free grain i (plus cost_thread0
+// for thread 0), corrected by each thread's measured rate: a core that did its model cost in
+// less time since the last rebuild gets more (another job on the other core, or a model that is
+// off, would otherwise leave one thread waiting at every barrier). Cut at multiples of `grain`
+// (the end phase: kChunk grains, the gather's chunks; threads then rarely write into one cache
+// line) or at nf. Results do not depend on the shares.
+template <class Cost>
+void System::Impl::balance(Shares& S, Cost cost, double cost_thread0, std::size_t grain) {
   const int nt = team.size();
-  split.assign(static_cast<std::size_t>(nt) + 1, nf);
-  split[0] = 0;
-  if (nt > 1) {
-    const std::size_t ntu = static_cast<std::size_t>(nt);
-    bool measured = true;
-    for (std::size_t t = 0; t < ntu; ++t) measured = measured && busy[t].v > 0 && share_cost[t] > 0;
-    if (measured) {
-      double mean = 0;
-      for (std::size_t t = 0; t < ntu; ++t) mean += share_cost[t] / busy[t].v / nt;
-      for (std::size_t t = 0; t < ntu; ++t) {
-        // Smoothed, and kept within a factor 4 of the mean (a thread descheduled for a while
-        // must not lose all its work).
-        const double r = std::clamp(share_cost[t] / busy[t].v / mean, 0.25, 4.0);
-        rate[t] = 0.5 * rate[t] + 0.5 * r;
-      }
+  S.split.assign(static_cast<std::size_t>(nt) + 1, nf);
+  S.split[0] = 0;
+  if (nt == 1) return;
+  const std::size_t ntu = static_cast<std::size_t>(nt);
+  bool measured = true;
+  for (std::size_t t = 0; t < ntu; ++t) measured = measured && S.busy[t].v > 0 && S.cost[t] > 0;
+  if (measured) {
+    double mean = 0;
+    for (std::size_t t = 0; t < ntu; ++t) mean += S.cost[t] / S.busy[t].v / nt;
+    for (std::size_t t = 0; t < ntu; ++t) {
+      // Smoothed, and kept within a factor 4 of the mean (a thread descheduled for a while
+      // must not lose all its work).
+      const double r = std::clamp(S.cost[t] / S.busy[t].v / mean, 0.25, 4.0);
+      S.rate[t] = 0.5 * S.rate[t] + 0.5 * r;
     }
-    for (auto& b : busy) b.v = 0;
-    std::vector<double> target(ntu + 1, 0.0);  // cumulative fractions of the total cost
-    for (std::size_t t = 0; t < ntu; ++t) target[t + 1] = target[t] + rate[t];
-    for (auto& v : target) v /= target[ntu];
-    auto cost = [&](std::size_t i) {
-      return 2.0 + static_cast<double>(i < nf ? pair_start[i + 1] - pair_start[i] : 0) +
-             0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
-    };
-    double total = 0, acc = 0;
-    for (std::size_t i = 0; i < n; ++i) total += cost(i);
-    for (std::size_t i = nf; i < n; ++i) acc += cost(i);  // thread 0 also has the walls
-    std::size_t t = 1;
-    for (std::size_t i = 0; i < nf && t < ntu; ++i) {
-      acc += cost(i);
-      while (t < ntu && acc >= total * target[t]) {
-        split[t] = std::min(nf, (i + 1 + detail::kChunk - 1) / detail::kChunk * detail::kChunk);
-        ++t;
-      }
+  }
+  for (auto& b : S.busy) b.v = 0;
+  std::vector<double> target(ntu + 1, 0.0);  // cumulative fractions of the total cost
+  for (std::size_t t = 0; t < ntu; ++t) target[t + 1] = target[t] + S.rate[t];
+  for (auto& v : target) v /= target[ntu];
+  double total = cost_thread0;
+  for (std::size_t i = 0; i < nf; ++i) total += cost(i);
+  double acc = cost_thread0;
+  std::size_t t = 1;
+  for (std::size_t i = 0; i < nf && t < ntu; ++i) {
+    acc += cost(i);
+    while (t < ntu && acc >= total * target[t]) {
+      S.split[t] = std::min(nf, (i + 1 + grain - 1) / grain * grain);
+      ++t;
     }
-    for (std::size_t u = 1; u <= ntu; ++u) split[u] = std::max(split[u], split[u - 1]);
-    for (std::size_t u = 0; u < ntu; ++u) {
-      double c = 0;
-      for (std::size_t i = split[u]; i < split[u + 1]; ++i) c += cost(i);
-      if (u == 0)
-        for (std::size_t i = nf; i < n; ++i) c += cost(i);
-      share_cost[u] = c;
-    }
+  }
+  for (std::size_t u = 1; u <= ntu; ++u) S.split[u] = std::max(S.split[u], S.split[u - 1]);
+  for (std::size_t u = 0; u < ntu; ++u) {
+    double c = u == 0 ? cost_thread0 : 0.0;
+    for (std::size_t i = S.split[u]; i < S.split[u + 1]; ++i) c += cost(i);
+    S.cost[u] = c;
   }
 }
 
@@ -957,15 +976,23 @@ struct Stepper {
     std::function<void(int)> body = [&](int tid) {
       const std::size_t tix = static_cast<std::size_t>(tid);
       Kernel K = kernel();
-      std::size_t fb = I->split[tix], fe = I->split[tix + 1];
+      // Own grains in the pair phase [pb, pe) and in the end phase [eb, ee).
+      std::size_t pb = 0, pe = 0, eb = 0, ee = 0;
+      auto own = [&] {
+        pb = I->pair_share.split[tix];
+        pe = I->pair_share.split[tix + 1];
+        eb = I->end_share.split[tix];
+        ee = I->end_share.split[tix + 1];
+      };
+      own();
       const double hdt = 0.5 * dt;
-      double md = kick_drift(K, fb, fe, hdt, dt);
+      double md = kick_drift(K, eb, ee, hdt, dt);
       if (tid == 0) md = std::max(md, walls_start<M>(K));
-      // With several threads, each one's time at work (not waiting) between list rebuilds, by
-      // which the next rebuild balances the shares (results never depend on the shares).
+      // With several threads, each one's time at work (not waiting) in each phase between list
+      // rebuilds, by which the next rebuild balances the shares (results never depend on them).
       using Clock = std::chrono::steady_clock;
       const bool timed = nt > 1;
-      Clock::duration busy{};
+      Clock::duration busy_pairs{}, busy_end{};
       for (std::uint64_t k = 0;; ++k) {
         I->max_disp2[tix].v = md;
         team.barrier(tid);
@@ -974,24 +1001,23 @@ struct Stepper {
         for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
         if (mx > half_skin2) {
           rebuild_now(tid);
-          busy = Clock::duration{};
+          busy_pairs = busy_end = Clock::duration{};
           K = kernel();
-          fb = I->split[tix];
-          fe = I->split[tix + 1];
+          own();
         }
         // Pair forces of own grains (as first grain of a pair).
         const auto t0 = timed ? Clock::now() : Clock::time_point{};
-        pair_forces<Friction>(K, fb, fe);
-        if constexpr (Forcing) forcing_terms(K, fb, fe);
+        pair_forces<Friction>(K, pb, pe);
+        if constexpr (Forcing) forcing_terms(K, pb, pe);
         if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
-        if (timed) busy += Clock::now() - t0;
+        const auto t1 = timed ? Clock::now() : Clock::time_point{};
         team.barrier(tid);
         const bool last = stop_requested || k + 1 == nsteps;
         // Gather, body forces and second kick of own grains; unless this was the last step,
         // also the first kick and drift of the next step.
-        const auto t1 = timed ? Clock::now() : Clock::time_point{};
-        md = last ? end_step<Friction, Forcing, External, false>(K, fb, fe, hdt, dt)
-                  : end_step<Friction, Forcing, External, true>(K, fb, fe, hdt, dt);
+        const auto t2 = timed ? Clock::now() : Clock::time_point{};
+        md = last ? end_step<Friction, Forcing, External, false>(K, eb, ee, hdt, dt)
+                  : end_step<Friction, Forcing, External, true>(K, eb, ee, hdt, dt);
         if (tid == 0) {
           if constexpr (M != WallMode::kNone) {
             for (std::size_t p = nf; p < n; ++p) {
@@ -1007,8 +1033,10 @@ struct Stepper {
           if (!last) md = std::max(md, walls_start<M>(K));
         }
         if (timed) {
-          busy += Clock::now() - t1;
-          I->busy[tix].v = std::chrono::duration<double>(busy).count();
+          busy_pairs += t1 - t0;
+          busy_end += Clock::now() - t2;
+          I->pair_share.busy[tix].v = std::chrono::duration<double>(busy_pairs).count();
+          I->end_share.busy[tix].v = std::chrono::duration<double>(busy_end).count();
         }
         if (last) break;
       }

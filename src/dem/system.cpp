@@ -84,23 +84,32 @@ struct System::Impl {
   // and its output: each free grain's sums of pair forces.
   std::vector<std::int32_t> entry, chunk_at;
   std::vector<detail::ForceSum> sums;
-  std::vector<PairGeo> geo;  // scratch of rebuild()
   std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
   // pairs(): the per-pair view in pair order, filled on request.
   mutable std::vector<double> view_sx, view_sz, view_fx, view_fz;
   // Scratch.
-  std::vector<std::int32_t> cell_of, cell_start, cell_items, cell_walls, fill, order, hist_off, tmpi;
+  std::vector<std::int32_t> cell_of, cell_start, cell_items, cell_walls, fill, order, tmpi;
   struct Pos { double x, z, r, pad; };
   std::vector<Pos> pos;
   struct Grid { bool periodic_z, brute; int ncx, ncz; };
   Grid grid{};
-  // Pairs found by each thread during a rebuild (count of them; the vectors have slack).
-  struct alignas(64) PairBuf { std::vector<std::int32_t> pj; std::vector<PairGeo> geo; std::size_t count = 0; };
+  // Pairs found by each thread during a rebuild (count of them; the vectors have slack), where
+  // they go in the list (base), and per grain j where the thread's pairs with second grain j go
+  // in inc (counted first).
+  struct alignas(64) PairBuf {
+    std::vector<std::int32_t> pj;
+    std::vector<PairGeo> geo;
+    std::size_t count = 0, base = 0;
+    std::vector<std::int32_t> inc_at;
+  };
   std::vector<PairBuf> pair_buf;
   int pair_parts = 1;
   std::vector<State::History> carried;  // springs carried over a rebuild in the step loop
+  // The springs to carry over (index_history), by first State index i: those of i are
+  // hist_keys[hist_off[i] .. hist_off[i+1]); hist_off empty: none.
   struct Key { std::int32_t b; double xi; };
   std::vector<Key> hist_keys;
+  std::vector<std::int32_t> hist_off, hist_fill;
   // Per-thread scratch for the displacement check, padded against false sharing.
   struct alignas(64) Slot { double v = 0; };
   std::vector<Slot> max_disp2;
@@ -135,10 +144,11 @@ struct System::Impl {
   void import_state();
   void export_state();
   void rebuild(bool geometry_from_ref, bool periodic_z, const std::vector<State::History>& h);
-  // rebuild() in three parts, so that the team can share the second (Stepper::rebuild_now).
+  // rebuild() in parts, so that the team can share them (Stepper::rebuild_now).
   void rebuild_sort(bool geometry_from_ref, bool periodic_z, int parts);
+  void index_history(const std::vector<State::History>& h);
   void rebuild_pairs(int t);
-  void rebuild_finish(bool geometry_from_ref, const std::vector<State::History>& h);
+  void rebuild_finish(int t, bool geometry_from_ref, const std::function<void()>& sync);
   void wrap(bool periodic_z);
   std::vector<State::History> current_history() const;
   void permute(const std::vector<std::int32_t>& order);
@@ -294,8 +304,26 @@ void System::Impl::permute(const std::vector<std::int32_t>& ord) {
 void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
                            const std::vector<State::History>& h) {
   rebuild_sort(geometry_from_ref, periodic_z, 1);
+  index_history(h);
   rebuild_pairs(0);
-  rebuild_finish(geometry_from_ref, h);
+  rebuild_finish(0, geometry_from_ref, [] {});
+}
+
+// Springs carried over a rebuild: h (pairs in State indices, i < j) bucketed by i, so that each
+// new pair looks its key up among the few entries of its bucket. Touches nothing that
+// rebuild_sort does, so that another thread can do this meanwhile.
+void System::Impl::index_history(const std::vector<State::History>& h) {
+  hist_off.clear();
+  if (h.empty()) return;
+  hist_off.assign(n + 1, 0);
+  for (const auto& c : h)
+    if (c.i >= 0 && static_cast<std::size_t>(c.i) < n) ++hist_off[static_cast<std::size_t>(c.i) + 1];
+  for (std::size_t e = 0; e < n; ++e) hist_off[e + 1] += hist_off[e];
+  hist_keys.resize(static_cast<std::size_t>(hist_off[n]));
+  hist_fill.assign(hist_off.begin(), hist_off.end() - 1);
+  for (const auto& c : h)
+    if (c.i >= 0 && static_cast<std::size_t>(c.i) < n)
+      hist_keys[static_cast<std::size_t>(hist_fill[static_cast<std::size_t>(c.i)]++)] = {c.j, c.xi};
 }
 
 // Rebuild, part 1 (one thread): the new order of the grains and the cell lists; the pair search
@@ -482,94 +510,93 @@ void System::Impl::rebuild_pairs(int t) {
   B.count = m;
 }
 
-// Rebuild, part 3 (one thread): the thread buffers joined into the list, springs carried over,
-// the gather's tables and the thread shares.
-void System::Impl::rebuild_finish(bool geometry_from_ref, const std::vector<State::History>& h) {
-  pj.clear();
-  geo.clear();
-  {
-    const int nb = pair_parts;
-    for (int t = 0; t < nb; ++t) {
-      const PairBuf& B = pair_buf[static_cast<std::size_t>(t)];
-      if (B.count == 0) continue;
-      std::size_t i0 = 0, i1 = 0;
-      detail::ThreadTeam::share(nf, t, nb, i0, i1);
-      const std::int32_t base = static_cast<std::int32_t>(pj.size());
-      for (std::size_t i = i0; i < i1; ++i) pair_start[i] += base;
-      pj.insert(pj.end(), B.pj.begin(), B.pj.begin() + static_cast<std::ptrdiff_t>(B.count));
-      geo.insert(geo.end(), B.geo.begin(), B.geo.begin() + static_cast<std::ptrdiff_t>(B.count));
+// Rebuild, part 3: the thread buffers joined into the list, springs carried over (as indexed by
+// index_history), the gather's tables and the thread shares. In stages separated by sync(), run
+// by each of the pair_parts threads t (each mostly on the pairs it found), or by one with
+// pair_parts = 1 and a sync that does nothing; the arrays are the same for any pair_parts.
+void System::Impl::rebuild_finish(int t, bool geometry_from_ref, const std::function<void()>& sync) {
+  const int parts = pair_parts;
+  const std::size_t tu = static_cast<std::size_t>(t);
+  constexpr std::size_t C = detail::kChunk;
+  const std::size_t nchunk = (nf + C - 1) / C;
+  constexpr std::int32_t rec = sizeof(detail::PairForce), half = rec / 2;
+  // 1. (thread 0) Where each buffer goes; the per-pair arrays sized (every element is written
+  // below).
+  if (t == 0) {
+    std::size_t np = 0;
+    for (int u = 0; u < parts; ++u) {
+      PairBuf& B = pair_buf[static_cast<std::size_t>(u)];
+      B.base = np;
+      np += B.count;
     }
+    pair_start[nf] = static_cast<std::int32_t>(np);
+    for (auto* v : {&pj, &pi_off, &pj_off, &pi_ext, &pj_ext, &inc}) v->resize(np);
+    for (auto* v : {&sx, &sz, &damp, &xi}) v->resize(np);
+    // One more pair force than pairs: the zero that pads the gather's table. The others are all
+    // written by the pair loop before they are read. Grown with headroom: the list length
+    // changes at every rebuild, and a fresh allocation of this size (a cache line per pair) is
+    // new pages from the system, which cost more than the rest of the rebuild.
+    if (pf.capacity() < np + 1) pf.reserve((np + 1) * 5 / 4);
+    pf.resize(np + 1);
+    pf[np] = detail::PairForce{};
   }
-  pair_start[nf] = static_cast<std::int32_t>(pj.size());
+  sync();
   const std::size_t np = pj.size();
-  sx.resize(np);
-  sz.resize(np);
-  damp.resize(np);
-  xi.resize(np);
-  for (std::size_t k = 0; k < np; ++k) {
-    sx[k] = geo[k].sx;
-    sz[k] = geo[k].sz;
-    damp[k] = geo[k].damp;
-    xi[k] = 0.0;
-  }
-  // One more pair force than pairs: the zero that pads the gather's table. The others are all
-  // written by the pair loop before they are read. Grown with headroom: the list length
-  // changes at every rebuild, and a fresh allocation of this size (a cache line per pair) is
-  // new pages from the system, which cost more than the rest of the rebuild.
-  if (pf.capacity() < np + 1) pf.reserve((np + 1) * 5 / 4);
-  pf.resize(np + 1);
-  pf[np] = detail::PairForce{};
-  pi_ext.resize(np);
-  pj_ext.resize(np);
-  for (std::size_t i = 0; i < nf; ++i)
-    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
-      pi_ext[static_cast<std::size_t>(k)] = ext[i];
-      pj_ext[static_cast<std::size_t>(k)] = ext[static_cast<std::size_t>(pj[static_cast<std::size_t>(k)])];
-    }
-
-  // 3. Springs carried over: h bucketed by its first (smaller) State index, then each new pair
-  // looks its key up among the few entries of that bucket.
-  if (!h.empty()) {
-    hist_off.assign(n + 1, 0);
-    for (const auto& c : h)
-      if (c.i >= 0 && static_cast<std::size_t>(c.i) < n) ++hist_off[static_cast<std::size_t>(c.i) + 1];
-    for (std::size_t e = 0; e < n; ++e) hist_off[e + 1] += hist_off[e];
-    hist_keys.resize(static_cast<std::size_t>(hist_off[n]));
-    fill.assign(hist_off.begin(), hist_off.end() - 1);
-    for (const auto& c : h)
-      if (c.i >= 0 && static_cast<std::size_t>(c.i) < n)
-        hist_keys[static_cast<std::size_t>(fill[static_cast<std::size_t>(c.i)]++)] = {c.j, c.xi};
-    for (std::size_t k = 0; k < np; ++k) {
-      const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
-      for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
-        if (hist_keys[static_cast<std::size_t>(u)].b == b) {
-          xi[k] = hist_keys[static_cast<std::size_t>(u)].xi;
-          break;
-        }
-    }
-  }
-
-  // 4. Pairs by second grain, in pair order within a j; the pair loop's byte offsets.
-  inc_off.assign(n + 1, 0);
-  for (std::size_t k = 0; k < np; ++k) ++inc_off[static_cast<std::size_t>(pj[k]) + 1];
-  for (std::size_t i = 0; i < n; ++i) inc_off[i + 1] += inc_off[i];
-  inc.resize(np);
-  fill.assign(inc_off.begin(), inc_off.end() - 1);
-  for (std::size_t k = 0; k < np; ++k)
-    inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
-  pi_off.resize(np);
-  pj_off.resize(np);
-  for (std::size_t i = 0; i < nf; ++i)
-    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k)
-      pi_off[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i * sizeof(Body));
-  for (std::size_t k = 0; k < np; ++k)
-    pj_off[k] = pj[k] * static_cast<std::int32_t>(sizeof(Body));
-  // The gather's table: per chunk of kChunk free grains, rows of one entry per grain (own pairs:
-  // the first half of their records, then pairs as second grain: the second half), as many rows
-  // as the chunk's longest list.
+  // 2. (each thread, its buffer) The pairs into place: grains, shifts, dashpots, State indices,
+  // the pair loop's byte offsets, the springs carried over; pairs per second grain counted.
+  PairBuf& B = pair_buf[tu];
   {
-    constexpr std::size_t C = detail::kChunk;
-    const std::size_t nchunk = (nf + C - 1) / C;
+    std::size_t i0 = 0, i1 = 0;
+    detail::ThreadTeam::share(nf, t, parts, i0, i1);
+    const std::size_t base = B.base, end = base + B.count;
+    B.inc_at.assign(n, 0);
+    for (std::size_t k = base; k < end; ++k) {
+      const std::int32_t j = B.pj[k - base];
+      const PairGeo& q = B.geo[k - base];
+      pj[k] = j;
+      sx[k] = q.sx;
+      sz[k] = q.sz;
+      damp[k] = q.damp;
+      pj_ext[k] = ext[static_cast<std::size_t>(j)];
+      pj_off[k] = j * static_cast<std::int32_t>(sizeof(Body));
+      ++B.inc_at[static_cast<std::size_t>(j)];
+    }
+    for (std::size_t i = i0; i < i1; ++i) pair_start[i] += static_cast<std::int32_t>(base);
+    for (std::size_t i = i0; i < i1; ++i) {
+      const std::size_t k1 = i + 1 < i1 ? static_cast<std::size_t>(pair_start[i + 1]) : end;
+      for (std::size_t k = static_cast<std::size_t>(pair_start[i]); k < k1; ++k) {
+        pi_ext[k] = ext[i];
+        pi_off[k] = static_cast<std::int32_t>(i * sizeof(Body));
+        double x = 0.0;
+        if (!hist_off.empty()) {
+          const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
+          for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
+            if (hist_keys[static_cast<std::size_t>(u)].b == b) {
+              x = hist_keys[static_cast<std::size_t>(u)].xi;
+              break;
+            }
+        }
+        xi[k] = x;
+      }
+    }
+  }
+  sync();
+  // 3. (thread 0) Pairs by second grain, in pair order within a j (thread u's pairs of a j after
+  // those of threads < u): inc_off, and where each thread's go. The gather's table: per chunk of
+  // kChunk free grains, rows of one entry per grain (own pairs: the first half of their records,
+  // then pairs as second grain: the second half), as many rows as the chunk's longest list.
+  if (t == 0) {
+    inc_off.assign(n + 1, 0);
+    for (std::size_t j = 0; j < n; ++j) {
+      std::int32_t at = inc_off[j];
+      for (int u = 0; u < parts; ++u) {
+        std::int32_t& c = pair_buf[static_cast<std::size_t>(u)].inc_at[j];
+        const std::int32_t cnt = c;
+        c = at;
+        at += cnt;
+      }
+      inc_off[j + 1] = at;
+    }
     auto count = [&](std::size_t p) {
       return p < nf ? (pair_start[p + 1] - pair_start[p]) + (inc_off[p + 1] - inc_off[p]) : 0;
     };
@@ -579,20 +606,39 @@ void System::Impl::rebuild_finish(bool geometry_from_ref, const std::vector<Stat
       for (std::size_t l = 0; l < C; ++l) rows = std::max(rows, count(c * C + l));
       chunk_at[c + 1] = chunk_at[c] + rows * static_cast<std::int32_t>(C);
     }
-    constexpr std::int32_t rec = sizeof(detail::PairForce), half = rec / 2;
-    entry.assign(static_cast<std::size_t>(chunk_at[nchunk]), static_cast<std::int32_t>(np) * rec);
-    for (std::size_t p = 0; p < nf; ++p) {
+    entry.resize(static_cast<std::size_t>(chunk_at[nchunk]));
+    sums.resize(nchunk * C);
+  }
+  sync();
+  // 4. (each thread) Its pairs into inc; positions of the list build.
+  {
+    const std::size_t base = B.base, end = base + B.count;
+    for (std::size_t k = base; k < end; ++k)
+      inc[static_cast<std::size_t>(B.inc_at[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
+    std::size_t q0 = 0, q1 = 0;
+    detail::ThreadTeam::share(n, t, parts, q0, q1);
+    if (!geometry_from_ref)
+      for (std::size_t q = q0; q < q1; ++q) ref[q] = {g[q].x, g[q].z};
+  }
+  sync();
+  // 5. (each thread, a share of the chunks) The gather's table (cells past a grain's list:
+  // the zero record) and zero sums.
+  {
+    std::size_t c0 = 0, c1 = 0;
+    detail::ThreadTeam::share(nchunk, t, parts, c0, c1);
+    std::fill(entry.begin() + chunk_at[c0], entry.begin() + chunk_at[c1], static_cast<std::int32_t>(np) * rec);
+    std::fill(sums.begin() + static_cast<std::ptrdiff_t>(c0 * C), sums.begin() + static_cast<std::ptrdiff_t>(c1 * C),
+              detail::ForceSum{});
+    for (std::size_t p = c0 * C; p < std::min(nf, c1 * C); ++p) {
       std::size_t cell = static_cast<std::size_t>(chunk_at[p / C]) + p % C;
       for (std::int32_t k = pair_start[p]; k < pair_start[p + 1]; ++k, cell += C) entry[cell] = k * rec;
       for (std::int32_t a = inc_off[p]; a < inc_off[p + 1]; ++a, cell += C)
         entry[cell] = inc[static_cast<std::size_t>(a)] * rec + half;
     }
-    sums.assign(nchunk * C, detail::ForceSum{});
   }
-  if (!geometry_from_ref)
-    for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
+  if (t != 0) return;
 
-  // 5. Thread shares of each phase of a step: pair forces (per grain: its pairs as first grain,
+  // 6. (thread 0) Thread shares of each phase of a step: pair forces (per grain: its pairs as first grain,
   // and its forcing term), and the end of the step (the gather's entries, and the grain's
   // updates; thread 0 also gathers and moves the walls, whose gather is scalar).
   auto pairs_of = [&](std::size_t i) { return static_cast<double>(pair_start[i + 1] - pair_start[i]); };
@@ -881,16 +927,20 @@ struct Stepper {
   void rebuild_now(int tid) {
     auto& team = I->team;
     const bool pz = d.mode == WallMode::kNone;
-    if (tid == 0) {
-      I->wrap(pz);
+    // The springs to carry over are read from the old list by thread 1 while thread 0 sorts.
+    if (tid == (team.size() > 1 ? 1 : 0)) {
       I->carried.clear();
       if (c.mu_p > 0) I->carried = I->current_history();
+      I->index_history(I->carried);
+    }
+    if (tid == 0) {
+      I->wrap(pz);
       I->rebuild_sort(false, pz, team.size());
     }
     team.barrier(tid);
     I->rebuild_pairs(tid);
     team.barrier(tid);
-    if (tid == 0) I->rebuild_finish(false, I->carried);
+    I->rebuild_finish(tid, false, [&] { team.barrier(tid); });
     team.barrier(tid);
   }
 

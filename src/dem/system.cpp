@@ -84,32 +84,49 @@ struct System::Impl {
   // and its output: each free grain's sums of pair forces.
   std::vector<std::int32_t> entry, chunk_at;
   std::vector<detail::ForceSum> sums;
-  std::vector<PairGeo> geo;  // scratch of rebuild()
   std::vector<std::int32_t> pi_ext, pj_ext;  // State indices of each pair (pairs(), history)
   // pairs(): the per-pair view in pair order, filled on request.
   mutable std::vector<double> view_sx, view_sz, view_fx, view_fz;
-  // Thread shares of the free grains (balanced by pair count; results do not depend on them).
-  std::vector<std::size_t> split;
   // Scratch.
-  std::vector<std::int32_t> cell_of, cell_start, cell_items, cell_walls, fill, order, hist_off, tmpi;
+  std::vector<std::int32_t> cell_of, cell_start, cell_items, cell_walls, fill, order, tmpi;
   struct Pos { double x, z, r, pad; };
   std::vector<Pos> pos;
   struct Grid { bool periodic_z, brute; int ncx, ncz; };
   Grid grid{};
-  // Pairs found by each thread during a rebuild (count of them; the vectors have slack).
-  struct alignas(64) PairBuf { std::vector<std::int32_t> pj; std::vector<PairGeo> geo; std::size_t count = 0; };
+  // Pairs found by each thread during a rebuild (count of them; the vectors have slack), where
+  // they go in the list (base), and per grain j where the thread's pairs with second grain j go
+  // in inc (counted first).
+  struct alignas(64) PairBuf {
+    std::vector<std::int32_t> pj;
+    std::vector<PairGeo> geo;
+    std::size_t count = 0, base = 0;
+    std::vector<std::int32_t> inc_at;
+  };
   std::vector<PairBuf> pair_buf;
   int pair_parts = 1;
   std::vector<State::History> carried;  // springs carried over a rebuild in the step loop
+  // The springs to carry over (index_history), by first State index i: those of i are
+  // hist_keys[hist_off[i] .. hist_off[i+1]); hist_off empty: none.
   struct Key { std::int32_t b; double xi; };
   std::vector<Key> hist_keys;
+  std::vector<std::int32_t> hist_off, hist_fill;
   // Per-thread scratch for the displacement check, padded against false sharing.
   struct alignas(64) Slot { double v = 0; };
   std::vector<Slot> max_disp2;
-  // Thread balance: each thread's seconds at work since the last rebuild (step loop), the model
-  // cost of its share, and its measured rate (model cost per second, smoothed).
-  std::vector<Slot> busy;
-  std::vector<double> share_cost, rate;
+  // Thread shares of the free grains, one per phase of a step (results do not depend on them):
+  // the pair phase (pair forces and forcing terms, between the two barriers) and the end phase
+  // (gather, body forces, kicks and drift; thread 0 also does the walls). Each phase is balanced
+  // on its own: one split balancing the sum left each thread idle ~1 us per step at one of the
+  // barriers (thread 0's end phase, with the walls, was longer, so thread 1 got more pairs).
+  // Per phase: the cuts (split[t] .. split[t+1] is thread t's), each thread's seconds at work in
+  // the phase since the last rebuild (step loop), the model cost of its share, and its measured
+  // rate (model cost per second, smoothed).
+  struct Shares {
+    std::vector<std::size_t> split;
+    std::vector<Slot> busy;
+    std::vector<double> cost, rate;
+  };
+  Shares pair_share, end_share;
   std::vector<double> ext_fx, ext_fz, ext_tq;  // external loads, State order
   bool has_external = false;
 
@@ -117,21 +134,26 @@ struct System::Impl {
       max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {
     const std::size_t nt = static_cast<std::size_t>(std::max(threads, 1));
     pair_buf.resize(nt);
-    busy.resize(nt);
-    share_cost.assign(nt, 0.0);
-    rate.assign(nt, 1.0);
+    for (Shares* S : {&pair_share, &end_share}) {
+      S->busy.resize(nt);
+      S->cost.assign(nt, 0.0);
+      S->rate.assign(nt, 1.0);
+    }
   }
 
   void import_state();
   void export_state();
   void rebuild(bool geometry_from_ref, bool periodic_z, const std::vector<State::History>& h);
-  // rebuild() in three parts, so that the team can share the second (Stepper::rebuild_now).
+  // rebuild() in parts, so that the team can share them (Stepper::rebuild_now).
   void rebuild_sort(bool geometry_from_ref, bool periodic_z, int parts);
+  void index_history(const std::vector<State::History>& h);
   void rebuild_pairs(int t);
-  void rebuild_finish(bool geometry_from_ref, const std::vector<State::History>& h);
+  void rebuild_finish(int t, bool geometry_from_ref, const std::function<void()>& sync);
   void wrap(bool periodic_z);
   std::vector<State::History> current_history() const;
   void permute(const std::vector<std::int32_t>& order);
+  template <class Cost>
+  void balance(Shares& S, Cost cost, double cost_thread0, std::size_t grain);
 };
 
 System::System(State state, ContactParams contact, Drive drive, int threads)
@@ -189,7 +211,7 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
     const std::vector<State::History> none;
     I.rebuild(true, drive.mode == WallMode::kNone, contact.mu_p > 0 ? s.history : none);
   }
-  if (!s.forces_valid || I.split.empty()) invalidate_forces();
+  if (!s.forces_valid || I.end_share.split.empty()) invalidate_forces();
 }
 
 System::~System() = default;
@@ -282,8 +304,26 @@ void System::Impl::permute(const std::vector<std::int32_t>& ord) {
 void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
                            const std::vector<State::History>& h) {
   rebuild_sort(geometry_from_ref, periodic_z, 1);
+  index_history(h);
   rebuild_pairs(0);
-  rebuild_finish(geometry_from_ref, h);
+  rebuild_finish(0, geometry_from_ref, [] {});
+}
+
+// Springs carried over a rebuild: h (pairs in State indices, i < j) bucketed by i, so that each
+// new pair looks its key up among the few entries of its bucket. Touches nothing that
+// rebuild_sort does, so that another thread can do this meanwhile.
+void System::Impl::index_history(const std::vector<State::History>& h) {
+  hist_off.clear();
+  if (h.empty()) return;
+  hist_off.assign(n + 1, 0);
+  for (const auto& c : h)
+    if (c.i >= 0 && static_cast<std::size_t>(c.i) < n) ++hist_off[static_cast<std::size_t>(c.i) + 1];
+  for (std::size_t e = 0; e < n; ++e) hist_off[e + 1] += hist_off[e];
+  hist_keys.resize(static_cast<std::size_t>(hist_off[n]));
+  hist_fill.assign(hist_off.begin(), hist_off.end() - 1);
+  for (const auto& c : h)
+    if (c.i >= 0 && static_cast<std::size_t>(c.i) < n)
+      hist_keys[static_cast<std::size_t>(hist_fill[static_cast<std::size_t>(c.i)]++)] = {c.j, c.xi};
 }
 
 // Rebuild, part 1 (one thread): the new order of the grains and the cell lists; the pair search
@@ -470,94 +510,93 @@ void System::Impl::rebuild_pairs(int t) {
   B.count = m;
 }
 
-// Rebuild, part 3 (one thread): the thread buffers joined into the list, springs carried over,
-// the gather's tables and the thread shares.
-void System::Impl::rebuild_finish(bool geometry_from_ref, const std::vector<State::History>& h) {
-  pj.clear();
-  geo.clear();
-  {
-    const int nb = pair_parts;
-    for (int t = 0; t < nb; ++t) {
-      const PairBuf& B = pair_buf[static_cast<std::size_t>(t)];
-      if (B.count == 0) continue;
-      std::size_t i0 = 0, i1 = 0;
-      detail::ThreadTeam::share(nf, t, nb, i0, i1);
-      const std::int32_t base = static_cast<std::int32_t>(pj.size());
-      for (std::size_t i = i0; i < i1; ++i) pair_start[i] += base;
-      pj.insert(pj.end(), B.pj.begin(), B.pj.begin() + static_cast<std::ptrdiff_t>(B.count));
-      geo.insert(geo.end(), B.geo.begin(), B.geo.begin() + static_cast<std::ptrdiff_t>(B.count));
+// Rebuild, part 3: the thread buffers joined into the list, springs carried over (as indexed by
+// index_history), the gather's tables and the thread shares. In stages separated by sync(), run
+// by each of the pair_parts threads t (each mostly on the pairs it found), or by one with
+// pair_parts = 1 and a sync that does nothing; the arrays are the same for any pair_parts.
+void System::Impl::rebuild_finish(int t, bool geometry_from_ref, const std::function<void()>& sync) {
+  const int parts = pair_parts;
+  const std::size_t tu = static_cast<std::size_t>(t);
+  constexpr std::size_t C = detail::kChunk;
+  const std::size_t nchunk = (nf + C - 1) / C;
+  constexpr std::int32_t rec = sizeof(detail::PairForce), half = rec / 2;
+  // 1. (thread 0) Where each buffer goes; the per-pair arrays sized (every element is written
+  // below).
+  if (t == 0) {
+    std::size_t np = 0;
+    for (int u = 0; u < parts; ++u) {
+      PairBuf& B = pair_buf[static_cast<std::size_t>(u)];
+      B.base = np;
+      np += B.count;
     }
+    pair_start[nf] = static_cast<std::int32_t>(np);
+    for (auto* v : {&pj, &pi_off, &pj_off, &pi_ext, &pj_ext, &inc}) v->resize(np);
+    for (auto* v : {&sx, &sz, &damp, &xi}) v->resize(np);
+    // One more pair force than pairs: the zero that pads the gather's table. The others are all
+    // written by the pair loop before they are read. Grown with headroom: the list length
+    // changes at every rebuild, and a fresh allocation of this size (a cache line per pair) is
+    // new pages from the system, which cost more than the rest of the rebuild.
+    if (pf.capacity() < np + 1) pf.reserve((np + 1) * 5 / 4);
+    pf.resize(np + 1);
+    pf[np] = detail::PairForce{};
   }
-  pair_start[nf] = static_cast<std::int32_t>(pj.size());
+  sync();
   const std::size_t np = pj.size();
-  sx.resize(np);
-  sz.resize(np);
-  damp.resize(np);
-  xi.resize(np);
-  for (std::size_t k = 0; k < np; ++k) {
-    sx[k] = geo[k].sx;
-    sz[k] = geo[k].sz;
-    damp[k] = geo[k].damp;
-    xi[k] = 0.0;
-  }
-  // One more pair force than pairs: the zero that pads the gather's table. The others are all
-  // written by the pair loop before they are read. Grown with headroom: the list length
-  // changes at every rebuild, and a fresh allocation of this size (a cache line per pair) is
-  // new pages from the system, which cost more than the rest of the rebuild.
-  if (pf.capacity() < np + 1) pf.reserve((np + 1) * 5 / 4);
-  pf.resize(np + 1);
-  pf[np] = detail::PairForce{};
-  pi_ext.resize(np);
-  pj_ext.resize(np);
-  for (std::size_t i = 0; i < nf; ++i)
-    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k) {
-      pi_ext[static_cast<std::size_t>(k)] = ext[i];
-      pj_ext[static_cast<std::size_t>(k)] = ext[static_cast<std::size_t>(pj[static_cast<std::size_t>(k)])];
-    }
-
-  // 3. Springs carried over: h bucketed by its first (smaller) State index, then each new pair
-  // looks its key up among the few entries of that bucket.
-  if (!h.empty()) {
-    hist_off.assign(n + 1, 0);
-    for (const auto& c : h)
-      if (c.i >= 0 && static_cast<std::size_t>(c.i) < n) ++hist_off[static_cast<std::size_t>(c.i) + 1];
-    for (std::size_t e = 0; e < n; ++e) hist_off[e + 1] += hist_off[e];
-    hist_keys.resize(static_cast<std::size_t>(hist_off[n]));
-    fill.assign(hist_off.begin(), hist_off.end() - 1);
-    for (const auto& c : h)
-      if (c.i >= 0 && static_cast<std::size_t>(c.i) < n)
-        hist_keys[static_cast<std::size_t>(fill[static_cast<std::size_t>(c.i)]++)] = {c.j, c.xi};
-    for (std::size_t k = 0; k < np; ++k) {
-      const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
-      for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
-        if (hist_keys[static_cast<std::size_t>(u)].b == b) {
-          xi[k] = hist_keys[static_cast<std::size_t>(u)].xi;
-          break;
-        }
-    }
-  }
-
-  // 4. Pairs by second grain, in pair order within a j; the pair loop's byte offsets.
-  inc_off.assign(n + 1, 0);
-  for (std::size_t k = 0; k < np; ++k) ++inc_off[static_cast<std::size_t>(pj[k]) + 1];
-  for (std::size_t i = 0; i < n; ++i) inc_off[i + 1] += inc_off[i];
-  inc.resize(np);
-  fill.assign(inc_off.begin(), inc_off.end() - 1);
-  for (std::size_t k = 0; k < np; ++k)
-    inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
-  pi_off.resize(np);
-  pj_off.resize(np);
-  for (std::size_t i = 0; i < nf; ++i)
-    for (std::int32_t k = pair_start[i]; k < pair_start[i + 1]; ++k)
-      pi_off[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i * sizeof(Body));
-  for (std::size_t k = 0; k < np; ++k)
-    pj_off[k] = pj[k] * static_cast<std::int32_t>(sizeof(Body));
-  // The gather's table: per chunk of kChunk free grains, rows of one entry per grain (own pairs:
-  // the first half of their records, then pairs as second grain: the second half), as many rows
-  // as the chunk's longest list.
+  // 2. (each thread, its buffer) The pairs into place: grains, shifts, dashpots, State indices,
+  // the pair loop's byte offsets, the springs carried over; pairs per second grain counted.
+  PairBuf& B = pair_buf[tu];
   {
-    constexpr std::size_t C = detail::kChunk;
-    const std::size_t nchunk = (nf + C - 1) / C;
+    std::size_t i0 = 0, i1 = 0;
+    detail::ThreadTeam::share(nf, t, parts, i0, i1);
+    const std::size_t base = B.base, end = base + B.count;
+    B.inc_at.assign(n, 0);
+    for (std::size_t k = base; k < end; ++k) {
+      const std::int32_t j = B.pj[k - base];
+      const PairGeo& q = B.geo[k - base];
+      pj[k] = j;
+      sx[k] = q.sx;
+      sz[k] = q.sz;
+      damp[k] = q.damp;
+      pj_ext[k] = ext[static_cast<std::size_t>(j)];
+      pj_off[k] = j * static_cast<std::int32_t>(sizeof(Body));
+      ++B.inc_at[static_cast<std::size_t>(j)];
+    }
+    for (std::size_t i = i0; i < i1; ++i) pair_start[i] += static_cast<std::int32_t>(base);
+    for (std::size_t i = i0; i < i1; ++i) {
+      const std::size_t k1 = i + 1 < i1 ? static_cast<std::size_t>(pair_start[i + 1]) : end;
+      for (std::size_t k = static_cast<std::size_t>(pair_start[i]); k < k1; ++k) {
+        pi_ext[k] = ext[i];
+        pi_off[k] = static_cast<std::int32_t>(i * sizeof(Body));
+        double x = 0.0;
+        if (!hist_off.empty()) {
+          const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
+          for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
+            if (hist_keys[static_cast<std::size_t>(u)].b == b) {
+              x = hist_keys[static_cast<std::size_t>(u)].xi;
+              break;
+            }
+        }
+        xi[k] = x;
+      }
+    }
+  }
+  sync();
+  // 3. (thread 0) Pairs by second grain, in pair order within a j (thread u's pairs of a j after
+  // those of threads < u): inc_off, and where each thread's go. The gather's table: per chunk of
+  // kChunk free grains, rows of one entry per grain (own pairs: the first half of their records,
+  // then pairs as second grain: the second half), as many rows as the chunk's longest list.
+  if (t == 0) {
+    inc_off.assign(n + 1, 0);
+    for (std::size_t j = 0; j < n; ++j) {
+      std::int32_t at = inc_off[j];
+      for (int u = 0; u < parts; ++u) {
+        std::int32_t& c = pair_buf[static_cast<std::size_t>(u)].inc_at[j];
+        const std::int32_t cnt = c;
+        c = at;
+        at += cnt;
+      }
+      inc_off[j + 1] = at;
+    }
     auto count = [&](std::size_t p) {
       return p < nf ? (pair_start[p + 1] - pair_start[p]) + (inc_off[p + 1] - inc_off[p]) : 0;
     };
@@ -567,69 +606,95 @@ void System::Impl::rebuild_finish(bool geometry_from_ref, const std::vector<Stat
       for (std::size_t l = 0; l < C; ++l) rows = std::max(rows, count(c * C + l));
       chunk_at[c + 1] = chunk_at[c] + rows * static_cast<std::int32_t>(C);
     }
-    constexpr std::int32_t rec = sizeof(detail::PairForce), half = rec / 2;
-    entry.assign(static_cast<std::size_t>(chunk_at[nchunk]), static_cast<std::int32_t>(np) * rec);
-    for (std::size_t p = 0; p < nf; ++p) {
+    entry.resize(static_cast<std::size_t>(chunk_at[nchunk]));
+    sums.resize(nchunk * C);
+  }
+  sync();
+  // 4. (each thread) Its pairs into inc; positions of the list build.
+  {
+    const std::size_t base = B.base, end = base + B.count;
+    for (std::size_t k = base; k < end; ++k)
+      inc[static_cast<std::size_t>(B.inc_at[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
+    std::size_t q0 = 0, q1 = 0;
+    detail::ThreadTeam::share(n, t, parts, q0, q1);
+    if (!geometry_from_ref)
+      for (std::size_t q = q0; q < q1; ++q) ref[q] = {g[q].x, g[q].z};
+  }
+  sync();
+  // 5. (each thread, a share of the chunks) The gather's table (cells past a grain's list:
+  // the zero record) and zero sums.
+  {
+    std::size_t c0 = 0, c1 = 0;
+    detail::ThreadTeam::share(nchunk, t, parts, c0, c1);
+    std::fill(entry.begin() + chunk_at[c0], entry.begin() + chunk_at[c1], static_cast<std::int32_t>(np) * rec);
+    std::fill(sums.begin() + static_cast<std::ptrdiff_t>(c0 * C), sums.begin() + static_cast<std::ptrdiff_t>(c1 * C),
+              detail::ForceSum{});
+    for (std::size_t p = c0 * C; p < std::min(nf, c1 * C); ++p) {
       std::size_t cell = static_cast<std::size_t>(chunk_at[p / C]) + p % C;
       for (std::int32_t k = pair_start[p]; k < pair_start[p + 1]; ++k, cell += C) entry[cell] = k * rec;
       for (std::int32_t a = inc_off[p]; a < inc_off[p + 1]; ++a, cell += C)
         entry[cell] = inc[static_cast<std::size_t>(a)] * rec + half;
     }
-    sums.assign(nchunk * C, detail::ForceSum{});
   }
-  if (!geometry_from_ref)
-    for (std::size_t q = 0; q < n; ++q) ref[q] = {g[q].x, g[q].z};
+  if (t != 0) return;
 
-  // 5. Thread shares: equal work by a cost model (pairs as i and as j, plus the grain's own
-  // updates; thread 0 also has the walls), corrected by each thread's measured rate: a core
-  // that did its model cost in less time since the last rebuild gets more (another job on the
-  // other core, or a model that is off, would otherwise leave one thread waiting at every
-  // barrier). Cut at multiples of kChunk grains (the gather's chunks; threads then rarely write
-  // into one cache line). Results do not depend on the shares.
+  // 6. (thread 0) Thread shares of each phase of a step: pair forces (per grain: its pairs as first grain,
+  // and its forcing term), and the end of the step (the gather's entries, and the grain's
+  // updates; thread 0 also gathers and moves the walls, whose gather is scalar).
+  auto pairs_of = [&](std::size_t i) { return static_cast<double>(pair_start[i + 1] - pair_start[i]); };
+  auto incoming = [&](std::size_t i) { return static_cast<double>(inc_off[i + 1] - inc_off[i]); };
+  double walls = 0;
+  for (std::size_t i = nf; i < n; ++i) walls += 6.0 + 2.0 * incoming(i);
+  balance(pair_share, [&](std::size_t i) { return 1.0 + pairs_of(i); }, 0.0, 1);
+  balance(end_share, [&](std::size_t i) { return 4.0 + pairs_of(i) + incoming(i); }, walls,
+          detail::kChunk);
+}
+
+// Thread shares of one phase: equal work by the model cost(i) of free grain i (plus cost_thread0
+// for thread 0), corrected by each thread's measured rate: a core that did its model cost in
+// less time since the last rebuild gets more (another job on the other core, or a model that is
+// off, would otherwise leave one thread waiting at every barrier). Cut at multiples of `grain`
+// (the end phase: kChunk grains, the gather's chunks; threads then rarely write into one cache
+// line) or at nf. Results do not depend on the shares.
+template <class Cost>
+void System::Impl::balance(Shares& S, Cost cost, double cost_thread0, std::size_t grain) {
   const int nt = team.size();
-  split.assign(static_cast<std::size_t>(nt) + 1, nf);
-  split[0] = 0;
-  if (nt > 1) {
-    const std::size_t ntu = static_cast<std::size_t>(nt);
-    bool measured = true;
-    for (std::size_t t = 0; t < ntu; ++t) measured = measured && busy[t].v > 0 && share_cost[t] > 0;
-    if (measured) {
-      double mean = 0;
-      for (std::size_t t = 0; t < ntu; ++t) mean += share_cost[t] / busy[t].v / nt;
-      for (std::size_t t = 0; t < ntu; ++t) {
-        // Smoothed, and kept within a factor 4 of the mean (a thread descheduled for a while
-        // must not lose all its work).
-        const double r = std::clamp(share_cost[t] / busy[t].v / mean, 0.25, 4.0);
-        rate[t] = 0.5 * rate[t] + 0.5 * r;
-      }
+  S.split.assign(static_cast<std::size_t>(nt) + 1, nf);
+  S.split[0] = 0;
+  if (nt == 1) return;
+  const std::size_t ntu = static_cast<std::size_t>(nt);
+  bool measured = true;
+  for (std::size_t t = 0; t < ntu; ++t) measured = measured && S.busy[t].v > 0 && S.cost[t] > 0;
+  if (measured) {
+    double mean = 0;
+    for (std::size_t t = 0; t < ntu; ++t) mean += S.cost[t] / S.busy[t].v / nt;
+    for (std::size_t t = 0; t < ntu; ++t) {
+      // Smoothed, and kept within a factor 4 of the mean (a thread descheduled for a while
+      // must not lose all its work).
+      const double r = std::clamp(S.cost[t] / S.busy[t].v / mean, 0.25, 4.0);
+      S.rate[t] = 0.5 * S.rate[t] + 0.5 * r;
     }
-    for (auto& b : busy) b.v = 0;
-    std::vector<double> target(ntu + 1, 0.0);  // cumulative fractions of the total cost
-    for (std::size_t t = 0; t < ntu; ++t) target[t + 1] = target[t] + rate[t];
-    for (auto& v : target) v /= target[ntu];
-    auto cost = [&](std::size_t i) {
-      return 2.0 + static_cast<double>(i < nf ? pair_start[i + 1] - pair_start[i] : 0) +
-             0.5 * static_cast<double>(inc_off[i + 1] - inc_off[i]);
-    };
-    double total = 0, acc = 0;
-    for (std::size_t i = 0; i < n; ++i) total += cost(i);
-    for (std::size_t i = nf; i < n; ++i) acc += cost(i);  // thread 0 also has the walls
-    std::size_t t = 1;
-    for (std::size_t i = 0; i < nf && t < ntu; ++i) {
-      acc += cost(i);
-      while (t < ntu && acc >= total * target[t]) {
-        split[t] = std::min(nf, (i + 1 + detail::kChunk - 1) / detail::kChunk * detail::kChunk);
-        ++t;
-      }
+  }
+  for (auto& b : S.busy) b.v = 0;
+  std::vector<double> target(ntu + 1, 0.0);  // cumulative fractions of the total cost
+  for (std::size_t t = 0; t < ntu; ++t) target[t + 1] = target[t] + S.rate[t];
+  for (auto& v : target) v /= target[ntu];
+  double total = cost_thread0;
+  for (std::size_t i = 0; i < nf; ++i) total += cost(i);
+  double acc = cost_thread0;
+  std::size_t t = 1;
+  for (std::size_t i = 0; i < nf && t < ntu; ++i) {
+    acc += cost(i);
+    while (t < ntu && acc >= total * target[t]) {
+      S.split[t] = std::min(nf, (i + 1 + grain - 1) / grain * grain);
+      ++t;
     }
-    for (std::size_t u = 1; u <= ntu; ++u) split[u] = std::max(split[u], split[u - 1]);
-    for (std::size_t u = 0; u < ntu; ++u) {
-      double c = 0;
-      for (std::size_t i = split[u]; i < split[u + 1]; ++i) c += cost(i);
-      if (u == 0)
-        for (std::size_t i = nf; i < n; ++i) c += cost(i);
-      share_cost[u] = c;
-    }
+  }
+  for (std::size_t u = 1; u <= ntu; ++u) S.split[u] = std::max(S.split[u], S.split[u - 1]);
+  for (std::size_t u = 0; u < ntu; ++u) {
+    double c = u == 0 ? cost_thread0 : 0.0;
+    for (std::size_t i = S.split[u]; i < S.split[u + 1]; ++i) c += cost(i);
+    S.cost[u] = c;
   }
 }
 
@@ -862,16 +927,20 @@ struct Stepper {
   void rebuild_now(int tid) {
     auto& team = I->team;
     const bool pz = d.mode == WallMode::kNone;
-    if (tid == 0) {
-      I->wrap(pz);
+    // The springs to carry over are read from the old list by thread 1 while thread 0 sorts.
+    if (tid == (team.size() > 1 ? 1 : 0)) {
       I->carried.clear();
       if (c.mu_p > 0) I->carried = I->current_history();
+      I->index_history(I->carried);
+    }
+    if (tid == 0) {
+      I->wrap(pz);
       I->rebuild_sort(false, pz, team.size());
     }
     team.barrier(tid);
     I->rebuild_pairs(tid);
     team.barrier(tid);
-    if (tid == 0) I->rebuild_finish(false, I->carried);
+    I->rebuild_finish(tid, false, [&] { team.barrier(tid); });
     team.barrier(tid);
   }
 
@@ -957,15 +1026,23 @@ struct Stepper {
     std::function<void(int)> body = [&](int tid) {
       const std::size_t tix = static_cast<std::size_t>(tid);
       Kernel K = kernel();
-      std::size_t fb = I->split[tix], fe = I->split[tix + 1];
+      // Own grains in the pair phase [pb, pe) and in the end phase [eb, ee).
+      std::size_t pb = 0, pe = 0, eb = 0, ee = 0;
+      auto own = [&] {
+        pb = I->pair_share.split[tix];
+        pe = I->pair_share.split[tix + 1];
+        eb = I->end_share.split[tix];
+        ee = I->end_share.split[tix + 1];
+      };
+      own();
       const double hdt = 0.5 * dt;
-      double md = kick_drift(K, fb, fe, hdt, dt);
+      double md = kick_drift(K, eb, ee, hdt, dt);
       if (tid == 0) md = std::max(md, walls_start<M>(K));
-      // With several threads, each one's time at work (not waiting) between list rebuilds, by
-      // which the next rebuild balances the shares (results never depend on the shares).
+      // With several threads, each one's time at work (not waiting) in each phase between list
+      // rebuilds, by which the next rebuild balances the shares (results never depend on them).
       using Clock = std::chrono::steady_clock;
       const bool timed = nt > 1;
-      Clock::duration busy{};
+      Clock::duration busy_pairs{}, busy_end{};
       for (std::uint64_t k = 0;; ++k) {
         I->max_disp2[tix].v = md;
         team.barrier(tid);
@@ -974,24 +1051,23 @@ struct Stepper {
         for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
         if (mx > half_skin2) {
           rebuild_now(tid);
-          busy = Clock::duration{};
+          busy_pairs = busy_end = Clock::duration{};
           K = kernel();
-          fb = I->split[tix];
-          fe = I->split[tix + 1];
+          own();
         }
         // Pair forces of own grains (as first grain of a pair).
         const auto t0 = timed ? Clock::now() : Clock::time_point{};
-        pair_forces<Friction>(K, fb, fe);
-        if constexpr (Forcing) forcing_terms(K, fb, fe);
+        pair_forces<Friction>(K, pb, pe);
+        if constexpr (Forcing) forcing_terms(K, pb, pe);
         if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
-        if (timed) busy += Clock::now() - t0;
+        const auto t1 = timed ? Clock::now() : Clock::time_point{};
         team.barrier(tid);
         const bool last = stop_requested || k + 1 == nsteps;
         // Gather, body forces and second kick of own grains; unless this was the last step,
         // also the first kick and drift of the next step.
-        const auto t1 = timed ? Clock::now() : Clock::time_point{};
-        md = last ? end_step<Friction, Forcing, External, false>(K, fb, fe, hdt, dt)
-                  : end_step<Friction, Forcing, External, true>(K, fb, fe, hdt, dt);
+        const auto t2 = timed ? Clock::now() : Clock::time_point{};
+        md = last ? end_step<Friction, Forcing, External, false>(K, eb, ee, hdt, dt)
+                  : end_step<Friction, Forcing, External, true>(K, eb, ee, hdt, dt);
         if (tid == 0) {
           if constexpr (M != WallMode::kNone) {
             for (std::size_t p = nf; p < n; ++p) {
@@ -1007,8 +1083,10 @@ struct Stepper {
           if (!last) md = std::max(md, walls_start<M>(K));
         }
         if (timed) {
-          busy += Clock::now() - t1;
-          I->busy[tix].v = std::chrono::duration<double>(busy).count();
+          busy_pairs += t1 - t0;
+          busy_end += Clock::now() - t2;
+          I->pair_share.busy[tix].v = std::chrono::duration<double>(busy_pairs).count();
+          I->end_share.busy[tix].v = std::chrono::duration<double>(busy_end).count();
         }
         if (last) break;
       }

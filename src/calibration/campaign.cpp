@@ -599,10 +599,10 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     return res;
   }
   if (nu_set.empty() || (!nu_weighted && nu_set.size() < 2))
-    throw InputError(fmt::format("{} profiles usable for nu (linear regime, non-degenerate, Y_b != 1): need at least {}{}{}",
+    throw InputError(fmt::format("{} profiles usable for nu (linear regime, non-degenerate, Y_b != 1): need at least "
+                                 "{}{}; --mu-only fits mu(I) alone",
                                  nu_set.size(), nu_weighted ? 1 : 2,
-                                 options.include_degenerate ? "" : " (--include-degenerate uses flagged fits too)",
-                                 "; --mu-only fits mu(I) alone"));
+                                 options.include_degenerate ? "" : " (--include-degenerate uses flagged fits too)"));
   res.nu_fit = nu_at(law.mu_c, law.alpha);
   if (!res.nu_fit.converged) throw NumericalError("nu fit did not converge: " + res.nu_fit.message);
   for (std::size_t k : nu_set) pr[k].in_nu_fit = true;

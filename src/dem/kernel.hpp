@@ -39,6 +39,7 @@ struct PairArgs {
   double* xi;                  // tangential spring (friction only)
   PairForce* out;
   double kn, kt, mu, dt;
+  double ct_ratio;              // tangential dashpot c_t / c_ij (pairs_friction_damped only)
 };
 
 // The contact force and F_t sums of every free grain, from the pair forces: grains in chunks
@@ -62,6 +63,8 @@ struct KernelSet {
   int width;         // lanes
   void (*pairs_friction)(const PairArgs&, std::size_t k0, std::size_t k1);
   void (*pairs_frictionless)(const PairArgs&, std::size_t k0, std::size_t k1);
+  // With the tangential dashpot (ContactParams::damp_t > 0).
+  void (*pairs_friction_damped)(const PairArgs&, std::size_t k0, std::size_t k1);
   // Chunks [c0, c1).
   void (*gather)(const GatherArgs&, std::size_t c0, std::size_t c1);
 };

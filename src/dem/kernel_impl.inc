@@ -132,7 +132,9 @@ struct PairOut { vd fx, fz, ft, xi; };
 
 // The contact law of kernel.hpp / system.hpp for W pairs, every lane in the scalar order of
 // operations. Lanes that do not touch give zeros.
-template <bool Friction>
+// DampedT adds the tangential dashpot -c_t v_t, c_t = ct_ratio c_ij, to the trial force; a
+// sliding contact then keeps the spring that gives the capped force with it (as LAMMPS).
+template <bool Friction, bool DampedT = false>
 NLRHEO_AI PairOut contact(const PairArgs& A, const std::int32_t* io, const std::int32_t* jo, vd sx,
                           vd sz, vd damp, vd xi) {
   const Grains a = load_grains(A.g, io), b = load_grains(A.g, jo);
@@ -150,11 +152,17 @@ NLRHEO_AI PairOut contact(const PairArgs& A, const std::int32_t* io, const std::
   if constexpr (Friction) {
     const vd vt = (dvz * nx - dvx * nz) - (a.r * a.w + b.r * b.w);
     const vd s0 = xi + vt * A.dt;
-    const vd Ft0 = -A.kt * s0;
+    vd Ft0 = -A.kt * s0, dash = splat(0.0);
+    if constexpr (DampedT) {
+      dash = (damp * A.ct_ratio) * vt;
+      Ft0 = Ft0 - dash;
+    }
     const vd cap = A.mu * max_gt(Fn, splat(0.0));
     const vi slide = abs(Ft0) > cap;
     const vd Ft = slide ? with_sign_of(cap, Ft0) : Ft0;
-    const vd xi1 = slide ? -Ft * (1.0 / A.kt) : s0;
+    vd xi1;
+    if constexpr (DampedT) xi1 = slide ? -(Ft + dash) * (1.0 / A.kt) : s0;
+    else xi1 = slide ? -Ft * (1.0 / A.kt) : s0;
     o.fx = zero_unless(touch, Fn * nx - Ft * nz);
     o.fz = zero_unless(touch, Fn * nz + Ft * nx);
     o.ft = zero_unless(touch, Ft);
@@ -219,11 +227,11 @@ NLRHEO_AI void store_force(PairForce& o, double fx, double fz, double ft) {
 // Pairs [k0, k1): full chunks of W with vector loads and stores; the last, partial chunk repeats
 // its last pair in the missing lanes and stores only the lanes that exist (the next pairs may
 // belong to another thread).
-template <bool Friction>
+template <bool Friction, bool DampedT = false>
 void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
   std::size_t k = k0;
   for (; k + W <= k1; k += W) {
-    const PairOut o = contact<Friction>(A, A.i_off + k, A.j_off + k, load(A.sx + k), load(A.sz + k),
+    const PairOut o = contact<Friction, DampedT>(A, A.i_off + k, A.j_off + k, load(A.sx + k), load(A.sz + k),
                                         load(A.damp + k), Friction ? load(A.xi + k) : splat(0.0));
     store_forces(A.out + k, o.fx, o.fz, o.ft);
     if constexpr (Friction) store(A.xi + k, o.xi);
@@ -241,7 +249,7 @@ void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
     damp[l] = A.damp[q];
     xi[l] = Friction ? A.xi[q] : 0.0;
   }
-  const PairOut o = contact<Friction>(A, io, jo, sx, sz, damp, xi);
+  const PairOut o = contact<Friction, DampedT>(A, io, jo, sx, sz, damp, xi);
   for (int l = 0; l < n; ++l) {
     store_force(A.out[k + static_cast<std::size_t>(l)], o.fx[l], o.fz[l], o.ft[l]);
     if constexpr (Friction) A.xi[k + static_cast<std::size_t>(l)] = o.xi[l];
@@ -250,6 +258,9 @@ void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
 
 void pairs_friction(const PairArgs& A, std::size_t k0, std::size_t k1) { pairs<true>(A, k0, k1); }
 void pairs_frictionless(const PairArgs& A, std::size_t k0, std::size_t k1) { pairs<false>(A, k0, k1); }
+void pairs_friction_damped(const PairArgs& A, std::size_t k0, std::size_t k1) {
+  pairs<true, true>(A, k0, k1);
+}
 
 // The force sums of grain chunks [c0, c1) (kernel.hpp): each of the chunk's kChunk grains
 // adds its records (fx, fz, ft, 0) row by row, a record per vector operation (two with SSE2).
@@ -276,6 +287,7 @@ void gather(const GatherArgs& G, std::size_t c0, std::size_t c1) {
 const KernelSet NLRHEO_KERNEL_SET = {NLRHEO_KERNEL_NAME, NLRHEO_KERNEL_W,
                                      NLRHEO_KERNEL_NS::pairs_friction,
                                      NLRHEO_KERNEL_NS::pairs_frictionless,
+                                     NLRHEO_KERNEL_NS::pairs_friction_damped,
                                      NLRHEO_KERNEL_NS::gather};
 
 }  // namespace nlrheo::dem::detail

@@ -62,6 +62,9 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   s.mu_p = p.non_negative("dem.mu_p", p.get_double("dem.mu_p", s.mu_p));
   s.e = p.get_double("dem.e", s.e);
   if (!(s.e > 0 && s.e <= 1)) p.fail("dem.e", "must be in (0, 1]");
+  s.damp_t = p.non_negative("dem.damp_t", p.get_double("dem.damp_t", s.damp_t));
+  if (s.damp_t > 0 && s.mu_p == 0)
+    p.fail("dem.damp_t", "must be 0 with dem.mu_p = 0 (frictionless grains have no tangential force)");
   s.kn_over_P = p.positive("dem.kn_over_P", p.get_double("dem.kn_over_P", s.kn_over_P));
   if (p.has("dem.dt") && p.has("dem.n_c"))
     p.fail("dem.dt", "give either dem.dt or dem.n_c, not both");
@@ -291,6 +294,7 @@ ContactParams contact_params(const ShearCellScene& s) {
   c.e = s.e;
   c.mu_p = s.mu_p;
   c.n_c = s.n_c;
+  c.damp_t = s.damp_t;
   return c;
 }
 

@@ -188,6 +188,8 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
       throw std::invalid_argument("dem::System: periods must be at least 2 (2 r_max,free + skin) = " +
                                   std::to_string(min_period) + " d");
   }
+  if (!(contact.damp_t >= 0 && std::isfinite(contact.damp_t)))
+    throw std::invalid_argument("dem::System: damp_t must be finite and >= 0");
   I.zeta = damping_ratio(contact.e);
   I.kt = 0.5 * contact.kn;
   // Stiffest pair: two of the lightest free grains (m_ij = m/2); with a single free grain the
@@ -711,6 +713,9 @@ struct Kernel {
   const double *efx, *efz, *etq;
   std::size_t nf;
   const detail::KernelSet* isa;  // the W-lane loops
+  // The pair loop this contact law needs (frictionless, friction, friction with tangential
+  // dashpot), chosen once per kernel() so the loop itself has no branch on it.
+  void (*pairs)(const detail::PairArgs&, std::size_t, std::size_t);
   detail::PairArgs pa;           // their pair arrays and contact constants
   double grav, z_c;             // buffer forcing
   detail::GatherArgs ga;
@@ -748,12 +753,10 @@ inline double hi(V2 a) { return a.z; }
 // ~65 % of listed pairs that do not touch). Grain forces are summed afterwards by gather, each
 // grain's in a fixed order, so no two threads ever add to the same grain and the sums do not
 // depend on the thread count.
-template <bool Friction>
 void pair_forces(const Kernel& K, std::size_t b, std::size_t e) {
   const std::size_t k0 = static_cast<std::size_t>(K.pair_start[b]);
   const std::size_t k1 = static_cast<std::size_t>(K.pair_start[e]);
-  if (Friction) K.isa->pairs_friction(K.pa, k0, k1);
-  else K.isa->pairs_frictionless(K.pa, k0, k1);
+  K.pairs(K.pa, k0, k1);
 }
 
 // The contact force on wall grain p: minus the pair forces where it is the second grain (walls
@@ -915,7 +918,10 @@ struct Stepper {
     K.isa = &detail::active_kernels();
     K.pa = {I->g.data(), I->pi_off.data(), I->pj_off.data(), I->sx.data(), I->sz.data(),
             I->damp.data(), I->xi.data(), I->pf.data(),
-            c.kn, I->kt, c.mu_p, dt};
+            c.kn, I->kt, c.mu_p, dt, c.damp_t};
+    K.pairs = c.mu_p == 0  ? K.isa->pairs_frictionless
+              : c.damp_t > 0 ? K.isa->pairs_friction_damped
+                             : K.isa->pairs_friction;
     K.grav = d.g;
     K.z_c = d.z_c;
     K.ga = {I->pf.data(), I->entry.data(), I->chunk_at.data(), I->sums.data()};
@@ -1057,7 +1063,7 @@ struct Stepper {
         }
         // Pair forces of own grains (as first grain of a pair).
         const auto t0 = timed ? Clock::now() : Clock::time_point{};
-        pair_forces<Friction>(K, pb, pe);
+        pair_forces(K, pb, pe);
         if constexpr (Forcing) forcing_terms(K, pb, pe);
         if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
         const auto t1 = timed ? Clock::now() : Clock::time_point{};
@@ -1113,8 +1119,7 @@ void System::invalidate_forces() {
   // Initial forces with zero increment of the tangential springs.
   Kernel K0 = K;
   K0.pa.dt = 0;
-  if (contact_.mu_p > 0) pair_forces<true>(K0, 0, nf);
-  else pair_forces<false>(K0, 0, nf);
+  pair_forces(K0, 0, nf);
   const bool forcing = drive_.mode != WallMode::kNone && drive_.g != 0;
   if (forcing) forcing_terms(K, 0, nf);
   gather_sums(K, 0, nf);

@@ -224,13 +224,14 @@ TEST(ShearCell, ResultsDoNotDependOnThreadCount) {
 
 TEST(ShearCell, ResultsDoNotDependOnKernelWidth) {
   // Every instruction set this CPU runs (the pair and gather loops, 2 to 8 lanes) must
-  // give the same bits, with friction, walls and forcing, with and without friction; the
-  // baseline is always among them, so this never depends on which path the machine takes.
+  // give the same bits, with friction, walls and forcing, with and without friction, and with
+  // the tangential dashpot; the baseline is always among them, so this never depends on which
+  // path the machine takes.
   const std::vector<std::string> isas = kernel_isas();
   ASSERT_FALSE(isas.empty());
   const std::string chosen = kernel_isa();
   EXPECT_EQ(chosen, isas.front());
-  for (const char* mu : {"dem.mu_p=0.4", "dem.mu_p=0"}) {
+  for (const char* mu : {"dem.mu_p=0.4", "dem.mu_p=0", "dem.damp_t=0.5"}) {
     ParamReader p = ParamReader::from_file(kTiny);
     p.apply_override("buffer.g=0.3");
     p.apply_override(mu);
@@ -426,6 +427,8 @@ TEST(ShearCell, BadScenesNameTheKeyAndWriteNothing) {
   const std::vector<BadCase> cases = {
       {{"dem.e=1.5"}, "dem.e"},
       {{"dem.mu_p=-0.1"}, "dem.mu_p"},
+      {{"dem.damp_t=-0.5"}, "dem.damp_t"},
+      {{"dem.mu_p=0", "dem.damp_t=0.5"}, "dem.damp_t"},  // a dashpot without tangential force
       {{"dem.n_c=5"}, "dem.n_c"},
       {{"dem.kn_over_P=0"}, "dem.kn_over_P"},
       {{"walls.tau=0.3"}, "walls.tau"},         // both U_w and tau

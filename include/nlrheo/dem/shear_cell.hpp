@@ -9,7 +9,8 @@
 ///
 /// Scene keys (all read through ParamReader; units in brackets):
 ///   [dem]    N (2000; or from cell.L_x), mu_p (0.4) >= 0, e (0.9) in (0, 1],
-///            kn_over_P (1e4) > 0, n_c (50) >= 10, or dt (instead of n_c, <= t_c/10), seed (1)
+///            kn_over_P (1e4) > 0, n_c (50) >= 10, or dt (instead of n_c, <= t_c/10), seed (1),
+///            damp_t (0) >= 0: tangential dashpot as a fraction of the normal one (system.hpp)
 ///   [cell]   H (45) > 0, Delta (5) >= 0, L_x (instead of N) [d]
 ///   [walls]  U_w [sqrt(P/rho)] or tau [P] (exactly one), P_w (1) > 0 [P],
 ///            spacing (optional, in [1, 1.55]) [d]: centre spacing of the glued wall grains;
@@ -39,6 +40,7 @@ namespace nlrheo::dem {
 struct ShearCellScene {
   long long N = 2000;
   double mu_p = 0.4, e = 0.9, kn_over_P = 1e4, n_c = 50, dt = 0;  ///< dt = 0: from n_c
+  double damp_t = 0;
   std::uint64_t seed = 1;
   double H = 45, Delta = 5, L_x = 0;
   WallMode mode = WallMode::kVelocity;

@@ -16,6 +16,9 @@
 /// same). Friction (Cundall–Strack): the tangential spring xi integrates the sliding velocity
 ///   v_t = (v_i - v_j).t - (r_i w_i + r_j w_j),   xi += v_t dt,   F_t = -k_t xi,
 /// capped at |F_t| <= mu_p max(F_n, 0), with xi rescaled to -F_t/k_t while sliding.
+/// Optional tangential dashpot (damp_t > 0): F_t = -k_t xi - c_t v_t with c_t = damp_t c_ij,
+/// capped as above, and xi rescaled to -(F_t + c_t v_t)/k_t while sliding (LAMMPS
+/// gran/hooke/history with gamma_t = damp_t gamma_n; its default is damp_t = 1/2).
 /// Force on i: F_n n + F_t t; on j the opposite; torque -r_i F_t on i and -r_j F_t on j.
 ///
 /// Integration: velocity Verlet (kick dt/2, drift dt, forces, kick dt/2) with the half-step
@@ -63,6 +66,7 @@ struct ContactParams {
   double e = 0.9;       ///< normal restitution, in (0, 1]
   double mu_p = 0.4;    ///< interparticle friction; 0 = frictionless (no tangential history)
   double n_c = 50;      ///< time steps per (shortest) contact time, >= 10
+  double damp_t = 0;    ///< tangential dashpot c_t / c_ij, >= 0 (friction only); 0 = none
 };
 
 /// Wall control and forcing.

@@ -61,22 +61,35 @@ double cpu_seconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-struct Rate { double wall, cpu; };
+struct Rate {
+  double wall, cpu;
+  std::vector<System::PhaseTimes> per_step;  // of the best repetition, seconds per step
+};
 
 // Best of 3 by wall clock; with one thread also the rate by process CPU time, which a busy
 // machine (other jobs taking the core for a while) does not distort.
 Rate rate(const State& s0, const ContactParams& c, const Drive& d, int threads,
           std::uint64_t steps) {
-  Rate best{0, 0};
+  Rate best{0, 0, {}};
   for (int rep = 0; rep < 3; ++rep) {
     System sys(s0, c, d, threads);
     sys.advance(200);  // warm caches and the thread team
+    const auto before = sys.phase_times();
     const double c0 = cpu_seconds();
     const auto t0 = std::chrono::steady_clock::now();
     sys.advance(steps);
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double cpu = cpu_seconds() - c0;
     const double work = static_cast<double>(s0.size()) * static_cast<double>(steps);
+    if (work / sec > best.wall) {
+      const auto after = sys.phase_times();
+      best.per_step.clear();
+      const double ns = static_cast<double>(steps);
+      for (std::size_t t = 0; t < after.size(); ++t)
+        best.per_step.push_back({(after[t].pairs - before[t].pairs) / ns, (after[t].end - before[t].end) / ns,
+                                 (after[t].rebuild - before[t].rebuild) / ns,
+                                 (after[t].total - before[t].total) / ns});
+    }
     best.wall = std::max(best.wall, work / sec);
     best.cpu = std::max(best.cpu, work / cpu);
   }
@@ -130,6 +143,14 @@ int main(int argc, char** argv) {
       const Rate q = rate(s0, c, d, t + 1, steps);
       r[f][t] = q.wall;
       std::printf("%-10s %-8d %18.4g %22.4g\n", f == 0 ? "off" : "g=0.5", t + 1, q.wall, q.cpu);
+      // Where each thread's time per step goes (of the fastest repetition): what a second
+      // thread saves and what the meeting points and serial parts cost.
+      for (std::size_t u = 0; u < q.per_step.size(); ++u) {
+        const auto& pt = q.per_step[u];
+        std::printf("#   thread %zu, us per step: pairs %.2f  end %.2f  rebuild %.2f  waiting %.2f  (loop %.2f)\n", u,
+                    1e6 * pt.pairs, 1e6 * pt.end, 1e6 * pt.rebuild,
+                    1e6 * (pt.total - pt.pairs - pt.end - pt.rebuild), 1e6 * pt.total);
+      }
       csv += fmt::format("{},{},{:.6g},{:.6g}\n", d.g, t + 1, q.wall, q.cpu);
     }
   }

@@ -422,6 +422,11 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
       {"particle_steps_per_second",
        loop_seconds > 0 ? grains * static_cast<double>(loop_steps) / loop_seconds : 0.0},
       {"note", "particles = free + wall grains (as LAMMPS counts atoms); stepping loop only"}};
+  // Where each thread's stepping time went (this process; waiting = loop - the three parts).
+  nlohmann::json phases = nlohmann::json::array();
+  for (const auto& pt : sys.phase_times())
+    phases.push_back({{"pairs", pt.pairs}, {"end", pt.end}, {"rebuild", pt.rebuild}, {"loop", pt.total}});
+  j["performance"]["thread_seconds"] = phases;
   make_checkpoint();
   io::write_file_atomic(out / "final.data",
                         lammps_data_text(st, fmt::format("nlrheo dem final state, step {}", st.step)));

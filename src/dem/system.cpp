@@ -127,6 +127,9 @@ struct System::Impl {
     std::vector<double> cost, rate;
   };
   Shares pair_share, end_share;
+  // Per thread: where its stepping time went (System::phase_times), padded against false sharing.
+  struct alignas(64) PhaseSlot { System::PhaseTimes t; };
+  std::vector<PhaseSlot> phase;
   std::vector<double> ext_fx, ext_fz, ext_tq;  // external loads, State order
   bool has_external = false;
 
@@ -134,6 +137,7 @@ struct System::Impl {
       max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {
     const std::size_t nt = static_cast<std::size_t>(std::max(threads, 1));
     pair_buf.resize(nt);
+    phase.resize(nt);
     for (Shares* S : {&pair_share, &end_share}) {
       S->busy.resize(nt);
       S->cost.assign(nt, 0.0);
@@ -219,6 +223,12 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
 System::~System() = default;
 
 int System::threads() const { return impl_->team.size(); }
+
+std::vector<System::PhaseTimes> System::phase_times() const {
+  std::vector<PhaseTimes> out;
+  for (const auto& slot : impl_->phase) out.push_back(slot.t);
+  return out;
+}
 
 // State (caller's order) -> internal arrays, in the current internal order.
 void System::Impl::import_state() {
@@ -1046,9 +1056,12 @@ struct Stepper {
       if (tid == 0) md = std::max(md, walls_start<M>(K));
       // With several threads, each one's time at work (not waiting) in each phase between list
       // rebuilds, by which the next rebuild balances the shares (results never depend on them).
+      // Always: the totals of phase_times() (four clock reads per step, ~0.3 % of a step).
       using Clock = std::chrono::steady_clock;
       const bool timed = nt > 1;
       Clock::duration busy_pairs{}, busy_end{};
+      Clock::duration sum_pairs{}, sum_end{}, sum_rebuild{};
+      const auto loop_start = Clock::now();
       for (std::uint64_t k = 0;; ++k) {
         I->max_disp2[tix].v = md;
         team.barrier(tid);
@@ -1056,22 +1069,24 @@ struct Stepper {
         double mx = 0;
         for (int t = 0; t < nt; ++t) mx = std::max(mx, I->max_disp2[static_cast<std::size_t>(t)].v);
         if (mx > half_skin2) {
+          const auto r0 = Clock::now();
           rebuild_now(tid);
+          sum_rebuild += Clock::now() - r0;
           busy_pairs = busy_end = Clock::duration{};
           K = kernel();
           own();
         }
         // Pair forces of own grains (as first grain of a pair).
-        const auto t0 = timed ? Clock::now() : Clock::time_point{};
+        const auto t0 = Clock::now();
         pair_forces(K, pb, pe);
         if constexpr (Forcing) forcing_terms(K, pb, pe);
         if (tid == 0) stop_requested = stop != nullptr && *stop != 0;
-        const auto t1 = timed ? Clock::now() : Clock::time_point{};
+        const auto t1 = Clock::now();
         team.barrier(tid);
         const bool last = stop_requested || k + 1 == nsteps;
         // Gather, body forces and second kick of own grains; unless this was the last step,
         // also the first kick and drift of the next step.
-        const auto t2 = timed ? Clock::now() : Clock::time_point{};
+        const auto t2 = Clock::now();
         md = last ? end_step<Friction, Forcing, External, false>(K, eb, ee, hdt, dt)
                   : end_step<Friction, Forcing, External, true>(K, eb, ee, hdt, dt);
         if (tid == 0) {
@@ -1088,14 +1103,23 @@ struct Stepper {
           ++s->step;
           if (!last) md = std::max(md, walls_start<M>(K));
         }
+        const auto t3 = Clock::now();
+        sum_pairs += t1 - t0;
+        sum_end += t3 - t2;
         if (timed) {
           busy_pairs += t1 - t0;
-          busy_end += Clock::now() - t2;
+          busy_end += t3 - t2;
           I->pair_share.busy[tix].v = std::chrono::duration<double>(busy_pairs).count();
           I->end_share.busy[tix].v = std::chrono::duration<double>(busy_end).count();
         }
         if (last) break;
       }
+      using Sec = std::chrono::duration<double>;
+      System::PhaseTimes& pt = I->phase[tix].t;
+      pt.pairs += Sec(sum_pairs).count();
+      pt.end += Sec(sum_end).count();
+      pt.rebuild += Sec(sum_rebuild).count();
+      pt.total += Sec(Clock::now() - loop_start).count();
     };
     team.run(body);
     return done;

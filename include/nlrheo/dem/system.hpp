@@ -176,6 +176,13 @@ class System {
   const Drive& drive() const { return drive_; }
   int threads() const;
 
+  /// Where each thread's stepping time went, summed over advance() calls since construction
+  /// [s]: the pair phase (pair forces, forcing terms), the end phase (force sums, kicks, drift;
+  /// thread 0 also moves the walls), list rebuilds, and the whole loop. total minus the three
+  /// parts is time spent waiting for the other threads at the two meeting points of a step.
+  struct PhaseTimes { double pairs = 0, end = 0, rebuild = 0, total = 0; };
+  std::vector<PhaseTimes> phase_times() const;
+
   struct Impl;  ///< opaque (neighbour list, threads, scratch)
 
  private:

@@ -145,7 +145,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     if (!sc.lammps_data.empty())
       reader.fail("init.lammps_data", fmt::format("box length L_x = {:.4g} must be >= {} d", state.Lx, kMinLx));
     const long long n_min = static_cast<long long>(
-        std::ceil(kMinLx * kPhiEstimate * 2 * sc.half_gap() / mean_grain_area()));
+        std::ceil(kMinLx * kPhiEstimate * 2 * sc.half_gap() / mean_grain_area(sc.polydispersity)));
     reader.fail(reader.has("cell.L_x") ? "cell.L_x" : "dem.N",
                 fmt::format("gives a box L_x = {:.4g} d, below the minimum {} d (N >= {} for this H, Delta)",
                             state.Lx, kMinLx, n_min));

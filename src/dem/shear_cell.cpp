@@ -12,13 +12,14 @@ namespace nlrheo::dem {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kDMin = 0.8, kDMax = 1.2;  // grain diameters, uniform (the paper's +-20 %)
+// Grain diameters are uniform in [1 - w, 1 + w] d, w = dem.polydispersity (the paper's +-20 %:
+// w = 0.2, the default), for free and wall grains alike.
 // Fewer than 10 steps per contact time: Verlet on a spring of period 2 t_c is unstable at
 // omega dt = 2, and the restitution is already off by several per cent near n_c = 10.
 constexpr double kMinStepsPerContact = 10;
 // Largest centre distance of neighbouring wall grains: the gap, distance minus the two smallest
-// wall radii (0.8 d), stays below the smallest free grain (0.8 d) with a margin.
-constexpr double kMaxWallReach = 1.55;
+// wall radii (1 - w), stays below the smallest free grain (1 - w) with a margin: 1.55 d at w = 0.2.
+double max_wall_reach(double w) { return 1.55 * (1 - w) / 0.8; }
 
 // Paper's critical friction (PHYSICS.md table), used for Y when measure.mu_c is not given.
 constexpr double kMuCFrictionless = 0.094, kMuCFrictional = 0.267;
@@ -26,9 +27,10 @@ constexpr double kMuCFrictionless = 0.094, kMuCFrictional = 0.267;
 double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 }  // namespace
 
-double mean_grain_area() {
+double mean_grain_area(double w) {
   // <d^2> for d uniform on [a, b] is (a^2 + a b + b^2)/3.
-  const double d2 = (kDMin * kDMin + kDMin * kDMax + kDMax * kDMax) / 3.0;
+  const double a = 1 - w, b = 1 + w;
+  const double d2 = (a * a + a * b + b * b) / 3.0;
   return kPi * d2 / 4.0;
 }
 
@@ -65,6 +67,12 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   s.damp_t = p.non_negative("dem.damp_t", p.get_double("dem.damp_t", s.damp_t));
   if (s.damp_t > 0 && s.mu_p == 0)
     p.fail("dem.damp_t", "must be 0 with dem.mu_p = 0 (frictionless grains have no tangential force)");
+  // Read only when given, so scenes (and run.json files) without it stay as they were.
+  if (p.has("dem.polydispersity")) {
+    s.polydispersity = p.get_double("dem.polydispersity");
+    if (!(s.polydispersity >= 0 && s.polydispersity <= 0.4))
+      p.fail("dem.polydispersity", "must be in [0, 0.4] (diameters uniform in [1 - w, 1 + w] d)");
+  }
   s.kn_over_P = p.positive("dem.kn_over_P", p.get_double("dem.kn_over_P", s.kn_over_P));
   if (p.has("dem.dt") && p.has("dem.n_c"))
     p.fail("dem.dt", "give either dem.dt or dem.n_c, not both");
@@ -94,7 +102,7 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   } else if (p.has("cell.L_x")) {
     if (p.has("dem.N")) p.fail("cell.L_x", "give either cell.L_x or dem.N, not both");
     s.L_x = p.positive("cell.L_x", p.get_double("cell.L_x"));
-    s.N = std::llround(kPhiEstimate * s.L_x * 2 * s.half_gap() / mean_grain_area());
+    s.N = std::llround(kPhiEstimate * s.L_x * 2 * s.half_gap() / mean_grain_area(s.polydispersity));
     if (s.N < 1) p.fail("cell.L_x", "box holds no grain");
   } else {
     s.N = p.get_int("dem.N", s.N);
@@ -113,13 +121,15 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     s.tau = p.get_double("walls.tau");
   }
   s.P_w = p.positive("walls.P_w", p.get_double("walls.P_w", s.P_w));
+  const double reach_max = max_wall_reach(s.polydispersity);
   // Read only when given, so scenes (and run.json files) without it stay as they were.
   if (p.has("walls.spacing")) {
     s.wall_spacing = p.get_double("walls.spacing");
-    // Upper bound: the widest gap (spacing - smallest wall grain 0.8) must stay below the
-    // smallest free grain (0.8), or grains could pass through the wall.
-    if (!(s.wall_spacing >= 1.0 && s.wall_spacing <= kMaxWallReach))
-      p.fail("walls.spacing", "must be in [1, 1.55] d (wider gaps would let grains through the wall)");
+    // Upper bound: the widest gap (spacing - smallest wall grain) must stay below the
+    // smallest free grain, or grains could pass through the wall.
+    if (!(s.wall_spacing >= 1.0 && s.wall_spacing <= reach_max))
+      p.fail("walls.spacing", fmt::format("must be in [1, {:.4g}] d at dem.polydispersity = {} (wider gaps "
+                                          "would let grains through the wall)", reach_max, s.polydispersity));
   }
   // Read only when given, so scenes (and run.json files) without it stay as they were.
   if (p.has("walls.normal_control")) {
@@ -133,12 +143,12 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     // Wall grains sit up to `roughness` further back than their neighbours; the widest gap,
     // between centres sqrt(spacing^2 + roughness^2) apart, must stay closed as for spacing.
     const double reach = std::hypot(s.wall_spacing, s.wall_roughness);
-    if (!(s.wall_roughness >= 0 && reach <= kMaxWallReach))
+    if (!(s.wall_roughness >= 0 && reach <= reach_max))
       p.fail("walls.roughness",
              fmt::format("must be >= 0 with sqrt(spacing^2 + roughness^2) <= {} d (spacing {}: "
                          "roughness <= {:.3g}); wider gaps would let grains through the wall",
-                         kMaxWallReach, s.wall_spacing,
-                         std::sqrt(std::max(0.0, kMaxWallReach * kMaxWallReach -
+                         reach_max, s.wall_spacing,
+                         std::sqrt(std::max(0.0, reach_max * reach_max -
                                                      s.wall_spacing * s.wall_spacing))));
   }
   if (s.mode == WallMode::kStress && !(std::fabs(s.tau) < 10 * s.P_w))
@@ -172,11 +182,12 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
 
 double box_length(const ShearCellScene& s) {
   if (s.L_x > 0) return s.L_x;
-  return static_cast<double>(s.N) * mean_grain_area() / (kPhiEstimate * 2 * s.half_gap());
+  return static_cast<double>(s.N) * mean_grain_area(s.polydispersity) / (kPhiEstimate * 2 * s.half_gap());
 }
 
 State prepare_packing(const ShearCellScene& sc) {
   std::mt19937_64 rng(sc.seed);
+  const double kDMin = 1 - sc.polydispersity, kDMax = 1 + sc.polydispersity;
   auto diameter = [&] { return kDMin + (kDMax - kDMin) * uniform01(rng); };
   const double Lx = box_length(sc);
   const double L = sc.half_gap();
@@ -187,7 +198,7 @@ State prepare_packing(const ShearCellScene& sc) {
   // taller than the cell; the top wall compacts them under P_w during the transient.
   const std::size_t N = static_cast<std::size_t>(sc.N);
   constexpr double kPhiInsert = 0.5;
-  double height = static_cast<double>(N) * mean_grain_area() / (kPhiInsert * Lx) + kDMax;
+  double height = static_cast<double>(N) * mean_grain_area(sc.polydispersity) / (kPhiInsert * Lx) + kDMax;
   const double cs = kDMax;  // cell size: any overlapping pair is in adjacent cells
   const int ncx = std::max(1, static_cast<int>(std::floor(Lx / cs)));
   std::vector<std::vector<std::size_t>> cells;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "nlrheo/core/error.hpp"
@@ -486,6 +487,58 @@ TEST(ShearCell, WallSpacingSetsTheWallGrainsAndIsChecked) {
   bad.apply_override("walls.spacing=1.7");
   try {
     (void)read_shear_cell_scene(bad, kTiny.parent_path());
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("walls.spacing"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ShearCell, PolydispersitySetsTheDiametersAndIsChecked) {
+  ParamReader p = ParamReader::from_file(kTiny);
+  const auto sc = read_shear_cell_scene(p, kTiny.parent_path());
+  EXPECT_FALSE(p.resolved()["dem"].contains("polydispersity"));  // absent stays absent
+  const State base = prepare_packing(sc);
+  for (double w : {0.1, 0.3}) {
+    ParamReader q = ParamReader::from_file(kTiny);
+    q.apply_override(fmt::format("dem.polydispersity={}", w));
+    const State s = prepare_packing(read_shear_cell_scene(q, kTiny.parent_path()));
+    EXPECT_EQ(s.n_free, base.n_free);
+    // Diameters uniform in [1 - w, 1 + w]: all inside, mean 1 and variance w^2/3 to within the
+    // sampling error of n grains (4 standard errors).
+    double sum = 0, sum2 = 0, lo = 2, hi = 0;
+    for (std::size_t k = 0; k < s.size(); ++k) {
+      const double d = 2 * s.r[k];
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+      if (k < s.n_free) {
+        sum += d;
+        sum2 += d * d;
+      }
+    }
+    const double n = static_cast<double>(s.n_free), mean = sum / n, var = sum2 / n - mean * mean;
+    EXPECT_GE(lo, 1 - w);
+    EXPECT_LE(hi, 1 + w);
+    EXPECT_GT(hi - lo, 1.8 * w);  // the whole range is used
+    EXPECT_NEAR(mean, 1.0, 4 * w / std::sqrt(3 * n));
+    EXPECT_NEAR(var / (w * w / 3), 1.0, 4 * std::sqrt(0.8 / n));  // var of d^2 terms: 4/5 (w^2/3)^2
+  }
+  // The default (0.2) is the paper's +-20 %, as before the key existed.
+  ParamReader q = ParamReader::from_file(kTiny);
+  q.apply_override("dem.polydispersity=0.2");
+  const State same = prepare_packing(read_shear_cell_scene(q, kTiny.parent_path()));
+  ASSERT_EQ(same.size(), base.size());
+  for (std::size_t k = 0; k < same.size(); ++k) ASSERT_EQ(same.r[k], base.r[k]);
+  // Wider sizes: narrower wall spacing allowed (the gaps must stay below the smallest grain).
+  for (const char* bad : {"dem.polydispersity=0.5", "dem.polydispersity=-0.1"}) {
+    ParamReader b = ParamReader::from_file(kTiny);
+    b.apply_override(bad);
+    EXPECT_THROW((void)read_shear_cell_scene(b, kTiny.parent_path()), InputError) << bad;
+  }
+  ParamReader b = ParamReader::from_file(kTiny);
+  b.apply_override("dem.polydispersity=0.35");
+  b.apply_override("walls.spacing=1.5");
+  try {
+    (void)read_shear_cell_scene(b, kTiny.parent_path());
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("walls.spacing"), std::string::npos) << e.what();

@@ -3,23 +3,25 @@
 ///
 /// Geometry (units d = rho = 1, P = P_w): periodic in x with period L_x; the bulk |z| < H/2,
 /// buffers H/2 < |z| < H/2 + Delta, the wall surfaces nominally at z = -+(H/2 + Delta). Each
-/// wall is one layer of glued grains (diameters uniform in [0.8, 1.2] d, spacing ~1 d, centres
+/// wall is one layer of glued grains (diameters as the free grains', spacing ~1 d, centres
 /// 0.5 d behind the surface). By default the bottom wall is fixed in z and the top wall carries
 /// the normal load P_w L_x and moves freely in z; walls.normal_control = "both" loads both.
 ///
 /// Scene keys (all read through ParamReader; units in brackets):
 ///   [dem]    N (2000; or from cell.L_x), mu_p (0.4) >= 0, e (0.9) in (0, 1],
 ///            kn_over_P (1e4) > 0, n_c (50) >= 10, or dt (instead of n_c, <= t_c/10), seed (1),
-///            damp_t (0) >= 0: tangential dashpot as a fraction of the normal one (system.hpp)
+///            damp_t (0) >= 0: tangential dashpot as a fraction of the normal one (system.hpp),
+///            polydispersity (0.2) in [0, 0.4]: diameters of free and wall grains uniform in
+///            [1 - w, 1 + w] d (the paper's "+-20 %")
 ///   [cell]   H (45) > 0, Delta (5) >= 0, L_x (instead of N) [d]
 ///   [walls]  U_w [sqrt(P/rho)] or tau [P] (exactly one), P_w (1) > 0 [P],
-///            spacing (optional, in [1, 1.55]) [d]: centre spacing of the glued wall grains;
+///            spacing (optional, in [1, 1.55 (1 - w)/0.8]) [d]: centre spacing of the wall grains;
 ///            absent: about 1 d (touching grains, a shallow bumpiness). Wider spacing seats free
 ///            grains between wall grains: rougher walls (frictionless grains slip on the default)
 ///            normal_control ("top"): "top" = the bottom wall is fixed in z and the top wall
 ///            carries P_w; "both" = both walls carry P_w and move oppositely in z, so the cell
 ///            stays centred on the buffer forcing (fixed at +-(H + Delta)/2) when it dilates
-///            roughness (optional, >= 0, sqrt(spacing^2 + roughness^2) <= 1.55) [d]: each wall
+///            roughness (optional, >= 0, sqrt(spacing^2 + roughness^2) within spacing's bound) [d]: each wall
 ///            grain set back from the surface by a random depth in [0, roughness]; absent: 0
 ///   [buffer] g (0) >= 0 [P/(rho d)]
 ///   [init]   lammps_data: start from a LAMMPS data file (types 1 free, 2 bottom, 3 top wall)
@@ -41,6 +43,7 @@ struct ShearCellScene {
   long long N = 2000;
   double mu_p = 0.4, e = 0.9, kn_over_P = 1e4, n_c = 50, dt = 0;  ///< dt = 0: from n_c
   double damp_t = 0;
+  double polydispersity = 0.2;  ///< w: diameters uniform in [1 - w, 1 + w] d (dem.polydispersity)
   std::uint64_t seed = 1;
   double H = 45, Delta = 5, L_x = 0;
   WallMode mode = WallMode::kVelocity;
@@ -63,8 +66,8 @@ struct ShearCellScene {
 /// `scene_dir`. InputError names key, value and rule. Does not call finish().
 ShearCellScene read_shear_cell_scene(ParamReader& reader, const std::filesystem::path& scene_dir);
 
-/// Mean area of a free grain, pi <d^2>/4 with d uniform in [0.8, 1.2].
-double mean_grain_area();
+/// Mean area of a free grain, pi <d^2>/4 with d uniform in [1 - w, 1 + w] (w = polydispersity).
+double mean_grain_area(double polydispersity);
 /// Packing fraction assumed when L_x is derived from N (or N from L_x): a sheared 2D
 /// polydisperse packing under P_w at k_n/P = 1e4 sits at phi ~ 0.80-0.83.
 constexpr double kPhiEstimate = 0.81;

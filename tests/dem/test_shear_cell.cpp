@@ -59,6 +59,18 @@ fs::path tiny_variant(const std::string& name, const std::string& from, const st
   return dir / "scene.toml";
 }
 
+// Reading the tiny scene with these overrides must fail with an InputError naming `key`.
+void expect_scene_error(const std::vector<std::string>& sets, const std::string& key) {
+  ParamReader p = ParamReader::from_file(kTiny);
+  for (const auto& kv : sets) p.apply_override(kv);
+  try {
+    (void)read_shear_cell_scene(p, kTiny.parent_path());
+    ADD_FAILURE() << "accepted " << sets.back();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+  }
+}
+
 std::vector<double> column(const io::CsvTable& t, const std::string& name) {
   for (std::size_t k = 0; k < t.names.size(); ++k)
     if (t.names[k] == name) return t.columns[k];
@@ -376,14 +388,7 @@ TEST(ShearCell, BothWallsCarryTheLoadAndKeepTheCellCentred) {
   }
   EXPECT_EQ(a.state().top_vz, b.state().top_vz);
 
-  ParamReader bad = ParamReader::from_file(kTiny);
-  bad.apply_override("walls.normal_control=bottom");
-  try {
-    (void)read_shear_cell_scene(bad, kTiny.parent_path());
-    ADD_FAILURE() << "accepted normal_control = bottom";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("walls.normal_control"), std::string::npos) << e.what();
-  }
+  expect_scene_error({"walls.normal_control=bottom"}, "walls.normal_control");
 }
 
 TEST(ShearCell, LammpsDataRoundTripAndStart) {
@@ -483,14 +488,7 @@ TEST(ShearCell, WallSpacingSetsTheWallGrainsAndIsChecked) {
   EXPECT_EQ(r.n_top, r.n_bottom);
   EXPECT_EQ(r.n_free, flat.n_free);
 
-  ParamReader bad = ParamReader::from_file(kTiny);
-  bad.apply_override("walls.spacing=1.7");
-  try {
-    (void)read_shear_cell_scene(bad, kTiny.parent_path());
-    FAIL() << "expected InputError";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("walls.spacing"), std::string::npos) << e.what();
-  }
+  expect_scene_error({"walls.spacing=1.7"}, "walls.spacing");
 }
 
 TEST(ShearCell, PolydispersitySetsTheDiametersAndIsChecked) {
@@ -529,20 +527,9 @@ TEST(ShearCell, PolydispersitySetsTheDiametersAndIsChecked) {
   ASSERT_EQ(same.size(), base.size());
   for (std::size_t k = 0; k < same.size(); ++k) ASSERT_EQ(same.r[k], base.r[k]);
   // Wider sizes: narrower wall spacing allowed (the gaps must stay below the smallest grain).
-  for (const char* bad : {"dem.polydispersity=0.5", "dem.polydispersity=-0.1"}) {
-    ParamReader b = ParamReader::from_file(kTiny);
-    b.apply_override(bad);
-    EXPECT_THROW((void)read_shear_cell_scene(b, kTiny.parent_path()), InputError) << bad;
-  }
-  ParamReader b = ParamReader::from_file(kTiny);
-  b.apply_override("dem.polydispersity=0.35");
-  b.apply_override("walls.spacing=1.5");
-  try {
-    (void)read_shear_cell_scene(b, kTiny.parent_path());
-    FAIL() << "expected InputError";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("walls.spacing"), std::string::npos) << e.what();
-  }
+  for (const char* bad : {"dem.polydispersity=0.5", "dem.polydispersity=-0.1"})
+    expect_scene_error({bad}, "dem.polydispersity");
+  expect_scene_error({"dem.polydispersity=0.35", "walls.spacing=1.5"}, "walls.spacing");
 }
 
 TEST(ShearCell, WallRoughnessSetsWallGrainsBackAndIsChecked) {
@@ -579,16 +566,8 @@ TEST(ShearCell, WallRoughnessSetsWallGrainsBackAndIsChecked) {
   EXPECT_GT(lo_t, 0.3);
   EXPECT_LT(max_reach, 0.8);
 
-  for (const char* bad : {"walls.roughness=1.2", "walls.roughness=-0.1"}) {
-    ParamReader b = ParamReader::from_file(kTiny);
-    b.apply_override(bad);
-    try {
-      (void)read_shear_cell_scene(b, kTiny.parent_path());
-      ADD_FAILURE() << "accepted " << bad;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("walls.roughness"), std::string::npos) << e.what();
-    }
-  }
+  for (const char* bad : {"walls.roughness=1.2", "walls.roughness=-0.1"})
+    expect_scene_error({bad}, "walls.roughness");
 }
 
 }  // namespace

@@ -150,7 +150,9 @@ inline void run_hard_case(const HardCase& c, const char* first_scheme = "compact
     for (double x : sol.I) ASSERT_GE(x, 0) << what;
     expect_truncation_level_residual(stress, sol, what);
     const BulkAnalysis b = analyse_bulk(stress, sol);
-    if (b.has_fit && b.fit.converged) EXPECT_TRUE(std::isfinite(b.fit.ell)) << what;
+    if (b.has_fit && b.fit.converged) {
+      EXPECT_TRUE(std::isfinite(b.fit.ell)) << what;
+    }
   }
   if (!c.velocity_control || sol.status != FlowStatus::Flowing) return;
   // Velocity control at the stress-controlled run's wall velocity returns its stress.

@@ -1056,7 +1056,8 @@ struct Stepper {
       if (tid == 0) md = std::max(md, walls_start<M>(K));
       // With several threads, each one's time at work (not waiting) in each phase between list
       // rebuilds, by which the next rebuild balances the shares (results never depend on them).
-      // Always: the totals of phase_times() (four clock reads per step, ~0.3 % of a step).
+      // Always: the totals of phase_times() (four clock reads per step; 28 ns each on the
+      // development VM, about 0.5 % of a 23 us step).
       using Clock = std::chrono::steady_clock;
       const bool timed = nt > 1;
       Clock::duration busy_pairs{}, busy_end{};

@@ -88,7 +88,9 @@ TEST(Compact6, WallsAndGeometries) {
     const Solution1D c6 = solve_with(c.toml, n, "compact6");
     const double e4 = nodal_error(c4, ref, 8), e6 = nodal_error(c6, ref, 8);
     EXPECT_LE(e6, 1.05 * e4) << c.name << ": compact4 " << e4 << ", compact6 " << e6;
-    if (c.dirichlet_walls) EXPECT_LT(e6, e4 / 10) << c.name << ": compact4 " << e4 << ", compact6 " << e6;
+    if (c.dirichlet_walls) {
+      EXPECT_LT(e6, e4 / 10) << c.name << ": compact4 " << e4 << ", compact6 " << e6;
+    }
   }
 }
 

@@ -187,8 +187,8 @@ double box_length(const ShearCellScene& s) {
 
 State prepare_packing(const ShearCellScene& sc) {
   std::mt19937_64 rng(sc.seed);
-  const double kDMin = 1 - sc.polydispersity, kDMax = 1 + sc.polydispersity;
-  auto diameter = [&] { return kDMin + (kDMax - kDMin) * uniform01(rng); };
+  const double d_min = 1 - sc.polydispersity, d_max = 1 + sc.polydispersity;
+  auto diameter = [&] { return d_min + (d_max - d_min) * uniform01(rng); };
   const double Lx = box_length(sc);
   const double L = sc.half_gap();
   State s;
@@ -198,8 +198,8 @@ State prepare_packing(const ShearCellScene& sc) {
   // taller than the cell; the top wall compacts them under P_w during the transient.
   const std::size_t N = static_cast<std::size_t>(sc.N);
   constexpr double kPhiInsert = 0.5;
-  double height = static_cast<double>(N) * mean_grain_area(sc.polydispersity) / (kPhiInsert * Lx) + kDMax;
-  const double cs = kDMax;  // cell size: any overlapping pair is in adjacent cells
+  double height = static_cast<double>(N) * mean_grain_area(sc.polydispersity) / (kPhiInsert * Lx) + d_max;
+  const double cs = d_max;  // cell size: any overlapping pair is in adjacent cells
   const int ncx = std::max(1, static_cast<int>(std::floor(Lx / cs)));
   std::vector<std::vector<std::size_t>> cells;
   int ncz = 0;
@@ -218,7 +218,7 @@ State prepare_packing(const ShearCellScene& sc) {
     const double rr = 0.5 * d;
     for (int attempt = 0;; ++attempt) {
       if (attempt > 0 && attempt % 2000 == 0) {  // crowded: make room above (deterministic)
-        height += kDMax;
+        height += d_max;
         grow(height);
       }
       const double x = Lx * uniform01(rng);

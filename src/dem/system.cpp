@@ -1054,12 +1054,11 @@ struct Stepper {
       const double hdt = 0.5 * dt;
       double md = kick_drift(K, eb, ee, hdt, dt);
       if (tid == 0) md = std::max(md, walls_start<M>(K));
-      // With several threads, each one's time at work (not waiting) in each phase between list
-      // rebuilds, by which the next rebuild balances the shares (results never depend on them).
-      // Always: the totals of phase_times() (four clock reads per step; 28 ns each on the
-      // development VM, about 0.5 % of a 23 us step).
+      // Each thread's time at work (not waiting) in each phase: between list rebuilds, by which
+      // the next rebuild balances the shares with several threads (results never depend on
+      // them), and in total for phase_times(). Four clock reads per step; 28 ns each on the
+      // development VM, about 0.5 % of a 23 us step.
       using Clock = std::chrono::steady_clock;
-      const bool timed = nt > 1;
       Clock::duration busy_pairs{}, busy_end{};
       Clock::duration sum_pairs{}, sum_end{}, sum_rebuild{};
       const auto loop_start = Clock::now();
@@ -1107,12 +1106,10 @@ struct Stepper {
         const auto t3 = Clock::now();
         sum_pairs += t1 - t0;
         sum_end += t3 - t2;
-        if (timed) {
-          busy_pairs += t1 - t0;
-          busy_end += t3 - t2;
-          I->pair_share.busy[tix].v = std::chrono::duration<double>(busy_pairs).count();
-          I->end_share.busy[tix].v = std::chrono::duration<double>(busy_end).count();
-        }
+        busy_pairs += t1 - t0;
+        busy_end += t3 - t2;
+        I->pair_share.busy[tix].v = std::chrono::duration<double>(busy_pairs).count();
+        I->end_share.busy[tix].v = std::chrono::duration<double>(busy_end).count();
         if (last) break;
       }
       using Sec = std::chrono::duration<double>;

@@ -13,6 +13,28 @@ namespace {
 
 struct SlideResult { double max_disp, vx, expected_vx, time; };
 
+// A free grain (r = 0.5, initial x-velocity vx0) resting with its equilibrium overlap F_N/k_n on
+// one large bottom-wall grain (R = 50, a nearly flat wall), pressed by the external load F_N; a
+// far-away top-wall grain with P_w = 0 completes the wall set-up. `history` pre-stretches the
+// tangential spring; the caller adds the tangential loads (set_external_load replaces them all).
+System grain_on_flat_wall(const ContactParams& c, double F_N, double vx0,
+                          std::vector<State::History> history) {
+  using testing::Grain;
+  const double r = 0.5, R = 50, delta0 = F_N / c.kn;
+  State s = testing::make_state({Grain{5, r + R - delta0, r, vx0},
+                                 Grain{5, 0, R, 0, 0, 0, GrainType::kBottomWall},
+                                 Grain{5, 200, r, 0, 0, 0, GrainType::kTopWall}},
+                                20);
+  s.x_ref = s.x;
+  s.z_ref = s.z;
+  s.history = std::move(history);
+  Drive d;
+  d.mode = WallMode::kVelocity;
+  d.U_w = 0;
+  d.P_w = 0;
+  return System(std::move(s), c, d);
+}
+
 // Free grain (r = 0.5) on top of one large bottom-wall grain (R = 50, a nearly flat wall, so
 // that the contact normal tilts by only dx/R while the grain slides); a far-away top-wall grain with P_w = 0
 // completes the wall set-up. Loads on the free grain: F_N down, F_x along x applied at the
@@ -20,30 +42,16 @@ struct SlideResult { double max_disp, vx, expected_vx, time; };
 // static equilibrium: no rolling, the tangential spring alone holds the load. The normal and
 // tangential springs start at their equilibrium stretch, so there is no loading overshoot.
 SlideResult load_grain(double load_ratio, double damp_t = 0) {
-  using testing::Grain;
   const double r = 0.5, kn = 1e4, mu = 0.4, F_N = 1.0;
   const double F_x = load_ratio * mu * F_N;
-  const double delta0 = F_N / kn;
-  const double R = 50;
-  State s = testing::make_state({Grain{5, r + R - delta0, r},
-                                 Grain{5, 0, R, 0, 0, 0, GrainType::kBottomWall},
-                                 Grain{5, 200, r, 0, 0, 0, GrainType::kTopWall}},
-                                20);
-  s.x_ref = s.x;
-  s.z_ref = s.z;
-  // Spring pre-stretched to hold F_x: force on the grain along t = (-1, 0) is F_t t = -F_x.
-  const double kt = 0.5 * kn;
-  s.history = {{0, 1, -std::min(F_x, mu * F_N) / kt}};
   ContactParams c;
   c.kn = kn;
   c.e = 0.9;
   c.mu_p = mu;
   c.damp_t = damp_t;
-  Drive d;
-  d.mode = WallMode::kVelocity;
-  d.U_w = 0;
-  d.P_w = 0;
-  System sys(std::move(s), c, d);
+  // Spring pre-stretched to hold F_x: force on the grain along t = (-1, 0) is F_t t = -F_x.
+  const double kt = 0.5 * kn;
+  System sys = grain_on_flat_wall(c, F_N, 0.0, {{0, 1, -std::min(F_x, mu * F_N) / kt}});
   sys.set_external_load({F_x, 0, 0}, {-F_N, 0, 0}, {r * F_x, 0, 0});
   const double x0 = sys.state().x[0];
   const std::uint64_t steps = 2000;
@@ -97,25 +105,14 @@ TEST(Friction, TangentialDashpotKeepsTheCoulombThreshold) {
 struct Ring { double decrement, period; };
 
 Ring ring_down(double damp_t, double e, double n_c) {
-  using testing::Grain;
   const double r = 0.5, kn = 1e4, F_N = 1.0, v0 = 1e-3;
-  const double R = 50, delta0 = F_N / kn;
-  State s = testing::make_state({Grain{5, r + R - delta0, r, v0},
-                                 Grain{5, 0, R, 0, 0, 0, GrainType::kBottomWall},
-                                 Grain{5, 200, r, 0, 0, 0, GrainType::kTopWall}},
-                                20);
-  s.x_ref = s.x;
-  s.z_ref = s.z;
   ContactParams c;
   c.kn = kn;
   c.e = e;
   c.mu_p = 10;  // never slides: the spring force stays ~0.04, the cap is 10
   c.damp_t = damp_t;
   c.n_c = n_c;
-  Drive d;
-  d.mode = WallMode::kVelocity;
-  d.P_w = 0;
-  System sys(std::move(s), c, d);
+  System sys = grain_on_flat_wall(c, F_N, v0, {});
   sys.set_external_load({0, 0, 0}, {-F_N, 0, 0}, {0, 0, 0});
   // Maxima of s, located to a fraction of a step by the parabola through three samples.
   std::vector<double> peak_s, peak_t;

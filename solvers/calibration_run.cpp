@@ -1,7 +1,11 @@
 // One calibration (steps 1-4) and its output folder; see include/nlrheo/solvers/calibration_run.hpp.
 #include "nlrheo/solvers/calibration_run.hpp"
 
+#include <cctype>
 #include <cmath>
+#include <set>
+
+#include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
@@ -29,15 +33,52 @@ nlohmann::json window_scan(const Calibration& c, NonlinearFitOptions no, const s
   return rows;
 }
 
+/// A file name for a profile: its run folder's (or file's) name.
+std::string run_name(const std::string& source) {
+  std::filesystem::path p(source);
+  while (!p.empty() && p.filename().empty()) p = p.parent_path();  // "runs/Yb0.8/" -> "Yb0.8"
+  // A data file's extension is not part of the name (a run folder "Yb0.8" keeps its dot).
+  std::string n = std::filesystem::is_regular_file(p) ? p.stem().string() : p.filename().string();
+  for (char& ch : n)
+    if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' || ch == '-')) ch = '_';
+  return n.empty() ? std::string("profile") : n;
+}
+
+/// One row per window: its rate (data, bulk_creep model), I, and l_loc to the next window.
+std::string local_rates_csv(const BulkCreepRun& r) {
+  const auto& w = r.data;
+  const calibration::LocalLengths ll = calibration::local_lengths(w);
+  std::string out = fmt::format(
+      "# nlrheo calibrate: shear rate in windows of the bulk of '{}' (units d = rho = 1; rates in sqrt(P/rho)/d)\n"
+      "# gamma_dot: least-squares slope of u over the window's bins (errors: {}); gamma_dot_model: the bulk_creep fit "
+      "through the same windows (nu = {:.6g}); l_loc: 1/|d ln gamma_dot/dz| from this window to the next, at z_mid "
+      "(NaN where a rate is not resolved at 2 sigma)\n"
+      "z,gamma_dot,gamma_dot_err,I,I_err,gamma_dot_model,z_mid,l_loc,l_loc_err\n",
+      r.source, w.error_kind, r.nu);
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    const double model = i < r.model_gamma_dot.size() ? r.model_gamma_dot[i] : NAN;
+    const bool has_next = i < ll.z.size();
+    out += fmt::format("{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", w.z[i], w.gamma_dot[i],
+                       w.gamma_dot_err[i], w.I[i], w.I_err[i], model, has_next ? ll.z[i] : NAN,
+                       has_next ? ll.ell[i] : NAN, has_next ? ll.ell_err[i] : NAN);
+  }
+  return out;
+}
+
 }  // namespace
 
 Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options) {
   Calibration c;
   c.profiles = std::move(profiles);
   calibration::CampaignOptions steps = options.steps;
-  // The non-local fit can still estimate nu; with mu_only nu is not asked for.
-  steps.allow_missing_nu = options.nonlinear || options.mu_only;
+  // The other estimators can still estimate nu; with mu_only nu is not asked for.
+  steps.allow_missing_nu = options.nonlinear || options.bulk_creep || options.mu_only;
   const bool nonlinear = options.nonlinear && !options.mu_only;
+  if (options.nu_estimator != "auto" && options.nu_estimator != "whole_profile" &&
+      options.nonlinear_parameters == NonlinearFitParameters::All)
+    throw InputError(fmt::format("--nu-estimator = {} with --nonlinear-fit all: the top level would mix nu of one "
+                                 "estimator with mu(I) of another; use --nonlinear-fit nu",
+                                 options.nu_estimator));
   c.steps = calibration::calibrate(c.profiles, steps);
   c.json = calibration::campaign_json(c.steps, steps);
 
@@ -73,6 +114,36 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
     c.json["nu_nonlinear"]["start_used"] = best;
     if (!options.window_scan.empty()) c.json["window_scan"] = window_scan(c, no, options.window_scan);
   }
+  if (!options.mu_only) {
+    const auto& r = c.steps;
+    const PowerLaw law{r.mu_fit.mu_c.value, r.mu_fit.b.value, r.mu_fit.alpha.value};
+    const double nu0 = r.nu.value > 0 && std::isfinite(r.nu.value) ? r.nu.value : options.start_nu;
+    if (options.bulk_creep) {
+      BulkCreepOptions bo = options.bulk_creep_options;
+      bo.measured_pressure = !options.analytic_pressure;
+      bo.start_nu = nu0;
+      c.bulk_creep = fit_bulk_creep_all(c.profiles, law, r.mu_fit.covariance, bo);
+    }
+    if (nonlinear && options.whole_profile_per_run) {
+      NonlinearFitOptions no;
+      no.model.wall_exclusion = options.wall_exclusion;
+      no.model.measured_pressure = !options.analytic_pressure;
+      const Rheology start = c.nonlinear.converged ? c.nonlinear.rheology : Rheology{law, nu0};
+      for (const auto& p : c.profiles) c.whole_per_run.push_back(fit_nonlinear({p}, start, no));
+    }
+    c.json["nu_estimates"] = nu_estimates_json({&c.steps, options.bulk_creep ? &c.bulk_creep : nullptr,
+                                                nonlinear ? &c.nonlinear : nullptr,
+                                                options.whole_profile_per_run && nonlinear ? &c.whole_per_run : nullptr});
+    if (c.json["nu_estimates"].contains("bulk_creep")) {
+      std::set<std::string> taken;  // two inputs of one name (e.g. groupA/runs/Yb0.8, groupB/runs/Yb0.8)
+      for (std::size_t k = 0; k < c.bulk_creep.runs.size(); ++k) {
+        std::string name = run_name(c.bulk_creep.runs[k].source), unique = name;
+        for (int n = 2; !taken.insert(unique).second; ++n) unique = fmt::format("{}_{}", name, n);
+        c.json["nu_estimates"]["bulk_creep"]["per_run"][k]["local_rates"] = "local_rates/" + unique + ".csv";
+      }
+    }
+    choose_nu(c.json, options.nu_estimator);
+  }
   c.json["options"]["nonlinear"] =
       !nonlinear ? "off" : (options.nonlinear_parameters == NonlinearFitParameters::All ? "all" : "nu");
   c.json["options"]["mu_only"] = options.mu_only;
@@ -81,9 +152,15 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
   const auto& nu = c.json["nu"]["value"];
   if (options.mu_only) {
     c.json["nu"] = {{"value", nullptr}, {"error", nullptr}, {"method", "none (mu_only)"}};
-  } else if (!nu.is_number() || !std::isfinite(nu.get<double>()))
-    throw NumericalError("no estimate of nu: no profile usable for the linear estimate and the non-local fit did not "
-                         "converge (" + c.nonlinear.message + "); --mu-only fits mu(I) alone");
+  } else if (!nu.is_number() || !std::isfinite(nu.get<double>())) {
+    const std::string why = fmt::format("no profile usable for the linear estimate, none whose bulk determines nu "
+                                        "(bulk_creep: {} of {})",
+                                        c.bulk_creep.n_used, c.bulk_creep.runs.size());
+    // Without the non-local fit it is the profiles that lack lengths: an input problem, as before.
+    if (!nonlinear) throw InputError("no profile usable for nu: " + why + "; --mu-only fits mu(I) alone");
+    throw NumericalError("no estimate of nu: " + why + " and the non-local fit did not converge (" +
+                         c.nonlinear.message + "); --mu-only fits mu(I) alone");
+  }
 
   c.plot_data = nlohmann::json::array();
   const auto& nl = c.nonlinear;
@@ -106,6 +183,12 @@ std::vector<std::string> write_calibration(const std::filesystem::path& dir, con
   io::ensure_directory(dir);
   io::write_file_atomic(dir / "calibration.json", io::to_json_text(c.json));
   io::write_file_atomic(dir / "profiles_data.json", io::to_json_text(c.plot_data));
+  if (!c.bulk_creep.runs.empty()) {
+    io::ensure_directory(dir / "local_rates");
+    const auto& rows = c.json["nu_estimates"]["bulk_creep"]["per_run"];
+    for (std::size_t k = 0; k < c.bulk_creep.runs.size(); ++k)
+      io::write_file_atomic(dir / rows[k]["local_rates"].get<std::string>(), local_rates_csv(c.bulk_creep.runs[k]));
+  }
   const auto& nu = c.json["nu"]["value"];
   if (nu.is_number() && std::isfinite(nu.get<double>()))
     io::write_file_atomic(dir / "rheology.toml", calibration::rheology_toml(c.json));

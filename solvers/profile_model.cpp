@@ -15,7 +15,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Numerov's positivity margin, as read_scene enforces for "compact4" (h^2/(12 nu) <= 0.75).
 constexpr double kCompact4Limit = 0.75;
 
-/// Cubic Hermite interpolation of u from nodal u and du/dz (exact at the nodes, fourth order).
+}  // namespace
+
 double hermite(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& du, double x) {
   const std::size_t n = z.size();
   if (x <= z.front()) return u.front();
@@ -26,7 +27,6 @@ double hermite(const std::vector<double>& z, const std::vector<double>& u, const
   return (2 * t3 - 3 * t2 + 1) * u[k] + (t3 - 2 * t2 + t) * h * du[k] + (-2 * t3 + 3 * t2) * u[k + 1] +
          (t3 - t2) * h * du[k + 1];
 }
-}  // namespace
 
 ProfileModel::ProfileModel(calibration::ProfileData data, ProfileModelOptions options)
     : data_(std::move(data)), options_(options) {

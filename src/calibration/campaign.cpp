@@ -20,6 +20,9 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kAtYield = 1e-9;  // |Y_b - 1| below this: l diverges, no nu information
+// A sinh fit's gamma_dot_inf this many standard errors from 0 below yield is flagged: the
+// theory has none there (issue 14).
+constexpr double kBelowYieldSigma = 3.0;
 
 std::string lower(std::string s) {
   for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -441,6 +444,11 @@ DivergenceFit fit_divergence(const std::vector<double>& Y, const std::vector<dou
 
 }  // namespace
 
+namespace {
+CampaignResult finish_calibration(CampaignResult res, const std::vector<bool>& has_errors,
+                                  const CampaignOptions& options);
+}  // namespace
+
 CampaignResult calibrate(const std::vector<ProfileData>& profiles, const CampaignOptions& options) {
   CampaignResult res;
   std::vector<bool> has_errors;
@@ -496,6 +504,14 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     res.profiles.push_back(std::move(r));
   }
   auto& pr = res.profiles;
+  if (options.given_law) {
+    // mu(I) given (calibrate --rheology): no selection, no fit; the law's errors are unknown (0).
+    const PowerLaw& g = *options.given_law;
+    res.mu_fit.mu_c = {g.mu_c, 0}, res.mu_fit.b = {g.b, 0}, res.mu_fit.alpha = {g.alpha, 0};
+    res.mu_fit.converged = true;
+    res.mu_fit.message = "given (--rheology), not fitted";
+    return finish_calibration(std::move(res), has_errors, options);
+  }
   const std::size_t n_free = options.fixed_alpha ? 2 : 3;
 
   // --- mu(I) on the above-yield points (selection documented in the header) ---
@@ -557,7 +573,15 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
   if (!fit.converged) throw NumericalError("mu(I) fit did not converge: " + fit.message);
   res.mu_fit = fit, res.selection_rounds = selection_rounds;
   for (std::size_t k : set) pr[k].in_mu_fit = true;
+  return finish_calibration(std::move(res), has_errors, options);
+}
 
+namespace {
+// Steps 3 on: everything that needs the law (fitted or given): Y_b, the flags, nu from l(Y_b).
+CampaignResult finish_calibration(CampaignResult res, const std::vector<bool>& has_errors,
+                                  const CampaignOptions& options) {
+  auto& pr = res.profiles;
+  const MuFit& fit = res.mu_fit;
   // --- flags that need the law: Y_b, the linear window ---
   const PowerLaw law{fit.mu_c.value, fit.b.value, fit.alpha.value};
   for (auto& r : pr) {
@@ -566,6 +590,10 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     r.nonlinear = !(r.linear_window <= options.linear_window_max);
     if (r.nonlinear) r.flags.push_back("nonlinear");
     if (std::fabs(r.Y_b - 1) < kAtYield) r.flags.push_back("at_yield");
+    // Below yield the theory has no bulk rate: a sinh fit that finds one reads a creep floor.
+    if (r.Y_b < 1 && r.fit.converged &&
+        std::fabs(r.fit.gamma_dot_inf) > kBelowYieldSigma * r.gamma_dot_inf_err)
+      r.flags.push_back("gamma_dot_inf_below_yield");
   }
 
   // --- nu from l(Y_b) ---
@@ -652,6 +680,7 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
   res.covariance(3, 3) = res.nu.error * res.nu.error;
   return res;
 }
+}  // namespace
 
 namespace {
 nlohmann::json estimate(const ParamEstimate& e) { return {{"value", e.value}, {"error", e.error}}; }

@@ -26,6 +26,8 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
+#include "nlrheo/rheology/friction_law.hpp"
+#include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
 
 namespace nlrheo::cli {
@@ -41,7 +43,21 @@ struct CalibrateArgs {
   std::string nonlinear_fit = "nu";
   double wall_exclusion = 1.0;
   std::vector<double> window_scan;
+  std::string rheology;  ///< --rheology FILE: mu(I) given
+  double bulk_margin = 0, creep_window = 2.0;
+  std::string nu_estimator = "auto";
 };
+
+/// The [rheology] table of a rheology.toml (as calibrate writes it) or of any scene file:
+/// a power law is needed (the estimators' models are written for it).
+PowerLaw read_given_law(const std::string& file) {
+  ParamReader p = ParamReader::from_file(file);
+  const Rheology r = read_rheology(p);
+  p.finish();
+  const auto* law = std::get_if<PowerLaw>(&r.law);
+  if (!law) throw InputError(fmt::format("--rheology {}: rheology.law = \"jop\": must be \"power\" (mu_c, b, alpha)", file));
+  return *law;
+}
 
 // The start of the non-local fit when there is no linear estimate of nu (all lengths flagged).
 constexpr double kDefaultStartNu = 5.0;
@@ -67,15 +83,29 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     if (!(w >= 0) || !std::isfinite(w))
       throw InputError(fmt::format("--window-scan: {} must be >= 0 (grain diameters)", w));
   opt.window_scan = a.window_scan;
+  if (!a.rheology.empty()) {
+    if (alpha_given) throw InputError("--alpha with --rheology: alpha is the given law's");
+    if (a.mu_only) throw InputError("--mu-only with --rheology: mu(I) is given, there is nothing to fit");
+    opt.steps.given_law = read_given_law(a.rheology);
+  }
+  if (!(a.bulk_margin >= 0) || !std::isfinite(a.bulk_margin))
+    throw InputError(fmt::format("--bulk-margin = {}: must be >= 0 (grain diameters)", a.bulk_margin));
+  if (!(a.creep_window > 0) || !std::isfinite(a.creep_window))
+    throw InputError(fmt::format("--creep-window = {}: must be > 0 (grain diameters)", a.creep_window));
+  opt.bulk_creep = !a.mu_only;
+  opt.bulk_creep_options.margin = a.bulk_margin;
+  opt.bulk_creep_options.window = a.creep_window;
+  opt.nu_estimator = a.nu_estimator;
 
   std::vector<std::filesystem::path> inputs(a.inputs.begin(), a.inputs.end());
   std::vector<std::string> skipped;
   auto profiles = calibration::read_profile_inputs(inputs, &skipped);
   for (const auto& s : skipped) warn(s);
-  const Calibration c = run_calibration(std::move(profiles), opt);
+  Calibration c = run_calibration(std::move(profiles), opt);
   const auto& r = c.steps;
   const auto& nl = c.nonlinear;
-  const nlohmann::json& cal = c.json;
+  nlohmann::json& cal = c.json;
+  if (!a.rheology.empty()) cal["options"]["rheology_given"] = a.rheology;
 
   const std::filesystem::path out(a.out);
   for (const auto& w : write_calibration(out, c, !a.no_plot)) warn(w);
@@ -109,6 +139,14 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
                                v(j["value"]), v(j["error"]), fmt::join(nl.names, ", "), v(j["chi2"]), nl.dof,
                                nl.converged ? "converged" : "NOT converged");
     }
+    if (cal.contains("nu_estimates"))
+      for (const auto& name : nu_estimator_names()) {
+        if (!cal["nu_estimates"].contains(name)) continue;
+        const auto& e = cal["nu_estimates"][name];
+        auto v = [](const nlohmann::json& x) { return x.is_number() ? fmt::format("{:.4g}", x.get<double>()) : std::string("-"); };
+        std::cout << fmt::format("  nu[{:<13}] = {} +- {}  ({} profiles)\n", name, v(e["value"]),
+                                 v(e.contains("error_scatter") ? e["error_scatter"] : e["error"]), e["n_profiles"].dump());
+      }
     if (cal["nu"]["value"].is_number())
       std::cout << fmt::format("  nu           = {:.6g}  ({})\n", cal["nu"]["value"].get<double>(),
                                cal["nu"]["method"].get<std::string>());
@@ -163,6 +201,20 @@ Subcommand add_calibrate_command(CLI::App& app) {
       ->delimiter(',');
   sub->add_flag("--analytic-pressure", args->analytic_pressure,
                 "Non-local fit: use the analytic buffer P(z) (P_b, P_w) even where P(z) was measured");
+  sub->add_option("--rheology", args->rheology,
+                  "mu(I) given by this file's [rheology] table (a rheology.toml or a scene; law = power), not fitted: "
+                  "nu from every estimator, from as few as one profile");
+  sub->add_option("--bulk-margin", args->bulk_margin,
+                  "bulk_creep estimator: the bulk edge at |z| = H/2 - this (d)")
+      ->capture_default_str();
+  sub->add_option("--creep-window", args->creep_window,
+                  "bulk_creep estimator and local_rates/*.csv: width of the shear-rate windows (d)")
+      ->capture_default_str();
+  sub->add_option("--nu-estimator", args->nu_estimator,
+                  "The top-level nu (and rheology.toml's): auto (whole_profile when it converged, else sinh_lengths), "
+                  "sinh_lengths, bulk_creep or whole_profile; every estimator is in calibration.json nu_estimates")
+      ->check(CLI::IsMember({"auto", "sinh_lengths", "bulk_creep", "whole_profile"}))
+      ->capture_default_str();
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
   sub->add_flag("--no-plot", args->no_plot, "Do not make the PNG plots");
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");

@@ -375,8 +375,18 @@ TEST(NonlinearFitCli, CalibrateStrongBuffersReportsBothEstimates) {
               ja["b"]["value"].get<double>(), ja["alpha"]["value"].get<double>(), ja["nu"]["value"].get<double>());
   EXPECT_NEAR(ja["nu"]["value"].get<double>() / test::kFrictionalLaw.nu, 1.0, 1e-6);
   EXPECT_NEAR(ja["mu_c"]["value"].get<double>() / test::kFrictionalLaw.mu_c, 1.0, 1e-6);
+  // Without the whole-profile fit there is no linear estimate either (every strong-buffer
+  // length is flagged), but the bulk alone still gives nu: the top level falls back to it.
   const CliRun off = run_nlrheo("calibrate" + inputs + " --no-nonlinear --no-plot -o " + (dir / "off").string());
-  EXPECT_EQ(off.code, 2) << off.err;  // no linear estimate either: the old InputError
+  ASSERT_EQ(off.code, 0) << off.err;
+  std::ifstream in_off(dir / "off" / "calibration.json");
+  const auto jo = nlohmann::json::parse(in_off);
+  EXPECT_EQ(jo["nu"]["estimator"], "bulk_creep");
+  // Its law is the sinh-fit mu(I), which these buffers bias too (measured: nu 0.5 % high; with
+  // the true law it is exact to 3e-4, tests/calibration/test_nu_estimators.cpp).
+  EXPECT_NEAR(jo["nu"]["value"].get<double>() / test::kFrictionalLaw.nu, 1.0, 1e-2);
+  std::printf("[ cli      ] --no-nonlinear: bulk_creep nu %.6g with the sinh-fit law mu_c %.6g\n",
+              jo["nu"]["value"].get<double>(), jo["mu_c"]["value"].get<double>());
 }
 
 TEST(NonlinearFitCli, BadPressureProfileExitsTwoNamingTheKey) {

@@ -87,6 +87,30 @@ TEST(CalibrateCli, FixedAlphaIsReported) {
   EXPECT_TRUE(j["alpha"]["fixed"].get<bool>());
 }
 
+TEST(CalibrateCli, GivenRheologyCalibratesNuFromOneProfile) {
+  // Issue 14: mu(I) given, nu from every estimator; one profile is enough (it was refused: "need
+  // at least 4").
+  const fs::path dir = cal_scratch("given");
+  fs::create_directories(dir);
+  std::ofstream(dir / "rheology.toml") << "# the paper's frictional law\n[rheology]\nlaw = \"power\"\nmu_c = 0.267\n"
+                                          "b = 1.148\nalpha = 1\nnu = 5\n";
+  const std::string profile = std::string(NLRHEO_SOURCE_DIR) + "/data/calibration/synthetic/frictional_Y0.800.csv";
+  const fs::path out = cal_scratch("cal-given");
+  const CalRun r = cal_run("calibrate " + profile + " --rheology " + (dir / "rheology.toml").string() +
+                           " --no-plot -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(cal_slurp(out / "calibration.json"));
+  EXPECT_EQ(j["mu_c"]["value"].get<double>(), 0.267);
+  EXPECT_EQ(j["profiles"].size(), 1u);
+  for (const char* k : {"sinh_lengths", "bulk_creep", "whole_profile"}) EXPECT_TRUE(j["nu_estimates"].contains(k)) << k;
+  EXPECT_EQ(j["nu_estimates"]["bulk_creep"]["n_profiles"].get<int>(), 1);
+  EXPECT_NEAR(j["nu_estimates"]["bulk_creep"]["value"].get<double>() / 8.08, 1.0, 5e-3);
+  EXPECT_TRUE(j["nu"]["value"].is_number()) << j["nu"].dump();
+  EXPECT_EQ(j["options"]["rheology_given"], (dir / "rheology.toml").string());
+  EXPECT_TRUE(fs::exists(out / "local_rates" / "frictional_Y0.800.csv"));
+  EXPECT_NE(r.out.find("nu[bulk_creep"), std::string::npos) << r.out;
+}
+
 void expect_cal_input_error(const std::string& args, const std::vector<std::string>& needles);
 
 // Uniform shear (no buffers): straight bulk profiles, one mu(I) point each from the slope, no
@@ -168,6 +192,16 @@ TEST(CalibrateCli, BadInputExitsTwoWithOneLineAndNoOutput) {
   expect_cal_input_error((dir / "missing.dat").string(), {"missing.dat"});
   expect_cal_input_error(kSynthetic + " --alpha -1", {"--alpha"});
   expect_cal_input_error("", {"inputs"});
+  // --rheology: a file that is not a complete power law names the key; a missing file its path.
+  std::ofstream(dir / "no_b.toml") << "[rheology]\nmu_c = 0.267\nalpha = 1\nnu = 5\n";
+  expect_cal_input_error(kSynthetic + " --rheology " + (dir / "no_b.toml").string(), {"rheology.b"});
+  std::ofstream(dir / "typo.toml") << "[rheology]\nmu_c = 0.267\nb = 1\nalpha = 1\nnu = 5\nalpa = 1\n";
+  expect_cal_input_error(kSynthetic + " --rheology " + (dir / "typo.toml").string(), {"alpa"});
+  std::ofstream(dir / "jop.toml") << "[rheology]\nlaw = \"jop\"\nmu_s = 0.2\nmu_2 = 0.6\nI_0 = 0.3\nnu = 5\n";
+  expect_cal_input_error(kSynthetic + " --rheology " + (dir / "jop.toml").string(), {"rheology.law", "power"});
+  expect_cal_input_error(kSynthetic + " --rheology " + (dir / "absent.toml").string(), {"absent.toml"});
+  expect_cal_input_error(kSynthetic + " --bulk-margin -1", {"--bulk-margin"});
+  expect_cal_input_error(kSynthetic + " --nu-estimator best", {"--nu-estimator"});
 }
 
 }  // namespace

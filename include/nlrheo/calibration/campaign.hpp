@@ -123,6 +123,9 @@ struct CampaignOptions {
   /// stress by construction (uniform shear at imposed wall velocities, no buffers), where a point
   /// near mu_c is a measurement of the law, not a creeping bulk below yield.
   bool all_flowing = false;
+  /// mu(I) given, not fitted (calibrate --rheology): no profile is needed above yield, nu comes
+  /// from as few as one profile, and the law's covariance is zero (its errors are unknown here).
+  std::optional<PowerLaw> given_law;
 };
 
 struct ProfileResult {
@@ -142,7 +145,9 @@ struct ProfileResult {
   /// bulk slope's, not gd_inf's (which the fixed-edge sinh form then does not pin); the point may
   /// enter mu(I), never nu.
   bool linear_bulk = false;
-  std::vector<std::string> flags;  ///< "degenerate", "unresolved", "nonlinear", "fit_failed", "at_yield", "correlated", "linear_bulk"
+  /// "degenerate", "unresolved", "nonlinear", "fit_failed", "at_yield", "correlated", "linear_bulk",
+  /// "gamma_dot_inf_below_yield" (Y_b < 1 and |gamma_dot_inf| > 3 sigma: a creep floor the theory forbids)
+  std::vector<std::string> flags;
 };
 
 /// The paper's divergence check, l ~ |Y_b - 1|^p with p = -1/2 expected on each side: weighted

@@ -17,7 +17,9 @@
 #include <nlohmann/json.hpp>
 
 #include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/solvers/bulk_creep_fit.hpp"
 #include "nlrheo/solvers/nonlinear_fit.hpp"
+#include "nlrheo/solvers/nu_estimates.hpp"
 
 namespace nlrheo {
 
@@ -37,12 +39,21 @@ struct CalibrationOptions {
   /// as calibration.json "window_scan" rows (parameters, errors, chi2, dof). A nu that moves
   /// with the window means the model does not describe the profiles near the walls.
   std::vector<double> window_scan;
+  /// The bulk_creep estimator (bulk_creep_fit.hpp); off with mu_only.
+  bool bulk_creep = true;
+  BulkCreepOptions bulk_creep_options;
+  /// whole_profile per run: step 4 (nu only) on each profile alone, for nu_estimates' per_run.
+  bool whole_profile_per_run = true;
+  /// The top-level nu: "auto", or an estimator of nu_estimator_names() (nu_estimates.hpp).
+  std::string nu_estimator = "auto";
 };
 
 struct Calibration {
   std::vector<calibration::ProfileData> profiles;
   calibration::CampaignResult steps;
   NonlinearFitResult nonlinear;  ///< empty when options.nonlinear is false
+  BulkCreepResult bulk_creep;    ///< empty when options.bulk_creep is false
+  std::vector<NonlinearFitResult> whole_per_run;  ///< one per profile (whole_profile_per_run)
   nlohmann::json json;           ///< calibration.json
   nlohmann::json plot_data;      ///< profiles_data.json (data and model curves for the plots)
 };
@@ -51,8 +62,10 @@ struct Calibration {
 /// NumericalError if no estimate of nu results (unless options.mu_only).
 Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options);
 
-/// Writes calibration.json, profiles_data.json, rheology.toml and (plot) mu_I.png, ell_Y.png,
-/// profiles.png into `dir`. A failed plot is returned as a warning, not thrown.
+/// Writes calibration.json, profiles_data.json, rheology.toml, local_rates/<run>.csv (the bulk's
+/// window shear rates, the bulk_creep model through the same windows and the local length
+/// l_loc = 1/|d ln gamma_dot/dz| between windows) and (plot) mu_I.png, ell_Y.png, profiles.png,
+/// nu_by_run.png into `dir`. A failed plot is returned as a warning, not thrown.
 std::vector<std::string> write_calibration(const std::filesystem::path& dir, const Calibration& c, bool plot);
 
 }  // namespace nlrheo

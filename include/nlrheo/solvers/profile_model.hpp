@@ -101,6 +101,10 @@ class ProfileModel {
   std::vector<double> last_s_;
 };
 
+/// Cubic Hermite interpolation of u from nodal u and du/dz at increasing nodes z (exact at the
+/// nodes, fourth order; constant beyond the ends): the model velocity at a data bin.
+double hermite(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& du, double x);
+
 /// One-shot prediction of a measured profile with a given rheology (the calibration pipeline's
 /// entry point): ProfileModel(data, options).predict(rheology).
 ProfilePrediction predict_profile(const Rheology& rheology, const calibration::ProfileData& data,

@@ -1,6 +1,7 @@
 """Plots for `nlrheo calibrate`: mu_I.png (mu vs I, linear and log of mu - mu_c, as Fig. 3 of
 Bouzid et al. 2013), ell_Y.png (relaxation length vs Y_b, both branches and the fitted l_<, l_>,
-as Fig. 4) and profiles.png (each profile minus its linear part gd_inf z, with the sinh fit: the relaxation).
+as Fig. 4), profiles.png (each profile minus its linear part gd_inf z, with the sinh fit: the relaxation)
+and nu_by_run.png (nu of each run by each estimator against Y_b; the local length l_loc(z) of local_rates/).
 Arguments: calibration.json profiles_data.json out_dir"""
 import json
 import math
@@ -126,3 +127,58 @@ fig.supxlabel("z / d"), fig.supylabel(r"$u_x - u_c - \dot\gamma_\infty z$ (data,
 fig.tight_layout()
 fig.savefig(os.path.join(out_dir, "profiles.png"), dpi=110)
 plt.close(fig)
+
+
+# ---- nu per run, per estimator (nu_by_run.png), and the local length l_loc(z) ----
+est = cal.get("nu_estimates") or {}
+if est:
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    styles = {"sinh_lengths": ("C0", "o"), "bulk_creep": ("C3", "s"), "whole_profile": ("C2", "^")}
+    for name, e in est.items():
+        color, marker = styles.get(name, ("0.4", "."))
+        pts = [(num(p["Y_b"]), num(p["nu"]), num(p["nu_err"])) for p in e.get("per_run", [])]
+        pts = [p for p in pts if math.isfinite(p[0]) and math.isfinite(p[1])]
+        v, err = num(e.get("value")), num(e.get("error_scatter", e.get("error")))
+        label = f"{name}: {v:.3g} +- {err:.2g}" if math.isfinite(v) else f"{name}: -"
+        if pts:
+            ax1.errorbar([p[0] for p in pts], [p[1] for p in pts],
+                         yerr=[p[2] if math.isfinite(p[2]) else 0 for p in pts],
+                         color=color, marker=marker, linestyle="none", ms=5, capsize=2, label=label)
+        if math.isfinite(v):
+            ax1.axhline(v, color=color, lw=0.8, ls="-")
+    ax1.axhline(8.08, color="k", lw=0.8, ls="--", label="paper, frictional: 8.08")
+    ax1.axhline(7.83, color="0.5", lw=0.8, ls=":", label="paper, frictionless: 7.83")
+    ax1.axvline(1, color="0.7", lw=0.6)
+    ax1.set_xlabel(r"$Y_b$"), ax1.set_ylabel(r"$\nu$ of each run")
+    ax1.set_yscale("log")
+    ax1.legend(fontsize=7)
+    ax1.set_title("a good estimator is flat in Y_b and does not move with H", fontsize=9)
+    rates_dir = os.path.join(out_dir, "local_rates")
+    if os.path.isdir(rates_dir):
+        cmap = plt.get_cmap("viridis")
+        Ys = [num(r["Y_b"]) for r in rows if math.isfinite(num(r["Y_b"]))]
+        lo, hi = (min(Ys), max(Ys)) if Ys else (0, 1)
+        for r, b in zip(rows, est.get("bulk_creep", {}).get("per_run", [])):
+            fn = os.path.join(out_dir, b.get("local_rates", ""))
+            if not b.get("local_rates") or not os.path.exists(fn):
+                continue
+            with open(fn) as f:
+                lines = [ln for ln in f if not ln.startswith("#")]
+            head = lines[0].strip().split(",")
+            cols = {h: i for i, h in enumerate(head)}
+            xs, ys = [], []
+            for ln in lines[1:]:
+                v = [float(x) for x in ln.strip().split(",")]
+                zm, ell, err = v[cols["z_mid"]], v[cols["l_loc"]], v[cols["l_loc_err"]]
+                if math.isfinite(zm) and math.isfinite(ell) and err < 0.5 * ell:  # resolved to 50 %
+                    xs.append(num(r["H"]) / 2 - abs(zm)), ys.append(ell)
+            if xs:
+                Y = num(r["Y_b"])
+                ax2.plot(xs, ys, ".-", lw=0.7, ms=3, color=cmap((Y - lo) / (hi - lo) if hi > lo else 0.5))
+        ax2.set_xlabel("distance from the bulk edge, H/2 - |z| (d)")
+        ax2.set_ylabel(r"$l_{loc} = 1/|d \ln\dot\gamma / dz|$ (d)")
+        ax2.set_yscale("log")
+        ax2.set_title(f"local length per run, where resolved to 50 % (colour: Y_b {lo:.2f} to {hi:.2f})", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out_dir, "nu_by_run.png"), dpi=120)
+    plt.close(fig)

@@ -1,0 +1,90 @@
+#pragma once
+/// The `bulk_creep` estimator of nu (issue 14; docs/nu_estimators.md): one nu per profile from
+/// the bulk alone, with the buffers replaced by what they deliver at the bulk edge.
+///
+/// Per profile, on the bulk |z| <= z_e = H/2 - margin:
+///   - the data: the window shear rates of rate_windows.hpp (slopes of u over `window` d, with
+///     block errors), which are what the creep decays in;
+///   - the model: the full non-local law solved on [-z_e, z_e] (1D solver, h <= max_grid_spacing,
+///     the measured P(z) of the bulk bins, else the analytic buffer profile of the cell; the
+///     measured tau) with Dirichlet I at both ends: I(-z_e) = I_lo, I(z_e) = I_hi. Its u goes
+///     through the same window operator as the data, so window and bin effects cancel;
+///   - below yield (tau/P_b < mu_c) the law as given: I_b = 0, the creep is non-local only;
+///     above yield I_b is free: mu_c' = tau/P_b - b I_b^alpha replaces mu_c (b, alpha kept), so
+///     the estimator does not inherit a mu(I) bias in the bulk rate, only its slope at I_b;
+///   - parameters ln nu, ln I_lo, ln I_hi (and ln I_b above yield), Levenberg-Marquardt on
+///     (orientation * model slope - data slope) / sigma over every window. The edge values
+///     are nuisance parameters: the measured edge rate pins them with its error, which so
+///     enters nu's error.
+/// nu's error: the Gauss-Newton covariance from the window errors (statistical), reported also
+/// inflated by sqrt(chi2/dof) when > 1 (the model's shape does not match the data: the run's
+/// reduced_chi2 says so), and the propagation of the mu(I) covariance (d nu / d(mu_c, b,
+/// alpha) by the implicit-function theorem at the optimum). Without errors (no blocks, no
+/// u_err) the fit is unweighted and its covariance scaled by chi2/dof.
+///
+/// The combined value over runs: the weighted mean of the determined runs' nu (converged, total
+/// error finite and below nu: a flat bulk such as uniform shear does not pin nu) with weights
+/// 1/(err_scaled^2 + err_law^2), its error, and the chi2 of the runs about it (a flat, H-free
+/// estimator has chi2/(n-1) ~ 1); error_scatter inflates the error by sqrt(chi2/(n-1)) when > 1.
+/// The law errors are common to all runs; the mean treats them as independent (stated in
+/// the note), so the combined error is a lower bound when they dominate.
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/least_squares.hpp"
+#include "nlrheo/calibration/rate_windows.hpp"
+#include "nlrheo/rheology/friction_law.hpp"
+
+namespace nlrheo {
+
+struct BulkCreepOptions {
+  double margin = 0;              ///< d: the bulk edge at |z| = H/2 - margin
+  double window = 2.0;            ///< d: width of the shear-rate windows (bins per window = round(window / bin spacing), >= 2)
+  double max_grid_spacing = 0.05; ///< d
+  bool measured_pressure = true;  ///< the bins' P (sigma_zz) when the profile has it
+  double start_nu = 5.0;          ///< LM start
+  calibration::LeastSquaresOptions least_squares = [] {
+    calibration::LeastSquaresOptions o;
+    o.max_iterations = 80;
+    o.gradient_tol = 1e-10, o.step_tol = 1e-12, o.reduction_tol = 1e-14;
+    return o;
+  }();
+};
+
+struct BulkCreepRun {
+  std::string source;
+  double Y_b = 0;  ///< tau / (mu_c P_b) with the given law
+  bool above_yield = false, converged = false;
+  std::string message;
+  double nu = 0, nu_err = 0;       ///< nu_err: statistical (window errors)
+  double nu_err_scaled = 0;        ///< nu_err * sqrt(max(1, reduced_chi2))
+  double nu_err_law = 0;           ///< propagated from the mu(I) covariance
+  double I_lo = 0, I_hi = 0;       ///< fitted I at z = -z_e, +z_e
+  double I_b = 0;                  ///< above yield: the fitted bulk rate; below: 0
+  double chi2 = 0, reduced_chi2 = 0;
+  int dof = 0, windows = 0, iterations = 0;
+  double z_edge = 0;               ///< z_e
+  calibration::RateWindows data;   ///< the measured window rates
+  std::vector<double> model_gamma_dot;  ///< the fitted model through the same windows (data orientation)
+  double total_error() const;      ///< hypot(nu_err_scaled, nu_err_law)
+};
+
+struct BulkCreepResult {
+  std::vector<BulkCreepRun> runs;
+  double value = 0, error = 0, error_scatter = 0, chi2 = 0;
+  int n_used = 0;
+  std::string method;
+};
+
+/// One profile. Never throws for a failed fit or an unusable profile (converged = false, message).
+BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& law,
+                            const Eigen::Matrix3d& law_covariance, const BulkCreepOptions& options = {});
+
+/// Every profile and the combination. InputError on bad options (margin < 0 or >= H/2, window <= 0).
+BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& profiles, const PowerLaw& law,
+                                   const Eigen::Matrix3d& law_covariance, const BulkCreepOptions& options = {});
+
+}  // namespace nlrheo

@@ -1,0 +1,263 @@
+// The bulk_creep estimator of nu; see include/nlrheo/solvers/bulk_creep_fit.hpp.
+#include "nlrheo/solvers/bulk_creep_fit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/scene/scene.hpp"
+#include "nlrheo/solvers/profile_model.hpp"
+#include "nlrheo/solvers/solve1d.hpp"
+
+namespace nlrheo {
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Numerov's positivity margin h^2/(12 nu) <= 0.75, as read_scene enforces for compact4.
+constexpr double kCompact4Limit = 0.75;
+// Start value of an edge rate whose window shows no flow: this fraction of the fastest window's
+// rate (or kFloorI when no window flows at all).
+constexpr double kFloorFraction = 1e-3;
+constexpr double kFloorI = 1e-12;
+// Relative step of the law parameters for the propagation of their covariance.
+constexpr double kLawStep = 1e-5;
+
+/// The bulk model of one profile: the scene on [-z_e, z_e] and a warm-started solver.
+class BulkModel {
+ public:
+  BulkModel(const calibration::ProfileData& p, double z_e, const BulkCreepOptions& o, const calibration::RateWindows& w)
+      : p_(p), z_e_(z_e), w_(w) {
+    n_ = static_cast<int>(std::ceil(2 * z_e / p.d / o.max_grid_spacing * (1 - 1e-12))) + 1;
+    if (n_ % 2 == 0) ++n_;
+    n_ = std::max(n_, 5);
+    const double L = z_e / p.d;
+    if (o.measured_pressure && !p.P.empty()) {
+      std::vector<std::size_t> idx;
+      for (std::size_t k = 0; k < p.z.size(); ++k)
+        if (std::fabs(p.z[k]) <= z_e) idx.push_back(k);
+      std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return p.z[a] < p.z[b]; });
+      for (std::size_t k : idx) table_z_.push_back(p.z[k] / p.d), table_P_.push_back(p.P[k]);
+    } else {
+      // The analytic buffer profile of the whole cell, sampled across the bulk.
+      ShearCellParams c;
+      c.H = p.H / p.d, c.Delta = p.Delta / p.d, c.P_b = p.P_b, c.P_w = p.P_w > 0 ? p.P_w : p.P_b;
+      for (int i = 0; i < n_; ++i) {
+        const double z = -L + 2 * L * i / (n_ - 1);
+        table_z_.push_back(z), table_P_.push_back(shear_cell_pressure(c, z));
+      }
+    }
+    if (const std::string broken = check_pressure_table(table_z_, table_P_, L); !broken.empty())
+      throw InputError(fmt::format("'{}': bulk_creep: measured P(z): {}", p.source, broken));
+  }
+
+  /// gamma_dot through the data's windows (data orientation), or empty when the solve fails.
+  std::vector<double> window_rates(const PowerLaw& law, double nu, double I_lo, double I_hi, std::string& why) {
+    if (!(nu > 0) || !std::isfinite(nu) || !(law.mu_c > 0)) {
+      why = fmt::format("nu = {:.6g}, mu_c = {:.6g}: need both > 0", nu, law.mu_c);
+      return {};
+    }
+    const double L = z_e_ / p_.d, h = 2 * L / (n_ - 1);
+    if (h * h / (12 * nu) > kCompact4Limit) {
+      why = fmt::format("nu = {:.6g} too small for the grid (h = {:.4g} d)", nu, h);
+      return {};
+    }
+    Scene s;
+    s.geometry = Geometry::ShearCell;
+    s.rheology = {law, nu};
+    s.cell.H = 2 * L, s.cell.Delta = 0, s.cell.P_b = p_.P_b;
+    s.cell.pressure_z = table_z_, s.cell.pressure_P = table_P_;
+    s.cell.Y_b = p_.tau / (law.mu_c * p_.P_b);
+    s.bottom = {BoundaryType::Dirichlet, I_lo, 1};
+    s.top = {BoundaryType::Dirichlet, I_hi, 1};
+    s.n = n_;
+    if (!solver_) solver_ = std::make_unique<Solver1D>(s);
+    else solver_->set_scene(s);
+    const Solution1D sol = last_s_.empty() ? solver_->solve() : solver_->solve(last_s_);
+    if (sol.status != FlowStatus::Flowing) {
+      why = fmt::format("{}: {}", to_string(sol.status), sol.message);
+      return {};
+    }
+    last_s_ = sol.s;
+    std::vector<double> u(p_.z.size(), 0.0);
+    const double scale = w_.orientation / std::sqrt(p_.rho);
+    for (const auto& bins : w_.bins)
+      for (std::size_t k : bins) u[k] = scale * hermite(sol.field.z, sol.u, sol.gamma_dot, p_.z[k] / p_.d);
+    return w_.slope_of(u);
+  }
+
+ private:
+  const calibration::ProfileData& p_;
+  double z_e_;
+  const calibration::RateWindows& w_;
+  int n_ = 0;
+  std::vector<double> table_z_, table_P_;
+  std::unique_ptr<Solver1D> solver_;
+  std::vector<double> last_s_;
+};
+
+/// A run enters the combination when its fit converged with a finite error below nu itself
+/// (a flat bulk, e.g. uniform shear, does not determine nu: its error is huge or infinite).
+bool determined(const BulkCreepRun& r) {
+  const double e = r.total_error();
+  return r.converged && e > 0 && std::isfinite(e) && e < r.nu;
+}
+
+/// The law with mu_c' = mu_b - b I_b^alpha (the bulk flows at I_b), or the law itself.
+PowerLaw law_at(const PowerLaw& law, bool above, double I_b, double mu_b) {
+  PowerLaw l = law;
+  if (above) l.mu_c = mu_b - law.b * std::pow(I_b, law.alpha);
+  return l;
+}
+}  // namespace
+
+double BulkCreepRun::total_error() const { return std::hypot(nu_err_scaled, nu_err_law); }
+
+BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& law, const Eigen::Matrix3d& law_cov,
+                            const BulkCreepOptions& o) {
+  BulkCreepRun run;
+  run.source = p.source;
+  const double mu_b = p.tau / p.P_b;
+  run.Y_b = mu_b / law.mu_c;
+  run.above_yield = run.Y_b > 1;
+  run.z_edge = 0.5 * p.H - o.margin;
+  run.nu = run.nu_err = run.nu_err_scaled = run.nu_err_law = kNaN;
+  try {
+    double spacing = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 1; k < p.z.size(); ++k) spacing = std::min(spacing, std::fabs(p.z[k] - p.z[k - 1]));
+    const int per_window = std::max(2, static_cast<int>(std::lround(o.window / spacing)));
+    run.data = calibration::rate_windows(p, -run.z_edge, run.z_edge, per_window);
+  } catch (const InputError& e) {
+    run.message = e.what();
+    return run;
+  }
+  const auto& w = run.data;
+  run.windows = static_cast<int>(w.size());
+  const bool weighted = w.error_kind != "none";
+  std::vector<double> sigma(w.size(), 1.0);
+  if (weighted)
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      sigma[i] = w.gamma_dot_err[i];
+      if (!(sigma[i] > 0) || !std::isfinite(sigma[i])) {
+        run.message = fmt::format("window at z = {:.3g}: rate error {}: must be > 0", w.z[i], sigma[i]);
+        return run;
+      }
+    }
+
+  BulkModel model(p, run.z_edge, o, w);
+  const Eigen::Index np = run.above_yield ? 4 : 3;
+  const double scale = std::sqrt(p.P_b / p.rho) / p.d;  // I -> gamma_dot in data units at P_b
+  // Start values from the measured rates; one at or below zero (noise) starts from a floor
+  // well below the fastest window's.
+  double fastest = 0;
+  for (std::size_t i = 0; i < w.size(); ++i) fastest = std::max(fastest, w.orientation * w.gamma_dot[i] / scale);
+  const double floor = fastest > 0 ? kFloorFraction * fastest : kFloorI;
+  auto rate_of = [&](std::size_t i) { return std::max(w.orientation * w.gamma_dot[i] / scale, floor); };
+  Eigen::VectorXd x0(np);
+  x0[0] = std::log(o.start_nu);
+  x0[1] = std::log(rate_of(0)), x0[2] = std::log(rate_of(w.size() - 1));
+  if (run.above_yield) {
+    // Start: the smallest measured rate, which sits closest to the bulk's own I_b.
+    double I0 = rate_of(0);
+    for (std::size_t i = 0; i < w.size(); ++i) I0 = std::min(I0, rate_of(i));
+    x0[3] = std::log(I0);
+  }
+  std::string last_why;
+  auto residual_with = [&](const PowerLaw& base, const Eigen::VectorXd& x, Eigen::VectorXd& r) {
+    const double I_b = np == 4 ? std::exp(x[3]) : 0.0;
+    const PowerLaw l = law_at(base, run.above_yield, I_b, mu_b);
+    const std::vector<double> m = model.window_rates(l, std::exp(x[0]), std::exp(x[1]), std::exp(x[2]), last_why);
+    if (m.empty()) {
+      r.setConstant(kNaN);
+      return;
+    }
+    for (std::size_t i = 0; i < w.size(); ++i) r[static_cast<Eigen::Index>(i)] = (m[i] - w.gamma_dot[i]) / sigma[i];
+  };
+  calibration::LeastSquaresProblem prob;
+  prob.n_params = static_cast<std::size_t>(np);
+  prob.n_residuals = w.size();
+  prob.residual = [&](const Eigen::VectorXd& x, Eigen::VectorXd& r) { residual_with(law, x, r); };
+  if (w.size() <= static_cast<std::size_t>(np)) {
+    run.message = fmt::format("{} windows for {} parameters: need more bins in the bulk", w.size(), np);
+    return run;
+  }
+  const auto lm = calibration::solve_least_squares(prob, x0, o.least_squares, !weighted);
+  run.iterations = lm.iterations;
+  run.chi2 = lm.chi2, run.dof = lm.dof;
+  run.reduced_chi2 = lm.dof > 0 ? lm.chi2 / lm.dof : kNaN;
+  run.converged = lm.converged && lm.residuals.allFinite();
+  run.message = lm.converged ? lm.message : lm.message + (last_why.empty() ? "" : "; last solve: " + last_why);
+  run.nu = std::exp(lm.params[0]);
+  run.I_lo = std::exp(lm.params[1]), run.I_hi = std::exp(lm.params[2]);
+  run.I_b = np == 4 ? std::exp(lm.params[3]) : 0.0;
+  run.nu_err = run.nu * std::sqrt(std::max(0.0, lm.covariance(0, 0)));
+  run.nu_err_scaled = run.nu_err * (weighted && run.reduced_chi2 > 1 ? std::sqrt(run.reduced_chi2) : 1.0);
+  if (!run.converged) return run;
+  {
+    Eigen::VectorXd r(static_cast<Eigen::Index>(w.size()));
+    residual_with(law, lm.params, r);
+    run.model_gamma_dot.resize(w.size());
+    for (std::size_t i = 0; i < w.size(); ++i)
+      run.model_gamma_dot[i] = w.gamma_dot[i] + sigma[i] * r[static_cast<Eigen::Index>(i)];
+  }
+  // d x / d theta = -(J^T J)^-1 J^T dr/dtheta at the optimum (implicit-function theorem on the
+  // normal equations, Gauss-Newton), theta = (mu_c, b, alpha); var(nu) = nu^2 g C g^T.
+  if (law_cov.allFinite() && law_cov.diagonal().maxCoeff() > 0) {
+    const Eigen::MatrixXd& J = lm.jacobian;
+    const Eigen::MatrixXd JtJ = J.transpose() * J;
+    Eigen::RowVector3d g = Eigen::RowVector3d::Zero();
+    for (int a = 0; a < 3; ++a) {
+      if (!(law_cov(a, a) > 0)) continue;
+      const double v = a == 0 ? law.mu_c : a == 1 ? law.b : law.alpha, h = kLawStep * v;
+      PowerLaw lp = law, lmn = law;
+      (a == 0 ? lp.mu_c : a == 1 ? lp.b : lp.alpha) += h;
+      (a == 0 ? lmn.mu_c : a == 1 ? lmn.b : lmn.alpha) -= h;
+      Eigen::VectorXd rp(static_cast<Eigen::Index>(w.size())), rm(static_cast<Eigen::Index>(w.size()));
+      residual_with(lp, lm.params, rp);
+      residual_with(lmn, lm.params, rm);
+      if (!rp.allFinite() || !rm.allFinite()) continue;
+      const Eigen::VectorXd dr = (rp - rm) / (2 * h);
+      const Eigen::VectorXd dx = -JtJ.ldlt().solve(J.transpose() * dr);
+      g[a] = run.nu * dx[0];
+    }
+    run.nu_err_law = std::sqrt(std::max(0.0, (g * law_cov * g.transpose())(0, 0)));
+  } else {
+    run.nu_err_law = 0;
+  }
+  return run;
+}
+
+BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& profiles, const PowerLaw& law,
+                                   const Eigen::Matrix3d& law_cov, const BulkCreepOptions& o) {
+  if (!(o.margin >= 0) || !std::isfinite(o.margin))
+    throw InputError(fmt::format("bulk_creep margin = {}: must be >= 0 (grain diameters)", o.margin));
+  if (!(o.window > 0) || !std::isfinite(o.window))
+    throw InputError(fmt::format("bulk_creep window = {}: must be > 0 (grain diameters)", o.window));
+  BulkCreepResult res;
+  double sw = 0, swx = 0;
+  for (const auto& p : profiles) {
+    if (!(o.margin < 0.5 * p.H))
+      throw InputError(fmt::format("bulk_creep margin = {}: must be < H/2 = {} ('{}')", o.margin, 0.5 * p.H, p.source));
+    res.runs.push_back(fit_bulk_creep(p, law, law_cov, o));
+    const auto& r = res.runs.back();
+    if (!determined(r)) continue;
+    const double e = r.total_error();
+    sw += 1 / (e * e), swx += r.nu / (e * e);
+    ++res.n_used;
+  }
+  res.value = res.n_used ? swx / sw : kNaN;
+  res.error = res.n_used ? 1 / std::sqrt(sw) : kNaN;
+  for (const auto& r : res.runs)
+    if (determined(r)) res.chi2 += (r.nu - res.value) * (r.nu - res.value) / (r.total_error() * r.total_error());
+  res.error_scatter = res.n_used > 1 ? res.error * std::sqrt(std::max(1.0, res.chi2 / (res.n_used - 1))) : res.error;
+  res.method = fmt::format(
+      "per run: the non-local law solved across the bulk |z| <= H/2 - {} d only, Dirichlet I at its edges (fitted, "
+      "pinned by the edge windows), I_b = 0 below yield and free above, fitted to the shear rates of {} d windows "
+      "(block errors); combined: weighted mean over runs (law errors treated as independent between runs)",
+      o.margin, o.window);
+  return res;
+}
+
+}  // namespace nlrheo

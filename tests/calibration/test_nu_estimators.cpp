@@ -4,6 +4,7 @@
 // local walls, an arbitrary velocity offset, and block noise at the committed runs' level.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -27,10 +28,13 @@ constexpr double kBin = 0.5;  // the DEM's bin width
 // (h = 0.05 d, compact4) in P(z) interpolated between the bins; measured nu errors 1e-5..1e-4.
 constexpr double kNoiseFreeRelTol = 1e-3;
 // Noise: 24 blocks, each bin's u with a block-common drift (sd 0.03, as the DEM's plug) and
-// independent bin noise of sd 2e-3 per block; measured: gives window-rate errors of 2e-4..3e-4
-// (2 d windows), the committed DEM runs' 1.5e-4..4e-4.
+// independent bin noise of sd 5e-5 + 0.3 |du/dz| per block (the DEM's noise grows with the
+// local rate). Measured on 2 d windows at Y_b = 0.7: rate errors 5e-5 .. 5e-3, i.e. ~5-10 % of
+// the rate at the bulk edge and ~30 % where it is slowest; above yield 3-10 %. The committed
+// DEM runs: 1e-5 .. 8e-4, 6-30 % at the bulk edges below yield (nu_diagnosis), 1.5-9 % above
+// (the paper campaign); their edge rates are lower than these strong-buffer profiles'.
 constexpr int kBlocks = 24;
-constexpr double kDrift = 0.03, kBinNoise = 2e-3;
+constexpr double kDrift = 0.03, kBinNoiseFloor = 5e-5, kBinNoiseRelative = 0.3;
 
 Solution1D solve_text(const std::string& text) {
   ParamReader p = ParamReader::from_string(text, "<test>");
@@ -66,10 +70,15 @@ ProfileData strong_binned_profile(const test::PaperLaw& law, double Y_b, double 
 ProfileData noisy(ProfileData d, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> n01(0, 1);
+  std::vector<double> sd(d.z.size());
+  for (std::size_t k = 0; k < d.z.size(); ++k) {
+    const std::size_t a = k == 0 ? 0 : k - 1, b = std::min(k + 1, d.z.size() - 1);
+    sd[k] = kBinNoiseFloor + kBinNoiseRelative * std::fabs((d.u[b] - d.u[a]) / (d.z[b] - d.z[a]));
+  }
   d.u_blocks.assign(kBlocks, d.u);
   for (auto& b : d.u_blocks) {
     const double drift = kDrift * n01(rng);
-    for (double& u : b) u += drift + kBinNoise * n01(rng);
+    for (std::size_t k = 0; k < b.size(); ++k) b[k] += drift + sd[k] * n01(rng);
   }
   for (std::size_t k = 0; k < d.z.size(); ++k) {
     double m = 0;
@@ -153,10 +162,13 @@ TEST_P(BulkCreepRecovery, NoisyProfilesGiveNuWithinTheirErrors) {
   ASSERT_TRUE(r.converged) << r.message;
   EXPECT_EQ(r.data.error_kind, "blocks");
   EXPECT_LT(std::fabs(r.nu - law.nu), 3 * r.nu_err) << "nu " << r.nu << " +- " << r.nu_err;
-  EXPECT_LT(r.nu_err / law.nu, 0.5);  // the estimator resolves nu at this noise
+  // Below yield the creep's decay resolves nu at this noise; above yield the relaxation is a
+  // small change of a large rate, and nu's error there is what the data allow (printed).
+  if (GetParam() < 1) EXPECT_LT(r.nu_err / law.nu, 0.25);
   EXPECT_LT(r.reduced_chi2, 2.0);     // the model describes its own law's profile
-  std::printf("[ bulk_creep ] Y_b %.2f noisy: nu %.4g +- %.2g (chi2/dof %.3g)\n", GetParam(), r.nu, r.nu_err,
-              r.reduced_chi2);
+  const auto [lo, hi] = std::minmax_element(r.data.gamma_dot_err.begin(), r.data.gamma_dot_err.end());
+  std::printf("[ bulk_creep ] Y_b %.2f noisy: nu %.4g +- %.2g (chi2/dof %.3g); window rate errors %.2g .. %.2g\n",
+              GetParam(), r.nu, r.nu_err, r.reduced_chi2, *lo, *hi);
 }
 
 INSTANTIATE_TEST_SUITE_P(BothSidesOfYield, BulkCreepRecovery, ::testing::Values(0.7, 0.85, 0.95, 1.2, 1.5));

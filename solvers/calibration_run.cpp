@@ -134,6 +134,22 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
     c.json["nu_estimates"] = nu_estimates_json({&c.steps, options.bulk_creep ? &c.bulk_creep : nullptr,
                                                 nonlinear ? &c.nonlinear : nullptr,
                                                 options.whole_profile_per_run && nonlinear ? &c.whole_per_run : nullptr});
+    if (options.bulk_creep && !options.creep_mu_c_scan.empty()) {
+      nlohmann::json rows = nlohmann::json::array();
+      BulkCreepOptions bo = options.bulk_creep_options;
+      bo.measured_pressure = !options.analytic_pressure;
+      bo.start_nu = nu0;
+      for (double mu_c : options.creep_mu_c_scan) {
+        PowerLaw l = law;
+        l.mu_c = mu_c;
+        const BulkCreepResult b = fit_bulk_creep_all(c.profiles, l, Eigen::Matrix3d::Zero(), bo);
+        nlohmann::json per = nlohmann::json::array();
+        for (const auto& r : b.runs) per.push_back({{"Y_b", r.Y_b}, {"nu", r.converged ? nlohmann::json(r.nu) : nlohmann::json()}});
+        rows.push_back({{"mu_c", mu_c}, {"value", b.value}, {"error", b.error}, {"error_scatter", b.error_scatter},
+                        {"chi2_between_runs", b.chi2}, {"n_profiles", b.n_used}, {"per_run", per}});
+      }
+      c.json["nu_estimates"]["bulk_creep"]["mu_c_scan"] = rows;
+    }
     if (c.json["nu_estimates"].contains("bulk_creep")) {
       std::set<std::string> taken;  // two inputs of one name (e.g. groupA/runs/Yb0.8, groupB/runs/Yb0.8)
       for (std::size_t k = 0; k < c.bulk_creep.runs.size(); ++k) {

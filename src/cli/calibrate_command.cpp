@@ -46,6 +46,7 @@ struct CalibrateArgs {
   std::string rheology;  ///< --rheology FILE: mu(I) given
   double bulk_margin = 0, creep_window = 2.0;
   std::string nu_estimator = "auto";
+  std::vector<double> creep_mu_c_scan;
 };
 
 /// The [rheology] table of a rheology.toml (as calibrate writes it) or of any scene file:
@@ -96,6 +97,9 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   opt.bulk_creep_options.margin = a.bulk_margin;
   opt.bulk_creep_options.window = a.creep_window;
   opt.nu_estimator = a.nu_estimator;
+  for (double m : a.creep_mu_c_scan)
+    if (!(m > 0) || !std::isfinite(m)) throw InputError(fmt::format("--creep-mu-c-scan: {} must be > 0", m));
+  opt.creep_mu_c_scan = a.creep_mu_c_scan;
 
   std::vector<std::filesystem::path> inputs(a.inputs.begin(), a.inputs.end());
   std::vector<std::string> skipped;
@@ -210,6 +214,10 @@ Subcommand add_calibrate_command(CLI::App& app) {
   sub->add_option("--creep-window", args->creep_window,
                   "bulk_creep estimator and local_rates/*.csv: width of the shear-rate windows (d)")
       ->capture_default_str();
+  sub->add_option("--creep-mu-c-scan", args->creep_mu_c_scan,
+                  "bulk_creep again with mu_c set to each of these values (comma-separated): at which yield point "
+                  "do the runs agree? (calibration.json nu_estimates.bulk_creep.mu_c_scan)")
+      ->delimiter(',');
   sub->add_option("--nu-estimator", args->nu_estimator,
                   "The top-level nu (and rheology.toml's): auto (whole_profile when it converged, else sinh_lengths), "
                   "sinh_lengths, bulk_creep or whole_profile; every estimator is in calibration.json nu_estimates")

@@ -74,10 +74,27 @@ void calibrated_section(std::ostringstream& md, const GroupReport& g) {
     md << fmt::format("| {} | {} | {} | {} |\n", name, pm(num(p, "value"), num(p, "error")), paper_nu,
                       paper ? rel(num(p, "value"), paper->nu) : "–");
   };
-  if (cal.contains("nu_linear")) nu_row("nu from l(Y_b) (paper's method)", cal.at("nu_linear"));
-  if (cal.contains("nu_nonlinear")) nu_row("nu from the full non-linear fit", cal.at("nu_nonlinear"));
-  md << fmt::format("\nThe calibrated `nu` (used below and in `rheology.toml`) is the {} estimate.\n\n",
-                    cal.at("nu").value("method", "linear"));
+  if (cal.contains("nu_estimates")) {
+    // Every estimator side by side (docs/nu_estimators.md); per-run values in nu_by_run.png.
+    const auto& e = cal.at("nu_estimates");
+    const std::pair<const char*, const char*> names[] = {
+        {"sinh_lengths", "nu from the sinh-fit lengths l(Y_b) (paper's method)"},
+        {"bulk_creep", "nu from the bulk's creep alone (edge rates as boundary data)"},
+        {"whole_profile", "nu from the whole profiles, buffers and walls included"}};
+    for (const auto& [key, label] : names) {
+      if (!e.contains(key)) continue;
+      nlohmann::json v = e.at(key);
+      if (v.contains("error_scatter")) v["error"] = v["error_scatter"];  // the runs' scatter, when larger
+      nu_row(fmt::format("{} [{}, {} runs]", label, key, v.value("n_profiles", 0)), v);
+    }
+  } else {
+    if (cal.contains("nu_linear")) nu_row("nu from l(Y_b) (paper's method)", cal.at("nu_linear"));
+    if (cal.contains("nu_nonlinear")) nu_row("nu from the full non-linear fit", cal.at("nu_nonlinear"));
+  }
+  md << fmt::format("\nThe calibrated `nu` (used below and in `rheology.toml`) is the {} estimate ({}). "
+                    "A good estimator gives the same nu in every run: see `{}/calibration/nu_by_run.png`.\n\n",
+                    cal.at("nu").value("estimator", cal.at("nu").value("method", "linear")),
+                    cal.at("nu").value("why", "default"), g.group->name);
   if (cal.contains("divergence")) {
     // The paper's divergence l ~ |Y_b - 1|^(-1/2), checked on the sinh-fit lengths of each side.
     for (const char* side : {"below", "above", "below_all_resolved", "above_all_resolved"}) {
@@ -184,6 +201,10 @@ nlohmann::json write_report(const ReportInput& in) {
         nlohmann::json v;
         for (const char* k : {"mu_c", "b", "alpha", "nu", "nu_linear", "nu_nonlinear"})
           if (g.calibration.contains(k)) v[k] = g.calibration.at(k);
+        if (g.calibration.contains("nu_estimates"))  // the combined values; per run in calibration.json
+          for (const auto& [name, e] : g.calibration.at("nu_estimates").items())
+            v["nu_estimates"][name] = {{"value", e.at("value")}, {"error", e.value("error_scatter", e.at("error"))},
+                                       {"n_profiles", e.at("n_profiles")}};
         gj["calibration"] = v;
         gj["calibration_file"] = (fs::path(g.group->name) / "calibration" / "calibration.json").string();
         gj["predictions"] = g.predictions;

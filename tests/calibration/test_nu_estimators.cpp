@@ -242,6 +242,28 @@ TEST(NuEstimates, StrongBuffersBiasTheSinhRouteButNotTheFullLaw) {
   EXPECT_DOUBLE_EQ(c.json["nu"]["value"].get<double>(), e["bulk_creep"]["value"].get<double>());
 }
 
+TEST(NuEstimates, TheMuCScanFindsTheYieldPointWhereTheRunsAgree) {
+  // Below yield a creep decay fixes nu (1 - Y_b): with the wrong mu_c the per-run nu drifts
+  // with Y_b, and only the generator's mu_c makes them agree.
+  const auto& law = test::kFrictionalLaw;
+  std::vector<ProfileData> set;
+  for (double Y : {0.6, 0.75, 0.9}) set.push_back(noisy(strong_binned_profile(law, Y), 3));
+  CalibrationOptions o;
+  o.steps.given_law = power(law);
+  o.nonlinear = false;
+  o.creep_mu_c_scan = {0.25, law.mu_c, 0.285};
+  const Calibration c = run_calibration(set, o);
+  const auto& scan = c.json["nu_estimates"]["bulk_creep"]["mu_c_scan"];
+  ASSERT_EQ(scan.size(), 3u);
+  const double chi2_true = scan[1]["chi2_between_runs"].get<double>();
+  EXPECT_LT(chi2_true, 6.0);  // 2 dof: consistent
+  EXPECT_GT(scan[0]["chi2_between_runs"].get<double>(), 3 * chi2_true);
+  EXPECT_GT(scan[2]["chi2_between_runs"].get<double>(), 3 * chi2_true);
+  for (const auto& row : scan)
+    std::printf("[ mu_c scan ] mu_c %.4g: nu %.4g +- %.2g, chi2 between runs %.3g\n", row["mu_c"].get<double>(),
+                row["value"].get<double>(), row["error"].get<double>(), row["chi2_between_runs"].get<double>());
+}
+
 TEST(NuEstimates, AGivenLawCalibratesNuFromOneProfile) {
   const auto& law = test::kFrictionalLaw;
   CalibrationOptions o;

@@ -16,12 +16,14 @@
 namespace nlrheo {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-// Numerov's positivity margin h^2/(12 nu) <= 0.75, as read_scene enforces for compact4.
-constexpr double kCompact4Limit = 0.75;
 // Start value of an edge rate whose window shows no flow: this fraction of the fastest window's
 // rate (or kFloorI when no window flows at all).
 constexpr double kFloorFraction = 1e-3;
 constexpr double kFloorI = 1e-12;
+// Relative residuals with a mean square at or below this fit the data exactly (rms 1e-10).
+constexpr double kExactRelativeChi2 = 1e-20;
+// Smallest sigma of an unweighted (relative) residual: a window with no flow at all.
+constexpr double kTiny = 1e-300;
 // Relative step of the law parameters for the propagation of their covariance.
 constexpr double kLawStep = 1e-5;
 
@@ -30,9 +32,7 @@ class BulkModel {
  public:
   BulkModel(const calibration::ProfileData& p, double z_e, const BulkCreepOptions& o, const calibration::RateWindows& w)
       : p_(p), z_e_(z_e), w_(w) {
-    n_ = static_cast<int>(std::ceil(2 * z_e / p.d / o.max_grid_spacing * (1 - 1e-12))) + 1;
-    if (n_ % 2 == 0) ++n_;
-    n_ = std::max(n_, 5);
+    n_ = forward_model_grid_points(2 * z_e / p.d, o.max_grid_spacing);
     const double L = z_e / p.d;
     if (o.measured_pressure && !p.P.empty()) {
       std::vector<std::size_t> idx;
@@ -98,10 +98,11 @@ class BulkModel {
   std::vector<double> last_s_;
 };
 
-/// A run enters the combination when its fit converged with a finite error below nu itself
-/// (a flat bulk, e.g. uniform shear, does not determine nu: its error is huge or infinite).
+/// A run enters the combination when its fit converged with a finite statistical error below
+/// nu itself (a flat bulk, e.g. uniform shear, does not determine nu: its error is huge or
+/// infinite).
 bool determined(const BulkCreepRun& r) {
-  const double e = r.total_error();
+  const double e = r.nu_err_scaled;
   return r.converged && e > 0 && std::isfinite(e) && e < r.nu;
 }
 
@@ -122,21 +123,26 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
   const double mu_b = p.tau / p.P_b;
   run.Y_b = mu_b / law.mu_c;
   run.above_yield = run.Y_b > 1;
-  run.z_edge = 0.5 * p.H - o.margin;
+  run.z_edge = 0.5 * p.H - o.margin * p.d;  // margin and window are in grain diameters
   run.nu = run.nu_err = run.nu_err_scaled = run.nu_err_law = kNaN;
+  std::unique_ptr<BulkModel> model;
   try {
-    double spacing = std::numeric_limits<double>::infinity();
-    for (std::size_t k = 1; k < p.z.size(); ++k) spacing = std::min(spacing, std::fabs(p.z[k] - p.z[k - 1]));
-    const int per_window = std::max(2, static_cast<int>(std::lround(o.window / spacing)));
+    const double spacing = calibration::min_bin_spacing(p.z);
+    const int per_window = std::max(2, static_cast<int>(std::lround(o.window * p.d / spacing)));
     run.data = calibration::rate_windows(p, -run.z_edge, run.z_edge, per_window);
-  } catch (const InputError& e) {
+    model = std::make_unique<BulkModel>(p, run.z_edge, o, run.data);
+  } catch (const InputError& e) {  // an unusable profile is a result: the run is left out
     run.message = e.what();
     return run;
   }
   const auto& w = run.data;
   run.windows = static_cast<int>(w.size());
   const bool weighted = w.error_kind != "none";
+  // Without errors the residuals are relative (sigma = |rate|): every window counts alike, as in
+  // a fit of ln I, so the slow centre is not drowned by the fast edges.
   std::vector<double> sigma(w.size(), 1.0);
+  if (!weighted)
+    for (std::size_t i = 0; i < w.size(); ++i) sigma[i] = std::max(std::fabs(w.gamma_dot[i]), kTiny);
   if (weighted)
     for (std::size_t i = 0; i < w.size(); ++i) {
       sigma[i] = w.gamma_dot_err[i];
@@ -146,7 +152,6 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
       }
     }
 
-  BulkModel model(p, run.z_edge, o, w);
   const Eigen::Index np = run.above_yield ? 4 : 3;
   const double scale = std::sqrt(p.P_b / p.rho) / p.d;  // I -> gamma_dot in data units at P_b
   // Start values from the measured rates; one at or below zero (noise) starts from a floor
@@ -168,7 +173,7 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
   auto residual_with = [&](const PowerLaw& base, const Eigen::VectorXd& x, Eigen::VectorXd& r) {
     const double I_b = np == 4 ? std::exp(x[3]) : 0.0;
     const PowerLaw l = law_at(base, run.above_yield, I_b, mu_b);
-    const std::vector<double> m = model.window_rates(l, std::exp(x[0]), std::exp(x[1]), std::exp(x[2]), last_why);
+    const std::vector<double> m = model->window_rates(l, std::exp(x[0]), std::exp(x[1]), std::exp(x[2]), last_why);
     if (m.empty()) {
       r.setConstant(kNaN);
       return;
@@ -183,7 +188,10 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
     run.message = fmt::format("{} windows for {} parameters: need more bins in the bulk", w.size(), np);
     return run;
   }
-  const auto lm = calibration::solve_least_squares(prob, x0, o.least_squares, !weighted);
+  calibration::LeastSquaresOptions lso = o.least_squares;
+  // Unweighted residuals are relative: chi2 <= 1e-20 per window is an exact fit (noise-free data).
+  if (!weighted) lso.chi2_floor = std::max(lso.chi2_floor, kExactRelativeChi2 * static_cast<double>(w.size()));
+  const auto lm = calibration::solve_least_squares(prob, x0, lso, !weighted);
   run.iterations = lm.iterations;
   run.chi2 = lm.chi2, run.dof = lm.dof;
   run.reduced_chi2 = lm.dof > 0 ? lm.chi2 / lm.dof : kNaN;
@@ -222,6 +230,7 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
       const Eigen::VectorXd dx = -JtJ.ldlt().solve(J.transpose() * dr);
       g[a] = run.nu * dx[0];
     }
+    run.nu_gradient_law = {g[0], g[1], g[2]};
     run.nu_err_law = std::sqrt(std::max(0.0, (g * law_cov * g.transpose())(0, 0)));
   } else {
     run.nu_err_law = 0;
@@ -236,26 +245,42 @@ BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& 
   if (!(o.window > 0) || !std::isfinite(o.window))
     throw InputError(fmt::format("bulk_creep window = {}: must be > 0 (grain diameters)", o.window));
   BulkCreepResult res;
+  // The mean of ln nu weighted by the statistical errors (the fit is in ln nu, so its errors
+  // are relative); the law's error, common to every run, is added once from the weighted
+  // gradients, so neither the weights nor the chi2 of the runs about the mean absorb it.
   double sw = 0, swx = 0;
+  Eigen::RowVector3d g = Eigen::RowVector3d::Zero();
   for (const auto& p : profiles) {
-    if (!(o.margin < 0.5 * p.H))
+    if (!(o.margin * p.d < 0.5 * p.H))
       throw InputError(fmt::format("bulk_creep margin = {}: must be < H/2 = {} ('{}')", o.margin, 0.5 * p.H, p.source));
     res.runs.push_back(fit_bulk_creep(p, law, law_cov, o));
-    const auto& r = res.runs.back();
-    if (!determined(r)) continue;
-    const double e = r.total_error();
-    sw += 1 / (e * e), swx += r.nu / (e * e);
+    auto& r = res.runs.back();
+    r.used = determined(r);
+    if (!r.used) continue;
+    const double w = std::pow(r.nu / r.nu_err_scaled, 2);
+    sw += w, swx += w * std::log(r.nu);
+    g += w * Eigen::RowVector3d(r.nu_gradient_law[0], r.nu_gradient_law[1], r.nu_gradient_law[2]) / r.nu;
     ++res.n_used;
   }
-  res.value = res.n_used ? swx / sw : kNaN;
-  res.error = res.n_used ? 1 / std::sqrt(sw) : kNaN;
-  for (const auto& r : res.runs)
-    if (determined(r)) res.chi2 += (r.nu - res.value) * (r.nu - res.value) / (r.total_error() * r.total_error());
-  res.error_scatter = res.n_used > 1 ? res.error * std::sqrt(std::max(1.0, res.chi2 / (res.n_used - 1))) : res.error;
+  if (res.n_used == 0) {
+    res.value = res.error = res.error_scatter = kNaN;
+  } else {
+    const double ln_mean = swx / sw;
+    res.value = std::exp(ln_mean);
+    for (const auto& r : res.runs)
+      if (r.used) res.chi2 += std::pow((std::log(r.nu) - ln_mean) * r.nu / r.nu_err_scaled, 2);
+    g /= sw;  // d ln(value) / d theta
+    const double rel_stat = 1 / std::sqrt(sw), rel_law = std::sqrt(std::max(0.0, (g * law_cov * g.transpose())(0, 0)));
+    const double inflate = res.n_used > 1 ? std::sqrt(std::max(1.0, res.chi2 / (res.n_used - 1))) : 1.0;
+    res.error = res.value * std::hypot(rel_stat, rel_law);
+    res.error_scatter = res.value * std::hypot(rel_stat * inflate, rel_law);
+    res.error_law = res.value * rel_law;
+  }
   res.method = fmt::format(
       "per run: the non-local law solved across the bulk |z| <= H/2 - {} d only, Dirichlet I at its edges (fitted, "
       "pinned by the edge windows), I_b = 0 below yield and free above, fitted to the shear rates of {} d windows "
-      "(block errors); combined: weighted mean over runs (law errors treated as independent between runs)",
+      "(block errors); combined: mean of ln nu over the runs weighted by their statistical errors, the mu(I) "
+      "error added once (common to all runs)",
       o.margin, o.window);
   return res;
 }

@@ -49,12 +49,13 @@ std::string local_rates_csv(const BulkCreepRun& r) {
   const auto& w = r.data;
   const calibration::LocalLengths ll = calibration::local_lengths(w);
   std::string out = fmt::format(
-      "# nlrheo calibrate: shear rate in windows of the bulk of '{}' (units d = rho = 1; rates in sqrt(P/rho)/d)\n"
+      "# nlrheo calibrate: shear rate in windows of the bulk of '{}' (z and rates in the profile's units; I "
+      "dimensionless)\n"
       "# gamma_dot: least-squares slope of u over the window's bins (errors: {}); gamma_dot_model: the bulk_creep fit "
-      "through the same windows (nu = {:.6g}); l_loc: 1/|d ln gamma_dot/dz| from this window to the next, at z_mid "
+      "through the same windows ({}); l_loc: 1/|d ln gamma_dot/dz| from this window to the next, at z_mid "
       "(NaN where a rate is not resolved at 2 sigma)\n"
       "z,gamma_dot,gamma_dot_err,I,I_err,gamma_dot_model,z_mid,l_loc,l_loc_err\n",
-      r.source, w.error_kind, r.nu);
+      r.source, w.error_kind, r.converged ? fmt::format("nu = {:.6g}", r.nu) : "not converged: " + r.message);
   for (std::size_t i = 0; i < w.size(); ++i) {
     const double model = i < r.model_gamma_dot.size() ? r.model_gamma_dot[i] : NAN;
     const bool has_next = i < ll.z.size();
@@ -199,6 +200,8 @@ std::vector<std::string> write_calibration(const std::filesystem::path& dir, con
   io::ensure_directory(dir);
   io::write_file_atomic(dir / "calibration.json", io::to_json_text(c.json));
   io::write_file_atomic(dir / "profiles_data.json", io::to_json_text(c.plot_data));
+  // One file per profile of THIS calibration: files of an earlier one in this folder would mislead.
+  std::filesystem::remove_all(dir / "local_rates");
   if (!c.bulk_creep.runs.empty()) {
     io::ensure_directory(dir / "local_rates");
     const auto& rows = c.json["nu_estimates"]["bulk_creep"]["per_run"];

@@ -47,12 +47,14 @@ nlohmann::json bulk_creep(const BulkCreepResult& b) {
     row["I_edge"] = {num(r.I_lo), num(r.I_hi)};
     row["I_b"] = r.above_yield ? num(r.I_b) : nlohmann::json(0.0);
     row["converged"] = r.converged;
+    row["used"] = r.used;
     row["message"] = r.message;
     rows.push_back(row);
   }
   return {{"value", num(b.value)},
           {"error", num(b.error)},
           {"error_scatter", num(b.error_scatter)},
+          {"error_law", num(b.error_law)},
           {"chi2_between_runs", num(b.chi2)},
           {"n_profiles", b.n_used},
           {"per_run", rows},
@@ -79,12 +81,12 @@ nlohmann::json whole_profile(const NonlinearFitResult* joint, const std::vector<
   if (joint)
     for (const auto& p : joint->profiles) n += p.included;
   return {{"value", ok ? num(joint->values[nu]) : nlohmann::json(nullptr)},
-          {"error", ok ? num(joint->errors[nu]) : nlohmann::json(nullptr)},
+          {"error", ok ? num(joint->errors_scaled_by_reduced_chi2[nu]) : nlohmann::json(nullptr)},
           {"n_profiles", n},
           {"per_run", rows},
           {"note", "the whole profiles, buffers and walls included: the full law solved in each profile's P(z) and tau "
-                   "with local walls, fitted in u (nu_nonlinear; per_run: each profile fitted alone, errors inflated "
-                   "by sqrt(chi2/dof))"}};
+                   "with local walls, fitted in u (nu_nonlinear; per_run: each profile fitted alone; errors inflated "
+                   "by sqrt(chi2/dof) when > 1, here and in the combined value)"}};
 }
 }  // namespace
 
@@ -98,7 +100,15 @@ nlohmann::json nu_estimates_json(const NuEstimatorInputs& in) {
 
 void choose_nu(nlohmann::json& c, const std::string& choice) {
   const auto& est = c.at("nu_estimates");
-  auto has = [&](const std::string& k) { return est.contains(k) && est[k]["value"].is_number(); };
+  // An estimator "has a value" when value and error are finite and the error positive: a fit
+  // that converged with an undetermined nu is no estimate to carry into rheology.toml.
+  auto has = [&](const std::string& k) {
+    if (!est.contains(k)) return false;
+    const auto& v = est[k]["value"];
+    const auto& e = est[k].contains("error_scatter") ? est[k]["error_scatter"] : est[k]["error"];
+    return v.is_number() && e.is_number() && std::isfinite(v.get<double>()) && e.get<double>() > 0 &&
+           std::isfinite(e.get<double>());
+  };
   if (choice == "auto") {
     // Today's top level (whole_profile when it converged, else sinh_lengths) is kept; say so.
     const auto& v = c["nu"]["value"];

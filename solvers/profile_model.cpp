@@ -12,10 +12,13 @@
 namespace nlrheo {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-// Numerov's positivity margin, as read_scene enforces for "compact4" (h^2/(12 nu) <= 0.75).
-constexpr double kCompact4Limit = 0.75;
-
 }  // namespace
+
+int forward_model_grid_points(double length, double max_spacing) {
+  int n = static_cast<int>(std::ceil(length / max_spacing * (1 - 1e-12))) + 1;  // 55/0.05: 1101 points
+  if (n % 2 == 0) ++n;
+  return std::max(n, 5);
+}
 
 double hermite(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& du, double x) {
   const std::size_t n = z.size();
@@ -82,9 +85,7 @@ ProfileModel::ProfileModel(calibration::ProfileData data, ProfileModelOptions op
   orientation_ = slope < 0 ? -1.0 : 1.0;
 
   const double Ls = L / p.d;
-  n_ = static_cast<int>(std::ceil(2 * Ls / options_.max_grid_spacing * (1 - 1e-12))) + 1;  // 55/0.05: 1101 points
-  if (n_ % 2 == 0) ++n_;
-  n_ = std::max(n_, 5);
+  n_ = forward_model_grid_points(2 * Ls, options_.max_grid_spacing);
 }
 
 ProfileModel::~ProfileModel() = default;

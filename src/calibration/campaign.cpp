@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/calibration/rate_windows.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/io/output.hpp"
@@ -479,8 +480,7 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
     // determined to 1e-7; that is reported as "correlated", not excluded.
     // A length below the data's spacing is not resolved by the profile either (a DEM profile
     // with a kink at the bulk edge gives l -> 0).
-    double spacing = std::numeric_limits<double>::infinity();
-    for (std::size_t k = 1; k < p.z.size(); ++k) spacing = std::min(spacing, std::fabs(p.z[k] - p.z[k - 1]));
+    const double spacing = min_bin_spacing(p.z);
     const bool unresolved = r.fit.converged && r.fit.ell < spacing;
     r.degenerate = !r.fit.converged || !(r.fit.ell <= 0.5 * p.H) || unresolved;
     if (!r.fit.converged) r.flags.push_back("fit_failed");
@@ -591,7 +591,7 @@ CampaignResult finish_calibration(CampaignResult res, const std::vector<bool>& h
     if (r.nonlinear) r.flags.push_back("nonlinear");
     if (std::fabs(r.Y_b - 1) < kAtYield) r.flags.push_back("at_yield");
     // Below yield the theory has no bulk rate: a sinh fit that finds one reads a creep floor.
-    if (r.Y_b < 1 && r.fit.converged &&
+    if (r.Y_b < 1 && r.fit.converged && !r.degenerate &&
         std::fabs(r.fit.gamma_dot_inf) > kBelowYieldSigma * r.gamma_dot_inf_err)
       r.flags.push_back("gamma_dot_inf_below_yield");
   }
@@ -695,6 +695,8 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
   j["b"] = estimate(r.mu_fit.b);
   j["alpha"] = estimate(r.mu_fit.alpha);
   j["alpha"]["fixed"] = options.fixed_alpha.has_value();
+  if (options.given_law)  // calibrate --rheology: the law is data here, not a result
+    for (const char* k : {"mu_c", "b", "alpha"}) j[k]["method"] = "given";
   j["nu"] = estimate(r.nu);
   j["nu"]["method"] = "linear";
   j["nu_linear"] = {{"value", r.nu.value},
@@ -736,7 +738,8 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
                  {"correlation", {{"mu_c_b", r.mu_fit.correlation_mu_c_b}, {"mu_c_alpha", r.mu_fit.correlation_mu_c_alpha}, {"b_alpha", r.mu_fit.correlation_b_alpha}}},
                  {"condition_number", r.mu_fit.condition_number},
                  {"message", r.mu_fit.message},
-                 {"selection", options.all_flowing
+                 {"selection", options.given_law ? "none: mu(I) given (--rheology)"
+                               : options.all_flowing
                                    ? "every usable profile (all_flowing)"
                                    : "grown from the n_free+1 points of highest mu, adding the next by mu while it lies above the current fit's mu_c"}};
   j["options"] = {{"alpha", options.fixed_alpha ? nlohmann::json(*options.fixed_alpha) : nlohmann::json("free")},

@@ -121,7 +121,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
   int it = 0;
 
   for (;;) {
-    if (chi2 == 0) { converged = true; why = "zero residual"; break; }
+    if (chi2 <= opt.chi2_floor) { converged = true; why = chi2 == 0 ? "zero residual" : "chi2 at the exact-fit floor"; break; }
     if (!J.allFinite()) { why = "non-finite Jacobian"; break; }
     const double g = scaled_gradient(J, r);
     if (g <= opt.gradient_tol) { converged = true; why = "gradient below tolerance"; break; }

@@ -23,6 +23,12 @@ double dot(const std::vector<std::size_t>& bins, const std::vector<double>& c, c
 }
 }  // namespace
 
+double min_bin_spacing(const std::vector<double>& z) {
+  double spacing = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 1; k < z.size(); ++k) spacing = std::min(spacing, std::fabs(z[k] - z[k - 1]));
+  return spacing;
+}
+
 std::vector<double> RateWindows::slope_of(const std::vector<double>& u) const {
   std::vector<double> out(size());
   for (std::size_t w = 0; w < size(); ++w) out[w] = dot(bins[w], weights[w], u);
@@ -38,11 +44,17 @@ RateWindows rate_windows(const ProfileData& p, double z_min, double z_max, int b
   std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return p.z[a] < p.z[b]; });
   const auto m = static_cast<std::size_t>(bins_per_window);
   RateWindows w;
-  for (std::size_t start = 0; start + 2 <= idx.size(); start += m) {
-    std::size_t end = std::min(start + m, idx.size());
-    if (idx.size() - end < 2) end = idx.size();  // a remainder of one bin joins this window
-    w.bins.emplace_back(idx.begin() + static_cast<std::ptrdiff_t>(start), idx.begin() + static_cast<std::ptrdiff_t>(end));
-    if (end == idx.size()) break;
+  // Window sizes: full windows from both ends inward, the remainder in the middle.
+  const std::size_t full = idx.size() / m, rest = idx.size() % m;
+  std::vector<std::size_t> sizes(full, m);
+  if (rest >= 2 || (rest == 1 && full == 0)) sizes.insert(sizes.begin() + static_cast<std::ptrdiff_t>(full / 2), rest);
+  else if (rest == 1) sizes[full / 2] += 1;
+  std::size_t start = 0;
+  for (std::size_t n : sizes) {
+    if (n >= 2)
+      w.bins.emplace_back(idx.begin() + static_cast<std::ptrdiff_t>(start),
+                          idx.begin() + static_cast<std::ptrdiff_t>(start + n));
+    start += n;
   }
   if (w.bins.size() < 2)
     throw InputError(fmt::format("'{}': {} bins in [{}, {}] make fewer than 2 shear-rate windows of {} bins", p.source,

@@ -49,15 +49,15 @@ struct CalibrateArgs {
   std::vector<double> creep_mu_c_scan;
 };
 
-/// The [rheology] table of a rheology.toml (as calibrate writes it) or of any scene file:
-/// a power law is needed (the estimators' models are written for it).
-PowerLaw read_given_law(const std::string& file) {
+/// The [rheology] table of a rheology.toml (as calibrate writes it; nothing else in the file):
+/// a power law is needed (the estimators' models are written for it); its nu only starts the fits.
+Rheology read_given_law(const std::string& file) {
   ParamReader p = ParamReader::from_file(file);
   const Rheology r = read_rheology(p);
   p.finish();
-  const auto* law = std::get_if<PowerLaw>(&r.law);
-  if (!law) throw InputError(fmt::format("--rheology {}: rheology.law = \"jop\": must be \"power\" (mu_c, b, alpha)", file));
-  return *law;
+  if (!std::holds_alternative<PowerLaw>(r.law))
+    throw InputError(fmt::format("--rheology {}: rheology.law = \"jop\": must be \"power\" (mu_c, b, alpha)", file));
+  return r;
 }
 
 // The start of the non-local fit when there is no linear estimate of nu (all lengths flagged).
@@ -87,7 +87,11 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   if (!a.rheology.empty()) {
     if (alpha_given) throw InputError("--alpha with --rheology: alpha is the given law's");
     if (a.mu_only) throw InputError("--mu-only with --rheology: mu(I) is given, there is nothing to fit");
-    opt.steps.given_law = read_given_law(a.rheology);
+    if (a.nonlinear_fit == "all")
+      throw InputError("--nonlinear-fit all with --rheology: mu(I) is given; the whole-profile fit would replace it");
+    const Rheology given = read_given_law(a.rheology);
+    opt.steps.given_law = std::get<PowerLaw>(given.law);
+    if (given.nu > 0) opt.start_nu = given.nu;  // the file's nu only starts the fits
   }
   if (!(a.bulk_margin >= 0) || !std::isfinite(a.bulk_margin))
     throw InputError(fmt::format("--bulk-margin = {}: must be >= 0 (grain diameters)", a.bulk_margin));
@@ -122,7 +126,9 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
       const auto& e = cal[k];
       std::cout << fmt::format("  {:<5} = {:.6g} +- {:.2g}{}{}\n", k, e["value"].get<double>(), e["error"].get<double>(),
                                std::string(k) == "alpha" && opt.steps.fixed_alpha ? " (fixed)" : "",
-                               e.contains("method") ? " (nonlinear; mu(I) fit: see mu_law_local_fit)" : "");
+                               !e.contains("method")              ? ""
+                               : e["method"] == "given"           ? " (given: --rheology)"
+                                                                  : " (nonlinear; mu(I) fit: see mu_law_local_fit)");
     }
     std::cout << fmt::format("  nu_linear    = {:.6g} +- {:.2g}  (from l_< and l_>: {} points below yield, {} above)\n",
                              r.nu.value, r.nu.error, r.nu_fit.points_below, r.nu_fit.points_above);
@@ -206,8 +212,8 @@ Subcommand add_calibrate_command(CLI::App& app) {
   sub->add_flag("--analytic-pressure", args->analytic_pressure,
                 "Non-local fit: use the analytic buffer P(z) (P_b, P_w) even where P(z) was measured");
   sub->add_option("--rheology", args->rheology,
-                  "mu(I) given by this file's [rheology] table (a rheology.toml or a scene; law = power), not fitted: "
-                  "nu from every estimator, from as few as one profile");
+                  "mu(I) given by this rheology.toml's [rheology] table (law = power; its nu only starts the fits), "
+                  "not fitted: nu from every estimator, from as few as one profile");
   sub->add_option("--bulk-margin", args->bulk_margin,
                   "bulk_creep estimator: the bulk edge at |z| = H/2 - this (d)")
       ->capture_default_str();
@@ -219,7 +225,8 @@ Subcommand add_calibrate_command(CLI::App& app) {
                   "do the runs agree? (calibration.json nu_estimates.bulk_creep.mu_c_scan)")
       ->delimiter(',');
   sub->add_option("--nu-estimator", args->nu_estimator,
-                  "The top-level nu (and rheology.toml's): auto (whole_profile when it converged, else sinh_lengths), "
+                  "The top-level nu (and rheology.toml's): auto (whole_profile when it converged, else sinh_lengths, "
+                  "else bulk_creep), "
                   "sinh_lengths, bulk_creep or whole_profile; every estimator is in calibration.json nu_estimates")
       ->check(CLI::IsMember({"auto", "sinh_lengths", "bulk_creep", "whole_profile"}))
       ->capture_default_str();

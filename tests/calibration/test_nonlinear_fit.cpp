@@ -382,11 +382,16 @@ TEST(NonlinearFitCli, CalibrateStrongBuffersReportsBothEstimates) {
   std::ifstream in_off(dir / "off" / "calibration.json");
   const auto jo = nlohmann::json::parse(in_off);
   EXPECT_EQ(jo["nu"]["estimator"], "bulk_creep");
-  // Its law is the sinh-fit mu(I), which these buffers bias too (measured: nu 0.5 % high; with
-  // the true law it is exact to 3e-4, tests/calibration/test_nu_estimators.cpp).
-  EXPECT_NEAR(jo["nu"]["value"].get<double>() / test::kFrictionalLaw.nu, 1.0, 1e-2);
-  std::printf("[ cli      ] --no-nonlinear: bulk_creep nu %.6g with the sinh-fit law mu_c %.6g\n",
-              jo["nu"]["value"].get<double>(), jo["mu_c"]["value"].get<double>());
+  EXPECT_TRUE(jo["nu"]["error"].is_number());
+  // Its law, though, is the sinh-fit mu(I), which these buffers bias too (mu_c ~0.250 for
+  // 0.267): below yield a wrong mu_c makes the per-run nu drift with Y_b, and the runs disagree
+  // far beyond their errors. That is the diagnostic, not the combined value (with the true law
+  // bulk_creep is exact to 3e-4: tests/calibration/test_nu_estimators.cpp).
+  const auto& bc = jo["nu_estimates"]["bulk_creep"];
+  EXPECT_GT(bc["chi2_between_runs"].get<double>(), 10.0 * bc["n_profiles"].get<double>());
+  std::printf("[ cli      ] --no-nonlinear: bulk_creep nu %.6g, chi2 between %d runs %.3g, with the sinh-fit law "
+              "mu_c %.6g\n", jo["nu"]["value"].get<double>(), bc["n_profiles"].get<int>(),
+              bc["chi2_between_runs"].get<double>(), jo["mu_c"]["value"].get<double>());
 }
 
 TEST(NonlinearFitCli, BadPressureProfileExitsTwoNamingTheKey) {

@@ -133,10 +133,6 @@ TEST(RateWindows, BlockErrorsCarryTheBinsCorrelation) {
   for (std::size_t i = 0; i < w.size(); ++i) EXPECT_NEAR(w.gamma_dot_err[i], 0.0, 1e-15);
 }
 
-struct Case {
-  double Y_b;
-};
-
 class BulkCreepRecovery : public ::testing::TestWithParam<double> {};
 
 TEST_P(BulkCreepRecovery, RecoversNuNoiseFreeUnderStrongBuffers) {
@@ -156,26 +152,39 @@ TEST_P(BulkCreepRecovery, RecoversNuNoiseFreeUnderStrongBuffers) {
 }
 
 TEST_P(BulkCreepRecovery, NoisyProfilesGiveNuWithinTheirErrors) {
+  // Eight noise realisations: each within 3 sigma, and their pulls (nu - 8.08)/sigma centred.
   const auto& law = test::kFrictionalLaw;
-  const ProfileData d = noisy(strong_binned_profile(law, GetParam()), 7);
-  const BulkCreepRun r = fit_bulk_creep(d, power(law), Eigen::Matrix3d::Zero());
-  ASSERT_TRUE(r.converged) << r.message;
-  EXPECT_EQ(r.data.error_kind, "blocks");
-  EXPECT_LT(std::fabs(r.nu - law.nu), 3 * r.nu_err) << "nu " << r.nu << " +- " << r.nu_err;
+  const ProfileData clean = strong_binned_profile(law, GetParam());
+  constexpr int kSeeds = 8;
+  double pull_sum = 0, rel_err_max = 0;
+  for (unsigned seed = 1; seed <= kSeeds; ++seed) {
+    const BulkCreepRun r = fit_bulk_creep(noisy(clean, seed), power(law), Eigen::Matrix3d::Zero());
+    ASSERT_TRUE(r.converged) << r.message;
+    EXPECT_EQ(r.data.error_kind, "blocks");
+    EXPECT_LT(std::fabs(r.nu - law.nu), 3 * r.nu_err) << "seed " << seed << ": nu " << r.nu << " +- " << r.nu_err;
+    EXPECT_LT(r.reduced_chi2, 2.5) << "seed " << seed;  // the model describes its own law's profile
+    pull_sum += (r.nu - law.nu) / r.nu_err;
+    rel_err_max = std::max(rel_err_max, r.nu_err / law.nu);
+    if (seed == 1) {
+      const auto [lo, hi] = std::minmax_element(r.data.gamma_dot_err.begin(), r.data.gamma_dot_err.end());
+      std::printf("[ bulk_creep ] Y_b %.2f noisy (seed 1): nu %.4g +- %.2g (chi2/dof %.3g); window rate errors "
+                  "%.2g .. %.2g\n", GetParam(), r.nu, r.nu_err, r.reduced_chi2, *lo, *hi);
+    }
+  }
+  const double mean_pull = pull_sum / kSeeds;
+  std::printf("[ bulk_creep ] Y_b %.2f: mean pull over %d seeds %.2f, largest relative error %.2g\n", GetParam(),
+              kSeeds, mean_pull, rel_err_max);
+  EXPECT_LT(std::fabs(mean_pull), 3 / std::sqrt(kSeeds) + 0.5);  // unbiased within the errors (+0.5: skew)
   // Below yield the creep's decay resolves nu at this noise; above yield the relaxation is a
-  // small change of a large rate, and nu's error there is what the data allow (printed).
-  if (GetParam() < 1) EXPECT_LT(r.nu_err / law.nu, 0.25);
-  EXPECT_LT(r.reduced_chi2, 2.0);     // the model describes its own law's profile
-  const auto [lo, hi] = std::minmax_element(r.data.gamma_dot_err.begin(), r.data.gamma_dot_err.end());
-  std::printf("[ bulk_creep ] Y_b %.2f noisy: nu %.4g +- %.2g (chi2/dof %.3g); window rate errors %.2g .. %.2g\n",
-              GetParam(), r.nu, r.nu_err, r.reduced_chi2, *lo, *hi);
+  // small change of a large rate, and nu is known to within its order of magnitude only.
+  EXPECT_LT(rel_err_max, GetParam() < 1 ? 0.1 : 1.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(BothSidesOfYield, BulkCreepRecovery, ::testing::Values(0.7, 0.85, 0.95, 1.2, 1.5));
 
 TEST(BulkCreep, TheLawsCovariancePropagatesIntoNuAsARefitWouldMoveIt) {
-  // Below yield the decay rate ties nu to mu_c (linear response: nu (1 - Y_b) is what the
-  // decay fixes). The propagated error (implicit-function theorem at the optimum) must match
+  // Below yield the decay rate ties nu to mu_c (linear response: the decay fixes l_<^2 =
+  // nu / (1 - Y_b)). The propagated error (implicit-function theorem at the optimum) must match
   // the brute-force refits at mu_c +- sigma.
   const auto& law = test::kFrictionalLaw;
   const ProfileData d = strong_binned_profile(law, 0.8);
@@ -213,8 +222,10 @@ TEST(NuEstimates, EveryEstimatorRecoversNuFromSyntheticProfilesSideBySide) {
     ASSERT_TRUE(e.contains(k)) << k;
     EXPECT_NEAR(e[k]["value"].get<double>() / 8.08, 1.0, kNoiseFreeRelTol) << k;
     EXPECT_EQ(e[k]["per_run"].size(), 9u) << k;
-    for (const auto& row : e[k]["per_run"])
+    for (const auto& row : e[k]["per_run"]) {
+      ASSERT_TRUE(row["nu"].is_number()) << k << " " << row.dump();
       EXPECT_NEAR(row["nu"].get<double>() / 8.08, 1.0, 5e-3) << k << " " << row["run"];
+    }
   }
   EXPECT_EQ(c.json["nu"]["estimator"], "sinh_lengths");
   EXPECT_FALSE(e.contains("whole_profile"));
@@ -243,11 +254,12 @@ TEST(NuEstimates, StrongBuffersBiasTheSinhRouteButNotTheFullLaw) {
 }
 
 TEST(NuEstimates, TheMuCScanFindsTheYieldPointWhereTheRunsAgree) {
-  // Below yield a creep decay fixes nu (1 - Y_b): with the wrong mu_c the per-run nu drifts
-  // with Y_b, and only the generator's mu_c makes them agree.
+  // Below yield a creep decay fixes l_<^2 = nu / (1 - Y_b): with the wrong mu_c the per-run nu
+  // drifts with Y_b, and only the generator's mu_c makes them agree. Independent noise per run.
   const auto& law = test::kFrictionalLaw;
   std::vector<ProfileData> set;
-  for (double Y : {0.6, 0.75, 0.9}) set.push_back(noisy(strong_binned_profile(law, Y), 3));
+  unsigned seed = 3;
+  for (double Y : {0.6, 0.75, 0.9}) set.push_back(noisy(strong_binned_profile(law, Y), seed++));
   CalibrationOptions o;
   o.steps.given_law = power(law);
   o.nonlinear = false;
@@ -256,9 +268,9 @@ TEST(NuEstimates, TheMuCScanFindsTheYieldPointWhereTheRunsAgree) {
   const auto& scan = c.json["nu_estimates"]["bulk_creep"]["mu_c_scan"];
   ASSERT_EQ(scan.size(), 3u);
   const double chi2_true = scan[1]["chi2_between_runs"].get<double>();
-  EXPECT_LT(chi2_true, 6.0);  // 2 dof: consistent
-  EXPECT_GT(scan[0]["chi2_between_runs"].get<double>(), 3 * chi2_true);
-  EXPECT_GT(scan[2]["chi2_between_runs"].get<double>(), 3 * chi2_true);
+  EXPECT_LT(chi2_true, 9.2);  // the 99 % point of chi2 with 2 dof: the runs agree
+  EXPECT_GT(scan[0]["chi2_between_runs"].get<double>(), 20.0);  // they do not, 0.017 and 0.018 off
+  EXPECT_GT(scan[2]["chi2_between_runs"].get<double>(), 20.0);
   for (const auto& row : scan)
     std::printf("[ mu_c scan ] mu_c %.4g: nu %.4g +- %.2g, chi2 between runs %.3g\n", row["mu_c"].get<double>(),
                 row["value"].get<double>(), row["error"].get<double>(), row["chi2_between_runs"].get<double>());

@@ -12,7 +12,7 @@
 /// (Nielsen's rule).
 ///
 /// Convergence (any of):
-///   - chi2 == 0 exactly;
+///   - chi2 == 0 exactly (or <= chi2_floor);
 ///   - scaled gradient max_j |J_j . r| / (|J_j| |r|) <= gradient_tol;
 ///   - accepted step |delta| <= step_tol (|p| + step_tol);
 ///   - actual and predicted chi2 reductions both <= reduction_tol chi2;
@@ -51,6 +51,9 @@ struct LeastSquaresOptions {
   double reduction_tol = 1e-15;   ///< relative chi2 reduction (actual and predicted)
   double stall_step_tol = 1e-10;  ///< Gauss-Newton step accepted as "at the minimum" on stall
   double stall_projection_tol = 1e-6;  ///< or |J delta_GN| / |r| below this on stall
+  /// chi2 at or below this counts as an exact fit (0: only chi2 == 0). For relative residuals
+  /// of noise-free data, where the fit ends at rounding and no step criterion is meaningful.
+  double chi2_floor = 0;
   double initial_lambda = 1e-3;   ///< damping, relative to diag(J^T J)
   double max_lambda = 1e30;
 };

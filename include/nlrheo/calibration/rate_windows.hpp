@@ -3,7 +3,9 @@
 /// relaxation length it implies (issue 14; docs/nu_estimators.md).
 ///
 /// The bins with z_min <= z <= z_max are cut into consecutive windows of `bins_per_window`
-/// bins (the last window takes the one or two bins left over, so every window has >= 2). In
+/// bins, symmetrically: the bins left over form one window in the middle (a single leftover bin
+/// joins the middle window), so a symmetric bin set gives mirror-image windows and the two edge
+/// windows, which pin the bulk's edge rates, are full. Every window has >= 2 bins. In
 /// each window the shear rate is the least-squares slope of u over its bins,
 ///   gamma_dot_w = sum_k c_k u_k,   c_k = (z_k - zbar_w) / sum_j (z_j - zbar_w)^2,
 /// a fixed linear operator on u: a model compared with the data goes through the same
@@ -42,6 +44,9 @@ struct RateWindows {
   /// The same slope operator applied to another u at the data's bins (e.g. a model's).
   std::vector<double> slope_of(const std::vector<double>& u) const;
 };
+
+/// The smallest distance between neighbouring bins (+inf for fewer than 2).
+double min_bin_spacing(const std::vector<double>& z);
 
 /// InputError if fewer than 2 windows result (naming the profile and the range).
 RateWindows rate_windows(const ProfileData& p, double z_min, double z_max, int bins_per_window);

@@ -20,14 +20,17 @@
 /// inflated by sqrt(chi2/dof) when > 1 (the model's shape does not match the data: the run's
 /// reduced_chi2 says so), and the propagation of the mu(I) covariance (d nu / d(mu_c, b,
 /// alpha) by the implicit-function theorem at the optimum). Without errors (no blocks, no
-/// u_err) the fit is unweighted and its covariance scaled by chi2/dof.
+/// u_err) the residuals are relative (sigma = |data rate|, as a fit of ln I) and the covariance
+/// is scaled by chi2/dof.
 ///
-/// The combined value over runs: the weighted mean of the determined runs' nu (converged, total
-/// error finite and below nu: a flat bulk such as uniform shear does not pin nu) with weights
-/// 1/(err_scaled^2 + err_law^2), its error, and the chi2 of the runs about it (a flat, H-free
-/// estimator has chi2/(n-1) ~ 1); error_scatter inflates the error by sqrt(chi2/(n-1)) when > 1.
-/// The law errors are common to all runs; the mean treats them as independent (stated in
-/// the note), so the combined error is a lower bound when they dominate.
+/// The combined value over runs: over the determined runs (converged, nu_err_scaled finite and
+/// below nu: a flat bulk such as uniform shear does not pin nu), the mean of ln nu weighted by
+/// (nu / nu_err_scaled)^2 (the fit is in ln nu: its errors are relative), and the chi2 of the
+/// runs about it (a flat, H-free estimator has chi2/(n-1) ~ 1). The law's error is common to
+/// every run: it enters neither the weights nor the chi2, and is added once to the combined
+/// error from the weighted gradients (error_law). error_scatter inflates the statistical part
+/// by sqrt(chi2/(n-1)) when > 1.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -41,7 +44,7 @@
 namespace nlrheo {
 
 struct BulkCreepOptions {
-  double margin = 0;              ///< d: the bulk edge at |z| = H/2 - margin
+  double margin = 0;              ///< d (grain diameters of the profile): the bulk edge at |z| = H/2 - margin d
   double window = 2.0;            ///< d: width of the shear-rate windows (bins per window = round(window / bin spacing), >= 2)
   double max_grid_spacing = 0.05; ///< d
   bool measured_pressure = true;  ///< the bins' P (sigma_zz) when the profile has it
@@ -50,6 +53,10 @@ struct BulkCreepOptions {
     calibration::LeastSquaresOptions o;
     o.max_iterations = 80;
     o.gradient_tol = 1e-10, o.step_tol = 1e-12, o.reduction_tol = 1e-14;
+    // A stall counts as converged when the Gauss-Newton step could lower chi2 by at most 1e-6
+    // of itself: the warm-started solves make chi2 rough at about that level (seen with block
+    // noise: stalls at |J dx| ~ 1e-5 |r| with the same minimum as at 1e-3).
+    o.stall_projection_tol = 1e-3;
     return o;
   }();
 };
@@ -62,6 +69,8 @@ struct BulkCreepRun {
   double nu = 0, nu_err = 0;       ///< nu_err: statistical (window errors)
   double nu_err_scaled = 0;        ///< nu_err * sqrt(max(1, reduced_chi2))
   double nu_err_law = 0;           ///< propagated from the mu(I) covariance
+  std::array<double, 3> nu_gradient_law{};  ///< d nu / d(mu_c, b, alpha) at the optimum
+  bool used = false;               ///< entered the combination (fit_bulk_creep_all)
   double I_lo = 0, I_hi = 0;       ///< fitted I at z = -z_e, +z_e
   double I_b = 0;                  ///< above yield: the fitted bulk rate; below: 0
   double chi2 = 0, reduced_chi2 = 0;
@@ -74,7 +83,7 @@ struct BulkCreepRun {
 
 struct BulkCreepResult {
   std::vector<BulkCreepRun> runs;
-  double value = 0, error = 0, error_scatter = 0, chi2 = 0;
+  double value = 0, error = 0, error_scatter = 0, error_law = 0, chi2 = 0;
   int n_used = 0;
   std::string method;
 };

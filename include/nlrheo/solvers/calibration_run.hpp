@@ -44,8 +44,8 @@ struct CalibrationOptions {
   BulkCreepOptions bulk_creep_options;
   /// Diagnostic: bulk_creep again with mu_c set to each of these values (b, alpha kept), as
   /// nu_estimates.bulk_creep.mu_c_scan rows (combined nu, its error, the chi2 of the runs about
-  /// it). Below yield nu (1 - Y_b) is what a creep decay fixes, so a wrong mu_c makes the per-run
-  /// nu drift with Y_b; the scan shows at which yield point the runs agree.
+  /// it). Below yield a creep decay fixes l_<^2 = nu / (1 - Y_b), so a wrong mu_c makes the
+  /// per-run nu drift with Y_b; the scan shows at which yield point the runs agree.
   std::vector<double> creep_mu_c_scan;
   /// whole_profile per run: step 4 (nu only) on each profile alone, for nu_estimates' per_run.
   bool whole_profile_per_run = true;

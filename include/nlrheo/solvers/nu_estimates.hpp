@@ -11,9 +11,9 @@
 /// details). A good estimator gives per-run values flat in Y_b and independent of H.
 ///
 /// The top-level nu: the estimator named by `choice` ("sinh_lengths", "bulk_creep",
-/// "whole_profile"), or with "auto" the first of whole_profile, sinh_lengths that has a value
-/// (the order of earlier releases: bulk_creep is reported, never chosen silently, until the
-/// campaigns have shown which estimator is independent of Y_b and H; docs/nu_estimators.md).
+/// "whole_profile"), or with "auto" the order of earlier releases, whole_profile when its fit
+/// converged, else sinh_lengths, and bulk_creep only when neither has a value (nu.why says
+/// which and why; docs/nu_estimators.md).
 #include <string>
 #include <vector>
 

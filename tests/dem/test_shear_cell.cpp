@@ -18,34 +18,17 @@
 #include "nlrheo/io/output.hpp"
 
 #include "helpers.hpp"
+#include "job_helpers.hpp"
 
 namespace nlrheo::dem {
 namespace {
 
 namespace fs = std::filesystem;
-
-const fs::path kTiny = fs::path(NLRHEO_SOURCE_DIR) / "data/scenes/dem_tiny.toml";
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("nlrheo_test_dem_" + name);
-  fs::remove_all(d);
-  return d;
-}
-
-DemJobOptions tiny(const fs::path& out, std::vector<std::string> sets = {}) {
-  DemJobOptions o;
-  o.scene = kTiny;
-  o.output = out;
-  o.overrides = std::move(sets);
-  o.progress = false;
-  o.plot = false;
-  return o;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
+using testing::expect_scene_error;
+using testing::fresh_dir;
+using testing::kTiny;
+using testing::slurp;
+using testing::tiny;
 
 // The tiny scene with one line replaced (to remove a key that an override cannot remove).
 fs::path tiny_variant(const std::string& name, const std::string& from, const std::string& to) {
@@ -57,18 +40,6 @@ fs::path tiny_variant(const std::string& name, const std::string& from, const st
   text.replace(pos, from.size(), to);
   io::write_file_atomic(dir / "scene.toml", text);
   return dir / "scene.toml";
-}
-
-// Reading the tiny scene with these overrides must fail with an InputError naming `key`.
-void expect_scene_error(const std::vector<std::string>& sets, const std::string& key) {
-  ParamReader p = ParamReader::from_file(kTiny);
-  for (const auto& kv : sets) p.apply_override(kv);
-  try {
-    (void)read_shear_cell_scene(p, kTiny.parent_path());
-    ADD_FAILURE() << "accepted " << sets.back();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
-  }
 }
 
 std::vector<double> column(const io::CsvTable& t, const std::string& name) {

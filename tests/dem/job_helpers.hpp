@@ -1,0 +1,55 @@
+#pragma once
+// Helpers for tests that run the shear cell through the job (run_dem_job) on the tiny scene.
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/dem/job.hpp"
+#include "nlrheo/dem/shear_cell.hpp"
+#include "nlrheo/scene/param_reader.hpp"
+
+namespace nlrheo::dem::testing {
+
+namespace fs = std::filesystem;
+
+inline const fs::path kTiny = fs::path(NLRHEO_SOURCE_DIR) / "data/scenes/dem_tiny.toml";
+
+inline fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("nlrheo_test_dem_" + name);
+  fs::remove_all(d);
+  return d;
+}
+
+inline DemJobOptions tiny(const fs::path& out, std::vector<std::string> sets = {}) {
+  DemJobOptions o;
+  o.scene = kTiny;
+  o.output = out;
+  o.overrides = std::move(sets);
+  o.progress = false;
+  o.plot = false;
+  return o;
+}
+
+inline std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+// Reading the tiny scene with these overrides must fail with an InputError naming `key`.
+inline void expect_scene_error(const std::vector<std::string>& sets, const std::string& key) {
+  ParamReader p = ParamReader::from_file(kTiny);
+  for (const auto& kv : sets) p.apply_override(kv);
+  try {
+    (void)read_shear_cell_scene(p, kTiny.parent_path());
+    ADD_FAILURE() << "accepted " << sets.back();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace nlrheo::dem::testing

@@ -21,6 +21,7 @@
 #include "nlrheo/dem/measure.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/dem/system.hpp"
+#include "nlrheo/dem/walls.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/io/plot.hpp"
@@ -66,9 +67,12 @@ class SignalGuard {
 // Minimum period: the min-image convention needs L_x > 2 (2 r_max + skin) = 3 d.
 constexpr double kMinLx = 3.0;
 
-// Mean surface heights of the two walls (wall-grain centres -+ radii).
+// Mean surface heights of the two walls: row walls, the wall-grain centres -+ radii; amorphous
+// walls, the same over the grains exposed to the cell (walls.hpp).
 struct WallSurfaces { double bottom, top; };
-WallSurfaces wall_surfaces(const State& st) {
+WallSurfaces wall_surfaces(const State& st, bool amorphous) {
+  if (amorphous)
+    return {wall_surface(st, GrainType::kBottomWall).height, wall_surface(st, GrainType::kTopWall).height};
   double bottom = 0, top = 0;
   for (std::size_t p = st.n_free; p < st.n_free + st.n_bottom; ++p) bottom += st.z[p] + st.r[p];
   for (std::size_t p = st.n_free + st.n_bottom; p < st.size(); ++p) top += st.z[p] - st.r[p];
@@ -220,7 +224,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     write_checkpoint(out / kCheckpointFile, c);
   };
   auto start_averaging = [&] {
-    const WallSurfaces w = wall_surfaces(st);
+    const WallSurfaces w = wall_surfaces(st, sc.amorphous_walls);
     // Slabs from the bottom wall's surface: the fixed wall's nominal -L, or, when the bottom wall
     // moves too, its surface on the bin grid through z = 0, so that the slabs are placed
     // symmetrically about the buffers' centre.
@@ -333,7 +337,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   }
 
   const double lx = st.Lx;
-  const WallSurfaces surfaces = wall_surfaces(st);
+  const WallSurfaces surfaces = wall_surfaces(st, sc.amorphous_walls);
   const double bottom_surface = surfaces.bottom, top_surface = surfaces.top;
   nlohmann::json j;
   j["status"] = "completed";

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <random>
 
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/dem/walls.hpp"
 
 namespace nlrheo::dem {
 
@@ -122,6 +124,28 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   }
   s.P_w = p.positive("walls.P_w", p.get_double("walls.P_w", s.P_w));
   const double reach_max = max_wall_reach(s.polydispersity);
+  // Read only when given (as the two below), so scenes (and run.json files) without it stay as
+  // they were.
+  if (p.has("walls.construction")) {
+    const std::string c = p.get_string("walls.construction");
+    if (c != "row" && c != "amorphous")
+      p.fail("walls.construction", "must be \"row\" (one row of glued grains) or \"amorphous\" (a slab "
+                                   "cut from a sheared packing of the same grains)");
+    s.amorphous_walls = c == "amorphous";
+    if (s.amorphous_walls && from_file)
+      p.fail("walls.construction", "\"amorphous\" cannot be combined with init.lammps_data (the walls are the file's)");
+    for (const char* row_key : {"walls.spacing", "walls.roughness"})
+      if (s.amorphous_walls && p.has(row_key))
+        p.fail(row_key, "applies to walls.construction = \"row\" only");
+  }
+  if (p.has("walls.amorphous_thickness")) {
+    s.amorphous_thickness = p.get_double("walls.amorphous_thickness");
+    if (!s.amorphous_walls)
+      p.fail("walls.amorphous_thickness", "needs walls.construction = \"amorphous\"");
+    // Thinner slabs are two grain layers or less, which can open gaps; thicker ones only cost.
+    if (!(s.amorphous_thickness >= 2 && s.amorphous_thickness <= 5))
+      p.fail("walls.amorphous_thickness", "must be in [2, 5] d (slab thickness)");
+  }
   // Read only when given, so scenes (and run.json files) without it stay as they were.
   if (p.has("walls.spacing")) {
     s.wall_spacing = p.get_double("walls.spacing");
@@ -212,6 +236,9 @@ State prepare_packing(const ShearCellScene& sc) {
     cells.resize(static_cast<std::size_t>(ncx * ncz));
   };
   grow(height);
+  // Amorphous walls: the bottom slab is there before the free grains, which must not overlap it.
+  std::optional<AmorphousWalls> slabs;
+  if (sc.amorphous_walls) slabs = make_amorphous_walls(sc, Lx);
   double z_top = -L;
   for (std::size_t k = 0; k < N; ++k) {
     const double d = diameter();
@@ -242,7 +269,7 @@ State prepare_packing(const ShearCellScene& sc) {
           }
         }
       }
-      if (!ok) continue;
+      if (!ok || (slabs && overlaps_slab(slabs->bottom, -L, Lx, x, z, rr))) continue;
       cells[static_cast<std::size_t>(cz * ncx + cx)].push_back(k);
       s.x.push_back(x);
       s.z.push_back(z);
@@ -257,6 +284,18 @@ State prepare_packing(const ShearCellScene& sc) {
   }
   s.n_free = N;
   sort_for_locality(s);
+  if (slabs) {
+    // Surfaces as the row wall's (walls.hpp): the bottom one at -L, the top slab just clear of
+    // the free grains; with both walls loaded the cell is centred on the surfaces' mid-plane.
+    const SurfacePair sp = add_amorphous_walls(s, *slabs, -L, z_top);
+    if (sc.both_walls_normal)
+      for (double& z : s.z) z -= 0.5 * (sp.bottom + sp.top);
+    const std::size_t n = s.size();
+    s.fx.assign(n, 0);
+    s.fz.assign(n, 0);
+    s.tq.assign(n, 0);
+    return s;
+  }
   // Walls: one layer each, centres 0.5 d behind the surface, spacing about walls.spacing (1 d).
   // walls.roughness sets each wall grain back by a random depth in [0, roughness] (away from the
   // cell, so nothing protrudes past the nominal surface): free grains then seat in pockets

@@ -23,6 +23,10 @@
 ///            stays centred on the buffer forcing (fixed at +-(H + Delta)/2) when it dilates
 ///            roughness (optional, >= 0, sqrt(spacing^2 + roughness^2) within spacing's bound) [d]: each wall
 ///            grain set back from the surface by a random depth in [0, roughness]; absent: 0
+///            construction ("row"): "row" = the wall above; "amorphous" = a slab cut from a
+///            sheared packing of the same grains, glued (walls.hpp); spacing and roughness are
+///            then not allowed, nor init.lammps_data
+///            amorphous_thickness (2.5, in [2, 5], amorphous only) [d]: the slab's thickness
 ///   [buffer] g (0) >= 0 [P/(rho d)]
 ///   [init]   lammps_data: start from a LAMMPS data file (types 1 free, 2 bottom, 3 top wall)
 ///   [run]    t_transient (200) >= 0, t_average (400) > 0, sample_every (0.1) > 0,
@@ -51,6 +55,8 @@ struct ShearCellScene {
   double wall_spacing = 1;  ///< d; walls.spacing
   double wall_roughness = 0;  ///< d; walls.roughness (0: a flat row of centres)
   bool both_walls_normal = false;  ///< walls.normal_control = "both" (default "top")
+  bool amorphous_walls = false;    ///< walls.construction = "amorphous" (default "row")
+  double amorphous_thickness = 2.5;  ///< d; walls.amorphous_thickness
   double g = 0;
   std::filesystem::path lammps_data;  ///< empty: prepare a packing
   double t_transient = 200, t_average = 400, sample_every = 0.1, checkpoint_every = 100;

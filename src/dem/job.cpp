@@ -191,7 +191,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   reader.finish();
   // -------- validated: from here on output may be created --------
   io::ensure_directory(out);
-  for (const char* f : {"profiles.csv", "profiles_blocks.csv", "run.json", "final.data", "profiles.png"})
+  for (const char* f : {"profiles.csv", "profiles_blocks.csv", "run.json", "final.data", "profiles.png", "walls.csv"})
     std::filesystem::remove(out / f);
 
   System sys(std::move(state), contact, drive(sc), opt.threads);
@@ -230,6 +230,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     // symmetrically about the buffers' centre.
     const double z_lo = sc.both_walls_normal ? sc.bin * std::ceil(w.bottom / sc.bin) : -sc.half_gap();
     acc = ProfileAccumulator(z_lo, w.top, sc.bin, sc.blocks, n_samples);
+    if (sc.wall_series) acc.keep_wall_series();
     averaging = true;
     State& ms = sys.mutable_state();  // the sums do not enter the dynamics
     ms.sum_top_fz = ms.sum_top_fx = ms.sum_bottom_fx = 0;
@@ -336,6 +337,28 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
                                static_cast<double>(total - transient) * dt / sc.blocks, sc.bin)));
   }
 
+  if (acc.keeps_wall_series()) {
+    const auto& v = acc.wall_series();
+    constexpr std::size_t m = ProfileAccumulator::kSeries;
+    std::vector<double> col[m];
+    for (std::size_t k = 0; k + m <= v.size(); k += m) {
+      col[0].push_back(v[k] * dt);
+      for (std::size_t a = 1; a < m; ++a) col[a].push_back(v[k + a]);
+    }
+    io::CsvTable tw;
+    const char* wn[m] = {"t", "shear_stress_top", "normal_stress_top", "shear_stress_bottom",
+                         "normal_stress_bottom", "z_top", "z_bottom"};
+    for (std::size_t a = 0; a < m; ++a) tw.add(wn[a], col[a]);
+    io::write_file_atomic(
+        out / "walls.csv",
+        tw.to_text(fmt::format(
+            "nlrheo dem {} ({}): the wall stresses at every sample of the averaging window\n"
+            "t: time (d sqrt(rho/P)); stresses in P from the contact forces on each wall per length "
+            "L_x: shear > 0 when the top wall moves +x (as run.json's walls.shear_stress_*, whose "
+            "means they are), normal > 0 compressive; z_top, z_bottom: mean z of each wall's grain "
+            "centres [d]", kVersion, kGitRevision)));
+  }
+
   const double lx = st.Lx;
   const WallSurfaces surfaces = wall_surfaces(st, sc.amorphous_walls);
   const double bottom_surface = surfaces.bottom, top_surface = surfaces.top;
@@ -383,6 +406,8 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     j["geometry_warning"] = why;
     std::fprintf(stderr, "nlrheo: warning: %s\n", why.c_str());
   }
+  if (acc.keeps_wall_series())
+    j["walls"]["series"] = {{"file", "walls.csv"}, {"rows", acc.wall_series().size() / ProfileAccumulator::kSeries}};
   if (sc.mode == WallMode::kVelocity) {
     j["walls"]["U_w"] = sc.U_w;
   } else {

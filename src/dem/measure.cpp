@@ -133,6 +133,14 @@ void ProfileAccumulator::sample(const System& sys) {
   W[6] += top_z;
   ++count_[block];
   ++samples_;
+  if (series_on_) {
+    double bottom_z = 0;
+    for (std::size_t p = s.n_free; p < s.n_free + s.n_bottom; ++p) bottom_z += s.z[p];
+    if (s.n_bottom > 0) bottom_z /= static_cast<double>(s.n_bottom);
+    const double row[kSeries] = {static_cast<double>(s.step), -wf.top_fx / s.Lx, wf.top_fz / s.Lx,
+                                 wf.bottom_fx / s.Lx, -wf.bottom_fz / s.Lx, top_z, bottom_z};
+    series_.insert(series_.end(), row, row + kSeries);
+  }
 }
 
 Profiles ProfileAccumulator::result() const {
@@ -187,6 +195,12 @@ std::vector<double> ProfileAccumulator::serialize() const {
   d.insert(d.end(), sums_.begin(), sums_.end());
   d.insert(d.end(), wall_.begin(), wall_.end());
   for (auto c : count_) d.push_back(static_cast<double>(c));
+  // The wall series only when kept (a flag, then the rows), so that checkpoints without it are
+  // as before.
+  if (series_on_) {
+    d.push_back(1.0);
+    d.insert(d.end(), series_.begin(), series_.end());
+  }
   return d;
 }
 
@@ -208,6 +222,11 @@ ProfileAccumulator ProfileAccumulator::deserialize(const std::vector<double>& d)
   a.wall_.assign(d.begin() + static_cast<std::ptrdiff_t>(o), d.begin() + static_cast<std::ptrdiff_t>(o + nw));
   o += nw;
   for (int b = 0; b < a.blocks_; ++b) a.count_.push_back(static_cast<std::uint64_t>(d[o + static_cast<std::size_t>(b)]));
+  o += static_cast<std::size_t>(a.blocks_);
+  if (d.size() > o) {
+    a.series_on_ = true;
+    a.series_.assign(d.begin() + static_cast<std::ptrdiff_t>(o + 1), d.end());
+  }
   return a;
 }
 

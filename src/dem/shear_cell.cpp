@@ -201,6 +201,8 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   const double fallback = s.mu_p == 0 ? kMuCFrictionless : s.mu_p == 0.4 ? kMuCFrictional : 0;
   if (fallback > 0) s.mu_c = p.positive("measure.mu_c", p.get_double("measure.mu_c", fallback));
   else s.mu_c = p.positive("measure.mu_c", p.get_double("measure.mu_c"));
+  // Read only when given, so scenes (and run.json files) without it stay as they were.
+  if (p.has("measure.wall_series")) s.wall_series = p.get_bool("measure.wall_series", false);
   return s;
 }
 

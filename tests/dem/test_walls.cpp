@@ -1,5 +1,5 @@
-// Amorphous rough walls (walls.construction = "amorphous", walls.hpp): construction, roughness,
-// overlaps, resume, refusals.
+// Amorphous rough walls (walls.construction = "amorphous", walls.hpp) and the wall-stress time
+// series (measure.wall_series, walls.csv): construction, roughness, overlaps, resume, refusals.
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -13,6 +13,7 @@
 #include "nlrheo/dem/lammps_data.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/dem/walls.hpp"
+#include "nlrheo/io/output.hpp"
 
 #include "job_helpers.hpp"
 
@@ -148,7 +149,8 @@ TEST(AmorphousWalls, BothWallsLoadedCentreTheSurfaces) {
 }
 
 TEST(AmorphousWalls, RunResumesBitForBitAndExports) {
-  const std::vector<std::string> sets{"walls.construction=amorphous", "run.t_transient=0.2", "run.t_average=1.5",
+  const std::vector<std::string> sets{"walls.construction=amorphous", "measure.wall_series=true",
+                                      "run.t_transient=0.2", "run.t_average=1.5",
                                       "run.sample_every=0.05", "measure.blocks=5"};
   const fs::path full = fresh_dir("am_full"), part = fresh_dir("am_part");
   ASSERT_TRUE(run_dem_job(tiny(full, sets)).completed);
@@ -161,7 +163,7 @@ TEST(AmorphousWalls, RunResumesBitForBitAndExports) {
   o3.plot = false;
   o3.threads = 2;  // results do not depend on the thread count
   ASSERT_TRUE(run_dem_job(o3).completed);
-  for (const char* f : {"profiles.csv", "final.data"})
+  for (const char* f : {"profiles.csv", "final.data", "walls.csv"})
     EXPECT_EQ(slurp(full / f), slurp(part / f)) << f;
   // The final state as a LAMMPS data file keeps the walls.
   const State a = read_checkpoint(full / kCheckpointFile).state, d = read_lammps_data(full / "final.data");
@@ -182,6 +184,8 @@ TEST(AmorphousWalls, RowGivenExplicitlyIsTheDefault) {
     EXPECT_EQ(slurp(a / f), slurp(b / f)) << f;
   // Absent keys stay absent (old run.json files still match their scenes).
   EXPECT_FALSE(ra.summary["scene"]["walls"].contains("construction"));
+  EXPECT_FALSE(ra.summary["scene"]["measure"].contains("wall_series"));
+  EXPECT_FALSE(fs::exists(a / "walls.csv"));
 }
 
 TEST(AmorphousWalls, BadValuesNameTheKey) {
@@ -206,6 +210,7 @@ TEST(AmorphousWalls, BadValuesNameTheKey) {
       EXPECT_NE(std::string(e.what()).find("walls.construction"), std::string::npos) << e.what();
     }
   }
+  expect_scene_error({"measure.wall_series=1"}, "measure.wall_series");
   // Through the job: refused before any output exists.
   const fs::path out = fresh_dir("am_bad");
   try {
@@ -218,6 +223,54 @@ TEST(AmorphousWalls, BadValuesNameTheKey) {
     EXPECT_NE(m.find("[2, 5]"), std::string::npos) << m;
   }
   EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(WallSeries, MeansAreTheRunsWallStressesAndResumeKeepsThem) {
+  const std::vector<std::string> sets{"measure.wall_series=true", "run.t_transient=0.2", "run.t_average=1.5",
+                                      "run.sample_every=0.05", "measure.blocks=5"};
+  const fs::path full = fresh_dir("ws_full"), part = fresh_dir("ws_part");
+  const auto r = run_dem_job(tiny(full, sets));
+  ASSERT_TRUE(r.completed);
+  auto o2 = tiny(part, sets);
+  o2.interrupt_at_step = 2500;
+  ASSERT_FALSE(run_dem_job(o2).completed);
+  DemJobOptions o3;
+  o3.resume = part;
+  o3.progress = false;
+  o3.plot = false;
+  ASSERT_TRUE(run_dem_job(o3).completed);
+  EXPECT_EQ(slurp(full / "walls.csv"), slurp(part / "walls.csv"));
+  // Interrupted in the transient (the checkpoint holds no accumulator yet): the same again.
+  const fs::path early = fresh_dir("ws_early");
+  auto o4 = tiny(early, sets);
+  o4.interrupt_at_step = 300;
+  ASSERT_FALSE(run_dem_job(o4).completed);
+  o3.resume = early;
+  ASSERT_TRUE(run_dem_job(o3).completed);
+  EXPECT_EQ(slurp(full / "walls.csv"), slurp(early / "walls.csv"));
+
+  const io::CsvTable t = io::read_csv(full / "walls.csv");
+  ASSERT_EQ(t.names.size(), 7u);
+  EXPECT_EQ(t.names[0], "t");
+  const std::size_t n = t.columns[0].size();
+  EXPECT_EQ(n, r.summary["averaging"]["samples"].get<std::size_t>());
+  EXPECT_EQ(r.summary["walls"]["series"]["rows"].get<std::size_t>(), n);
+  // One row per sample, run.sample_every apart, ending at the end of the run.
+  const double dt = r.summary["time_step"]["dt"].get<double>();
+  const double every = r.summary["averaging"]["sample_every_steps"].get<double>() * dt;
+  for (std::size_t k = 1; k < n; ++k) EXPECT_NEAR(t.columns[0][k] - t.columns[0][k - 1], every, 1e-9 * every);
+  EXPECT_NEAR(t.columns[0].back(), r.summary["steps"]["done"].get<double>() * dt, 1e-9);
+  // The means of the series are the run's wall stresses (equal blocks: the mean of block means).
+  const char* keys[4] = {"shear_stress_top", "normal_stress_top", "shear_stress_bottom", "normal_stress_bottom"};
+  for (std::size_t a = 0; a < 4; ++a) {
+    double m = 0;
+    for (double v : t.columns[a + 1]) m += v;
+    m /= static_cast<double>(n);
+    const double want = r.summary["walls"][keys[a]]["mean"].get<double>();
+    EXPECT_NEAR(m, want, 1e-9 * (1 + std::fabs(want))) << keys[a];
+  }
+  // Walls below and above the grains.
+  for (std::size_t k = 0; k < n; ++k) EXPECT_LT(t.columns[6][k], t.columns[5][k]);
 }
 
 }  // namespace

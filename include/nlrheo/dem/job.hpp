@@ -12,6 +12,8 @@
 ///   checkpoint.bin restart file (every run.checkpoint_every, on SIGINT/SIGTERM, and at the end)
 ///   final.data     the final packing as a LAMMPS data file
 ///   profiles.png   u_x, phi, sigma_zz and Y across the cell (a failed plot is only a warning)
+///   walls.csv      only with measure.wall_series = true: t and the stresses on each wall and
+///                  their z positions at every sample of the averaging window
 /// An interrupted run leaves only checkpoint.bin (and the files of an earlier completed run
 /// are removed first), so nothing half-done looks complete. `resume` continues from the
 /// checkpoint with the identical trajectory, bit for bit (for any thread count).

@@ -45,6 +45,15 @@ class ProfileAccumulator {
   /// bulk shear rate block by block.
   std::vector<std::vector<double>> block_u_x() const;
 
+  /// Also keep every sample's wall stresses and positions (measure.wall_series): rows of
+  /// kSeries values, step, shear and normal stress on the top wall, the same on the bottom wall
+  /// (the signs of Profiles::top_shear etc.: their means are those of result()), and the mean
+  /// z of the top and of the bottom wall's grain centres. Kept across serialize().
+  static constexpr std::size_t kSeries = 7;
+  void keep_wall_series() { series_on_ = true; }
+  bool keeps_wall_series() const { return series_on_; }
+  const std::vector<double>& wall_series() const { return series_; }
+
   std::uint64_t samples() const { return samples_; }
   std::size_t bins() const { return nbins_; }
 
@@ -63,6 +72,8 @@ class ProfileAccumulator {
   std::vector<double> sums_;       // [block][bin][q]
   std::vector<double> wall_;       // [block][w]
   std::vector<std::uint64_t> count_;  // samples per block
+  bool series_on_ = false;
+  std::vector<double> series_;        // [sample][kSeries], when series_on_
   // Per-sample scratch (no allocation while sampling).
   std::vector<double> s_a_, s_vx_, s_vz_, s_vxx_, s_vzz_, s_vxz_;
 };

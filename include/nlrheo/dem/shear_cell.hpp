@@ -33,7 +33,8 @@
 ///            checkpoint_every (100; 0 = only at the end and on a signal)  [d sqrt(rho/P)];
 ///            or steps (run exactly that many steps; t_average is then not allowed)
 ///   [measure] bin (0.5) in (0, 0.5] [d], blocks (10) >= 2, mu_c (paper's value for
-///            mu_p = 0 or 0.4; required otherwise) used for Y = |sigma_xz|/(mu_c sigma_zz)
+///            mu_p = 0 or 0.4; required otherwise) used for Y = |sigma_xz|/(mu_c sigma_zz),
+///            wall_series (false): also write walls.csv, the wall stresses every sample (job.hpp)
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -64,6 +65,7 @@ struct ShearCellScene {
   double bin = 0.5;
   int blocks = 10;
   double mu_c = 0;
+  bool wall_series = false;  ///< measure.wall_series: write walls.csv
 
   double half_gap() const { return 0.5 * H + Delta; }  ///< L = H/2 + Delta
 };

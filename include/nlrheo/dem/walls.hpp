@@ -9,9 +9,9 @@
 /// walls.roughness 0.9 d: flat rows layer the packing), both walls under P_w, sheared at
 /// +-0.25 for 100 time units (strain ~4, well past the start's memory), then held still for 20
 /// so that it comes to rest, at k_n/P = 1e4 (overlaps ~1e-4 d). Two bands of centres, each t
-/// thick, 1 d either side of the mid-plane (2.5 d and more from the row walls), are the slabs: the bottom wall is the
-/// band below the mid-plane with its upper (cut) face towards the cell, the top wall the band
-/// above with its lower face towards the cell.
+/// thick, 1 d either side of the mid-plane (2.5 d and more from the row walls), are the slabs:
+/// the bottom wall is the band below the mid-plane with its upper (cut) face towards the cell,
+/// the top wall the band above with its lower face towards the cell.
 ///
 /// Surface height, defined as for the row wall: the row wall's surface is the mean top (centre
 /// + radius) of its grains, all of which are exposed. For a slab it is the mean top of the

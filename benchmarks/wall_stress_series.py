@@ -8,7 +8,8 @@ the shear stress tau and of the stress ratio mu_w = tau / sigma_zz at the wall, 
 of the samples in which the wall's Y_w = mu_w / mu_c exceeds 1 (the bulk's yield), for mu_c =
 0.267 (the paper's) and 0.278 (our calibration, issue 14). The autocorrelation time is the
 integral of the normalised autocorrelation function up to its first zero (tau_int = dt (1/2 +
-sum_k C_k)), with the 1/e time next to it. The zero-lag correlation coefficient between the two
+sum_k C_k)), with the 1/e time and the first minimum after the zero (an oscillation of the
+series shows there as a negative lobe) next to it. The zero-lag correlation coefficient between the two
 walls' series says whether their fluctuations are common to the whole cell (a fluctuation of the
 shear stress carried across the cell shows on both walls at once; momentum balance makes the mean
 the same) or local to each wall. Block errors of the means use blocks of 20 autocorrelation times.
@@ -52,13 +53,19 @@ def autocorrelation(x):
 
 
 def correlation_times(x, dt):
+    """C_k, the integrated time to the first zero, the 1/e time, and the first minimum after the
+    first zero (lag, value): an oscillation shows as a negative lobe."""
     c = autocorrelation(x)
     neg = np.nonzero(c <= 0)[0]
     k0 = neg[0] if len(neg) else len(c)
     t_int = dt * (0.5 + c[1:k0].sum())
     below = np.nonzero(c < np.exp(-1))[0]
     t_e = dt * below[0] if len(below) else float("nan")
-    return c, t_int, t_e
+    after = np.nonzero(c[k0:] > 0)[0] if k0 < len(c) else []
+    k1 = k0 + (after[0] if len(after) else len(c) - k0)
+    kmin = k0 + int(np.argmin(c[k0:k1])) if k1 > k0 else k0
+    first_min = (float(dt * kmin), float(c[kmin]) if kmin < len(c) else float("nan"))
+    return c, t_int, t_e, first_min
 
 
 def block_error(x, block):
@@ -93,11 +100,12 @@ def main():
         s = {"samples_without_contact": int(np.sum(~(P > 0)))}
         mu = mu[np.isfinite(mu)] if s["samples_without_contact"] else mu
         for name, x in (("shear_stress", tau), ("normal_stress", P), ("stress_ratio", mu)):
-            c, t_int, t_e = correlation_times(x, dt)
+            c, t_int, t_e, first_min = correlation_times(x, dt)
             acfs[(wall, name)] = c
             block = max(1, int(round(20 * max(t_int, dt) / dt)))
             s[name] = {"mean": float(x.mean()), "mean_err": block_error(x, block), "std": float(x.std(ddof=1)),
-                       "autocorrelation_time": float(t_int), "e_folding_time": float(t_e)}
+                       "autocorrelation_time": float(t_int), "e_folding_time": float(t_e),
+                       "autocorrelation_first_minimum": {"lag": first_min[0], "value": first_min[1]}}
         s["fraction_above_yield"] = {f"{m}": float(np.mean(mu / m > 1)) for m in MU_C}
         s["Y_w_mean"] = {f"{m}": float(mu.mean() / m) for m in MU_C}
         stats["walls"][wall] = s
@@ -139,7 +147,7 @@ def main():
         if name == "normal_stress":
             continue
         k = np.arange(len(c))
-        n = min(len(c), int(10 * max(stats["walls"][wall][name]["autocorrelation_time"], dt) / dt) + 5)
+        n = min(len(c), int(3 * max(stats["walls"][wall][name]["autocorrelation_first_minimum"]["lag"], dt) / dt) + 5)
         kmax = max(kmax, n)
         ax[2].plot(k[:n] * dt, c[:n], color="tab:blue" if wall == "top" else "tab:red",
                    ls="-" if name == "shear_stress" else "--", label=f"{wall} {name}")

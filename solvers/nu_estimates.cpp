@@ -20,18 +20,25 @@ nlohmann::json sinh_lengths(const calibration::CampaignResult& r) {
   const double alpha = r.mu_fit.alpha.value;
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& p : r.profiles) {
-    if (!p.in_nu_fit) continue;
+    // Every resolved length is listed (the flagged ones with used = false: they show how the
+    // sinh route moves with H and Y_b even where it is not trusted).
     const double l = p.fit.ell, Y = p.Y_b;
+    if (!p.fit.converged || p.degenerate || !(l > 0) || Y == 1) continue;
     // l_< = sqrt(nu/(1-Y)), l_> = sqrt(Y nu/(alpha (Y-1))), each solved for nu.
     const double nu = Y < 1 ? l * l * (1 - Y) : l * l * alpha * (Y - 1) / Y;
-    rows.push_back(per_run_row(p.source, Y, nu, 2 * nu * p.ell_err / l));
+    nlohmann::json row = per_run_row(p.source, Y, nu, 2 * nu * p.ell_err / l);
+    row["used"] = p.in_nu_fit;
+    rows.push_back(row);
   }
+  std::size_t used = 0;
+  for (const auto& p : r.profiles) used += p.in_nu_fit;
   return {{"value", num(r.nu.value)},
           {"error", num(r.nu.error)},
-          {"n_profiles", rows.size()},
+          {"n_profiles", used},
           {"per_run", rows},
           {"note", "the paper's route: sinh fits with free gamma_dot_inf, lengths fitted to l_<, l_> (nu_linear; "
-                   "flagged profiles left out). Biased low by strong buffers even on exact model profiles"}};
+                   "flagged profiles left out of the value, listed in per_run with used = false). Biased low by "
+                   "strong buffers even on exact model profiles"}};
 }
 
 nlohmann::json bulk_creep(const BulkCreepResult& b) {
@@ -71,6 +78,7 @@ nlohmann::json whole_profile(const NonlinearFitResult* joint, const std::vector<
       const double Y = f.profiles.empty() ? NAN : f.profiles.front().Y_b;
       nlohmann::json row = per_run_row(run, Y, ok ? f.values[nu] : NAN, ok ? f.errors_scaled_by_reduced_chi2[nu] : NAN);
       row["reduced_chi2"] = num(f.reduced_chi2);
+      row["used"] = ok;
       row["converged"] = f.converged;
       row["message"] = f.message;
       rows.push_back(row);

@@ -134,16 +134,27 @@ est = cal.get("nu_estimates") or {}
 if est:
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     styles = {"sinh_lengths": ("C0", "o"), "bulk_creep": ("C3", "s"), "whole_profile": ("C2", "^")}
+    H_of = {r["source"]: num(r["H"]) for r in rows}
+    several_H = len({h for h in H_of.values() if math.isfinite(h)}) > 1
     for name, e in est.items():
         color, marker = styles.get(name, ("0.4", "."))
-        pts = [(num(p["Y_b"]), num(p["nu"]), num(p["nu_err"])) for p in e.get("per_run", [])]
-        pts = [p for p in pts if math.isfinite(p[0]) and math.isfinite(p[1])]
         v, err = num(e.get("value")), num(e.get("error_scatter", e.get("error")))
-        label = f"{name}: {v:.3g} +- {err:.2g}" if math.isfinite(v) else f"{name}: -"
-        if pts:
+        label = f"{name}: {v:.3g} +- {err:.2g}" if math.isfinite(v) else f"{name}: - (no usable run)"
+        for used in (True, False):  # filled: in the combined value; open: listed, not used
+            pts = [(num(p["Y_b"]), num(p["nu"]), num(p["nu_err"]), p["run"]) for p in e.get("per_run", [])
+                   if p.get("used", True) == used]
+            pts = [p for p in pts if math.isfinite(p[0]) and math.isfinite(p[1])]
+            if not pts:
+                continue
             ax1.errorbar([p[0] for p in pts], [p[1] for p in pts],
                          yerr=[p[2] if math.isfinite(p[2]) else 0 for p in pts],
-                         color=color, marker=marker, linestyle="none", ms=5, capsize=2, label=label)
+                         color=color, marker=marker, mfc=color if used else "none", linestyle="none", ms=5,
+                         capsize=2, label=label if used or not math.isfinite(v) else None)
+            label = None
+            if several_H:
+                for p in pts:
+                    ax1.annotate(f"H{H_of.get(p[3], float('nan')):g}", (p[0], p[1]), fontsize=6, color=color,
+                                 xytext=(3, 2), textcoords="offset points")
         if math.isfinite(v):
             ax1.axhline(v, color=color, lw=0.8, ls="-")
     ax1.axhline(8.08, color="k", lw=0.8, ls="--", label="paper, frictional: 8.08")
@@ -152,7 +163,7 @@ if est:
     ax1.set_xlabel(r"$Y_b$"), ax1.set_ylabel(r"$\nu$ of each run")
     ax1.set_yscale("log")
     ax1.legend(fontsize=7)
-    ax1.set_title("a good estimator is flat in Y_b and does not move with H", fontsize=9)
+    ax1.set_title("nu per run (filled: used, open: flagged); a good estimator is flat in Y_b and H", fontsize=9)
     rates_dir = os.path.join(out_dir, "local_rates")
     if os.path.isdir(rates_dir):
         cmap = plt.get_cmap("viridis")

@@ -25,7 +25,7 @@ constexpr double kPw = 0.5;   // P_b = 1: strong buffers
 constexpr int kGrid = 2201;   // h = 0.025 d on L = 27.5: every 0.5 d bin centre is a node
 constexpr double kBin = 0.5;  // the DEM's bin width
 // Noise-free recovery: the estimator's model is the generator's law, solved on its own grid
-// (h = 0.05 d, compact4) in P(z) interpolated between the bins; measured nu errors 1e-5..1e-4.
+// (h = 0.05 d, compact4) in P(z) interpolated between the bins; measured nu errors 6e-6 .. 1.4e-4.
 constexpr double kNoiseFreeRelTol = 1e-3;
 // Noise: 24 blocks, each bin's u with a block-common drift (sd 0.03, as the DEM's plug) and
 // independent bin noise of sd 5e-5 + 0.3 |du/dz| per block (the DEM's noise grows with the

@@ -24,10 +24,9 @@ OUT=$(cd "$OUT" && pwd)
 BUILD=$(cd "$BUILD" && pwd)
 STEPS=${STEPS:-20000}
 
-if ! command -v lmp >/dev/null 2>&1; then
-  echo "LAMMPS not found: installing the Debian package lammps"
-  apt-get install -y lammps >/dev/null
-fi
+# shellcheck source=benchmarks/lammps_cell.sh
+. "$ROOT/benchmarks/lammps_cell.sh"
+lammps_ensure
 
 cmake --build "$BUILD" --target dem_throughput >/dev/null
 mkdir -p "$OUT"
@@ -35,34 +34,19 @@ mkdir -p "$OUT"
 
 param() { awk -v k="$1" '$1 == k { print $2 }' "$OUT/lammps_params.txt"; }
 # The buffer forcing (forcing-on input only), before enforce2d, which must be the last fix.
-FORCING="variable fbuf atom mass*$(param g)*(-exp(-0.5*(y-$(param z_c))^2)+exp(-0.5*(y+$(param z_c))^2))
-fix 5 free addforce 0.0 v_fbuf 0.0"
+FORCING=$(lammps_forcing "$(param g)" "$(param z_c)")
 write_input() {  # $1: file, $2: extra fixes
-cat > "$1" <<LMP
-dimension 2
-units lj
-atom_style sphere
-atom_modify map array
-boundary p f p
-comm_modify vel yes
-read_data $OUT/packing.data
-neighbor 0.2 bin
-neigh_modify delay 0 every 1 check yes exclude type 2 2 exclude type 3 3 exclude type 2 3
-pair_style gran/hooke/history $(param kn) $(param kt) $(param gamma_n) 0.0 $(param mu) 0
-pair_coeff * *
-timestep $(param dt)
-group free type 1
-group bot type 2
-group top type 3
-fix 1 free nve/sphere disc
-fix 2 bot move linear -$(param U_w) 0 0
-fix 3 top move linear $(param U_w) 0 0
-$2
+  {
+    lammps_cell_setup "$OUT/packing.data" "$(param kn)" "$(param kt)" "$(param gamma_n)" \
+      "$(param mu)" "$(param dt)" "$(param U_w)"
+    echo "$2"
+    cat <<LMP
 fix 4 all enforce2d
 thermo 10000
 run 200
 run $STEPS
 LMP
+  } > "$1"
 }
 write_input "$OUT/in.shear" ""
 write_input "$OUT/in.shear_forcing" "$FORCING"

@@ -22,28 +22,37 @@
 #    - start: the final.data of our run (types 1 free, 2 bottom wall, 3 top wall), stretched in
 #      y so that the gap is that run's time-averaged gap under P_w = 1 (lammps_prepare below);
 #    - input: benchmarks/lammps_cell.sh (gran/hooke/history, the same k_n, k_t = k_n/2,
-#      gamma_n, mu_p and dt; walls moved at +-U_w by fix move linear, fixed in y, so the gap is
-#      held where ours holds P_w), plus the buffer forcing about the walls' mid-plane y0;
-#    - T_TRANSIENT (200) time units of transient, then T_AVERAGE (1200) averaged in BLOCKS (24)
-#      blocks (fix ave/chunk and fix ave/time, ave one): per bin of 0.5 d (origin y0) of the free
-#      grains vx, density/number, density/mass, m vx and the per-atom stress (compute
-#      stress/atom); the walls' total forces (compute reduce sum fx fy per wall group);
+#      gamma_n, mu_p and dt; walls moved at +-U_w by fix move, fixed in y while averaging),
+#      plus the buffer forcing about the walls' mid-plane y0;
+#    - T_TRANSIENT (200) time units of transient. WALLS=servo (default): during the transient
+#      both walls move oppositely in y at v = gain (P - P_w), P the mean of the two walls'
+#      normal stresses, gain SERVO_GAIN (0.02) in the first half and a quarter of it in the
+#      second, so that the gap becomes LAMMPS's own gap under P_w = 1 (as ours, which keeps
+#      P_w = 1 throughout); then the walls are fixed in y. WALLS=fixed: the gap stays at our
+#      mean gap throughout (in case Yb0.7 that gave P_w ~ 0.4 in LAMMPS, not 1);
+#    - then T_AVERAGE (1200) time units averaged in BLOCKS (24) blocks (fix ave/chunk and fix
+#      ave/time, ave one): per bin of 0.5 d (origin y0) of the free grains vx, density/number,
+#      density/mass, m vx and the per-atom stress (compute stress/atom); the walls' total forces
+#      (compute reduce sum fx fy per wall group); transient.dat: P and gap per 10 time units of
+#      the transient;
 #    - benchmarks/lammps_profile_meta.py turns those into profile.chunk (mass-weighted u_x,
 #      sigma_yy and sigma_xy per bin area, sigma_yy_cg = sigma_yy over +-1 d) and
 #      profile.chunk.meta.toml (tau = wall |F_x| / L_x, P_b = mean sigma_yy over
 #      |y - y0| <= H/2, z_center = y0, pressure_column sigma_yy_cg).
 # 3. `nlrheo calibrate --rheology RHEOLOGY PROFILE -o ...` on each profile alone, the same mu(I)
 #    for all (RHEOLOGY defaults to data/calibration/frictional/calibration/rheology.toml), and
-#    prints a table, per case and run: Y_b, tau, P_b, the sinh-fit length l +- err and nu +- err
-#    of each estimator in calibration.json's nu_estimates (sinh_lengths, bulk_creep,
-#    whole_profile).
+#    prints a table, per case and run: Y_b, tau, P_b, the sinh-fit length l +- err, the
+#    profile's flags and nu +- err of each estimator in calibration.json's nu_estimates
+#    (sinh_lengths, bulk_creep, whole_profile; per_run when there is one profile), and
+#    sinh_lengths again with --include-degenerate (the flagged fits kept).
 # Cost: per case our run (~1.3e6 steps of 2072 grains, ~2e7 particle-steps/s on one thread) and
 # one LAMMPS run of 2072 atoms x (T_TRANSIENT + T_AVERAGE) / dt ~ 1.4e6 steps (~15 min on a
 # loaded core), one after the other, all under nice 19 (NICE= to change).
 # Resumable: a LAMMPS run whose log ends with "Total wall time" and whose prof.chunk exists is
 # not rerun, nor is one of our runs with a completed run.json. Output in OUT/<case>/: ours/,
-# lammps/ (in.profile, log.lammps, prof.chunk, walls.dat, profile.chunk + .meta.toml),
-# cal_ours/, cal_committed/, cal_lammps/. Not part of CI.
+# lammps_servo/ or lammps_fixed/ (in.profile, log.lammps, prof.chunk, walls.dat, transient.dat,
+# profile.chunk + .meta.toml), cal_ours/, cal_committed/, cal_lammps_servo/ (each also _incl/).
+# The table lists every LAMMPS variant found in OUT. Not part of CI.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BUILD=${BUILD:-$ROOT/build}
@@ -54,6 +63,8 @@ T_OURS=${T_OURS:-1200}
 T_TRANSIENT=${T_TRANSIENT:-200}
 T_AVERAGE=${T_AVERAGE:-1200}
 BLOCKS=${BLOCKS:-24}
+WALLS=${WALLS:-servo}
+SERVO_GAIN=${SERVO_GAIN:-0.02}
 NICE=${NICE-nice -n 19}
 SCENE=$ROOT/data/scenes/dem_shear_cell_frictional.toml
 COMMITTED=$ROOT/data/calibration/nu_diagnosis/velocity_controlled/runs
@@ -128,12 +139,12 @@ y0 = 0.5 * (mean(2) + mean(3))
 half = lambda k: 0.5 * float(lines[k].split()[2])
 top = max(y_of(k) + half(k) for k in atoms[1]) - y0
 bot = y0 - min(y_of(k) - half(k) for k in atoms[1])
-n_up, n_dn = math.ceil(top / 0.5), math.ceil(bot / 0.5)
+n_up, n_dn = math.ceil(top / 0.5) + 2, math.ceil(bot / 0.5) + 2   # +1 d: the servo may widen the gap
 H, D = s["cell"]["H"], s["cell"]["Delta"]
 with open(sys.argv[3] + "/params.txt", "w") as f:
     for k, v in [("Lx", j["L_x"]), ("dt", j["time_step"]["dt"]), ("kn", kn), ("kt", 0.5 * kn),
                  ("gamma_n", 2 * zeta * math.sqrt(kn / m_eff)), ("mu", s["dem"]["mu_p"]),
-                 ("H", H), ("Delta", D), ("z_c", 0.5 * (H + D)), ("y0", y0),
+                 ("H", H), ("Delta", D), ("z_c", 0.5 * (H + D)), ("y0", y0), ("P_w", s["walls"]["P_w"]),
                  ("ylo", y0 - 0.5 * n_dn), ("yhi", y0 + 0.5 * n_up),
                  ("gap_final", gap0), ("gap", mean(3) - mean(2)), ("y_scale", scale)]:
         f.write(f"{k} {v!r}\n")
@@ -141,7 +152,7 @@ PY
 }
 
 run_lammps() {  # $1: case folder, $2: g, $3: U_w
-  local dir=$1/lammps
+  local dir=$1/lammps_$WALLS
   mkdir -p "$dir"
   lammps_prepare "$1/ours" "$dir"
   p() { awk -v k="$1" '$1 == k { print $2 }' "$dir/params.txt"; }
@@ -153,42 +164,86 @@ run_lammps() {  # $1: case folder, $2: g, $3: U_w
     nf = int(ta / nb / dt / ne + 0.5) * ne; if (nf < ne) nf = ne
     nt = int(tt / dt / nf + 0.999999) * nf
     print ne, nf, nt, nb * nf }')
+  local NT1=$((NT / 2)) NT2=$((NT - NT / 2)) NS; NS=$(awk -v dt="$dt" 'BEGIN { print int(10 / dt / 100 + 0.5) * 100 }')
   if [ -f "$dir/prof.chunk" ] && [ -f "$dir/log.lammps" ] && grep -q "^Total wall time" "$dir/log.lammps"; then
-    echo "  LAMMPS: done before ($dir), not rerun"
+    echo "  LAMMPS ($WALLS): done before ($dir), not rerun"
   else
     {
       lammps_cell_setup packing.data "$(p kn)" "$(p kt)" "$(p gamma_n)" "$(p mu)" "$dt" "$3"
       lammps_forcing "$2" "$(p z_c)" "$(p y0)"
       cat <<LMP
+compute fbot bot reduce sum fx fy
+compute ftop top reduce sum fx fy
+variable pwall equal (c_ftop[2]-c_fbot[2])/(2*lx)
+variable gap equal xcm(top,y)-xcm(bot,y)
+LMP
+      if [ "$WALLS" = servo ]; then
+        cat <<LMP
+# transient with both walls servoed to P_w = $(p P_w) (the mean of the two walls' normal
+# stresses), moving oppositely in y at v = +-gain (P - P_w), as our normal_control = "both"
+variable gain equal $SERVO_GAIN
+variable vs equal v_gain*(v_pwall-$(p P_w))
+variable vsn equal -v_vs
+variable uw equal $3
+variable muw equal -$3
+unfix 2
+unfix 3
+fix 2 bot move variable NULL NULL NULL v_muw v_vsn NULL
+fix 3 top move variable NULL NULL NULL v_uw v_vs NULL
+LMP
+      fi
+      cat <<LMP
 fix 4 all enforce2d
+fix 12 all ave/time 100 $((NS / 100)) $NS v_pwall v_gap file transient.dat
+thermo_style custom step v_pwall v_gap
 thermo 20000
 # transient: $NT steps ($(awk -v n="$NT" -v dt="$dt" 'BEGIN { printf "%.6g", n * dt }') time units)
-run $NT
+run $NT1
+LMP
+      if [ "$WALLS" = servo ]; then
+        cat <<LMP
+variable gain equal $(awk -v g="$SERVO_GAIN" 'BEGIN { print g / 4 }')
+run $NT2
+# the walls fixed in y at the gap reached, moving at +-U_w along x
+unfix 2
+unfix 3
+unfix 4
+fix 2 bot move linear -$3 0 0
+fix 3 top move linear $3 0 0
+fix 4 all enforce2d
+LMP
+      else
+        echo "run $NT2"
+      fi
+      cat <<LMP
+unfix 12
 # averaging: $BLOCKS blocks of $NFREQ steps, one sample every $NEVERY steps
 compute s free stress/atom NULL
 variable mvx atom mass*vx
 compute bins free chunk/atom bin/1d y $(p y0) 0.5 units box bound y $(p ylo) $(p yhi) discard yes
 fix 10 free ave/chunk $NEVERY $((NFREQ / NEVERY)) $NFREQ bins vx density/number density/mass v_mvx c_s[1] c_s[2] c_s[4] norm all ave one file prof.chunk
-compute fbot bot reduce sum fx fy
-compute ftop top reduce sum fx fy
 fix 11 all ave/time $NEVERY $((NFREQ / NEVERY)) $NFREQ c_fbot[1] c_fbot[2] c_ftop[1] c_ftop[2] ave one file walls.dat
 run $NA
 LMP
     } > "$dir/in.profile"
-    echo "  LAMMPS: $((NT + NA)) steps in $dir ($(date -u +%H:%M:%S) UTC)"
+    echo "  LAMMPS ($WALLS): $((NT + NA)) steps in $dir ($(date -u +%H:%M:%S) UTC)"
     (cd "$dir" && $NICE lmp -in in.profile -log log.lammps -screen none)
     echo "  LAMMPS: done $(date -u +%H:%M:%S) UTC, $(awk '/^Loop time of/ { t += $4 } END { printf "%.0f s", t }' "$dir/log.lammps")"
   fi
+  local gap_end; gap_end=$(awk '!/^#/ { g = $3 } END { print g }' "$dir/transient.dat" 2>/dev/null || true)
   python3 "$ROOT/benchmarks/lammps_profile_meta.py" --chunk "$dir/prof.chunk" --walls "$dir/walls.dat" \
     --lx "$(p Lx)" --y0 "$(p y0)" --H "$(p H)" --Delta "$(p Delta)" --out "$dir/profile.chunk" \
-    --note "g = $2, U_w = $3, k_n = $(p kn), dt = $dt, wall-grain centres' gap $(p gap) (our final state $(p gap_final), y scaled by $(p y_scale)); transient $NT steps, $BLOCKS blocks of $NFREQ steps" \
-    --note "packing: final.data of nlrheo dem run $1/ours (100 + $T_OURS time units at the same g, U_w, P_w = 1)" \
-    | sed 's/^/  LAMMPS profile: /'
+    --note "g = $2, U_w = $3, k_n = $(p kn), dt = $dt; transient $NT steps, then $BLOCKS blocks of $NFREQ steps" \
+    --note "packing: final.data of nlrheo dem run $1/ours (100 + $T_OURS time units at the same g, U_w, P_w = $(p P_w)), y scaled by $(p y_scale) to that run's mean gap $(p gap) (wall-grain centres; its final state: $(p gap_final))" \
+    --note "walls: $WALLS$([ "$WALLS" = servo ] && echo " (servo to P_w = $(p P_w) during the transient, gain $SERVO_GAIN then /4), then fixed in y"); gap over the last 10 time units of the transient ${gap_end:-?}" \
+    | sed "s/^/  LAMMPS ($WALLS) profile: /"
 }
 
-calibrate() {  # $1: input, $2: output folder
-  "$NLRHEO" calibrate --rheology "$RHEOLOGY" "$1" -o "$2" --no-plot -q || {
-    echo "  calibrate failed on $1 (exit $?)" >&2; return 0; }
+calibrate() {  # $1: input, $2: output folder; $2_incl: the same with --include-degenerate
+  "$NLRHEO" calibrate --rheology "$RHEOLOGY" "$1" -o "$2" --no-plot -q ||
+    echo "  calibrate failed on $1 (exit $?)" >&2
+  "$NLRHEO" calibrate --rheology "$RHEOLOGY" --include-degenerate "$1" -o "$2_incl" --no-plot -q ||
+    echo "  calibrate --include-degenerate failed on $1 (exit $?)" >&2
 }
 
 echo "nlrheo: $NLRHEO ($("$NLRHEO" --version 2>/dev/null | head -1 || true))"
@@ -205,19 +260,29 @@ while read -r name g U_w committed; do
   run_lammps "$c" "$g" "$U_w"
   calibrate "$c/ours" "$c/cal_ours"
   calibrate "$COMMITTED/$committed" "$c/cal_committed"
-  calibrate "$c/lammps/profile.chunk" "$c/cal_lammps"
+  calibrate "$c/lammps_$WALLS/profile.chunk" "$c/cal_lammps_$WALLS"
   echo "$committed" > "$c/committed.txt"
 done <<< "$CASES"
 
-# The table: one row per case and code.
+# The table: one row per case and run.
 python3 - "$OUT" <<'PY'
 import json, os, sys
 out = sys.argv[1]
 est = ["sinh_lengths", "bulk_creep", "whole_profile"]
-def pm(v, e, f="{:.3g}"):
+def pm(v, e):
     if v is None:
         return "-"
-    return f.format(v) + (" ± " + "{:.2g}".format(e) if e is not None else "")
+    return "{:.3g}".format(v) + (" ± {:.2g}".format(e) if e is not None else "")
+def nu_of(j, k):
+    e = (j.get("nu_estimates") or {}).get(k)
+    if not e:
+        return "-"
+    pr = e.get("per_run") or []
+    if len(pr) == 1:
+        return pm(pr[0].get("nu"), pr[0].get("nu_err"))
+    return pm(e.get("value"), e.get("error"))
+def load(f):
+    return json.load(open(f)) if os.path.isfile(f) else None
 rows = []
 for case in sorted(os.listdir(out)):
     cf = os.path.join(out, case, "committed.txt")
@@ -225,28 +290,22 @@ for case in sorted(os.listdir(out)):
         continue
     committed = open(cf).read().strip()
     for code, sub in (("nlrheo", "cal_ours"), ("nlrheo committed " + committed, "cal_committed"),
-                      ("LAMMPS", "cal_lammps")):
-        f = os.path.join(out, case, sub, "calibration.json")
-        if not os.path.isfile(f):
-            rows.append([case, code, "no calibration.json"] + [""] * (3 + len(est)))
+                      ("LAMMPS, walls servoed in the transient", "cal_lammps_servo"),
+                      ("LAMMPS, gap fixed at our mean", "cal_lammps_fixed")):
+        if sub.startswith("cal_lammps") and not os.path.isdir(os.path.join(out, case, sub)):
             continue
-        j = json.load(open(f))
+        j = load(os.path.join(out, case, sub, "calibration.json"))
+        ji = load(os.path.join(out, case, sub + "_incl", "calibration.json"))
+        if j is None:
+            rows.append([case, code, "no calibration.json"] + [""] * 8)
+            continue
         p = (j.get("profiles") or [{}])[0]
-        r = [case, code, pm(p.get("Y_b"), p.get("Y_b_err")), pm(p.get("tau"), p.get("tau_err")),
-             pm(p.get("P_b"), p.get("P_b_err")), pm(p.get("ell"), p.get("ell_err"))]
-        ne = j.get("nu_estimates", {})
-        for k in est:
-            e = ne.get(k)
-            if not e:
-                r.append("-")
-                continue
-            pr = e.get("per_run") or []
-            if len(pr) == 1:
-                r.append(pm(pr[0].get("nu"), pr[0].get("nu_err")))
-            else:
-                r.append(pm(e.get("value"), e.get("error")))
-        rows.append(r)
-head = ["case", "run", "Y_b", "tau", "P_b", "sinh l"] + ["nu " + k for k in est]
+        rows.append([case, code, pm(p.get("Y_b"), p.get("Y_b_err")), pm(p.get("tau"), p.get("tau_err")),
+                     pm(p.get("P_b"), p.get("P_b_err")), pm(p.get("ell"), p.get("ell_err")),
+                     ", ".join(p.get("flags") or []) or "-", nu_of(j, "sinh_lengths"),
+                     nu_of(ji, "sinh_lengths") if ji else "-", nu_of(j, "bulk_creep"), nu_of(j, "whole_profile")])
+head = ["case", "run", "Y_b", "tau", "P_b", "sinh l", "flags", "nu sinh_lengths",
+        "nu sinh_lengths (flagged kept)", "nu bulk_creep", "nu whole_profile"]
 print("| " + " | ".join(head) + " |")
 print("| " + " | ".join("---" for _ in head) + " |")
 for r in rows:

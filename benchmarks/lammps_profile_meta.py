@@ -8,7 +8,8 @@ Input: the `fix ave/chunk ... norm all ave one` file of the free grains in bins 
 (columns Coord1 Ncount vx density/number density/mass v_mvx c_s[1] c_s[2] c_s[4], c_s the
 per-atom stress from compute stress/atom, i.e. minus the per-atom pressure tensor times the
 atom's share of the area), and the `fix ave/time ... ave one` file of the walls' total forces
-(c_fbot[1] c_fbot[2] c_ftop[1] c_ftop[2] = F_x, F_y of the bottom and top wall grains), both
+(c_fbot[1] c_fbot[2] c_ftop[1] c_ftop[2] = F_x, F_y of the bottom and top wall grains, and
+optionally the gap), both
 with one output per averaging block.
 
 Output: `profile.chunk` in the same fix ave/chunk format, the chunk rows with mean count 0 or
@@ -147,12 +148,16 @@ def main():
     tau, tau_err = mean_err(tau_b)
     P_b, P_b_err = mean_err(pb_b)
     P_w, _ = mean_err(pw_b)
+    gap = mean_err([w[5] for w in walls]) if walls and all(len(w) > 5 for w in walls) else None
     with open(a.out + ".meta.toml", "w") as f:
         f.write("# LAMMPS run of benchmarks/run_profiles_vs_lammps.sh (written by lammps_profile_meta.py)\n")
         for n in a.note:
             f.write(f"# {n}\n")
         f.write(f"# {nb} blocks; wall normal stress (|F_y| / L_x, mean of the two walls) {P_w:.6g}; "
                 f"mu = tau / P_b = {tau / P_b:.6g}\n")
+        f.write("# per block: wall normal stress " + " ".join(f"{x:.3f}" for x in pw_b) + "\n")
+        if gap:
+            f.write(f"# gap (wall-grain centres) {gap[0]:.5g} +- {gap[1]:.2g}\n")
         f.write('format = "lammps"\n')
         f.write(f"tau = {tau:.10g}\ntau_err = {tau_err:.10g}\n")
         f.write(f"P_b = {P_b:.10g}\nP_b_err = {P_b_err:.10g}\n")
@@ -161,7 +166,7 @@ def main():
         f.write(f"H = {a.H:g}\nDelta = {a.Delta:g}\nz_center = {a.y0:.10g}\n")
         f.write('z_column = "Coord1"\nvelocity_column = "u_x"\npressure_column = "sigma_yy_cg"\n')
     print(f"blocks {nb} tau {tau:.4g} +- {tau_err:.2g} P_b {P_b:.4g} +- {P_b_err:.2g} "
-          f"P_w {P_w:.4g} mu {tau / P_b:.4g}")
+          f"P_w {P_w:.4g} mu {tau / P_b:.4g}" + (f" gap {gap[0]:.5g}" if gap else ""))
 
 
 if __name__ == "__main__":

@@ -6,18 +6,18 @@
 # Two cases of the paper's frictional cell (data/scenes/dem_shear_cell_frictional.toml: 2000
 # grains, mu_p = 0.4, e = 0.9, H = 45, Delta = 5, rows of 36 glued grains as walls), velocity
 # control, k_n/P = 1e3, dt = t_c/50:
-#   case Yb0.7: buffer g = 0.42, U_w = 0.66;  case Yb0.5: g = 0.74, U_w = 0.56
-# (names after the Y_b they gave; ONLY=Yb0.7 runs one case).
+#   case g0.42_Uw0.66: buffer g = 0.42, U_w = 0.66 (Y_b ~ 0.7-0.8, by the mu_c used);
+#   case g0.74_Uw0.56: g = 0.74, U_w = 0.56 (Y_b ~ 0.5-0.6); ONLY=<case> runs one of them.
 # 1. Our side, two runs per case:
 #    - "nlrheo": `nlrheo dem` at the case's g and U_w, both walls under P_w = 1
 #      (normal_control = "both"), k_n/P = 1e3, seed 3, 100 time units of transient, T_OURS =
 #      1200 averaged in 24 blocks: the committed run Yb0.8_kn1e3 of data/calibration/
-#      nu_diagnosis/velocity_controlled/runs/ has exactly these settings, so case Yb0.7's run
-#      repeats it. This run is also LAMMPS's start (below). About 1.3e6 steps, a few minutes on
+#      nu_diagnosis/velocity_controlled/runs/ has exactly these settings, so case g0.42_Uw0.66's
+#      run repeats it (bit for bit: profiles.csv equal but for its version line). This run is also LAMMPS's start (below). About 1.3e6 steps, a few minutes on
 #      one thread;
 #    - "nlrheo committed": the committed run of that folder at the same g and U_w, no DEM time:
-#      Yb0.8_kn1e3 (case Yb0.7) and Yb0.6_long (case Yb0.5: k_n/P = 1e4 and 100 + 3000 time
-#      units; no committed run has g = 0.74 at k_n/P = 1e3).
+#      Yb0.8_kn1e3 (case g0.42_Uw0.66) and Yb0.6_long (case g0.74_Uw0.56: k_n/P = 1e4 and
+#      100 + 3000 time units; no committed run has g = 0.74 at k_n/P = 1e3).
 # 2. LAMMPS (Debian package `lammps`, installed here if missing), per case:
 #    - start: the final.data of our run (types 1 free, 2 bottom wall, 3 top wall), stretched in
 #      y so that the gap is that run's time-averaged gap under P_w = 1 (lammps_prepare below);
@@ -28,13 +28,14 @@
 #      both walls move oppositely in y at v = gain (P - P_w), P the mean of the two walls'
 #      normal stresses, gain SERVO_GAIN (0.02) in the first half and a quarter of it in the
 #      second, so that the gap becomes LAMMPS's own gap under P_w = 1 (as ours, which keeps
-#      P_w = 1 throughout); then the walls are fixed in y. WALLS=fixed: the gap stays at our
-#      mean gap throughout (in case Yb0.7 that gave P_w ~ 0.4 in LAMMPS, not 1);
+#      P_w = 1 throughout); then the walls are fixed in y. WALLS=pressure: the servo stays on
+#      (gain/4) while averaging, so P_w = 1 throughout as in our cell. WALLS=fixed: the gap
+#      stays at our mean gap throughout (in case g0.42_Uw0.66 that gave P_w ~ 0.4 in LAMMPS, not 1);
 #    - then T_AVERAGE (1200) time units averaged in BLOCKS (24) blocks (fix ave/chunk and fix
 #      ave/time, ave one): per bin of 0.5 d (origin y0) of the free grains vx, density/number,
 #      density/mass, m vx and the per-atom stress (compute stress/atom); the walls' total forces
-#      (compute reduce sum fx fy per wall group); transient.dat: P and gap per 10 time units of
-#      the transient;
+#      (compute reduce sum fx fy per wall group) and the gap; transient.dat: P and gap per 10
+#      time units of the transient;
 #    - benchmarks/lammps_profile_meta.py turns those into profile.chunk (mass-weighted u_x,
 #      sigma_yy and sigma_xy per bin area, sigma_yy_cg = sigma_yy over +-1 d) and
 #      profile.chunk.meta.toml (tau = wall |F_x| / L_x, P_b = mean sigma_yy over
@@ -50,8 +51,8 @@
 # loaded core), one after the other, all under nice 19 (NICE= to change).
 # Resumable: a LAMMPS run whose log ends with "Total wall time" and whose prof.chunk exists is
 # not rerun, nor is one of our runs with a completed run.json. Output in OUT/<case>/: ours/,
-# lammps_servo/ or lammps_fixed/ (in.profile, log.lammps, prof.chunk, walls.dat, transient.dat,
-# profile.chunk + .meta.toml), cal_ours/, cal_committed/, cal_lammps_servo/ (each also _incl/).
+# lammps_servo/, lammps_pressure/ or lammps_fixed/ (in.profile, log.lammps, prof.chunk, walls.dat, transient.dat,
+# profile.chunk + .meta.toml), cal_ours/, cal_committed/, cal_lammps_<WALLS>/ (each also _incl/).
 # The table lists every LAMMPS variant found in OUT. Not part of CI.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -69,8 +70,8 @@ NICE=${NICE-nice -n 19}
 SCENE=$ROOT/data/scenes/dem_shear_cell_frictional.toml
 COMMITTED=$ROOT/data/calibration/nu_diagnosis/velocity_controlled/runs
 # name g U_w committed-run
-CASES="Yb0.7 0.42 0.66 Yb0.8_kn1e3
-Yb0.5 0.74 0.56 Yb0.6_long"
+CASES="g0.42_Uw0.66 0.42 0.66 Yb0.8_kn1e3
+g0.74_Uw0.56 0.74 0.56 Yb0.6_long"
 [ -n "${ONLY:-}" ] && CASES=$(echo "$CASES" | awk -v o="$ONLY" '$1 == o')
 
 mkdir -p "$OUT"
@@ -177,7 +178,7 @@ compute ftop top reduce sum fx fy
 variable pwall equal (c_ftop[2]-c_fbot[2])/(2*lx)
 variable gap equal xcm(top,y)-xcm(bot,y)
 LMP
-      if [ "$WALLS" = servo ]; then
+      if [ "$WALLS" != fixed ]; then
         cat <<LMP
 # transient with both walls servoed to P_w = $(p P_w) (the mean of the two walls' normal
 # stresses), moving oppositely in y at v = +-gain (P - P_w), as our normal_control = "both"
@@ -200,10 +201,16 @@ thermo 20000
 # transient: $NT steps ($(awk -v n="$NT" -v dt="$dt" 'BEGIN { printf "%.6g", n * dt }') time units)
 run $NT1
 LMP
-      if [ "$WALLS" = servo ]; then
+      if [ "$WALLS" = fixed ]; then
+        echo "run $NT2"
+      else
         cat <<LMP
 variable gain equal $(awk -v g="$SERVO_GAIN" 'BEGIN { print g / 4 }')
 run $NT2
+LMP
+      fi
+      if [ "$WALLS" = servo ]; then
+        cat <<LMP
 # the walls fixed in y at the gap reached, moving at +-U_w along x
 unfix 2
 unfix 3
@@ -212,8 +219,6 @@ fix 2 bot move linear -$3 0 0
 fix 3 top move linear $3 0 0
 fix 4 all enforce2d
 LMP
-      else
-        echo "run $NT2"
       fi
       cat <<LMP
 unfix 12
@@ -222,7 +227,7 @@ compute s free stress/atom NULL
 variable mvx atom mass*vx
 compute bins free chunk/atom bin/1d y $(p y0) 0.5 units box bound y $(p ylo) $(p yhi) discard yes
 fix 10 free ave/chunk $NEVERY $((NFREQ / NEVERY)) $NFREQ bins vx density/number density/mass v_mvx c_s[1] c_s[2] c_s[4] norm all ave one file prof.chunk
-fix 11 all ave/time $NEVERY $((NFREQ / NEVERY)) $NFREQ c_fbot[1] c_fbot[2] c_ftop[1] c_ftop[2] ave one file walls.dat
+fix 11 all ave/time $NEVERY $((NFREQ / NEVERY)) $NFREQ c_fbot[1] c_fbot[2] c_ftop[1] c_ftop[2] v_gap ave one file walls.dat
 run $NA
 LMP
     } > "$dir/in.profile"
@@ -235,7 +240,7 @@ LMP
     --lx "$(p Lx)" --y0 "$(p y0)" --H "$(p H)" --Delta "$(p Delta)" --out "$dir/profile.chunk" \
     --note "g = $2, U_w = $3, k_n = $(p kn), dt = $dt; transient $NT steps, then $BLOCKS blocks of $NFREQ steps" \
     --note "packing: final.data of nlrheo dem run $1/ours (100 + $T_OURS time units at the same g, U_w, P_w = $(p P_w)), y scaled by $(p y_scale) to that run's mean gap $(p gap) (wall-grain centres; its final state: $(p gap_final))" \
-    --note "walls: $WALLS$([ "$WALLS" = servo ] && echo " (servo to P_w = $(p P_w) during the transient, gain $SERVO_GAIN then /4), then fixed in y"); gap over the last 10 time units of the transient ${gap_end:-?}" \
+    --note "walls: $WALLS$(case $WALLS in servo) echo " (servo to P_w = $(p P_w) during the transient, gain $SERVO_GAIN then /4), then fixed in y";; pressure) echo " (servo to P_w = $(p P_w) throughout, gain $SERVO_GAIN, then /4 from mid-transient on)";; esac); gap over the last 10 time units of the transient ${gap_end:-?}" \
     | sed "s/^/  LAMMPS ($WALLS) profile: /"
 }
 
@@ -291,6 +296,7 @@ for case in sorted(os.listdir(out)):
     committed = open(cf).read().strip()
     for code, sub in (("nlrheo", "cal_ours"), ("nlrheo committed " + committed, "cal_committed"),
                       ("LAMMPS, walls servoed in the transient", "cal_lammps_servo"),
+                      ("LAMMPS, walls under P_w = 1 throughout", "cal_lammps_pressure"),
                       ("LAMMPS, gap fixed at our mean", "cal_lammps_fixed")):
         if sub.startswith("cal_lammps") and not os.path.isdir(os.path.join(out, case, sub)):
             continue

@@ -30,6 +30,7 @@ and `profile.chunk.meta.toml` (keys of include/nlrheo/calibration/campaign.hpp):
     P_w   = (|F_y bottom| + |F_y top|) / (2 L_x) when it is <= P_b (the key requires it);
     H, Delta, z_center = Y0 (the walls' mid-plane), format "lammps", z_column "Coord1",
     velocity_column "u_x", pressure_column "sigma_yy_cg".
+Numbers are written with 7 significant digits (LAMMPS writes 6).
 Prints one line: blocks, tau, P_b, P_w, mu = tau/P_b.
 """
 import argparse
@@ -136,7 +137,7 @@ def main():
             tot = sum(b[c][col["Ncount"]] for c in keep)
             f.write(f"{h[0]} {len(keep)} {tot:.8g}\n")
             for c in keep:
-                f.write(" ".join(f"{x:.10g}" for x in b[c] + e[c]) + "\n")
+                f.write(" ".join(f"{x:.7g}" for x in b[c] + e[c]) + "\n")
 
     walls = read_walls(a.walls)
     if len(walls) != nb:

@@ -22,15 +22,16 @@
 #    - start: the final.data of our run (types 1 free, 2 bottom wall, 3 top wall), stretched in
 #      y so that the gap is that run's time-averaged gap under P_w = 1 (lammps_prepare below);
 #    - input: benchmarks/lammps_cell.sh (gran/hooke/history, the same k_n, k_t = k_n/2,
-#      gamma_n, mu_p and dt; walls moved at +-U_w by fix move, fixed in y while averaging),
+#      gamma_n, mu_p and dt; walls moved at +-U_w along x by fix move),
 #      plus the buffer forcing about the walls' mid-plane y0;
-#    - T_TRANSIENT (200) time units of transient. WALLS=servo (default): during the transient
-#      both walls move oppositely in y at v = gain (P - P_w), P the mean of the two walls'
-#      normal stresses, gain SERVO_GAIN (0.02) in the first half and a quarter of it in the
-#      second, so that the gap becomes LAMMPS's own gap under P_w = 1 (as ours, which keeps
-#      P_w = 1 throughout); then the walls are fixed in y. WALLS=pressure: the servo stays on
-#      (gain/4) while averaging, so P_w = 1 throughout as in our cell. WALLS=fixed: the gap
-#      stays at our mean gap throughout (in case g0.42_Uw0.66 that gave P_w ~ 0.4 in LAMMPS, not 1);
+#    - T_TRANSIENT (200) time units of transient, both walls moving oppositely in y at
+#      v = gain (P - P_w), P the mean of the two walls' normal stresses, gain SERVO_GAIN (0.02)
+#      in the first half and a quarter of it in the second, so that the gap becomes LAMMPS's
+#      own gap under P_w = 1. WALLS=pressure (default): the servo stays on (gain/4) while
+#      averaging, so P_w = 1 throughout, as in our cell. WALLS=servo: the walls are fixed in y
+#      after the transient (P_w then drifted to 0.71 and 1.23 in the two cases: LAMMPS's
+#      packing keeps compacting or dilating at fixed gap). WALLS=fixed: no servo, the gap stays
+#      at our run's mean gap (in case g0.42_Uw0.66 that gave P_w = 0.40 in LAMMPS, not 1);
 #    - then T_AVERAGE (1200) time units averaged in BLOCKS (24) blocks (fix ave/chunk and fix
 #      ave/time, ave one): per bin of 0.5 d (origin y0) of the free grains vx, density/number,
 #      density/mass, m vx and the per-atom stress (compute stress/atom); the walls' total forces
@@ -64,7 +65,7 @@ T_OURS=${T_OURS:-1200}
 T_TRANSIENT=${T_TRANSIENT:-200}
 T_AVERAGE=${T_AVERAGE:-1200}
 BLOCKS=${BLOCKS:-24}
-WALLS=${WALLS:-servo}
+WALLS=${WALLS:-pressure}
 SERVO_GAIN=${SERVO_GAIN:-0.02}
 NICE=${NICE-nice -n 19}
 SCENE=$ROOT/data/scenes/dem_shear_cell_frictional.toml

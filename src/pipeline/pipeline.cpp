@@ -1,6 +1,7 @@
 // `nlrheo pipeline`: the stages of include/nlrheo/pipeline/pipeline.hpp.
 #include "nlrheo/pipeline/pipeline.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -106,6 +107,33 @@ std::vector<PlannedRun> plan(const Campaign& c, const fs::path& out) {
       runs.push_back(std::move(p));
     }
   return runs;
+}
+
+/// A word for a POSIX shell: single-quoted, any ' inside closed, escaped and reopened.
+std::string shell_quote(const std::string& w) {
+  std::string q = "'";
+  for (char c : w) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+/// jobs.txt: the DEM command of every run still to do, absolute paths, one per line. The lines
+/// run the same job the DEM stage would (same scene, same overrides, same folder), so the run
+/// folders are the same bit for bit (--threads changes only the speed).
+std::string job_lines(const std::vector<PlannedRun>& runs, const std::string& program) {
+  std::string out;
+  for (const auto& p : runs) {
+    if (p.state == RunState::Reuse) continue;
+    const std::string dir = shell_quote(fs::absolute(p.dir).lexically_normal().string());
+    if (p.state == RunState::Resume) {
+      out += fmt::format("{} dem --resume {}\n", shell_quote(program), dir);
+      continue;
+    }
+    std::string line = fmt::format("{} dem {}", shell_quote(program),
+                                   shell_quote(fs::absolute(p.scene_path).lexically_normal().string()));
+    for (const auto& o : p.run->overrides) line += " --set " + shell_quote(o);
+    out += line + " -o " + dir + "\n";
+  }
+  return out;
 }
 
 // ---- stage 2: DEM runs, `jobs` at a time ------------------------------------------------------
@@ -307,6 +335,16 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
     io::write_file_atomic(opt.out / g.name / "scene.toml", g.scene_text);
   }
 
+  if (opt.plan_only) {
+    const std::string lines = job_lines(runs, opt.program);
+    io::write_file_atomic(opt.out / "jobs.txt", lines);
+    res.runs_planned = static_cast<int>(std::count(lines.begin(), lines.end(), '\n'));
+    say(fmt::format("pipeline: {} DEM run(s) to do written to {} ({} already complete); run them with any "
+                    "scheduler, then the same command without --plan calibrates and reports",
+                    res.runs_planned, (opt.out / "jobs.txt").string(), res.runs_reused));
+    res.completed = true;
+    return res;
+  }
   const DemStageResult dem = run_dem_stage(runs, opt.jobs, opt.plot, log, opt.progress_every);
   res.runs_done = dem.done;
   if (dem.signal != 0) {

@@ -17,6 +17,7 @@
 ///
 /// Output folder:
 ///   campaign.toml                 the campaign as read
+///   jobs.txt                      plan_only: one `nlrheo dem ...` command per run still to do
 ///   report.md, pipeline.json      the summary (human / machine)
 ///   <group>/scene.toml            the group's base DEM scene
 ///   <group>/<run>/                the DEM run folder (profiles.csv, run.json, ...; dem/job.hpp)
@@ -40,12 +41,19 @@ struct PipelineOptions {
   bool plot = true;
   std::ostream* log = nullptr;  ///< progress and stage lines; nullptr: quiet
   double progress_every = 30;   ///< seconds between progress lines while DEM runs
+  /// Plan only: write OUT/jobs.txt, one self-contained `PROGRAM dem ...` command per run still to
+  /// do (a pending run: its scene, overrides and folder; an interrupted one: `--resume`), and run
+  /// nothing. Any scheduler can run the lines anywhere the binary is (each writes only its own
+  /// run folder); a later run_pipeline on the same OUT reuses the finished runs.
+  bool plan_only = false;
+  std::string program = "nlrheo";  ///< the binary the job lines call (an absolute path is safest)
 };
 
 struct PipelineResult {
   bool completed = false;  ///< false: interrupted during the DEM stage (checkpoints written)
   int signal = 0;
   int runs_total = 0, runs_reused = 0, runs_done = 0;
+  int runs_planned = 0;  ///< plan_only: lines written to jobs.txt
   nlohmann::json summary;  ///< pipeline.json
 };
 

@@ -207,6 +207,35 @@ TEST(BulkCreep, TheLawsCovariancePropagatesIntoNuAsARefitWouldMoveIt) {
   EXPECT_LT(r.nu_err_law, 1.5 * linear);
 }
 
+TEST(BulkCreep, AboveYieldBAndAlphaPropagateAndMuCDoesNot) {
+  // Above yield mu_c' = tau/P_b - b I_b^alpha is refitted through I_b, so mu_c drops out; b and
+  // alpha set the decay through alpha b I_b^alpha and must propagate as brute-force refits do.
+  const auto& law = test::kFrictionalLaw;
+  const ProfileData d = strong_binned_profile(law, 1.3);
+  for (int a : {0, 1, 2}) {
+    const double v = a == 0 ? law.mu_c : a == 1 ? law.b : law.alpha, sigma = 1e-3 * v;
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    C(a, a) = sigma * sigma;
+    const BulkCreepRun r = fit_bulk_creep(d, power(law), C);
+    ASSERT_TRUE(r.converged) << r.message;
+    PowerLaw up = power(law), down = power(law);
+    (a == 0 ? up.mu_c : a == 1 ? up.b : up.alpha) += sigma;
+    (a == 0 ? down.mu_c : a == 1 ? down.b : down.alpha) -= sigma;
+    const BulkCreepRun ru = fit_bulk_creep(d, up, Eigen::Matrix3d::Zero());
+    const BulkCreepRun rd = fit_bulk_creep(d, down, Eigen::Matrix3d::Zero());
+    ASSERT_TRUE(ru.converged && rd.converged);
+    const double refit = 0.5 * std::fabs(ru.nu - rd.nu);
+    std::printf("[ bulk_creep ] Y_b 1.3, parameter %d: propagated %.4g, refits %.4g\n", a, r.nu_err_law, refit);
+    if (a == 0) {
+      EXPECT_LT(r.nu_err_law, 1e-6 * law.nu);
+      EXPECT_LT(refit, 1e-6 * law.nu);
+    } else {
+      EXPECT_GT(refit, 1e-4 * law.nu);  // it matters
+      EXPECT_NEAR(r.nu_err_law / refit, 1.0, 0.02);
+    }
+  }
+}
+
 TEST(NuEstimates, EveryEstimatorRecoversNuFromSyntheticProfilesSideBySide) {
   // The linear-response set (uniform pressure, tiny wall perturbation): where the paper's
   // sinh route is unbiased too, all three agree with the generator.

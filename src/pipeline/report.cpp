@@ -81,11 +81,20 @@ void calibrated_section(std::ostringstream& md, const GroupReport& g) {
         {"sinh_lengths", "nu from the sinh-fit lengths l(Y_b) (paper's method)"},
         {"bulk_creep", "nu from the bulk's creep alone (edge rates as boundary data)"},
         {"whole_profile", "nu from the whole profiles, buffers and walls included"}};
+    // An estimator without a value says why in words, not as a bare dash.
+    const std::map<std::string, std::string> why_none = {
+        {"sinh_lengths", "no value: every sinh length is flagged (outside the linear window, degenerate or at "
+                         "yield; see the run table)"},
+        {"bulk_creep", "no value: no run's bulk determines nu (fit failed, or its error exceeds nu)"},
+        {"whole_profile", "no value: the whole-profile fit did not converge (calibration.json nu_nonlinear.message)"}};
     for (const auto& [key, label] : names) {
       if (!e.contains(key)) continue;
       nlohmann::json v = e.at(key);
       if (v.contains("error_scatter")) v["error"] = v["error_scatter"];  // the runs' scatter, when larger
-      nu_row(fmt::format("{} [{}, {} runs]", label, key, v.value("n_profiles", 0)), v);
+      const bool none = !v["value"].is_number();
+      nu_row(fmt::format("{} [{}, {} runs]{}", label, key, v.value("n_profiles", 0),
+                         none ? " — " + why_none.at(key) : std::string()),
+             v);
     }
   } else {
     if (cal.contains("nu_linear")) nu_row("nu from l(Y_b) (paper's method)", cal.at("nu_linear"));

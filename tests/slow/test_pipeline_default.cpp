@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -40,4 +41,16 @@ TEST(PipelineDefault, CalibratesAndPredictsEveryRun) {
   for (const auto& p : g.at("predictions")) EXPECT_EQ(p.at("status"), "flowing") << p.dump();
   EXPECT_TRUE(fs::exists(out / "report.md"));
   EXPECT_TRUE(fs::exists(out / "frictional/calibration/rheology.toml"));
+  // Every estimator of nu is in the summary and the report, and one without a value says why.
+  const auto& est = g.at("calibration").at("nu_estimates");
+  std::ifstream in(out / "report.md");
+  const std::string report{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  for (const char* k : {"sinh_lengths", "bulk_creep", "whole_profile"}) {
+    ASSERT_TRUE(est.contains(k)) << k;
+    const std::size_t row = report.find(std::string("[") + k + ",");
+    ASSERT_NE(row, std::string::npos) << k << " missing from the report";
+    const std::string line = report.substr(row, report.find('\n', row) - row);
+    if (!est.at(k).at("value").is_number()) EXPECT_NE(line.find("no value:"), std::string::npos) << line;
+    std::printf("default campaign: nu[%s] = %s\n", k, est.at(k).at("value").dump().c_str());
+  }
 }

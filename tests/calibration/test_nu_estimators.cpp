@@ -1,7 +1,7 @@
 // Issue 14: the estimators of nu side by side (solvers/nu_estimates, solvers/bulk_creep_fit,
 // calibration/rate_windows), validated on profiles made by our own solver under the DEM
 // campaigns' conditions: 0.5 d bins, strong buffers (P_w = P_b/2, as the DEM's P_b ~ 1.8 P_w),
-// local walls, an arbitrary velocity offset, and block noise at the committed runs' level.
+// local walls, an arbitrary velocity offset, and block noise of the committed runs' order (see kDrift).
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -14,43 +14,24 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli_helpers.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CalRun {
-  int code;
-  std::string out, err;
-};
-
-fs::path cal_scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("nlrheo-cli-calibrate-" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p.parent_path());
-  return p;
-}
-
-std::string cal_slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-CalRun cal_run(const std::string& args) {
-  const fs::path o = cal_scratch("stdout.txt"), e = cal_scratch("stderr.txt");
-  const std::string cmd = std::string(NLRHEO_BINARY) + " " + args + " >" + o.string() + " 2>" + e.string();
-  const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, cal_slurp(o), cal_slurp(e)};
-}
+using nlrheo::test_cli::RunResult;
+using nlrheo::test_cli::run;
+using nlrheo::test_cli::scratch;
+using nlrheo::test_cli::slurp;
 
 const std::string kSynthetic = std::string(NLRHEO_SOURCE_DIR) + "/data/calibration/synthetic/*";
 
 TEST(CalibrateCli, ExampleDataSetCalibratesAndTheSnippetSolves) {
-  const fs::path out = cal_scratch("cal");
-  const CalRun r = cal_run("calibrate " + kSynthetic + " -o " + out.string());
+  const fs::path out = scratch("cal");
+  const RunResult r = run("calibrate " + kSynthetic + " -o " + out.string());
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto j = nlohmann::json::parse(cal_slurp(out / "calibration.json"));
+  const auto j = nlohmann::json::parse(slurp(out / "calibration.json"));
   for (const char* k : {"mu_c", "b", "alpha", "nu"}) {
     ASSERT_TRUE(j.contains(k)) << k;
     EXPECT_TRUE(j[k]["value"].is_number()) << k;
@@ -66,23 +47,23 @@ TEST(CalibrateCli, ExampleDataSetCalibratesAndTheSnippetSolves) {
   }
 
   // The snippet in a scene: nlrheo solve accepts it (unknown keys would be exit 2).
-  const std::string snippet = cal_slurp(out / "rheology.toml");
+  const std::string snippet = slurp(out / "rheology.toml");
   ASSERT_NE(snippet.find("[rheology]"), std::string::npos);
-  const fs::path scene = cal_scratch("scene.toml");
+  const fs::path scene = scratch("scene.toml");
   std::ofstream(scene) << snippet
                        << "[scene]\ngeometry = \"shear_cell\"\n[cell]\nH = 45.0\nDelta = 5.0\nY_b = 0.9\nP_b = 1.0\nP_w = 0.6\n"
                           "[grid]\nn = 401\n";
-  const fs::path solved = cal_scratch("solved");
-  const CalRun s = cal_run("solve " + scene.string() + " --no-plot -o " + solved.string());
+  const fs::path solved = scratch("solved");
+  const RunResult s = run("solve " + scene.string() + " --no-plot -o " + solved.string());
   EXPECT_EQ(s.code, 0) << s.err;
   EXPECT_TRUE(fs::exists(solved / "summary.json"));
 }
 
 TEST(CalibrateCli, FixedAlphaIsReported) {
-  const fs::path out = cal_scratch("cal-alpha");
-  const CalRun r = cal_run("calibrate " + kSynthetic + " --alpha 1 --no-plot -q -o " + out.string());
+  const fs::path out = scratch("cal-alpha");
+  const RunResult r = run("calibrate " + kSynthetic + " --alpha 1 --no-plot -q -o " + out.string());
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto j = nlohmann::json::parse(cal_slurp(out / "calibration.json"));
+  const auto j = nlohmann::json::parse(slurp(out / "calibration.json"));
   EXPECT_EQ(j["alpha"]["value"].get<double>(), 1.0);
   EXPECT_TRUE(j["alpha"]["fixed"].get<bool>());
 }
@@ -90,16 +71,16 @@ TEST(CalibrateCli, FixedAlphaIsReported) {
 TEST(CalibrateCli, GivenRheologyCalibratesNuFromOneProfile) {
   // Issue 14: mu(I) given, nu from every estimator; one profile is enough (it was refused: "need
   // at least 4").
-  const fs::path dir = cal_scratch("given");
+  const fs::path dir = scratch("given");
   fs::create_directories(dir);
   std::ofstream(dir / "rheology.toml") << "# the paper's frictional law\n[rheology]\nlaw = \"power\"\nmu_c = 0.267\n"
                                           "b = 1.148\nalpha = 1\nnu = 5\n";
   const std::string profile = std::string(NLRHEO_SOURCE_DIR) + "/data/calibration/synthetic/frictional_Y0.800.csv";
-  const fs::path out = cal_scratch("cal-given");
-  const CalRun r = cal_run("calibrate " + profile + " --rheology " + (dir / "rheology.toml").string() +
+  const fs::path out = scratch("cal-given");
+  const RunResult r = run("calibrate " + profile + " --rheology " + (dir / "rheology.toml").string() +
                            " --no-plot -o " + out.string());
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto j = nlohmann::json::parse(cal_slurp(out / "calibration.json"));
+  const auto j = nlohmann::json::parse(slurp(out / "calibration.json"));
   EXPECT_EQ(j["mu_c"]["value"].get<double>(), 0.267);
   EXPECT_EQ(j["profiles"].size(), 1u);
   for (const char* k : {"sinh_lengths", "bulk_creep", "whole_profile"}) EXPECT_TRUE(j["nu_estimates"].contains(k)) << k;
@@ -117,7 +98,7 @@ void expect_cal_input_error(const std::string& args, const std::vector<std::stri
 // relaxation length. --mu-only fits the law alone; without it the missing nu is an input error
 // that names the option.
 TEST(CalibrateCli, MuOnlyFitsUniformShearProfilesWithoutNu) {
-  const fs::path dir = cal_scratch("uniform");
+  const fs::path dir = scratch("uniform");
   fs::create_directories(dir);
   const double mu_c = 0.094, b = 0.518, alpha = 0.5;  // the paper's frictionless law
   std::string inputs;
@@ -131,12 +112,12 @@ TEST(CalibrateCli, MuOnlyFitsUniformShearProfilesWithoutNu) {
                                              << "\nP_b = 1\nH = 45\nDelta = 5\n";
     inputs += " " + f.string();
   }
-  const fs::path out = cal_scratch("cal-mu-only");
+  const fs::path out = scratch("cal-mu-only");
   fs::create_directories(out);
   std::ofstream(out / "rheology.toml") << "[rheology]\nnu = 1\n";  // stale, from an earlier calibration
-  const CalRun r = cal_run("calibrate" + inputs + " --mu-only --no-plot -o " + out.string());
+  const RunResult r = run("calibrate" + inputs + " --mu-only --no-plot -o " + out.string());
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto j = nlohmann::json::parse(cal_slurp(out / "calibration.json"));
+  const auto j = nlohmann::json::parse(slurp(out / "calibration.json"));
   EXPECT_NEAR(j["mu_c"]["value"].get<double>(), mu_c, 1e-6);
   EXPECT_NEAR(j["b"]["value"].get<double>(), b, 1e-6);
   EXPECT_NEAR(j["alpha"]["value"].get<double>(), alpha, 1e-6);
@@ -157,23 +138,23 @@ TEST(CalibrateCli, MuOnlyFitsUniformShearProfilesWithoutNu) {
     std::ofstream(slow.string() + ".meta.toml") << "tau = 0.093\nP_b = 1\nH = 45\nDelta = 5\n";
   }
   for (const bool all : {false, true}) {
-    const fs::path o = cal_scratch(all ? "cal-all" : "cal-selected");
-    const CalRun s = cal_run("calibrate" + inputs + " " + slow.string() + " --mu-only --no-plot -q -o " + o.string() +
+    const fs::path o = scratch(all ? "cal-all" : "cal-selected");
+    const RunResult s = run("calibrate" + inputs + " " + slow.string() + " --mu-only --no-plot -q -o " + o.string() +
                              (all ? " --all-flowing" : ""));
     ASSERT_EQ(s.code, 0) << s.err;
-    const auto js = nlohmann::json::parse(cal_slurp(o / "calibration.json"));
+    const auto js = nlohmann::json::parse(slurp(o / "calibration.json"));
     EXPECT_EQ(js["mu_fit"]["points"].get<int>(), all ? 6 : 5);
     EXPECT_EQ(js["options"]["all_flowing"].get<bool>(), all);
   }
   // With the non-local fit on, nu is looked for there too (uniform profiles do not pin it).
-  const CalRun d = cal_run("calibrate" + inputs + " --no-plot -o " + cal_scratch("cal-nu").string());
+  const RunResult d = run("calibrate" + inputs + " --no-plot -o " + scratch("cal-nu").string());
   EXPECT_EQ(d.code, 3) << d.err;
   EXPECT_NE(d.err.find("--mu-only"), std::string::npos) << d.err;
 }
 
 void expect_cal_input_error(const std::string& args, const std::vector<std::string>& needles) {
-  const fs::path out = cal_scratch("cal-bad");
-  const CalRun r = cal_run("calibrate " + args + " -o " + out.string());
+  const fs::path out = scratch("cal-bad");
+  const RunResult r = run("calibrate " + args + " -o " + out.string());
   EXPECT_EQ(r.code, 2) << args << "\n" << r.err;
   for (const auto& n : needles) EXPECT_NE(r.err.find(n), std::string::npos) << n << " not in: " << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
@@ -181,7 +162,7 @@ void expect_cal_input_error(const std::string& args, const std::vector<std::stri
 }
 
 TEST(CalibrateCli, BadInputExitsTwoWithOneLineAndNoOutput) {
-  const fs::path dir = cal_scratch("bad-inputs");
+  const fs::path dir = scratch("bad-inputs");
   fs::create_directories(dir);
   std::ofstream(dir / "p.csv") << "z,u_x\n-1,-1\n0,0\n1,1\n";
   std::ofstream(dir / "p.csv.meta.toml") << "P_b = 1\nH = 2\nDelta = 1\n";

@@ -10,35 +10,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli_helpers.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct RunResult {
-  int code;
-  std::string out, err;
-};
-
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("nlrheo-cli-" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p.parent_path());
-  return p;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-RunResult run(const std::string& args) {
-  const fs::path o = scratch("stdout.txt"), e = scratch("stderr.txt");
-  const std::string cmd = std::string(NLRHEO_BINARY) + " " + args + " >" + o.string() + " 2>" + e.string();
-  const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(o), slurp(e)};
-}
+using nlrheo::test_cli::RunResult;
+using nlrheo::test_cli::run;
+using nlrheo::test_cli::scratch;
+using nlrheo::test_cli::slurp;
 
 const std::string kScene = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/shear_cell_frictional.toml";
 

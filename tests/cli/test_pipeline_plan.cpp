@@ -13,23 +13,14 @@
 #include <string>
 #include <vector>
 
+#include "cli_helpers.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-fs::path plan_scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("nlrheo-cli-plan-" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p.parent_path());
-  return p;
-}
-
-std::string plan_slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using nlrheo::test_cli::scratch;
+using nlrheo::test_cli::slurp;
 
 int shell(const std::string& cmd) {
   const int status = std::system(cmd.c_str());
@@ -38,12 +29,12 @@ int shell(const std::string& cmd) {
 
 // Everything but the first line (the program's version and revision) of a run's text output.
 std::string body(const fs::path& p) {
-  const std::string s = plan_slurp(p);
+  const std::string s = slurp(p);
   return s.substr(s.find('\n') + 1);
 }
 
 TEST(PipelinePlan, JobLinesGiveThePipelinesOwnRunsAndAreReused) {
-  const fs::path dir = plan_scratch("campaign");
+  const fs::path dir = scratch("campaign");
   fs::create_directories(dir);
   const std::string tiny = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/dem_tiny.toml";
   // The output folder has a space in it: the job lines quote every word.
@@ -59,7 +50,7 @@ TEST(PipelinePlan, JobLinesGiveThePipelinesOwnRunsAndAreReused) {
   EXPECT_FALSE(fs::exists(planned / "study" / "kn1e3" / "run.json")) << "--plan ran a DEM job";
   std::vector<std::string> lines;
   {
-    std::istringstream in(plan_slurp(planned / "jobs.txt"));
+    std::istringstream in(slurp(planned / "jobs.txt"));
     for (std::string l; std::getline(in, l);) lines.push_back(l);
   }
   ASSERT_EQ(lines.size(), 2u);
@@ -71,7 +62,7 @@ TEST(PipelinePlan, JobLinesGiveThePipelinesOwnRunsAndAreReused) {
 
   const std::string log = (dir / "log.txt").string();
   ASSERT_EQ(shell(bin + " pipeline " + campaign + " -o '" + planned.string() + "' --no-plot 2>" + log), 0);
-  EXPECT_NE(plan_slurp(log).find("2 runs; 2 already complete"), std::string::npos) << plan_slurp(log);
+  EXPECT_NE(slurp(log).find("2 runs; 2 already complete"), std::string::npos) << slurp(log);
   ASSERT_EQ(shell(bin + " pipeline " + campaign + " -o " + direct.string() + " -q --no-plot"), 0);
   for (const char* run : {"kn1e3", "kn1e4"})
     for (const char* f : {"profiles.csv", "profiles_blocks.csv", "final.data"}) {
@@ -82,7 +73,7 @@ TEST(PipelinePlan, JobLinesGiveThePipelinesOwnRunsAndAreReused) {
 
   // Once everything is done, the plan is empty.
   ASSERT_EQ(shell(bin + " pipeline " + campaign + " -o '" + planned.string() + "' --plan -q --no-plot"), 0);
-  EXPECT_EQ(plan_slurp(planned / "jobs.txt"), "");
+  EXPECT_EQ(slurp(planned / "jobs.txt"), "");
 }
 
 }  // namespace

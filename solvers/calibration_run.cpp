@@ -214,7 +214,8 @@ std::vector<std::string> write_calibration(const std::filesystem::path& dir, con
   else {
     // A rheology.toml left from an earlier calibration in this folder would contradict this one.
     std::filesystem::remove(dir / "rheology.toml");
-    warnings.push_back("rheology.toml not written: the calibration has no nu (mu(I) only)");
+    if (!c.json["options"].value("mu_only", false))  // mu_only: as asked, no warning
+      warnings.push_back("rheology.toml not written: the calibration has no nu");
   }
   if (plot) {
     const auto r = io::run_plot("calibration", {(dir / "calibration.json").string(), (dir / "profiles_data.json").string(),

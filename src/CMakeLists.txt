@@ -12,13 +12,13 @@ file(GLOB PLOT_SCRIPTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/*.
 set(EMBEDDED_PLOTS ${CMAKE_BINARY_DIR}/generated/embedded_plots.hpp)
 nlrheo_embed_text(${EMBEDDED_PLOTS} kPlotScripts ${PLOT_SCRIPTS})
 set(EMBEDDED_SCENES ${CMAKE_BINARY_DIR}/generated/embedded_scenes.hpp)
-# Looked up by file stem (embedded_scene("laptop")): the default solve scene, the DEM scenes a
+# Looked up by file stem (embedded_scene("default")): the default solve scene, the DEM scenes a
 # campaign may name as embedded:<stem>, and the default campaign of `nlrheo pipeline`.
 nlrheo_embed_text(${EMBEDDED_SCENES} kDefaultScenes
   ${CMAKE_SOURCE_DIR}/data/scenes/shear_cell_frictional.toml
   ${CMAKE_SOURCE_DIR}/data/scenes/dem_shear_cell_frictional.toml
   ${CMAKE_SOURCE_DIR}/data/scenes/dem_shear_cell_frictionless.toml
-  ${CMAKE_SOURCE_DIR}/data/campaigns/laptop.toml)
+  ${CMAKE_SOURCE_DIR}/data/campaigns/default.toml)
 
 add_library(nlrheo_core
   scene/param_reader.cpp

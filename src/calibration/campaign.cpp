@@ -505,11 +505,14 @@ CampaignResult calibrate(const std::vector<ProfileData>& profiles, const Campaig
   }
   auto& pr = res.profiles;
   if (options.given_law) {
-    // mu(I) given (calibrate --rheology): no selection, no fit; the law's errors are unknown (0).
+    // mu(I) given: no selection, no fit; its covariance as given (zero when unknown).
     const PowerLaw& g = *options.given_law;
-    res.mu_fit.mu_c = {g.mu_c, 0}, res.mu_fit.b = {g.b, 0}, res.mu_fit.alpha = {g.alpha, 0};
+    const Eigen::Matrix3d& C = options.given_law_covariance;
+    auto sd = [&](int k) { return std::sqrt(std::max(0.0, C(k, k))); };
+    res.mu_fit.mu_c = {g.mu_c, sd(0)}, res.mu_fit.b = {g.b, sd(1)}, res.mu_fit.alpha = {g.alpha, sd(2)};
+    res.mu_fit.covariance = C;
     res.mu_fit.converged = true;
-    res.mu_fit.message = "given (--rheology), not fitted";
+    res.mu_fit.message = fmt::format("given ({}), not fitted", options.given_law_source);
     return finish_calibration(std::move(res), has_errors, options);
   }
   const std::size_t n_free = options.fixed_alpha ? 2 : 3;
@@ -622,8 +625,10 @@ CampaignResult finish_calibration(CampaignResult res, const std::vector<bool>& h
     res.nu_error_statistical = res.nu_error_propagated = nan;
     res.covariance.topLeftCorner<3, 3>() = fit.covariance;
     res.covariance.row(3).setConstant(nan), res.covariance.col(3).setConstant(nan);
-    res.warnings.push_back(fmt::format("no linear estimate of nu: {} profiles usable for l(Y_b) (linear regime, "
-                                       "non-degenerate, Y_b != 1)", nu_set.size()));
+    // all_flowing data (uniform shear) have no relaxation lengths by construction: not a warning.
+    if (!options.all_flowing)
+      res.warnings.push_back(fmt::format("no linear estimate of nu: {} profiles usable for l(Y_b) (linear regime, "
+                                         "non-degenerate, Y_b != 1)", nu_set.size()));
     return res;
   }
   if (nu_set.empty() || (!nu_weighted && nu_set.size() < 2))
@@ -695,8 +700,8 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
   j["b"] = estimate(r.mu_fit.b);
   j["alpha"] = estimate(r.mu_fit.alpha);
   j["alpha"]["fixed"] = options.fixed_alpha.has_value();
-  if (options.given_law)  // calibrate --rheology: the law is data here, not a result
-    for (const char* k : {"mu_c", "b", "alpha"}) j[k]["method"] = "given";
+  if (options.given_law)  // the law is data here, not a result
+    for (const char* k : {"mu_c", "b", "alpha"}) j[k]["method"] = "given", j[k]["source"] = options.given_law_source;
   j["nu"] = estimate(r.nu);
   j["nu"]["method"] = "linear";
   j["nu_linear"] = {{"value", r.nu.value},
@@ -738,7 +743,7 @@ nlohmann::json campaign_json(const CampaignResult& r, const CampaignOptions& opt
                  {"correlation", {{"mu_c_b", r.mu_fit.correlation_mu_c_b}, {"mu_c_alpha", r.mu_fit.correlation_mu_c_alpha}, {"b_alpha", r.mu_fit.correlation_b_alpha}}},
                  {"condition_number", r.mu_fit.condition_number},
                  {"message", r.mu_fit.message},
-                 {"selection", options.given_law ? "none: mu(I) given (--rheology)"
+                 {"selection", options.given_law ? "none: mu(I) given (" + options.given_law_source + ")"
                                : options.all_flowing
                                    ? "every usable profile (all_flowing)"
                                    : "grown from the n_free+1 points of highest mu, adding the next by mu while it lies above the current fit's mu_c"}};

@@ -1,6 +1,6 @@
 // `nlrheo pipeline [CAMPAIGN] -o OUT [--jobs N]`: DEM -> calibrate -> predict -> report for a
 // campaign (include/nlrheo/pipeline/pipeline.hpp); without CAMPAIGN the embedded default
-// (data/campaigns/laptop.toml), a few minutes on 2 cores.
+// (data/campaigns/default.toml), a few minutes on 2 cores.
 //
 // Sample runs:
 //   nlrheo pipeline -o pipeline/

@@ -4,6 +4,7 @@
 // message names file:line, key, value and rule.
 #include "nlrheo/pipeline/campaign_file.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 
@@ -173,12 +174,27 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
     const std::string p = fmt::format("group.{}.", g.name);
     if (!Reader::safe_name(g.name)) rd.fail(t.get("name"), "group.name", fmt::format("'{}' must be a folder name of letters, digits, '.', '_' or '-'", g.name));
     if (!group_names.insert(g.name).second) rd.fail(t.get("name"), "group.name", fmt::format("'{}' is used twice; names must be unique", g.name));
-    rd.only(t, p, {"name", "scene", "calibrate", "alpha", "nonlinear_fit", "wall_exclusion", "window_scan", "paper", "set", "runs"});
+    rd.only(t, p, {"name", "scene", "calibrate", "rheology_from", "alpha", "nonlinear_fit", "wall_exclusion",
+                    "window_scan", "paper", "note", "set", "runs"});
     g.scene = rd.string(t, p, "scene", true);
     load_scene(rd, t.get("scene"), p + "scene", g);
     if (const toml::node* n = t.get("calibrate")) {
-      if (!n->is_boolean()) rd.fail(n, p + "calibrate", "must be true or false");
-      g.calibrate = **n->as_boolean();
+      if (n->is_string() && **n->as_string() == "mu_only") g.mu_only = true;
+      else if (n->is_boolean()) g.calibrate = **n->as_boolean();
+      else rd.fail(n, p + "calibrate", "must be true, false or \"mu_only\"");
+    }
+    if (const toml::node* n = t.get("rheology_from")) {
+      const std::string src = rd.string(t, p, "rheology_from", true);
+      const auto earlier = std::find_if(c.groups.begin(), c.groups.end(), [&](const CampaignGroup& e) { return e.name == src; });
+      if (earlier == c.groups.end())
+        rd.fail(n, p + "rheology_from", fmt::format("'{}': must name a group defined earlier in the file", src));
+      if (!earlier->calibrate)
+        rd.fail(n, p + "rheology_from", fmt::format("'{}': that group is not calibrated (calibrate = false)", src));
+      if (!g.calibrate || g.mu_only)
+        rd.fail(n, p + "rheology_from", "needs calibrate = true here: the given mu(I) serves a fit of nu");
+      if (t.get("alpha")) rd.fail(t.get("alpha"), p + "alpha", "not with rheology_from: alpha is the given law's");
+      g.rheology_from = src;
+      g.nonlinear_fit_all = false;
     }
     if (const toml::node* n = t.get("alpha")) {
       const double a = rd.number(n, p + "alpha");
@@ -188,6 +204,8 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
     if (const toml::node* n = t.get("nonlinear_fit")) {
       const std::string v = n->is_string() ? std::string(**n->as_string()) : "";
       if (v != "all" && v != "nu") rd.fail(n, p + "nonlinear_fit", "must be \"all\" or \"nu\"");
+      if (v == "all" && !g.rheology_from.empty())
+        rd.fail(n, p + "nonlinear_fit", "= \"all\" with rheology_from: mu(I) is given; the fit would replace it");
       g.nonlinear_fit_all = v == "all";
     }
     if (const toml::node* n = t.get("wall_exclusion")) {
@@ -215,6 +233,7 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       if (pt.get("nu_error")) v.nu_error = rd.number(pt.get("nu_error"), p + "paper.nu_error");
       g.paper = v;
     }
+    g.note = rd.string(t, p, "note", false);
     const auto group_set = rd.overrides(t, p);
     const toml::node* runs = t.get("runs");
     if (!runs || !runs->is_array() || runs->as_array()->empty())
@@ -243,7 +262,7 @@ Campaign read_campaign_file(const std::filesystem::path& path) {
 }
 
 Campaign default_campaign() {
-  const std::string_view text = embedded_scene("laptop");
+  const std::string_view text = embedded_scene("default");
   if (text.empty()) throw Error("the default campaign is not compiled into this program");
   return read_campaign_text(std::string(text), "<embedded default campaign>", std::filesystem::current_path());
 }

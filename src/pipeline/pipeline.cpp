@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <ctime>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <ostream>
 #include <thread>
@@ -19,6 +20,7 @@
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/dem/job.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
+#include "nlrheo/dem/system.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/pipeline/report.hpp"
@@ -42,14 +44,23 @@ struct PlannedRun {
   fs::path scene_path;   ///< what the DEM job reads
   nlohmann::json resolved;
   RunState state = RunState::Pending;
-  std::uint64_t steps_total = 0;
+  double cost = 0;  ///< estimated particle-steps: the order of the DEM stage and the weight of its progress
 };
 
-nlohmann::json resolve_scene(const CampaignGroup& g, const CampaignRun& r) {
+// Particle-steps a run will take: N (t_transient + t_average) / dt, dt = t_c / n_c for the
+// lightest pair (dem/system.hpp), or the scene's dt or step count. A weight, not a prediction.
+double estimated_cost(const dem::ShearCellScene& s) {
+  if (s.steps > 0) return static_cast<double>(s.N) * static_cast<double>(s.steps);
+  const double w = s.polydispersity, m_min = M_PI * (1 - w) * (1 - w) / 4;
+  const double dt = s.dt > 0 ? s.dt : dem::contact_time(s.kn_over_P * s.P_w, s.e, 0.5 * m_min) / s.n_c;
+  return static_cast<double>(s.N) * (s.t_transient + s.t_average) / dt;
+}
+
+nlohmann::json resolve_scene(const CampaignGroup& g, const CampaignRun& r, double& cost) {
   ParamReader reader = ParamReader::from_string(g.scene_text, g.scene_name);
   for (const auto& o : r.overrides) reader.apply_override(o);
   try {
-    (void)dem::read_shear_cell_scene(reader, g.scene_dir);
+    cost = estimated_cost(dem::read_shear_cell_scene(reader, g.scene_dir));
   } catch (const InputError& e) {
     throw InputError(fmt::format("group {} run {}: {}", g.name, r.name, e.what()));
   }
@@ -89,7 +100,7 @@ std::vector<PlannedRun> plan(const Campaign& c, const fs::path& out) {
       p.group = &g;
       p.run = &r;
       p.dir = out / g.name / r.name;
-      p.resolved = resolve_scene(g, r);
+      p.resolved = resolve_scene(g, r, p.cost);
       const bool embedded = g.scene.rfind("embedded:", 0) == 0;
       p.scene_path = embedded ? out / g.name / "scene.toml" : fs::path(g.scene_name);
       const fs::path run_json = p.dir / "run.json";
@@ -119,9 +130,14 @@ std::string shell_quote(const std::string& w) {
 /// jobs.txt: the DEM command of every run still to do, absolute paths, one per line. The lines
 /// run the same job the DEM stage would (same scene, same overrides, same folder), so the run
 /// folders are the same bit for bit (--threads changes only the speed).
-std::string job_lines(const std::vector<PlannedRun>& runs, const std::string& program) {
+/// Longest runs first, as the DEM stage orders them.
+std::string job_lines(const std::vector<PlannedRun>& planned, const std::string& program) {
+  std::vector<const PlannedRun*> runs;
+  for (const auto& p : planned) runs.push_back(&p);
+  std::stable_sort(runs.begin(), runs.end(), [](const PlannedRun* a, const PlannedRun* b) { return a->cost > b->cost; });
   std::string out;
-  for (const auto& p : runs) {
+  for (const PlannedRun* q : runs) {
+    const PlannedRun& p = *q;
     if (p.state == RunState::Reuse) continue;
     const std::string dir = shell_quote(fs::absolute(p.dir).lexically_normal().string());
     if (p.state == RunState::Resume) {
@@ -158,9 +174,13 @@ struct DemStageResult {
 
 DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot, std::ostream* log,
                              double progress_every) {
+  // Longest first: with runs of very different cost, `jobs` workers then finish together.
   std::vector<std::size_t> todo;
   for (std::size_t k = 0; k < runs.size(); ++k)
     if (runs[k].state != RunState::Reuse) todo.push_back(k);
+  std::stable_sort(todo.begin(), todo.end(), [&](std::size_t a, std::size_t b) { return runs[a].cost > runs[b].cost; });
+  double cost_todo = 0;
+  for (std::size_t k : todo) cost_todo += runs[k].cost;
   DemStageResult out;
   if (todo.empty()) return out;
   if (jobs <= 0) jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -237,18 +257,18 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
 
   std::vector<std::thread> threads;
   for (int k = 0; k < jobs; ++k) threads.emplace_back(worker);
-  // Progress line every progress_every seconds: overall fraction of the steps to do, ETA.
+  // Progress line every progress_every seconds: the fraction of the estimated particle-steps done, ETA.
   {
     std::unique_lock lock(finished_m);
     while (workers_left > 0) {
       if (finished_cv.wait_for(lock, std::chrono::duration<double>(progress_every), [&] { return workers_left == 0; }))
         break;
-      double f = 0;
+      double f = 0;  // of the estimated particle-steps to do
       {
         std::lock_guard pl(progress.m);
-        for (std::size_t k : todo) f += progress.fraction[k];
+        for (std::size_t k : todo) f += progress.fraction[k] * runs[k].cost;
       }
-      f /= static_cast<double>(todo.size());
+      f = cost_todo > 0 ? f / cost_todo : 0;
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
       say(fmt::format("pipeline: DEM {:5.1f}%  ({} of {} runs done)  elapsed {}  ETA {}", 100 * f, done.load(),
                       todo.size(), format_seconds(el), f > 0.01 ? format_seconds(el * (1 - f) / f) : "?"));
@@ -263,13 +283,25 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
 
 // ---- stage 3: calibration ---------------------------------------------------------------------
 
+/// `law_source`: the calibration of the group named by g.rheology_from (its mu(I) fit and
+/// covariance become this group's given law), nullptr when the group fits mu(I) itself.
 Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun>& runs, const fs::path& out,
-                            bool plot, std::vector<std::string>& warnings) {
+                            bool plot, const Calibration* law_source, std::vector<std::string>& warnings) {
   std::vector<fs::path> inputs;
   for (const auto& p : runs)
     if (p.group == &g) inputs.push_back(p.dir);
   CalibrationOptions o;
   o.steps.fixed_alpha = g.fixed_alpha;
+  if (g.mu_only) {  // runs that all flow (uniform shear): every one is a point of mu(I)
+    o.mu_only = true, o.nonlinear = false, o.bulk_creep = false;
+    o.steps.all_flowing = true;
+  }
+  if (law_source) {
+    const calibration::MuFit& f = law_source->steps.mu_fit;
+    o.steps.given_law = PowerLaw{f.mu_c.value, f.b.value, f.alpha.value};
+    o.steps.given_law_covariance = f.covariance;
+    o.steps.given_law_source = fmt::format("group {}", g.rheology_from);
+  }
   o.nonlinear_parameters = g.nonlinear_fit_all ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   o.wall_exclusion = g.wall_exclusion;
   o.window_scan = g.window_scan;
@@ -356,18 +388,33 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
   ReportInput report;
   report.campaign = &opt.campaign;
   report.out = opt.out;
+  report.plots = opt.plot;
+  std::map<std::string, Calibration> calibrated;  // by group name, for rheology_from
   for (const auto& g : opt.campaign.groups) {
     GroupReport gr;
     gr.group = &g;
     for (const auto& p : runs)
       if (p.group == &g) gr.run_dirs.push_back(p.dir);
     if (g.calibrate) {
-      say(fmt::format("pipeline: calibrating {} ({} runs)", g.name, gr.run_dirs.size()));
+      say(fmt::format("pipeline: calibrating {} ({} runs{})", g.name, gr.run_dirs.size(),
+                      g.mu_only ? ", mu(I) only"
+                      : g.rheology_from.empty() ? ""
+                                                : fmt::format(", mu(I) from {}", g.rheology_from)));
       try {
-        const Calibration gc = calibrate_group(g, runs, opt.out, opt.plot, report.warnings);
+        const Calibration* law_source = nullptr;
+        if (!g.rheology_from.empty()) {
+          const auto it = calibrated.find(g.rheology_from);
+          if (it == calibrated.end())
+            throw InputError(fmt::format("rheology_from = \"{}\": that group has no calibration (see its section)",
+                                         g.rheology_from));
+          law_source = &it->second;
+        }
+        Calibration gc = calibrate_group(g, runs, opt.out, opt.plot, law_source, report.warnings);
         gr.calibration = gc.json;
         gr.calibrated = true;
-        gr.predictions = predict_group(g, gc.profiles, gc.json, opt.out, opt.plot, report.warnings);
+        if (!g.mu_only)  // a law without nu predicts no profile
+          gr.predictions = predict_group(g, gc.profiles, gc.json, opt.out, opt.plot, report.warnings);
+        calibrated.emplace(g.name, std::move(gc));
       } catch (const Error& e) {
         // Too few usable points (InputError) or no estimate of nu (NumericalError) is a result
         // of the campaign's data, not a bad campaign: the report says so, the other groups go on.

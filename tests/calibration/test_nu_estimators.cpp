@@ -145,7 +145,9 @@ TEST_P(BulkCreepRecovery, RecoversNuNoiseFreeUnderStrongBuffers) {
     ASSERT_TRUE(r.converged) << r.message;
     EXPECT_NEAR(r.nu / law.nu, 1.0, kNoiseFreeRelTol) << (measured ? "measured P" : "analytic P");
     EXPECT_EQ(r.above_yield, GetParam() > 1);
-    if (r.above_yield) EXPECT_NEAR(r.I_b / I_loc_of(power(law), GetParam() * law.mu_c), 1.0, 1e-3);
+    if (r.above_yield) {
+      EXPECT_NEAR(r.I_b / I_loc_of(power(law), GetParam() * law.mu_c), 1.0, 1e-3);
+    }
     std::printf("[ bulk_creep ] Y_b %.2f (%s P): nu %.6g (rel. error %.1e), chi2 %.2g, %d windows\n", GetParam(),
                 measured ? "measured" : "analytic", r.nu, r.nu / law.nu - 1, r.chi2, r.windows);
   }
@@ -316,6 +318,37 @@ TEST(NuEstimates, AGivenLawCalibratesNuFromOneProfile) {
     EXPECT_NEAR(c.json["nu_estimates"][k]["value"].get<double>() / law.nu, 1.0, kNoiseFreeRelTol) << k;
   }
   EXPECT_TRUE(std::isfinite(c.json["nu"]["value"].get<double>()));
+}
+
+TEST(NuEstimates, AGivenLawsCovarianceEntersNuAsBruteForceRefitsMoveIt) {
+  // The pipeline's rheology_from hands a uniform-shear mu(I) fit, with its covariance, to the
+  // buffered runs. Its mu_c error must reach nu the way refits at mu_c +- sigma move nu.
+  const auto& law = test::kFrictionalLaw;
+  std::vector<ProfileData> set;
+  unsigned seed = 5;
+  for (double Y : {0.7, 0.85}) set.push_back(noisy(strong_binned_profile(law, Y), seed++));
+  const double sigma = 0.003;
+  auto run = [&](double mu_c, double var) {
+    CalibrationOptions o;
+    o.steps.given_law = PowerLaw{mu_c, law.b, law.alpha};
+    o.steps.given_law_covariance(0, 0) = var;
+    o.steps.given_law_source = "group uniform";
+    o.nonlinear = false;
+    o.whole_profile_per_run = false;
+    return run_calibration(set, o).json;
+  };
+  const auto c = run(law.mu_c, sigma * sigma);
+  EXPECT_DOUBLE_EQ(c["mu_c"]["error"].get<double>(), sigma);
+  EXPECT_EQ(c["mu_c"]["source"], "group uniform");
+  const auto& bc = c["nu_estimates"]["bulk_creep"];
+  const double law_err = bc["error_law"].get<double>();
+  const double brute = 0.5 * std::fabs(run(law.mu_c + sigma, 0)["nu_estimates"]["bulk_creep"]["value"].get<double>() -
+                                       run(law.mu_c - sigma, 0)["nu_estimates"]["bulk_creep"]["value"].get<double>());
+  std::printf("[ given law ] bulk_creep nu %.4g, law error %.3g, brute force %.3g\n", bc["value"].get<double>(), law_err,
+              brute);
+  EXPECT_GT(brute, 0.02 * bc["value"].get<double>());  // mu_c matters below yield: the test has teeth
+  EXPECT_NEAR(law_err / brute, 1.0, 0.1);
+  EXPECT_EQ(run(law.mu_c, 0)["nu_estimates"]["bulk_creep"]["error_law"].get<double>(), 0.0);
 }
 
 TEST(NuEstimates, ACreepFloorBelowYieldIsFlaggedAndSoIsTheSinhFormUnderStrongBuffers) {

@@ -98,12 +98,47 @@ TEST(CampaignFile, ErrorsNameFileLineKeyAndRule) {
   EXPECT_NE(e.find("at least one [[group]]"), std::string::npos) << e;
 }
 
+TEST(CampaignFile, MuOnlyGroupLendsItsLawToALaterGroup) {
+  const std::string group = "[[group]]\nscene = \"" + kTiny + "\"\nruns = [ { name = \"a\" } ]\n";
+  const Campaign c = read_campaign_text("[[group]]\nname = \"u\"\ncalibrate = \"mu_only\"\n" + group.substr(10) +
+                                            "[[group]]\nname = \"b\"\nrheology_from = \"u\"\nnote = \"why\"\n" +
+                                            group.substr(10),
+                                        "c.toml", fs::current_path());
+  ASSERT_EQ(c.groups.size(), 2u);
+  EXPECT_TRUE(c.groups[0].calibrate);
+  EXPECT_TRUE(c.groups[0].mu_only);
+  EXPECT_EQ(c.groups[1].rheology_from, "u");
+  EXPECT_FALSE(c.groups[1].nonlinear_fit_all);  // nu only: the law is given
+  EXPECT_EQ(c.groups[1].note, "why");
+
+  auto two = [&](const std::string& first, const std::string& second) {
+    return error_of("[[group]]\nname = \"u\"\n" + first + group.substr(10) + "[[group]]\nname = \"b\"\n" + second +
+                    group.substr(10));
+  };
+  std::string e = two("", "rheology_from = \"x\"\n");
+  EXPECT_NE(e.find("group.b.rheology_from"), std::string::npos) << e;
+  EXPECT_NE(e.find("defined earlier"), std::string::npos) << e;
+  e = two("calibrate = false\n", "rheology_from = \"u\"\n");
+  EXPECT_NE(e.find("not calibrated"), std::string::npos) << e;
+  e = two("", "calibrate = \"mu_only\"\nrheology_from = \"u\"\n");
+  EXPECT_NE(e.find("needs calibrate = true"), std::string::npos) << e;
+  e = two("", "rheology_from = \"u\"\nalpha = 1\n");
+  EXPECT_NE(e.find("group.b.alpha"), std::string::npos) << e;
+  e = two("", "rheology_from = \"u\"\nnonlinear_fit = \"all\"\n");
+  EXPECT_NE(e.find("group.b.nonlinear_fit"), std::string::npos) << e;
+  e = two("calibrate = \"mu\"\n", "");
+  EXPECT_NE(e.find("group.u.calibrate"), std::string::npos) << e;
+  EXPECT_NE(e.find("\"mu_only\""), std::string::npos) << e;
+}
+
 TEST(CampaignFile, EmbeddedDefaultAndPaperCampaignsParse) {
   const Campaign d = default_campaign();
-  ASSERT_FALSE(d.groups.empty());
-  EXPECT_TRUE(d.groups[0].calibrate);
-  EXPECT_GE(d.groups[0].runs.size(), 4u);
-  EXPECT_TRUE(d.groups[0].paper.has_value());
+  ASSERT_EQ(d.groups.size(), 2u);
+  EXPECT_TRUE(d.groups[0].mu_only);  // mu(I) from uniform shear
+  EXPECT_GE(d.groups[0].runs.size(), 6u);
+  EXPECT_EQ(d.groups[1].rheology_from, d.groups[0].name);  // nu from the buffered cell
+  EXPECT_GE(d.groups[1].runs.size(), 4u);
+  EXPECT_TRUE(d.groups[1].paper.has_value());
   const Campaign p = read_campaign_file(std::string(NLRHEO_SOURCE_DIR) + "/data/campaigns/paper.toml");
   EXPECT_EQ(p.groups.size(), 3u);  // frictional, frictionless, rigidity_frictional
   EXPECT_GE(p.run_count(), 27u);

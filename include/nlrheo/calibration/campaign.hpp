@@ -123,9 +123,13 @@ struct CampaignOptions {
   /// stress by construction (uniform shear at imposed wall velocities, no buffers), where a point
   /// near mu_c is a measurement of the law, not a creeping bulk below yield.
   bool all_flowing = false;
-  /// mu(I) given, not fitted (calibrate --rheology): no profile is needed above yield, nu comes
-  /// from as few as one profile, and the law's covariance is zero (its errors are unknown here).
+  /// mu(I) given, not fitted (calibrate --rheology, pipeline rheology_from): no profile is needed
+  /// above yield and nu comes from as few as one profile.
   std::optional<PowerLaw> given_law;
+  /// The given law's (mu_c, b, alpha) covariance when it is known (the pipeline's rheology_from:
+  /// another group's mu(I) fit), propagated like a fitted law's; zero: unknown (--rheology).
+  Eigen::Matrix3d given_law_covariance = Eigen::Matrix3d::Zero();
+  std::string given_law_source = "--rheology";  ///< where the given law comes from, for messages
 };
 
 struct ProfileResult {

@@ -12,7 +12,12 @@
 ///                                       the program, e.g. embedded:dem_shear_cell_frictional)
 ///   calibrate = true                    default true: fit mu(I) and nu from the group's runs
 ///                                       and predict each run with the calibrated model;
+///                                       "mu_only": mu(I) alone from runs that all flow (uniform
+///                                       shear: every run enters the fit, no nu, no predictions);
 ///                                       false: a study (e.g. rigidity), tabulated only
+///   rheology_from = "uniform"           optional: mu(I) is not fitted here but taken, with its
+///                                       covariance, from that earlier calibrated group; this
+///                                       group's runs give nu only (nonlinear_fit is then "nu")
 ///   alpha     = 1.0                     optional: hold alpha fixed in the mu(I) fit
 ///   nonlinear_fit = "all"               the non-local fit of the whole profiles (step 4) fits
 ///                                       "all" of mu_c, b, alpha (unless fixed), nu (default:
@@ -22,6 +27,8 @@
 ///   window_scan = [1, 4, 7, 10]         optional: that fit repeated at these exclusions, a
 ///                                       diagnostic table in calibration.json and the report
 ///   paper     = { mu_c, b, alpha, nu, nu_error }   optional reference values for the report
+///   note      = "..."                   optional: printed under the group's results in the report
+///                                       (why it differs from the paper, what to read next)
 ///   set       = [...]                   optional: overrides for every run of the group
 ///   runs      = [ { name = "...", set = [...] }, ... ]   required, >= 1, names unique in the group
 /// A run's overrides are the campaign's, then the group's, then its own; a key given again
@@ -49,11 +56,14 @@ struct CampaignGroup {
   std::string scene_name;   ///< for messages and run.json (a path, or "<embedded NAME>")
   std::filesystem::path scene_dir;  ///< relative paths inside the scene resolve here
   bool calibrate = true;
+  bool mu_only = false;       ///< calibrate = "mu_only" (calibrate is then true)
+  std::string rheology_from;  ///< a group named earlier whose mu(I) this group uses; empty: fit here
   std::optional<double> fixed_alpha;
   bool nonlinear_fit_all = true;
   double wall_exclusion = 1.0;
   std::vector<double> window_scan;
   std::optional<ReferenceValues> paper;
+  std::string note;
   std::vector<CampaignRun> runs;
 };
 
@@ -70,7 +80,7 @@ Campaign read_campaign_file(const std::filesystem::path& path);
 /// The same from text; relative scene paths resolve against `base_dir`.
 Campaign read_campaign_text(const std::string& text, const std::string& source_name,
                             const std::filesystem::path& base_dir);
-/// The embedded default campaign (data/campaigns/laptop.toml at build time).
+/// The embedded default campaign (data/campaigns/default.toml at build time).
 Campaign default_campaign();
 
 /// Merges override lists: later entries replace earlier ones with the same key.

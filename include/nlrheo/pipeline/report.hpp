@@ -26,6 +26,7 @@ struct ReportInput {
   std::filesystem::path out;
   std::vector<GroupReport> groups;
   std::vector<std::string> warnings;
+  bool plots = true;  ///< the stages wrote their PNGs (the report links them)
 };
 
 /// Stage 4: every profile of a calibrated group solved with the calibrated continuum model

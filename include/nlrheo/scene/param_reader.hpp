@@ -76,6 +76,6 @@ std::size_t edit_distance(std::string_view a, std::string_view b);
 namespace nlrheo {
 /// A text compiled into the program, by file stem: the default scene of commands run without a
 /// scene file (data/scenes/shear_cell_frictional.toml), the DEM shear-cell scenes and the default
-/// campaign (data/campaigns/laptop.toml), as they were at build time. Empty if unknown.
+/// campaign (data/campaigns/default.toml), as they were at build time. Empty if unknown.
 std::string_view embedded_scene(std::string_view name);
 }  // namespace nlrheo

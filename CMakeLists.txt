@@ -8,6 +8,7 @@ project(nlrheo VERSION 0.1.0 LANGUAGES C CXX)
 #   nlrheo_dem          the 2D DEM kernel                      (core only: no PETSc, no SUNDIALS)
 #   nlrheo_calibration  profile fits, mu(I) and nu fits        (core + Eigen: no PETSc, no SUNDIALS)
 #   nlrheo_solvers      1D/2D discretisations, SNES, pseudo-time (core + PETSc + SUNDIALS + Eigen)
+#   nlrheo_app          the solve and sweep output folders (solvers), shared by the CLI and Python
 #   nlrheo              the command-line program (all of the above)
 
 set(CMAKE_CXX_STANDARD 20)
@@ -29,8 +30,21 @@ find_package(SUNDIALS REQUIRED)
 find_package(Threads REQUIRED)
 find_package(MPI REQUIRED COMPONENTS C)   # PETSc is built with OpenMPI; its .pc file omits mpi.h
 pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
+# The Python module (python/) and its tests: Debian's /usr/bin/python3 (setup.sh installs numpy,
+# pytest and pybind11 for it) unless another interpreter is asked for.
+if(EXISTS /usr/bin/python3 AND NOT DEFINED Python3_EXECUTABLE)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+set(PYBIND11_FINDPYTHON ON)
+find_package(pybind11 2.10 REQUIRED CONFIG)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# Every library is linked into the Python module (python/) as well as into the program, so all
+# code is position independent; -fno-semantic-interposition keeps GCC's inlining (and with it
+# every floating-point result) as without -fPIC.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_compile_options(-fno-semantic-interposition)
 
 # Version and git revision are baked into one generated header; summaries echo them. The
 # revision is re-read at every build (cmake/git_revision.cmake), not only at configure time.
@@ -44,8 +58,10 @@ add_custom_target(nlrheo_version
 
 add_subdirectory(src)
 add_subdirectory(solvers)
+add_subdirectory(src/app)
 add_subdirectory(src/pipeline)
 add_subdirectory(src/cli)
+add_subdirectory(python)
 if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()

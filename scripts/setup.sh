@@ -12,6 +12,7 @@ PKGS=(
   libopenmpi-dev                                # PETSc is built with it
   libgtest-dev libgmock-dev libbenchmark-dev    # tests and micro-benchmarks
   python3-matplotlib python3-numpy python3-scipy  # PNG plots; scipy is the benchmark peer
+  python3-dev pybind11-dev python3-pytest       # the Python module and its tests
 )
 
 missing=()

@@ -6,4 +6,9 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 bash "$root/scripts/build.sh"
 if [ $# -eq 0 ]; then set -- -LE slow; fi
-ctest --test-dir "$build" --output-on-failure -j "$(nproc)" "$@"
+status=0
+ctest --test-dir "$build" --output-on-failure -j "$(nproc)" "$@" || status=$?
+# ctest shows a passing test's output only in its log: the pytest summary line, for the record.
+grep -h -E "^[0-9]+ passed|^=+ .*(passed|failed)" "$build/Testing/Temporary/LastTest.log" 2>/dev/null |
+  sed 's/^/pytest (python.pytest): /' || true
+exit $status

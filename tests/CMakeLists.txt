@@ -40,3 +40,9 @@ if(MPI_TEST_SOURCES)
   set_tests_properties(mpi.two_ranks PROPERTIES LABELS mpi TIMEOUT 120
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 endif()
+
+# The Python module (python/): pytest against the command line (label python; tests/python/).
+add_test(NAME python.pytest
+  COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+set_tests_properties(python.pytest PROPERTIES LABELS python
+  ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;NLRHEO_SOURCE_DIR=${CMAKE_SOURCE_DIR};NLRHEO_BINARY=$<TARGET_FILE:nlrheo>")

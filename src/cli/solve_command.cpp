@@ -13,9 +13,8 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/io/output.hpp"
-#include "nlrheo/io/plot.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/report.hpp"
@@ -50,21 +49,9 @@ int run_solve(const SolveArgs& a) {
   const auto summary = summary_json(scene, reader.resolved(), sol, bulk);
 
   const std::filesystem::path out(a.out);
-  io::ensure_directory(out);
-  if (sol.status == FlowStatus::Failed) {
-    std::filesystem::remove(out / "profile.csv");
-    std::filesystem::remove(out / "profile.png");
-    io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
-    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
-  }
-  io::write_file_atomic(out / "profile.csv",
-                        profile_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1", reader.source_name())));
-  io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
-  if (!a.no_plot) {
-    const auto plot = io::run_plot("profile", {(out / "profile.csv").string(), (out / "summary.json").string(),
-                                               (out / "profile.png").string()});
-    if (!plot.ok) warn(plot.message);
-  }
+  std::vector<std::string> warnings;
+  app::write_solve1d(out, sol, summary, reader.source_name(), !a.no_plot, warnings);
+  for (const auto& w : warnings) warn(w);
   if (!a.quiet) {
     std::cout << fmt::format("{}: {} ({})\n", reader.source_name(), to_string(sol.status), sol.message);
     if (sol.status == FlowStatus::Flowing) std::cout << fmt::format("  wall velocity U_w = {:.10g}\n", sol.wall_velocity);

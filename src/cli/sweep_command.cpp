@@ -15,10 +15,8 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/core/version.hpp"
-#include "nlrheo/io/output.hpp"
-#include "nlrheo/io/plot.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/solvers/sweep.hpp"
 
@@ -77,33 +75,15 @@ int run_sweep_command(const SweepArgs& a) {
   if (tty) std::cerr << "\n";
 
   const std::filesystem::path out(a.out);
-  io::ensure_directory(out);
-  io::write_file_atomic(out / "sweep.csv", sweep_csv(r));
+  std::vector<std::string> warnings;
+  app::write_sweep(out, r, app::sweep_summary(r, values.size(), resolved), !a.no_plot, warnings);
+  for (const auto& w : warnings) warn(w);
   int failed = 0, flowing = 0, stat = 0, transitions = 0;
   for (const auto& row : r.rows) {
     failed += row.status == "failed";
     flowing += row.status == "flowing";
     stat += row.status == "static";
     transitions += row.status == "transition";
-  }
-  nlohmann::json j;
-  j["param"] = a.param;
-  j["values"] = values.size();
-  j["rows"] = {{"flowing", flowing}, {"static", stat}, {"failed", failed}, {"transition", transitions}};
-  j["solves"] = r.solves;
-  j["seconds"] = r.seconds;
-  j["divergence_exponent"] = {{"below", r.exponent_below}, {"points_below", r.exponent_points_below},
-                              {"above", r.exponent_above}, {"points_above", r.exponent_points_above},
-                              {"expected", -0.5},
-                              {"note", "slope of ln(fitted ell) vs ln|Y - 1|; -1/2 in linear response (small buffers)"}};
-  j["scene_first_value"] = resolved;
-  j["version"] = kVersion;
-  j["git_revision"] = kGitRevision;
-  io::write_file_atomic(out / "sweep.json", io::to_json_text(j));
-  if (!a.no_plot) {
-    const auto plot = io::run_plot("sweep", {(out / "sweep.csv").string(), (out / "sweep.json").string(),
-                                             (out / "sweep.png").string()});
-    if (!plot.ok) warn(plot.message);
   }
   if (!a.quiet) {
     std::cout << fmt::format("{} values of {} in {:.3f} s ({} solves): {} flowing, {} static, {} failed, {} transitions\n",

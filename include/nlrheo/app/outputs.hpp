@@ -1,0 +1,31 @@
+#pragma once
+/// The output folders of `nlrheo solve` (1D) and `nlrheo sweep`, written by one function each so
+/// that the command line and the Python module (python/) write the same files to the last byte.
+/// Every file is written atomically; nothing here prints.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "nlrheo/solvers/solve1d.hpp"
+#include "nlrheo/solvers/sweep.hpp"
+
+namespace nlrheo::app {
+
+/// profile.csv (its comment names `source_name`), summary.json and, with `plot`, profile.png.
+/// A failed solution writes summary.json only (with its diagnostics), removes a profile left by
+/// an earlier run, and throws SolverError naming the summary. A failed plot is appended to
+/// `warnings`.
+void write_solve1d(const std::filesystem::path& out, const Solution1D& sol, const nlohmann::json& summary,
+                   const std::string& source_name, bool plot, std::vector<std::string>& warnings);
+
+/// sweep.json's content: the row counts, solves, seconds, the divergence exponents and the
+/// resolved scene of the first value.
+nlohmann::json sweep_summary(const SweepResult& r, std::size_t values, const nlohmann::json& resolved_first);
+
+/// sweep.csv, sweep.json and, with `plot`, sweep.png.
+void write_sweep(const std::filesystem::path& out, const SweepResult& r, const nlohmann::json& summary, bool plot,
+                 std::vector<std::string>& warnings);
+
+}  // namespace nlrheo::app

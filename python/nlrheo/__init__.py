@@ -1,0 +1,170 @@
+"""nlrheo from Python: the non-local rheology solver, sweeps, the DEM and the calibration.
+
+The same scenes as the command line (TOML files, or their tables as dicts), the same validation
+and messages, the same output files. Errors: ``nlrheo.InputError`` where the command line exits 2
+(the message names the key, the value and the rule), ``nlrheo.NumericalError`` where it exits 3,
+both subclasses of ``nlrheo.Error``. Solves, sweeps, DEM steps and fits release the GIL.
+
+    import nlrheo
+    scene = nlrheo.Scene.from_file("data/scenes/shear_cell_frictional.toml")
+    scene.set("cell.Y_b", 0.8)
+    r = nlrheo.solve(scene)            # r.z, r.I, r.u ... as numpy arrays; r.summary a dict
+    s = nlrheo.sweep(scene, "cell.Y_b", numpy.linspace(0.5, 2, 31))   # s["ell_fit"] ...
+    r.write("out/")                    # profile.csv and summary.json as `nlrheo solve` writes them
+
+Found after the README's build with ``PYTHONPATH=build/python``.
+"""
+import json
+import math
+
+from . import _core
+from ._core import Error, InputError, NumericalError
+
+__all__ = ["Scene", "solve", "sweep", "dem", "calibrate", "Error", "InputError", "NumericalError"]
+
+
+def _toml_literal(value):
+    """A Python value as the right-hand side of a --set override."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)  # the shortest string that reads back as the same double
+    if isinstance(value, str):
+        return json.dumps(value)  # a TOML basic string
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_literal(v) for v in value) + "]"
+    raise InputError(f"{value!r}: a scene value must be a number, a bool, a string or a list")
+
+
+class Scene:
+    """A scene: a TOML file or its tables as a dict, with ``set`` overrides applied in order."""
+
+    def __init__(self, source):
+        self._source = source
+
+    @classmethod
+    def from_file(cls, path):
+        return cls(_core.SceneSource.from_file(str(path)))
+
+    @classmethod
+    def from_dict(cls, tables):
+        """``{"scene": {"geometry": "shear_cell"}, "cell": {"Y_b": 0.8}, ...}``."""
+        return cls(_core.SceneSource.from_dict(tables))
+
+    def set(self, key, value):
+        """Override ``section.key`` (as ``--set section.key=value``); returns the scene."""
+        self._source.set_override(f"{key}={_toml_literal(value)}")
+        return self
+
+    @property
+    def overrides(self):
+        return list(self._source.overrides)
+
+    def resolved(self):
+        """Every key the solver reads, with the value it would use (defaults included)."""
+        return json.loads(self._source.resolved())
+
+
+class SolveResult:
+    """One steady profile: arrays ``z`` (or ``r``), ``P``, ``Y``, ``I``, ``gamma_dot``, ``u`` (or
+    ``omega``, ``u_theta``), ``status``, ``message``, the ``summary`` dict (summary.json) and its
+    ``fit``."""
+
+    def __init__(self, core):
+        self._core = core
+        self.status = core.status
+        self.message = core.message
+        self._columns = self._summary = None
+
+    @property
+    def columns(self):
+        """The columns of profile.csv as numpy arrays, by name (made on first use)."""
+        if self._columns is None:
+            self._columns = dict(self._core.columns())
+        return self._columns
+
+    @property
+    def summary(self):
+        """summary.json as a dict (made on first use)."""
+        if self._summary is None:
+            self._summary = json.loads(self._core.summary_json())
+        return self._summary
+
+    @property
+    def fit(self):
+        """The paper's sinh fit of the bulk (summary.json "fit"), None where there is none."""
+        return self.summary.get("fit")
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        columns = self.columns
+        if name in columns:
+            return columns[name]
+        raise AttributeError(name)
+
+    def write(self, out, plot=False):
+        """profile.csv and summary.json (profile.png with ``plot``), byte for byte as `nlrheo solve`."""
+        return self._core.write(str(out), plot)
+
+
+class SweepResult:
+    """The rows of a sweep: ``result[column]`` is a numpy array for every column of sweep.csv
+    (``status`` a list of str); ``summary`` is sweep.json's dict."""
+
+    def __init__(self, core):
+        import csv
+        import io
+
+        import numpy
+
+        self._core = core
+        self.summary = json.loads(core.summary_json())
+        rows = list(csv.reader(io.StringIO(core.csv())))
+        self.names = rows[0]
+        self._columns = {}
+        for k, name in enumerate(self.names):
+            cells = [row[k] for row in rows[1:]]
+            if name == "status":
+                self._columns[name] = cells
+            else:
+                self._columns[name] = numpy.array([float(c) if c else math.nan for c in cells])
+
+    def __getitem__(self, name):
+        return self._columns[name]
+
+    def __len__(self):
+        return len(self._columns["status"])
+
+    def write(self, out, plot=False):
+        """sweep.csv and sweep.json (sweep.png with ``plot``), as `nlrheo sweep` writes them."""
+        return self._core.write(str(out), plot)
+
+
+def solve(scene):
+    """Solves the scene's steady profile (1D geometries). NumericalError if the solver fails."""
+    return SolveResult(_core.solve(scene._source))
+
+
+def sweep(scene, param, values, progress=None):
+    """`nlrheo sweep`: one solve per value of ``param`` with continuation (every value validated
+    first); ``progress(done, total)`` is called after each row."""
+    return SweepResult(_core.sweep(scene._source, param, [float(v) for v in values], progress))
+
+
+def calibrate(inputs, out=None, *, alpha=None, mu_only=False, all_flowing=False, include_degenerate=False,
+              rheology=None, wall_exclusion=1.0, nonlinear_fit="nu", nu_estimator="auto", plot=False):
+    """`nlrheo calibrate`: mu(I) and nu from DEM run folders or profile files; the calibration.json
+    dict. With ``out`` the calibration folder is written as the command line writes it."""
+    return json.loads(_core.calibrate([str(p) for p in inputs], None if out is None else str(out), alpha, mu_only,
+                                      all_flowing, include_degenerate, None if rheology is None else str(rheology),
+                                      wall_exclusion, nonlinear_fit, nu_estimator, plot))
+
+
+from . import dem  # noqa: E402  (needs Scene above)

@@ -1,0 +1,71 @@
+// The output folders of `nlrheo solve` and `nlrheo sweep` (include/nlrheo/app/outputs.hpp).
+#include "nlrheo/app/outputs.hpp"
+
+#include <fmt/format.h>
+
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/core/version.hpp"
+#include "nlrheo/io/output.hpp"
+#include "nlrheo/io/plot.hpp"
+#include "nlrheo/solvers/report.hpp"
+
+namespace nlrheo::app {
+
+namespace fs = std::filesystem;
+
+void write_solve1d(const fs::path& out, const Solution1D& sol, const nlohmann::json& summary,
+                   const std::string& source_name, bool plot, std::vector<std::string>& warnings) {
+  io::ensure_directory(out);
+  if (sol.status == FlowStatus::Failed) {
+    fs::remove(out / "profile.csv");
+    fs::remove(out / "profile.png");
+    io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
+  }
+  io::write_file_atomic(out / "profile.csv",
+                        profile_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1", source_name)));
+  io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+  if (plot) {
+    const auto r = io::run_plot("profile", {(out / "profile.csv").string(), (out / "summary.json").string(),
+                                            (out / "profile.png").string()});
+    if (!r.ok) warnings.push_back(r.message);
+  }
+}
+
+nlohmann::json sweep_summary(const SweepResult& r, std::size_t values, const nlohmann::json& resolved_first) {
+  int failed = 0, flowing = 0, stat = 0, transitions = 0;
+  for (const auto& row : r.rows) {
+    failed += row.status == "failed";
+    flowing += row.status == "flowing";
+    stat += row.status == "static";
+    transitions += row.status == "transition";
+  }
+  nlohmann::json j;
+  j["param"] = r.param;
+  j["values"] = values;
+  j["rows"] = {{"flowing", flowing}, {"static", stat}, {"failed", failed}, {"transition", transitions}};
+  j["solves"] = r.solves;
+  j["seconds"] = r.seconds;
+  j["divergence_exponent"] = {{"below", r.exponent_below}, {"points_below", r.exponent_points_below},
+                              {"above", r.exponent_above}, {"points_above", r.exponent_points_above},
+                              {"expected", -0.5},
+                              {"note", "slope of ln(fitted ell) vs ln|Y - 1|; -1/2 in linear response (small buffers)"}};
+  j["scene_first_value"] = resolved_first;
+  j["version"] = kVersion;
+  j["git_revision"] = kGitRevision;
+  return j;
+}
+
+void write_sweep(const fs::path& out, const SweepResult& r, const nlohmann::json& summary, bool plot,
+                 std::vector<std::string>& warnings) {
+  io::ensure_directory(out);
+  io::write_file_atomic(out / "sweep.csv", sweep_csv(r));
+  io::write_file_atomic(out / "sweep.json", io::to_json_text(summary));
+  if (plot) {
+    const auto p = io::run_plot("sweep", {(out / "sweep.csv").string(), (out / "sweep.json").string(),
+                                          (out / "sweep.png").string()});
+    if (!p.ok) warnings.push_back(p.message);
+  }
+}
+
+}  // namespace nlrheo::app

@@ -24,7 +24,7 @@ The per-atom stress sits at the grain's centre, so the bin sums follow the layer
 grains (sigma_yy in the bulk varies by +-20 % from bin to bin where the true stress is flat);
 sigma_yy_cg coarse-grains that over about two diameters (our DEM spreads each contact's virial
 along its branch line instead). It is the pressure_column; P_b uses sigma_yy (a bulk mean).
-and `profile.chunk.meta.toml` (keys of include/nlrheo/calibration/campaign.hpp):
+and `profile.chunk.meta.toml` (keys of include/nlrheo/calibration/profile_inputs.hpp):
     tau   = mean over blocks of (|F_x bottom| + |F_x top|) / (2 L_x), tau_err its block error;
     P_b   = mean over blocks of the mean sigma_yy over the bins with |y - Y0| <= H/2, P_b_err;
     P_w   = (|F_y bottom| + |F_y top|) / (2 L_x) when it is <= P_b (the key requires it);

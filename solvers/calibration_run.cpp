@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/calibration/calibration_json.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
@@ -71,7 +72,7 @@ std::string local_rates_csv(const BulkCreepRun& r) {
 Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options) {
   Calibration c;
   c.profiles = std::move(profiles);
-  calibration::CampaignOptions steps = options.steps;
+  calibration::StepsOptions steps = options.steps;
   // The other estimators can still estimate nu; with mu_only nu is not asked for.
   steps.allow_missing_nu = options.nonlinear || options.bulk_creep || options.mu_only;
   const bool nonlinear = options.nonlinear && !options.mu_only;
@@ -81,7 +82,7 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
                                  "estimator with mu(I) of another; use --nonlinear-fit nu",
                                  options.nu_estimator));
   c.steps = calibration::calibrate(c.profiles, steps);
-  c.json = calibration::campaign_json(c.steps, steps);
+  c.json = calibration::calibration_json(c.steps, steps);
 
   if (nonlinear) {
     NonlinearFitOptions no;

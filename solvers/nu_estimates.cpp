@@ -16,7 +16,7 @@ nlohmann::json per_run_row(const std::string& run, double Y_b, double nu, double
   return {{"run", run}, {"Y_b", num(Y_b)}, {"nu", num(nu)}, {"nu_err", num(nu_err)}};
 }
 
-nlohmann::json sinh_lengths(const calibration::CampaignResult& r) {
+nlohmann::json sinh_lengths(const calibration::StepsResult& r) {
   const double alpha = r.mu_fit.alpha.value;
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& p : r.profiles) {

@@ -1,6 +1,6 @@
 // `nlrheo calibrate INPUT... -o OUT [--alpha A] [--include-degenerate] [--no-nonlinear]
 //  [--nonlinear-fit nu|all] [--wall-exclusion D] [--analytic-pressure]`: mu(I) and nu from a set
-// of shear-cell velocity profiles (issue 6, steps 1-3: include/nlrheo/calibration/campaign.hpp;
+// of shear-cell velocity profiles (issue 6, steps 1-3: include/nlrheo/calibration/calibrate_steps.hpp;
 // step 4, the non-local fit of the whole profiles with our own solver in the measured P(z) and
 // tau: include/nlrheo/solvers/nonlinear_fit.hpp).
 //
@@ -22,7 +22,7 @@
 #include <fmt/ranges.h>
 
 #include "commands.hpp"
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"

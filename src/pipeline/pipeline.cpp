@@ -15,7 +15,7 @@
 
 #include <fmt/format.h>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/dem/job.hpp"

@@ -12,7 +12,7 @@
 
 #include <fmt/format.h>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/solve1d.hpp"

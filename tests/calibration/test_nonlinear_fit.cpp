@@ -90,7 +90,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 TEST(NonlinearFit, LinearEstimateIsBiasedByStrongBuffers) {
-  calibration::CampaignOptions o;
+  calibration::StepsOptions o;
   o.include_degenerate = true;  // the strong-buffer fits are all flagged "nonlinear"
   const auto r = calibration::calibrate(strong_set(), o);
   const double bias = r.nu.value / test::kFrictionalLaw.nu - 1;

@@ -369,7 +369,7 @@ TEST(NuEstimates, ACreepFloorBelowYieldIsFlaggedAndSoIsTheSinhFormUnderStrongBuf
     for (auto& b : floor.u_blocks) b[k] += 3e-4 * floor.z[k];
   }
   const ProfileData strong = noisy(strong_binned_profile(law, 0.8), 11);
-  calibration::CampaignOptions o;
+  calibration::StepsOptions o;
   o.given_law = power(law);
   o.allow_missing_nu = true;
   const auto r = calibration::calibrate({clean, floor, strong}, o);

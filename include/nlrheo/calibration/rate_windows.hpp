@@ -26,7 +26,7 @@
 #include <cstddef>
 #include <vector>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 
 namespace nlrheo::calibration {
 

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/pipeline/campaign_file.hpp"
 
 namespace nlrheo::pipeline {

@@ -36,7 +36,7 @@
 
 #include <Eigen/Dense>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/calibration/least_squares.hpp"
 #include "nlrheo/calibration/rate_windows.hpp"
 #include "nlrheo/rheology/friction_law.hpp"

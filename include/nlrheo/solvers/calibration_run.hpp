@@ -1,7 +1,7 @@
 #pragma once
 /// One calibration, steps 1-4 of issue 6, and its output folder: what `nlrheo calibrate` and
 /// each calibrated group of `nlrheo pipeline` run, so both give the same calibration.json.
-///   steps 1-3  calibration::calibrate (sinh fits, mu(I), nu_linear; campaign.hpp)
+///   steps 1-3  calibration::calibrate (sinh fits, mu(I), nu_linear; calibrate_steps.hpp)
 ///   step 4     fit_nonlinear (the whole profiles, our own solver; nonlinear_fit.hpp), started
 ///              from the step-2 law and nu_linear (or `start_nu` when no length is usable), and
 ///              from each of `extra_starts` (e.g. a published calibration): Levenberg-Marquardt
@@ -16,7 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/calibrate_steps.hpp"
 #include "nlrheo/solvers/bulk_creep_fit.hpp"
 #include "nlrheo/solvers/nonlinear_fit.hpp"
 #include "nlrheo/solvers/nu_estimates.hpp"
@@ -24,7 +24,7 @@
 namespace nlrheo {
 
 struct CalibrationOptions {
-  calibration::CampaignOptions steps;  ///< steps 1-3 (fixed alpha, degenerate fits, linear window)
+  calibration::StepsOptions steps;  ///< steps 1-3 (fixed alpha, degenerate fits, linear window)
   bool nonlinear = true;               ///< step 4
   NonlinearFitParameters nonlinear_parameters = NonlinearFitParameters::Nu;
   double wall_exclusion = 1.0;         ///< d; bins this close to a wall are not compared
@@ -55,7 +55,7 @@ struct CalibrationOptions {
 
 struct Calibration {
   std::vector<calibration::ProfileData> profiles;
-  calibration::CampaignResult steps;
+  calibration::StepsResult steps;
   NonlinearFitResult nonlinear;  ///< empty when options.nonlinear is false
   BulkCreepResult bulk_creep;    ///< empty when options.bulk_creep is false
   std::vector<NonlinearFitResult> whole_per_run;  ///< one per profile (whole_profile_per_run)
@@ -63,7 +63,7 @@ struct Calibration {
   nlohmann::json plot_data;      ///< profiles_data.json (data and model curves for the plots)
 };
 
-/// InputError if the profiles cannot be calibrated (too few usable points; campaign.hpp),
+/// InputError if the profiles cannot be calibrated (too few usable points; calibrate_steps.hpp),
 /// NumericalError if no estimate of nu results (unless options.mu_only).
 Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options);
 

@@ -30,7 +30,7 @@
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/calibration/least_squares.hpp"
 #include "nlrheo/solvers/profile_model.hpp"
 
@@ -97,7 +97,7 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
 /// {source, chi2, points, offset, status, message}.
 nlohmann::json nonlinear_fit_json(const NonlinearFitResult& r);
 
-/// Adds nu_nonlinear to a campaign_json and, when the fit converged with finite, positive
+/// Adds nu_nonlinear to a calibration_json and, when the fit converged with finite, positive
 /// errors on every fitted parameter, makes the top-level nu
 /// (and mu_c, b, alpha when they were fitted) the non-linear estimate with method =
 /// "nonlinear"; otherwise the top level keeps the linear values and a warning is appended.

@@ -19,7 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/calibrate_steps.hpp"
 #include "nlrheo/solvers/bulk_creep_fit.hpp"
 #include "nlrheo/solvers/nonlinear_fit.hpp"
 
@@ -31,7 +31,7 @@ inline const std::vector<std::string>& nu_estimator_names() {
 }
 
 struct NuEstimatorInputs {
-  const calibration::CampaignResult* steps = nullptr;       ///< sinh fits and nu_linear
+  const calibration::StepsResult* steps = nullptr;       ///< sinh fits and nu_linear
   const BulkCreepResult* bulk_creep = nullptr;              ///< may be null (not run)
   const NonlinearFitResult* whole_profile = nullptr;        ///< the joint fit; may be null
   const std::vector<NonlinearFitResult>* whole_per_run = nullptr;  ///< one per profile, may be null

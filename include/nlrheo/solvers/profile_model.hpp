@@ -30,7 +30,7 @@
 #include <string>
 #include <vector>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/solve1d.hpp"

@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/calibration/calibrate_steps.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "synthetic_profiles.hpp"
@@ -18,7 +19,7 @@
 namespace nlrheo {
 namespace {
 namespace fs = std::filesystem;
-using calibration::CampaignOptions;
+using calibration::StepsOptions;
 using calibration::ProfileData;
 
 std::vector<ProfileData> synthetic_set(const test::PaperLaw& law) {
@@ -49,7 +50,7 @@ const std::vector<ProfileData>& frictional_set() {
 constexpr double kMuLawRelTol = 1e-9;  // mu_c, b, alpha
 constexpr double kNuRelTol = 1e-4;     // nu from the linear-response lengths
 
-void expect_recovered(const calibration::CampaignResult& r, const test::PaperLaw& law, bool alpha_fixed) {
+void expect_recovered(const calibration::StepsResult& r, const test::PaperLaw& law, bool alpha_fixed) {
   const auto& f = r.mu_fit;
   EXPECT_NEAR(f.mu_c.value / law.mu_c, 1.0, kMuLawRelTol);
   EXPECT_NEAR(f.b.value / law.b, 1.0, kMuLawRelTol);
@@ -62,7 +63,7 @@ void expect_recovered(const calibration::CampaignResult& r, const test::PaperLaw
               r.nu_fit.points_below, r.nu_fit.points_above);
 }
 
-TEST(Campaign, RecoversFrictionlessLawFromSyntheticProfiles) {
+TEST(CalibrateSteps, RecoversFrictionlessLawFromSyntheticProfiles) {
   const auto r = calibration::calibrate(frictionless_set());
   expect_recovered(r, test::kFrictionlessLaw, false);
   // The above-yield selection finds exactly the profiles solved with Y_b > 1.
@@ -83,9 +84,9 @@ TEST(Campaign, RecoversFrictionlessLawFromSyntheticProfiles) {
   EXPECT_NEAR(r.divergence_above_resolved.exponent, -0.5, 1e-4);
 }
 
-TEST(Campaign, RecoversFrictionalLawWithAlphaFreeAndFixed) {
+TEST(CalibrateSteps, RecoversFrictionalLawWithAlphaFreeAndFixed) {
   expect_recovered(calibration::calibrate(frictional_set()), test::kFrictionalLaw, false);
-  CampaignOptions o;
+  StepsOptions o;
   o.fixed_alpha = 1.0;
   const auto r = calibration::calibrate(frictional_set(), o);
   expect_recovered(r, test::kFrictionalLaw, true);
@@ -93,7 +94,7 @@ TEST(Campaign, RecoversFrictionalLawWithAlphaFreeAndFixed) {
   EXPECT_EQ(r.covariance(2, 2), 0.0);
 }
 
-TEST(Campaign, MuSelectionStartsPastRepeatedTopRuns) {
+TEST(CalibrateSteps, MuSelectionStartsPastRepeatedTopRuns) {
   // Repeats of the highest-stress run (the same profile three more times, with errors): the
   // n_free + 1 = 4 highest-mu points then sit at two values of I, which leave mu_c, b, alpha
   // undetermined (infinite errors). The start must take points until the law is determined,
@@ -111,7 +112,7 @@ TEST(Campaign, MuSelectionStartsPastRepeatedTopRuns) {
   for (const auto& p : r.profiles) EXPECT_EQ(p.in_mu_fit, p.Y_b > 1) << p.source;
 }
 
-TEST(Campaign, DegenerateAndNonlinearFitsAreFlaggedAndExcludedFromNu) {
+TEST(CalibrateSteps, DegenerateAndNonlinearFitsAreFlaggedAndExcludedFromNu) {
   auto set = frictionless_set();
   // A strong wall perturbation below yield: the bulk edge is far outside the linear window.
   {
@@ -137,7 +138,7 @@ TEST(Campaign, DegenerateAndNonlinearFitsAreFlaggedAndExcludedFromNu) {
   EXPECT_FALSE(near.in_nu_fit);
   EXPECT_NE(std::find(near.flags.begin(), near.flags.end(), "degenerate"), near.flags.end());
   expect_recovered(r, test::kFrictionlessLaw, false);  // unaffected by the flagged profiles
-  CampaignOptions o;
+  StepsOptions o;
   o.include_degenerate = true;
   const auto all = calibration::calibrate(set, o);
   EXPECT_TRUE(all.profiles[set.size() - 2].in_nu_fit);
@@ -146,7 +147,7 @@ TEST(Campaign, DegenerateAndNonlinearFitsAreFlaggedAndExcludedFromNu) {
       << "the non-linear profile biases the linearised nu estimate (why it is excluded by default)";
 }
 
-TEST(Campaign, ALinearBulkGivesIFromItsSlopeAndEntersOnlyMuOfI) {
+TEST(CalibrateSteps, ALinearBulkGivesIFromItsSlopeAndEntersOnlyMuOfI) {
   // The bulk of an above-yield profile made exactly linear: the sinh fit runs to l > H/2, where
   // the fixed-edge form does not determine gd_inf; I is then the slope's (flag linear_bulk).
   auto set = frictional_set();
@@ -167,7 +168,7 @@ TEST(Campaign, ALinearBulkGivesIFromItsSlopeAndEntersOnlyMuOfI) {
   for (std::size_t k = 0; k + 1 < r.profiles.size(); ++k) EXPECT_FALSE(r.profiles[k].linear_bulk);
 }
 
-TEST(Campaign, SeededNoiseIsCoveredByTheReportedErrors) {
+TEST(CalibrateSteps, SeededNoiseIsCoveredByTheReportedErrors) {
   // Gaussian noise on every point, sigma = kNoise x the profile's largest |u|, given as u_err:
   // the estimates must lie within 2 reported sigma of the noise-free estimates in >= 90 % of
   // 100 seeds (issue 6). Measured against the noise-free estimate, not the true law: the
@@ -220,7 +221,7 @@ TEST(Campaign, SeededNoiseIsCoveredByTheReportedErrors) {
 struct TempDir {
   fs::path path;
   TempDir() {
-    path = fs::temp_directory_path() / fmt::format("nlrheo_campaign_{}_{}", ::testing::UnitTest::GetInstance()->current_test_info()->name(), std::rand());
+    path = fs::temp_directory_path() / fmt::format("nlrheo_calibrate_steps_{}_{}", ::testing::UnitTest::GetInstance()->current_test_info()->name(), std::rand());
     fs::remove_all(path);
     fs::create_directories(path);
   }
@@ -248,7 +249,7 @@ std::string lammps_text(const ProfileData& d, double e) {
   return s;
 }
 
-TEST(CampaignInput, LammpsChunkFileParsesAndAveragesTheTimesteps) {
+TEST(ProfileInputs, LammpsChunkFileParsesAndAveragesTheTimesteps) {
   TempDir t;
   const auto& d = frictionless_set()[5];
   const double e = 1e-4;
@@ -283,7 +284,7 @@ TEST(CampaignInput, LammpsChunkFileParsesAndAveragesTheTimesteps) {
   EXPECT_NEAR(fa.gamma_dot_inf / fb.gamma_dot_inf, 1.0, 1e-9);
 }
 
-TEST(CampaignInput, CsvWithMetadataAndDocumentationIsSkipped) {
+TEST(ProfileInputs, CsvWithMetadataAndDocumentationIsSkipped) {
   TempDir t;
   const auto& d = frictionless_set()[0];
   io::CsvTable tab;
@@ -300,7 +301,7 @@ TEST(CampaignInput, CsvWithMetadataAndDocumentationIsSkipped) {
   EXPECT_EQ(v[0].z, d.z);
 }
 
-TEST(CampaignInput, DemRunFolderGivesTauPbAndErrors) {
+TEST(ProfileInputs, DemRunFolderGivesTauPbAndErrors) {
   // The layout of `nlrheo dem` output (profiles.csv columns and the run.json keys used).
   TempDir t;
   const auto& d = frictionless_set()[6];
@@ -339,7 +340,7 @@ void expect_input_error(const std::function<void()>& f, std::vector<std::string>
   }
 }
 
-TEST(CampaignInput, MalformedFilesNameTheFileAndTheColumnOrKey) {
+TEST(ProfileInputs, MalformedFilesNameTheFileAndTheColumnOrKey) {
   TempDir t;
   const auto& d = frictionless_set()[0];
   // csv without the velocity column
@@ -382,7 +383,7 @@ TEST(CampaignInput, MalformedFilesNameTheFileAndTheColumnOrKey) {
 // NLRHEO_WRITE_SYNTHETIC=<folder> ./test_calibration --gtest_filter=*WriteSynthetic* writes
 // data/calibration/synthetic/ (frictional paper law). Otherwise: checks the committed set
 // is what this generator makes (to the CSV precision) and calibrates to the paper law.
-TEST(CampaignData, SyntheticExampleDataSet) {
+TEST(CalibrateStepsData, SyntheticExampleDataSet) {
   const auto& law = test::kFrictionalLaw;
   const auto& set = frictional_set();
   if (const char* out = std::getenv("NLRHEO_WRITE_SYNTHETIC")) {

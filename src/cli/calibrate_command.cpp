@@ -60,9 +60,6 @@ Rheology read_given_law(const std::string& file) {
   return r;
 }
 
-// The start of the non-local fit when there is no linear estimate of nu (all lengths flagged).
-constexpr double kDefaultStartNu = 5.0;
-
 int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   CalibrationOptions opt;
   if (alpha_given) {

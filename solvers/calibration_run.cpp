@@ -69,6 +69,65 @@ std::string local_rates_csv(const BulkCreepRun& r) {
 
 }  // namespace
 
+std::string member_name(CalibrationKey key) {
+  switch (key) {
+    case CalibrationKey::Alpha: return "steps.fixed_alpha";
+    case CalibrationKey::LinearWindow: return "steps.linear_window_max";
+    case CalibrationKey::WallExclusion: return "wall_exclusion";
+    case CalibrationKey::WindowScan: return "window_scan";
+    case CalibrationKey::GivenLaw: return "steps.given_law";
+    case CalibrationKey::MuOnly: return "mu_only";
+    case CalibrationKey::NonlinearFit: return "nonlinear_parameters";
+    case CalibrationKey::BulkMargin: return "bulk_creep_options.margin";
+    case CalibrationKey::CreepWindow: return "bulk_creep_options.window";
+    case CalibrationKey::CreepMuCScan: return "creep_mu_c_scan";
+    case CalibrationKey::NuEstimator: return "nu_estimator";
+  }
+  return "?";
+}
+
+std::vector<BrokenRule> CalibrationOptions::broken_rules(const CalibrationKeyName& name) const {
+  using K = CalibrationKey;
+  std::vector<BrokenRule> out;
+  auto broken = [&](K key, std::string text) { out.push_back({key, std::move(text)}); };
+  const bool given = steps.given_law.has_value();
+  const bool all = nonlinear_parameters == NonlinearFitParameters::All;
+  if (const auto& a = steps.fixed_alpha) {
+    if (!(*a > 0) || !std::isfinite(*a)) broken(K::Alpha, fmt::format("= {}: must be > 0", *a));
+    if (given) broken(K::Alpha, fmt::format("with {}: alpha is the given law's", name(K::GivenLaw)));
+  }
+  if (!(steps.linear_window_max > 0))
+    broken(K::LinearWindow, fmt::format("= {}: must be > 0", steps.linear_window_max));
+  if (!(wall_exclusion >= 0) || !std::isfinite(wall_exclusion))
+    broken(K::WallExclusion, fmt::format("= {}: must be >= 0 (grain diameters)", wall_exclusion));
+  for (double w : window_scan)
+    if (!(w >= 0) || !std::isfinite(w))
+      broken(K::WindowScan, fmt::format("entry {}: must be >= 0 (grain diameters)", w));
+  if (given && mu_only)
+    broken(K::MuOnly, fmt::format("with {}: mu(I) is given, there is nothing to fit", name(K::GivenLaw)));
+  if (given && all)
+    broken(K::NonlinearFit, fmt::format("= all with {}: mu(I) is given; the whole-profile fit would replace it",
+                                        name(K::GivenLaw)));
+  const double margin = bulk_creep_options.margin, window = bulk_creep_options.window;
+  if (!(margin >= 0) || !std::isfinite(margin))
+    broken(K::BulkMargin, fmt::format("= {}: must be >= 0 (grain diameters)", margin));
+  if (!(window > 0) || !std::isfinite(window))
+    broken(K::CreepWindow, fmt::format("= {}: must be > 0 (grain diameters)", window));
+  for (double m : creep_mu_c_scan)
+    if (!(m > 0) || !std::isfinite(m)) broken(K::CreepMuCScan, fmt::format("entry {}: must be > 0", m));
+  // Of the estimators only whole_profile fits mu(I) too: another's nu with its mu(I) would not be one law.
+  if (all && nu_estimator != "auto" && nu_estimator != "whole_profile")
+    broken(K::NuEstimator, fmt::format("= {} with {} = all: the top level would mix nu of one estimator with "
+                                       "mu(I) of another; use {} = nu",
+                                       nu_estimator, name(K::NonlinearFit), name(K::NonlinearFit)));
+  return out;
+}
+
+void CalibrationOptions::validate(const CalibrationKeyName& name) const {
+  const auto broken = broken_rules(name);
+  if (!broken.empty()) throw InputError(fmt::format("{} {}", name(broken.front().key), broken.front().text));
+}
+
 Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options) {
   Calibration c;
   c.profiles = std::move(profiles);
@@ -76,11 +135,8 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
   // The other estimators can still estimate nu; with mu_only nu is not asked for.
   steps.allow_missing_nu = options.nonlinear || options.bulk_creep || options.mu_only;
   const bool nonlinear = options.nonlinear && !options.mu_only;
-  if (options.nu_estimator != "auto" && options.nu_estimator != "whole_profile" &&
-      options.nonlinear_parameters == NonlinearFitParameters::All)
-    throw InputError(fmt::format("--nu-estimator = {} with --nonlinear-fit all: the top level would mix nu of one "
-                                 "estimator with mu(I) of another; use --nonlinear-fit nu",
-                                 options.nu_estimator));
+  // The callers validate with their own names (flags, campaign keys); this is for the others.
+  options.validate();
   c.steps = calibration::calibrate(c.profiles, steps);
   c.json = calibration::calibration_json(c.steps, steps);
 

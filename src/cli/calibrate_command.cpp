@@ -60,47 +60,47 @@ Rheology read_given_law(const std::string& file) {
   return r;
 }
 
+/// The flag of each calibration option, for CalibrationOptions::validate's messages.
+std::string flag_name(CalibrationKey key) {
+  switch (key) {
+    case CalibrationKey::Alpha: return "--alpha";
+    case CalibrationKey::LinearWindow: return "--linear-window";
+    case CalibrationKey::WallExclusion: return "--wall-exclusion";
+    case CalibrationKey::WindowScan: return "--window-scan";
+    case CalibrationKey::GivenLaw: return "--rheology";
+    case CalibrationKey::MuOnly: return "--mu-only";
+    case CalibrationKey::NonlinearFit: return "--nonlinear-fit";
+    case CalibrationKey::BulkMargin: return "--bulk-margin";
+    case CalibrationKey::CreepWindow: return "--creep-window";
+    case CalibrationKey::CreepMuCScan: return "--creep-mu-c-scan";
+    case CalibrationKey::NuEstimator: return "--nu-estimator";
+  }
+  return member_name(key);
+}
+
 int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   CalibrationOptions opt;
-  if (alpha_given) {
-    if (!(a.alpha > 0) || !std::isfinite(a.alpha)) throw InputError(fmt::format("--alpha = {}: must be > 0", a.alpha));
-    opt.steps.fixed_alpha = a.alpha;
-  }
-  if (!(a.linear_window_max > 0)) throw InputError(fmt::format("--linear-window = {}: must be > 0", a.linear_window_max));
+  if (alpha_given) opt.steps.fixed_alpha = a.alpha;
   opt.steps.linear_window_max = a.linear_window_max;
   opt.steps.include_degenerate = a.include_degenerate;
   opt.steps.all_flowing = a.all_flowing;
-  if (!(a.wall_exclusion >= 0) || !std::isfinite(a.wall_exclusion))
-    throw InputError(fmt::format("--wall-exclusion = {}: must be >= 0 (grain diameters)", a.wall_exclusion));
   opt.nonlinear = !a.no_nonlinear && !a.mu_only;
   opt.mu_only = a.mu_only;
   opt.nonlinear_parameters = a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   opt.wall_exclusion = a.wall_exclusion;
   opt.analytic_pressure = a.analytic_pressure;
-  for (double w : a.window_scan)
-    if (!(w >= 0) || !std::isfinite(w))
-      throw InputError(fmt::format("--window-scan: {} must be >= 0 (grain diameters)", w));
   opt.window_scan = a.window_scan;
   if (!a.rheology.empty()) {
-    if (alpha_given) throw InputError("--alpha with --rheology: alpha is the given law's");
-    if (a.mu_only) throw InputError("--mu-only with --rheology: mu(I) is given, there is nothing to fit");
-    if (a.nonlinear_fit == "all")
-      throw InputError("--nonlinear-fit all with --rheology: mu(I) is given; the whole-profile fit would replace it");
     const Rheology given = read_given_law(a.rheology);
     opt.steps.given_law = std::get<PowerLaw>(given.law);
     if (given.nu > 0) opt.start_nu = given.nu;  // the file's nu only starts the fits
   }
-  if (!(a.bulk_margin >= 0) || !std::isfinite(a.bulk_margin))
-    throw InputError(fmt::format("--bulk-margin = {}: must be >= 0 (grain diameters)", a.bulk_margin));
-  if (!(a.creep_window > 0) || !std::isfinite(a.creep_window))
-    throw InputError(fmt::format("--creep-window = {}: must be > 0 (grain diameters)", a.creep_window));
   opt.bulk_creep = !a.mu_only;
   opt.bulk_creep_options.margin = a.bulk_margin;
   opt.bulk_creep_options.window = a.creep_window;
   opt.nu_estimator = a.nu_estimator;
-  for (double m : a.creep_mu_c_scan)
-    if (!(m > 0) || !std::isfinite(m)) throw InputError(fmt::format("--creep-mu-c-scan: {} must be > 0", m));
   opt.creep_mu_c_scan = a.creep_mu_c_scan;
+  opt.validate(flag_name);  // the same rules, and words, as a campaign group's
 
   std::vector<std::filesystem::path> inputs(a.inputs.begin(), a.inputs.end());
   std::vector<std::string> skipped;

@@ -13,6 +13,7 @@
 
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/solvers/calibration_run.hpp"
 
 namespace nlrheo::pipeline {
 
@@ -119,6 +120,36 @@ void load_scene(const Reader& rd, const toml::node* n, const std::string& key, C
   g.scene_dir = p.parent_path();
 }
 
+// The calibration's rules on this group's keys: CalibrationOptions::broken_rules, the same rules
+// and words as `nlrheo calibrate`'s flags. The law of rheology_from is not known yet; the rules
+// ask only whether there is one, so a placeholder stands for it.
+void check_calibration_rules(const Reader& rd, const toml::table& t, const std::string& prefix, const CampaignGroup& g) {
+  CalibrationOptions o;
+  o.steps.fixed_alpha = g.fixed_alpha;
+  if (!g.rheology_from.empty()) o.steps.given_law = PowerLaw{};
+  o.mu_only = g.mu_only;
+  o.nonlinear_parameters = g.nonlinear_fit_all ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
+  o.wall_exclusion = g.wall_exclusion;
+  o.window_scan = g.window_scan;
+  auto key = [](CalibrationKey k) -> std::string_view {
+    switch (k) {
+      case CalibrationKey::Alpha: return "alpha";
+      case CalibrationKey::WallExclusion: return "wall_exclusion";
+      case CalibrationKey::WindowScan: return "window_scan";
+      case CalibrationKey::GivenLaw: return "rheology_from";
+      case CalibrationKey::MuOnly: return "calibrate";
+      case CalibrationKey::NonlinearFit: return "nonlinear_fit";
+      default: return {};  // not a campaign key: its default breaks no rule
+    }
+  };
+  auto name = [&](CalibrationKey k) { return key(k).empty() ? member_name(k) : prefix + std::string(key(k)); };
+  const auto broken = o.broken_rules(name);
+  if (!broken.empty()) {
+    const CalibrationKey k = broken.front().key;
+    rd.fail(key(k).empty() ? nullptr : t.get(key(k)), name(k), broken.front().text);
+  }
+}
+
 }  // namespace
 
 std::size_t Campaign::run_count() const {
@@ -192,35 +223,21 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
         rd.fail(n, p + "rheology_from", fmt::format("'{}': that group is not calibrated (calibrate = false)", src));
       if (!g.calibrate || g.mu_only)
         rd.fail(n, p + "rheology_from", "needs calibrate = true here: the given mu(I) serves a fit of nu");
-      if (t.get("alpha")) rd.fail(t.get("alpha"), p + "alpha", "not with rheology_from: alpha is the given law's");
       g.rheology_from = src;
       g.nonlinear_fit_all = false;
     }
-    if (const toml::node* n = t.get("alpha")) {
-      const double a = rd.number(n, p + "alpha");
-      if (!(a > 0)) rd.fail(n, p + "alpha", fmt::format("= {}: must be > 0", a));
-      g.fixed_alpha = a;
-    }
+    if (const toml::node* n = t.get("alpha")) g.fixed_alpha = rd.number(n, p + "alpha");
     if (const toml::node* n = t.get("nonlinear_fit")) {
       const std::string v = n->is_string() ? std::string(**n->as_string()) : "";
       if (v != "all" && v != "nu") rd.fail(n, p + "nonlinear_fit", "must be \"all\" or \"nu\"");
-      if (v == "all" && !g.rheology_from.empty())
-        rd.fail(n, p + "nonlinear_fit", "= \"all\" with rheology_from: mu(I) is given; the fit would replace it");
       g.nonlinear_fit_all = v == "all";
     }
-    if (const toml::node* n = t.get("wall_exclusion")) {
-      const double w = rd.number(n, p + "wall_exclusion");
-      if (!(w >= 0)) rd.fail(n, p + "wall_exclusion", fmt::format("= {}: must be >= 0 (grain diameters)", w));
-      g.wall_exclusion = w;
-    }
+    if (const toml::node* n = t.get("wall_exclusion")) g.wall_exclusion = rd.number(n, p + "wall_exclusion");
     if (const toml::node* n = t.get("window_scan")) {
       if (!n->is_array()) rd.fail(n, p + "window_scan", "must be an array of wall exclusions in d, e.g. [1, 4, 7]");
-      for (const auto& e : *n->as_array()) {
-        const double w = rd.number(&e, p + "window_scan");
-        if (!(w >= 0)) rd.fail(&e, p + "window_scan", fmt::format("= {}: every entry must be >= 0 (grain diameters)", w));
-        g.window_scan.push_back(w);
-      }
+      for (const auto& e : *n->as_array()) g.window_scan.push_back(rd.number(&e, p + "window_scan"));
     }
+    check_calibration_rules(rd, t, p, g);
     if (const toml::node* n = t.get("paper")) {
       if (!n->is_table()) rd.fail(n, p + "paper", "must be a table { mu_c, b, alpha, nu, nu_error }");
       const toml::table& pt = *n->as_table();

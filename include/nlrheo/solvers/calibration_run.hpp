@@ -11,6 +11,7 @@
 /// The top-level values of calibration.json are the non-local ones when that fit converged
 /// with finite errors (apply_nonlinear_fit), else steps 1-3's.
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,24 @@
 #include "nlrheo/solvers/nu_estimates.hpp"
 
 namespace nlrheo {
+
+/// The options of CalibrationOptions that a caller spells its own way (a flag of `nlrheo
+/// calibrate`, a key of a campaign group): validate() names them through the caller.
+enum class CalibrationKey {
+  Alpha, LinearWindow, WallExclusion, WindowScan, GivenLaw, MuOnly, NonlinearFit, BulkMargin, CreepWindow,
+  CreepMuCScan, NuEstimator
+};
+/// How the caller names a key in messages: "--alpha", "group.g.alpha".
+using CalibrationKeyName = std::function<std::string(CalibrationKey)>;
+/// The member a key sets ("steps.fixed_alpha"): the name for callers with no spelling of their own.
+std::string member_name(CalibrationKey key);
+
+/// One rule the options break: the key at fault (where the caller may point) and the rule, worded
+/// to follow that key's name ("= -1: must be > 0"; other keys it mentions are named by the caller).
+struct BrokenRule {
+  CalibrationKey key;
+  std::string text;
+};
 
 struct CalibrationOptions {
   calibration::StepsOptions steps;  ///< steps 1-3 (fixed alpha, degenerate fits, linear window)
@@ -51,6 +70,12 @@ struct CalibrationOptions {
   bool whole_profile_per_run = true;
   /// The top-level nu: "auto", or an estimator of nu_estimator_names() (nu_estimates.hpp).
   std::string nu_estimator = "auto";
+
+  /// Every rule these options break, in a fixed order. The rules are the calibration's, so
+  /// `nlrheo calibrate` and a campaign file check the same ones with the same words.
+  std::vector<BrokenRule> broken_rules(const CalibrationKeyName& name = member_name) const;
+  /// InputError "<name(key)> <text>" for the first broken rule.
+  void validate(const CalibrationKeyName& name = member_name) const;
 };
 
 struct Calibration {
@@ -63,7 +88,8 @@ struct Calibration {
   nlohmann::json plot_data;      ///< profiles_data.json (data and model curves for the plots)
 };
 
-/// InputError if the profiles cannot be calibrated (too few usable points; calibrate_steps.hpp),
+/// InputError if the options break a rule (validate) or the profiles cannot be calibrated (too few
+/// usable points; calibrate_steps.hpp),
 /// NumericalError if no estimate of nu results (unless options.mu_only).
 Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options);
 

@@ -20,7 +20,7 @@ namespace {
 struct Law {
   double mu_c, b, alpha;
 };
-// Paper calibration: frictional, frictionless (PHYSICS.md table).
+// Paper calibration: frictional, frictionless (Bouzid et al., PRL 111, 238301, 2013).
 const Law kFrictional{0.267, 1.148, 1.0};
 const Law kFrictionless{0.094, 0.518, 0.5};
 

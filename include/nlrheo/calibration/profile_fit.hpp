@@ -22,7 +22,7 @@
 /// shift the model coherently over each boundary layer). dof_effective is the expected chi2
 /// of the fixed-edge fit for unit noise (compare chi2 with it for goodness of fit).
 ///
-/// Diagnostics (PHYSICS.md "Facts about the model"): `degenerate` when ell > H/2 (gd and ell
+/// Diagnostics: `degenerate` when ell > H/2 (gd and ell
 /// become fully correlated, the profile is nearly linear) or the fit failed; `correlated` when
 /// |correlation| > 0.99 (geometry: ell above ~H/6 with fixed edges); or the fit
 /// failed; `gamma_dot_edge` = u'(H/2) of the fitted profile and `edge_nonlinearity` =
@@ -49,7 +49,7 @@ struct SinhFit {
   double rms_residual = 0; ///< sqrt(mean (u_model - u)^2) over the fitted points, velocity units
   std::size_t points = 0;  ///< points with |z| <= H/2 used in the fit
   bool converged = false;
-  bool degenerate = false; ///< ell > H/2 (PHYSICS.md), fit failed or errors not finite
+  bool degenerate = false; ///< ell > H/2, fit failed or errors not finite
   bool correlated = false; ///< |correlation| > 0.99 (by geometry for ell above ~H/6; errors carry it)
   std::string message;
   // --- additions ---
@@ -77,7 +77,7 @@ SinhFit fit_sinh_profile(std::span<const double> z, std::span<const double> u,
                          std::span<const double> u_err, double H);
 
 /// Rheology-aware measure of how far the bulk edge is from the linear response that defines
-/// ell (PHYSICS.md): with I_edge = |gamma_dot_edge| d / sqrt(P_b/rho) (d = rho = 1),
+/// ell: with I_edge = |gamma_dot_edge| d / sqrt(P_b/rho) (d = rho = 1),
 ///   Y_b > 1: |I_edge - I_loc(Y_b mu_c)| / I_loc(Y_b mu_c)
 ///   Y_b < 1: b I_edge^alpha / (mu_c (1 - Y_b))
 /// Values << 1 mean the exponential (sinh) picture applies; O(1) or more: the bulk decay is

@@ -1,7 +1,7 @@
 #pragma once
 /// One calibration, steps 1-4 of issue 6, and its output folder: what `nlrheo calibrate` and
 /// each calibrated group of `nlrheo pipeline` run, so both give the same calibration.json.
-///   steps 1-3  calibration::calibrate (sinh fits, mu(I), nu_linear; campaign.hpp)
+///   steps 1-3  calibration::calibrate (sinh fits, mu(I), nu_linear; calibrate_steps.hpp)
 ///   step 4     fit_nonlinear (the whole profiles, our own solver; nonlinear_fit.hpp), started
 ///              from the step-2 law and nu_linear (or `start_nu` when no length is usable), and
 ///              from each of `extra_starts` (e.g. a published calibration): Levenberg-Marquardt
@@ -11,20 +11,39 @@
 /// The top-level values of calibration.json are the non-local ones when that fit converged
 /// with finite errors (apply_nonlinear_fit), else steps 1-3's.
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/calibrate_steps.hpp"
 #include "nlrheo/solvers/bulk_creep_fit.hpp"
 #include "nlrheo/solvers/nonlinear_fit.hpp"
 #include "nlrheo/solvers/nu_estimates.hpp"
 
 namespace nlrheo {
 
+/// The options of CalibrationOptions that a caller spells its own way (a flag of `nlrheo
+/// calibrate`, a key of a campaign group): validate() names them through the caller.
+enum class CalibrationKey {
+  Alpha, LinearWindow, WallExclusion, WindowScan, GivenLaw, MuOnly, NonlinearFit, BulkMargin, CreepWindow,
+  CreepMuCScan, NuEstimator
+};
+/// How the caller names a key in messages: "--alpha", "group.g.alpha".
+using CalibrationKeyName = std::function<std::string(CalibrationKey)>;
+/// The member a key sets ("steps.fixed_alpha"): the name for callers with no spelling of their own.
+std::string member_name(CalibrationKey key);
+
+/// One rule the options break: the key at fault (where the caller may point) and the rule, worded
+/// to follow that key's name ("= -1: must be > 0"; other keys it mentions are named by the caller).
+struct BrokenRule {
+  CalibrationKey key;
+  std::string text;
+};
+
 struct CalibrationOptions {
-  calibration::CampaignOptions steps;  ///< steps 1-3 (fixed alpha, degenerate fits, linear window)
+  calibration::StepsOptions steps;  ///< steps 1-3 (fixed alpha, degenerate fits, linear window)
   bool nonlinear = true;               ///< step 4
   NonlinearFitParameters nonlinear_parameters = NonlinearFitParameters::Nu;
   double wall_exclusion = 1.0;         ///< d; bins this close to a wall are not compared
@@ -51,11 +70,17 @@ struct CalibrationOptions {
   bool whole_profile_per_run = true;
   /// The top-level nu: "auto", or an estimator of nu_estimator_names() (nu_estimates.hpp).
   std::string nu_estimator = "auto";
+
+  /// Every rule these options break, in a fixed order. The rules are the calibration's, so
+  /// `nlrheo calibrate` and a campaign file check the same ones with the same words.
+  std::vector<BrokenRule> broken_rules(const CalibrationKeyName& name = member_name) const;
+  /// InputError "<name(key)> <text>" for the first broken rule.
+  void validate(const CalibrationKeyName& name = member_name) const;
 };
 
 struct Calibration {
   std::vector<calibration::ProfileData> profiles;
-  calibration::CampaignResult steps;
+  calibration::StepsResult steps;
   NonlinearFitResult nonlinear;  ///< empty when options.nonlinear is false
   BulkCreepResult bulk_creep;    ///< empty when options.bulk_creep is false
   std::vector<NonlinearFitResult> whole_per_run;  ///< one per profile (whole_profile_per_run)
@@ -63,7 +88,8 @@ struct Calibration {
   nlohmann::json plot_data;      ///< profiles_data.json (data and model curves for the plots)
 };
 
-/// InputError if the profiles cannot be calibrated (too few usable points; campaign.hpp),
+/// InputError if the options break a rule (validate) or the profiles cannot be calibrated (too few
+/// usable points; calibrate_steps.hpp),
 /// NumericalError if no estimate of nu results (unless options.mu_only).
 Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options);
 

@@ -8,7 +8,7 @@
 #include <pybind11/stl/filesystem.h>
 
 #include "bindings.hpp"
-#include "nlrheo/calibration/campaign.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/dem/job.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
@@ -85,15 +85,24 @@ struct CalibrateArgs {
   std::string nonlinear_fit = "nu", nu_estimator = "auto";
 };
 
+// The keyword of calibrate() that sets each option, for CalibrationOptions::validate's messages.
+std::string keyword(CalibrationKey key) {
+  switch (key) {
+    case CalibrationKey::Alpha: return "alpha";
+    case CalibrationKey::WallExclusion: return "wall_exclusion";
+    case CalibrationKey::GivenLaw: return "rheology";
+    case CalibrationKey::MuOnly: return "mu_only";
+    case CalibrationKey::NonlinearFit: return "nonlinear_fit";
+    case CalibrationKey::NuEstimator: return "nu_estimator";
+    default: return member_name(key);  // not a keyword here: its default cannot break a rule
+  }
+}
+
 std::string calibrate(const CalibrateArgs& a) {
   CalibrationOptions o;
-  if (a.alpha) {
-    if (!(*a.alpha > 0)) throw InputError(fmt::format("alpha = {}: must be > 0", *a.alpha));
-    o.steps.fixed_alpha = a.alpha;
-  }
   if (a.nonlinear_fit != "nu" && a.nonlinear_fit != "all")
     throw InputError(fmt::format("nonlinear_fit = {}: must be \"nu\" or \"all\"", a.nonlinear_fit));
-  if (!(a.wall_exclusion >= 0)) throw InputError(fmt::format("wall_exclusion = {}: must be >= 0", a.wall_exclusion));
+  o.steps.fixed_alpha = a.alpha;
   o.mu_only = a.mu_only;
   o.nonlinear = !a.mu_only;
   o.bulk_creep = !a.mu_only;
@@ -103,8 +112,6 @@ std::string calibrate(const CalibrateArgs& a) {
   o.wall_exclusion = a.wall_exclusion;
   o.nu_estimator = a.nu_estimator;
   if (a.rheology) {
-    if (a.mu_only || a.alpha || a.nonlinear_fit == "all")
-      throw InputError("rheology: mu(I) is given; not with mu_only, alpha or nonlinear_fit = \"all\"");
     ParamReader p = ParamReader::from_file(*a.rheology);
     const Rheology given = read_rheology(p);
     if (!std::holds_alternative<PowerLaw>(given.law))
@@ -113,6 +120,7 @@ std::string calibrate(const CalibrateArgs& a) {
     o.steps.given_law_source = a.rheology->string();
     if (given.nu > 0) o.start_nu = given.nu;
   }
+  o.validate(keyword);  // the rules, and words, of `nlrheo calibrate` and of a campaign group
   std::vector<std::string> skipped;
   auto profiles = calibration::read_profile_inputs(a.inputs, &skipped);
   Calibration c;

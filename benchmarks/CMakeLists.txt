@@ -1,4 +1,10 @@
-file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+# One executable per file, named after it.
+set(BENCH_SOURCES
+  bench_2d_scaling.cpp
+  bench_accuracy_cost.cpp
+  bench_sweep.cpp
+  dem_throughput.cpp
+)
 foreach(src IN LISTS BENCH_SOURCES)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})

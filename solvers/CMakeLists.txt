@@ -1,6 +1,23 @@
 # ---- nlrheo_solvers: the numerical layer (PETSc SNES, SUNDIALS pseudo-time, Eigen) ------------
-file(GLOB SOLVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(nlrheo_solvers ${SOLVER_SOURCES})
+add_library(nlrheo_solvers
+  bulk_creep_fit.cpp
+  calibration_run.cpp
+  discretization1d.cpp
+  discretization2d.cpp
+  newton1d.cpp
+  newton2d.cpp
+  nonlinear_fit.cpp
+  nu_estimates.cpp
+  petsc_support.cpp
+  profile_model.cpp
+  pseudo_time.cpp
+  report.cpp
+  report2d.cpp
+  solve1d.cpp
+  solve2d.cpp
+  sweep.cpp
+  threshold.cpp
+)
 add_library(nlrheo::solvers ALIAS nlrheo_solvers)
 target_link_libraries(nlrheo_solvers
   PUBLIC nlrheo_core nlrheo_calibration Eigen3::Eigen

@@ -8,7 +8,13 @@ function(nlrheo_embed_text out array)
     DEPENDS ${ARGN} ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
     COMMENT "Embedding ${array}" VERBATIM)
 endfunction()
-file(GLOB PLOT_SCRIPTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/*.py)
+set(PLOT_SCRIPTS  # looked up by file stem (io/plot.hpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/calibration.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/dem_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/field.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/predictions.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/profile.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/sweep.py)
 set(EMBEDDED_PLOTS ${CMAKE_BINARY_DIR}/generated/embedded_plots.hpp)
 nlrheo_embed_text(${EMBEDDED_PLOTS} kPlotScripts ${PLOT_SCRIPTS})
 set(EMBEDDED_SCENES ${CMAKE_BINARY_DIR}/generated/embedded_scenes.hpp)
@@ -39,26 +45,39 @@ find_package(muparser REQUIRED)  # field2d expressions (Debian: libmuparser-dev)
 target_link_libraries(nlrheo_core PRIVATE muparser::muparser)
 
 # ---- nlrheo_dem: the 2D DEM kernel (no PETSc, no SUNDIALS) -----------------------------------
-file(GLOB DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/*.cpp)
-if(DEM_SOURCES)
-  add_library(nlrheo_dem ${DEM_SOURCES})
-  add_library(nlrheo::dem ALIAS nlrheo_dem)
-  target_link_libraries(nlrheo_dem PUBLIC nlrheo_core Threads::Threads)
-  # sqrt as one instruction (no errno branch); results are the same, sqrt is exactly rounded.
-  # No contraction of a*b+c into a fused multiply-add: every kernel width must round alike.
-  target_compile_options(nlrheo_dem PRIVATE -fno-math-errno -ffp-contract=off)
-  # The wider pair loops (src/dem/kernel.hpp) get their instruction sets per file; which one
-  # runs is decided at run time from the CPU, so the library itself needs only the baseline.
-  if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
-    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/dem/kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS -mavx2)
-    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/dem/kernel_avx512.cpp PROPERTIES COMPILE_OPTIONS -mavx512f)
-  endif()
+add_library(nlrheo_dem
+  dem/checkpoint.cpp
+  dem/job.cpp
+  dem/kernel_avx2.cpp
+  dem/kernel_avx512.cpp
+  dem/kernel_baseline.cpp
+  dem/kernel_select.cpp
+  dem/lammps_data.cpp
+  dem/measure.cpp
+  dem/shear_cell.cpp
+  dem/system.cpp
+  dem/walls.cpp
+)
+add_library(nlrheo::dem ALIAS nlrheo_dem)
+target_link_libraries(nlrheo_dem PUBLIC nlrheo_core Threads::Threads)
+# sqrt as one instruction (no errno branch); results are the same, sqrt is exactly rounded.
+# No contraction of a*b+c into a fused multiply-add: every kernel width must round alike.
+target_compile_options(nlrheo_dem PRIVATE -fno-math-errno -ffp-contract=off)
+# The wider pair loops (src/dem/kernel.hpp) get their instruction sets per file; which one
+# runs is decided at run time from the CPU, so the library itself needs only the baseline.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/dem/kernel_avx2.cpp PROPERTIES COMPILE_OPTIONS -mavx2)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/dem/kernel_avx512.cpp PROPERTIES COMPILE_OPTIONS -mavx512f)
 endif()
 
 # ---- nlrheo_calibration: fits (Eigen; no PETSc, no SUNDIALS) ---------------------------------
-file(GLOB CALIBRATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/calibration/*.cpp)
-if(CALIBRATION_SOURCES)
-  add_library(nlrheo_calibration ${CALIBRATION_SOURCES})
-  add_library(nlrheo::calibration ALIAS nlrheo_calibration)
-  target_link_libraries(nlrheo_calibration PUBLIC nlrheo_core Eigen3::Eigen)
-endif()
+add_library(nlrheo_calibration
+  calibration/block_errors.cpp
+  calibration/campaign.cpp
+  calibration/least_squares.cpp
+  calibration/profile_fit.cpp
+  calibration/rate_windows.cpp
+  calibration/rheology_fit.cpp
+)
+add_library(nlrheo::calibration ALIAS nlrheo_calibration)
+target_link_libraries(nlrheo_calibration PUBLIC nlrheo_core Eigen3::Eigen)

@@ -1,42 +1,88 @@
 # One GoogleTest executable per folder; the folder name is the ctest label:
-#   unit, solver, solver2d, dem, calibration, cli, pipeline  (default run)     slow (own command: ctest -L slow)
+#   unit, solver, solver2d, dem, calibration, cli, pipeline, mpi  (default run)     slow (own command: ctest -L slow)
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-set(NLRHEO_TEST_LINK_unit nlrheo_core)
-set(NLRHEO_TEST_LINK_solver nlrheo_solvers)
-set(NLRHEO_TEST_LINK_dem nlrheo_dem)
-set(NLRHEO_TEST_LINK_calibration nlrheo_calibration nlrheo_solvers)  # solver: synthetic profiles
-set(NLRHEO_TEST_LINK_cli nlrheo_core)
-set(NLRHEO_TEST_LINK_solver2d nlrheo_solvers)
-set(NLRHEO_TEST_LINK_pipeline nlrheo_pipeline)
-set(NLRHEO_TEST_LINK_slow nlrheo_pipeline)
-
-foreach(label unit solver solver2d dem calibration cli pipeline slow)
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*.cpp)
-  if(NOT sources)
-    continue()
-  endif()
-  add_executable(test_${label} ${sources})
-  target_link_libraries(test_${label} PRIVATE ${NLRHEO_TEST_LINK_${label}} GTest::gtest_main)
+# nlrheo_test_suite(<label> LINK <libraries> SOURCES <files in tests/<label>/>)
+# The sources are listed, not globbed: a test file left out of its list is a visible diff, and
+# one that goes missing fails the configure step instead of shrinking the suite.
+function(nlrheo_test_suite label)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "LINK;SOURCES")
+  list(TRANSFORM arg_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/${label}/)
+  add_executable(test_${label} ${arg_SOURCES})
+  target_link_libraries(test_${label} PRIVATE ${arg_LINK} GTest::gtest_main)
   target_compile_definitions(test_${label} PRIVATE
     NLRHEO_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLRHEO_BINARY="$<TARGET_FILE:nlrheo>")
-  if(label STREQUAL "cli")
-    add_dependencies(test_cli nlrheo)
-  endif()
   gtest_discover_tests(test_${label} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
-endforeach()
+endfunction()
+
+nlrheo_test_suite(unit LINK nlrheo_core
+  SOURCES
+  test_friction_law.cpp
+  test_param_reader.cpp
+)
+nlrheo_test_suite(solver LINK nlrheo_solvers
+  SOURCES
+  test_compact6.cpp
+  test_convergence_order.cpp
+  test_geometries.cpp
+  test_hard_cases.cpp
+  test_jacobian.cpp
+  test_newton_backends.cpp
+  test_relaxation_length.cpp
+  test_shear_cell.cpp
+  test_sweep.cpp
+  test_threshold.cpp
+)
+nlrheo_test_suite(solver2d LINK nlrheo_solvers
+  SOURCES
+  test_solver2d.cpp
+)
+nlrheo_test_suite(dem LINK nlrheo_dem
+  SOURCES
+  test_collision.cpp
+  test_conservation.cpp
+  test_friction.cpp
+  test_shear_cell.cpp
+  test_walls.cpp
+)
+nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_solvers  # solver: synthetic profiles
+  SOURCES
+  test_block_errors.cpp
+  test_campaign.cpp
+  test_least_squares.cpp
+  test_nonlinear_fit.cpp
+  test_nu_estimators.cpp
+  test_profile_fit.cpp
+  test_rheology_fit.cpp
+)
+nlrheo_test_suite(cli LINK nlrheo_core
+  SOURCES
+  test_calibrate_cli.cpp
+  test_cli.cpp
+  test_pipeline_plan.cpp
+)
+add_dependencies(test_cli nlrheo)  # the tests run the program
+nlrheo_test_suite(pipeline LINK nlrheo_pipeline
+  SOURCES
+  test_pipeline.cpp
+)
+nlrheo_test_suite(slow LINK nlrheo_pipeline
+  SOURCES
+  test_dem_slow.cpp
+  test_hard_matrix_full.cpp
+  test_pipeline_default.cpp
+)
 
 # mpi: the 2D solver on two ranks against one rank (issue 5). OpenMPI refuses root without the
 # two variables; --oversubscribe lets 2 ranks run on any machine.
-file(GLOB MPI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpi/*.cpp)
-if(MPI_TEST_SOURCES)
-  find_program(NLRHEO_MPIEXEC NAMES mpirun mpiexec REQUIRED)
-  add_executable(test_mpi ${MPI_TEST_SOURCES})
-  target_include_directories(test_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/solver2d)
-  target_compile_definitions(test_mpi PRIVATE OMPI_SKIP_MPICXX=1)  # C API only, as PETSc
-  target_link_libraries(test_mpi PRIVATE nlrheo_solvers MPI::MPI_C GTest::gtest_main)
-  add_test(NAME mpi.two_ranks COMMAND ${NLRHEO_MPIEXEC} -n 2 --oversubscribe $<TARGET_FILE:test_mpi>)
-  set_tests_properties(mpi.two_ranks PROPERTIES LABELS mpi TIMEOUT 120
-    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
-endif()
+find_program(NLRHEO_MPIEXEC NAMES mpirun mpiexec REQUIRED)
+add_executable(test_mpi
+  mpi/test_mpi.cpp
+)
+target_include_directories(test_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/solver2d)
+target_compile_definitions(test_mpi PRIVATE OMPI_SKIP_MPICXX=1)  # C API only, as PETSc
+target_link_libraries(test_mpi PRIVATE nlrheo_solvers MPI::MPI_C GTest::gtest_main)
+add_test(NAME mpi.two_ranks COMMAND ${NLRHEO_MPIEXEC} -n 2 --oversubscribe $<TARGET_FILE:test_mpi>)
+set_tests_properties(mpi.two_ranks PROPERTIES LABELS mpi TIMEOUT 120
+  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")

@@ -1,3 +1,9 @@
-file(GLOB CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_executable(nlrheo ${CLI_SOURCES})
+add_executable(nlrheo
+  calibrate_command.cpp
+  dem_command.cpp
+  main.cpp
+  pipeline_command.cpp
+  solve_command.cpp
+  sweep_command.cpp
+)
 target_link_libraries(nlrheo PRIVATE nlrheo_pipeline CLI11::CLI11)

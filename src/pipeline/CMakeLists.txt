@@ -1,7 +1,11 @@
 # ---- nlrheo_pipeline: campaigns (DEM -> calibrate -> predict -> report) ------------------------
 # The one library that sees all others: it only orchestrates them.
-file(GLOB PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(nlrheo_pipeline ${PIPELINE_SOURCES})
+add_library(nlrheo_pipeline
+  campaign_file.cpp
+  pipeline.cpp
+  predict.cpp
+  report.cpp
+)
 add_library(nlrheo::pipeline ALIAS nlrheo_pipeline)
 target_link_libraries(nlrheo_pipeline
   PUBLIC nlrheo_solvers nlrheo_dem nlrheo_calibration Threads::Threads

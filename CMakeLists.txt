@@ -30,7 +30,23 @@ find_package(Threads REQUIRED)
 find_package(MPI REQUIRED COMPONENTS C)   # PETSc is built with OpenMPI; its .pc file omits mpi.h
 pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
 
+# CI builds with both options on (.ci/run); a developer's build is unaffected by either.
+option(NLRHEO_WERROR "Treat warnings in nlrheo's own code as errors" OFF)
+option(NLRHEO_SANITIZE "Instrument with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(NLRHEO_WERROR)
+  # The libraries' headers come in as system headers (imported targets), so their own warnings
+  # are not reported; a warning about library code inlined into ours can be: GCC 12's one such
+  # false positive here is silenced for its file in src/CMakeLists.txt.
+  add_compile_options(-Werror)
+endif()
+if(NLRHEO_SANITIZE)
+  # Every undefined behaviour stops the process (a failed test, not a line in a log); frame
+  # pointers keep the reports' stacks whole at -O2.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Version and git revision are baked into one generated header; summaries echo them. The
 # revision is re-read at every build (cmake/git_revision.cmake), not only at configure time.

@@ -37,10 +37,18 @@ option(NLRHEO_SANITIZE "Instrument with AddressSanitizer and UndefinedBehaviorSa
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(NLRHEO_WERROR)
   # The libraries' headers come in as system headers (imported targets), so their own warnings
-  # are not reported; a warning about library code inlined into ours can be: GCC 12's one such
-  # false positive here is silenced for its file in src/CMakeLists.txt.
+  # are not reported; a warning about library code inlined into ours can be (see below).
   add_compile_options(-Werror)
 endif()
+# GCC 12 inlines `"literal" + std::string&&` at -O2 and then reports -Wrestrict on a memcpy in
+# libstdc++ (char_traits.h) for sizes near 2^63 that no string can have: a false positive of
+# that compiler. nlrheo_silence_gcc12_restrict(<files>) turns -Wrestrict off for the files it
+# fires in only (an NLRHEO_WERROR build names them); every other file keeps the warning.
+function(nlrheo_silence_gcc12_restrict)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS -Wno-restrict)
+  endif()
+endfunction()
 if(NLRHEO_SANITIZE)
   # Every undefined behaviour stops the process (a failed test, not a line in a log); frame
   # pointers keep the reports' stacks whole at -O2.

@@ -36,12 +36,7 @@ add_library(nlrheo_core
   scene/scene2d.cpp
 )
 add_library(nlrheo::core ALIAS nlrheo_core)
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-  # GCC 12 inlines `" " + std::string&&` at -O2 and then reports -Wrestrict on a memcpy inside
-  # libstdc++ (char_traits.h) for sizes near 2^63 that no string can have: a false positive of
-  # that compiler. Silenced in this one file only; -Wrestrict still guards every other file.
-  set_source_files_properties(io/plot.cpp PROPERTIES COMPILE_OPTIONS -Wno-restrict)
-endif()
+nlrheo_silence_gcc12_restrict(io/plot.cpp)  # run_plot's " " + shell_quote(a)
 add_dependencies(nlrheo_core nlrheo_version)  # the git revision, re-read at every build
 target_include_directories(nlrheo_core PUBLIC
   ${CMAKE_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated)

@@ -63,6 +63,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   test_pipeline_plan.cpp
 )
 add_dependencies(test_cli nlrheo)  # the tests run the program
+nlrheo_silence_gcc12_restrict(cli/test_calibrate_cli.cpp)  # "u" + std::to_string(k), " " + f.string()
 nlrheo_test_suite(pipeline LINK nlrheo_pipeline
   SOURCES
   test_pipeline.cpp

@@ -71,7 +71,9 @@ struct Reader {
     } else {
       if (n > (in.size() - pos) / sizeof(T)) truncated();
       v.resize(n);
-      std::memcpy(v.data(), in.data() + pos, n * sizeof(T));
+      // An empty vector's data() may be null, and memcpy from or to null is undefined even
+      // for 0 bytes (UBSan stops there): a checkpoint can hold empty ones, e.g. no contact history.
+      if (n > 0) std::memcpy(v.data(), in.data() + pos, n * sizeof(T));
       pos += n * sizeof(T);
     }
     return v;

@@ -39,12 +39,36 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
 set(PYBIND11_FINDPYTHON ON)
 find_package(pybind11 2.10 REQUIRED CONFIG)
 
+# CI builds with both options on (.ci/run); a developer's build is unaffected by either.
+option(NLRHEO_WERROR "Treat warnings in nlrheo's own code as errors" OFF)
+option(NLRHEO_SANITIZE "Instrument with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
 add_compile_options(-Wall -Wextra -Wpedantic)
 # Every library is linked into the Python module (python/) as well as into the program, so all
 # code is position independent; -fno-semantic-interposition keeps GCC's inlining (and with it
 # every floating-point result) as without -fPIC.
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_compile_options(-fno-semantic-interposition)
+if(NLRHEO_WERROR)
+  # The libraries' headers come in as system headers (imported targets), so their own warnings
+  # are not reported; a warning about library code inlined into ours can be (see below).
+  add_compile_options(-Werror)
+endif()
+# GCC 12 inlines `"literal" + std::string&&` at -O2 and then reports -Wrestrict on a memcpy in
+# libstdc++ (char_traits.h) for sizes near 2^63 that no string can have: a false positive of
+# that compiler. nlrheo_silence_gcc12_restrict(<files>) turns -Wrestrict off for the files it
+# fires in only (an NLRHEO_WERROR build names them); every other file keeps the warning.
+function(nlrheo_silence_gcc12_restrict)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS -Wno-restrict)
+  endif()
+endfunction()
+if(NLRHEO_SANITIZE)
+  # Every undefined behaviour stops the process (a failed test, not a line in a log); frame
+  # pointers keep the reports' stacks whole at -O2.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Version and git revision are baked into one generated header; summaries echo them. The
 # revision is re-read at every build (cmake/git_revision.cmake), not only at configure time.

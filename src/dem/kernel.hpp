@@ -39,7 +39,7 @@ struct PairArgs {
   double* xi;                  // tangential spring (friction only)
   PairForce* out;
   double kn, kt, mu, dt;
-  double ct_ratio;              // tangential dashpot c_t / c_ij (pairs_friction_damped only)
+  double ct_ratio;             // tangential dashpot c_t / c_ij (ContactLaw::kFrictionDamped only)
 };
 
 // The contact force and F_t sums of every free grain, from the pair forces: grains in chunks
@@ -58,15 +58,35 @@ struct GatherArgs {
   ForceSum* sum;                 // per grain
 };
 
+// The contact laws the pair loop can run. Each is a policy (contact_laws.inc) that the one
+// W-lane pair loop of kernel_impl.inc is instantiated with, for every instruction set; a new
+// contact effect is a new policy and its entry here.
+enum class ContactLaw : int {
+  kFrictionless = 0,   // normal spring-dashpot only (mu_p = 0): no tangential spring at all
+  kFriction,           // Coulomb friction with a tangential spring
+  kFrictionDamped,     // the same with the tangential dashpot (ContactParams::damp_t > 0)
+};
+constexpr int kContactLaws = 3;
+
+// The law a scene needs: only what it asks for is simulated.
+inline ContactLaw contact_law(double mu_p, double damp_t) {
+  if (mu_p == 0) return ContactLaw::kFrictionless;
+  return damp_t > 0 ? ContactLaw::kFrictionDamped : ContactLaw::kFriction;
+}
+
+// Pairs [k0, k1) of the list.
+using PairLoop = void (*)(const PairArgs&, std::size_t k0, std::size_t k1);
+// One pair loop per contact law, indexed by ContactLaw.
+struct PairLoops { PairLoop at[kContactLaws]; };
+
 struct KernelSet {
   const char* name;  // "avx512", "avx2", "sse2" or "generic"
   int width;         // lanes
-  void (*pairs_friction)(const PairArgs&, std::size_t k0, std::size_t k1);
-  void (*pairs_frictionless)(const PairArgs&, std::size_t k0, std::size_t k1);
-  // With the tangential dashpot (ContactParams::damp_t > 0).
-  void (*pairs_friction_damped)(const PairArgs&, std::size_t k0, std::size_t k1);
+  PairLoops pairs;
   // Chunks [c0, c1).
   void (*gather)(const GatherArgs&, std::size_t c0, std::size_t c1);
+
+  PairLoop pair_loop(ContactLaw law) const { return pairs.at[static_cast<int>(law)]; }
 };
 
 // The kernel sets this build has, widest first; `supported` tells whether the CPU runs them.

@@ -2,8 +2,12 @@
 // defining NLRHEO_KERNEL_W (lanes: 2, 4 or 8), NLRHEO_KERNEL_NS (a namespace of its own),
 // NLRHEO_KERNEL_NAME (a string) and NLRHEO_KERNEL_SET (the KernelSet of kernel.hpp it defines).
 //
+// The contact laws themselves are policies in contact_laws.inc, included below: this file is
+// the machinery they run in (loading and transposing grain records, storing force records, the
+// pair loop over the list, the gather), written once for every law.
+//
 // Written with GCC vector extensions: `vd` is W doubles and + - * / and comparisons act
-// lane by lane, so the contact law below reads as the scalar one. Lane shuffles and sqrt use the
+// lane by lane, so a contact law reads as the scalar one. Lane shuffles and sqrt use the
 // instruction set's intrinsics where there is one. Nothing from the standard library is used:
 // this file is compiled with -m flags the CPU may lack, and an inline library function emitted
 // here could be the copy the linker keeps for the whole program.
@@ -127,54 +131,7 @@ NLRHEO_AI Grains load_grains(const Body* g, const std::int32_t* off) {
   return o;
 }
 
-// What the contact law gives one lane: force on i (fx, fz), F_t, and the new spring.
-struct PairOut { vd fx, fz, ft, xi; };
-
-// The contact law of kernel.hpp / system.hpp for W pairs, every lane in the scalar order of
-// operations. Lanes that do not touch give zeros.
-// DampedT adds the tangential dashpot -c_t v_t, c_t = ct_ratio c_ij, to the trial force; a
-// sliding contact then keeps the spring that gives the capped force with it (as LAMMPS).
-template <bool Friction, bool DampedT = false>
-NLRHEO_AI PairOut contact(const PairArgs& A, const std::int32_t* io, const std::int32_t* jo, vd sx,
-                          vd sz, vd damp, vd xi) {
-  const Grains a = load_grains(A.g, io), b = load_grains(A.g, jo);
-  const vd dx = (a.x - b.x) + sx, dz = (a.z - b.z) + sz;
-  const vd rs = a.r + b.r;
-  const vd d2 = dx * dx + dz * dz;
-  const vi touch = d2 < rs * rs;
-  const vd dist = sqrt(max_gt(d2, splat(1e-300)));
-  const vd inv = 1.0 / dist;
-  const vd nx = dx * inv, nz = dz * inv;
-  const vd dvx = a.vx - b.vx, dvz = a.vz - b.vz;
-  const vd vn = dvx * nx + dvz * nz;
-  const vd Fn = A.kn * (rs - dist) - damp * vn;
-  PairOut o;
-  if constexpr (Friction) {
-    const vd vt = (dvz * nx - dvx * nz) - (a.r * a.w + b.r * b.w);
-    const vd s0 = xi + vt * A.dt;
-    vd Ft0 = -A.kt * s0, dash = splat(0.0);
-    if constexpr (DampedT) {
-      dash = (damp * A.ct_ratio) * vt;
-      Ft0 = Ft0 - dash;
-    }
-    const vd cap = A.mu * max_gt(Fn, splat(0.0));
-    const vi slide = abs(Ft0) > cap;
-    const vd Ft = slide ? with_sign_of(cap, Ft0) : Ft0;
-    vd xi1;
-    if constexpr (DampedT) xi1 = slide ? -(Ft + dash) * (1.0 / A.kt) : s0;
-    else xi1 = slide ? -Ft * (1.0 / A.kt) : s0;
-    o.fx = zero_unless(touch, Fn * nx - Ft * nz);
-    o.fz = zero_unless(touch, Fn * nz + Ft * nx);
-    o.ft = zero_unless(touch, Ft);
-    o.xi = zero_unless(touch, xi1);
-  } else {
-    o.fx = zero_unless(touch, Fn * nx);
-    o.fz = zero_unless(touch, Fn * nz);
-    o.ft = splat(0.0);
-    o.xi = splat(0.0);
-  }
-  return o;
-}
+#include "contact_laws.inc"
 
 // Pair force records of W pairs at out[0..W-1]: (fx, fz, ft, 0, -fx, -fz, ft, 0) per pair,
 // the lanes transposed into records with shuffles.
@@ -224,17 +181,19 @@ NLRHEO_AI void store_force(PairForce& o, double fx, double fz, double ft) {
   o = PairForce{fx, fz, ft, 0.0, -fx, -fz, ft, 0.0};
 }
 
-// Pairs [k0, k1): full chunks of W with vector loads and stores; the last, partial chunk repeats
-// its last pair in the missing lanes and stores only the lanes that exist (the next pairs may
-// belong to another thread).
-template <bool Friction, bool DampedT = false>
+// Pairs [k0, k1) with the contact law Law (contact_laws.inc): full chunks of W with vector
+// loads and stores; the last, partial chunk repeats its last pair in the missing lanes and stores
+// only the lanes that exist (the next pairs may belong to another thread).
+template <class Law>
 void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
+  constexpr bool spring = Law::kSpring;
   std::size_t k = k0;
   for (; k + W <= k1; k += W) {
-    const PairOut o = contact<Friction, DampedT>(A, A.i_off + k, A.j_off + k, load(A.sx + k), load(A.sz + k),
-                                        load(A.damp + k), Friction ? load(A.xi + k) : splat(0.0));
+    const PairOut o = Law::force(A, load_grains(A.g, A.i_off + k), load_grains(A.g, A.j_off + k),
+                                 load(A.sx + k), load(A.sz + k), load(A.damp + k),
+                                 spring ? load(A.xi + k) : splat(0.0));
     store_forces(A.out + k, o.fx, o.fz, o.ft);
-    if constexpr (Friction) store(A.xi + k, o.xi);
+    if constexpr (spring) store(A.xi + k, o.xi);
   }
   if (k == k1) return;
   const int n = static_cast<int>(k1 - k);
@@ -247,20 +206,29 @@ void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
     sx[l] = A.sx[q];
     sz[l] = A.sz[q];
     damp[l] = A.damp[q];
-    xi[l] = Friction ? A.xi[q] : 0.0;
+    xi[l] = spring ? A.xi[q] : 0.0;
   }
-  const PairOut o = contact<Friction, DampedT>(A, io, jo, sx, sz, damp, xi);
+  const PairOut o = Law::force(A, load_grains(A.g, io), load_grains(A.g, jo), sx, sz, damp, xi);
   for (int l = 0; l < n; ++l) {
     store_force(A.out[k + static_cast<std::size_t>(l)], o.fx[l], o.fz[l], o.ft[l]);
-    if constexpr (Friction) A.xi[k + static_cast<std::size_t>(l)] = o.xi[l];
+    if constexpr (spring) A.xi[k + static_cast<std::size_t>(l)] = o.xi[l];
   }
 }
 
-void pairs_friction(const PairArgs& A, std::size_t k0, std::size_t k1) { pairs<true>(A, k0, k1); }
-void pairs_frictionless(const PairArgs& A, std::size_t k0, std::size_t k1) { pairs<false>(A, k0, k1); }
-void pairs_friction_damped(const PairArgs& A, std::size_t k0, std::size_t k1) {
-  pairs<true, true>(A, k0, k1);
+// The pair loop of every law in ContactLaws, at its ContactLaw's place.
+template <class... Laws>
+constexpr PairLoops pair_loops(LawList<Laws...>) {
+  static_assert(sizeof...(Laws) == kContactLaws, "one policy per ContactLaw");
+  PairLoops t{};
+  ((t.at[static_cast<int>(Laws::kId)] = &pairs<Laws>), ...);
+  return t;
 }
+constexpr PairLoops kPairLoops = pair_loops(ContactLaws{});
+static_assert([] {
+  for (PairLoop p : kPairLoops.at)
+    if (p == nullptr) return false;
+  return true;
+}(), "every ContactLaw needs its policy in ContactLaws");
 
 // The force sums of grain chunks [c0, c1) (kernel.hpp): each of the chunk's kChunk grains
 // adds its records (fx, fz, ft, 0) row by row, a record per vector operation (two with SSE2).
@@ -285,9 +253,7 @@ void gather(const GatherArgs& G, std::size_t c0, std::size_t c1) {
 
 // Declared in kernel.hpp (so of external linkage), constant-initialised.
 const KernelSet NLRHEO_KERNEL_SET = {NLRHEO_KERNEL_NAME, NLRHEO_KERNEL_W,
-                                     NLRHEO_KERNEL_NS::pairs_friction,
-                                     NLRHEO_KERNEL_NS::pairs_frictionless,
-                                     NLRHEO_KERNEL_NS::pairs_friction_damped,
+                                     NLRHEO_KERNEL_NS::kPairLoops,
                                      NLRHEO_KERNEL_NS::gather};
 
 }  // namespace nlrheo::dem::detail

@@ -31,8 +31,8 @@ struct StepView {
   const double *efx, *efz, *etq;
   std::size_t nf;
   const detail::KernelSet* isa;  // the W-lane loops
-  // The pair loop this contact law needs (frictionless, friction, friction with tangential
-  // dashpot), chosen once per view() so the loop itself has no branch on it.
+  // The pair loop of the scene's contact law (contact_laws.inc), chosen once per view() so the
+  // loop itself has no branch on it.
   void (*pairs)(const detail::PairArgs&, std::size_t, std::size_t);
   detail::PairArgs pa;           // their pair arrays and contact constants
   double grav, z_c;             // buffer forcing

@@ -42,9 +42,7 @@ struct Stepper {
     K.pa = {I->g.data(), I->pi_off.data(), I->pj_off.data(), I->sx.data(), I->sz.data(),
             I->damp.data(), I->xi.data(), I->pf.data(),
             c.kn, I->kt, c.mu_p, dt, c.damp_t};
-    K.pairs = c.mu_p == 0  ? K.isa->pairs_frictionless
-              : c.damp_t > 0 ? K.isa->pairs_friction_damped
-                             : K.isa->pairs_friction;
+    K.pairs = K.isa->pair_loop(detail::contact_law(c.mu_p, c.damp_t));
     K.grav = d.g;
     K.z_c = d.z_c;
     K.ga = {I->pf.data(), I->entry.data(), I->chunk_at.data(), I->sums.data()};

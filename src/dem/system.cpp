@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 #include <string>
 
+#include <fmt/format.h>
+
+#include "nlrheo/core/error.hpp"
 #include "system_impl.hpp"
 
 namespace nlrheo::dem {
@@ -37,7 +39,7 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
   I.n = n;
   // The pair loop addresses grains and pair forces by 32-bit byte offsets.
   if (n > (std::size_t{1} << 31) / (8 * sizeof(detail::PairForce)))
-    throw std::invalid_argument("dem::System: too many grains for 32-bit pair offsets");
+    throw InputError(fmt::format("dem::System: {} grains: too many for 32-bit pair offsets", n));
   I.nf = s.n_free;
   I.nb = s.n_bottom;
   double m_min = 0;
@@ -57,11 +59,13 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
     for (std::size_t k = 0; k < s.n_free; ++k) r_free = std::max(r_free, s.r[k]);
     const double min_period = 2.0 * (2.0 * r_free + kSkin);
     if (s.Lx < min_period || (drive.mode == WallMode::kNone && s.Lz < min_period))
-      throw std::invalid_argument("dem::System: periods must be at least 2 (2 r_max,free + skin) = " +
-                                  std::to_string(min_period) + " d");
+      throw InputError(fmt::format("dem::System: periods L_x = {:g} d{}: must be at least "
+                                   "2 (2 r_max,free + skin) = {} d", s.Lx,
+                                   drive.mode == WallMode::kNone ? fmt::format(", L_z = {:g} d", s.Lz) : "",
+                                   std::to_string(min_period)));
   }
   if (!(contact.damp_t >= 0 && std::isfinite(contact.damp_t)))
-    throw std::invalid_argument("dem::System: damp_t must be finite and >= 0");
+    throw InputError(fmt::format("dem::System: damp_t = {:g}: must be finite and >= 0", contact.damp_t));
   I.zeta = damping_ratio(contact.e);
   I.kt = 0.5 * contact.kn;
   // Stiffest pair: two of the lightest free grains (m_ij = m/2); with a single free grain the

@@ -1,11 +1,11 @@
 // Elastic, frictionless grains in a periodic box: energy has no drift, momentum is conserved.
 #include <cmath>
 #include <random>
-#include <stdexcept>
 
 #include <gtest/gtest.h>
 
 #include "helpers.hpp"
+#include "nlrheo/core/error.hpp"
 
 namespace nlrheo::dem {
 namespace {
@@ -245,7 +245,7 @@ TEST(Conservation, BoxTooSmallForTheNeighbourListIsRefused) {
   ContactParams c;
   EXPECT_THROW(System(testing::make_state({Grain{0.5, 0.5, 0.5}, Grain{1.6, 0.5, 0.5}}, 2.3, 20), c,
                       Drive{}),
-               std::invalid_argument);
+               InputError);
   EXPECT_NO_THROW(System(testing::make_state({Grain{0.5, 0.5, 0.5}, Grain{1.6, 0.5, 0.5}}, 2.4, 2.3),
                          c, Drive{WallMode::kVelocity}));
 }

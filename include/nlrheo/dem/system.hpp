@@ -30,7 +30,7 @@
 /// (M dV_x/dt = F_x,contacts ± tau L_x); the top wall's z obeys
 /// M dV_z/dt = F_z,contacts - P_w L_x. M is the sum of a wall's grain masses.
 ///
-/// Buffer forcing (optional, PHYSICS.md): f_z = m g [ -exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2) ],
+/// Buffer forcing (optional): f_z = m g [ -exp(-(z - z_c)^2/2) + exp(-(z + z_c)^2/2) ],
 /// z_c = (H + Delta)/2, skipped where both Gaussians are below 3e-18 (|z -+ z_c| > 9 d).
 ///
 /// Only what the configuration asks for is computed: the step loop is a template on
@@ -129,10 +129,11 @@ bool select_kernel_isa(const std::string& name);
 /// Owns a State and advances it. Not copyable (it owns threads).
 class System {
  public:
-  /// `threads` >= 1 worker threads (the caller's thread is one of them). Throws
-  /// std::invalid_argument if a period (L_x; L_z without walls) is below 2 (2 r_max + 0.2 d)
-  /// (r_max over free grains),
-  /// where the neighbour list's single periodic image per pair could miss a contact.
+  /// `threads` >= 1 worker threads (the caller's thread is one of them). Throws InputError
+  /// (nlrheo/core/error.hpp) if a period (L_x; L_z without walls) is below 2 (2 r_max + 0.2 d)
+  /// (r_max over free grains), where the neighbour list's single periodic image per pair could
+  /// miss a contact; if damp_t is negative or not finite; or if there are too many grains for
+  /// the pair loop's 32-bit offsets.
   System(State state, ContactParams contact, Drive drive, int threads = 1);
   ~System();
   System(const System&) = delete;

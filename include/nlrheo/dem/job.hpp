@@ -27,17 +27,32 @@
 
 namespace nlrheo::dem {
 
+/// Where a job's stepping is, as reported to DemJobOptions::on_status.
+struct DemProgress {
+  std::uint64_t step = 0;          ///< steps done (from step 0 of the run)
+  std::uint64_t total = 0;         ///< steps of the whole run
+  double time = 0;                 ///< simulated time, step * dt
+  double steps_per_second = 0;     ///< stepping rate of this process (0 before any step)
+  bool finished = false;           ///< the last report: stepping is over (completed or interrupted)
+};
+
 struct DemJobOptions {
   std::filesystem::path scene;          ///< scene file (not used with resume)
   std::vector<std::string> overrides;   ///< "section.key=value" (not allowed with resume)
   std::filesystem::path output;         ///< run folder; with resume, defaults to the resume folder
   std::filesystem::path resume;         ///< run folder holding checkpoint.bin
   int threads = 1;                      ///< >= 1; results do not depend on it
-  bool progress = true;                 ///< progress line on stderr, only when it is a terminal
+  bool progress = true;                 ///< report to on_status (false: never call it)
   bool plot = true;                     ///< make profiles.png
   /// Called from the job's thread after every chunk of steps (at most 2000) with the steps done
   /// and the total: lets a caller running several jobs (`nlrheo pipeline`) show their progress.
   std::function<void(std::uint64_t done, std::uint64_t total)> on_progress;
+  /// Called from the job's thread after every chunk of steps, and once with finished = true
+  /// when stepping ends (the CLI's progress line). The library itself prints nothing.
+  std::function<void(const DemProgress&)> on_status;
+  /// Called with each warning of the run (one line, without a prefix), as it arises; run.json
+  /// records them too (geometry_warning, plot_warning).
+  std::function<void(const std::string&)> on_warning;
   /// For tests: act as if a SIGINT arrived once this many steps (counted from step 0 of the
   /// run) are done. 0 = never.
   std::uint64_t interrupt_at_step = 0;

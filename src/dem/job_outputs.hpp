@@ -1,0 +1,51 @@
+#pragma once
+// What a DEM job (job.cpp) writes at the end of a completed run: the profile tables
+// (profiles.csv, profiles_blocks.csv), the wall series (walls.csv) and the summary that becomes
+// run.json. Formats: nlrheo/dem/job.hpp.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "job_schedule.hpp"
+#include "nlrheo/dem/measure.hpp"
+#include "nlrheo/dem/shear_cell.hpp"
+#include "nlrheo/dem/system.hpp"
+
+namespace nlrheo::dem::detail {
+
+// Mean surface heights of the two walls: row walls, the wall-grain centres -+ radii; amorphous
+// walls, the same over the grains exposed to the cell (walls.hpp). Also where the averaging
+// slabs begin.
+struct WallSurfaces { double bottom, top; };
+WallSurfaces wall_surfaces(const State& st, bool amorphous);
+
+// profiles.csv and profiles_blocks.csv.
+void write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc,
+                          const Profiles& pr, const ShearCellScene& sc, const JobSchedule& plan);
+// walls.csv (only when the accumulator kept the wall series).
+void write_wall_series(const std::filesystem::path& out, const ProfileAccumulator& acc, double dt);
+
+// What run.json records of a completed run besides the scene.
+struct RunFacts {
+  const ShearCellScene& sc;
+  const std::string& scene_name;
+  const std::vector<std::string>& overrides;
+  nlohmann::json resolved_scene;
+  const JobSchedule& plan;
+  const System& sys;
+  const ProfileAccumulator& acc;
+  const Profiles& pr;
+  bool resumed;
+  std::uint64_t start_step;
+  double loop_seconds;         // stepping time of this process
+  std::uint64_t loop_steps;    // steps of this process
+};
+
+// run.json's content; a warning it records (geometry_warning) is also passed to warn.
+nlohmann::json run_summary(const RunFacts& f, const std::function<void(const std::string&)>& warn);
+
+}  // namespace nlrheo::dem::detail

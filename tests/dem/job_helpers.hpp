@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/dem/job.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
+#include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 
 namespace nlrheo::dem::testing {
@@ -38,6 +40,18 @@ inline DemJobOptions tiny(const fs::path& out, std::vector<std::string> sets = {
 inline std::string slurp(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+// The tiny scene with one line replaced (to remove a key that an override cannot remove).
+inline fs::path tiny_variant(const std::string& name, const std::string& from, const std::string& to) {
+  const fs::path dir = fresh_dir(name + "_scene");
+  fs::create_directories(dir);
+  std::string text = slurp(kTiny);
+  const auto pos = text.find(from);
+  if (pos == std::string::npos) throw std::runtime_error("tiny scene has no '" + from + "'");
+  text.replace(pos, from.size(), to);
+  io::write_file_atomic(dir / "scene.toml", text);
+  return dir / "scene.toml";
 }
 
 // Reading the tiny scene with these overrides must fail with an InputError naming `key`.

@@ -49,14 +49,20 @@ target_link_libraries(nlrheo_core PRIVATE muparser::muparser)
 add_library(nlrheo_dem
   dem/checkpoint.cpp
   dem/job.cpp
+  dem/job_outputs.cpp
+  dem/job_schedule.cpp
   dem/kernel_avx2.cpp
   dem/kernel_avx512.cpp
   dem/kernel_baseline.cpp
   dem/kernel_select.cpp
   dem/lammps_data.cpp
   dem/measure.cpp
+  dem/neighbour_list.cpp
   dem/shear_cell.cpp
+  dem/state_transfer.cpp
+  dem/step_loop.cpp
   dem/system.cpp
+  dem/thread_shares.cpp
   dem/walls.cpp
 )
 add_library(nlrheo::dem ALIAS nlrheo_dem)
@@ -74,9 +80,11 @@ endif()
 # ---- nlrheo_calibration: fits (Eigen; no PETSc, no SUNDIALS) ---------------------------------
 add_library(nlrheo_calibration
   calibration/block_errors.cpp
-  calibration/campaign.cpp
+  calibration/calibrate_steps.cpp
+  calibration/calibration_json.cpp
   calibration/least_squares.cpp
   calibration/profile_fit.cpp
+  calibration/profile_inputs.cpp
   calibration/rate_windows.cpp
   calibration/rheology_fit.cpp
 )

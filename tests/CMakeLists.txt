@@ -1,5 +1,5 @@
 # One GoogleTest executable per folder; the folder name is the ctest label:
-#   unit, solver, solver2d, dem, calibration, cli, pipeline, mpi  (default run)     slow (own command: ctest -L slow)
+#   unit, solver, solver2d, dem, calibration, cli, pipeline, mpi, python  (default run)     slow (own command: ctest -L slow)
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -43,13 +43,16 @@ nlrheo_test_suite(dem LINK nlrheo_dem
   test_collision.cpp
   test_conservation.cpp
   test_friction.cpp
+  test_job_reports.cpp
   test_shear_cell.cpp
+  test_shear_cell_scene.cpp
   test_walls.cpp
 )
 nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_solvers  # solver: synthetic profiles
   SOURCES
   test_block_errors.cpp
-  test_campaign.cpp
+  test_calibrate_steps.cpp
+  test_calibration_options.cpp
   test_least_squares.cpp
   test_nonlinear_fit.cpp
   test_nu_estimators.cpp

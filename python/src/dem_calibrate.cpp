@@ -62,11 +62,15 @@ std::string dem_run(const SceneSource* scene, const fs::path& out, bool resume, 
         if (!callback_error) callback_error = std::current_exception();
       }
     };
+  std::vector<std::string> warnings;  // the job's thread collects them; Python warns afterwards
+  o.on_warning = [&warnings](const std::string& w) { warnings.push_back(w); };
   dem::DemJobResult r;
   {
     py::gil_scoped_release unlocked;
     r = dem::run_dem_job(o);
   }
+  for (const auto& w : warnings)
+    if (PyErr_WarnEx(PyExc_UserWarning, w.c_str(), 1) != 0) throw py::error_already_set();
   if (callback_error) std::rethrow_exception(callback_error);
   if (!r.completed)
     throw Error(fmt::format("interrupted by signal {} at step {}: checkpoint written; dem.run(out={}, resume=True) "

@@ -221,6 +221,7 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
       }
       o.progress = false;
       o.plot = plot;
+      o.on_warning = [&say, label](const std::string& w) { say(fmt::format("pipeline: {}: warning: {}", label, w)); };
       const std::size_t slot = todo[i];
       o.on_progress = [&progress, slot](std::uint64_t d, std::uint64_t t) {
         std::lock_guard lock(progress.m);

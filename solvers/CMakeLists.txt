@@ -4,5 +4,5 @@ add_library(nlrheo_solvers ${SOLVER_SOURCES})
 add_library(nlrheo::solvers ALIAS nlrheo_solvers)
 target_link_libraries(nlrheo_solvers
   PUBLIC nlrheo_core nlrheo_calibration Eigen3::Eigen
-  PRIVATE PkgConfig::PETSC MPI::MPI_C SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+  PRIVATE PkgConfig::PETSC MPI::MPI_C SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::nvecparallel_shared
           SUNDIALS::sunmatrixband_shared SUNDIALS::sunlinsolband_shared)

@@ -8,13 +8,13 @@
 
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
-#include <sundials/sundials_context.h>
 #include <sunlinsol/sunlinsol_band.h>
 #include <sunmatrix/sunmatrix_band.h>
 
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
+#include "sundials_support.hpp"
 
 namespace nlrheo {
 
@@ -63,51 +63,35 @@ int jac(realtype, N_Vector y, N_Vector, SUNMatrix J, void* user, N_Vector, N_Vec
   return 0;
 }
 
-/// RAII owner of the SUNDIALS objects of one march.
-struct Cvode {
-  SUNContext ctx = nullptr;
-  N_Vector y = nullptr;
-  SUNMatrix A = nullptr;
-  SUNLinearSolver LS = nullptr;
-  void* mem = nullptr;
-  ~Cvode() {
-    if (mem) CVodeFree(&mem);
-    if (LS) SUNLinSolFree(LS);
-    if (A) SUNMatDestroy(A);
-    if (y) N_VDestroy(y);
-    if (ctx) SUNContext_Free(&ctx);
-  }
-};
-
-void check(int flag, const char* call) {
-  if (flag < 0) throw ExternalError(fmt::format("SUNDIALS {} failed with flag {}", call, flag));
-}
+using sundials::check;
 
 }  // namespace
 
 PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<double> s, const PseudoTimeOptions& opt) {
   const std::size_t n = disc.size();
   Context c{disc, Tridiagonal(n), nullptr};
-  Cvode cv;
-  check(SUNContext_Create(nullptr, &cv.ctx), "SUNContext_Create");
-  cv.y = N_VNew_Serial(to_sun(n), cv.ctx);
-  std::copy(s.begin(), s.end(), N_VGetArrayPointer(cv.y));
-  cv.mem = CVodeCreate(CV_BDF, cv.ctx);
-  if (!cv.mem) throw ExternalError("CVodeCreate failed");
-  check(CVodeInit(cv.mem, rhs, 0.0, cv.y), "CVodeInit");
+  // Declared in creation order: freed in reverse, the context last.
+  sundials::Context ctx(sundials::make_context(nullptr));
+  sundials::Vector y(N_VNew_Serial(to_sun(n), ctx));
+  if (!y) throw ExternalError("N_VNew_Serial failed");
+  std::copy(s.begin(), s.end(), N_VGetArrayPointer(y));
+  sundials::Matrix A;
+  sundials::LinearSolver LS;
+  sundials::CvodeMemory mem(sundials::make_cvode_bdf(ctx));
+  check(CVodeInit(mem, rhs, 0.0, y), "CVodeInit");
   // s = ln I is O(1..100): absolute accuracy is what matters for a pre-conditioner of Newton.
-  check(CVodeSStolerances(cv.mem, 1e-6, 1e-8), "CVodeSStolerances");
-  check(CVodeSetUserData(cv.mem, &c), "CVodeSetUserData");
-  cv.A = SUNBandMatrix(to_sun(n), 1, 1, cv.ctx);
-  cv.LS = SUNLinSol_Band(cv.y, cv.A, cv.ctx);
-  check(CVodeSetLinearSolver(cv.mem, cv.LS, cv.A), "CVodeSetLinearSolver");
-  check(CVodeSetJacFn(cv.mem, jac), "CVodeSetJacFn");
-  check(CVodeSetMaxNumSteps(cv.mem, opt.max_steps), "CVodeSetMaxNumSteps");
-  check(CVodeSetMaxErrTestFails(cv.mem, 20), "CVodeSetMaxErrTestFails");
-  check(CVodeSetMaxConvFails(cv.mem, 50), "CVodeSetMaxConvFails");
+  check(CVodeSStolerances(mem, 1e-6, 1e-8), "CVodeSStolerances");
+  check(CVodeSetUserData(mem, &c), "CVodeSetUserData");
+  A.reset(SUNBandMatrix(to_sun(n), 1, 1, ctx));
+  LS.reset(SUNLinSol_Band(y, A, ctx));
+  check(CVodeSetLinearSolver(mem, LS, A), "CVodeSetLinearSolver");
+  check(CVodeSetJacFn(mem, jac), "CVodeSetJacFn");
+  check(CVodeSetMaxNumSteps(mem, opt.max_steps), "CVodeSetMaxNumSteps");
+  check(CVodeSetMaxErrTestFails(mem, 20), "CVodeSetMaxErrTestFails");
+  check(CVodeSetMaxConvFails(mem, 50), "CVodeSetMaxConvFails");
   // A poor guess can have jumps of tens in s between neighbours (I off by e^60): the first
   // steps must resolve the diffusion time of one cell, h^2/nu, and much less near such a jump.
-  check(CVodeSetInitStep(cv.mem, 1e-6 / disc.rate()), "CVodeSetInitStep");
+  check(CVodeSetInitStep(mem, 1e-6 / disc.rate()), "CVodeSetInitStep");
 
   PseudoTimeResult res;
   std::vector<double> f(n);
@@ -122,12 +106,12 @@ PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<doubl
   // scales range from h^2/nu (diffusion across a cell) to l^2/nu and beyond.
   double t = 0, tout = 1e-2;
   while (true) {
-    const int flag = CVode(cv.mem, tout, cv.y, &t, CV_NORMAL);
+    const int flag = CVode(mem, tout, y, &t, CV_NORMAL);
     long nst = 0;
-    CVodeGetNumSteps(cv.mem, &nst);
+    CVodeGetNumSteps(mem, &nst);
     res.steps = nst;
     res.t = t;
-    res.rate_norm = rate_norm(N_VGetArrayPointer(cv.y));
+    res.rate_norm = rate_norm(N_VGetArrayPointer(y));
     if (opt.verbose) std::fprintf(stderr, "  pseudo-time t = %.3e  steps = %ld  max|ds/dt| = %.3e\n", t, nst, res.rate_norm);
     if (flag < 0) {
       res.message = fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, CVodeGetReturnFlagName(flag));
@@ -144,10 +128,10 @@ PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<doubl
     }
     tout = std::min(tout * 4, opt.t_max);
   }
-  const double* y = N_VGetArrayPointer(cv.y);
+  const double* yv = N_VGetArrayPointer(y);
   bool finite = true;
-  for (std::size_t i = 0; i < n; ++i) finite = finite && std::isfinite(y[i]);
-  if (finite) std::copy(y, y + n, s.begin());
+  for (std::size_t i = 0; i < n; ++i) finite = finite && std::isfinite(yv[i]);
+  if (finite) std::copy(yv, yv + n, s.begin());
   return res;
 }
 

@@ -1,0 +1,62 @@
+#pragma once
+// The state of one Newton2D, shared by its three parts: the SNES set-up and solve
+// (newton2d.cpp), the CVODE pseudo-time march (newton2d_march.cpp) and the gradient
+// integration (newton2d_gradient.cpp). Private to the solvers layer.
+#include <exception>
+#include <vector>
+
+#include <petscdmda.h>
+#include <petscsnes.h>
+
+#include "nlrheo/solvers/newton2d.hpp"
+#include "petsc_handles.hpp"
+#include "petsc_support.hpp"
+
+namespace nlrheo {
+
+/// Configures the preconditioner of `ksp` for the 2D Jacobian (the choice resolved by
+/// resolve_preconditioner). `with_dm`: the KSP carries the DMDA, so geometric MG is possible.
+void configure_pc(KSP ksp, const StressField2D& f, Preconditioner choice, bool with_dm, MPI_Comm comm);
+
+struct Newton2D::Impl {
+  const Discretization2D& disc;
+  Solver2DOptions options;
+  MPI_Comm comm;
+  // Declared in creation order, so they are destroyed in reverse: J, snes, then the DMDA.
+  petsc::Handle<DM> da;
+  petsc::Handle<SNES> snes;
+  petsc::Handle<Mat> J;
+  std::vector<double> history;
+  int residual_evaluations = 0;
+  double last_inf_norm = 0;
+  std::exception_ptr error;  // exceptions never cross the C callbacks
+
+  Impl(const Discretization2D& d, const Solver2DOptions& o, MPI_Comm c) : disc(d), options(o), comm(c) {}
+
+  static Patch2D patch_of(const DMDALocalInfo* info) {
+    return Patch2D{info->xs, info->xm, info->ys, info->ym, info->gxs, info->gxm, info->gys, info->gym};
+  }
+
+  /// R on the owned patch from a ghosted array (PETSc's [j][i] arrays are contiguous).
+  void eval_residual(const DMDALocalInfo* info, PetscScalar** s, PetscScalar** R) const {
+    disc.residual(&s[info->gys][info->gxs], patch_of(info), &R[info->ys][info->xs]);
+  }
+  /// The Jacobian dR/ds at the ghosted patch `s` into `P` (assembled).
+  void assemble(const DMDALocalInfo* info, PetscScalar** s, Mat P) const;
+
+  /// The full-grid `s` (natural order) into the distributed vector `x` (this rank's part).
+  void to_global(const std::vector<double>& s, Vec x) const;
+  /// The full grid on every rank, in natural order j * n_x + i.
+  void gather(Vec x, std::vector<double>& s) const;
+
+  // SNES callbacks (newton2d.cpp).
+  static PetscErrorCode residual(DMDALocalInfo* info, void* s_, void* R_, void* ctx);
+  static PetscErrorCode jacobian(DMDALocalInfo* info, void* s_, Mat, Mat P, void* ctx);
+  static PetscErrorCode converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm, PetscReal fnorm,
+                                  SNESConvergedReason* reason, void* ctx);
+
+  /// The state of one pseudo-time march and CVODE's callbacks (newton2d_march.cpp).
+  struct March;
+};
+
+}  // namespace nlrheo

@@ -10,30 +10,12 @@
 #include <petscdmda.h>
 #include <petscsnes.h>
 
+#include "nlrheo/solvers/tridiagonal.hpp"
 #include "petsc_support.hpp"
 
 namespace nlrheo {
 
 namespace {
-// The Thomas algorithm on J x = b (no pivoting, like PETSc's LU; J's rows are diagonally
-// dominant or identity rows at walls). c is scratch of size n. False on a zero or non-finite
-// pivot. Shared by the PCSHELL and the serial path, so both take bit-identical steps.
-bool thomas_solve(const Tridiagonal& T, const double* b, double* x, double* c) {
-  const std::size_t n = T.size();
-  double d = T.diag[0];
-  bool ok = d != 0;
-  c[0] = T.upper[0] / d;
-  x[0] = b[0] / d;
-  for (std::size_t i = 1; i < n && ok; ++i) {
-    d = T.diag[i] - T.lower[i] * c[i - 1];
-    ok = d != 0 && std::isfinite(d);
-    c[i] = T.upper[i] / d;
-    x[i] = (b[i] - T.lower[i] * x[i - 1]) / d;
-  }
-  for (std::size_t i = n - 1; ok && i-- > 0;) x[i] -= c[i] * x[i + 1];
-  return ok;
-}
-
 // Sum of squares and max |.| in one pass (the sum in index order). A non-finite entry makes
 // the sum non-finite.
 struct Norms {
@@ -178,7 +160,7 @@ struct Newton1D::Impl {
     PetscScalar* xx;
     PetscCall(VecGetArrayRead(b, &bb));
     PetscCall(VecGetArray(x, &xx));
-    const bool ok = thomas_solve(self->tri, bb, xx, self->thomas_c.data());
+    const bool ok = solve_tridiagonal(self->tri, bb, xx, self->thomas_c.data());
     PetscCall(VecRestoreArray(x, &xx));
     PetscCall(VecRestoreArrayRead(b, &bb));
     if (!ok) PetscCall(PCSetFailedReason(pc, PC_FACTOR_NUMERIC_ZEROPIVOT));
@@ -299,7 +281,7 @@ bool Newton1D::Impl::solve_serial(std::span<double> s, NewtonResult& r) {
   constexpr double kMaxStep = 1e8;    // bt's maxstep (PETSc's default): larger steps get scaled
   while (reason == SNES_CONVERGED_ITERATING) {
     disc->jacobian(sx.data(), tri, 0, n);
-    if (!thomas_solve(tri, sR.data(), sy.data(), thomas_c.data())) return false;
+    if (!solve_tridiagonal(tri, sR.data(), sy.data(), thomas_c.data())) return false;
     // One pass: |y|, the bt line search's initial slope (F, J y), the trial point w = x - y, |w|.
     double ysq = 0, slope = 0, w_inf = 0;
     for (std::size_t i = 0; i < n; ++i) {

@@ -8,6 +8,7 @@
 
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/solvers/threshold.hpp"
+#include "nlrheo/solvers/tridiagonal.hpp"
 
 namespace nlrheo {
 
@@ -31,21 +32,6 @@ bool imposes_flow(const BoundaryCondition& bc) {
   return bc.type == BoundaryType::Local || (bc.type == BoundaryType::Dirichlet && bc.I > 0);
 }
 
-/// Solves the tridiagonal system J x = b in place (Thomas; J's rows are diagonally dominant
-/// or identity rows at walls, so no pivoting is needed).
-void solve_tridiagonal(const Tridiagonal& J, std::vector<double>& b) {
-  const std::size_t n = J.size();
-  std::vector<double> c(n);
-  double d = J.diag[0];
-  c[0] = J.upper[0] / d;
-  b[0] /= d;
-  for (std::size_t i = 1; i < n; ++i) {
-    d = J.diag[i] - J.lower[i] * c[i - 1];
-    c[i] = J.upper[i] / d;
-    b[i] = (b[i] - J.lower[i] * b[i - 1]) / d;
-  }
-  for (std::size_t i = n - 1; i-- > 0;) b[i] -= c[i] * b[i + 1];
-}
 }  // namespace
 
 Solver1D::Solver1D(Scene scene) : scene_(std::move(scene)), field_(build_stress_field(scene_)) { rebuild(); }
@@ -248,7 +234,8 @@ bool Solver1D::correct(Solution1D& sol) {
       disc_->jacobian(sol.s, J);
       double r2 = 0;
       for (double v : dx) r2 += v * v;
-      solve_tridiagonal(J, dx);
+      // A zero pivot is a failed pass: s stays untouched and Newton takes over from it.
+      if (!solve_tridiagonal(J, dx)) break;
       double change = 0;
       for (std::size_t i = 0; i < n; ++i) change += dx[i] * dx[i];
       change = std::sqrt(change);
@@ -333,9 +320,10 @@ Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) 
     disc_->jacobian(sol.s, J);
     std::vector<double> v(n);
     disc_->stress_derivative(sol.s.data(), v.data());
-    solve_tridiagonal(J, v);
-    double dU = 0;
-    {
+    // A zero pivot leaves no derivative: dU = NaN sends the step below to its fallback.
+    const bool solved = solve_tridiagonal(J, v);
+    double dU = solved ? 0 : std::numeric_limits<double>::quiet_NaN();
+    if (solved) {
       // U is linear in I: U = sum_i q_i I_i, so dU/ds_i = q_i I_i. q from the velocity rule.
       for (std::size_t i = 0; i < n; ++i) {
         double q = W[i] * field_.sign[i] * std::sqrt(field_.P[i]);

@@ -24,7 +24,8 @@ foreach(label unit solver solver2d dem calibration cli pipeline slow)
   if(label STREQUAL "cli")
     add_dependencies(test_cli nlrheo)
   endif()
-  gtest_discover_tests(test_${label} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  # NO_PRETTY_VALUES: the parameterised suites name their cases; no raw parameter bytes in ctest names.
+  gtest_discover_tests(test_${label} NO_PRETTY_VALUES PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endforeach()
 
 # mpi: the 2D solver on two ranks against one rank (issue 5). OpenMPI refuses root without the

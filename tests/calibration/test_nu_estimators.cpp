@@ -182,7 +182,12 @@ TEST_P(BulkCreepRecovery, NoisyProfilesGiveNuWithinTheirErrors) {
   EXPECT_LT(rel_err_max, GetParam() < 1 ? 0.1 : 1.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(BothSidesOfYield, BulkCreepRecovery, ::testing::Values(0.7, 0.85, 0.95, 1.2, 1.5));
+INSTANTIATE_TEST_SUITE_P(BothSidesOfYield, BulkCreepRecovery, ::testing::Values(0.7, 0.85, 0.95, 1.2, 1.5),
+                         [](const auto& info) {  // Y_b as the name: Y_b_0p7 ...
+                           std::string name = fmt::format("Y_b_{}", info.param);
+                           std::replace(name.begin(), name.end(), '.', 'p');
+                           return name;
+                         });
 
 TEST(BulkCreep, TheLawsCovariancePropagatesIntoNuAsARefitWouldMoveIt) {
   // Below yield the decay rate ties nu to mu_c (linear response: the decay fixes l_<^2 =

@@ -30,6 +30,16 @@ inline std::string describe(const HardCase& c) {
                      c.velocity_control ? "velocity" : "stress");
 }
 
+/// The case as a test name: material (alpha = 1: frictional, 0.5: frictionless), Y_b, nu, H,
+/// grid, walls and control, e.g. frictional_Y_b_0p999_nu_8_H_10_n_16_local_walls_stress_control.
+struct HardCaseName {
+  std::string operator()(const ::testing::TestParamInfo<HardCase>& info) const {
+    const HardCase& c = info.param;
+    return param_name(fmt::format("{} Y_b {} nu {} H {} n {} {} walls {} control", c.alpha == 1.0 ? "frictional" : "frictionless",
+                                  c.Y_b, c.nu, c.H, c.n, c.walls, c.velocity_control ? "velocity" : "stress"));
+  }
+};
+
 inline std::string hard_scene(const HardCase& c, const std::string& control_line, const char* scheme = "compact4") {
   // Buffers above yield: P_w = Y_b / 1.5 gives Y = 1.5 at the walls (capped at P_b).
   const double P_w = std::min(1.0, c.Y_b / 1.5);

@@ -60,7 +60,8 @@ TEST_P(ConvergenceOrder, MatchesFormalOrder) {
 
 INSTANTIATE_TEST_SUITE_P(Schemes, ConvergenceOrder,
                          ::testing::Values(Case{"second_order", 401, 2.0}, Case{"compact4", 1601, 4.0},
-                                           Case{"compact6", 401, 6.0, true}));
+                                           Case{"compact6", 401, 6.0, true}),
+                         [](const auto& info) { return std::string(info.param.scheme); });
 
 }  // namespace
 }  // namespace nlrheo

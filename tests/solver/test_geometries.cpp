@@ -56,7 +56,8 @@ INSTANTIATE_TEST_SUITE_P(
         VcCase{"cell above yield", fmt::format("{}[cell]\nP_w=0.8\nY_b=1.3\n[grid]\nn=1101\n", test::kFrictionless), "cell.Y_b", "cell.U_w"},
         VcCase{"slab", fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nL=30\nY=1.2\n[grid]\nn=601\n[boundary.bottom]\ntype='dirichlet'\nI=0.3\n[boundary.top]\ntype='neumann'\n", test::kFrictional), "slab.Y", "slab.U_w"},
         VcCase{"annulus", fmt::format("[scene]\ngeometry='annulus'\n{}[annulus]\nR_i=20\nR_o=50\nY_i=1.6\n[grid]\nn=601\n", test::kFrictional), "annulus.Y_i", "annulus.U_i"},
-        VcCase{"planar gravity", fmt::format("[scene]\ngeometry='planar_gravity'\n{}[planar_gravity]\nL=40\nphi_g=0.05\nY_top=1.5\n[grid]\nn=801\n", test::kFrictional), "planar_gravity.Y_top", "planar_gravity.U_w"}));
+        VcCase{"planar gravity", fmt::format("[scene]\ngeometry='planar_gravity'\n{}[planar_gravity]\nL=40\nphi_g=0.05\nY_top=1.5\n[grid]\nn=801\n", test::kFrictional), "planar_gravity.Y_top", "planar_gravity.U_w"}),
+    [](const auto& info) { return test::param_name(info.param.name); });
 
 // ---- incline --------------------------------------------------------------------------------
 std::string incline(double h, double theta, int n = 2001) {

@@ -6,11 +6,12 @@ namespace {
 
 class HardCases : public ::testing::TestWithParam<test::HardCase> {};
 TEST_P(HardCases, EndFlowingStaticOrClearError) { test::run_hard_case(GetParam()); }
-INSTANTIATE_TEST_SUITE_P(Matrix, HardCases, ::testing::ValuesIn(test::hard_matrix(false)));
+INSTANTIATE_TEST_SUITE_P(Matrix, HardCases, ::testing::ValuesIn(test::hard_matrix(false)), test::HardCaseName{});
 
 class HardCasesCompact6 : public ::testing::TestWithParam<test::HardCase> {};
 TEST_P(HardCasesCompact6, EndFlowingStaticOrClearError) { test::run_hard_case(GetParam(), "compact6"); }
-INSTANTIATE_TEST_SUITE_P(Matrix, HardCasesCompact6, ::testing::ValuesIn(test::hard_matrix_compact6()));
+INSTANTIATE_TEST_SUITE_P(Matrix, HardCasesCompact6, ::testing::ValuesIn(test::hard_matrix_compact6()),
+                         test::HardCaseName{});
 
 // A step in Y (discontinuous stress) and a deep creeping layer where I spans > 100 decades.
 TEST(HardCases, StepInStressConverges) {

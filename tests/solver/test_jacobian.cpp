@@ -83,7 +83,12 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{kJop, "compact4", "local", "neumann"},
                       Case{test::kFrictional, "compact6", "local", "local"},
                       Case{test::kFrictionless, "compact6", "dirichlet", "neumann"},
-                      Case{kJop, "compact6", "neumann", "dirichlet"}));
+                      Case{kJop, "compact6", "neumann", "dirichlet"}),
+    [](const auto& info) {
+      const Case& c = info.param;
+      const char* law = c.rheology == kJop ? "jop" : c.rheology == test::kFrictional ? "frictional" : "frictionless";
+      return test::param_name(fmt::format("{} {} bottom {} top {}", law, c.scheme, c.bottom, c.top));
+    });
 
 }  // namespace
 }  // namespace nlrheo

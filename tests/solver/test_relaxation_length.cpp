@@ -72,7 +72,9 @@ std::vector<Case> all_cases() {
   return cases;
 }
 
-INSTANTIATE_TEST_SUITE_P(PaperParameters, RelaxationLength, ::testing::ValuesIn(all_cases()));
+INSTANTIATE_TEST_SUITE_P(PaperParameters, RelaxationLength, ::testing::ValuesIn(all_cases()), [](const auto& info) {
+  return test::param_name(fmt::format("{} Y {} {}", info.param.name, info.param.Y, info.param.scheme));
+});
 
 }  // namespace
 }  // namespace nlrheo

@@ -6,6 +6,8 @@ add_library(nlrheo_solvers
   discretization2d.cpp
   newton1d.cpp
   newton2d.cpp
+  newton2d_gradient.cpp
+  newton2d_march.cpp
   nonlinear_fit.cpp
   nu_estimates.cpp
   petsc_support.cpp
@@ -17,9 +19,10 @@ add_library(nlrheo_solvers
   solve2d.cpp
   sweep.cpp
   threshold.cpp
+  tridiagonal.cpp
 )
 add_library(nlrheo::solvers ALIAS nlrheo_solvers)
 target_link_libraries(nlrheo_solvers
   PUBLIC nlrheo_core nlrheo_calibration Eigen3::Eigen
-  PRIVATE PkgConfig::PETSC MPI::MPI_C SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+  PRIVATE PkgConfig::PETSC MPI::MPI_C SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::nvecparallel_shared
           SUNDIALS::sunmatrixband_shared SUNDIALS::sunlinsolband_shared)

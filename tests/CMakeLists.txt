@@ -13,7 +13,8 @@ function(nlrheo_test_suite label)
   target_link_libraries(test_${label} PRIVATE ${arg_LINK} GTest::gtest_main)
   target_compile_definitions(test_${label} PRIVATE
     NLRHEO_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLRHEO_BINARY="$<TARGET_FILE:nlrheo>")
-  gtest_discover_tests(test_${label} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  # NO_PRETTY_VALUES: the parameterised suites name their cases; no raw parameter bytes in ctest names.
+  gtest_discover_tests(test_${label} NO_PRETTY_VALUES PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 nlrheo_test_suite(unit LINK nlrheo_core
@@ -33,6 +34,7 @@ nlrheo_test_suite(solver LINK nlrheo_solvers
   test_shear_cell.cpp
   test_sweep.cpp
   test_threshold.cpp
+  test_tridiagonal.cpp
 )
 nlrheo_test_suite(solver2d LINK nlrheo_solvers
   SOURCES

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The paper's shear cell solved with scipy.integrate.solve_bvp: the peer of bench_accuracy_cost.
 
-Problem (PHYSICS.md, d = rho = 1): nu I'' = I (1 - mu_a(z)/mu(I)) on z in [-L, L], L = H/2 + Delta,
+Problem (docs/physics.md#non-local-law, #pressure-profile; d = rho = 1): nu I'' = I (1 - mu_a(z)/mu(I)) on z in [-L, L], L = H/2 + Delta,
 mu_a = tau/P(z), tau = Y_b mu_c P_b, P(z) = P_w + (P_b - P_w) F(z)/F(0) with
 F(z) = Phi(z+z_c) - Phi(z_c-L) - Phi(z-z_c) + Phi(-L-z_c), z_c = (H+Delta)/2, and
 I = I_loc(Y(z)) at both walls. Power law mu(I) = mu_c + b I^alpha.

@@ -59,7 +59,7 @@ TEST(DemSlow, WiderCellWithoutBuffersIsLinearAndCarriesPw) {
 
 TEST(DemSlow, BufferForcingRaisesBulkPressure) {
   // One buffer adds P_b - P_w = integral of the force density = phi rho g sqrt(2 pi) d
-  // (PHYSICS.md) when its Gaussian lies inside the cell; Delta = 5 keeps it there.
+  // (docs/physics.md#pressure-profile) when its Gaussian lies inside the cell; Delta = 5 keeps it there.
   const double g = 0.4;
   const auto r = run("buffer", {"dem.N=700", "cell.H=16", "cell.Delta=5", "buffer.g=0.4",
                                 "run.t_transient=60", "run.t_average=100"});

@@ -1,7 +1,7 @@
 #pragma once
 /// The discrete 1D non-local law in the log variable s = ln I.
 ///
-/// Continuous form (PHYSICS.md):  nu d^2 I'' = I g(z, I),   g = 1 - mu_a(z)/mu(I).
+/// Continuous form (docs/physics.md#non-local-law):  nu d^2 I'' = I g(z, I),   g = 1 - mu_a(z)/mu(I).
 /// Dividing by I_i makes only differences of s appear, so a creeping zone where I spans
 /// hundreds of decades stays well scaled. With a = s_{i+1} - s_i, b = s_{i-1} - s_i,
 /// c = h^2/nu and g_j = g(z_j, s_j), the residual of row i is

@@ -1,7 +1,7 @@
 #pragma once
 /// The discrete 2D non-local law in the log variable s = ln I (second order, 5-point).
 ///
-/// Continuous form (PHYSICS.md): nu d^2 Laplacian(I) = I g(x, z, I),  g = 1 - mu_a/mu(I).
+/// Continuous form (docs/physics.md#non-local-law): nu d^2 Laplacian(I) = I g(x, z, I),  g = 1 - mu_a/mu(I).
 /// Divided by I only differences of s appear. With a_E = s_{i+1,j} - s_{i,j} (and W, N, S
 /// alike), w_x = k/h_x^2, w_z = k/h_z^2, k = 1/(1/h_x^2 + 1/h_z^2) and c = k/nu, row (i, j) is
 ///

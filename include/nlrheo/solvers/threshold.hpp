@@ -3,7 +3,7 @@
 ///
 /// I = 0 is then always a solution. Linearising nu Laplacian(I) = I (1 - mu_a/mu(I)) about
 /// I = 0 (where mu -> mu_c) gives the operator A psi = -nu Laplacian(psi) + (1 - Y) psi; a
-/// flowing solution branches off only when its lowest eigenvalue is negative (PHYSICS.md; on
+/// flowing solution branches off only when its lowest eigenvalue is negative (docs/physics.md#static-solution, #incline-threshold; on
 /// an incline with I = 0 at the base and dI/dz = 0 at the surface this is h > h_stop =
 /// (pi/2) sqrt(nu/(Y - 1))). Discretised with second-order differences (mirror ghosts at
 /// Neumann ends, no-flow ends removed, conservative polar form when r is given), A is similar

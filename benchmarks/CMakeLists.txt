@@ -9,5 +9,5 @@ set(BENCH_SOURCES
 foreach(src IN LISTS BENCH_SOURCES)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE nlrheo_solvers nlrheo_dem nlrheo_calibration)
+  target_link_libraries(${name} PRIVATE nlrheo_app nlrheo_solvers nlrheo_dem nlrheo_calibration)
 endforeach()

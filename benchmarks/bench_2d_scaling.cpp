@@ -8,7 +8,7 @@
 //   bench_2d_scaling --n 512 --pc mg --scene data/scenes/field2d_shear_band.toml
 //   mpirun -n 2 bench_2d_scaling --n 1024          # (as root: OMPI_ALLOW_RUN_AS_ROOT=1 ...)
 //   benchmarks/run_2d_scaling.sh                   # the whole table and plot of RESULTS.md
-//   bench_2d_scaling --scene S.toml --out DIR      # run_solve2d (what `nlrheo solve` does) on S as written
+//   bench_2d_scaling --scene S.toml --out DIR      # app::solve2d_into (what `nlrheo solve` does) on S as written
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -20,6 +20,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/app/outputs.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/solvers/solve2d.hpp"
 
@@ -30,7 +31,7 @@ int main(int argc, char** argv) {
   std::string pc = "auto";
   int n = 128;
   bool header = false;
-  std::string out_dir;  // --out DIR: the whole `nlrheo solve` path (run_solve2d) at the scene's own grid
+  std::string out_dir;  // --out DIR: the whole `nlrheo solve` path (app::solve2d_into) at the scene's own grid
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--n" && i + 1 < argc) n = std::atoi(argv[++i]);
@@ -47,7 +48,11 @@ int main(int argc, char** argv) {
     if (!out_dir.empty()) {
       nlrheo::ParamReader r = nlrheo::ParamReader::from_file(scene_path);
       (void)r.get_string("scene.geometry");
-      return nlrheo::run_solve2d(r, out_dir, false, false);
+      std::vector<std::string> warnings;
+      const auto solved = nlrheo::app::solve2d_into(r, out_dir, true, warnings);
+      for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
+      std::cout << nlrheo::to_string(solved.solution.status) << ": " << solved.solution.message << "\n";
+      return 0;
     }
     // Warm-up: PETSc/MPI start-up (0.1-0.2 s) is not part of the solve being measured.
     {

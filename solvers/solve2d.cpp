@@ -2,14 +2,12 @@
 
 #include <algorithm>
 #include <chrono>
-#include <iostream>
 #include <cmath>
 #include <limits>
 
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/io/plot.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/solvers/discretization2d.hpp"
 #include "petsc_support.hpp"
@@ -160,49 +158,11 @@ Solution2D solve_scene2d(const Scene2D& scene, bool on_world) {
   return sol;
 }
 
-int run_solve2d(ParamReader& reader, const std::filesystem::path& out, bool no_plot, bool quiet) {
-  const Scene2D scene = read_scene2d(reader);
-  reader.finish();
+bool output_rank() {
   petsc::ensure_initialized();
   int rank = 0;
   MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
-
-  const Solution2D sol = solve_scene2d(scene);
-  const auto summary = summary2d_json(scene, reader.resolved(), sol);
-  const char* fields[] = {"field.vtr", "field.csv", "field.png"};
-  if (sol.status == Status2D::Failed) {
-    if (rank == 0) {
-      io::ensure_directory(out);
-      for (const char* name : fields) std::filesystem::remove(out / name);
-      io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
-    }
-    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
-  }
-  if (rank == 0) {
-    io::ensure_directory(out);
-    io::write_file_atomic(out / "field.vtr", field_vtr(sol));
-    io::write_file_atomic(out / "field.csv",
-                          field_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1; node (i, j) in row j * n_x + i"
-                                                               " (n_x = {}, n_z = {})",
-                                                               reader.source_name(), scene.field.n_x, scene.field.n_z)));
-    io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
-    if (!no_plot) {
-      const auto plot = io::run_plot("field", {(out / "field.csv").string(), (out / "summary.json").string(),
-                                               (out / "field.png").string()});
-      if (!plot.ok) std::cerr << "warning: " << plot.message << "\n";
-    }
-    if (!quiet) {
-      std::cout << fmt::format("{}: {} ({})\n", reader.source_name(), to_string(sol.status), sol.message);
-      std::cout << fmt::format("  {} x {} nodes on {} rank(s), {:.3g} s\n", scene.field.n_x, scene.field.n_z, sol.ranks,
-                               sol.seconds);
-      if (!sol.u.empty())
-        std::cout << fmt::format("  anti-plane velocity: u_y in [{:.6g}, {:.6g}], gradient mismatch {:.2e}\n",
-                                 *std::min_element(sol.u.begin(), sol.u.end()),
-                                 *std::max_element(sol.u.begin(), sol.u.end()), sol.velocity_mismatch);
-      std::cout << fmt::format("  wrote {}\n", out.string());
-    }
-  }
-  return kExitOk;
+  return rank == 0;
 }
 
 }  // namespace nlrheo

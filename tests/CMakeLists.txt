@@ -36,7 +36,7 @@ nlrheo_test_suite(solver LINK nlrheo_solvers
   test_threshold.cpp
   test_tridiagonal.cpp
 )
-nlrheo_test_suite(solver2d LINK nlrheo_solvers
+nlrheo_test_suite(solver2d LINK nlrheo_app  # app: the outputs of `nlrheo solve`
   SOURCES
   test_solver2d.cpp
 )

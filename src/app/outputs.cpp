@@ -32,6 +32,42 @@ void write_solve1d(const fs::path& out, const Solution1D& sol, const nlohmann::j
   }
 }
 
+void write_solve2d(const fs::path& out, const Scene2D& scene, const Solution2D& sol, const nlohmann::json& summary,
+                   const std::string& source_name, bool plot, std::vector<std::string>& warnings) {
+  const bool writer = output_rank();
+  const char* fields[] = {"field.vtr", "field.csv", "field.png"};
+  if (sol.status == Status2D::Failed) {
+    if (writer) {
+      io::ensure_directory(out);
+      for (const char* name : fields) fs::remove(out / name);
+      io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+    }
+    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
+  }
+  if (!writer) return;
+  io::ensure_directory(out);
+  io::write_file_atomic(out / "field.vtr", field_vtr(sol));
+  io::write_file_atomic(out / "field.csv",
+                        field_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1; node (i, j) in row "
+                                                             "j * n_x + i (n_x = {}, n_z = {})",
+                                                             source_name, scene.field.n_x, scene.field.n_z)));
+  io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+  if (plot) {
+    const auto r = io::run_plot("field", {(out / "field.csv").string(), (out / "summary.json").string(),
+                                          (out / "field.png").string()});
+    if (!r.ok) warnings.push_back(r.message);
+  }
+}
+
+Solved2D solve2d_into(ParamReader& reader, const fs::path& out, bool plot, std::vector<std::string>& warnings) {
+  Solved2D r{read_scene2d(reader), {}};
+  reader.finish();
+  r.solution = solve_scene2d(r.scene);
+  write_solve2d(out, r.scene, r.solution, summary2d_json(r.scene, reader.resolved(), r.solution), reader.source_name(),
+                plot, warnings);
+  return r;
+}
+
 nlohmann::json sweep_summary(const SweepResult& r, std::size_t values, const nlohmann::json& resolved_first) {
   int failed = 0, flowing = 0, stat = 0, transitions = 0;
   for (const auto& row : r.rows) {

@@ -5,6 +5,7 @@
 // on any problem, before the output folder is touched), solve, then write each file
 // atomically. A numerical failure writes summary.json with status "failed" and diagnostics,
 // removes any stale profile from an earlier run, and exits 3.
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -32,6 +33,25 @@ struct SolveArgs {
   bool quiet = false;
 };
 
+// `geometry = "field2d"`: the 2D scene reader, the (collective) solve, the outputs on rank 0.
+int run_solve2d(ParamReader& reader, const SolveArgs& a) {
+  std::vector<std::string> warnings;
+  const auto [scene, sol] = app::solve2d_into(reader, a.out, !a.no_plot, warnings);
+  if (!output_rank()) return kExitOk;
+  for (const auto& w : warnings) warn(w);
+  if (!a.quiet) {
+    std::cout << fmt::format("{}: {} ({})\n", reader.source_name(), to_string(sol.status), sol.message);
+    std::cout << fmt::format("  {} x {} nodes on {} rank(s), {:.3g} s\n", scene.field.n_x, scene.field.n_z, sol.ranks,
+                             sol.seconds);
+    if (!sol.u.empty())
+      std::cout << fmt::format("  anti-plane velocity: u_y in [{:.6g}, {:.6g}], gradient mismatch {:.2e}\n",
+                               *std::min_element(sol.u.begin(), sol.u.end()),
+                               *std::max_element(sol.u.begin(), sol.u.end()), sol.velocity_mismatch);
+    std::cout << fmt::format("  wrote {}\n", std::filesystem::path(a.out).string());
+  }
+  return kExitOk;
+}
+
 int run_solve(const SolveArgs& a) {
   ParamReader reader = a.scene.empty()
                            ? ParamReader::from_string(embedded_scene("shear_cell_frictional"),
@@ -40,7 +60,7 @@ int run_solve(const SolveArgs& a) {
   for (const auto& s : a.sets) reader.apply_override(s);
   // 2D fields have their own scene reader and outputs (field.vtr, field.csv, field.png).
   if (reader.has("scene.geometry") && reader.get_string("scene.geometry") == "field2d")
-    return run_solve2d(reader, a.out, a.no_plot, a.quiet);
+    return run_solve2d(reader, a);
   const Scene scene = read_scene(reader);
   reader.finish();
 

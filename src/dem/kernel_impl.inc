@@ -224,11 +224,17 @@ constexpr PairLoops pair_loops(LawList<Laws...>) {
   return t;
 }
 constexpr PairLoops kPairLoops = pair_loops(ContactLaws{});
-static_assert([] {
-  for (PairLoop p : kPairLoops.at)
-    if (p == nullptr) return false;
+// Checked on the ids, not on the table's pointers: comparing a function's address with null is
+// not a constant expression under -fsanitize=address (GCC 12).
+template <class... Laws>
+constexpr bool covers_every_law(LawList<Laws...>) {
+  bool seen[kContactLaws] = {};
+  ((seen[static_cast<int>(Laws::kId)] = true), ...);
+  for (bool s : seen)
+    if (!s) return false;
   return true;
-}(), "every ContactLaw needs its policy in ContactLaws");
+}
+static_assert(covers_every_law(ContactLaws{}), "every ContactLaw needs its policy in ContactLaws");
 
 // The force sums of grain chunks [c0, c1) (kernel.hpp): each of the chunk's kChunk grains
 // adds its records (fx, fz, ft, 0) row by row, a record per vector operation (two with SSE2).

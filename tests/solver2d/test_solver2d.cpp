@@ -1,6 +1,6 @@
 // The 2D solver (issue 5): agreement with the 1D solver, manufactured solutions (observed order 2
 // in each direction, exact recovery of a discrete solution), the analytic Jacobian, boundary
-// conditions (periodic, mixed, a step in Y), the outputs of run_solve2d and scene validation.
+// conditions (periodic, mixed, a step in Y), the outputs of `nlrheo solve` (app::solve2d_into) and scene validation.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/param_reader.hpp"
@@ -340,12 +341,14 @@ TEST(Solver2D, AntiplaneVelocityOfALayeredFieldIsTheIntegral) {
 }
 
 // ---- outputs through the CLI entry point --------------------------------------------------
-TEST(Solver2D, RunSolve2DWritesAllOutputs) {
+TEST(Solver2D, Solve2DIntoWritesAllOutputs) {
   const auto out = std::filesystem::temp_directory_path() / fmt::format("nlrheo-2d-out-{}", ::getpid());
   std::filesystem::remove_all(out);
   ParamReader p = ParamReader::from_string("[scene]\ngeometry='field2d'\n" + test2d::step_scene(33, 17), "<test>");
   (void)p.get_string("scene.geometry");  // the dispatcher reads [scene]
-  ASSERT_EQ(run_solve2d(p, out, /*no_plot=*/false, /*quiet=*/true), kExitOk);
+  std::vector<std::string> warnings;
+  (void)app::solve2d_into(p, out, /*plot=*/true, warnings);
+  EXPECT_TRUE(warnings.empty()) << warnings.front();
   for (const char* name : {"field.vtr", "field.csv", "summary.json", "field.png"})
     EXPECT_TRUE(std::filesystem::is_regular_file(out / name)) << name;
   std::ifstream vtr(out / "field.vtr");
@@ -366,7 +369,8 @@ TEST(Solver2D, FailureWritesFailedSummaryAndThrows) {
   io::write_file_atomic(out / "field.csv", "stale");
   ParamReader p = ParamReader::from_string(test2d::step_scene(33, 17, "[solver]\nmax_iterations=1\npseudo_time='never'\n"),
                                            "<test>");
-  EXPECT_THROW(run_solve2d(p, out, true, true), SolverError);
+  std::vector<std::string> warnings;
+  EXPECT_THROW(app::solve2d_into(p, out, false, warnings), SolverError);
   EXPECT_FALSE(std::filesystem::exists(out / "field.csv"));
   std::ifstream js(out / "summary.json");
   EXPECT_EQ(nlohmann::json::parse(js)["status"], "failed");

@@ -1,5 +1,5 @@
 #pragma once
-/// The output folders of `nlrheo solve` (1D) and `nlrheo sweep`, written by one function each so
+/// The output folders of `nlrheo solve` (1D and 2D) and `nlrheo sweep`, written by one function each so
 /// that the command line and the Python module (python/) write the same files to the last byte.
 /// Every file is written atomically; nothing here prints.
 #include <filesystem>
@@ -8,7 +8,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
+#include "nlrheo/solvers/solve2d.hpp"
 #include "nlrheo/solvers/sweep.hpp"
 
 namespace nlrheo::app {
@@ -19,6 +21,23 @@ namespace nlrheo::app {
 /// `warnings`.
 void write_solve1d(const std::filesystem::path& out, const Solution1D& sol, const nlohmann::json& summary,
                    const std::string& source_name, bool plot, std::vector<std::string>& warnings);
+
+/// The same for a 2D field (`geometry = "field2d"`): field.vtr, field.csv, summary.json and, with
+/// `plot`, field.png, written on the output rank only (under MPI every rank calls it). A failed
+/// solution: summary.json only, stale field files removed, SolverError thrown on every rank.
+void write_solve2d(const std::filesystem::path& out, const Scene2D& scene, const Solution2D& sol,
+                   const nlohmann::json& summary, const std::string& source_name, bool plot,
+                   std::vector<std::string>& warnings);
+
+/// `nlrheo solve` of a field2d scene without its printing: reads the scene from `reader` (and
+/// finishes it: InputError for any bad or unknown key), solves (collective), writes the folder
+/// (write_solve2d). The command line, the tests and the 2D benchmark all call this.
+struct Solved2D {
+  Scene2D scene;
+  Solution2D solution;
+};
+Solved2D solve2d_into(ParamReader& reader, const std::filesystem::path& out, bool plot,
+                      std::vector<std::string>& warnings);
 
 /// sweep.json's content: the row counts, solves, seconds, the divergence exponents and the
 /// resolved scene of the first value.

@@ -61,10 +61,7 @@ std::string field_vtr(const Solution2D& sol);
 /// status, solver diagnostics, ranges of the fields, the resolved scene, version, git revision.
 nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolved, const Solution2D& sol);
 
-/// `nlrheo solve` for `[scene] geometry = "field2d"`: reads the 2D scene from `reader`, calls
-/// `reader.finish()`, solves, and writes field.vtr, field.csv, summary.json, field.png to `out`
-/// atomically (rank 0). On a numerical failure: summary.json with status "failed", stale field
-/// files removed, SolverError thrown. Returns kExitOk.
-int run_solve2d(ParamReader& reader, const std::filesystem::path& out, bool no_plot, bool quiet);
+/// True on the rank that writes outputs (rank 0 of PETSc's world; initialises PETSc if needed).
+bool output_rank();
 
 }  // namespace nlrheo

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/scene/value_ranges.hpp"
 
 namespace nlrheo {
 
@@ -57,7 +58,7 @@ Rheology read_rheology(ParamReader& p) {
     PowerLaw l{};
     l.mu_c = p.positive("rheology.mu_c", p.get_double("rheology.mu_c"));
     l.b = p.positive("rheology.b", p.get_double("rheology.b"));
-    l.alpha = p.positive("rheology.alpha", p.get_double("rheology.alpha"));
+    l.alpha = in_range(p, "rheology.alpha", p.positive("rheology.alpha", p.get_double("rheology.alpha")), ranges::kAlpha);
     r.law = l;
   } else {
     JopLaw l{};
@@ -68,6 +69,7 @@ Rheology read_rheology(ParamReader& p) {
     r.law = l;
   }
   r.nu = p.non_negative("rheology.nu", p.get_double("rheology.nu"));
+  if (r.nu != 0) in_range(p, "rheology.nu", r.nu, ranges::kNu);
   return r;
 }
 

@@ -159,6 +159,9 @@ double ParamReader::get_double(std::string_view key) {
   else if (n->is_floating_point()) v = *n->value<double>();
   if (!v) fail(key, fmt::format("must be a number, got {}", type_name(*n)));
   if (!std::isfinite(*v)) fail(key, "must be finite");
+  // Subnormal numbers (|x| < 2.2e-308, not 0) are no physical value in units of d, rho and P,
+  // and their reciprocal overflows: refused here once, for every key.
+  if (std::fpclassify(*v) == FP_SUBNORMAL) fail(key, "must be 0 or of magnitude >= 2.2e-308 (a subnormal number)");
   impl_->record(key, *v);
   return *v;
 }

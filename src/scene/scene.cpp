@@ -9,6 +9,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/scene/value_ranges.hpp"
 
 namespace nlrheo {
 
@@ -167,7 +168,7 @@ Scene read_scene(ParamReader& p) {
     if (has_Y) {
       Y = p.positive(Y_key, p.get_double(Y_key));
     } else {
-      s.U_target = p.positive(U_key, p.get_double(U_key));
+      s.U_target = in_range(p, U_key, p.positive(U_key, p.get_double(U_key)), ranges::kScale);
       Y = 1.2;  // a seed for the stress search
     }
   };
@@ -175,24 +176,28 @@ Scene read_scene(ParamReader& p) {
     if (mu >= mu_max) p.fail(key, fmt::format("stress ratio {:.6g} reaches mu_2 = {}: no steady flow", mu, mu_max));
   };
 
+  // The sign rule first (its message as ever), then the range no physical scene leaves.
+  auto length = [&](const std::string& key, double v) { return in_range(p, key, v, ranges::kLength); };
+  auto scale = [&](const std::string& key, double v) { return in_range(p, key, v, ranges::kScale); };
+
   switch (s.geometry) {
     case Geometry::ShearCell: {
       auto& c = s.cell;
-      c.H = p.positive("cell.H", p.get_double("cell.H", c.H));
-      c.Delta = p.non_negative("cell.Delta", p.get_double("cell.Delta", c.Delta));
+      c.H = length("cell.H", p.positive("cell.H", p.get_double("cell.H", c.H)));
+      c.Delta = length("cell.Delta", p.non_negative("cell.Delta", p.get_double("cell.Delta", c.Delta)));
       if (p.has("cell.pressure_profile")) {
         // Measured P(z): P_b (the stress scale, tau = Y_b mu_c P_b) defaults to the table at z = 0.
         read_pressure_profile(p, c);
         if (p.has("cell.P_w")) p.fail("cell.P_w", "not used with cell.pressure_profile (the table gives P at the walls)");
-        c.P_b = p.positive("cell.P_b", p.get_double("cell.P_b", interpolate_table(c.pressure_z, c.pressure_P, 0.0)));
+        c.P_b = scale("cell.P_b", p.positive("cell.P_b", p.get_double("cell.P_b", interpolate_table(c.pressure_z, c.pressure_P, 0.0))));
         c.P_w = std::min(c.pressure_P.front(), c.pressure_P.back());
         stress_or_velocity("cell.Y_b", "cell.U_w", c.Y_b);
         const double P_min = *std::min_element(c.pressure_P.begin(), c.pressure_P.end());
         if (!s.U_target) below_mu_max("cell.Y_b", c.Y_b * mu_c * c.P_b / P_min);
         break;
       }
-      c.P_b = p.positive("cell.P_b", p.get_double("cell.P_b", c.P_b));
-      c.P_w = p.positive("cell.P_w", p.get_double("cell.P_w"));
+      c.P_b = scale("cell.P_b", p.positive("cell.P_b", p.get_double("cell.P_b", c.P_b)));
+      c.P_w = scale("cell.P_w", p.positive("cell.P_w", p.get_double("cell.P_w")));
       stress_or_velocity("cell.Y_b", "cell.U_w", c.Y_b);
       if (c.P_w > c.P_b) p.fail("cell.P_w", fmt::format("must be <= cell.P_b = {} (the buffers raise P towards the bulk)", c.P_b));
       if (!s.U_target) below_mu_max("cell.Y_b", c.Y_b * mu_c * c.P_b / c.P_w);
@@ -200,15 +205,15 @@ Scene read_scene(ParamReader& p) {
     }
     case Geometry::Slab: {
       auto& sl = s.slab;
-      sl.L = p.positive("slab.L", p.get_double("slab.L", sl.L));
-      sl.P = p.positive("slab.P", p.get_double("slab.P", sl.P));
+      sl.L = length("slab.L", p.positive("slab.L", p.get_double("slab.L", sl.L)));
+      sl.P = scale("slab.P", p.positive("slab.P", p.get_double("slab.P", sl.P)));
       stress_or_velocity("slab.Y", "slab.U_w", sl.Y);
       if (!s.U_target) below_mu_max("slab.Y", sl.Y * mu_c);
       break;
     }
     case Geometry::Incline: {
       auto& in = s.incline;
-      in.h = p.positive("incline.h", p.get_double("incline.h"));
+      in.h = length("incline.h", p.positive("incline.h", p.get_double("incline.h")));
       in.theta = p.get_double("incline.theta");
       if (!(in.theta > 0 && in.theta < 90)) p.fail("incline.theta", "must be in (0, 90) degrees");
       in.phi = p.get_double("incline.phi", in.phi);
@@ -218,27 +223,28 @@ Scene read_scene(ParamReader& p) {
     }
     case Geometry::Annulus: {
       auto& a = s.annulus;
-      a.R_i = p.positive("annulus.R_i", p.get_double("annulus.R_i"));
+      a.R_i = length("annulus.R_i", p.positive("annulus.R_i", p.get_double("annulus.R_i")));
       a.R_o = p.get_double("annulus.R_o");
       if (!(a.R_o > a.R_i)) p.fail("annulus.R_o", fmt::format("must be > annulus.R_i = {}", a.R_i));
-      a.P = p.positive("annulus.P", p.get_double("annulus.P", a.P));
+      length("annulus.R_o", a.R_o);
+      a.P = scale("annulus.P", p.positive("annulus.P", p.get_double("annulus.P", a.P)));
       stress_or_velocity("annulus.Y_i", "annulus.U_i", a.Y_i);
       if (!s.U_target) below_mu_max("annulus.Y_i", a.Y_i * mu_c);
       break;
     }
     case Geometry::Chute: {
       auto& c = s.chute;
-      c.W = p.positive("chute.W", p.get_double("chute.W"));
-      c.P = p.positive("chute.P", p.get_double("chute.P", c.P));
+      c.W = length("chute.W", p.positive("chute.W", p.get_double("chute.W")));
+      c.P = scale("chute.P", p.positive("chute.P", p.get_double("chute.P", c.P)));
       c.Y_w = p.positive("chute.Y_w", p.get_double("chute.Y_w"));
       below_mu_max("chute.Y_w", c.Y_w * mu_c);
       break;
     }
     case Geometry::PlanarGravity: {
       auto& g = s.gravity;
-      g.L = p.positive("planar_gravity.L", p.get_double("planar_gravity.L"));
-      g.P_top = p.positive("planar_gravity.P_top", p.get_double("planar_gravity.P_top", g.P_top));
-      g.phi_g = p.non_negative("planar_gravity.phi_g", p.get_double("planar_gravity.phi_g"));
+      g.L = length("planar_gravity.L", p.positive("planar_gravity.L", p.get_double("planar_gravity.L")));
+      g.P_top = scale("planar_gravity.P_top", p.positive("planar_gravity.P_top", p.get_double("planar_gravity.P_top", g.P_top)));
+      g.phi_g = scale("planar_gravity.phi_g", p.non_negative("planar_gravity.phi_g", p.get_double("planar_gravity.phi_g")));
       stress_or_velocity("planar_gravity.Y_top", "planar_gravity.U_w", g.Y_top);
       if (!s.U_target) below_mu_max("planar_gravity.Y_top", g.Y_top * mu_c);
       break;

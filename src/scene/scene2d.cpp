@@ -12,6 +12,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/scene/value_ranges.hpp"
 
 namespace nlrheo {
 
@@ -186,8 +187,8 @@ Scene2D read_scene2d(ParamReader& p) {
   const double mu_c = critical_friction(s.rheology.law);
   const double mu_max = max_friction(s.rheology.law);
   auto& f = s.field;
-  f.L_x = p.positive("field2d.L_x", p.get_double("field2d.L_x"));
-  f.L_z = p.positive("field2d.L_z", p.get_double("field2d.L_z"));
+  f.L_x = in_range(p, "field2d.L_x", p.positive("field2d.L_x", p.get_double("field2d.L_x")), ranges::kLength);
+  f.L_z = in_range(p, "field2d.L_z", p.positive("field2d.L_z", p.get_double("field2d.L_z")), ranges::kLength);
   for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top}) s.sides[static_cast<int>(side)] = read_side(p, side);
 
   auto pair_periodic = [&](Side a, Side b) {

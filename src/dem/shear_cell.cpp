@@ -9,6 +9,7 @@
 
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/dem/walls.hpp"
+#include "nlrheo/scene/value_ranges.hpp"
 
 namespace nlrheo::dem {
 
@@ -23,11 +24,22 @@ constexpr double kMinStepsPerContact = 10;
 // wall radii (1 - w), stays below the smallest free grain (1 - w) with a margin: 1.55 d at w = 0.2.
 double max_wall_reach(double w) { return 1.55 * (1 - w) / 0.8; }
 
-// Paper's critical friction (PHYSICS.md table), used for Y when measure.mu_c is not given.
-constexpr double kMuCFrictionless = 0.094, kMuCFrictional = 0.267;
+// The paper's critical friction for the two grain frictions it ran (shear_cell.hpp).
+struct PaperCalibration {
+  double mu_p, mu_c;
+};
+constexpr PaperCalibration kPaperCalibrations[] = {{0.0, 0.094}, {0.4, 0.267}};
 
 double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 }  // namespace
+
+std::optional<double> paper_mu_c(double mu_p) {
+  // Exact comparison on purpose: the scene's text is the key ("0.4" always reads as the same
+  // double), and a grain of any other friction, however close, has no value in the paper.
+  for (const auto& c : kPaperCalibrations)
+    if (mu_p == c.mu_p) return c.mu_c;
+  return std::nullopt;
+}
 
 double mean_grain_area(double w) {
   // <d^2> for d uniform on [a, b] is (a^2 + a b + b^2)/3.
@@ -63,10 +75,11 @@ void sort_for_locality(State& s) {
 
 ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path& scene_dir) {
   ShearCellScene s;
-  s.mu_p = p.non_negative("dem.mu_p", p.get_double("dem.mu_p", s.mu_p));
+  s.mu_p = in_range(p, "dem.mu_p", p.non_negative("dem.mu_p", p.get_double("dem.mu_p", s.mu_p)), ranges::kGrainFriction);
   s.e = p.get_double("dem.e", s.e);
   if (!(s.e > 0 && s.e <= 1)) p.fail("dem.e", "must be in (0, 1]");
-  s.damp_t = p.non_negative("dem.damp_t", p.get_double("dem.damp_t", s.damp_t));
+  s.damp_t = in_range(p, "dem.damp_t", p.non_negative("dem.damp_t", p.get_double("dem.damp_t", s.damp_t)),
+                      ranges::kTangentialDamping);
   if (s.damp_t > 0 && s.mu_p == 0)
     p.fail("dem.damp_t", "must be 0 with dem.mu_p = 0 (frictionless grains have no tangential force)");
   // Read only when given, so scenes (and run.json files) without it stay as they were.
@@ -75,7 +88,8 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     if (!(s.polydispersity >= 0 && s.polydispersity <= 0.4))
       p.fail("dem.polydispersity", "must be in [0, 0.4] (diameters uniform in [1 - w, 1 + w] d)");
   }
-  s.kn_over_P = p.positive("dem.kn_over_P", p.get_double("dem.kn_over_P", s.kn_over_P));
+  s.kn_over_P = in_range(p, "dem.kn_over_P", p.positive("dem.kn_over_P", p.get_double("dem.kn_over_P", s.kn_over_P)),
+                         ranges::kStiffness);
   if (p.has("dem.dt") && p.has("dem.n_c"))
     p.fail("dem.dt", "give either dem.dt or dem.n_c, not both");
   if (p.has("dem.dt")) {
@@ -84,13 +98,14 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     s.n_c = p.get_double("dem.n_c", s.n_c);
     if (!(s.n_c >= kMinStepsPerContact))
       p.fail("dem.n_c", fmt::format("must be >= {} (steps per contact time)", kMinStepsPerContact));
+    in_range(p, "dem.n_c", s.n_c, ranges::kStepsPerContact);
   }
   const long long seed = p.get_int("dem.seed", 1);
   if (seed < 0) p.fail("dem.seed", "must be >= 0");
   s.seed = static_cast<std::uint64_t>(seed);
 
-  s.H = p.positive("cell.H", p.get_double("cell.H", s.H));
-  s.Delta = p.non_negative("cell.Delta", p.get_double("cell.Delta", s.Delta));
+  s.H = in_range(p, "cell.H", p.positive("cell.H", p.get_double("cell.H", s.H)), ranges::kLength);
+  s.Delta = in_range(p, "cell.Delta", p.non_negative("cell.Delta", p.get_double("cell.Delta", s.Delta)), ranges::kLength);
   if (!(2 * s.half_gap() >= 3)) p.fail("cell.H", "H + 2 Delta must be >= 3 d");
 
   const bool from_file = p.has("init.lammps_data");
@@ -103,8 +118,10 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     s.N = 0;
   } else if (p.has("cell.L_x")) {
     if (p.has("dem.N")) p.fail("cell.L_x", "give either cell.L_x or dem.N, not both");
-    s.L_x = p.positive("cell.L_x", p.get_double("cell.L_x"));
-    s.N = std::llround(kPhiEstimate * s.L_x * 2 * s.half_gap() / mean_grain_area(s.polydispersity));
+    s.L_x = in_range(p, "cell.L_x", p.positive("cell.L_x", p.get_double("cell.L_x")), ranges::kLength);
+    const double n = kPhiEstimate * s.L_x * 2 * s.half_gap() / mean_grain_area(s.polydispersity);
+    if (n > 1e8) p.fail("cell.L_x", fmt::format("box holds {:.3g} grains: at most 1e8 (as dem.N)", n));
+    s.N = std::llround(n);
     if (s.N < 1) p.fail("cell.L_x", "box holds no grain");
   } else {
     s.N = p.get_int("dem.N", s.N);
@@ -117,12 +134,22 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     p.fail("walls.U_w", "required key is missing (give walls.U_w or walls.tau)");
   if (has_u) {
     s.mode = WallMode::kVelocity;
-    s.U_w = p.get_double("walls.U_w");
+    s.U_w = in_range(p, "walls.U_w", p.get_double("walls.U_w"), ranges::kWallVelocity);
   } else {
     s.mode = WallMode::kStress;
     s.tau = p.get_double("walls.tau");
   }
-  s.P_w = p.positive("walls.P_w", p.get_double("walls.P_w", s.P_w));
+  s.P_w = in_range(p, "walls.P_w", p.positive("walls.P_w", p.get_double("walls.P_w", s.P_w)), ranges::kScale);
+  if (s.dt > 0) {
+    // More than 1e4 steps per contact time only costs (and a tiny dt never ends a run); t_c of
+    // the lightest pair the polydispersity allows, as dem/system.hpp computes it.
+    const double r_min = 0.5 * (1 - s.polydispersity);
+    const double t_c = contact_time(s.kn_over_P * s.P_w, s.e, 0.5 * disk_mass(r_min));
+    if (t_c / s.dt > ranges::kStepsPerContact.hi)
+      p.fail("dem.dt", fmt::format("must be >= t_c/{:g} = {:.4g} (t_c = {:.4g} of the lightest pair): {}",
+                                   ranges::kStepsPerContact.hi, t_c / ranges::kStepsPerContact.hi, t_c,
+                                   ranges::kStepsPerContact.why));
+  }
   const double reach_max = max_wall_reach(s.polydispersity);
   // Read only when given (as the two below), so scenes (and run.json files) without it stay as
   // they were.
@@ -178,8 +205,12 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   if (s.mode == WallMode::kStress && !(std::fabs(s.tau) < 10 * s.P_w))
     p.fail("walls.tau", "must satisfy |tau| < 10 P_w (grains cannot hold a larger stress ratio)");
   s.g = p.non_negative("buffer.g", p.get_double("buffer.g", s.g));
+  if (s.g > ranges::kMaxBufferForcing * s.P_w)
+    p.fail("buffer.g", fmt::format("must be <= {:g} walls.P_w = {:g} (the buffers raise P by ~1.8 g: beyond, the bulk "
+                                   "leaves the rigid regime)", ranges::kMaxBufferForcing, ranges::kMaxBufferForcing * s.P_w));
 
-  s.t_transient = p.non_negative("run.t_transient", p.get_double("run.t_transient", s.t_transient));
+  auto duration = [&](const char* key, double v) { return in_range(p, key, v, ranges::kDuration); };
+  s.t_transient = duration("run.t_transient", p.non_negative("run.t_transient", p.get_double("run.t_transient", s.t_transient)));
   if (p.has("run.steps")) {
     if (p.has("run.t_average"))
       p.fail("run.steps", "give either run.steps or run.t_average, not both");
@@ -187,20 +218,24 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     if (s.steps < 1) p.fail("run.steps", "must be >= 1");
     s.t_average = 0;
   } else {
-    s.t_average = p.positive("run.t_average", p.get_double("run.t_average", s.t_average));
+    s.t_average = duration("run.t_average", p.positive("run.t_average", p.get_double("run.t_average", s.t_average)));
   }
-  s.sample_every = p.positive("run.sample_every", p.get_double("run.sample_every", s.sample_every));
-  s.checkpoint_every =
-      p.non_negative("run.checkpoint_every", p.get_double("run.checkpoint_every", s.checkpoint_every));
+  s.sample_every = duration("run.sample_every", p.positive("run.sample_every", p.get_double("run.sample_every", s.sample_every)));
+  s.checkpoint_every = duration(
+      "run.checkpoint_every", p.non_negative("run.checkpoint_every", p.get_double("run.checkpoint_every", s.checkpoint_every)));
 
   s.bin = p.positive("measure.bin", p.get_double("measure.bin", s.bin));
   if (s.bin > 0.5) p.fail("measure.bin", "must be <= 0.5 (half a grain diameter)");
+  in_range(p, "measure.bin", s.bin, ranges::kBin);
   const long long blocks = p.get_int("measure.blocks", s.blocks);
   if (blocks < 2 || blocks > 10000) p.fail("measure.blocks", "must be in [2, 10000]");
   s.blocks = static_cast<int>(blocks);
-  const double fallback = s.mu_p == 0 ? kMuCFrictionless : s.mu_p == 0.4 ? kMuCFrictional : 0;
-  if (fallback > 0) s.mu_c = p.positive("measure.mu_c", p.get_double("measure.mu_c", fallback));
-  else s.mu_c = p.positive("measure.mu_c", p.get_double("measure.mu_c"));
+  // Default: the paper's value for its two grain frictions; any other grain must give its own.
+  const std::optional<double> paper = paper_mu_c(s.mu_p);
+  if (!paper && !p.has("measure.mu_c"))
+    p.fail("measure.mu_c", fmt::format("required with dem.mu_p = {:g}: the default, the paper's mu_c, exists for "
+                                       "dem.mu_p = 0 and 0.4 only", s.mu_p));
+  s.mu_c = p.positive("measure.mu_c", paper ? p.get_double("measure.mu_c", *paper) : p.get_double("measure.mu_c"));
   // Read only when given, so scenes (and run.json files) without it stay as they were.
   if (p.has("measure.wall_series")) s.wall_series = p.get_bool("measure.wall_series", false);
   return s;

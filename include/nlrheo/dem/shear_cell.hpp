@@ -32,11 +32,15 @@
 ///   [run]    t_transient (200) >= 0, t_average (400) > 0, sample_every (0.1) > 0,
 ///            checkpoint_every (100; 0 = only at the end and on a signal)  [d sqrt(rho/P)];
 ///            or steps (run exactly that many steps; t_average is then not allowed)
-///   [measure] bin (0.5) in (0, 0.5] [d], blocks (10) >= 2, mu_c (paper's value for
-///            mu_p = 0 or 0.4; required otherwise) used for Y = |sigma_xz|/(mu_c sigma_zz),
+///   [measure] bin (0.5) in [0.01, 0.5] [d], blocks (10) >= 2, mu_c used for
+///            Y = |sigma_xz|/(mu_c sigma_zz): default paper_mu_c(dem.mu_p), the paper's 0.094 for
+///            mu_p = 0 and 0.267 for mu_p = 0.4; required for any other mu_p,
 ///            wall_series (false): also write walls.csv, the wall stresses every sample (job.hpp)
+/// Upper bounds no physical scene reaches (lengths, times, k_n/P, U_w, ...) are in
+/// scene/value_ranges.hpp, with the reason for each; buffer.g is at most 10 P_w there.
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "nlrheo/dem/system.hpp"
@@ -73,6 +77,11 @@ struct ShearCellScene {
 /// Reads and validates the DEM keys. Relative paths (init.lammps_data) are taken relative to
 /// `scene_dir`. InputError names key, value and rule. Does not call finish().
 ShearCellScene read_shear_cell_scene(ParamReader& reader, const std::filesystem::path& scene_dir);
+
+/// The paper's mu_c (Bouzid et al. 2013) for the grain frictions it ran: 0.094 at mu_p = 0,
+/// 0.267 at mu_p = 0.4; none for any other mu_p (compared exactly: the scene's "0.4" always
+/// reads as the same double, and a grain of another friction has no paper value).
+std::optional<double> paper_mu_c(double mu_p);
 
 /// Mean area of a free grain, pi <d^2>/4 with d uniform in [1 - w, 1 + w] (w = polydispersity).
 double mean_grain_area(double polydispersity);

@@ -84,3 +84,33 @@ TEST(EditDistance, Basics) {
 
 }  // namespace
 }  // namespace nlrheo
+
+namespace nlrheo {
+namespace {
+
+// Issue 16: magnitudes no physical scene has are refused with the key, the value and the rule.
+TEST(ParamReader, SubnormalNumbersAreRefusedForEveryKey) {
+  for (const char* set : {"rheology.nu=1e-320", "rheology.b=1e-320", "cell.P_w=-1e-320", "solver.tolerance=4e-310"}) {
+    const auto e = error_of(kGood, {set});
+    const std::string key = std::string(set).substr(0, std::string(set).find('='));
+    EXPECT_NE(e.find(key + " = "), std::string::npos) << e;
+    EXPECT_NE(e.find("subnormal"), std::string::npos) << e;
+  }
+  EXPECT_EQ(error_of(kGood, {"cell.Delta=0"}), "");  // zero is no subnormal
+}
+
+TEST(ParamReader, PhysicalRangesNameTheBoundAndWhy) {
+  const auto alpha = error_of(kGood, {"rheology.alpha=2.5e3"});
+  EXPECT_NE(alpha.find("rheology.alpha = 2500.0: must be in [0.01, 10] (the exponent of mu(I)"), std::string::npos) << alpha;
+  const auto H = error_of(kGood, {"cell.H=1e308"});
+  EXPECT_NE(H.find("cell.H = "), std::string::npos) << H;
+  EXPECT_NE(H.find("must be in [0, 1e+06] (grain diameters"), std::string::npos) << H;
+  EXPECT_NE(error_of(kGood, {"rheology.nu=1e-9"}).find("rheology.nu = "), std::string::npos);
+  // The sign rules keep their messages; nu = 0 (the local rheology) is no small nu.
+  EXPECT_NE(error_of(kGood, {"rheology.alpha=0"}).find("rheology.alpha = 0: must be > 0"), std::string::npos);
+  EXPECT_EQ(error_of(kGood, {"rheology.nu=0"}), "");
+  EXPECT_EQ(error_of(kGood, {"rheology.alpha=10", "cell.H=1e6", "grid.n=400001"}), "");
+}
+
+}  // namespace
+}  // namespace nlrheo

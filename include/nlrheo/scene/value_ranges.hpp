@@ -44,9 +44,10 @@ inline constexpr Range kLength{0, 1e6, "grain diameters: no granular scene is la
 inline constexpr Range kAlpha{0.01, 10, "the exponent of mu(I): 0.3 to 1.5 in the literature"};
 
 /// The non-local constant nu, when not 0 (the local rheology). Its length sqrt(nu) d is a
-/// grain scale (the paper: nu = 7.8 and 8.1). Below 0.01 (0.1 d) the non-local term is too
-/// stiff for any grid of a few grains' spacing; above 1e6 its length exceeds every scene.
-inline constexpr Range kNu{0.01, 1e6, "non-local constant: 0 (local) or 0.01 to 1e6; the paper's is ~8"};
+/// grain scale (the paper: nu = 7.8 and 8.1); tests approach the local limit down to 1e-3.
+/// Below 1e-6 (a length of 1e-3 d) nothing is left of the non-local term but its stiffness,
+/// which no solver resolves (nu = 1e-9 failed in 2D); above 1e6 its length exceeds every scene.
+inline constexpr Range kNu{1e-6, 1e6, "non-local constant: 0 (local) or 1e-6 to 1e6; the paper's is ~8"};
 
 /// Stresses and velocities that set the scale of a scene (pressures, wall velocities, weight
 /// per volume) are O(1) in the scene's own units; 1e6 is a unit mistake, and keeps their

@@ -63,8 +63,10 @@ nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_solvers  # solver: 
 )
 nlrheo_test_suite(cli LINK nlrheo_core
   SOURCES
+  test_absurd_values.cpp
   test_calibrate_cli.cpp
   test_cli.cpp
+  test_fuzz_scenes.cpp
   test_pipeline_plan.cpp
 )
 add_dependencies(test_cli nlrheo)  # the tests run the program

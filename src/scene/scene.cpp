@@ -325,7 +325,7 @@ struct ShearCellPressure {
     offset = -Phi(zc - L) + Phi(-L - zc);
     F0 = F(0);
   }
-  // PHYSICS.md: F(z) = Phi(z+z_c) - Phi(z_c-L) - Phi(z-z_c) + Phi(-L-z_c), d = 1,
+  // docs/physics.md#pressure-profile: F(z) = Phi(z+z_c) - Phi(z_c-L) - Phi(z-z_c) + Phi(-L-z_c), d = 1,
   // the hydrostatic integral of the two Gaussian buffer forces centred at +-z_c.
   static double Phi(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
   double F(double z) const { return Phi(z + zc) - Phi(z - zc) + offset; }

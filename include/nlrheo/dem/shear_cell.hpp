@@ -1,5 +1,5 @@
 #pragma once
-/// The paper's shear cell as a DEM scene (Bouzid et al., PRL 111, 238301, 2013; PHYSICS.md).
+/// The paper's shear cell as a DEM scene (Bouzid et al., PRL 111, 238301, 2013; docs/physics.md#shear-cell).
 ///
 /// Geometry (units d = rho = 1, P = P_w): periodic in x with period L_x; the bulk |z| < H/2,
 /// buffers H/2 < |z| < H/2 + Delta, the wall surfaces nominally at z = -+(H/2 + Delta). Each

@@ -142,7 +142,7 @@ double stress_parameter(const Scene& scene);
 const char* stress_parameter_key(Geometry g);
 
 /// Grid and stress field of a scene. For the shear cell P(z) is the hydrostatic integral of the
-/// buffer forcing (PHYSICS.md): P(z) = P_w + (P_b - P_w) F(z)/F(0).
+/// buffer forcing (docs/physics.md#pressure-profile): P(z) = P_w + (P_b - P_w) F(z)/F(0).
 StressField1D build_stress_field(const Scene& scene);
 
 /// The Y of the bulk region whose relaxation length the summary reports (Y_b, Y, Y_i, ...).

@@ -76,15 +76,12 @@ int run_sweep_command(const SweepArgs& a) {
 
   const std::filesystem::path out(a.out);
   std::vector<std::string> warnings;
-  app::write_sweep(out, r, app::sweep_summary(r, values.size(), resolved), !a.no_plot, warnings);
+  const nlohmann::json summary = app::sweep_summary(r, values.size(), resolved);
+  app::write_sweep(out, r, summary, !a.no_plot, warnings);
   for (const auto& w : warnings) warn(w);
-  int failed = 0, flowing = 0, stat = 0, transitions = 0;
-  for (const auto& row : r.rows) {
-    failed += row.status == "failed";
-    flowing += row.status == "flowing";
-    stat += row.status == "static";
-    transitions += row.status == "transition";
-  }
+  const auto& rows = summary.at("rows");
+  const int failed = rows.at("failed"), flowing = rows.at("flowing"), stat = rows.at("static"),
+            transitions = rows.at("transition");
   if (!a.quiet) {
     std::cout << fmt::format("{} values of {} in {:.3f} s ({} solves): {} flowing, {} static, {} failed, {} transitions\n",
                              values.size(), a.param, r.seconds, r.solves, flowing, stat, failed, transitions);

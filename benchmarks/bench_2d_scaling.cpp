@@ -26,12 +26,14 @@
 
 int main(int argc, char** argv) {
   // The source tree, from this file's own path (CMake compiles it by absolute path).
-  std::string scene_path =
-      (std::filesystem::path(__FILE__).parent_path().parent_path() / "data/scenes/field2d_modulated_cell.toml").string();
+  std::string scene_path = (std::filesystem::path(__FILE__).parent_path().parent_path() /
+                            "data/scenes/field2d_modulated_cell.toml")
+                               .string();
   std::string pc = "auto";
   int n = 128;
   bool header = false;
-  std::string out_dir;  // --out DIR: the whole `nlrheo solve` path (app::solve2d_into) at the scene's own grid
+  std::string
+      out_dir;  // --out DIR: the whole `nlrheo solve` path (app::solve2d_into) at the scene's own grid
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--n" && i + 1 < argc) n = std::atoi(argv[++i]);
@@ -40,7 +42,8 @@ int main(int argc, char** argv) {
     else if (a == "--header") header = true;
     else if (a == "--out" && i + 1 < argc) out_dir = argv[++i];
     else {
-      std::cerr << "usage: bench_2d_scaling [--n N] [--pc auto|mg|hypre|gamg|ilu|lu] [--scene FILE] [--header] [--out DIR]\n";
+      std::cerr << "usage: bench_2d_scaling [--n N] [--pc auto|mg|hypre|gamg|ilu|lu] [--scene FILE] "
+                   "[--header] [--out DIR]\n";
       return 2;
     }
   }
@@ -68,11 +71,13 @@ int main(int argc, char** argv) {
     // A non-periodic direction gets N + 1 nodes (N intervals), so that geometric multigrid can
     // coarsen it; a periodic one N nodes (N intervals too).
     const bool periodic_x = r.has("boundary.left.type") && r.get_string("boundary.left.type") == "periodic";
-    const bool periodic_z = r.has("boundary.bottom.type") && r.get_string("boundary.bottom.type") == "periodic";
+    const bool periodic_z =
+        r.has("boundary.bottom.type") && r.get_string("boundary.bottom.type") == "periodic";
     r.apply_override(fmt::format("grid.n_x={}", periodic_x ? n : n + 1));
     r.apply_override(fmt::format("grid.n_z={}", periodic_z ? n : n + 1));
     r.apply_override(fmt::format("solver.preconditioner=\"{}\"", pc));
-    if (r.has("field2d.velocity")) r.apply_override("field2d.velocity=\"none\"");  // the solve only: velocity is a separate Poisson solve
+    if (r.has("field2d.velocity"))
+      r.apply_override("field2d.velocity=\"none\"");  // the solve only: velocity is a separate Poisson solve
     (void)r.get_string("scene.geometry");
     const nlrheo::Scene2D scene = nlrheo::read_scene2d(r);
     if (r.has("field2d.direction")) (void)r.get_string("field2d.direction");  // unused without velocity
@@ -83,10 +88,14 @@ int main(int argc, char** argv) {
     const char* rank = std::getenv("OMPI_COMM_WORLD_RANK");
     if (rank == nullptr || std::strcmp(rank, "0") == 0) {
       const double unknowns = static_cast<double>(scene.field.size());
-      if (header) std::printf("n_x,n_z,unknowns,ranks,preconditioner,seconds,newton,krylov,peak_rss_mib,us_per_unknown,residual,status\n");
-      std::printf("%d,%d,%.0f,%d,%s,%.4f,%d,%d,%.1f,%.4f,%.3e,%s\n", scene.field.n_x, scene.field.n_z, unknowns, sol.ranks,
-                  pc.c_str(), sol.seconds, sol.newton.iterations, sol.newton.linear_iterations, ru.ru_maxrss / 1024.0,
-                  1e6 * sol.seconds / unknowns, sol.newton.residual_norm, nlrheo::to_string(sol.status));
+      if (header)
+        std::printf(
+            "n_x,n_z,unknowns,ranks,preconditioner,seconds,newton,krylov,peak_rss_mib,us_per_unknown,"
+            "residual,status\n");
+      std::printf("%d,%d,%.0f,%d,%s,%.4f,%d,%d,%.1f,%.4f,%.3e,%s\n", scene.field.n_x, scene.field.n_z,
+                  unknowns, sol.ranks, pc.c_str(), sol.seconds, sol.newton.iterations,
+                  sol.newton.linear_iterations, ru.ru_maxrss / 1024.0, 1e6 * sol.seconds / unknowns,
+                  sol.newton.residual_norm, nlrheo::to_string(sol.status));
     }
     return sol.status == nlrheo::Status2D::Failed ? 3 : 0;
   } catch (const std::exception& e) {

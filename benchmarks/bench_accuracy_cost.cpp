@@ -50,8 +50,8 @@
 
 #include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/scene/scene.hpp"
-#include "nlrheo/solvers/report.hpp"
 #include "nlrheo/solvers/newton1d.hpp"
+#include "nlrheo/solvers/report.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 
 // From solvers/petsc_support.hpp (private; that header needs PETSc's include path, which the
@@ -69,14 +69,16 @@ struct Options {
   bool quick = false;
   long max_n = 90113;
   double budget = 0.4;  // seconds of repeated cold solves per (scheme, n)
-  long fit_nodes = 0;  // 0: the sinh fit sees every node; else at most this many (see fit_ell)
+  long fit_nodes = 0;   // 0: the sinh fit sees every node; else at most this many (see fit_ell)
   fs::path scene = fs::path(__FILE__).parent_path() / ".." / "data" / "scenes" / "shear_cell_frictional.toml";
   fs::path out = fs::path(__FILE__).parent_path() / "results";
 };
 
 [[noreturn]] void usage(const char* msg) {
-  std::fprintf(stderr, "bench_accuracy_cost: %s\n"
-                       "usage: bench_accuracy_cost [--quick] [--max-n N] [--budget SECONDS] [--fit-nodes N] [--scene FILE] [--out DIR]\n",
+  std::fprintf(stderr,
+               "bench_accuracy_cost: %s\n"
+               "usage: bench_accuracy_cost [--quick] [--max-n N] [--budget SECONDS] [--fit-nodes N] [--scene "
+               "FILE] [--out DIR]\n",
                msg);
   std::exit(2);
 }
@@ -126,7 +128,8 @@ nlrheo::Scene make_scene(const fs::path& file, const std::string& scheme, long n
 // The paper's sinh fit of u on every stride-th node, stride = (n - 1)/(n_fit - 1) (1 when n <= n_fit).
 // Also returns, in *exact, the machine-precision minimiser of the same problem (exact_sinh_ell).
 double exact_sinh_ell(const std::vector<double>& z, const std::vector<double>& u, double H);
-nlrheo::calibration::SinhFit fit_ell(const nlrheo::Solution1D& sol, double H, long n_fit, double* exact = nullptr) {
+nlrheo::calibration::SinhFit fit_ell(const nlrheo::Solution1D& sol, double H, long n_fit,
+                                     double* exact = nullptr) {
   const long n = static_cast<long>(sol.u.size());
   const std::size_t stride = n > n_fit ? static_cast<std::size_t>((n - 1) / (n_fit - 1)) : 1;
   std::vector<double> z, u;
@@ -154,7 +157,8 @@ double exact_sinh_ell(const std::vector<double>& z, const std::vector<double>& u
   for (std::size_t i = 0; i < z.size(); ++i)
     if (std::fabs(z[i]) <= h + tol) U = std::max(U, std::fabs(u[i] - u_c));
   for (std::size_t i = 0; i < z.size(); ++i)
-    if (std::fabs(z[i]) <= h + tol) zeta.push_back(std::clamp(z[i] / h, -1.0, 1.0)), v.push_back((u[i] - u_c) / U);
+    if (std::fabs(z[i]) <= h + tol)
+      zeta.push_back(std::clamp(z[i] / h, -1.0, 1.0)), v.push_back((u[i] - u_c) / U);
   const double ve = u_e / U;
   auto parts = [&](double c, double& chi2, double& dchi2) {
     const double sc = std::sinh(c), cc = std::cosh(c) / sc;
@@ -188,7 +192,9 @@ double exact_sinh_ell(const std::vector<double>& z, const std::vector<double>& u
   return h / (0.5 * (lo + hi));
 }
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // CPU time of this process: less sensitive than wall time to other jobs on the machine.
 double cpu_seconds() {
@@ -287,10 +293,11 @@ Breakdown breakdown(const nlrheo::Scene& scene, const std::string& scheme, doubl
   const nlrheo::NewtonOptions nopt{scene.solver.tolerance, scene.solver.max_iterations, false};
   b.newton_ctor = timed([&]() { nlrheo::Newton1D nw(solver.discretization(), nopt); });
   b.newton_solve = timed([&]() {
-    nlrheo::Newton1D nw(solver.discretization(), nopt);
-    std::vector<double> s = guess;
-    b.iterations = nw.solve(s).iterations;
-  }) - b.newton_ctor;
+                     nlrheo::Newton1D nw(solver.discretization(), nopt);
+                     std::vector<double> s = guess;
+                     b.iterations = nw.solve(s).iterations;
+                   }) -
+                   b.newton_ctor;
   const auto& disc = solver.discretization();
   std::vector<double> R(guess.size()), work;
   nlrheo::Tridiagonal J(guess.size());
@@ -334,16 +341,18 @@ int main(int argc, char** argv) try {
   const auto ref_fit_half = fit_ell(ref, ref_scene.cell.H, (n_fit - 1) / 2 + 1, &ell_ref_exact_half);
   const double U_ref = ref.wall_velocity, ell_ref = ref_fit.ell;
   std::printf("PETSc initialisation: %.3f s (excluded from every timing below)\n", t_petsc);
-  std::printf("reference: compact4, n = %ld, h = %.4e, %d Newton iterations, max|R| = %.2e, %.2f s\n",
-              n_ref, ref.field.h, ref.newton.iterations, ref.newton.residual_norm, t_ref);
+  std::printf("reference: compact4, n = %ld, h = %.4e, %d Newton iterations, max|R| = %.2e, %.2f s\n", n_ref,
+              ref.field.h, ref.newton.iterations, ref.newton.residual_norm, t_ref);
   std::printf("           U_w = %.15g, ell = %.15g (fit on %ld nodes, converged: %s), I(0) = %.15g\n", U_ref,
-              ell_ref, n_fit, ref_fit.converged ? "yes" : "no", ref.I[static_cast<std::size_t>(n_ref - 1) / 2]);
+              ell_ref, n_fit, ref_fit.converged ? "yes" : "no",
+              ref.I[static_cast<std::size_t>(n_ref - 1) / 2]);
   std::printf("           machine-precision fit: ell = %.15g (product fit differs by %.2e relative)\n",
               ell_ref_exact, std::fabs(ell_ref / ell_ref_exact - 1));
-  std::printf("           fitted on %ld nodes instead: ell differs by %.2e (product fit), %.2e (exact fit): "
-              "the fit's own quadrature\n",
-              (n_fit - 1) / 2 + 1, std::fabs(ref_fit_half.ell / ell_ref - 1),
-              std::fabs(ell_ref_exact_half / ell_ref_exact - 1));
+  std::printf(
+      "           fitted on %ld nodes instead: ell differs by %.2e (product fit), %.2e (exact fit): "
+      "the fit's own quadrature\n",
+      (n_fit - 1) / 2 + 1, std::fabs(ref_fit_half.ell / ell_ref - 1),
+      std::fabs(ell_ref_exact_half / ell_ref_exact - 1));
 
   // Errors of a solution on a grid of the ladder against the reference (common nodes).
   auto errors = [&](const nlrheo::Scene& scene, const nlrheo::Solution1D& sol, Row& r) {
@@ -471,39 +480,44 @@ int main(int argc, char** argv) try {
   const auto c6_top = ref_check(I_fine[2][1], U_fine[2][1]);
   std::printf("reference check: compact6 n = %ld vs reference: err_I = %.2e, err_Uw = %.2e\n", ladder.back(),
               c6_top.first, c6_top.second);
-  std::printf("reference check: Richardson of second_order (n = %ld, %ld) vs reference: err_I = %.2e, err_Uw = %.2e\n",
-              ladder[ladder.size() - 2], ladder.back(), rich_check.first, rich_check.second);
+  std::printf(
+      "reference check: Richardson of second_order (n = %ld, %ld) vs reference: err_I = %.2e, err_Uw = "
+      "%.2e\n",
+      ladder[ladder.size() - 2], ladder.back(), rich_check.first, rich_check.second);
 
   // ---- table and CSV ----------------------------------------------------------------------
-  std::printf("\n%-12s %7s %10s %10s %10s %10s %10s %10s %10s %4s %4s %10s %4s %10s\n", "scheme", "n", "h", "err_I",
-              "err_Uw", "err_ell", "err_ell_x", "t_cold[s]", "t_constr", "it", "reps", "t_warm[s]", "swit",
-              "t_sweep[s]");
+  std::printf("\n%-12s %7s %10s %10s %10s %10s %10s %10s %10s %4s %4s %10s %4s %10s\n", "scheme", "n", "h",
+              "err_I", "err_Uw", "err_ell", "err_ell_x", "t_cold[s]", "t_constr", "it", "reps", "t_warm[s]",
+              "swit", "t_sweep[s]");
   for (const Row& r : rows)
     std::printf("%-12s %7ld %10.3e %10.3e %10.3e %10.3e %10.3e %10.3e %10.3e %4d %4d %10.3e %4d %10.3e\n",
-                r.scheme.c_str(), r.n, r.h, r.err_I, r.err_Uw, r.err_ell, r.err_ell_exact, r.t_cold, r.t_construct,
-                r.iterations, r.repeats, r.t_warm, r.sweep_iterations, r.t_sweep);
-  std::printf("(err_ell: product fit calibration::fit_sinh_profile = analyse_bulk's; err_ell_x: the same least "
-              "squares solved to machine precision)\n");
+                r.scheme.c_str(), r.n, r.h, r.err_I, r.err_Uw, r.err_ell, r.err_ell_exact, r.t_cold,
+                r.t_construct, r.iterations, r.repeats, r.t_warm, r.sweep_iterations, r.t_sweep);
+  std::printf(
+      "(err_ell: product fit calibration::fit_sinh_profile = analyse_bulk's; err_ell_x: the same least "
+      "squares solved to machine precision)\n");
   // Observed orders between successive grids (log2 of the error ratio; h halves).
   std::printf("\nobserved orders p = log2(e(2h)/e(h)):\n");
   for (std::size_t i = 1; i < rows.size(); ++i) {
     if (rows[i].scheme != rows[i - 1].scheme) continue;
     auto p = [](double a, double b) { return (a > 0 && b > 0) ? std::log2(a / b) : NAN; };
-    std::printf("  %-12s n = %6ld -> %6ld: I %5.2f  U_w %5.2f  ell %5.2f  ell_x %5.2f\n", rows[i].scheme.c_str(),
-                rows[i - 1].n, rows[i].n, p(rows[i - 1].err_I, rows[i].err_I), p(rows[i - 1].err_Uw, rows[i].err_Uw),
-                p(rows[i - 1].err_ell, rows[i].err_ell), p(rows[i - 1].err_ell_exact, rows[i].err_ell_exact));
+    std::printf("  %-12s n = %6ld -> %6ld: I %5.2f  U_w %5.2f  ell %5.2f  ell_x %5.2f\n",
+                rows[i].scheme.c_str(), rows[i - 1].n, rows[i].n, p(rows[i - 1].err_I, rows[i].err_I),
+                p(rows[i - 1].err_Uw, rows[i].err_Uw), p(rows[i - 1].err_ell, rows[i].err_ell),
+                p(rows[i - 1].err_ell_exact, rows[i].err_ell_exact));
   }
 
-  std::printf("\nwhere a cold solve's time goes (medians, microseconds; 'bare' = iterations x (residual + "
-              "Jacobian + Thomas solve) + one residual):\n");
-  std::printf("%-12s %7s %4s %10s %10s %10s %10s %10s %10s %10s %10s %9s\n", "scheme", "n", "it", "Solver1D", "guess",
-              "Newton1D", "SNESSolve", "residual", "Jacobian", "Thomas", "bare", "ns/pt/it");
+  std::printf(
+      "\nwhere a cold solve's time goes (medians, microseconds; 'bare' = iterations x (residual + "
+      "Jacobian + Thomas solve) + one residual):\n");
+  std::printf("%-12s %7s %4s %10s %10s %10s %10s %10s %10s %10s %10s %9s\n", "scheme", "n", "it", "Solver1D",
+              "guess", "Newton1D", "SNESSolve", "residual", "Jacobian", "Thomas", "bare", "ns/pt/it");
   for (const Breakdown& b : parts) {
     const double bare = b.iterations * (b.residual + b.jacobian + b.tridiagonal_solve) + b.residual;
-    std::printf("%-12s %7ld %4d %10.1f %10.1f %10.1f %10.1f %10.2f %10.2f %10.2f %10.1f %9.0f\n", b.scheme.c_str(), b.n,
-                b.iterations, 1e6 * b.construct, 1e6 * b.guess, 1e6 * b.newton_ctor, 1e6 * b.newton_solve,
-                1e6 * b.residual, 1e6 * b.jacobian, 1e6 * b.tridiagonal_solve, 1e6 * bare,
-                1e9 * b.newton_solve / (static_cast<double>(b.n) * std::max(b.iterations, 1)));
+    std::printf("%-12s %7ld %4d %10.1f %10.1f %10.1f %10.1f %10.2f %10.2f %10.2f %10.1f %9.0f\n",
+                b.scheme.c_str(), b.n, b.iterations, 1e6 * b.construct, 1e6 * b.guess, 1e6 * b.newton_ctor,
+                1e6 * b.newton_solve, 1e6 * b.residual, 1e6 * b.jacobian, 1e6 * b.tridiagonal_solve,
+                1e6 * bare, 1e9 * b.newton_solve / (static_cast<double>(b.n) * std::max(b.iterations, 1)));
   }
   {
     std::ofstream f(opt.out / "accuracy_cost_breakdown.csv");
@@ -526,11 +540,12 @@ int main(int argc, char** argv) try {
     char buf[1024];
     for (const Row& r : rows) {
       std::snprintf(buf, sizeof buf,
-                    "%s,%ld,%.10e,%.6e,%.6e,%.6e,%.17g,%.17g,%d,%d,%.3e,%s,%.6e,%.6e,%d,%.6e,%.6e,%d,%.6e,%d,%.6e,%.17g,%.6e\n",
+                    "%s,%ld,%.10e,%.6e,%.6e,%.6e,%.17g,%.17g,%d,%d,%.3e,%s,%.6e,%.6e,%d,%.6e,%.6e,%d,%.6e,%d,"
+                    "%.6e,%.17g,%.6e\n",
                     r.scheme.c_str(), r.n, r.h, r.err_I, r.err_Uw, r.err_ell, r.U_w, r.ell, r.iterations,
-                    r.residual_evaluations, r.residual_norm, r.method.c_str(), r.t_cold, r.t_cold_min, r.repeats,
-                    r.t_construct, r.t_warm, r.warm_iterations, r.t_sweep, r.sweep_iterations, r.err_ell_exact,
-                    r.ell_exact, r.t_cold_cpu);
+                    r.residual_evaluations, r.residual_norm, r.method.c_str(), r.t_cold, r.t_cold_min,
+                    r.repeats, r.t_construct, r.t_warm, r.warm_iterations, r.t_sweep, r.sweep_iterations,
+                    r.err_ell_exact, r.ell_exact, r.t_cold_cpu);
       f << buf;
     }
   }

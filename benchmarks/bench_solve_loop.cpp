@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   const auto t0 = Clock::now();
   for (int k = 1; k <= calls; ++k) sink += one(k);
   const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-  fmt::print("C++ API: {} calls in {:.3f} s, {:.3f} ms per call (checksum {})\n", calls, s, 1e3 * s / calls, sink);
+  fmt::print("C++ API: {} calls in {:.3f} s, {:.3f} ms per call (checksum {})\n", calls, s, 1e3 * s / calls,
+             sink);
   return 0;
 }

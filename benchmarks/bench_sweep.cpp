@@ -51,8 +51,9 @@ int main() {
       iterations += sol.newton.iterations;
     }
     const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
-    fmt::print("warm-started solves, n = {:5d}: {:8.0f} solves/s ({:.3f} ms each, {:.2f} Newton iterations each)\n", n,
-               reps / dt, 1e3 * dt / reps, static_cast<double>(iterations) / reps);
+    fmt::print(
+        "warm-started solves, n = {:5d}: {:8.0f} solves/s ({:.3f} ms each, {:.2f} Newton iterations each)\n",
+        n, reps / dt, 1e3 * dt / reps, static_cast<double>(iterations) / reps);
   }
 
   // 2. A 301-point sweep through Y = 1 with everything the CLI does per row except output.
@@ -62,7 +63,8 @@ int main() {
     const SweepResult r = run_sweep("cell.Y_b", values, [n](double v) { return scene_at(v, n); });
     int failed = 0;
     for (const auto& row : r.rows) failed += row.status == "failed";
-    fmt::print("301-point sweep 0.5..2, n = {:5d}: {:.3f} s ({} solves, {} failed)\n", n, r.seconds, r.solves, failed);
+    fmt::print("301-point sweep 0.5..2, n = {:5d}: {:.3f} s ({} solves, {} failed)\n", n, r.seconds, r.solves,
+               failed);
   }
   return 0;
 }

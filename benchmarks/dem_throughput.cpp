@@ -68,8 +68,7 @@ struct Rate {
 
 // Best of 3 by wall clock; with one thread also the rate by process CPU time, which a busy
 // machine (other jobs taking the core for a while) does not distort.
-Rate rate(const State& s0, const ContactParams& c, const Drive& d, int threads,
-          std::uint64_t steps) {
+Rate rate(const State& s0, const ContactParams& c, const Drive& d, int threads, std::uint64_t steps) {
   Rate best{0, 0, {}};
   for (int rep = 0; rep < 3; ++rep) {
     System sys(s0, c, d, threads);
@@ -133,8 +132,7 @@ int main(int argc, char** argv) {
   std::printf("# kernel instruction set: %s (of", kernel_isa().c_str());
   for (const auto& isa : kernel_isas()) std::printf(" %s", isa.c_str());
   std::printf(")\n");
-  std::printf("%-10s %-8s %18s %22s\n", "forcing", "threads", "particle-steps/s",
-              "(per CPU-second)");
+  std::printf("%-10s %-8s %18s %22s\n", "forcing", "threads", "particle-steps/s", "(per CPU-second)");
   std::string csv = "g,threads,particle_steps_per_second,per_cpu_second\n";
   double r[2][2];
   for (int f = 0; f < 2; ++f) {
@@ -147,9 +145,10 @@ int main(int argc, char** argv) {
       // thread saves and what the meeting points and serial parts cost.
       for (std::size_t u = 0; u < q.per_step.size(); ++u) {
         const auto& pt = q.per_step[u];
-        std::printf("#   thread %zu, us per step: pairs %.2f  end %.2f  rebuild %.2f  waiting %.2f  (loop %.2f)\n", u,
-                    1e6 * pt.pairs, 1e6 * pt.end, 1e6 * pt.rebuild,
-                    1e6 * (pt.total - pt.pairs - pt.end - pt.rebuild), 1e6 * pt.total);
+        std::printf(
+            "#   thread %zu, us per step: pairs %.2f  end %.2f  rebuild %.2f  waiting %.2f  (loop %.2f)\n", u,
+            1e6 * pt.pairs, 1e6 * pt.end, 1e6 * pt.rebuild, 1e6 * (pt.total - pt.pairs - pt.end - pt.rebuild),
+            1e6 * pt.total);
       }
       csv += fmt::format("{},{},{:.6g},{:.6g}\n", d.g, t + 1, q.wall, q.cpu);
     }

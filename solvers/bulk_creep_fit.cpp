@@ -30,7 +30,8 @@ constexpr double kLawStep = 1e-5;
 /// The bulk model of one profile: the scene on [-z_e, z_e] and a warm-started solver.
 class BulkModel {
  public:
-  BulkModel(const calibration::ProfileData& p, double z_e, const BulkCreepOptions& o, const calibration::RateWindows& w)
+  BulkModel(const calibration::ProfileData& p, double z_e, const BulkCreepOptions& o,
+            const calibration::RateWindows& w)
       : p_(p), z_e_(z_e), w_(w) {
     n_ = forward_model_grid_points(2 * z_e / p.d, o.max_grid_spacing);
     const double L = z_e / p.d;
@@ -54,7 +55,8 @@ class BulkModel {
   }
 
   /// gamma_dot through the data's windows (data orientation), or empty when the solve fails.
-  std::vector<double> window_rates(const PowerLaw& law, double nu, double I_lo, double I_hi, std::string& why) {
+  std::vector<double> window_rates(const PowerLaw& law, double nu, double I_lo, double I_hi,
+                                   std::string& why) {
     if (!(nu > 0) || !std::isfinite(nu) || !(law.mu_c > 0)) {
       why = fmt::format("nu = {:.6g}, mu_c = {:.6g}: need both > 0", nu, law.mu_c);
       return {};
@@ -116,8 +118,8 @@ PowerLaw law_at(const PowerLaw& law, bool above, double I_b, double mu_b) {
 
 double BulkCreepRun::total_error() const { return std::hypot(nu_err_scaled, nu_err_law); }
 
-BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& law, const Eigen::Matrix3d& law_cov,
-                            const BulkCreepOptions& o) {
+BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& law,
+                            const Eigen::Matrix3d& law_cov, const BulkCreepOptions& o) {
   BulkCreepRun run;
   run.source = p.source;
   const double mu_b = p.tau / p.P_b;
@@ -157,7 +159,8 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
   // Start values from the measured rates; one at or below zero (noise) starts from a floor
   // well below the fastest window's.
   double fastest = 0;
-  for (std::size_t i = 0; i < w.size(); ++i) fastest = std::max(fastest, w.orientation * w.gamma_dot[i] / scale);
+  for (std::size_t i = 0; i < w.size(); ++i)
+    fastest = std::max(fastest, w.orientation * w.gamma_dot[i] / scale);
   const double floor = fastest > 0 ? kFloorFraction * fastest : kFloorI;
   auto rate_of = [&](std::size_t i) { return std::max(w.orientation * w.gamma_dot[i] / scale, floor); };
   Eigen::VectorXd x0(np);
@@ -173,12 +176,14 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
   auto residual_with = [&](const PowerLaw& base, const Eigen::VectorXd& x, Eigen::VectorXd& r) {
     const double I_b = np == 4 ? std::exp(x[3]) : 0.0;
     const PowerLaw l = law_at(base, run.above_yield, I_b, mu_b);
-    const std::vector<double> m = model->window_rates(l, std::exp(x[0]), std::exp(x[1]), std::exp(x[2]), last_why);
+    const std::vector<double> m =
+        model->window_rates(l, std::exp(x[0]), std::exp(x[1]), std::exp(x[2]), last_why);
     if (m.empty()) {
       r.setConstant(kNaN);
       return;
     }
-    for (std::size_t i = 0; i < w.size(); ++i) r[static_cast<Eigen::Index>(i)] = (m[i] - w.gamma_dot[i]) / sigma[i];
+    for (std::size_t i = 0; i < w.size(); ++i)
+      r[static_cast<Eigen::Index>(i)] = (m[i] - w.gamma_dot[i]) / sigma[i];
   };
   calibration::LeastSquaresProblem prob;
   prob.n_params = static_cast<std::size_t>(np);
@@ -190,13 +195,15 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
   }
   calibration::LeastSquaresOptions lso = o.least_squares;
   // Unweighted residuals are relative: chi2 <= 1e-20 per window is an exact fit (noise-free data).
-  if (!weighted) lso.chi2_floor = std::max(lso.chi2_floor, kExactRelativeChi2 * static_cast<double>(w.size()));
+  if (!weighted)
+    lso.chi2_floor = std::max(lso.chi2_floor, kExactRelativeChi2 * static_cast<double>(w.size()));
   const auto lm = calibration::solve_least_squares(prob, x0, lso, !weighted);
   run.iterations = lm.iterations;
   run.chi2 = lm.chi2, run.dof = lm.dof;
   run.reduced_chi2 = lm.dof > 0 ? lm.chi2 / lm.dof : kNaN;
   run.converged = lm.converged && lm.residuals.allFinite();
-  run.message = lm.converged ? lm.message : lm.message + (last_why.empty() ? "" : "; last solve: " + last_why);
+  run.message =
+      lm.converged ? lm.message : lm.message + (last_why.empty() ? "" : "; last solve: " + last_why);
   run.nu = std::exp(lm.params[0]);
   run.I_lo = std::exp(lm.params[1]), run.I_hi = std::exp(lm.params[2]);
   run.I_b = np == 4 ? std::exp(lm.params[3]) : 0.0;
@@ -252,7 +259,8 @@ BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& 
   Eigen::RowVector3d g = Eigen::RowVector3d::Zero();
   for (const auto& p : profiles) {
     if (!(o.margin * p.d < 0.5 * p.H))
-      throw InputError(fmt::format("bulk_creep margin = {}: must be < H/2 = {} ('{}')", o.margin, 0.5 * p.H, p.source));
+      throw InputError(
+          fmt::format("bulk_creep margin = {}: must be < H/2 = {} ('{}')", o.margin, 0.5 * p.H, p.source));
     res.runs.push_back(fit_bulk_creep(p, law, law_cov, o));
     auto& r = res.runs.back();
     r.used = determined(r);
@@ -270,15 +278,18 @@ BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& 
     for (const auto& r : res.runs)
       if (r.used) res.chi2 += std::pow((std::log(r.nu) - ln_mean) * r.nu / r.nu_err_scaled, 2);
     g /= sw;  // d ln(value) / d theta
-    const double rel_stat = 1 / std::sqrt(sw), rel_law = std::sqrt(std::max(0.0, (g * law_cov * g.transpose())(0, 0)));
+    const double rel_stat = 1 / std::sqrt(sw),
+                 rel_law = std::sqrt(std::max(0.0, (g * law_cov * g.transpose())(0, 0)));
     const double inflate = res.n_used > 1 ? std::sqrt(std::max(1.0, res.chi2 / (res.n_used - 1))) : 1.0;
     res.error = res.value * std::hypot(rel_stat, rel_law);
     res.error_scatter = res.value * std::hypot(rel_stat * inflate, rel_law);
     res.error_law = res.value * rel_law;
   }
   res.method = fmt::format(
-      "per run: the non-local law solved across the bulk |z| <= H/2 - {} d only, Dirichlet I at its edges (fitted, "
-      "pinned by the edge windows), I_b = 0 below yield and free above, fitted to the shear rates of {} d windows "
+      "per run: the non-local law solved across the bulk |z| <= H/2 - {} d only, Dirichlet I at its edges "
+      "(fitted, "
+      "pinned by the edge windows), I_b = 0 below yield and free above, fitted to the shear rates of {} d "
+      "windows "
       "(block errors); combined: mean of ln nu over the runs weighted by their statistical errors, the mu(I) "
       "error added once (common to all runs)",
       o.margin, o.window);

@@ -16,14 +16,18 @@ namespace nlrheo {
 
 namespace {
 
-nlohmann::json window_scan(const Calibration& c, NonlinearFitOptions no, const std::vector<double>& exclusions) {
+nlohmann::json window_scan(const Calibration& c, NonlinearFitOptions no,
+                           const std::vector<double>& exclusions) {
   nlohmann::json rows = nlohmann::json::array();
   const Rheology start = c.nonlinear.converged ? c.nonlinear.rheology : Rheology{};
   if (!c.nonlinear.converged) return rows;
   for (double w : exclusions) {
     no.model.wall_exclusion = w;
     const NonlinearFitResult f = fit_nonlinear(c.profiles, start, no);
-    nlohmann::json row = {{"wall_exclusion", w}, {"converged", f.converged}, {"chi2", f.chi2}, {"dof", f.dof},
+    nlohmann::json row = {{"wall_exclusion", w},
+                          {"converged", f.converged},
+                          {"chi2", f.chi2},
+                          {"dof", f.dof},
                           {"points", f.points}};
     for (std::size_t a = 0; a < f.names.size(); ++a) {
       const auto ia = static_cast<Eigen::Index>(a);
@@ -52,7 +56,8 @@ std::string local_rates_csv(const BulkCreepRun& r) {
   std::string out = fmt::format(
       "# nlrheo calibrate: shear rate in windows of the bulk of '{}' (z and rates in the profile's units; I "
       "dimensionless)\n"
-      "# gamma_dot: least-squares slope of u over the window's bins (errors: {}); gamma_dot_model: the bulk_creep fit "
+      "# gamma_dot: least-squares slope of u over the window's bins (errors: {}); gamma_dot_model: the "
+      "bulk_creep fit "
       "through the same windows ({}); l_loc: 1/|d ln gamma_dot/dz| from this window to the next, at z_mid "
       "(NaN where a rate is not resolved at 2 sigma)\n"
       "z,gamma_dot,gamma_dot_err,I,I_err,gamma_dot_model,z_mid,l_loc,l_loc_err\n",
@@ -60,9 +65,9 @@ std::string local_rates_csv(const BulkCreepRun& r) {
   for (std::size_t i = 0; i < w.size(); ++i) {
     const double model = i < r.model_gamma_dot.size() ? r.model_gamma_dot[i] : NAN;
     const bool has_next = i < ll.z.size();
-    out += fmt::format("{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", w.z[i], w.gamma_dot[i],
-                       w.gamma_dot_err[i], w.I[i], w.I_err[i], model, has_next ? ll.z[i] : NAN,
-                       has_next ? ll.ell[i] : NAN, has_next ? ll.ell_err[i] : NAN);
+    out += fmt::format("{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", w.z[i],
+                       w.gamma_dot[i], w.gamma_dot_err[i], w.I[i], w.I_err[i], model,
+                       has_next ? ll.z[i] : NAN, has_next ? ll.ell[i] : NAN, has_next ? ll.ell_err[i] : NAN);
   }
   return out;
 }
@@ -106,8 +111,9 @@ std::vector<BrokenRule> CalibrationOptions::broken_rules(const CalibrationKeyNam
   if (given && mu_only)
     broken(K::MuOnly, fmt::format("with {}: mu(I) is given, there is nothing to fit", name(K::GivenLaw)));
   if (given && all)
-    broken(K::NonlinearFit, fmt::format("= all with {}: mu(I) is given; the whole-profile fit would replace it",
-                                        name(K::GivenLaw)));
+    broken(K::NonlinearFit,
+           fmt::format("= all with {}: mu(I) is given; the whole-profile fit would replace it",
+                       name(K::GivenLaw)));
   const double margin = bulk_creep_options.margin, window = bulk_creep_options.window;
   if (!(margin >= 0) || !std::isfinite(margin))
     broken(K::BulkMargin, fmt::format("= {}: must be >= 0 (grain diameters)", margin));
@@ -128,7 +134,8 @@ void CalibrationOptions::validate(const CalibrationKeyName& name) const {
   if (!broken.empty()) throw InputError(fmt::format("{} {}", name(broken.front().key), broken.front().text));
 }
 
-Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options) {
+Calibration run_calibration(std::vector<calibration::ProfileData> profiles,
+                            const CalibrationOptions& options) {
   Calibration c;
   c.profiles = std::move(profiles);
   calibration::StepsOptions steps = options.steps;
@@ -162,7 +169,9 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
       const auto& f = fits.back();
       const auto& law = std::get<PowerLaw>(s0.law);
       tried.push_back({{"start", {{"mu_c", law.mu_c}, {"b", law.b}, {"alpha", law.alpha}, {"nu", s0.nu}}},
-                       {"from", k == 0 ? "steps 1-3" : "extra start"}, {"converged", f.converged}, {"chi2", f.chi2}});
+                       {"from", k == 0 ? "steps 1-3" : "extra start"},
+                       {"converged", f.converged},
+                       {"chi2", f.chi2}});
       const auto& b = fits[best];
       if (k > 0 && f.converged && (!b.converged || f.chi2 < b.chi2)) best = k;
     }
@@ -189,9 +198,9 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
       const Rheology start = c.nonlinear.converged ? c.nonlinear.rheology : Rheology{law, nu0};
       for (const auto& p : c.profiles) c.whole_per_run.push_back(fit_nonlinear({p}, start, no));
     }
-    c.json["nu_estimates"] = nu_estimates_json({&c.steps, options.bulk_creep ? &c.bulk_creep : nullptr,
-                                                nonlinear ? &c.nonlinear : nullptr,
-                                                options.whole_profile_per_run && nonlinear ? &c.whole_per_run : nullptr});
+    c.json["nu_estimates"] = nu_estimates_json(
+        {&c.steps, options.bulk_creep ? &c.bulk_creep : nullptr, nonlinear ? &c.nonlinear : nullptr,
+         options.whole_profile_per_run && nonlinear ? &c.whole_per_run : nullptr});
     if (options.bulk_creep && !options.creep_mu_c_scan.empty()) {
       nlohmann::json rows = nlohmann::json::array();
       BulkCreepOptions bo = options.bulk_creep_options;
@@ -202,9 +211,15 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
         l.mu_c = mu_c;
         const BulkCreepResult b = fit_bulk_creep_all(c.profiles, l, Eigen::Matrix3d::Zero(), bo);
         nlohmann::json per = nlohmann::json::array();
-        for (const auto& r : b.runs) per.push_back({{"Y_b", r.Y_b}, {"nu", r.converged ? nlohmann::json(r.nu) : nlohmann::json()}});
-        rows.push_back({{"mu_c", mu_c}, {"value", b.value}, {"error", b.error}, {"error_scatter", b.error_scatter},
-                        {"chi2_between_runs", b.chi2}, {"n_profiles", b.n_used}, {"per_run", per}});
+        for (const auto& r : b.runs)
+          per.push_back({{"Y_b", r.Y_b}, {"nu", r.converged ? nlohmann::json(r.nu) : nlohmann::json()}});
+        rows.push_back({{"mu_c", mu_c},
+                        {"value", b.value},
+                        {"error", b.error},
+                        {"error_scatter", b.error_scatter},
+                        {"chi2_between_runs", b.chi2},
+                        {"n_profiles", b.n_used},
+                        {"per_run", per}});
       }
       c.json["nu_estimates"]["bulk_creep"]["mu_c_scan"] = rows;
     }
@@ -227,9 +242,10 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
   if (options.mu_only) {
     c.json["nu"] = {{"value", nullptr}, {"error", nullptr}, {"method", "none (mu_only)"}};
   } else if (!nu.is_number() || !std::isfinite(nu.get<double>())) {
-    const std::string why = fmt::format("no profile usable for the linear estimate, none whose bulk determines nu "
-                                        "(bulk_creep: {} of {})",
-                                        c.bulk_creep.n_used, c.bulk_creep.runs.size());
+    const std::string why = fmt::format(
+        "no profile usable for the linear estimate, none whose bulk determines nu "
+        "(bulk_creep: {} of {})",
+        c.bulk_creep.n_used, c.bulk_creep.runs.size());
     // Without the non-local fit it is the profiles that lack lengths: an input problem, as before.
     if (!nonlinear) throw InputError("no profile usable for nu: " + why + "; --mu-only fits mu(I) alone");
     throw NumericalError("no estimate of nu: " + why + " and the non-local fit did not converge (" +
@@ -252,7 +268,8 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles, cons
   return c;
 }
 
-std::vector<std::string> write_calibration(const std::filesystem::path& dir, const Calibration& c, bool plot) {
+std::vector<std::string> write_calibration(const std::filesystem::path& dir, const Calibration& c,
+                                           bool plot) {
   std::vector<std::string> warnings;
   io::ensure_directory(dir);
   io::write_file_atomic(dir / "calibration.json", io::to_json_text(c.json));
@@ -263,7 +280,8 @@ std::vector<std::string> write_calibration(const std::filesystem::path& dir, con
     io::ensure_directory(dir / "local_rates");
     const auto& rows = c.json["nu_estimates"]["bulk_creep"]["per_run"];
     for (std::size_t k = 0; k < c.bulk_creep.runs.size(); ++k)
-      io::write_file_atomic(dir / rows[k]["local_rates"].get<std::string>(), local_rates_csv(c.bulk_creep.runs[k]));
+      io::write_file_atomic(dir / rows[k]["local_rates"].get<std::string>(),
+                            local_rates_csv(c.bulk_creep.runs[k]));
   }
   const auto& nu = c.json["nu"]["value"];
   if (nu.is_number() && std::isfinite(nu.get<double>()))
@@ -275,8 +293,8 @@ std::vector<std::string> write_calibration(const std::filesystem::path& dir, con
       warnings.push_back("rheology.toml not written: the calibration has no nu");
   }
   if (plot) {
-    const auto r = io::run_plot("calibration", {(dir / "calibration.json").string(), (dir / "profiles_data.json").string(),
-                                                dir.string()});
+    const auto r = io::run_plot("calibration", {(dir / "calibration.json").string(),
+                                                (dir / "profiles_data.json").string(), dir.string()});
     if (!r.ok) warnings.push_back(r.message);
   }
   return warnings;

@@ -17,10 +17,13 @@ struct GEval {
 template <class Law>
 class LawDiscretization final : public Discretization1D {
  public:
-  LawDiscretization(const Law& law, double nu, const StressField1D& f, Scheme scheme,
-                    DiscreteBoundary bottom, DiscreteBoundary top)
-      : law_(law), mu_a_(f.mu_a), compact_(scheme == Scheme::Compact4 || scheme == Scheme::Compact6),
-        bottom_(bottom), top_(top) {
+  LawDiscretization(const Law& law, double nu, const StressField1D& f, Scheme scheme, DiscreteBoundary bottom,
+                    DiscreteBoundary top)
+      : law_(law),
+        mu_a_(f.mu_a),
+        compact_(scheme == Scheme::Compact4 || scheme == Scheme::Compact6),
+        bottom_(bottom),
+        top_(top) {
     sixth_ = scheme == Scheme::Compact6;
     n_ = f.mu_a.size();
     h_ = f.h;
@@ -63,7 +66,8 @@ class LawDiscretization final : public Discretization1D {
         const double ea = st.zero_p ? 0.0 : (sixth_ ? 1.0 + ta : std::exp(a));
         const double eb = st.zero_m ? 0.0 : (sixth_ ? 1.0 + tb : std::exp(b));
         rows_[i] = {a, b, ea, eb};  // for a Jacobian at the same point
-        source = (c_ / 12) * ((st.zero_p ? 0.0 : ea * g_[st.ip].g) + 10 * g0 + (st.zero_m ? 0.0 : eb * g_[st.im].g));
+        source = (c_ / 12) *
+                 ((st.zero_p ? 0.0 : ea * g_[st.ip].g) + 10 * g0 + (st.zero_m ? 0.0 : eb * g_[st.im].g));
       } else {
         source = c_ * g0;
       }
@@ -156,7 +160,8 @@ class LawDiscretization final : public Discretization1D {
         const auto F = [&](std::size_t k, double e) {
           return ((k == 0 && no_flow_lo_) || (k + 1 == n_ && no_flow_hi_)) ? 0.0 : e * g_[k].g;
         };
-        tau[i] = (c_ / 240) * (F(i - 2, em2) - 4 * F(i - 1, em1) + 6 * g_[i].g - 4 * F(i + 1, ep1) + F(i + 2, ep2));
+        tau[i] = (c_ / 240) *
+                 (F(i - 2, em2) - 4 * F(i - 1, em1) + 6 * g_[i].g - 4 * F(i + 1, ep1) + F(i + 2, ep2));
       } else {
         tau[i] = correction_row(s, i, [&](std::size_t k) { return g_[k].g; });
       }
@@ -188,12 +193,14 @@ class LawDiscretization final : public Discretization1D {
   double up(const double* s, std::size_t j) const {
     const double a = s[j + 1] - s[j];
     return (compact_ && j > 0 && j + 1 < n_ && !dirichlet_at(j) && rows_[j].a == a && !stencil(j).zero_p)
-               ? rows_[j].ea : std::exp(a);
+               ? rows_[j].ea
+               : std::exp(a);
   }
   double down(const double* s, std::size_t j) const {
     const double b = s[j - 1] - s[j];
     return (compact_ && j > 0 && j + 1 < n_ && !dirichlet_at(j) && rows_[j].b == b && !stencil(j).zero_m)
-               ? rows_[j].eb : std::exp(b);
+               ? rows_[j].eb
+               : std::exp(b);
   }
 
   // (c/240) sum_k w_k e^{s_k - s_i} G(k): the fourth difference of F = I G / nu at row i, over I_i
@@ -253,8 +260,8 @@ class LawDiscretization final : public Discretization1D {
 
   Law law_;
   std::vector<double> mu_a_;
-  std::vector<double> wp_, wm_;  // polar weights; empty when planar
-  mutable std::vector<GEval> g_;  // scratch: g, dg/ds per node
+  std::vector<double> wp_, wm_;      // polar weights; empty when planar
+  mutable std::vector<GEval> g_;     // scratch: g, dg/ds per node
   mutable std::vector<double> g_s_;  // the s each g_ was evaluated at
   struct RowExp {
     double a, b, ea, eb;  // compact4: a row's differences and their exponentials, from the residual
@@ -267,8 +274,9 @@ class LawDiscretization final : public Discretization1D {
 
 }  // namespace
 
-std::unique_ptr<Discretization1D> make_discretization(const Rheology& r, const StressField1D& f, Scheme scheme,
-                                                      DiscreteBoundary bottom, DiscreteBoundary top) {
+std::unique_ptr<Discretization1D> make_discretization(const Rheology& r, const StressField1D& f,
+                                                      Scheme scheme, DiscreteBoundary bottom,
+                                                      DiscreteBoundary top) {
   return std::visit(
       [&](const auto& law) -> std::unique_ptr<Discretization1D> {
         using Law = std::decay_t<decltype(law)>;

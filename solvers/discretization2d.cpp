@@ -61,8 +61,10 @@ class LawDiscretization2D final : public Discretization2D {
         }
         const double s0 = s[p.ghosted(i, j)];
         const Neighbours n = neighbours(i, j);
-        const double eE = wx_ * std::exp(s[p.ghosted(n.e, j)] - s0), eW = wx_ * std::exp(s[p.ghosted(n.w, j)] - s0);
-        const double eN = wz_ * std::exp(s[p.ghosted(i, n.n)] - s0), eS = wz_ * std::exp(s[p.ghosted(i, n.s)] - s0);
+        const double eE = wx_ * std::exp(s[p.ghosted(n.e, j)] - s0),
+                     eW = wx_ * std::exp(s[p.ghosted(n.w, j)] - s0);
+        const double eN = wz_ * std::exp(s[p.ghosted(i, n.n)] - s0),
+                     eS = wz_ * std::exp(s[p.ghosted(i, n.s)] - s0);
         const MuEval m = law_.at_log(s0);
         const double q = f.mu_a[node] / m.mu;
         const double dg = q * m.I_dmu_dI / m.mu;  // d/ds (1 - mu_a/mu(e^s)), bounded for every s

@@ -37,7 +37,7 @@ struct Newton1D::Impl {
   DM da = nullptr;
   SNES snes = nullptr;
   Mat J = nullptr;
-  Vec x = nullptr;               // the iterate, kept between solves
+  Vec x = nullptr;  // the iterate, kept between solves
   std::vector<PetscReal> history;
   Tridiagonal tri;
   std::vector<double> thomas_c;  // Thomas scratch
@@ -46,9 +46,10 @@ struct Newton1D::Impl {
   int residual_evaluations = 0;
   double last_inf_norm = 0;
   Newton1D::SolveControl control;  // of the current solve
-  std::exception_ptr error;  // exceptions never cross the C callbacks
+  std::exception_ptr error;        // exceptions never cross the C callbacks
 
-  Impl(const Discretization1D& d, NewtonOptions o) : disc(&d), options(o), tri(d.size()), thomas_c(d.size()) {}
+  Impl(const Discretization1D& d, NewtonOptions o)
+      : disc(&d), options(o), tri(d.size()), thomas_c(d.size()) {}
 
   ~Impl() {
     if (x) VecDestroy(&x);
@@ -71,7 +72,8 @@ struct Newton1D::Impl {
   SNESConvergedReason classify(int it, double inf, double fnorm, double step_norm, double s_inf) {
     last_inf_norm = inf;
     if (options.verbose)
-      std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e  |step|_2 = %.3e\n", it, inf, fnorm, step_norm);
+      std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e  |step|_2 = %.3e\n", it, inf, fnorm,
+                   step_norm);
     const SNESConvergedReason reason =
         petsc::classify_convergence({it, inf, fnorm, step_norm, s_inf, static_cast<double>(disc->size()),
                                      options.tolerance, disc->residual_scale(), options.max_iterations});
@@ -91,7 +93,8 @@ struct Newton1D::Impl {
     try {
       auto* s = static_cast<const double*>(s_);
       auto* R = static_cast<double*>(R_);
-      const auto first = static_cast<std::size_t>(info->xs), last = first + static_cast<std::size_t>(info->xm);
+      const auto first = static_cast<std::size_t>(info->xs),
+                 last = first + static_cast<std::size_t>(info->xm);
       self->disc->residual(s, R, first, last);
       ++self->residual_evaluations;
       for (std::size_t i = first; i < last; ++i) {
@@ -113,7 +116,8 @@ struct Newton1D::Impl {
     auto* self = static_cast<Impl*>(ctx);
     try {
       auto* s = static_cast<const double*>(s_);
-      const auto first = static_cast<std::size_t>(info->xs), last = first + static_cast<std::size_t>(info->xm);
+      const auto first = static_cast<std::size_t>(info->xs),
+                 last = first + static_cast<std::size_t>(info->xm);
       self->disc->jacobian(s, self->tri, first, last);
       const PetscInt n = info->mx;
       if (self->one_rank) {
@@ -184,7 +188,8 @@ Newton1D::Newton1D(const Discretization1D& disc, NewtonOptions options)
   auto& m = *impl_;
   const auto n = static_cast<PetscInt>(disc.size());
   if (static_cast<std::size_t>(n) != disc.size() || n < 3)
-    throw InputError(fmt::format("grid.n = {}: must be in [3, 2^31) for PETSc's 32-bit indices", disc.size()));
+    throw InputError(
+        fmt::format("grid.n = {}: must be in [3, 2^31) for PETSc's 32-bit indices", disc.size()));
   PetscMPIInt size = 1;
   MPI_Comm_size(PETSC_COMM_WORLD, &size);
   m.one_rank = size == 1;
@@ -277,8 +282,8 @@ bool Newton1D::Impl::solve_serial(std::span<double> s, NewtonResult& r) {
   r.history.push_back(fnorm);
   SNESConvergedReason reason = classify(0, r0.inf, fnorm, 0, norms(sx).inf);
   int it = 0;
-  constexpr double kAlpha = 1e-4;     // bt's sufficient-decrease parameter (PETSc's default)
-  constexpr double kMaxStep = 1e8;    // bt's maxstep (PETSc's default): larger steps get scaled
+  constexpr double kAlpha = 1e-4;   // bt's sufficient-decrease parameter (PETSc's default)
+  constexpr double kMaxStep = 1e8;  // bt's maxstep (PETSc's default): larger steps get scaled
   while (reason == SNES_CONVERGED_ITERATING) {
     disc->jacobian(sx.data(), tri, 0, n);
     if (!solve_tridiagonal(tri, sR.data(), sy.data(), thomas_c.data())) return false;

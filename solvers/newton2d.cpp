@@ -30,7 +30,8 @@ Preconditioner resolve_preconditioner(const StressField2D& f, Preconditioner cho
   const int levels = std::min(mg_levels(f.n_x, f.periodic_x), mg_levels(f.n_z, f.periodic_z));
   // Measured (benchmarks/RESULTS.md, 64^2 .. 2048^2): MG with Galerkin coarse operators is the
   // cheapest per unknown where the grid coarsens; BoomerAMG is close and takes any grid.
-  if (choice == Preconditioner::Auto) choice = (with_dm && levels >= 3) ? Preconditioner::MG : Preconditioner::Hypre;
+  if (choice == Preconditioner::Auto)
+    choice = (with_dm && levels >= 3) ? Preconditioner::MG : Preconditioner::Hypre;
   if (choice == Preconditioner::MG && (!with_dm || levels < 2)) choice = Preconditioner::Hypre;
   return choice;
 }
@@ -44,9 +45,7 @@ void configure_pc(KSP ksp, const StressField2D& f, Preconditioner choice, bool w
   choice = resolve_preconditioner(f, choice, with_dm);
   switch (choice) {
     case Preconditioner::Auto:  // resolved above
-    case Preconditioner::GAMG:
-      NLRHEO_PETSC(PCSetType(pc, PCGAMG));
-      break;
+    case Preconditioner::GAMG: NLRHEO_PETSC(PCSetType(pc, PCGAMG)); break;
     case Preconditioner::MG:
       NLRHEO_PETSC(PCSetType(pc, PCMG));
       NLRHEO_PETSC(PCMGSetLevels(pc, levels, nullptr));
@@ -117,8 +116,8 @@ PetscErrorCode Newton2D::Impl::jacobian(DMDALocalInfo* info, void* s_, Mat, Mat 
 }
 
 // The rule shared with 1D: petsc::classify_convergence.
-PetscErrorCode Newton2D::Impl::converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm, PetscReal fnorm,
-                                         SNESConvergedReason* reason, void* ctx) {
+PetscErrorCode Newton2D::Impl::converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm,
+                                         PetscReal fnorm, SNESConvergedReason* reason, void* ctx) {
   auto* self = static_cast<Impl*>(ctx);
   PetscReal inf = 0, s_inf = 0;
   PetscCall(petsc::max_norms(snes, &inf, &s_inf));
@@ -127,13 +126,13 @@ PetscErrorCode Newton2D::Impl::converged(SNES snes, PetscInt it, PetscReal, Pets
   if (self->options.verbose) {
     PetscInt lits = 0;
     PetscCall(SNESGetLinearSolveIterations(snes, &lits));
-    PetscCall(PetscPrintf(self->comm, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e  krylov (total) %d\n", (int)it,
-                          (double)inf, (double)fnorm, (int)lits));
+    PetscCall(PetscPrintf(self->comm, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e  krylov (total) %d\n",
+                          (int)it, (double)inf, (double)fnorm, (int)lits));
   }
   // The 2D residual is not scaled by h^2/nu the way 1D's is: its scale is 1.
   *reason = petsc::classify_convergence({static_cast<int>(it), inf, fnorm, step_norm, s_inf,
-                                         static_cast<double>(self->disc.field().size()), self->options.tolerance,
-                                         1.0, self->options.max_iterations});
+                                         static_cast<double>(self->disc.field().size()),
+                                         self->options.tolerance, 1.0, self->options.max_iterations});
   return PETSC_SUCCESS;
 }
 

@@ -6,14 +6,19 @@
 
 namespace nlrheo {
 
-double Newton2D::integrate_gradient(const std::vector<double>& gx, const std::vector<double>& gz, std::vector<double>& u) {
+double Newton2D::integrate_gradient(const std::vector<double>& gx, const std::vector<double>& gz,
+                                    std::vector<double>& u) {
   auto& m = *impl_;
   const StressField2D& f = m.disc.field();
   const double wx = 1 / (f.h_x * f.h_x), wz = 1 / (f.h_z * f.h_z);
   auto wrap = [](int i, int n) { return (i + n) % n; };
   // Oriented edge a -> b along x (b = a + 1) or z: d = h * average of the gradient component.
-  auto dx = [&](int i, int j) { return f.h_x * 0.5 * (gx[f.index(i, j)] + gx[f.index(wrap(i + 1, f.n_x), j)]); };
-  auto dz = [&](int i, int j) { return f.h_z * 0.5 * (gz[f.index(i, j)] + gz[f.index(i, wrap(j + 1, f.n_z))]); };
+  auto dx = [&](int i, int j) {
+    return f.h_x * 0.5 * (gx[f.index(i, j)] + gx[f.index(wrap(i + 1, f.n_x), j)]);
+  };
+  auto dz = [&](int i, int j) {
+    return f.h_z * 0.5 * (gz[f.index(i, j)] + gz[f.index(i, wrap(j + 1, f.n_z))]);
+  };
   const bool has_e_edge_at_end = f.periodic_x, has_n_edge_at_end = f.periodic_z;
 
   petsc::Handle<Mat> A;

@@ -65,7 +65,8 @@ struct Newton2D::Impl::March {
   }
 
   // Preconditioner of Newton's matrix I - gamma rate dR/ds, assembled at y.
-  static int psetup(realtype, N_Vector y, N_Vector, booleantype, booleantype* jcur, realtype gamma, void* user) {
+  static int psetup(realtype, N_Vector y, N_Vector, booleantype, booleantype* jcur, realtype gamma,
+                    void* user) {
     auto* m = static_cast<March*>(user);
     try {
       Impl& self = *m->self;
@@ -85,7 +86,8 @@ struct Newton2D::Impl::March {
     return 0;
   }
 
-  static int psolve(realtype, N_Vector, N_Vector, N_Vector r, N_Vector z, realtype, realtype, int, void* user) {
+  static int psolve(realtype, N_Vector, N_Vector, N_Vector r, N_Vector z, realtype, realtype, int,
+                    void* user) {
     auto* m = static_cast<March*>(user);
     try {
       NLRHEO_PETSC(VecPlaceArray(m->global, N_VGetArrayPointer(r)));
@@ -101,7 +103,8 @@ struct Newton2D::Impl::March {
   }
 };
 
-PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_tolerance, double t_max, long max_steps) {
+PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_tolerance, double t_max,
+                                   long max_steps) {
   auto& m = *impl_;
   const StressField2D& f = m.disc.field();
   Impl::March mr;
@@ -123,7 +126,8 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
   MPI_Comm comm = m.comm;
   // Declared in creation order: freed in reverse, the context last.
   sundials::Context ctx(sundials::make_context(&comm));
-  sundials::Vector y(N_VNew_Parallel(comm, static_cast<sunindextype>(n_local), static_cast<sunindextype>(f.size()), ctx));
+  sundials::Vector y(
+      N_VNew_Parallel(comm, static_cast<sunindextype>(n_local), static_cast<sunindextype>(f.size()), ctx));
   if (!y) throw ExternalError("N_VNew_Parallel failed");
   {
     const PetscScalar* a;
@@ -139,7 +143,8 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
   sundials::check(CVodeSetUserData(mem, &mr), "CVodeSetUserData");
   LS.reset(SUNLinSol_SPGMR(y, SUN_PREC_LEFT, 30, ctx));
   sundials::check(CVodeSetLinearSolver(mem, LS, nullptr), "CVodeSetLinearSolver");
-  sundials::check(CVodeSetPreconditioner(mem, &Impl::March::psetup, &Impl::March::psolve), "CVodeSetPreconditioner");
+  sundials::check(CVodeSetPreconditioner(mem, &Impl::March::psetup, &Impl::March::psolve),
+                  "CVodeSetPreconditioner");
   sundials::check(CVodeSetMaxNumSteps(mem, max_steps), "CVodeSetMaxNumSteps");
   sundials::check(CVodeSetMaxErrTestFails(mem, 20), "CVodeSetMaxErrTestFails");
   sundials::check(CVodeSetMaxConvFails(mem, 50), "CVodeSetMaxConvFails");
@@ -159,7 +164,8 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
     if (m.options.verbose)
       PetscPrintf(m.comm, "  pseudo-time t = %.3e  steps = %ld  max|ds/dt| = %.3e\n", t, nst, res.rate_norm);
     if (flag < 0) {
-      res.message = fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, CVodeGetReturnFlagName(flag));
+      res.message =
+          fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, CVodeGetReturnFlagName(flag));
       break;
     }
     if (res.rate_norm <= switch_tolerance) {
@@ -171,8 +177,9 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
     // once the rate stops falling below 1e-3, the march has done its job (Newton's basin).
     if (res.rate_norm < 1e-3 && res.rate_norm > 0.5 * previous_rate) {
       res.reached = true;
-      res.message = fmt::format("steady to the integrator's accuracy (max|ds/dt| = {:.1e}) at t = {:.3e} after {} steps",
-                                res.rate_norm, t, nst);
+      res.message = fmt::format(
+          "steady to the integrator's accuracy (max|ds/dt| = {:.1e}) at t = {:.3e} after {} steps",
+          res.rate_norm, t, nst);
       break;
     }
     previous_rate = res.rate_norm;

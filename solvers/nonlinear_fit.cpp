@@ -20,14 +20,16 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
   if (profiles.empty()) throw InputError("non-local fit: no profile");
   if (!(start.nu > 0) || !std::isfinite(start.nu))
     throw InputError(fmt::format("non-local fit: start nu = {}: must be > 0", start.nu));
-  if (!(options.fd_step > 0)) throw InputError(fmt::format("non-local fit: fd_step = {}: must be > 0", options.fd_step));
+  if (!(options.fd_step > 0))
+    throw InputError(fmt::format("non-local fit: fd_step = {}: must be > 0", options.fd_step));
   const bool all = options.parameters == NonlinearFitParameters::All;
   const PowerLaw* law0 = std::get_if<PowerLaw>(&start.law);
   if (all && law0 == nullptr) throw InputError("non-local fit of mu_c, b, alpha: needs law = \"power\"");
 
   NonlinearFitResult res;
   res.model = options.model;
-  res.weighted = std::all_of(profiles.begin(), profiles.end(), [](const auto& p) { return !p.u_err.empty(); });
+  res.weighted =
+      std::all_of(profiles.begin(), profiles.end(), [](const auto& p) { return !p.u_err.empty(); });
   // Profiles the model cannot represent at the start (a wall below yield: no local wall
   // condition; a failed solve) are excluded and listed, not fitted.
   std::vector<ProfileModel> models;
@@ -72,15 +74,20 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
   Eigen::VectorXd x0(np);
   for (Eigen::Index j = 0; j < np; ++j) {
     res.names.push_back(slot_names[slots[j]]);
-    const double v = slots[j] == kMuC ? law0->mu_c : slots[j] == kB ? law0->b : slots[j] == kAlpha ? law0->alpha : start.nu;
-    if (!(v > 0)) throw InputError(fmt::format("non-local fit: start {} = {}: must be > 0", slot_names[slots[j]], v));
+    const double v = slots[j] == kMuC     ? law0->mu_c
+                     : slots[j] == kB     ? law0->b
+                     : slots[j] == kAlpha ? law0->alpha
+                                          : start.nu;
+    if (!(v > 0))
+      throw InputError(fmt::format("non-local fit: start {} = {}: must be > 0", slot_names[slots[j]], v));
     x0[j] = std::log(v);
   }
   const int n_offsets = static_cast<int>(models.size());
   res.points = static_cast<int>(n_res);
   res.dof = static_cast<int>(n_res) - n_offsets - static_cast<int>(np);
   if (res.dof < 0)
-    throw InputError(fmt::format("non-local fit: {} compared bins for {} offsets and {} parameters", n_res, n_offsets, np));
+    throw InputError(fmt::format("non-local fit: {} compared bins for {} offsets and {} parameters", n_res,
+                                 n_offsets, np));
 
   auto rheology_at = [&](const Eigen::VectorXd& x) {
     Rheology r = start;
@@ -138,7 +145,8 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
       else J.col(j).setConstant(kNaN);
     }
   };
-  const calibration::LeastSquaresResult lm = calibration::solve_least_squares(pr, x0, options.least_squares, false);
+  const calibration::LeastSquaresResult lm =
+      calibration::solve_least_squares(pr, x0, options.least_squares, false);
 
   res.converged = lm.converged;
   res.iterations = lm.iterations;
@@ -155,10 +163,12 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
   const double inflate = res.errors_scaled || !(res.reduced_chi2 > 1) ? 1.0 : std::sqrt(res.reduced_chi2);
   res.errors_scaled_by_reduced_chi2 = res.errors * inflate;
   res.message = lm.message;
-  if (res.failed_solves > 0) res.message += fmt::format("; {} forward solves failed (see failures)", res.failed_solves);
+  if (res.failed_solves > 0)
+    res.message += fmt::format("; {} forward solves failed (see failures)", res.failed_solves);
   if (!res.weighted) res.message += "; unweighted (some profile has no u errors): errors scaled by chi2/dof";
   res.method = fmt::format(
-      "non-local law solved in each profile's {} and tau (1D solver, local walls, h <= {} d), bins within {} d of the "
+      "non-local law solved in each profile's {} and tau (1D solver, local walls, h <= {} d), bins within {} "
+      "d of the "
       "walls excluded, per-profile velocity offsets eliminated; Levenberg-Marquardt in log-parameters, "
       "central-difference Jacobian",
       options.model.measured_pressure ? "measured P(z) (analytic where not measured)" : "analytic P(z)",
@@ -179,8 +189,7 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
     res.profiles.push_back(std::move(pr_i));
     res.predictions.push_back(std::move(pred));
   }
-  if (!excluded.empty())
-    res.message += fmt::format("; {} profiles excluded (see profiles)", excluded.size());
+  if (!excluded.empty()) res.message += fmt::format("; {} profiles excluded (see profiles)", excluded.size());
   for (auto& e : excluded) res.profiles.push_back(std::move(e));
   return res;
 }
@@ -191,7 +200,8 @@ nlohmann::json nonlinear_fit_json(const NonlinearFitResult& r) {
   const Eigen::Index nu = static_cast<Eigen::Index>(r.names.size()) - 1;
   j["value"] = num(r.values.size() ? r.values[nu] : kNaN);
   j["error"] = num(r.errors.size() ? r.errors[nu] : kNaN);
-  j["error_scaled_by_reduced_chi2"] = num(r.errors_scaled_by_reduced_chi2.size() ? r.errors_scaled_by_reduced_chi2[nu] : kNaN);
+  j["error_scaled_by_reduced_chi2"] =
+      num(r.errors_scaled_by_reduced_chi2.size() ? r.errors_scaled_by_reduced_chi2[nu] : kNaN);
   j["errors_scaled"] = r.errors_scaled;
   j["error_note"] = r.errors_scaled ? "unweighted fit: Gauss-Newton covariance scaled by chi2/dof"
                                     : "Gauss-Newton covariance from the u errors, not scaled by chi2/dof "
@@ -210,7 +220,8 @@ nlohmann::json nonlinear_fit_json(const NonlinearFitResult& r) {
     const auto ia = static_cast<Eigen::Index>(a);
     vals[r.names[a]] = {{"value", num(r.values[ia])}, {"error", num(r.errors[ia])}};
     nlohmann::json row = nlohmann::json::array();
-    for (std::size_t b = 0; b < r.names.size(); ++b) row.push_back(num(r.covariance(ia, static_cast<Eigen::Index>(b))));
+    for (std::size_t b = 0; b < r.names.size(); ++b)
+      row.push_back(num(r.covariance(ia, static_cast<Eigen::Index>(b))));
     cov.push_back(row);
   }
   j["parameters"] = vals;
@@ -250,10 +261,11 @@ void apply_nonlinear_fit(nlohmann::json& c, const NonlinearFitResult& r) {
   }
   for (Eigen::Index a = 0; a < r.errors.size(); ++a)
     if (!(r.errors[a] > 0) || !std::isfinite(r.errors[a])) {
-      c["warnings"].push_back(fmt::format(
-          "non-local fit: {} is not determined by the profiles (error {}; e.g. walls that inject no relaxation "
-          "in the model): the top level keeps the linear estimate",
-          r.names[static_cast<std::size_t>(a)], r.errors[a]));
+      c["warnings"].push_back(
+          fmt::format("non-local fit: {} is not determined by the profiles (error {}; e.g. walls that inject "
+                      "no relaxation "
+                      "in the model): the top level keeps the linear estimate",
+                      r.names[static_cast<std::size_t>(a)], r.errors[a]));
       return;
     }
   nlohmann::json local = nlohmann::json::object();

@@ -36,15 +36,17 @@ nlohmann::json sinh_lengths(const calibration::StepsResult& r) {
           {"error", num(r.nu.error)},
           {"n_profiles", used},
           {"per_run", rows},
-          {"note", "the paper's route: sinh fits with free gamma_dot_inf, lengths fitted to l_<, l_> (nu_linear; "
-                   "flagged profiles left out of the value, listed in per_run with used = false). Biased low by "
-                   "strong buffers even on exact model profiles"}};
+          {"note",
+           "the paper's route: sinh fits with free gamma_dot_inf, lengths fitted to l_<, l_> (nu_linear; "
+           "flagged profiles left out of the value, listed in per_run with used = false). Biased low by "
+           "strong buffers even on exact model profiles"}};
 }
 
 nlohmann::json bulk_creep(const BulkCreepResult& b) {
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& r : b.runs) {
-    nlohmann::json row = per_run_row(r.source, r.Y_b, r.converged ? r.nu : NAN, r.converged ? r.total_error() : NAN);
+    nlohmann::json row =
+        per_run_row(r.source, r.Y_b, r.converged ? r.nu : NAN, r.converged ? r.total_error() : NAN);
     row["nu_err_statistical"] = num(r.nu_err);
     row["nu_err_scaled"] = num(r.nu_err_scaled);
     row["nu_err_law"] = num(r.nu_err_law);
@@ -68,15 +70,18 @@ nlohmann::json bulk_creep(const BulkCreepResult& b) {
           {"note", b.method}};
 }
 
-nlohmann::json whole_profile(const NonlinearFitResult* joint, const std::vector<NonlinearFitResult>* per_run) {
+nlohmann::json whole_profile(const NonlinearFitResult* joint,
+                             const std::vector<NonlinearFitResult>* per_run) {
   nlohmann::json rows = nlohmann::json::array();
   if (per_run)
     for (const auto& f : *per_run) {
-      const bool ok = f.converged && f.values.size() > 0 && !f.profiles.empty() && f.profiles.front().included;
+      const bool ok =
+          f.converged && f.values.size() > 0 && !f.profiles.empty() && f.profiles.front().included;
       const Eigen::Index nu = static_cast<Eigen::Index>(f.names.size()) - 1;
       const std::string run = f.profiles.empty() ? std::string() : f.profiles.front().source;
       const double Y = f.profiles.empty() ? NAN : f.profiles.front().Y_b;
-      nlohmann::json row = per_run_row(run, Y, ok ? f.values[nu] : NAN, ok ? f.errors_scaled_by_reduced_chi2[nu] : NAN);
+      nlohmann::json row =
+          per_run_row(run, Y, ok ? f.values[nu] : NAN, ok ? f.errors_scaled_by_reduced_chi2[nu] : NAN);
       row["reduced_chi2"] = num(f.reduced_chi2);
       row["used"] = ok;
       row["converged"] = f.converged;
@@ -88,13 +93,15 @@ nlohmann::json whole_profile(const NonlinearFitResult* joint, const std::vector<
   int n = 0;
   if (joint)
     for (const auto& p : joint->profiles) n += p.included;
-  return {{"value", ok ? num(joint->values[nu]) : nlohmann::json(nullptr)},
-          {"error", ok ? num(joint->errors_scaled_by_reduced_chi2[nu]) : nlohmann::json(nullptr)},
-          {"n_profiles", n},
-          {"per_run", rows},
-          {"note", "the whole profiles, buffers and walls included: the full law solved in each profile's P(z) and tau "
-                   "with local walls, fitted in u (nu_nonlinear; per_run: each profile fitted alone; errors inflated "
-                   "by sqrt(chi2/dof) when > 1, here and in the combined value)"}};
+  return {
+      {"value", ok ? num(joint->values[nu]) : nlohmann::json(nullptr)},
+      {"error", ok ? num(joint->errors_scaled_by_reduced_chi2[nu]) : nlohmann::json(nullptr)},
+      {"n_profiles", n},
+      {"per_run", rows},
+      {"note",
+       "the whole profiles, buffers and walls included: the full law solved in each profile's P(z) and tau "
+       "with local walls, fitted in u (nu_nonlinear; per_run: each profile fitted alone; errors inflated "
+       "by sqrt(chi2/dof) when > 1, here and in the combined value)"}};
 }
 }  // namespace
 
@@ -102,7 +109,8 @@ nlohmann::json nu_estimates_json(const NuEstimatorInputs& in) {
   nlohmann::json j = nlohmann::json::object();
   if (in.steps) j["sinh_lengths"] = sinh_lengths(*in.steps);
   if (in.bulk_creep) j["bulk_creep"] = bulk_creep(*in.bulk_creep);
-  if (in.whole_profile || in.whole_per_run) j["whole_profile"] = whole_profile(in.whole_profile, in.whole_per_run);
+  if (in.whole_profile || in.whole_per_run)
+    j["whole_profile"] = whole_profile(in.whole_profile, in.whole_per_run);
   return j;
 }
 
@@ -121,30 +129,36 @@ void choose_nu(nlohmann::json& c, const std::string& choice) {
     // Today's top level (whole_profile when it converged, else sinh_lengths) is kept; say so.
     const auto& v = c["nu"]["value"];
     if (!(v.is_number() && std::isfinite(v.get<double>())) && has("bulk_creep")) {
-      c["nu"] = {{"value", est["bulk_creep"]["value"]}, {"error", est["bulk_creep"]["error_scatter"]},
-                 {"method", "bulk_creep"}, {"estimator", "bulk_creep"},
+      c["nu"] = {{"value", est["bulk_creep"]["value"]},
+                 {"error", est["bulk_creep"]["error_scatter"]},
+                 {"method", "bulk_creep"},
+                 {"estimator", "bulk_creep"},
                  {"why", "auto: the only estimator with a value (whole_profile and sinh_lengths have none)"}};
       return;
     }
     const std::string method = c["nu"].value("method", std::string("linear"));
     c["nu"]["estimator"] = method == "nonlinear" ? "whole_profile" : "sinh_lengths";
-    c["nu"]["why"] = "auto: whole_profile when its fit converged, else sinh_lengths (the default order; compare "
-                     "nu_estimates and nu_by_run.png, docs/nu_estimators.md)";
+    c["nu"]["why"] =
+        "auto: whole_profile when its fit converged, else sinh_lengths (the default order; compare "
+        "nu_estimates and nu_by_run.png, docs/nu_estimators.md)";
     return;
   }
-  if (std::find(nu_estimator_names().begin(), nu_estimator_names().end(), choice) == nu_estimator_names().end())
-    throw InputError(fmt::format("--nu-estimator = {}: must be auto, sinh_lengths, bulk_creep or whole_profile", choice));
+  if (std::find(nu_estimator_names().begin(), nu_estimator_names().end(), choice) ==
+      nu_estimator_names().end())
+    throw InputError(
+        fmt::format("--nu-estimator = {}: must be auto, sinh_lengths, bulk_creep or whole_profile", choice));
   if (!has(choice)) {
     c["warnings"].push_back(fmt::format("nu estimator '{}' has no value: the top level keeps {}", choice,
                                         c["nu"].value("method", std::string("linear"))));
     choose_nu(c, "auto");
     return;
   }
-  c["nu"] = {{"value", est[choice]["value"]},
-             {"error", est[choice].contains("error_scatter") ? est[choice]["error_scatter"] : est[choice]["error"]},
-             {"method", choice},
-             {"estimator", choice},
-             {"why", "chosen with --nu-estimator"}};
+  c["nu"] = {
+      {"value", est[choice]["value"]},
+      {"error", est[choice].contains("error_scatter") ? est[choice]["error_scatter"] : est[choice]["error"]},
+      {"method", choice},
+      {"estimator", choice},
+      {"why", "chosen with --nu-estimator"}};
 }
 
 }  // namespace nlrheo

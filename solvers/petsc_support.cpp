@@ -1,7 +1,7 @@
 #include "petsc_support.hpp"
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -47,7 +47,8 @@ double ensure_initialized() {
     // process gets its own base, removed at exit.
     if (std::getenv("OMPI_MCA_orte_tmpdir_base") == nullptr) {
       std::error_code ec;
-      const auto base = std::filesystem::temp_directory_path(ec) / ("nlrheo-ompi-" + std::to_string(::getpid()));
+      const auto base =
+          std::filesystem::temp_directory_path(ec) / ("nlrheo-ompi-" + std::to_string(::getpid()));
       if (!ec && std::filesystem::create_directories(base, ec) && !ec) {
         setenv("OMPI_MCA_orte_tmpdir_base", base.c_str(), 1);
         session_base() = base;
@@ -56,7 +57,8 @@ double ensure_initialized() {
   }
   // No command-line arguments: nlrheo owns argv; PETSc options come from PETSC_OPTIONS.
   const PetscErrorCode ierr = PetscInitializeNoArguments();
-  if (ierr != 0) throw ExternalError(fmt::format("PetscInitialize failed (error {})", static_cast<int>(ierr)));
+  if (ierr != 0)
+    throw ExternalError(fmt::format("PetscInitialize failed (error {})", static_cast<int>(ierr)));
   // PETSc's own signal handler would turn a SIGINT into an abort with a traceback; the
   // program handles interruption itself.
   PetscPopSignalHandler();

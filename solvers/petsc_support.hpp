@@ -27,13 +27,13 @@ double ensure_initialized();
 /// The one convergence rule of the 1D and 2D Newton solvers, for residuals in s = ln I.
 struct ConvergenceInput {
   int iteration;
-  double residual_inf;   ///< max |R_i|
-  double residual_2;     ///< ||R||_2 (non-finite: diverged)
-  double step_2;         ///< ||last Newton step||_2
-  double s_inf;          ///< max |s_i|
-  double unknowns;       ///< number of unknowns
-  double tolerance;      ///< the user's tolerance on max |R_i|, relative to `scale`
-  double scale;          ///< size of R's largest terms, max(1, h^2/nu)
+  double residual_inf;  ///< max |R_i|
+  double residual_2;    ///< ||R||_2 (non-finite: diverged)
+  double step_2;        ///< ||last Newton step||_2
+  double s_inf;         ///< max |s_i|
+  double unknowns;      ///< number of unknowns
+  double tolerance;     ///< the user's tolerance on max |R_i|, relative to `scale`
+  double scale;         ///< size of R's largest terms, max(1, h^2/nu)
   int max_iterations;
 };
 /// Converged when max|R| <= max(tolerance * scale, 16 eps max|s|) — attainable: the differences
@@ -49,9 +49,9 @@ PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf);
 }  // namespace nlrheo::petsc
 
 /// Every PETSc call made from C++ goes through this: an error becomes nlrheo::ExternalError.
-#define NLRHEO_PETSC(call)                                                     \
-  do {                                                                         \
-    const PetscErrorCode nlrheo_petsc_ierr_ = (call);                          \
-    if (nlrheo_petsc_ierr_ != 0)                                               \
+#define NLRHEO_PETSC(call)                                                         \
+  do {                                                                             \
+    const PetscErrorCode nlrheo_petsc_ierr_ = (call);                              \
+    if (nlrheo_petsc_ierr_ != 0)                                                   \
       ::nlrheo::petsc::throw_error(nlrheo_petsc_ierr_, #call, __FILE__, __LINE__); \
   } while (0)

@@ -20,7 +20,8 @@ int forward_model_grid_points(double length, double max_spacing) {
   return std::max(n, 5);
 }
 
-double hermite(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& du, double x) {
+double hermite(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& du,
+               double x) {
   const std::size_t n = z.size();
   if (x <= z.front()) return u.front();
   if (x >= z.back()) return u.back();
@@ -34,11 +35,16 @@ double hermite(const std::vector<double>& z, const std::vector<double>& u, const
 ProfileModel::ProfileModel(calibration::ProfileData data, ProfileModelOptions options)
     : data_(std::move(data)), options_(options) {
   const auto& p = data_;
-  auto fail = [&](const std::string& why) { throw InputError(fmt::format("'{}': forward model: {}", p.source, why)); };
-  if (!(p.H > 0) || !(p.Delta >= 0) || !(p.d > 0) || !(p.rho > 0)) fail("needs H > 0, Delta >= 0, d > 0, rho > 0");
+  auto fail = [&](const std::string& why) {
+    throw InputError(fmt::format("'{}': forward model: {}", p.source, why));
+  };
+  if (!(p.H > 0) || !(p.Delta >= 0) || !(p.d > 0) || !(p.rho > 0))
+    fail("needs H > 0, Delta >= 0, d > 0, rho > 0");
   if (!(p.tau > 0) || !(p.P_b > 0)) fail("needs tau > 0 and P_b > 0");
-  if (!(options_.wall_exclusion >= 0)) fail(fmt::format("wall_exclusion = {}: must be >= 0", options_.wall_exclusion));
-  if (!(options_.max_grid_spacing > 0)) fail(fmt::format("max_grid_spacing = {}: must be > 0", options_.max_grid_spacing));
+  if (!(options_.wall_exclusion >= 0))
+    fail(fmt::format("wall_exclusion = {}: must be >= 0", options_.wall_exclusion));
+  if (!(options_.max_grid_spacing > 0))
+    fail(fmt::format("max_grid_spacing = {}: must be > 0", options_.max_grid_spacing));
   if (!(options_.wall_factor > 0)) fail(fmt::format("wall_factor = {}: must be > 0", options_.wall_factor));
   if (p.u.size() != p.z.size()) fail(fmt::format("{} z values but {} velocities", p.z.size(), p.u.size()));
   if (!p.u_err.empty() && p.u_err.size() != p.z.size()) fail("u_err size differs from z");
@@ -52,12 +58,14 @@ ProfileModel::ProfileModel(calibration::ProfileData data, ProfileModelOptions op
     used_[k] = std::fabs(p.z[k]) <= z_max;
     if (!p.u_err.empty()) {
       sigma_[k] = p.u_err[k];
-      if (used_[k] && !(sigma_[k] > 0)) fail(fmt::format("u_err = {} at z = {}: must be > 0", sigma_[k], p.z[k]));
+      if (used_[k] && !(sigma_[k] > 0))
+        fail(fmt::format("u_err = {} at z = {}: must be > 0", sigma_[k], p.z[k]));
     }
     used_points_ += used_[k];
   }
   if (used_points_ < 2)
-    fail(fmt::format("{} bins with |z| <= L - {} d = {}: need at least 2", used_points_, options_.wall_exclusion, z_max));
+    fail(fmt::format("{} bins with |z| <= L - {} d = {}: need at least 2", used_points_,
+                     options_.wall_exclusion, z_max));
 
   if (options_.measured_pressure && !p.P.empty()) {
     // All bins inside the cell (wall slip does not bias P; the P next to the walls is what
@@ -118,7 +126,8 @@ Solution1D ProfileModel::solve(const Rheology& rheology, std::string& why, Scene
   const double L = scene.cell.half_width();
   const double h = 2 * L / (n_ - 1);
   if (h * h / (12 * rheology.nu) > kCompact4Limit) {
-    why = fmt::format("nu = {:.6g} too small for the grid (h = {:.4g} d; lower max_grid_spacing)", rheology.nu, h);
+    why = fmt::format("nu = {:.6g} too small for the grid (h = {:.4g} d; lower max_grid_spacing)",
+                      rheology.nu, h);
     return failed;
   }
   const double mu_c = critical_friction(rheology.law);
@@ -126,8 +135,9 @@ Solution1D ProfileModel::solve(const Rheology& rheology, std::string& why, Scene
   for (double zw : {-L, L}) {
     const double Yw = tau / (mu_c * shear_cell_pressure(scene.cell, zw));
     if (!(Yw > 1)) {
-      why = fmt::format("Y = {:.6g} <= 1 at the wall z = {:g}: the local wall condition needs Y > 1 (mu_c = {:.6g})", Yw,
-                        zw * data_.d, mu_c);
+      why = fmt::format(
+          "Y = {:.6g} <= 1 at the wall z = {:g}: the local wall condition needs Y > 1 (mu_c = {:.6g})", Yw,
+          zw * data_.d, mu_c);
       return failed;
     }
   }
@@ -210,7 +220,8 @@ ProfilePrediction ProfileModel::predict(const Rheology& rheology) {
   const std::size_t n = sol.field.z.size();
   const double scale = orientation_ / std::sqrt(p.rho);
   out.z.resize(n), out.u.resize(n);
-  for (std::size_t i = 0; i < n; ++i) out.z[i] = sol.field.z[i] * p.d, out.u[i] = scale * sol.u[i] + out.offset;
+  for (std::size_t i = 0; i < n; ++i)
+    out.z[i] = sol.field.z[i] * p.d, out.u[i] = scale * sol.u[i] + out.offset;
   out.I = sol.I, out.P = sol.field.P, out.Y = sol.field.Y, out.s = sol.s;
   return out;
 }

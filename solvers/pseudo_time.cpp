@@ -67,7 +67,8 @@ using sundials::check;
 
 }  // namespace
 
-PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<double> s, const PseudoTimeOptions& opt) {
+PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<double> s,
+                                   const PseudoTimeOptions& opt) {
   const std::size_t n = disc.size();
   Context c{disc, Tridiagonal(n), nullptr};
   // Declared in creation order: freed in reverse, the context last.
@@ -112,9 +113,11 @@ PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<doubl
     res.steps = nst;
     res.t = t;
     res.rate_norm = rate_norm(N_VGetArrayPointer(y));
-    if (opt.verbose) std::fprintf(stderr, "  pseudo-time t = %.3e  steps = %ld  max|ds/dt| = %.3e\n", t, nst, res.rate_norm);
+    if (opt.verbose)
+      std::fprintf(stderr, "  pseudo-time t = %.3e  steps = %ld  max|ds/dt| = %.3e\n", t, nst, res.rate_norm);
     if (flag < 0) {
-      res.message = fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, CVodeGetReturnFlagName(flag));
+      res.message =
+          fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, CVodeGetReturnFlagName(flag));
       break;
     }
     if (res.rate_norm <= opt.switch_tolerance) {

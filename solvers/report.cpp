@@ -55,9 +55,11 @@ BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
   const double z_edge = cell ? scene.cell.H / 2 : sol.field.z.back();
   b.I_center = interpolate_I(sol, z_mid);
   b.I_edge = interpolate_I(sol, z_edge);
-  b.edge_nonlinearity = (mu_a == mu_c) ? std::numeric_limits<double>::infinity()
-                                       : std::fabs(mu_of(scene.rheology.law, b.I_edge) - mu_of(scene.rheology.law, b.I_bulk_local)) /
-                                             std::fabs(mu_a - mu_c);
+  b.edge_nonlinearity =
+      (mu_a == mu_c)
+          ? std::numeric_limits<double>::infinity()
+          : std::fabs(mu_of(scene.rheology.law, b.I_edge) - mu_of(scene.rheology.law, b.I_bulk_local)) /
+                std::fabs(mu_a - mu_c);
   b.linear_regime = b.edge_nonlinearity < 0.1;
   if (cell && sol.status == FlowStatus::Flowing && scene.rheology.nu > 0) {
     // Sample u at fixed heights z_k = -H/2 + k d/4 (like DEM bins a quarter grain wide),
@@ -108,8 +110,10 @@ nlohmann::json summary_json(const Scene& scene, const nlohmann::json& resolved, 
                  {"pseudo_time_used", sol.used_pseudo_time}};
   if (scene.solver.scheme == Scheme::Compact6) j["solver"]["correction_passes"] = sol.corrections;
   if (sol.used_pseudo_time)
-    j["solver"]["pseudo_time"] = {{"t", sol.pseudo_time.t}, {"steps", sol.pseudo_time.steps},
-                                  {"max_ds_dt", sol.pseudo_time.rate_norm}, {"message", sol.pseudo_time.message}};
+    j["solver"]["pseudo_time"] = {{"t", sol.pseudo_time.t},
+                                  {"steps", sol.pseudo_time.steps},
+                                  {"max_ds_dt", sol.pseudo_time.rate_norm},
+                                  {"message", sol.pseudo_time.message}};
   if (std::isfinite(sol.lambda_min)) j["lambda_min"] = sol.lambda_min;
   j["tau"] = sol.tau;
   j["Y_parameter"] = {{"key", stress_parameter_key(scene.geometry)}, {"value", sol.Y_parameter}};
@@ -118,15 +122,26 @@ nlohmann::json summary_json(const Scene& scene, const nlohmann::json& resolved, 
   if (sol.status != FlowStatus::Failed) j["wall_velocity"] = sol.wall_velocity;
   j["analytic"] = {{"Y", b.Y_bulk}, {"ell", b.analytic_ell}, {"I_local", b.I_bulk_local}};
   if (sol.status != FlowStatus::Failed)
-    j["bulk"] = {{"I_center", b.I_center}, {"I_edge", b.I_edge}, {"edge_nonlinearity", b.edge_nonlinearity},
+    j["bulk"] = {{"I_center", b.I_center},
+                 {"I_edge", b.I_edge},
+                 {"edge_nonlinearity", b.edge_nonlinearity},
                  {"linear_regime", b.linear_regime}};
   if (b.has_fit) {
     const auto& f = b.fit;
-    j["fit"] = {{"ell", f.ell}, {"ell_err", f.ell_err}, {"gamma_dot_inf", f.gamma_dot_inf},
-                {"gamma_dot_inf_err", f.gamma_dot_inf_err}, {"covariance", f.covariance},
-                {"correlation", f.correlation}, {"u_edge", f.u_edge}, {"u_center", f.u_center},
-                {"rms_residual", f.rms_residual}, {"points", f.points}, {"converged", f.converged},
-                {"degenerate", f.degenerate}, {"correlated", f.correlated}, {"message", f.message}};
+    j["fit"] = {{"ell", f.ell},
+                {"ell_err", f.ell_err},
+                {"gamma_dot_inf", f.gamma_dot_inf},
+                {"gamma_dot_inf_err", f.gamma_dot_inf_err},
+                {"covariance", f.covariance},
+                {"correlation", f.correlation},
+                {"u_edge", f.u_edge},
+                {"u_center", f.u_center},
+                {"rms_residual", f.rms_residual},
+                {"points", f.points},
+                {"converged", f.converged},
+                {"degenerate", f.degenerate},
+                {"correlated", f.correlated},
+                {"message", f.message}};
   }
   j["scene"] = resolved;
   j["version"] = kVersion;

@@ -61,7 +61,9 @@ std::string field_vtr(const Solution2D& sol) {
   std::string head, blob;
   std::uint64_t offset = 0;
   auto declare = [&](const Array& a) {
-    head += fmt::format("        <DataArray type=\"Float64\" Name=\"{}\" format=\"appended\" offset=\"{}\"/>\n", a.name, offset);
+    head +=
+        fmt::format("        <DataArray type=\"Float64\" Name=\"{}\" format=\"appended\" offset=\"{}\"/>\n",
+                    a.name, offset);
     const std::uint64_t bytes = a.data->size() * sizeof(double);
     blob.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
     blob.append(reinterpret_cast<const char*>(a.data->data()), bytes);
@@ -70,7 +72,9 @@ std::string field_vtr(const Solution2D& sol) {
   const std::string extent = fmt::format("0 {} 0 {} 0 0", f.n_x - 1, f.n_z - 1);
   head += "<?xml version=\"1.0\"?>\n";
   head += "<!-- nlrheo 2D field: units d = rho = 1; VTK y is the scene's z -->\n";
-  head += "<VTKFile type=\"RectilinearGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n";
+  head +=
+      "<VTKFile type=\"RectilinearGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
+      "header_type=\"UInt64\">\n";
   head += fmt::format("  <RectilinearGrid WholeExtent=\"{}\">\n    <Piece Extent=\"{}\">\n", extent, extent);
   head += "      <PointData Scalars=\"I\">\n";
   for (const auto& a : points) declare(a);
@@ -88,10 +92,18 @@ nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolv
   j["message"] = sol.message;
   j["units"] = "d = rho = 1; stresses in the scene's pressure unit; time d sqrt(rho/P); u in d/time";
   j["geometry"] = "field2d";
-  j["grid"] = {{"n_x", f.n_x}, {"n_z", f.n_z}, {"h_x", f.h_x}, {"h_z", f.h_z}, {"L_x", f.L_x}, {"L_z", f.L_z},
-               {"periodic_x", f.periodic_x}, {"periodic_z", f.periodic_z}, {"scheme", "second_order"}};
+  j["grid"] = {{"n_x", f.n_x},
+               {"n_z", f.n_z},
+               {"h_x", f.h_x},
+               {"h_z", f.h_z},
+               {"L_x", f.L_x},
+               {"L_z", f.L_z},
+               {"periodic_x", f.periodic_x},
+               {"periodic_z", f.periodic_z},
+               {"scheme", "second_order"}};
   j["boundary"] = json::object();
-  for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top}) j["boundary"][to_string(side)] = to_string(scene.side(side).type);
+  for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top})
+    j["boundary"][to_string(side)] = to_string(scene.side(side).type);
   j["stress_source"] = scene.stress_source;
   j["solver"] = {{"method", sol.method},
                  {"ranks", sol.ranks},
@@ -106,8 +118,10 @@ nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolv
                  {"reason", sol.newton.reason},
                  {"pseudo_time_used", sol.used_pseudo_time}};
   if (sol.used_pseudo_time)
-    j["solver"]["pseudo_time"] = {{"t", sol.pseudo_time.t}, {"steps", sol.pseudo_time.steps},
-                                  {"max_ds_dt", sol.pseudo_time.rate_norm}, {"message", sol.pseudo_time.message}};
+    j["solver"]["pseudo_time"] = {{"t", sol.pseudo_time.t},
+                                  {"steps", sol.pseudo_time.steps},
+                                  {"max_ds_dt", sol.pseudo_time.rate_norm},
+                                  {"message", sol.pseudo_time.message}};
   j["ranges"] = {{"Y", range(f.Y)}, {"P", range(f.P)}};
   if (sol.status != Status2D::Failed) {
     j["ranges"]["I"] = range(sol.I);
@@ -117,9 +131,11 @@ nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolv
     j["fraction_above_yield"] = static_cast<double>(above) / static_cast<double>(f.size());
   }
   if (!sol.u.empty()) {
-    j["velocity"] = {{"component", "u_y (anti-plane)"}, {"range", range(sol.u)},
-                     {"gradient_mismatch", sol.velocity_mismatch},
-                     {"note", "least-squares potential of gamma_dot along the shear-stress direction; zero mean"}};
+    j["velocity"] = {
+        {"component", "u_y (anti-plane)"},
+        {"range", range(sol.u)},
+        {"gradient_mismatch", sol.velocity_mismatch},
+        {"note", "least-squares potential of gamma_dot along the shear-stress direction; zero mean"}};
   }
   j["scene"] = resolved;
   j["version"] = kVersion;

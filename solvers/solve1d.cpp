@@ -36,7 +36,8 @@ bool imposes_flow(const BoundaryCondition& bc) {
 
 Solver1D::Solver1D(Scene scene) : scene_(std::move(scene)), field_(build_stress_field(scene_)) { rebuild(); }
 Solver1D::Solver1D(Scene scene, StressField1D field) : scene_(std::move(scene)), field_(std::move(field)) {
-  if (field_.mu_a.size() != static_cast<std::size_t>(scene_.n)) throw InputError("stress field size differs from grid.n");
+  if (field_.mu_a.size() != static_cast<std::size_t>(scene_.n))
+    throw InputError("stress field size differs from grid.n");
   rebuild();
 }
 Solver1D::~Solver1D() = default;
@@ -131,9 +132,13 @@ Solution1D Solver1D::solve_at_fixed_stress(std::span<const double> s_guess) {
     }
   }
 
-  std::vector<double> guess = s_guess.empty() ? initial_guess() : std::vector<double>(s_guess.begin(), s_guess.end());
-  if (guess.size() != n) throw InputError(fmt::format("initial guess has {} points, grid has {}", guess.size(), n));
-  if (!newton_) newton_ = std::make_unique<Newton1D>(*disc_, NewtonOptions{opt.tolerance, opt.max_iterations, opt.verbose});
+  std::vector<double> guess =
+      s_guess.empty() ? initial_guess() : std::vector<double>(s_guess.begin(), s_guess.end());
+  if (guess.size() != n)
+    throw InputError(fmt::format("initial guess has {} points, grid has {}", guess.size(), n));
+  if (!newton_)
+    newton_ =
+        std::make_unique<Newton1D>(*disc_, NewtonOptions{opt.tolerance, opt.max_iterations, opt.verbose});
 
   sol.s = guess;
   bool ok = false;
@@ -176,13 +181,13 @@ Solution1D Solver1D::solve_at_fixed_stress(std::span<const double> s_guess) {
   }
   if (ok && disc_->sixth_order()) ok = correct(sol);
   bool finite = true;
-  for (std::size_t i = 0; i < n; ++i)
-    finite = finite && std::isfinite(sol.s[i]);
+  for (std::size_t i = 0; i < n; ++i) finite = finite && std::isfinite(sol.s[i]);
   if (!ok || !finite) {
     sol.status = FlowStatus::Failed;
-    sol.message = fmt::format("Newton did not converge: {} after {} iterations, max|R| = {:.3e}{}",
-                              sol.newton.reason, sol.newton.iterations, sol.newton.residual_norm,
-                              sol.used_pseudo_time ? "; pseudo-time: " + sol.pseudo_time.message : std::string());
+    sol.message =
+        fmt::format("Newton did not converge: {} after {} iterations, max|R| = {:.3e}{}", sol.newton.reason,
+                    sol.newton.iterations, sol.newton.residual_norm,
+                    sol.used_pseudo_time ? "; pseudo-time: " + sol.pseudo_time.message : std::string());
     return sol;
   }
   sol.status = FlowStatus::Flowing;
@@ -246,8 +251,8 @@ bool Solver1D::correct(Solution1D& sol) {
       ++sol.newton.residual_evaluations;
       sol.newton.history.push_back(std::sqrt(r2));
       if (scene_.solver.verbose)
-        std::fprintf(stderr, "  compact6 correction %d: |R|_2 = %.3e, |ds|_2 = %.3e\n", sol.corrections, std::sqrt(r2),
-                     change);
+        std::fprintf(stderr, "  compact6 correction %d: |R|_2 = %.3e, |ds|_2 = %.3e\n", sol.corrections,
+                     std::sqrt(r2), change);
       settled = change <= kMaxFinalChange;
     }
   }
@@ -290,8 +295,8 @@ Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) 
     sol = solve_at_fixed_stress(guess);
     sol.outer_iterations = it + 1;
     if (sol.status == FlowStatus::Failed) {
-      sol.message = fmt::format("velocity control at {} = {:.6g}: {}", stress_parameter_key(scene_.geometry), std::exp(x),
-                                sol.message);
+      sol.message = fmt::format("velocity control at {} = {:.6g}: {}", stress_parameter_key(scene_.geometry),
+                                std::exp(x), sol.message);
       return sol;
     }
     if (sol.status == FlowStatus::Static || sol.wall_velocity <= 0) {
@@ -310,8 +315,8 @@ Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) 
     const bool stalled = std::fabs(F) <= 1e-7 && std::fabs(x - previous_x) <= 1e-11 * (1 + std::fabs(x));
     previous_x = x;
     if (std::fabs(F) <= kTolerance || stalled) {
-      sol.message += fmt::format("; velocity control: {} = {:.12g} in {} outer steps", stress_parameter_key(scene_.geometry),
-                                 std::exp(x), it + 1);
+      sol.message += fmt::format("; velocity control: {} = {:.12g} in {} outer steps",
+                                 stress_parameter_key(scene_.geometry), std::exp(x), it + 1);
       return sol;
     }
     (F < 0 ? lo : hi) = x;
@@ -338,12 +343,13 @@ Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) 
     double step = (dF > 0 && std::isfinite(dF)) ? -F / dF : (F < 0 ? 0.5 : -0.5);
     step = std::clamp(step, -1.0, 1.0);
     double next = x + step;
-    if (!(next > lo && next < hi)) next = (std::isfinite(lo) && std::isfinite(hi)) ? 0.5 * (lo + hi) : x + std::clamp(step, -0.5, 0.5);
+    if (!(next > lo && next < hi))
+      next = (std::isfinite(lo) && std::isfinite(hi)) ? 0.5 * (lo + hi) : x + std::clamp(step, -0.5, 0.5);
     x = next;
   }
   sol.status = FlowStatus::Failed;
-  sol.message = fmt::format("velocity control did not converge in {} outer steps (U = {:.6g}, target {:.6g})", kMaxOuter,
-                            sol.wall_velocity, *scene_.U_target);
+  sol.message = fmt::format("velocity control did not converge in {} outer steps (U = {:.6g}, target {:.6g})",
+                            kMaxOuter, sol.wall_velocity, *scene_.U_target);
   return sol;
 }
 
@@ -352,8 +358,9 @@ Solution1D Solver1D::finish(Solution1D sol) const {
   sol.gamma_dot.resize(n);
   sol.u.assign(n, 0.0);
   for (std::size_t i = 0; i < n; ++i) sol.gamma_dot[i] = field_.sign[i] * sol.I[i] * std::sqrt(field_.P[i]);
-  sol.wall_velocity = integrate_velocity(field_, sol.gamma_dot, sol.u, field_.r.empty() ? nullptr : &sol.omega,
-                                         quadrature_order(scene_.solver.scheme));
+  sol.wall_velocity =
+      integrate_velocity(field_, sol.gamma_dot, sol.u, field_.r.empty() ? nullptr : &sol.omega,
+                         quadrature_order(scene_.solver.scheme));
   sol.tau = field_.tau;
   sol.Y_parameter = stress_parameter(scene_);
   return sol;
@@ -424,10 +431,11 @@ namespace {
 /// gamma_dot. Each constant-sign segment gets the fourth-order rule on its own. A flip at a
 /// node (tau = 0 there) makes that node the shared end of both segments, each side using its
 /// own limit sign * |gamma_dot|; a flip between nodes gets the trapezoid on that one interval.
-void integrate_piecewise(const StressField1D& field, std::span<const double> gamma_dot, std::span<double> C, int order) {
+void integrate_piecewise(const StressField1D& field, std::span<const double> gamma_dot, std::span<double> C,
+                         int order) {
   const std::size_t n = gamma_dot.size();
   C[0] = 0;
-  std::size_t a = 0;          // first node of the segment
+  std::size_t a = 0;  // first node of the segment
   double sign = field.sign[0];
   while (a + 1 < n) {
     std::size_t b = a;
@@ -458,9 +466,7 @@ double integrate_velocity(const StressField1D& field, std::span<const double> ga
       for (auto& v : u) v -= U;
       return U;
     }
-    case VelocityOrigin::FixedBottom:
-      integrate_piecewise(field, gamma_dot, u, order);
-      return u[n - 1];
+    case VelocityOrigin::FixedBottom: integrate_piecewise(field, gamma_dot, u, order); return u[n - 1];
     case VelocityOrigin::FixedOuter: {
       // gamma_dot = -r d(omega)/dr: omega(r) = integral from r to R_o of gamma_dot/r'.
       std::vector<double> f(n), C(n);

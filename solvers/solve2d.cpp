@@ -54,7 +54,8 @@ std::vector<double> initial_guess2d(const Scene2D& scene) {
       if (ii < 0 || ii >= f.n_x || jj < 0 || jj >= f.n_z) return;
       best = std::max(best, s[f.index(ii, jj)] - d);
     };
-    from(i - 1, j, decay_x[k]), from(i + 1, j, decay_x[k]), from(i, j - 1, decay_z[k]), from(i, j + 1, decay_z[k]);
+    from(i - 1, j, decay_x[k]), from(i + 1, j, decay_x[k]), from(i, j - 1, decay_z[k]),
+        from(i, j + 1, decay_z[k]);
     s[k] = best;
   };
   for (int pass = 0; pass < 2; ++pass)
@@ -82,7 +83,8 @@ Solution2D solve_scene2d(const Scene2D& scene, bool on_world) {
   };
 
   bool any_fixed = false, any_yield = false;
-  for (std::size_t k = 0; k < N; ++k) any_fixed = any_fixed || !std::isnan(f.s_fixed[k]), any_yield = any_yield || f.Y[k] > 1;
+  for (std::size_t k = 0; k < N; ++k)
+    any_fixed = any_fixed || !std::isnan(f.s_fixed[k]), any_yield = any_yield || f.Y[k] > 1;
 
   if (scene.rheology.nu == 0) {
     sol.I.resize(N);
@@ -97,8 +99,9 @@ Solution2D solve_scene2d(const Scene2D& scene, bool on_world) {
     sol.I.assign(N, 0.0);
     sol.status = Status2D::Static;
     sol.method = "static";
-    sol.message = "static: no side fixes I and Y <= 1 everywhere, so -nu Laplacian + (1 - Y) has no negative "
-                  "eigenvalue and I = 0 is the only solution";
+    sol.message =
+        "static: no side fixes I and Y <= 1 everywhere, so -nu Laplacian + (1 - Y) has no negative "
+        "eigenvalue and I = 0 is the only solution";
     finish(sol);
     return sol;
   }
@@ -132,17 +135,19 @@ Solution2D solve_scene2d(const Scene2D& scene, bool on_world) {
   for (double v : sol.s) finite = finite && std::isfinite(v);
   if (!ok || !finite) {
     sol.status = Status2D::Failed;
-    sol.message = fmt::format("Newton did not converge: {} after {} iterations, max|R| = {:.3e}{}", sol.newton.reason,
-                              sol.newton.iterations, sol.newton.residual_norm,
-                              sol.used_pseudo_time ? "; pseudo-time: " + sol.pseudo_time.message : std::string());
+    sol.message =
+        fmt::format("Newton did not converge: {} after {} iterations, max|R| = {:.3e}{}", sol.newton.reason,
+                    sol.newton.iterations, sol.newton.residual_norm,
+                    sol.used_pseudo_time ? "; pseudo-time: " + sol.pseudo_time.message : std::string());
     if (!any_fixed)
-      sol.message += " (no side fixes I: below the flow threshold the answer is I = 0, which ln I cannot reach)";
+      sol.message +=
+          " (no side fixes I: below the flow threshold the answer is I = 0, which ln I cannot reach)";
     sol.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return sol;
   }
   sol.status = Status2D::Flowing;
-  sol.message = fmt::format("converged in {} Newton iterations ({} Krylov), max|R| = {:.2e}", sol.newton.iterations,
-                            sol.newton.linear_iterations, sol.newton.residual_norm);
+  sol.message = fmt::format("converged in {} Newton iterations ({} Krylov), max|R| = {:.2e}",
+                            sol.newton.iterations, sol.newton.linear_iterations, sol.newton.residual_norm);
   sol.I.resize(N);
   for (std::size_t k = 0; k < N; ++k) sol.I[k] = std::exp(sol.s[k]);
   finish(sol);

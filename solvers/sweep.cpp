@@ -57,7 +57,8 @@ SweepRow make_row(double value, const Scene& scene, const Solution1D& sol, int s
 void fit_exponent(const std::vector<SweepRow>& rows, bool above, double* slope, int* count) {
   std::vector<std::pair<double, double>> use;
   for (const auto& r : rows) {
-    if (r.status != "flowing" || !(r.ell_fit > 0) || !std::isfinite(r.Y) || (r.Y > 1) != above || r.Y == 1) continue;
+    if (r.status != "flowing" || !(r.ell_fit > 0) || !std::isfinite(r.Y) || (r.Y > 1) != above || r.Y == 1)
+      continue;
     use.emplace_back(std::log(std::fabs(r.Y - 1)), std::log(r.ell_fit));
   }
   *count = static_cast<int>(use.size());
@@ -72,8 +73,8 @@ void fit_exponent(const std::vector<SweepRow>& rows, bool above, double* slope, 
 
 }  // namespace
 
-SweepResult run_sweep(const std::string& param, const std::vector<double>& values, const SceneBuilder& scene_at,
-                      const SweepOptions& options) {
+SweepResult run_sweep(const std::string& param, const std::vector<double>& values,
+                      const SceneBuilder& scene_at, const SweepOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   SweepResult out;
   out.param = param;
@@ -137,8 +138,8 @@ SweepResult run_sweep(const std::string& param, const std::vector<double>& value
         t.value = 0.5 * (a + b);
         t.status = "transition";
         t.lambda_min = flow_threshold_eigenvalue(scene_at(t.value));
-        t.message = fmt::format("{} <-> flowing: lowest eigenvalue changes sign at {} = {:.12g}",
-                                "static", param, t.value);
+        t.message = fmt::format("{} <-> flowing: lowest eigenvalue changes sign at {} = {:.12g}", "static",
+                                param, t.value);
         out.rows.push_back(t);
       }
     }
@@ -165,16 +166,18 @@ std::string sweep_csv(const SweepResult& r) {
   auto num = [](double x) { return std::isfinite(x) ? fmt::format("{:.17g}", x) : std::string(); };
   std::string out = fmt::format(
       "{},status,Y,newton_iterations,solves,pseudo_time,ell_fit,ell_fit_err,gamma_dot_inf,gamma_dot_inf_err,"
-      "cov_gd_ell,corr_gd_ell,fit_degenerate,ell_analytic,I_center,I_edge,edge_nonlinearity,wall_velocity,tau,"
+      "cov_gd_ell,corr_gd_ell,fit_degenerate,ell_analytic,I_center,I_edge,edge_nonlinearity,wall_velocity,"
+      "tau,"
       "lambda_min\n",
       r.param);
   for (const auto& row : r.rows) {
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", num(row.value), row.status,
-                       num(row.Y), row.newton_iterations, row.solves, row.used_pseudo_time ? 1 : 0, num(row.ell_fit),
-                       num(row.ell_fit_err), num(row.gamma_dot_inf), num(row.gamma_dot_inf_err),
-                       num(row.fit_covariance), num(row.fit_correlation), row.fit_degenerate ? 1 : 0,
-                       num(row.ell_analytic), num(row.I_center), num(row.I_edge), num(row.edge_nonlinearity),
-                       num(row.wall_velocity), num(row.tau), num(row.lambda_min));
+    out +=
+        fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", num(row.value),
+                    row.status, num(row.Y), row.newton_iterations, row.solves, row.used_pseudo_time ? 1 : 0,
+                    num(row.ell_fit), num(row.ell_fit_err), num(row.gamma_dot_inf),
+                    num(row.gamma_dot_inf_err), num(row.fit_covariance), num(row.fit_correlation),
+                    row.fit_degenerate ? 1 : 0, num(row.ell_analytic), num(row.I_center), num(row.I_edge),
+                    num(row.edge_nonlinearity), num(row.wall_velocity), num(row.tau), num(row.lambda_min));
   }
   return out;
 }

@@ -43,7 +43,9 @@ double lowest_eigenvalue(const ThresholdProblem& p) {
   double hi = 1 - *lo_it + 4 * p.nu / (p.h * p.h) * (p.r.empty() ? 1.0 : 2.0);
   if (p.nu == 0) return lo;
   lo -= 1e-12 * (1 + std::fabs(lo));
-  for (int it = 0; it < 300 && hi - lo > 4 * std::numeric_limits<double>::epsilon() * (std::fabs(lo) + std::fabs(hi)); ++it) {
+  for (int it = 0;
+       it < 300 && hi - lo > 4 * std::numeric_limits<double>::epsilon() * (std::fabs(lo) + std::fabs(hi));
+       ++it) {
     const double mid = 0.5 * (lo + hi);
     if (count_eigenvalues_below(p, mid) >= 1) hi = mid;
     else lo = mid;

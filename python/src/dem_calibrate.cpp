@@ -35,7 +35,8 @@ fs::path scene_file(const SceneSource& s) {
 }
 
 std::string dem_run(const SceneSource* scene, const fs::path& out, bool resume, int threads, bool plot,
-                    const std::function<void(std::uint64_t, std::uint64_t)>& progress, std::uint64_t interrupt_at_step) {
+                    const std::function<void(std::uint64_t, std::uint64_t)>& progress,
+                    std::uint64_t interrupt_at_step) {
   dem::DemJobOptions o;
   if (resume) {
     if (scene && !scene->overrides.empty())
@@ -73,9 +74,10 @@ std::string dem_run(const SceneSource* scene, const fs::path& out, bool resume, 
     if (PyErr_WarnEx(PyExc_UserWarning, w.c_str(), 1) != 0) throw py::error_already_set();
   if (callback_error) std::rethrow_exception(callback_error);
   if (!r.completed)
-    throw Error(fmt::format("interrupted by signal {} at step {}: checkpoint written; dem.run(out={}, resume=True) "
-                            "continues",
-                            r.signal, r.steps_done, out.string()));
+    throw Error(
+        fmt::format("interrupted by signal {} at step {}: checkpoint written; dem.run(out={}, resume=True) "
+                    "continues",
+                    r.signal, r.steps_done, out.string()));
   return r.summary.dump();
 }
 
@@ -112,14 +114,16 @@ std::string calibrate(const CalibrateArgs& a) {
   o.bulk_creep = !a.mu_only;
   o.steps.all_flowing = a.all_flowing;
   o.steps.include_degenerate = a.include_degenerate;
-  o.nonlinear_parameters = a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
+  o.nonlinear_parameters =
+      a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   o.wall_exclusion = a.wall_exclusion;
   o.nu_estimator = a.nu_estimator;
   if (a.rheology) {
     ParamReader p = ParamReader::from_file(*a.rheology);
     const Rheology given = read_rheology(p);
     if (!std::holds_alternative<PowerLaw>(given.law))
-      throw InputError(fmt::format("rheology {}: rheology.law must be \"power\" (mu_c, b, alpha)", a.rheology->string()));
+      throw InputError(
+          fmt::format("rheology {}: rheology.law must be \"power\" (mu_c, b, alpha)", a.rheology->string()));
     o.steps.given_law = std::get<PowerLaw>(given.law);
     o.steps.given_law_source = a.rheology->string();
     if (given.nu > 0) o.start_nu = given.nu;
@@ -139,8 +143,9 @@ std::string calibrate(const CalibrateArgs& a) {
 }  // namespace
 
 void bind_dem_and_calibrate(py::module_& m) {
-  m.def("dem_run", &dem_run, py::arg("scene"), py::arg("out"), py::arg("resume") = false, py::arg("threads") = 1,
-        py::arg("plot") = false, py::arg("progress") = nullptr, py::arg("interrupt_at_step") = 0);
+  m.def("dem_run", &dem_run, py::arg("scene"), py::arg("out"), py::arg("resume") = false,
+        py::arg("threads") = 1, py::arg("plot") = false, py::arg("progress") = nullptr,
+        py::arg("interrupt_at_step") = 0);
   m.def(
       "calibrate",
       [](std::vector<fs::path> inputs, std::optional<fs::path> out, std::optional<double> alpha, bool mu_only,
@@ -150,10 +155,10 @@ void bind_dem_and_calibrate(py::module_& m) {
                                        include_degenerate, plot, std::move(rheology), wall_exclusion,
                                        std::move(nonlinear_fit), std::move(nu_estimator)});
       },
-      py::arg("inputs"), py::arg("out") = py::none(), py::arg("alpha") = py::none(), py::arg("mu_only") = false,
-      py::arg("all_flowing") = false, py::arg("include_degenerate") = false, py::arg("rheology") = py::none(),
-      py::arg("wall_exclusion") = 1.0, py::arg("nonlinear_fit") = "nu", py::arg("nu_estimator") = "auto",
-      py::arg("plot") = false);
+      py::arg("inputs"), py::arg("out") = py::none(), py::arg("alpha") = py::none(),
+      py::arg("mu_only") = false, py::arg("all_flowing") = false, py::arg("include_degenerate") = false,
+      py::arg("rheology") = py::none(), py::arg("wall_exclusion") = 1.0, py::arg("nonlinear_fit") = "nu",
+      py::arg("nu_estimator") = "auto", py::arg("plot") = false);
 }
 
 }  // namespace nlrheo::python

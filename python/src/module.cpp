@@ -44,10 +44,12 @@ void insert_value(toml::table& t, const std::string& key, const py::handle& v) {
     toml::table sub;
     for (const auto& [k, x] : v.cast<py::dict>()) insert_value(sub, py::str(k).cast<std::string>(), x);
     t.insert_or_assign(key, std::move(sub));
-  } else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) t.insert_or_assign(key, toml_array(v));
+  } else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v))
+    t.insert_or_assign(key, toml_array(v));
   else
-    throw InputError(fmt::format("{} = {}: a scene value must be a number, a bool, a string, a list or a dict", key,
-                                 py::repr(v).cast<std::string>()));
+    throw InputError(
+        fmt::format("{} = {}: a scene value must be a number, a bool, a string, a list or a dict", key,
+                    py::repr(v).cast<std::string>()));
 }
 
 toml::array toml_array(const py::handle& seq) {
@@ -79,7 +81,8 @@ SceneSource from_file(const std::string& path) {
 std::shared_ptr<SolveResult> solve(const SceneSource& s) {
   ParamReader reader = s.reader();
   if (reader.has("scene.geometry") && reader.get_string("scene.geometry") == "field2d")
-    throw InputError("scene.geometry = \"field2d\": 2D fields are not yet solved from Python; use `nlrheo solve`");
+    throw InputError(
+        "scene.geometry = \"field2d\": 2D fields are not yet solved from Python; use `nlrheo solve`");
   const Scene scene = read_scene(reader);
   reader.finish();
   auto r = std::make_shared<SolveResult>();
@@ -100,7 +103,8 @@ struct SweepOutcome {
   nlohmann::json summary;
 };
 
-std::shared_ptr<SweepOutcome> sweep(const SceneSource& s, const std::string& param, const std::vector<double>& values,
+std::shared_ptr<SweepOutcome> sweep(const SceneSource& s, const std::string& param,
+                                    const std::vector<double>& values,
                                     const std::function<void(std::size_t, std::size_t)>& progress) {
   if (values.empty()) throw InputError("values: at least one value is needed");
   nlohmann::json resolved;
@@ -134,8 +138,9 @@ std::string toml_from_dict(const py::dict& d) {
   toml::table root;
   for (const auto& [k, v] : d) {
     if (!py::isinstance<py::dict>(v))
-      throw InputError(fmt::format("{}: the top level of a scene dict holds tables (dicts), e.g. {{\"cell\": {{...}}}}",
-                                   py::str(k).cast<std::string>()));
+      throw InputError(
+          fmt::format("{}: the top level of a scene dict holds tables (dicts), e.g. {{\"cell\": {{...}}}}",
+                      py::str(k).cast<std::string>()));
     insert_value(root, py::str(k).cast<std::string>(), v);
   }
   std::ostringstream os;
@@ -146,13 +151,20 @@ std::string toml_from_dict(const py::dict& d) {
 void bind_scene_and_solve(py::module_& m) {
   py::class_<SceneSource>(m, "SceneSource")
       .def_static("from_file", &from_file, py::arg("path"))
-      .def_static("from_toml", [](std::string text, std::string source) { return SceneSource{{}, std::move(text), std::move(source), {}}; })
-      .def_static("from_dict", [](const py::dict& d) { return SceneSource{{}, toml_from_dict(d), "<dict>", {}}; })
-      .def("set_override", [](SceneSource& s, const std::string& assignment) {
-        // Checked now (the key's form), so a bad one fails at set(), not at solve().
-        s.reader().apply_override(assignment);
-        s.overrides.push_back(assignment);
-      })
+      .def_static("from_toml",
+                  [](std::string text, std::string source) {
+                    return SceneSource{{}, std::move(text), std::move(source), {}};
+                  })
+      .def_static("from_dict",
+                  [](const py::dict& d) {
+                    return SceneSource{{}, toml_from_dict(d), "<dict>", {}};
+                  })
+      .def("set_override",
+           [](SceneSource& s, const std::string& assignment) {
+             // Checked now (the key's form), so a bad one fails at set(), not at solve().
+             s.reader().apply_override(assignment);
+             s.overrides.push_back(assignment);
+           })
       .def_readonly("path", &SceneSource::path)
       .def_readonly("source", &SceneSource::source)
       .def_readonly("overrides", &SceneSource::overrides)
@@ -163,31 +175,39 @@ void bind_scene_and_solve(py::module_& m) {
       });
 
   py::class_<SolveResult, std::shared_ptr<SolveResult>>(m, "SolveResult")
-      .def("columns", [](const SolveResult& r) {
-        py::dict d;
-        const io::CsvTable t = profile_table(r.solution);
-        for (std::size_t k = 0; k < t.names.size(); ++k) d[py::str(t.names[k])] = to_numpy(t.columns[k]);
-        return d;
-      })
+      .def("columns",
+           [](const SolveResult& r) {
+             py::dict d;
+             const io::CsvTable t = profile_table(r.solution);
+             for (std::size_t k = 0; k < t.names.size(); ++k) d[py::str(t.names[k])] = to_numpy(t.columns[k]);
+             return d;
+           })
       .def("summary_json", [](const SolveResult& r) { return r.summary.dump(); })
       .def_property_readonly("status", [](const SolveResult& r) { return to_string(r.solution.status); })
       .def_property_readonly("message", [](const SolveResult& r) { return r.solution.message; })
-      .def("write", [](const SolveResult& r, const std::filesystem::path& out, bool plot) {
-        std::vector<std::string> warnings;
-        app::write_solve1d(out, r.solution, r.summary, r.source, plot, warnings);
-        return warnings;
-      }, py::arg("out"), py::arg("plot") = false);
+      .def(
+          "write",
+          [](const SolveResult& r, const std::filesystem::path& out, bool plot) {
+            std::vector<std::string> warnings;
+            app::write_solve1d(out, r.solution, r.summary, r.source, plot, warnings);
+            return warnings;
+          },
+          py::arg("out"), py::arg("plot") = false);
   m.def("solve", &solve, py::arg("scene"));
 
   py::class_<SweepOutcome, std::shared_ptr<SweepOutcome>>(m, "SweepOutcome")
       .def("csv", [](const SweepOutcome& s) { return sweep_csv(s.result); })
       .def("summary_json", [](const SweepOutcome& s) { return s.summary.dump(); })
-      .def("write", [](const SweepOutcome& s, const std::filesystem::path& out, bool plot) {
-        std::vector<std::string> warnings;
-        app::write_sweep(out, s.result, s.summary, plot, warnings);
-        return warnings;
-      }, py::arg("out"), py::arg("plot") = false);
-  m.def("sweep", &sweep, py::arg("scene"), py::arg("param"), py::arg("values"), py::arg("progress") = nullptr);
+      .def(
+          "write",
+          [](const SweepOutcome& s, const std::filesystem::path& out, bool plot) {
+            std::vector<std::string> warnings;
+            app::write_sweep(out, s.result, s.summary, plot, warnings);
+            return warnings;
+          },
+          py::arg("out"), py::arg("plot") = false);
+  m.def("sweep", &sweep, py::arg("scene"), py::arg("param"), py::arg("values"),
+        py::arg("progress") = nullptr);
 }
 
 }  // namespace nlrheo::python

@@ -22,8 +22,8 @@ void write_solve1d(const fs::path& out, const Solution1D& sol, const nlohmann::j
     io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
     throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
   }
-  io::write_file_atomic(out / "profile.csv",
-                        profile_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1", source_name)));
+  io::write_file_atomic(out / "profile.csv", profile_table(sol).to_text(fmt::format(
+                                                 "nlrheo solve {}: units d = rho = 1", source_name)));
   io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
   if (plot) {
     const auto r = io::run_plot("profile", {(out / "profile.csv").string(), (out / "summary.json").string(),
@@ -32,8 +32,9 @@ void write_solve1d(const fs::path& out, const Solution1D& sol, const nlohmann::j
   }
 }
 
-void write_solve2d(const fs::path& out, const Scene2D& scene, const Solution2D& sol, const nlohmann::json& summary,
-                   const std::string& source_name, bool plot, std::vector<std::string>& warnings) {
+void write_solve2d(const fs::path& out, const Scene2D& scene, const Solution2D& sol,
+                   const nlohmann::json& summary, const std::string& source_name, bool plot,
+                   std::vector<std::string>& warnings) {
   const bool writer = output_rank();
   const char* fields[] = {"field.vtr", "field.csv", "field.png"};
   if (sol.status == Status2D::Failed) {
@@ -47,10 +48,10 @@ void write_solve2d(const fs::path& out, const Scene2D& scene, const Solution2D& 
   if (!writer) return;
   io::ensure_directory(out);
   io::write_file_atomic(out / "field.vtr", field_vtr(sol));
-  io::write_file_atomic(out / "field.csv",
-                        field_table(sol).to_text(fmt::format("nlrheo solve {}: units d = rho = 1; node (i, j) in row "
-                                                             "j * n_x + i (n_x = {}, n_z = {})",
-                                                             source_name, scene.field.n_x, scene.field.n_z)));
+  io::write_file_atomic(out / "field.csv", field_table(sol).to_text(fmt::format(
+                                               "nlrheo solve {}: units d = rho = 1; node (i, j) in row "
+                                               "j * n_x + i (n_x = {}, n_z = {})",
+                                               source_name, scene.field.n_x, scene.field.n_z)));
   io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
   if (plot) {
     const auto r = io::run_plot("field", {(out / "field.csv").string(), (out / "summary.json").string(),
@@ -59,12 +60,13 @@ void write_solve2d(const fs::path& out, const Scene2D& scene, const Solution2D& 
   }
 }
 
-Solved2D solve2d_into(ParamReader& reader, const fs::path& out, bool plot, std::vector<std::string>& warnings) {
+Solved2D solve2d_into(ParamReader& reader, const fs::path& out, bool plot,
+                      std::vector<std::string>& warnings) {
   Solved2D r{read_scene2d(reader), {}};
   reader.finish();
   r.solution = solve_scene2d(r.scene);
-  write_solve2d(out, r.scene, r.solution, summary2d_json(r.scene, reader.resolved(), r.solution), reader.source_name(),
-                plot, warnings);
+  write_solve2d(out, r.scene, r.solution, summary2d_json(r.scene, reader.resolved(), r.solution),
+                reader.source_name(), plot, warnings);
   return r;
 }
 
@@ -82,10 +84,13 @@ nlohmann::json sweep_summary(const SweepResult& r, std::size_t values, const nlo
   j["rows"] = {{"flowing", flowing}, {"static", stat}, {"failed", failed}, {"transition", transitions}};
   j["solves"] = r.solves;
   j["seconds"] = r.seconds;
-  j["divergence_exponent"] = {{"below", r.exponent_below}, {"points_below", r.exponent_points_below},
-                              {"above", r.exponent_above}, {"points_above", r.exponent_points_above},
-                              {"expected", -0.5},
-                              {"note", "slope of ln(fitted ell) vs ln|Y - 1|; -1/2 in linear response (small buffers)"}};
+  j["divergence_exponent"] = {
+      {"below", r.exponent_below},
+      {"points_below", r.exponent_points_below},
+      {"above", r.exponent_above},
+      {"points_above", r.exponent_points_above},
+      {"expected", -0.5},
+      {"note", "slope of ln(fitted ell) vs ln|Y - 1|; -1/2 in linear response (small buffers)"}};
   j["scene_first_value"] = resolved_first;
   j["version"] = kVersion;
   j["git_revision"] = kGitRevision;
@@ -98,8 +103,8 @@ void write_sweep(const fs::path& out, const SweepResult& r, const nlohmann::json
   io::write_file_atomic(out / "sweep.csv", sweep_csv(r));
   io::write_file_atomic(out / "sweep.json", io::to_json_text(summary));
   if (plot) {
-    const auto p = io::run_plot("sweep", {(out / "sweep.csv").string(), (out / "sweep.json").string(),
-                                          (out / "sweep.png").string()});
+    const auto p = io::run_plot(
+        "sweep", {(out / "sweep.csv").string(), (out / "sweep.json").string(), (out / "sweep.png").string()});
     if (!p.ok) warnings.push_back(p.message);
   }
 }

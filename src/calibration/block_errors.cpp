@@ -19,7 +19,8 @@ void check_shape(const std::vector<std::vector<double>>& blocks, std::size_t bin
   if (blocks.size() < 2) throw InputError(fmt::format("{} averaging blocks: need at least 2", blocks.size()));
   for (std::size_t b = 0; b < blocks.size(); ++b)
     if (blocks[b].size() != bins)
-      throw InputError(fmt::format("averaging block {} has {} bins, the profile {}", b, blocks[b].size(), bins));
+      throw InputError(
+          fmt::format("averaging block {} has {} bins, the profile {}", b, blocks[b].size(), bins));
 }
 
 double stddev(const std::vector<double>& v) {
@@ -32,15 +33,16 @@ double stddev(const std::vector<double>& v) {
 }
 }  // namespace
 
-std::vector<double> deviation_errors(const std::vector<std::vector<double>>& blocks, std::span<const double> z,
-                                     double H) {
+std::vector<double> deviation_errors(const std::vector<std::vector<double>>& blocks,
+                                     std::span<const double> z, double H) {
   check_shape(blocks, z.size());
   std::vector<double> m(blocks.size(), 0.0);
   for (std::size_t b = 0; b < blocks.size(); ++b) {
     int n = 0;
     for (std::size_t k = 0; k < z.size(); ++k)
       if (std::fabs(z[k]) <= 0.5 * H && std::isfinite(blocks[b][k])) m[b] += blocks[b][k], ++n;
-    if (n == 0) throw InputError(fmt::format("averaging block {} has no bulk bin (|z| <= H/2 = {})", b, 0.5 * H));
+    if (n == 0)
+      throw InputError(fmt::format("averaging block {} has no bulk bin (|z| <= H/2 = {})", b, 0.5 * H));
     m[b] /= n;
   }
   // Floor: a fluctuation that is exactly common mode leaves only round-off, which must not
@@ -56,7 +58,8 @@ std::vector<double> deviation_errors(const std::vector<std::vector<double>>& blo
     dev.clear();
     for (std::size_t b = 0; b < blocks.size(); ++b)
       if (std::isfinite(blocks[b][k])) dev.push_back(blocks[b][k] - m[b]);
-    err[k] = dev.size() < 2 ? kNaN : std::max(floor, stddev(dev) / std::sqrt(static_cast<double>(dev.size())));
+    err[k] =
+        dev.size() < 2 ? kNaN : std::max(floor, stddev(dev) / std::sqrt(static_cast<double>(dev.size())));
   }
   return err;
 }

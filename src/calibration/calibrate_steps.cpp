@@ -28,11 +28,13 @@ MuFit fit_subset(const std::vector<ProfileResult>& pr, const std::vector<std::si
     if (weighted) {
       // Effective variance: the error of I enters through the slope of the law.
       double slope = 0;
-      if (previous) slope = previous->alpha.value * previous->b.value * std::pow(pr[k].I, previous->alpha.value - 1);
+      if (previous)
+        slope = previous->alpha.value * previous->b.value * std::pow(pr[k].I, previous->alpha.value - 1);
       sig.push_back(std::hypot(pr[k].mu_err, slope * pr[k].I_err));
     }
   }
-  if (weighted && std::any_of(sig.begin(), sig.end(), [](double s) { return !(s > 0) || !std::isfinite(s); })) sig.clear();
+  if (weighted && std::any_of(sig.begin(), sig.end(), [](double s) { return !(s > 0) || !std::isfinite(s); }))
+    sig.clear();
   return fit_mu_power_law(I, mu, sig, fixed_alpha);
 }
 
@@ -43,7 +45,8 @@ struct WeightedLine {
   double slope = 0, intercept = 0, slope_variance = 0, chi2 = 0;  // slope_variance for unit-weight noise
 };
 
-WeightedLine fit_weighted_line(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& w) {
+WeightedLine fit_weighted_line(const std::vector<double>& x, const std::vector<double>& y,
+                               const std::vector<double>& w) {
   WeightedLine l;
   double S = 0, Sx = 0, Sxx = 0, Sy = 0, Sxy = 0;
   for (std::size_t k = 0; k < x.size(); ++k)
@@ -68,7 +71,8 @@ struct BulkSlope {
 
 // Straight line u = a + g z over |z| <= H/2, weighted by u_err (unweighted if empty); the error
 // is scaled by sqrt(chi2/dof) when that exceeds 1 (scatter beyond the errors).
-BulkSlope bulk_slope(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& u_err, double H) {
+BulkSlope bulk_slope(const std::vector<double>& z, const std::vector<double>& u,
+                     const std::vector<double>& u_err, double H) {
   std::vector<double> x, y, w;
   for (std::size_t k = 0; k < z.size(); ++k)
     if (std::fabs(z[k]) <= 0.5 * H)
@@ -87,7 +91,8 @@ BulkSlope bulk_slope(const std::vector<double>& z, const std::vector<double>& u,
 }
 
 // Weighted line through (ln|Y-1|, ln l); see DivergenceFit.
-DivergenceFit fit_divergence(const std::vector<double>& Y, const std::vector<double>& ell, const std::vector<double>& ell_err) {
+DivergenceFit fit_divergence(const std::vector<double>& Y, const std::vector<double>& ell,
+                             const std::vector<double>& ell_err) {
   std::vector<double> x, y, w;
   for (std::size_t k = 0; k < Y.size(); ++k)
     x.push_back(std::log(std::fabs(Y[k] - 1))), y.push_back(std::log(ell[k])),
@@ -101,19 +106,22 @@ DivergenceFit fit_divergence(const std::vector<double>& Y, const std::vector<dou
   }
   d.exponent = l.slope, d.prefactor = std::exp(l.intercept), d.chi2 = l.chi2;
   d.exponent_err = d.points == 2 ? 0.0 : std::sqrt(l.slope_variance);
-  if (ell_err.empty() && d.points > 2) d.exponent_err *= std::sqrt(d.chi2 / static_cast<double>(d.points - 2));
+  if (ell_err.empty() && d.points > 2)
+    d.exponent_err *= std::sqrt(d.chi2 / static_cast<double>(d.points - 2));
   return d;
 }
 
 // Steps 3 on: everything that needs the law (fitted or given): Y_b, the flags, nu from l(Y_b).
-StepsResult finish_calibration(StepsResult res, const std::vector<bool>& has_errors, const StepsOptions& options) {
+StepsResult finish_calibration(StepsResult res, const std::vector<bool>& has_errors,
+                               const StepsOptions& options) {
   auto& pr = res.profiles;
   const MuFit& fit = res.mu_fit;
   // --- flags that need the law: Y_b, the linear window ---
   const PowerLaw law{fit.mu_c.value, fit.b.value, fit.alpha.value};
   for (auto& r : pr) {
     r.Y_b = r.mu / law.mu_c;
-    r.linear_window = std::fabs(r.Y_b - 1) < kAtYield ? kInf : linear_window_measure(r.fit, law, r.Y_b, r.P_b);
+    r.linear_window =
+        std::fabs(r.Y_b - 1) < kAtYield ? kInf : linear_window_measure(r.fit, law, r.Y_b, r.P_b);
     r.nonlinear = !(r.linear_window <= options.linear_window_max);
     if (r.nonlinear) r.flags.push_back("nonlinear");
     if (std::fabs(r.Y_b - 1) < kAtYield) r.flags.push_back("at_yield");
@@ -127,7 +135,8 @@ StepsResult finish_calibration(StepsResult res, const std::vector<bool>& has_err
   std::vector<std::size_t> nu_set;
   for (std::size_t k = 0; k < pr.size(); ++k) {
     const auto& r = pr[k];
-    if (!r.fit.converged || std::fabs(r.Y_b - 1) < kAtYield || !(r.fit.ell > 0) || !std::isfinite(r.fit.ell)) continue;
+    if (!r.fit.converged || std::fabs(r.Y_b - 1) < kAtYield || !(r.fit.ell > 0) || !std::isfinite(r.fit.ell))
+      continue;
     if (!options.include_degenerate && (r.degenerate || r.nonlinear)) continue;
     nu_set.push_back(k);
   }
@@ -151,15 +160,18 @@ StepsResult finish_calibration(StepsResult res, const std::vector<bool>& has_err
     res.covariance.row(3).setConstant(nan), res.covariance.col(3).setConstant(nan);
     // all_flowing data (uniform shear) have no relaxation lengths by construction: not a warning.
     if (!options.all_flowing)
-      res.warnings.push_back(fmt::format("no linear estimate of nu: {} profiles usable for l(Y_b) (linear regime, "
-                                         "non-degenerate, Y_b != 1)", nu_set.size()));
+      res.warnings.push_back(
+          fmt::format("no linear estimate of nu: {} profiles usable for l(Y_b) (linear regime, "
+                      "non-degenerate, Y_b != 1)",
+                      nu_set.size()));
     return res;
   }
   if (nu_set.empty() || (!nu_weighted && nu_set.size() < 2))
-    throw InputError(fmt::format("{} profiles usable for nu (linear regime, non-degenerate, Y_b != 1): need at least "
-                                 "{}{}; --mu-only fits mu(I) alone",
-                                 nu_set.size(), nu_weighted ? 1 : 2,
-                                 options.include_degenerate ? "" : " (--include-degenerate uses flagged fits too)"));
+    throw InputError(
+        fmt::format("{} profiles usable for nu (linear regime, non-degenerate, Y_b != 1): need at least "
+                    "{}{}; --mu-only fits mu(I) alone",
+                    nu_set.size(), nu_weighted ? 1 : 2,
+                    options.include_degenerate ? "" : " (--include-degenerate uses flagged fits too)"));
   res.nu_fit = nu_at(law.mu_c, law.alpha);
   if (!res.nu_fit.converged) throw NumericalError("nu fit did not converge: " + res.nu_fit.message);
   for (std::size_t k : nu_set) pr[k].in_nu_fit = true;
@@ -167,8 +179,8 @@ StepsResult finish_calibration(StepsResult res, const std::vector<bool>& has_err
   // "nonlinear" flag included: a length set partly by the buffers still diverges if the bulk does).
   std::vector<std::size_t> resolved_set;
   for (std::size_t k = 0; k < pr.size(); ++k)
-    if (pr[k].fit.converged && !pr[k].degenerate && std::fabs(pr[k].Y_b - 1) >= kAtYield && pr[k].ell_err > 0 &&
-        std::isfinite(pr[k].ell_err))
+    if (pr[k].fit.converged && !pr[k].degenerate && std::fabs(pr[k].Y_b - 1) >= kAtYield &&
+        pr[k].ell_err > 0 && std::isfinite(pr[k].ell_err))
       resolved_set.push_back(k);
   for (int side = 0; side < 4; ++side) {
     std::vector<double> Y, ell, err;
@@ -282,12 +294,14 @@ void fit_mu_law(StepsResult& res, const std::vector<bool>& has_errors, const Ste
     if ((pr[k].fit.converged || pr[k].linear_bulk) && pr[k].I > 0 && std::isfinite(pr[k].I) &&
         (options.include_degenerate || !pr[k].degenerate || pr[k].linear_bulk))
       candidates.push_back(k);
-  std::sort(candidates.begin(), candidates.end(), [&](std::size_t a, std::size_t b) { return pr[a].mu > pr[b].mu; });
+  std::sort(candidates.begin(), candidates.end(),
+            [&](std::size_t a, std::size_t b) { return pr[a].mu > pr[b].mu; });
   if (candidates.size() < n_free + 1)
-    throw InputError(fmt::format("{} usable profiles for mu(I) (flowing, non-degenerate fit): need at least {}{}",
-                                 candidates.size(), n_free + 1,
-                                 options.include_degenerate ? "" : " (--include-degenerate uses degenerate fits too)"));
-  const bool weighted = std::all_of(candidates.begin(), candidates.end(), [&](std::size_t k) { return has_errors[k]; });
+    throw InputError(fmt::format(
+        "{} usable profiles for mu(I) (flowing, non-degenerate fit): need at least {}{}", candidates.size(),
+        n_free + 1, options.include_degenerate ? "" : " (--include-degenerate uses degenerate fits too)"));
+  const bool weighted =
+      std::all_of(candidates.begin(), candidates.end(), [&](std::size_t k) { return has_errors[k]; });
   // Grow the set from the top by mu: start from the fewest points that determine the law (the
   // n_free + 1 of highest mu, the surest to be above yield), then add the next point by mu while
   // it lies above the current fit's mu_c, refitting each time; finally drop from the bottom any
@@ -346,10 +360,8 @@ StepsResult calibrate(const std::vector<ProfileData>& profiles, const StepsOptio
     res.profiles.push_back(measure_profile(p));
     has_errors.push_back(!p.u_err.empty() || res.profiles.back().mu_err > 0);
   }
-  if (options.given_law)
-    take_given_law(res, options);
-  else
-    fit_mu_law(res, has_errors, options);
+  if (options.given_law) take_given_law(res, options);
+  else fit_mu_law(res, has_errors, options);
   return finish_calibration(std::move(res), has_errors, options);
 }
 

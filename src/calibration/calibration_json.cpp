@@ -14,14 +14,18 @@ nlohmann::json estimate(const ParamEstimate& e) { return {{"value", e.value}, {"
 nlohmann::json calibration_json(const StepsResult& r, const StepsOptions& options) {
   nlohmann::json j;
   j["program"] = {{"name", "nlrheo calibrate"}, {"version", kVersion}, {"git_revision", kGitRevision}};
-  j["units"] = "d = rho = 1 (or the metadata's d, rho); mu, Y_b dimensionless; ell in d; gamma_dot in sqrt(P_b/rho)/d";
-  j["model"] = "mu(I) = mu_c + b I^alpha; l_< = sqrt(nu/(1-Y_b)), l_> = sqrt(Y_b nu/(alpha (Y_b-1))) (Bouzid et al. 2013)";
+  j["units"] =
+      "d = rho = 1 (or the metadata's d, rho); mu, Y_b dimensionless; ell in d; gamma_dot in sqrt(P_b/rho)/d";
+  j["model"] =
+      "mu(I) = mu_c + b I^alpha; l_< = sqrt(nu/(1-Y_b)), l_> = sqrt(Y_b nu/(alpha (Y_b-1))) (Bouzid et al. "
+      "2013)";
   j["mu_c"] = estimate(r.mu_fit.mu_c);
   j["b"] = estimate(r.mu_fit.b);
   j["alpha"] = estimate(r.mu_fit.alpha);
   j["alpha"]["fixed"] = options.fixed_alpha.has_value();
   if (options.given_law)  // the law is data here, not a result
-    for (const char* k : {"mu_c", "b", "alpha"}) j[k]["method"] = "given", j[k]["source"] = options.given_law_source;
+    for (const char* k : {"mu_c", "b", "alpha"})
+      j[k]["method"] = "given", j[k]["source"] = options.given_law_source;
   j["nu"] = estimate(r.nu);
   j["nu"]["method"] = "linear";
   j["nu_linear"] = {{"value", r.nu.value},
@@ -32,21 +36,27 @@ nlohmann::json calibration_json(const StepsResult& r, const StepsOptions& option
                     {"dof", r.nu_fit.dof},
                     {"points_below", r.nu_fit.points_below},
                     {"points_above", r.nu_fit.points_above},
-                    {"note", "fit of the sinh-fit lengths to l_<, l_> (linear response); flagged profiles excluded unless include_degenerate"}};
+                    {"note",
+                     "fit of the sinh-fit lengths to l_<, l_> (linear response); flagged profiles excluded "
+                     "unless include_degenerate"}};
   auto divergence = [](const DivergenceFit& d) {
     const bool ok = d.points >= 2;
-    return nlohmann::json{{"points", d.points},
-                          {"exponent", ok ? nlohmann::json(d.exponent) : nlohmann::json()},
-                          {"exponent_error", ok && d.points > 2 ? nlohmann::json(d.exponent_err) : nlohmann::json()},
-                          {"prefactor", ok ? nlohmann::json(d.prefactor) : nlohmann::json()},
-                          {"chi2", ok ? nlohmann::json(d.chi2) : nlohmann::json()}};
+    return nlohmann::json{
+        {"points", d.points},
+        {"exponent", ok ? nlohmann::json(d.exponent) : nlohmann::json()},
+        {"exponent_error", ok && d.points > 2 ? nlohmann::json(d.exponent_err) : nlohmann::json()},
+        {"prefactor", ok ? nlohmann::json(d.prefactor) : nlohmann::json()},
+        {"chi2", ok ? nlohmann::json(d.chi2) : nlohmann::json()}};
   };
   j["divergence"] = {{"below", divergence(r.divergence_below)},
                      {"above", divergence(r.divergence_above)},
                      {"below_all_resolved", divergence(r.divergence_below_resolved)},
                      {"above_all_resolved", divergence(r.divergence_above_resolved)},
                      {"expected_exponent", -0.5},
-                     {"note", "l ~ |Y_b - 1|^exponent, weighted line in log-log through the points used for nu_linear on each side (*_all_resolved: every converged, non-degenerate length, the nonlinear flag ignored); above yield l sqrt(alpha/Y_b), the pure power in l_>"}};
+                     {"note",
+                      "l ~ |Y_b - 1|^exponent, weighted line in log-log through the points used for "
+                      "nu_linear on each side (*_all_resolved: every converged, non-degenerate length, the "
+                      "nonlinear flag ignored); above yield l sqrt(alpha/Y_b), the pure power in l_>"}};
   nlohmann::json m = nlohmann::json::array();
   for (int a = 0; a < 4; ++a) {
     nlohmann::json row = nlohmann::json::array();
@@ -56,21 +66,26 @@ nlohmann::json calibration_json(const StepsResult& r, const StepsOptions& option
   j["covariance"] = {{"parameters", {"mu_c", "b", "alpha", "nu"}}, {"matrix", m}};
   std::size_t in_mu = 0;
   for (const auto& p : r.profiles) in_mu += p.in_mu_fit;
-  j["mu_fit"] = {{"points", in_mu},
-                 {"chi2", r.mu_fit.chi2},
-                 {"dof", r.mu_fit.dof},
-                 {"selection_rounds", r.selection_rounds},
-                 {"correlation", {{"mu_c_b", r.mu_fit.correlation_mu_c_b}, {"mu_c_alpha", r.mu_fit.correlation_mu_c_alpha}, {"b_alpha", r.mu_fit.correlation_b_alpha}}},
-                 {"condition_number", r.mu_fit.condition_number},
-                 {"message", r.mu_fit.message},
-                 {"selection", options.given_law ? "none: mu(I) given (" + options.given_law_source + ")"
-                               : options.all_flowing
-                                   ? "every usable profile (all_flowing)"
-                                   : "grown from the n_free+1 points of highest mu, adding the next by mu while it lies above the current fit's mu_c"}};
-  j["options"] = {{"alpha", options.fixed_alpha ? nlohmann::json(*options.fixed_alpha) : nlohmann::json("free")},
-                  {"all_flowing", options.all_flowing},
-                  {"include_degenerate", options.include_degenerate},
-                  {"linear_window_max", options.linear_window_max}};
+  j["mu_fit"] = {
+      {"points", in_mu},
+      {"chi2", r.mu_fit.chi2},
+      {"dof", r.mu_fit.dof},
+      {"selection_rounds", r.selection_rounds},
+      {"correlation",
+       {{"mu_c_b", r.mu_fit.correlation_mu_c_b},
+        {"mu_c_alpha", r.mu_fit.correlation_mu_c_alpha},
+        {"b_alpha", r.mu_fit.correlation_b_alpha}}},
+      {"condition_number", r.mu_fit.condition_number},
+      {"message", r.mu_fit.message},
+      {"selection", options.given_law     ? "none: mu(I) given (" + options.given_law_source + ")"
+                    : options.all_flowing ? "every usable profile (all_flowing)"
+                                          : "grown from the n_free+1 points of highest mu, adding the next "
+                                            "by mu while it lies above the current fit's mu_c"}};
+  j["options"] = {
+      {"alpha", options.fixed_alpha ? nlohmann::json(*options.fixed_alpha) : nlohmann::json("free")},
+      {"all_flowing", options.all_flowing},
+      {"include_degenerate", options.include_degenerate},
+      {"linear_window_max", options.linear_window_max}};
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& p : r.profiles) {
     const auto& f = p.fit;
@@ -130,15 +145,16 @@ std::string rheology_toml(const nlohmann::json& c) {
   auto value = [&](const char* k) { return c.at(k).at("value").get<double>(); };
   auto error = [&](const char* k) { return c.at(k).at("error").get<double>(); };
   auto method = [&](const char* k) {
-    return c.at(k).contains("method") ? c.at(k).at("method").get<std::string>() : std::string("local mu(I) fit");
+    return c.at(k).contains("method") ? c.at(k).at("method").get<std::string>()
+                                      : std::string("local mu(I) fit");
   };
   return fmt::format(
       "# nlrheo calibrate {} ({}): paste into a scene, or pass each key with --set rheology.KEY=VALUE\n"
       "# errors (1 sigma): mu_c {:.3g}, b {:.3g}, alpha {:.3g}, nu {:.3g}\n"
       "# methods: mu_c, b, alpha: {}; nu: {}\n"
       "[rheology]\nlaw = \"power\"\nmu_c = {:.17g}\nb = {:.17g}\nalpha = {:.17g}\nnu = {:.17g}\n",
-      kVersion, kGitRevision, error("mu_c"), error("b"), error("alpha"), error("nu"), method("mu_c"), method("nu"),
-      value("mu_c"), value("b"), value("alpha"), value("nu"));
+      kVersion, kGitRevision, error("mu_c"), error("b"), error("alpha"), error("nu"), method("mu_c"),
+      method("nu"), value("mu_c"), value("b"), value("alpha"), value("nu"));
 }
 
 }  // namespace nlrheo::calibration

@@ -40,8 +40,8 @@ double scaled_gradient(const Eigen::MatrixXd& J, const Eigen::VectorXd& r) {
 }
 
 /// Solve min |J d + r|^2 + lambda |D d|^2.
-Eigen::VectorXd damped_step(const Eigen::MatrixXd& J, const Eigen::VectorXd& r,
-                            const Eigen::VectorXd& D, double lambda) {
+Eigen::VectorXd damped_step(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, const Eigen::VectorXd& D,
+                            double lambda) {
   const Eigen::Index m = J.rows(), n = J.cols();
   if (lambda == 0) return J.colPivHouseholderQr().solve(-r);
   Eigen::MatrixXd A(m + n, n);
@@ -82,14 +82,12 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
   if (pr.n_params == 0) throw InputError("least squares: n_params = 0: must be >= 1");
   if (pr.n_residuals < pr.n_params) {
     std::ostringstream os;
-    os << "least squares: n_residuals = " << pr.n_residuals << ": must be >= n_params = "
-       << pr.n_params;
+    os << "least squares: n_residuals = " << pr.n_residuals << ": must be >= n_params = " << pr.n_params;
     throw InputError(os.str());
   }
   if (p.size() != static_cast<Eigen::Index>(pr.n_params)) {
     std::ostringstream os;
-    os << "least squares: p0 has " << p.size() << " entries: must equal n_params = "
-       << pr.n_params;
+    os << "least squares: p0 has " << p.size() << " entries: must equal n_params = " << pr.n_params;
     throw InputError(os.str());
   }
   if (opt.max_iterations < 0) throw InputError("least squares: max_iterations < 0: must be >= 0");
@@ -121,11 +119,25 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
   int it = 0;
 
   for (;;) {
-    if (chi2 <= opt.chi2_floor) { converged = true; why = chi2 == 0 ? "zero residual" : "chi2 at the exact-fit floor"; break; }
-    if (!J.allFinite()) { why = "non-finite Jacobian"; break; }
+    if (chi2 <= opt.chi2_floor) {
+      converged = true;
+      why = chi2 == 0 ? "zero residual" : "chi2 at the exact-fit floor";
+      break;
+    }
+    if (!J.allFinite()) {
+      why = "non-finite Jacobian";
+      break;
+    }
     const double g = scaled_gradient(J, r);
-    if (g <= opt.gradient_tol) { converged = true; why = "gradient below tolerance"; break; }
-    if (it >= opt.max_iterations) { why = "iteration limit reached"; break; }
+    if (g <= opt.gradient_tol) {
+      converged = true;
+      why = "gradient below tolerance";
+      break;
+    }
+    if (it >= opt.max_iterations) {
+      why = "iteration limit reached";
+      break;
+    }
     ++it;
     for (Eigen::Index j = 0; j < n; ++j) D[j] = std::max(D[j], J.col(j).norm());
 
@@ -141,8 +153,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
         const double rho = (chi2 - chi2_new) / pred;
         const double actual = chi2 - chi2_new;
         const double step_small = d.norm() <= opt.step_tol * (p.norm() + opt.step_tol);
-        const bool red_small =
-            actual <= opt.reduction_tol * chi2 && pred <= opt.reduction_tol * chi2;
+        const bool red_small = actual <= opt.reduction_tol * chi2 && pred <= opt.reduction_tol * chi2;
         p = p_new;
         r.swap(r_new);
         chi2 = chi2_new;
@@ -150,8 +161,15 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
         lambda *= std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3));
         nu = 2;
         accepted = true;
-        if (step_small) { converged = true; why = "step below tolerance"; done = true; }
-        else if (red_small) { converged = true; why = "chi2 reduction below tolerance"; done = true; }
+        if (step_small) {
+          converged = true;
+          why = "step below tolerance";
+          done = true;
+        } else if (red_small) {
+          converged = true;
+          why = "chi2 reduction below tolerance";
+          done = true;
+        }
       } else {
         lambda *= nu;
         nu *= 2;
@@ -159,8 +177,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
           // No damped step improves chi2: either the minimum is resolved to rounding, or we are
           // stuck. The undamped Gauss-Newton step tells which.
           const Eigen::VectorXd gn = damped_step(J, r, D, 0.0);
-          const bool tiny_step =
-              gn.norm() <= opt.stall_step_tol * (p.norm() + opt.stall_step_tol);
+          const bool tiny_step = gn.norm() <= opt.stall_step_tol * (p.norm() + opt.stall_step_tol);
           const bool orthogonal = (J * gn).norm() <= opt.stall_projection_tol * r.norm();
           if (gn.allFinite() && (tiny_step || orthogonal)) {
             converged = true;
@@ -187,8 +204,8 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
   const Eigen::VectorXd s = svd.singularValues();
   const double smax = s.size() ? s[0] : 0, smin = s.size() ? s[s.size() - 1] : 0;
-  const double rank_tol = std::numeric_limits<double>::epsilon() *
-                          static_cast<double>(std::max(J.rows(), J.cols())) * smax;
+  const double rank_tol =
+      std::numeric_limits<double>::epsilon() * static_cast<double>(std::max(J.rows(), J.cols())) * smax;
   if (!J.allFinite() || !std::isfinite(smax) || smin <= rank_tol) {  // numerically rank deficient
     res.condition_number = kInf;
     res.covariance = Eigen::MatrixXd::Constant(n, n, kInf);
@@ -198,10 +215,8 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
     res.covariance = V * s.array().square().inverse().matrix().asDiagonal() * V.transpose();
   }
   if (scale_by_residual) {
-    if (res.dof > 0)
-      res.covariance *= chi2 / res.dof;
-    else
-      res.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
+    if (res.dof > 0) res.covariance *= chi2 / res.dof;
+    else res.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
   }
   res.errors = res.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
   for (Eigen::Index j = 0; j < n; ++j)

@@ -65,8 +65,8 @@ Interp interpolation(const std::vector<double>& zs, double z_star, const char* w
     const double dist = z_star < zs.front() ? zs.front() - z_star : z_star - zs.back();
     if (dist > h * (1 + 1e-9)) {
       std::ostringstream os;
-      os << "z spans [" << zs.front() << ", " << zs.back() << "]: " << which << " = " << z_star
-         << " lies " << dist << " outside, more than one point spacing (" << h
+      os << "z spans [" << zs.front() << ", " << zs.back() << "]: " << which << " = " << z_star << " lies "
+         << dist << " outside, more than one point spacing (" << h
          << "); u there cannot be read off the profile";
       internal::fail(kFn, os.str());
     }
@@ -314,8 +314,7 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   out.correlation = cov(0, 1) / std::sqrt(cov(0, 0) * cov(1, 1));
   if (std::isfinite(out.correlation))
     out.correlation = std::clamp(out.correlation, -1.0, 1.0);  // rounding when nearly singular
-  else
-    out.correlation = kNaN;
+  else out.correlation = kNaN;
 
   double ss = 0;
   for (std::size_t j = 0; j < nF; ++j) {
@@ -324,8 +323,7 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   }
   out.rms_residual = std::sqrt(ss / static_cast<double>(nF));
 
-  out.gamma_dot_edge =
-      out.gamma_dot_inf + (out.u_edge - out.gamma_dot_inf * h) * c_coth(h / out.ell) / h;
+  out.gamma_dot_edge = out.gamma_dot_inf + (out.u_edge - out.gamma_dot_inf * h) * c_coth(h / out.ell) / h;
   out.edge_nonlinearity = out.gamma_dot_inf != 0
                               ? std::abs(out.gamma_dot_edge - out.gamma_dot_inf) / std::abs(out.gamma_dot_inf)
                               : kInf;
@@ -343,8 +341,9 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   out.correlated = !(std::abs(out.correlation) <= 0.99);
   if (out.degenerate) os << "; DEGENERATE: " << why;
   if (out.correlated) os << "; |correlation(gd, ell)| > 0.99: gd and ell strongly correlated";
-  if (best_q >= q_hi) os << "; the ln(ell) scan preferred its upper bound (50 H): the profile is "
-                           "indistinguishable from linear";
+  if (best_q >= q_hi)
+    os << "; the ln(ell) scan preferred its upper bound (50 H): the profile is "
+          "indistinguishable from linear";
   if (out.u_edge_extrapolated) os << "; u(+-H/2) extrapolated beyond the data";
   os << sigma_note;
   out.message = os.str();
@@ -352,10 +351,8 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
 }
 
 double linear_window_measure(const SinhFit& fit, const PowerLaw& law, double Y_b, double P_b) {
-  if (!(std::isfinite(Y_b) && Y_b > 0))
-    throw InputError("linear_window_measure: Y_b must be finite and > 0");
-  if (!(std::isfinite(P_b) && P_b > 0))
-    throw InputError("linear_window_measure: P_b must be finite and > 0");
+  if (!(std::isfinite(Y_b) && Y_b > 0)) throw InputError("linear_window_measure: Y_b must be finite and > 0");
+  if (!(std::isfinite(P_b) && P_b > 0)) throw InputError("linear_window_measure: P_b must be finite and > 0");
   const double I_edge = std::abs(fit.gamma_dot_edge) / std::sqrt(P_b);
   if (Y_b == 1) return kInf;
   if (Y_b > 1) {

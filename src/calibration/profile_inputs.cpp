@@ -66,7 +66,8 @@ double json_number(const nlohmann::json& j, const std::string& dotted, const fs:
 ProfileData read_dem_run(const fs::path& dir) {
   const fs::path csv = dir / "profiles.csv", run = dir / "run.json";
   if (!fs::exists(csv) || !fs::exists(run))
-    throw InputError(fmt::format("'{}': not an nlrheo dem run folder (needs profiles.csv and run.json)", dir.string()));
+    throw InputError(
+        fmt::format("'{}': not an nlrheo dem run folder (needs profiles.csv and run.json)", dir.string()));
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(read_text(run));
@@ -91,7 +92,8 @@ ProfileData read_dem_run(const fs::path& dir) {
   if (const fs::path bf = dir / "profiles_blocks.csv"; fs::exists(bf)) {
     const io::CsvTable tb = io::read_csv(bf);
     const auto& zb = csv_column(tb, "z", bf);
-    if (zb != p.z) throw InputError(fmt::format("'{}': its z column differs from profiles.csv's", bf.string()));
+    if (zb != p.z)
+      throw InputError(fmt::format("'{}': its z column differs from profiles.csv's", bf.string()));
     for (std::size_t c = 0; c < tb.names.size(); ++c)
       if (tb.names[c].rfind("u_x_block", 0) == 0) p.u_blocks.push_back(tb.columns[c]);
   }
@@ -105,7 +107,8 @@ ProfileData read_dem_run(const fs::path& dir) {
   p.P_b = sum / n, p.P_b_err = sum_err / n;
   p.P = szz, p.P_err = szz_err;
   // Wall pressure for the forward model: the measured wall normal stresses (else the imposed P_w).
-  if (j.contains("walls") && j["walls"].contains("normal_stress_top") && j["walls"].contains("normal_stress_bottom"))
+  if (j.contains("walls") && j["walls"].contains("normal_stress_top") &&
+      j["walls"].contains("normal_stress_bottom"))
     p.P_w = 0.5 * (std::fabs(json_number(j, "walls.normal_stress_top.mean", run)) +
                    std::fabs(json_number(j, "walls.normal_stress_bottom.mean", run)));
   else if (j.contains("walls") && j["walls"].contains("P_w"))
@@ -158,7 +161,8 @@ ProfileData read_with_metadata(const fs::path& data, const fs::path& meta) {
   const std::string pc = r.get_string("pressure_column", "");
   if (r.has("P_w")) {
     p.P_w = r.positive("P_w", r.get_double("P_w"));
-    if (p.P_w > p.P_b) r.fail("P_w", fmt::format("must be <= P_b = {} (the buffers raise P towards the bulk)", p.P_b));
+    if (p.P_w > p.P_b)
+      r.fail("P_w", fmt::format("must be <= P_b = {} (the buffers raise P towards the bulk)", p.P_b));
   }
   const bool has_center = r.has("z_center");
   const double z_center = has_center ? r.get_double("z_center") : 0.0;
@@ -173,12 +177,14 @@ ProfileData read_with_metadata(const fs::path& data, const fs::path& meta) {
         if (lower(a.names[k]) == lower(name)) return k;
       std::string have;
       for (const auto& n : a.names) have += (have.empty() ? "" : ", ") + n;
-      throw InputError(fmt::format("'{}': missing column '{}' (columns: {}; set z_column / velocity_column in '{}')",
-                                   data.string(), name, have, meta.string()));
+      throw InputError(
+          fmt::format("'{}': missing column '{}' (columns: {}; set z_column / velocity_column in '{}')",
+                      data.string(), name, have, meta.string()));
     };
     const std::size_t iz = find(zc), iu = find(uc);
     p.z = a.mean[iz], p.u = a.mean[iu], p.blocks = a.blocks;
-    if (!a.stderr_.empty()) p.u_err = a.stderr_[iu], p.u_err_kind = "block_mean", p.u_blocks = a.per_block[iu];
+    if (!a.stderr_.empty())
+      p.u_err = a.stderr_[iu], p.u_err_kind = "block_mean", p.u_blocks = a.per_block[iu];
     if (!pc.empty()) {
       const std::size_t ip = find(pc);
       p.P = a.mean[ip];
@@ -192,9 +198,10 @@ ProfileData read_with_metadata(const fs::path& data, const fs::path& meta) {
   }
   for (std::size_t k = 0; k < p.P.size(); ++k)
     if (!(p.P[k] > 0) || !std::isfinite(p.P[k]))
-      throw InputError(fmt::format("'{}': pressure_column '{}' row {}: P = {}: must be > 0 (set in '{}')", data.string(), pc,
-                                   k + 1, p.P[k], meta.string()));
-  if (p.z.size() < 3) throw InputError(fmt::format("'{}': {} profile points: need at least 3", data.string(), p.z.size()));
+      throw InputError(fmt::format("'{}': pressure_column '{}' row {}: P = {}: must be > 0 (set in '{}')",
+                                   data.string(), pc, k + 1, p.P[k], meta.string()));
+  if (p.z.size() < 3)
+    throw InputError(fmt::format("'{}': {} profile points: need at least 3", data.string(), p.z.size()));
   const auto [lo, hi] = std::minmax_element(p.z.begin(), p.z.end());
   const double c = has_center ? z_center : 0.5 * (*lo + *hi);
   for (auto& z : p.z) z -= c;
@@ -248,36 +255,46 @@ ChunkAverage parse_lammps_chunk(const std::string& text, const std::string& name
     const auto f = fields(line);
     if (f.empty()) continue;
     if (f[0][0] == '#') {
-      if (remaining > 0) throw InputError(fmt::format("'{}':{}: comment inside a timestep block ({} chunk rows missing)", name, lineno, remaining));
+      if (remaining > 0)
+        throw InputError(fmt::format("'{}':{}: comment inside a timestep block ({} chunk rows missing)", name,
+                                     lineno, remaining));
       last_comment = line;
       continue;
     }
     if (out.names.empty()) {
       auto words = fields(last_comment.substr(last_comment.find('#') + 1));
       if (words.size() < 3)
-        throw InputError(fmt::format("'{}': no '# Chunk Coord1 Ncount ...' header comment naming the columns", name));
+        throw InputError(
+            fmt::format("'{}': no '# Chunk Coord1 Ncount ...' header comment naming the columns", name));
       out.names = words, ncol = words.size();
     }
     if (remaining == 0) {
       if (f.size() != 3)
-        throw InputError(fmt::format("'{}':{}: expected a timestep line 'timestep Nchunks total_count', got {} fields", name, lineno, f.size()));
+        throw InputError(
+            fmt::format("'{}':{}: expected a timestep line 'timestep Nchunks total_count', got {} fields",
+                        name, lineno, f.size()));
       const double nchunks = number(f[1], "Nchunks");
       if (!(nchunks >= 1) || nchunks != std::floor(nchunks))
-        throw InputError(fmt::format("'{}':{}: column 'Nchunks' = '{}': must be a positive integer", name, lineno, f[1]));
+        throw InputError(
+            fmt::format("'{}':{}: column 'Nchunks' = '{}': must be a positive integer", name, lineno, f[1]));
       remaining = static_cast<std::size_t>(nchunks);
       if (!blocks.empty() && blocks.front().size() != remaining)
-        throw InputError(fmt::format("'{}':{}: {} chunks, the first timestep had {}", name, lineno, remaining, blocks.front().size()));
+        throw InputError(fmt::format("'{}':{}: {} chunks, the first timestep had {}", name, lineno, remaining,
+                                     blocks.front().size()));
       blocks.emplace_back();
       continue;
     }
     if (f.size() != ncol)
-      throw InputError(fmt::format("'{}':{}: {} fields, the header names {} columns", name, lineno, f.size(), ncol));
+      throw InputError(
+          fmt::format("'{}':{}: {} fields, the header names {} columns", name, lineno, f.size(), ncol));
     std::vector<double> row(ncol);
     for (std::size_t c = 0; c < ncol; ++c) row[c] = number(f[c], out.names[c]);
     blocks.back().push_back(std::move(row));
     --remaining;
   }
-  if (remaining > 0) throw InputError(fmt::format("'{}': truncated: last timestep block lacks {} chunk rows", name, remaining));
+  if (remaining > 0)
+    throw InputError(
+        fmt::format("'{}': truncated: last timestep block lacks {} chunk rows", name, remaining));
   if (blocks.empty()) throw InputError(fmt::format("'{}': no timestep block", name));
   const std::size_t nb = blocks.size(), nch = blocks.front().size();
   out.blocks = static_cast<int>(nb);
@@ -308,17 +325,20 @@ ProfileData read_profile(const fs::path& input) {
   if (!fs::exists(input)) throw InputError(fmt::format("'{}': no such file or folder", input.string()));
   if (is_metadata(input)) {
     const fs::path data = data_of_metadata(input);
-    if (!fs::exists(data)) throw InputError(fmt::format("'{}': data file '{}' not found", input.string(), data.string()));
+    if (!fs::exists(data))
+      throw InputError(fmt::format("'{}': data file '{}' not found", input.string(), data.string()));
     return finish_profile(read_with_metadata(data, input));
   }
   const fs::path meta = fs::path(input.string() + ".meta.toml");
   if (!fs::exists(meta))
-    throw InputError(fmt::format("'{}': no metadata file '{}' (keys tau, P_b, H, Delta; see nlrheo calibrate --help)",
-                                 input.string(), meta.string()));
+    throw InputError(
+        fmt::format("'{}': no metadata file '{}' (keys tau, P_b, H, Delta; see nlrheo calibrate --help)",
+                    input.string(), meta.string()));
   return finish_profile(read_with_metadata(input, meta));
 }
 
-std::vector<ProfileData> read_profile_inputs(const std::vector<fs::path>& inputs, std::vector<std::string>* skipped) {
+std::vector<ProfileData> read_profile_inputs(const std::vector<fs::path>& inputs,
+                                             std::vector<std::string>* skipped) {
   std::vector<fs::path> resolved;
   std::set<std::string> seen;
   for (const auto& in : inputs) {
@@ -328,7 +348,8 @@ std::vector<ProfileData> read_profile_inputs(const std::vector<fs::path>& inputs
     } else if (is_metadata(in)) {
       key = data_of_metadata(in);
     } else if (fs::exists(in) && is_documentation(in) && !fs::exists(fs::path(in.string() + ".meta.toml"))) {
-      if (skipped) skipped->push_back(fmt::format("'{}': not a profile (documentation or image): skipped", in.string()));
+      if (skipped)
+        skipped->push_back(fmt::format("'{}': not a profile (documentation or image): skipped", in.string()));
       continue;
     } else {
       key = in;

@@ -37,7 +37,8 @@ std::vector<double> RateWindows::slope_of(const std::vector<double>& u) const {
 
 RateWindows rate_windows(const ProfileData& p, double z_min, double z_max, int bins_per_window) {
   if (bins_per_window < 2)
-    throw InputError(fmt::format("'{}': {} bins per shear-rate window: need at least 2", p.source, bins_per_window));
+    throw InputError(
+        fmt::format("'{}': {} bins per shear-rate window: need at least 2", p.source, bins_per_window));
   std::vector<std::size_t> idx;
   for (std::size_t k = 0; k < p.z.size(); ++k)
     if (p.z[k] >= z_min && p.z[k] <= z_max) idx.push_back(k);
@@ -47,7 +48,8 @@ RateWindows rate_windows(const ProfileData& p, double z_min, double z_max, int b
   // Window sizes: full windows from both ends inward, the remainder in the middle.
   const std::size_t full = idx.size() / m, rest = idx.size() % m;
   std::vector<std::size_t> sizes(full, m);
-  if (rest >= 2 || (rest == 1 && full == 0)) sizes.insert(sizes.begin() + static_cast<std::ptrdiff_t>(full / 2), rest);
+  if (rest >= 2 || (rest == 1 && full == 0))
+    sizes.insert(sizes.begin() + static_cast<std::ptrdiff_t>(full / 2), rest);
   else if (rest == 1) sizes[full / 2] += 1;
   std::size_t start = 0;
   for (std::size_t n : sizes) {
@@ -57,8 +59,8 @@ RateWindows rate_windows(const ProfileData& p, double z_min, double z_max, int b
     start += n;
   }
   if (w.bins.size() < 2)
-    throw InputError(fmt::format("'{}': {} bins in [{}, {}] make fewer than 2 shear-rate windows of {} bins", p.source,
-                                 idx.size(), z_min, z_max, bins_per_window));
+    throw InputError(fmt::format("'{}': {} bins in [{}, {}] make fewer than 2 shear-rate windows of {} bins",
+                                 p.source, idx.size(), z_min, z_max, bins_per_window));
 
   const bool blocks = p.u_blocks.size() >= 2, bin_errors = !p.u_err.empty();
   w.error_kind = blocks ? "blocks" : bin_errors ? "bins" : "none";
@@ -109,7 +111,8 @@ LocalLengths local_lengths(const RateWindows& w) {
   for (std::size_t i = 0; i + 1 < w.size(); ++i) {
     const double g0 = w.orientation * w.gamma_dot[i], g1 = w.orientation * w.gamma_dot[i + 1];
     const double e0 = w.gamma_dot_err[i], e1 = w.gamma_dot_err[i + 1];
-    const bool resolved = std::isnan(e0) ? (g0 > 0 && g1 > 0) : (g0 > kResolvedSigma * e0 && g1 > kResolvedSigma * e1);
+    const bool resolved =
+        std::isnan(e0) ? (g0 > 0 && g1 > 0) : (g0 > kResolvedSigma * e0 && g1 > kResolvedSigma * e1);
     const double dz = w.z[i + 1] - w.z[i];
     out.z.push_back(0.5 * (w.z[i] + w.z[i + 1]));
     if (!resolved) {

@@ -16,8 +16,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// Weighted linear fit of y = c0 + c1 x; returns chi2 (inf if singular).
-double linear_fit(const std::vector<double>& x, const std::vector<double>& y,
-                  const std::vector<double>& w, double& c0, double& c1) {
+double linear_fit(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& w,
+                  double& c0, double& c1) {
   double S = 0, Sx = 0, Sy = 0, Sxx = 0, Sxy = 0;
   for (std::size_t k = 0; k < x.size(); ++k) {
     S += w[k];
@@ -61,8 +61,7 @@ LeastSquaresProblem detail::mu_problem(std::vector<double> I, std::vector<double
     const double mu_c = std::exp(p[0]), b = std::exp(p[1]);
     const double alpha = d->alpha ? *d->alpha : std::exp(p[2]);
     for (std::size_t k = 0; k < d->mu.size(); ++k)
-      r[static_cast<Eigen::Index>(k)] =
-          (mu_c + b * std::exp(alpha * d->lnI[k]) - d->mu[k]) / d->sigma[k];
+      r[static_cast<Eigen::Index>(k)] = (mu_c + b * std::exp(alpha * d->lnI[k]) - d->mu[k]) / d->sigma[k];
   };
   pr.jacobian = [d](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
     const double mu_c = std::exp(p[0]), b = std::exp(p[1]);
@@ -78,8 +77,8 @@ LeastSquaresProblem detail::mu_problem(std::vector<double> I, std::vector<double
   return pr;
 }
 
-MuFit fit_mu_power_law(std::span<const double> I, std::span<const double> mu,
-                       std::span<const double> mu_err, std::optional<double> fixed_alpha) {
+MuFit fit_mu_power_law(std::span<const double> I, std::span<const double> mu, std::span<const double> mu_err,
+                       std::optional<double> fixed_alpha) {
   const std::string fn = "fit_mu_power_law";
   internal::same_length(fn, "I", I.size(), "mu", mu.size());
   internal::sigmas(fn, "mu_err", mu_err, "I", I.size());
@@ -119,8 +118,18 @@ MuFit fit_mu_power_law(std::span<const double> I, std::span<const double> mu,
     double c0 = 0, c1 = 0;
     const double chi2 = linear_fit(x, muv, w, c0, c1);
     if (!std::isfinite(chi2)) continue;
-    if (chi2 < best_any) { best_any = chi2; a_any = a; mc_any = c0; b_any = c1; }
-    if (c0 > 0 && c1 > 0 && chi2 < best) { best = chi2; a0 = a; mc0 = c0; b0 = c1; }
+    if (chi2 < best_any) {
+      best_any = chi2;
+      a_any = a;
+      mc_any = c0;
+      b_any = c1;
+    }
+    if (c0 > 0 && c1 > 0 && chi2 < best) {
+      best = chi2;
+      a0 = a;
+      mc0 = c0;
+      b0 = c1;
+    }
   }
   std::string start_note;
   if (!std::isfinite(best)) {
@@ -147,8 +156,7 @@ MuFit fit_mu_power_law(std::span<const double> I, std::span<const double> mu,
   out.chi2 = ls.chi2;
   out.dof = ls.dof;
   Eigen::Vector3d val;
-  val << std::exp(ls.params[0]), std::exp(ls.params[1]),
-      fixed_alpha ? *fixed_alpha : std::exp(ls.params[2]);
+  val << std::exp(ls.params[0]), std::exp(ls.params[1]), fixed_alpha ? *fixed_alpha : std::exp(ls.params[2]);
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   const auto npi = static_cast<Eigen::Index>(np);
   cov.topLeftCorner(npi, npi) = val.head(npi).asDiagonal() * ls.covariance * val.head(npi).asDiagonal();
@@ -245,8 +253,8 @@ NuFit fit_nu(std::span<const double> Y, std::span<const double> ell, std::span<c
   os << ls.message;
   if (weighted && ls.dof > 0) os << "; chi2/dof = " << ls.chi2 / ls.dof;
   if (out.points_below == 0 || out.points_above == 0)
-    os << "; points on one side of Y = 1 only (" << out.points_below << " below, "
-       << out.points_above << " above): the l_< / l_> prefactor ratio sqrt(alpha) is untested";
+    os << "; points on one side of Y = 1 only (" << out.points_below << " below, " << out.points_above
+       << " above): the l_< / l_> prefactor ratio sqrt(alpha) is untested";
   out.message = os.str();
   return out;
 }

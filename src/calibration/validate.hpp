@@ -15,8 +15,7 @@ namespace nlrheo::calibration::internal {
   throw InputError(fn + ": " + what);
 }
 
-inline void same_length(const std::string& fn, const char* a, std::size_t na, const char* b,
-                        std::size_t nb) {
+inline void same_length(const std::string& fn, const char* a, std::size_t na, const char* b, std::size_t nb) {
   if (na != nb) {
     std::ostringstream os;
     os << a << " has " << na << " entries, " << b << " has " << nb << ": lengths must match";
@@ -43,15 +42,14 @@ inline void all_positive(const std::string& fn, const char* name, std::span<cons
 }
 
 /// sigma: empty (unweighted) or same length as the data and all > 0.
-inline void sigmas(const std::string& fn, const char* name, std::span<const double> s,
-                   const char* data_name, std::size_t n) {
+inline void sigmas(const std::string& fn, const char* name, std::span<const double> s, const char* data_name,
+                   std::size_t n) {
   if (s.empty()) return;
   same_length(fn, name, s.size(), data_name, n);
   all_positive(fn, name, s);
 }
 
-inline void enough_points(const std::string& fn, std::size_t n, std::size_t need,
-                          const std::string& which) {
+inline void enough_points(const std::string& fn, std::size_t n, std::size_t need, const std::string& which) {
   if (n < need) {
     std::ostringstream os;
     os << n << " " << which << ": need at least " << need;

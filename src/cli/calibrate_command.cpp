@@ -56,7 +56,8 @@ Rheology read_given_law(const std::string& file) {
   const Rheology r = read_rheology(p);
   p.finish();
   if (!std::holds_alternative<PowerLaw>(r.law))
-    throw InputError(fmt::format("--rheology {}: rheology.law = \"jop\": must be \"power\" (mu_c, b, alpha)", file));
+    throw InputError(
+        fmt::format("--rheology {}: rheology.law = \"jop\": must be \"power\" (mu_c, b, alpha)", file));
   return r;
 }
 
@@ -86,7 +87,8 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   opt.steps.all_flowing = a.all_flowing;
   opt.nonlinear = !a.no_nonlinear && !a.mu_only;
   opt.mu_only = a.mu_only;
-  opt.nonlinear_parameters = a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
+  opt.nonlinear_parameters =
+      a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   opt.wall_exclusion = a.wall_exclusion;
   opt.analytic_pressure = a.analytic_pressure;
   opt.window_scan = a.window_scan;
@@ -118,47 +120,54 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   if (!a.quiet) {
     int flagged = 0;
     for (const auto& p : r.profiles) flagged += p.degenerate || p.nonlinear;
-    std::cout << fmt::format("{} profiles ({} flagged degenerate or outside the linear regime; see calibration.json)\n", r.profiles.size(), flagged);
+    std::cout << fmt::format(
+        "{} profiles ({} flagged degenerate or outside the linear regime; see calibration.json)\n",
+        r.profiles.size(), flagged);
     for (const char* k : {"mu_c", "b", "alpha"}) {
       const auto& e = cal[k];
-      std::cout << fmt::format("  {:<5} = {:.6g} +- {:.2g}{}{}\n", k, e["value"].get<double>(), e["error"].get<double>(),
+      std::cout << fmt::format("  {:<5} = {:.6g} +- {:.2g}{}{}\n", k, e["value"].get<double>(),
+                               e["error"].get<double>(),
                                std::string(k) == "alpha" && opt.steps.fixed_alpha ? " (fixed)" : "",
-                               !e.contains("method")              ? ""
-                               : e["method"] == "given"           ? " (given: --rheology)"
-                                                                  : " (nonlinear; mu(I) fit: see mu_law_local_fit)");
+                               !e.contains("method")    ? ""
+                               : e["method"] == "given" ? " (given: --rheology)"
+                                                        : " (nonlinear; mu(I) fit: see mu_law_local_fit)");
     }
-    std::cout << fmt::format("  nu_linear    = {:.6g} +- {:.2g}  (from l_< and l_>: {} points below yield, {} above)\n",
-                             r.nu.value, r.nu.error, r.nu_fit.points_below, r.nu_fit.points_above);
+    std::cout << fmt::format(
+        "  nu_linear    = {:.6g} +- {:.2g}  (from l_< and l_>: {} points below yield, {} above)\n",
+        r.nu.value, r.nu.error, r.nu_fit.points_below, r.nu_fit.points_above);
     for (const auto* d : {&r.divergence_below, &r.divergence_above, &r.divergence_below_resolved,
                           &r.divergence_above_resolved})
       if (d->points >= 2)
-        std::cout << fmt::format("  l ~ |Y_b - 1|^p {} yield{}: p = {:.3g}{} from {} points (paper: -1/2)\n",
-                                 d == &r.divergence_below || d == &r.divergence_below_resolved ? "below" : "above",
-                                 d == &r.divergence_below_resolved || d == &r.divergence_above_resolved
-                                     ? " (all resolved lengths)" : "",
-                                 d->exponent,
-                                 d->points > 2 ? fmt::format(" +- {:.2g}", d->exponent_err) : std::string(" (exact)"),
-                                 d->points);
+        std::cout << fmt::format(
+            "  l ~ |Y_b - 1|^p {} yield{}: p = {:.3g}{} from {} points (paper: -1/2)\n",
+            d == &r.divergence_below || d == &r.divergence_below_resolved ? "below" : "above",
+            d == &r.divergence_below_resolved || d == &r.divergence_above_resolved ? " (all resolved lengths)"
+                                                                                   : "",
+            d->exponent, d->points > 2 ? fmt::format(" +- {:.2g}", d->exponent_err) : std::string(" (exact)"),
+            d->points);
     if (opt.nonlinear) {
       const auto& j = cal["nu_nonlinear"];
       auto v = [](const nlohmann::json& x) { return x.is_number() ? x.get<double>() : std::nan(""); };
-      std::cout << fmt::format("  nu_nonlinear = {:.6g} +- {:.2g}  (whole profiles, fitted: {}; chi2/dof = {:.4g}/{}; {})\n",
-                               v(j["value"]), v(j["error"]), fmt::join(nl.names, ", "), v(j["chi2"]), nl.dof,
-                               nl.converged ? "converged" : "NOT converged");
+      std::cout << fmt::format(
+          "  nu_nonlinear = {:.6g} +- {:.2g}  (whole profiles, fitted: {}; chi2/dof = {:.4g}/{}; {})\n",
+          v(j["value"]), v(j["error"]), fmt::join(nl.names, ", "), v(j["chi2"]), nl.dof,
+          nl.converged ? "converged" : "NOT converged");
     }
     if (cal.contains("nu_estimates"))
       for (const auto& name : nu_estimator_names()) {
         if (!cal["nu_estimates"].contains(name)) continue;
         const auto& e = cal["nu_estimates"][name];
-        auto v = [](const nlohmann::json& x) { return x.is_number() ? fmt::format("{:.4g}", x.get<double>()) : std::string("-"); };
+        auto v = [](const nlohmann::json& x) {
+          return x.is_number() ? fmt::format("{:.4g}", x.get<double>()) : std::string("-");
+        };
         std::cout << fmt::format("  nu[{:<13}] = {} +- {}  ({} profiles)\n", name, v(e["value"]),
-                                 v(e.contains("error_scatter") ? e["error_scatter"] : e["error"]), e["n_profiles"].dump());
+                                 v(e.contains("error_scatter") ? e["error_scatter"] : e["error"]),
+                                 e["n_profiles"].dump());
       }
     if (cal["nu"]["value"].is_number())
       std::cout << fmt::format("  nu           = {:.6g}  ({})\n", cal["nu"]["value"].get<double>(),
                                cal["nu"]["method"].get<std::string>());
-    else
-      std::cout << "  nu           = none (--mu-only)\n";
+    else std::cout << "  nu           = none (--mu-only)\n";
     std::cout << fmt::format("  wrote {}\n", out.string());
   }
   return kExitOk;
@@ -169,62 +178,79 @@ Subcommand add_calibrate_command(CLI::App& app) {
   auto args = std::make_shared<CalibrateArgs>();
   CLI::App* sub = app.add_subcommand(
       "calibrate",
-      "Fit mu(I) = mu_c + b I^alpha and nu from shear-cell profiles (calibration.json, rheology.toml, plots).\n"
-      "Each INPUT is an `nlrheo dem` run folder, or a profile file FILE with metadata FILE.meta.toml (keys tau,\n"
-      "P_b, H, Delta; optional format = lammps|csv, z_column, velocity_column, velocity_error_column, z_center,\n"
-      "tau_err, P_b_err, d, rho), or that metadata file. LAMMPS files are fix ave/chunk bin/1d output, averaged\n"
+      "Fit mu(I) = mu_c + b I^alpha and nu from shear-cell profiles (calibration.json, rheology.toml, "
+      "plots).\n"
+      "Each INPUT is an `nlrheo dem` run folder, or a profile file FILE with metadata FILE.meta.toml (keys "
+      "tau,\n"
+      "P_b, H, Delta; optional format = lammps|csv, z_column, velocity_column, velocity_error_column, "
+      "z_center,\n"
+      "tau_err, P_b_err, d, rho), or that metadata file. LAMMPS files are fix ave/chunk bin/1d output, "
+      "averaged\n"
       "over their timesteps. Documentation files (.md, .txt, .png, .json ...) are skipped.\n"
       "Errors: with averaging blocks (a run's profiles_blocks.csv, LAMMPS timesteps) u is weighted by the\n"
-      "block error of u minus the block's bulk mean (a drifting plug is not noise to fits blind to offsets),\n"
+      "block error of u minus the block's bulk mean (a drifting plug is not noise to fits blind to "
+      "offsets),\n"
       "and each sinh fit gets a block bootstrap; l and gamma_dot_inf carry the larger error.\n"
-      "nu: the linear estimate (sinh-fit lengths l(Y_b), nu_linear) and the non-local fit of the whole profiles\n"
-      "(nu_nonlinear: the full law solved by nlrheo in each profile's measured P(z) and tau, local walls, bins\n"
-      "within --wall-exclusion of the walls ignored, velocity offsets eliminated; unbiased by strong buffers).\n"
+      "nu: the linear estimate (sinh-fit lengths l(Y_b), nu_linear) and the non-local fit of the whole "
+      "profiles\n"
+      "(nu_nonlinear: the full law solved by nlrheo in each profile's measured P(z) and tau, local walls, "
+      "bins\n"
+      "within --wall-exclusion of the walls ignored, velocity offsets eliminated; unbiased by strong "
+      "buffers).\n"
       "The top-level nu is the non-local one when it converged, else the linear one (nu.method says which).\n"
-      "Metadata keys for the non-local fit: pressure_column (measured P per bin), P_w (analytic P(z) otherwise).");
-  sub->add_option("inputs", args->inputs, "Profile inputs (run folders, profile files, metadata files)")->required();
+      "Metadata keys for the non-local fit: pressure_column (measured P per bin), P_w (analytic P(z) "
+      "otherwise).");
+  sub->add_option("inputs", args->inputs, "Profile inputs (run folders, profile files, metadata files)")
+      ->required();
   auto* alpha = sub->add_option("--alpha", args->alpha, "Fix the exponent alpha (default: fitted)");
   sub->add_flag("--include-degenerate", args->include_degenerate,
                 "Also use degenerate fits (l > H/2) and fits outside the linear regime (they stay flagged)");
   sub->add_option("--linear-window", args->linear_window_max,
                   "Largest linear-window measure of the bulk edge for a length to enter the nu fit")
       ->capture_default_str();
-  sub->add_flag("--no-nonlinear", args->no_nonlinear, "Skip the non-local fit of the whole profiles (nu = nu_linear)");
+  sub->add_flag("--no-nonlinear", args->no_nonlinear,
+                "Skip the non-local fit of the whole profiles (nu = nu_linear)");
   sub->add_flag("--all-flowing", args->all_flowing,
                 "Every profile enters mu(I), none is set aside as below yield (uniform shear at imposed wall "
                 "velocities flows at every stress)");
-  sub->add_flag("--mu-only", args->mu_only,
-                "Fit mu(I) only, no nu (profiles without relaxation lengths, e.g. uniform shear with buffer.g = 0); "
-                "no rheology.toml");
+  sub->add_flag(
+      "--mu-only", args->mu_only,
+      "Fit mu(I) only, no nu (profiles without relaxation lengths, e.g. uniform shear with buffer.g = 0); "
+      "no rheology.toml");
   sub->add_option("--nonlinear-fit", args->nonlinear_fit,
                   "Parameters of the non-local fit: nu (mu_c, b, alpha fixed at the mu(I) fit) or all")
       ->check(CLI::IsMember({"nu", "all"}))
       ->capture_default_str();
-  sub->add_option("--wall-exclusion", args->wall_exclusion,
-                  "Non-local fit: ignore bins within this distance (d) of the walls (wall slip, partial bins)")
+  sub->add_option(
+         "--wall-exclusion", args->wall_exclusion,
+         "Non-local fit: ignore bins within this distance (d) of the walls (wall slip, partial bins)")
       ->capture_default_str();
-  sub->add_option("--window-scan", args->window_scan,
-                  "Non-local fit repeated at these wall exclusions (d, comma-separated): calibration.json window_scan")
+  sub->add_option(
+         "--window-scan", args->window_scan,
+         "Non-local fit repeated at these wall exclusions (d, comma-separated): calibration.json window_scan")
       ->delimiter(',');
   sub->add_flag("--analytic-pressure", args->analytic_pressure,
                 "Non-local fit: use the analytic buffer P(z) (P_b, P_w) even where P(z) was measured");
-  sub->add_option("--rheology", args->rheology,
-                  "mu(I) given by this rheology.toml's [rheology] table (law = power; its nu only starts the fits), "
-                  "not fitted: nu from every estimator, from as few as one profile");
+  sub->add_option(
+      "--rheology", args->rheology,
+      "mu(I) given by this rheology.toml's [rheology] table (law = power; its nu only starts the fits), "
+      "not fitted: nu from every estimator, from as few as one profile");
   sub->add_option("--bulk-margin", args->bulk_margin,
                   "bulk_creep estimator: the bulk edge at |z| = H/2 - this (d)")
       ->capture_default_str();
   sub->add_option("--creep-window", args->creep_window,
                   "bulk_creep estimator and local_rates/*.csv: width of the shear-rate windows (d)")
       ->capture_default_str();
-  sub->add_option("--creep-mu-c-scan", args->creep_mu_c_scan,
-                  "bulk_creep again with mu_c set to each of these values (comma-separated): at which yield point "
-                  "do the runs agree? (calibration.json nu_estimates.bulk_creep.mu_c_scan)")
+  sub->add_option(
+         "--creep-mu-c-scan", args->creep_mu_c_scan,
+         "bulk_creep again with mu_c set to each of these values (comma-separated): at which yield point "
+         "do the runs agree? (calibration.json nu_estimates.bulk_creep.mu_c_scan)")
       ->delimiter(',');
-  sub->add_option("--nu-estimator", args->nu_estimator,
-                  "The top-level nu (and rheology.toml's): auto (whole_profile when it converged, else sinh_lengths, "
-                  "else bulk_creep), "
-                  "sinh_lengths, bulk_creep or whole_profile; every estimator is in calibration.json nu_estimates")
+  sub->add_option(
+         "--nu-estimator", args->nu_estimator,
+         "The top-level nu (and rheology.toml's): auto (whole_profile when it converged, else sinh_lengths, "
+         "else bulk_creep), "
+         "sinh_lengths, bulk_creep or whole_profile; every estimator is in calibration.json nu_estimates")
       ->check(CLI::IsMember({"auto", "sinh_lengths", "bulk_creep", "whole_profile"}))
       ->capture_default_str();
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();

@@ -76,8 +76,7 @@ Subcommand add_dem_command(CLI::App& app) {
       ->allow_extra_args(false);
   sub->add_option("--resume", *resume, "continue the run in this folder from its checkpoint.bin");
   opt->threads = 1;
-  sub->add_option("--threads", opt->threads,
-                  "threads for the stepping loop (results do not depend on it)")
+  sub->add_option("--threads", opt->threads, "threads for the stepping loop (results do not depend on it)")
       ->check(CLI::Range(1, 256));
   sub->add_flag("--no-plot", *no_plot, "do not make profiles.png");
   sub->add_flag("-q,--quiet", *quiet, "no progress line");
@@ -90,7 +89,9 @@ Subcommand add_dem_command(CLI::App& app) {
     opt->plot = !*no_plot;
     opt->progress = !*quiet && ::isatty(STDERR_FILENO) == 1;
     if (opt->progress) opt->on_status = ProgressLine{};
-    opt->on_warning = [](const std::string& why) { std::fprintf(stderr, "nlrheo: warning: %s\n", why.c_str()); };
+    opt->on_warning = [](const std::string& why) {
+      std::fprintf(stderr, "nlrheo: warning: %s\n", why.c_str());
+    };
     const auto r = dem::run_dem_job(*opt);
     if (!r.completed) {
       const std::string dir = opt->output.empty() ? opt->resume.string() : opt->output.string();

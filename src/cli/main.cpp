@@ -26,8 +26,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", fmt::format("nlrheo {} ({})", kVersion, kGitRevision));
   app.require_subcommand(1);
 
-  std::vector<cli::Subcommand> commands{cli::add_solve_command(app), cli::add_sweep_command(app), cli::add_dem_command(app), cli::add_calibrate_command(app),
-                                         cli::add_pipeline_command(app)};
+  std::vector<cli::Subcommand> commands{cli::add_solve_command(app), cli::add_sweep_command(app),
+                                        cli::add_dem_command(app), cli::add_calibrate_command(app),
+                                        cli::add_pipeline_command(app)};
 
   try {
     app.parse(argc, argv);

@@ -31,21 +31,27 @@ Subcommand add_pipeline_command(CLI::App& app) {
       "pipeline",
       "Run a calibration campaign end to end: DEM runs of the shear cell, calibration of mu(I) and nu,\n"
       "the continuum prediction of every DEM profile, report.md with plots. Without CAMPAIGN: the embedded\n"
-      "default campaign (frictional grains, five Y_b, a few minutes on 2 cores). Re-running the same command\n"
+      "default campaign (frictional grains, five Y_b, a few minutes on 2 cores). Re-running the same "
+      "command\n"
       "reuses completed runs and resumes interrupted ones.");
   sub->add_option("campaign", *campaign, "Campaign file (TOML; see data/campaigns/paper.toml)");
   sub->add_option("-o,--out", *out, "Output folder")->capture_default_str();
-  sub->add_option("-j,--jobs", *jobs, "DEM runs at once (default: hardware threads)")->check(CLI::Range(0, 256));
-  sub->add_option("--progress-every", *every, "Seconds between progress lines")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_flag("--plan", *plan,
-                "Run nothing: write OUT/jobs.txt, one self-contained `nlrheo dem ...` command per run still to do "
-                "(for GNU parallel, a Slurm array, ...); the same command without --plan then reuses the finished "
-                "runs and calibrates");
+  sub->add_option("-j,--jobs", *jobs, "DEM runs at once (default: hardware threads)")
+      ->check(CLI::Range(0, 256));
+  sub->add_option("--progress-every", *every, "Seconds between progress lines")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_flag(
+      "--plan", *plan,
+      "Run nothing: write OUT/jobs.txt, one self-contained `nlrheo dem ...` command per run still to do "
+      "(for GNU parallel, a Slurm array, ...); the same command without --plan then reuses the finished "
+      "runs and calibrates");
   sub->add_flag("--no-plot", *no_plot, "Do not make the PNG plots");
   sub->add_flag("-q,--quiet", *quiet, "Print nothing but warnings and errors");
   return {sub, [=]() -> int {
             pipeline::PipelineOptions o;
-            o.campaign = campaign->empty() ? pipeline::default_campaign() : pipeline::read_campaign_file(*campaign);
+            o.campaign =
+                campaign->empty() ? pipeline::default_campaign() : pipeline::read_campaign_file(*campaign);
             o.out = *out;
             o.jobs = *jobs;
             o.plot = !*no_plot;
@@ -58,8 +64,10 @@ Subcommand add_pipeline_command(CLI::App& app) {
             o.program = ec ? std::string("nlrheo") : self.string();
             const auto r = pipeline::run_pipeline(o);
             if (!r.completed) {
-              std::cerr << fmt::format("nlrheo: pipeline interrupted; checkpoints written. Continue with the same command"
-                                       " (nlrheo pipeline {}-o {})\n", campaign->empty() ? "" : *campaign + " ", *out);
+              std::cerr << fmt::format(
+                  "nlrheo: pipeline interrupted; checkpoints written. Continue with the same command"
+                  " (nlrheo pipeline {}-o {})\n",
+                  campaign->empty() ? "" : *campaign + " ", *out);
               return 128 + r.signal;
             }
             return kExitOk;

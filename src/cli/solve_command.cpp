@@ -41,8 +41,8 @@ int run_solve2d(ParamReader& reader, const SolveArgs& a) {
   for (const auto& w : warnings) warn(w);
   if (!a.quiet) {
     std::cout << fmt::format("{}: {} ({})\n", reader.source_name(), to_string(sol.status), sol.message);
-    std::cout << fmt::format("  {} x {} nodes on {} rank(s), {:.3g} s\n", scene.field.n_x, scene.field.n_z, sol.ranks,
-                             sol.seconds);
+    std::cout << fmt::format("  {} x {} nodes on {} rank(s), {:.3g} s\n", scene.field.n_x, scene.field.n_z,
+                             sol.ranks, sol.seconds);
     if (!sol.u.empty())
       std::cout << fmt::format("  anti-plane velocity: u_y in [{:.6g}, {:.6g}], gradient mismatch {:.2e}\n",
                                *std::min_element(sol.u.begin(), sol.u.end()),
@@ -53,10 +53,10 @@ int run_solve2d(ParamReader& reader, const SolveArgs& a) {
 }
 
 int run_solve(const SolveArgs& a) {
-  ParamReader reader = a.scene.empty()
-                           ? ParamReader::from_string(embedded_scene("shear_cell_frictional"),
-                                                      "<embedded default: data/scenes/shear_cell_frictional.toml>")
-                           : ParamReader::from_file(a.scene);
+  ParamReader reader =
+      a.scene.empty() ? ParamReader::from_string(embedded_scene("shear_cell_frictional"),
+                                                 "<embedded default: data/scenes/shear_cell_frictional.toml>")
+                      : ParamReader::from_file(a.scene);
   for (const auto& s : a.sets) reader.apply_override(s);
   // 2D fields have their own scene reader and outputs (field.vtr, field.csv, field.png).
   if (reader.has("scene.geometry") && reader.get_string("scene.geometry") == "field2d")
@@ -74,11 +74,13 @@ int run_solve(const SolveArgs& a) {
   for (const auto& w : warnings) warn(w);
   if (!a.quiet) {
     std::cout << fmt::format("{}: {} ({})\n", reader.source_name(), to_string(sol.status), sol.message);
-    if (sol.status == FlowStatus::Flowing) std::cout << fmt::format("  wall velocity U_w = {:.10g}\n", sol.wall_velocity);
+    if (sol.status == FlowStatus::Flowing)
+      std::cout << fmt::format("  wall velocity U_w = {:.10g}\n", sol.wall_velocity);
     if (bulk.has_fit)
-      std::cout << fmt::format("  bulk fit: ell = {:.6g} +- {:.2g}, gamma_dot_inf = {:.6g} +- {:.2g}; analytic ell = {:.6g}{}\n",
-                               bulk.fit.ell, bulk.fit.ell_err, bulk.fit.gamma_dot_inf, bulk.fit.gamma_dot_inf_err,
-                               bulk.analytic_ell, bulk.linear_regime ? "" : "  [bulk edge outside the linear window]");
+      std::cout << fmt::format(
+          "  bulk fit: ell = {:.6g} +- {:.2g}, gamma_dot_inf = {:.6g} +- {:.2g}; analytic ell = {:.6g}{}\n",
+          bulk.fit.ell, bulk.fit.ell_err, bulk.fit.gamma_dot_inf, bulk.fit.gamma_dot_inf_err,
+          bulk.analytic_ell, bulk.linear_regime ? "" : "  [bulk edge outside the linear window]");
     std::cout << fmt::format("  wrote {}\n", out.string());
   }
   return kExitOk;
@@ -87,11 +89,13 @@ int run_solve(const SolveArgs& a) {
 
 Subcommand add_solve_command(CLI::App& app) {
   auto args = std::make_shared<SolveArgs>();
-  CLI::App* sub = app.add_subcommand("solve", "Solve the 1D non-local law for a scene (profile.csv, summary.json, profile.png)");
+  CLI::App* sub = app.add_subcommand(
+      "solve", "Solve the 1D non-local law for a scene (profile.csv, summary.json, profile.png)");
   sub->add_option("scene", args->scene,
                   "Scene file (TOML); without one, the embedded default (the paper's frictional shear cell)");
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
-  sub->add_option("--set", args->sets, "Override a scene key: section.key=value (repeatable)")->allow_extra_args(false);
+  sub->add_option("--set", args->sets, "Override a scene key: section.key=value (repeatable)")
+      ->allow_extra_args(false);
   sub->add_flag("--no-plot", args->no_plot, "Do not make profile.png");
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");
   return {sub, [args] { return run_solve(*args); }};

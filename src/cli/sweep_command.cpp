@@ -68,8 +68,10 @@ int run_sweep_command(const SweepArgs& a) {
   const bool tty = ::isatty(STDERR_FILENO) && !a.quiet;
   SweepOptions opt;
   opt.progress = [&](std::size_t done, std::size_t total, const SweepRow& row) {
-    if (tty) std::cerr << fmt::format("\r  sweep {:4d}/{:<4d} {} = {:<12.6g} {:<10}", done, total, a.param, row.value, row.status)
-                       << std::flush;
+    if (tty)
+      std::cerr << fmt::format("\r  sweep {:4d}/{:<4d} {} = {:<12.6g} {:<10}", done, total, a.param,
+                               row.value, row.status)
+                << std::flush;
   };
   const SweepResult r = run_sweep(a.param, values, scene_at, opt);
   if (tty) std::cerr << "\n";
@@ -83,31 +85,41 @@ int run_sweep_command(const SweepArgs& a) {
   const int failed = rows.at("failed"), flowing = rows.at("flowing"), stat = rows.at("static"),
             transitions = rows.at("transition");
   if (!a.quiet) {
-    std::cout << fmt::format("{} values of {} in {:.3f} s ({} solves): {} flowing, {} static, {} failed, {} transitions\n",
-                             values.size(), a.param, r.seconds, r.solves, flowing, stat, failed, transitions);
+    std::cout << fmt::format(
+        "{} values of {} in {:.3f} s ({} solves): {} flowing, {} static, {} failed, {} transitions\n",
+        values.size(), a.param, r.seconds, r.solves, flowing, stat, failed, transitions);
     if (std::isfinite(r.exponent_below) || std::isfinite(r.exponent_above))
-      std::cout << fmt::format("  divergence exponent of the fitted ell: below yield {:.4f} ({} points), above {:.4f} ({} points); linear theory -1/2\n",
-                               r.exponent_below, r.exponent_points_below, r.exponent_above, r.exponent_points_above);
+      std::cout << fmt::format(
+          "  divergence exponent of the fitted ell: below yield {:.4f} ({} points), above {:.4f} ({} "
+          "points); linear theory -1/2\n",
+          r.exponent_below, r.exponent_points_below, r.exponent_above, r.exponent_points_above);
     std::cout << fmt::format("  wrote {}\n", out.string());
   }
-  if (failed > 0) throw SolverError(fmt::format("{} of {} values failed (see {})", failed, values.size(), (out / "sweep.csv").string()));
+  if (failed > 0)
+    throw SolverError(
+        fmt::format("{} of {} values failed (see {})", failed, values.size(), (out / "sweep.csv").string()));
   return kExitOk;
 }
 }  // namespace
 
 Subcommand add_sweep_command(CLI::App& app) {
   auto args = std::make_shared<SweepArgs>();
-  CLI::App* sub = app.add_subcommand("sweep", "Sweep one scene key with continuation (sweep.csv, sweep.json, sweep.png)");
+  CLI::App* sub =
+      app.add_subcommand("sweep", "Sweep one scene key with continuation (sweep.csv, sweep.json, sweep.png)");
   sub->add_option("scene", args->scene, "Scene file (TOML); without one, the embedded default");
-  sub->add_option("--param", args->param, "The numeric scene key to vary, e.g. cell.Y_b, rheology.nu, incline.h")->required();
+  sub->add_option("--param", args->param,
+                  "The numeric scene key to vary, e.g. cell.Y_b, rheology.nu, incline.h")
+      ->required();
   auto* from = sub->add_option("--from", args->from, "First value");
   auto* to = sub->add_option("--to", args->to, "Last value");
   auto* steps = sub->add_option("--steps", args->steps, "Number of values from --from to --to");
-  auto* values = sub->add_option("--values", args->values, "Explicit values (comma separated)")->delimiter(',');
+  auto* values =
+      sub->add_option("--values", args->values, "Explicit values (comma separated)")->delimiter(',');
   from->needs(to)->needs(steps)->excludes(values);
   values->excludes(steps);
   sub->add_flag("--log", args->log_spacing, "Geometric spacing between --from and --to");
-  sub->add_option("--set", args->sets, "Override a scene key: section.key=value (repeatable)")->allow_extra_args(false);
+  sub->add_option("--set", args->sets, "Override a scene key: section.key=value (repeatable)")
+      ->allow_extra_args(false);
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
   sub->add_flag("--no-plot", args->no_plot, "Do not make sweep.png");
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");

@@ -131,8 +131,8 @@ Checkpoint read_checkpoint(const std::filesystem::path& path) {
   r.pos = sizeof kMagic;
   const auto format = r.get<std::uint32_t>();
   if (format != kFormat)
-    throw InputError(fmt::format("{}: checkpoint format {} is not the supported format {}",
-                                 path.string(), format, kFormat));
+    throw InputError(fmt::format("{}: checkpoint format {} is not the supported format {}", path.string(),
+                                 format, kFormat));
   Checkpoint c;
   c.version = r.str();
   c.scene_text = r.str();

@@ -10,14 +10,19 @@
 // write its policy here, add its ContactLaw, and list it in ContactLaws below.
 
 // What a law gives one lane: force on i (fx, fz), F_t, and the new spring.
-struct PairOut { vd fx, fz, ft, xi; };
+struct PairOut {
+  vd fx, fz, ft, xi;
+};
 
 // What every law shares: touching or not, the unit normal, the relative velocity and the
 // normal force F_n = k_n delta - c_ij v_n.
-struct NormalContact { vi touch; vd nx, nz, dvx, dvz, Fn; };
+struct NormalContact {
+  vi touch;
+  vd nx, nz, dvx, dvz, Fn;
+};
 
-NLRHEO_AI NormalContact normal_contact(const PairArgs& A, const Grains& a, const Grains& b, vd sx,
-                                       vd sz, vd damp) {
+NLRHEO_AI NormalContact normal_contact(const PairArgs& A, const Grains& a, const Grains& b, vd sx, vd sz,
+                                       vd damp) {
   const vd dx = (a.x - b.x) + sx, dz = (a.z - b.z) + sz;
   const vd rs = a.r + b.r;
   const vd d2 = dx * dx + dz * dz;
@@ -38,8 +43,8 @@ NLRHEO_AI NormalContact normal_contact(const PairArgs& A, const Grains& a, const
 struct Frictionless {
   static constexpr ContactLaw kId = ContactLaw::kFrictionless;
   static constexpr bool kSpring = false;
-  static NLRHEO_AI PairOut force(const PairArgs& A, const Grains& a, const Grains& b, vd sx, vd sz,
-                                 vd damp, vd /*xi*/) {
+  static NLRHEO_AI PairOut force(const PairArgs& A, const Grains& a, const Grains& b, vd sx, vd sz, vd damp,
+                                 vd /*xi*/) {
     const NormalContact c = normal_contact(A, a, b, sx, sz, damp);
     PairOut o;
     o.fx = zero_unless(c.touch, c.Fn * c.nx);
@@ -58,8 +63,8 @@ template <bool DampedT>
 struct CoulombFriction {
   static constexpr ContactLaw kId = DampedT ? ContactLaw::kFrictionDamped : ContactLaw::kFriction;
   static constexpr bool kSpring = true;
-  static NLRHEO_AI PairOut force(const PairArgs& A, const Grains& a, const Grains& b, vd sx, vd sz,
-                                 vd damp, vd xi) {
+  static NLRHEO_AI PairOut force(const PairArgs& A, const Grains& a, const Grains& b, vd sx, vd sz, vd damp,
+                                 vd xi) {
     const NormalContact c = normal_contact(A, a, b, sx, sz, damp);
     const vd vt = (c.dvz * c.nx - c.dvx * c.nz) - (a.r * a.w + b.r * b.w);
     const vd s0 = xi + vt * A.dt;
@@ -86,5 +91,6 @@ using Friction = CoulombFriction<false>;
 using FrictionDamped = CoulombFriction<true>;
 
 // Every law, each compiled into every instruction set's pair loops (kernel_impl.inc).
-template <class... Laws> struct LawList {};
+template <class... Laws>
+struct LawList {};
 using ContactLaws = LawList<Frictionless, Friction, FrictionDamped>;

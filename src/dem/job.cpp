@@ -62,8 +62,7 @@ class SignalGuard {
  private:
   static inline std::mutex mutex_;
   static inline int count_ = 0;
-  static inline struct sigaction old_int_ {}, old_term_ {};
-};
+  static inline struct sigaction old_int_ { }, old_term_{}; };
 
 // Minimum period: the min-image convention needs L_x > 2 (2 r_max + skin) = 3 d.
 constexpr double kMinLx = 3.0;
@@ -76,8 +75,7 @@ std::string read_text(const std::filesystem::path& p) {
 
 bool all_finite(const State& s) {
   for (std::size_t p = 0; p < s.n_free; ++p)
-    if (!std::isfinite(s.x[p]) || !std::isfinite(s.z[p]) || !std::isfinite(s.vx[p]) ||
-        !std::isfinite(s.w[p]))
+    if (!std::isfinite(s.x[p]) || !std::isfinite(s.z[p]) || !std::isfinite(s.vx[p]) || !std::isfinite(s.w[p]))
       return false;
   return std::isfinite(s.top_vz) && std::isfinite(s.top_vx) && std::isfinite(s.bottom_vx);
 }
@@ -110,18 +108,19 @@ JobInput read_input(const DemJobOptions& opt) {
 }
 
 // The state: restored, read from a LAMMPS file, or prepared; its box checked.
-State initial_state(const ShearCellScene& sc, const std::optional<Checkpoint>& ck, const ParamReader& reader) {
+State initial_state(const ShearCellScene& sc, const std::optional<Checkpoint>& ck,
+                    const ParamReader& reader) {
   State state;
   if (ck) state = ck->state;
   else if (!sc.lammps_data.empty()) {
     state = read_lammps_data(sc.lammps_data);
     if (sc.both_walls_normal) centre_between_walls(state);
     sort_for_locality(state);
-  }
-  else state = prepare_packing(sc);
+  } else state = prepare_packing(sc);
   if (!(state.Lx >= kMinLx)) {
     if (!sc.lammps_data.empty())
-      reader.fail("init.lammps_data", fmt::format("box length L_x = {:.4g} must be >= {} d", state.Lx, kMinLx));
+      reader.fail("init.lammps_data",
+                  fmt::format("box length L_x = {:.4g} must be >= {} d", state.Lx, kMinLx));
     const long long n_min = static_cast<long long>(
         std::ceil(kMinLx * kPhiEstimate * 2 * sc.half_gap() / mean_grain_area(sc.polydispersity)));
     reader.fail(reader.has("cell.L_x") ? "cell.L_x" : "dem.N",
@@ -149,12 +148,14 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   const std::uint64_t transient = plan.transient, total = plan.total;
   const std::uint64_t sample_steps = plan.sample_steps, ckpt_steps = plan.checkpoint_steps;
   if (ck && (ck->total_steps != total || ck->transient_steps != transient))
-    throw InputError(fmt::format("{}: checkpoint schedule does not match its scene", (opt.resume / kCheckpointFile).string()));
+    throw InputError(fmt::format("{}: checkpoint schedule does not match its scene",
+                                 (opt.resume / kCheckpointFile).string()));
 
   reader.finish();
   // -------- validated: from here on output may be created --------
   io::ensure_directory(out);
-  for (const char* f : {"profiles.csv", "profiles_blocks.csv", "run.json", "final.data", "profiles.png", "walls.csv"})
+  for (const char* f :
+       {"profiles.csv", "profiles_blocks.csv", "run.json", "final.data", "profiles.png", "walls.csv"})
     std::filesystem::remove(out / f);
 
   System sys(std::move(state), plan.contact, drive(sc), opt.threads);
@@ -231,11 +232,11 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     wall_seconds += secs;
     loop_steps += done;
     if (!all_finite(st))
-      throw NumericalError(fmt::format("DEM state became non-finite by step {} (t = {:.4g}); "
-                                       "lower dem.dt or raise dem.n_c", st.step,
-                                       static_cast<double>(st.step) * dt));
-    if (averaging && st.step > transient && (st.step - transient) % sample_steps == 0)
-      acc.sample(sys);
+      throw NumericalError(
+          fmt::format("DEM state became non-finite by step {} (t = {:.4g}); "
+                      "lower dem.dt or raise dem.n_c",
+                      st.step, static_cast<double>(st.step) * dt));
+    if (averaging && st.step > transient && (st.step - transient) % sample_steps == 0) acc.sample(sys);
     if (g_signal != 0 || (opt.interrupt_at_step > 0 && st.step == opt.interrupt_at_step)) {
       if (!averaging && st.step >= transient) start_averaging();
       make_checkpoint();
@@ -256,14 +257,15 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   const Profiles pr = acc.result();
   detail::write_profile_tables(out, acc, pr, sc, plan);
   detail::write_wall_series(out, acc, dt);
-  const detail::RunFacts facts{sc, in.scene_name, in.overrides, reader.resolved(), plan, sys, acc, pr,
-                               ck.has_value(), start_step, loop_seconds, loop_steps};
+  const detail::RunFacts facts{sc, in.scene_name,  in.overrides, reader.resolved(), plan,      sys, acc,
+                               pr, ck.has_value(), start_step,   loop_seconds,      loop_steps};
   nlohmann::json j = detail::run_summary(facts, warn);
   make_checkpoint();
   io::write_file_atomic(out / "final.data",
                         lammps_data_text(st, fmt::format("nlrheo dem final state, step {}", st.step)));
   if (opt.plot) {
-    const io::PlotResult plot = io::run_plot("dem_profiles", {(out / "profiles.csv").string(), (out / "profiles.png").string()});
+    const io::PlotResult plot =
+        io::run_plot("dem_profiles", {(out / "profiles.csv").string(), (out / "profiles.png").string()});
     const std::string why = plot.ok ? std::string() : plot.message;
     if (!why.empty()) {
       j["plot_warning"] = why;

@@ -32,8 +32,8 @@ WallSurfaces wall_surfaces(const State& st, bool amorphous) {
           top / static_cast<double>(std::max<std::size_t>(st.n_top, 1))};
 }
 
-void write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc,
-                          const Profiles& pr, const ShearCellScene& sc, const JobSchedule& plan) {
+void write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc, const Profiles& pr,
+                          const ShearCellScene& sc, const JobSchedule& plan) {
   io::CsvTable t;
   std::vector<double> c_z, c[12];
   for (std::size_t k = 0; k < pr.z.size(); ++k) {
@@ -44,14 +44,14 @@ void write_profile_tables(const std::filesystem::path& out, const ProfileAccumul
       c[2 * a + 1].push_back(q[a].err);
     }
     const double Y = std::fabs(pr.sigma_xz[k].mean) / (sc.mu_c * pr.sigma_zz[k].mean);
-    const double ry = std::hypot(pr.sigma_xz[k].err / pr.sigma_xz[k].mean,
-                                 pr.sigma_zz[k].err / pr.sigma_zz[k].mean);
+    const double ry =
+        std::hypot(pr.sigma_xz[k].err / pr.sigma_xz[k].mean, pr.sigma_zz[k].err / pr.sigma_zz[k].mean);
     c[10].push_back(Y);
     c[11].push_back(std::fabs(Y) * ry);
   }
   t.add("z", c_z);
-  const char* names[12] = {"phi", "phi_err", "u_x", "u_x_err", "sigma_zz", "sigma_zz_err",
-                           "sigma_xz", "sigma_xz_err", "sigma_xx", "sigma_xx_err", "Y", "Y_err"};
+  const char* names[12] = {"phi",      "phi_err",      "u_x",      "u_x_err",      "sigma_zz", "sigma_zz_err",
+                           "sigma_xz", "sigma_xz_err", "sigma_xx", "sigma_xx_err", "Y",        "Y_err"};
   for (int a = 0; a < 12; ++a) t.add(names[a], c[a]);
   const std::string comment = fmt::format(
       "nlrheo dem {} ({}): time-averaged profiles of the 2D shear cell\n"
@@ -77,7 +77,8 @@ void write_profile_tables(const std::filesystem::path& out, const ProfileAccumul
                                "profiles.csv, whose u_x and u_x_err are the mean and standard error "
                                "of these columns); {} blocks of {} time units, slabs of {} d",
                                kVersion, kGitRevision, sc.blocks,
-                               static_cast<double>(plan.total - plan.transient) * plan.dt / sc.blocks, sc.bin)));
+                               static_cast<double>(plan.total - plan.transient) * plan.dt / sc.blocks,
+                               sc.bin)));
   }
 }
 
@@ -91,8 +92,9 @@ void write_wall_series(const std::filesystem::path& out, const ProfileAccumulato
     for (std::size_t a = 1; a < m; ++a) col[a].push_back(v[k + a]);
   }
   io::CsvTable tw;
-  const char* wn[m] = {"t", "shear_stress_top", "normal_stress_top", "shear_stress_bottom",
-                       "normal_stress_bottom", "z_top", "z_bottom"};
+  const char* wn[m] = {
+      "t",     "shear_stress_top", "normal_stress_top", "shear_stress_bottom", "normal_stress_bottom",
+      "z_top", "z_bottom"};
   for (std::size_t a = 0; a < m; ++a) tw.add(wn[a], col[a]);
   io::write_file_atomic(
       out / "walls.csv",
@@ -101,7 +103,8 @@ void write_wall_series(const std::filesystem::path& out, const ProfileAccumulato
           "t: time (d sqrt(rho/P)); stresses in P from the contact forces on each wall per length "
           "L_x: shear > 0 when the top wall moves +x (as run.json's walls.shear_stress_*, whose "
           "means they are), normal > 0 compressive; z_top, z_bottom: mean z of each wall's grain "
-          "centres [d]", kVersion, kGitRevision)));
+          "centres [d]",
+          kVersion, kGitRevision)));
 }
 
 nlohmann::json run_summary(const RunFacts& f, const std::function<void(const std::string&)>& warn) {
@@ -160,7 +163,8 @@ nlohmann::json run_summary(const RunFacts& f, const std::function<void(const std
     if (warn) warn(why);
   }
   if (acc.keeps_wall_series())
-    j["walls"]["series"] = {{"file", "walls.csv"}, {"rows", acc.wall_series().size() / ProfileAccumulator::kSeries}};
+    j["walls"]["series"] = {{"file", "walls.csv"},
+                            {"rows", acc.wall_series().size() / ProfileAccumulator::kSeries}};
   if (sc.mode == WallMode::kVelocity) {
     j["walls"]["U_w"] = sc.U_w;
   } else {
@@ -178,7 +182,11 @@ nlohmann::json run_summary(const RunFacts& f, const std::function<void(const std
       double S = 0, Sz = 0, Szz = 0, Su = 0, Szu = 0;
       for (std::size_t k = 0; k < ub.size(); ++k)
         if (std::fabs(pr.z[k]) < 0.5 * sc.H && std::isfinite(ub[k])) {
-          S += 1; Sz += pr.z[k]; Szz += pr.z[k] * pr.z[k]; Su += ub[k]; Szu += pr.z[k] * ub[k];
+          S += 1;
+          Sz += pr.z[k];
+          Szz += pr.z[k] * pr.z[k];
+          Su += ub[k];
+          Szu += pr.z[k] * ub[k];
         }
       const double D = S * Szz - Sz * Sz;
       if (S >= 2 && D > 0) slopes.push_back((S * Szu - Sz * Su) / D);
@@ -188,12 +196,11 @@ nlohmann::json run_summary(const RunFacts& f, const std::function<void(const std
     if (!slopes.empty()) m /= static_cast<double>(slopes.size());
     for (double v : slopes) q += (v - m) * (v - m);
     const double nb = static_cast<double>(slopes.size());
-    j["bulk_shear_rate"] = {
-        {"mean", m},
-        {"stderr", nb > 1 ? std::sqrt(q / (nb - 1) / nb) : 0.0},
-        {"per_block", slopes},
-        {"block_time", static_cast<double>(total - transient) * dt / sc.blocks},
-        {"note", "slope of u_x over |z| < H/2 [1/time], one per averaging block"}};
+    j["bulk_shear_rate"] = {{"mean", m},
+                            {"stderr", nb > 1 ? std::sqrt(q / (nb - 1) / nb) : 0.0},
+                            {"per_block", slopes},
+                            {"block_time", static_cast<double>(total - transient) * dt / sc.blocks},
+                            {"note", "slope of u_x over |z| < H/2 [1/time], one per averaging block"}};
   }
   const double grains = static_cast<double>(st.size());
   j["performance"] = {

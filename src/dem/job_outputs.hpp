@@ -20,12 +20,14 @@ namespace nlrheo::dem::detail {
 // Mean surface heights of the two walls: row walls, the wall-grain centres -+ radii; amorphous
 // walls, the same over the grains exposed to the cell (walls.hpp). Also where the averaging
 // slabs begin.
-struct WallSurfaces { double bottom, top; };
+struct WallSurfaces {
+  double bottom, top;
+};
 WallSurfaces wall_surfaces(const State& st, bool amorphous);
 
 // profiles.csv and profiles_blocks.csv.
-void write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc,
-                          const Profiles& pr, const ShearCellScene& sc, const JobSchedule& plan);
+void write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc, const Profiles& pr,
+                          const ShearCellScene& sc, const JobSchedule& plan);
 // walls.csv (only when the accumulator kept the wall series).
 void write_wall_series(const std::filesystem::path& out, const ProfileAccumulator& acc, double dt);
 
@@ -41,8 +43,8 @@ struct RunFacts {
   const Profiles& pr;
   bool resumed;
   std::uint64_t start_step;
-  double loop_seconds;         // stepping time of this process
-  std::uint64_t loop_steps;    // steps of this process
+  double loop_seconds;       // stepping time of this process
+  std::uint64_t loop_steps;  // steps of this process
 };
 
 // run.json's content; a warning it records (geometry_warning) is also passed to warn.

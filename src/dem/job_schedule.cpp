@@ -39,7 +39,8 @@ JobSchedule plan_schedule(const ShearCellScene& sc, const State& state, ParamRea
   s.n_samples = (s.total - s.transient) / s.sample_steps;
   if (s.n_samples < static_cast<std::uint64_t>(sc.blocks))
     reader.fail("measure.blocks", fmt::format("must be <= the number of samples ({}) = averaging "
-                                              "window / run.sample_every", s.n_samples));
+                                              "window / run.sample_every",
+                                              s.n_samples));
   s.checkpoint_steps =
       sc.checkpoint_every > 0 ? std::max<std::uint64_t>(1, to_steps(sc.checkpoint_every)) : 0;
   return s;

@@ -18,28 +18,34 @@
 namespace nlrheo::dem::detail {
 
 // One cache line per grain: what the pair loop reads of i and j, and what the kicks need.
-struct alignas(64) Body { double x, z, vx, vz, w, r, inv_m, inv_I; };
+struct alignas(64) Body {
+  double x, z, vx, vz, w, r, inv_m, inv_I;
+};
 
 // What the pair loop writes per pair: the force on i from j with F_t, and the same as felt by
 // j (force negated, exactly), so that summing a grain's forces is only additions of records.
-struct alignas(64) PairForce { double fx, fz, ft, pad0, nfx, nfz, nft, pad1; };
+struct alignas(64) PairForce {
+  double fx, fz, ft, pad0, nfx, nfz, nft, pad1;
+};
 // The sums of pair forces on a grain, and of their F_t.
-struct alignas(32) ForceSum { double fx, fz, ft, pad; };
+struct alignas(32) ForceSum {
+  double fx, fz, ft, pad;
+};
 
 // The pair loop's inputs and outputs, per pair k in list order (inputs as structure of arrays,
 // so that W consecutive pairs are one vector load). Pairs that do not touch get zero force (and
 // zero spring).
 struct PairArgs {
   const Body* g;
-  const std::int32_t* i_off;   // byte offsets of grains i and j into g
+  const std::int32_t* i_off;  // byte offsets of grains i and j into g
   const std::int32_t* j_off;
-  const double* sx;            // periodic shift added to x_i - x_j (and z)
+  const double* sx;  // periodic shift added to x_i - x_j (and z)
   const double* sz;
-  const double* damp;          // dashpot coefficient c_ij
-  double* xi;                  // tangential spring (friction only)
+  const double* damp;  // dashpot coefficient c_ij
+  double* xi;          // tangential spring (friction only)
   PairForce* out;
   double kn, kt, mu, dt;
-  double ct_ratio;             // tangential dashpot c_t / c_ij (ContactLaw::kFrictionDamped only)
+  double ct_ratio;  // tangential dashpot c_t / c_ij (ContactLaw::kFrictionDamped only)
 };
 
 // The contact force and F_t sums of every free grain, from the pair forces: grains in chunks
@@ -62,9 +68,9 @@ struct GatherArgs {
 // W-lane pair loop of kernel_impl.inc is instantiated with, for every instruction set; a new
 // contact effect is a new policy and its entry here.
 enum class ContactLaw : int {
-  kFrictionless = 0,   // normal spring-dashpot only (mu_p = 0): no tangential spring at all
-  kFriction,           // Coulomb friction with a tangential spring
-  kFrictionDamped,     // the same with the tangential dashpot (ContactParams::damp_t > 0)
+  kFrictionless = 0,  // normal spring-dashpot only (mu_p = 0): no tangential spring at all
+  kFriction,          // Coulomb friction with a tangential spring
+  kFrictionDamped,    // the same with the tangential dashpot (ContactParams::damp_t > 0)
 };
 constexpr int kContactLaws = 3;
 
@@ -77,7 +83,9 @@ inline ContactLaw contact_law(double mu_p, double damp_t) {
 // Pairs [k0, k1) of the list.
 using PairLoop = void (*)(const PairArgs&, std::size_t k0, std::size_t k1);
 // One pair loop per contact law, indexed by ContactLaw.
-struct PairLoops { PairLoop at[kContactLaws]; };
+struct PairLoops {
+  PairLoop at[kContactLaws];
+};
 
 struct KernelSet {
   const char* name;  // "avx512", "avx2", "sse2" or "generic"
@@ -90,7 +98,10 @@ struct KernelSet {
 };
 
 // The kernel sets this build has, widest first; `supported` tells whether the CPU runs them.
-struct KernelChoice { const KernelSet* set; bool supported; };
+struct KernelChoice {
+  const KernelSet* set;
+  bool supported;
+};
 const KernelChoice* kernel_sets(std::size_t& count);
 
 // The set in use: the widest supported one, unless another was selected.

@@ -62,7 +62,9 @@ NLRHEO_AI vd sqrt(vd a) {
 
 // Position, velocity, spin and radius of the W grains at byte offsets off[0..W-1] of g: the
 // records are loaded whole and transposed (cheaper than one gather per field).
-struct Grains { vd x, z, vx, vz, w, r; };
+struct Grains {
+  vd x, z, vx, vz, w, r;
+};
 
 NLRHEO_AI Grains load_grains(const Body* g, const std::int32_t* off) {
   const char* base = reinterpret_cast<const char*>(g);
@@ -189,9 +191,9 @@ void pairs(const PairArgs& A, std::size_t k0, std::size_t k1) {
   constexpr bool spring = Law::kSpring;
   std::size_t k = k0;
   for (; k + W <= k1; k += W) {
-    const PairOut o = Law::force(A, load_grains(A.g, A.i_off + k), load_grains(A.g, A.j_off + k),
-                                 load(A.sx + k), load(A.sz + k), load(A.damp + k),
-                                 spring ? load(A.xi + k) : splat(0.0));
+    const PairOut o =
+        Law::force(A, load_grains(A.g, A.i_off + k), load_grains(A.g, A.j_off + k), load(A.sx + k),
+                   load(A.sz + k), load(A.damp + k), spring ? load(A.xi + k) : splat(0.0));
     store_forces(A.out + k, o.fx, o.fz, o.ft);
     if constexpr (spring) store(A.xi + k, o.xi);
   }
@@ -258,8 +260,7 @@ void gather(const GatherArgs& G, std::size_t c0, std::size_t c1) {
 }  // namespace NLRHEO_KERNEL_NS
 
 // Declared in kernel.hpp (so of external linkage), constant-initialised.
-const KernelSet NLRHEO_KERNEL_SET = {NLRHEO_KERNEL_NAME, NLRHEO_KERNEL_W,
-                                     NLRHEO_KERNEL_NS::kPairLoops,
+const KernelSet NLRHEO_KERNEL_SET = {NLRHEO_KERNEL_NAME, NLRHEO_KERNEL_W, NLRHEO_KERNEL_NS::kPairLoops,
                                      NLRHEO_KERNEL_NS::gather};
 
 }  // namespace nlrheo::dem::detail

@@ -19,8 +19,7 @@ std::string lammps_data_text(const State& s, const std::string& title) {
     zhi = *std::max_element(s.z.begin(), s.z.end()) + 1.0;
   }
   std::string out = fmt::format("{}\n\n{} atoms\n3 atom types\n\n", title, s.size());
-  out += fmt::format("0 {:.17g} xlo xhi\n{:.17g} {:.17g} ylo yhi\n-0.5 0.5 zlo zhi\n\n", s.Lx, zlo,
-                     zhi);
+  out += fmt::format("0 {:.17g} xlo xhi\n{:.17g} {:.17g} ylo yhi\n-0.5 0.5 zlo zhi\n\n", s.Lx, zlo, zhi);
   out += "Atoms # sphere\n\n";
   for (std::size_t p = 0; p < s.size(); ++p) {
     double x = std::fmod(s.x[p], s.Lx);
@@ -28,8 +27,8 @@ std::string lammps_data_text(const State& s, const std::string& title) {
     // LAMMPS (checked with the Debian 2022 build) takes mass = density * pi d^3/6 even in 2D;
     // density 1.5/d makes that pi d^2/4, the disk mass at rho = 1.
     const double d = 2 * s.r[p];
-    out += fmt::format("{} {} {:.17g} {:.17g} {:.17g} {:.17g} 0\n", p + 1,
-                       static_cast<int>(s.type[p]), d, 1.5 / d, x, s.z[p]);
+    out += fmt::format("{} {} {:.17g} {:.17g} {:.17g} {:.17g} 0\n", p + 1, static_cast<int>(s.type[p]), d,
+                       1.5 / d, x, s.z[p]);
   }
   out += "\nVelocities\n\n";
   for (std::size_t p = 0; p < s.size(); ++p)
@@ -43,7 +42,11 @@ State read_lammps_data(const std::filesystem::path& path) {
   auto bad = [&](std::size_t line, const std::string& why) {
     return InputError(fmt::format("{}:{}: {}", path.string(), line, why));
   };
-  struct Atom { long id; int type; double d, x, z, vx = 0, vz = 0, w = 0; };
+  struct Atom {
+    long id;
+    int type;
+    double d, x, z, vx = 0, vz = 0, w = 0;
+  };
   std::map<long, Atom> atoms;
   long n_atoms = -1;
   double xlo = 0, xhi = 0;
@@ -90,13 +93,13 @@ State read_lammps_data(const std::filesystem::path& path) {
       const bool area_form = std::fabs(density - 1.0) < 1e-9;
       if (!volume_form && !area_form)
         throw bad(ln, fmt::format("density {} gives a mass other than rho pi r^2 with rho = 1 "
-                                  "(expected 1.5/diameter = {}, or 1)", density, 1.5 / a.d));
+                                  "(expected 1.5/diameter = {}, or 1)",
+                                  density, 1.5 / a.d));
       if (!atoms.emplace(a.id, a).second) throw bad(ln, fmt::format("duplicate atom id {}", a.id));
     } else {
       long id;
       double vx, vy, vz, wx, wy, wz;
-      if (!(vs >> id >> vx >> vy >> vz >> wx >> wy >> wz))
-        throw bad(ln, "expected 'id vx vy vz wx wy wz'");
+      if (!(vs >> id >> vx >> vy >> vz >> wx >> wy >> wz)) throw bad(ln, "expected 'id vx vy vz wx wy wz'");
       auto it = atoms.find(id);
       if (it == atoms.end()) throw bad(ln, fmt::format("velocity for unknown atom id {}", id));
       it->second.vx = vx;

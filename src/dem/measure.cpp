@@ -137,8 +137,13 @@ void ProfileAccumulator::sample(const System& sys) {
     double bottom_z = 0;
     for (std::size_t p = s.n_free; p < s.n_free + s.n_bottom; ++p) bottom_z += s.z[p];
     if (s.n_bottom > 0) bottom_z /= static_cast<double>(s.n_bottom);
-    const double row[kSeries] = {static_cast<double>(s.step), -wf.top_fx / s.Lx, wf.top_fz / s.Lx,
-                                 wf.bottom_fx / s.Lx, -wf.bottom_fz / s.Lx, top_z, bottom_z};
+    const double row[kSeries] = {static_cast<double>(s.step),
+                                 -wf.top_fx / s.Lx,
+                                 wf.top_fz / s.Lx,
+                                 wf.bottom_fx / s.Lx,
+                                 -wf.bottom_fz / s.Lx,
+                                 top_z,
+                                 bottom_z};
     series_.insert(series_.end(), row, row + kSeries);
   }
 }
@@ -190,8 +195,13 @@ std::vector<std::vector<double>> ProfileAccumulator::block_u_x() const {
 }
 
 std::vector<double> ProfileAccumulator::serialize() const {
-  std::vector<double> d{z_lo_, bin_, static_cast<double>(nbins_), static_cast<double>(blocks_),
-                        static_cast<double>(total_), static_cast<double>(samples_), area_};
+  std::vector<double> d{z_lo_,
+                        bin_,
+                        static_cast<double>(nbins_),
+                        static_cast<double>(blocks_),
+                        static_cast<double>(total_),
+                        static_cast<double>(samples_),
+                        area_};
   d.insert(d.end(), sums_.begin(), sums_.end());
   d.insert(d.end(), wall_.begin(), wall_.end());
   for (auto c : count_) d.push_back(static_cast<double>(c));
@@ -221,7 +231,8 @@ ProfileAccumulator ProfileAccumulator::deserialize(const std::vector<double>& d)
   o += ns;
   a.wall_.assign(d.begin() + static_cast<std::ptrdiff_t>(o), d.begin() + static_cast<std::ptrdiff_t>(o + nw));
   o += nw;
-  for (int b = 0; b < a.blocks_; ++b) a.count_.push_back(static_cast<std::uint64_t>(d[o + static_cast<std::size_t>(b)]));
+  for (int b = 0; b < a.blocks_; ++b)
+    a.count_.push_back(static_cast<std::uint64_t>(d[o + static_cast<std::size_t>(b)]));
   o += static_cast<std::size_t>(a.blocks_);
   if (d.size() > o) {
     a.series_on_ = true;

@@ -26,12 +26,10 @@ void System::Impl::wrap(bool periodic_z) {
   }
 }
 
-
 // Sorts the free grains by cell and rebuilds the neighbour list from the current positions
 // (geometry_from_ref: from ref, the positions of a previous build being restored), carrying
 // over the tangential springs h (pairs in State indices, i < j).
-void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z,
-                           const std::vector<State::History>& h) {
+void System::Impl::rebuild(bool geometry_from_ref, bool periodic_z, const std::vector<State::History>& h) {
   rebuild_sort(geometry_from_ref, periodic_z, 1);
   index_history(h);
   rebuild_pairs(0);
@@ -115,7 +113,8 @@ void System::Impl::rebuild_sort(bool geometry_from_ref, bool periodic_z, int par
       count_into_cells(nf);
       for (std::size_t e = 0; e < nf; ++e) {  // State indices of free grains are 0 .. nf-1
         const std::int32_t q = tmpi[e];
-        order[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[static_cast<std::size_t>(q)])]++)] = q;
+        order[static_cast<std::size_t>(
+            fill[static_cast<std::size_t>(cell_of[static_cast<std::size_t>(q)])]++)] = q;
       }
       for (std::size_t e = nf; e < n; ++e) order[e] = tmpi[e];
     }
@@ -137,7 +136,8 @@ void System::Impl::rebuild_sort(bool geometry_from_ref, bool periodic_z, int par
   cell_walls.resize(ncell);  // where each cell's wall grains begin in cell_items
   for (std::size_t c = 0; c < ncell; ++c) {
     std::int32_t a = cell_start[c];
-    while (a < cell_start[c + 1] && static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]) < nf) ++a;
+    while (a < cell_start[c + 1] && static_cast<std::size_t>(cell_items[static_cast<std::size_t>(a)]) < nf)
+      ++a;
     cell_walls[c] = a;
   }
 }
@@ -222,7 +222,9 @@ void System::Impl::rebuild_pairs(int t) {
           const std::size_t cu = static_cast<std::size_t>(c);
           std::int32_t a0 = cell_walls[cu];
           if (c > ci) a0 = cell_start[cu];
-          else if (c == ci) a0 = static_cast<std::int32_t>(i) - cell_items[static_cast<std::size_t>(cell_start[cu])] + cell_start[cu] + 1;
+          else if (c == ci)
+            a0 = static_cast<std::int32_t>(i) - cell_items[static_cast<std::size_t>(cell_start[cu])] +
+                 cell_start[cu] + 1;
           from[nc] = a0;
           to[nc] = cell_start[cu + 1];
           cand += static_cast<std::size_t>(std::max(0, to[nc] - a0));
@@ -299,7 +301,8 @@ void System::Impl::rebuild_finish(int t, bool geometry_from_ref, const std::func
         double x = 0.0;
         if (!hist_off.empty()) {
           const std::int32_t a = std::min(pi_ext[k], pj_ext[k]), b = std::max(pi_ext[k], pj_ext[k]);
-          for (std::int32_t u = hist_off[static_cast<std::size_t>(a)]; u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
+          for (std::int32_t u = hist_off[static_cast<std::size_t>(a)];
+               u < hist_off[static_cast<std::size_t>(a) + 1]; ++u)
             if (hist_keys[static_cast<std::size_t>(u)].b == b) {
               x = hist_keys[static_cast<std::size_t>(u)].xi;
               break;
@@ -343,7 +346,8 @@ void System::Impl::rebuild_finish(int t, bool geometry_from_ref, const std::func
   {
     const std::size_t base = B.base, end = base + B.count;
     for (std::size_t k = base; k < end; ++k)
-      inc[static_cast<std::size_t>(B.inc_at[static_cast<std::size_t>(pj[k])]++)] = static_cast<std::int32_t>(k);
+      inc[static_cast<std::size_t>(B.inc_at[static_cast<std::size_t>(pj[k])]++)] =
+          static_cast<std::int32_t>(k);
     std::size_t q0 = 0, q1 = 0;
     detail::ThreadTeam::share(n, t, parts, q0, q1);
     if (!geometry_from_ref)
@@ -355,9 +359,10 @@ void System::Impl::rebuild_finish(int t, bool geometry_from_ref, const std::func
   {
     std::size_t c0 = 0, c1 = 0;
     detail::ThreadTeam::share(nchunk, t, parts, c0, c1);
-    std::fill(entry.begin() + chunk_at[c0], entry.begin() + chunk_at[c1], static_cast<std::int32_t>(np) * rec);
-    std::fill(sums.begin() + static_cast<std::ptrdiff_t>(c0 * C), sums.begin() + static_cast<std::ptrdiff_t>(c1 * C),
-              detail::ForceSum{});
+    std::fill(entry.begin() + chunk_at[c0], entry.begin() + chunk_at[c1],
+              static_cast<std::int32_t>(np) * rec);
+    std::fill(sums.begin() + static_cast<std::ptrdiff_t>(c0 * C),
+              sums.begin() + static_cast<std::ptrdiff_t>(c1 * C), detail::ForceSum{});
     for (std::size_t p = c0 * C; p < std::min(nf, c1 * C); ++p) {
       std::size_t cell = static_cast<std::size_t>(chunk_at[p / C]) + p % C;
       for (std::int32_t k = pair_start[p]; k < pair_start[p + 1]; ++k, cell += C) entry[cell] = k * rec;

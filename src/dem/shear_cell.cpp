@@ -75,7 +75,8 @@ void sort_for_locality(State& s) {
 
 ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path& scene_dir) {
   ShearCellScene s;
-  s.mu_p = in_range(p, "dem.mu_p", p.non_negative("dem.mu_p", p.get_double("dem.mu_p", s.mu_p)), ranges::kGrainFriction);
+  s.mu_p = in_range(p, "dem.mu_p", p.non_negative("dem.mu_p", p.get_double("dem.mu_p", s.mu_p)),
+                    ranges::kGrainFriction);
   s.e = p.get_double("dem.e", s.e);
   if (!(s.e > 0 && s.e <= 1)) p.fail("dem.e", "must be in (0, 1]");
   s.damp_t = in_range(p, "dem.damp_t", p.non_negative("dem.damp_t", p.get_double("dem.damp_t", s.damp_t)),
@@ -88,10 +89,10 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     if (!(s.polydispersity >= 0 && s.polydispersity <= 0.4))
       p.fail("dem.polydispersity", "must be in [0, 0.4] (diameters uniform in [1 - w, 1 + w] d)");
   }
-  s.kn_over_P = in_range(p, "dem.kn_over_P", p.positive("dem.kn_over_P", p.get_double("dem.kn_over_P", s.kn_over_P)),
-                         ranges::kStiffness);
-  if (p.has("dem.dt") && p.has("dem.n_c"))
-    p.fail("dem.dt", "give either dem.dt or dem.n_c, not both");
+  s.kn_over_P =
+      in_range(p, "dem.kn_over_P", p.positive("dem.kn_over_P", p.get_double("dem.kn_over_P", s.kn_over_P)),
+               ranges::kStiffness);
+  if (p.has("dem.dt") && p.has("dem.n_c")) p.fail("dem.dt", "give either dem.dt or dem.n_c, not both");
   if (p.has("dem.dt")) {
     s.dt = p.positive("dem.dt", p.get_double("dem.dt"));
   } else {
@@ -105,7 +106,8 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   s.seed = static_cast<std::uint64_t>(seed);
 
   s.H = in_range(p, "cell.H", p.positive("cell.H", p.get_double("cell.H", s.H)), ranges::kLength);
-  s.Delta = in_range(p, "cell.Delta", p.non_negative("cell.Delta", p.get_double("cell.Delta", s.Delta)), ranges::kLength);
+  s.Delta = in_range(p, "cell.Delta", p.non_negative("cell.Delta", p.get_double("cell.Delta", s.Delta)),
+                     ranges::kLength);
   if (!(2 * s.half_gap() >= 3)) p.fail("cell.H", "H + 2 Delta must be >= 3 d");
 
   const bool from_file = p.has("init.lammps_data");
@@ -113,8 +115,7 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     const std::filesystem::path f = p.get_string("init.lammps_data");
     s.lammps_data = f.is_absolute() ? f : scene_dir / f;
     if (p.has("dem.N")) p.fail("dem.N", "cannot be combined with init.lammps_data (N is the file's)");
-    if (p.has("cell.L_x"))
-      p.fail("cell.L_x", "cannot be combined with init.lammps_data (L_x is the file's)");
+    if (p.has("cell.L_x")) p.fail("cell.L_x", "cannot be combined with init.lammps_data (L_x is the file's)");
     s.N = 0;
   } else if (p.has("cell.L_x")) {
     if (p.has("dem.N")) p.fail("cell.L_x", "give either cell.L_x or dem.N, not both");
@@ -130,8 +131,7 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
 
   const bool has_u = p.has("walls.U_w"), has_tau = p.has("walls.tau");
   if (has_u && has_tau) p.fail("walls.tau", "give either walls.U_w or walls.tau, not both");
-  if (!has_u && !has_tau)
-    p.fail("walls.U_w", "required key is missing (give walls.U_w or walls.tau)");
+  if (!has_u && !has_tau) p.fail("walls.U_w", "required key is missing (give walls.U_w or walls.tau)");
   if (has_u) {
     s.mode = WallMode::kVelocity;
     s.U_w = in_range(p, "walls.U_w", p.get_double("walls.U_w"), ranges::kWallVelocity);
@@ -156,19 +156,20 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   if (p.has("walls.construction")) {
     const std::string c = p.get_string("walls.construction");
     if (c != "row" && c != "amorphous")
-      p.fail("walls.construction", "must be \"row\" (one row of glued grains) or \"amorphous\" (a slab "
-                                   "cut from a sheared packing of the same grains)");
+      p.fail("walls.construction",
+             "must be \"row\" (one row of glued grains) or \"amorphous\" (a slab "
+             "cut from a sheared packing of the same grains)");
     s.amorphous_walls = c == "amorphous";
     if (s.amorphous_walls && from_file)
-      p.fail("walls.construction", "\"amorphous\" cannot be combined with init.lammps_data (the walls are the file's)");
+      p.fail("walls.construction",
+             "\"amorphous\" cannot be combined with init.lammps_data (the walls are the file's)");
     for (const char* row_key : {"walls.spacing", "walls.roughness"})
       if (s.amorphous_walls && p.has(row_key))
         p.fail(row_key, "applies to walls.construction = \"row\" only");
   }
   if (p.has("walls.amorphous_thickness")) {
     s.amorphous_thickness = p.get_double("walls.amorphous_thickness");
-    if (!s.amorphous_walls)
-      p.fail("walls.amorphous_thickness", "needs walls.construction = \"amorphous\"");
+    if (!s.amorphous_walls) p.fail("walls.amorphous_thickness", "needs walls.construction = \"amorphous\"");
     // Thinner slabs are two grain layers or less, which can open gaps; thicker ones only cost.
     if (!(s.amorphous_thickness >= 2 && s.amorphous_thickness <= 5))
       p.fail("walls.amorphous_thickness", "must be in [2, 5] d (slab thickness)");
@@ -180,13 +181,15 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     // smallest free grain, or grains could pass through the wall.
     if (!(s.wall_spacing >= 1.0 && s.wall_spacing <= reach_max))
       p.fail("walls.spacing", fmt::format("must be in [1, {:.4g}] d at dem.polydispersity = {} (wider gaps "
-                                          "would let grains through the wall)", reach_max, s.polydispersity));
+                                          "would let grains through the wall)",
+                                          reach_max, s.polydispersity));
   }
   // Read only when given, so scenes (and run.json files) without it stay as they were.
   if (p.has("walls.normal_control")) {
     const std::string nc = p.get_string("walls.normal_control");
     if (nc != "top" && nc != "both")
-      p.fail("walls.normal_control", "must be \"top\" (bottom wall fixed in z) or \"both\" (both walls carry P_w)");
+      p.fail("walls.normal_control",
+             "must be \"top\" (bottom wall fixed in z) or \"both\" (both walls carry P_w)");
     s.both_walls_normal = nc == "both";
   }
   if (p.has("walls.roughness")) {
@@ -199,30 +202,34 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
              fmt::format("must be >= 0 with sqrt(spacing^2 + roughness^2) <= {} d (spacing {}: "
                          "roughness <= {:.3g}); wider gaps would let grains through the wall",
                          reach_max, s.wall_spacing,
-                         std::sqrt(std::max(0.0, reach_max * reach_max -
-                                                     s.wall_spacing * s.wall_spacing))));
+                         std::sqrt(std::max(0.0, reach_max * reach_max - s.wall_spacing * s.wall_spacing))));
   }
   if (s.mode == WallMode::kStress && !(std::fabs(s.tau) < 10 * s.P_w))
     p.fail("walls.tau", "must satisfy |tau| < 10 P_w (grains cannot hold a larger stress ratio)");
   s.g = p.non_negative("buffer.g", p.get_double("buffer.g", s.g));
   if (s.g > ranges::kMaxBufferForcing * s.P_w)
-    p.fail("buffer.g", fmt::format("must be <= {:g} walls.P_w = {:g} (the buffers raise P by ~1.8 g: beyond, the bulk "
-                                   "leaves the rigid regime)", ranges::kMaxBufferForcing, ranges::kMaxBufferForcing * s.P_w));
+    p.fail("buffer.g",
+           fmt::format("must be <= {:g} walls.P_w = {:g} (the buffers raise P by ~1.8 g: beyond, the bulk "
+                       "leaves the rigid regime)",
+                       ranges::kMaxBufferForcing, ranges::kMaxBufferForcing * s.P_w));
 
   auto duration = [&](const char* key, double v) { return in_range(p, key, v, ranges::kDuration); };
-  s.t_transient = duration("run.t_transient", p.non_negative("run.t_transient", p.get_double("run.t_transient", s.t_transient)));
+  s.t_transient = duration("run.t_transient",
+                           p.non_negative("run.t_transient", p.get_double("run.t_transient", s.t_transient)));
   if (p.has("run.steps")) {
-    if (p.has("run.t_average"))
-      p.fail("run.steps", "give either run.steps or run.t_average, not both");
+    if (p.has("run.t_average")) p.fail("run.steps", "give either run.steps or run.t_average, not both");
     s.steps = p.get_int("run.steps");
     if (s.steps < 1) p.fail("run.steps", "must be >= 1");
     s.t_average = 0;
   } else {
-    s.t_average = duration("run.t_average", p.positive("run.t_average", p.get_double("run.t_average", s.t_average)));
+    s.t_average =
+        duration("run.t_average", p.positive("run.t_average", p.get_double("run.t_average", s.t_average)));
   }
-  s.sample_every = duration("run.sample_every", p.positive("run.sample_every", p.get_double("run.sample_every", s.sample_every)));
+  s.sample_every = duration("run.sample_every",
+                            p.positive("run.sample_every", p.get_double("run.sample_every", s.sample_every)));
   s.checkpoint_every = duration(
-      "run.checkpoint_every", p.non_negative("run.checkpoint_every", p.get_double("run.checkpoint_every", s.checkpoint_every)));
+      "run.checkpoint_every",
+      p.non_negative("run.checkpoint_every", p.get_double("run.checkpoint_every", s.checkpoint_every)));
 
   s.bin = p.positive("measure.bin", p.get_double("measure.bin", s.bin));
   if (s.bin > 0.5) p.fail("measure.bin", "must be <= 0.5 (half a grain diameter)");
@@ -233,9 +240,12 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   // Default: the paper's value for its two grain frictions; any other grain must give its own.
   const std::optional<double> paper = paper_mu_c(s.mu_p);
   if (!paper && !p.has("measure.mu_c"))
-    p.fail("measure.mu_c", fmt::format("required with dem.mu_p = {:g}: the default, the paper's mu_c, exists for "
-                                       "dem.mu_p = 0 and 0.4 only", s.mu_p));
-  s.mu_c = p.positive("measure.mu_c", paper ? p.get_double("measure.mu_c", *paper) : p.get_double("measure.mu_c"));
+    p.fail("measure.mu_c",
+           fmt::format("required with dem.mu_p = {:g}: the default, the paper's mu_c, exists for "
+                       "dem.mu_p = 0 and 0.4 only",
+                       s.mu_p));
+  s.mu_c =
+      p.positive("measure.mu_c", paper ? p.get_double("measure.mu_c", *paper) : p.get_double("measure.mu_c"));
   // Read only when given, so scenes (and run.json files) without it stay as they were.
   if (p.has("measure.wall_series")) s.wall_series = p.get_bool("measure.wall_series", false);
   return s;
@@ -338,7 +348,8 @@ State prepare_packing(const ShearCellScene& sc) {
   // cell, so nothing protrudes past the nominal surface): free grains then seat in pockets
   // whose sides are steep, which a flat row of frictionless disks cannot offer. The depths come
   // from their own generator, so walls without roughness are exactly as before.
-  const std::size_t nw = std::max<std::size_t>(3, static_cast<std::size_t>(std::llround(Lx / sc.wall_spacing)));
+  const std::size_t nw =
+      std::max<std::size_t>(3, static_cast<std::size_t>(std::llround(Lx / sc.wall_spacing)));
   const double aw = Lx / static_cast<double>(nw);
   std::mt19937_64 depth_rng(sc.seed ^ 0x5eedf0a11ULL);
   for (int wall = 0; wall < 2; ++wall) {

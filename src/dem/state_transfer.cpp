@@ -44,8 +44,7 @@ std::vector<State::History> System::Impl::current_history() const {
 // with i < j in State order.
 void System::Impl::export_state() {
   auto& s = state;
-  for (auto* v : {&s.x, &s.z, &s.vx, &s.vz, &s.w, &s.fx, &s.fz, &s.tq, &s.x_ref, &s.z_ref})
-    v->resize(n);
+  for (auto* v : {&s.x, &s.z, &s.vx, &s.vz, &s.w, &s.fx, &s.fz, &s.tq, &s.x_ref, &s.z_ref}) v->resize(n);
   for (std::size_t q = 0; q < n; ++q) {
     const std::size_t e = static_cast<std::size_t>(ext[q]);
     s.x[e] = g[q].x;
@@ -68,8 +67,15 @@ void System::Impl::permute(const std::vector<std::int32_t>& ord) {
     auto t = v;
     for (std::size_t q = 0; q < n; ++q) v[q] = t[static_cast<std::size_t>(ord[q])];
   };
-  apply(g); apply(f); apply(ref); apply(tq); apply(mass);
-  apply(efx); apply(efz); apply(etq); apply(ext);
+  apply(g);
+  apply(f);
+  apply(ref);
+  apply(tq);
+  apply(mass);
+  apply(efx);
+  apply(efz);
+  apply(etq);
+  apply(ext);
 }
 
 }  // namespace nlrheo::dem

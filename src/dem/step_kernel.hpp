@@ -23,7 +23,9 @@ constexpr double kForcingRange = 9.0;
 
 // Everything the step loop reads, gathered once so that the loop works on raw pointers.
 struct StepView {
-  Body* g; Vec2* f; double* tq;
+  Body* g;
+  Vec2* f;
+  double* tq;
   const double* mass;
   const Vec2* ref;
   const std::int32_t *pair_start, *inc_off, *inc;
@@ -34,15 +36,17 @@ struct StepView {
   // The pair loop of the scene's contact law (contact_laws.inc), chosen once per view() so the
   // loop itself has no branch on it.
   void (*pairs)(const detail::PairArgs&, std::size_t, std::size_t);
-  detail::PairArgs pa;           // their pair arrays and contact constants
-  double grav, z_c;             // buffer forcing
+  detail::PairArgs pa;  // their pair arrays and contact constants
+  double grav, z_c;     // buffer forcing
   detail::GatherArgs ga;
 };
 
 // (x, z) pairs as one SSE2 register where available; each lane does exactly the scalar
 // operations, so results do not depend on it.
 #if defined(__SSE2__)
-struct V2 { __m128d v; };
+struct V2 {
+  __m128d v;
+};
 inline V2 ld(const double* p) { return {_mm_loadu_pd(p)}; }
 inline void st(double* p, V2 a) { _mm_storeu_pd(p, a.v); }
 inline V2 operator+(V2 a, V2 b) { return {_mm_add_pd(a.v, b.v)}; }
@@ -53,9 +57,14 @@ inline V2 make(double x, double z) { return {_mm_set_pd(z, x)}; }
 inline double lo(V2 a) { return _mm_cvtsd_f64(a.v); }
 inline double hi(V2 a) { return _mm_cvtsd_f64(_mm_unpackhi_pd(a.v, a.v)); }
 #else
-struct V2 { double x, z; };
+struct V2 {
+  double x, z;
+};
 inline V2 ld(const double* p) { return {p[0], p[1]}; }
-inline void st(double* p, V2 a) { p[0] = a.x; p[1] = a.z; }
+inline void st(double* p, V2 a) {
+  p[0] = a.x;
+  p[1] = a.z;
+}
 inline V2 operator+(V2 a, V2 b) { return {a.x + b.x, a.z + b.z}; }
 inline V2 operator-(V2 a, V2 b) { return {a.x - b.x, a.z - b.z}; }
 inline V2 operator*(V2 a, V2 b) { return {a.x * b.x, a.z * b.z}; }

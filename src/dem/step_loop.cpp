@@ -31,17 +31,25 @@ struct Stepper {
 
   StepView view() {
     StepView K{};
-    K.g = I->g.data(); K.f = I->f.data(); K.tq = I->tq.data();
+    K.g = I->g.data();
+    K.f = I->f.data();
+    K.tq = I->tq.data();
     K.mass = I->mass.data();
     K.ref = I->ref.data();
-    K.pair_start = I->pair_start.data(); K.inc_off = I->inc_off.data(); K.inc = I->inc.data();
+    K.pair_start = I->pair_start.data();
+    K.inc_off = I->inc_off.data();
+    K.inc = I->inc.data();
     K.bf = I->bf.data();
-    K.efx = I->efx.data(); K.efz = I->efz.data(); K.etq = I->etq.data();
+    K.efx = I->efx.data();
+    K.efz = I->efz.data();
+    K.etq = I->etq.data();
     K.nf = I->nf;
     K.isa = &detail::active_kernels();
-    K.pa = {I->g.data(), I->pi_off.data(), I->pj_off.data(), I->sx.data(), I->sz.data(),
-            I->damp.data(), I->xi.data(), I->pf.data(),
-            c.kn, I->kt, c.mu_p, dt, c.damp_t};
+    K.pa = {I->g.data(),  I->pi_off.data(), I->pj_off.data(),
+            I->sx.data(), I->sz.data(),     I->damp.data(),
+            I->xi.data(), I->pf.data(),     c.kn,
+            I->kt,        c.mu_p,           dt,
+            c.damp_t};
     K.pairs = K.isa->pair_loop(detail::contact_law(c.mu_p, c.damp_t));
     K.grav = d.g;
     K.z_c = d.z_c;
@@ -288,8 +296,7 @@ std::uint64_t System::advance(std::uint64_t n, const volatile int* stop) {
   const bool ex = I.has_external;
   // One instantiation per combination: the choice is made here, once, not in the loops.
   auto by_mode = [&](auto fr_tag, auto fo_tag, auto ex_tag) -> std::uint64_t {
-    constexpr bool f = decltype(fr_tag)::value, o = decltype(fo_tag)::value,
-                   x = decltype(ex_tag)::value;
+    constexpr bool f = decltype(fr_tag)::value, o = decltype(fo_tag)::value, x = decltype(ex_tag)::value;
     switch (drive_.mode) {
       case WallMode::kNone: return st.run<f, o, x, WallMode::kNone>(n, stop);
       case WallMode::kVelocity: return st.run<f, o, x, WallMode::kVelocity>(n, stop);

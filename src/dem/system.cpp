@@ -29,10 +29,11 @@ double contact_time(double kn, double e, double m_eff) {
   return kPi / (std::sqrt(kn / m_eff) * std::sqrt(1.0 - zeta * zeta));
 }
 
-
 System::System(State state, ContactParams contact, Drive drive, int threads)
     : impl_(std::make_unique<Impl>(std::move(state), threads)),
-      state_(impl_->state), contact_(contact), drive_(drive) {
+      state_(impl_->state),
+      contact_(contact),
+      drive_(drive) {
   auto& I = *impl_;
   auto& s = state_;
   const std::size_t n = s.size();
@@ -59,10 +60,11 @@ System::System(State state, ContactParams contact, Drive drive, int threads)
     for (std::size_t k = 0; k < s.n_free; ++k) r_free = std::max(r_free, s.r[k]);
     const double min_period = 2.0 * (2.0 * r_free + kSkin);
     if (s.Lx < min_period || (drive.mode == WallMode::kNone && s.Lz < min_period))
-      throw InputError(fmt::format("dem::System: periods L_x = {:g} d{}: must be at least "
-                                   "2 (2 r_max,free + skin) = {} d", s.Lx,
-                                   drive.mode == WallMode::kNone ? fmt::format(", L_z = {:g} d", s.Lz) : "",
-                                   std::to_string(min_period)));
+      throw InputError(
+          fmt::format("dem::System: periods L_x = {:g} d{}: must be at least "
+                      "2 (2 r_max,free + skin) = {} d",
+                      s.Lx, drive.mode == WallMode::kNone ? fmt::format(", L_z = {:g} d", s.Lz) : "",
+                      std::to_string(min_period)));
   }
   if (!(contact.damp_t >= 0 && std::isfinite(contact.damp_t)))
     throw InputError(fmt::format("dem::System: damp_t = {:g}: must be finite and >= 0", contact.damp_t));
@@ -102,8 +104,7 @@ std::vector<System::PhaseTimes> System::phase_times() const {
   return out;
 }
 
-void System::set_external_load(std::vector<double> fx, std::vector<double> fz,
-                               std::vector<double> tq) {
+void System::set_external_load(std::vector<double> fx, std::vector<double> fz, std::vector<double> tq) {
   auto& I = *impl_;
   const std::size_t n = state_.size();
   I.has_external = !fx.empty();
@@ -131,8 +132,13 @@ System::PairView System::pairs() const {
     I.view_fx[k] = I.pf[k].fx;
     I.view_fz[k] = I.pf[k].fz;
   }
-  return {I.pi_ext.data(), I.pj_ext.data(), I.view_sx.data(), I.view_sz.data(),
-          I.view_fx.data(), I.view_fz.data(), np};
+  return {I.pi_ext.data(),
+          I.pj_ext.data(),
+          I.view_sx.data(),
+          I.view_sz.data(),
+          I.view_fx.data(),
+          I.view_fz.data(),
+          np};
 }
 
 System::WallForces System::wall_forces() const {
@@ -172,9 +178,7 @@ double System::elastic_energy() const {
       const double dx = a.x - b.x + I.sx[k], dz = a.z - b.z + I.sz[k];
       const double ov = a.r + b.r - std::sqrt(dx * dx + dz * dz);
       // The tangential spring exists only with friction (mu_p = 0: no tangential force at all).
-      if (ov > 0)
-        E += 0.5 * contact_.kn * ov * ov +
-             (friction ? 0.5 * I.kt * I.xi[k] * I.xi[k] : 0.0);
+      if (ov > 0) E += 0.5 * contact_.kn * ov * ov + (friction ? 0.5 * I.kt * I.xi[k] * I.xi[k] : 0.0);
     }
   return E;
 }

@@ -36,8 +36,12 @@ namespace detail {
 // Neighbour-list skin [d]. 0.2 d was measured ~6 % faster than 0.3 d on the paper's cell (fewer
 // listed pairs that do not touch); the list is then rebuilt every ~600 steps at U_w = 0.5.
 constexpr double kSkin = 0.2;
-struct Vec2 { double x, z; };
-struct PairGeo { double sx, sz, damp, xi; };  // a pair while the list is built
+struct Vec2 {
+  double x, z;
+};
+struct PairGeo {
+  double sx, sz, damp, xi;
+};  // a pair while the list is built
 }  // namespace detail
 
 struct System::Impl {
@@ -52,11 +56,11 @@ struct System::Impl {
   std::size_t n = 0, nf = 0, nb = 0;
   // Per grain, internal order.
   std::vector<Body> g;
-  std::vector<Vec2> f, ref;              // forces; positions at the last list build
+  std::vector<Vec2> f, ref;  // forces; positions at the last list build
   std::vector<double> tq, mass;
-  std::vector<double> efx, efz, etq;     // external loads (tests)
-  std::vector<double> bf;                // buffer forcing term of the step (z), per grain
-  std::vector<std::int32_t> ext;         // internal index -> State index
+  std::vector<double> efx, efz, etq;  // external loads (tests)
+  std::vector<double> bf;             // buffer forcing term of the step (z), per grain
+  std::vector<std::int32_t> ext;      // internal index -> State index
   double M_bottom = 0, M_top = 0;
   double zeta = 0, kt = 0, r_max = 0;
   // Neighbour list: pairs (i < j in internal order), never wall–wall, so i is always a free
@@ -79,9 +83,14 @@ struct System::Impl {
   mutable std::vector<double> view_sx, view_sz, view_fx, view_fz;
   // Scratch of the list build.
   std::vector<std::int32_t> cell_of, cell_start, cell_items, cell_walls, fill, order, tmpi;
-  struct Pos { double x, z, r, pad; };
+  struct Pos {
+    double x, z, r, pad;
+  };
   std::vector<Pos> pos;
-  struct Grid { bool periodic_z, brute; int ncx, ncz; };
+  struct Grid {
+    bool periodic_z, brute;
+    int ncx, ncz;
+  };
   Grid grid{};
   // Pairs found by each thread during a rebuild (count of them; the vectors have slack), where
   // they go in the list (base), and per grain j where the thread's pairs with second grain j go
@@ -97,7 +106,10 @@ struct System::Impl {
   std::vector<State::History> carried;  // springs carried over a rebuild in the step loop
   // The springs to carry over (index_history), by first State index i: those of i are
   // hist_keys[hist_off[i] .. hist_off[i+1]); hist_off empty: none.
-  struct Key { std::int32_t b; double xi; };
+  struct Key {
+    std::int32_t b;
+    double xi;
+  };
   std::vector<Key> hist_keys;
   std::vector<std::int32_t> hist_off, hist_fill;
   // Per-thread scratch for the displacement check, padded against false sharing.
@@ -107,13 +119,15 @@ struct System::Impl {
   // body forces, kicks and drift; thread 0 also does the walls).
   Shares pair_share, end_share;
   // Per thread: where its stepping time went (System::phase_times), padded against false sharing.
-  struct alignas(64) PhaseSlot { System::PhaseTimes t; };
+  struct alignas(64) PhaseSlot {
+    System::PhaseTimes t;
+  };
   std::vector<PhaseSlot> phase;
   std::vector<double> ext_fx, ext_fz, ext_tq;  // external loads, State order
   bool has_external = false;
 
-  explicit Impl(State s, int threads) : state(std::move(s)), team(threads),
-      max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {
+  explicit Impl(State s, int threads)
+      : state(std::move(s)), team(threads), max_disp2(static_cast<std::size_t>(std::max(threads, 1))) {
     const std::size_t nt = static_cast<std::size_t>(std::max(threads, 1));
     pair_buf.resize(nt);
     phase.resize(nt);

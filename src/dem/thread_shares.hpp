@@ -12,7 +12,9 @@
 namespace nlrheo::dem::detail {
 
 // A double on a cache line of its own (per-thread scratch: no false sharing).
-struct alignas(64) Slot { double v = 0; };
+struct alignas(64) Slot {
+  double v = 0;
+};
 
 // One phase's shares: the cuts (split[t] .. split[t+1] is thread t's), each thread's seconds at
 // work in the phase since the last rebuild (written by the step loop), the model cost of its
@@ -26,7 +28,6 @@ struct Shares {
 // New cuts of S among `threads` threads for free grains 0 .. nf-1 with model cost cost[i]
 // (plus cost_thread0 for thread 0), corrected by each thread's measured rate; cuts at multiples
 // of `grain` or at nf. Resets the busy times.
-void balance(Shares& S, int threads, const std::vector<double>& cost, double cost_thread0,
-             std::size_t grain);
+void balance(Shares& S, int threads, const std::vector<double>& cost, double cost_thread0, std::size_t grain);
 
 }  // namespace nlrheo::dem::detail

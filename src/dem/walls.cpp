@@ -18,7 +18,7 @@ namespace {
 // constant so that the slabs do not repeat the free grains' diameters.
 constexpr double kMakerStiffness = 1e4, kMakerStepsPerContact = 25;
 constexpr double kMakerShearSpeed = 0.25, kMakerShearTime = 100, kMakerRelaxTime = 20;
-constexpr double kBandGap = 1.0;   // each band starts this far from the packing's mid-plane [d]
+constexpr double kBandGap = 1.0;     // each band starts this far from the packing's mid-plane [d]
 constexpr double kWallMargin = 2.5;  // and ends this far from the row walls [d]
 constexpr std::uint64_t kMakerSeedMix = 0xa11c0a57ULL;
 constexpr double kEnvelopeStep = 0.01, kLeakGrid = 0.02;
@@ -72,7 +72,8 @@ WallSurface wall_surface(const State& s, GrainType wall) {
   const std::size_t b = wall == GrainType::kBottomWall ? s.n_free : s.n_free + s.n_bottom;
   const std::size_t e = wall == GrainType::kBottomWall ? s.n_free + s.n_bottom : s.size();
   const auto slice = [&](const std::vector<double>& v) {
-    return std::vector<double>(v.begin() + static_cast<std::ptrdiff_t>(b), v.begin() + static_cast<std::ptrdiff_t>(e));
+    return std::vector<double>(v.begin() + static_cast<std::ptrdiff_t>(b),
+                               v.begin() + static_cast<std::ptrdiff_t>(e));
   };
   return wall_surface(slice(s.x), slice(s.z), slice(s.r), s.Lx, wall == GrainType::kBottomWall);
 }
@@ -91,12 +92,14 @@ bool slab_leaks(const WallSlab& w, double Lx, double probe) {
   std::vector<char> blocked(static_cast<std::size_t>(nx * nz), 0);
   for (std::size_t p = 0; p < w.x.size(); ++p) {
     const double R = w.r[p] + q;
-    const long i0 = static_cast<long>(std::floor((w.x[p] - R) / gx)), i1 = static_cast<long>(std::ceil((w.x[p] + R) / gx));
+    const long i0 = static_cast<long>(std::floor((w.x[p] - R) / gx)),
+               i1 = static_cast<long>(std::ceil((w.x[p] + R) / gx));
     const long j0 = std::max(0L, static_cast<long>(std::floor((w.z[p] - R - lo) / h)));
     const long j1 = std::min(nz - 1, static_cast<long>(std::ceil((w.z[p] + R - lo) / h)));
     for (long i = i0; i <= i1; ++i)
       for (long j = j0; j <= j1; ++j) {
-        const double dx = periodic(static_cast<double>(i) * gx - w.x[p], Lx), dz = lo + static_cast<double>(j) * h - w.z[p];
+        const double dx = periodic(static_cast<double>(i) * gx - w.x[p], Lx),
+                     dz = lo + static_cast<double>(j) * h - w.z[p];
         if (dx * dx + dz * dz < R * R) blocked[static_cast<std::size_t>(j * nx + ((i % nx) + nx) % nx)] = 1;
       }
   }
@@ -112,7 +115,8 @@ bool slab_leaks(const WallSlab& w, double Lx, double probe) {
     todo.pop_front();
     const long i = c % nx, j = c / nx;
     if (j == 0) return true;
-    const long next[4] = {j * nx + (i + 1) % nx, j * nx + (i + nx - 1) % nx, (j - 1) * nx + i, j + 1 < nz ? (j + 1) * nx + i : c};
+    const long next[4] = {j * nx + (i + 1) % nx, j * nx + (i + nx - 1) % nx, (j - 1) * nx + i,
+                          j + 1 < nz ? (j + 1) * nx + i : c};
     for (long m : next)
       if (!blocked[static_cast<std::size_t>(m)] && !seen[static_cast<std::size_t>(m)])
         seen[static_cast<std::size_t>(m)] = 1, todo.push_back(m);
@@ -146,18 +150,22 @@ AmorphousWalls make_amorphous_walls(const ShearCellScene& sc, double Lx) {
   m.wall_roughness = 0.9 * (1 - m.polydispersity) / 0.8;
   State st = prepare_packing(m);
   Drive d = drive(m);
-  for (const auto& [u, time] : {std::pair{kMakerShearSpeed, kMakerShearTime}, std::pair{0.0, kMakerRelaxTime}}) {
+  for (const auto& [u, time] :
+       {std::pair{kMakerShearSpeed, kMakerShearTime}, std::pair{0.0, kMakerRelaxTime}}) {
     d.U_w = u;
     System sys(std::move(st), contact_params(m), d, 1);
     sys.advance(static_cast<std::uint64_t>(std::ceil(time / sys.dt())));
     st = sys.state();
   }
   // Both walls carry P_w symmetrically: the mid-plane between their surfaces stays where it was.
-  const double mid = 0.5 * (wall_surface(st, GrainType::kBottomWall).height + wall_surface(st, GrainType::kTopWall).height);
+  const double mid =
+      0.5 * (wall_surface(st, GrainType::kBottomWall).height + wall_surface(st, GrainType::kTopWall).height);
   AmorphousWalls w;
   for (std::size_t p = 0; p < st.n_free; ++p) {
     const double z = st.z[p] - mid;
-    WallSlab* slab = (z <= -kBandGap && z > -kBandGap - t) ? &w.bottom : (z >= kBandGap && z < kBandGap + t) ? &w.top : nullptr;
+    WallSlab* slab = (z <= -kBandGap && z > -kBandGap - t) ? &w.bottom
+                     : (z >= kBandGap && z < kBandGap + t) ? &w.top
+                                                           : nullptr;
     if (!slab) continue;
     slab->x.push_back(st.x[p] - Lx * std::floor(st.x[p] / Lx));
     slab->z.push_back(z);
@@ -166,8 +174,10 @@ AmorphousWalls make_amorphous_walls(const ShearCellScene& sc, double Lx) {
   for (WallSlab* slab : {&w.bottom, &w.top}) {
     const double probe = 0.5 * (1 - sc.polydispersity);
     if (slab_leaks(*slab, Lx, probe))
-      throw InputError(fmt::format("walls.amorphous_thickness = {}: a wall slab cut from the packing lets a grain "
-                                   "of diameter {} d through; use a thicker wall", t, 2 * probe));
+      throw InputError(
+          fmt::format("walls.amorphous_thickness = {}: a wall slab cut from the packing lets a grain "
+                      "of diameter {} d through; use a thicker wall",
+                      t, 2 * probe));
     const double surface = wall_surface(slab->x, slab->z, slab->r, Lx, slab == &w.bottom).height;
     for (double& z : slab->z) z -= surface;
   }

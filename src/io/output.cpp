@@ -24,9 +24,11 @@ void ensure_directory(const std::filesystem::path& dir) {
 }
 
 void write_file_atomic(const std::filesystem::path& path, std::string_view content) {
-  const auto tmp = path.parent_path() / (".tmp." + path.filename().string() + "." + std::to_string(::getpid()));
+  const auto tmp =
+      path.parent_path() / (".tmp." + path.filename().string() + "." + std::to_string(::getpid()));
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) throw ExternalError(fmt::format("'{}': cannot write ({})", path.string(), std::strerror(errno)));
+  if (fd < 0)
+    throw ExternalError(fmt::format("'{}': cannot write ({})", path.string(), std::strerror(errno)));
   std::size_t done = 0;
   while (done < content.size()) {
     const ssize_t w = ::write(fd, content.data() + done, content.size() - done);
@@ -115,12 +117,14 @@ CsvTable read_csv(const std::filesystem::path& path) {
       continue;
     }
     if (parts.size() != t.names.size())
-      throw InputError(fmt::format("{}:{}: {} fields, header has {}", path.string(), lineno, parts.size(), t.names.size()));
+      throw InputError(fmt::format("{}:{}: {} fields, header has {}", path.string(), lineno, parts.size(),
+                                   t.names.size()));
     for (std::size_t c = 0; c < parts.size(); ++c) {
       char* end = nullptr;
       const double v = std::strtod(parts[c].c_str(), &end);
       if (end == parts[c].c_str() || (*end != '\0' && *end != ' '))
-        throw InputError(fmt::format("{}:{}: column '{}' = '{}': not a number", path.string(), lineno, t.names[c], parts[c]));
+        throw InputError(fmt::format("{}:{}: column '{}' = '{}': not a number", path.string(), lineno,
+                                     t.names[c], parts[c]));
       t.columns[c].push_back(v);
     }
   }

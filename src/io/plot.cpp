@@ -32,8 +32,8 @@ PlotResult run_plot(const std::string& name, const std::vector<std::string>& arg
   if (::access(python.c_str(), X_OK) != 0)
     return {false, fmt::format("{} not found (install python3-matplotlib, or set NLRHEO_PYTHON)", python)};
 
-  const auto script = std::filesystem::temp_directory_path() /
-                      fmt::format("nlrheo-plot-{}-{}.py", name, ::getpid());
+  const auto script =
+      std::filesystem::temp_directory_path() / fmt::format("nlrheo-plot-{}-{}.py", name, ::getpid());
   {
     std::ofstream out(script);
     out << text;

@@ -21,7 +21,8 @@ namespace {
 
 class Reader {
  public:
-  Reader(std::string source, std::filesystem::path base) : source_(std::move(source)), base_(std::move(base)) {}
+  Reader(std::string source, std::filesystem::path base)
+      : source_(std::move(source)), base_(std::move(base)) {}
 
   [[noreturn]] void fail(const toml::node* n, const std::string& key, const std::string& rule) const {
     const std::string where = n ? fmt::format("{}:{}", source_, n->source().begin.line) : source_;
@@ -29,7 +30,8 @@ class Reader {
   }
 
   // Rejects keys of `t` not in `allowed`, suggesting the nearest one.
-  void only(const toml::table& t, const std::string& prefix, std::initializer_list<std::string_view> allowed) const {
+  void only(const toml::table& t, const std::string& prefix,
+            std::initializer_list<std::string_view> allowed) const {
     for (const auto& [k, v] : t) {
       const std::string_view key = k.str();
       bool ok = false;
@@ -42,11 +44,13 @@ class Reader {
       }
       if (!ok)
         fail(&v, prefix + std::string(key),
-             fmt::format("unknown key{}", best_d <= 3 ? fmt::format(" (did you mean '{}{}'?)", prefix, best) : ""));
+             fmt::format("unknown key{}",
+                         best_d <= 3 ? fmt::format(" (did you mean '{}{}'?)", prefix, best) : ""));
     }
   }
 
-  std::string string(const toml::table& t, const std::string& prefix, std::string_view key, bool required) const {
+  std::string string(const toml::table& t, const std::string& prefix, std::string_view key,
+                     bool required) const {
     const toml::node* n = t.get(key);
     if (!n) {
       if (required) fail(&t, prefix + std::string(key), "required key is missing");
@@ -106,7 +110,8 @@ void load_scene(const Reader& rd, const toml::node* n, const std::string& key, C
   if (g.scene.rfind(kEmbedded, 0) == 0) {
     const std::string name = g.scene.substr(kEmbedded.size());
     const std::string_view text = embedded_scene(name);
-    if (text.empty()) rd.fail(n, key, fmt::format("'{}': no scene of that name is compiled into the program", g.scene));
+    if (text.empty())
+      rd.fail(n, key, fmt::format("'{}': no scene of that name is compiled into the program", g.scene));
     g.scene_text = std::string(text);
     g.scene_name = fmt::format("<embedded {}>", name);
     g.scene_dir = std::filesystem::current_path();
@@ -114,7 +119,8 @@ void load_scene(const Reader& rd, const toml::node* n, const std::string& key, C
   }
   std::filesystem::path p(g.scene);
   if (p.is_relative()) p = rd.base() / p;
-  if (!std::filesystem::is_regular_file(p)) rd.fail(n, key, fmt::format("'{}': no such scene file ({})", g.scene, p.string()));
+  if (!std::filesystem::is_regular_file(p))
+    rd.fail(n, key, fmt::format("'{}': no such scene file ({})", g.scene, p.string()));
   g.scene_text = read_file_text(p, "scene file");
   g.scene_name = p.lexically_normal().string();
   g.scene_dir = p.parent_path();
@@ -123,7 +129,8 @@ void load_scene(const Reader& rd, const toml::node* n, const std::string& key, C
 // The calibration's rules on this group's keys: CalibrationOptions::broken_rules, the same rules
 // and words as `nlrheo calibrate`'s flags. The law of rheology_from is not known yet; the rules
 // ask only whether there is one, so a placeholder stands for it.
-void check_calibration_rules(const Reader& rd, const toml::table& t, const std::string& prefix, const CampaignGroup& g) {
+void check_calibration_rules(const Reader& rd, const toml::table& t, const std::string& prefix,
+                             const CampaignGroup& g) {
   CalibrationOptions o;
   o.steps.fixed_alpha = g.fixed_alpha;
   if (!g.rheology_from.empty()) o.steps.given_law = PowerLaw{};
@@ -142,7 +149,9 @@ void check_calibration_rules(const Reader& rd, const toml::table& t, const std::
       default: return {};  // not a campaign key: its default breaks no rule
     }
   };
-  auto name = [&](CalibrationKey k) { return key(k).empty() ? member_name(k) : prefix + std::string(key(k)); };
+  auto name = [&](CalibrationKey k) {
+    return key(k).empty() ? member_name(k) : prefix + std::string(key(k));
+  };
   const auto broken = o.broken_rules(name);
   if (!broken.empty()) {
     const CalibrationKey k = broken.front().key;
@@ -203,10 +212,14 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
     CampaignGroup g;
     g.name = rd.string(t, "group.", "name", true);
     const std::string p = fmt::format("group.{}.", g.name);
-    if (!Reader::safe_name(g.name)) rd.fail(t.get("name"), "group.name", fmt::format("'{}' must be a folder name of letters, digits, '.', '_' or '-'", g.name));
-    if (!group_names.insert(g.name).second) rd.fail(t.get("name"), "group.name", fmt::format("'{}' is used twice; names must be unique", g.name));
-    rd.only(t, p, {"name", "scene", "calibrate", "rheology_from", "alpha", "nonlinear_fit", "wall_exclusion",
-                    "window_scan", "paper", "note", "set", "runs"});
+    if (!Reader::safe_name(g.name))
+      rd.fail(t.get("name"), "group.name",
+              fmt::format("'{}' must be a folder name of letters, digits, '.', '_' or '-'", g.name));
+    if (!group_names.insert(g.name).second)
+      rd.fail(t.get("name"), "group.name", fmt::format("'{}' is used twice; names must be unique", g.name));
+    rd.only(t, p,
+            {"name", "scene", "calibrate", "rheology_from", "alpha", "nonlinear_fit", "wall_exclusion",
+             "window_scan", "paper", "note", "set", "runs"});
     g.scene = rd.string(t, p, "scene", true);
     load_scene(rd, t.get("scene"), p + "scene", g);
     if (const toml::node* n = t.get("calibrate")) {
@@ -216,11 +229,14 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
     }
     if (const toml::node* n = t.get("rheology_from")) {
       const std::string src = rd.string(t, p, "rheology_from", true);
-      const auto earlier = std::find_if(c.groups.begin(), c.groups.end(), [&](const CampaignGroup& e) { return e.name == src; });
+      const auto earlier = std::find_if(c.groups.begin(), c.groups.end(),
+                                        [&](const CampaignGroup& e) { return e.name == src; });
       if (earlier == c.groups.end())
-        rd.fail(n, p + "rheology_from", fmt::format("'{}': must name a group defined earlier in the file", src));
+        rd.fail(n, p + "rheology_from",
+                fmt::format("'{}': must name a group defined earlier in the file", src));
       if (!earlier->calibrate)
-        rd.fail(n, p + "rheology_from", fmt::format("'{}': that group is not calibrated (calibrate = false)", src));
+        rd.fail(n, p + "rheology_from",
+                fmt::format("'{}': that group is not calibrated (calibrate = false)", src));
       if (!g.calibrate || g.mu_only)
         rd.fail(n, p + "rheology_from", "needs calibrate = true here: the given mu(I) serves a fit of nu");
       g.rheology_from = src;
@@ -234,7 +250,8 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
     }
     if (const toml::node* n = t.get("wall_exclusion")) g.wall_exclusion = rd.number(n, p + "wall_exclusion");
     if (const toml::node* n = t.get("window_scan")) {
-      if (!n->is_array()) rd.fail(n, p + "window_scan", "must be an array of wall exclusions in d, e.g. [1, 4, 7]");
+      if (!n->is_array())
+        rd.fail(n, p + "window_scan", "must be an array of wall exclusions in d, e.g. [1, 4, 7]");
       for (const auto& e : *n->as_array()) g.window_scan.push_back(rd.number(&e, p + "window_scan"));
     }
     check_calibration_rules(rd, t, p, g);
@@ -257,13 +274,17 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       rd.fail(runs ? runs : &t, p + "runs", "must be a non-empty array of { name = \"...\", set = [...] }");
     std::set<std::string> run_names;
     for (const auto& rn : *runs->as_array()) {
-      if (!rn.is_table()) rd.fail(&rn, p + "runs", "every run must be a table { name = \"...\", set = [...] }");
+      if (!rn.is_table())
+        rd.fail(&rn, p + "runs", "every run must be a table { name = \"...\", set = [...] }");
       const toml::table& rt = *rn.as_table();
       CampaignRun r;
       r.name = rd.string(rt, p + "runs.", "name", true);
       const std::string rp = fmt::format("{}runs.{}.", p, r.name);
-      if (!Reader::safe_name(r.name)) rd.fail(rt.get("name"), p + "runs.name", fmt::format("'{}' must be a folder name of letters, digits, '.', '_' or '-'", r.name));
-      if (!run_names.insert(r.name).second) rd.fail(rt.get("name"), p + "runs.name", fmt::format("'{}' is used twice in the group", r.name));
+      if (!Reader::safe_name(r.name))
+        rd.fail(rt.get("name"), p + "runs.name",
+                fmt::format("'{}' must be a folder name of letters, digits, '.', '_' or '-'", r.name));
+      if (!run_names.insert(r.name).second)
+        rd.fail(rt.get("name"), p + "runs.name", fmt::format("'{}' is used twice in the group", r.name));
       rd.only(rt, rp, {"name", "set"});
       r.overrides = merge_overrides({campaign_set, group_set, rd.overrides(rt, rp)});
       g.runs.push_back(std::move(r));
@@ -281,7 +302,8 @@ Campaign read_campaign_file(const std::filesystem::path& path) {
 Campaign default_campaign() {
   const std::string_view text = embedded_scene("default");
   if (text.empty()) throw Error("the default campaign is not compiled into this program");
-  return read_campaign_text(std::string(text), "<embedded default campaign>", std::filesystem::current_path());
+  return read_campaign_text(std::string(text), "<embedded default campaign>",
+                            std::filesystem::current_path());
 }
 
 }  // namespace nlrheo::pipeline

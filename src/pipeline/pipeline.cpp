@@ -24,8 +24,8 @@
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/pipeline/report.hpp"
-#include "nlrheo/solvers/calibration_run.hpp"
 #include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/solvers/calibration_run.hpp"
 
 namespace nlrheo::pipeline {
 
@@ -41,7 +41,7 @@ struct PlannedRun {
   const CampaignGroup* group = nullptr;
   const CampaignRun* run = nullptr;
   fs::path dir;
-  fs::path scene_path;   ///< what the DEM job reads
+  fs::path scene_path;  ///< what the DEM job reads
   nlohmann::json resolved;
   RunState state = RunState::Pending;
   double cost = 0;  ///< estimated particle-steps: the order of the DEM stage and the weight of its progress
@@ -68,7 +68,8 @@ nlohmann::json resolve_scene(const CampaignGroup& g, const CampaignRun& r, doubl
 }
 
 // First key where two resolved scenes differ, "section.key: a -> b".
-std::string first_difference(const nlohmann::json& a, const nlohmann::json& b, const std::string& prefix = "") {
+std::string first_difference(const nlohmann::json& a, const nlohmann::json& b,
+                             const std::string& prefix = "") {
   if (a.is_object() && b.is_object()) {
     for (const auto& [k, v] : a.items()) {
       if (!b.contains(k)) return fmt::format("{}{}: {} -> (absent)", prefix, k, v.dump());
@@ -80,7 +81,8 @@ std::string first_difference(const nlohmann::json& a, const nlohmann::json& b, c
     return {};
   }
   if (a == b) return {};
-  return fmt::format("{}: {} -> {}", prefix.empty() ? "scene" : prefix.substr(0, prefix.size() - 1), a.dump(), b.dump());
+  return fmt::format("{}: {} -> {}", prefix.empty() ? "scene" : prefix.substr(0, prefix.size() - 1), a.dump(),
+                     b.dump());
 }
 
 nlohmann::json read_json(const fs::path& p) {
@@ -109,8 +111,10 @@ std::vector<PlannedRun> plan(const Campaign& c, const fs::path& out) {
         if (j.value("status", "") == "completed") {
           const std::string d = first_difference(j.value("scene", nlohmann::json::object()), p.resolved);
           if (!d.empty())
-            throw InputError(fmt::format("{}: holds a completed run of a different scene ({}); remove the folder "
-                                         "or choose another -o (nothing was changed)", p.dir.string(), d));
+            throw InputError(
+                fmt::format("{}: holds a completed run of a different scene ({}); remove the folder "
+                            "or choose another -o (nothing was changed)",
+                            p.dir.string(), d));
           p.state = RunState::Reuse;
         }
       }
@@ -134,7 +138,8 @@ std::string shell_quote(const std::string& w) {
 std::string job_lines(const std::vector<PlannedRun>& planned, const std::string& program) {
   std::vector<const PlannedRun*> runs;
   for (const auto& p : planned) runs.push_back(&p);
-  std::stable_sort(runs.begin(), runs.end(), [](const PlannedRun* a, const PlannedRun* b) { return a->cost > b->cost; });
+  std::stable_sort(runs.begin(), runs.end(),
+                   [](const PlannedRun* a, const PlannedRun* b) { return a->cost > b->cost; });
   std::string out;
   for (const PlannedRun* q : runs) {
     const PlannedRun& p = *q;
@@ -178,7 +183,8 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
   std::vector<std::size_t> todo;
   for (std::size_t k = 0; k < runs.size(); ++k)
     if (runs[k].state != RunState::Reuse) todo.push_back(k);
-  std::stable_sort(todo.begin(), todo.end(), [&](std::size_t a, std::size_t b) { return runs[a].cost > runs[b].cost; });
+  std::stable_sort(todo.begin(), todo.end(),
+                   [&](std::size_t a, std::size_t b) { return runs[a].cost > runs[b].cost; });
   double cost_todo = 0;
   for (std::size_t k : todo) cost_todo += runs[k].cost;
   DemStageResult out;
@@ -221,13 +227,16 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
       }
       o.progress = false;
       o.plot = plot;
-      o.on_warning = [&say, label](const std::string& w) { say(fmt::format("pipeline: {}: warning: {}", label, w)); };
+      o.on_warning = [&say, label](const std::string& w) {
+        say(fmt::format("pipeline: {}: warning: {}", label, w));
+      };
       const std::size_t slot = todo[i];
       o.on_progress = [&progress, slot](std::uint64_t d, std::uint64_t t) {
         std::lock_guard lock(progress.m);
         progress.fraction[slot] = t > 0 ? static_cast<double>(d) / static_cast<double>(t) : 1.0;
       };
-      say(fmt::format("pipeline: start {}{}", label, p.state == RunState::Resume ? " (resuming from its checkpoint)" : ""));
+      say(fmt::format("pipeline: start {}{}", label,
+                      p.state == RunState::Resume ? " (resuming from its checkpoint)" : ""));
       const auto t0 = std::chrono::steady_clock::now();
       try {
         const dem::DemJobResult r = dem::run_dem_job(o);
@@ -243,8 +252,8 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
         }
         ++done;
         const double rate = r.summary.value("/performance/particle_steps_per_second"_json_pointer, 0.0);
-        say(fmt::format("pipeline: done  {}: {} steps in {} ({:.3g} particle-steps/s) [{}/{}]", label, r.steps_done,
-                        format_seconds(secs), rate, done.load(), todo.size()));
+        say(fmt::format("pipeline: done  {}: {} steps in {} ({:.3g} particle-steps/s) [{}/{}]", label,
+                        r.steps_done, format_seconds(secs), rate, done.load(), todo.size()));
       } catch (...) {
         std::lock_guard lock(err_m);
         if (!error) error = std::current_exception();
@@ -262,7 +271,8 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
   {
     std::unique_lock lock(finished_m);
     while (workers_left > 0) {
-      if (finished_cv.wait_for(lock, std::chrono::duration<double>(progress_every), [&] { return workers_left == 0; }))
+      if (finished_cv.wait_for(lock, std::chrono::duration<double>(progress_every),
+                               [&] { return workers_left == 0; }))
         break;
       double f = 0;  // of the estimated particle-steps to do
       {
@@ -271,8 +281,9 @@ DemStageResult run_dem_stage(std::vector<PlannedRun>& runs, int jobs, bool plot,
       }
       f = cost_todo > 0 ? f / cost_todo : 0;
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-      say(fmt::format("pipeline: DEM {:5.1f}%  ({} of {} runs done)  elapsed {}  ETA {}", 100 * f, done.load(),
-                      todo.size(), format_seconds(el), f > 0.01 ? format_seconds(el * (1 - f) / f) : "?"));
+      say(fmt::format("pipeline: DEM {:5.1f}%  ({} of {} runs done)  elapsed {}  ETA {}", 100 * f,
+                      done.load(), todo.size(), format_seconds(el),
+                      f > 0.01 ? format_seconds(el * (1 - f) / f) : "?"));
     }
   }
   for (auto& t : threads) t.join();
@@ -308,10 +319,12 @@ Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun
   o.window_scan = g.window_scan;
   // The published calibration, when the campaign gives one, is a second start of the non-local
   // fit (only a start: the lower chi2 on this campaign's profiles decides).
-  if (g.paper) o.extra_starts.push_back(Rheology{PowerLaw{g.paper->mu_c, g.paper->b, g.paper->alpha}, g.paper->nu});
+  if (g.paper)
+    o.extra_starts.push_back(Rheology{PowerLaw{g.paper->mu_c, g.paper->b, g.paper->alpha}, g.paper->nu});
   Calibration c = run_calibration(calibration::read_profile_inputs(inputs), o);
   for (auto& w : write_calibration(out / g.name / "calibration", c, plot)) warnings.push_back(std::move(w));
-  for (const auto& w : c.json["warnings"]) warnings.push_back(fmt::format("{}: {}", g.name, w.get<std::string>()));
+  for (const auto& w : c.json["warnings"])
+    warnings.push_back(fmt::format("{}: {}", g.name, w.get<std::string>()));
   return c;
 }
 
@@ -336,7 +349,12 @@ nlohmann::json study_rows(const CampaignGroup& g, const std::vector<PlannedRun>&
     rows.push_back({{"run", p.run->name},
                     {"kn_over_P", j.at("scene").at("dem").at("kn_over_P")},
                     {"mu_p", j.at("scene").at("dem").at("mu_p")},
-                    {"I", I}, {"I_err", eI}, {"mu", mu}, {"mu_err", emu}, {"tau", tau}, {"P", P},
+                    {"I", I},
+                    {"I_err", eI},
+                    {"mu", mu},
+                    {"mu_err", emu},
+                    {"tau", tau},
+                    {"P", P},
                     {"dt", j.at("time_step").at("dt")},
                     {"steps", j.at("steps").at("done")},
                     {"stepping_seconds", j.at("performance").at("stepping_seconds_this_process")},
@@ -372,7 +390,8 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
     const std::string lines = job_lines(runs, opt.program);
     io::write_file_atomic(opt.out / "jobs.txt", lines);
     res.runs_planned = static_cast<int>(std::count(lines.begin(), lines.end(), '\n'));
-    say(fmt::format("pipeline: {} DEM run(s) to do written to {} ({} already complete); run them with any "
+    say(
+        fmt::format("pipeline: {} DEM run(s) to do written to {} ({} already complete); run them with any "
                     "scheduler, then the same command without --plan calibrates and reports",
                     res.runs_planned, (opt.out / "jobs.txt").string(), res.runs_reused));
     res.completed = true;
@@ -398,7 +417,7 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
       if (p.group == &g) gr.run_dirs.push_back(p.dir);
     if (g.calibrate) {
       say(fmt::format("pipeline: calibrating {} ({} runs{})", g.name, gr.run_dirs.size(),
-                      g.mu_only ? ", mu(I) only"
+                      g.mu_only                 ? ", mu(I) only"
                       : g.rheology_from.empty() ? ""
                                                 : fmt::format(", mu(I) from {}", g.rheology_from)));
       try {
@@ -406,8 +425,8 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
         if (!g.rheology_from.empty()) {
           const auto it = calibrated.find(g.rheology_from);
           if (it == calibrated.end())
-            throw InputError(fmt::format("rheology_from = \"{}\": that group has no calibration (see its section)",
-                                         g.rheology_from));
+            throw InputError(fmt::format(
+                "rheology_from = \"{}\": that group has no calibration (see its section)", g.rheology_from));
           law_source = &it->second;
         }
         Calibration gc = calibrate_group(g, runs, opt.out, opt.plot, law_source, report.warnings);

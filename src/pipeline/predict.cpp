@@ -40,11 +40,17 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
     ProfileModelOptions mo;
     mo.wall_exclusion = g.wall_exclusion;  // the same bins as the calibration compared
     const ProfilePrediction m = predict_profile(rheology, p, mo);
-    nlohmann::json row = {{"run", run}, {"status", to_string(m.status)}, {"pressure", m.pressure},
-                          {"Y_b", m.Y_b}, {"tau", m.tau}, {"points", m.points}, {"grid_points", m.grid_points}};
+    nlohmann::json row = {{"run", run},
+                          {"status", to_string(m.status)},
+                          {"pressure", m.pressure},
+                          {"Y_b", m.Y_b},
+                          {"tau", m.tau},
+                          {"points", m.points},
+                          {"grid_points", m.grid_points}};
     if (m.status != FlowStatus::Flowing) {
       row["message"] = m.message;
-      warnings.push_back(fmt::format("{}/{}: no continuum prediction ({}: {})", g.name, run, to_string(m.status), m.message));
+      warnings.push_back(fmt::format("{}/{}: no continuum prediction ({}: {})", g.name, run,
+                                     to_string(m.status), m.message));
       rows.push_back(row);
       continue;
     }
@@ -72,20 +78,30 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
     t.add("u_model", m.u_at_data);
     std::vector<double> used(m.used.begin(), m.used.end());
     t.add("compared", used);
-    io::write_file_atomic(dir / (run + ".csv"),
-                          t.to_text(fmt::format("nlrheo pipeline: DEM profile {} and the continuum prediction with the "
-                                                "calibrated rheology (mu_c = {:.5g}, b = {:.5g}, alpha = {:.5g}, nu = {:.5g}); "
-                                                "model velocity offset {:.4g} eliminated; units d = rho = 1",
-                                                p.source, calibration.at("mu_c").at("value").get<double>(),
-                                                calibration.at("b").at("value").get<double>(),
-                                                calibration.at("alpha").at("value").get<double>(), rheology.nu, m.offset)));
+    io::write_file_atomic(
+        dir / (run + ".csv"),
+        t.to_text(fmt::format("nlrheo pipeline: DEM profile {} and the continuum prediction with the "
+                              "calibrated rheology (mu_c = {:.5g}, b = {:.5g}, alpha = {:.5g}, nu = {:.5g}); "
+                              "model velocity offset {:.4g} eliminated; units d = rho = 1",
+                              p.source, calibration.at("mu_c").at("value").get<double>(),
+                              calibration.at("b").at("value").get<double>(),
+                              calibration.at("alpha").at("value").get<double>(), rheology.nu, m.offset)));
     rows.push_back(row);
-    plot_data.push_back({{"run", run}, {"Y_b", m.Y_b}, {"z", p.z}, {"u", p.u}, {"u_err", p.u_err},
-                         {"z_model", m.z}, {"u_model", m.u}, {"I_model", m.I}, {"H", p.H}, {"Delta", p.Delta}});
+    plot_data.push_back({{"run", run},
+                         {"Y_b", m.Y_b},
+                         {"z", p.z},
+                         {"u", p.u},
+                         {"u_err", p.u_err},
+                         {"z_model", m.z},
+                         {"u_model", m.u},
+                         {"I_model", m.I},
+                         {"H", p.H},
+                         {"Delta", p.Delta}});
   }
   if (plot && !plot_data.empty()) {
     io::write_file_atomic(dir / "predictions_data.json", io::to_json_text(plot_data));
-    const auto r = io::run_plot("predictions", {(dir / "predictions_data.json").string(), (dir / "predictions.png").string()});
+    const auto r = io::run_plot(
+        "predictions", {(dir / "predictions_data.json").string(), (dir / "predictions.png").string()});
     if (!r.ok) warnings.push_back(r.message);
   }
   return rows;

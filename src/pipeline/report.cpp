@@ -78,9 +78,11 @@ constexpr std::pair<const char*, const char*> kEstimators[] = {
 
 std::string estimator_without_value(const std::string& key) {
   if (key == "sinh_lengths")
-    return "no value: every run's sinh length is left out (outside the linear window, degenerate or at yield; "
+    return "no value: every run's sinh length is left out (outside the linear window, degenerate or at "
+           "yield; "
            "see the runs listed below)";
-  if (key == "bulk_creep") return "no value: no run's bulk determines nu (fit failed, or its error exceeds nu)";
+  if (key == "bulk_creep")
+    return "no value: no run's bulk determines nu (fit failed, or its error exceeds nu)";
   return "no value: the whole-profile fit did not converge (calibration.json nu_nonlinear.message)";
 }
 
@@ -90,11 +92,13 @@ std::string law_provenance(const GroupReport& g) {
   double I_lo = INFINITY, I_hi = 0;
   int n = 0;
   for (const auto& p : cal.at("profiles"))
-    if (p.value("in_mu_fit", false)) ++n, I_lo = std::min(I_lo, num(p, "I")), I_hi = std::max(I_hi, num(p, "I"));
+    if (p.value("in_mu_fit", false))
+      ++n, I_lo = std::min(I_lo, num(p, "I")), I_hi = std::max(I_hi, num(p, "I"));
   const auto& f = cal.at("mu_fit");
   const int dof = f.value("dof", 0);
-  return fmt::format("{}: {} {}runs, I = {:.2g} … {:.2g}{}", g.group->name, n, g.group->mu_only ? "uniform-shear " : "",
-                     I_lo, I_hi, dof > 0 ? fmt::format(", chi2/dof = {:.2g}", num(f, "chi2") / dof) : std::string());
+  return fmt::format("{}: {} {}runs, I = {:.2g} … {:.2g}{}", g.group->name, n,
+                     g.group->mu_only ? "uniform-shear " : "", I_lo, I_hi,
+                     dof > 0 ? fmt::format(", chi2/dof = {:.2g}", num(f, "chi2") / dof) : std::string());
 }
 
 // (1) The calibration against the paper: one table per calibrated group that is not only the
@@ -114,9 +118,12 @@ void result_section(std::ostringstream& md, const ReportInput& in) {
     }
     const auto& cal = g.calibration;
     const ReferenceValues* paper = g.group->paper ? &*g.group->paper : nullptr;
-    const GroupReport* law_group = g.group->rheology_from.empty() ? &g : find_group(in, g.group->rheology_from);
-    md << fmt::format("**{}**\n\n| parameter | this campaign | paper | difference | from |\n| --- | --- | --- | --- | --- |\n",
-                      g.group->name);
+    const GroupReport* law_group =
+        g.group->rheology_from.empty() ? &g : find_group(in, g.group->rheology_from);
+    md << fmt::format(
+        "**{}**\n\n| parameter | this campaign | paper | difference | from |\n| --- | --- | --- | --- | --- "
+        "|\n",
+        g.group->name);
     auto law_row = [&](const char* key, double ref) {
       const auto& p = cal.at(key);
       std::string v = pm(num(p, "value"), num(p, "error"));
@@ -143,16 +150,20 @@ void result_section(std::ostringstream& md, const ReportInput& in) {
                           g.group->name, e.value("n_profiles", 0), g.run_dirs.size(), what);
       }
     } else if (cal.contains("nu") && cal.at("nu").is_object()) {
-      md << fmt::format("| nu | {} | {} | {} | {} |\n", pm(num(cal.at("nu"), "value"), num(cal.at("nu"), "error")),
-                        paper_nu, paper ? difference(num(cal.at("nu"), "value"), num(cal.at("nu"), "error"), paper->nu) : "–",
-                        g.group->name);
+      md << fmt::format(
+          "| nu | {} | {} | {} | {} |\n", pm(num(cal.at("nu"), "value"), num(cal.at("nu"), "error")),
+          paper_nu,
+          paper ? difference(num(cal.at("nu"), "value"), num(cal.at("nu"), "error"), paper->nu) : "–",
+          g.group->name);
     }
     md << "\n";
     if (cal.contains("nu") && cal.at("nu").is_object() && cal.at("nu").contains("estimator"))
-      md << fmt::format("The calibrated nu (in `{}/calibration/rheology.toml` and the predictions) is the {} estimate "
-                        "({}). A good estimator gives the same nu in every run (nu_by_run.png).\n\n",
-                        g.group->name, cal.at("nu").value("estimator", ""), cal.at("nu").value("why", ""));
-    if (law_group != &g && law_group && !law_group->group->note.empty()) md << law_group->group->note << "\n\n";
+      md << fmt::format(
+          "The calibrated nu (in `{}/calibration/rheology.toml` and the predictions) is the {} estimate "
+          "({}). A good estimator gives the same nu in every run (nu_by_run.png).\n\n",
+          g.group->name, cal.at("nu").value("estimator", ""), cal.at("nu").value("why", ""));
+    if (law_group != &g && law_group && !law_group->group->note.empty())
+      md << law_group->group->note << "\n\n";
     if (!g.group->note.empty()) md << g.group->note << "\n\n";
   }
   if (!any) md << "No group of this campaign is calibrated (studies only; tables below).\n\n";
@@ -165,13 +176,16 @@ void figures_section(std::ostringstream& md, const ReportInput& in, bool plots) 
   for (const auto& g : in.groups) {
     if (!g.calibrated) continue;
     const std::string c = g.group->name + "/calibration";
-    f << fmt::format("![{0}: {2}]({1}/mu_I.png)\n", g.group->name, c,
-                     g.group->rheology_from.empty() ? "mu(I)" : "its runs against the mu(I) of " + g.group->rheology_from);
+    f << fmt::format(
+        "![{0}: {2}]({1}/mu_I.png)\n", g.group->name, c,
+        g.group->rheology_from.empty() ? "mu(I)" : "its runs against the mu(I) of " + g.group->rheology_from);
     if (g.group->mu_only) continue;
     f << fmt::format("![{0}: nu per run and estimator]({1}/nu_by_run.png)\n", g.group->name, c);
     if (!g.predictions.empty())
-      f << fmt::format("![{0}: DEM and calibrated continuum]({0}/predictions/predictions.png)\n", g.group->name);
-    f << fmt::format("![{0}: l(Y_b)]({1}/ell_Y.png)\n![{0}: sinh fits]({1}/profiles.png)\n", g.group->name, c);
+      f << fmt::format("![{0}: DEM and calibrated continuum]({0}/predictions/predictions.png)\n",
+                       g.group->name);
+    f << fmt::format("![{0}: l(Y_b)]({1}/ell_Y.png)\n![{0}: sinh fits]({1}/profiles.png)\n", g.group->name,
+                     c);
   }
   if (!f.str().empty()) md << "## Figures\n\n" << f.str() << "\n";
 }
@@ -182,15 +196,17 @@ std::vector<std::string> run_problems(const json& cal, const json& profile, cons
   const std::string name = run_name(profile.value("source", ""));
   if (has_flag(profile, "fit_failed")) why.push_back("its sinh fit did not converge");
   else if (has_flag(profile, "degenerate"))
-    why.push_back(fmt::format("its sinh fit is degenerate (l = {:.3g} d: longer than H/2 or shorter than a bin, so "
-                              "l and gamma_dot_inf cannot be told apart)",
-                              num(profile, "ell")));
-  if (has_flag(profile, "linear_bulk")) why.push_back("its bulk is linear within the errors, so I is the bulk slope's");
+    why.push_back(
+        fmt::format("its sinh fit is degenerate (l = {:.3g} d: longer than H/2 or shorter than a bin, so "
+                    "l and gamma_dot_inf cannot be told apart)",
+                    num(profile, "ell")));
+  if (has_flag(profile, "linear_bulk"))
+    why.push_back("its bulk is linear within the errors, so I is the bulk slope's");
   if (has_flag(profile, "nonlinear") && !has_flag(profile, "degenerate") && !has_flag(profile, "fit_failed"))
-    why.push_back(fmt::format("it is outside the linear window (measure {:.2g} > {:.2g}: the buffers drive the bulk "
-                              "beyond linear response, so its sinh length is not l_< or l_>)",
-                              num(profile, "linear_window"),
-                              num(cal.value("options", json::object()), "linear_window_max")));
+    why.push_back(fmt::format(
+        "it is outside the linear window (measure {:.2g} > {:.2g}: the buffers drive the bulk "
+        "beyond linear response, so its sinh length is not l_< or l_>)",
+        num(profile, "linear_window"), num(cal.value("options", json::object()), "linear_window_max")));
   if (has_flag(profile, "at_yield")) why.push_back("its Y_b is at 1, where l diverges");
   if (cal.contains("nu_estimates"))
     for (const auto& [key, what] : kEstimators) {
@@ -198,8 +214,9 @@ std::vector<std::string> run_problems(const json& cal, const json& profile, cons
       for (const auto& r : cal.at("nu_estimates").at(key).value("per_run", json::array()))
         if (run_name(r.value("run", "")) == name && !r.value("used", true))
           why.push_back(fmt::format("{} left it out ({})", key,
-                                    r.value("converged", true) ? "its nu error exceeds nu"
-                                                               : r.value("message", std::string("did not converge"))));
+                                    r.value("converged", true)
+                                        ? "its nu error exceeds nu"
+                                        : r.value("message", std::string("did not converge"))));
     }
   if (prediction.is_object() && prediction.value("status", "") != "flowing")
     why.push_back(fmt::format("the continuum prediction is {}", prediction.value("status", "failed")));
@@ -234,10 +251,11 @@ void problems_section(std::ostringstream& md, const ReportInput& in) {
       creep += has_flag(p, "gamma_dot_inf_below_yield");
     }
     if (creep > 0)
-      remarks << fmt::format("- {}: in {} of {} runs below yield the sinh fit finds a bulk rate gamma_dot_inf more than "
-                             "3 errors above 0, which the theory forbids below yield: the bulk creeps on a floor, and "
-                             "the sinh form reads the edge layer as l. bulk_creep fits that bulk with I_b = 0.\n",
-                             g.group->name, creep, below);
+      remarks << fmt::format(
+          "- {}: in {} of {} runs below yield the sinh fit finds a bulk rate gamma_dot_inf more than "
+          "3 errors above 0, which the theory forbids below yield: the bulk creeps on a floor, and "
+          "the sinh form reads the edge layer as l. bulk_creep fits that bulk with I_b = 0.\n",
+          g.group->name, creep, below);
   }
   if (list.str().empty() && remarks.str().empty()) return;
   md << "## Runs whose fits failed or were left out\n\n";
@@ -250,12 +268,14 @@ void problems_section(std::ostringstream& md, const ReportInput& in) {
 void calibrated_detail(std::ostringstream& md, const GroupReport& g) {
   const auto& cal = g.calibration;
   if (g.group->mu_only) {
-    md << "Uniform shear: mu = tau/P_b, I from the bulk (the sinh fit's gamma_dot_inf, or the bulk slope where the "
+    md << "Uniform shear: mu = tau/P_b, I from the bulk (the sinh fit's gamma_dot_inf, or the bulk slope "
+          "where the "
           "bulk is linear: no relaxation is expected without buffers).\n\n"
           "| run | I | mu | I from | in the mu(I) fit |\n| --- | --- | --- | --- | --- |\n";
     for (const auto& p : cal.at("profiles"))
-      md << fmt::format("| {} | {} | {} | {} | {} |\n", run_name(p.value("source", "")), pm(num(p, "I"), num(p, "I_err")),
-                        pm(num(p, "mu"), num(p, "mu_err")), p.value("linear_bulk", false) ? "bulk slope" : "sinh fit",
+      md << fmt::format("| {} | {} | {} | {} | {} |\n", run_name(p.value("source", "")),
+                        pm(num(p, "I"), num(p, "I_err")), pm(num(p, "mu"), num(p, "mu_err")),
+                        p.value("linear_bulk", false) ? "bulk slope" : "sinh fit",
                         p.value("in_mu_fit", false) ? "yes" : "no");
     return;
   }
@@ -268,33 +288,39 @@ void calibrated_detail(std::ostringstream& md, const GroupReport& g) {
             pm(num(r, "nu"), num(r, "nu_err")) + (r.value("used", true) ? "" : " (left out)");
   const auto pred = predictions_by_run(g);
   const double mu_c = num(cal.at("mu_c"), "value");
-  const Rheology law{PowerLaw{mu_c, num(cal.at("b"), "value"), num(cal.at("alpha"), "value")}, num(cal.at("nu"), "value")};
+  const Rheology law{PowerLaw{mu_c, num(cal.at("b"), "value"), num(cal.at("alpha"), "value")},
+                     num(cal.at("nu"), "value")};
   auto model_length = [&](double Y) {  // l_< below, l_> above yield of the calibrated law
     const double l = std::isfinite(Y) && std::isfinite(law.nu) ? relaxation_length(law, Y) : NAN;
     return std::isfinite(l) ? fmt::format("{:.3g}", l) : std::string("–");
   };
-  md << "Y_b = tau/(mu_c P_b) with the calibrated mu_c; I and l from the paper's sinh fit of the bulk (\"–\": the fit "
-        "gives no length, see above); l model = l_< or l_> of the calibrated law; nu per run from each estimator; "
+  md << "Y_b = tau/(mu_c P_b) with the calibrated mu_c; I and l from the paper's sinh fit of the bulk "
+        "(\"–\": the fit "
+        "gives no length, see above); l model = l_< or l_> of the calibrated law; nu per run from each "
+        "estimator; "
         "the prediction compares u over the bins of the non-local fit.\n\n"
-        "| run | Y_b | P_b | tau | I | l sinh [d] | l model [d] | nu sinh_lengths | nu bulk_creep | nu whole_profile | "
-        "prediction rms(u) / chi2 per point |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+        "| run | Y_b | P_b | tau | I | l sinh [d] | l model [d] | nu sinh_lengths | nu bulk_creep | nu "
+        "whole_profile | "
+        "prediction rms(u) / chi2 per point |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
+        "--- |\n";
   for (const auto& p : cal.at("profiles")) {
     const std::string name = run_name(p.value("source", ""));
     const double Y_b = num(p, "mu") / mu_c;
     const bool no_length = has_flag(p, "fit_failed") || has_flag(p, "degenerate");
     std::string prediction = "–";
     if (const auto it = pred.find(name); it != pred.end())
-      prediction = it->second.value("status", "") == "flowing"
-                       ? fmt::format("{:.3g} / {:.3g}", num(it->second, "rms_u"), num(it->second, "chi2_per_point"))
-                       : it->second.value("status", "failed");
+      prediction =
+          it->second.value("status", "") == "flowing"
+              ? fmt::format("{:.3g} / {:.3g}", num(it->second, "rms_u"), num(it->second, "chi2_per_point"))
+              : it->second.value("status", "failed");
     auto nu_cell = [&](const char* k) {
       const auto r = nu_of.find(name);
       return r != nu_of.end() && r->second.count(k) ? r->second.at(k) : std::string("–");
     };
-    md << fmt::format("| {} | {:.3f} | {:.3f} | {:.4f} | {} | {} | {} | {} | {} | {} | {} |\n", name, Y_b, num(p, "P_b"),
-                      num(p, "tau"), pm(num(p, "I"), num(p, "I_err")),
-                      no_length ? "–" : pm(num(p, "ell"), num(p, "ell_err")), model_length(Y_b), nu_cell("sinh_lengths"),
-                      nu_cell("bulk_creep"), nu_cell("whole_profile"), prediction);
+    md << fmt::format("| {} | {:.3f} | {:.3f} | {:.4f} | {} | {} | {} | {} | {} | {} | {} |\n", name, Y_b,
+                      num(p, "P_b"), num(p, "tau"), pm(num(p, "I"), num(p, "I_err")),
+                      no_length ? "–" : pm(num(p, "ell"), num(p, "ell_err")), model_length(Y_b),
+                      nu_cell("sinh_lengths"), nu_cell("bulk_creep"), nu_cell("whole_profile"), prediction);
   }
   if (cal.contains("divergence")) {
     md << "\n";
@@ -306,26 +332,28 @@ void calibrated_detail(std::ostringstream& md, const GroupReport& g) {
       const std::string s(side);
       md << fmt::format("- l ~ |Y_b - 1|^p {} yield{}: {}\n", s.substr(0, 5),
                         s.size() > 5 ? " (every resolved length, nonlinear ones included)" : "",
-                        n < 2 ? fmt::format("not determined ({} usable sinh length{})", n, n == 1 ? "" : "s")
-                              : fmt::format("p = {} from {} points (paper: -1/2)",
-                                            d.at("exponent_error").is_number()
-                                                ? pm(num(d, "exponent"), num(d, "exponent_error"))
-                                                : fmt::format("{:.3g} (two points, exact)", num(d, "exponent")),
-                                            n));
+                        n < 2
+                            ? fmt::format("not determined ({} usable sinh length{})", n, n == 1 ? "" : "s")
+                            : fmt::format("p = {} from {} points (paper: -1/2)",
+                                          d.at("exponent_error").is_number()
+                                              ? pm(num(d, "exponent"), num(d, "exponent_error"))
+                                              : fmt::format("{:.3g} (two points, exact)", num(d, "exponent")),
+                                          n));
     }
   }
   if (cal.contains("window_scan") && !cal.at("window_scan").empty()) {
-    md << fmt::format("\nThe whole-profile fit repeated with other comparison windows (u compared farther than w from "
-                      "the walls; the calibration uses w = {:g} d). Values that move with w mean the model does not "
-                      "describe the profiles near the walls:\n\n",
-                      cal.at("options").value("wall_exclusion", 1.0));
+    md << fmt::format(
+        "\nThe whole-profile fit repeated with other comparison windows (u compared farther than w from "
+        "the walls; the calibration uses w = {:g} d). Values that move with w mean the model does not "
+        "describe the profiles near the walls:\n\n",
+        cal.at("options").value("wall_exclusion", 1.0));
     md << "| w [d] | mu_c | b | alpha | nu | chi2 / dof |\n| --- | --- | --- | --- | --- | --- |\n";
     for (const auto& r : cal.at("window_scan")) {
       auto cell = [&](const char* k) {
         return r.contains(k) ? pm(num(r.at(k), "value"), num(r.at(k), "error")) : std::string("(held)");
       };
-      md << fmt::format("| {:g} | {} | {} | {} | {} | {:.0f} / {}{} |\n", num(r, "wall_exclusion"), cell("mu_c"),
-                        cell("b"), cell("alpha"), cell("nu"), num(r, "chi2"), r.value("dof", 0),
+      md << fmt::format("| {:g} | {} | {} | {} | {} | {:.0f} / {}{} |\n", num(r, "wall_exclusion"),
+                        cell("mu_c"), cell("b"), cell("alpha"), cell("nu"), num(r, "chi2"), r.value("dof", 0),
                         r.value("converged", false) ? "" : " (not converged)");
     }
   }
@@ -334,16 +362,21 @@ void calibrated_detail(std::ostringstream& md, const GroupReport& g) {
 void study_detail(std::ostringstream& md, const GroupReport& g) {
   md << "Uniform shear, mu = tau/P at the walls, I = bulk shear rate d / sqrt(P/rho) (block errors); "
         "cost = CPU seconds of the stepping loop.\n\n"
-     << "| run | k_n/P | mu_p | I | mu | dt | steps | cost [s] |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+     << "| run | k_n/P | mu_p | I | mu | dt | steps | cost [s] |\n| --- | --- | --- | --- | --- | --- | --- "
+        "| --- |\n";
   for (const auto& r : g.study)
-    md << fmt::format("| {} | {:g} | {:g} | {} | {} | {:.3g} | {} | {:.3g} |\n", r.value("run", ""), num(r, "kn_over_P"),
-                      num(r, "mu_p"), pm(num(r, "I"), num(r, "I_err")), pm(num(r, "mu"), num(r, "mu_err")), num(r, "dt"),
-                      r.value("steps", 0ULL), num(r, "stepping_seconds"));
+    md << fmt::format("| {} | {:g} | {:g} | {} | {} | {:.3g} | {} | {:.3g} |\n", r.value("run", ""),
+                      num(r, "kn_over_P"), num(r, "mu_p"), pm(num(r, "I"), num(r, "I_err")),
+                      pm(num(r, "mu"), num(r, "mu_err")), num(r, "dt"), r.value("steps", 0ULL),
+                      num(r, "stepping_seconds"));
 }
 
 json group_json(const GroupReport& g) {
-  json gj = {{"name", g.group->name}, {"scene", g.group->scene}, {"calibrate", g.group->calibrate},
-             {"mu_only", g.group->mu_only}, {"rheology_from", g.group->rheology_from}};
+  json gj = {{"name", g.group->name},
+             {"scene", g.group->scene},
+             {"calibrate", g.group->calibrate},
+             {"mu_only", g.group->mu_only},
+             {"rheology_from", g.group->rheology_from}};
   json runs = json::array();
   for (const auto& d : g.run_dirs) runs.push_back(d.string());
   gj["runs"] = runs;
@@ -364,7 +397,8 @@ json group_json(const GroupReport& g) {
     if (g.calibration.contains(k)) v[k] = g.calibration.at(k);
   if (g.calibration.contains("nu_estimates"))  // the combined values; per run in calibration.json
     for (const auto& [name, e] : g.calibration.at("nu_estimates").items())
-      v["nu_estimates"][name] = {{"value", e.at("value")}, {"error", e.value("error_scatter", e.at("error"))},
+      v["nu_estimates"][name] = {{"value", e.at("value")},
+                                 {"error", e.value("error_scatter", e.at("error"))},
                                  {"n_profiles", e.at("n_profiles")}};
   gj["calibration"] = v;
   gj["calibration_file"] = (fs::path(g.group->name) / "calibration" / "calibration.json").string();
@@ -379,9 +413,10 @@ json write_report(const ReportInput& in) {
   std::ostringstream md;
   md << "# nlrheo pipeline report\n\n";
   if (!c.title.empty()) md << c.title << "\n\n";
-  md << fmt::format("Campaign `{}`, program nlrheo {} ({}), written {}, {} hardware threads. Units d = rho = 1, "
-                    "stresses in P_w, time in d sqrt(rho/P_w).\n\n",
-                    c.source_name, kVersion, kGitRevision, utc_now(), std::thread::hardware_concurrency());
+  md << fmt::format(
+      "Campaign `{}`, program nlrheo {} ({}), written {}, {} hardware threads. Units d = rho = 1, "
+      "stresses in P_w, time in d sqrt(rho/P_w).\n\n",
+      c.source_name, kVersion, kGitRevision, utc_now(), std::thread::hardware_concurrency());
   result_section(md, in);
   figures_section(md, in, in.plots);
   problems_section(md, in);

@@ -58,7 +58,8 @@ Rheology read_rheology(ParamReader& p) {
     PowerLaw l{};
     l.mu_c = p.positive("rheology.mu_c", p.get_double("rheology.mu_c"));
     l.b = p.positive("rheology.b", p.get_double("rheology.b"));
-    l.alpha = in_range(p, "rheology.alpha", p.positive("rheology.alpha", p.get_double("rheology.alpha")), ranges::kAlpha);
+    l.alpha = in_range(p, "rheology.alpha", p.positive("rheology.alpha", p.get_double("rheology.alpha")),
+                       ranges::kAlpha);
     r.law = l;
   } else {
     JopLaw l{};

@@ -14,8 +14,8 @@ namespace nlrheo {
 struct ParamReader::Impl {
   toml::table root;
   std::string source;
-  std::set<std::string, std::less<>> read;       // keys consumed by the model builders
-  std::set<std::string, std::less<>> overridden; // keys set with --set
+  std::set<std::string, std::less<>> read;        // keys consumed by the model builders
+  std::set<std::string, std::less<>> overridden;  // keys set with --set
   nlohmann::json resolved = nlohmann::json::object();
 
   const toml::node* find(std::string_view key) const { return root.at_path(key).node(); }
@@ -51,8 +51,8 @@ ParamReader ParamReader::from_file(const std::filesystem::path& path) {
   try {
     r.impl_->root = toml::parse_file(path.string());
   } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", path.string(),
-                                 e.source().begin.line, e.source().begin.column, e.description()));
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", path.string(), e.source().begin.line,
+                                 e.source().begin.column, e.description()));
   }
   return r;
 }
@@ -63,8 +63,8 @@ ParamReader ParamReader::from_string(std::string_view text, std::string source_n
   try {
     r.impl_->root = toml::parse(text, r.impl_->source);
   } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", r.impl_->source,
-                                 e.source().begin.line, e.source().begin.column, e.description()));
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", r.impl_->source, e.source().begin.line,
+                                 e.source().begin.column, e.description()));
   }
   return r;
 }
@@ -161,7 +161,8 @@ double ParamReader::get_double(std::string_view key) {
   if (!std::isfinite(*v)) fail(key, "must be finite");
   // Subnormal numbers (|x| < 2.2e-308, not 0) are no physical value in units of d, rho and P,
   // and their reciprocal overflows: refused here once, for every key.
-  if (std::fpclassify(*v) == FP_SUBNORMAL) fail(key, "must be 0 or of magnitude >= 2.2e-308 (a subnormal number)");
+  if (std::fpclassify(*v) == FP_SUBNORMAL)
+    fail(key, "must be 0 or of magnitude >= 2.2e-308 (a subnormal number)");
   impl_->record(key, *v);
   return *v;
 }
@@ -226,8 +227,7 @@ std::string ParamReader::get_string(std::string_view key, std::string fallback) 
   return get_string(key);
 }
 
-std::string ParamReader::get_choice(std::string_view key,
-                                    std::initializer_list<std::string_view> allowed,
+std::string ParamReader::get_choice(std::string_view key, std::initializer_list<std::string_view> allowed,
                                     std::optional<std::string> fallback) {
   std::string v = (fallback && !has(key)) ? get_string(key, *fallback) : get_string(key);
   for (auto a : allowed)
@@ -281,7 +281,8 @@ void ParamReader::finish() const {
     if (d < best_d) best_d = d, best = k;
   }
   std::string hint = best.empty() ? "" : fmt::format("; did you mean '{}'?", best);
-  throw InputError(fmt::format("{}: unknown key '{}' (not used by this scene){}", where(*unused), *unused, hint));
+  throw InputError(
+      fmt::format("{}: unknown key '{}' (not used by this scene){}", where(*unused), *unused, hint));
 }
 
 const nlohmann::json& ParamReader::resolved() const { return impl_->resolved; }

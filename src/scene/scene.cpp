@@ -84,7 +84,8 @@ BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const s
   if (type == "dirichlet") {
     bc.type = BoundaryType::Dirichlet;
     // I = 0 is a no-flow wall (the incline's rough base is the default one).
-    bc.I = p.non_negative(prefix + ".I", fallback == "dirichlet" ? p.get_double(prefix + ".I", 0.0) : p.get_double(prefix + ".I"));
+    bc.I = p.non_negative(prefix + ".I", fallback == "dirichlet" ? p.get_double(prefix + ".I", 0.0)
+                                                                 : p.get_double(prefix + ".I"));
   } else if (type == "local") {
     bc.type = BoundaryType::Local;
     bc.factor = p.positive(prefix + ".factor", p.get_double(prefix + ".factor", 1.0));
@@ -144,17 +145,19 @@ std::string check_pressure_table(const std::vector<double>& z, const std::vector
 double interpolate_table(const std::vector<double>& z, const std::vector<double>& v, double x) {
   if (x <= z.front()) return v.front();
   if (x >= z.back()) return v.back();
-  const auto k = static_cast<std::size_t>(std::upper_bound(z.begin(), z.end(), x) - z.begin());  // z[k-1] <= x < z[k]
+  const auto k =
+      static_cast<std::size_t>(std::upper_bound(z.begin(), z.end(), x) - z.begin());  // z[k-1] <= x < z[k]
   const double t = (x - z[k - 1]) / (z[k] - z[k - 1]);
   return v[k - 1] + t * (v[k] - v[k - 1]);
 }
 
 Scene read_scene(ParamReader& p) {
   Scene s;
-  const std::string geometry = p.get_choice(
-      "scene.geometry", {"shear_cell", "slab", "incline", "annulus", "chute", "planar_gravity"}, std::string("shear_cell"));
-  for (Geometry g : {Geometry::ShearCell, Geometry::Slab, Geometry::Incline, Geometry::Annulus, Geometry::Chute,
-                     Geometry::PlanarGravity})
+  const std::string geometry =
+      p.get_choice("scene.geometry", {"shear_cell", "slab", "incline", "annulus", "chute", "planar_gravity"},
+                   std::string("shear_cell"));
+  for (Geometry g : {Geometry::ShearCell, Geometry::Slab, Geometry::Incline, Geometry::Annulus,
+                     Geometry::Chute, Geometry::PlanarGravity})
     if (geometry == to_string(g)) s.geometry = g;
   s.rheology = read_rheology(p);
   const double mu_c = critical_friction(s.rheology.law);
@@ -164,7 +167,8 @@ Scene read_scene(ParamReader& p) {
   auto stress_or_velocity = [&](const std::string& Y_key, const std::string& U_key, double& Y) {
     const bool has_Y = p.has(Y_key), has_U = p.has(U_key);
     if (has_Y == has_U)
-      p.fail(has_Y ? U_key : Y_key, fmt::format("give exactly one of {} (stress control) and {} (velocity control)", Y_key, U_key));
+      p.fail(has_Y ? U_key : Y_key,
+             fmt::format("give exactly one of {} (stress control) and {} (velocity control)", Y_key, U_key));
     if (has_Y) {
       Y = p.positive(Y_key, p.get_double(Y_key));
     } else {
@@ -173,7 +177,8 @@ Scene read_scene(ParamReader& p) {
     }
   };
   auto below_mu_max = [&](const std::string& key, double mu) {
-    if (mu >= mu_max) p.fail(key, fmt::format("stress ratio {:.6g} reaches mu_2 = {}: no steady flow", mu, mu_max));
+    if (mu >= mu_max)
+      p.fail(key, fmt::format("stress ratio {:.6g} reaches mu_2 = {}: no steady flow", mu, mu_max));
   };
 
   // The sign rule first (its message as ever), then the range no physical scene leaves.
@@ -188,8 +193,12 @@ Scene read_scene(ParamReader& p) {
       if (p.has("cell.pressure_profile")) {
         // Measured P(z): P_b (the stress scale, tau = Y_b mu_c P_b) defaults to the table at z = 0.
         read_pressure_profile(p, c);
-        if (p.has("cell.P_w")) p.fail("cell.P_w", "not used with cell.pressure_profile (the table gives P at the walls)");
-        c.P_b = scale("cell.P_b", p.positive("cell.P_b", p.get_double("cell.P_b", interpolate_table(c.pressure_z, c.pressure_P, 0.0))));
+        if (p.has("cell.P_w"))
+          p.fail("cell.P_w", "not used with cell.pressure_profile (the table gives P at the walls)");
+        c.P_b =
+            scale("cell.P_b",
+                  p.positive("cell.P_b",
+                             p.get_double("cell.P_b", interpolate_table(c.pressure_z, c.pressure_P, 0.0))));
         c.P_w = std::min(c.pressure_P.front(), c.pressure_P.back());
         stress_or_velocity("cell.Y_b", "cell.U_w", c.Y_b);
         const double P_min = *std::min_element(c.pressure_P.begin(), c.pressure_P.end());
@@ -199,7 +208,9 @@ Scene read_scene(ParamReader& p) {
       c.P_b = scale("cell.P_b", p.positive("cell.P_b", p.get_double("cell.P_b", c.P_b)));
       c.P_w = scale("cell.P_w", p.positive("cell.P_w", p.get_double("cell.P_w")));
       stress_or_velocity("cell.Y_b", "cell.U_w", c.Y_b);
-      if (c.P_w > c.P_b) p.fail("cell.P_w", fmt::format("must be <= cell.P_b = {} (the buffers raise P towards the bulk)", c.P_b));
+      if (c.P_w > c.P_b)
+        p.fail("cell.P_w",
+               fmt::format("must be <= cell.P_b = {} (the buffers raise P towards the bulk)", c.P_b));
       if (!s.U_target) below_mu_max("cell.Y_b", c.Y_b * mu_c * c.P_b / c.P_w);
       break;
     }
@@ -243,8 +254,10 @@ Scene read_scene(ParamReader& p) {
     case Geometry::PlanarGravity: {
       auto& g = s.gravity;
       g.L = length("planar_gravity.L", p.positive("planar_gravity.L", p.get_double("planar_gravity.L")));
-      g.P_top = scale("planar_gravity.P_top", p.positive("planar_gravity.P_top", p.get_double("planar_gravity.P_top", g.P_top)));
-      g.phi_g = scale("planar_gravity.phi_g", p.non_negative("planar_gravity.phi_g", p.get_double("planar_gravity.phi_g")));
+      g.P_top = scale("planar_gravity.P_top",
+                      p.positive("planar_gravity.P_top", p.get_double("planar_gravity.P_top", g.P_top)));
+      g.phi_g = scale("planar_gravity.phi_g",
+                      p.non_negative("planar_gravity.phi_g", p.get_double("planar_gravity.phi_g")));
       stress_or_velocity("planar_gravity.Y_top", "planar_gravity.U_w", g.Y_top);
       if (!s.U_target) below_mu_max("planar_gravity.Y_top", g.Y_top * mu_c);
       break;
@@ -269,13 +282,16 @@ Scene read_scene(ParamReader& p) {
   // Numerov's compact scheme is for I'' = F(z, I); the polar Laplacian has a first-derivative
   // term, so the annulus is second order.
   const bool polar = s.geometry == Geometry::Annulus;
-  const std::string scheme =
-      p.get_choice("solver.scheme", {"compact4", "second_order", "compact6"}, std::string(polar ? "second_order" : "compact4"));
-  o.scheme = scheme == "compact4" ? Scheme::Compact4 : scheme == "compact6" ? Scheme::Compact6 : Scheme::SecondOrder;
+  const std::string scheme = p.get_choice("solver.scheme", {"compact4", "second_order", "compact6"},
+                                          std::string(polar ? "second_order" : "compact4"));
+  o.scheme = scheme == "compact4"   ? Scheme::Compact4
+             : scheme == "compact6" ? Scheme::Compact6
+                                    : Scheme::SecondOrder;
   const bool numerov = o.scheme == Scheme::Compact4 || o.scheme == Scheme::Compact6;
   if (polar && numerov)
-    p.fail("solver.scheme", fmt::format("\"{}\" is not available for the annulus (polar Laplacian); use \"second_order\"",
-                                        scheme));
+    p.fail("solver.scheme",
+           fmt::format("\"{}\" is not available for the annulus (polar Laplacian); use \"second_order\"",
+                       scheme));
   // compact6's correction uses six-point one-sided stencils at the walls.
   if (o.scheme == Scheme::Compact6 && s.n < 7) p.fail("grid.n", "must be >= 7 for \"compact6\"");
   o.tolerance = p.positive("solver.tolerance", p.get_double("solver.tolerance", o.tolerance));
@@ -283,7 +299,9 @@ Scene read_scene(ParamReader& p) {
   if (it < 1 || it > 10000) p.fail("solver.max_iterations", "must be in [1, 10000]");
   o.max_iterations = static_cast<int>(it);
   const std::string pt = p.get_choice("solver.pseudo_time", {"auto", "always", "never"}, std::string("auto"));
-  o.pseudo_time = pt == "always" ? PseudoTimeMode::Always : pt == "never" ? PseudoTimeMode::Never : PseudoTimeMode::Auto;
+  o.pseudo_time = pt == "always"  ? PseudoTimeMode::Always
+                  : pt == "never" ? PseudoTimeMode::Never
+                                  : PseudoTimeMode::Auto;
   o.verbose = p.get_bool("solver.verbose", false);
 
   // A "local" wall needs flow there: I_loc(Y_wall) > 0.
@@ -295,12 +313,14 @@ Scene read_scene(ParamReader& p) {
     const double span = f.z.back() - f.z.front();
     p.fail("grid.n", fmt::format("grid too coarse for \"{}\": h = {:.4g} d > sqrt(12 nu * {}) = {:.4g} d; "
                                  "use grid.n >= {} or solver.scheme = \"second_order\"",
-                                 scheme, f.h, kCompact4Limit, h_max, static_cast<long long>(std::ceil(span / h_max)) + 1));
+                                 scheme, f.h, kCompact4Limit, h_max,
+                                 static_cast<long long>(std::ceil(span / h_max)) + 1));
   }
   auto check_local = [&](const BoundaryCondition& bc, const std::string& side, double Y) {
     if (bc.type == BoundaryType::Local && !(Y > 1))
-      p.fail("boundary." + side + ".type",
-             fmt::format("\"local\" needs Y > 1 at the wall, where Y = {:.6g} (I_loc = 0); use \"neumann\" or \"dirichlet\"", Y));
+      p.fail("boundary." + side + ".type", fmt::format("\"local\" needs Y > 1 at the wall, where Y = {:.6g} "
+                                                       "(I_loc = 0); use \"neumann\" or \"dirichlet\"",
+                                                       Y));
   };
   check_local(s.bottom, "bottom", f.Y.front());
   check_local(s.top, "top", f.Y.back());
@@ -312,7 +332,9 @@ Scene read_scene(ParamReader& p) {
   if (s.rheology.nu == 0 && ((s.bottom.type == BoundaryType::Dirichlet && s.bottom.I > 0) ||
                              (s.top.type == BoundaryType::Dirichlet && s.top.I > 0))) {
     // The local rheology is algebraic: a Dirichlet value could not be honoured.
-    p.fail("rheology.nu", "= 0 is the local rheology, which cannot take a dirichlet wall value; use \"local\" or \"neumann\"");
+    p.fail(
+        "rheology.nu",
+        "= 0 is the local rheology, which cannot take a dirichlet wall value; use \"local\" or \"neumann\"");
   }
   return s;
 }
@@ -366,7 +388,8 @@ StressField1D build_stress_field(const Scene& s) {
     switch (s.geometry) {
       case Geometry::ShearCell:
         f.tau = s.cell.Y_b * mu_c * s.cell.P_b;
-        P = s.cell.tabulated_pressure() ? interpolate_table(s.cell.pressure_z, s.cell.pressure_P, z) : cell_pressure(z);
+        P = s.cell.tabulated_pressure() ? interpolate_table(s.cell.pressure_z, s.cell.pressure_P, z)
+                                        : cell_pressure(z);
         mu = f.tau / P;
         break;
       case Geometry::Slab:

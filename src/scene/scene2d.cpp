@@ -48,7 +48,8 @@ struct Expression2D::Impl {
   std::string key;
 };
 
-Expression2D::Expression2D(const std::string& text, const std::string& key, double L_x, double L_z, double mu_c)
+Expression2D::Expression2D(const std::string& text, const std::string& key, double L_x, double L_z,
+                           double mu_c)
     : impl_(new Impl) {
   impl_->key = key;
   try {
@@ -76,7 +77,8 @@ double Expression2D::operator()(double x, double z) const {
   try {
     return impl_->parser.Eval();
   } catch (const mu::Parser::exception_type& e) {
-    throw InputError(fmt::format("{}: cannot evaluate at (x, z) = ({}, {}): {}", impl_->key, x, z, e.GetMsg()));
+    throw InputError(
+        fmt::format("{}: cannot evaluate at (x, z) = ({}, {}): {}", impl_->key, x, z, e.GetMsg()));
   }
 }
 
@@ -98,7 +100,8 @@ std::string read_expression(ParamReader& p, const std::string& key, const char* 
 /// The stress field read from a CSV grid: columns x, z and the named values, bilinear.
 class GridFile {
  public:
-  GridFile(ParamReader& p, const std::string& key, const std::filesystem::path& path) : key_(key), path_(path) {
+  GridFile(ParamReader& p, const std::string& key, const std::filesystem::path& path)
+      : key_(key), path_(path) {
     table_ = io::read_csv(path);
     auto col = [&](const std::string& name) -> const std::vector<double>* {
       for (std::size_t k = 0; k < table_.names.size(); ++k)
@@ -127,12 +130,14 @@ class GridFile {
   }
   /// Bilinear value of column `name` at (x, z); InputError outside the file's rectangle.
   double at(const std::string& name, double x, double z) const {
-    const auto k = static_cast<std::size_t>(std::find(table_.names.begin(), table_.names.end(), name) - table_.names.begin());
+    const auto k = static_cast<std::size_t>(std::find(table_.names.begin(), table_.names.end(), name) -
+                                            table_.names.begin());
     const auto& c = table_.columns[k];
     auto [i, tx] = bracket(ux_, x, "x");
     auto [j, tz] = bracket(uz_, z, "z");
     auto v = [&](std::size_t a, std::size_t b) { return c[slot_[b * ux_.size() + a]]; };
-    return (1 - tz) * ((1 - tx) * v(i, j) + tx * v(i + 1, j)) + tz * ((1 - tx) * v(i, j + 1) + tx * v(i + 1, j + 1));
+    return (1 - tz) * ((1 - tx) * v(i, j) + tx * v(i + 1, j)) +
+           tz * ((1 - tx) * v(i, j + 1) + tx * v(i + 1, j + 1));
   }
 
  private:
@@ -147,8 +152,8 @@ class GridFile {
   std::pair<std::size_t, double> bracket(const std::vector<double>& u, double v, const char* axis) const {
     const double span = u.back() - u.front(), slack = 1e-9 * span;
     if (v < u.front() - slack || v > u.back() + slack)
-      throw InputError(fmt::format("{} = \"{}\": grid node {} = {} lies outside the file's range [{}, {}]", key_,
-                                   path_.string(), axis, v, u.front(), u.back()));
+      throw InputError(fmt::format("{} = \"{}\": grid node {} = {} lies outside the file's range [{}, {}]",
+                                   key_, path_.string(), axis, v, u.front(), u.back()));
     v = std::clamp(v, u.front(), u.back());
     std::size_t i = static_cast<std::size_t>(std::upper_bound(u.begin(), u.end(), v) - u.begin());
     i = std::clamp<std::size_t>(i, 1, u.size() - 1) - 1;
@@ -189,10 +194,12 @@ Scene2D read_scene2d(ParamReader& p) {
   auto& f = s.field;
   f.L_x = in_range(p, "field2d.L_x", p.positive("field2d.L_x", p.get_double("field2d.L_x")), ranges::kLength);
   f.L_z = in_range(p, "field2d.L_z", p.positive("field2d.L_z", p.get_double("field2d.L_z")), ranges::kLength);
-  for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top}) s.sides[static_cast<int>(side)] = read_side(p, side);
+  for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top})
+    s.sides[static_cast<int>(side)] = read_side(p, side);
 
   auto pair_periodic = [&](Side a, Side b) {
-    const bool pa = s.side(a).type == Boundary2DType::Periodic, pb = s.side(b).type == Boundary2DType::Periodic;
+    const bool pa = s.side(a).type == Boundary2DType::Periodic,
+               pb = s.side(b).type == Boundary2DType::Periodic;
     if (pa != pb)
       p.fail(fmt::format("boundary.{}.type", to_string(pa ? b : a)),
              fmt::format("must be \"periodic\" too: boundary.{} is periodic (periodic sides come in pairs)",
@@ -210,7 +217,8 @@ Scene2D read_scene2d(ParamReader& p) {
   };
   f.n_x = read_n("grid.n_x");
   f.n_z = read_n("grid.n_z");
-  if (static_cast<double>(f.n_x) * f.n_z > 2.0e9) p.fail("grid.n_x", "n_x * n_z must stay below 2^31 (PETSc indices)");
+  if (static_cast<double>(f.n_x) * f.n_z > 2.0e9)
+    p.fail("grid.n_x", "n_x * n_z must stay below 2^31 (PETSc indices)");
   f.h_x = f.L_x / (f.periodic_x ? f.n_x : f.n_x - 1);
   f.h_z = f.L_z / (f.periodic_z ? f.n_z : f.n_z - 1);
   f.x.resize(f.n_x), f.z.resize(f.n_z);
@@ -222,7 +230,9 @@ Scene2D read_scene2d(ParamReader& p) {
   // ---- the stress field -------------------------------------------------------------------
   const bool has_tau = p.has("field2d.tau"), has_mu = p.has("field2d.mu_a"), has_file = p.has("field2d.file");
   if (has_tau + has_mu + has_file != 1)
-    p.fail(has_file ? "field2d.file" : has_mu ? "field2d.mu_a" : "field2d.tau",
+    p.fail(has_file ? "field2d.file"
+           : has_mu ? "field2d.mu_a"
+                    : "field2d.tau",
            "give exactly one of field2d.tau (with P), field2d.mu_a or field2d.file");
   const std::size_t N = f.size();
   f.P.resize(N), f.mu_a.resize(N), f.Y.resize(N);
@@ -231,11 +241,13 @@ Scene2D read_scene2d(ParamReader& p) {
     stress_key = "field2d.file";
     std::filesystem::path path = p.get_string(stress_key);
     const std::filesystem::path scene_path = p.source_name();
-    if (path.is_relative() && std::filesystem::is_regular_file(scene_path)) path = scene_path.parent_path() / path;
+    if (path.is_relative() && std::filesystem::is_regular_file(scene_path))
+      path = scene_path.parent_path() / path;
     s.stress_source = "file:" + path.string();
     GridFile g(p, stress_key, path);
     const bool mu_form = g.has("mu_a");
-    if (!mu_form && !(g.has("tau") && g.has("P"))) p.fail(stress_key, "the file needs a column mu_a, or columns tau and P");
+    if (!mu_form && !(g.has("tau") && g.has("P")))
+      p.fail(stress_key, "the file needs a column mu_a, or columns tau and P");
     for (int j = 0; j < f.n_z; ++j)
       for (int i = 0; i < f.n_x; ++i) {
         const std::size_t k = f.index(i, j);
@@ -247,7 +259,8 @@ Scene2D read_scene2d(ParamReader& p) {
     stress_key = tau_form ? "field2d.tau" : "field2d.mu_a";
     s.stress_source = tau_form ? "tau/P" : "mu_a";
     const Expression2D main(read_expression(p, stress_key), stress_key, f.L_x, f.L_z, mu_c);
-    const Expression2D pressure(read_expression(p, "field2d.P", tau_form ? nullptr : "1"), "field2d.P", f.L_x, f.L_z, mu_c);
+    const Expression2D pressure(read_expression(p, "field2d.P", tau_form ? nullptr : "1"), "field2d.P", f.L_x,
+                                f.L_z, mu_c);
     for (int j = 0; j < f.n_z; ++j)
       for (int i = 0; i < f.n_x; ++i) {
         const std::size_t k = f.index(i, j);
@@ -260,20 +273,25 @@ Scene2D read_scene2d(ParamReader& p) {
     for (int i = 0; i < f.n_x; ++i) {
       const std::size_t k = f.index(i, j);
       if (!(f.P[k] > 0) || !std::isfinite(f.P[k]))
-        p.fail(has_file ? stress_key : "field2d.P", fmt::format("P = {} at (x, z) = ({}, {}): must be > 0", f.P[k], f.x[i], f.z[j]));
+        p.fail(has_file ? stress_key : "field2d.P",
+               fmt::format("P = {} at (x, z) = ({}, {}): must be > 0", f.P[k], f.x[i], f.z[j]));
       if (!(f.mu_a[k] >= 0) || !std::isfinite(f.mu_a[k]))
-        p.fail(stress_key, fmt::format("tau/P = {} at (x, z) = ({}, {}): must be finite and >= 0 (tau is the magnitude "
-                                       "of the shear stress)", f.mu_a[k], f.x[i], f.z[j]));
+        p.fail(stress_key,
+               fmt::format("tau/P = {} at (x, z) = ({}, {}): must be finite and >= 0 (tau is the magnitude "
+                           "of the shear stress)",
+                           f.mu_a[k], f.x[i], f.z[j]));
       if (f.mu_a[k] >= mu_max)
-        p.fail(stress_key, fmt::format("tau/P = {:.6g} at (x, z) = ({}, {}) reaches mu_2 = {}: no steady flow", f.mu_a[k],
-                                       f.x[i], f.z[j], mu_max));
+        p.fail(stress_key,
+               fmt::format("tau/P = {:.6g} at (x, z) = ({}, {}) reaches mu_2 = {}: no steady flow", f.mu_a[k],
+                           f.x[i], f.z[j], mu_max));
       f.Y[k] = f.mu_a[k] / mu_c;
     }
 
   // ---- anti-plane velocity --------------------------------------------------------------
   s.antiplane = p.get_choice("field2d.velocity", {"none", "antiplane"}, std::string("none")) == "antiplane";
   if (s.antiplane) {
-    const Expression2D dir(read_expression(p, "field2d.direction", "pi/2"), "field2d.direction", f.L_x, f.L_z, mu_c);
+    const Expression2D dir(read_expression(p, "field2d.direction", "pi/2"), "field2d.direction", f.L_x, f.L_z,
+                           mu_c);
     f.direction.resize(N);
     for (int j = 0; j < f.n_z; ++j)
       for (int i = 0; i < f.n_x; ++i) f.direction[f.index(i, j)] = dir(f.x[i], f.z[j]);
@@ -285,9 +303,11 @@ Scene2D read_scene2d(ParamReader& p) {
   for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top}) {
     const Boundary2D& b = s.side(side);
     if (b.type != Boundary2DType::Dirichlet && b.type != Boundary2DType::Local) continue;
-    const std::string key = fmt::format("boundary.{}.{}", to_string(side), b.type == Boundary2DType::Dirichlet ? "I" : "type");
+    const std::string key =
+        fmt::format("boundary.{}.{}", to_string(side), b.type == Boundary2DType::Dirichlet ? "I" : "type");
     std::unique_ptr<Expression2D> expr;
-    if (b.type == Boundary2DType::Dirichlet) expr = std::make_unique<Expression2D>(b.I_expression, key, f.L_x, f.L_z, mu_c);
+    if (b.type == Boundary2DType::Dirichlet)
+      expr = std::make_unique<Expression2D>(b.I_expression, key, f.L_x, f.L_z, mu_c);
     const bool vertical = side == Side::Left || side == Side::Right;
     const int count = vertical ? f.n_z : f.n_x;
     for (int m = 0; m < count; ++m) {
@@ -298,12 +318,16 @@ Scene2D read_scene2d(ParamReader& p) {
       if (expr) {
         I = (*expr)(f.x[i], f.z[j]);
         if (!(I > 0) || !std::isfinite(I))
-          p.fail(key, fmt::format("I = {} at (x, z) = ({}, {}): must be > 0 (the solver works with ln I)", I, f.x[i], f.z[j]));
+          p.fail(key, fmt::format("I = {} at (x, z) = ({}, {}): must be > 0 (the solver works with ln I)", I,
+                                  f.x[i], f.z[j]));
       } else {
         I = I_loc_of(s.rheology.law, f.mu_a[k]);
         if (!(I > 0))
-          p.fail(key, fmt::format("\"local\" needs Y > 1 on the side, where Y = {:.6g} at (x, z) = ({}, {}) (I_loc = 0); "
-                                  "use \"neumann\" or \"dirichlet\"", f.Y[k], f.x[i], f.z[j]));
+          p.fail(key,
+                 fmt::format(
+                     "\"local\" needs Y > 1 on the side, where Y = {:.6g} at (x, z) = ({}, {}) (I_loc = 0); "
+                     "use \"neumann\" or \"dirichlet\"",
+                     f.Y[k], f.x[i], f.z[j]));
       }
       f.s_fixed[k] = std::log(I);
     }
@@ -311,7 +335,9 @@ Scene2D read_scene2d(ParamReader& p) {
   if (s.rheology.nu == 0) {
     for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top})
       if (s.side(side).type == Boundary2DType::Dirichlet)
-        p.fail("rheology.nu", "= 0 is the local rheology, which cannot take a dirichlet side value; use \"local\" or \"neumann\"");
+        p.fail("rheology.nu",
+               "= 0 is the local rheology, which cannot take a dirichlet side value; use \"local\" or "
+               "\"neumann\"");
   }
 
   // ---- solver -------------------------------------------------------------------------------
@@ -321,13 +347,17 @@ Scene2D read_scene2d(ParamReader& p) {
   if (it < 1 || it > 10000) p.fail("solver.max_iterations", "must be in [1, 10000]");
   o.max_iterations = static_cast<int>(it);
   const std::string pt = p.get_choice("solver.pseudo_time", {"auto", "always", "never"}, std::string("auto"));
-  o.pseudo_time = pt == "always" ? Solver2DOptions::PseudoTime::Always
-                  : pt == "never" ? Solver2DOptions::PseudoTime::Never : Solver2DOptions::PseudoTime::Auto;
-  const std::string pc =
-      p.get_choice("solver.preconditioner", {"auto", "mg", "hypre", "gamg", "ilu", "lu"}, std::string("auto"));
-  o.preconditioner = pc == "mg" ? Preconditioner::MG : pc == "hypre" ? Preconditioner::Hypre
-                     : pc == "gamg" ? Preconditioner::GAMG : pc == "ilu" ? Preconditioner::ILU
-                     : pc == "lu" ? Preconditioner::LU : Preconditioner::Auto;
+  o.pseudo_time = pt == "always"  ? Solver2DOptions::PseudoTime::Always
+                  : pt == "never" ? Solver2DOptions::PseudoTime::Never
+                                  : Solver2DOptions::PseudoTime::Auto;
+  const std::string pc = p.get_choice("solver.preconditioner", {"auto", "mg", "hypre", "gamg", "ilu", "lu"},
+                                      std::string("auto"));
+  o.preconditioner = pc == "mg"      ? Preconditioner::MG
+                     : pc == "hypre" ? Preconditioner::Hypre
+                     : pc == "gamg"  ? Preconditioner::GAMG
+                     : pc == "ilu"   ? Preconditioner::ILU
+                     : pc == "lu"    ? Preconditioner::LU
+                                     : Preconditioner::Auto;
   o.ksp_rtol = p.get_double("solver.ksp_rtol", o.ksp_rtol);
   if (!(o.ksp_rtol > 0 && o.ksp_rtol < 1)) p.fail("solver.ksp_rtol", "must be in (0, 1)");
   o.verbose = p.get_bool("solver.verbose", false);

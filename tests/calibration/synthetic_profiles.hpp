@@ -43,7 +43,8 @@ inline calibration::ProfileData synthetic_profile(const PaperLaw& law, double Y_
   Scene scene = read_scene(p);
   p.finish();
   const Solution1D sol = solve_scene(scene);
-  if (sol.status != FlowStatus::Flowing) throw NumericalError("synthetic profile not flowing: " + sol.message);
+  if (sol.status != FlowStatus::Flowing)
+    throw NumericalError("synthetic profile not flowing: " + sol.message);
   calibration::ProfileData d;
   d.source = fmt::format("{}_Y{:.3f}", law.name, Y_b);
   d.format = "csv";

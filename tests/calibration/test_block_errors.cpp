@@ -35,7 +35,8 @@ std::vector<std::vector<double>> make_blocks(const std::vector<double>& z, int n
   std::vector<std::vector<double>> b(static_cast<std::size_t>(nb));
   for (auto& blk : b) {
     const double c = drift * n01(gen);
-    for (double x : z) blk.push_back(calibration::sinh_profile(x, kGd, kEll, 0.0, kEdge, kH) + c + sigma * n01(gen));
+    for (double x : z)
+      blk.push_back(calibration::sinh_profile(x, kGd, kEll, 0.0, kEdge, kH) + c + sigma * n01(gen));
   }
   return b;
 }
@@ -59,13 +60,15 @@ TEST(DeviationErrors, ACommonModeShiftCancelsAndATiltDoesNot) {
   for (double e : deviation_errors(shift, z, kH)) EXPECT_LT(e, 1e-12 * 3);  // round-off, floored
   const auto et = deviation_errors(tilt, z, kH);
   // Bulk bins are symmetric about 0, so m_b = 0 for the tilt: the error is 1e-3 |z| sqrt(2/6).
-  for (std::size_t k = 0; k < z.size(); ++k) EXPECT_NEAR(et[k], 1e-3 * std::fabs(z[k]) * std::sqrt(2.0 / 6.0), 1e-15);
+  for (std::size_t k = 0; k < z.size(); ++k)
+    EXPECT_NEAR(et[k], 1e-3 * std::fabs(z[k]) * std::sqrt(2.0 / 6.0), 1e-15);
 }
 
 TEST(DeviationErrors, RejectsTooFewBlocksAndMismatchedBins) {
   const auto z = grid();
   EXPECT_THROW(deviation_errors({std::vector<double>(z.size(), 1.0)}, z, kH), InputError);
-  EXPECT_THROW(deviation_errors({std::vector<double>(z.size(), 1.0), std::vector<double>(3, 1.0)}, z, kH), InputError);
+  EXPECT_THROW(deviation_errors({std::vector<double>(z.size(), 1.0), std::vector<double>(3, 1.0)}, z, kH),
+               InputError);
 }
 
 TEST(BlockBootstrap, AgreesWithTheFitErrorForIndependentNoise) {
@@ -110,8 +113,8 @@ TEST(BlockBootstrap, AFewRunawayResamplesDoNotSetTheError) {
   const auto err = deviation_errors(blocks, z, kH);
   const auto bs = bootstrap_sinh_fit(z, blocks, err, kH, 400);
   ASSERT_GE(bs.converged, 100);
-  std::printf("runaway resamples: ell err %.3g (16-84), sd %.3g; gd err %.3g, sd %.3g\n", bs.ell_err, bs.ell_sd,
-              bs.gamma_dot_inf_err, bs.gamma_dot_inf_sd);
+  std::printf("runaway resamples: ell err %.3g (16-84), sd %.3g; gd err %.3g, sd %.3g\n", bs.ell_err,
+              bs.ell_sd, bs.gamma_dot_inf_err, bs.gamma_dot_inf_sd);
   EXPECT_LT(bs.ell_err, 0.7 * bs.ell_sd);
   EXPECT_LT(bs.gamma_dot_inf_err, 0.5 * bs.gamma_dot_inf_sd);
   EXPECT_NEAR(bs.ell_err, 0.5 * (bs.ell_p84 - bs.ell_p16), 1e-12);

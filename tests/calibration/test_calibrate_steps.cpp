@@ -19,8 +19,8 @@
 namespace nlrheo {
 namespace {
 namespace fs = std::filesystem;
-using calibration::StepsOptions;
 using calibration::ProfileData;
+using calibration::StepsOptions;
 
 std::vector<ProfileData> synthetic_set(const test::PaperLaw& law) {
   std::vector<ProfileData> v;
@@ -56,11 +56,12 @@ void expect_recovered(const calibration::StepsResult& r, const test::PaperLaw& l
   EXPECT_NEAR(f.b.value / law.b, 1.0, kMuLawRelTol);
   EXPECT_NEAR(f.alpha.value / law.alpha, 1.0, alpha_fixed ? 0.0 : kMuLawRelTol);
   EXPECT_NEAR(r.nu.value / law.nu, 1.0, kNuRelTol);
-  std::printf("[ recovery ] %s alpha %s: mu_c %.2e, b %.2e, alpha %.2e, nu %.2e (relative errors); "
-              "nu %.5g +- %.2g, %zu below + %zu above\n",
-              law.name, alpha_fixed ? "fixed" : "free", f.mu_c.value / law.mu_c - 1, f.b.value / law.b - 1,
-              f.alpha.value / law.alpha - 1, r.nu.value / law.nu - 1, r.nu.value, r.nu.error,
-              r.nu_fit.points_below, r.nu_fit.points_above);
+  std::printf(
+      "[ recovery ] %s alpha %s: mu_c %.2e, b %.2e, alpha %.2e, nu %.2e (relative errors); "
+      "nu %.5g +- %.2g, %zu below + %zu above\n",
+      law.name, alpha_fixed ? "fixed" : "free", f.mu_c.value / law.mu_c - 1, f.b.value / law.b - 1,
+      f.alpha.value / law.alpha - 1, r.nu.value / law.nu - 1, r.nu.value, r.nu.error, r.nu_fit.points_below,
+      r.nu_fit.points_above);
 }
 
 TEST(CalibrateSteps, RecoversFrictionlessLawFromSyntheticProfiles) {
@@ -101,7 +102,8 @@ TEST(CalibrateSteps, MuSelectionStartsPastRepeatedTopRuns) {
   // and the law is still recovered from the above-yield profiles.
   auto set = frictionless_set();
   for (auto& p : set) p.u_err.assign(p.u.size(), 1e-9);
-  const auto top = *std::max_element(set.begin(), set.end(), [](const auto& a, const auto& b) { return a.tau / a.P_b < b.tau / b.P_b; });
+  const auto top = *std::max_element(
+      set.begin(), set.end(), [](const auto& a, const auto& b) { return a.tau / a.P_b < b.tau / b.P_b; });
   for (int k = 0; k < 3; ++k) {
     set.push_back(top);
     set.back().source = top.source + "_repeat" + std::to_string(k);
@@ -206,9 +208,10 @@ TEST(CalibrateSteps, SeededNoiseIsCoveredByTheReportedErrors) {
     ok_nu += within(r.nu, ref.nu.value);
     ok_nu_true += within(r.nu, law.nu);
   }
-  std::printf("[ coverage ] within 2 sigma of the noise-free estimate over %d seeds: mu_c %d, b %d, alpha %d, nu %d "
-              "(nu within 2 sigma of the true value: %d)\n",
-              kSeeds, ok_mu_c, ok_b, ok_alpha, ok_nu, ok_nu_true);
+  std::printf(
+      "[ coverage ] within 2 sigma of the noise-free estimate over %d seeds: mu_c %d, b %d, alpha %d, nu %d "
+      "(nu within 2 sigma of the true value: %d)\n",
+      kSeeds, ok_mu_c, ok_b, ok_alpha, ok_nu, ok_nu_true);
   const int need = static_cast<int>(std::ceil(0.9 * kSeeds));
   EXPECT_GE(ok_mu_c, need);
   EXPECT_GE(ok_b, need);
@@ -221,16 +224,16 @@ TEST(CalibrateSteps, SeededNoiseIsCoveredByTheReportedErrors) {
 struct TempDir {
   fs::path path;
   TempDir() {
-    path = fs::temp_directory_path() / fmt::format("nlrheo_calibrate_steps_{}_{}", ::testing::UnitTest::GetInstance()->current_test_info()->name(), std::rand());
+    path = fs::temp_directory_path() /
+           fmt::format("nlrheo_calibrate_steps_{}_{}",
+                       ::testing::UnitTest::GetInstance()->current_test_info()->name(), std::rand());
     fs::remove_all(path);
     fs::create_directories(path);
   }
   ~TempDir() { fs::remove_all(path); }
 };
 
-void write(const fs::path& p, const std::string& text) {
-  std::ofstream(p) << text;
-}
+void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
 
 /// A LAMMPS fix ave/chunk bin/1d file of profile d (coordinates shifted by +30 as in a box
 /// starting at 2.5) with three timestep blocks u, u + e, u - e.
@@ -244,7 +247,8 @@ std::string lammps_text(const ProfileData& d, double e) {
     const double shift = b == 0 ? 0 : (b == 1 ? e : -e);
     s += fmt::format("{} {} {}\n", 1000 * (b + 1), d.z.size(), 40 * d.z.size());
     for (std::size_t k = 0; k < d.z.size(); ++k)
-      s += fmt::format("  {} {:.17g} 40 {:.17g} 0.8\n", k + 1, d.z[k] + 30, d.u[k] + shift * (1 + d.z[k] / 45));
+      s += fmt::format("  {} {:.17g} 40 {:.17g} 0.8\n", k + 1, d.z[k] + 30,
+                       d.u[k] + shift * (1 + d.z[k] / 45));
   }
   return s;
 }
@@ -254,7 +258,8 @@ TEST(ProfileInputs, LammpsChunkFileParsesAndAveragesTheTimesteps) {
   const auto& d = frictionless_set()[5];
   const double e = 1e-4;
   write(t.path / "prof.dat", lammps_text(d, e));
-  write(t.path / "prof.dat.meta.toml", fmt::format("tau = {:.17g}\nP_b = 1.0\nH = 45.0\nDelta = 5.0\n", d.tau));
+  write(t.path / "prof.dat.meta.toml",
+        fmt::format("tau = {:.17g}\nP_b = 1.0\nH = 45.0\nDelta = 5.0\n", d.tau));
   const ProfileData p = calibration::read_profile(t.path / "prof.dat");
   EXPECT_EQ(p.format, "lammps");
   EXPECT_EQ(p.blocks, 3);
@@ -291,10 +296,12 @@ TEST(ProfileInputs, CsvWithMetadataAndDocumentationIsSkipped) {
   tab.add("z", d.z);
   tab.add("u_x", d.u);
   write(t.path / "a.csv", tab.to_text());
-  write(t.path / "a.csv.meta.toml", fmt::format("tau = {:.17g}\nP_b = 1.0\nH = 45.0\nDelta = 5.0\nz_center = 0\n", d.tau));
+  write(t.path / "a.csv.meta.toml",
+        fmt::format("tau = {:.17g}\nP_b = 1.0\nH = 45.0\nDelta = 5.0\nz_center = 0\n", d.tau));
   write(t.path / "README.md", "# data\n");
   std::vector<std::string> skipped;
-  const auto v = calibration::read_profile_inputs({t.path / "README.md", t.path / "a.csv", t.path / "a.csv.meta.toml"}, &skipped);
+  const auto v = calibration::read_profile_inputs(
+      {t.path / "README.md", t.path / "a.csv", t.path / "a.csv.meta.toml"}, &skipped);
   ASSERT_EQ(v.size(), 1u);
   EXPECT_EQ(skipped.size(), 1u);
   EXPECT_EQ(v[0].format, "csv");
@@ -313,10 +320,12 @@ TEST(ProfileInputs, DemRunFolderGivesTauPbAndErrors) {
   tab.add("u_x", d.u);
   tab.add("u_x_err", std::vector<double>(n, 1e-6));
   std::vector<double> szz(n), szz_err(n, 0.02);
-  for (std::size_t k = 0; k < n; ++k) szz[k] = std::fabs(d.z[k]) <= 22.5 ? 1.1 : 0.7;  // P_b = 1.1 in the bulk
+  for (std::size_t k = 0; k < n; ++k)
+    szz[k] = std::fabs(d.z[k]) <= 22.5 ? 1.1 : 0.7;  // P_b = 1.1 in the bulk
   tab.add("sigma_zz", szz);
   tab.add("sigma_zz_err", szz_err);
-  for (const char* c : {"sigma_xz", "sigma_xz_err", "sigma_xx", "sigma_xx_err", "Y", "Y_err"}) tab.add(c, std::vector<double>(n, 0.0));
+  for (const char* c : {"sigma_xz", "sigma_xz_err", "sigma_xx", "sigma_xx_err", "Y", "Y_err"})
+    tab.add(c, std::vector<double>(n, 0.0));
   write(t.path / "profiles.csv", tab.to_text("nlrheo dem"));
   write(t.path / "run.json", R"({"scene": {"cell": {"H": 45.0, "Delta": 5.0}},
     "walls": {"shear_stress_top": {"mean": 0.15, "stderr": 0.004}, "shear_stress_bottom": {"mean": -0.13, "stderr": 0.003}}})");
@@ -336,7 +345,8 @@ void expect_input_error(const std::function<void()>& f, std::vector<std::string>
     ADD_FAILURE() << "no InputError";
   } catch (const InputError& e) {
     const std::string m = e.what();
-    for (const auto& s : must_contain) EXPECT_NE(m.find(s), std::string::npos) << "'" << s << "' not in: " << m;
+    for (const auto& s : must_contain)
+      EXPECT_NE(m.find(s), std::string::npos) << "'" << s << "' not in: " << m;
   }
 }
 
@@ -360,7 +370,8 @@ TEST(ProfileInputs, MalformedFilesNameTheFileAndTheColumnOrKey) {
   // metadata key missing, unknown key, no metadata file at all
   write(t.path / "nokey.dat", lammps_text(d, 0));
   write(t.path / "nokey.dat.meta.toml", "P_b = 1\nH = 45\nDelta = 5\n");
-  expect_input_error([&] { calibration::read_profile(t.path / "nokey.dat"); }, {"nokey.dat.meta.toml", "tau"});
+  expect_input_error([&] { calibration::read_profile(t.path / "nokey.dat"); },
+                     {"nokey.dat.meta.toml", "tau"});
   write(t.path / "nokey.dat.meta.toml", "tau = 0.1\nP_b = 1\nH = 45\nDelta = 5\nHH = 3\n");
   expect_input_error([&] { calibration::read_profile(t.path / "nokey.dat"); }, {"nokey.dat.meta.toml", "HH"});
   write(t.path / "nometa.dat", lammps_text(d, 0));
@@ -397,13 +408,17 @@ TEST(CalibrateStepsData, SyntheticExampleDataSet) {
       tab.add("z", z);
       tab.add("u_x", u);
       const std::string name = p.source + ".csv";
-      io::write_file_atomic(dir / name, tab.to_text(fmt::format(
-          "synthetic shear-cell profile from nlrheo's 1D solver: {} paper law mu_c={} b={} alpha={} nu={}; "
-          "scene in tests/calibration/synthetic_profiles.hpp; units d = rho = P_b = 1", law.name, law.mu_c, law.b,
-          law.alpha, law.nu)));
-      io::write_file_atomic(dir / (name + ".meta.toml"),
-                            fmt::format("# metadata for {}\nformat = \"csv\"\ntau = {:.17g}\nP_b = 1.0\nH = {}\nDelta = {}\n"
-                                        "z_center = 0.0\n", name, p.tau, p.H, p.Delta));
+      io::write_file_atomic(dir / name,
+                            tab.to_text(fmt::format(
+                                "synthetic shear-cell profile from nlrheo's 1D solver: {} paper law mu_c={} "
+                                "b={} alpha={} nu={}; "
+                                "scene in tests/calibration/synthetic_profiles.hpp; units d = rho = P_b = 1",
+                                law.name, law.mu_c, law.b, law.alpha, law.nu)));
+      io::write_file_atomic(
+          dir / (name + ".meta.toml"),
+          fmt::format("# metadata for {}\nformat = \"csv\"\ntau = {:.17g}\nP_b = 1.0\nH = {}\nDelta = {}\n"
+                      "z_center = 0.0\n",
+                      name, p.tau, p.H, p.Delta));
     }
     GTEST_SKIP() << "wrote " << dir;
   }

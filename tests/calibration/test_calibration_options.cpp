@@ -58,12 +58,14 @@ TEST(CalibrationOptions, EveryBrokenRuleIsListedOnce) {
   o.nu_estimator = "bulk_creep";
   std::vector<K> keys;
   for (const auto& b : o.broken_rules()) keys.push_back(b.key);
-  EXPECT_EQ(keys, (std::vector<K>{K::LinearWindow, K::WallExclusion, K::WindowScan, K::MuOnly, K::NonlinearFit,
-                                  K::BulkMargin, K::CreepWindow, K::CreepMuCScan, K::NuEstimator}));
+  EXPECT_EQ(keys,
+            (std::vector<K>{K::LinearWindow, K::WallExclusion, K::WindowScan, K::MuOnly, K::NonlinearFit,
+                            K::BulkMargin, K::CreepWindow, K::CreepMuCScan, K::NuEstimator}));
   EXPECT_EQ(o.broken_rules(flag)[2].text, "entry -2: must be >= 0 (grain diameters)");
-  EXPECT_EQ(o.broken_rules(flag).back().text,
-            "= bulk_creep with --nonlinear-fit = all: the top level would mix nu of one estimator with mu(I) of "
-            "another; use --nonlinear-fit = nu");
+  EXPECT_EQ(
+      o.broken_rules(flag).back().text,
+      "= bulk_creep with --nonlinear-fit = all: the top level would mix nu of one estimator with mu(I) of "
+      "another; use --nonlinear-fit = nu");
 }
 
 }  // namespace

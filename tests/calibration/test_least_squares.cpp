@@ -73,9 +73,7 @@ TEST(LeastSquares, RosenbrockFromAFarStart) {
     r[0] = 10 * (p[1] - p[0] * p[0]);
     r[1] = 1 - p[0];
   };
-  pr.jacobian = [](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
-    J << -20 * p[0], 10, -1, 0;
-  };
+  pr.jacobian = [](const Eigen::VectorXd& p, Eigen::MatrixXd& J) { J << -20 * p[0], 10, -1, 0; };
   Eigen::VectorXd p0(2);
   p0 << -1.2, 1.0;
   const auto r = nc::solve_least_squares(pr, p0, {}, false);

@@ -12,9 +12,9 @@
 #include <random>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdlib>
 #include <sstream>
@@ -51,7 +51,8 @@ Solution1D solve_text(const std::string& text) {
 /// analytic strong-buffer P(z) (P_w in the metadata), u with an arbitrary offset.
 ProfileData strong_profile(const test::PaperLaw& law, double Y_b) {
   const Solution1D sol = solve_text(strong_scene(law, Y_b, law.nu));
-  if (sol.status != FlowStatus::Flowing) throw NumericalError("synthetic profile not flowing: " + sol.message);
+  if (sol.status != FlowStatus::Flowing)
+    throw NumericalError("synthetic profile not flowing: " + sol.message);
   ProfileData d;
   d.source = fmt::format("strong_{}_Y{:.2f}", law.name, Y_b);
   d.format = "csv";
@@ -75,9 +76,7 @@ const std::vector<ProfileData>& strong_set() {
   return v;
 }
 
-Rheology true_rheology(const test::PaperLaw& law) {
-  return {PowerLaw{law.mu_c, law.b, law.alpha}, law.nu};
-}
+Rheology true_rheology(const test::PaperLaw& law) { return {PowerLaw{law.mu_c, law.b, law.alpha}, law.nu}; }
 
 NonlinearFitOptions exact_options() {
   NonlinearFitOptions o;
@@ -94,8 +93,8 @@ TEST(NonlinearFit, LinearEstimateIsBiasedByStrongBuffers) {
   o.include_degenerate = true;  // the strong-buffer fits are all flagged "nonlinear"
   const auto r = calibration::calibrate(strong_set(), o);
   const double bias = r.nu.value / test::kFrictionalLaw.nu - 1;
-  std::printf("[ linear   ] strong buffers: nu_linear = %.5g +- %.2g (truth %.3g): relative bias %+.1f %%\n", r.nu.value,
-              r.nu.error, test::kFrictionalLaw.nu, 100 * bias);
+  std::printf("[ linear   ] strong buffers: nu_linear = %.5g +- %.2g (truth %.3g): relative bias %+.1f %%\n",
+              r.nu.value, r.nu.error, test::kFrictionalLaw.nu, 100 * bias);
   EXPECT_GT(std::fabs(bias), 0.05);
 }
 
@@ -135,8 +134,10 @@ TEST(NonlinearFit, RecoversNuNoiseFree) {
   const auto r = fit_nonlinear(strong_set(), start, exact_options());
   ASSERT_TRUE(r.converged) << r.message;
   const double err = r.values[0] / test::kFrictionalLaw.nu - 1;
-  std::printf("[ nonlin   ] nu alone, noise-free: nu = %.10g, relative error %.2e, %d iterations, %d evaluations, %.2f s\n",
-              r.values[0], err, r.iterations, r.evaluations, seconds_since(t0));
+  std::printf(
+      "[ nonlin   ] nu alone, noise-free: nu = %.10g, relative error %.2e, %d iterations, %d evaluations, "
+      "%.2f s\n",
+      r.values[0], err, r.iterations, r.evaluations, seconds_since(t0));
   EXPECT_LT(std::fabs(err), 1e-6);
   EXPECT_EQ(r.failed_solves, 0);
   EXPECT_EQ(r.names, std::vector<std::string>{"nu"});
@@ -185,9 +186,11 @@ TEST(NonlinearFit, SeededNoiseCoverage) {
     const auto r = fit_nonlinear(noisy, start, exact_options());
     cov.add_pull(seed, r.converged, (r.values[0] - law.nu) / r.errors[0]);
     if (seed == 0)
-      std::printf("[ nonlin   ] seed 0: nu = %.5g +- %.2g, chi2/dof = %.1f/%d\n", r.values[0], r.errors[0], r.chi2, r.dof);
+      std::printf("[ nonlin   ] seed 0: nu = %.5g +- %.2g, chi2/dof = %.1f/%d\n", r.values[0], r.errors[0],
+                  r.chi2, r.dof);
   }
-  std::printf("[ coverage ] nu within 2 sigma: %d/%d, rms pull %.2f, %.1f s\n", cov.in, cov.n, cov.rms_pull(), seconds_since(t0));
+  std::printf("[ coverage ] nu within 2 sigma: %d/%d, rms pull %.2f, %.1f s\n", cov.in, cov.n, cov.rms_pull(),
+              seconds_since(t0));
   EXPECT_GE(cov.fraction(), 0.9);
   EXPECT_LT(cov.rms_pull(), 1.5);
   EXPECT_GT(cov.rms_pull(), 0.6);
@@ -230,7 +233,8 @@ TEST(PressureProfile, TabulatedAnalyticReproducesTheAnalyticCell) {
   const Solution1D a = solve_text(strong_scene(law, 0.8, law.nu));
   ASSERT_EQ(a.status, FlowStatus::Flowing);
   std::string csv = "z,P\n";
-  for (std::size_t i = 0; i < a.field.z.size(); ++i) csv += fmt::format("{:.17g},{:.17g}\n", a.field.z[i], a.field.P[i]);
+  for (std::size_t i = 0; i < a.field.z.size(); ++i)
+    csv += fmt::format("{:.17g},{:.17g}\n", a.field.z[i], a.field.P[i]);
   const fs::path table = write_file("analytic.csv", csv);
   std::string text = strong_scene(law, 0.8, law.nu);
   text.replace(text.find("P_w=0.5\n"), 8, fmt::format("pressure_profile='{}'\n", table.string()));
@@ -247,7 +251,8 @@ TEST(PressureProfile, TabulatedAnalyticReproducesTheAnalyticCell) {
   EXPECT_LT(du, 1e-10 * umax);
   // A coarser table (every other node): between nodes the interpolation error shows.
   std::string coarse = "z,sigma_zz\n";
-  for (std::size_t i = 0; i < a.field.z.size(); i += 2) coarse += fmt::format("{:.17g},{:.17g}\n", a.field.z[i], a.field.P[i]);
+  for (std::size_t i = 0; i < a.field.z.size(); i += 2)
+    coarse += fmt::format("{:.17g},{:.17g}\n", a.field.z[i], a.field.P[i]);
   const fs::path ct = write_file("coarse.csv", coarse);
   std::string text2 = strong_scene(law, 0.8, law.nu);
   text2.replace(text2.find("P_w=0.5\n"), 8, fmt::format("pressure_profile='{}'\n", ct.string()));
@@ -258,8 +263,8 @@ TEST(PressureProfile, TabulatedAnalyticReproducesTheAnalyticCell) {
     dPc = std::max(dPc, std::fabs(c.field.P[i] - a.field.P[i]));
     duc = std::max(duc, std::fabs(c.u[i] - a.u[i]));
   }
-  std::printf("[ pressure ] table at 0.05 d: max|dP| %.1e, max|du|/max|u| %.1e; at 0.1 d: %.1e, %.1e\n", dP, du / umax, dPc,
-              duc / umax);
+  std::printf("[ pressure ] table at 0.05 d: max|dP| %.1e, max|du|/max|u| %.1e; at 0.1 d: %.1e, %.1e\n", dP,
+              du / umax, dPc, duc / umax);
   EXPECT_LT(dPc, 0.1 * 0.1 / 8 * 0.5 * 0.25);  // dz^2/8 max|P''|, P'' <= (P_b - P_w) phi(0)/F(0)
   EXPECT_LT(duc, 1e-3 * umax);
 }
@@ -289,7 +294,7 @@ TEST(PressureProfile, BadTablesAreInputErrorsNamingTheKey) {
   expect_error(write_file("one.csv", "z,P\n0,1\n").string(), "at least 2");
   expect_error((scratch_dir() / "missing.csv").string(), "cannot read");
   // P_w makes no sense with a table.
-  std::string text = scene_with(write_file("ok.csv", "z,P\n-1,1\n1,1\n").string()) ;
+  std::string text = scene_with(write_file("ok.csv", "z,P\n-1,1\n1,1\n").string());
   text.replace(text.find("P_b=1\n"), 6, "P_b=1\nP_w=0.5\n");
   ParamReader p = ParamReader::from_string(text, "<test>");
   EXPECT_THROW(read_scene(p), InputError);
@@ -318,7 +323,8 @@ struct CliRun {
 };
 CliRun run_nlrheo(const std::string& args) {
   const fs::path e = scratch_dir() / "stderr.txt";
-  const int status = std::system((std::string(NLRHEO_BINARY) + " " + args + " >/dev/null 2>" + e.string()).c_str());
+  const int status =
+      std::system((std::string(NLRHEO_BINARY) + " " + args + " >/dev/null 2>" + e.string()).c_str());
   std::ifstream in(e);
   std::stringstream ss;
   ss << in.rdbuf();
@@ -334,12 +340,13 @@ TEST(NonlinearFitCli, CalibrateStrongBuffersReportsBothEstimates) {
   for (double Y : {0.7, 0.8, 0.9, 1.1, 1.2, 1.3, 1.4, 1.5}) {
     const ProfileData d = strong_profile(test::kFrictionalLaw, Y);
     std::string csv = "z,u_x,P\n";
-    for (std::size_t k = 0; k < d.z.size(); ++k) csv += fmt::format("{:.17g},{:.17g},{:.17g}\n", d.z[k], d.u[k], d.P[k]);
+    for (std::size_t k = 0; k < d.z.size(); ++k)
+      csv += fmt::format("{:.17g},{:.17g},{:.17g}\n", d.z[k], d.u[k], d.P[k]);
     const fs::path f = dir / fmt::format("Y{:.2f}.csv", Y);
     std::ofstream(f) << csv;
     std::ofstream(f.string() + ".meta.toml") << fmt::format(
-        "tau = {:.17g}\nP_b = 1\nP_w = {}\nH = {}\nDelta = {}\nz_center = 0\npressure_column = 'P'\n", d.tau, kStrongPw,
-        test::kCellH, test::kCellDelta);
+        "tau = {:.17g}\nP_b = 1\nP_w = {}\nH = {}\nDelta = {}\nz_center = 0\npressure_column = 'P'\n", d.tau,
+        kStrongPw, test::kCellH, test::kCellDelta);
     inputs += " " + f.string();
   }
   const fs::path out = dir / "out";
@@ -349,9 +356,12 @@ TEST(NonlinearFitCli, CalibrateStrongBuffersReportsBothEstimates) {
   const auto j = nlohmann::json::parse(in);
   EXPECT_EQ(j["nu"]["method"], "nonlinear");
   const double nu = j["nu"]["value"].get<double>();
-  std::printf("[ cli      ] strong buffers: nu_linear %s, nu_nonlinear %.6g (mu law from the sinh fits: mu_c %.6g, b %.6g, "
-              "alpha %.6g)\n", j["nu_linear"]["value"].dump().c_str(), nu, j["mu_c"]["value"].get<double>(),
-              j["b"]["value"].get<double>(), j["alpha"]["value"].get<double>());
+  std::printf(
+      "[ cli      ] strong buffers: nu_linear %s, nu_nonlinear %.6g (mu law from the sinh fits: mu_c %.6g, b "
+      "%.6g, "
+      "alpha %.6g)\n",
+      j["nu_linear"]["value"].dump().c_str(), nu, j["mu_c"]["value"].get<double>(),
+      j["b"]["value"].get<double>(), j["alpha"]["value"].get<double>());
   EXPECT_TRUE(j["nu_nonlinear"]["converged"].get<bool>());
   EXPECT_EQ(j["nu_nonlinear"]["parameters_fitted"], nlohmann::json({"nu"}));
   EXPECT_EQ(j["nu_nonlinear"]["profiles"].size(), 8u);
@@ -365,19 +375,23 @@ TEST(NonlinearFitCli, CalibrateStrongBuffersReportsBothEstimates) {
   EXPECT_NE(ts.str().find(fmt::format("nu = {:.17g}", nu)), std::string::npos) << ts.str();
 
   // All four, and the switch-off.
-  const CliRun all = run_nlrheo("calibrate" + inputs + " --analytic-pressure --nonlinear-fit all --no-plot -o " + (dir / "all").string());
+  const CliRun all =
+      run_nlrheo("calibrate" + inputs + " --analytic-pressure --nonlinear-fit all --no-plot -o " +
+                 (dir / "all").string());
   ASSERT_EQ(all.code, 0) << all.err;
   std::ifstream in_all(dir / "all" / "calibration.json");
   const auto ja = nlohmann::json::parse(in_all);
   EXPECT_EQ(ja["mu_c"]["method"], "nonlinear");
   EXPECT_TRUE(ja.contains("mu_law_local_fit"));
-  std::printf("[ cli      ] all four: mu_c %.8g b %.8g alpha %.8g nu %.8g\n", ja["mu_c"]["value"].get<double>(),
-              ja["b"]["value"].get<double>(), ja["alpha"]["value"].get<double>(), ja["nu"]["value"].get<double>());
+  std::printf("[ cli      ] all four: mu_c %.8g b %.8g alpha %.8g nu %.8g\n",
+              ja["mu_c"]["value"].get<double>(), ja["b"]["value"].get<double>(),
+              ja["alpha"]["value"].get<double>(), ja["nu"]["value"].get<double>());
   EXPECT_NEAR(ja["nu"]["value"].get<double>() / test::kFrictionalLaw.nu, 1.0, 1e-6);
   EXPECT_NEAR(ja["mu_c"]["value"].get<double>() / test::kFrictionalLaw.mu_c, 1.0, 1e-6);
   // Without the whole-profile fit there is no linear estimate either (every strong-buffer
   // length is flagged), but the bulk alone still gives nu: the top level falls back to it.
-  const CliRun off = run_nlrheo("calibrate" + inputs + " --no-nonlinear --no-plot -o " + (dir / "off").string());
+  const CliRun off =
+      run_nlrheo("calibrate" + inputs + " --no-nonlinear --no-plot -o " + (dir / "off").string());
   ASSERT_EQ(off.code, 0) << off.err;
   std::ifstream in_off(dir / "off" / "calibration.json");
   const auto jo = nlohmann::json::parse(in_off);
@@ -389,9 +403,11 @@ TEST(NonlinearFitCli, CalibrateStrongBuffersReportsBothEstimates) {
   // bulk_creep is exact to 3e-4: tests/calibration/test_nu_estimators.cpp).
   const auto& bc = jo["nu_estimates"]["bulk_creep"];
   EXPECT_GT(bc["chi2_between_runs"].get<double>(), 10.0 * bc["n_profiles"].get<double>());
-  std::printf("[ cli      ] --no-nonlinear: bulk_creep nu %.6g, chi2 between %d runs %.3g, with the sinh-fit law "
-              "mu_c %.6g\n", jo["nu"]["value"].get<double>(), bc["n_profiles"].get<int>(),
-              bc["chi2_between_runs"].get<double>(), jo["mu_c"]["value"].get<double>());
+  std::printf(
+      "[ cli      ] --no-nonlinear: bulk_creep nu %.6g, chi2 between %d runs %.3g, with the sinh-fit law "
+      "mu_c %.6g\n",
+      jo["nu"]["value"].get<double>(), bc["n_profiles"].get<int>(), bc["chi2_between_runs"].get<double>(),
+      jo["mu_c"]["value"].get<double>());
 }
 
 TEST(NonlinearFitCli, BadPressureProfileExitsTwoNamingTheKey) {
@@ -399,12 +415,12 @@ TEST(NonlinearFitCli, BadPressureProfileExitsTwoNamingTheKey) {
   std::string text = strong_scene(test::kFrictionalLaw, 0.8, 8.08);
   text.replace(text.find("P_w=0.5\n"), 8, "pressure_profile='bad_cli.csv'\n");
   const fs::path scene = write_file("bad_cli.toml", text);
-  const CliRun r = run_nlrheo("solve " + scene.string() + " --no-plot -o " + (scratch_dir() / "bad_out").string());
+  const CliRun r =
+      run_nlrheo("solve " + scene.string() + " --no-plot -o " + (scratch_dir() / "bad_out").string());
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("cell.pressure_profile"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("must be > 0"), std::string::npos) << r.err;
 }
-
 
 // The window scan (calibration.json "window_scan") is a diagnostic of model error: on profiles
 // the model describes exactly, every comparison window gives the same parameters.
@@ -420,10 +436,13 @@ TEST(NonlinearFit, WindowScanIsFlatWhenTheModelDescribesTheProfiles) {
   ASSERT_EQ(rows.size(), 2u);
   for (const auto& r : rows) {
     EXPECT_TRUE(r["converged"].get<bool>()) << r.dump();
-    EXPECT_NEAR(r["nu"]["value"].get<double>(), test::kFrictionalLaw.nu, 1e-6 * test::kFrictionalLaw.nu) << r.dump();
-    EXPECT_NEAR(r["mu_c"]["value"].get<double>(), test::kFrictionalLaw.mu_c, 1e-6 * test::kFrictionalLaw.mu_c);
+    EXPECT_NEAR(r["nu"]["value"].get<double>(), test::kFrictionalLaw.nu, 1e-6 * test::kFrictionalLaw.nu)
+        << r.dump();
+    EXPECT_NEAR(r["mu_c"]["value"].get<double>(), test::kFrictionalLaw.mu_c,
+                1e-6 * test::kFrictionalLaw.mu_c);
   }
-  EXPECT_LT(rows[1]["points"].get<int>(), rows[0]["points"].get<int>());  // the wider exclusion compares fewer bins
+  EXPECT_LT(rows[1]["points"].get<int>(),
+            rows[0]["points"].get<int>());  // the wider exclusion compares fewer bins
 }
 
 }  // namespace

@@ -51,7 +51,8 @@ ProfileData strong_binned_profile(const test::PaperLaw& law, double Y_b, double 
       "[rheology]\nlaw='power'\nmu_c={:.17g}\nb={:.17g}\nalpha={:.17g}\nnu={:.17g}\n"
       "[cell]\nH={}\nDelta={}\nP_b=1\nP_w={}\nY_b={:.17g}\n[grid]\nn={}\n{}",
       law.mu_c, law.b, law.alpha, law.nu, test::kCellH, test::kCellDelta, P_w, Y_b, kGrid, walls));
-  if (sol.status != FlowStatus::Flowing) throw NumericalError("synthetic profile not flowing: " + sol.message);
+  if (sol.status != FlowStatus::Flowing)
+    throw NumericalError("synthetic profile not flowing: " + sol.message);
   ProfileData d;
   d.source = fmt::format("binned_{}_Y{:.2f}", law.name, Y_b);
   d.format = "csv";
@@ -148,8 +149,8 @@ TEST_P(BulkCreepRecovery, RecoversNuNoiseFreeUnderStrongBuffers) {
     if (r.above_yield) {
       EXPECT_NEAR(r.I_b / I_loc_of(power(law), GetParam() * law.mu_c), 1.0, 1e-3);
     }
-    std::printf("[ bulk_creep ] Y_b %.2f (%s P): nu %.6g (rel. error %.1e), chi2 %.2g, %d windows\n", GetParam(),
-                measured ? "measured" : "analytic", r.nu, r.nu / law.nu - 1, r.chi2, r.windows);
+    std::printf("[ bulk_creep ] Y_b %.2f (%s P): nu %.6g (rel. error %.1e), chi2 %.2g, %d windows\n",
+                GetParam(), measured ? "measured" : "analytic", r.nu, r.nu / law.nu - 1, r.chi2, r.windows);
   }
 }
 
@@ -163,19 +164,22 @@ TEST_P(BulkCreepRecovery, NoisyProfilesGiveNuWithinTheirErrors) {
     const BulkCreepRun r = fit_bulk_creep(noisy(clean, seed), power(law), Eigen::Matrix3d::Zero());
     ASSERT_TRUE(r.converged) << r.message;
     EXPECT_EQ(r.data.error_kind, "blocks");
-    EXPECT_LT(std::fabs(r.nu - law.nu), 3 * r.nu_err) << "seed " << seed << ": nu " << r.nu << " +- " << r.nu_err;
+    EXPECT_LT(std::fabs(r.nu - law.nu), 3 * r.nu_err)
+        << "seed " << seed << ": nu " << r.nu << " +- " << r.nu_err;
     EXPECT_LT(r.reduced_chi2, 2.5) << "seed " << seed;  // the model describes its own law's profile
     pull_sum += (r.nu - law.nu) / r.nu_err;
     rel_err_max = std::max(rel_err_max, r.nu_err / law.nu);
     if (seed == 1) {
       const auto [lo, hi] = std::minmax_element(r.data.gamma_dot_err.begin(), r.data.gamma_dot_err.end());
-      std::printf("[ bulk_creep ] Y_b %.2f noisy (seed 1): nu %.4g +- %.2g (chi2/dof %.3g); window rate errors "
-                  "%.2g .. %.2g\n", GetParam(), r.nu, r.nu_err, r.reduced_chi2, *lo, *hi);
+      std::printf(
+          "[ bulk_creep ] Y_b %.2f noisy (seed 1): nu %.4g +- %.2g (chi2/dof %.3g); window rate errors "
+          "%.2g .. %.2g\n",
+          GetParam(), r.nu, r.nu_err, r.reduced_chi2, *lo, *hi);
     }
   }
   const double mean_pull = pull_sum / kSeeds;
-  std::printf("[ bulk_creep ] Y_b %.2f: mean pull over %d seeds %.2f, largest relative error %.2g\n", GetParam(),
-              kSeeds, mean_pull, rel_err_max);
+  std::printf("[ bulk_creep ] Y_b %.2f: mean pull over %d seeds %.2f, largest relative error %.2g\n",
+              GetParam(), kSeeds, mean_pull, rel_err_max);
   EXPECT_LT(std::fabs(mean_pull), 3 / std::sqrt(kSeeds) + 0.5);  // unbiased within the errors (+0.5: skew)
   // Below yield the creep's decay resolves nu at this noise; above yield the relaxation is a
   // small change of a large rate, and nu is known to within its order of magnitude only.
@@ -232,7 +236,8 @@ TEST(BulkCreep, AboveYieldBAndAlphaPropagateAndMuCDoesNot) {
     const BulkCreepRun rd = fit_bulk_creep(d, down, Eigen::Matrix3d::Zero());
     ASSERT_TRUE(ru.converged && rd.converged);
     const double refit = 0.5 * std::fabs(ru.nu - rd.nu);
-    std::printf("[ bulk_creep ] Y_b 1.3, parameter %d: propagated %.4g, refits %.4g\n", a, r.nu_err_law, refit);
+    std::printf("[ bulk_creep ] Y_b 1.3, parameter %d: propagated %.4g, refits %.4g\n", a, r.nu_err_law,
+                refit);
     if (a == 0) {
       EXPECT_LT(r.nu_err_law, 1e-6 * law.nu);
       EXPECT_LT(refit, 1e-6 * law.nu);
@@ -248,7 +253,8 @@ TEST(NuEstimates, EveryEstimatorRecoversNuFromSyntheticProfilesSideBySide) {
   // sinh route is unbiased too, all three agree with the generator.
   std::vector<ProfileData> set;
   for (double Y : test::synthetic_Y_below()) set.push_back(test::synthetic_profile(test::kFrictionalLaw, Y));
-  for (double Y : test::synthetic_Y_above(test::kFrictionalLaw)) set.push_back(test::synthetic_profile(test::kFrictionalLaw, Y));
+  for (double Y : test::synthetic_Y_above(test::kFrictionalLaw))
+    set.push_back(test::synthetic_profile(test::kFrictionalLaw, Y));
   CalibrationOptions o;
   o.whole_profile_per_run = false;  // the local walls of step 4 do not match these Dirichlet-wall profiles
   o.nonlinear = false;
@@ -308,8 +314,9 @@ TEST(NuEstimates, TheMuCScanFindsTheYieldPointWhereTheRunsAgree) {
   EXPECT_GT(scan[0]["chi2_between_runs"].get<double>(), 20.0);  // they do not, 0.017 and 0.018 off
   EXPECT_GT(scan[2]["chi2_between_runs"].get<double>(), 20.0);
   for (const auto& row : scan)
-    std::printf("[ mu_c scan ] mu_c %.4g: nu %.4g +- %.2g, chi2 between runs %.3g\n", row["mu_c"].get<double>(),
-                row["value"].get<double>(), row["error"].get<double>(), row["chi2_between_runs"].get<double>());
+    std::printf("[ mu_c scan ] mu_c %.4g: nu %.4g +- %.2g, chi2 between runs %.3g\n",
+                row["mu_c"].get<double>(), row["value"].get<double>(), row["error"].get<double>(),
+                row["chi2_between_runs"].get<double>());
 }
 
 TEST(NuEstimates, AGivenLawCalibratesNuFromOneProfile) {
@@ -347,10 +354,11 @@ TEST(NuEstimates, AGivenLawsCovarianceEntersNuAsBruteForceRefitsMoveIt) {
   EXPECT_EQ(c["mu_c"]["source"], "group uniform");
   const auto& bc = c["nu_estimates"]["bulk_creep"];
   const double law_err = bc["error_law"].get<double>();
-  const double brute = 0.5 * std::fabs(run(law.mu_c + sigma, 0)["nu_estimates"]["bulk_creep"]["value"].get<double>() -
-                                       run(law.mu_c - sigma, 0)["nu_estimates"]["bulk_creep"]["value"].get<double>());
-  std::printf("[ given law ] bulk_creep nu %.4g, law error %.3g, brute force %.3g\n", bc["value"].get<double>(), law_err,
-              brute);
+  const double brute =
+      0.5 * std::fabs(run(law.mu_c + sigma, 0)["nu_estimates"]["bulk_creep"]["value"].get<double>() -
+                      run(law.mu_c - sigma, 0)["nu_estimates"]["bulk_creep"]["value"].get<double>());
+  std::printf("[ given law ] bulk_creep nu %.4g, law error %.3g, brute force %.3g\n",
+              bc["value"].get<double>(), law_err, brute);
   EXPECT_GT(brute, 0.02 * bc["value"].get<double>());  // mu_c matters below yield: the test has teeth
   EXPECT_NEAR(law_err / brute, 1.0, 0.1);
   EXPECT_EQ(run(law.mu_c, 0)["nu_estimates"]["bulk_creep"]["error_law"].get<double>(), 0.0);
@@ -365,8 +373,10 @@ TEST(NuEstimates, ACreepFloorBelowYieldIsFlaggedAndSoIsTheSinhFormUnderStrongBuf
   // non-linear edge layer is read as l and the slower interior decay as gamma_dot_inf. The flag
   // marks where the sinh form fails; it does not by itself show the theory is violated.
   const auto& law = test::kFrictionalLaw;
-  ProfileData clean = noisy(strong_binned_profile(law, 0.8, 1.0, "[boundary.bottom]\ntype='dirichlet'\nI=1e-3\n"
-                                                             "[boundary.top]\ntype='dirichlet'\nI=1e-3\n"), 11);
+  ProfileData clean = noisy(strong_binned_profile(law, 0.8, 1.0,
+                                                  "[boundary.bottom]\ntype='dirichlet'\nI=1e-3\n"
+                                                  "[boundary.top]\ntype='dirichlet'\nI=1e-3\n"),
+                            11);
   ProfileData floor = clean;
   floor.source = "with_floor";
   for (std::size_t k = 0; k < floor.z.size(); ++k) {

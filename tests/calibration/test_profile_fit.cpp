@@ -8,9 +8,9 @@
 #include <random>
 #include <vector>
 
+#include "coverage.hpp"
 #include "nlrheo/calibration/profile_fit.hpp"
 #include "nlrheo/core/error.hpp"
-#include "coverage.hpp"
 
 namespace nc = nlrheo::calibration;
 
@@ -46,18 +46,21 @@ TEST(SinhProfile, MatchesDirectFormulaAndNeverOverflows) {
   EXPECT_TRUE(std::isinf(std::sinh(1000.0)));
   EXPECT_DOUBLE_EQ(nc::sinh_profile(20.0, 0.01, 0.02, 0.0, 0.7, 40.0), 0.7);
   EXPECT_DOUBLE_EQ(nc::sinh_profile(0.0, 0.01, 0.02, 0.0, 0.7, 40.0), 0.0);
-  EXPECT_NEAR(nc::sinh_profile(19.98, 0.01, 0.02, 0.0, 0.7, 40.0), 0.1998 + (0.7 - 0.2) * std::exp(-1.0), 1e-12);
+  EXPECT_NEAR(nc::sinh_profile(19.98, 0.01, 0.02, 0.0, 0.7, 40.0), 0.1998 + (0.7 - 0.2) * std::exp(-1.0),
+              1e-12);
 }
 
 TEST(SinhFit, CertifiedRecoveryNoiseFree) {
-  struct Case { double gd, ell, H, uc, ue; };
+  struct Case {
+    double gd, ell, H, uc, ue;
+  };
   const std::vector<Case> cases = {
-      {0.010, 4.5, 45.0, 0.0, 1.0},      // ell = H/10, above yield
-      {0.010, 15.0, 45.0, 0.0, 1.0},     // ell = H/3
-      {-0.02, 4.0, 40.0, 0.3, -1.2},     // negative shear, offset profile
-      {1e-5, 4.5, 45.0, 0.0, 0.05},      // creeping bulk (below yield): gd tiny
-      {0.05, 1.2, 45.0, 0.0, 2.0},       // short ell, ~H/40
-      {3e-3, 12.0, 45.0, -0.01, 0.2},    // ell ~ H/4
+      {0.010, 4.5, 45.0, 0.0, 1.0},    // ell = H/10, above yield
+      {0.010, 15.0, 45.0, 0.0, 1.0},   // ell = H/3
+      {-0.02, 4.0, 40.0, 0.3, -1.2},   // negative shear, offset profile
+      {1e-5, 4.5, 45.0, 0.0, 0.05},    // creeping bulk (below yield): gd tiny
+      {0.05, 1.2, 45.0, 0.0, 2.0},     // short ell, ~H/40
+      {3e-3, 12.0, 45.0, -0.01, 0.2},  // ell ~ H/4
   };
   double worst_gd = 0, worst_ell = 0;
   for (const Case& c : cases)
@@ -179,7 +182,10 @@ TEST(SinhFit, EdgeValueInterpolatedOrExtrapolatedWithinOneSpacing) {
 TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
   // Unweighted (sigma from scatter) and weighted (sigma given), ell = H/10 and ell ~ H/4.
   using nlrheo_test::kSeeds;
-  struct Case { double ell; bool weighted; };
+  struct Case {
+    double ell;
+    bool weighted;
+  };
   const double H = 45, gd = 0.02, ue = 1.0, sigma = 0.004;
   for (const Case c : {Case{4.5, false}, Case{4.5, true}, Case{12.0, false}, Case{12.0, true}}) {
     nlrheo_test::Coverage cov_gd, cov_ell;
@@ -207,11 +213,12 @@ TEST(SinhFit, SeededNoiseTwoSigmaCoverage) {
     }
     pull2_gd /= converged;
     pull2_ell /= converged;
-    std::printf("[ sinh coverage ] ell=%g %s: 2-sigma gd %.1f%% (first 100: %d%%), ell %.1f%% (%d%%); "
-                "rms pull gd %.2f ell %.2f; converged %d/%d, degenerate %d/%d\n",
-                c.ell, c.weighted ? "weighted" : "unweighted", 100 * cov_gd.fraction(), cov_gd.in_first100,
-                100 * cov_ell.fraction(), cov_ell.in_first100, std::sqrt(pull2_gd), std::sqrt(pull2_ell),
-                converged, kSeeds, degenerate, kSeeds);
+    std::printf(
+        "[ sinh coverage ] ell=%g %s: 2-sigma gd %.1f%% (first 100: %d%%), ell %.1f%% (%d%%); "
+        "rms pull gd %.2f ell %.2f; converged %d/%d, degenerate %d/%d\n",
+        c.ell, c.weighted ? "weighted" : "unweighted", 100 * cov_gd.fraction(), cov_gd.in_first100,
+        100 * cov_ell.fraction(), cov_ell.in_first100, std::sqrt(pull2_gd), std::sqrt(pull2_ell), converged,
+        kSeeds, degenerate, kSeeds);
     // Weighted: the mean chi2 equals the expected chi2 dof_effective (spread 0.01 here).
     if (c.weighted) {
       std::printf("[ sinh coverage ]   mean chi2 / dof_effective = %.3f\n", chi2_over_dof);
@@ -278,7 +285,8 @@ TEST(SinhFit, JacobianMatchesCentralDifferences) {
       pr.jacobian(p, J);
       const Eigen::MatrixXd Jn = nc::numerical_jacobian(pr, p);
       EXPECT_LT((J - Jn).cwiseAbs().maxCoeff(), 1e-8 * (1.0 + J.cwiseAbs().maxCoeff()))
-          << "g=" << g << " q=" << q << "\n" << J - Jn;
+          << "g=" << g << " q=" << q << "\n"
+          << J - Jn;
     }
 }
 
@@ -290,8 +298,8 @@ TEST(SinhFit, NearlyLinearProfileIsDegenerate) {
     std::normal_distribution<double> noise(0.0, 1e-3);
     for (double& u : p.u) u += noise(rng);
     const nc::SinhFit f = nc::fit_sinh_profile(p.z, p.u, {}, H);
-    std::printf("[ sinh degenerate ] ell=%g: fitted ell=%g, correlation=%.6f, message: %s\n", ell,
-                f.ell, f.correlation, f.message.c_str());
+    std::printf("[ sinh degenerate ] ell=%g: fitted ell=%g, correlation=%.6f, message: %s\n", ell, f.ell,
+                f.correlation, f.message.c_str());
     EXPECT_TRUE(f.degenerate);
     EXPECT_NE(f.message.find("DEGENERATE"), std::string::npos);
     EXPECT_GT(std::abs(f.correlation), 0.99);

@@ -8,9 +8,9 @@
 #include <random>
 #include <vector>
 
+#include "coverage.hpp"
 #include "nlrheo/calibration/rheology_fit.hpp"
 #include "nlrheo/core/error.hpp"
-#include "coverage.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
 
 namespace nc = nlrheo::calibration;
@@ -72,7 +72,8 @@ TEST(MuFit, CertifiedRecoveryNoiseFree) {
         EXPECT_LT(rel(f.mu_c.value, l.mu_c), 1e-8);
         EXPECT_LT(rel(f.b.value, l.b), 1e-8);
         EXPECT_LT(rel(f.alpha.value, l.alpha), 1e-8);
-        worst = std::max({worst, rel(f.mu_c.value, l.mu_c), rel(f.b.value, l.b), rel(f.alpha.value, l.alpha)});
+        worst =
+            std::max({worst, rel(f.mu_c.value, l.mu_c), rel(f.b.value, l.b), rel(f.alpha.value, l.alpha)});
         EXPECT_EQ(f.dof, static_cast<int>(I.size()) - (fix ? 2 : 3));
         if (fix) {
           EXPECT_EQ(f.alpha.error, 0.0);
@@ -106,16 +107,15 @@ TEST(MuFit, SeededNoiseTwoSigmaCoverage) {
           conv += f.converged;
           c_mc.add_pull(seed, f.converged, (f.mu_c.value - l.mu_c) / f.mu_c.error);
           c_b.add_pull(seed, f.converged, (f.b.value - l.b) / f.b.error);
-          if (fix)
-            c_a.add(seed, f.converged && f.alpha.value == l.alpha && f.alpha.error == 0);
-          else
-            c_a.add_pull(seed, f.converged, (f.alpha.value - l.alpha) / f.alpha.error);
+          if (fix) c_a.add(seed, f.converged && f.alpha.value == l.alpha && f.alpha.error == 0);
+          else c_a.add_pull(seed, f.converged, (f.alpha.value - l.alpha) / f.alpha.error);
         }
-        std::printf("[ mu coverage ] (%.3f, %.3f, %.1f) %s alpha %s: converged %d/%d, 2-sigma mu_c %.1f%% "
-                    "(first 100: %d%%) b %.1f%% (%d%%) alpha %.1f%% (%d%%); rms pull %.2f %.2f %.2f\n",
-                    l.mu_c, l.b, l.alpha, weighted ? "weighted  " : "unweighted", fix ? "fixed" : "free ", conv,
-                    kSeeds, 100 * c_mc.fraction(), c_mc.in_first100, 100 * c_b.fraction(), c_b.in_first100,
-                    100 * c_a.fraction(), c_a.in_first100, c_mc.rms_pull(), c_b.rms_pull(), c_a.rms_pull());
+        std::printf(
+            "[ mu coverage ] (%.3f, %.3f, %.1f) %s alpha %s: converged %d/%d, 2-sigma mu_c %.1f%% "
+            "(first 100: %d%%) b %.1f%% (%d%%) alpha %.1f%% (%d%%); rms pull %.2f %.2f %.2f\n",
+            l.mu_c, l.b, l.alpha, weighted ? "weighted  " : "unweighted", fix ? "fixed" : "free ", conv,
+            kSeeds, 100 * c_mc.fraction(), c_mc.in_first100, 100 * c_b.fraction(), c_b.in_first100,
+            100 * c_a.fraction(), c_a.in_first100, c_mc.rms_pull(), c_b.rms_pull(), c_a.rms_pull());
         EXPECT_EQ(conv, kSeeds);
         EXPECT_GE(c_mc.fraction(), 0.90);
         EXPECT_GE(c_b.fraction(), 0.90);
@@ -238,10 +238,11 @@ TEST(NuFit, SeededNoiseTwoSigmaCoverage) {
         conv += f.converged;
         c.add_pull(seed, f.converged, (f.nu.value - nu) / f.nu.error);
       }
-      std::printf("[ nu coverage ] nu=%.2f alpha=%.1f %s: converged %d/%d, 2-sigma %.1f%% (first 100: %d%%); "
-                  "rms pull %.2f\n",
-                  nu, l.alpha, weighted ? "weighted  " : "unweighted", conv, kSeeds, 100 * c.fraction(),
-                  c.in_first100, c.rms_pull());
+      std::printf(
+          "[ nu coverage ] nu=%.2f alpha=%.1f %s: converged %d/%d, 2-sigma %.1f%% (first 100: %d%%); "
+          "rms pull %.2f\n",
+          nu, l.alpha, weighted ? "weighted  " : "unweighted", conv, kSeeds, 100 * c.fraction(),
+          c.in_first100, c.rms_pull());
       EXPECT_EQ(conv, kSeeds);
       EXPECT_GE(c.fraction(), 0.90);
       EXPECT_GT(c.rms_pull(), 0.85);
@@ -301,8 +302,10 @@ TEST(NuFit, BadInputIsInputError) {
   EXPECT_THROW(nc::fit_nu(Y, ell, err, 1.0), nlrheo::InputError);
   EXPECT_THROW(nc::fit_nu(Y, ell, {}, 0.0), nlrheo::InputError);
   EXPECT_THROW(nc::fit_nu(std::vector<double>{0.8}, std::vector<double>{6.0}, {}, 1.0), nlrheo::InputError);
-  const nc::NuFit one = nc::fit_nu(std::vector<double>{0.8}, std::vector<double>{6.0}, std::vector<double>{0.3}, 1.0);
+  const nc::NuFit one =
+      nc::fit_nu(std::vector<double>{0.8}, std::vector<double>{6.0}, std::vector<double>{0.3}, 1.0);
   EXPECT_NEAR(one.nu.value, 36.0 * 0.2, 1e-12);          // l_< = sqrt(nu / 0.2)
   EXPECT_NEAR(one.nu.error, 2 * 0.3 / 6.0 * 7.2, 1e-9);  // d nu / nu = 2 d l / l
-  EXPECT_THROW(nc::fit_nu(std::vector<double>{}, std::vector<double>{}, std::vector<double>{}, 1.0), nlrheo::InputError);
+  EXPECT_THROW(nc::fit_nu(std::vector<double>{}, std::vector<double>{}, std::vector<double>{}, 1.0),
+               nlrheo::InputError);
 }

@@ -13,8 +13,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using nlrheo::test_cli::RunResult;
 using nlrheo::test_cli::run;
+using nlrheo::test_cli::RunResult;
 using nlrheo::test_cli::scratch;
 
 const std::string kScenes = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/";
@@ -31,7 +31,8 @@ void expect_refused(const std::string& command, const std::string& args, const s
 TEST(AbsurdValues, ContinuumScenesAreRefusedBeforeTheSolver) {
   // Once: CVODE gave up (exit 3), or field2d.L_z = 1e308 never ended.
   const std::string cell = kScenes + "shear_cell_frictional.toml";
-  expect_refused("solve", cell + " --set rheology.alpha=2.5e3", "rheology.alpha = 2500.0: must be in [0.01, 10]");
+  expect_refused("solve", cell + " --set rheology.alpha=2.5e3",
+                 "rheology.alpha = 2500.0: must be in [0.01, 10]");
   expect_refused("solve", cell + " --set rheology.alpha=1e308", "rheology.alpha = ");
   expect_refused("solve", cell + " --set rheology.nu=1e-320", "rheology.nu = ");
   expect_refused("solve", cell + " --set rheology.b=1e-320", "subnormal");

@@ -7,9 +7,9 @@
 
 #include <cmath>
 #include <cstdlib>
-#include <iomanip>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -20,8 +20,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using nlrheo::test_cli::RunResult;
 using nlrheo::test_cli::run;
+using nlrheo::test_cli::RunResult;
 using nlrheo::test_cli::scratch;
 using nlrheo::test_cli::slurp;
 
@@ -43,7 +43,8 @@ TEST(CalibrateCli, ExampleDataSetCalibratesAndTheSnippetSolves) {
   EXPECT_EQ(j["profiles"].size(), 9u);
   EXPECT_TRUE(j.contains("nu_linear"));
   if (r.err.find("warning") == std::string::npos) {  // a plot that cannot be made is only a warning
-    for (const char* png : {"mu_I.png", "ell_Y.png", "profiles.png"}) EXPECT_TRUE(fs::exists(out / png)) << png << r.err;
+    for (const char* png : {"mu_I.png", "ell_Y.png", "profiles.png"})
+      EXPECT_TRUE(fs::exists(out / png)) << png << r.err;
   }
 
   // The snippet in a scene: nlrheo solve accepts it (unknown keys would be exit 2).
@@ -51,7 +52,8 @@ TEST(CalibrateCli, ExampleDataSetCalibratesAndTheSnippetSolves) {
   ASSERT_NE(snippet.find("[rheology]"), std::string::npos);
   const fs::path scene = scratch("scene.toml");
   std::ofstream(scene) << snippet
-                       << "[scene]\ngeometry = \"shear_cell\"\n[cell]\nH = 45.0\nDelta = 5.0\nY_b = 0.9\nP_b = 1.0\nP_w = 0.6\n"
+                       << "[scene]\ngeometry = \"shear_cell\"\n[cell]\nH = 45.0\nDelta = 5.0\nY_b = 0.9\nP_b "
+                          "= 1.0\nP_w = 0.6\n"
                           "[grid]\nn = 401\n";
   const fs::path solved = scratch("solved");
   const RunResult s = run("solve " + scene.string() + " --no-plot -o " + solved.string());
@@ -73,17 +75,20 @@ TEST(CalibrateCli, GivenRheologyCalibratesNuFromOneProfile) {
   // at least 4").
   const fs::path dir = scratch("given");
   fs::create_directories(dir);
-  std::ofstream(dir / "rheology.toml") << "# the paper's frictional law\n[rheology]\nlaw = \"power\"\nmu_c = 0.267\n"
-                                          "b = 1.148\nalpha = 1\nnu = 5\n";
-  const std::string profile = std::string(NLRHEO_SOURCE_DIR) + "/data/calibration/synthetic/frictional_Y0.800.csv";
+  std::ofstream(dir / "rheology.toml")
+      << "# the paper's frictional law\n[rheology]\nlaw = \"power\"\nmu_c = 0.267\n"
+         "b = 1.148\nalpha = 1\nnu = 5\n";
+  const std::string profile =
+      std::string(NLRHEO_SOURCE_DIR) + "/data/calibration/synthetic/frictional_Y0.800.csv";
   const fs::path out = scratch("cal-given");
   const RunResult r = run("calibrate " + profile + " --rheology " + (dir / "rheology.toml").string() +
-                           " --no-plot -o " + out.string());
+                          " --no-plot -o " + out.string());
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(slurp(out / "calibration.json"));
   EXPECT_EQ(j["mu_c"]["value"].get<double>(), 0.267);
   EXPECT_EQ(j["profiles"].size(), 1u);
-  for (const char* k : {"sinh_lengths", "bulk_creep", "whole_profile"}) EXPECT_TRUE(j["nu_estimates"].contains(k)) << k;
+  for (const char* k : {"sinh_lengths", "bulk_creep", "whole_profile"})
+    EXPECT_TRUE(j["nu_estimates"].contains(k)) << k;
   EXPECT_EQ(j["nu_estimates"]["bulk_creep"]["n_profiles"].get<int>(), 1);
   EXPECT_NEAR(j["nu_estimates"]["bulk_creep"]["value"].get<double>() / 8.08, 1.0, 5e-3);
   EXPECT_TRUE(j["nu"]["value"].is_number()) << j["nu"].dump();
@@ -108,8 +113,9 @@ TEST(CalibrateCli, MuOnlyFitsUniformShearProfilesWithoutNu) {
     std::ofstream csv(f);
     csv << std::setprecision(17) << "z,u_x,u_x_err\n";
     for (int i = -44; i <= 44; ++i) csv << 0.5 * i << "," << I * 0.5 * i << ",1e-6\n";  // P_b = 1: gd = I
-    std::ofstream(f.string() + ".meta.toml") << std::setprecision(17) << "tau = " << mu_c + b * std::pow(I, alpha)
-                                             << "\nP_b = 1\nH = 45\nDelta = 5\n";
+    std::ofstream(f.string() + ".meta.toml")
+        << std::setprecision(17) << "tau = " << mu_c + b * std::pow(I, alpha)
+        << "\nP_b = 1\nH = 45\nDelta = 5\n";
     inputs += " " + f.string();
   }
   const fs::path out = scratch("cal-mu-only");
@@ -139,8 +145,8 @@ TEST(CalibrateCli, MuOnlyFitsUniformShearProfilesWithoutNu) {
   }
   for (const bool all : {false, true}) {
     const fs::path o = scratch(all ? "cal-all" : "cal-selected");
-    const RunResult s = run("calibrate" + inputs + " " + slow.string() + " --mu-only --no-plot -q -o " + o.string() +
-                             (all ? " --all-flowing" : ""));
+    const RunResult s = run("calibrate" + inputs + " " + slow.string() + " --mu-only --no-plot -q -o " +
+                            o.string() + (all ? " --all-flowing" : ""));
     ASSERT_EQ(s.code, 0) << s.err;
     const auto js = nlohmann::json::parse(slurp(o / "calibration.json"));
     EXPECT_EQ(js["mu_fit"]["points"].get<int>(), all ? 6 : 5);
@@ -179,7 +185,8 @@ TEST(CalibrateCli, BadInputExitsTwoWithOneLineAndNoOutput) {
   std::ofstream(dir / "typo.toml") << "[rheology]\nmu_c = 0.267\nb = 1\nalpha = 1\nnu = 5\nalpa = 1\n";
   expect_cal_input_error(kSynthetic + " --rheology " + (dir / "typo.toml").string(), {"alpa"});
   std::ofstream(dir / "jop.toml") << "[rheology]\nlaw = \"jop\"\nmu_s = 0.2\nmu_2 = 0.6\nI_0 = 0.3\nnu = 5\n";
-  expect_cal_input_error(kSynthetic + " --rheology " + (dir / "jop.toml").string(), {"rheology.law", "power"});
+  expect_cal_input_error(kSynthetic + " --rheology " + (dir / "jop.toml").string(),
+                         {"rheology.law", "power"});
   expect_cal_input_error(kSynthetic + " --rheology " + (dir / "absent.toml").string(), {"absent.toml"});
   expect_cal_input_error(kSynthetic + " --bulk-margin -1", {"--bulk-margin"});
   expect_cal_input_error(kSynthetic + " --nu-estimator best", {"--nu-estimator"});

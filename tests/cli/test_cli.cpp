@@ -16,8 +16,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using nlrheo::test_cli::RunResult;
 using nlrheo::test_cli::run;
+using nlrheo::test_cli::RunResult;
 using nlrheo::test_cli::scratch;
 using nlrheo::test_cli::slurp;
 
@@ -47,14 +47,17 @@ TEST(Cli, BadScenesExitTwoAndWriteNothing) {
   expect_input_error(kScene + " --set cell.P_w=2", "cell.P_w = 2: must be <= cell.P_b");
   expect_input_error(kScene + " --set grid.n=2", "grid.n = 2: must be >= 3");
   expect_input_error(kScene + " --set cell.Y_b=nan", "cell.Y_b = nan: must be finite");
-  expect_input_error(kScene + " --set solver.scheme=compact8", "must be one of \"compact4\", \"second_order\", \"compact6\"");
-  expect_input_error(kScene + " --set solver.scheme=compact6 --set grid.n=5", "must be >= 7 for \"compact6\"");
+  expect_input_error(kScene + " --set solver.scheme=compact8",
+                     "must be one of \"compact4\", \"second_order\", \"compact6\"");
+  expect_input_error(kScene + " --set solver.scheme=compact6 --set grid.n=5",
+                     "must be >= 7 for \"compact6\"");
   expect_input_error("/nonexistent/scene.toml", "not found");
   expect_input_error("--no-such-option", "");
 }
 
 TEST(Cli, DuplicateKeyIsASyntaxError) {
-  expect_input_error(write_scene("dup.toml", slurp(kScene) + "\n[cell]\nH = 3\n").string(), "TOML syntax error");
+  expect_input_error(write_scene("dup.toml", slurp(kScene) + "\n[cell]\nH = 3\n").string(),
+                     "TOML syntax error");
 }
 
 TEST(Cli, SolveWritesCompleteOutputs) {
@@ -87,9 +90,10 @@ TEST(Cli, EmbeddedDefaultSceneRunsWithoutAFile) {
 
 TEST(Cli, StaticIsAResultNotAFailure) {
   const fs::path out = scratch("out-static");
-  const RunResult r = run("solve " + kScene +
-                    " --no-plot --set boundary.bottom.type=neumann --set boundary.top.type=neumann --set cell.P_w=0.9 -o " +
-                    out.string());
+  const RunResult r = run(
+      "solve " + kScene +
+      " --no-plot --set boundary.bottom.type=neumann --set boundary.top.type=neumann --set cell.P_w=0.9 -o " +
+      out.string());
   ASSERT_EQ(r.code, 0) << r.err;
   const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
   EXPECT_EQ(summary["status"], "static");
@@ -99,8 +103,9 @@ TEST(Cli, StaticIsAResultNotAFailure) {
 TEST(Cli, NumericalFailureExitsThreeWithDiagnostics) {
   // One Newton iteration and no pseudo-time fallback cannot converge from the cold guess.
   const fs::path out = scratch("out-fail");
-  const RunResult r = run("solve " + kScene + " --no-plot --set solver.max_iterations=1 --set solver.pseudo_time=never -o " +
-                    out.string());
+  const RunResult r =
+      run("solve " + kScene + " --no-plot --set solver.max_iterations=1 --set solver.pseudo_time=never -o " +
+          out.string());
   EXPECT_EQ(r.code, 3) << r.err;
   const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
   EXPECT_EQ(summary["status"], "failed");
@@ -113,8 +118,9 @@ TEST(Cli, NumericalFailureExitsThreeWithDiagnostics) {
 namespace {
 TEST(Cli, SweepWritesOneRowPerValueAndRejectsBadValuesUpFront) {
   const fs::path out = scratch("out-sweep");
-  const RunResult r = run("sweep " + kScene + " --param cell.Y_b --values 0.7,1.0,1.3 --set cell.P_w=0.4 --no-plot -o " +
-                          out.string());
+  const RunResult r =
+      run("sweep " + kScene + " --param cell.Y_b --values 0.7,1.0,1.3 --set cell.P_w=0.4 --no-plot -o " +
+          out.string());
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string csv = slurp(out / "sweep.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4);  // header + 3 rows
@@ -127,7 +133,8 @@ TEST(Cli, SweepWritesOneRowPerValueAndRejectsBadValuesUpFront) {
 
   // A value outside the key's range fails before anything is written.
   const fs::path bad = scratch("out-sweep-bad");
-  const RunResult e = run("sweep " + kScene + " --param rheology.nu --values 8,-1 --no-plot -o " + bad.string());
+  const RunResult e =
+      run("sweep " + kScene + " --param rheology.nu --values 8,-1 --no-plot -o " + bad.string());
   EXPECT_EQ(e.code, 2) << e.err;
   EXPECT_NE(e.err.find("rheology.nu = -1: must be >= 0"), std::string::npos) << e.err;
   EXPECT_FALSE(fs::exists(bad));
@@ -141,12 +148,14 @@ namespace {
 TEST(Cli, Field2dScenesGoToThe2dSolver) {
   const fs::path out = scratch("out-2d");
   const std::string scene = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/field2d_shear_band.toml";
-  const RunResult r = run("solve " + scene + " --no-plot --set grid.n_x=81 --set grid.n_z=40 -o " + out.string());
+  const RunResult r =
+      run("solve " + scene + " --no-plot --set grid.n_x=81 --set grid.n_z=40 -o " + out.string());
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(fs::exists(out / "field.vtr"));
   EXPECT_TRUE(fs::exists(out / "field.csv"));
   EXPECT_EQ(nlohmann::json::parse(slurp(out / "summary.json"))["status"], "flowing");
-  const RunResult bad = run("solve " + scene + " --no-plot --set field2d.L_xx=3 -o " + scratch("out-2d-bad").string());
+  const RunResult bad =
+      run("solve " + scene + " --no-plot --set field2d.L_xx=3 -o " + scratch("out-2d-bad").string());
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("did you mean 'field2d.L_x'"), std::string::npos) << bad.err;
 }

@@ -82,7 +82,8 @@ struct SceneText {
         return;
       }
     for (std::size_t k = 0; k < lines.size(); ++k)
-      if (lines[k].key.empty() && lines[k].section == section && lines[k].text.find('[') != std::string::npos) {
+      if (lines[k].key.empty() && lines[k].section == section &&
+          lines[k].text.find('[') != std::string::npos) {
         lines.insert(lines.begin() + static_cast<std::ptrdiff_t>(k) + 1, Line{text, section, key});
         return;
       }
@@ -102,24 +103,33 @@ struct SceneText {
 };
 
 /// Values that no scene should choke on: out of range, non-finite, subnormal, huge, of the wrong type.
-const std::vector<std::string> kValues = {
-    "-1", "0", "nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "2.5e3", "-2.5e3", "1e-9", "1e15",
-    "0.5", "3", "\"text\"", "true", "[1, 2]", "9e18"};
+const std::vector<std::string> kValues = {"-1",     "0",      "nan",      "inf",    "-inf",   "1e308",
+                                          "-1e308", "1e-320", "2.5e3",    "-2.5e3", "1e-9",   "1e15",
+                                          "0.5",    "3",      "\"text\"", "true",   "[1, 2]", "9e18"};
 
 /// Keys a scene may leave at their defaults, added by some cases (with a value from kValues).
 const std::vector<std::string> kOptionalContinuumKeys = {
-    "solver.tolerance", "solver.max_iterations", "boundary.bottom.factor", "boundary.top.I",
-    "cell.U_w", "slab.U_w", "annulus.U_i", "planar_gravity.U_w", "solver.ksp_rtol", "rheology.nu",
-    "stray.key", "rheology.stray"};
-const std::vector<std::string> kOptionalDemKeys = {
-    "dem.polydispersity", "dem.dt", "cell.L_x", "walls.tau", "walls.spacing", "walls.roughness",
-    "walls.amorphous_thickness", "measure.mu_c", "dem.damp_t", "dem.seed", "walls.stray", "stray.key"};
+    "solver.tolerance", "solver.max_iterations", "boundary.bottom.factor", "boundary.top.I",  "cell.U_w",
+    "slab.U_w",         "annulus.U_i",           "planar_gravity.U_w",     "solver.ksp_rtol", "rheology.nu",
+    "stray.key",        "rheology.stray"};
+const std::vector<std::string> kOptionalDemKeys = {"dem.polydispersity",
+                                                   "dem.dt",
+                                                   "cell.L_x",
+                                                   "walls.tau",
+                                                   "walls.spacing",
+                                                   "walls.roughness",
+                                                   "walls.amorphous_thickness",
+                                                   "measure.mu_c",
+                                                   "dem.damp_t",
+                                                   "dem.seed",
+                                                   "walls.stray",
+                                                   "stray.key"};
 
 struct Case {
-  std::string name;      // what was mutated, for the failure message
-  std::string scene;     // the mutated scene text
-  std::string command;   // "solve" or "dem"
-  std::string options;   // extra command-line options
+  std::string name;     // what was mutated, for the failure message
+  std::string scene;    // the mutated scene text
+  std::string command;  // "solve" or "dem"
+  std::string options;  // extra command-line options
 };
 
 /// The scene with its work capped: a small grid, or a DEM run of a few steps with one sample per
@@ -148,9 +158,12 @@ std::vector<Case> draw_cases(std::mt19937_64& rng, const fs::path& scene, bool d
   const SceneText base = capped(scene, dem);
   const auto keys = base.keys();
   const auto& optional = dem ? kOptionalDemKeys : kOptionalContinuumKeys;
-  auto pick = [&](const auto& v) { return v[std::uniform_int_distribution<std::size_t>(0, v.size() - 1)(rng)]; };
+  auto pick = [&](const auto& v) {
+    return v[std::uniform_int_distribution<std::size_t>(0, v.size() - 1)(rng)];
+  };
   std::vector<Case> cases;
-  cases.push_back({scene.filename().string() + " (capped, unmutated)", base.str(), dem ? "dem" : "solve", ""});
+  cases.push_back(
+      {scene.filename().string() + " (capped, unmutated)", base.str(), dem ? "dem" : "solve", ""});
   for (int k = 1; k < count; ++k) {
     SceneText s = base;
     // Three in four cases change a key of the scene, the rest add one it leaves at its default.
@@ -158,7 +171,8 @@ std::vector<Case> draw_cases(std::mt19937_64& rng, const fs::path& scene, bool d
     const std::string key = add ? pick(optional) : pick(keys);
     const std::string value = pick(kValues);
     s.set(key, value);
-    cases.push_back({scene.filename().string() + ": " + key + " = " + value, s.str(), dem ? "dem" : "solve", ""});
+    cases.push_back(
+        {scene.filename().string() + ": " + key + " = " + value, s.str(), dem ? "dem" : "solve", ""});
   }
   return cases;
 }
@@ -178,9 +192,9 @@ Outcome run_case(const Case& c, const fs::path& dir) {
   const fs::path scene = dir / "scene.toml", out = dir / "out", err = dir / "stderr.txt";
   std::ofstream(scene) << c.scene;
   const std::string opts = c.command == "dem" ? " --no-plot -q --threads 1" : " --no-plot -q";
-  const std::string cmd = "timeout -s KILL " + std::to_string(kSecondsPerCase) + " " + std::string(NLRHEO_BINARY) +
-                          " " + c.command + " " + scene.string() + " -o " + out.string() + opts + c.options +
-                          " >/dev/null 2>" + err.string();
+  const std::string cmd = "timeout -s KILL " + std::to_string(kSecondsPerCase) + " " +
+                          std::string(NLRHEO_BINARY) + " " + c.command + " " + scene.string() + " -o " +
+                          out.string() + opts + c.options + " >/dev/null 2>" + err.string();
   const int status = std::system(cmd.c_str());
   Outcome o{WIFEXITED(status) ? WEXITSTATUS(status) : -1, "", false};
   std::istringstream lines(slurp(err));
@@ -197,8 +211,8 @@ std::vector<std::string> failures(const std::vector<Case>& cases, const fs::path
     for (std::size_t k = first; k < cases.size(); k += 2) {
       const Outcome o = run_case(cases[k], root / std::to_string(k));
       if (o.code == 0 || (o.code == 2 && !o.wrote_output)) continue;
-      bad[k] = cases[k].name + ": exit " + std::to_string(o.code) + (o.wrote_output ? " (output written)" : "") +
-               ": " + o.last_line;
+      bad[k] = cases[k].name + ": exit " + std::to_string(o.code) +
+               (o.wrote_output ? " (output written)" : "") + ": " + o.last_line;
     }
   };
   auto second = std::async(std::launch::async, worker, 1);
@@ -219,15 +233,16 @@ const fs::path kScenes = fs::path(NLRHEO_SOURCE_DIR) / "data" / "scenes";
 TEST(FuzzScenes, ContinuumScenesExitZeroOrTwo) {
   std::mt19937_64 rng(16);  // issue 16
   std::vector<Case> cases;
-  for (const char* name : {"shear_cell_frictional", "shear_cell_frictionless", "slab", "incline", "annulus", "chute",
-                           "planar_gravity", "field2d_modulated_cell", "field2d_shear_band"}) {
+  for (const char* name : {"shear_cell_frictional", "shear_cell_frictionless", "slab", "incline", "annulus",
+                           "chute", "planar_gravity", "field2d_modulated_cell", "field2d_shear_band"}) {
     const bool two_d = std::string(name).starts_with("field2d");
     const auto drawn = draw_cases(rng, kScenes / (std::string(name) + ".toml"), false, two_d ? 15 : 20);
     cases.insert(cases.end(), drawn.begin(), drawn.end());
   }
   const fs::path root = scratch("fuzz-continuum");
   const auto bad = failures(cases, root);
-  EXPECT_TRUE(bad.empty()) << bad.size() << " of " << cases.size() << " cases broke the contract:\n" << joined(bad);
+  EXPECT_TRUE(bad.empty()) << bad.size() << " of " << cases.size() << " cases broke the contract:\n"
+                           << joined(bad);
   if (bad.empty()) fs::remove_all(root);
 }
 
@@ -241,7 +256,8 @@ TEST(FuzzScenes, DemScenesExitZeroOrTwo) {
   }
   const fs::path root = scratch("fuzz-dem");
   const auto bad = failures(cases, root);
-  EXPECT_TRUE(bad.empty()) << bad.size() << " of " << cases.size() << " cases broke the contract:\n" << joined(bad);
+  EXPECT_TRUE(bad.empty()) << bad.size() << " of " << cases.size() << " cases broke the contract:\n"
+                           << joined(bad);
   if (bad.empty()) fs::remove_all(root);
 }
 

@@ -38,11 +38,14 @@ TEST(PipelinePlan, JobLinesGiveThePipelinesOwnRunsAndAreReused) {
   fs::create_directories(dir);
   const std::string tiny = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/dem_tiny.toml";
   // The output folder has a space in it: the job lines quote every word.
-  std::ofstream(dir / "c.toml") << "[campaign]\ntitle = \"plan\"\nset = [\"run.t_transient=2\", \"run.t_average=2\", "
-                                   "\"measure.blocks=2\", \"run.checkpoint_every=0\"]\n"
-                                   "[[group]]\nname = \"study\"\nscene = \"" << tiny << "\"\ncalibrate = false\n"
-                                   "runs = [ { name = \"kn1e3\", set = [\"dem.kn_over_P=1e3\"] },"
-                                   " { name = \"kn1e4\", set = [\"dem.kn_over_P=1e4\"] } ]\n";
+  std::ofstream(dir / "c.toml")
+      << "[campaign]\ntitle = \"plan\"\nset = [\"run.t_transient=2\", \"run.t_average=2\", "
+         "\"measure.blocks=2\", \"run.checkpoint_every=0\"]\n"
+         "[[group]]\nname = \"study\"\nscene = \""
+      << tiny
+      << "\"\ncalibrate = false\n"
+         "runs = [ { name = \"kn1e3\", set = [\"dem.kn_over_P=1e3\"] },"
+         " { name = \"kn1e4\", set = [\"dem.kn_over_P=1e4\"] } ]\n";
   const std::string bin = NLRHEO_BINARY, campaign = (dir / "c.toml").string();
   const fs::path planned = dir / "planned out", direct = dir / "direct";
 

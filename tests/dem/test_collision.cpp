@@ -62,8 +62,7 @@ TEST(Collision, EqualSizesMatchClosedForm) {
   RecordProperty("restitution_rel_error", std::to_string(r.restitution / e - 1));
   RecordProperty("contact_time_rel_error", std::to_string(r.contact_time / r.t_c_closed - 1));
   std::printf("equal: e %.6f (rel err %.2e), t_c %.6f vs %.6f (rel err %.2e)\n", r.restitution,
-              r.restitution / e - 1, r.contact_time, r.t_c_closed,
-              r.contact_time / r.t_c_closed - 1);
+              r.restitution / e - 1, r.contact_time, r.t_c_closed, r.contact_time / r.t_c_closed - 1);
 }
 
 TEST(Collision, UnequalSizesMatchClosedForm) {
@@ -72,8 +71,7 @@ TEST(Collision, UnequalSizesMatchClosedForm) {
   EXPECT_NEAR(r.restitution / e, 1.0, kRelTol);
   EXPECT_NEAR(r.contact_time / r.t_c_closed, 1.0, kRelTol);
   std::printf("unequal: e %.6f (rel err %.2e), t_c %.6f vs %.6f (rel err %.2e)\n", r.restitution,
-              r.restitution / e - 1, r.contact_time, r.t_c_closed,
-              r.contact_time / r.t_c_closed - 1);
+              r.restitution / e - 1, r.contact_time, r.t_c_closed, r.contact_time / r.t_c_closed - 1);
 }
 
 TEST(Collision, LowRestitutionAndElastic) {
@@ -89,10 +87,10 @@ TEST(Collision, WallGrainActsAsInfiniteMass) {
   // form holds with m_eff = m of the free grain.
   using testing::Grain;
   const double r = 0.5, R = 0.6, v = 0.1, gap0 = 0.05, e = 0.9;
-  State s = testing::make_state({Grain{5, R + r + gap0, r, 0, -v},
-                                 Grain{5, 0, R, 0, 0, 0, GrainType::kBottomWall},
-                                 Grain{5, 50, R, 0, 0, 0, GrainType::kTopWall}},
-                                20);
+  State s =
+      testing::make_state({Grain{5, R + r + gap0, r, 0, -v}, Grain{5, 0, R, 0, 0, 0, GrainType::kBottomWall},
+                           Grain{5, 50, R, 0, 0, 0, GrainType::kTopWall}},
+                          20);
   ContactParams c;
   c.e = e;
   c.mu_p = 0.4;

@@ -18,12 +18,14 @@ State dense_box(std::uint64_t seed, double spacing) {
   const int n = 10;
   for (int a = 0; a < n; ++a)
     for (int b = 0; b < n; ++b)
-      g.push_back({(a + 0.5) * spacing, (b + 0.5) * spacing, 0.5 * (0.9 + 0.2 * u()),
-                   0.05 * (u() - 0.5), 0.05 * (u() - 0.5), 0.0});
+      g.push_back({(a + 0.5) * spacing, (b + 0.5) * spacing, 0.5 * (0.9 + 0.2 * u()), 0.05 * (u() - 0.5),
+                   0.05 * (u() - 0.5), 0.0});
   return testing::make_state(g, n * spacing, n * spacing);
 }
 
-struct Totals { double E, px, pz; };
+struct Totals {
+  double E, px, pz;
+};
 
 Totals totals(const System& sys) {
   const auto& s = sys.state();
@@ -46,12 +48,14 @@ State crystal(std::uint64_t seed) {
   std::vector<testing::Grain> g;
   for (int b = 0; b < nz; ++b)
     for (int c = 0; c < nx; ++c)
-      g.push_back({(c + 0.5 * (b % 2) + 0.25) * a, (b + 0.5) * h, 0.5, 0.01 * (u() - 0.5),
-                   0.01 * (u() - 0.5), 0.0});
+      g.push_back(
+          {(c + 0.5 * (b % 2) + 0.25) * a, (b + 0.5) * h, 0.5, 0.01 * (u() - 0.5), 0.01 * (u() - 0.5), 0.0});
   return testing::make_state(g, nx * a, nz * h);
 }
 
-struct DriftResult { double drift, max_dev, E0; };
+struct DriftResult {
+  double drift, max_dev, E0;
+};
 
 // Drift between the mean energy of the first and of the last 1e4 of 1e5 steps: the
 // instantaneous energy of velocity Verlet oscillates by O((omega dt)^2) but a symplectic scheme
@@ -72,8 +76,14 @@ DriftResult energy_drift(State s) {
     sys.advance(kEvery);
     const double E = totals(sys).E;
     max_dev = std::max(max_dev, std::fabs(E - E0) / E0);
-    if (k < kWindow) { first += E; ++nf; }
-    if (k >= kSteps - kWindow) { last += E; ++nl; }
+    if (k < kWindow) {
+      first += E;
+      ++nf;
+    }
+    if (k >= kSteps - kWindow) {
+      last += E;
+      ++nl;
+    }
   }
   first /= static_cast<double>(nf);
   last /= static_cast<double>(nl);
@@ -84,8 +94,8 @@ TEST(Conservation, ElasticFrictionlessEnergyDoesNotDrift) {
   // The bound on the relative drift over 1e5 steps.
   constexpr double kMaxDrift = 1e-6;
   const auto r = energy_drift(crystal(5));
-  std::printf("crystal: E0 %.10g, windowed drift %.3e, max instantaneous deviation %.3e\n",
-              r.E0, r.drift, r.max_dev);
+  std::printf("crystal: E0 %.10g, windowed drift %.3e, max instantaneous deviation %.3e\n", r.E0, r.drift,
+              r.max_dev);
   EXPECT_LT(r.drift, kMaxDrift);
 }
 
@@ -115,9 +125,9 @@ double shadow_energy(const System& sys) {
 }
 
 struct PackingRun {
-  double fluct;      ///< rms of E - H~ (the bounded O(dt^2) oscillation), relative to E0
-  double secular;    ///< H~: mean of the last 10 % of the run minus that of the first 10 %, relative
-  double momentum;   ///< largest change of a momentum component over the run, relative to sum m|v|
+  double fluct;     ///< rms of E - H~ (the bounded O(dt^2) oscillation), relative to E0
+  double secular;   ///< H~: mean of the last 10 % of the run minus that of the first 10 %, relative
+  double momentum;  ///< largest change of a momentum component over the run, relative to sum m|v|
 };
 
 PackingRun packing_run(double n_c, std::uint64_t steps) {
@@ -141,14 +151,19 @@ PackingRun packing_run(double n_c, std::uint64_t steps) {
     const double S = shadow_energy(sys);
     fl2 += (t.E - S) * (t.E - S);
     ++ns;
-    if (k < window) { first += S; ++nf; }
-    if (k >= steps - window) { last += S; ++nl; }
+    if (k < window) {
+      first += S;
+      ++nf;
+    }
+    if (k >= steps - window) {
+      last += S;
+      ++nl;
+    }
     dp = std::max({dp, std::fabs(t.px - t0.px), std::fabs(t.pz - t0.pz)});
   }
   first /= static_cast<double>(nf);
   last /= static_cast<double>(nl);
-  return {std::sqrt(fl2 / static_cast<double>(ns)) / t0.E, (last - first) / t0.E,
-          dp / scale};
+  return {std::sqrt(fl2 / static_cast<double>(ns)) / t0.E, (last - first) / t0.E, dp / scale};
 }
 
 // A disordered, overcompressed packing released with random velocities: a hot dense fluid
@@ -176,10 +191,14 @@ TEST(Conservation, ElasticFrictionlessRandomPackingErrorsAreSecondOrder) {
   const auto a = packing_run(50, steps50);
   const auto b = packing_run(100, 2 * steps50);  // same physical time
   const double order_fluct = std::log2(a.fluct / b.fluct);
-  std::printf("random packing, n_c 50: rms(E - H~) %.3e, secular change of H~ %+.3e, "
-              "momentum %.1e\n", a.fluct, a.secular, a.momentum);
-  std::printf("random packing, n_c 100: rms(E - H~) %.3e, secular change of H~ %+.3e, "
-              "momentum %.1e\n", b.fluct, b.secular, b.momentum);
+  std::printf(
+      "random packing, n_c 50: rms(E - H~) %.3e, secular change of H~ %+.3e, "
+      "momentum %.1e\n",
+      a.fluct, a.secular, a.momentum);
+  std::printf(
+      "random packing, n_c 100: rms(E - H~) %.3e, secular change of H~ %+.3e, "
+      "momentum %.1e\n",
+      b.fluct, b.secular, b.momentum);
   std::printf("observed order of the oscillation: %.2f\n", order_fluct);
   EXPECT_LT(a.fluct, 2e-4);
   EXPECT_NEAR(order_fluct, 2.0, 0.3);
@@ -231,8 +250,7 @@ TEST(Conservation, FrictionlessEnergyHasNoTangentialSpring) {
   const auto pv = b.pairs();
   for (std::size_t k = 0; k < pv.n; ++k) {
     const auto i = static_cast<std::size_t>(pv.i[k]), j = static_cast<std::size_t>(pv.j[k]);
-    const double ov = s.r[i] + s.r[j] -
-                      std::hypot(s.x[i] - s.x[j] + pv.sx[k], s.z[i] - s.z[j] + pv.sz[k]);
+    const double ov = s.r[i] + s.r[j] - std::hypot(s.x[i] - s.x[j] + pv.sx[k], s.z[i] - s.z[j] + pv.sz[k]);
     if (ov > 0) E += 0.5 * c.kn * ov * ov;
   }
   EXPECT_NEAR(b.elastic_energy(), E, 1e-12 * E);
@@ -243,11 +261,10 @@ TEST(Conservation, BoxTooSmallForTheNeighbourListIsRefused) {
   // image could come into contact unseen.
   using testing::Grain;
   ContactParams c;
-  EXPECT_THROW(System(testing::make_state({Grain{0.5, 0.5, 0.5}, Grain{1.6, 0.5, 0.5}}, 2.3, 20), c,
-                      Drive{}),
+  EXPECT_THROW(System(testing::make_state({Grain{0.5, 0.5, 0.5}, Grain{1.6, 0.5, 0.5}}, 2.3, 20), c, Drive{}),
                InputError);
-  EXPECT_NO_THROW(System(testing::make_state({Grain{0.5, 0.5, 0.5}, Grain{1.6, 0.5, 0.5}}, 2.4, 2.3),
-                         c, Drive{WallMode::kVelocity}));
+  EXPECT_NO_THROW(System(testing::make_state({Grain{0.5, 0.5, 0.5}, Grain{1.6, 0.5, 0.5}}, 2.4, 2.3), c,
+                         Drive{WallMode::kVelocity}));
 }
 
 TEST(Conservation, ResultsDoNotDependOnThreadCount) {

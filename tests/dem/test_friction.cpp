@@ -11,7 +11,9 @@
 namespace nlrheo::dem {
 namespace {
 
-struct SlideResult { double max_disp, vx, expected_vx, time; };
+struct SlideResult {
+  double max_disp, vx, expected_vx, time;
+};
 
 // A free grain (r = 0.5, initial x-velocity vx0) resting with its equilibrium overlap F_N/k_n on
 // one large bottom-wall grain (R = 50, a nearly flat wall), pressed by the external load F_N; a
@@ -21,10 +23,10 @@ System grain_on_flat_wall(const ContactParams& c, double F_N, double vx0,
                           std::vector<State::History> history) {
   using testing::Grain;
   const double r = 0.5, R = 50, delta0 = F_N / c.kn;
-  State s = testing::make_state({Grain{5, r + R - delta0, r, vx0},
-                                 Grain{5, 0, R, 0, 0, 0, GrainType::kBottomWall},
-                                 Grain{5, 200, r, 0, 0, 0, GrainType::kTopWall}},
-                                20);
+  State s =
+      testing::make_state({Grain{5, r + R - delta0, r, vx0}, Grain{5, 0, R, 0, 0, 0, GrainType::kBottomWall},
+                           Grain{5, 200, r, 0, 0, 0, GrainType::kTopWall}},
+                          20);
   s.x_ref = s.x;
   s.z_ref = s.z;
   s.history = std::move(history);
@@ -102,7 +104,9 @@ TEST(Friction, TangentialDashpotKeepsTheCoulombThreshold) {
 // ratio is zeta_t = damp_t zeta sqrt(6), and successive maxima of s fall by
 // exp(-2 pi zeta_t / sqrt(1 - zeta_t^2)), one damped period 2 pi / (omega_t sqrt(1 - zeta_t^2))
 // apart, omega_t = sqrt(k_t / m_t).
-struct Ring { double decrement, period; };
+struct Ring {
+  double decrement, period;
+};
 
 Ring ring_down(double damp_t, double e, double n_c) {
   const double r = 0.5, kn = 1e4, F_N = 1.0, v0 = 1e-3;
@@ -152,8 +156,8 @@ TEST(Friction, TangentialDashpotDampsTheStuckOscillationAsClosedForm) {
       ASSERT_GT(ring.period, 0) << damp_t;
       err_dec.push_back(ring.decrement / dec - 1);
       err_period.push_back(ring.period / period - 1);
-      std::printf("damp_t %.1f (zeta_t %.4f), n_c %3.0f: decrement %+.3e, period %+.3e relative\n",
-                  damp_t, zt, n_c, err_dec.back(), err_period.back());
+      std::printf("damp_t %.1f (zeta_t %.4f), n_c %3.0f: decrement %+.3e, period %+.3e relative\n", damp_t,
+                  zt, n_c, err_dec.back(), err_period.back());
     }
     for (std::size_t q = 1; q < 3; ++q) {
       EXPECT_NEAR(err_dec[q] / err_dec[q - 1], 0.5, 0.1) << damp_t << " n_c step " << q;
@@ -166,8 +170,7 @@ TEST(Friction, TangentialDashpotDampsTheStuckOscillationAsClosedForm) {
 
 TEST(Friction, FrictionlessGrainsSlideUnderAnyLoad) {
   using testing::Grain;
-  State s = testing::make_state({Grain{5, 1 - 1e-4, 0.5},
-                                 Grain{5, 0, 0.5, 0, 0, 0, GrainType::kBottomWall},
+  State s = testing::make_state({Grain{5, 1 - 1e-4, 0.5}, Grain{5, 0, 0.5, 0, 0, 0, GrainType::kBottomWall},
                                  Grain{5, 50, 0.5, 0, 0, 0, GrainType::kTopWall}},
                                 20);
   ContactParams c;

@@ -51,8 +51,7 @@ TEST(ShearCell, WallAndBulkStressAndLinearProfile) {
   EXPECT_NEAR(w["normal_stress_top_every_step"].get<double>(), 1.0, kWallTol);
 
   const auto t = io::read_csv(out / "profiles.csv");
-  const auto z = column(t, "z"), szz = column(t, "sigma_zz"), u = column(t, "u_x"),
-             ue = column(t, "u_x_err");
+  const auto z = column(t, "z"), szz = column(t, "sigma_zz"), u = column(t, "u_x"), ue = column(t, "u_x_err");
   const double half_H = 5.0;  // dem_tiny: H = 10
   // Bulk sigma_zz transmits P_w (no buffer forcing): within 3 % (sampling noise ~1 %).
   double s = 0;
@@ -83,8 +82,8 @@ TEST(ShearCell, WallAndBulkStressAndLinearProfile) {
   double chi2 = 0;
   for (auto k : idx) chi2 += std::pow((u[k] - a - b * z[k]) / ue[k], 2);
   const double red = chi2 / static_cast<double>(idx.size() - 2);
-  std::printf("bulk: <sigma_zz> = %.4f, top wall %.4f; line slope %.4f, reduced chi2 %.2f\n",
-              s / n, w["normal_stress_top_every_step"].get<double>(), b, red);
+  std::printf("bulk: <sigma_zz> = %.4f, top wall %.4f; line slope %.4f, reduced chi2 %.2f\n", s / n,
+              w["normal_stress_top_every_step"].get<double>(), b, red);
   // Neighbouring slabs (0.5 d) see the same grains, so their errors are correlated and chi^2
   // per degree of freedom of a true line sits below 1; a shear band or a plug gives > 5.
   constexpr double kMaxReducedChi2 = 3.0;
@@ -293,8 +292,8 @@ TEST(ShearCell, StressControlledWallsCarryTau) {
   EXPECT_LT(w["velocity_bottom"]["mean"].get<double>(), 0.0);
   std::printf("stress control: top shear %.4f, bottom %.4f, wall speeds %.4f %.4f\n",
               w["shear_stress_top_every_step"].get<double>(),
-              w["shear_stress_bottom_every_step"].get<double>(),
-              w["velocity_top"]["mean"].get<double>(), w["velocity_bottom"]["mean"].get<double>());
+              w["shear_stress_bottom_every_step"].get<double>(), w["velocity_top"]["mean"].get<double>(),
+              w["velocity_bottom"]["mean"].get<double>());
 }
 
 // Mid-plane of the two wall surfaces, and each wall's surface (mean over its grains).

@@ -23,7 +23,10 @@ using testing::kTiny;
 using testing::tiny;
 using testing::tiny_variant;
 
-struct BadCase { std::vector<std::string> sets; std::string key; };
+struct BadCase {
+  std::vector<std::string> sets;
+  std::string key;
+};
 
 TEST(ShearCell, BadScenesNameTheKeyAndWriteNothing) {
   const std::vector<BadCase> cases = {
@@ -33,12 +36,12 @@ TEST(ShearCell, BadScenesNameTheKeyAndWriteNothing) {
       {{"dem.mu_p=0", "dem.damp_t=0.5"}, "dem.damp_t"},  // a dashpot without tangential force
       {{"dem.n_c=5"}, "dem.n_c"},
       {{"dem.kn_over_P=0"}, "dem.kn_over_P"},
-      {{"walls.tau=0.3"}, "walls.tau"},         // both U_w and tau
+      {{"walls.tau=0.3"}, "walls.tau"},  // both U_w and tau
       {{"walls.P_w=-1"}, "walls.P_w"},
       {{"measure.bin=0.8"}, "measure.bin"},
-      {{"dem.N=10"}, "dem.N"},                  // box shorter than the minimum period
-      {{"cell.L_x=12"}, "cell.L_x"},            // both N and L_x
-      {{"buffer.gg=1"}, "buffer.gg"},           // misspelt key
+      {{"dem.N=10"}, "dem.N"},         // box shorter than the minimum period
+      {{"cell.L_x=12"}, "cell.L_x"},   // both N and L_x
+      {{"buffer.gg=1"}, "buffer.gg"},  // misspelt key
       {{"run.t_average=0"}, "run.t_average"},
   };
   for (const auto& c : cases) {

@@ -137,21 +137,24 @@ TEST(AmorphousWalls, RougherThanTheRowWall) {
     EXPECT_GT(a.roughness, 1.5 * r.roughness) << "row " << r.roughness << ", amorphous " << a.roughness;
     EXPECT_GT(a.roughness, 0.15);
     EXPECT_LT(a.roughness, 0.5);
-    std::printf("roughness: row %.4f d, amorphous %.4f d (%zu exposed grains)\n", r.roughness, a.roughness, a.exposed);
+    std::printf("roughness: row %.4f d, amorphous %.4f d (%zu exposed grains)\n", r.roughness, a.roughness,
+                a.exposed);
   }
 }
 
 TEST(AmorphousWalls, BothWallsLoadedCentreTheSurfaces) {
-  const State s = prepare_packing(tiny_scene({"dem.N=600", "walls.construction=amorphous", "walls.normal_control=both"}));
-  const double b = wall_surface(s, GrainType::kBottomWall).height, t = wall_surface(s, GrainType::kTopWall).height;
+  const State s =
+      prepare_packing(tiny_scene({"dem.N=600", "walls.construction=amorphous", "walls.normal_control=both"}));
+  const double b = wall_surface(s, GrainType::kBottomWall).height,
+               t = wall_surface(s, GrainType::kTopWall).height;
   EXPECT_NEAR(b + t, 0.0, 1e-9);
   EXPECT_LT(b, t);
 }
 
 TEST(AmorphousWalls, RunResumesBitForBitAndExports) {
   const std::vector<std::string> sets{"walls.construction=amorphous", "measure.wall_series=true",
-                                      "run.t_transient=0.2", "run.t_average=1.5",
-                                      "run.sample_every=0.05", "measure.blocks=5"};
+                                      "run.t_transient=0.2",          "run.t_average=1.5",
+                                      "run.sample_every=0.05",        "measure.blocks=5"};
   const fs::path full = fresh_dir("am_full"), part = fresh_dir("am_part");
   ASSERT_TRUE(run_dem_job(tiny(full, sets)).completed);
   auto o2 = tiny(part, sets);
@@ -191,8 +194,10 @@ TEST(AmorphousWalls, RowGivenExplicitlyIsTheDefault) {
 TEST(AmorphousWalls, BadValuesNameTheKey) {
   expect_scene_error({"walls.construction=rows"}, "walls.construction");
   expect_scene_error({"walls.construction=3"}, "walls.construction");
-  expect_scene_error({"walls.construction=amorphous", "walls.amorphous_thickness=1"}, "walls.amorphous_thickness");
-  expect_scene_error({"walls.construction=amorphous", "walls.amorphous_thickness=6"}, "walls.amorphous_thickness");
+  expect_scene_error({"walls.construction=amorphous", "walls.amorphous_thickness=1"},
+                     "walls.amorphous_thickness");
+  expect_scene_error({"walls.construction=amorphous", "walls.amorphous_thickness=6"},
+                     "walls.amorphous_thickness");
   expect_scene_error({"walls.amorphous_thickness=2.5"}, "walls.amorphous_thickness");  // row walls
   expect_scene_error({"walls.construction=amorphous", "walls.spacing=1.2"}, "walls.spacing");
   expect_scene_error({"walls.construction=amorphous", "walls.roughness=0.2"}, "walls.roughness");
@@ -261,7 +266,8 @@ TEST(WallSeries, MeansAreTheRunsWallStressesAndResumeKeepsThem) {
   for (std::size_t k = 1; k < n; ++k) EXPECT_NEAR(t.columns[0][k] - t.columns[0][k - 1], every, 1e-9 * every);
   EXPECT_NEAR(t.columns[0].back(), r.summary["steps"]["done"].get<double>() * dt, 1e-9);
   // The means of the series are the run's wall stresses (equal blocks: the mean of block means).
-  const char* keys[4] = {"shear_stress_top", "normal_stress_top", "shear_stress_bottom", "normal_stress_bottom"};
+  const char* keys[4] = {"shear_stress_top", "normal_stress_top", "shear_stress_bottom",
+                         "normal_stress_bottom"};
   for (std::size_t a = 0; a < 4; ++a) {
     double m = 0;
     for (double v : t.columns[a + 1]) m += v;

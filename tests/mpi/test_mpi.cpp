@@ -19,7 +19,8 @@ constexpr double kRankAgreement = 1e-8;
 int world_size() {
   int initialized = 0;
   MPI_Initialized(&initialized);
-  if (!initialized) (void)solve_scene2d(test2d::scene_from(test2d::step_scene(5, 5)));  // starts PETSc (and MPI)
+  if (!initialized)
+    (void)solve_scene2d(test2d::scene_from(test2d::step_scene(5, 5)));  // starts PETSc (and MPI)
   int n = 1;
   MPI_Comm_size(MPI_COMM_WORLD, &n);
   return n;
@@ -35,7 +36,8 @@ void expect_same_field(const Scene2D& scene) {
   const double e = test2d::max_relative_difference(distributed.I, alone.I);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  if (rank == 0) std::printf("[ measured ] %d ranks vs 1: max relative difference in I = %.2e\n", world_size(), e);
+  if (rank == 0)
+    std::printf("[ measured ] %d ranks vs 1: max relative difference in I = %.2e\n", world_size(), e);
   EXPECT_LT(e, kRankAgreement);
   if (!alone.u.empty()) {
     double umax = 0, e = 0;
@@ -47,21 +49,23 @@ void expect_same_field(const Scene2D& scene) {
 
 TEST(Mpi, RunsOnSeveralRanks) { EXPECT_GE(world_size(), 2) << "run this test with mpirun -n 2"; }
 
-TEST(Mpi, NewtonFieldIndependentOfRankCount) { expect_same_field(test2d::scene_from(test2d::step_scene(97, 61))); }
+TEST(Mpi, NewtonFieldIndependentOfRankCount) {
+  expect_same_field(test2d::scene_from(test2d::step_scene(97, 61)));
+}
 
 TEST(Mpi, PseudoTimeFieldIndependentOfRankCount) {
   expect_same_field(test2d::scene_from(test2d::step_scene(65, 33, "[solver]\npseudo_time='always'\n")));
 }
 
 TEST(Mpi, GeometricMultigridAndVelocity) {
-  expect_same_field(test2d::scene_from(test2d::step_scene(
-      65, 65, "[solver]\npreconditioner='mg'\n")));
-  expect_same_field(test2d::scene_from(std::string(test2d::kFrictional) +
-                                       "[field2d]\nL_x=20\nL_z=30\nmu_a='mu_c*(1.2 - 0.4*z/L_z + 0.1*sin(2*pi*x/L_x))'\n"
-                                       "velocity='antiplane'\ndirection='pi/2 + 0.2*sin(2*pi*x/L_x)'\n"
-                                       "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
-                                       "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n"
-                                       "[grid]\nn_x=40\nn_z=61\n"));
+  expect_same_field(test2d::scene_from(test2d::step_scene(65, 65, "[solver]\npreconditioner='mg'\n")));
+  expect_same_field(
+      test2d::scene_from(std::string(test2d::kFrictional) +
+                         "[field2d]\nL_x=20\nL_z=30\nmu_a='mu_c*(1.2 - 0.4*z/L_z + 0.1*sin(2*pi*x/L_x))'\n"
+                         "velocity='antiplane'\ndirection='pi/2 + 0.2*sin(2*pi*x/L_x)'\n"
+                         "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
+                         "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n"
+                         "[grid]\nn_x=40\nn_z=61\n"));
 }
 
 }  // namespace

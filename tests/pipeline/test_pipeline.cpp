@@ -42,10 +42,15 @@ std::string error_of(const std::string& text) {
 
 // A study group of two very short tiny-cell runs (no calibration: seconds, no solver).
 std::string tiny_study(const std::string& extra_run_set = "") {
-  return "[campaign]\ntitle = \"tiny\"\nset = [\"run.t_transient=2\", \"run.t_average=2\", \"measure.blocks=2\", "
+  return "[campaign]\ntitle = \"tiny\"\nset = [\"run.t_transient=2\", \"run.t_average=2\", "
+         "\"measure.blocks=2\", "
          "\"run.checkpoint_every=0\"]\n"
-         "[[group]]\nname = \"study\"\nscene = \"" + kTiny + "\"\ncalibrate = false\n"
-         "runs = [ { name = \"kn1e3\", set = [\"dem.kn_over_P=1e3\"" + extra_run_set + "] },"
+         "[[group]]\nname = \"study\"\nscene = \"" +
+         kTiny +
+         "\"\ncalibrate = false\n"
+         "runs = [ { name = \"kn1e3\", set = [\"dem.kn_over_P=1e3\"" +
+         extra_run_set +
+         "] },"
          " { name = \"kn1e4\", set = [\"dem.kn_over_P=1e4\"] } ]\n";
 }
 
@@ -54,8 +59,10 @@ std::string tiny_study(const std::string& extra_run_set = "") {
 TEST(CampaignFile, OverridesMergeCampaignGroupRunLaterWins) {
   const Campaign c = read_campaign_text(
       "[campaign]\nset = [\"run.t_average=5\", \"dem.N=100\"]\n"
-      "[[group]]\nname = \"g\"\nscene = \"" + kTiny + "\"\nset = [\"dem.N=120\", \"buffer.g=0.1\"]\n"
-      "runs = [ { name = \"a\", set = [\"buffer.g=0.2\"] } ]\n",
+      "[[group]]\nname = \"g\"\nscene = \"" +
+          kTiny +
+          "\"\nset = [\"dem.N=120\", \"buffer.g=0.1\"]\n"
+          "runs = [ { name = \"a\", set = [\"buffer.g=0.2\"] } ]\n",
       "c.toml", ".");
   ASSERT_EQ(c.groups.size(), 1u);
   const auto& o = c.groups[0].runs[0].overrides;
@@ -92,7 +99,8 @@ TEST(CampaignFile, ErrorsNameFileLineKeyAndRule) {
   EXPECT_NE(e.find("no such scene file"), std::string::npos) << e;
   e = error_of("[[group]]\nname = \"g\"\nscene = \"embedded:nope\"\nruns = [ { name = \"a\" } ]\n");
   EXPECT_NE(e.find("no scene of that name"), std::string::npos) << e;
-  e = error_of("[campaign]\ntitle = 3\n[[group]]\nname = \"g\"\nscene = \"" + kTiny + "\"\nruns = [ { name = \"a\" } ]\n");
+  e = error_of("[campaign]\ntitle = 3\n[[group]]\nname = \"g\"\nscene = \"" + kTiny +
+               "\"\nruns = [ { name = \"a\" } ]\n");
   EXPECT_NE(e.find("campaign.title"), std::string::npos) << e;
   e = error_of("[campaign]\ntitle = \"x\"\n");
   EXPECT_NE(e.find("at least one [[group]]"), std::string::npos) << e;
@@ -100,10 +108,10 @@ TEST(CampaignFile, ErrorsNameFileLineKeyAndRule) {
 
 TEST(CampaignFile, MuOnlyGroupLendsItsLawToALaterGroup) {
   const std::string group = "[[group]]\nscene = \"" + kTiny + "\"\nruns = [ { name = \"a\" } ]\n";
-  const Campaign c = read_campaign_text("[[group]]\nname = \"u\"\ncalibrate = \"mu_only\"\n" + group.substr(10) +
-                                            "[[group]]\nname = \"b\"\nrheology_from = \"u\"\nnote = \"why\"\n" +
-                                            group.substr(10),
-                                        "c.toml", fs::current_path());
+  const Campaign c = read_campaign_text(
+      "[[group]]\nname = \"u\"\ncalibrate = \"mu_only\"\n" + group.substr(10) +
+          "[[group]]\nname = \"b\"\nrheology_from = \"u\"\nnote = \"why\"\n" + group.substr(10),
+      "c.toml", fs::current_path());
   ASSERT_EQ(c.groups.size(), 2u);
   EXPECT_TRUE(c.groups[0].calibrate);
   EXPECT_TRUE(c.groups[0].mu_only);
@@ -112,8 +120,8 @@ TEST(CampaignFile, MuOnlyGroupLendsItsLawToALaterGroup) {
   EXPECT_EQ(c.groups[1].note, "why");
 
   auto two = [&](const std::string& first, const std::string& second) {
-    return error_of("[[group]]\nname = \"u\"\n" + first + group.substr(10) + "[[group]]\nname = \"b\"\n" + second +
-                    group.substr(10));
+    return error_of("[[group]]\nname = \"u\"\n" + first + group.substr(10) + "[[group]]\nname = \"b\"\n" +
+                    second + group.substr(10));
   };
   std::string e = two("", "rheology_from = \"x\"\n");
   EXPECT_NE(e.find("group.b.rheology_from"), std::string::npos) << e;
@@ -174,8 +182,8 @@ TEST(Pipeline, StudyCampaignRunsReusesAndRefusesAChangedScene) {
   EXPECT_EQ(r.runs_total, 2);
   EXPECT_EQ(r.runs_done, 2);
   EXPECT_EQ(r.runs_reused, 0);
-  for (const char* f : {"report.md", "pipeline.json", "campaign.toml", "study/scene.toml", "study/kn1e3/run.json",
-                        "study/kn1e4/profiles.csv"})
+  for (const char* f : {"report.md", "pipeline.json", "campaign.toml", "study/scene.toml",
+                        "study/kn1e3/run.json", "study/kn1e4/profiles.csv"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   const auto rows = r.summary.at("groups").at(0).at("study");
   ASSERT_EQ(rows.size(), 2u);

@@ -33,8 +33,8 @@ DemJobResult run(const std::string& name, std::vector<std::string> sets) {
 }
 
 TEST(DemSlow, WiderCellWithoutBuffersIsLinearAndCarriesPw) {
-  const auto r = run("wide", {"dem.N=700", "cell.H=20", "cell.Delta=3", "run.t_transient=60",
-                              "run.t_average=150"});
+  const auto r =
+      run("wide", {"dem.N=700", "cell.H=20", "cell.Delta=3", "run.t_transient=60", "run.t_average=150"});
   ASSERT_TRUE(r.completed);
   EXPECT_NEAR(r.summary["walls"]["normal_stress_top_every_step"].get<double>(), 1.0, 0.02);
   const auto t = io::read_csv(fs::temp_directory_path() / "nlrheo_slow_dem_wide/profiles.csv");
@@ -44,7 +44,11 @@ TEST(DemSlow, WiderCellWithoutBuffersIsLinearAndCarriesPw) {
   for (std::size_t k = 0; k < z.size(); ++k)
     if (std::fabs(z[k]) < 10 && ue[k] > 0) {
       const double w = 1 / (ue[k] * ue[k]);
-      S += w; Sz += w * z[k]; Szz += w * z[k] * z[k]; Su += w * u[k]; Szu += w * z[k] * u[k];
+      S += w;
+      Sz += w * z[k];
+      Szz += w * z[k] * z[k];
+      Su += w * u[k];
+      Szu += w * z[k] * u[k];
       p += szz[k];
       ++n;
     }

@@ -5,6 +5,7 @@ namespace nlrheo {
 namespace {
 class HardCasesFull : public ::testing::TestWithParam<test::HardCase> {};
 TEST_P(HardCasesFull, EndFlowingStaticOrClearError) { test::run_hard_case(GetParam()); }
-INSTANTIATE_TEST_SUITE_P(FullMatrix, HardCasesFull, ::testing::ValuesIn(test::hard_matrix(true)), test::HardCaseName{});
+INSTANTIATE_TEST_SUITE_P(FullMatrix, HardCasesFull, ::testing::ValuesIn(test::hard_matrix(true)),
+                         test::HardCaseName{});
 }  // namespace
 }  // namespace nlrheo

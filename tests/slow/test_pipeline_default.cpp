@@ -47,17 +47,20 @@ TEST(PipelineDefault, CalibratesAndPredictsEveryRunAsTheReadmeSays) {
   const std::size_t points = law.at("mu_fit").at("points").get<std::size_t>();
   EXPECT_GE(points, 6u);
   EXPECT_EQ(points, o.campaign.groups[0].runs.size());
-  const std::string claim = uniform.at("name").get<std::string>() + ": " + std::to_string(points) + " uniform-shear runs";
+  const std::string claim =
+      uniform.at("name").get<std::string>() + ": " + std::to_string(points) + " uniform-shear runs";
   EXPECT_NE(report.find(claim), std::string::npos) << "the report's count of mu(I) points: " << claim;
 
   // mu_c within its stated error of the README's "mu_c = V ± E" for the default campaign.
-  const double mu_c = law.at("mu_c").at("value").get<double>(), mu_c_err = law.at("mu_c").at("error").get<double>();
+  const double mu_c = law.at("mu_c").at("value").get<double>(),
+               mu_c_err = law.at("mu_c").at("error").get<double>();
   const std::string readme = slurp(fs::path(NLRHEO_SOURCE_DIR) / "README.md");
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(readme, m, std::regex(R"(default campaign gives mu_c = ([0-9.]+) ± ([0-9.]+))")))
+  ASSERT_TRUE(
+      std::regex_search(readme, m, std::regex(R"(default campaign gives mu_c = ([0-9.]+) ± ([0-9.]+))")))
       << "README.md must quote the default campaign's mu_c";
-  std::printf("default campaign: mu_c = %.4f +- %.4f (README: %s +- %s)\n", mu_c, mu_c_err, m[1].str().c_str(),
-              m[2].str().c_str());
+  std::printf("default campaign: mu_c = %.4f +- %.4f (README: %s +- %s)\n", mu_c, mu_c_err,
+              m[1].str().c_str(), m[2].str().c_str());
   EXPECT_GT(mu_c_err, 0);
   EXPECT_NEAR(mu_c, std::stod(m[1].str()), mu_c_err);
 
@@ -65,13 +68,15 @@ TEST(PipelineDefault, CalibratesAndPredictsEveryRunAsTheReadmeSays) {
   const auto& buffered = r.summary.at("groups").at(1);
   ASSERT_EQ(buffered.at("rheology_from"), uniform.at("name"));
   ASSERT_TRUE(buffered.contains("calibration")) << buffered.dump(1);
-  EXPECT_DOUBLE_EQ(buffered.at("calibration").at("mu_c").at("value").get<double>(), mu_c);  // the law is given
+  EXPECT_DOUBLE_EQ(buffered.at("calibration").at("mu_c").at("value").get<double>(),
+                   mu_c);  // the law is given
   const auto& est = buffered.at("calibration").at("nu_estimates");
   for (const char* k : {"sinh_lengths", "bulk_creep", "whole_profile"}) {
     ASSERT_TRUE(est.contains(k)) << k;
     ASSERT_TRUE(est.at(k).at("value").is_number()) << k << ": " << est.at(k).dump();
     const double nu = est.at(k).at("value").get<double>(), err = est.at(k).at("error").get<double>();
-    std::printf("default campaign: nu[%s] = %.3g +- %.2g (%d runs)\n", k, nu, err, est.at(k).at("n_profiles").get<int>());
+    std::printf("default campaign: nu[%s] = %.3g +- %.2g (%d runs)\n", k, nu, err,
+                est.at(k).at("n_profiles").get<int>());
     EXPECT_GT(nu, 0) << k;
     EXPECT_TRUE(std::isfinite(err) && err > 0) << k;
     const std::size_t row = report.find(std::string("| nu [") + k + "] |");

@@ -26,8 +26,8 @@ struct HardCase {
 };
 
 inline std::string describe(const HardCase& c) {
-  return fmt::format("Y_b={} nu={} alpha={} H={} n={} walls={} control={}", c.Y_b, c.nu, c.alpha, c.H, c.n, c.walls,
-                     c.velocity_control ? "velocity" : "stress");
+  return fmt::format("Y_b={} nu={} alpha={} H={} n={} walls={} control={}", c.Y_b, c.nu, c.alpha, c.H, c.n,
+                     c.walls, c.velocity_control ? "velocity" : "stress");
 }
 
 /// The case as a test name: material (alpha = 1: frictional, 0.5: frictionless), Y_b, nu, H,
@@ -35,12 +35,14 @@ inline std::string describe(const HardCase& c) {
 struct HardCaseName {
   std::string operator()(const ::testing::TestParamInfo<HardCase>& info) const {
     const HardCase& c = info.param;
-    return param_name(fmt::format("{} Y_b {} nu {} H {} n {} {} walls {} control", c.alpha == 1.0 ? "frictional" : "frictionless",
-                                  c.Y_b, c.nu, c.H, c.n, c.walls, c.velocity_control ? "velocity" : "stress"));
+    return param_name(fmt::format("{} Y_b {} nu {} H {} n {} {} walls {} control",
+                                  c.alpha == 1.0 ? "frictional" : "frictionless", c.Y_b, c.nu, c.H, c.n,
+                                  c.walls, c.velocity_control ? "velocity" : "stress"));
   }
 };
 
-inline std::string hard_scene(const HardCase& c, const std::string& control_line, const char* scheme = "compact4") {
+inline std::string hard_scene(const HardCase& c, const std::string& control_line,
+                              const char* scheme = "compact4") {
   // Buffers above yield: P_w = Y_b / 1.5 gives Y = 1.5 at the walls (capped at P_b).
   const double P_w = std::min(1.0, c.Y_b / 1.5);
   const double b = c.alpha == 1.0 ? 1.148 : 0.518, mu_c = c.alpha == 1.0 ? 0.267 : 0.094;
@@ -59,7 +61,8 @@ inline std::string hard_scene(const HardCase& c, const std::string& control_line
 // 2. on resolved grids (h below a quarter of the shortest length sqrt(nu)), the plain second-order
 //    residual is at truncation level: within 10x its own estimate nu h^2 |d4 I/dz4|/12 (from the
 //    fourth difference of the output) plus round-off.
-inline void expect_truncation_level_residual(const Scene& scene, const Solution1D& sol, const std::string& what) {
+inline void expect_truncation_level_residual(const Scene& scene, const Solution1D& sol,
+                                             const std::string& what) {
   const auto& I = sol.I;
   const double h = sol.field.h, nu = scene.rheology.nu;
   constexpr double kRoundOff = 1e-8;        // relative to the largest term of the row
@@ -68,7 +71,8 @@ inline void expect_truncation_level_residual(const Scene& scene, const Solution1
   const bool sixth = scene.solver.scheme == Scheme::Compact6;
   const bool resolved = h < 0.25 * std::sqrt(nu);
   std::vector<double> F(I.size());
-  for (std::size_t i = 0; i < I.size(); ++i) F[i] = I[i] * (1 - sol.field.mu_a[i] / mu_of(scene.rheology.law, I[i]));
+  for (std::size_t i = 0; i < I.size(); ++i)
+    F[i] = I[i] * (1 - sol.field.mu_a[i] / mu_of(scene.rheology.law, I[i]));
   const long last = static_cast<long>(I.size()) - 1;
   // compact6's fourth difference of F at row i, and the sum of its terms' sizes.
   auto fourth_difference = [&](std::size_t i, double& size) {
@@ -77,7 +81,9 @@ inline void expect_truncation_level_residual(const Scene& scene, const Solution1
     const long li = static_cast<long>(i);
     double d = 0;
     size = 0;
-    auto add = [&](double w, long j) { d += w * F[static_cast<std::size_t>(j)], size += std::fabs(w * F[static_cast<std::size_t>(j)]); };
+    auto add = [&](double w, long j) {
+      d += w * F[static_cast<std::size_t>(j)], size += std::fabs(w * F[static_cast<std::size_t>(j)]);
+    };
     if (li >= 2 && li + 2 <= last) {
       for (int k = 0; k < 5; ++k) add(kCentred[k], li + k - 2);
     } else if (li < 2 && scene.bottom.type != BoundaryType::Neumann) {
@@ -98,14 +104,16 @@ inline void expect_truncation_level_residual(const Scene& scene, const Solution1
     // still carries the creep there, so the I-form check stops.
     if (std::min({I[i - 1], I[i], I[i + 1]}) < 1e-280) continue;
     const double lap = nu * (I[i + 1] - 2 * I[i] + I[i - 1]) / (h * h);
-    double scale = nu * (I[i + 1] + 2 * I[i] + I[i - 1]) / (h * h) + std::fabs(F[i - 1]) + std::fabs(F[i]) + std::fabs(F[i + 1]);
+    double scale = nu * (I[i + 1] + 2 * I[i] + I[i - 1]) / (h * h) + std::fabs(F[i - 1]) + std::fabs(F[i]) +
+                   std::fabs(F[i + 1]);
     double own = lap - (compact ? (F[i + 1] + 10 * F[i] + F[i - 1]) / 12 : F[i]);
     if (sixth) {
       double size = 0;
       const double d4 = fourth_difference(i, size);
       const long li = static_cast<long>(i);
       bool tiny = false;  // the stencil reaches nodes where I lost its digits
-      for (long j = std::max(0L, li - 5); j <= std::min(last, li + 5); ++j) tiny = tiny || I[static_cast<std::size_t>(j)] < 1e-280;
+      for (long j = std::max(0L, li - 5); j <= std::min(last, li + 5); ++j)
+        tiny = tiny || I[static_cast<std::size_t>(j)] < 1e-280;
       if (tiny) continue;
       own += d4 / 240;
       scale += size / 240;
@@ -136,7 +144,8 @@ inline void run_hard_case(const HardCase& c, const char* first_scheme = "compact
     // coarse for Numerov's scheme, which then must work with the second-order scheme it names.
     const std::string msg = e.what();
     EXPECT_NE(msg.find(" = "), std::string::npos) << what << ": " << msg;
-    ASSERT_NE(msg.find(fmt::format("too coarse for \"{}\"", first_scheme)), std::string::npos) << what << ": " << msg;
+    ASSERT_NE(msg.find(fmt::format("too coarse for \"{}\"", first_scheme)), std::string::npos)
+        << what << ": " << msg;
     scheme = "second_order";
     what += " -> second_order";
     stress = scene_from(hard_scene(c, fmt::format("Y_b={:.17g}", c.Y_b), scheme));
@@ -185,9 +194,11 @@ inline std::vector<HardCase> hard_matrix(bool full) {
                 // Default run: every case at n = 16; at n = 10^5 the near-critical and extreme
                 // stresses with the paper's nu. The full matrix is the `slow` label.
                 const bool big = n == 100000;
-                if (!full && big && !(nu == 8.0 && (Y == 0.01 || Y == 0.999 || Y == 1.001 || Y == 100.0) && !vc))
+                if (!full && big &&
+                    !(nu == 8.0 && (Y == 0.01 || Y == 0.999 || Y == 1.001 || Y == 100.0) && !vc))
                   continue;
-                if (vc && std::string(walls) == "neumann") continue;  // a static cell has no wall velocity to aim at
+                if (vc && std::string(walls) == "neumann")
+                  continue;  // a static cell has no wall velocity to aim at
                 cases.push_back({Y, nu, alpha, H, n, walls, vc});
               }
   return cases;

@@ -72,13 +72,17 @@ TEST(Compact6, WallsAndGeometries) {
       {"cell, no-flow bottom", cell("type='dirichlet'\nI=0\n"), true},
       {"cell, neumann walls", cell("type='neumann'\n", "type='neumann'\n"), false},
       {"slab, dirichlet + neumann",
-       fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nL=30\nY=1.2\n[boundary.bottom]\ntype='dirichlet'\nI=0.3\n"
-                   "[boundary.top]\ntype='neumann'\n",
-                   fr),
+       fmt::format(
+           "[scene]\ngeometry='slab'\n{}[slab]\nL=30\nY=1.2\n[boundary.bottom]\ntype='dirichlet'\nI=0.3\n"
+           "[boundary.top]\ntype='neumann'\n",
+           fr),
        false},
-      {"incline", fmt::format("[scene]\ngeometry='incline'\n{}[incline]\nh=20\ntheta=25\nphi=0.6\n", fr), false},
+      {"incline", fmt::format("[scene]\ngeometry='incline'\n{}[incline]\nh=20\ntheta=25\nphi=0.6\n", fr),
+       false},
       {"chute", fmt::format("[scene]\ngeometry='chute'\n{}[chute]\nW=40\nY_w=1.5\n", fr), false},
-      {"planar gravity", fmt::format("[scene]\ngeometry='planar_gravity'\n{}[planar_gravity]\nL=40\nphi_g=0.05\nY_top=1.5\n", fr),
+      {"planar gravity",
+       fmt::format("[scene]\ngeometry='planar_gravity'\n{}[planar_gravity]\nL=40\nphi_g=0.05\nY_top=1.5\n",
+                   fr),
        false},
   };
   for (const Case& c : cases) {
@@ -140,8 +144,9 @@ TEST(Compact6, VelocityControlRecoversTheStress) {
   const Solution1D a = solve_scene(test::scene_from(fmt::format(
       "{}[cell]\nP_w=0.6\nY_b=0.9\n[grid]\nn=705\n[solver]\nscheme='compact6'\n", test::kFrictional)));
   ASSERT_EQ(a.status, FlowStatus::Flowing) << a.message;
-  const Solution1D b = solve_scene(test::scene_from(fmt::format(
-      "{}[cell]\nP_w=0.6\nU_w={:.17g}\n[grid]\nn=705\n[solver]\nscheme='compact6'\n", test::kFrictional, a.wall_velocity)));
+  const Solution1D b = solve_scene(test::scene_from(
+      fmt::format("{}[cell]\nP_w=0.6\nU_w={:.17g}\n[grid]\nn=705\n[solver]\nscheme='compact6'\n",
+                  test::kFrictional, a.wall_velocity)));
   ASSERT_EQ(b.status, FlowStatus::Flowing) << b.message;
   EXPECT_NEAR(b.tau / a.tau, 1.0, 1e-8) << b.message;
   EXPECT_LT(b.outer_iterations, 20);
@@ -156,18 +161,23 @@ TEST(Compact6, SceneValidation) {
     }
     return std::string();
   };
-  EXPECT_EQ(test::scene_from(fmt::format("{}[grid]\nn=45\n[solver]\nscheme='compact6'\n", cell())).solver.scheme,
-            Scheme::Compact6);
-  EXPECT_NE(error_of(fmt::format("{}[grid]\nn=5\n[solver]\nscheme='compact6'\n", cell())).find("must be >= 7"),
-            std::string::npos);
-  EXPECT_NE(error_of(fmt::format("[scene]\ngeometry='annulus'\n{}[annulus]\nR_i=20\nR_o=50\nY_i=1.6\n[grid]\nn=101\n"
-                                 "[solver]\nscheme='compact6'\n",
-                                 test::kFrictional))
+  EXPECT_EQ(
+      test::scene_from(fmt::format("{}[grid]\nn=45\n[solver]\nscheme='compact6'\n", cell())).solver.scheme,
+      Scheme::Compact6);
+  EXPECT_NE(
+      error_of(fmt::format("{}[grid]\nn=5\n[solver]\nscheme='compact6'\n", cell())).find("must be >= 7"),
+      std::string::npos);
+  EXPECT_NE(error_of(fmt::format(
+                         "[scene]\ngeometry='annulus'\n{}[annulus]\nR_i=20\nR_o=50\nY_i=1.6\n[grid]\nn=101\n"
+                         "[solver]\nscheme='compact6'\n",
+                         test::kFrictional))
                 .find("\"compact6\" is not available for the annulus"),
             std::string::npos);
-  EXPECT_NE(error_of(fmt::format("{}[grid]\nn=7\n[solver]\nscheme='compact6'\n", cell())).find("too coarse for \"compact6\""),
+  EXPECT_NE(error_of(fmt::format("{}[grid]\nn=7\n[solver]\nscheme='compact6'\n", cell()))
+                .find("too coarse for \"compact6\""),
             std::string::npos);
-  EXPECT_NE(error_of(fmt::format("{}[solver]\nscheme='compact8'\n", cell())).find("\"compact6\""), std::string::npos);
+  EXPECT_NE(error_of(fmt::format("{}[solver]\nscheme='compact8'\n", cell())).find("\"compact6\""),
+            std::string::npos);
 }
 
 }  // namespace

@@ -37,9 +37,9 @@ TEST_P(ConvergenceOrder, MatchesFormalOrder) {
   std::vector<Solution1D> sols;
   for (int level = 0; level < 3; ++level) {
     const int n = (c.n_coarse - 1) * (1 << level) + 1;
-    sols.push_back(solve_scene(test::scene_from(fmt::format(
-        "{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn={}\n[solver]\nscheme='{}'\n", test::kFrictional, n,
-        c.scheme))));
+    sols.push_back(solve_scene(test::scene_from(
+        fmt::format("{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn={}\n[solver]\nscheme='{}'\n",
+                    test::kFrictional, n, c.scheme))));
     ASSERT_EQ(sols.back().status, FlowStatus::Flowing) << sols.back().message;
   }
   auto nodal_difference = [&](int coarse) {
@@ -52,8 +52,8 @@ TEST_P(ConvergenceOrder, MatchesFormalOrder) {
   const double p_I = std::log2(nodal_difference(0) / nodal_difference(1));
   const double p_U = std::log2(std::fabs(sols[0].wall_velocity - sols[1].wall_velocity) /
                                std::fabs(sols[1].wall_velocity - sols[2].wall_velocity));
-  EXPECT_NEAR(p_I, c.order, kOrderTolerance) << c.scheme << ": differences " << nodal_difference(0) << ", "
-                                             << nodal_difference(1);
+  EXPECT_NEAR(p_I, c.order, kOrderTolerance)
+      << c.scheme << ": differences " << nodal_difference(0) << ", " << nodal_difference(1);
   if (c.U_at_least) EXPECT_GE(p_U, c.order - kOrderTolerance) << c.scheme;
   else EXPECT_NEAR(p_U, c.order, kOrderTolerance) << c.scheme;
 }

@@ -45,25 +45,43 @@ TEST_P(VelocityControl, RecoversTheStressOfAStressControlledRun) {
   const Solution1D b = Solver1D(velocity).solve();
   ASSERT_EQ(b.status, FlowStatus::Flowing) << b.message;
   EXPECT_NEAR(b.tau / a.tau, 1.0, kVelocityControlTolerance) << c.name << ": " << b.message;
-  EXPECT_NEAR(b.wall_velocity / a.wall_velocity, 1.0, 1e-7);  // the outer loop may stop at |ln U - ln U_w| <= 1e-7 on a stall
+  EXPECT_NEAR(b.wall_velocity / a.wall_velocity, 1.0,
+              1e-7);  // the outer loop may stop at |ln U - ln U_w| <= 1e-7 on a stall
   EXPECT_LT(b.outer_iterations, 20) << "outer Newton on ln tau should converge fast";
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Geometries, VelocityControl,
     ::testing::Values(
-        VcCase{"cell below yield", fmt::format("{}[cell]\nP_w=0.6\nY_b=0.9\n[grid]\nn=1101\n", test::kFrictional), "cell.Y_b", "cell.U_w"},
-        VcCase{"cell above yield", fmt::format("{}[cell]\nP_w=0.8\nY_b=1.3\n[grid]\nn=1101\n", test::kFrictionless), "cell.Y_b", "cell.U_w"},
-        VcCase{"slab", fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nL=30\nY=1.2\n[grid]\nn=601\n[boundary.bottom]\ntype='dirichlet'\nI=0.3\n[boundary.top]\ntype='neumann'\n", test::kFrictional), "slab.Y", "slab.U_w"},
-        VcCase{"annulus", fmt::format("[scene]\ngeometry='annulus'\n{}[annulus]\nR_i=20\nR_o=50\nY_i=1.6\n[grid]\nn=601\n", test::kFrictional), "annulus.Y_i", "annulus.U_i"},
-        VcCase{"planar gravity", fmt::format("[scene]\ngeometry='planar_gravity'\n{}[planar_gravity]\nL=40\nphi_g=0.05\nY_top=1.5\n[grid]\nn=801\n", test::kFrictional), "planar_gravity.Y_top", "planar_gravity.U_w"}),
+        VcCase{"cell below yield",
+               fmt::format("{}[cell]\nP_w=0.6\nY_b=0.9\n[grid]\nn=1101\n", test::kFrictional), "cell.Y_b",
+               "cell.U_w"},
+        VcCase{"cell above yield",
+               fmt::format("{}[cell]\nP_w=0.8\nY_b=1.3\n[grid]\nn=1101\n", test::kFrictionless), "cell.Y_b",
+               "cell.U_w"},
+        VcCase{"slab",
+               fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nL=30\nY=1.2\n[grid]\nn=601\n[boundary.bottom]"
+                           "\ntype='dirichlet'\nI=0.3\n[boundary.top]\ntype='neumann'\n",
+                           test::kFrictional),
+               "slab.Y", "slab.U_w"},
+        VcCase{
+            "annulus",
+            fmt::format("[scene]\ngeometry='annulus'\n{}[annulus]\nR_i=20\nR_o=50\nY_i=1.6\n[grid]\nn=601\n",
+                        test::kFrictional),
+            "annulus.Y_i", "annulus.U_i"},
+        VcCase{"planar gravity",
+               fmt::format("[scene]\ngeometry='planar_gravity'\n{}[planar_gravity]\nL=40\nphi_g=0.05\nY_top="
+                           "1.5\n[grid]\nn=801\n",
+                           test::kFrictional),
+               "planar_gravity.Y_top", "planar_gravity.U_w"}),
     [](const auto& info) { return test::param_name(info.param.name); });
 
 // ---- incline --------------------------------------------------------------------------------
 std::string incline(double h, double theta, int n = 2001) {
-  return fmt::format("[scene]\ngeometry='incline'\n{}[incline]\nh={:.17g}\ntheta={:.17g}\nphi=0.6\n[grid]\nn={}\n"
-                     "[solver]\nscheme='second_order'\n",
-                     test::kFrictional, h, theta, n);
+  return fmt::format(
+      "[scene]\ngeometry='incline'\n{}[incline]\nh={:.17g}\ntheta={:.17g}\nphi=0.6\n[grid]\nn={}\n"
+      "[solver]\nscheme='second_order'\n",
+      test::kFrictional, h, theta, n);
 }
 
 TEST(Incline, FlowThresholdIsHStop) {
@@ -87,10 +105,10 @@ TEST(Incline, ThinStaticThickFlowingWithNoFlowBase) {
   EXPECT_EQ(thin.status, FlowStatus::Static);
   const Solution1D thick = solve_scene(test::scene_from(incline(1.5 * h_stop, theta)));
   ASSERT_EQ(thick.status, FlowStatus::Flowing) << thick.message;
-  EXPECT_EQ(thick.I.front(), 0.0);      // the base does not flow
+  EXPECT_EQ(thick.I.front(), 0.0);  // the base does not flow
   EXPECT_EQ(thick.u.front(), 0.0);
   for (std::size_t i = 1; i < thick.I.size(); ++i) EXPECT_GT(thick.I[i], 0);
-  EXPECT_GT(thick.wall_velocity, 0);    // the surface moves
+  EXPECT_GT(thick.wall_velocity, 0);  // the surface moves
 }
 
 TEST(Incline, ThickLayersRecoverBagnold) {
@@ -143,10 +161,10 @@ TEST(Annulus, SmallNuApproachesTheLocalRheology) {
   // tau ~ 1/r^2: Y = Y_i (R_i/r)^2. Where Y > 1 and far from the walls compared with l, the
   // non-local solution is the local one up to O(nu) corrections.
   for (double nu : {1e-2, 1e-3}) {
-    const Scene scene = test::scene_from(fmt::format(
-        "[scene]\ngeometry='annulus'\n[rheology]\nmu_c=0.267\nb=1.148\nalpha=1.0\nnu={}\n"
-        "[annulus]\nR_i=20\nR_o=40\nY_i=2.0\n[grid]\nn=2001\n",
-        nu));
+    const Scene scene = test::scene_from(
+        fmt::format("[scene]\ngeometry='annulus'\n[rheology]\nmu_c=0.267\nb=1.148\nalpha=1.0\nnu={}\n"
+                    "[annulus]\nR_i=20\nR_o=40\nY_i=2.0\n[grid]\nn=2001\n",
+                    nu));
     const Solution1D sol = solve_scene(scene);
     ASSERT_EQ(sol.status, FlowStatus::Flowing) << sol.message;
     // r = 22 (Y = 1.65): compare with I_loc.
@@ -158,8 +176,8 @@ TEST(Annulus, SmallNuApproachesTheLocalRheology) {
 
 // ---- chute and planar gravity ---------------------------------------------------------------
 TEST(Chute, SymmetricPlugFlowWithCreepingCore) {
-  const Scene scene = test::scene_from(fmt::format(
-      "[scene]\ngeometry='chute'\n{}[chute]\nW=40\nY_w=1.5\n[grid]\nn=801\n", test::kFrictional));
+  const Scene scene = test::scene_from(
+      fmt::format("[scene]\ngeometry='chute'\n{}[chute]\nW=40\nY_w=1.5\n[grid]\nn=801\n", test::kFrictional));
   const Solution1D sol = solve_scene(scene);
   ASSERT_EQ(sol.status, FlowStatus::Flowing) << sol.message;
   const std::size_t n = sol.u.size();

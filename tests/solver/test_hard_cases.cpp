@@ -6,7 +6,8 @@ namespace {
 
 class HardCases : public ::testing::TestWithParam<test::HardCase> {};
 TEST_P(HardCases, EndFlowingStaticOrClearError) { test::run_hard_case(GetParam()); }
-INSTANTIATE_TEST_SUITE_P(Matrix, HardCases, ::testing::ValuesIn(test::hard_matrix(false)), test::HardCaseName{});
+INSTANTIATE_TEST_SUITE_P(Matrix, HardCases, ::testing::ValuesIn(test::hard_matrix(false)),
+                         test::HardCaseName{});
 
 class HardCasesCompact6 : public ::testing::TestWithParam<test::HardCase> {};
 TEST_P(HardCasesCompact6, EndFlowingStaticOrClearError) { test::run_hard_case(GetParam(), "compact6"); }
@@ -15,10 +16,10 @@ INSTANTIATE_TEST_SUITE_P(Matrix, HardCasesCompact6, ::testing::ValuesIn(test::ha
 
 // A step in Y (discontinuous stress) and a deep creeping layer where I spans > 100 decades.
 TEST(HardCases, StepInStressConverges) {
-  const Scene scene = test::scene_from(fmt::format(
-      "[scene]\ngeometry='slab'\n{}[slab]\nL=60\nY=1.5\n[grid]\nn=1201\n"
-      "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n",
-      test::kFrictional));
+  const Scene scene =
+      test::scene_from(fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nL=60\nY=1.5\n[grid]\nn=1201\n"
+                                   "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n",
+                                   test::kFrictional));
   StressField1D f = build_stress_field(scene);
   for (std::size_t i = 0; i < f.z.size(); ++i) {
     f.Y[i] = f.z[i] < 30 ? 1.5 : 0.5;  // yield step at z = 30

@@ -28,12 +28,13 @@ class JacobianTest : public ::testing::TestWithParam<Case> {};
 TEST_P(JacobianTest, MatchesCentralDifferences) {
   const Case c = GetParam();
   auto side = [](const char* type, double I) {
-    return std::string(type) == "dirichlet" ? fmt::format("type='dirichlet'\nI={}\n", I) : fmt::format("type='{}'\n", type);
+    return std::string(type) == "dirichlet" ? fmt::format("type='dirichlet'\nI={}\n", I)
+                                            : fmt::format("type='{}'\n", type);
   };
-  const Scene scene = test::scene_from(fmt::format(
-      "{}[cell]\nH=10\nDelta=3\nY_b=0.8\nP_w=0.5\n[grid]\nn=41\n[solver]\nscheme='{}'\n"
-      "[boundary.bottom]\n{}[boundary.top]\n{}",
-      c.rheology, c.scheme, side(c.bottom, 0.05), side(c.top, 0.01)));
+  const Scene scene = test::scene_from(
+      fmt::format("{}[cell]\nH=10\nDelta=3\nY_b=0.8\nP_w=0.5\n[grid]\nn=41\n[solver]\nscheme='{}'\n"
+                  "[boundary.bottom]\n{}[boundary.top]\n{}",
+                  c.rheology, c.scheme, side(c.bottom, 0.05), side(c.top, 0.01)));
   const StressField1D f = build_stress_field(scene);
   auto disc = make_discretization(scene.rheology, f, scene.solver.scheme,
                                   discrete_boundary(scene.rheology, scene.bottom, f.Y.front()),
@@ -72,23 +73,25 @@ TEST_P(JacobianTest, MatchesCentralDifferences) {
 
 const char* kJop = "[rheology]\nlaw='jop'\nmu_s=0.38\nmu_2=0.64\nI_0=0.279\nnu=5.0\n";
 
-INSTANTIATE_TEST_SUITE_P(
-    AllTerms, JacobianTest,
-    ::testing::Values(Case{test::kFrictional, "second_order", "local", "local"},
-                      Case{test::kFrictional, "compact4", "local", "local"},
-                      Case{test::kFrictionless, "second_order", "neumann", "dirichlet"},
-                      Case{test::kFrictionless, "compact4", "dirichlet", "neumann"},
-                      Case{test::kFrictionless, "compact4", "neumann", "neumann"},
-                      Case{kJop, "second_order", "neumann", "neumann"},
-                      Case{kJop, "compact4", "local", "neumann"},
-                      Case{test::kFrictional, "compact6", "local", "local"},
-                      Case{test::kFrictionless, "compact6", "dirichlet", "neumann"},
-                      Case{kJop, "compact6", "neumann", "dirichlet"}),
-    [](const auto& info) {
-      const Case& c = info.param;
-      const char* law = c.rheology == kJop ? "jop" : c.rheology == test::kFrictional ? "frictional" : "frictionless";
-      return test::param_name(fmt::format("{} {} bottom {} top {}", law, c.scheme, c.bottom, c.top));
-    });
+INSTANTIATE_TEST_SUITE_P(AllTerms, JacobianTest,
+                         ::testing::Values(Case{test::kFrictional, "second_order", "local", "local"},
+                                           Case{test::kFrictional, "compact4", "local", "local"},
+                                           Case{test::kFrictionless, "second_order", "neumann", "dirichlet"},
+                                           Case{test::kFrictionless, "compact4", "dirichlet", "neumann"},
+                                           Case{test::kFrictionless, "compact4", "neumann", "neumann"},
+                                           Case{kJop, "second_order", "neumann", "neumann"},
+                                           Case{kJop, "compact4", "local", "neumann"},
+                                           Case{test::kFrictional, "compact6", "local", "local"},
+                                           Case{test::kFrictionless, "compact6", "dirichlet", "neumann"},
+                                           Case{kJop, "compact6", "neumann", "dirichlet"}),
+                         [](const auto& info) {
+                           const Case& c = info.param;
+                           const char* law = c.rheology == kJop                ? "jop"
+                                             : c.rheology == test::kFrictional ? "frictional"
+                                                                               : "frictionless";
+                           return test::param_name(
+                               fmt::format("{} {} bottom {} top {}", law, c.scheme, c.bottom, c.top));
+                         });
 
 }  // namespace
 }  // namespace nlrheo

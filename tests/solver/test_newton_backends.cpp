@@ -24,8 +24,10 @@ struct BackendCase {
 std::vector<BackendCase> backend_cases() {
   const std::string cell = "[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n";
   return {
-      {"cell_compact4_n45", fmt::format("{}{}[grid]\nn=45\n[solver]\nscheme='compact4'\n", test::kFrictional, cell)},
-      {"cell_compact4_n1409", fmt::format("{}{}[grid]\nn=1409\n[solver]\nscheme='compact4'\n", test::kFrictional, cell)},
+      {"cell_compact4_n45",
+       fmt::format("{}{}[grid]\nn=45\n[solver]\nscheme='compact4'\n", test::kFrictional, cell)},
+      {"cell_compact4_n1409",
+       fmt::format("{}{}[grid]\nn=1409\n[solver]\nscheme='compact4'\n", test::kFrictional, cell)},
       {"cell_second_order_n353",
        fmt::format("{}{}[grid]\nn=353\n[solver]\nscheme='second_order'\n", test::kFrictional, cell)},
       {"cell_frictionless", fmt::format("{}[cell]\nP_w=0.8\nY_b=1.3\n[grid]\nn=1101\n", test::kFrictionless)},
@@ -33,16 +35,19 @@ std::vector<BackendCase> backend_cases() {
        fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nL=30\nY=1.2\n[grid]\nn=601\n[boundary.bottom]\n"
                    "type='dirichlet'\nI=0.3\n[boundary.top]\ntype='neumann'\n",
                    test::kFrictional)},
-      {"annulus", fmt::format("[scene]\ngeometry='annulus'\n{}[annulus]\nR_i=20\nR_o=50\nY_i=1.6\n[grid]\nn=601\n",
-                              test::kFrictional)},
-      {"chute", fmt::format("[scene]\ngeometry='chute'\n{}[chute]\nW=40\nY_w=1.5\n[grid]\nn=801\n", test::kFrictional)},
+      {"annulus",
+       fmt::format("[scene]\ngeometry='annulus'\n{}[annulus]\nR_i=20\nR_o=50\nY_i=1.6\n[grid]\nn=601\n",
+                   test::kFrictional)},
+      {"chute", fmt::format("[scene]\ngeometry='chute'\n{}[chute]\nW=40\nY_w=1.5\n[grid]\nn=801\n",
+                            test::kFrictional)},
       {"deep_creep",
        "[scene]\ngeometry='slab'\n[rheology]\nmu_c=0.094\nb=0.518\nalpha=0.5\nnu=0.1\n[slab]\nL=100\nY=0.01\n"
        "[grid]\nn=20001\n[boundary.bottom]\ntype='dirichlet'\nI=0.1\n[boundary.top]\ntype='neumann'\n"},
   };
 }
 
-NewtonResult run(const Discretization1D& disc, const Scene& scene, NewtonBackend backend, std::vector<double>& s) {
+NewtonResult run(const Discretization1D& disc, const Scene& scene, NewtonBackend backend,
+                 std::vector<double>& s) {
   NewtonOptions o{scene.solver.tolerance, scene.solver.max_iterations, false, backend};
   Newton1D newton(disc, o);
   return newton.solve(s);
@@ -59,7 +64,8 @@ void expect_same(const NewtonResult& a, const std::vector<double>& sa, const New
     EXPECT_NEAR(a.history[k], b.history[k], 1e-12 * a.history[0] + 1e-300) << what << ": history " << k;
   ASSERT_EQ(sa.size(), sb.size());
   double worst = 0;
-  for (std::size_t i = 0; i < sa.size(); ++i) worst = std::max(worst, std::fabs(sa[i] - sb[i]) / (1 + std::fabs(sb[i])));
+  for (std::size_t i = 0; i < sa.size(); ++i)
+    worst = std::max(worst, std::fabs(sa[i] - sb[i]) / (1 + std::fabs(sb[i])));
   // The iterates are the same arithmetic (same residual, Jacobian and Thomas code): only the
   // norms' rounding differs, and they decide nothing here.
   EXPECT_LE(worst, 1e-15) << what;
@@ -92,8 +98,9 @@ INSTANTIATE_TEST_SUITE_P(Scenes, NewtonBackends, ::testing::ValuesIn(backend_cas
 // A guess far from the solution needs the line search to backtrack: the serial path hands the
 // solve to SNES from the same guess, so the answer (converged or not) is SNES's.
 TEST(NewtonBackendsHandOver, BacktrackingGoesToPetscWithTheSameAnswer) {
-  const Scene scene = test::scene_from(fmt::format(
-      "{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn=353\n[solver]\nscheme='compact4'\n", test::kFrictional));
+  const Scene scene = test::scene_from(
+      fmt::format("{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn=353\n[solver]\nscheme='compact4'\n",
+                  test::kFrictional));
   const Solver1D solver(scene);
   std::vector<double> guess = solver.initial_guess();
   for (std::size_t i = 1; i + 1 < guess.size(); ++i) guess[i] += 8;  // I 3000x too large in the bulk
@@ -107,8 +114,9 @@ TEST(NewtonBackendsHandOver, BacktrackingGoesToPetscWithTheSameAnswer) {
 // The automatic choice: serial on one rank unless PETSC_OPTIONS talks to PETSc.
 TEST(NewtonBackendsChoice, AutomaticIsSerialOnOneRankWithoutPetscOptions) {
   const char* env = std::getenv("PETSC_OPTIONS");
-  const Scene scene = test::scene_from(fmt::format(
-      "{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn=45\n[solver]\nscheme='compact4'\n", test::kFrictional));
+  const Scene scene = test::scene_from(
+      fmt::format("{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn=45\n[solver]\nscheme='compact4'\n",
+                  test::kFrictional));
   const Solution1D sol = Solver1D(scene).solve();
   ASSERT_EQ(sol.status, FlowStatus::Flowing) << sol.message;
   EXPECT_EQ(sol.newton.backend, (env && *env) ? "petsc" : "serial");

@@ -37,18 +37,20 @@ class RelaxationLength : public ::testing::TestWithParam<Case> {};
 TEST_P(RelaxationLength, MatchesAnalytic) {
   const Case c = GetParam();
   // The analytic length decides the slab and the grid.
-  Scene probe = test::scene_from(fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nY={}\n[boundary.bottom]\ntype='neumann'\n"
-                                                 "[boundary.top]\ntype='neumann'\n", c.rheology, c.Y));
+  Scene probe = test::scene_from(
+      fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nY={}\n[boundary.bottom]\ntype='neumann'\n"
+                  "[boundary.top]\ntype='neumann'\n",
+                  c.rheology, c.Y));
   const double ell = relaxation_length(probe.rheology, c.Y);
   const double I_b = I_loc_of(probe.rheology.law, c.Y * critical_friction(probe.rheology.law));
   const double I_wall = c.Y > 1 ? I_b * (1 + kPerturbation) : kCreepWallI;
   const int n = static_cast<int>(12 * kPointsPerLength) + 1;
 
-  const Scene scene = test::scene_from(fmt::format(
-      "[scene]\ngeometry='slab'\n{}[slab]\nL={:.17g}\nY={}\nP=1\n[grid]\nn={}\n"
-      "[solver]\nscheme='{}'\ntolerance=1e-30\n"
-      "[boundary.bottom]\ntype='dirichlet'\nI={:.17g}\n[boundary.top]\ntype='neumann'\n",
-      c.rheology, 12 * ell, c.Y, n, c.scheme, I_wall));
+  const Scene scene = test::scene_from(
+      fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nL={:.17g}\nY={}\nP=1\n[grid]\nn={}\n"
+                  "[solver]\nscheme='{}'\ntolerance=1e-30\n"
+                  "[boundary.bottom]\ntype='dirichlet'\nI={:.17g}\n[boundary.top]\ntype='neumann'\n",
+                  c.rheology, 12 * ell, c.Y, n, c.scheme, I_wall));
   const Solution1D sol = solve_scene(scene);
   ASSERT_EQ(sol.status, FlowStatus::Flowing) << sol.message;
 
@@ -72,9 +74,11 @@ std::vector<Case> all_cases() {
   return cases;
 }
 
-INSTANTIATE_TEST_SUITE_P(PaperParameters, RelaxationLength, ::testing::ValuesIn(all_cases()), [](const auto& info) {
-  return test::param_name(fmt::format("{} Y {} {}", info.param.name, info.param.Y, info.param.scheme));
-});
+INSTANTIATE_TEST_SUITE_P(PaperParameters, RelaxationLength, ::testing::ValuesIn(all_cases()),
+                         [](const auto& info) {
+                           return test::param_name(
+                               fmt::format("{} Y {} {}", info.param.name, info.param.Y, info.param.scheme));
+                         });
 
 }  // namespace
 }  // namespace nlrheo

@@ -14,9 +14,10 @@ namespace {
 
 std::string cell_scene(const char* rheology, double Y_b, double P_w, int n, const char* scheme = "compact4",
                        const char* bc = "local") {
-  return fmt::format("{}[cell]\nH=45\nDelta=5\nY_b={}\nP_b=1\nP_w={}\n[grid]\nn={}\n[solver]\nscheme='{}'\n"
-                     "[boundary.bottom]\ntype='{}'\n[boundary.top]\ntype='{}'\n",
-                     rheology, Y_b, P_w, n, scheme, bc, bc);
+  return fmt::format(
+      "{}[cell]\nH=45\nDelta=5\nY_b={}\nP_b=1\nP_w={}\n[grid]\nn={}\n[solver]\nscheme='{}'\n"
+      "[boundary.bottom]\ntype='{}'\n[boundary.top]\ntype='{}'\n",
+      rheology, Y_b, P_w, n, scheme, bc, bc);
 }
 
 TEST(ShearCell, FrictionalDefaultFlowsAndIsAntisymmetric) {
@@ -65,17 +66,17 @@ TEST(ShearCell, OriginalEquationResidualIsAtTruncationLevel) {
       ASSERT_EQ(sol.status, FlowStatus::Flowing);
       r[k] = i_form_residual(scene, sol, &scale[k]);
     }
-    EXPECT_LT(r[1] / scale[1], 1e-4);     // small against the equation's own terms
-    EXPECT_NEAR(r[0] / r[1], 4.0, 0.3);   // and second-order: it is truncation, not solver error
+    EXPECT_LT(r[1] / scale[1], 1e-4);    // small against the equation's own terms
+    EXPECT_NEAR(r[0] / r[1], 4.0, 0.3);  // and second-order: it is truncation, not solver error
   }
 }
 
 TEST(ShearCell, DirichletWallsAlwaysFlowEvenFarBelowYield) {
   // Y = 0.1 everywhere (P_w = P_b): the bulk creeps with l_< = sqrt(nu/0.9) from both walls.
-  const Scene scene = test::scene_from(fmt::format(
-      "{}[cell]\nH=45\nDelta=5\nY_b=0.1\nP_w=1\n[grid]\nn=1101\n"
-      "[boundary.bottom]\ntype='dirichlet'\nI=1e-3\n[boundary.top]\ntype='dirichlet'\nI=1e-3\n",
-      test::kFrictional));
+  const Scene scene = test::scene_from(
+      fmt::format("{}[cell]\nH=45\nDelta=5\nY_b=0.1\nP_w=1\n[grid]\nn=1101\n"
+                  "[boundary.bottom]\ntype='dirichlet'\nI=1e-3\n[boundary.top]\ntype='dirichlet'\nI=1e-3\n",
+                  test::kFrictional));
   const Solution1D sol = solve_scene(scene);
   ASSERT_EQ(sol.status, FlowStatus::Flowing) << sol.message;
   const double I_mid = sol.I[550];
@@ -121,10 +122,10 @@ TEST(Slab, NeumannUniformStressThresholdIsYEqualsOne) {
   // Uniform Y with dI/dn = 0: the lowest mode is uniform, lambda_min = 1 - Y exactly, and the
   // flowing solution is the local one, I = I_loc(Y).
   for (double Y : {0.99, 1.01}) {
-    const Scene scene = test::scene_from(fmt::format(
-        "[scene]\ngeometry='slab'\n{}[slab]\nL=30\nY={}\n[grid]\nn=301\n"
-        "[boundary.bottom]\ntype='neumann'\n[boundary.top]\ntype='neumann'\n",
-        test::kFrictional, Y));
+    const Scene scene =
+        test::scene_from(fmt::format("[scene]\ngeometry='slab'\n{}[slab]\nL=30\nY={}\n[grid]\nn=301\n"
+                                     "[boundary.bottom]\ntype='neumann'\n[boundary.top]\ntype='neumann'\n",
+                                     test::kFrictional, Y));
     const Solution1D sol = solve_scene(scene);
     EXPECT_NEAR(sol.lambda_min, 1 - Y, 1e-12);
     if (Y < 1) {

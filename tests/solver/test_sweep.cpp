@@ -120,7 +120,8 @@ TEST(Sweep, InclineThicknessSweepLocatesHStop) {
   const double Y = 1.2, theta = std::atan(Y * 0.267) * 180 / M_PI;
   const double h_stop = M_PI / 2 * std::sqrt(8.08 / (Y - 1));
   const std::string base = fmt::format(
-      "[scene]\ngeometry='incline'\n{}[incline]\nh=10\ntheta={:.17g}\n[grid]\nn=2001\n[solver]\nscheme='second_order'\n",
+      "[scene]\ngeometry='incline'\n{}[incline]\nh=10\ntheta={:.17g}\n[grid]\nn=2001\n[solver]\nscheme='"
+      "second_order'\n",
       test::kFrictional, theta);
   const SweepResult r = run_sweep("incline.h", linspace(5, 20, 7), builder(base, "incline.h"));
   int found = 0;

@@ -26,7 +26,8 @@ inline std::string step_scene(int n_x, int n_z, const std::string& extra = "") {
   return std::string(kFrictional) +
          "[field2d]\nL_x=40\nL_z=20\nmu_a='mu_c*(abs(x - L_x/2) < L_x/4 ? 1.3 : 0.7)'\n"
          "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
-         "[boundary.bottom]\ntype='dirichlet'\nI='0.05*(1 + 0.5*cos(2*pi*x/L_x))'\n[boundary.top]\ntype='neumann'\n" +
+         "[boundary.bottom]\ntype='dirichlet'\nI='0.05*(1 + "
+         "0.5*cos(2*pi*x/L_x))'\n[boundary.top]\ntype='neumann'\n" +
          "[grid]\nn_x=" + std::to_string(n_x) + "\nn_z=" + std::to_string(n_z) + "\n" + extra;
 }
 

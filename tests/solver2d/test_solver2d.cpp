@@ -42,7 +42,9 @@ bool all_finite(const std::vector<double>& v) {
 TEST(Solver2D, XIndependentFieldReproduces1D) {
   const int n = 201;
   ParamReader p1 = ParamReader::from_string(
-      fmt::format("{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn={}\n[solver]\nscheme='second_order'\n", kFrictional, n),
+      fmt::format(
+          "{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn={}\n[solver]\nscheme='second_order'\n",
+          kFrictional, n),
       "<1d>");
   const Scene scene1 = read_scene(p1);
   p1.finish();
@@ -62,10 +64,12 @@ TEST(Solver2D, XIndependentFieldReproduces1D) {
   t.add("x", xs), t.add("z", zs), t.add("mu_a", mu), t.add("P", P);
   io::write_file_atomic(dir / "cell.csv", t.to_text("1D shear cell"));
 
-  const Scene2D scene2 = scene_from(fmt::format(
-      "{}[field2d]\nL_x=10\nL_z={}\nfile='{}'\n[boundary.left]\ntype='neumann'\n[boundary.right]\ntype='neumann'\n"
-      "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='local'\n[grid]\nn_x=5\nn_z={}\n[solver]\ntolerance=1e-13\n",
-      kFrictional, 2 * L, (dir / "cell.csv").string(), n));
+  const Scene2D scene2 =
+      scene_from(fmt::format("{}[field2d]\nL_x=10\nL_z={}\nfile='{}'\n[boundary.left]\ntype='neumann'\n["
+                             "boundary.right]\ntype='neumann'\n"
+                             "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='local'\n[grid]\nn_x="
+                             "5\nn_z={}\n[solver]\ntolerance=1e-13\n",
+                             kFrictional, 2 * L, (dir / "cell.csv").string(), n));
   const Solution2D sol2 = solve_scene2d(scene2);
   ASSERT_EQ(sol2.status, Status2D::Flowing) << sol2.message;
   double e = 0;
@@ -85,7 +89,8 @@ std::string manufactured_scene(int n_x, int n_z) {
   const std::string sx = "(0.8*pi/L_x*cos(pi*x/L_x)*cos(pi*z/L_z) + 0.5*z/(L_x*L_z))";
   const std::string sz = "(-0.8*pi/L_z*sin(pi*x/L_x)*sin(pi*z/L_z) + 0.5*x/(L_x*L_z))";
   const std::string lap = "(-0.8*(pi^2/L_x^2 + pi^2/L_z^2)*sin(pi*x/L_x)*cos(pi*z/L_z))";
-  const std::string mu = fmt::format("((0.267 + 1.148*exp({})) * (1 - 8.08*({} + {}^2 + {}^2)))", s, lap, sx, sz);
+  const std::string mu =
+      fmt::format("((0.267 + 1.148*exp({})) * (1 - 8.08*({} + {}^2 + {}^2)))", s, lap, sx, sz);
   std::string toml = std::string(kFrictional) + "[field2d]\nL_x=20\nL_z=16\nmu_a='" + mu + "'\n";
   for (const char* side : {"left", "right", "bottom", "top"})
     toml += fmt::format("[boundary.{}]\ntype='dirichlet'\nI='exp({})'\n", side, s);
@@ -98,7 +103,8 @@ double exact_error(const Scene2D& sc, const Solution2D& sol) {
   for (int j = 0; j < f.n_z; ++j)
     for (int i = 0; i < f.n_x; ++i) {
       const double x = f.x[i], z = f.z[j];
-      const double I = 0.02 * std::exp(0.8 * std::sin(M_PI * x / 20) * std::cos(M_PI * z / 16) + 0.5 * x * z / 320);
+      const double I =
+          0.02 * std::exp(0.8 * std::sin(M_PI * x / 20) * std::cos(M_PI * z / 16) + 0.5 * x * z / 320);
       e = std::max(e, std::fabs(sol.I[f.index(i, j)] - I) / I);
     }
   return e;
@@ -119,7 +125,8 @@ TEST_P(ManufacturedOrder, ObservedOrderTwo) {
   std::vector<Solution2D> sols;
   scenes.reserve(3);
   for (int level = 0; level < 3; ++level) {
-    const int nx = (base_x - 1) * (r.fx > 1 ? 1 << level : 1) + 1, nz = (base_z - 1) * (r.fz > 1 ? 1 << level : 1) + 1;
+    const int nx = (base_x - 1) * (r.fx > 1 ? 1 << level : 1) + 1,
+              nz = (base_z - 1) * (r.fz > 1 ? 1 << level : 1) + 1;
     scenes.push_back(scene_from(manufactured_scene(nx, nz)));
   }
   for (auto& sc : scenes) {
@@ -149,22 +156,25 @@ TEST_P(ManufacturedOrder, ObservedOrderTwo) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Directions, ManufacturedOrder,
-                         ::testing::Values(Refinement{"x", 2, 1}, Refinement{"z", 1, 2}, Refinement{"both", 2, 2}),
+                         ::testing::Values(Refinement{"x", 2, 1}, Refinement{"z", 1, 2},
+                                           Refinement{"both", 2, 2}),
                          [](const auto& info) { return std::string(info.param.name); });
 
 // The discrete version of the trick: mu_a from the *discrete* Laplacian of a chosen I_m makes
 // I_m the exact discrete solution; Newton must return it to round-off, with every kind of side.
 TEST(Solver2D, RecoversDiscreteManufacturedSolution) {
-  Scene2D sc = scene_from(std::string(kFrictional) +
-                          "[field2d]\nL_x=30\nL_z=12\nmu_a=0.3\n[boundary.left]\ntype='periodic'\n[boundary.right]\n"
-                          "type='periodic'\n[boundary.bottom]\ntype='neumann'\n[boundary.top]\ntype='dirichlet'\nI=1\n"
-                          "[grid]\nn_x=48\nn_z=25\n[solver]\ntolerance=1e-14\n");
+  Scene2D sc =
+      scene_from(std::string(kFrictional) +
+                 "[field2d]\nL_x=30\nL_z=12\nmu_a=0.3\n[boundary.left]\ntype='periodic'\n[boundary.right]\n"
+                 "type='periodic'\n[boundary.bottom]\ntype='neumann'\n[boundary.top]\ntype='dirichlet'\nI=1\n"
+                 "[grid]\nn_x=48\nn_z=25\n[solver]\ntolerance=1e-14\n");
   auto& f = sc.field;
   std::vector<double> s(f.size());
   // Periodic in x, even in z about z = 0 (so the neumann mirror holds exactly).
   for (int j = 0; j < f.n_z; ++j)
     for (int i = 0; i < f.n_x; ++i)
-      s[f.index(i, j)] = std::log(0.01) + 0.6 * std::sin(2 * M_PI * f.x[i] / f.L_x) * std::cos(M_PI * f.z[j] / (2 * f.L_z)) -
+      s[f.index(i, j)] = std::log(0.01) +
+                         0.6 * std::sin(2 * M_PI * f.x[i] / f.L_x) * std::cos(M_PI * f.z[j] / (2 * f.L_z)) -
                          1.0 * (f.z[j] / f.L_z) * (f.z[j] / f.L_z);
   const PowerLaw law{0.267, 1.148, 1.0};
   for (int j = 0; j < f.n_z; ++j)
@@ -176,8 +186,10 @@ TEST(Solver2D, RecoversDiscreteManufacturedSolution) {
       };
       const std::size_t k = f.index(i, j);
       const double s0 = s[k];
-      const double lap = (std::exp(at(i + 1, j) - s0) + std::exp(at(i - 1, j) - s0) - 2) / (f.h_x * f.h_x) +
-                         (j + 1 < f.n_z ? (std::exp(at(i, j + 1) - s0) + std::exp(at(i, j - 1) - s0) - 2) / (f.h_z * f.h_z) : 0);
+      const double lap =
+          (std::exp(at(i + 1, j) - s0) + std::exp(at(i - 1, j) - s0) - 2) / (f.h_x * f.h_x) +
+          (j + 1 < f.n_z ? (std::exp(at(i, j + 1) - s0) + std::exp(at(i, j - 1) - s0) - 2) / (f.h_z * f.h_z)
+                         : 0);
       f.mu_a[k] = law.mu(std::exp(s0)) * (1 - 8.08 * lap);
       f.Y[k] = f.mu_a[k] / 0.267;
       ASSERT_GT(f.mu_a[k], 0);
@@ -206,11 +218,12 @@ class Collect final : public JacobianSink {
 
 TEST(Solver2D, JacobianMatchesCentralDifferences) {
   for (const char* rheology : {test2d::kFrictional, test2d::kFrictionless}) {
-    const Scene2D sc = scene_from(std::string(rheology) +
-                                  "[field2d]\nL_x=9\nL_z=7\nmu_a='mu_c*(1 + 0.4*sin(x)*cos(z))'\n"
-                                  "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
-                                  "[boundary.bottom]\ntype='neumann'\n[boundary.top]\ntype='dirichlet'\nI=0.1\n"
-                                  "[grid]\nn_x=7\nn_z=6\n");
+    const Scene2D sc =
+        scene_from(std::string(rheology) +
+                   "[field2d]\nL_x=9\nL_z=7\nmu_a='mu_c*(1 + 0.4*sin(x)*cos(z))'\n"
+                   "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
+                   "[boundary.bottom]\ntype='neumann'\n[boundary.top]\ntype='dirichlet'\nI=0.1\n"
+                   "[grid]\nn_x=7\nn_z=6\n");
     const auto& f = sc.field;
     const auto disc = make_discretization2d(sc.rheology, f);
     std::mt19937 rng(5);
@@ -262,10 +275,11 @@ TEST(Solver2D, StepInYWithPeriodicSidesConverges) {
 
 TEST(Solver2D, MixedBoundaryConditionsConverge) {
   // Dirichlet expression left, local bottom, neumann right and top, frictionless (alpha = 1/2).
-  const Scene2D sc = scene_from(std::string(test2d::kFrictionless) +
-                                "[field2d]\nL_x=30\nL_z=20\ntau='0.13*(1 + 0.2*z/L_z)'\nP='1 + 0.3*x/L_x'\n"
-                                "[boundary.left]\ntype='dirichlet'\nI='1e-3*(1 + z)'\n[boundary.right]\ntype='neumann'\n"
-                                "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n[grid]\nn_x=61\nn_z=41\n");
+  const Scene2D sc =
+      scene_from(std::string(test2d::kFrictionless) +
+                 "[field2d]\nL_x=30\nL_z=20\ntau='0.13*(1 + 0.2*z/L_z)'\nP='1 + 0.3*x/L_x'\n"
+                 "[boundary.left]\ntype='dirichlet'\nI='1e-3*(1 + z)'\n[boundary.right]\ntype='neumann'\n"
+                 "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n[grid]\nn_x=61\nn_z=41\n");
   const Solution2D sol = solve_scene2d(sc);
   ASSERT_EQ(sol.status, Status2D::Flowing) << sol.message;
   EXPECT_TRUE(all_finite(sol.I));
@@ -289,7 +303,8 @@ TEST(Solver2D, PreconditionersAgree) {
   const Solution2D sr = solve_scene2d(ref);
   ASSERT_EQ(sr.status, Status2D::Flowing) << sr.message;
   for (const char* pc : {"auto", "gamg", "mg", "hypre", "ilu"}) {
-    const Scene2D sc = scene_from(test2d::step_scene(65, 65, fmt::format("[solver]\npreconditioner='{}'\n", pc)));
+    const Scene2D sc =
+        scene_from(test2d::step_scene(65, 65, fmt::format("[solver]\npreconditioner='{}'\n", pc)));
     const Solution2D s = solve_scene2d(sc);
     ASSERT_EQ(s.status, Status2D::Flowing) << pc << ": " << s.message;
     EXPECT_LT(test2d::max_relative_difference(s.I, sr.I), 1e-8) << pc;
@@ -298,16 +313,18 @@ TEST(Solver2D, PreconditionersAgree) {
 
 TEST(Solver2D, LocalRheologyAndJopLaw) {
   // nu = 0: I = I_loc(mu_a) node by node, no PDE. Jop law with nu > 0: converges, finite.
-  const Scene2D local = scene_from("[rheology]\nlaw='power'\nmu_c=0.267\nb=1.148\nalpha=1.0\nnu=0\n"
-                                   "[field2d]\nL_x=10\nL_z=10\nmu_a='mu_c*(0.8 + 0.05*x)'\n[grid]\nn_x=11\nn_z=4\n");
+  const Scene2D local = scene_from(
+      "[rheology]\nlaw='power'\nmu_c=0.267\nb=1.148\nalpha=1.0\nnu=0\n"
+      "[field2d]\nL_x=10\nL_z=10\nmu_a='mu_c*(0.8 + 0.05*x)'\n[grid]\nn_x=11\nn_z=4\n");
   const Solution2D sl = solve_scene2d(local);
   ASSERT_EQ(sl.status, Status2D::Flowing) << sl.message;
   for (std::size_t k = 0; k < sl.I.size(); ++k)
     EXPECT_DOUBLE_EQ(sl.I[k], std::max(0.0, (local.field.mu_a[k] - 0.267) / 1.148));
-  const Scene2D jop = scene_from("[rheology]\nlaw='jop'\nmu_s=0.38\nmu_2=0.64\nI_0=0.28\nnu=5\n"
-                                 "[field2d]\nL_x=20\nL_z=20\nmu_a='0.38*(1.2 - 0.3*z/L_z + 0.1*sin(2*pi*x/L_x))'\n"
-                                 "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
-                                 "[boundary.bottom]\ntype='local'\n[grid]\nn_x=32\nn_z=33\n");
+  const Scene2D jop = scene_from(
+      "[rheology]\nlaw='jop'\nmu_s=0.38\nmu_2=0.64\nI_0=0.28\nnu=5\n"
+      "[field2d]\nL_x=20\nL_z=20\nmu_a='0.38*(1.2 - 0.3*z/L_z + 0.1*sin(2*pi*x/L_x))'\n"
+      "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
+      "[boundary.bottom]\ntype='local'\n[grid]\nn_x=32\nn_z=33\n");
   const Solution2D sj = solve_scene2d(jop);
   ASSERT_EQ(sj.status, Status2D::Flowing) << sj.message;
   EXPECT_TRUE(all_finite(sj.I));
@@ -322,10 +339,11 @@ TEST(Solver2D, StaticWhenNothingDrivesTheFlow) {
 
 TEST(Solver2D, AntiplaneVelocityOfALayeredFieldIsTheIntegral) {
   // Shear across z everywhere (direction pi/2): u_y(z) = integral of gamma_dot dz, mismatch ~ 0.
-  const Scene2D sc = scene_from(std::string(kFrictional) +
-                                "[field2d]\nL_x=10\nL_z=30\nmu_a='mu_c*(1.2 - 0.4*z/L_z)'\nvelocity='antiplane'\n"
-                                "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
-                                "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n[grid]\nn_x=8\nn_z=121\n");
+  const Scene2D sc =
+      scene_from(std::string(kFrictional) +
+                 "[field2d]\nL_x=10\nL_z=30\nmu_a='mu_c*(1.2 - 0.4*z/L_z)'\nvelocity='antiplane'\n"
+                 "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
+                 "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n[grid]\nn_x=8\nn_z=121\n");
   const Solution2D sol = solve_scene2d(sc);
   ASSERT_EQ(sol.status, Status2D::Flowing) << sol.message;
   ASSERT_EQ(sol.u.size(), sc.field.size());
@@ -337,14 +355,16 @@ TEST(Solver2D, AntiplaneVelocityOfALayeredFieldIsTheIntegral) {
     u[j] = u[j - 1] + 0.5 * f.h_z * (sol.gamma_dot[f.index(0, j - 1)] + sol.gamma_dot[f.index(0, j)]);
   double mean = 0;
   for (double v : u) mean += v / f.n_z;
-  for (int j = 0; j < f.n_z; ++j) EXPECT_NEAR(sol.u[f.index(3, j)], u[j] - mean, 1e-8 * (1 + std::fabs(u.back())));
+  for (int j = 0; j < f.n_z; ++j)
+    EXPECT_NEAR(sol.u[f.index(3, j)], u[j] - mean, 1e-8 * (1 + std::fabs(u.back())));
 }
 
 // ---- outputs through the CLI entry point --------------------------------------------------
 TEST(Solver2D, Solve2DIntoWritesAllOutputs) {
   const auto out = std::filesystem::temp_directory_path() / fmt::format("nlrheo-2d-out-{}", ::getpid());
   std::filesystem::remove_all(out);
-  ParamReader p = ParamReader::from_string("[scene]\ngeometry='field2d'\n" + test2d::step_scene(33, 17), "<test>");
+  ParamReader p =
+      ParamReader::from_string("[scene]\ngeometry='field2d'\n" + test2d::step_scene(33, 17), "<test>");
   (void)p.get_string("scene.geometry");  // the dispatcher reads [scene]
   std::vector<std::string> warnings;
   (void)app::solve2d_into(p, out, /*plot=*/true, warnings);
@@ -353,7 +373,8 @@ TEST(Solver2D, Solve2DIntoWritesAllOutputs) {
     EXPECT_TRUE(std::filesystem::is_regular_file(out / name)) << name;
   std::ifstream vtr(out / "field.vtr");
   std::string head((std::istreambuf_iterator<char>(vtr)), {});
-  for (const char* name : {"\"I\"", "\"gamma_dot\"", "\"Y\"", "\"P\""}) EXPECT_NE(head.find(name), std::string::npos) << name;
+  for (const char* name : {"\"I\"", "\"gamma_dot\"", "\"Y\"", "\"P\""})
+    EXPECT_NE(head.find(name), std::string::npos) << name;
   const io::CsvTable t = io::read_csv(out / "field.csv");
   EXPECT_EQ(t.columns.front().size(), 33u * 17u);
   std::ifstream js(out / "summary.json");
@@ -367,8 +388,8 @@ TEST(Solver2D, FailureWritesFailedSummaryAndThrows) {
   const auto out = std::filesystem::temp_directory_path() / fmt::format("nlrheo-2d-fail-{}", ::getpid());
   std::filesystem::create_directories(out);
   io::write_file_atomic(out / "field.csv", "stale");
-  ParamReader p = ParamReader::from_string(test2d::step_scene(33, 17, "[solver]\nmax_iterations=1\npseudo_time='never'\n"),
-                                           "<test>");
+  ParamReader p = ParamReader::from_string(
+      test2d::step_scene(33, 17, "[solver]\nmax_iterations=1\npseudo_time='never'\n"), "<test>");
   std::vector<std::string> warnings;
   EXPECT_THROW(app::solve2d_into(p, out, false, warnings), SolverError);
   EXPECT_FALSE(std::filesystem::exists(out / "field.csv"));
@@ -422,7 +443,8 @@ TEST(Scene2D, RejectsBadScenes) {
   expect_input_error(base + "tau=0.3\n" + grid, "field2d.P");
   expect_input_error(base + "mu_a=0.3\n[boundary.left]\ntype='periodic'\n" + grid, "boundary.right.type");
   expect_input_error(base + "mu_a=0.2\n[boundary.top]\ntype='local'\n" + grid, "boundary.top.type");
-  expect_input_error(base + "mu_a=0.3\n[boundary.top]\ntype='dirichlet'\nI='x - 5'\n" + grid, "boundary.top.I");
+  expect_input_error(base + "mu_a=0.3\n[boundary.top]\ntype='dirichlet'\nI='x - 5'\n" + grid,
+                     "boundary.top.I");
   expect_input_error(base + "mu_a='-0.1'\n" + grid, "field2d.mu_a");
   expect_input_error(base + "mu_a=0.3\n[grid]\nn_x=2\nn_z=5\n", "grid.n_x");
   expect_input_error(base + "mu_a=0.3\nL_y=3\n" + grid, "unknown key 'field2d.L_y'");

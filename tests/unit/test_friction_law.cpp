@@ -40,7 +40,8 @@ TEST(JopLaw, LocalInverseSaturationAndLogEvaluation) {
 
 TEST(RelaxationLength, PaperFormulas) {
   const Rheology frictionless{PowerLaw{0.094, 0.518, 0.5}, 7.83};
-  for (double Y : {0.1, 0.5, 0.99}) EXPECT_NEAR(relaxation_length(frictionless, Y), std::sqrt(7.83 / (1 - Y)), 1e-12);
+  for (double Y : {0.1, 0.5, 0.99})
+    EXPECT_NEAR(relaxation_length(frictionless, Y), std::sqrt(7.83 / (1 - Y)), 1e-12);
   for (double Y : {1.01, 1.5, 2.0})
     EXPECT_NEAR(relaxation_length(frictionless, Y), std::sqrt(Y * 7.83 / (0.5 * (Y - 1))), 1e-9);
   EXPECT_TRUE(std::isinf(relaxation_length(frictionless, 1.0)));

@@ -35,7 +35,8 @@ TEST(ParamReader, RuleViolationsNameKeyValueAndRule) {
   EXPECT_NE(error_of("[rheology]\nmu_c=0.267\nb=1.148\nalpha=-1\nnu=8\n[cell]\nY_b=0.9\nP_w=0.6\n")
                 .find("rheology.alpha = -1: must be > 0"),
             std::string::npos);
-  EXPECT_NE(error_of(kGood, {"rheology.nu=-2"}).find("rheology.nu = -2: must be >= 0 (--set)"), std::string::npos);
+  EXPECT_NE(error_of(kGood, {"rheology.nu=-2"}).find("rheology.nu = -2: must be >= 0 (--set)"),
+            std::string::npos);
   EXPECT_NE(error_of(kGood, {"cell.P_w=1.5"}).find("cell.P_w = 1.5: must be <= cell.P_b"), std::string::npos);
   EXPECT_NE(error_of(kGood, {"grid.n=2"}).find("grid.n = 2: must be >= 3"), std::string::npos);
   EXPECT_NE(error_of(kGood, {"cell.Y_b=nan"}).find("cell.Y_b = nan: must be finite"), std::string::npos);
@@ -90,7 +91,8 @@ namespace {
 
 // Issue 16: magnitudes no physical scene has are refused with the key, the value and the rule.
 TEST(ParamReader, SubnormalNumbersAreRefusedForEveryKey) {
-  for (const char* set : {"rheology.nu=1e-320", "rheology.b=1e-320", "cell.P_w=-1e-320", "solver.tolerance=4e-310"}) {
+  for (const char* set :
+       {"rheology.nu=1e-320", "rheology.b=1e-320", "cell.P_w=-1e-320", "solver.tolerance=4e-310"}) {
     const auto e = error_of(kGood, {set});
     const std::string key = std::string(set).substr(0, std::string(set).find('='));
     EXPECT_NE(e.find(key + " = "), std::string::npos) << e;
@@ -101,7 +103,9 @@ TEST(ParamReader, SubnormalNumbersAreRefusedForEveryKey) {
 
 TEST(ParamReader, PhysicalRangesNameTheBoundAndWhy) {
   const auto alpha = error_of(kGood, {"rheology.alpha=2.5e3"});
-  EXPECT_NE(alpha.find("rheology.alpha = 2500.0: must be in [0.01, 10] (the exponent of mu(I)"), std::string::npos) << alpha;
+  EXPECT_NE(alpha.find("rheology.alpha = 2500.0: must be in [0.01, 10] (the exponent of mu(I)"),
+            std::string::npos)
+      << alpha;
   const auto H = error_of(kGood, {"cell.H=1e308"});
   EXPECT_NE(H.find("cell.H = "), std::string::npos) << H;
   EXPECT_NE(H.find("must be in [0, 1e+06] (grain diameters"), std::string::npos) << H;

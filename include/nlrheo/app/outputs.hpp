@@ -44,7 +44,7 @@ Solved2D solve2d_into(ParamReader& reader, const std::filesystem::path& out, boo
 nlohmann::json sweep_summary(const SweepResult& r, std::size_t values, const nlohmann::json& resolved_first);
 
 /// sweep.csv, sweep.json and, with `plot`, sweep.png.
-void write_sweep(const std::filesystem::path& out, const SweepResult& r, const nlohmann::json& summary, bool plot,
-                 std::vector<std::string>& warnings);
+void write_sweep(const std::filesystem::path& out, const SweepResult& r, const nlohmann::json& summary,
+                 bool plot, std::vector<std::string>& warnings);
 
 }  // namespace nlrheo::app

@@ -24,18 +24,18 @@ namespace nlrheo::calibration {
 /// that bin; m_b averages the bulk bins the block has. Needs >= 2 blocks and >= 1 bulk bin
 /// (InputError otherwise); bins with fewer than 2 finite blocks get NaN. Errors are at least
 /// 1e-12 of the largest |u| (what an exactly common-mode fluctuation leaves is round-off).
-std::vector<double> deviation_errors(const std::vector<std::vector<double>>& blocks, std::span<const double> z,
-                                     double H);
+std::vector<double> deviation_errors(const std::vector<std::vector<double>>& blocks,
+                                     std::span<const double> z, double H);
 
 struct BootstrapFit {
-  int resamples = 0;   ///< drawn
-  int converged = 0;   ///< resampled fits that converged (the statistics use these only)
+  int resamples = 0;  ///< drawn
+  int converged = 0;  ///< resampled fits that converged (the statistics use these only)
   /// Half the 16-84 percentile range over the converged resamples (robust: a few resamples
   /// near the degenerate limit do not set it); equals the standard deviation for a normal spread.
   double ell_err = 0, gamma_dot_inf_err = 0;
-  double ell_p16 = 0, ell_p84 = 0;            ///< 16th/84th percentiles of ell (asymmetric spread)
+  double ell_p16 = 0, ell_p84 = 0;  ///< 16th/84th percentiles of ell (asymmetric spread)
   double gamma_dot_inf_p16 = 0, gamma_dot_inf_p84 = 0;
-  double ell_sd = 0, gamma_dot_inf_sd = 0;    ///< plain standard deviations (reported, not used)
+  double ell_sd = 0, gamma_dot_inf_sd = 0;  ///< plain standard deviations (reported, not used)
 };
 
 /// Block bootstrap of fit_sinh_profile(z, mean of the drawn blocks, u_err, H): `resamples`

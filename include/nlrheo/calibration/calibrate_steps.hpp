@@ -66,8 +66,8 @@ struct ProfileResult {
   /// Errors used downstream (mu(I) and l(Y_b) fits): the larger of the fit's and the bootstrap's.
   double ell_err = 0, gamma_dot_inf_err = 0;
   double linear_window = 0;  ///< linear_window_measure with the fitted law (+inf at Y_b = 1)
-  bool degenerate = false;  ///< l > H/2, l below the data spacing ("unresolved") or no converged fit
-  bool nonlinear = false;   ///< linear_window > linear_window_max
+  bool degenerate = false;   ///< l > H/2, l below the data spacing ("unresolved") or no converged fit
+  bool nonlinear = false;    ///< linear_window > linear_window_max
   bool in_mu_fit = false, in_nu_fit = false;
   /// l > H/2 or l below the bin spacing (the bulk is linear within its errors): I is the weighted
   /// bulk slope's, not gd_inf's (which the fixed-edge sinh form then does not pin); the point may
@@ -91,7 +91,7 @@ struct StepsResult {
   std::vector<ProfileResult> profiles;
   MuFit mu_fit;
   NuFit nu_fit;
-  ParamEstimate nu;               ///< nu_linear with the propagated error
+  ParamEstimate nu;  ///< nu_linear with the propagated error
   double nu_error_statistical = 0, nu_error_propagated = 0;
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  ///< (mu_c, b, alpha, nu)
   int selection_rounds = 0;

@@ -48,13 +48,13 @@ struct LeastSquaresOptions {
   int max_iterations = 200;
   double gradient_tol = 1e-14;
   double step_tol = 1e-15;
-  double reduction_tol = 1e-15;   ///< relative chi2 reduction (actual and predicted)
-  double stall_step_tol = 1e-10;  ///< Gauss-Newton step accepted as "at the minimum" on stall
+  double reduction_tol = 1e-15;        ///< relative chi2 reduction (actual and predicted)
+  double stall_step_tol = 1e-10;       ///< Gauss-Newton step accepted as "at the minimum" on stall
   double stall_projection_tol = 1e-6;  ///< or |J delta_GN| / |r| below this on stall
   /// chi2 at or below this counts as an exact fit (0: only chi2 == 0). For relative residuals
   /// of noise-free data, where the fit ends at rounding and no step criterion is meaningful.
   double chi2_floor = 0;
-  double initial_lambda = 1e-3;   ///< damping, relative to diag(J^T J)
+  double initial_lambda = 1e-3;  ///< damping, relative to diag(J^T J)
   double max_lambda = 1e30;
 };
 
@@ -66,9 +66,9 @@ struct LeastSquaresResult {
   int iterations = 0;
   bool converged = false;
   std::string message;
-  double condition_number = 0;     ///< of J^T J at params (+inf if rank deficient)
-  Eigen::MatrixXd jacobian;        ///< J at params (for callers that propagate further)
-  Eigen::VectorXd residuals;       ///< r at params
+  double condition_number = 0;  ///< of J^T J at params (+inf if rank deficient)
+  Eigen::MatrixXd jacobian;     ///< J at params (for callers that propagate further)
+  Eigen::VectorXd residuals;    ///< r at params
 };
 
 /// Central-difference Jacobian (step ~ cbrt(eps) (|p_j| + 1)).

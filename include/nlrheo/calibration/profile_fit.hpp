@@ -42,39 +42,38 @@ namespace nlrheo::calibration {
 
 struct SinhFit {
   double gamma_dot_inf = 0, gamma_dot_inf_err = 0, ell = 0, ell_err = 0;
-  double covariance = 0;   ///< cov(gamma_dot_inf, ell)
-  double correlation = 0;  ///< covariance / (gamma_dot_inf_err ell_err): the degeneracy diagnostic
-  double u_edge = 0;       ///< (u(H/2) - u(-H/2))/2, read off the profile by interpolation
-  double u_center = 0;     ///< (u(H/2) + u(-H/2))/2 (offset of the profile, kept fixed)
-  double rms_residual = 0; ///< sqrt(mean (u_model - u)^2) over the fitted points, velocity units
-  std::size_t points = 0;  ///< points with |z| <= H/2 used in the fit
+  double covariance = 0;    ///< cov(gamma_dot_inf, ell)
+  double correlation = 0;   ///< covariance / (gamma_dot_inf_err ell_err): the degeneracy diagnostic
+  double u_edge = 0;        ///< (u(H/2) - u(-H/2))/2, read off the profile by interpolation
+  double u_center = 0;      ///< (u(H/2) + u(-H/2))/2 (offset of the profile, kept fixed)
+  double rms_residual = 0;  ///< sqrt(mean (u_model - u)^2) over the fitted points, velocity units
+  std::size_t points = 0;   ///< points with |z| <= H/2 used in the fit
   bool converged = false;
-  bool degenerate = false; ///< ell > H/2, fit failed or errors not finite
-  bool correlated = false; ///< |correlation| > 0.99 (by geometry for ell above ~H/6; errors carry it)
+  bool degenerate = false;  ///< ell > H/2, fit failed or errors not finite
+  bool correlated = false;  ///< |correlation| > 0.99 (by geometry for ell above ~H/6; errors carry it)
   std::string message;
   // --- additions ---
-  double chi2 = 0;             ///< sum ((u_model - u)/u_err)^2; unweighted: sum (u_model - u)^2
-  double dof_effective = 0;    ///< expected chi2 for unit noise (see header)
+  double chi2 = 0;           ///< sum ((u_model - u)/u_err)^2; unweighted: sum (u_model - u)^2
+  double dof_effective = 0;  ///< expected chi2 for unit noise (see header)
   double sigma_estimate = std::numeric_limits<double>::quiet_NaN();  ///< unweighted: the
-                               ///< per-point sigma from the scatter (velocity units); NaN if weighted
-  double condition_number = 0; ///< of J^T J in the dimensionless parameters (g, ln ell)
+      ///< per-point sigma from the scatter (velocity units); NaN if weighted
+  double condition_number = 0;  ///< of J^T J in the dimensionless parameters (g, ln ell)
   int iterations = 0;
   bool u_edge_extrapolated = false;  ///< +-H/2 outside the data range (within one spacing)
-  double gamma_dot_edge = 0;     ///< u'(+-H/2) of the fitted profile (symmetric model)
-  double edge_nonlinearity = 0;  ///< |gamma_dot_edge - gd| / |gd| (+inf if gd == 0)
+  double gamma_dot_edge = 0;         ///< u'(+-H/2) of the fitted profile (symmetric model)
+  double edge_nonlinearity = 0;      ///< |gamma_dot_edge - gd| / |gd| (+inf if gd == 0)
 };
 
 /// The model itself (physical units). Stable for any ell > 0 (no overflow for ell << H).
-double sinh_profile(double z, double gamma_dot_inf, double ell, double u_center, double u_edge,
-                    double H);
+double sinh_profile(double z, double gamma_dot_inf, double ell, double u_center, double u_edge, double H);
 
 /// Fits u(z) = u_center + gd z + (u_edge - gd H/2)/sinh(H/(2 ell)) sinh(z/ell) on |z| <= H/2.
 /// u_err empty: unweighted, errors from the residual scatter; else weights 1/u_err^2, errors
 /// from those. Points with |z| > H/2 are not fitted but are used to interpolate u(+-H/2).
 /// InputError: mismatched lengths, non-finite data, u_err <= 0, H <= 0, repeated z, fewer than
 /// 3 points with |z| < H/2, or +-H/2 farther outside the data than one point spacing.
-SinhFit fit_sinh_profile(std::span<const double> z, std::span<const double> u,
-                         std::span<const double> u_err, double H);
+SinhFit fit_sinh_profile(std::span<const double> z, std::span<const double> u, std::span<const double> u_err,
+                         double H);
 
 /// Rheology-aware measure of how far the bulk edge is from the linear response that defines
 /// ell: with I_edge = |gamma_dot_edge| d / sqrt(P_b/rho) (d = rho = 1),
@@ -89,8 +88,8 @@ namespace detail {
 double sinh_ratio(double a, double c);
 /// The dimensionless problem: residuals (v_model(zeta_k; g, q) - v_k)/sigma_k with
 /// v_model = g zeta + (v_edge - g) sinh(zeta e^-q)/sinh(e^-q); parameters p = (g, q).
-LeastSquaresProblem sinh_problem(std::vector<double> zeta, std::vector<double> v,
-                                 std::vector<double> sigma, double v_edge);
+LeastSquaresProblem sinh_problem(std::vector<double> zeta, std::vector<double> v, std::vector<double> sigma,
+                                 double v_edge);
 }  // namespace detail
 
 }  // namespace nlrheo::calibration

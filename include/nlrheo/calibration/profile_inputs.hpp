@@ -44,8 +44,8 @@ namespace nlrheo::calibration {
 
 /// One measured velocity profile with its stresses (z relative to the cell centre).
 struct ProfileData {
-  std::string source;  ///< input path as given
-  std::string format;  ///< "nlrheo_dem", "lammps", "csv"
+  std::string source;               ///< input path as given
+  std::string format;               ///< "nlrheo_dem", "lammps", "csv"
   std::vector<double> z, u, u_err;  ///< u_err empty: no errors (unweighted fit)
   /// Measured P(z) per bin (sigma_zz of an nlrheo dem run, or the metadata's pressure_column);
   /// empty: not measured (the forward model then uses the analytic P(z) from P_b and P_w).
@@ -76,7 +76,7 @@ std::vector<ProfileData> read_profile_inputs(const std::vector<std::filesystem::
 /// Returns column name -> per-chunk mean over the timestep blocks, and the standard errors.
 struct ChunkAverage {
   std::vector<std::string> names;
-  std::vector<std::vector<double>> mean, stderr_;  ///< [column][chunk]; stderr_ empty if 1 block
+  std::vector<std::vector<double>> mean, stderr_;           ///< [column][chunk]; stderr_ empty if 1 block
   std::vector<std::vector<std::vector<double>>> per_block;  ///< [column][block][chunk]
   int blocks = 0;
 };

@@ -34,11 +34,11 @@ struct RateWindows {
   /// Per window: the bins it averages (indices into ProfileData::z) and their slope weights c_k.
   std::vector<std::vector<std::size_t>> bins;
   std::vector<std::vector<double>> weights;
-  std::vector<double> z;                 ///< mean z of the window's bins
+  std::vector<double> z;                         ///< mean z of the window's bins
   std::vector<double> gamma_dot, gamma_dot_err;  ///< slope of u (signed, data units)
-  std::vector<double> I, I_err;          ///< |gamma_dot| d / sqrt(P/rho)
-  double orientation = 1;                ///< sign of the slope over all windows' bins together
-  std::string error_kind;                ///< "blocks", "bins" or "none"
+  std::vector<double> I, I_err;                  ///< |gamma_dot| d / sqrt(P/rho)
+  double orientation = 1;                        ///< sign of the slope over all windows' bins together
+  std::string error_kind;                        ///< "blocks", "bins" or "none"
 
   std::size_t size() const { return z.size(); }
   /// The same slope operator applied to another u at the data's bins (e.g. a model's).

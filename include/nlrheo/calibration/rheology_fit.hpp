@@ -54,8 +54,8 @@ struct MuFit {
 /// InputError: mismatched lengths; I not finite and > 0; mu not finite; mu_err not finite and
 /// > 0; fewer points than free parameters (weighted) or than free parameters + 1 (unweighted:
 /// the scatter needs dof >= 1); fixed_alpha not finite and > 0.
-MuFit fit_mu_power_law(std::span<const double> I, std::span<const double> mu,
-                       std::span<const double> mu_err, std::optional<double> fixed_alpha = {});
+MuFit fit_mu_power_law(std::span<const double> I, std::span<const double> mu, std::span<const double> mu_err,
+                       std::optional<double> fixed_alpha = {});
 
 struct NuFit {
   ParamEstimate nu;

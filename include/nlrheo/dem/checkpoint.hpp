@@ -23,9 +23,9 @@ struct Checkpoint {
   std::vector<std::string> overrides;  ///< --set assignments, in order
   State state;
   std::uint64_t transient_steps = 0, total_steps = 0, sample_steps = 1;
-  bool averaging = false;              ///< accumulator started
-  std::vector<double> accumulator;     ///< ProfileAccumulator::serialize()
-  double wall_seconds = 0;             ///< time spent stepping before this checkpoint
+  bool averaging = false;           ///< accumulator started
+  std::vector<double> accumulator;  ///< ProfileAccumulator::serialize()
+  double wall_seconds = 0;          ///< time spent stepping before this checkpoint
 };
 
 /// File name inside a run folder.

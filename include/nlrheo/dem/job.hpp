@@ -29,21 +29,21 @@ namespace nlrheo::dem {
 
 /// Where a job's stepping is, as reported to DemJobOptions::on_status.
 struct DemProgress {
-  std::uint64_t step = 0;          ///< steps done (from step 0 of the run)
-  std::uint64_t total = 0;         ///< steps of the whole run
-  double time = 0;                 ///< simulated time, step * dt
-  double steps_per_second = 0;     ///< stepping rate of this process (0 before any step)
-  bool finished = false;           ///< the last report: stepping is over (completed or interrupted)
+  std::uint64_t step = 0;       ///< steps done (from step 0 of the run)
+  std::uint64_t total = 0;      ///< steps of the whole run
+  double time = 0;              ///< simulated time, step * dt
+  double steps_per_second = 0;  ///< stepping rate of this process (0 before any step)
+  bool finished = false;        ///< the last report: stepping is over (completed or interrupted)
 };
 
 struct DemJobOptions {
-  std::filesystem::path scene;          ///< scene file (not used with resume)
-  std::vector<std::string> overrides;   ///< "section.key=value" (not allowed with resume)
-  std::filesystem::path output;         ///< run folder; with resume, defaults to the resume folder
-  std::filesystem::path resume;         ///< run folder holding checkpoint.bin
-  int threads = 1;                      ///< >= 1; results do not depend on it
-  bool progress = true;                 ///< report to on_status (false: never call it)
-  bool plot = true;                     ///< make profiles.png
+  std::filesystem::path scene;         ///< scene file (not used with resume)
+  std::vector<std::string> overrides;  ///< "section.key=value" (not allowed with resume)
+  std::filesystem::path output;        ///< run folder; with resume, defaults to the resume folder
+  std::filesystem::path resume;        ///< run folder holding checkpoint.bin
+  int threads = 1;                     ///< >= 1; results do not depend on it
+  bool progress = true;                ///< report to on_status (false: never call it)
+  bool plot = true;                    ///< make profiles.png
   /// Called from the job's thread after every chunk of steps (at most 2000) with the steps done
   /// and the total: lets a caller running several jobs (`nlrheo pipeline`) show their progress.
   std::function<void(std::uint64_t done, std::uint64_t total)> on_progress;
@@ -59,10 +59,10 @@ struct DemJobOptions {
 };
 
 struct DemJobResult {
-  bool completed = false;     ///< false: interrupted, checkpoint written
-  int signal = 0;             ///< the signal that interrupted it (SIGINT/SIGTERM), 0 otherwise
+  bool completed = false;  ///< false: interrupted, checkpoint written
+  int signal = 0;          ///< the signal that interrupted it (SIGINT/SIGTERM), 0 otherwise
   std::uint64_t steps_done = 0;
-  nlohmann::json summary;     ///< run.json content (completed runs)
+  nlohmann::json summary;  ///< run.json content (completed runs)
 };
 
 /// Runs the job. InputError for a bad scene or option (nothing written), NumericalError if the

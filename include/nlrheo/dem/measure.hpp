@@ -22,7 +22,9 @@
 
 namespace nlrheo::dem {
 
-struct MeanErr { double mean = 0, err = 0; };
+struct MeanErr {
+  double mean = 0, err = 0;
+};
 
 struct Profiles {
   std::vector<double> z;
@@ -63,17 +65,17 @@ class ProfileAccumulator {
 
  private:
   // Per block, per bin sums (kQ quantities), and per block wall sums.
-  static constexpr std::size_t kQ = 8;  // a, a vx, kin xx, kin zz, kin xz, con xx, con zz, con xz
-  static constexpr std::size_t kW = 7;  // top n, bottom n, top s, bottom s, top vx, bottom vx, top z
+  static constexpr std::size_t kQ = 8;      // a, a vx, kin xx, kin zz, kin xz, con xx, con zz, con xz
+  static constexpr std::size_t kW = 7;      // top n, bottom n, top s, bottom s, top vx, bottom vx, top z
   double z_lo_ = 0, bin_ = 0.5, area_ = 0;  // area_ = L_x bin, set by the first sample
   std::size_t nbins_ = 0;
   int blocks_ = 0;
   std::uint64_t total_ = 0, samples_ = 0;
-  std::vector<double> sums_;       // [block][bin][q]
-  std::vector<double> wall_;       // [block][w]
+  std::vector<double> sums_;          // [block][bin][q]
+  std::vector<double> wall_;          // [block][w]
   std::vector<std::uint64_t> count_;  // samples per block
   bool series_on_ = false;
-  std::vector<double> series_;        // [sample][kSeries], when series_on_
+  std::vector<double> series_;  // [sample][kSeries], when series_on_
   // Per-sample scratch (no allocation while sampling).
   std::vector<double> s_a_, s_vx_, s_vz_, s_vxx_, s_vzz_, s_vxz_;
 };

@@ -57,15 +57,15 @@ struct ShearCellScene {
   double H = 45, Delta = 5, L_x = 0;
   WallMode mode = WallMode::kVelocity;
   double U_w = 0, tau = 0, P_w = 1;
-  double wall_spacing = 1;  ///< d; walls.spacing
-  double wall_roughness = 0;  ///< d; walls.roughness (0: a flat row of centres)
-  bool both_walls_normal = false;  ///< walls.normal_control = "both" (default "top")
-  bool amorphous_walls = false;    ///< walls.construction = "amorphous" (default "row")
+  double wall_spacing = 1;           ///< d; walls.spacing
+  double wall_roughness = 0;         ///< d; walls.roughness (0: a flat row of centres)
+  bool both_walls_normal = false;    ///< walls.normal_control = "both" (default "top")
+  bool amorphous_walls = false;      ///< walls.construction = "amorphous" (default "row")
   double amorphous_thickness = 2.5;  ///< d; walls.amorphous_thickness
   double g = 0;
   std::filesystem::path lammps_data;  ///< empty: prepare a packing
   double t_transient = 200, t_average = 400, sample_every = 0.1, checkpoint_every = 100;
-  long long steps = 0;                ///< > 0: run exactly this many steps
+  long long steps = 0;  ///< > 0: run exactly this many steps
   double bin = 0.5;
   int blocks = 10;
   double mu_c = 0;

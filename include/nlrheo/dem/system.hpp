@@ -62,46 +62,49 @@ enum class WallMode : int {
 
 /// Contact and integration parameters, as the paper's symbols.
 struct ContactParams {
-  double kn = 1e4;      ///< normal stiffness k_n [P]; k_t = 0.5 k_n
-  double e = 0.9;       ///< normal restitution, in (0, 1]
-  double mu_p = 0.4;    ///< interparticle friction; 0 = frictionless (no tangential history)
-  double n_c = 50;      ///< time steps per (shortest) contact time, >= 10
-  double damp_t = 0;    ///< tangential dashpot c_t / c_ij, >= 0 (friction only); 0 = none
+  double kn = 1e4;    ///< normal stiffness k_n [P]; k_t = 0.5 k_n
+  double e = 0.9;     ///< normal restitution, in (0, 1]
+  double mu_p = 0.4;  ///< interparticle friction; 0 = frictionless (no tangential history)
+  double n_c = 50;    ///< time steps per (shortest) contact time, >= 10
+  double damp_t = 0;  ///< tangential dashpot c_t / c_ij, >= 0 (friction only); 0 = none
 };
 
 /// Wall control and forcing.
 struct Drive {
   WallMode mode = WallMode::kNone;
-  double U_w = 0;   ///< wall speed [sqrt(P/rho)] (kVelocity)
-  double tau = 0;   ///< applied shear stress [P] (kStress)
-  double P_w = 1;   ///< normal load on the top wall [P] (kVelocity, kStress)
+  double U_w = 0;  ///< wall speed [sqrt(P/rho)] (kVelocity)
+  double tau = 0;  ///< applied shear stress [P] (kStress)
+  double P_w = 1;  ///< normal load on the top wall [P] (kVelocity, kStress)
   /// false: the bottom wall is fixed in z and the top wall alone carries P_w. true: both walls
   /// carry P_w and move oppositely in z, so the cell stays centred on z = 0, where the buffer
   /// forcing is centred: the two buffers keep equal distances to their walls however much the
   /// packing dilates or compacts.
   bool both_walls_normal = false;
-  double g = 0;     ///< buffer forcing amplitude [P/(rho d)]; 0 = no forcing term
-  double z_c = 0;   ///< buffer centres at +-z_c [d]
+  double g = 0;    ///< buffer forcing amplitude [P/(rho d)]; 0 = no forcing term
+  double z_c = 0;  ///< buffer centres at +-z_c [d]
 };
 
 /// Everything that defines the dynamical state: enough to continue a run bit for bit.
 /// Structure of arrays; free grains first, then bottom-wall, then top-wall grains.
 struct State {
-  double Lx = 0;           ///< period in x [d]
-  double Lz = 0;           ///< period in z (WallMode::kNone only) [d]
-  std::vector<double> x, z, vx, vz, w;   ///< positions, velocities, angular velocities
-  std::vector<double> fx, fz, tq;        ///< forces and torques at the current positions
-  std::vector<double> r;                 ///< radii [d]
+  double Lx = 0;                        ///< period in x [d]
+  double Lz = 0;                        ///< period in z (WallMode::kNone only) [d]
+  std::vector<double> x, z, vx, vz, w;  ///< positions, velocities, angular velocities
+  std::vector<double> fx, fz, tq;       ///< forces and torques at the current positions
+  std::vector<double> r;                ///< radii [d]
   std::vector<GrainType> type;
   std::size_t n_free = 0, n_bottom = 0, n_top = 0;
   // Walls: velocity (x, z) and total contact force of each wall, and its z offset.
   double bottom_vx = 0, top_vx = 0, top_vz = 0, top_dz = 0;
   // Neighbour list reference (positions at the last build) and tangential history of contacts.
   std::vector<double> x_ref, z_ref;
-  struct History { std::int32_t i, j; double xi; };
+  struct History {
+    std::int32_t i, j;
+    double xi;
+  };
   std::vector<History> history;  ///< pairs (i < j) with a non-zero tangential spring
   std::uint64_t step = 0;
-  bool forces_valid = false;     ///< fx, fz, tq correspond to the positions
+  bool forces_valid = false;  ///< fx, fz, tq correspond to the positions
   /// Running sums over steps of the contact force on the walls (walls only): top F_z always,
   /// top and bottom F_x with stress-controlled walls. Callers may reset them (not used by the
   /// dynamics), e.g. at the start of an averaging window.
@@ -112,7 +115,7 @@ struct State {
 };
 
 /// Closed-form two-body results of the contact law (used for dt and by tests).
-double damping_ratio(double e);                        ///< zeta(e)
+double damping_ratio(double e);                          ///< zeta(e)
 double contact_time(double kn, double e, double m_eff);  ///< t_c = pi/(omega_0 sqrt(1 - zeta^2))
 inline double disk_mass(double r) { return 3.14159265358979323846 * r * r; }
 
@@ -158,14 +161,20 @@ class System {
 
   /// Per-pair data of the current neighbour list (after advance(); for measurements).
   struct PairView {
-    const std::int32_t* i; const std::int32_t* j; const double* sx; const double* sz;
-    const double* fx; const double* fz;  ///< force on i from j (zero when not touching)
+    const std::int32_t* i;
+    const std::int32_t* j;
+    const double* sx;
+    const double* sz;
+    const double* fx;
+    const double* fz;  ///< force on i from j (zero when not touching)
     std::size_t n;
   };
   PairView pairs() const;
 
   /// Sums of contact forces on the walls, from the per-pair forces (x and z of bottom, top).
-  struct WallForces { double bottom_fx, bottom_fz, top_fx, top_fz; };
+  struct WallForces {
+    double bottom_fx, bottom_fz, top_fx, top_fz;
+  };
   WallForces wall_forces() const;
 
   /// Total kinetic energy (translation + rotation) of free grains and elastic energy of contacts
@@ -181,7 +190,9 @@ class System {
   /// [s]: the pair phase (pair forces, forcing terms), the end phase (force sums, kicks, drift;
   /// thread 0 also moves the walls), list rebuilds, and the whole loop. total minus the three
   /// parts is time spent waiting for the other threads at the two meeting points of a step.
-  struct PhaseTimes { double pairs = 0, end = 0, rebuild = 0, total = 0; };
+  struct PhaseTimes {
+    double pairs = 0, end = 0, rebuild = 0, total = 0;
+  };
   std::vector<PhaseTimes> phase_times() const;
 
   struct Impl;  ///< opaque (neighbour list, threads, scratch)

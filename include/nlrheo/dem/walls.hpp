@@ -59,7 +59,9 @@ bool slab_leaks(const WallSlab& slab, double Lx, double probe);
 
 /// Appends the slabs to a state of free grains: the bottom wall's surface at `bottom_surface`,
 /// the top wall's lowest point 0.05 d above `top_clear`. Returns the two surface heights.
-struct SurfacePair { double bottom, top; };
+struct SurfacePair {
+  double bottom, top;
+};
 SurfacePair add_amorphous_walls(State& s, const AmorphousWalls& w, double bottom_surface, double top_clear);
 
 /// True if a disk at (x, z) of radius r overlaps a grain of the slab placed with its surface at

@@ -51,9 +51,9 @@ struct CampaignRun {
 
 struct CampaignGroup {
   std::string name;
-  std::string scene;        ///< as written in the campaign file
-  std::string scene_text;   ///< the scene's TOML
-  std::string scene_name;   ///< for messages and run.json (a path, or "<embedded NAME>")
+  std::string scene;                ///< as written in the campaign file
+  std::string scene_text;           ///< the scene's TOML
+  std::string scene_name;           ///< for messages and run.json (a path, or "<embedded NAME>")
   std::filesystem::path scene_dir;  ///< relative paths inside the scene resolve here
   bool calibrate = true;
   bool mu_only = false;       ///< calibrate = "mu_only" (calibrate is then true)

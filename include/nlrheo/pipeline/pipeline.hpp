@@ -37,7 +37,7 @@ namespace nlrheo::pipeline {
 struct PipelineOptions {
   Campaign campaign;
   std::filesystem::path out;
-  int jobs = 0;            ///< DEM runs at once; 0: the number of hardware threads
+  int jobs = 0;  ///< DEM runs at once; 0: the number of hardware threads
   bool plot = true;
   std::ostream* log = nullptr;  ///< progress and stage lines; nullptr: quiet
   double progress_every = 30;   ///< seconds between progress lines while DEM runs
@@ -53,7 +53,7 @@ struct PipelineResult {
   bool completed = false;  ///< false: interrupted during the DEM stage (checkpoints written)
   int signal = 0;
   int runs_total = 0, runs_reused = 0, runs_done = 0;
-  int runs_planned = 0;  ///< plan_only: lines written to jobs.txt
+  int runs_planned = 0;    ///< plan_only: lines written to jobs.txt
   nlohmann::json summary;  ///< pipeline.json
 };
 

@@ -34,8 +34,8 @@ struct ReportInput {
 /// calibration.json (its top-level mu_c, b, alpha, nu). Writes <group>/predictions/<run>.csv
 /// and predictions.png; returns one row per run (status, chi2 per point, rms deviation).
 nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibration::ProfileData>& profiles,
-                             const nlohmann::json& calibration, const std::filesystem::path& out,
-                             bool plot, std::vector<std::string>& warnings);
+                             const nlohmann::json& calibration, const std::filesystem::path& out, bool plot,
+                             std::vector<std::string>& warnings);
 
 /// Stage 5: writes report.md and pipeline.json (returned).
 nlohmann::json write_report(const ReportInput& in);

@@ -38,7 +38,7 @@ class ParamReader {
 
   /// Reads a number (integers are accepted). Non-finite and subnormal values are rejected (the
   /// physical ranges of particular keys are in value_ranges.hpp).
-  double get_double(std::string_view key) ;
+  double get_double(std::string_view key);
   double get_double(std::string_view key, double fallback);
   long long get_int(std::string_view key);
   long long get_int(std::string_view key, long long fallback);

@@ -53,7 +53,7 @@ enum class PseudoTimeMode { Auto, Always, Never };
 
 struct BoundaryCondition {
   BoundaryType type = BoundaryType::Local;
-  double I = 0;  ///< for Dirichlet; 0 is a no-flow wall (the solver's s = ln I is then -inf there)
+  double I = 0;       ///< for Dirichlet; 0 is a no-flow wall (the solver's s = ln I is then -inf there)
   double factor = 1;  ///< for local: I = factor I_loc(Y) (a controlled perturbation of the wall)
 };
 
@@ -62,7 +62,7 @@ struct BoundaryCondition {
 /// constant beyond the ends; P_w is then unused.
 struct ShearCellParams {
   double H = 45, Delta = 5, Y_b = 0.9, P_b = 1, P_w = 0.6;
-  std::vector<double> pressure_z, pressure_P;  ///< measured P(z) (z from the centre, increasing)
+  std::vector<double> pressure_z, pressure_P;          ///< measured P(z) (z from the centre, increasing)
   double half_width() const { return H / 2 + Delta; }  ///< L: walls at z = +-L
   bool tabulated_pressure() const { return !pressure_z.empty(); }
 };
@@ -84,7 +84,8 @@ struct ChuteParams {
 };
 
 struct PlanarGravityParams {
-  double L = 40, P_top = 1, phi_g = 0.05, Y_top = 1.5;  ///< depth, top pressure, weight per volume, Y at the top
+  double L = 40, P_top = 1, phi_g = 0.05,
+         Y_top = 1.5;  ///< depth, top pressure, weight per volume, Y at the top
 };
 
 /// How velocity is integrated from the shear rate.
@@ -127,10 +128,10 @@ Scene read_scene(ParamReader& p);
 /// between iterations, computed once.
 struct StressField1D {
   std::vector<double> z, P, Y, mu_a;  ///< mu_a = |tau|/P = mu_c Y
-  std::vector<double> sign;            ///< direction of the shear rate, +-1 (sign of tau)
-  std::vector<double> r;               ///< radius for the polar Laplacian (annulus); empty when planar
-  double tau = 0;                      ///< the stress scale: tau (uniform), tau at R_i, or tau at the wall
-  double h = 0;                        ///< grid spacing
+  std::vector<double> sign;           ///< direction of the shear rate, +-1 (sign of tau)
+  std::vector<double> r;              ///< radius for the polar Laplacian (annulus); empty when planar
+  double tau = 0;                     ///< the stress scale: tau (uniform), tau at R_i, or tau at the wall
+  double h = 0;                       ///< grid spacing
   VelocityOrigin origin = VelocityOrigin::OppositeWalls;
 };
 

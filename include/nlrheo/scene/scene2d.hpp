@@ -51,13 +51,13 @@ enum class Preconditioner { Auto, GAMG, MG, Hypre, ILU, LU };
 const char* to_string(Preconditioner p);
 
 struct Solver2DOptions {
-  double tolerance = 1e-11;   ///< on max |R| of the scaled residual (O(1) terms)
+  double tolerance = 1e-11;  ///< on max |R| of the scaled residual (O(1) terms)
   int max_iterations = 50;
   enum class PseudoTime { Auto, Always, Never } pseudo_time = PseudoTime::Auto;
   /// auto (measured, benchmarks/RESULTS.md): geometric multigrid on the DMDA when the grid
   /// coarsens at least twice (N intervals divisible by 4), else hypre BoomerAMG.
   Preconditioner preconditioner = Preconditioner::Auto;
-  double ksp_rtol = 1e-8;     ///< relative tolerance of each linear solve (GMRES)
+  double ksp_rtol = 1e-8;  ///< relative tolerance of each linear solve (GMRES)
   bool verbose = false;
 };
 
@@ -66,9 +66,9 @@ struct StressField2D {
   int n_x = 0, n_z = 0;
   double L_x = 0, L_z = 0, h_x = 0, h_z = 0;
   bool periodic_x = false, periodic_z = false;
-  std::vector<double> x, z;            ///< node coordinates (n_x and n_z)
-  std::vector<double> P, mu_a, Y;      ///< per node; Y = mu_a/mu_c
-  std::vector<double> direction;       ///< per node, radians (anti-plane only; else empty)
+  std::vector<double> x, z;        ///< node coordinates (n_x and n_z)
+  std::vector<double> P, mu_a, Y;  ///< per node; Y = mu_a/mu_c
+  std::vector<double> direction;   ///< per node, radians (anti-plane only; else empty)
   /// ln I imposed at fixed (dirichlet/local) boundary nodes, NaN elsewhere.
   std::vector<double> s_fixed;
   std::size_t size() const { return static_cast<std::size_t>(n_x) * static_cast<std::size_t>(n_z); }

@@ -25,7 +25,8 @@ struct Range {
 
 /// `value` if it lies in `r`, else InputError "key = value: must be in [lo, hi] (why) (where)".
 inline double in_range(const ParamReader& p, std::string_view key, double value, const Range& r) {
-  if (!(value >= r.lo && value <= r.hi)) p.fail(key, fmt::format("must be in [{:g}, {:g}] ({})", r.lo, r.hi, r.why));
+  if (!(value >= r.lo && value <= r.hi))
+    p.fail(key, fmt::format("must be in [{:g}, {:g}] ({})", r.lo, r.hi, r.why));
   return value;
 }
 
@@ -62,7 +63,8 @@ inline constexpr Range kStiffness{10, 1e9, "k_n/P: rigid above 1e3; below 10 gra
 
 /// Steps per contact time: fewer than 10 is unstable or inaccurate (shear_cell.cpp); more than
 /// 1e4 only costs (50 is converged).
-inline constexpr Range kStepsPerContact{10, 1e4, "steps per contact time: 10 is the stability limit, 50 is converged"};
+inline constexpr Range kStepsPerContact{10, 1e4,
+                                        "steps per contact time: 10 is the stability limit, 50 is converged"};
 
 /// Grain friction: measured coefficients are 0 to 1; beyond 10 sliding never happens and the
 /// results no longer move.

@@ -36,19 +36,20 @@
 
 #include <Eigen/Dense>
 
-#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/calibration/least_squares.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/calibration/rate_windows.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
 
 namespace nlrheo {
 
 struct BulkCreepOptions {
-  double margin = 0;              ///< d (grain diameters of the profile): the bulk edge at |z| = H/2 - margin d
-  double window = 2.0;            ///< d: width of the shear-rate windows (bins per window = round(window / bin spacing), >= 2)
-  double max_grid_spacing = 0.05; ///< d
-  bool measured_pressure = true;  ///< the bins' P (sigma_zz) when the profile has it
-  double start_nu = 5.0;          ///< LM start
+  double margin = 0;  ///< d (grain diameters of the profile): the bulk edge at |z| = H/2 - margin d
+  double window =
+      2.0;  ///< d: width of the shear-rate windows (bins per window = round(window / bin spacing), >= 2)
+  double max_grid_spacing = 0.05;  ///< d
+  bool measured_pressure = true;   ///< the bins' P (sigma_zz) when the profile has it
+  double start_nu = 5.0;           ///< LM start
   calibration::LeastSquaresOptions least_squares = [] {
     calibration::LeastSquaresOptions o;
     o.max_iterations = 80;
@@ -66,19 +67,19 @@ struct BulkCreepRun {
   double Y_b = 0;  ///< tau / (mu_c P_b) with the given law
   bool above_yield = false, converged = false;
   std::string message;
-  double nu = 0, nu_err = 0;       ///< nu_err: statistical (window errors)
-  double nu_err_scaled = 0;        ///< nu_err * sqrt(max(1, reduced_chi2))
-  double nu_err_law = 0;           ///< propagated from the mu(I) covariance
+  double nu = 0, nu_err = 0;                ///< nu_err: statistical (window errors)
+  double nu_err_scaled = 0;                 ///< nu_err * sqrt(max(1, reduced_chi2))
+  double nu_err_law = 0;                    ///< propagated from the mu(I) covariance
   std::array<double, 3> nu_gradient_law{};  ///< d nu / d(mu_c, b, alpha) at the optimum
-  bool used = false;               ///< entered the combination (fit_bulk_creep_all)
-  double I_lo = 0, I_hi = 0;       ///< fitted I at z = -z_e, +z_e
-  double I_b = 0;                  ///< above yield: the fitted bulk rate; below: 0
+  bool used = false;                        ///< entered the combination (fit_bulk_creep_all)
+  double I_lo = 0, I_hi = 0;                ///< fitted I at z = -z_e, +z_e
+  double I_b = 0;                           ///< above yield: the fitted bulk rate; below: 0
   double chi2 = 0, reduced_chi2 = 0;
   int dof = 0, windows = 0, iterations = 0;
-  double z_edge = 0;               ///< z_e
-  calibration::RateWindows data;   ///< the measured window rates
+  double z_edge = 0;                    ///< z_e
+  calibration::RateWindows data;        ///< the measured window rates
   std::vector<double> model_gamma_dot;  ///< the fitted model through the same windows (data orientation)
-  double total_error() const;      ///< hypot(nu_err_scaled, nu_err_law)
+  double total_error() const;           ///< hypot(nu_err_scaled, nu_err_law)
 };
 
 struct BulkCreepResult {
@@ -94,6 +95,7 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
 
 /// Every profile and the combination. InputError on bad options (margin < 0 or >= H/2, window <= 0).
 BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& profiles, const PowerLaw& law,
-                                   const Eigen::Matrix3d& law_covariance, const BulkCreepOptions& options = {});
+                                   const Eigen::Matrix3d& law_covariance,
+                                   const BulkCreepOptions& options = {});
 
 }  // namespace nlrheo

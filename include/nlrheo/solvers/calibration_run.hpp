@@ -27,8 +27,17 @@ namespace nlrheo {
 /// The options of CalibrationOptions that a caller spells its own way (a flag of `nlrheo
 /// calibrate`, a key of a campaign group): validate() names them through the caller.
 enum class CalibrationKey {
-  Alpha, LinearWindow, WallExclusion, WindowScan, GivenLaw, MuOnly, NonlinearFit, BulkMargin, CreepWindow,
-  CreepMuCScan, NuEstimator
+  Alpha,
+  LinearWindow,
+  WallExclusion,
+  WindowScan,
+  GivenLaw,
+  MuOnly,
+  NonlinearFit,
+  BulkMargin,
+  CreepWindow,
+  CreepMuCScan,
+  NuEstimator
 };
 /// How the caller names a key in messages: "--alpha", "group.g.alpha".
 using CalibrationKeyName = std::function<std::string(CalibrationKey)>;
@@ -44,11 +53,11 @@ struct BrokenRule {
 
 struct CalibrationOptions {
   calibration::StepsOptions steps;  ///< steps 1-3 (fixed alpha, degenerate fits, linear window)
-  bool nonlinear = true;               ///< step 4
+  bool nonlinear = true;            ///< step 4
   NonlinearFitParameters nonlinear_parameters = NonlinearFitParameters::Nu;
-  double wall_exclusion = 1.0;         ///< d; bins this close to a wall are not compared
-  bool analytic_pressure = false;      ///< use P_b, P_w even where P(z) was measured
-  double start_nu = 5.0;               ///< step 4's start when there is no linear estimate
+  double wall_exclusion = 1.0;     ///< d; bins this close to a wall are not compared
+  bool analytic_pressure = false;  ///< use P_b, P_w even where P(z) was measured
+  double start_nu = 5.0;           ///< step 4's start when there is no linear estimate
   /// mu(I) only (steps 1-2): for profiles without relaxation lengths, e.g. uniform shear with
   /// no buffers. nu is null in calibration.json, step 4 is off and no rheology.toml is written
   /// (the law is incomplete without nu).
@@ -81,17 +90,18 @@ struct CalibrationOptions {
 struct Calibration {
   std::vector<calibration::ProfileData> profiles;
   calibration::StepsResult steps;
-  NonlinearFitResult nonlinear;  ///< empty when options.nonlinear is false
-  BulkCreepResult bulk_creep;    ///< empty when options.bulk_creep is false
+  NonlinearFitResult nonlinear;                   ///< empty when options.nonlinear is false
+  BulkCreepResult bulk_creep;                     ///< empty when options.bulk_creep is false
   std::vector<NonlinearFitResult> whole_per_run;  ///< one per profile (whole_profile_per_run)
-  nlohmann::json json;           ///< calibration.json
-  nlohmann::json plot_data;      ///< profiles_data.json (data and model curves for the plots)
+  nlohmann::json json;                            ///< calibration.json
+  nlohmann::json plot_data;  ///< profiles_data.json (data and model curves for the plots)
 };
 
 /// InputError if the options break a rule (validate) or the profiles cannot be calibrated (too few
 /// usable points; calibrate_steps.hpp),
 /// NumericalError if no estimate of nu results (unless options.mu_only).
-Calibration run_calibration(std::vector<calibration::ProfileData> profiles, const CalibrationOptions& options);
+Calibration run_calibration(std::vector<calibration::ProfileData> profiles,
+                            const CalibrationOptions& options);
 
 /// Writes calibration.json, profiles_data.json, rheology.toml, local_rates/<run>.csv (the bulk's
 /// window shear rates, the bulk_creep model through the same windows and the local length

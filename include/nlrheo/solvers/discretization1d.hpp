@@ -114,7 +114,8 @@ class Discretization1D {
 
 /// Builds the discretisation of `scene` on the stress field `field` (which it copies what it needs from).
 std::unique_ptr<Discretization1D> make_discretization(const Rheology& rheology, const StressField1D& field,
-                                                      Scheme scheme, DiscreteBoundary bottom, DiscreteBoundary top);
+                                                      Scheme scheme, DiscreteBoundary bottom,
+                                                      DiscreteBoundary top);
 
 /// The boundary values a scene imposes (local: ln I_loc(Y) at the wall).
 DiscreteBoundary discrete_boundary(const Rheology& r, const BoundaryCondition& bc, double Y_wall);

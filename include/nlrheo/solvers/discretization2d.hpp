@@ -30,7 +30,8 @@ struct Patch2D {
   int xs = 0, xm = 0, zs = 0, zm = 0;
   int gxs = 0, gxm = 0, gzs = 0, gzm = 0;
   std::size_t ghosted(int i, int j) const {
-    return static_cast<std::size_t>(j - gzs) * static_cast<std::size_t>(gxm) + static_cast<std::size_t>(i - gxs);
+    return static_cast<std::size_t>(j - gzs) * static_cast<std::size_t>(gxm) +
+           static_cast<std::size_t>(i - gxs);
   }
   std::size_t owned(int i, int j) const {
     return static_cast<std::size_t>(j - zs) * static_cast<std::size_t>(xm) + static_cast<std::size_t>(i - xs);

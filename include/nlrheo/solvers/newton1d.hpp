@@ -38,17 +38,17 @@ enum class NewtonBackend {
 struct NewtonOptions {
   double tolerance = 1e-13;  ///< max |R_i| at convergence, relative to Discretization1D::residual_scale()
   int max_iterations = 50;
-  bool verbose = false;      ///< print each iteration's residual on stderr
+  bool verbose = false;  ///< print each iteration's residual on stderr
   NewtonBackend backend = NewtonBackend::Automatic;
 };
 
 struct NewtonResult {
   bool converged = false;
-  std::string reason;              ///< PETSc's SNESConvergedReason, as text
+  std::string reason;  ///< PETSc's SNESConvergedReason, as text
   int iterations = 0;
   int residual_evaluations = 0;
-  double residual_norm = 0;        ///< max |R_i| at the end
-  std::vector<double> history;     ///< 2-norm of R per iteration (PETSc's history)
+  double residual_norm = 0;     ///< max |R_i| at the end
+  std::vector<double> history;  ///< 2-norm of R per iteration (PETSc's history)
   /// "serial", "petsc", or "serial->petsc" (the serial path handed the solve to SNES)
   std::string backend;
 };

@@ -26,7 +26,7 @@ struct Newton2DResult {
   bool converged = false;
   std::string reason;
   int iterations = 0;
-  int linear_iterations = 0;    ///< Krylov iterations summed over the Newton steps
+  int linear_iterations = 0;  ///< Krylov iterations summed over the Newton steps
   int residual_evaluations = 0;
   double residual_norm = 0;     ///< max |R| at the end
   std::vector<double> history;  ///< max |R| per iteration
@@ -51,13 +51,15 @@ class Newton2D {
   /// return `s` holds the full-grid result (last iterate on failure) on every rank.
   Newton2DResult solve(std::vector<double>& s);
   /// Pseudo-time march of `s` in place (full grid, every rank).
-  PseudoTime2DResult march(std::vector<double>& s, double switch_tolerance, double t_max = 1e12, long max_steps = 20000);
+  PseudoTime2DResult march(std::vector<double>& s, double switch_tolerance, double t_max = 1e12,
+                           long max_steps = 20000);
 
   /// Least-squares potential u of the edge-averaged gradient field (g_x, g_z) (full grid, every
   /// rank): minimises sum over grid edges of w_e (u_b - u_a - h_e g_e)^2, w_e = 1/h_e^2, a
   /// Poisson problem (CG + GAMG, constants removed); u has zero mean. Returns the rms edge
   /// mismatch |du/dh - g_e| divided by the rms |g|.
-  double integrate_gradient(const std::vector<double>& g_x, const std::vector<double>& g_z, std::vector<double>& u);
+  double integrate_gradient(const std::vector<double>& g_x, const std::vector<double>& g_z,
+                            std::vector<double>& u);
 
   int ranks() const;
 

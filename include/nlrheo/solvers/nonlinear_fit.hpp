@@ -30,8 +30,8 @@
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
-#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/calibration/least_squares.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/solvers/profile_model.hpp"
 
 namespace nlrheo {
@@ -67,15 +67,15 @@ struct NonlinearProfileResult {
 struct NonlinearFitResult {
   bool converged = false;
   std::string message;
-  std::vector<std::string> names;      ///< fitted parameters, e.g. {"nu"} or {"mu_c","b","alpha","nu"}
-  Eigen::VectorXd values, errors;      ///< physical parameters, errors as described in the header
+  std::vector<std::string> names;  ///< fitted parameters, e.g. {"nu"} or {"mu_c","b","alpha","nu"}
+  Eigen::VectorXd values, errors;  ///< physical parameters, errors as described in the header
   Eigen::VectorXd errors_scaled_by_reduced_chi2;  ///< errors * sqrt(max(1, chi2/dof))
-  Eigen::MatrixXd covariance;          ///< of the physical parameters (same scaling as errors)
-  Rheology rheology;                   ///< the final law (fixed parameters at their start values)
+  Eigen::MatrixXd covariance;                     ///< of the physical parameters (same scaling as errors)
+  Rheology rheology;                              ///< the final law (fixed parameters at their start values)
   double chi2 = 0, reduced_chi2 = 0;
   int dof = 0, points = 0, iterations = 0, evaluations = 0, failed_solves = 0;
   bool weighted = false, errors_scaled = false;
-  std::vector<std::string> failures;   ///< "source: message" of the failed solves (first 20)
+  std::vector<std::string> failures;  ///< "source: message" of the failed solves (first 20)
   /// The fitted profiles (in input order), then the excluded ones (included = false).
   std::vector<NonlinearProfileResult> profiles;
   std::vector<ProfilePrediction> predictions;  ///< each fitted profile at the final parameters

@@ -31,9 +31,9 @@ inline const std::vector<std::string>& nu_estimator_names() {
 }
 
 struct NuEstimatorInputs {
-  const calibration::StepsResult* steps = nullptr;       ///< sinh fits and nu_linear
-  const BulkCreepResult* bulk_creep = nullptr;              ///< may be null (not run)
-  const NonlinearFitResult* whole_profile = nullptr;        ///< the joint fit; may be null
+  const calibration::StepsResult* steps = nullptr;                 ///< sinh fits and nu_linear
+  const BulkCreepResult* bulk_creep = nullptr;                     ///< may be null (not run)
+  const NonlinearFitResult* whole_profile = nullptr;               ///< the joint fit; may be null
   const std::vector<NonlinearFitResult>* whole_per_run = nullptr;  ///< one per profile, may be null
 };
 

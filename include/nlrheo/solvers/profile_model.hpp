@@ -57,12 +57,12 @@ struct ProfilePrediction {
   std::vector<double> u_at_data;
   std::vector<char> used;
   std::vector<double> residuals;  ///< (u_model - u_data)/sigma over the used bins, in data order
-  double offset = 0;       ///< u_data ~ u_model + offset (the eliminated nuisance parameter)
-  double orientation = 1;  ///< +1: u increases with z in the data; -1: decreases
-  double chi2 = 0;         ///< sum of residuals^2 (sigma = u_err, or 1 without errors)
-  int points = 0;          ///< used bins
-  bool weighted = false;   ///< u_err present
-  double tau = 0, Y_b = 0; ///< the applied stress and tau/(mu_c P_b)
+  double offset = 0;              ///< u_data ~ u_model + offset (the eliminated nuisance parameter)
+  double orientation = 1;         ///< +1: u increases with z in the data; -1: decreases
+  double chi2 = 0;                ///< sum of residuals^2 (sigma = u_err, or 1 without errors)
+  int points = 0;                 ///< used bins
+  bool weighted = false;          ///< u_err present
+  double tau = 0, Y_b = 0;        ///< the applied stress and tau/(mu_c P_b)
   int grid_points = 0;
 };
 
@@ -111,7 +111,8 @@ int forward_model_grid_points(double length, double max_spacing);
 
 /// Cubic Hermite interpolation of u from nodal u and du/dz at increasing nodes z (exact at the
 /// nodes, fourth order; constant beyond the ends): the model velocity at a data bin.
-double hermite(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& du, double x);
+double hermite(const std::vector<double>& z, const std::vector<double>& u, const std::vector<double>& du,
+               double x);
 
 /// One-shot prediction of a measured profile with a given rheology (the calibration pipeline's
 /// entry point): ProfileModel(data, options).predict(rheology).

@@ -20,14 +20,15 @@ struct PseudoTimeOptions {
 };
 
 struct PseudoTimeResult {
-  bool reached = false;     ///< switch tolerance reached
+  bool reached = false;  ///< switch tolerance reached
   double t = 0;
   long steps = 0;
-  double rate_norm = 0;     ///< max |ds/dt| at the end
+  double rate_norm = 0;  ///< max |ds/dt| at the end
   std::string message;
 };
 
 /// Marches `s` in place.
-PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<double> s, const PseudoTimeOptions& opt);
+PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<double> s,
+                                   const PseudoTimeOptions& opt);
 
 }  // namespace nlrheo

@@ -11,19 +11,19 @@
 namespace nlrheo {
 
 struct BulkAnalysis {
-  bool has_fit = false;            ///< shear cell and flowing
+  bool has_fit = false;  ///< shear cell and flowing
   /// eq. (proloc) on |z| <= H/2, fitted to u sampled every d/4 (cubic interpolation from the
   /// grid): resolution-independent data, like DEM bins.
   calibration::SinhFit fit;
-  double Y_bulk = 0;               ///< Y_b (cell) or Y (slab)
-  double analytic_ell = 0;         ///< l_< or l_> at Y_bulk (+inf at Y = 1)
-  double I_bulk_local = 0;         ///< I_loc(Y_bulk): 0 below yield
-  double I_center = 0, I_edge = 0; ///< I at z = 0 (cell) / mid-slab, and at the bulk edge z = H/2
+  double Y_bulk = 0;                ///< Y_b (cell) or Y (slab)
+  double analytic_ell = 0;          ///< l_< or l_> at Y_bulk (+inf at Y = 1)
+  double I_bulk_local = 0;          ///< I_loc(Y_bulk): 0 below yield
+  double I_center = 0, I_edge = 0;  ///< I at z = 0 (cell) / mid-slab, and at the bulk edge z = H/2
   /// |mu(I_edge) - mu(I_loc(Y_b))| / |mu_a - mu_c| at the bulk edge: the linear window that
   /// defines l_< and l_> needs this << 1 (below yield: b I^alpha << mu_c (1 - Y); above:
   /// |I - I_loc| << I_loc to first order). Large values: the sinh fit's l is set by the buffers.
   double edge_nonlinearity = 0;
-  bool linear_regime = false;      ///< edge_nonlinearity < 0.1
+  bool linear_regime = false;  ///< edge_nonlinearity < 0.1
 };
 
 BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol);

@@ -56,9 +56,9 @@ struct Solution1D {
   /// schemes). `newton` sums the iterations of the Newton solves and the passes.
   int corrections = 0;
   FlowStatus status = FlowStatus::Failed;
-  std::string method;        ///< "local", "eigenvalue", "newton", "pseudo_time+newton"
-  std::string message;       ///< one line for humans; diagnostics on failure
-  NewtonResult newton;       ///< the last Newton solve
+  std::string method;   ///< "local", "eigenvalue", "newton", "pseudo_time+newton"
+  std::string message;  ///< one line for humans; diagnostics on failure
+  NewtonResult newton;  ///< the last Newton solve
   PseudoTimeResult pseudo_time;
   bool used_pseudo_time = false;
   double lambda_min = std::numeric_limits<double>::quiet_NaN();  ///< when no wall imposes I > 0

@@ -38,13 +38,13 @@ struct Solution2D {
   std::vector<double> I, gamma_dot, u;   ///< u: anti-plane velocity u_y (empty otherwise)
   double velocity_mismatch = 0;          ///< rms |grad u - gamma_dot e_theta| / rms |gamma_dot|
   Status2D status = Status2D::Failed;
-  std::string method;                    ///< "local", "static", "newton", "pseudo_time+newton"
+  std::string method;  ///< "local", "static", "newton", "pseudo_time+newton"
   std::string message;
   Newton2DResult newton;
   PseudoTime2DResult pseudo_time;
   bool used_pseudo_time = false;
   int ranks = 1;
-  double seconds = 0;                    ///< wall time of the solve (set-up included)
+  double seconds = 0;  ///< wall time of the solve (set-up included)
 };
 
 /// Solves `scene` (collective). `on_world = false` solves on this rank alone (tests compare).

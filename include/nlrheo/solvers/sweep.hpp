@@ -25,7 +25,7 @@ struct SweepRow {
   double value = 0;
   std::string status;  ///< "flowing", "static", "failed" or "transition"
   int newton_iterations = 0;
-  int solves = 0;      ///< solves spent on this row (halvings included)
+  int solves = 0;  ///< solves spent on this row (halvings included)
   bool used_pseudo_time = false;
   double ell_fit = kNaN(), ell_fit_err = kNaN(), gamma_dot_inf = kNaN(), gamma_dot_inf_err = kNaN();
   double fit_covariance = kNaN(), fit_correlation = kNaN();
@@ -58,8 +58,8 @@ struct SweepOptions {
 
 using SceneBuilder = std::function<Scene(double value)>;
 
-SweepResult run_sweep(const std::string& param, const std::vector<double>& values, const SceneBuilder& scene_at,
-                      const SweepOptions& options = {});
+SweepResult run_sweep(const std::string& param, const std::vector<double>& values,
+                      const SceneBuilder& scene_at, const SweepOptions& options = {});
 
 /// The lowest eigenvalue of the linearisation about I = 0 when no wall imposes I > 0; NaN
 /// otherwise (a wall with I > 0 always makes the cell flow).

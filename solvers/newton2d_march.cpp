@@ -165,7 +165,7 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
       PetscPrintf(m.comm, "  pseudo-time t = %.3e  steps = %ld  max|ds/dt| = %.3e\n", t, nst, res.rate_norm);
     if (flag < 0) {
       res.message =
-          fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, CVodeGetReturnFlagName(flag));
+          fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, sundials::cvode_flag_name(flag));
       break;
     }
     if (res.rate_norm <= switch_tolerance) {

@@ -117,7 +117,7 @@ PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<doubl
       std::fprintf(stderr, "  pseudo-time t = %.3e  steps = %ld  max|ds/dt| = %.3e\n", t, nst, res.rate_norm);
     if (flag < 0) {
       res.message =
-          fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, CVodeGetReturnFlagName(flag));
+          fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, sundials::cvode_flag_name(flag));
       break;
     }
     if (res.rate_norm <= opt.switch_tolerance) {

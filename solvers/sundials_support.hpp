@@ -8,6 +8,9 @@
 #include <sundials/sundials_matrix.h>
 #include <sundials/sundials_nvector.h>
 
+#include <cstdlib>
+#include <string>
+
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
@@ -17,6 +20,15 @@ namespace nlrheo::sundials {
 /// Every SUNDIALS call that returns a flag goes through this: a negative flag is an error.
 inline void check(int flag, const char* call) {
   if (flag < 0) throw ExternalError(fmt::format("SUNDIALS {} failed with flag {}", call, flag));
+}
+
+/// CVODE's name of a return flag. CVodeGetReturnFlagName returns a malloc'd string that the
+/// caller frees (the leak LeakSanitizer found on every failed march).
+inline std::string cvode_flag_name(int flag) {
+  char* name = CVodeGetReturnFlagName(flag);
+  std::string s = name ? name : "?";
+  std::free(name);
+  return s;
 }
 
 /// Owner of one SUNDIALS handle; `Free` is the library's destroy function for it. Declare the

@@ -143,8 +143,7 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   if (s.dt > 0) {
     // More than 1e4 steps per contact time only costs (and a tiny dt never ends a run); t_c of
     // the lightest pair the polydispersity allows, as dem/system.hpp computes it.
-    const double r_min = 0.5 * (1 - s.polydispersity);
-    const double t_c = contact_time(s.kn_over_P * s.P_w, s.e, 0.5 * disk_mass(r_min));
+    const double t_c = lightest_pair_contact_time(s);
     if (t_c / s.dt > ranges::kStepsPerContact.hi)
       p.fail("dem.dt", fmt::format("must be >= t_c/{:g} = {:.4g} (t_c = {:.4g} of the lightest pair): {}",
                                    ranges::kStepsPerContact.hi, t_c / ranges::kStepsPerContact.hi, t_c,
@@ -406,6 +405,10 @@ Drive drive(const ShearCellScene& s) {
   d.g = s.g;
   d.z_c = 0.5 * (s.H + s.Delta);
   return d;
+}
+
+double lightest_pair_contact_time(const ShearCellScene& s) {
+  return contact_time(s.kn_over_P * s.P_w, s.e, 0.5 * disk_mass(0.5 * (1 - s.polydispersity)));
 }
 
 double shortest_contact_time(const State& state, const ContactParams& c) {

@@ -20,7 +20,6 @@
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/dem/job.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
-#include "nlrheo/dem/system.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/pipeline/report.hpp"
@@ -51,8 +50,7 @@ struct PlannedRun {
 // lightest pair (dem/system.hpp), or the scene's dt or step count. A weight, not a prediction.
 double estimated_cost(const dem::ShearCellScene& s) {
   if (s.steps > 0) return static_cast<double>(s.N) * static_cast<double>(s.steps);
-  const double w = s.polydispersity, m_min = M_PI * (1 - w) * (1 - w) / 4;
-  const double dt = s.dt > 0 ? s.dt : dem::contact_time(s.kn_over_P * s.P_w, s.e, 0.5 * m_min) / s.n_c;
+  const double dt = s.dt > 0 ? s.dt : dem::lightest_pair_contact_time(s) / s.n_c;
   return static_cast<double>(s.N) * (s.t_transient + s.t_average) / dt;
 }
 

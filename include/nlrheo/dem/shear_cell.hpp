@@ -109,6 +109,11 @@ void centre_between_walls(State& s);
 ContactParams contact_params(const ShearCellScene& s);
 Drive drive(const ShearCellScene& s);
 
+/// The contact time of the lightest pair the scene's polydispersity allows (dem/system.hpp's t_c
+/// for two grains of diameter 1 - w), before any packing exists: for the reader's dt rule and
+/// the pipeline's cost estimate.
+double lightest_pair_contact_time(const ShearCellScene& s);
+
 /// Shortest contact time of a state (two lightest free grains) for the scene's k_n and e.
 double shortest_contact_time(const State& state, const ContactParams& c);
 

@@ -21,7 +21,7 @@
 #include <fmt/format.h>
 
 #include "nlrheo/app/outputs.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/solve2d.hpp"
 
 int main(int argc, char** argv) {

@@ -48,7 +48,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/newton1d.hpp"
 #include "nlrheo/solvers/report.hpp"
@@ -337,8 +337,8 @@ int main(int argc, char** argv) try {
   const long n_fit = opt.fit_nodes > 0 ? std::min(opt.fit_nodes, ladder.back()) : n_ref;
   const long n_profile = std::min(5633L, ladder.back());  // nodes of the profile written for the Python side
   double ell_ref_exact = 0, ell_ref_exact_half = 0;
-  const auto ref_fit = fit_ell(ref, ref_scene.cell.H, n_fit, &ell_ref_exact);
-  const auto ref_fit_half = fit_ell(ref, ref_scene.cell.H, (n_fit - 1) / 2 + 1, &ell_ref_exact_half);
+  const auto ref_fit = fit_ell(ref, ref_scene.as<nlrheo::ShearCellParams>().H, n_fit, &ell_ref_exact);
+  const auto ref_fit_half = fit_ell(ref, ref_scene.as<nlrheo::ShearCellParams>().H, (n_fit - 1) / 2 + 1, &ell_ref_exact_half);
   const double U_ref = ref.wall_velocity, ell_ref = ref_fit.ell;
   std::printf("PETSc initialisation: %.3f s (excluded from every timing below)\n", t_petsc);
   std::printf("reference: compact4, n = %ld, h = %.4e, %d Newton iterations, max|R| = %.2e, %.2f s\n", n_ref,
@@ -363,7 +363,7 @@ int main(int argc, char** argv) try {
     r.U_w = sol.wall_velocity;
     r.err_Uw = std::fabs(sol.wall_velocity / U_ref - 1);
     // For n <= n_fit (always, by default) this is exactly analyse_bulk(scene, sol).fit.ell.
-    const auto fit = fit_ell(sol, scene.cell.H, n_fit, &r.ell_exact);
+    const auto fit = fit_ell(sol, scene.as<nlrheo::ShearCellParams>().H, n_fit, &r.ell_exact);
     r.err_ell_exact = std::fabs(r.ell_exact / ell_ref_exact - 1);
     r.ell = fit.ell;
     r.err_ell = std::fabs(fit.ell / ell_ref - 1);
@@ -382,7 +382,7 @@ int main(int argc, char** argv) try {
       r.scheme = scheme;
       r.n = n;
       const nlrheo::Scene scene = make_scene(opt.scene, scheme, n);
-      const nlrheo::Scene sweep_scene = make_scene(opt.scene, scheme, n, scene.cell.Y_b + 0.01);
+      const nlrheo::Scene sweep_scene = make_scene(opt.scene, scheme, n, scene.as<nlrheo::ShearCellParams>().Y_b + 0.01);
 
       // Cold solves: fresh Solver1D each time, construction included.
       nlrheo::Solution1D sol;
@@ -568,15 +568,15 @@ int main(int argc, char** argv) try {
   }
   // The exact fit on exactly these nodes: the Python side checks that its own fit reproduces it
   // on the identical data read from the CSV.
-  const double ell_exact_profile = exact_sinh_ell(z_sub, u_sub, ref_scene.cell.H);
+  const double ell_exact_profile = exact_sinh_ell(z_sub, u_sub, ref_scene.as<nlrheo::ShearCellParams>().H);
   {
     nlohmann::json j;
     j["scene"] = fs::weakly_canonical(opt.scene).string();
     j["scheme"] = "compact4";
     j["n"] = n_ref;
     j["h"] = ref.field.h;
-    j["L"] = ref_scene.cell.half_width();
-    j["H"] = ref_scene.cell.H;
+    j["L"] = ref_scene.as<nlrheo::ShearCellParams>().half_width();
+    j["H"] = ref_scene.as<nlrheo::ShearCellParams>().H;
     j["wall_velocity"] = U_ref;
     j["ell"] = ell_ref;
     j["ell_fit_nodes"] = n_fit;

@@ -10,7 +10,7 @@
 
 #include <fmt/format.h>
 
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/report.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 

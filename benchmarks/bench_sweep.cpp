@@ -9,7 +9,7 @@
 
 #include <fmt/format.h>
 
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 #include "nlrheo/solvers/sweep.hpp"
 

@@ -29,7 +29,7 @@
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/dem/system.hpp"
 #include "nlrheo/io/output.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 
 using namespace nlrheo;
 using namespace nlrheo::dem;

@@ -67,11 +67,11 @@ class BulkModel {
       return {};
     }
     Scene s;
-    s.geometry = Geometry::ShearCell;
     s.rheology = {law, nu};
-    s.cell.H = 2 * L, s.cell.Delta = 0, s.cell.P_b = p_.P_b;
-    s.cell.pressure_z = table_z_, s.cell.pressure_P = table_P_;
-    s.cell.Y_b = p_.tau / (law.mu_c * p_.P_b);
+    auto& cell = s.as<ShearCellParams>();
+    cell.H = 2 * L, cell.Delta = 0, cell.P_b = p_.P_b;
+    cell.pressure_z = table_z_, cell.pressure_P = table_P_;
+    cell.Y_b = p_.tau / (law.mu_c * p_.P_b);
     s.bottom = {BoundaryType::Dirichlet, I_lo, 1};
     s.top = {BoundaryType::Dirichlet, I_hi, 1};
     s.n = n_;

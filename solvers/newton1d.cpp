@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <limits>
@@ -10,6 +9,7 @@
 #include <petscdmda.h>
 #include <petscsnes.h>
 
+#include "nlrheo/core/trace.hpp"
 #include "nlrheo/solvers/tridiagonal.hpp"
 #include "petsc_support.hpp"
 
@@ -72,8 +72,7 @@ struct Newton1D::Impl {
   SNESConvergedReason classify(int it, double inf, double fnorm, double step_norm, double s_inf) {
     last_inf_norm = inf;
     if (options.verbose)
-      std::fprintf(stderr, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e  |step|_2 = %.3e\n", it, inf, fnorm,
-                   step_norm);
+      trace("  newton {:3d}  |R|_inf = {:.3e}  |R|_2 = {:.3e}  |step|_2 = {:.3e}", it, inf, fnorm, step_norm);
     const SNESConvergedReason reason =
         petsc::classify_convergence({it, inf, fnorm, step_norm, s_inf, static_cast<double>(disc->size()),
                                      options.tolerance, disc->residual_scale(), options.max_iterations});

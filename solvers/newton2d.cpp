@@ -10,6 +10,8 @@
 #include <petscdmda.h>
 #include <petscsnes.h>
 
+#include "nlrheo/core/trace.hpp"
+
 #include "newton2d_impl.hpp"
 
 namespace nlrheo {
@@ -126,8 +128,11 @@ PetscErrorCode Newton2D::Impl::converged(SNES snes, PetscInt it, PetscReal, Pets
   if (self->options.verbose) {
     PetscInt lits = 0;
     PetscCall(SNESGetLinearSolveIterations(snes, &lits));
-    PetscCall(PetscPrintf(self->comm, "  newton %3d  |R|_inf = %.3e  |R|_2 = %.3e  krylov (total) %d\n",
-                          (int)it, (double)inf, (double)fnorm, (int)lits));
+    int rank = 0;
+    MPI_Comm_rank(self->comm, &rank);
+    if (rank == 0)  // one trace line per iteration, from the communicator's first rank
+      trace("  newton {:3d}  |R|_inf = {:.3e}  |R|_2 = {:.3e}  krylov (total) {}", static_cast<int>(it),
+            static_cast<double>(inf), static_cast<double>(fnorm), static_cast<int>(lits));
   }
   // The 2D residual is not scaled by h^2/nu the way 1D's is: its scale is 1.
   *reason = petsc::classify_convergence({static_cast<int>(it), inf, fnorm, step_norm, s_inf,

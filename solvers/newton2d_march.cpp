@@ -15,6 +15,8 @@
 #include <nvector/nvector_parallel.h>
 #include <sunlinsol/sunlinsol_spgmr.h>
 
+#include "nlrheo/core/trace.hpp"
+
 #include "sundials_support.hpp"
 
 namespace nlrheo {
@@ -161,8 +163,11 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
     res.steps = nst, res.t = t;
     Impl::March::rhs(t, y, rate, &mr);
     res.rate_norm = N_VMaxNorm(rate);
-    if (m.options.verbose)
-      PetscPrintf(m.comm, "  pseudo-time t = %.3e  steps = %ld  max|ds/dt| = %.3e\n", t, nst, res.rate_norm);
+    if (m.options.verbose) {
+      int rank = 0;
+      MPI_Comm_rank(m.comm, &rank);
+      if (rank == 0) trace("  pseudo-time t = {:.3e}  steps = {}  max|ds/dt| = {:.3e}", t, nst, res.rate_norm);
+    }
     if (flag < 0) {
       res.message =
           fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, sundials::cvode_flag_name(flag));

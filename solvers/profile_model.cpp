@@ -103,9 +103,8 @@ ProfileModel& ProfileModel::operator=(ProfileModel&&) noexcept = default;
 Scene ProfileModel::scene_for(const Rheology& rheology) const {
   const auto& p = data_;
   Scene s;
-  s.geometry = Geometry::ShearCell;
   s.rheology = rheology;
-  auto& c = s.cell;
+  auto& c = s.as<ShearCellParams>();
   c.H = p.H / p.d, c.Delta = p.Delta / p.d, c.P_b = p.P_b;
   c.P_w = p.P_w > 0 ? p.P_w : p.P_b;
   c.pressure_z = table_z_, c.pressure_P = table_P_;
@@ -123,7 +122,8 @@ Solution1D ProfileModel::solve(const Rheology& rheology, std::string& why, Scene
     return failed;
   }
   scene = scene_for(rheology);
-  const double L = scene.cell.half_width();
+  const ShearCellParams& cell = scene.as<ShearCellParams>();
+  const double L = cell.half_width();
   const double h = 2 * L / (n_ - 1);
   if (h * h / (12 * rheology.nu) > kCompact4Limit) {
     why = fmt::format("nu = {:.6g} too small for the grid (h = {:.4g} d; lower max_grid_spacing)",
@@ -131,9 +131,9 @@ Solution1D ProfileModel::solve(const Rheology& rheology, std::string& why, Scene
     return failed;
   }
   const double mu_c = critical_friction(rheology.law);
-  const double tau = scene.cell.Y_b * mu_c * scene.cell.P_b;
+  const double tau = cell.Y_b * mu_c * cell.P_b;
   for (double zw : {-L, L}) {
-    const double Yw = tau / (mu_c * shear_cell_pressure(scene.cell, zw));
+    const double Yw = tau / (mu_c * shear_cell_pressure(cell, zw));
     if (!(Yw > 1)) {
       why = fmt::format(
           "Y = {:.6g} <= 1 at the wall z = {:g}: the local wall condition needs Y > 1 (mu_c = {:.6g})", Yw,

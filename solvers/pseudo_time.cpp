@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <exception>
 #include <vector>
 
@@ -14,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/trace.hpp"
 #include "sundials_support.hpp"
 
 namespace nlrheo {
@@ -114,7 +114,7 @@ PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<doubl
     res.t = t;
     res.rate_norm = rate_norm(N_VGetArrayPointer(y));
     if (opt.verbose)
-      std::fprintf(stderr, "  pseudo-time t = %.3e  steps = %ld  max|ds/dt| = %.3e\n", t, nst, res.rate_norm);
+      trace("  pseudo-time t = {:.3e}  steps = {}  max|ds/dt| = {:.3e}", t, nst, res.rate_norm);
     if (flag < 0) {
       res.message =
           fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, sundials::cvode_flag_name(flag));

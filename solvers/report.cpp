@@ -42,9 +42,9 @@ double interpolate_I(const Solution1D& sol, double z) {
 
 BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
   BulkAnalysis b;
-  const bool cell = scene.geometry == Geometry::ShearCell;
+  const bool cell = scene.is<ShearCellParams>();
   // Under velocity control the solve found the stress; otherwise it is the scene's.
-  b.Y_bulk = (sol.Y_parameter > 0 && scene.geometry != Geometry::Incline) ? sol.Y_parameter : bulk_Y(scene);
+  b.Y_bulk = (sol.Y_parameter > 0 && !scene.is<InclineParams>()) ? sol.Y_parameter : bulk_Y(scene);
   b.analytic_ell = relaxation_length(scene.rheology, b.Y_bulk);
   const double mu_c = critical_friction(scene.rheology.law);
   const double mu_a = b.Y_bulk * mu_c;
@@ -52,7 +52,7 @@ BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
   if (sol.status == FlowStatus::Failed || sol.I.empty()) return b;
   // Centre and bulk edge: the cell's z = 0 and H/2; elsewhere the middle and the top of the domain.
   const double z_mid = cell ? 0.0 : 0.5 * (sol.field.z.front() + sol.field.z.back());
-  const double z_edge = cell ? scene.cell.H / 2 : sol.field.z.back();
+  const double z_edge = cell ? scene.as<ShearCellParams>().H / 2 : sol.field.z.back();
   b.I_center = interpolate_I(sol, z_mid);
   b.I_edge = interpolate_I(sol, z_edge);
   b.edge_nonlinearity =
@@ -65,7 +65,7 @@ BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
     // Sample u at fixed heights z_k = -H/2 + k d/4 (like DEM bins a quarter grain wide),
     // interpolated with a cubic from the grid: the fit then sees the same data whatever the
     // resolution, so fit.ell converges with the grid, and it costs the same at n = 10^5.
-    const double H = scene.cell.H;
+    const double H = scene.as<ShearCellParams>().H;
     const int m = static_cast<int>(std::floor(H / kFitSpacing + 1e-9));
     std::vector<double> zs, us;
     for (int k = 0; k <= m; ++k) {

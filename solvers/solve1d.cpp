@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/trace.hpp"
 #include "nlrheo/solvers/threshold.hpp"
 #include "nlrheo/solvers/tridiagonal.hpp"
 
@@ -251,8 +251,7 @@ bool Solver1D::correct(Solution1D& sol) {
       ++sol.newton.residual_evaluations;
       sol.newton.history.push_back(std::sqrt(r2));
       if (scene_.solver.verbose)
-        std::fprintf(stderr, "  compact6 correction %d: |R|_2 = %.3e, |ds|_2 = %.3e\n", sol.corrections,
-                     std::sqrt(r2), change);
+        trace("  compact6 correction {}: |R|_2 = {:.3e}, |ds|_2 = {:.3e}", sol.corrections, std::sqrt(r2), change);
       settled = change <= kMaxFinalChange;
     }
   }
@@ -339,7 +338,7 @@ Solution1D Solver1D::solve_velocity_controlled(std::span<const double> s_guess) 
     }
     const double dF = dU / sol.wall_velocity;
     if (scene_.solver.verbose)
-      std::fprintf(stderr, "  velocity control %2d: x = %.15g  F = %.3e  dF/dx = %.6g\n", it, x, F, dF);
+      trace("  velocity control {:2d}: x = {:.15g}  F = {:.3e}  dF/dx = {:.6g}", it, x, F, dF);
     double step = (dF > 0 && std::isfinite(dF)) ? -F / dF : (F < 0 ? 0.5 : -0.5);
     step = std::clamp(step, -1.0, 1.0);
     double next = x + step;

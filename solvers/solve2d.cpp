@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/discretization2d.hpp"
 #include "petsc_support.hpp"
 

@@ -27,12 +27,20 @@ nlrheo_embed_text(${EMBEDDED_SCENES} kDefaultScenes
   ${CMAKE_SOURCE_DIR}/data/campaigns/default.toml)
 
 add_library(nlrheo_core
-  scene/param_reader.cpp
+  core/param_reader.cpp
   io/output.cpp
   io/plot.cpp ${EMBEDDED_PLOTS}
   scene/default_scenes.cpp ${EMBEDDED_SCENES}
   rheology/friction_law.cpp
+  core/trace.cpp
   scene/scene.cpp
+  scene/geometry_reader.cpp
+  scene/geometries/annulus.cpp
+  scene/geometries/chute.cpp
+  scene/geometries/incline.cpp
+  scene/geometries/planar_gravity.cpp
+  scene/geometries/shear_cell.cpp
+  scene/geometries/slab.cpp
   scene/scene2d.cpp
 )
 add_library(nlrheo::core ALIAS nlrheo_core)

@@ -11,6 +11,7 @@ function(nlrheo_test_suite label)
   list(TRANSFORM arg_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/${label}/)
   add_executable(test_${label} ${arg_SOURCES})
   target_link_libraries(test_${label} PRIVATE ${arg_LINK} GTest::gtest_main)
+  target_include_directories(test_${label} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
   target_compile_definitions(test_${label} PRIVATE
     NLRHEO_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLRHEO_BINARY="$<TARGET_FILE:nlrheo>")
   # NO_PRETTY_VALUES: the parameterised suites name their cases; no raw parameter bytes in ctest names.
@@ -34,6 +35,7 @@ nlrheo_test_suite(solver LINK nlrheo_solvers
   test_shear_cell.cpp
   test_sweep.cpp
   test_threshold.cpp
+  test_trace.cpp
   test_tridiagonal.cpp
 )
 nlrheo_test_suite(solver2d LINK nlrheo_app  # app: the outputs of `nlrheo solve`
@@ -88,7 +90,7 @@ find_program(NLRHEO_MPIEXEC NAMES mpirun mpiexec REQUIRED)
 add_executable(test_mpi
   mpi/test_mpi.cpp
 )
-target_include_directories(test_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/solver2d)
+target_include_directories(test_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/solver2d ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_compile_definitions(test_mpi PRIVATE OMPI_SKIP_MPICXX=1)  # C API only, as PETSc
 target_link_libraries(test_mpi PRIVATE nlrheo_solvers MPI::MPI_C GTest::gtest_main)
 add_test(NAME mpi.two_ranks COMMAND ${NLRHEO_MPIEXEC} -n 2 --oversubscribe $<TARGET_FILE:test_mpi>)

@@ -6,7 +6,7 @@
 
 #include <pybind11/pybind11.h>
 
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo::python {
 

@@ -13,7 +13,7 @@
 #include "nlrheo/calibration/block_errors.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo::calibration {
 namespace fs = std::filesystem;

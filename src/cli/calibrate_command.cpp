@@ -27,7 +27,7 @@
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
 
 namespace nlrheo::cli {

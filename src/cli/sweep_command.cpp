@@ -17,7 +17,8 @@
 #include "commands.hpp"
 #include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/scene/default_scenes.hpp"
 #include "nlrheo/solvers/sweep.hpp"
 
 namespace nlrheo::cli {

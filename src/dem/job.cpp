@@ -22,7 +22,7 @@
 #include "nlrheo/dem/system.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 
 // run_dem_job: the scene (or checkpoint) read and validated, the stepping loop with its samples,
 // checkpoints and progress reports, then the outputs (job_outputs.cpp). The schedule in steps is

@@ -5,7 +5,7 @@
 
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/dem/system.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo::dem::detail {
 

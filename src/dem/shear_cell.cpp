@@ -9,6 +9,7 @@
 
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/dem/walls.hpp"
+#include "nlrheo/rheology/paper_materials.hpp"
 #include "nlrheo/scene/value_ranges.hpp"
 
 namespace nlrheo::dem {
@@ -24,20 +25,14 @@ constexpr double kMinStepsPerContact = 10;
 // wall radii (1 - w), stays below the smallest free grain (1 - w) with a margin: 1.55 d at w = 0.2.
 double max_wall_reach(double w) { return 1.55 * (1 - w) / 0.8; }
 
-// The paper's critical friction for the two grain frictions it ran (shear_cell.hpp).
-struct PaperCalibration {
-  double mu_p, mu_c;
-};
-constexpr PaperCalibration kPaperCalibrations[] = {{0.0, 0.094}, {0.4, 0.267}};
-
 double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 }  // namespace
 
 std::optional<double> paper_mu_c(double mu_p) {
   // Exact comparison on purpose: the scene's text is the key ("0.4" always reads as the same
   // double), and a grain of any other friction, however close, has no value in the paper.
-  for (const auto& c : kPaperCalibrations)
-    if (mu_p == c.mu_p) return c.mu_c;
+  for (const PaperMaterial& m : kPaperMaterials)
+    if (mu_p == m.mu_p) return m.mu_c;
   return std::nullopt;
 }
 

@@ -12,7 +12,8 @@
 #include <toml++/toml.h>
 
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/scene/default_scenes.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
 
 namespace nlrheo::pipeline {

@@ -5,7 +5,7 @@
 
 #include <fmt/format.h>
 
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/value_ranges.hpp"
 
 namespace nlrheo {

@@ -1,7 +1,7 @@
 #include <string_view>
 
 #include "embedded_scenes.hpp"  // generated: kDefaultScenes[] = {name, text}
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/scene/default_scenes.hpp"
 
 namespace nlrheo {
 std::string_view embedded_scene(std::string_view name) {

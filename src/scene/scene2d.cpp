@@ -11,7 +11,7 @@
 
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/value_ranges.hpp"
 
 namespace nlrheo {

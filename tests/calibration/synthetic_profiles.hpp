@@ -13,18 +13,16 @@
 #include <fmt/format.h>
 
 #include "nlrheo/calibration/profile_inputs.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/rheology/paper_materials.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 
 namespace nlrheo::test {
 
-struct PaperLaw {
-  const char* name;
-  double mu_c, b, alpha, nu;
-};
-inline constexpr PaperLaw kFrictionalLaw{"frictional", 0.267, 1.148, 1.0, 8.08};
-inline constexpr PaperLaw kFrictionlessLaw{"frictionless", 0.094, 0.518, 0.5, 7.83};
+using PaperLaw = PaperMaterial;
+inline constexpr const PaperLaw& kFrictionalLaw = kPaperFrictional;
+inline constexpr const PaperLaw& kFrictionlessLaw = kPaperFrictionless;
 
 inline constexpr double kCellH = 45, kCellDelta = 5;
 

@@ -309,10 +309,10 @@ TEST(PressureProfile, RelativePathIsRelativeToTheSceneFile) {
   ParamReader p = ParamReader::from_file(scene);
   const Scene s = read_scene(p);
   p.finish();
-  EXPECT_TRUE(s.cell.tabulated_pressure());
-  EXPECT_DOUBLE_EQ(s.cell.P_b, 1.0);
-  EXPECT_DOUBLE_EQ(shear_cell_pressure(s.cell, 10), 0.8);
-  EXPECT_DOUBLE_EQ(shear_cell_pressure(s.cell, 27), 0.6);  // constant beyond the table
+  EXPECT_TRUE(s.as<ShearCellParams>().tabulated_pressure());
+  EXPECT_DOUBLE_EQ(s.as<ShearCellParams>().P_b, 1.0);
+  EXPECT_DOUBLE_EQ(shear_cell_pressure(s.as<ShearCellParams>(), 10), 0.8);
+  EXPECT_DOUBLE_EQ(shear_cell_pressure(s.as<ShearCellParams>(), 27), 0.6);  // constant beyond the table
 }
 
 // ---- the command line ---------------------------------------------------------------------

@@ -13,7 +13,7 @@
 #include "nlrheo/dem/job.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/io/output.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo::dem::testing {
 

@@ -45,11 +45,11 @@ inline std::string hard_scene(const HardCase& c, const std::string& control_line
                               const char* scheme = "compact4") {
   // Buffers above yield: P_w = Y_b / 1.5 gives Y = 1.5 at the walls (capped at P_b).
   const double P_w = std::min(1.0, c.Y_b / 1.5);
-  const double b = c.alpha == 1.0 ? 1.148 : 0.518, mu_c = c.alpha == 1.0 ? 0.267 : 0.094;
+  const PaperMaterial& m = c.alpha == 1.0 ? kPaperFrictional : kPaperFrictionless;
   return fmt::format(
       "[rheology]\nmu_c={}\nb={}\nalpha={}\nnu={}\n[cell]\nH={}\nDelta=5\nP_w={:.17g}\n{}\n[grid]\nn={}\n"
       "[boundary.bottom]\ntype='{}'\n[boundary.top]\ntype='{}'\n[solver]\nscheme='{}'\n",
-      mu_c, b, c.alpha, c.nu, c.H, P_w, control_line, c.n, c.walls, c.walls, scheme);
+      m.mu_c, m.b, c.alpha, c.nu, c.H, P_w, control_line, c.n, c.walls, c.walls, scheme);
 }
 
 // Independent check of a flowing output, in the I form nu I'' = F = I (1 - mu_a/mu(I)) (the solver

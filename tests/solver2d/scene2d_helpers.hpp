@@ -4,14 +4,15 @@
 #include <cmath>
 #include <string>
 
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/scene2d.hpp"
 #include "nlrheo/solvers/solve2d.hpp"
+#include "paper_rheology.hpp"
 
 namespace nlrheo::test2d {
 
-inline const char* kFrictional = "[rheology]\nlaw='power'\nmu_c=0.267\nb=1.148\nalpha=1.0\nnu=8.08\n";
-inline const char* kFrictionless = "[rheology]\nlaw='power'\nmu_c=0.094\nb=0.518\nalpha=0.5\nnu=7.83\n";
+using test::kFrictional;
+using test::kFrictionless;
 
 inline Scene2D scene_from(const std::string& toml) {
   ParamReader p = ParamReader::from_string(toml, "<test>");

@@ -14,7 +14,7 @@
 #include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/discretization2d.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
@@ -55,7 +55,7 @@ TEST(Solver2D, XIndependentFieldReproduces1D) {
   std::filesystem::create_directories(dir);
   io::CsvTable t;
   std::vector<double> xs, zs, mu, P;
-  const double L = scene1.cell.half_width();
+  const double L = scene1.as<ShearCellParams>().half_width();
   for (double x : {0.0, 10.0})
     for (int j = 0; j < n; ++j) {
       xs.push_back(x), zs.push_back(sol1.field.z[j] + L);

@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/scene.hpp"
 
 namespace nlrheo {

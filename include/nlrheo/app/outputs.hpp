@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 #include "nlrheo/solvers/solve2d.hpp"
 #include "nlrheo/solvers/sweep.hpp"

@@ -44,7 +44,7 @@
 #include <string>
 
 #include "nlrheo/dem/system.hpp"
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo::dem {
 

@@ -35,16 +35,23 @@
 /// by the wall velocity; the summary reports tau and the resulting Y.
 #include <optional>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "nlrheo/rheology/friction_law.hpp"
+#include "nlrheo/scene/geometries/annulus.hpp"
+#include "nlrheo/scene/geometries/chute.hpp"
+#include "nlrheo/scene/geometries/incline.hpp"
+#include "nlrheo/scene/geometries/planar_gravity.hpp"
+#include "nlrheo/scene/geometries/shear_cell.hpp"
+#include "nlrheo/scene/geometries/slab.hpp"
+#include "nlrheo/scene/geometry.hpp"
 
 namespace nlrheo {
 class ParamReader;
 
-enum class Geometry { ShearCell, Slab, Incline, Annulus, Chute, PlanarGravity };
 enum class BoundaryType { Dirichlet, Local, Neumann };
 /// compact6: compact4 plus a deferred correction of Numerov's h^6 truncation term (sixth order,
 /// see discretization1d.hpp), with a sixth-order velocity quadrature.
@@ -57,43 +64,10 @@ struct BoundaryCondition {
   double factor = 1;  ///< for local: I = factor I_loc(Y) (a controlled perturbation of the wall)
 };
 
-/// The paper's shear cell: bulk |z| < H/2 at pressure P_b, buffers of width Delta next to walls at P_w.
-/// A tabulated pressure (pressure_z non-empty) replaces the analytic P(z): linear interpolation,
-/// constant beyond the ends; P_w is then unused.
-struct ShearCellParams {
-  double H = 45, Delta = 5, Y_b = 0.9, P_b = 1, P_w = 0.6;
-  std::vector<double> pressure_z, pressure_P;          ///< measured P(z) (z from the centre, increasing)
-  double half_width() const { return H / 2 + Delta; }  ///< L: walls at z = +-L
-  bool tabulated_pressure() const { return !pressure_z.empty(); }
-};
-
-struct SlabParams {
-  double L = 20, Y = 1.1, P = 1;
-};
-
-struct InclineParams {
-  double h = 20, theta = 25, phi = 0.6;  ///< thickness (d), angle (degrees), packing fraction
-};
-
-struct AnnulusParams {
-  double R_i = 20, R_o = 60, P = 1, Y_i = 1.5;  ///< radii (d), pressure, Y at the inner wall
-};
-
-struct ChuteParams {
-  double W = 40, P = 1, Y_w = 1.5;  ///< gap (d), pressure, Y at the walls
-};
-
-struct PlanarGravityParams {
-  double L = 40, P_top = 1, phi_g = 0.05,
-         Y_top = 1.5;  ///< depth, top pressure, weight per volume, Y at the top
-};
-
-/// How velocity is integrated from the shear rate.
-enum class VelocityOrigin {
-  OppositeWalls,  ///< walls at -U_w and +U_w (shear cell, slab)
-  FixedBottom,    ///< u = 0 at the bottom (incline base, chute walls, planar gravity)
-  FixedOuter,     ///< polar: omega = 0 at the outer wall (annulus)
-};
+/// The 1D geometries, one file each (scene/geometries/; the contract is in geometry.hpp). A new
+/// geometry is one more struct here and its two files.
+using GeometryParams =
+    std::variant<ShearCellParams, SlabParams, InclineParams, AnnulusParams, ChuteParams, PlanarGravityParams>;
 
 struct SolverOptions {
   Scheme scheme = Scheme::Compact4;
@@ -104,43 +78,40 @@ struct SolverOptions {
 };
 
 struct Scene {
-  Geometry geometry = Geometry::ShearCell;
+  GeometryParams geometry;  ///< the shear cell unless [scene] geometry says otherwise
   Rheology rheology;
-  ShearCellParams cell;
-  SlabParams slab;
-  InclineParams incline;
-  AnnulusParams annulus;
-  ChuteParams chute;
-  PlanarGravityParams gravity;
   /// Velocity control: the wall velocity to reach (U_w; U_i for the annulus). The geometry's Y
   /// key then only seeds the search for the stress.
   std::optional<double> U_target;
   BoundaryCondition bottom, top;
   int n = 1001;
   SolverOptions solver;
+
+  /// The geometry's parameters; std::bad_variant_access if the scene is another geometry.
+  template <class G>
+  G& as() {
+    return std::get<G>(geometry);
+  }
+  template <class G>
+  const G& as() const {
+    return std::get<G>(geometry);
+  }
+  template <class G>
+  bool is() const {
+    return std::holds_alternative<G>(geometry);
+  }
 };
 
 /// Builds and validates the scene. Does not call `finish()`: the caller does, after any other
 /// reads (so a command may add keys of its own).
 Scene read_scene(ParamReader& p);
 
-/// The applied stress field on the grid: everything the solver needs that does not change
-/// between iterations, computed once.
-struct StressField1D {
-  std::vector<double> z, P, Y, mu_a;  ///< mu_a = |tau|/P = mu_c Y
-  std::vector<double> sign;           ///< direction of the shear rate, +-1 (sign of tau)
-  std::vector<double> r;              ///< radius for the polar Laplacian (annulus); empty when planar
-  double tau = 0;                     ///< the stress scale: tau (uniform), tau at R_i, or tau at the wall
-  double h = 0;                       ///< grid spacing
-  VelocityOrigin origin = VelocityOrigin::OppositeWalls;
-};
-
-/// The stress parameter of a scene (Y_b, Y, Y_i, Y_w, Y_top, tan(theta)/mu_c): the field is
-/// proportional to it, which is what velocity control and sweeps vary.
+/// The stress parameter of a scene (Y_b, Y, Y_i, Y_w, Y_top; theta for the incline): the field
+/// is proportional to it (the incline's is not), which is what velocity control and sweeps vary.
 double& stress_parameter(Scene& scene);
 double stress_parameter(const Scene& scene);
 /// The scene key of that parameter, e.g. "cell.Y_b".
-const char* stress_parameter_key(Geometry g);
+std::string stress_parameter_key(const GeometryParams& g);
 
 /// Grid and stress field of a scene. For the shear cell P(z) is the hydrostatic integral of the
 /// buffer forcing (docs/physics.md#pressure-profile): P(z) = P_w + (P_b - P_w) F(z)/F(0).
@@ -149,17 +120,9 @@ StressField1D build_stress_field(const Scene& scene);
 /// The Y of the bulk region whose relaxation length the summary reports (Y_b, Y, Y_i, ...).
 double bulk_Y(const Scene& scene);
 
-/// Shear-cell pressure profile (exposed for tests and for the DEM comparison): the table when
-/// c.pressure_z is set, else the analytic profile.
-double shear_cell_pressure(const ShearCellParams& c, double z);
-/// Linear interpolation in a table (z strictly increasing), constant beyond the ends.
-double interpolate_table(const std::vector<double>& z, const std::vector<double>& v, double x);
-/// Checks a pressure table for the shear cell of half-width L: >= 2 rows, finite, z strictly
-/// increasing and inside [-L, L], P > 0. Returns "" or the first rule broken (for InputError).
-std::string check_pressure_table(const std::vector<double>& z, const std::vector<double>& P, double L);
-
 const char* to_string(BoundaryType t);
 const char* to_string(Scheme s);
-const char* to_string(Geometry g);
+/// The [scene] geometry value, e.g. "shear_cell".
+const char* to_string(const GeometryParams& g);
 
 }  // namespace nlrheo

@@ -13,7 +13,7 @@
 
 #include <fmt/format.h>
 
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo {
 

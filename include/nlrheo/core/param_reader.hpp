@@ -19,6 +19,16 @@
 
 namespace nlrheo {
 
+/// A rule a number must keep, and the text of the InputError when it does not ("must be > 0").
+struct NumberRule {
+  bool (*holds)(double);
+  std::string_view text;
+};
+namespace rules {
+inline constexpr NumberRule positive{+[](double v) { return v > 0; }, "must be > 0"};
+inline constexpr NumberRule non_negative{+[](double v) { return v >= 0; }, "must be >= 0"};
+}  // namespace rules
+
 class ParamReader {
  public:
   /// Parses a TOML file. Missing file or syntax error: InputError.
@@ -48,6 +58,12 @@ class ParamReader {
   /// A string that must be one of `allowed`.
   std::string get_choice(std::string_view key, std::initializer_list<std::string_view> allowed,
                          std::optional<std::string> fallback = std::nullopt);
+  std::string get_choice(std::string_view key, const std::vector<std::string_view>& allowed,
+                         std::optional<std::string> fallback = std::nullopt);
+
+  /// A number and its rule, the key named once: `p.get("dem.mu_p", 0.4, rules::non_negative)`.
+  double get(std::string_view key, double fallback, NumberRule rule);
+  double get(std::string_view key, NumberRule rule);  ///< required
 
   /// Validation helpers: throw InputError "`key` = value: rule".
   [[noreturn]] void fail(std::string_view key, std::string_view rule) const;
@@ -72,11 +88,4 @@ class ParamReader {
 /// Levenshtein distance, used to suggest the nearest valid key.
 std::size_t edit_distance(std::string_view a, std::string_view b);
 
-}  // namespace nlrheo
-
-namespace nlrheo {
-/// A text compiled into the program, by file stem: the default scene of commands run without a
-/// scene file (data/scenes/shear_cell_frictional.toml), the DEM shear-cell scenes and the default
-/// campaign (data/campaigns/default.toml), as they were at build time. Empty if unknown.
-std::string_view embedded_scene(std::string_view name);
 }  // namespace nlrheo

@@ -1,4 +1,4 @@
-#include "nlrheo/scene/param_reader.hpp"
+#include "nlrheo/core/param_reader.hpp"
 
 #include <cmath>
 #include <set>
@@ -229,10 +229,27 @@ std::string ParamReader::get_string(std::string_view key, std::string fallback) 
 
 std::string ParamReader::get_choice(std::string_view key, std::initializer_list<std::string_view> allowed,
                                     std::optional<std::string> fallback) {
+  return get_choice(key, std::vector<std::string_view>(allowed), std::move(fallback));
+}
+
+std::string ParamReader::get_choice(std::string_view key, const std::vector<std::string_view>& allowed,
+                                    std::optional<std::string> fallback) {
   std::string v = (fallback && !has(key)) ? get_string(key, *fallback) : get_string(key);
   for (auto a : allowed)
     if (a == v) return v;
   fail(key, fmt::format("must be one of \"{}\"", fmt::join(allowed, "\", \"")));
+}
+
+double ParamReader::get(std::string_view key, double fallback, NumberRule rule) {
+  const double v = get_double(key, fallback);
+  if (!rule.holds(v)) fail(key, rule.text);
+  return v;
+}
+
+double ParamReader::get(std::string_view key, NumberRule rule) {
+  const double v = get_double(key);
+  if (!rule.holds(v)) fail(key, rule.text);
+  return v;
 }
 
 double ParamReader::positive(std::string_view key, double value) const {

@@ -1,0 +1,25 @@
+#pragma once
+/// [slab]: uniform stress P, tau = Y mu_c P, z in [0, L].
+#include "nlrheo/scene/geometry.hpp"
+
+namespace nlrheo {
+
+struct SlabParams {
+  static constexpr const char* kName = "slab";
+  static constexpr const char* kTable = "slab";
+  static constexpr const char* kStressKey = "Y";
+  static constexpr const char* kVelocityKey = "U_w";
+  static constexpr const char* kBottomWall = "local";
+  static constexpr const char* kTopWall = "local";
+  static constexpr bool kPolar = false, kSymmetric = false;
+
+  double L = 20, Y = 1.1, P = 1;
+
+  double& stress_parameter() { return Y; }
+  double bulk_Y(double /*mu_c*/) const { return Y; }
+  void read(GeometryReader& r);
+  Span span() const { return {0, L}; }
+  void fill(StressField1D& f, double mu_c) const;
+};
+
+}  // namespace nlrheo

@@ -40,7 +40,7 @@ double interpolate_I(const Solution1D& sol, double z) {
 }
 }  // namespace
 
-BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
+BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol, const BulkOptions& options) {
   BulkAnalysis b;
   const bool cell = scene.geometry == Geometry::ShearCell;
   // Under velocity control the solve found the stress; otherwise it is the scene's.
@@ -61,7 +61,7 @@ BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
           : std::fabs(mu_of(scene.rheology.law, b.I_edge) - mu_of(scene.rheology.law, b.I_bulk_local)) /
                 std::fabs(mu_a - mu_c);
   b.linear_regime = b.edge_nonlinearity < 0.1;
-  if (cell && sol.status == FlowStatus::Flowing && scene.rheology.nu > 0) {
+  if (options.fit && cell && sol.status == FlowStatus::Flowing && scene.rheology.nu > 0) {
     // Sample u at fixed heights z_k = -H/2 + k d/4 (like DEM bins a quarter grain wide),
     // interpolated with a cubic from the grid: the fit then sees the same data whatever the
     // resolution, so fit.ell converges with the grid, and it costs the same at n = 10^5.
@@ -73,7 +73,7 @@ BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol) {
       zs.push_back(z);
       us.push_back(interpolate_cubic(sol.field, sol.u, z));
     }
-    b.fit = calibration::fit_sinh_profile(zs, us, {}, H);
+    b.fit = calibration::fit_sinh_profile(zs, us, {}, H, options.workspace);
     b.has_fit = true;
   }
   return b;

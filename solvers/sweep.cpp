@@ -26,7 +26,8 @@ double flow_threshold_eigenvalue(const Scene& s) {
 
 namespace {
 
-SweepRow make_row(double value, const Scene& scene, const Solution1D& sol, int solves) {
+SweepRow make_row(double value, const Scene& scene, const Solution1D& sol, int solves, SweepAnalysis analysis,
+                  calibration::SinhFitWorkspace* workspace) {
   SweepRow row;
   row.value = value;
   row.status = to_string(sol.status);
@@ -35,7 +36,11 @@ SweepRow make_row(double value, const Scene& scene, const Solution1D& sol, int s
   row.used_pseudo_time = sol.used_pseudo_time;
   row.lambda_min = sol.lambda_min;
   row.message = sol.message;
-  const BulkAnalysis b = analyse_bulk(scene, sol);
+  if (analysis == SweepAnalysis::None) {
+    if (sol.status != FlowStatus::Failed) row.wall_velocity = sol.wall_velocity, row.tau = sol.tau;
+    return row;
+  }
+  const BulkAnalysis b = analyse_bulk(scene, sol, {analysis == SweepAnalysis::Full, workspace});
   row.ell_analytic = b.analytic_ell;
   row.Y = b.Y_bulk;
   if (sol.status == FlowStatus::Failed) return row;
@@ -79,6 +84,7 @@ SweepResult run_sweep(const std::string& param, const std::vector<double>& value
   SweepResult out;
   out.param = param;
   std::unique_ptr<Solver1D> solver;
+  calibration::SinhFitWorkspace fit_workspace;  // the rows' fits share their start table
   std::vector<double> last_s;  // last flowing solution (continuation source)
   double last_value = 0;
   bool have_last = false;
@@ -143,7 +149,7 @@ SweepResult run_sweep(const std::string& param, const std::vector<double>& value
         out.rows.push_back(t);
       }
     }
-    SweepRow row = make_row(v, solver->scene(), sol, solves);
+    SweepRow row = make_row(v, solver->scene(), sol, solves, options.analysis, &fit_workspace);
     // The row's scene is the target (halvings may have left the solver at it already).
     row.value = v;
     out.rows.push_back(row);

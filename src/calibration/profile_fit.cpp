@@ -17,26 +17,58 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const std::string kFn = "fit_sinh_profile";
 
-/// cosh(a)/sinh(c), |a| <= c, c > 0.
-double cosh_over_sinh(double a, double c) {
-  const double x = std::abs(a);
-  return std::exp(x - c) * (1.0 + std::exp(-2.0 * x)) / (-std::expm1(-2.0 * c));
-}
-
 /// c coth(c), c > 0.
 double c_coth(double c) { return c * (1.0 + std::exp(-2.0 * c)) / (-std::expm1(-2.0 * c)); }
 
-struct Shape {
-  double S, dS_dq;
-};
+/// S_k = sinh(zeta_k/lam)/sinh(1/lam) (lam = e^q) for all points at one q, and on demand
+/// dS_k/dq: the same operations as detail::sinh_ratio, cosh_over_sinh and c_coth, in the same
+/// order (bit-identical results; cosh(a)/sinh(c) = e^(|a|-c) (1 + e^-2|a|) / -expm1(-2c)), but what depends on q alone (e^-q, expm1(-2c), c coth c) once
+/// per q instead of once per point, and exp(|a| - c), expm1(-2|a|) shared by S and dS/dq.
+/// A least-squares iteration asks for the residual and the Jacobian at the same q: the second
+/// reuses the first's exponentials (the fit's cost is these transcendental calls).
+class ShapeCache {
+ public:
+  explicit ShapeCache(const std::vector<double>* zeta) : zeta_(zeta) {}
+  const std::vector<double>& S(double q) {
+    at(q);
+    return S_;
+  }
+  const std::vector<double>& dS_dq(double q) {
+    at(q);
+    if (!have_dS_) {
+      const double cc = c_ * (1.0 + std::exp(-2.0 * c_)) / (-D_);  // c_coth(c)
+      dS_.resize(S_.size());
+      for (std::size_t k = 0; k < S_.size(); ++k) {
+        const double a = (*zeta_)[k] * c_;
+        const double cos = E_[k] * (1.0 + std::exp(-2.0 * std::abs(a))) / (-D_);  // cosh_over_sinh(a, c)
+        dS_[k] = -a * cos + cc * S_[k];
+      }
+      have_dS_ = true;
+    }
+    return dS_;
+  }
 
-/// S = sinh(zeta/lam)/sinh(1/lam), lam = e^q, and dS/dq.
-Shape shape(double zeta, double q) {
-  const double c = std::exp(-q);
-  const double a = zeta * c;
-  const double S = detail::sinh_ratio(a, c);
-  return {S, -a * cosh_over_sinh(a, c) + c_coth(c) * S};
-}
+ private:
+  void at(double q) {
+    if (valid_ && q == q_) return;
+    q_ = q, valid_ = true, have_dS_ = false;
+    c_ = std::exp(-q);
+    D_ = std::expm1(-2.0 * c_);
+    const std::size_t n = zeta_->size();
+    E_.resize(n), S_.resize(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      const double a = (*zeta_)[k] * c_;
+      const double x = std::abs(a);
+      E_[k] = std::exp(x - c_);
+      const double r = E_[k] * std::expm1(-2.0 * x) / D_;
+      S_[k] = a < 0 ? -r : r;
+    }
+  }
+  const std::vector<double>* zeta_;
+  bool valid_ = false, have_dS_ = false;
+  double q_ = 0, c_ = 0, D_ = 0;
+  std::vector<double> E_, S_, dS_;
+};
 
 /// Linear-interpolation weights of u at z_star on sorted, distinct z (indices into z_sorted).
 struct Interp {
@@ -96,27 +128,29 @@ LeastSquaresProblem detail::sinh_problem(std::vector<double> zeta, std::vector<d
   struct Data {
     std::vector<double> zeta, v, sigma;
     double ve;
+    ShapeCache shape{&zeta};  // mutable state shared by residual and Jacobian (one fit, one thread)
   };
-  auto d = std::make_shared<const Data>(Data{std::move(zeta), std::move(v), std::move(sigma), v_edge});
+  auto d = std::make_shared<Data>(Data{std::move(zeta), std::move(v), std::move(sigma), v_edge});
+  d->shape = ShapeCache(&d->zeta);
   LeastSquaresProblem pr;
   pr.n_params = 2;
   pr.n_residuals = d->zeta.size();
   pr.residual = [d](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
     const double g = p[0], q = p[1];
-    const double c = std::exp(-q);
+    const std::vector<double>& S = d->shape.S(q);
     for (std::size_t k = 0; k < d->zeta.size(); ++k) {
-      const double S = sinh_ratio(d->zeta[k] * c, c);
-      const double m = g * d->zeta[k] + (d->ve - g) * S;
+      const double m = g * d->zeta[k] + (d->ve - g) * S[k];
       r[static_cast<Eigen::Index>(k)] = (m - d->v[k]) / d->sigma[k];
     }
   };
   pr.jacobian = [d](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
     const double g = p[0], q = p[1];
+    const std::vector<double>& dS = d->shape.dS_dq(q);
+    const std::vector<double>& S = d->shape.S(q);
     for (std::size_t k = 0; k < d->zeta.size(); ++k) {
-      const Shape s = shape(d->zeta[k], q);
       const auto i = static_cast<Eigen::Index>(k);
-      J(i, 0) = (d->zeta[k] - s.S) / d->sigma[k];
-      J(i, 1) = (d->ve - g) * s.dS_dq / d->sigma[k];
+      J(i, 0) = (d->zeta[k] - S[k]) / d->sigma[k];
+      J(i, 1) = (d->ve - g) * dS[k] / d->sigma[k];
     }
   };
   return pr;
@@ -124,6 +158,11 @@ LeastSquaresProblem detail::sinh_problem(std::vector<double> zeta, std::vector<d
 
 SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u_in,
                          std::span<const double> err_in, double H) {
+  return fit_sinh_profile(z_in, u_in, err_in, H, nullptr);
+}
+
+SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u_in,
+                         std::span<const double> err_in, double H, SinhFitWorkspace* ws) {
   using internal::fail;
   internal::same_length(kFn, "z", z_in.size(), "u", u_in.size());
   internal::sigmas(kFn, "u_err", err_in, "z", z_in.size());
@@ -191,12 +230,26 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   const int n_scan = 120;
   const double q_lo = std::log(1e-3), q_hi = std::log(1e2);
   double best_chi2 = kInf, best_q = 0, best_g = 0;
+  // The table of S(zeta_j; q_i) depends on the heights alone: a workspace that saw the same
+  // heights keeps it (a sweep fits profiles sampled at the same heights row after row).
+  std::vector<double> local_table;
+  std::vector<double>* table = ws ? &ws->scan_table_ : &local_table;
+  if (!ws || ws->scan_zeta_ != zeta) {
+    table->resize(static_cast<std::size_t>(n_scan) * nF);
+    for (int i = 0; i < n_scan; ++i) {
+      const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
+      const double c = std::exp(-q);
+      for (std::size_t j = 0; j < nF; ++j)
+        (*table)[static_cast<std::size_t>(i) * nF + j] = detail::sinh_ratio(zeta[j] * c, c);
+    }
+    if (ws) ws->scan_zeta_ = zeta;
+  }
   for (int i = 0; i < n_scan; ++i) {
     const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
-    const double c = std::exp(-q);
+    const double* Si = table->data() + static_cast<std::size_t>(i) * nF;
     double xx = 0, xy = 0, yy = 0;
     for (std::size_t j = 0; j < nF; ++j) {
-      const double S = detail::sinh_ratio(zeta[j] * c, c);
+      const double S = Si[j];
       const double x = (zeta[j] - S) / sig[j], y = (v[j] - ve * S) / sig[j];
       xx += x * x;
       xy += x * y;
@@ -231,12 +284,13 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   //   dp = G eps, G = -(J^T J)^-1 J^T M,  cov = G G^T,
   //   E[chi2] = |(I - J (J^T J)^-1 J^T) M|_F^2 = |M|_F^2 - tr((J^T J)^-1 (J^T M)(J^T M)^T).
   const auto Ni = static_cast<Eigen::Index>(N);
-  const double c = std::exp(-q);
+  ShapeCache final_shape(&zeta);
+  const std::vector<double>& S_final = final_shape.S(q);
   auto sig_all = [&](std::size_t i) { return weighted ? es[i] / U : 1.0; };
   Eigen::MatrixXd JtM = Eigen::MatrixXd::Zero(2, Ni);
   double M2 = 0;
   for (std::size_t j = 0; j < nF; ++j) {
-    const double S = detail::sinh_ratio(zeta[j] * c, c);
+    const double S = S_final[j];
     const double kp = 0.5 * (1.0 + S) / sig[j], km = 0.5 * (1.0 - S) / sig[j];
     std::array<std::pair<std::size_t, double>, 5> e{{{fit[j], -1.0},
                                                      {ip.i0, kp * ip.w0 * sig_all(ip.i0)},
@@ -274,24 +328,25 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
     if (nF >= 5) {
       const auto vz = std::make_shared<const std::vector<double>>(zeta);
       const auto vv = std::make_shared<const std::vector<double>>(v);
+      const auto sh = std::make_shared<ShapeCache>(vz.get());
       LeastSquaresProblem fr;
       fr.n_params = 4;
       fr.n_residuals = nF;
-      fr.residual = [vz, vv](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
-        const double cc = std::exp(-p[1]), vc = 0.5 * (p[2] + p[3]), vee = 0.5 * (p[2] - p[3]);
-        for (std::size_t j = 0; j < vz->size(); ++j) {
-          const double S = detail::sinh_ratio((*vz)[j] * cc, cc);
-          r[static_cast<Eigen::Index>(j)] = vc + p[0] * (*vz)[j] + (vee - p[0]) * S - (*vv)[j];
-        }
+      fr.residual = [vz, vv, sh](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
+        const double vc = 0.5 * (p[2] + p[3]), vee = 0.5 * (p[2] - p[3]);
+        const std::vector<double>& S = sh->S(p[1]);
+        for (std::size_t j = 0; j < vz->size(); ++j)
+          r[static_cast<Eigen::Index>(j)] = vc + p[0] * (*vz)[j] + (vee - p[0]) * S[j] - (*vv)[j];
       };
-      fr.jacobian = [vz](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
+      fr.jacobian = [vz, sh](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
+        const std::vector<double>& dS = sh->dS_dq(p[1]);
+        const std::vector<double>& S = sh->S(p[1]);
         for (std::size_t j = 0; j < vz->size(); ++j) {
-          const Shape sh = shape((*vz)[j], p[1]);
           const auto i = static_cast<Eigen::Index>(j);
-          J(i, 0) = (*vz)[j] - sh.S;
-          J(i, 1) = (0.5 * (p[2] - p[3]) - p[0]) * sh.dS_dq;
-          J(i, 2) = 0.5 * (1.0 + sh.S);
-          J(i, 3) = 0.5 * (1.0 - sh.S);
+          J(i, 0) = (*vz)[j] - S[j];
+          J(i, 1) = (0.5 * (p[2] - p[3]) - p[0]) * dS[j];
+          J(i, 2) = 0.5 * (1.0 + S[j]);
+          J(i, 3) = 0.5 * (1.0 - S[j]);
         }
       };
       Eigen::VectorXd p4(4);

@@ -83,6 +83,20 @@ SinhFit fit_sinh_profile(std::span<const double> z, std::span<const double> u, s
 /// algebraic and ell reflects the buffer strength, not Y_b. +inf at Y_b == 1.
 double linear_window_measure(const SinhFit& fit, const PowerLaw& law, double Y_b, double P_b);
 
+/// What fits of many profiles sampled at the same heights (a sweep's rows) can share: the
+/// start scan's table of sinh ratios, which depends on the heights alone. Results are
+/// bit-identical to the call without a workspace; a workspace serves one thread.
+class SinhFitWorkspace {
+ private:
+  friend SinhFit fit_sinh_profile(std::span<const double>, std::span<const double>, std::span<const double>,
+                                  double, SinhFitWorkspace*);
+  std::vector<double> scan_zeta_, scan_table_;
+};
+
+/// The same fit, reusing `workspace` (may be null) across calls.
+SinhFit fit_sinh_profile(std::span<const double> z, std::span<const double> u, std::span<const double> u_err,
+                         double H, SinhFitWorkspace* workspace);
+
 namespace detail {
 /// sinh(a)/sinh(c) for |a| <= c, c > 0, without overflow.
 double sinh_ratio(double a, double c);

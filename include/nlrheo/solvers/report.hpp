@@ -26,7 +26,13 @@ struct BulkAnalysis {
   bool linear_regime = false;  ///< edge_nonlinearity < 0.1
 };
 
-BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol);
+struct BulkOptions {
+  bool fit = true;  ///< the sinh fit (the analysis's only costly part); off: has_fit stays false
+  /// Shared by the rows of a sweep (the fit's scan table); null: none. Results are identical.
+  calibration::SinhFitWorkspace* workspace = nullptr;
+};
+
+BulkAnalysis analyse_bulk(const Scene& scene, const Solution1D& sol, const BulkOptions& options = {});
 
 /// Columns z, P, Y, I, gamma_dot, u (units d = rho = 1, time d sqrt(rho/P_b)).
 io::CsvTable profile_table(const Solution1D& sol);

@@ -50,8 +50,14 @@ struct SweepResult {
   double seconds = 0;
 };
 
+/// The per-row analysis: everything sweep.csv reports; all but the sinh fit (its columns
+/// ell_fit .. fit_degenerate left blank: the fit costs about as much as a solve at n ~ 200,
+/// the other columns almost nothing); or none (only the solve's own columns: benchmarks).
+enum class SweepAnalysis { Full, NoFit, None };
+
 struct SweepOptions {
   int max_halvings = 6;
+  SweepAnalysis analysis = SweepAnalysis::Full;
   /// Called after each row (progress display); may be empty.
   std::function<void(std::size_t done, std::size_t total, const SweepRow&)> progress;
 };

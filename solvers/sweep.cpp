@@ -26,8 +26,9 @@ double flow_threshold_eigenvalue(const Scene& s) {
 
 namespace {
 
+// fit_seconds: the analysis's time when it ran the sinh fit (the rest is a few interpolations).
 SweepRow make_row(double value, const Scene& scene, const Solution1D& sol, int solves, SweepAnalysis analysis,
-                  calibration::SinhFitWorkspace* workspace) {
+                  calibration::SinhFitWorkspace* workspace, double* fit_seconds) {
   SweepRow row;
   row.value = value;
   row.status = to_string(sol.status);
@@ -40,7 +41,9 @@ SweepRow make_row(double value, const Scene& scene, const Solution1D& sol, int s
     if (sol.status != FlowStatus::Failed) row.wall_velocity = sol.wall_velocity, row.tau = sol.tau;
     return row;
   }
+  const auto t0 = std::chrono::steady_clock::now();
   const BulkAnalysis b = analyse_bulk(scene, sol, {analysis == SweepAnalysis::Full, workspace});
+  if (b.has_fit) *fit_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   row.ell_analytic = b.analytic_ell;
   row.Y = b.Y_bulk;
   if (sol.status == FlowStatus::Failed) return row;
@@ -84,7 +87,7 @@ SweepResult run_sweep(const std::string& param, const std::vector<double>& value
   SweepResult out;
   out.param = param;
   std::unique_ptr<Solver1D> solver;
-  calibration::SinhFitWorkspace fit_workspace;  // the rows' fits share their start table
+  calibration::SinhFitWorkspace fit_workspace(options.warm_fit);  // shared by the rows' fits
   std::vector<double> last_s;  // last flowing solution (continuation source)
   double last_value = 0;
   bool have_last = false;
@@ -149,7 +152,10 @@ SweepResult run_sweep(const std::string& param, const std::vector<double>& value
         out.rows.push_back(t);
       }
     }
-    SweepRow row = make_row(v, solver->scene(), sol, solves, options.analysis, &fit_workspace);
+    const auto t_row = std::chrono::steady_clock::now();
+    SweepRow row = make_row(v, solver->scene(), sol, solves, options.analysis, &fit_workspace, &out.fit_seconds);
+    const auto t_done = std::chrono::steady_clock::now();
+    out.analysis_seconds += std::chrono::duration<double>(t_done - t_row).count();
     // The row's scene is the target (halvings may have left the solver at it already).
     row.value = v;
     out.rows.push_back(row);

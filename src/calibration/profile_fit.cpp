@@ -110,7 +110,58 @@ Interp interpolation(const std::vector<double>& zs, double z_star, const char* w
   return in;
 }
 
+// gd (dimensionless) in closed form at fixed S: the model is linear in it. x/1 = x exactly, so
+// skipping the division by unit sigmas changes no bit.
+double closed_form_g(const std::vector<double>& zeta, const std::vector<double>& v, const std::vector<double>& sig,
+                     double ve, const std::vector<double>& S, double* chi2 = nullptr) {
+  double xx = 0, xy = 0, yy = 0;
+  for (std::size_t j = 0; j < zeta.size(); ++j) {
+    double x = zeta[j] - S[j], y = v[j] - ve * S[j];
+    if (sig[j] != 1.0) x /= sig[j], y /= sig[j];
+    xx += x * x;
+    xy += x * y;
+    yy += y * y;
+  }
+  const double g = xx > 0 ? xy / xx : 0.0;
+  if (chi2) *chi2 = std::max(yy - g * xy, 0.0);
+  return g;
+}
+
 }  // namespace
+
+// The table of S(zeta_j; q_i) depends on the heights alone: a workspace that
+// saw the same heights keeps it (a sweep fits profiles sampled at the same heights row after row).
+void detail::scan_start(const std::vector<double>& zeta, const std::vector<double>& v,
+                        const std::vector<double>& sig, double ve, double q_lo, double q_hi, SinhFitWorkspace* ws,
+                        double* best_q, double* best_g) {
+  const int n_scan = 120;
+  const std::size_t nF = zeta.size();
+  std::vector<double> local_table;
+  std::vector<double>* table = ws ? &ws->scan_table_ : &local_table;
+  if (!ws || ws->scan_zeta_ != zeta) {
+    table->resize(static_cast<std::size_t>(n_scan) * nF);
+    for (int i = 0; i < n_scan; ++i) {
+      const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
+      const double c = std::exp(-q);
+      for (std::size_t j = 0; j < nF; ++j)
+        (*table)[static_cast<std::size_t>(i) * nF + j] = detail::sinh_ratio(zeta[j] * c, c);
+    }
+    if (ws) ws->scan_zeta_ = zeta;
+  }
+  std::vector<double> S(nF);
+  double best_chi2 = kInf;
+  for (int i = 0; i < n_scan; ++i) {
+    const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
+    std::copy_n(table->data() + static_cast<std::size_t>(i) * nF, nF, S.begin());
+    double chi2 = 0;
+    const double g = closed_form_g(zeta, v, sig, ve, S, &chi2);
+    if (chi2 < best_chi2) {
+      best_chi2 = chi2;
+      *best_q = q;
+      *best_g = g;
+    }
+  }
+}
 
 double detail::sinh_ratio(double a, double c) {
   const double x = std::abs(a);
@@ -226,42 +277,15 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   }
   const double ve = out.u_edge / U;
 
-  // Start: scan ln(lambda), gd in closed form at each.
-  const int n_scan = 120;
+  // Start: scan ln(lambda), gd in closed form at each; or, warm, the previous fit's ln(lambda).
   const double q_lo = std::log(1e-3), q_hi = std::log(1e2);
-  double best_chi2 = kInf, best_q = 0, best_g = 0;
-  // The table of S(zeta_j; q_i) depends on the heights alone: a workspace that saw the same
-  // heights keeps it (a sweep fits profiles sampled at the same heights row after row).
-  std::vector<double> local_table;
-  std::vector<double>* table = ws ? &ws->scan_table_ : &local_table;
-  if (!ws || ws->scan_zeta_ != zeta) {
-    table->resize(static_cast<std::size_t>(n_scan) * nF);
-    for (int i = 0; i < n_scan; ++i) {
-      const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
-      const double c = std::exp(-q);
-      for (std::size_t j = 0; j < nF; ++j)
-        (*table)[static_cast<std::size_t>(i) * nF + j] = detail::sinh_ratio(zeta[j] * c, c);
-    }
-    if (ws) ws->scan_zeta_ = zeta;
-  }
-  for (int i = 0; i < n_scan; ++i) {
-    const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
-    const double* Si = table->data() + static_cast<std::size_t>(i) * nF;
-    double xx = 0, xy = 0, yy = 0;
-    for (std::size_t j = 0; j < nF; ++j) {
-      const double S = Si[j];
-      const double x = (zeta[j] - S) / sig[j], y = (v[j] - ve * S) / sig[j];
-      xx += x * x;
-      xy += x * y;
-      yy += y * y;
-    }
-    const double g = xx > 0 ? xy / xx : 0.0;
-    const double chi2 = std::max(yy - g * xy, 0.0);
-    if (chi2 < best_chi2) {
-      best_chi2 = chi2;
-      best_q = q;
-      best_g = g;
-    }
+  double best_q = 0, best_g = 0;
+  const bool warm = ws && ws->warm_start && ws->have_start_ && ws->scan_zeta_ == zeta;
+  if (warm) {
+    best_q = ws->start_q_;
+    best_g = closed_form_g(zeta, v, sig, ve, ShapeCache(&zeta).S(best_q));
+  } else {
+    detail::scan_start(zeta, v, sig, ve, q_lo, q_hi, ws, &best_q, &best_g);
   }
 
   const LeastSquaresProblem pr = detail::sinh_problem(zeta, v, sig, ve);
@@ -402,6 +426,10 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   if (out.u_edge_extrapolated) os << "; u(+-H/2) extrapolated beyond the data";
   os << sigma_note;
   out.message = os.str();
+  if (ws) {
+    ws->have_start_ = out.converged && !out.degenerate;
+    ws->start_q_ = q;
+  }
   return out;
 }
 

@@ -29,7 +29,7 @@ struct SweepArgs {
   int steps = 0;
   std::vector<double> values;
   std::vector<std::string> sets;
-  bool log_spacing = false, no_plot = false, quiet = false;
+  bool log_spacing = false, no_plot = false, quiet = false, no_fit = false, warm_fit = false;
 };
 
 int run_sweep_command(const SweepArgs& a) {
@@ -54,7 +54,7 @@ int run_sweep_command(const SweepArgs& a) {
     }
   }
   nlohmann::json resolved;
-  auto scene_at = [&](double v) {
+  auto read_at = [&](double v) {
     ParamReader r = ParamReader::from_string(text, source);
     for (const auto& s : a.sets) r.apply_override(s);
     r.apply_override(fmt::format("{}={:.17g}", a.param, v));
@@ -63,10 +63,24 @@ int run_sweep_command(const SweepArgs& a) {
     if (resolved.is_null()) resolved = r.resolved();
     return scene;
   };
-  for (double v : values) scene_at(v);  // validate every value before any work or output
+  // Validate every value before any work or output; the scenes read here are the sweep's
+  // (reading a scene costs about as much as a warm-started solve at n ~ 200). Only the
+  // intermediate values of step halving are read again.
+  std::vector<std::pair<double, Scene>> read;
+  read.reserve(values.size());
+  for (double v : values) read.emplace_back(v, read_at(v));
+  std::size_t next = 0;  // the sweep asks for the values in order
+  auto scene_at = [&](double v) {
+    if (next < read.size() && read[next].first == v) return read[next++].second;
+    for (const auto& [value, scene] : read)
+      if (value == v) return scene;
+    return read_at(v);
+  };
 
   const bool tty = ::isatty(STDERR_FILENO) && !a.quiet;
   SweepOptions opt;
+  if (a.no_fit) opt.analysis = SweepAnalysis::NoFit;
+  opt.warm_fit = a.warm_fit;
   opt.progress = [&](std::size_t done, std::size_t total, const SweepRow& row) {
     if (tty)
       std::cerr << fmt::format("\r  sweep {:4d}/{:<4d} {} = {:<12.6g} {:<10}", done, total, a.param,
@@ -88,6 +102,11 @@ int run_sweep_command(const SweepArgs& a) {
     std::cout << fmt::format(
         "{} values of {} in {:.3f} s ({} solves): {} flowing, {} static, {} failed, {} transitions\n",
         values.size(), a.param, r.seconds, r.solves, flowing, stat, failed, transitions);
+    std::cout << fmt::format(
+        "  of which the per-row analysis {:.3f} s: the sinh fit (ell_fit .. fit_degenerate) {:.3f} s{}, the "
+        "other columns {:.3f} s\n",
+        r.analysis_seconds, r.fit_seconds, a.no_fit ? " (skipped: --no-fit)" : ", --no-fit skips it",
+        r.analysis_seconds - r.fit_seconds);
     if (std::isfinite(r.exponent_below) || std::isfinite(r.exponent_above))
       std::cout << fmt::format(
           "  divergence exponent of the fitted ell: below yield {:.4f} ({} points), above {:.4f} ({} "
@@ -122,6 +141,12 @@ Subcommand add_sweep_command(CLI::App& app) {
       ->allow_extra_args(false);
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
   sub->add_flag("--no-plot", args->no_plot, "Do not make sweep.png");
+  sub->add_flag("--no-fit", args->no_fit,
+                "Skip the sinh fit of each row (its columns ell_fit .. fit_degenerate stay blank; the "
+                "analysis's only costly part)");
+  sub->add_flag("--warm-fit", args->warm_fit,
+                "Start each row's sinh fit from the previous row's (~30 % less fit time; the fit columns "
+                "then differ from `nlrheo solve`'s in the 8th digit)");
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");
   return {sub, [args] { return run_sweep_command(*args); }};
 }

@@ -83,15 +83,38 @@ SinhFit fit_sinh_profile(std::span<const double> z, std::span<const double> u, s
 /// algebraic and ell reflects the buffer strength, not Y_b. +inf at Y_b == 1.
 double linear_window_measure(const SinhFit& fit, const PowerLaw& law, double Y_b, double P_b);
 
-/// What fits of many profiles sampled at the same heights (a sweep's rows) can share: the
-/// start scan's table of sinh ratios, which depends on the heights alone. Results are
-/// bit-identical to the call without a workspace; a workspace serves one thread.
+class SinhFitWorkspace;
+namespace detail {
+/// The fit's start: 120 values of ln(ell/(H/2)) on [q_lo, q_hi], gd in closed form at each;
+/// the least chi2 wins (dimensionless data, see fit_sinh_profile).
+void scan_start(const std::vector<double>& zeta, const std::vector<double>& v, const std::vector<double>& sig,
+                double ve, double q_lo, double q_hi, SinhFitWorkspace* ws, double* best_q, double* best_g);
+}  // namespace detail
+
+/// What fits of many profiles sampled at the same heights (a sweep's rows) can share; serves
+/// one thread.
+///  - the start scan's table of sinh ratios, which depends on the heights alone: results stay
+///    bit-identical to the call without a workspace;
+///  - with warm_start, the previous fit's ln(ell) as the start instead of the scan (after a
+///    converged, non-degenerate fit on the same heights). Levenberg-Marquardt then ends at the
+///    same minimum from a different path: parameters agree to its stopping rule (its stall
+///    test accepts the minimum at ~1e-8 relative on the paper cell), not bit for bit.
 class SinhFitWorkspace {
+ public:
+  explicit SinhFitWorkspace(bool warm = false) : warm_start(warm) {}
+  bool warm_start = false;
+
  private:
   friend SinhFit fit_sinh_profile(std::span<const double>, std::span<const double>, std::span<const double>,
                                   double, SinhFitWorkspace*);
+  friend void detail::scan_start(const std::vector<double>&, const std::vector<double>&,
+                                 const std::vector<double>&, double, double, double, SinhFitWorkspace*, double*,
+                                 double*);
   std::vector<double> scan_zeta_, scan_table_;
+  bool have_start_ = false;
+  double start_q_ = 0;
 };
+
 
 /// The same fit, reusing `workspace` (may be null) across calls.
 SinhFit fit_sinh_profile(std::span<const double> z, std::span<const double> u, std::span<const double> u_err,

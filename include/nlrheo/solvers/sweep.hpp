@@ -48,6 +48,8 @@ struct SweepResult {
   int exponent_points_below = 0, exponent_points_above = 0;
   int solves = 0;
   double seconds = 0;
+  double analysis_seconds = 0;  ///< of `seconds`: the per-row analysis (fit_seconds of it the sinh fits)
+  double fit_seconds = 0;
 };
 
 /// The per-row analysis: everything sweep.csv reports; all but the sinh fit (its columns
@@ -58,6 +60,11 @@ enum class SweepAnalysis { Full, NoFit, None };
 struct SweepOptions {
   int max_halvings = 6;
   SweepAnalysis analysis = SweepAnalysis::Full;
+  /// Each row's sinh fit starts from the previous row's ln(ell) instead of its own scan.
+  /// false: every fit as in `nlrheo solve`, bit for bit. true: ~30 % less fit time, but the fit
+  /// columns move by up to ~3e-8 relative (the paper cell, 301 rows: Levenberg-Marquardt's stall
+  /// rule resolves the minimum to that from a different start; ell_fit_err/ell_fit is ~1e-3).
+  bool warm_fit = false;
   /// Called after each row (progress display); may be empty.
   std::function<void(std::size_t done, std::size_t total, const SweepRow&)> progress;
 };

@@ -184,20 +184,23 @@ struct Newton1D::Impl {
 
 Newton1D::Newton1D(const Discretization1D& disc, NewtonOptions options)
     : impl_(std::make_unique<Impl>(disc, options)) {
-  petsc::ensure_initialized();
+  // A lone process on the serial path never needs PETSc: initialised only for the PETSc path.
+  const bool alone = petsc::alone_and_uninitialized();
+  if (!alone) petsc::ensure_initialized();
   auto& m = *impl_;
   const auto n = static_cast<PetscInt>(disc.size());
   if (static_cast<std::size_t>(n) != disc.size() || n < 3)
     throw InputError(
         fmt::format("grid.n = {}: must be in [3, 2^31) for PETSc's 32-bit indices", disc.size()));
   PetscMPIInt size = 1;
-  MPI_Comm_size(PETSC_COMM_WORLD, &size);
+  if (!alone) MPI_Comm_size(PETSC_COMM_WORLD, &size);
   m.one_rank = size == 1;
   m.use_serial = Impl::choose_backend(options.backend, m.one_rank);
   if (!m.use_serial) m.create_petsc();
 }
 
 void Newton1D::Impl::create_petsc() {
+  petsc::ensure_initialized();
   auto& m = *this;
   const auto n = static_cast<PetscInt>(disc->size());
   NLRHEO_PETSC(DMDACreate1d(PETSC_COMM_WORLD, DM_BOUNDARY_NONE, n, 1, 1, nullptr, &m.da));

@@ -29,6 +29,15 @@ void finalize_at_exit() {
 }
 }  // namespace
 
+bool alone_and_uninitialized() {
+  PetscBool initialized = PETSC_FALSE;
+  PetscInitialized(&initialized);
+  if (initialized) return false;
+  for (const char* launcher_variable : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"})
+    if (std::getenv(launcher_variable) != nullptr) return false;
+  return true;
+}
+
 double ensure_initialized() {
   PetscBool initialized = PETSC_FALSE;
   PetscInitialized(&initialized);

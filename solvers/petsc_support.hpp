@@ -22,6 +22,11 @@ namespace nlrheo::petsc {
 /// first time (0 afterwards), so benchmarks can report it separately.
 double ensure_initialized();
 
+/// True when PETSc is not initialised and no MPI launcher started this process (no
+/// OMPI_COMM_WORLD_SIZE, PMI_SIZE or PMIX_RANK): the process is one rank, and a serial solve
+/// need not initialise PETSc and MPI at all (a 1D solve's whole start-up cost otherwise).
+bool alone_and_uninitialized();
+
 [[noreturn]] void throw_error(PetscErrorCode code, const char* call, const char* file, int line);
 
 /// The one convergence rule of the 1D and 2D Newton solvers, for residuals in s = ln I.

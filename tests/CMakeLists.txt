@@ -33,6 +33,7 @@ nlrheo_test_suite(solver LINK nlrheo_solvers
   test_relaxation_length.cpp
   test_shear_cell.cpp
   test_sweep.cpp
+  test_sweep_reference.cpp
   test_threshold.cpp
   test_tridiagonal.cpp
 )

@@ -146,15 +146,41 @@ void detail::scan_start(const std::vector<double>& zeta, const std::vector<doubl
       for (std::size_t j = 0; j < nF; ++j)
         (*table)[static_cast<std::size_t>(i) * nF + j] = detail::sinh_ratio(zeta[j] * c, c);
     }
-    if (ws) ws->scan_zeta_ = zeta;
+    if (ws) ws->scan_zeta_ = zeta, ws->scan_xx_.clear();
   }
-  std::vector<double> S(nF);
+  // Unit sigmas (unweighted fits): sum x^2 with x = zeta - S is data-free too, kept per q.
+  const bool unit = std::all_of(sig.begin(), sig.end(), [](double s) { return s == 1.0; });
+  std::vector<double> local_xx;
+  std::vector<double>* sum_xx = ws ? &ws->scan_xx_ : &local_xx;
+  if (unit && sum_xx->size() != static_cast<std::size_t>(n_scan)) {
+    sum_xx->assign(n_scan, 0.0);
+    for (int i = 0; i < n_scan; ++i) {
+      const double* Si = table->data() + static_cast<std::size_t>(i) * nF;
+      double xx = 0;
+      for (std::size_t j = 0; j < nF; ++j) xx += (zeta[j] - Si[j]) * (zeta[j] - Si[j]);
+      (*sum_xx)[i] = xx;
+    }
+  }
+  std::vector<double> S(unit ? 0 : nF);
   double best_chi2 = kInf;
   for (int i = 0; i < n_scan; ++i) {
     const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
-    std::copy_n(table->data() + static_cast<std::size_t>(i) * nF, nF, S.begin());
-    double chi2 = 0;
-    const double g = closed_form_g(zeta, v, sig, ve, S, &chi2);
+    const double* Si = table->data() + static_cast<std::size_t>(i) * nF;
+    double chi2 = 0, g = 0;
+    if (unit) {  // closed_form_g's sums in its order, x x from the table
+      double xy = 0, yy = 0;
+      for (std::size_t j = 0; j < nF; ++j) {
+        const double x = zeta[j] - Si[j], y = v[j] - ve * Si[j];
+        xy += x * y;
+        yy += y * y;
+      }
+      const double xx = (*sum_xx)[i];
+      g = xx > 0 ? xy / xx : 0.0;
+      chi2 = std::max(yy - g * xy, 0.0);
+    } else {
+      std::copy_n(Si, nF, S.begin());
+      g = closed_form_g(zeta, v, sig, ve, S, &chi2);
+    }
     if (chi2 < best_chi2) {
       best_chi2 = chi2;
       *best_q = q;

@@ -110,7 +110,7 @@ class SinhFitWorkspace {
   friend void detail::scan_start(const std::vector<double>&, const std::vector<double>&,
                                  const std::vector<double>&, double, double, double, SinhFitWorkspace*, double*,
                                  double*);
-  std::vector<double> scan_zeta_, scan_table_;
+  std::vector<double> scan_zeta_, scan_table_, scan_xx_;
   bool have_start_ = false;
   double start_q_ = 0;
 };

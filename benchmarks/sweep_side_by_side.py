@@ -42,10 +42,13 @@ def main():
     ap.add_argument("nlrheo")
     ap.add_argument("--ns", default="201,301,1001,2201")
     ap.add_argument("--tol", type=float, default=1e-5)
-    ap.add_argument("--ref-n", type=int, default=22001)
+    ap.add_argument("--ref-n", type=int, default=66001)  # 66000 = 330*200 = 220*300 = 66*1000 = 30*2200
     ap.add_argument("--check-nodes", type=int, default=2201)
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()
+    for m in [int(s) for s in a.ns.split(",")] + [a.check_nodes]:
+        if (a.ref_n - 1) % (m - 1):
+            sys.exit(f"--ref-n {a.ref_n}: its nodes must include those of n = {m} ((ref_n - 1) % (n - 1) == 0)")
     tmp = tempfile.mkdtemp(prefix="nlrheo-side-by-side-")
     common = ["--set", "cell.P_w=0.25"]
     # Reference profiles and lengths.

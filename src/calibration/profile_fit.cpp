@@ -21,11 +21,13 @@ const std::string kFn = "fit_sinh_profile";
 double c_coth(double c) { return c * (1.0 + std::exp(-2.0 * c)) / (-std::expm1(-2.0 * c)); }
 
 /// S_k = sinh(zeta_k/lam)/sinh(1/lam) (lam = e^q) for all points at one q, and on demand
-/// dS_k/dq: the same operations as detail::sinh_ratio, cosh_over_sinh and c_coth, in the same
-/// order (bit-identical results; cosh(a)/sinh(c) = e^(|a|-c) (1 + e^-2|a|) / -expm1(-2c)), but what depends on q alone (e^-q, expm1(-2c), c coth c) once
-/// per q instead of once per point, and exp(|a| - c), expm1(-2|a|) shared by S and dS/dq.
-/// A least-squares iteration asks for the residual and the Jacobian at the same q: the second
-/// reuses the first's exponentials (the fit's cost is these transcendental calls).
+/// dS_k/dq = -a_k cosh(a_k)/sinh(c) + c coth(c) S_k (c = e^-q, a_k = zeta_k c), with
+/// cosh(a)/sinh(c) = e^(|a|-c) (1 + e^-2|a|) / -expm1(-2c). The operations and their order are
+/// those of detail::sinh_ratio and the per-point formulas this replaced (bit-identical results),
+/// but what depends on q alone (e^-q, expm1(-2c), c coth c) is computed once per q instead of
+/// once per point, and exp(|a| - c) is shared by S and dS/dq. A least-squares iteration asks for
+/// the residual and the Jacobian at the same q: the second reuses the first's exponentials (the
+/// fit's cost is these transcendental calls).
 class ShapeCache {
  public:
   explicit ShapeCache(const std::vector<double>* zeta) : zeta_(zeta) {}

@@ -8,6 +8,8 @@ add_library(nlrheo_solvers
   newton2d.cpp
   newton2d_gradient.cpp
   newton2d_march.cpp
+  ngf1d.cpp
+  ngf2d.cpp
   nonlinear_fit.cpp
   nu_estimates.cpp
   petsc_support.cpp

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/solvers/ngf1d.hpp"
 #include "nlrheo/solvers/threshold.hpp"
 #include "nlrheo/solvers/tridiagonal.hpp"
 
@@ -52,7 +53,7 @@ void Solver1D::set_scene(Scene scene) {
 }
 
 void Solver1D::rebuild() {
-  if (scene_.rheology.nu > 0) {
+  if (scene_.rheology.nu > 0 && !scene_.rheology.is_ngf()) {
     disc_ = make_discretization(scene_.rheology, field_, scene_.solver.scheme,
                                 discrete_boundary(scene_.rheology, scene_.bottom, field_.Y.front()),
                                 discrete_boundary(scene_.rheology, scene_.top, field_.Y.back()));
@@ -92,6 +93,8 @@ std::vector<double> Solver1D::initial_guess() const {
 Solution1D Solver1D::solve() { return solve(std::span<const double>{}); }
 
 Solution1D Solver1D::solve(std::span<const double> s_guess) {
+  // NGF is linear in g: a direct solve, with no guess to warm-start from.
+  if (scene_.rheology.is_ngf()) return solve_ngf_scene(scene_, field_);
   if (scene_.U_target) return solve_velocity_controlled(s_guess);
   return solve_at_fixed_stress(s_guess);
 }

@@ -10,6 +10,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/solvers/discretization2d.hpp"
+#include "nlrheo/solvers/ngf2d.hpp"
 #include "petsc_support.hpp"
 
 namespace nlrheo {
@@ -69,6 +70,7 @@ std::vector<double> initial_guess2d(const Scene2D& scene) {
 }
 
 Solution2D solve_scene2d(const Scene2D& scene, bool on_world) {
+  if (scene.rheology.is_ngf()) return solve_ngf_scene2d(scene, on_world);  // linear in g: one sparse solve
   const auto t0 = std::chrono::steady_clock::now();
   const StressField2D& f = scene.field;
   const std::size_t N = f.size();

@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/solvers/ngf1d.hpp"
 #include "nlrheo/solvers/report.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 #include "nlrheo/solvers/threshold.hpp"
@@ -12,7 +13,8 @@
 namespace nlrheo {
 
 double flow_threshold_eigenvalue(const Scene& s) {
-  auto imposes = [](const BoundaryCondition& bc) {
+  auto imposes = [&s](const BoundaryCondition& bc) {
+    if (s.rheology.is_ngf()) return ngf_wall_imposes_flow(bc);  // the same operator (ngf1d.hpp)
     return bc.type == BoundaryType::Local || (bc.type == BoundaryType::Dirichlet && bc.I > 0);
   };
   if (imposes(s.bottom) || imposes(s.top) || s.rheology.nu == 0) return SweepRow::kNaN();

@@ -30,6 +30,7 @@ nlrheo_test_suite(solver LINK nlrheo_solvers
   test_hard_cases.cpp
   test_jacobian.cpp
   test_newton_backends.cpp
+  test_ngf.cpp
   test_relaxation_length.cpp
   test_shear_cell.cpp
   test_sweep.cpp
@@ -38,6 +39,7 @@ nlrheo_test_suite(solver LINK nlrheo_solvers
 )
 nlrheo_test_suite(solver2d LINK nlrheo_app  # app: the outputs of `nlrheo solve`
   SOURCES
+  test_ngf2d.cpp
   test_solver2d.cpp
 )
 nlrheo_test_suite(dem LINK nlrheo_dem

@@ -22,8 +22,10 @@ void write_solve1d(const fs::path& out, const Solution1D& sol, const nlohmann::j
     io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
     throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
   }
-  io::write_file_atomic(out / "profile.csv", profile_table(sol).to_text(fmt::format(
-                                                 "nlrheo solve {}: units d = rho = 1", source_name)));
+  io::CsvTable table = profile_table(sol);
+  if (!sol.g.empty()) table.add("g", sol.g);  // NGF's fluidity; gradient-model tables are unchanged
+  io::write_file_atomic(out / "profile.csv",
+                        table.to_text(fmt::format("nlrheo solve {}: units d = rho = 1", source_name)));
   io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
   if (plot) {
     const auto r = io::run_plot("profile", {(out / "profile.csv").string(), (out / "summary.json").string(),

@@ -51,7 +51,50 @@ double small_I_exponent(const FrictionLaw& law) {
   return 1.0;
 }
 
+const char* to_string(RheologyModel m) { return m == RheologyModel::Ngf ? "ngf" : "gradient"; }
+
+double NgfParams::g_loc(double mu, double P) const {
+  return mu > mu_s ? std::sqrt(P) * (mu - mu_s) / (b * mu) : 0.0;
+}
+double NgfParams::inverse_xi2(double mu) const { return std::fabs(mu - mu_s) / (A * A); }
+
+Rheology ngf_rheology(const NgfParams& ngf) {
+  Rheology r;
+  r.model = RheologyModel::Ngf;
+  r.ngf = ngf;
+  r.law = PowerLaw{ngf.mu_s, ngf.b, 1.0};
+  r.nu = ngf.A * ngf.A / ngf.mu_s;
+  return r;
+}
+
+namespace {
+// NGF ranges: wide sanity bounds (value_ranges.hpp's rule: a value outside is a typo or a unit
+// mistake). A is O(0.1..1) in the literature (glass beads 0.48); its length xi ~ A/sqrt(|mu - mu_s|).
+constexpr Range kNgfA{1e-3, 1e3, "the NGF amplitude: 0.1 to 1 in the literature (glass beads 0.48)"};
+constexpr Range kFriction{0, 10, "a friction coefficient: 0.1 to 1 for grains"};
+constexpr Range kNgfB{0, 1e3, "the slope of mu(I) = mu_s + b I: O(1) for grains"};
+
+// Keys that belong to one model only: given under the other, they are refused by name.
+constexpr const char* kGradientOnly[] = {"rheology.law", "rheology.mu_c", "rheology.alpha", "rheology.nu",
+                                         "rheology.mu_2", "rheology.I_0"};
+
+Rheology read_ngf(ParamReader& p) {
+  for (const char* key : kGradientOnly)
+    if (p.has(key)) p.fail(key, "is a key of the gradient model; not used with rheology.model = \"ngf\"");
+  NgfParams g;
+  g.A = in_range(p, "rheology.A", p.positive("rheology.A", p.get_double("rheology.A")), kNgfA);
+  g.mu_s = in_range(p, "rheology.mu_s", p.positive("rheology.mu_s", p.get_double("rheology.mu_s")), kFriction);
+  g.b = in_range(p, "rheology.b", p.positive("rheology.b", p.get_double("rheology.b")), kNgfB);
+  return ngf_rheology(g);
+}
+}  // namespace
+
 Rheology read_rheology(ParamReader& p) {
+  // Read only when present: a gradient scene's resolved keys (summary.json) stay as they were.
+  if (p.has("rheology.model") &&
+      p.get_choice("rheology.model", {"gradient", "ngf"}, std::string("gradient")) == "ngf")
+    return read_ngf(p);
+  if (p.has("rheology.A")) p.fail("rheology.A", "is a key of the NGF model; needs rheology.model = \"ngf\"");
   Rheology r;
   const std::string law = p.get_choice("rheology.law", {"power", "jop"}, std::string("power"));
   if (law == "power") {
@@ -75,6 +118,10 @@ Rheology read_rheology(ParamReader& p) {
 }
 
 double relaxation_length(const Rheology& r, double Y) {
+  if (r.is_ngf()) {
+    const double dmu = std::fabs(Y - 1) * r.ngf.mu_s;
+    return dmu == 0 ? std::numeric_limits<double>::infinity() : r.ngf.A / std::sqrt(dmu);
+  }
   if (Y < 1) return std::sqrt(r.nu / (1.0 - Y));
   if (Y == 1) return std::numeric_limits<double>::infinity();
   // Linearise nu I'' = I (1 - mu_a/mu(I)) about I_b = I_loc(mu_a):

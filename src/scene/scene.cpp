@@ -77,11 +77,21 @@ namespace {
 // Largest h^2/(12 nu) accepted for the compact scheme (positivity needs < 1; margin for Newton).
 constexpr double kCompact4Limit = 0.75;
 
-BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const std::string& fallback) {
+BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const std::string& fallback,
+                                bool ngf) {
   const std::string prefix = "boundary." + side;
   BoundaryCondition bc;
   const std::string type = p.get_choice(prefix + ".type", {"dirichlet", "local", "neumann"}, fallback);
-  if (type == "dirichlet") {
+  // The Dirichlet value is I for the gradient model and the fluidity g for NGF: the other key is refused.
+  if (ngf && p.has(prefix + ".I"))
+    p.fail(prefix + ".I", "is a gradient-model wall value; under rheology.model = \"ngf\" give the fluidity g");
+  if (!ngf && p.has(prefix + ".g"))
+    p.fail(prefix + ".g", "is an NGF wall value (fluidity); needs rheology.model = \"ngf\"");
+  if (type == "dirichlet" && ngf) {
+    bc.type = BoundaryType::Dirichlet;
+    bc.g = p.non_negative(prefix + ".g", fallback == "dirichlet" ? p.get_double(prefix + ".g", 0.0)
+                                                                 : p.get_double(prefix + ".g"));
+  } else if (type == "dirichlet") {
     bc.type = BoundaryType::Dirichlet;
     // I = 0 is a no-flow wall (the incline's rough base is the default one).
     bc.I = p.non_negative(prefix + ".I", fallback == "dirichlet" ? p.get_double(prefix + ".I", 0.0)
@@ -270,8 +280,8 @@ Scene read_scene(ParamReader& p) {
   if (s.geometry == Geometry::Incline) bottom_default = "dirichlet", top_default = "neumann";
   if (s.geometry == Geometry::Annulus) top_default = "neumann";
   if (s.geometry == Geometry::PlanarGravity) bottom_default = "neumann";
-  s.bottom = read_boundary(p, "bottom", bottom_default);
-  s.top = read_boundary(p, "top", top_default);
+  s.bottom = read_boundary(p, "bottom", bottom_default, s.rheology.is_ngf());
+  s.top = read_boundary(p, "top", top_default, s.rheology.is_ngf());
 
   const long long n = p.get_int("grid.n", s.n);
   if (n < 3) p.fail("grid.n", "must be >= 3");

@@ -55,6 +55,35 @@ TEST(Cli, BadScenesExitTwoAndWriteNothing) {
   expect_input_error("--no-such-option", "");
 }
 
+// NGF (rheology.model = "ngf"): A, mu_s, b > 0; a key of the other model is refused by name.
+TEST(Cli, BadNgfInputExitsTwoNamingTheKey) {
+  const std::string ngf = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/ngf_glass_beads.toml";
+  expect_input_error(ngf + " --set rheology.A=0", "rheology.A = 0: must be > 0");
+  expect_input_error(ngf + " --set rheology.A=-0.5", "rheology.A = -0.5: must be > 0");
+  expect_input_error(ngf + " --set rheology.mu_s=0", "rheology.mu_s = 0: must be > 0");
+  expect_input_error(ngf + " --set rheology.b=-1", "rheology.b = -1: must be > 0");
+  expect_input_error(ngf + " --set rheology.nu=8", "rheology.nu = 8: is a key of the gradient model");
+  expect_input_error(ngf + " --set rheology.mu_c=0.25", "rheology.mu_c = 0.25: is a key of the gradient model");
+  expect_input_error(ngf + " --set rheology.model=nfg", "rheology.model = \"nfg\": must be one of");
+  expect_input_error(ngf + " --set boundary.bottom.type=dirichlet --set boundary.bottom.I=0.5",
+                     "boundary.bottom.I = 0.5: is a gradient-model wall value");
+  expect_input_error(kScene + " --set rheology.A=0.5", "rheology.A = 0.5: is a key of the NGF model");
+  expect_input_error(kScene + " --set boundary.top.type=dirichlet --set boundary.top.g=0.5",
+                     "boundary.top.g = 0.5: is an NGF wall value");
+}
+
+TEST(Cli, NgfSolveWritesTheFluidity) {
+  const fs::path out = scratch("out-ngf");
+  const RunResult r =
+      run("solve " + std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/ngf_glass_beads.toml --no-plot -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(summary["status"], "flowing");
+  EXPECT_EQ(summary["solver"]["method"], "ngf_direct");
+  EXPECT_EQ(summary["scene"]["rheology"]["model"], "ngf");
+  EXPECT_NE(slurp(out / "profile.csv").find("z,P,Y,I,gamma_dot,u,g\n"), std::string::npos);
+}
+
 TEST(Cli, DuplicateKeyIsASyntaxError) {
   expect_input_error(write_scene("dup.toml", slurp(kScene) + "\n[cell]\nH = 3\n").string(),
                      "TOML syntax error");

@@ -55,13 +55,45 @@ double max_friction(const FrictionLaw& law);
 /// (mu - mu_s ~ (mu_2 - mu_s) I / I_0 as I -> 0).
 double small_I_exponent(const FrictionLaw& law);
 
-/// The non-local rheology: Y = mu(I)/mu_c (1 - nu d^2 Laplacian(I)/I).
+/// Which non-local model a scene solves (docs/physics.md#ngf).
+///   Gradient: the paper's law above, in I (Newton on ln I).
+///   Ngf: the nonlocal granular fluidity of Kamrin & Koval (PRL 108, 178301, 2012) and Henann &
+///        Kamrin (PNAS 110, 6730, 2013): gamma_dot = g mu, xi^2 Laplacian(g) = g - g_loc with
+///        g_loc = sqrt(P) (mu - mu_s)/(b mu) above mu_s (0 below), xi = A / sqrt(|mu - mu_s|).
+///        Linear in g for a given stress field: one direct solve (solvers/ngf1d.hpp).
+enum class RheologyModel { Gradient, Ngf };
+const char* to_string(RheologyModel m);
+
+/// NGF parameters (glass beads, Henann & Kamrin 2013: A = 0.48, mu_s = 0.3819, b = 0.9377).
+struct NgfParams {
+  double A = 0, mu_s = 0, b = 0;
+  /// g_loc at stress ratio mu and pressure P (units d = rho = 1).
+  double g_loc(double mu, double P) const;
+  /// 1/xi^2 = |mu - mu_s| / A^2 (per d^2): the coefficient of the fluidity equation.
+  double inverse_xi2(double mu) const;
+};
+
+/// The non-local rheology: Y = mu(I)/mu_c (1 - nu d^2 Laplacian(I)/I), or NGF.
+///
+/// Under NGF the gradient-model fields carry the mapping near yield (issue 17; docs/physics.md#ngf):
+/// law = PowerLaw{mu_s, b, 1} (the NGF local law mu = mu_s + b I) and nu = A^2/mu_s (so l = xi
+/// below yield), so that everything that only needs mu_c, the local law or a length scale (Y,
+/// bulk analysis, flow threshold, sweeps) works for both models unchanged.
 struct Rheology {
   FrictionLaw law;
   double nu = 0;  ///< non-local constant (paper: 7.83 frictionless, 8.08 frictional)
+  RheologyModel model = RheologyModel::Gradient;
+  NgfParams ngf{};  ///< model == Ngf only
+  bool is_ngf() const { return model == RheologyModel::Ngf; }
 };
 
-/// Reads [rheology]: law = "power" (mu_c, b, alpha) or "jop" (mu_s, mu_2, I_0), and nu.
+/// The Rheology of NGF parameters, with the gradient-model fields mapped (see Rheology).
+Rheology ngf_rheology(const NgfParams& ngf);
+
+/// Reads [rheology]: model = "gradient" (default; law = "power" (mu_c, b, alpha) or "jop"
+/// (mu_s, mu_2, I_0), and nu) or model = "ngf" (A, mu_s, b, each > 0). A key of the other model
+/// is refused naming it (InputError, exit 2). `rheology.model` is read only when present, so a
+/// gradient scene's resolved keys are what they were before NGF existed.
 Rheology read_rheology(ParamReader& p);
 
 /// Analytic relaxation lengths (units of d) of the linearised law about a uniform state.
@@ -69,6 +101,7 @@ Rheology read_rheology(ParamReader& p);
 ///         linearisation gives sqrt(Y nu / (Y - 1) * (mu - mu_c)/(I dmu/dI)) at I = I_loc)
 ///   l_< = sqrt(nu / (1 - Y))            for Y < 1
 /// +inf at Y = 1. The general-law form is used, so Jop gets its own exact value.
+/// NGF: xi = A / sqrt(|mu - mu_s|) on both sides, mu = Y mu_s.
 double relaxation_length(const Rheology& r, double Y);
 
 }  // namespace nlrheo

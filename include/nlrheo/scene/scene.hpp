@@ -8,6 +8,7 @@
 /// Keys:
 ///   [scene]    geometry = "shear_cell" | "slab" | "incline" | "annulus" | "chute" | "planar_gravity"
 ///   [rheology] law = "power" (mu_c, b, alpha) | "jop" (mu_s, mu_2, I_0); nu
+///              or model = "ngf" with A, mu_s, b (nonlocal granular fluidity; default model "gradient")
 ///   [cell]     H, Delta, P_b, P_w, and Y_b or U_w   the paper's shear cell, z in [-H/2-Delta, H/2+Delta]
 ///              pressure_profile = "file.csv"   measured P(z) instead of the analytic buffer profile:
 ///                   columns z (from the cell centre) and P, or z and sigma_zz (an `nlrheo dem`
@@ -27,6 +28,9 @@
 ///              type = "dirichlet" (key I >= 0; I = 0 is a no-flow wall) | "local" (I = factor I_loc(Y)
 ///                   at the wall; key factor, default 1)
 ///                   | "neumann" (dI/dn = 0)
+///              Under NGF the same types act on the fluidity g: "dirichlet" takes key g >= 0 instead
+///              of I (g = 0, the default on the incline's base, is a no-flow wall), "local" is
+///              g = factor g_loc(wall stress), "neumann" is dg/dn = 0 (docs/scenes.md#ngf).
 ///   [grid]     n                               grid points (>= 3), uniform
 ///   [solver]   scheme = "compact4" | "compact6" | "second_order"; tolerance; max_iterations;
 ///              pseudo_time = "auto" | "always" | "never"; verbose
@@ -55,6 +59,7 @@ struct BoundaryCondition {
   BoundaryType type = BoundaryType::Local;
   double I = 0;       ///< for Dirichlet; 0 is a no-flow wall (the solver's s = ln I is then -inf there)
   double factor = 1;  ///< for local: I = factor I_loc(Y) (a controlled perturbation of the wall)
+  double g = 0;       ///< NGF's Dirichlet fluidity (the gradient model's I is then unused)
 };
 
 /// The paper's shear cell: bulk |z| < H/2 at pressure P_b, buffers of width Delta next to walls at P_w.

@@ -24,6 +24,9 @@
 /// final tau confirms convergence with the usual rule (at iteration 0 on the shear cell) and
 /// gives the reported residual. The passes count as Newton iterations.
 ///
+/// rheology.model = "ngf": the nonlocal granular fluidity model instead, linear in g for the
+/// given stress field: one direct solve (ngf1d.hpp), with the same Solution1D (and its g).
+///
 /// Then I = e^s, gamma_dot = sign(tau) I sqrt(P/rho)/d, and u = integral of gamma_dot
 /// (fourth-order quadrature; sixth order for compact6) from the velocity origin of the geometry.
 #include <limits>
@@ -46,6 +49,7 @@ struct Solution1D {
   std::vector<double> s;  ///< ln I (empty when static)
   std::vector<double> I, gamma_dot, u;
   std::vector<double> omega;  ///< angular velocity (annulus); u is then u_theta = omega r
+  std::vector<double> g;      ///< NGF: the fluidity (gamma_dot = g mu); empty for the gradient model
   /// The moving wall's speed: U_w for opposite walls (at -U_w and +U_w), u(top) - u(bottom) with
   /// a fixed bottom, u_theta(R_i) for the annulus.
   double wall_velocity = 0;

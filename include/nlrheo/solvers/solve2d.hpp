@@ -9,6 +9,8 @@
 ///                               creeping regions with the local decay rate sqrt((1 - Y)/nu);
 ///                               on failure, pseudo-time (SUNDIALS CVODE) then Newton again.
 ///
+/// rheology.model = "ngf": one sparse linear solve of the fluidity equation instead (ngf2d.hpp).
+///
 /// Then I = e^s, gamma_dot = I sqrt(P/rho)/d and, for anti-plane scenes, u_y(x, z): the
 /// least-squares potential of grad u_y = gamma_dot (cos theta, sin theta), theta the direction
 /// of the shear stress (a Poisson solve on the same DMDA; `velocity_mismatch` reports how far the

@@ -83,6 +83,7 @@ add_library(nlrheo_calibration
   calibration/calibrate_steps.cpp
   calibration/calibration_json.cpp
   calibration/least_squares.cpp
+  calibration/ngf_fit.cpp
   calibration/profile_fit.cpp
   calibration/profile_inputs.cpp
   calibration/rate_windows.cpp

@@ -17,13 +17,16 @@
 // a bad input is one line and exit 2 with nothing written.
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
 #include "commands.hpp"
+#include "nlrheo/calibration/ngf_fit.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/version.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
@@ -47,6 +50,7 @@ struct CalibrateArgs {
   double bulk_margin = 0, creep_window = 2.0;
   std::string nu_estimator = "auto";
   std::vector<double> creep_mu_c_scan;
+  std::string model = "gradient";  ///< --model: gradient (today's outputs), ngf or both
 };
 
 /// The [rheology] table of a rheology.toml (as calibrate writes it; nothing else in the file):
@@ -55,6 +59,10 @@ Rheology read_given_law(const std::string& file) {
   ParamReader p = ParamReader::from_file(file);
   const Rheology r = read_rheology(p);
   p.finish();
+  if (r.is_ngf())
+    throw InputError(fmt::format("--rheology {}: rheology.model = \"ngf\": the given law must be the gradient "
+                                 "model's power law (mu_c, b, alpha)",
+                                 file));
   if (!std::holds_alternative<PowerLaw>(r.law))
     throw InputError(
         fmt::format("--rheology {}: rheology.law = \"jop\": must be \"power\" (mu_c, b, alpha)", file));
@@ -104,11 +112,36 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   opt.creep_mu_c_scan = a.creep_mu_c_scan;
   opt.validate(flag_name);  // the same rules, and words, as a campaign group's
 
+  // --model ngf|both: NGF's local law is mu_s + b I, so its mu_s and b are the fit with alpha = 1,
+  // and A comes from the lengths (calibration/ngf_fit.hpp).
+  const bool ngf = a.model != "gradient";
+  if (ngf && alpha_given && a.alpha != 1)
+    throw InputError(fmt::format("--alpha {}: --model {} fits NGF's local law mu_s + b I (alpha = 1); give "
+                                 "--alpha 1 or leave it out",
+                                 a.alpha, a.model));
+  if (ngf && !a.rheology.empty())
+    throw InputError(fmt::format("--rheology {}: not supported with --model {}", a.rheology, a.model));
+  if (ngf && a.mu_only)
+    throw InputError(fmt::format("--mu-only: --model {} needs the profiles' lengths for NGF's A", a.model));
+  CalibrationOptions opt_ngf = opt;
+  opt_ngf.steps.fixed_alpha = 1.0;
+
   std::vector<std::filesystem::path> inputs(a.inputs.begin(), a.inputs.end());
   std::vector<std::string> skipped;
   auto profiles = calibration::read_profile_inputs(inputs, &skipped);
   for (const auto& s : skipped) warn(s);
-  Calibration c = run_calibration(std::move(profiles), opt);
+  std::optional<Calibration> ngf_run;
+  if (a.model == "both") ngf_run = run_calibration(profiles, opt_ngf);
+  Calibration c = run_calibration(std::move(profiles), a.model == "ngf" ? opt_ngf : opt);
+  nlohmann::json ngf_json;
+  if (ngf) {
+    const auto& steps = ngf_run ? ngf_run->steps : c.steps;
+    const auto& mf = steps.mu_fit;
+    const auto fit = calibration::fit_ngf_amplitude(steps.profiles, mf.mu_c.value);
+    ngf_json = calibration::ngf_calibration_json(fit, mf.mu_c.value, mf.mu_c.error, mf.b.value, mf.b.error);
+    c.json["ngf"] = ngf_json;
+    c.json["options"]["model"] = a.model;
+  }
   const auto& r = c.steps;
   const auto& nl = c.nonlinear;
   nlohmann::json& cal = c.json;
@@ -116,6 +149,16 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
 
   const std::filesystem::path out(a.out);
   for (const auto& w : write_calibration(out, c, !a.no_plot)) warn(w);
+  if (ngf && ngf_json["A"]["value"].is_number()) {
+    // ngf: rheology.toml is the NGF table; both: the gradient table stays, NGF's goes beside it
+    // (a scene reads one [rheology] table).
+    const std::string header = fmt::format("nlrheo calibrate {} ({}): NGF, paste into a scene", kVersion,
+                                           kGitRevision);
+    io::write_file_atomic(out / (a.model == "ngf" ? "rheology.toml" : "rheology_ngf.toml"),
+                          calibration::ngf_rheology_toml(ngf_json, header));
+  } else if (ngf) {
+    warn("NGF: no profile usable for A; no NGF rheology table written");
+  }
   for (const auto& w : cal["warnings"]) warn(w.get<std::string>());
   if (!a.quiet) {
     int flagged = 0;
@@ -168,6 +211,13 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
       std::cout << fmt::format("  nu           = {:.6g}  ({})\n", cal["nu"]["value"].get<double>(),
                                cal["nu"]["method"].get<std::string>());
     else std::cout << "  nu           = none (--mu-only)\n";
+    if (ngf) {
+      auto v = [](const nlohmann::json& x) { return x.is_number() ? fmt::format("{:.4g}", x.get<double>()) : "-"; };
+      std::cout << fmt::format("  NGF: A = {} +- {} ({} profiles), mu_s = {} +- {}, b = {} +- {}\n",
+                               v(ngf_json["A"]["value"]), v(ngf_json["A"]["error"]),
+                               ngf_json["A"]["n_profiles"].dump(), v(ngf_json["mu_s"]["value"]),
+                               v(ngf_json["mu_s"]["error"]), v(ngf_json["b"]["value"]), v(ngf_json["b"]["error"]));
+    }
     std::cout << fmt::format("  wrote {}\n", out.string());
   }
   return kExitOk;
@@ -252,6 +302,11 @@ Subcommand add_calibrate_command(CLI::App& app) {
          "else bulk_creep), "
          "sinh_lengths, bulk_creep or whole_profile; every estimator is in calibration.json nu_estimates")
       ->check(CLI::IsMember({"auto", "sinh_lengths", "bulk_creep", "whole_profile"}))
+      ->capture_default_str();
+  sub->add_option("--model", args->model,
+                  "gradient (the I-gradient law), ngf (nonlocal granular fluidity: mu_s, b with alpha = 1, A "
+                  "from the lengths; rheology.toml is NGF's) or both (rheology.toml and rheology_ngf.toml)")
+      ->check(CLI::IsMember({"gradient", "ngf", "both"}))
       ->capture_default_str();
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
   sub->add_flag("--no-plot", args->no_plot, "Do not make the PNG plots");

@@ -61,6 +61,35 @@ TEST(CalibrateCli, ExampleDataSetCalibratesAndTheSnippetSolves) {
   EXPECT_TRUE(fs::exists(solved / "summary.json"));
 }
 
+// --model both on the example set (profiles of the gradient law, alpha = 1, nu = 8.08): NGF's mu_s
+// and b are the gradient fit's, and A_k = l_k sqrt(|mu_k - mu_s|) is sqrt(nu mu_c) below yield
+// (l_< = sqrt(nu/(1 - Y)) is xi under the mapping) but sqrt(Y nu mu_c) above (l_> carries sqrt(Y)):
+// the lengths above yield tell the two models apart. rheology_ngf.toml solves as a scene.
+TEST(CalibrateCli, ModelBothWritesTheNgfTableBesideTheGradientOne) {
+  const fs::path out = scratch("cal-both");
+  const RunResult r = run("calibrate " + kSynthetic + " --model both --no-plot -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(out / "calibration.json"));
+  ASSERT_TRUE(j.contains("ngf"));
+  EXPECT_EQ(j["options"]["model"], "both");
+  EXPECT_NEAR(j["ngf"]["mu_s"]["value"].get<double>(), 0.267, 1e-6);
+  EXPECT_NEAR(j["ngf"]["b"]["value"].get<double>(), 1.148, 1e-6);
+  const double nu = 8.08, mu_c = 0.267;
+  ASSERT_EQ(j["ngf"]["per_run"].size(), 9u);
+  for (const auto& run_k : j["ngf"]["per_run"]) {
+    const double Y = run_k["mu"].get<double>() / mu_c;
+    const double expected = std::sqrt((Y > 1 ? Y : 1.0) * nu * mu_c);
+    EXPECT_NEAR(run_k["A"].get<double>() / expected, 1.0, 1e-3) << "Y = " << Y;
+  }
+  const std::string gradient = slurp(out / "rheology.toml"), ngf = slurp(out / "rheology_ngf.toml");
+  EXPECT_EQ(gradient.find("model"), std::string::npos);
+  EXPECT_NE(ngf.find("model = \"ngf\""), std::string::npos);
+  const fs::path scene = scratch("ngf-scene.toml");
+  std::ofstream(scene) << ngf << "[cell]\nH = 45.0\nDelta = 5.0\nY_b = 0.9\nP_w = 0.6\n[grid]\nn = 401\n";
+  const RunResult s = run("solve " + scene.string() + " --no-plot -o " + scratch("ngf-solved").string());
+  EXPECT_EQ(s.code, 0) << s.err;
+}
+
 TEST(CalibrateCli, FixedAlphaIsReported) {
   const fs::path out = scratch("cal-alpha");
   const RunResult r = run("calibrate " + kSynthetic + " --alpha 1 --no-plot -q -o " + out.string());
@@ -190,6 +219,11 @@ TEST(CalibrateCli, BadInputExitsTwoWithOneLineAndNoOutput) {
   expect_cal_input_error(kSynthetic + " --rheology " + (dir / "absent.toml").string(), {"absent.toml"});
   expect_cal_input_error(kSynthetic + " --bulk-margin -1", {"--bulk-margin"});
   expect_cal_input_error(kSynthetic + " --nu-estimator best", {"--nu-estimator"});
+  expect_cal_input_error(kSynthetic + " --model ngf --alpha 0.5", {"--alpha 0.5", "alpha = 1"});
+  expect_cal_input_error(kSynthetic + " --model nfg", {"--model"});
+  expect_cal_input_error(kSynthetic + " --model both --mu-only", {"--mu-only"});
+  std::ofstream(dir / "ngf.toml") << "[rheology]\nmodel = \"ngf\"\nA = 0.48\nmu_s = 0.38\nb = 0.94\n";
+  expect_cal_input_error(kSynthetic + " --rheology " + (dir / "ngf.toml").string(), {"ngf.toml", "rheology.model"});
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 set(BENCH_SOURCES
   bench_2d_scaling.cpp
   bench_accuracy_cost.cpp
+  bench_ngf_cost.cpp
   bench_solve_loop.cpp
   bench_sweep.cpp
   dem_throughput.cpp

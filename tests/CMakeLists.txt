@@ -76,6 +76,7 @@ add_dependencies(test_cli nlrheo)  # the tests run the program
 nlrheo_silence_gcc12_restrict(cli/test_calibrate_cli.cpp)  # "u" + std::to_string(k), " " + f.string()
 nlrheo_test_suite(pipeline LINK nlrheo_pipeline
   SOURCES
+  test_ngf_comparison.cpp
   test_pipeline.cpp
 )
 nlrheo_test_suite(slow LINK nlrheo_pipeline

@@ -219,7 +219,7 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       rd.fail(t.get("name"), "group.name", fmt::format("'{}' is used twice; names must be unique", g.name));
     rd.only(t, p,
             {"name", "scene", "calibrate", "rheology_from", "alpha", "nonlinear_fit", "wall_exclusion",
-             "window_scan", "paper", "note", "set", "runs"});
+             "window_scan", "model", "paper", "note", "set", "runs"});
     g.scene = rd.string(t, p, "scene", true);
     load_scene(rd, t.get("scene"), p + "scene", g);
     if (const toml::node* n = t.get("calibrate")) {
@@ -253,6 +253,14 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       if (!n->is_array())
         rd.fail(n, p + "window_scan", "must be an array of wall exclusions in d, e.g. [1, 4, 7]");
       for (const auto& e : *n->as_array()) g.window_scan.push_back(rd.number(&e, p + "window_scan"));
+    }
+    if (const toml::node* n = t.get("model")) {
+      const std::string v = n->is_string() ? std::string(**n->as_string()) : "";
+      if (v != "gradient" && v != "both") rd.fail(n, p + "model", "must be \"gradient\" or \"both\"");
+      if (v == "both" && (!g.calibrate || g.mu_only || !g.rheology_from.empty()))
+        rd.fail(n, p + "model",
+                "\"both\" needs calibrate = true, and mu(I) fitted here (not mu_only, not rheology_from)");
+      g.model = v;
     }
     check_calibration_rules(rd, t, p, g);
     if (const toml::node* n = t.get("paper")) {

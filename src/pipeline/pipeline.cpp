@@ -15,6 +15,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/calibration/ngf_fit.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/version.hpp"
@@ -320,7 +321,27 @@ Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun
   if (g.paper)
     o.extra_starts.push_back(Rheology{PowerLaw{g.paper->mu_c, g.paper->b, g.paper->alpha}, g.paper->nu});
   Calibration c = run_calibration(calibration::read_profile_inputs(inputs), o);
+  nlohmann::json ngf;
+  if (g.model == "both") {
+    // NGF (issue 17): its local law is mu_s + b I, so steps 1-3 again with alpha = 1 (no
+    // profile-fitting estimators: A comes from the lengths, calibration/ngf_fit.hpp).
+    CalibrationOptions o1 = o;
+    o1.steps.fixed_alpha = 1.0;
+    o1.nonlinear = false, o1.bulk_creep = false, o1.window_scan.clear();
+    const Calibration c1 = run_calibration(calibration::read_profile_inputs(inputs), o1);
+    const calibration::MuFit& mf = c1.steps.mu_fit;
+    ngf = calibration::ngf_calibration_json(calibration::fit_ngf_amplitude(c1.steps.profiles, mf.mu_c.value),
+                                            mf.mu_c.value, mf.mu_c.error, mf.b.value, mf.b.error);
+    c.json["ngf"] = ngf;
+    c.json["options"]["model"] = "both";
+  }
   for (auto& w : write_calibration(out / g.name / "calibration", c, plot)) warnings.push_back(std::move(w));
+  if (!ngf.is_null() && ngf["A"]["value"].is_number())
+    io::write_file_atomic(out / g.name / "calibration" / "rheology_ngf.toml",
+                          calibration::ngf_rheology_toml(
+                              ngf, fmt::format("nlrheo pipeline {} ({}): NGF, group {}", kVersion, kGitRevision, g.name)));
+  else if (!ngf.is_null())
+    warnings.push_back(fmt::format("{}: NGF: no profile usable for A; no rheology_ngf.toml", g.name));
   for (const auto& w : c.json["warnings"])
     warnings.push_back(fmt::format("{}: {}", g.name, w.get<std::string>()));
   return c;

@@ -3,6 +3,7 @@
 // include/nlrheo/solvers/profile_model.hpp). Nothing is fitted here: the prediction uses the
 // group's calibration only, so its deviation from the DEM is the test of the calibrated model.
 #include <cmath>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -25,12 +26,42 @@ Rheology calibrated_rheology(const nlohmann::json& cal) {
   return r;
 }
 
+// NGF's calibrated rheology (calibration.json "ngf"), when the group calibrated both models.
+std::optional<Rheology> calibrated_ngf(const nlohmann::json& cal) {
+  if (!cal.contains("ngf") || !cal["ngf"]["A"]["value"].is_number()) return std::nullopt;
+  const auto& n = cal["ngf"];
+  return ngf_rheology(
+      NgfParams{n["A"]["value"].get<double>(), n["mu_s"]["value"].get<double>(), n["b"]["value"].get<double>()});
+}
+
+// The misfit of one prediction: rms of u_model - u_dem and chi2 per point over the compared
+// bins, and chi2 per point over the bins at the bulk edge (|z| > H/2 - 3 d: next to the buffers).
+nlohmann::json misfit(const calibration::ProfileData& p, const ProfilePrediction& m) {
+  if (m.status != FlowStatus::Flowing || m.points == 0)
+    return {{"status", to_string(m.status)}, {"message", m.message}};
+  double sq = 0, edge_chi2 = 0;
+  int edge = 0;
+  std::size_t j = 0;
+  for (std::size_t k = 0; k < p.z.size(); ++k) {
+    if (!m.used[k]) continue;
+    sq += (m.u_at_data[k] - p.u[k]) * (m.u_at_data[k] - p.u[k]);
+    if (std::fabs(p.z[k]) > p.H / 2 - 3 * p.d) edge_chi2 += m.residuals[j] * m.residuals[j], ++edge;
+    ++j;
+  }
+  return {{"status", to_string(m.status)},
+          {"rms_u", std::sqrt(sq / m.points)},
+          {"chi2_per_point", m.chi2 / m.points},
+          {"chi2_per_point_edge", edge > 0 ? nlohmann::json(edge_chi2 / edge) : nlohmann::json(nullptr)},
+          {"points_edge", edge}};
+}
+
 }  // namespace
 
 nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibration::ProfileData>& profiles,
                              const nlohmann::json& calibration, const fs::path& out, bool plot,
                              std::vector<std::string>& warnings) {
   const Rheology rheology = calibrated_rheology(calibration);
+  const std::optional<Rheology> ngf = calibrated_ngf(calibration);
   const fs::path dir = out / g.name / "predictions";
   io::ensure_directory(dir);
   nlohmann::json rows = nlohmann::json::array();
@@ -78,6 +109,15 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
     t.add("u_model", m.u_at_data);
     std::vector<double> used(m.used.begin(), m.used.end());
     t.add("compared", used);
+    if (ngf) {
+      // The same profile, bins and offset elimination with the calibrated NGF (issue 17).
+      const ProfilePrediction mn = predict_profile(*ngf, p, mo);
+      row["gradient"] = misfit(p, m);
+      row["ngf"] = misfit(p, mn);
+      row["ngf"]["Y"] = mn.Y_b;  // tau/(mu_s P_b)
+      t.add("u_model_ngf", mn.status == FlowStatus::Flowing ? mn.u_at_data
+                                                            : std::vector<double>(p.z.size(), std::nan("")));
+    }
     io::write_file_atomic(
         dir / (run + ".csv"),
         t.to_text(fmt::format("nlrheo pipeline: DEM profile {} and the continuum prediction with the "
@@ -85,7 +125,10 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
                               "model velocity offset {:.4g} eliminated; units d = rho = 1",
                               p.source, calibration.at("mu_c").at("value").get<double>(),
                               calibration.at("b").at("value").get<double>(),
-                              calibration.at("alpha").at("value").get<double>(), rheology.nu, m.offset)));
+                              calibration.at("alpha").at("value").get<double>(), rheology.nu, m.offset) +
+                  (ngf ? fmt::format("; u_model_ngf: the calibrated NGF (A = {:.5g}, mu_s = {:.5g}, b = {:.5g})",
+                                     ngf->ngf.A, ngf->ngf.mu_s, ngf->ngf.b)
+                       : std::string())));
     rows.push_back(row);
     plot_data.push_back({{"run", run},
                          {"Y_b", m.Y_b},

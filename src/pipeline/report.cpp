@@ -17,6 +17,7 @@
 
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/io/output.hpp"
+#include "nlrheo/pipeline/model_comparison.hpp"
 #include "nlrheo/pipeline/report.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
 
@@ -418,6 +419,7 @@ json write_report(const ReportInput& in) {
       "stresses in P_w, time in d sqrt(rho/P_w).\n\n",
       c.source_name, kVersion, kGitRevision, utc_now(), std::thread::hardware_concurrency());
   result_section(md, in);
+  model_comparison_section(md, in);  // only for groups with model = "both"
   figures_section(md, in, in.plots);
   problems_section(md, in);
   md << "## Per-run detail\n\n";

@@ -62,6 +62,9 @@ struct CampaignGroup {
   bool nonlinear_fit_all = true;
   double wall_exclusion = 1.0;
   std::vector<double> window_scan;
+  /// "gradient" (default) or "both": also NGF (issue 17): mu_s, b with alpha = 1 and A from the
+  /// lengths (calibration/ngf_fit.hpp), and every prediction made with both models.
+  std::string model = "gradient";
   std::optional<ReferenceValues> paper;
   std::string note;
   std::vector<CampaignRun> runs;

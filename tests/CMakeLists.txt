@@ -31,6 +31,7 @@ nlrheo_test_suite(solver LINK nlrheo_solvers
   test_hard_cases.cpp
   test_jacobian.cpp
   test_newton_backends.cpp
+  test_ngf.cpp
   test_relaxation_length.cpp
   test_shear_cell.cpp
   test_sweep.cpp
@@ -41,6 +42,7 @@ nlrheo_test_suite(solver LINK nlrheo_solvers
 )
 nlrheo_test_suite(solver2d LINK nlrheo_app  # app: the outputs of `nlrheo solve`
   SOURCES
+  test_ngf2d.cpp
   test_solver2d.cpp
 )
 nlrheo_test_suite(dem LINK nlrheo_dem
@@ -59,6 +61,7 @@ nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_solvers  # solver: 
   test_calibrate_steps.cpp
   test_calibration_options.cpp
   test_least_squares.cpp
+  test_ngf_fit.cpp
   test_nonlinear_fit.cpp
   test_nu_estimators.cpp
   test_profile_fit.cpp
@@ -76,6 +79,7 @@ add_dependencies(test_cli nlrheo)  # the tests run the program
 nlrheo_silence_gcc12_restrict(cli/test_calibrate_cli.cpp)  # "u" + std::to_string(k), " " + f.string()
 nlrheo_test_suite(pipeline LINK nlrheo_pipeline
   SOURCES
+  test_ngf_comparison.cpp
   test_pipeline.cpp
 )
 nlrheo_test_suite(slow LINK nlrheo_pipeline

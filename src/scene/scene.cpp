@@ -57,11 +57,21 @@ namespace {
 // Largest h^2/(12 nu) accepted for the compact scheme (positivity needs < 1; margin for Newton).
 constexpr double kCompact4Limit = 0.75;
 
-BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const std::string& fallback) {
+BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const std::string& fallback,
+                                bool ngf) {
   const std::string prefix = "boundary." + side;
   BoundaryCondition bc;
   const std::string type = p.get_choice(prefix + ".type", {"dirichlet", "local", "neumann"}, fallback);
-  if (type == "dirichlet") {
+  // The Dirichlet value is I for the gradient model and the fluidity g for NGF: the other key is refused.
+  if (ngf && p.has(prefix + ".I"))
+    p.fail(prefix + ".I", "is a gradient-model wall value; under rheology.model = \"ngf\" give the fluidity g");
+  if (!ngf && p.has(prefix + ".g"))
+    p.fail(prefix + ".g", "is an NGF wall value (fluidity); needs rheology.model = \"ngf\"");
+  if (type == "dirichlet" && ngf) {
+    bc.type = BoundaryType::Dirichlet;
+    bc.g = p.non_negative(prefix + ".g", fallback == "dirichlet" ? p.get_double(prefix + ".g", 0.0)
+                                                                 : p.get_double(prefix + ".g"));
+  } else if (type == "dirichlet") {
     bc.type = BoundaryType::Dirichlet;
     // I = 0 is a no-flow wall (the incline's rough base is the default one).
     bc.I = p.non_negative(prefix + ".I", fallback == "dirichlet" ? p.get_double(prefix + ".I", 0.0)
@@ -113,8 +123,8 @@ Scene read_scene(ParamReader& p) {
         using G = std::decay_t<decltype(g)>;
         GeometryReader reader(p, G::kTable, mu_c, mu_max, s.U_target);
         g.read(reader);
-        s.bottom = read_boundary(p, "bottom", G::kBottomWall);
-        s.top = read_boundary(p, "top", G::kTopWall);
+        s.bottom = read_boundary(p, "bottom", G::kBottomWall, s.rheology.is_ngf());
+        s.top = read_boundary(p, "top", G::kTopWall, s.rheology.is_ngf());
         polar = G::kPolar;
         velocity_key = G::kVelocityKey;
       },

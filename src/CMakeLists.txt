@@ -48,6 +48,8 @@ target_link_libraries(nlrheo_core PRIVATE muparser::muparser)
 # ---- nlrheo_dem: the 2D DEM kernel (no PETSc, no SUNDIALS) -----------------------------------
 add_library(nlrheo_dem
   dem/checkpoint.cpp
+  dem/incline.cpp
+  dem/incline_outputs.cpp
   dem/job.cpp
   dem/job_outputs.cpp
   dem/job_schedule.cpp

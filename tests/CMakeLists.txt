@@ -45,6 +45,7 @@ nlrheo_test_suite(dem LINK nlrheo_dem
   test_collision.cpp
   test_conservation.cpp
   test_friction.cpp
+  test_incline.cpp
   test_job_reports.cpp
   test_shear_cell.cpp
   test_shear_cell_scene.cpp
@@ -66,6 +67,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   test_absurd_values.cpp
   test_calibrate_cli.cpp
   test_cli.cpp
+  test_dem_incline_cli.cpp
   test_fuzz_scenes.cpp
   test_pipeline_plan.cpp
 )

@@ -118,6 +118,8 @@ void write_checkpoint(const std::filesystem::path& path, const Checkpoint& c) {
   w.put<std::uint8_t>(c.averaging ? 1 : 0);
   w.put(c.accumulator);
   w.put(c.wall_seconds);
+  // Only when a geometry keeps one, so that shear-cell checkpoints are as before.
+  if (!c.geometry_state.empty()) w.put(c.geometry_state);
   io::write_file_atomic(path, w.out);
 }
 
@@ -165,6 +167,7 @@ Checkpoint read_checkpoint(const std::filesystem::path& path) {
   c.averaging = r.get<std::uint8_t>() != 0;
   c.accumulator = r.vec<double>();
   c.wall_seconds = r.get<double>();
+  if (r.pos < data.size()) c.geometry_state = r.vec<double>();
   const std::size_t n = s.x.size();
   for (const auto* v : {&s.z, &s.vx, &s.vz, &s.w, &s.fx, &s.fz, &s.tq, &s.r})
     if (v->size() != n) r.truncated();

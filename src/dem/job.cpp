@@ -15,7 +15,9 @@
 #include "job_schedule.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/version.hpp"
+#include "incline_outputs.hpp"
 #include "nlrheo/dem/checkpoint.hpp"
+#include "nlrheo/dem/incline.hpp"
 #include "nlrheo/dem/lammps_data.hpp"
 #include "nlrheo/dem/measure.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
@@ -108,10 +110,11 @@ JobInput read_input(const DemJobOptions& opt) {
 }
 
 // The state: restored, read from a LAMMPS file, or prepared; its box checked.
-State initial_state(const ShearCellScene& sc, const std::optional<Checkpoint>& ck,
-                    const ParamReader& reader) {
+State initial_state(const ShearCellScene& sc, const std::optional<InclineScene>& inc,
+                    const std::optional<Checkpoint>& ck, const ParamReader& reader) {
   State state;
   if (ck) state = ck->state;
+  else if (inc) return prepare_incline_packing(*inc);  // L_x validated by the incline's reader
   else if (!sc.lammps_data.empty()) {
     state = read_lammps_data(sc.lammps_data);
     if (sc.both_walls_normal) centre_between_walls(state);
@@ -141,8 +144,12 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
 
   ParamReader reader = ParamReader::from_string(in.scene_text, in.scene_name);
   for (const auto& o : in.overrides) reader.apply_override(o);
-  const ShearCellScene sc = read_shear_cell_scene(reader, in.scene_dir);
-  State state = initial_state(sc, ck, reader);
+  // The geometry ([scene] geometry): the shear cell, or the incline, which describes its grains,
+  // base, run and measurements in the shear cell's terms (incline.hpp) and adds gravity.
+  std::optional<InclineScene> inc;
+  if (scene_is_incline(reader)) inc = read_incline_scene(reader);
+  const ShearCellScene sc = inc ? inc->grains : read_shear_cell_scene(reader, in.scene_dir);
+  State state = initial_state(sc, inc, ck, reader);
   const detail::JobSchedule plan = detail::plan_schedule(sc, state, reader);
   const double dt = plan.dt;
   const std::uint64_t transient = plan.transient, total = plan.total;
@@ -151,6 +158,12 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     throw InputError(fmt::format("{}: checkpoint schedule does not match its scene",
                                  (opt.resume / kCheckpointFile).string()));
 
+  // The incline: steps at theta_start, and the stop test's window inside the averaging window.
+  const std::uint64_t start_steps =
+      inc ? static_cast<std::uint64_t>(std::ceil(inc->t_start / dt - 1e-9)) : 0;
+  if (inc && static_cast<double>(total - transient) * dt < inc->stop_time - 1e-9)
+    reader.fail("incline.stop_time", fmt::format("must be <= the averaging window ({:.4g})",
+                                                 static_cast<double>(total - transient) * dt));
   reader.finish();
   // -------- validated: from here on output may be created --------
   io::ensure_directory(out);
@@ -160,12 +173,26 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
 
   System sys(std::move(state), plan.contact, drive(sc), opt.threads);
   ProfileAccumulator acc;
+  InclineMonitor monitor;
   bool averaging = false;
   if (ck && ck->averaging) {
     acc = ProfileAccumulator::deserialize(ck->accumulator);
+    if (inc) monitor = InclineMonitor::deserialize(ck->geometry_state);
     averaging = true;
   }
   const State& st = sys.state();
+  // Gravity (incline): at theta_start for the first start_steps, then at theta. A restored
+  // state's forces already hold the load of its step, and a change of angle takes effect from
+  // the end of the next step, so that a resumed run steps as the uninterrupted one.
+  double theta_now = 0;
+  auto set_gravity = [&](bool recompute) {
+    const double th = st.step < start_steps ? inc->theta_start : inc->theta;
+    if (!recompute && th == theta_now) return;
+    theta_now = th;
+    GravityLoad g = gravity_load(st, th);
+    sys.set_external_load(std::move(g.fx), std::move(g.fz), std::move(g.tq), recompute);
+  };
+  if (inc) set_gravity(!ck);
   const std::uint64_t start_step = st.step;
   double wall_seconds = ck ? ck->wall_seconds : 0;
   double loop_seconds = 0;  // this process
@@ -184,6 +211,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     c.sample_steps = sample_steps;
     c.averaging = averaging;
     if (averaging) c.accumulator = acc.serialize();
+    if (averaging && inc) c.geometry_state = monitor.serialize();
     c.wall_seconds = wall_seconds;
     write_checkpoint(out / kCheckpointFile, c);
   };
@@ -192,8 +220,18 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     // Slabs from the bottom wall's surface: the fixed wall's nominal -L, or, when the bottom wall
     // moves too, its surface on the bin grid through z = 0, so that the slabs are placed
     // symmetrically about the buffers' centre.
-    const double z_lo = sc.both_walls_normal ? sc.bin * std::ceil(w.bottom / sc.bin) : -sc.half_gap();
-    acc = ProfileAccumulator(z_lo, w.top, sc.bin, sc.blocks, plan.n_samples);
+    double z_lo = sc.both_walls_normal ? sc.bin * std::ceil(w.bottom / sc.bin) : -sc.half_gap();
+    double z_hi = w.top;
+    if (inc) {
+      // From the base surface (z = 0) to 1 d above the highest grain, but no higher than twice
+      // the nominal thickness: a grain thrown up at that moment would only add empty slabs.
+      z_lo = 0;
+      z_hi = 0;
+      for (std::size_t p = 0; p < st.n_free; ++p) z_hi = std::max(z_hi, st.z[p] + st.r[p]);
+      z_hi = std::min(z_hi + 1, 2 * inc->h + 2);
+      monitor = InclineMonitor(inc->stop_ke, sc.blocks, plan.n_samples, mean_grain_area(sc.polydispersity));
+    }
+    acc = ProfileAccumulator(z_lo, z_hi, sc.bin, sc.blocks, plan.n_samples);
     if (sc.wall_series) acc.keep_wall_series();
     averaging = true;
     State& ms = sys.mutable_state();  // the sums do not enter the dynamics
@@ -225,6 +263,10 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
     else next = std::min(next, transient + ((st.step - transient) / sample_steps + 1) * sample_steps);
     if (ckpt_steps > 0) next = std::min(next, (st.step / ckpt_steps + 1) * ckpt_steps);
     if (opt.interrupt_at_step > st.step) next = std::min(next, opt.interrupt_at_step);
+    if (inc) {
+      if (st.step < start_steps) next = std::min(next, start_steps);
+      set_gravity(false);
+    }
     const auto t0 = std::chrono::steady_clock::now();
     const std::uint64_t done = sys.advance(next - st.step, &g_signal);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -236,7 +278,10 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
           fmt::format("DEM state became non-finite by step {} (t = {:.4g}); "
                       "lower dem.dt or raise dem.n_c",
                       st.step, static_cast<double>(st.step) * dt));
-    if (averaging && st.step > transient && (st.step - transient) % sample_steps == 0) acc.sample(sys);
+    if (averaging && st.step > transient && (st.step - transient) % sample_steps == 0) {
+      acc.sample(sys);
+      if (inc) monitor.sample(sys, static_cast<double>(st.step) * dt);
+    }
     if (g_signal != 0 || (opt.interrupt_at_step > 0 && st.step == opt.interrupt_at_step)) {
       if (!averaging && st.step >= transient) start_averaging();
       make_checkpoint();
@@ -255,11 +300,17 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
 
   // -------- results --------
   const Profiles pr = acc.result();
-  detail::write_profile_tables(out, acc, pr, sc, plan);
+  std::optional<detail::ProfileExtras> extras;
+  if (inc) extras = detail::incline_profile_extras(acc, pr, *inc);
+  detail::write_profile_tables(out, acc, pr, sc, plan, extras ? &*extras : nullptr);
   detail::write_wall_series(out, acc, dt);
   const detail::RunFacts facts{sc, in.scene_name,  in.overrides, reader.resolved(), plan,      sys, acc,
                                pr, ck.has_value(), start_step,   loop_seconds,      loop_steps};
   nlohmann::json j = detail::run_summary(facts, warn);
+  if (inc) {
+    j["geometry"] = "incline";
+    j["incline"] = detail::incline_summary(*inc, acc, pr, monitor, static_cast<double>(st.step) * dt);
+  }
   make_checkpoint();
   io::write_file_atomic(out / "final.data",
                         lammps_data_text(st, fmt::format("nlrheo dem final state, step {}", st.step)));

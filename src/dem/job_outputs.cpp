@@ -33,7 +33,7 @@ WallSurfaces wall_surfaces(const State& st, bool amorphous) {
 }
 
 void write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc, const Profiles& pr,
-                          const ShearCellScene& sc, const JobSchedule& plan) {
+                          const ShearCellScene& sc, const JobSchedule& plan, const ProfileExtras* extras) {
   io::CsvTable t;
   std::vector<double> c_z, c[12];
   for (std::size_t k = 0; k < pr.z.size(); ++k) {
@@ -53,7 +53,9 @@ void write_profile_tables(const std::filesystem::path& out, const ProfileAccumul
   const char* names[12] = {"phi",      "phi_err",      "u_x",      "u_x_err",      "sigma_zz", "sigma_zz_err",
                            "sigma_xz", "sigma_xz_err", "sigma_xx", "sigma_xx_err", "Y",        "Y_err"};
   for (int a = 0; a < 12; ++a) t.add(names[a], c[a]);
-  const std::string comment = fmt::format(
+  if (extras)
+    for (const auto& [name, col] : extras->columns) t.add(name, col);
+  const std::string comment = extras ? extras->comment : fmt::format(
       "nlrheo dem {} ({}): time-averaged profiles of the 2D shear cell\n"
       "units: d = rho = 1, stress in P, velocity in sqrt(P/rho); z = slab centre, slab width {} d\n"
       "phi: exact disk area in the slab; u_x: area(mass)-weighted; sigma = kinetic + contact "
@@ -136,7 +138,8 @@ nlohmann::json run_summary(const RunFacts& f, const std::function<void(const std
                     {"sample_every_steps", plan.sample_steps},
                     {"samples", pr.samples},
                     {"blocks", sc.blocks}};
-  j["walls"] = {{"mode", sc.mode == WallMode::kVelocity ? "velocity" : "stress"},
+  const char* mode = sc.mode == WallMode::kVelocity ? "velocity" : sc.mode == WallMode::kStress ? "stress" : "fixed";
+  j["walls"] = {{"mode", mode},
                 {"P_w", sc.P_w},
                 {"normal_stress_top", mean_err(pr.top_normal)},
                 {"normal_stress_bottom", mean_err(pr.bottom_normal)},
@@ -167,7 +170,7 @@ nlohmann::json run_summary(const RunFacts& f, const std::function<void(const std
                             {"rows", acc.wall_series().size() / ProfileAccumulator::kSeries}};
   if (sc.mode == WallMode::kVelocity) {
     j["walls"]["U_w"] = sc.U_w;
-  } else {
+  } else if (sc.mode == WallMode::kStress) {
     j["walls"]["tau"] = sc.tau;
     const double n = static_cast<double>(std::max<std::uint64_t>(st.sum_steps, 1));
     j["walls"]["shear_stress_top_every_step"] = -st.sum_top_fx / (lx * n);

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -25,9 +26,17 @@ struct WallSurfaces {
 };
 WallSurfaces wall_surfaces(const State& st, bool amorphous);
 
+// What a geometry other than the shear cell puts into profiles.csv: its header comment (instead
+// of the shear cell's) and columns after the shear cell's.
+struct ProfileExtras {
+  std::string comment;
+  std::vector<std::pair<std::string, std::vector<double>>> columns;
+};
+
 // profiles.csv and profiles_blocks.csv.
 void write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc, const Profiles& pr,
-                          const ShearCellScene& sc, const JobSchedule& plan);
+                          const ShearCellScene& sc, const JobSchedule& plan,
+                          const ProfileExtras* extras = nullptr);
 // walls.csv (only when the accumulator kept the wall series).
 void write_wall_series(const std::filesystem::path& out, const ProfileAccumulator& acc, double dt);
 

@@ -194,6 +194,18 @@ std::vector<std::vector<double>> ProfileAccumulator::block_u_x() const {
   return out;
 }
 
+std::vector<std::vector<double>> ProfileAccumulator::block_stress(bool shear) const {
+  std::vector<std::vector<double>> out(static_cast<std::size_t>(blocks_));
+  const std::size_t kin = shear ? 4 : 3, con = shear ? 7 : 6;  // as result()
+  for (std::size_t b = 0; b < out.size(); ++b)
+    for (std::size_t k = 0; k < nbins_; ++k) {
+      const double* q = &sums_[(b * nbins_ + k) * kQ];
+      out[b].push_back(count_[b] > 0 ? (q[kin] + q[con]) / static_cast<double>(count_[b])
+                                     : std::numeric_limits<double>::quiet_NaN());
+    }
+  return out;
+}
+
 std::vector<double> ProfileAccumulator::serialize() const {
   std::vector<double> d{z_lo_,
                         bin_,

@@ -10,6 +10,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/dem/walls.hpp"
 #include "nlrheo/scene/value_ranges.hpp"
+#include "scene_keys.hpp"
 
 namespace nlrheo::dem {
 
@@ -73,8 +74,9 @@ void sort_for_locality(State& s) {
   permute(s.type);
 }
 
-ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path& scene_dir) {
-  ShearCellScene s;
+// The key groups the shear cell and the incline share (scene_keys.hpp), read in the shear
+// cell's order.
+void read_grain_keys(ParamReader& p, ShearCellScene& s) {
   s.mu_p = in_range(p, "dem.mu_p", p.non_negative("dem.mu_p", p.get_double("dem.mu_p", s.mu_p)),
                     ranges::kGrainFriction);
   s.e = p.get_double("dem.e", s.e);
@@ -104,6 +106,114 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   const long long seed = p.get_int("dem.seed", 1);
   if (seed < 0) p.fail("dem.seed", "must be >= 0");
   s.seed = static_cast<std::uint64_t>(seed);
+}
+
+void check_dt_bound(ParamReader& p, const ShearCellScene& s) {
+  if (s.dt > 0) {
+    // More than 1e4 steps per contact time only costs (and a tiny dt never ends a run); t_c of
+    // the lightest pair the polydispersity allows, as dem/system.hpp computes it.
+    const double t_c = lightest_pair_contact_time(s);
+    if (t_c / s.dt > ranges::kStepsPerContact.hi)
+      p.fail("dem.dt", fmt::format("must be >= t_c/{:g} = {:.4g} (t_c = {:.4g} of the lightest pair): {}",
+                                   ranges::kStepsPerContact.hi, t_c / ranges::kStepsPerContact.hi, t_c,
+                                   ranges::kStepsPerContact.why));
+  }
+}
+
+void read_base_shape_keys(ParamReader& p, ShearCellScene& s, bool from_file) {
+  const double reach_max = max_wall_reach(s.polydispersity);
+  // Read only when given (as the two below), so scenes (and run.json files) without it stay as
+  // they were.
+  if (p.has("walls.construction")) {
+    const std::string c = p.get_string("walls.construction");
+    if (c != "row" && c != "amorphous")
+      p.fail("walls.construction",
+             "must be \"row\" (one row of glued grains) or \"amorphous\" (a slab "
+             "cut from a sheared packing of the same grains)");
+    s.amorphous_walls = c == "amorphous";
+    if (s.amorphous_walls && from_file)
+      p.fail("walls.construction",
+             "\"amorphous\" cannot be combined with init.lammps_data (the walls are the file's)");
+    for (const char* row_key : {"walls.spacing", "walls.roughness"})
+      if (s.amorphous_walls && p.has(row_key))
+        p.fail(row_key, "applies to walls.construction = \"row\" only");
+  }
+  if (p.has("walls.amorphous_thickness")) {
+    s.amorphous_thickness = p.get_double("walls.amorphous_thickness");
+    if (!s.amorphous_walls) p.fail("walls.amorphous_thickness", "needs walls.construction = \"amorphous\"");
+    // Thinner slabs are two grain layers or less, which can open gaps; thicker ones only cost.
+    if (!(s.amorphous_thickness >= 2 && s.amorphous_thickness <= 5))
+      p.fail("walls.amorphous_thickness", "must be in [2, 5] d (slab thickness)");
+  }
+  // Read only when given, so scenes (and run.json files) without it stay as they were.
+  if (p.has("walls.spacing")) {
+    s.wall_spacing = p.get_double("walls.spacing");
+    // Upper bound: the widest gap (spacing - smallest wall grain) must stay below the
+    // smallest free grain, or grains could pass through the wall.
+    if (!(s.wall_spacing >= 1.0 && s.wall_spacing <= reach_max))
+      p.fail("walls.spacing", fmt::format("must be in [1, {:.4g}] d at dem.polydispersity = {} (wider gaps "
+                                          "would let grains through the wall)",
+                                          reach_max, s.polydispersity));
+  }
+}
+
+void read_roughness_key(ParamReader& p, ShearCellScene& s) {
+  const double reach_max = max_wall_reach(s.polydispersity);
+  if (p.has("walls.roughness")) {
+    s.wall_roughness = p.get_double("walls.roughness");
+    // Wall grains sit up to `roughness` further back than their neighbours; the widest gap,
+    // between centres sqrt(spacing^2 + roughness^2) apart, must stay closed as for spacing.
+    const double reach = std::hypot(s.wall_spacing, s.wall_roughness);
+    if (!(s.wall_roughness >= 0 && reach <= reach_max))
+      p.fail("walls.roughness",
+             fmt::format("must be >= 0 with sqrt(spacing^2 + roughness^2) <= {} d (spacing {}: "
+                         "roughness <= {:.3g}); wider gaps would let grains through the wall",
+                         reach_max, s.wall_spacing,
+                         std::sqrt(std::max(0.0, reach_max * reach_max - s.wall_spacing * s.wall_spacing))));
+  }
+}
+
+void read_run_measure_keys(ParamReader& p, ShearCellScene& s) {
+  auto duration = [&](const char* key, double v) { return in_range(p, key, v, ranges::kDuration); };
+  s.t_transient = duration("run.t_transient",
+                           p.non_negative("run.t_transient", p.get_double("run.t_transient", s.t_transient)));
+  if (p.has("run.steps")) {
+    if (p.has("run.t_average")) p.fail("run.steps", "give either run.steps or run.t_average, not both");
+    s.steps = p.get_int("run.steps");
+    if (s.steps < 1) p.fail("run.steps", "must be >= 1");
+    s.t_average = 0;
+  } else {
+    s.t_average =
+        duration("run.t_average", p.positive("run.t_average", p.get_double("run.t_average", s.t_average)));
+  }
+  s.sample_every = duration("run.sample_every",
+                            p.positive("run.sample_every", p.get_double("run.sample_every", s.sample_every)));
+  s.checkpoint_every = duration(
+      "run.checkpoint_every",
+      p.non_negative("run.checkpoint_every", p.get_double("run.checkpoint_every", s.checkpoint_every)));
+
+  s.bin = p.positive("measure.bin", p.get_double("measure.bin", s.bin));
+  if (s.bin > 0.5) p.fail("measure.bin", "must be <= 0.5 (half a grain diameter)");
+  in_range(p, "measure.bin", s.bin, ranges::kBin);
+  const long long blocks = p.get_int("measure.blocks", s.blocks);
+  if (blocks < 2 || blocks > 10000) p.fail("measure.blocks", "must be in [2, 10000]");
+  s.blocks = static_cast<int>(blocks);
+  // Default: the paper's value for its two grain frictions; any other grain must give its own.
+  const std::optional<double> paper = paper_mu_c(s.mu_p);
+  if (!paper && !p.has("measure.mu_c"))
+    p.fail("measure.mu_c",
+           fmt::format("required with dem.mu_p = {:g}: the default, the paper's mu_c, exists for "
+                       "dem.mu_p = 0 and 0.4 only",
+                       s.mu_p));
+  s.mu_c =
+      p.positive("measure.mu_c", paper ? p.get_double("measure.mu_c", *paper) : p.get_double("measure.mu_c"));
+  // Read only when given, so scenes (and run.json files) without it stay as they were.
+  if (p.has("measure.wall_series")) s.wall_series = p.get_bool("measure.wall_series", false);
+}
+
+ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path& scene_dir) {
+  ShearCellScene s;
+  read_grain_keys(p, s);
 
   s.H = in_range(p, "cell.H", p.positive("cell.H", p.get_double("cell.H", s.H)), ranges::kLength);
   s.Delta = in_range(p, "cell.Delta", p.non_negative("cell.Delta", p.get_double("cell.Delta", s.Delta)),
@@ -140,49 +250,8 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     s.tau = p.get_double("walls.tau");
   }
   s.P_w = in_range(p, "walls.P_w", p.positive("walls.P_w", p.get_double("walls.P_w", s.P_w)), ranges::kScale);
-  if (s.dt > 0) {
-    // More than 1e4 steps per contact time only costs (and a tiny dt never ends a run); t_c of
-    // the lightest pair the polydispersity allows, as dem/system.hpp computes it.
-    const double t_c = lightest_pair_contact_time(s);
-    if (t_c / s.dt > ranges::kStepsPerContact.hi)
-      p.fail("dem.dt", fmt::format("must be >= t_c/{:g} = {:.4g} (t_c = {:.4g} of the lightest pair): {}",
-                                   ranges::kStepsPerContact.hi, t_c / ranges::kStepsPerContact.hi, t_c,
-                                   ranges::kStepsPerContact.why));
-  }
-  const double reach_max = max_wall_reach(s.polydispersity);
-  // Read only when given (as the two below), so scenes (and run.json files) without it stay as
-  // they were.
-  if (p.has("walls.construction")) {
-    const std::string c = p.get_string("walls.construction");
-    if (c != "row" && c != "amorphous")
-      p.fail("walls.construction",
-             "must be \"row\" (one row of glued grains) or \"amorphous\" (a slab "
-             "cut from a sheared packing of the same grains)");
-    s.amorphous_walls = c == "amorphous";
-    if (s.amorphous_walls && from_file)
-      p.fail("walls.construction",
-             "\"amorphous\" cannot be combined with init.lammps_data (the walls are the file's)");
-    for (const char* row_key : {"walls.spacing", "walls.roughness"})
-      if (s.amorphous_walls && p.has(row_key))
-        p.fail(row_key, "applies to walls.construction = \"row\" only");
-  }
-  if (p.has("walls.amorphous_thickness")) {
-    s.amorphous_thickness = p.get_double("walls.amorphous_thickness");
-    if (!s.amorphous_walls) p.fail("walls.amorphous_thickness", "needs walls.construction = \"amorphous\"");
-    // Thinner slabs are two grain layers or less, which can open gaps; thicker ones only cost.
-    if (!(s.amorphous_thickness >= 2 && s.amorphous_thickness <= 5))
-      p.fail("walls.amorphous_thickness", "must be in [2, 5] d (slab thickness)");
-  }
-  // Read only when given, so scenes (and run.json files) without it stay as they were.
-  if (p.has("walls.spacing")) {
-    s.wall_spacing = p.get_double("walls.spacing");
-    // Upper bound: the widest gap (spacing - smallest wall grain) must stay below the
-    // smallest free grain, or grains could pass through the wall.
-    if (!(s.wall_spacing >= 1.0 && s.wall_spacing <= reach_max))
-      p.fail("walls.spacing", fmt::format("must be in [1, {:.4g}] d at dem.polydispersity = {} (wider gaps "
-                                          "would let grains through the wall)",
-                                          reach_max, s.polydispersity));
-  }
+  check_dt_bound(p, s);
+  read_base_shape_keys(p, s, from_file);
   // Read only when given, so scenes (and run.json files) without it stay as they were.
   if (p.has("walls.normal_control")) {
     const std::string nc = p.get_string("walls.normal_control");
@@ -191,18 +260,7 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
              "must be \"top\" (bottom wall fixed in z) or \"both\" (both walls carry P_w)");
     s.both_walls_normal = nc == "both";
   }
-  if (p.has("walls.roughness")) {
-    s.wall_roughness = p.get_double("walls.roughness");
-    // Wall grains sit up to `roughness` further back than their neighbours; the widest gap,
-    // between centres sqrt(spacing^2 + roughness^2) apart, must stay closed as for spacing.
-    const double reach = std::hypot(s.wall_spacing, s.wall_roughness);
-    if (!(s.wall_roughness >= 0 && reach <= reach_max))
-      p.fail("walls.roughness",
-             fmt::format("must be >= 0 with sqrt(spacing^2 + roughness^2) <= {} d (spacing {}: "
-                         "roughness <= {:.3g}); wider gaps would let grains through the wall",
-                         reach_max, s.wall_spacing,
-                         std::sqrt(std::max(0.0, reach_max * reach_max - s.wall_spacing * s.wall_spacing))));
-  }
+  read_roughness_key(p, s);
   if (s.mode == WallMode::kStress && !(std::fabs(s.tau) < 10 * s.P_w))
     p.fail("walls.tau", "must satisfy |tau| < 10 P_w (grains cannot hold a larger stress ratio)");
   s.g = p.non_negative("buffer.g", p.get_double("buffer.g", s.g));
@@ -212,41 +270,7 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
                        "leaves the rigid regime)",
                        ranges::kMaxBufferForcing, ranges::kMaxBufferForcing * s.P_w));
 
-  auto duration = [&](const char* key, double v) { return in_range(p, key, v, ranges::kDuration); };
-  s.t_transient = duration("run.t_transient",
-                           p.non_negative("run.t_transient", p.get_double("run.t_transient", s.t_transient)));
-  if (p.has("run.steps")) {
-    if (p.has("run.t_average")) p.fail("run.steps", "give either run.steps or run.t_average, not both");
-    s.steps = p.get_int("run.steps");
-    if (s.steps < 1) p.fail("run.steps", "must be >= 1");
-    s.t_average = 0;
-  } else {
-    s.t_average =
-        duration("run.t_average", p.positive("run.t_average", p.get_double("run.t_average", s.t_average)));
-  }
-  s.sample_every = duration("run.sample_every",
-                            p.positive("run.sample_every", p.get_double("run.sample_every", s.sample_every)));
-  s.checkpoint_every = duration(
-      "run.checkpoint_every",
-      p.non_negative("run.checkpoint_every", p.get_double("run.checkpoint_every", s.checkpoint_every)));
-
-  s.bin = p.positive("measure.bin", p.get_double("measure.bin", s.bin));
-  if (s.bin > 0.5) p.fail("measure.bin", "must be <= 0.5 (half a grain diameter)");
-  in_range(p, "measure.bin", s.bin, ranges::kBin);
-  const long long blocks = p.get_int("measure.blocks", s.blocks);
-  if (blocks < 2 || blocks > 10000) p.fail("measure.blocks", "must be in [2, 10000]");
-  s.blocks = static_cast<int>(blocks);
-  // Default: the paper's value for its two grain frictions; any other grain must give its own.
-  const std::optional<double> paper = paper_mu_c(s.mu_p);
-  if (!paper && !p.has("measure.mu_c"))
-    p.fail("measure.mu_c",
-           fmt::format("required with dem.mu_p = {:g}: the default, the paper's mu_c, exists for "
-                       "dem.mu_p = 0 and 0.4 only",
-                       s.mu_p));
-  s.mu_c =
-      p.positive("measure.mu_c", paper ? p.get_double("measure.mu_c", *paper) : p.get_double("measure.mu_c"));
-  // Read only when given, so scenes (and run.json files) without it stay as they were.
-  if (p.has("measure.wall_series")) s.wall_series = p.get_bool("measure.wall_series", false);
+  read_run_measure_keys(p, s);
   return s;
 }
 

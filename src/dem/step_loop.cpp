@@ -82,7 +82,7 @@ struct Stepper {
   // Wall kick by half a step from the current wall forces (serial).
   template <WallMode M>
   void wall_kick(bool end_of_step) {
-    if constexpr (M == WallMode::kNone) return;
+    if constexpr (M == WallMode::kNone || M == WallMode::kFixed) return;
     else {
       const double hdt = 0.5 * dt;
       const std::size_t n = I->n, nf = I->nf, nb = I->nb;
@@ -119,7 +119,8 @@ struct Stepper {
   // Walls: first half kick and drift (thread 0); returns their largest squared displacement.
   template <WallMode M>
   double walls_start(const StepView& K) {
-    if constexpr (M == WallMode::kNone) return 0.0;
+    // Fixed walls keep their (zero) velocities and positions: nothing moves.
+    if constexpr (M == WallMode::kNone || M == WallMode::kFixed) return 0.0;
     else {
       const std::size_t n = I->n, nf = I->nf;
       wall_kick<M>(false);
@@ -301,6 +302,7 @@ std::uint64_t System::advance(std::uint64_t n, const volatile int* stop) {
       case WallMode::kNone: return st.run<f, o, x, WallMode::kNone>(n, stop);
       case WallMode::kVelocity: return st.run<f, o, x, WallMode::kVelocity>(n, stop);
       case WallMode::kStress: return st.run<f, o, x, WallMode::kStress>(n, stop);
+      case WallMode::kFixed: return st.run<f, o, x, WallMode::kFixed>(n, stop);
     }
     return 0;
   };

@@ -104,7 +104,8 @@ std::vector<System::PhaseTimes> System::phase_times() const {
   return out;
 }
 
-void System::set_external_load(std::vector<double> fx, std::vector<double> fz, std::vector<double> tq) {
+void System::set_external_load(std::vector<double> fx, std::vector<double> fz, std::vector<double> tq,
+                               bool recompute_forces) {
   auto& I = *impl_;
   const std::size_t n = state_.size();
   I.has_external = !fx.empty();
@@ -116,7 +117,17 @@ void System::set_external_load(std::vector<double> fx, std::vector<double> fz, s
   I.ext_fx = std::move(fx);
   I.ext_fz = std::move(fz);
   I.ext_tq = std::move(tq);
-  invalidate_forces();
+  if (recompute_forces) {
+    invalidate_forces();
+    return;
+  }
+  // Only the kernel's copies, in its current grain order (as import_state fills them).
+  for (std::size_t q = 0; q < I.n; ++q) {
+    const std::size_t e = static_cast<std::size_t>(I.ext[q]);
+    I.efx[q] = I.has_external ? I.ext_fx[e] : 0.0;
+    I.efz[q] = I.has_external ? I.ext_fz[e] : 0.0;
+    I.etq[q] = I.has_external ? I.ext_tq[e] : 0.0;
+  }
 }
 
 System::PairView System::pairs() const {

@@ -26,6 +26,9 @@ struct Checkpoint {
   bool averaging = false;           ///< accumulator started
   std::vector<double> accumulator;  ///< ProfileAccumulator::serialize()
   double wall_seconds = 0;          ///< time spent stepping before this checkpoint
+  /// What a geometry keeps besides the profiles (the incline's InclineMonitor::serialize());
+  /// empty for the shear cell, whose files then end at wall_seconds as before.
+  std::vector<double> geometry_state;
 };
 
 /// File name inside a run folder.

@@ -46,6 +46,9 @@ class ProfileAccumulator {
   /// u_x per block and slab ([block][slab]; NaN where a slab held no grain), e.g. to fit the
   /// bulk shear rate block by block.
   std::vector<std::vector<double>> block_u_x() const;
+  /// sigma_zz (shear = false) or sigma_xz (true) per block and slab ([block][slab]), the block
+  /// means behind Profiles::sigma_zz and sigma_xz (the incline's stress ratio and I per block).
+  std::vector<std::vector<double>> block_stress(bool shear) const;
 
   /// Also keep every sample's wall stresses and positions (measure.wall_series): rows of
   /// kSeries values, step, shear and normal stress on the top wall, the same on the bottom wall

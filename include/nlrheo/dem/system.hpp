@@ -58,6 +58,7 @@ enum class WallMode : int {
   kNone = 0,      ///< no walls: periodic in x and z (tests of conservation laws)
   kVelocity = 1,  ///< walls at prescribed x-velocity: bottom -U_w, top +U_w
   kStress = 2,    ///< walls driven by shear stress: top +tau L_x, bottom -tau L_x
+  kFixed = 3,     ///< walls held still (the incline's base, dem/incline.hpp): they never move
 };
 
 /// Contact and integration parameters, as the paper's symbols.
@@ -151,9 +152,14 @@ class System {
   /// step and ends the call early when it becomes non-zero. Returns the number of steps done.
   std::uint64_t advance(std::uint64_t n, const volatile int* stop = nullptr);
 
-  /// Constant external force and torque per grain (tests: loads on a single grain). Adds the
-  /// term to the step only when set; empty vectors remove it.
-  void set_external_load(std::vector<double> fx, std::vector<double> fz, std::vector<double> tq);
+  /// Constant external force and torque per grain (tests: loads on a single grain; the
+  /// incline's gravity). Adds the term to the step only when set; empty vectors remove it.
+  /// recompute_forces = false keeps the stored forces (a state restored from a checkpoint,
+  /// whose forces already hold the load, or a load changed between two steps): the new load
+  /// enters from the end of the next step, and the trajectory does not depend on where the
+  /// stepping was cut into advance() calls.
+  void set_external_load(std::vector<double> fx, std::vector<double> fz, std::vector<double> tq,
+                         bool recompute_forces = true);
 
   const State& state() const { return state_; }
   State& mutable_state() { return state_; }  ///< caller must call invalidate_forces() after edits

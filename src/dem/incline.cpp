@@ -39,7 +39,8 @@ InclineScene read_incline_scene(ParamReader& p) {
   read_grain_keys(p, g);
   s.theta = angle(p, "incline.theta");
   s.L_x = in_range(p, "incline.L_x", p.positive("incline.L_x", p.get_double("incline.L_x")), ranges::kLength);
-  if (s.L_x < kMinLx) p.fail("incline.L_x", fmt::format("must be >= {:g} d (the neighbour list's period)", kMinLx));
+  if (s.L_x < kMinLx)
+    p.fail("incline.L_x", fmt::format("must be >= {:g} d (the neighbour list's period)", kMinLx));
   const double area = mean_grain_area(g.polydispersity);
   if (p.has("incline.h") && p.has("dem.N")) p.fail("incline.h", "give either incline.h or dem.N, not both");
   if (p.has("dem.N")) {
@@ -47,8 +48,8 @@ InclineScene read_incline_scene(ParamReader& p) {
     if (g.N < 1 || g.N > 100000000) p.fail("dem.N", "must be in [1, 1e8]");
     s.h = static_cast<double>(g.N) * area / (kPhiEstimate * s.L_x);
     if (!(s.h >= kMinH && s.h <= kMaxH))
-      p.fail("dem.N", fmt::format("gives a thickness h = {:.4g} d at L_x = {:g}: must be in [{:g}, {:g}] d", s.h,
-                                  s.L_x, kMinH, kMaxH));
+      p.fail("dem.N", fmt::format("gives a thickness h = {:.4g} d at L_x = {:g}: must be in [{:g}, {:g}] d",
+                                  s.h, s.L_x, kMinH, kMaxH));
   } else {
     s.h = p.get_double("incline.h");
     if (!(s.h >= kMinH && s.h <= kMaxH))
@@ -81,8 +82,9 @@ InclineScene read_incline_scene(ParamReader& p) {
   read_roughness_key(p, g);
   read_run_measure_keys(p, g);
   if (s.t_start > g.t_transient)
-    p.fail("incline.t_start", fmt::format("must be <= run.t_transient = {:g} (the angle is set before averaging)",
-                                          g.t_transient));
+    p.fail(
+        "incline.t_start",
+        fmt::format("must be <= run.t_transient = {:g} (the angle is set before averaging)", g.t_transient));
   return s;
 }
 
@@ -120,8 +122,12 @@ GravityLoad gravity_load(const State& s, double theta_deg) {
   return g;
 }
 
-InclineMonitor::InclineMonitor(double stop_ke, int blocks, std::uint64_t total_samples, double mean_grain_mass)
-    : stop_ke_(stop_ke), m_mean_(mean_grain_mass), blocks_(blocks), total_(std::max<std::uint64_t>(total_samples, 1)) {
+InclineMonitor::InclineMonitor(double stop_ke, int blocks, std::uint64_t total_samples,
+                               double mean_grain_mass)
+    : stop_ke_(stop_ke),
+      m_mean_(mean_grain_mass),
+      blocks_(blocks),
+      total_(std::max<std::uint64_t>(total_samples, 1)) {
   q_sum_.assign(static_cast<std::size_t>(blocks_), 0.0);
   ke_sum_.assign(static_cast<std::size_t>(blocks_), 0.0);
   count_.assign(static_cast<std::size_t>(blocks_), 0);
@@ -135,7 +141,8 @@ void InclineMonitor::sample(const System& sys, double t) {
   double q = 0;
   for (std::size_t p = 0; p < s.n_free; ++p) q += kPi * s.r[p] * s.r[p] * s.vx[p];
   q /= s.Lx;
-  const double ke = sys.kinetic_energy() / (static_cast<double>(std::max<std::size_t>(s.n_free, 1)) * m_mean_);
+  const double ke =
+      sys.kinetic_energy() / (static_cast<double>(std::max<std::size_t>(s.n_free, 1)) * m_mean_);
   q_sum_[b] += q;
   ke_sum_[b] += ke;
   ++count_[b];
@@ -173,19 +180,27 @@ nlohmann::json InclineMonitor::summary(double t_end, double stop_time) const {
   j["kinetic_energy_per_grain"] = stats(ke_sum_);
   j["kinetic_energy_per_grain"]["last"] = ke_last_;
   j["kinetic_energy_per_grain"]["max"] = ke_max_;
-  j["stop_test"] = {{"stop_ke", stop_ke_},
-                    {"stop_time", stop_time},
-                    {"below_since", below_since_ >= 0 ? nlohmann::json(below_since_) : nlohmann::json(nullptr)},
-                    {"note", "stopped: kinetic energy per free grain (m g d) below stop_ke at every sample "
-                             "of the last stop_time of the averaging window"}};
+  j["stop_test"] = {
+      {"stop_ke", stop_ke_},
+      {"stop_time", stop_time},
+      {"below_since", below_since_ >= 0 ? nlohmann::json(below_since_) : nlohmann::json(nullptr)},
+      {"note",
+       "stopped: kinetic energy per free grain (m g d) below stop_ke at every sample "
+       "of the last stop_time of the averaging window"}};
   j["stopped"] = stop;
   j["flowing"] = !stop;
   return j;
 }
 
 std::vector<double> InclineMonitor::serialize() const {
-  std::vector<double> d{stop_ke_, m_mean_, static_cast<double>(blocks_), static_cast<double>(total_),
-                        static_cast<double>(samples_), below_since_, ke_last_, ke_max_};
+  std::vector<double> d{stop_ke_,
+                        m_mean_,
+                        static_cast<double>(blocks_),
+                        static_cast<double>(total_),
+                        static_cast<double>(samples_),
+                        below_since_,
+                        ke_last_,
+                        ke_max_};
   d.insert(d.end(), q_sum_.begin(), q_sum_.end());
   d.insert(d.end(), ke_sum_.begin(), ke_sum_.end());
   for (auto c : count_) d.push_back(static_cast<double>(c));

@@ -52,13 +52,15 @@ double surface_height(const Profiles& pr, double phi_b) {
   double zs = 0;
   for (std::size_t k = 0; k + 1 < pr.z.size(); ++k) {
     const double a = pr.phi[k].mean, b = pr.phi[k + 1].mean;
-    if (a >= 0.5 * phi_b && b < 0.5 * phi_b) zs = pr.z[k] + (a - 0.5 * phi_b) / (a - b) * (pr.z[k + 1] - pr.z[k]);
+    if (a >= 0.5 * phi_b && b < 0.5 * phi_b)
+      zs = pr.z[k] + (a - 0.5 * phi_b) / (a - b) * (pr.z[k + 1] - pr.z[k]);
   }
   return zs;
 }
 }  // namespace
 
-ProfileExtras incline_profile_extras(const ProfileAccumulator& acc, const Profiles& pr, const InclineScene& s) {
+ProfileExtras incline_profile_extras(const ProfileAccumulator& acc, const Profiles& pr,
+                                     const InclineScene& s) {
   // I = |du_x/dz| d / sqrt(sigma_zz / rho) per block (central differences of the block's u_x),
   // then mean and standard error over the blocks, as every other column.
   const auto u = acc.block_u_x();
@@ -130,7 +132,9 @@ nlohmann::json incline_summary(const InclineScene& s, const ProfileAccumulator& 
   j["stress_ratio"] = as_json(r);
   j["stress_ratio"]["tan_theta"] = std::tan(s.theta * kPi / 180.0);
   j["stress_ratio"]["band"] = {kRatioMargin, zs - kRatioMargin};
-  j["stress_ratio"]["note"] = "-sum sigma_xz / sum sigma_zz over the band [z] per block (downslope shear positive); tan theta in steady state";
+  j["stress_ratio"]["note"] =
+      "-sum sigma_xz / sum sigma_zz over the band [z] per block (downslope shear positive); tan theta in "
+      "steady state";
   return j;
 }
 

@@ -11,7 +11,8 @@
 namespace nlrheo::dem::detail {
 
 // The I and I_err columns and the header comment of profiles.csv.
-ProfileExtras incline_profile_extras(const ProfileAccumulator& acc, const Profiles& pr, const InclineScene& s);
+ProfileExtras incline_profile_extras(const ProfileAccumulator& acc, const Profiles& pr,
+                                     const InclineScene& s);
 
 // run.json's "incline" section; t_end is the time at the end of the run.
 nlohmann::json incline_summary(const InclineScene& s, const ProfileAccumulator& acc, const Profiles& pr,

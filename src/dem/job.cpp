@@ -11,11 +11,11 @@
 
 #include <fmt/format.h>
 
+#include "incline_outputs.hpp"
 #include "job_outputs.hpp"
 #include "job_schedule.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/version.hpp"
-#include "incline_outputs.hpp"
 #include "nlrheo/dem/checkpoint.hpp"
 #include "nlrheo/dem/incline.hpp"
 #include "nlrheo/dem/lammps_data.hpp"
@@ -159,8 +159,7 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
                                  (opt.resume / kCheckpointFile).string()));
 
   // The incline: steps at theta_start, and the stop test's window inside the averaging window.
-  const std::uint64_t start_steps =
-      inc ? static_cast<std::uint64_t>(std::ceil(inc->t_start / dt - 1e-9)) : 0;
+  const std::uint64_t start_steps = inc ? static_cast<std::uint64_t>(std::ceil(inc->t_start / dt - 1e-9)) : 0;
   if (inc && static_cast<double>(total - transient) * dt < inc->stop_time - 1e-9)
     reader.fail("incline.stop_time", fmt::format("must be <= the averaging window ({:.4g})",
                                                  static_cast<double>(total - transient) * dt));

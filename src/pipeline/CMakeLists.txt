@@ -4,6 +4,7 @@ add_library(nlrheo_pipeline
   campaign_file.cpp
   pipeline.cpp
   predict.cpp
+  predict_incline.cpp
   report.cpp
 )
 add_library(nlrheo::pipeline ALIAS nlrheo_pipeline)

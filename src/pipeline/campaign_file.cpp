@@ -126,6 +126,28 @@ void load_scene(const Reader& rd, const toml::node* n, const std::string& key, C
   g.scene_dir = p.parent_path();
 }
 
+// An incline scene ([scene] geometry = "incline") makes the group an incline study: not
+// calibrated (its runs are the prediction's test, not its input), predict_from the shear-cell
+// calibrations whose h_stop(theta) the report compares. Read before calibrate, whose default
+// it changes.
+void read_incline_keys(const Reader& rd, const toml::table& t, const std::string& p, CampaignGroup& g) {
+  ParamReader scene = ParamReader::from_string(g.scene_text, g.scene_name);
+  g.incline = scene.has("scene.geometry") && scene.get_string("scene.geometry") == "incline";
+  const toml::node* n = t.get("predict_from");
+  if (!n) return;
+  if (!g.incline)
+    rd.fail(n, p + "predict_from", "applies to incline groups only ([scene] geometry = \"incline\")");
+  if (!n->is_array()) rd.fail(n, p + "predict_from", "must be an array of calibration.json files");
+  for (const auto& e : *n->as_array()) {
+    if (!e.is_string()) rd.fail(&e, p + "predict_from", "must be an array of calibration.json files");
+    std::filesystem::path f(std::string(**e.as_string()));
+    if (f.is_relative()) f = rd.base() / f;
+    if (!std::filesystem::is_regular_file(f))
+      rd.fail(&e, p + "predict_from", fmt::format("'{}': no such file", f.string()));
+    g.predict_from.push_back(f.lexically_normal());
+  }
+}
+
 // The calibration's rules on this group's keys: CalibrationOptions::broken_rules, the same rules
 // and words as `nlrheo calibrate`'s flags. The law of rheology_from is not known yet; the rules
 // ask only whether there is one, so a placeholder stands for it.
@@ -219,13 +241,19 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       rd.fail(t.get("name"), "group.name", fmt::format("'{}' is used twice; names must be unique", g.name));
     rd.only(t, p,
             {"name", "scene", "calibrate", "rheology_from", "alpha", "nonlinear_fit", "wall_exclusion",
-             "window_scan", "paper", "note", "set", "runs"});
+             "window_scan", "paper", "note", "set", "runs", "predict_from"});
     g.scene = rd.string(t, p, "scene", true);
     load_scene(rd, t.get("scene"), p + "scene", g);
+    read_incline_keys(rd, t, p, g);
     if (const toml::node* n = t.get("calibrate")) {
       if (n->is_string() && **n->as_string() == "mu_only") g.mu_only = true;
       else if (n->is_boolean()) g.calibrate = **n->as_boolean();
       else rd.fail(n, p + "calibrate", "must be true, false or \"mu_only\"");
+      if (g.incline && (g.calibrate || g.mu_only))
+        rd.fail(n, p + "calibrate",
+                "must be false for an incline group (a study: its runs test the calibration)");
+    } else if (g.incline) {
+      g.calibrate = false;
     }
     if (const toml::node* n = t.get("rheology_from")) {
       const std::string src = rd.string(t, p, "rheology_from", true);

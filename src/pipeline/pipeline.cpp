@@ -19,9 +19,11 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/dem/job.hpp"
+#include "nlrheo/dem/incline.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
+#include "nlrheo/pipeline/predict_incline.hpp"
 #include "nlrheo/pipeline/report.hpp"
 #include "nlrheo/scene/param_reader.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
@@ -58,7 +60,7 @@ nlohmann::json resolve_scene(const CampaignGroup& g, const CampaignRun& r, doubl
   ParamReader reader = ParamReader::from_string(g.scene_text, g.scene_name);
   for (const auto& o : r.overrides) reader.apply_override(o);
   try {
-    cost = estimated_cost(dem::read_shear_cell_scene(reader, g.scene_dir));
+    cost = estimated_cost(dem::read_dem_scene(reader, g.scene_dir));
   } catch (const InputError& e) {
     throw InputError(fmt::format("group {} run {}: {}", g.name, r.name, e.what()));
   }
@@ -328,6 +330,12 @@ Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun
 
 // A study group (calibrate = false): one row per run from its run.json.
 nlohmann::json study_rows(const CampaignGroup& g, const std::vector<PlannedRun>& runs) {
+  if (g.incline) {
+    std::vector<std::pair<std::string, fs::path>> dirs;
+    for (const auto& p : runs)
+      if (p.group == &g) dirs.emplace_back(p.run->name, p.dir);
+    return incline_study(g, dirs);
+  }
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& p : runs) {
     if (p.group != &g) continue;

@@ -17,6 +17,7 @@
 
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/io/output.hpp"
+#include "nlrheo/pipeline/predict_incline.hpp"
 #include "nlrheo/pipeline/report.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
 
@@ -360,6 +361,7 @@ void calibrated_detail(std::ostringstream& md, const GroupReport& g) {
 }
 
 void study_detail(std::ostringstream& md, const GroupReport& g) {
+  if (incline_study_detail(md, g.study)) return;
   md << "Uniform shear, mu = tau/P at the walls, I = bulk shear rate d / sqrt(P/rho) (block errors); "
         "cost = CPU seconds of the stepping loop.\n\n"
      << "| run | k_n/P | mu_p | I | mu | dt | steps | cost [s] |\n| --- | --- | --- | --- | --- | --- | --- "

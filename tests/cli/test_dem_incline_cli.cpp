@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -48,7 +49,8 @@ TEST(DemInclineCli, ExampleSceneRunsAndReportsTheIncline) {
   fs::remove_all(out);
   const RunResult r = run("dem " + kIncline +
                           " --set run.t_transient=1 --set run.t_average=2 --set incline.stop_time=1 "
-                          "--set incline.L_x=6 --set incline.h=4 --set measure.blocks=2 --no-plot -o " + out.string());
+                          "--set incline.L_x=6 --set incline.h=4 --set measure.blocks=2 --no-plot -o " +
+                          out.string());
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(slurp(out / "run.json"));
   EXPECT_EQ(j["geometry"], "incline");
@@ -57,6 +59,52 @@ TEST(DemInclineCli, ExampleSceneRunsAndReportsTheIncline) {
   EXPECT_TRUE(j["incline"].contains("flowing"));
   EXPECT_TRUE(fs::exists(out / "final.data"));
   EXPECT_NE(slurp(out / "profiles.csv").find(",I,I_err\n"), std::string::npos);
+}
+
+// Incline groups in a campaign file: a study whose predict_from files must exist; calibrating
+// one, or predict_from on a shear-cell group, is exit 2 naming the key. --plan validates every
+// run's scene as the incline's.
+TEST(DemInclineCli, InclineCampaignGroupsAreCheckedAndPlanned) {
+  const std::string src = NLRHEO_SOURCE_DIR;
+  auto campaign = [&](const std::string& name, const std::string& group_extra, const std::string& scene) {
+    const fs::path p = scratch(name);
+    std::ofstream(p) << "[[group]]\nname = \"g\"\nscene = \"" << src << "/data/scenes/" << scene << "\"\n"
+                     << group_extra
+                     << "runs = [ { name = \"a\", set = [\"incline.h=8\", \"incline.theta=20\"] } ]\n";
+    return p.string();
+  };
+  const std::string cal =
+      "predict_from = [\"" + src + "/data/calibration/frictional/calibration/calibration.json\"]\n";
+  const fs::path out = scratch("incline-plan");
+  fs::remove_all(out);
+  const RunResult ok =
+      run("pipeline --plan " + campaign("c_ok.toml", cal, "dem_incline.toml") + " -o " + out.string());
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  EXPECT_NE(slurp(out / "jobs.txt").find("incline.theta=20"), std::string::npos);
+
+  const RunResult cal_true =
+      run("pipeline --plan " + campaign("c_cal.toml", "calibrate = true\n", "dem_incline.toml") + " -o " +
+          scratch("incline-plan-bad").string());
+  EXPECT_EQ(cal_true.code, 2) << cal_true.err;
+  EXPECT_NE(cal_true.err.find("calibrate"), std::string::npos) << cal_true.err;
+
+  const RunResult missing = run(
+      "pipeline --plan " +
+      campaign("c_missing.toml", "predict_from = [\"/nonexistent/calibration.json\"]\n", "dem_incline.toml") +
+      " -o " + scratch("incline-plan-bad").string());
+  EXPECT_EQ(missing.code, 2) << missing.err;
+  EXPECT_NE(missing.err.find("predict_from"), std::string::npos) << missing.err;
+
+  const RunResult shear = run("pipeline --plan " + campaign("c_shear.toml", cal, "dem_tiny.toml") + " -o " +
+                              scratch("incline-plan-bad").string());
+  EXPECT_EQ(shear.code, 2) << shear.err;
+  EXPECT_NE(shear.err.find("predict_from"), std::string::npos) << shear.err;
+
+  const RunResult bad_angle =
+      run("pipeline --plan " + campaign("c_angle.toml", "set = [\"incline.L_x=1\"]\n", "dem_incline.toml") +
+          " -o " + scratch("incline-plan-bad").string());
+  EXPECT_EQ(bad_angle.code, 2) << bad_angle.err;
+  EXPECT_NE(bad_angle.err.find("incline.L_x"), std::string::npos) << bad_angle.err;
 }
 
 }  // namespace

@@ -76,10 +76,10 @@ const std::vector<double>& column(const io::CsvTable& t, const std::string& name
 // Steady flow down the incline: the weight fixes both stresses at every depth (sigma_zz =
 // rho g cos theta int phi dz above, sigma_xz the same with sin theta), so their ratio in the
 // bulk is tan theta, whatever the rheology; the measured ratio must agree within 3 block errors
-// (and the error must be small enough for that to be a test: below 0.02).
+// (and the error must be small enough for that to be a test: below 0.02, from 150 time units).
 TEST(Incline, BulkStressRatioIsTanTheta) {
   const fs::path out = fresh_dir("incline_ratio");
-  const auto r = run_dem_job(job(scene_file("ratio"), out));
+  const auto r = run_dem_job(job(scene_file("ratio"), out, {"run.t_average=150"}));
   ASSERT_TRUE(r.completed);
   const auto j = run_json(out)["incline"];
   ASSERT_TRUE(j["flowing"].get<bool>()) << j.dump(1);
@@ -130,8 +130,8 @@ TEST(Incline, StopsWellBelowAndFlowsWellAbove) {
 // A run interrupted inside the averaging window (after the change of angle of the stopping
 // protocol) and resumed on two threads ends bit for bit where the uninterrupted run ends.
 TEST(Incline, ResumeIsBitIdentical) {
-  const std::vector<std::string> sets{"incline.theta_start=26", "incline.t_start=2", "run.t_transient=3",
-                                      "run.t_average=5", "incline.stop_time=1", "run.sample_every=0.1",
+  const std::vector<std::string> sets{"incline.theta_start=26", "incline.t_start=2",   "run.t_transient=3",
+                                      "run.t_average=5",        "incline.stop_time=1", "run.sample_every=0.1",
                                       "measure.blocks=5"};
   const fs::path scene = scene_file("resume");
   const fs::path full = fresh_dir("incline_full"), part = fresh_dir("incline_part");

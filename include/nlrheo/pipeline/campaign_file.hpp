@@ -65,6 +65,12 @@ struct CampaignGroup {
   std::optional<ReferenceValues> paper;
   std::string note;
   std::vector<CampaignRun> runs;
+  /// The scene is a DEM incline ([scene] geometry = "incline"): a study (calibrate = false)
+  /// whose report brackets h_stop(theta) (pipeline/predict_incline.hpp).
+  bool incline = false;
+  /// Incline groups: calibration.json files of shear-cell calibrations (relative to the campaign
+  /// file) whose laws predict h_stop(theta).
+  std::vector<std::filesystem::path> predict_from;
 };
 
 struct Campaign {

@@ -5,6 +5,7 @@
 // Sample runs:
 //   nlrheo dem data/scenes/dem_shear_cell_frictional.toml -o run/
 //   nlrheo dem data/scenes/dem_tiny.toml --set walls.U_w=0.2 --threads 2 -o tiny/
+//   nlrheo dem data/scenes/dem_incline.toml --set incline.theta=18 -o incline/
 //   nlrheo dem --resume run/
 #include <chrono>
 #include <cmath>
@@ -68,8 +69,9 @@ Subcommand add_dem_command(CLI::App& app) {
   auto quiet = std::make_shared<bool>(false);
   CLI::App* sub = app.add_subcommand(
       "dem",
-      "2D DEM of the shear cell: prepare a packing, shear it to steady state, write time-averaged "
-      "profiles (profiles.csv), metadata (run.json), checkpoints and a plot");
+      "2D DEM of the shear cell (or, with [scene] geometry = \"incline\", of a layer down a rough "
+      "incline): prepare a packing, run it to steady state, write time-averaged profiles "
+      "(profiles.csv), metadata (run.json), checkpoints and a plot");
   sub->add_option("scene", *scene, "DEM scene file (TOML); not needed with --resume");
   sub->add_option("-o,--output", *output, "run folder (default with --resume: the resumed folder)");
   sub->add_option("--set", opt->overrides, "override a scene key, e.g. --set dem.N=500 (repeatable)")

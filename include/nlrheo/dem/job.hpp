@@ -1,5 +1,9 @@
 #pragma once
-/// `nlrheo dem`: prepare (or load) a packing, shear it to steady state, average profiles.
+/// `nlrheo dem`: prepare (or load) a packing, shear it to steady state, average profiles. The
+/// scene is the shear cell (shear_cell.hpp) or, with [scene] geometry = "incline", a layer down
+/// a rough incline (incline.hpp), whose profiles.csv adds I and I_err and whose run.json adds
+/// "geometry" and an "incline" section (flowing or stopped, flow rate, surface height, stress
+/// ratio against tan theta).
 ///
 /// Outputs in the run folder (created only after the scene is fully validated):
 ///   profiles.csv   z, phi, u_x, sigma_zz, sigma_xz, sigma_xx, Y, each with its standard error

@@ -107,4 +107,46 @@ TEST(DemInclineCli, InclineCampaignGroupsAreCheckedAndPlanned) {
   EXPECT_NE(bad_angle.err.find("incline.L_x"), std::string::npos) << bad_angle.err;
 }
 
+// An incline study end to end (short runs that still flow when they end): the rows, the
+// stopping brackets, and each law's continuum incline, whose flowing/static verdict must follow
+// the closed-form threshold h_stop = (pi/2) sqrt(nu / (tan(theta)/mu_c - 1)): at 18 deg the
+// frictional bulk_creep law (mu_c = 0.2494, nu = 6.26) has h_stop = 7.1 d, so a 5 d layer is
+// static in the model and a 10 d layer flows, while the local law (nu = 0) flows at both.
+TEST(DemInclineCli, PipelineStudyPredictsWithEachLaw) {
+  const std::string src = NLRHEO_SOURCE_DIR;
+  const fs::path c = scratch("c_study.toml");
+  std::ofstream(c) << "[campaign]\nset = [\"incline.L_x=8\", \"incline.theta=18\", \"incline.theta_start=27\", "
+                      "\"incline.t_start=2\", \"run.t_transient=3\", \"run.t_average=3\", \"incline.stop_time=1\", "
+                      "\"measure.blocks=3\", \"run.checkpoint_every=0\"]\n"
+                   << "[[group]]\nname = \"g\"\nscene = \"" << src << "/data/scenes/dem_incline.toml\"\n"
+                   << "predict_from = [\"" << src << "/data/calibration/frictional/calibration/calibration.json\"]\n"
+                   << "runs = [ { name = \"thin\", set = [\"incline.h=5\"] }, { name = \"thick\", set = [\"incline.h=10\"] } ]\n";
+  const fs::path out = scratch("incline-study");
+  fs::remove_all(out);
+  const RunResult r = run("pipeline " + c.string() + " -j 1 --no-plot -q -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(out / "pipeline.json"));
+  const auto& study = j["groups"][0]["study"];
+  ASSERT_EQ(study["kind"], "incline");
+  ASSERT_EQ(study["runs"].size(), 2u);
+  for (const auto& row : study["runs"]) EXPECT_TRUE(row["flowing"].get<bool>()) << row.dump();
+  ASSERT_EQ(study["velocity"].size(), 2u);
+  for (const auto& v : study["velocity"]) {
+    const double h = v["h"];
+    EXPECT_TRUE(fs::exists(out / "g" / "predictions" / (v["run"].get<std::string>() + ".csv")));
+    for (const auto& law : v["laws"]) {
+      if (law["estimator"] == "bulk_creep") {
+        EXPECT_EQ(law["status"], h < 7.1 ? "static" : "flowing") << h;
+      }
+      if (law["estimator"] == "local (nu = 0)") {
+        EXPECT_EQ(law["status"], "flowing") << h;
+      }
+    }
+  }
+  // No run stopped, so no thickness is bracketed; every law is still listed.
+  for (const auto& b : study["stopping"]["brackets"]) EXPECT_FALSE(b["bracketed"].get<bool>());
+  EXPECT_EQ(study["stopping"]["laws"].size(), 4u);  // three estimators of nu and the local law
+  EXPECT_NE(slurp(out / "report.md").find("Stopping angle per thickness"), std::string::npos);
+}
+
 }  // namespace

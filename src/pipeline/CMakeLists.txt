@@ -5,6 +5,7 @@ add_library(nlrheo_pipeline
   model_comparison.cpp
   pipeline.cpp
   predict.cpp
+  predict_incline.cpp
   report.cpp
 )
 add_library(nlrheo::pipeline ALIAS nlrheo_pipeline)

@@ -201,11 +201,7 @@ Solution1D solve_at_stress(const Scene& scene, const StressField1D& field) {
   if (!ngf_wall_imposes_flow(scene.bottom) && !ngf_wall_imposes_flow(scene.top)) {
     // The threshold operator -A^2 psi'' + (mu_s - mu) psi is mu_s (-nu psi'' + (1 - Y) psi)
     // with the mapped nu = A^2/mu_s and Y = mu/mu_s: the gradient model's Sturm count applies.
-    ThresholdProblem tp;
-    tp.Y = field.Y, tp.nu = scene.rheology.nu, tp.h = field.h, tp.r = field.r;
-    tp.bottom = scene.bottom.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
-    tp.top = scene.top.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
-    sol.lambda_min = lowest_eigenvalue(tp);
+    sol.lambda_min = lowest_eigenvalue(threshold_problem(field, scene));
     if (sol.lambda_min >= 0) {
       sol.status = FlowStatus::Static;
       sol.method = "eigenvalue";

@@ -120,11 +120,7 @@ Solution1D Solver1D::solve_at_fixed_stress(std::span<const double> s_guess) {
   }
 
   if (!imposes_flow(scene_.bottom) && !imposes_flow(scene_.top)) {
-    ThresholdProblem tp;
-    tp.Y = field_.Y, tp.nu = scene_.rheology.nu, tp.h = field_.h, tp.r = field_.r;
-    tp.bottom = scene_.bottom.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
-    tp.top = scene_.top.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
-    sol.lambda_min = lowest_eigenvalue(tp);
+    sol.lambda_min = lowest_eigenvalue(threshold_problem(field_, scene_));
     if (sol.lambda_min >= 0) {
       sol.status = FlowStatus::Static;
       sol.method = "eigenvalue";

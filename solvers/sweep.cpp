@@ -19,11 +19,7 @@ double flow_threshold_eigenvalue(const Scene& s) {
   };
   if (imposes(s.bottom) || imposes(s.top) || s.rheology.nu == 0) return SweepRow::kNaN();
   const StressField1D f = build_stress_field(s);
-  ThresholdProblem tp;
-  tp.Y = f.Y, tp.nu = s.rheology.nu, tp.h = f.h, tp.r = f.r;
-  tp.bottom = s.bottom.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
-  tp.top = s.top.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
-  return lowest_eigenvalue(tp);
+  return lowest_eigenvalue(threshold_problem(f, s));
 }
 
 namespace {

@@ -53,4 +53,12 @@ double lowest_eigenvalue(const ThresholdProblem& p) {
   return 0.5 * (lo + hi);
 }
 
+ThresholdProblem threshold_problem(const StressField1D& field, const Scene& scene) {
+  ThresholdProblem tp;
+  tp.Y = field.Y, tp.nu = scene.rheology.nu, tp.h = field.h, tp.r = field.r;
+  tp.bottom = scene.bottom.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
+  tp.top = scene.top.type == BoundaryType::Neumann ? ThresholdEnd::Neumann : ThresholdEnd::NoFlow;
+  return tp;
+}
+
 }  // namespace nlrheo

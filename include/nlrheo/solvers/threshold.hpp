@@ -12,6 +12,8 @@
 /// lambda_min to round-off.
 #include <span>
 
+#include "nlrheo/scene/scene.hpp"
+
 namespace nlrheo {
 
 enum class ThresholdEnd { Neumann, NoFlow };
@@ -29,5 +31,9 @@ std::size_t count_eigenvalues_below(const ThresholdProblem& p, double lambda);
 /// Lowest eigenvalue of A (dimensionless, as 1 - Y). For Neumann ends it lies in
 /// [min(1 - Y), max(1 - Y)]; no-flow ends raise it.
 double lowest_eigenvalue(const ThresholdProblem& p);
+
+/// The problem of a scene whose walls impose no flow: its field's Y, h and r, the scene's nu,
+/// and each wall Neumann or no-flow. It views `field`, which must outlive it.
+ThresholdProblem threshold_problem(const StressField1D& field, const Scene& scene);
 
 }  // namespace nlrheo

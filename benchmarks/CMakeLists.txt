@@ -1,3 +1,8 @@
+# Helpers the benchmarks share (timing, the machine-precision sinh fit, the solve breakdown).
+add_library(bench_support STATIC support/exact_sinh_fit.cpp support/solve_breakdown.cpp)
+target_include_directories(bench_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(bench_support PUBLIC nlrheo_solvers)
+
 # One executable per file, named after it.
 set(BENCH_SOURCES
   bench_2d_scaling.cpp
@@ -10,5 +15,5 @@ set(BENCH_SOURCES
 foreach(src IN LISTS BENCH_SOURCES)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE nlrheo_app nlrheo_solvers nlrheo_dem nlrheo_calibration)
+  target_link_libraries(${name} PRIVATE bench_support nlrheo_app nlrheo_solvers nlrheo_dem nlrheo_calibration)
 endforeach()

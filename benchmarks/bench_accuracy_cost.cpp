@@ -36,11 +36,9 @@
 //
 // Usage: bench_accuracy_cost [--quick] [--max-n N] [--budget SECONDS] [--fit-nodes N] [--scene FILE] [--out DIR]
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -53,6 +51,9 @@
 #include "nlrheo/solvers/newton1d.hpp"
 #include "nlrheo/solvers/report.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
+#include "support/exact_sinh_fit.hpp"
+#include "support/solve_breakdown.hpp"
+#include "support/timing.hpp"
 
 // From solvers/petsc_support.hpp (private; that header needs PETSc's include path, which the
 // benchmark targets do not get): initialises PETSc once, returns the seconds it took.
@@ -61,7 +62,12 @@ double ensure_initialized();
 }
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
+using nlrheo::bench::Clock;
+using nlrheo::bench::cpu_seconds;
+using nlrheo::bench::exact_sinh_ell;
+using nlrheo::bench::median;
+using nlrheo::bench::repeat;
+using nlrheo::bench::seconds_since;
 
 namespace {
 
@@ -127,7 +133,6 @@ nlrheo::Scene make_scene(const fs::path& file, const std::string& scheme, long n
 
 // The paper's sinh fit of u on every stride-th node, stride = (n - 1)/(n_fit - 1) (1 when n <= n_fit).
 // Also returns, in *exact, the machine-precision minimiser of the same problem (exact_sinh_ell).
-double exact_sinh_ell(const std::vector<double>& z, const std::vector<double>& u, double H);
 nlrheo::calibration::SinhFit fit_ell(const nlrheo::Solution1D& sol, double H, long n_fit,
                                      double* exact = nullptr) {
   const long n = static_cast<long>(sol.u.size());
@@ -136,77 +141,6 @@ nlrheo::calibration::SinhFit fit_ell(const nlrheo::Solution1D& sol, double H, lo
   for (std::size_t i = 0; i < sol.u.size(); i += stride) z.push_back(sol.field.z[i]), u.push_back(sol.u[i]);
   if (exact) *exact = exact_sinh_ell(z, u, H);
   return nlrheo::calibration::fit_sinh_profile(z, u, {}, H);
-}
-
-// The same least-squares problem solved to machine precision (independent of the product's
-// Levenberg-Marquardt, whose stall test leaves ~1e-10 relative in ell on this problem): gd is
-// eliminated in closed form at fixed c = H/(2 ell), chi2(c) = yy - xy^2/xx, and
-// d chi2/dc = 0 is bracketed by a log scan and bisected to the last bit. u(+-H/2) must be
-// nodes (they are on every grid of the ladder).
-double exact_sinh_ell(const std::vector<double>& z, const std::vector<double>& u, double H) {
-  const double h = H / 2, tol = 1e-9 * (z[1] - z[0]);
-  std::size_t ip = z.size(), im = z.size();
-  for (std::size_t i = 0; i < z.size(); ++i) {
-    if (std::fabs(z[i] - h) < tol) ip = i;
-    if (std::fabs(z[i] + h) < tol) im = i;
-  }
-  if (ip == z.size() || im == z.size()) throw std::runtime_error("exact_sinh_ell: +-H/2 must be nodes");
-  const double u_c = 0.5 * (u[ip] + u[im]), u_e = 0.5 * (u[ip] - u[im]);
-  std::vector<double> zeta, v;
-  double U = std::fabs(u_e);
-  for (std::size_t i = 0; i < z.size(); ++i)
-    if (std::fabs(z[i]) <= h + tol) U = std::max(U, std::fabs(u[i] - u_c));
-  for (std::size_t i = 0; i < z.size(); ++i)
-    if (std::fabs(z[i]) <= h + tol)
-      zeta.push_back(std::clamp(z[i] / h, -1.0, 1.0)), v.push_back((u[i] - u_c) / U);
-  const double ve = u_e / U;
-  auto parts = [&](double c, double& chi2, double& dchi2) {
-    const double sc = std::sinh(c), cc = std::cosh(c) / sc;
-    double xx = 0, xy = 0, yy = 0, dxx = 0, dxy = 0, dyy = 0;
-    for (std::size_t j = 0; j < zeta.size(); ++j) {
-      const double S = std::sinh(zeta[j] * c) / sc;
-      const double dS = zeta[j] * std::cosh(zeta[j] * c) / sc - S * cc;
-      const double x = zeta[j] - S, y = v[j] - ve * S, dx = -dS, dy = -ve * dS;
-      xx += x * x, xy += x * y, yy += y * y;
-      dxx += 2 * x * dx, dxy += x * dy + dx * y, dyy += 2 * y * dy;
-    }
-    chi2 = yy - xy * xy / xx;
-    dchi2 = dyy - 2 * xy * dxy / xx + xy * xy * dxx / (xx * xx);
-  };
-  const int n_scan = 120;
-  std::vector<double> cs(n_scan), chi(n_scan), dchi(n_scan);
-  int k = 0;
-  for (int i = 0; i < n_scan; ++i) {
-    cs[i] = std::exp(std::log(1e-2) + (std::log(5e2) - std::log(1e-2)) * i / (n_scan - 1));
-    parts(cs[i], chi[i], dchi[i]);
-    if (chi[i] < chi[k]) k = i;
-  }
-  double lo = cs[std::max(k - 1, 0)], hi = cs[std::min(k + 1, n_scan - 1)], c2, d;
-  parts(lo, c2, d);
-  const bool lo_negative = d < 0;
-  for (int it = 0; it < 200 && hi - lo > 4e-16 * hi; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    parts(mid, c2, d);
-    ((d < 0) == lo_negative ? lo : hi) = mid;
-  }
-  return h / (0.5 * (lo + hi));
-}
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-// CPU time of this process: less sensitive than wall time to other jobs on the machine.
-double cpu_seconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
 }
 
 struct Row {
@@ -233,84 +167,6 @@ void require_flowing(const nlrheo::Solution1D& sol, const std::string& what) {
     std::fprintf(stderr, "bench_accuracy_cost: %s did not converge: %s\n", what.c_str(), sol.message.c_str());
     std::exit(3);
   }
-}
-
-// Repeats `f` (returns seconds) until `budget` is spent, at least `min_reps` and at most
-// `max_reps` times; returns the samples.
-template <class F>
-std::vector<double> repeat(F&& f, double budget, int min_reps, int max_reps) {
-  std::vector<double> t;
-  double spent = 0;
-  while (static_cast<int>(t.size()) < max_reps && (static_cast<int>(t.size()) < min_reps || spent < budget)) {
-    t.push_back(f());
-    spent += t.back();
-  }
-  return t;
-}
-
-// Solves the tridiagonal system J x = rhs in place (Thomas algorithm, no pivoting; J is
-// diagonally dominant here). Only used to time what a bare tridiagonal Newton step costs.
-void thomas(const nlrheo::Tridiagonal& J, std::vector<double>& rhs, std::vector<double>& work) {
-  const std::size_t n = J.size();
-  work.resize(n);
-  double beta = J.diag[0];
-  rhs[0] /= beta;
-  for (std::size_t i = 1; i < n; ++i) {
-    work[i] = J.upper[i - 1] / beta;
-    beta = J.diag[i] - J.lower[i] * work[i];
-    rhs[i] = (rhs[i] - J.lower[i] * rhs[i - 1]) / beta;
-  }
-  for (std::size_t i = n - 1; i-- > 0;) rhs[i] -= work[i + 1] * rhs[i + 1];
-}
-
-struct Breakdown {
-  std::string scheme;
-  long n = 0;
-  int iterations = 0;
-  double construct = 0, guess = 0, newton_ctor = 0, newton_solve = 0;  // medians, seconds
-  double residual = 0, jacobian = 0, tridiagonal_solve = 0;            // one evaluation each
-};
-
-// Where the time of a cold solve goes, from the public pieces Solver1D is made of.
-Breakdown breakdown(const nlrheo::Scene& scene, const std::string& scheme, double budget) {
-  Breakdown b;
-  b.scheme = scheme;
-  b.n = scene.n;
-  auto timed = [&](auto&& f) {
-    auto samples = repeat(
-        [&]() {
-          const auto a = Clock::now();
-          f();
-          return seconds_since(a);
-        },
-        budget / 6, 5, 401);
-    return median(samples);
-  };
-  b.construct = timed([&]() { nlrheo::Solver1D s(scene); });
-  nlrheo::Solver1D solver(scene);
-  std::vector<double> guess;
-  b.guess = timed([&]() { guess = solver.initial_guess(); });
-  const nlrheo::NewtonOptions nopt{scene.solver.tolerance, scene.solver.max_iterations, false};
-  b.newton_ctor = timed([&]() { nlrheo::Newton1D nw(solver.discretization(), nopt); });
-  b.newton_solve = timed([&]() {
-                     nlrheo::Newton1D nw(solver.discretization(), nopt);
-                     std::vector<double> s = guess;
-                     b.iterations = nw.solve(s).iterations;
-                   }) -
-                   b.newton_ctor;
-  const auto& disc = solver.discretization();
-  std::vector<double> R(guess.size()), work;
-  nlrheo::Tridiagonal J(guess.size());
-  b.residual = timed([&]() { disc.residual(guess, R); });
-  b.jacobian = timed([&]() { disc.jacobian(guess, J); });
-  disc.jacobian(guess, J);
-  disc.residual(guess, R);
-  std::vector<double> x;
-  b.tridiagonal_solve = timed([&]() {
-    x = R;
-    thomas(J, x, work);
-  });
-  return b;
 }
 
 }  // namespace
@@ -453,12 +309,12 @@ int main(int argc, char** argv) try {
   }
 
   // ---- where the time goes ----------------------------------------------------------------
-  std::vector<Breakdown> parts;
+  std::vector<nlrheo::bench::Breakdown> parts;
   // (compact6 is left out: these pieces are a plain Newton solve, without its correction passes.)
   for (const std::string& scheme : {std::string("second_order"), std::string("compact4")})
     for (long n : ladder)
       if (n == 45 || n == 705 || n == 5633 || n == ladder.back())
-        parts.push_back(breakdown(make_scene(opt.scene, scheme, n), scheme, opt.budget));
+        parts.push_back(nlrheo::bench::breakdown(make_scene(opt.scene, scheme, n), scheme, opt.budget));
 
   // ---- how good is the reference? -------------------------------------------------------
   // (a) compact4 on the finest ladder grid vs the reference: bounds the reference error from
@@ -507,30 +363,7 @@ int main(int argc, char** argv) try {
                 p(rows[i - 1].err_ell_exact, rows[i].err_ell_exact));
   }
 
-  std::printf(
-      "\nwhere a cold solve's time goes (medians, microseconds; 'bare' = iterations x (residual + "
-      "Jacobian + Thomas solve) + one residual):\n");
-  std::printf("%-12s %7s %4s %10s %10s %10s %10s %10s %10s %10s %10s %9s\n", "scheme", "n", "it", "Solver1D",
-              "guess", "Newton1D", "SNESSolve", "residual", "Jacobian", "Thomas", "bare", "ns/pt/it");
-  for (const Breakdown& b : parts) {
-    const double bare = b.iterations * (b.residual + b.jacobian + b.tridiagonal_solve) + b.residual;
-    std::printf("%-12s %7ld %4d %10.1f %10.1f %10.1f %10.1f %10.2f %10.2f %10.2f %10.1f %9.0f\n",
-                b.scheme.c_str(), b.n, b.iterations, 1e6 * b.construct, 1e6 * b.guess, 1e6 * b.newton_ctor,
-                1e6 * b.newton_solve, 1e6 * b.residual, 1e6 * b.jacobian, 1e6 * b.tridiagonal_solve,
-                1e6 * bare, 1e9 * b.newton_solve / (static_cast<double>(b.n) * std::max(b.iterations, 1)));
-  }
-  {
-    std::ofstream f(opt.out / "accuracy_cost_breakdown.csv");
-    f << "scheme,n,newton_iterations,t_solver1d_construct_s,t_initial_guess_s,t_newton1d_construct_s,"
-         "t_newton_solve_s,t_residual_s,t_jacobian_s,t_thomas_s\n";
-    char buf[512];
-    for (const Breakdown& b : parts) {
-      std::snprintf(buf, sizeof buf, "%s,%ld,%d,%.4e,%.4e,%.4e,%.4e,%.4e,%.4e,%.4e\n", b.scheme.c_str(), b.n,
-                    b.iterations, b.construct, b.guess, b.newton_ctor, b.newton_solve, b.residual, b.jacobian,
-                    b.tridiagonal_solve);
-      f << buf;
-    }
-  }
+  nlrheo::bench::report_breakdowns(parts, opt.out);
 
   {
     std::ofstream f(opt.out / "accuracy_cost.csv");

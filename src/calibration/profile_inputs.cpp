@@ -148,19 +148,19 @@ ProfileData read_with_metadata(const fs::path& data, const fs::path& meta) {
   p.format = r.get_choice("format", {"lammps", "csv"}, is_csv ? "csv" : "lammps");
   const bool lammps = p.format == "lammps";
   p.tau = std::fabs(r.get_double("tau"));
-  p.tau_err = r.non_negative("tau_err", r.get_double("tau_err", 0.0));
-  p.P_b = r.positive("P_b", r.get_double("P_b"));
-  p.P_b_err = r.non_negative("P_b_err", r.get_double("P_b_err", 0.0));
-  p.H = r.positive("H", r.get_double("H"));
-  p.Delta = r.non_negative("Delta", r.get_double("Delta"));
-  p.d = r.positive("d", r.get_double("d", 1.0));
-  p.rho = r.positive("rho", r.get_double("rho", 1.0));
+  p.tau_err = r.get("tau_err", 0.0, rules::non_negative);
+  p.P_b = r.get("P_b", rules::positive);
+  p.P_b_err = r.get("P_b_err", 0.0, rules::non_negative);
+  p.H = r.get("H", rules::positive);
+  p.Delta = r.get("Delta", rules::non_negative);
+  p.d = r.get("d", 1.0, rules::positive);
+  p.rho = r.get("rho", 1.0, rules::positive);
   const std::string zc = r.get_string("z_column", lammps ? "Coord1" : "z");
   const std::string uc = r.get_string("velocity_column", lammps ? "vx" : "u_x");
   const std::string ec = lammps ? std::string() : r.get_string("velocity_error_column", "");
   const std::string pc = r.get_string("pressure_column", "");
   if (r.has("P_w")) {
-    p.P_w = r.positive("P_w", r.get_double("P_w"));
+    p.P_w = r.get("P_w", rules::positive);
     if (p.P_w > p.P_b)
       r.fail("P_w", fmt::format("must be <= P_b = {} (the buffers raise P towards the bulk)", p.P_b));
   }

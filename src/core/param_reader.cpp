@@ -252,13 +252,19 @@ double ParamReader::get(std::string_view key, NumberRule rule) {
   return v;
 }
 
-double ParamReader::positive(std::string_view key, double value) const {
-  if (!(value > 0)) fail(key, "must be > 0");
-  return value;
+double ParamReader::get(std::string_view key, double fallback, NumberRule rule, const Range& range) {
+  return in_range(key, get(key, fallback, rule), range);
 }
 
-double ParamReader::non_negative(std::string_view key, double value) const {
-  if (!(value >= 0)) fail(key, "must be >= 0");
+double ParamReader::get(std::string_view key, NumberRule rule, const Range& range) {
+  return in_range(key, get(key, rule), range);
+}
+
+double ParamReader::get(std::string_view key, const Range& range) { return in_range(key, get_double(key), range); }
+
+double ParamReader::in_range(std::string_view key, double value, const Range& range) const {
+  if (!(value >= range.lo && value <= range.hi))
+    fail(key, fmt::format("must be in [{:g}, {:g}] ({})", range.lo, range.hi, range.why));
   return value;
 }
 

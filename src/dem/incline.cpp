@@ -7,7 +7,7 @@
 
 #include <fmt/format.h>
 
-#include "nlrheo/scene/value_ranges.hpp"
+#include "nlrheo/core/value_ranges.hpp"
 #include "scene_keys.hpp"
 
 namespace nlrheo::dem {
@@ -38,7 +38,7 @@ InclineScene read_incline_scene(ParamReader& p) {
   ShearCellScene& g = s.grains;
   read_grain_keys(p, g);
   s.theta = angle(p, "incline.theta");
-  s.L_x = in_range(p, "incline.L_x", p.positive("incline.L_x", p.get_double("incline.L_x")), ranges::kLength);
+  s.L_x = p.get("incline.L_x", rules::positive, ranges::kLength);
   if (s.L_x < kMinLx)
     p.fail("incline.L_x", fmt::format("must be >= {:g} d (the neighbour list's period)", kMinLx));
   const double area = mean_grain_area(g.polydispersity);
@@ -62,13 +62,10 @@ InclineScene read_incline_scene(ParamReader& p) {
   s.theta_start = s.theta;
   if (p.has("incline.theta_start")) {
     s.theta_start = angle(p, "incline.theta_start");
-    s.t_start = in_range(p, "incline.t_start", p.positive("incline.t_start", p.get_double("incline.t_start")),
-                         ranges::kDuration);
+    s.t_start = p.get("incline.t_start", rules::positive, ranges::kDuration);
   }
-  s.stop_ke = p.positive("incline.stop_ke", p.get_double("incline.stop_ke", s.stop_ke));
-  s.stop_time = in_range(p, "incline.stop_time",
-                         p.positive("incline.stop_time", p.get_double("incline.stop_time", s.stop_time)),
-                         ranges::kDuration);
+  s.stop_ke = p.get("incline.stop_ke", s.stop_ke, rules::positive);
+  s.stop_time = p.get("incline.stop_time", s.stop_time, rules::positive, ranges::kDuration);
 
   // The geometry in the shear cell's terms: a "cell" of height h above the base, the base its
   // bottom wall, the stiffness scale P = rho g h.

@@ -10,7 +10,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/dem/walls.hpp"
 #include "nlrheo/rheology/paper_materials.hpp"
-#include "nlrheo/scene/value_ranges.hpp"
+#include "nlrheo/core/value_ranges.hpp"
 #include "scene_keys.hpp"
 
 namespace nlrheo::dem {
@@ -72,12 +72,10 @@ void sort_for_locality(State& s) {
 // The key groups the shear cell and the incline share (scene_keys.hpp), read in the shear
 // cell's order.
 void read_grain_keys(ParamReader& p, ShearCellScene& s) {
-  s.mu_p = in_range(p, "dem.mu_p", p.non_negative("dem.mu_p", p.get_double("dem.mu_p", s.mu_p)),
-                    ranges::kGrainFriction);
+  s.mu_p = p.get("dem.mu_p", s.mu_p, rules::non_negative, ranges::kGrainFriction);
   s.e = p.get_double("dem.e", s.e);
   if (!(s.e > 0 && s.e <= 1)) p.fail("dem.e", "must be in (0, 1]");
-  s.damp_t = in_range(p, "dem.damp_t", p.non_negative("dem.damp_t", p.get_double("dem.damp_t", s.damp_t)),
-                      ranges::kTangentialDamping);
+  s.damp_t = p.get("dem.damp_t", s.damp_t, rules::non_negative, ranges::kTangentialDamping);
   if (s.damp_t > 0 && s.mu_p == 0)
     p.fail("dem.damp_t", "must be 0 with dem.mu_p = 0 (frictionless grains have no tangential force)");
   // Read only when given, so scenes (and run.json files) without it stay as they were.
@@ -87,16 +85,15 @@ void read_grain_keys(ParamReader& p, ShearCellScene& s) {
       p.fail("dem.polydispersity", "must be in [0, 0.4] (diameters uniform in [1 - w, 1 + w] d)");
   }
   s.kn_over_P =
-      in_range(p, "dem.kn_over_P", p.positive("dem.kn_over_P", p.get_double("dem.kn_over_P", s.kn_over_P)),
-               ranges::kStiffness);
+      p.get("dem.kn_over_P", s.kn_over_P, rules::positive, ranges::kStiffness);
   if (p.has("dem.dt") && p.has("dem.n_c")) p.fail("dem.dt", "give either dem.dt or dem.n_c, not both");
   if (p.has("dem.dt")) {
-    s.dt = p.positive("dem.dt", p.get_double("dem.dt"));
+    s.dt = p.get("dem.dt", rules::positive);
   } else {
     s.n_c = p.get_double("dem.n_c", s.n_c);
     if (!(s.n_c >= kMinStepsPerContact))
       p.fail("dem.n_c", fmt::format("must be >= {} (steps per contact time)", kMinStepsPerContact));
-    in_range(p, "dem.n_c", s.n_c, ranges::kStepsPerContact);
+    p.in_range("dem.n_c", s.n_c, ranges::kStepsPerContact);
   }
   const long long seed = p.get_int("dem.seed", 1);
   if (seed < 0) p.fail("dem.seed", "must be >= 0");
@@ -169,9 +166,9 @@ void read_roughness_key(ParamReader& p, ShearCellScene& s) {
 }
 
 void read_run_measure_keys(ParamReader& p, ShearCellScene& s) {
-  auto duration = [&](const char* key, double v) { return in_range(p, key, v, ranges::kDuration); };
+  auto duration = [&](const char* key, double v) { return p.in_range(key, v, ranges::kDuration); };
   s.t_transient = duration("run.t_transient",
-                           p.non_negative("run.t_transient", p.get_double("run.t_transient", s.t_transient)));
+                           p.get("run.t_transient", s.t_transient, rules::non_negative));
   if (p.has("run.steps")) {
     if (p.has("run.t_average")) p.fail("run.steps", "give either run.steps or run.t_average, not both");
     s.steps = p.get_int("run.steps");
@@ -179,17 +176,17 @@ void read_run_measure_keys(ParamReader& p, ShearCellScene& s) {
     s.t_average = 0;
   } else {
     s.t_average =
-        duration("run.t_average", p.positive("run.t_average", p.get_double("run.t_average", s.t_average)));
+        duration("run.t_average", p.get("run.t_average", s.t_average, rules::positive));
   }
   s.sample_every = duration("run.sample_every",
-                            p.positive("run.sample_every", p.get_double("run.sample_every", s.sample_every)));
+                            p.get("run.sample_every", s.sample_every, rules::positive));
   s.checkpoint_every = duration(
       "run.checkpoint_every",
-      p.non_negative("run.checkpoint_every", p.get_double("run.checkpoint_every", s.checkpoint_every)));
+      p.get("run.checkpoint_every", s.checkpoint_every, rules::non_negative));
 
-  s.bin = p.positive("measure.bin", p.get_double("measure.bin", s.bin));
+  s.bin = p.get("measure.bin", s.bin, rules::positive);
   if (s.bin > 0.5) p.fail("measure.bin", "must be <= 0.5 (half a grain diameter)");
-  in_range(p, "measure.bin", s.bin, ranges::kBin);
+  p.in_range("measure.bin", s.bin, ranges::kBin);
   const long long blocks = p.get_int("measure.blocks", s.blocks);
   if (blocks < 2 || blocks > 10000) p.fail("measure.blocks", "must be in [2, 10000]");
   s.blocks = static_cast<int>(blocks);
@@ -200,8 +197,7 @@ void read_run_measure_keys(ParamReader& p, ShearCellScene& s) {
            fmt::format("required with dem.mu_p = {:g}: the default, the paper's mu_c, exists for "
                        "dem.mu_p = 0 and 0.4 only",
                        s.mu_p));
-  s.mu_c =
-      p.positive("measure.mu_c", paper ? p.get_double("measure.mu_c", *paper) : p.get_double("measure.mu_c"));
+  s.mu_c = paper ? p.get("measure.mu_c", *paper, rules::positive) : p.get("measure.mu_c", rules::positive);
   // Read only when given, so scenes (and run.json files) without it stay as they were.
   if (p.has("measure.wall_series")) s.wall_series = p.get_bool("measure.wall_series", false);
 }
@@ -210,9 +206,8 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   ShearCellScene s;
   read_grain_keys(p, s);
 
-  s.H = in_range(p, "cell.H", p.positive("cell.H", p.get_double("cell.H", s.H)), ranges::kLength);
-  s.Delta = in_range(p, "cell.Delta", p.non_negative("cell.Delta", p.get_double("cell.Delta", s.Delta)),
-                     ranges::kLength);
+  s.H = p.get("cell.H", s.H, rules::positive, ranges::kLength);
+  s.Delta = p.get("cell.Delta", s.Delta, rules::non_negative, ranges::kLength);
   if (!(2 * s.half_gap() >= 3)) p.fail("cell.H", "H + 2 Delta must be >= 3 d");
 
   const bool from_file = p.has("init.lammps_data");
@@ -224,7 +219,7 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
     s.N = 0;
   } else if (p.has("cell.L_x")) {
     if (p.has("dem.N")) p.fail("cell.L_x", "give either cell.L_x or dem.N, not both");
-    s.L_x = in_range(p, "cell.L_x", p.positive("cell.L_x", p.get_double("cell.L_x")), ranges::kLength);
+    s.L_x = p.get("cell.L_x", rules::positive, ranges::kLength);
     const double n = kPhiEstimate * s.L_x * 2 * s.half_gap() / mean_grain_area(s.polydispersity);
     if (n > 1e8) p.fail("cell.L_x", fmt::format("box holds {:.3g} grains: at most 1e8 (as dem.N)", n));
     s.N = std::llround(n);
@@ -239,12 +234,12 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   if (!has_u && !has_tau) p.fail("walls.U_w", "required key is missing (give walls.U_w or walls.tau)");
   if (has_u) {
     s.mode = WallMode::kVelocity;
-    s.U_w = in_range(p, "walls.U_w", p.get_double("walls.U_w"), ranges::kWallVelocity);
+    s.U_w = p.get("walls.U_w", ranges::kWallVelocity);
   } else {
     s.mode = WallMode::kStress;
     s.tau = p.get_double("walls.tau");
   }
-  s.P_w = in_range(p, "walls.P_w", p.positive("walls.P_w", p.get_double("walls.P_w", s.P_w)), ranges::kScale);
+  s.P_w = p.get("walls.P_w", s.P_w, rules::positive, ranges::kScale);
   check_dt_bound(p, s);
   read_base_shape_keys(p, s, from_file);
   // Read only when given, so scenes (and run.json files) without it stay as they were.
@@ -258,7 +253,7 @@ ShearCellScene read_shear_cell_scene(ParamReader& p, const std::filesystem::path
   read_roughness_key(p, s);
   if (s.mode == WallMode::kStress && !(std::fabs(s.tau) < 10 * s.P_w))
     p.fail("walls.tau", "must satisfy |tau| < 10 P_w (grains cannot hold a larger stress ratio)");
-  s.g = p.non_negative("buffer.g", p.get_double("buffer.g", s.g));
+  s.g = p.get("buffer.g", s.g, rules::non_negative);
   if (s.g > ranges::kMaxBufferForcing * s.P_w)
     p.fail("buffer.g",
            fmt::format("must be <= {:g} walls.P_w = {:g} (the buffers raise P by ~1.8 g: beyond, the bulk "

@@ -6,7 +6,7 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/param_reader.hpp"
-#include "nlrheo/scene/value_ranges.hpp"
+#include "nlrheo/core/value_ranges.hpp"
 
 namespace nlrheo {
 
@@ -82,9 +82,9 @@ Rheology read_ngf(ParamReader& p) {
   for (const char* key : kGradientOnly)
     if (p.has(key)) p.fail(key, "is a key of the gradient model; not used with rheology.model = \"ngf\"");
   NgfParams g;
-  g.A = in_range(p, "rheology.A", p.positive("rheology.A", p.get_double("rheology.A")), kNgfA);
-  g.mu_s = in_range(p, "rheology.mu_s", p.positive("rheology.mu_s", p.get_double("rheology.mu_s")), kFriction);
-  g.b = in_range(p, "rheology.b", p.positive("rheology.b", p.get_double("rheology.b")), kNgfB);
+  g.A = p.get("rheology.A", rules::positive, kNgfA);
+  g.mu_s = p.get("rheology.mu_s", rules::positive, kFriction);
+  g.b = p.get("rheology.b", rules::positive, kNgfB);
   return ngf_rheology(g);
 }
 }  // namespace
@@ -99,21 +99,20 @@ Rheology read_rheology(ParamReader& p) {
   const std::string law = p.get_choice("rheology.law", {"power", "jop"}, std::string("power"));
   if (law == "power") {
     PowerLaw l{};
-    l.mu_c = p.positive("rheology.mu_c", p.get_double("rheology.mu_c"));
-    l.b = p.positive("rheology.b", p.get_double("rheology.b"));
-    l.alpha = in_range(p, "rheology.alpha", p.positive("rheology.alpha", p.get_double("rheology.alpha")),
-                       ranges::kAlpha);
+    l.mu_c = p.get("rheology.mu_c", rules::positive);
+    l.b = p.get("rheology.b", rules::positive);
+    l.alpha = p.get("rheology.alpha", rules::positive, ranges::kAlpha);
     r.law = l;
   } else {
     JopLaw l{};
-    l.mu_s = p.positive("rheology.mu_s", p.get_double("rheology.mu_s"));
+    l.mu_s = p.get("rheology.mu_s", rules::positive);
     l.mu_2 = p.get_double("rheology.mu_2");
     if (!(l.mu_2 > l.mu_s)) p.fail("rheology.mu_2", fmt::format("must be > rheology.mu_s = {}", l.mu_s));
-    l.I_0 = p.positive("rheology.I_0", p.get_double("rheology.I_0"));
+    l.I_0 = p.get("rheology.I_0", rules::positive);
     r.law = l;
   }
-  r.nu = p.non_negative("rheology.nu", p.get_double("rheology.nu"));
-  if (r.nu != 0) in_range(p, "rheology.nu", r.nu, ranges::kNu);
+  r.nu = p.get("rheology.nu", rules::non_negative);
+  if (r.nu != 0) p.in_range("rheology.nu", r.nu, ranges::kNu);
   return r;
 }
 

@@ -2,7 +2,7 @@
 
 #include "nlrheo/scene/geometry.hpp"
 #include "nlrheo/core/param_reader.hpp"
-#include "nlrheo/scene/value_ranges.hpp"
+#include "nlrheo/core/value_ranges.hpp"
 
 namespace nlrheo {
 
@@ -11,7 +11,7 @@ double GeometryReader::number(const char* name, std::optional<double> fallback, 
                               const Range& range) {
   const std::string k = key(name);
   const NumberRule& sign = allow_zero ? rules::non_negative : rules::positive;
-  return in_range(p_, k, fallback ? p_.get(k, *fallback, sign) : p_.get(k, sign), range);
+  return fallback ? p_.get(k, *fallback, sign, range) : p_.get(k, sign, range);
 }
 
 double GeometryReader::length(const char* name, std::optional<double> fallback, bool allow_zero) {
@@ -29,9 +29,9 @@ void GeometryReader::stress_or_velocity(const char* stress_name, const char* vel
     p_.fail(has_Y ? U_key : Y_key,
             fmt::format("give exactly one of {} (stress control) and {} (velocity control)", Y_key, U_key));
   if (has_Y) {
-    Y = p_.positive(Y_key, p_.get_double(Y_key));
+    Y = p_.get(Y_key, rules::positive);
   } else {
-    U_target_ = in_range(p_, U_key, p_.positive(U_key, p_.get_double(U_key)), ranges::kScale);
+    U_target_ = p_.get(U_key, rules::positive, ranges::kScale);
     Y = 1.2;  // a seed for the stress search
   }
 }

@@ -69,16 +69,16 @@ BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const s
     p.fail(prefix + ".g", "is an NGF wall value (fluidity); needs rheology.model = \"ngf\"");
   if (type == "dirichlet" && ngf) {
     bc.type = BoundaryType::Dirichlet;
-    bc.g = p.non_negative(prefix + ".g", fallback == "dirichlet" ? p.get_double(prefix + ".g", 0.0)
-                                                                 : p.get_double(prefix + ".g"));
+    bc.g = fallback == "dirichlet" ? p.get(prefix + ".g", 0.0, rules::non_negative)
+                                   : p.get(prefix + ".g", rules::non_negative);
   } else if (type == "dirichlet") {
     bc.type = BoundaryType::Dirichlet;
     // I = 0 is a no-flow wall (the incline's rough base is the default one).
-    bc.I = p.non_negative(prefix + ".I", fallback == "dirichlet" ? p.get_double(prefix + ".I", 0.0)
-                                                                 : p.get_double(prefix + ".I"));
+    bc.I = fallback == "dirichlet" ? p.get(prefix + ".I", 0.0, rules::non_negative)
+                                   : p.get(prefix + ".I", rules::non_negative);
   } else if (type == "local") {
     bc.type = BoundaryType::Local;
-    bc.factor = p.positive(prefix + ".factor", p.get_double(prefix + ".factor", 1.0));
+    bc.factor = p.get(prefix + ".factor", 1.0, rules::positive);
   } else {
     bc.type = BoundaryType::Neumann;
   }
@@ -150,7 +150,7 @@ Scene read_scene(ParamReader& p) {
                        scheme));
   // compact6's correction uses six-point one-sided stencils at the walls.
   if (o.scheme == Scheme::Compact6 && s.n < 7) p.fail("grid.n", "must be >= 7 for \"compact6\"");
-  o.tolerance = p.positive("solver.tolerance", p.get_double("solver.tolerance", o.tolerance));
+  o.tolerance = p.get("solver.tolerance", o.tolerance, rules::positive);
   const long long it = p.get_int("solver.max_iterations", o.max_iterations);
   if (it < 1 || it > 10000) p.fail("solver.max_iterations", "must be in [1, 10000]");
   o.max_iterations = static_cast<int>(it);

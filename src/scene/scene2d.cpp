@@ -12,7 +12,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/core/param_reader.hpp"
-#include "nlrheo/scene/value_ranges.hpp"
+#include "nlrheo/core/value_ranges.hpp"
 
 namespace nlrheo {
 
@@ -192,8 +192,8 @@ Scene2D read_scene2d(ParamReader& p) {
   const double mu_c = critical_friction(s.rheology.law);
   const double mu_max = max_friction(s.rheology.law);
   auto& f = s.field;
-  f.L_x = in_range(p, "field2d.L_x", p.positive("field2d.L_x", p.get_double("field2d.L_x")), ranges::kLength);
-  f.L_z = in_range(p, "field2d.L_z", p.positive("field2d.L_z", p.get_double("field2d.L_z")), ranges::kLength);
+  f.L_x = p.get("field2d.L_x", rules::positive, ranges::kLength);
+  f.L_z = p.get("field2d.L_z", rules::positive, ranges::kLength);
   for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top})
     s.sides[static_cast<int>(side)] = read_side(p, side);
 
@@ -342,7 +342,7 @@ Scene2D read_scene2d(ParamReader& p) {
 
   // ---- solver -------------------------------------------------------------------------------
   auto& o = s.solver;
-  o.tolerance = p.positive("solver.tolerance", p.get_double("solver.tolerance", o.tolerance));
+  o.tolerance = p.get("solver.tolerance", o.tolerance, rules::positive);
   const long long it = p.get_int("solver.max_iterations", o.max_iterations);
   if (it < 1 || it > 10000) p.fail("solver.max_iterations", "must be in [1, 10000]");
   o.max_iterations = static_cast<int>(it);

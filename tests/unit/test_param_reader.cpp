@@ -1,4 +1,6 @@
 // The scene reader: typos never silently switch physics off; every message names key, value, rule.
+#include <tuple>
+
 #include <gtest/gtest.h>
 
 #include "nlrheo/core/error.hpp"
@@ -114,6 +116,37 @@ TEST(ParamReader, PhysicalRangesNameTheBoundAndWhy) {
   EXPECT_NE(error_of(kGood, {"rheology.alpha=0"}).find("rheology.alpha = 0: must be > 0"), std::string::npos);
   EXPECT_EQ(error_of(kGood, {"rheology.nu=0"}), "");
   EXPECT_EQ(error_of(kGood, {"rheology.alpha=10", "cell.H=1e6", "grid.n=400001"}), "");
+}
+
+// The typed read names its key once: the sign rule first, then the range, each with its message;
+// a default is recorded as the value used; a required key is required.
+TEST(ParamReader, TypedReadChecksRuleThenRangeAndRecordsTheValue) {
+  constexpr Range kSmall{0, 2, "a test range"};
+  auto read = [&](const std::string& toml) {
+    ParamReader p = ParamReader::from_string(toml, "t.toml");
+    const double a = p.get("s.a", 1.5, rules::positive, kSmall);
+    const double b = p.get("s.b", rules::non_negative, kSmall);
+    const double c = p.get("s.c", kSmall);
+    return std::tuple{a, b, c, p.resolved()};
+  };
+  auto message = [&](const std::string& toml) {
+    try {
+      (void)read(toml);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const auto [a, b, c, resolved] = read("[s]\nb = 0\nc = 1\n");
+  EXPECT_EQ(a, 1.5);
+  EXPECT_EQ(b, 0.0);
+  EXPECT_EQ(c, 1.0);
+  EXPECT_EQ(resolved.at("s").at("a").get<double>(), 1.5);
+  EXPECT_NE(message("[s]\nb = 0\nc = 5\n").find("s.c = 5: must be in [0, 2] (a test range)"), std::string::npos);
+  EXPECT_NE(message("[s]\na = -3\nb = 0\nc = 1\n").find("s.a = -3: must be > 0"), std::string::npos);
+  EXPECT_NE(message("[s]\na = 3\nb = 0\nc = 1\n").find("s.a = 3: must be in [0, 2]"), std::string::npos);
+  EXPECT_NE(message("[s]\nb = -1\nc = 1\n").find("s.b = -1: must be >= 0"), std::string::npos);
+  EXPECT_NE(message("[s]\nc = 1\n").find("s.b"), std::string::npos) << "s.b is required";
 }
 
 }  // namespace

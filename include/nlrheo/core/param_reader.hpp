@@ -29,6 +29,13 @@ inline constexpr NumberRule positive{+[](double v) { return v > 0; }, "must be >
 inline constexpr NumberRule non_negative{+[](double v) { return v >= 0; }, "must be >= 0"};
 }  // namespace rules
 
+/// A closed interval [lo, hi] a number must lie in, and the reason for it, which the message
+/// gives (the ranges of the scene's numbers: core/value_ranges.hpp).
+struct Range {
+  double lo, hi;
+  std::string_view why;
+};
+
 class ParamReader {
  public:
   /// Parses a TOML file. Missing file or syntax error: InputError.
@@ -64,11 +71,17 @@ class ParamReader {
   /// A number and its rule, the key named once: `p.get("dem.mu_p", 0.4, rules::non_negative)`.
   double get(std::string_view key, double fallback, NumberRule rule);
   double get(std::string_view key, NumberRule rule);  ///< required
+  /// The same with a physical range checked after the rule ("must be > 0" stays the first
+  /// message): `p.get("cell.H", 45.0, rules::positive, ranges::kLength)`.
+  double get(std::string_view key, double fallback, NumberRule rule, const Range& range);
+  double get(std::string_view key, NumberRule rule, const Range& range);  ///< required
+  double get(std::string_view key, const Range& range);                   ///< required, range only
 
   /// Validation helpers: throw InputError "`key` = value: rule".
   [[noreturn]] void fail(std::string_view key, std::string_view rule) const;
-  double positive(std::string_view key, double value) const;      ///< value > 0
-  double non_negative(std::string_view key, double value) const;  ///< value >= 0
+  /// `value` if it lies in `range`, else InputError "key = value: must be in [lo, hi] (why)":
+  /// for numbers computed from what was read (an integer, a sum).
+  double in_range(std::string_view key, double value, const Range& range) const;
 
   /// Throws InputError for the first key present in the scene that was never read.
   void finish() const;

@@ -3,7 +3,7 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/param_reader.hpp"
-#include "nlrheo/scene/value_ranges.hpp"
+#include "nlrheo/core/value_ranges.hpp"
 
 namespace nlrheo {
 
@@ -12,7 +12,7 @@ void AnnulusParams::read(GeometryReader& r) {
   R_i = r.length("R_i");
   R_o = p.get_double("annulus.R_o");
   if (!(R_o > R_i)) r.fail("R_o", fmt::format("must be > annulus.R_i = {}", R_i));
-  in_range(p, "annulus.R_o", R_o, ranges::kLength);
+  p.in_range("annulus.R_o", R_o, ranges::kLength);
   P = r.scale("P", P);
   r.stress_or_velocity("Y_i", "U_i", Y_i);
   if (!r.velocity_control()) r.below_mu_max("Y_i", Y_i * r.mu_c());

@@ -9,26 +9,9 @@
 /// gives up or a run that never ends, instead of a message naming the key. They are wide: every
 /// committed scene and campaign sits two or more decades inside them.
 /// Units as everywhere: d = rho = 1, stresses in the scene's pressure unit, time d sqrt(rho/P).
-#include <string_view>
-
-#include <fmt/format.h>
-
 #include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo {
-
-/// A closed interval [lo, hi] and the reason for it, which the message gives.
-struct Range {
-  double lo, hi;
-  std::string_view why;
-};
-
-/// `value` if it lies in `r`, else InputError "key = value: must be in [lo, hi] (why) (where)".
-inline double in_range(const ParamReader& p, std::string_view key, double value, const Range& r) {
-  if (!(value >= r.lo && value <= r.hi))
-    p.fail(key, fmt::format("must be in [{:g}, {:g}] ({})", r.lo, r.hi, r.why));
-  return value;
-}
 
 namespace ranges {
 

@@ -109,3 +109,7 @@ add_test(NAME python.pytest
   COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
 set_tests_properties(python.pytest PROPERTIES LABELS python
   ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;NLRHEO_SOURCE_DIR=${CMAKE_SOURCE_DIR};NLRHEO_BINARY=$<TARGET_FILE:nlrheo>")
+
+# The library layers (docs/architecture.md): no file includes a header of a layer above its own.
+add_test(NAME unit.layers COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/unit/check_layers.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(unit.layers PROPERTIES LABELS unit)

@@ -68,17 +68,29 @@ nlohmann::json resolve_scene(const CampaignGroup& g, const CampaignRun& r, doubl
   return reader.resolved();
 }
 
+// True when `key` ("section.key") may be absent on one side only because it was added after the
+// run was made, and the other side gives it the value such runs had (dem::kKeysAddedLater).
+bool absent_means(const std::string& key, const nlohmann::json& value) {
+  for (const auto& k : dem::kKeysAddedLater)
+    if (key == k.key && value.is_number() && value.get<double>() == k.value) return true;
+  return false;
+}
+
 // First key where two resolved scenes differ, "section.key: a -> b".
 std::string first_difference(const nlohmann::json& a, const nlohmann::json& b,
                              const std::string& prefix = "") {
   if (a.is_object() && b.is_object()) {
     for (const auto& [k, v] : a.items()) {
-      if (!b.contains(k)) return fmt::format("{}{}: {} -> (absent)", prefix, k, v.dump());
+      if (!b.contains(k)) {
+        if (absent_means(prefix + k, v)) continue;
+        return fmt::format("{}{}: {} -> (absent)", prefix, k, v.dump());
+      }
       const std::string d = first_difference(v, b.at(k), prefix + k + ".");
       if (!d.empty()) return d;
     }
     for (const auto& [k, v] : b.items())
-      if (!a.contains(k)) return fmt::format("{}{}: (absent) -> {}", prefix, k, v.dump());
+      if (!a.contains(k) && !absent_means(prefix + k, v))
+        return fmt::format("{}{}: (absent) -> {}", prefix, k, v.dump());
     return {};
   }
   if (a == b) return {};

@@ -212,6 +212,39 @@ TEST(Pipeline, StudyCampaignRunsReusesAndRefusesAChangedScene) {
   EXPECT_EQ(read(out / "study/kn1e3/run.json"), run_json);
 }
 
+// A run made before dem.damp_t existed has no such key in its run.json: it ran without a
+// tangential dashpot, which is damp_t = 0, the default, so it is reused (the committed paper
+// campaign's runs are such runs). Any other value is another scene and is refused.
+TEST(Pipeline, RunWithoutAKeyAddedLaterIsReusedAsItsDefault) {
+  const fs::path out = fresh_dir("added_later");
+  PipelineOptions o;
+  o.campaign = read_campaign_text(tiny_study(), "c.toml", ".");
+  o.out = out;
+  o.plot = false;
+  o.jobs = 2;
+  ASSERT_TRUE(run_pipeline(o).completed);
+  const fs::path run_json = out / "study/kn1e3/run.json";
+  auto rewrite = [&](auto&& edit) {
+    nlohmann::json j = nlohmann::json::parse(read(run_json));
+    edit(j.at("scene").at("dem"));
+    std::ofstream(run_json) << j.dump(2);
+  };
+  ASSERT_EQ(nlohmann::json::parse(read(run_json)).at("scene").at("dem").at("damp_t").get<double>(), 0.0);
+  rewrite([](nlohmann::json& dem) { dem.erase("damp_t"); });
+  const PipelineResult again = run_pipeline(o);
+  EXPECT_TRUE(again.completed);
+  EXPECT_EQ(again.runs_reused, 2);
+  EXPECT_EQ(again.runs_done, 0);
+
+  rewrite([](nlohmann::json& dem) { dem["damp_t"] = 0.5; });
+  try {
+    (void)run_pipeline(o);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("dem.damp_t: 0.5 -> 0.0"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Pipeline, InterruptedRunResumesToTheUninterruptedProfiles) {
   const fs::path a = fresh_dir("resume_a"), b = fresh_dir("resume_b");
   PipelineOptions o;

@@ -37,7 +37,7 @@
 ///            mu_p = 0 and 0.267 for mu_p = 0.4; required for any other mu_p,
 ///            wall_series (false): also write walls.csv, the wall stresses every sample (job.hpp)
 /// Upper bounds no physical scene reaches (lengths, times, k_n/P, U_w, ...) are in
-/// scene/value_ranges.hpp, with the reason for each; buffer.g is at most 10 P_w there.
+/// core/value_ranges.hpp, with the reason for each; buffer.g is at most 10 P_w there.
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -116,5 +116,17 @@ double lightest_pair_contact_time(const ShearCellScene& s);
 
 /// Shortest contact time of a state (two lightest free grains) for the scene's k_n and e.
 double shortest_contact_time(const State& state, const ContactParams& c);
+
+/// Keys the reader records in every resolved scene (run.json) that were added after runs had
+/// been made without them, each with the value those runs had implicitly: the default, which is
+/// the physics they ran (damp_t = 0 is the kernel without a tangential dashpot, the only one there
+/// was). A resolved scene that lacks such a key is the same scene as one giving it this value;
+/// the pipeline uses this when it checks a run folder before reusing it. Keys read only when
+/// given (walls.spacing, dem.polydispersity, ...) need no entry: they stay absent.
+struct KeyAddedLater {
+  const char* key;  ///< "section.key"
+  double value;
+};
+inline constexpr KeyAddedLater kKeysAddedLater[] = {{"dem.damp_t", 0.0}};
 
 }  // namespace nlrheo::dem

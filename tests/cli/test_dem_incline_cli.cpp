@@ -15,10 +15,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using nlrheo::test_cli::run;
-using nlrheo::test_cli::RunResult;
-using nlrheo::test_cli::scratch;
-using nlrheo::test_cli::slurp;
+using namespace nlrheo::test_cli;  // run, RunResult, scratch, slurp
 
 const std::string kIncline = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/dem_incline.toml";
 

@@ -27,14 +27,30 @@ inline fs::path fresh_dir(const std::string& name) {
   return d;
 }
 
-inline DemJobOptions tiny(const fs::path& out, std::vector<std::string> sets = {}) {
+// A quiet job (no progress, no plot) of `scene` into `out`.
+inline DemJobOptions job(const fs::path& scene, const fs::path& out, std::vector<std::string> sets = {}) {
   DemJobOptions o;
-  o.scene = kTiny;
+  o.scene = scene;
   o.output = out;
   o.overrides = std::move(sets);
   o.progress = false;
   o.plot = false;
   return o;
+}
+
+inline DemJobOptions tiny(const fs::path& out, std::vector<std::string> sets = {}) {
+  return job(kTiny, out, std::move(sets));
+}
+
+// Two states hold the same grains, bit for bit (positions, velocities, spins).
+inline void expect_same_grains(const State& a, const State& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t p = 0; p < a.size(); ++p) {
+    ASSERT_EQ(a.x[p], b.x[p]) << p;
+    ASSERT_EQ(a.z[p], b.z[p]) << p;
+    ASSERT_EQ(a.vx[p], b.vx[p]) << p;
+    ASSERT_EQ(a.w[p], b.w[p]) << p;
+  }
 }
 
 inline std::string slurp(const fs::path& p) {

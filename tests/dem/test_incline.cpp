@@ -19,6 +19,7 @@ namespace nlrheo::dem {
 namespace {
 
 using testing::fresh_dir;
+using testing::job;
 using testing::slurp;
 namespace fs = std::filesystem;
 
@@ -55,15 +56,6 @@ fs::path scene_file(const std::string& name, const std::string& text = kScene) {
   return dir / "scene.toml";
 }
 
-DemJobOptions job(const fs::path& scene, const fs::path& out, std::vector<std::string> sets = {}) {
-  DemJobOptions o;
-  o.scene = scene;
-  o.output = out;
-  o.overrides = std::move(sets);
-  o.progress = false;
-  o.plot = false;
-  return o;
-}
 
 nlohmann::json run_json(const fs::path& out) { return nlohmann::json::parse(slurp(out / "run.json")); }
 
@@ -150,13 +142,7 @@ TEST(Incline, ResumeIsBitIdentical) {
   o3.threads = 2;
   ASSERT_TRUE(run_dem_job(o3).completed);
   const auto a = read_checkpoint(full / kCheckpointFile), b = read_checkpoint(part / kCheckpointFile);
-  ASSERT_EQ(a.state.size(), b.state.size());
-  for (std::size_t p = 0; p < a.state.size(); ++p) {
-    ASSERT_EQ(a.state.x[p], b.state.x[p]) << p;
-    ASSERT_EQ(a.state.z[p], b.state.z[p]) << p;
-    ASSERT_EQ(a.state.vx[p], b.state.vx[p]) << p;
-    ASSERT_EQ(a.state.w[p], b.state.w[p]) << p;
-  }
+  testing::expect_same_grains(a.state, b.state);
   EXPECT_EQ(a.geometry_state, b.geometry_state);
   EXPECT_EQ(slurp(full / "profiles.csv"), slurp(part / "profiles.csv"));
   EXPECT_EQ(run_json(full)["incline"].dump(), run_json(part)["incline"].dump());

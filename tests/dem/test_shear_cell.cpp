@@ -25,12 +25,7 @@ namespace nlrheo::dem {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::expect_scene_error;
-using testing::fresh_dir;
-using testing::kTiny;
-using testing::slurp;
-using testing::tiny;
-using testing::tiny_variant;
+using namespace testing;  // the tiny cell and its helpers (helpers.hpp, job_helpers.hpp)
 
 std::vector<double> column(const io::CsvTable& t, const std::string& name) {
   for (std::size_t k = 0; k < t.names.size(); ++k)
@@ -141,13 +136,7 @@ TEST(ShearCell, ResumeIsBitIdentical) {
   EXPECT_EQ(r3.steps_done, 3000u);
 
   const auto a = read_checkpoint(full / kCheckpointFile), b = read_checkpoint(part / kCheckpointFile);
-  ASSERT_EQ(a.state.size(), b.state.size());
-  for (std::size_t p = 0; p < a.state.size(); ++p) {
-    ASSERT_EQ(a.state.x[p], b.state.x[p]) << p;
-    ASSERT_EQ(a.state.z[p], b.state.z[p]) << p;
-    ASSERT_EQ(a.state.vx[p], b.state.vx[p]) << p;
-    ASSERT_EQ(a.state.w[p], b.state.w[p]) << p;
-  }
+  expect_same_grains(a.state, b.state);
   EXPECT_EQ(a.state.top_vz, b.state.top_vz);
   EXPECT_EQ(slurp(full / "profiles.csv"), slurp(part / "profiles.csv"));
 }

@@ -17,11 +17,7 @@ namespace nlrheo::dem {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::expect_scene_error;
-using testing::fresh_dir;
-using testing::kTiny;
-using testing::tiny;
-using testing::tiny_variant;
+using namespace testing;  // the tiny cell and its helpers (helpers.hpp, job_helpers.hpp)
 
 struct BadCase {
   std::vector<std::string> sets;

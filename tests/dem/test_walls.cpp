@@ -21,11 +21,7 @@ namespace nlrheo::dem {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::expect_scene_error;
-using testing::fresh_dir;
-using testing::kTiny;
-using testing::slurp;
-using testing::tiny;
+using namespace testing;  // the tiny cell and its helpers (helpers.hpp, job_helpers.hpp)
 
 ShearCellScene tiny_scene(const std::vector<std::string>& sets) {
   ParamReader p = ParamReader::from_file(kTiny);

@@ -92,6 +92,7 @@ add_library(nlrheo_calibration
   calibration/block_errors.cpp
   calibration/calibrate_steps.cpp
   calibration/calibration_json.cpp
+  calibration/calibration_summary.cpp
   calibration/least_squares.cpp
   calibration/ngf_fit.cpp
   calibration/profile_fit.cpp

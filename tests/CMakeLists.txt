@@ -60,6 +60,7 @@ nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_solvers  # solver: 
   SOURCES
   test_block_errors.cpp
   test_calibrate_steps.cpp
+  test_calibration_summary.cpp
   test_calibration_options.cpp
   test_least_squares.cpp
   test_ngf_fit.cpp

@@ -23,6 +23,7 @@
 #include <fmt/ranges.h>
 
 #include "commands.hpp"
+#include "nlrheo/calibration/calibration_summary.hpp"
 #include "nlrheo/calibration/ngf_fit.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
@@ -166,14 +167,15 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     std::cout << fmt::format(
         "{} profiles ({} flagged degenerate or outside the linear regime; see calibration.json)\n",
         r.profiles.size(), flagged);
-    for (const char* k : {"mu_c", "b", "alpha"}) {
-      const auto& e = cal[k];
-      std::cout << fmt::format("  {:<5} = {:.6g} +- {:.2g}{}{}\n", k, e["value"].get<double>(),
-                               e["error"].get<double>(),
+    const auto sum = calibration::CalibrationSummary::from_json(cal);
+    const std::pair<const char*, const calibration::LawParameter*> law[] = {
+        {"mu_c", &sum.mu_c}, {"b", &sum.b}, {"alpha", &sum.alpha}};
+    for (const auto& [k, e] : law) {
+      std::cout << fmt::format("  {:<5} = {:.6g} +- {:.2g}{}{}\n", k, e->value, e->error,
                                std::string(k) == "alpha" && opt.steps.fixed_alpha ? " (fixed)" : "",
-                               !e.contains("method")    ? ""
-                               : e["method"] == "given" ? " (given: --rheology)"
-                                                        : " (nonlinear; mu(I) fit: see mu_law_local_fit)");
+                               e->method.empty()      ? ""
+                               : e->method == "given" ? " (given: --rheology)"
+                                                      : " (nonlinear; mu(I) fit: see mu_law_local_fit)");
     }
     std::cout << fmt::format(
         "  nu_linear    = {:.6g} +- {:.2g}  (from l_< and l_>: {} points below yield, {} above)\n",
@@ -196,27 +198,20 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
           v(j["value"]), v(j["error"]), fmt::join(nl.names, ", "), v(j["chi2"]), nl.dof,
           nl.converged ? "converged" : "NOT converged");
     }
-    if (cal.contains("nu_estimates"))
-      for (const auto& name : nu_estimator_names()) {
-        if (!cal["nu_estimates"].contains(name)) continue;
-        const auto& e = cal["nu_estimates"][name];
-        auto v = [](const nlohmann::json& x) {
-          return x.is_number() ? fmt::format("{:.4g}", x.get<double>()) : std::string("-");
-        };
-        std::cout << fmt::format("  nu[{:<13}] = {} +- {}  ({} profiles)\n", name, v(e["value"]),
-                                 v(e.contains("error_scatter") ? e["error_scatter"] : e["error"]),
-                                 e["n_profiles"].dump());
-      }
-    if (cal["nu"]["value"].is_number())
-      std::cout << fmt::format("  nu           = {:.6g}  ({})\n", cal["nu"]["value"].get<double>(),
-                               cal["nu"]["method"].get<std::string>());
+    auto value = [](double x) { return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("-"); };
+    for (const auto& name : nu_estimator_names())
+      for (const auto& e : sum.nu_estimates)
+        if (e.name == name)
+          std::cout << fmt::format("  nu[{:<13}] = {} +- {}  ({} profiles)\n", name, value(e.nu.value),
+                                   value(e.nu.error), e.n_profiles);
+    if (std::isfinite(sum.nu.value))
+      std::cout << fmt::format("  nu           = {:.6g}  ({})\n", sum.nu.value, sum.nu_method);
     else std::cout << "  nu           = none (--mu-only)\n";
-    if (ngf) {
-      auto v = [](const nlohmann::json& x) { return x.is_number() ? fmt::format("{:.4g}", x.get<double>()) : "-"; };
-      std::cout << fmt::format("  NGF: A = {} +- {} ({} profiles), mu_s = {} +- {}, b = {} +- {}\n",
-                               v(ngf_json["A"]["value"]), v(ngf_json["A"]["error"]),
-                               ngf_json["A"]["n_profiles"].dump(), v(ngf_json["mu_s"]["value"]),
-                               v(ngf_json["mu_s"]["error"]), v(ngf_json["b"]["value"]), v(ngf_json["b"]["error"]));
+    if (sum.ngf) {
+      const calibration::NgfSummary& g = *sum.ngf;
+      std::cout << fmt::format("  NGF: A = {} +- {} ({} profiles), mu_s = {} +- {}, b = {} +- {}\n", value(g.A.value),
+                               value(g.A.error), g.n_profiles, value(g.mu_s.value), value(g.mu_s.error),
+                               value(g.b.value), value(g.b.error));
     }
     std::cout << fmt::format("  wrote {}\n", out.string());
   }

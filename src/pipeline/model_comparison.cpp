@@ -52,12 +52,10 @@ void model_comparison_section(std::ostringstream& md, const ReportInput& in) {
     bool has = false;
     for (const auto& row : g.predictions) has = has || row.contains("ngf");
     if (!has) continue;
-    const json& ngf = g.calibration["ngf"];
+    const calibration::NgfSummary ngf = g.summary.ngf.value_or(calibration::NgfSummary{});
     md << fmt::format("### {}\n\nNGF: A = {} ± {} ({} profiles), mu_s = {} ± {}, b = {} ± {}.\n\n",
-                      g.group->name, number(value(ngf["A"], "value")), number(value(ngf["A"], "error")),
-                      ngf["A"]["n_profiles"].dump(), number(value(ngf["mu_s"], "value")),
-                      number(value(ngf["mu_s"], "error")), number(value(ngf["b"], "value")),
-                      number(value(ngf["b"], "error")));
+                      g.group->name, number(ngf.A.value), number(ngf.A.error), ngf.n_profiles,
+                      number(ngf.mu_s.value), number(ngf.mu_s.error), number(ngf.b.value), number(ngf.b.error));
     md << "| run | Y_b | rms u, gradient | chi2/pt, gradient | rms u, NGF | chi2/pt, NGF | chi2/pt at the "
           "bulk edge, gradient / NGF |\n| --- | --- | --- | --- | --- | --- | --- |\n";
     Tally all, below, near, above, edge;

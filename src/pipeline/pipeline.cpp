@@ -470,9 +470,10 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
         }
         Calibration gc = calibrate_group(g, runs, opt.out, opt.plot, law_source, report.warnings);
         gr.calibration = gc.json;
+        gr.summary = calibration::CalibrationSummary::from_json(gc.json);
         gr.calibrated = true;
         if (!g.mu_only)  // a law without nu predicts no profile
-          gr.predictions = predict_group(g, gc.profiles, gc.json, opt.out, opt.plot, report.warnings);
+          gr.predictions = predict_group(g, gc.profiles, gr.summary, opt.out, opt.plot, report.warnings);
         calibrated.emplace(g.name, std::move(gc));
       } catch (const Error& e) {
         // Too few usable points (InputError) or no estimate of nu (NumericalError) is a result

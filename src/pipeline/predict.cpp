@@ -18,22 +18,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-Rheology calibrated_rheology(const nlohmann::json& cal) {
-  Rheology r;
-  r.law = PowerLaw{cal.at("mu_c").at("value").get<double>(), cal.at("b").at("value").get<double>(),
-                   cal.at("alpha").at("value").get<double>()};
-  r.nu = cal.at("nu").at("value").get<double>();
-  return r;
-}
-
-// NGF's calibrated rheology (calibration.json "ngf"), when the group calibrated both models.
-std::optional<Rheology> calibrated_ngf(const nlohmann::json& cal) {
-  if (!cal.contains("ngf") || !cal["ngf"]["A"]["value"].is_number()) return std::nullopt;
-  const auto& n = cal["ngf"];
-  return ngf_rheology(
-      NgfParams{n["A"]["value"].get<double>(), n["mu_s"]["value"].get<double>(), n["b"]["value"].get<double>()});
-}
-
 // The misfit of one prediction: rms of u_model - u_dem and chi2 per point over the compared
 // bins, and chi2 per point over the bins at the bulk edge (|z| > H/2 - 3 d: next to the buffers).
 nlohmann::json misfit(const calibration::ProfileData& p, const ProfilePrediction& m) {
@@ -58,10 +42,10 @@ nlohmann::json misfit(const calibration::ProfileData& p, const ProfilePrediction
 }  // namespace
 
 nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibration::ProfileData>& profiles,
-                             const nlohmann::json& calibration, const fs::path& out, bool plot,
-                             std::vector<std::string>& warnings) {
-  const Rheology rheology = calibrated_rheology(calibration);
-  const std::optional<Rheology> ngf = calibrated_ngf(calibration);
+                             const calibration::CalibrationSummary& calibration, const fs::path& out,
+                             bool plot, std::vector<std::string>& warnings) {
+  const Rheology rheology = calibration.rheology();
+  const std::optional<Rheology> ngf = calibration.ngf_rheology();
   const fs::path dir = out / g.name / "predictions";
   io::ensure_directory(dir);
   nlohmann::json rows = nlohmann::json::array();
@@ -123,9 +107,8 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
         t.to_text(fmt::format("nlrheo pipeline: DEM profile {} and the continuum prediction with the "
                               "calibrated rheology (mu_c = {:.5g}, b = {:.5g}, alpha = {:.5g}, nu = {:.5g}); "
                               "model velocity offset {:.4g} eliminated; units d = rho = 1",
-                              p.source, calibration.at("mu_c").at("value").get<double>(),
-                              calibration.at("b").at("value").get<double>(),
-                              calibration.at("alpha").at("value").get<double>(), rheology.nu, m.offset) +
+                              p.source, calibration.mu_c.value, calibration.b.value, calibration.alpha.value,
+                              rheology.nu, m.offset) +
                   (ngf ? fmt::format("; u_model_ngf: the calibrated NGF (A = {:.5g}, mu_s = {:.5g}, b = {:.5g})",
                                      ngf->ngf.A, ngf->ngf.mu_s, ngf->ngf.b)
                        : std::string())));

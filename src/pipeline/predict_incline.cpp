@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/calibration/calibration_summary.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/core/param_reader.hpp"
@@ -73,12 +74,10 @@ struct Law {
 std::vector<Law> laws_of(const std::vector<std::pair<std::string, nlohmann::json>>& calibrations) {
   std::vector<Law> out;
   for (const auto& [label, cal] : calibrations) {
-    const double mu_c = cal.at("mu_c").at("value").get<double>();
-    const double b = cal.at("b").at("value").get<double>(), alpha = cal.at("alpha").at("value").get<double>();
-    if (cal.contains("nu_estimates"))
-      for (const auto& [est, v] : cal.at("nu_estimates").items())
-        if (v.contains("value") && v.at("value").is_number())
-          out.push_back({label, est, mu_c, b, alpha, v.at("value").get<double>()});
+    const auto s = calibration::CalibrationSummary::from_json(cal);
+    const double mu_c = s.mu_c.value, b = s.b.value, alpha = s.alpha.value;
+    for (const auto& e : s.nu_estimates)
+      if (std::isfinite(e.nu.value)) out.push_back({label, e.name, mu_c, b, alpha, e.nu.value});
     out.push_back({label, "local (nu = 0)", mu_c, b, alpha, 0.0});
   }
   return out;

@@ -5,6 +5,7 @@
 // paper's, (2) the figures, (3) the runs whose fits failed or were left out, once each and in
 // words, (4) per-run tables. A number that does not exist is never printed as a huge error: the
 // table shows "–" and section (3) says why.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -118,7 +119,7 @@ void result_section(std::ostringstream& md, const ReportInput& in) {
       md << fmt::format("**{}**: no calibration: {}\n\n", g.group->name, g.calibration_error);
       continue;
     }
-    const auto& cal = g.calibration;
+    const calibration::CalibrationSummary& sum = g.summary;
     const ReferenceValues* paper = g.group->paper ? &*g.group->paper : nullptr;
     const GroupReport* law_group =
         g.group->rheology_from.empty() ? &g : find_group(in, g.group->rheology_from);
@@ -126,44 +127,39 @@ void result_section(std::ostringstream& md, const ReportInput& in) {
         "**{}**\n\n| parameter | this campaign | paper | difference | from |\n| --- | --- | --- | --- | --- "
         "|\n",
         g.group->name);
-    auto law_row = [&](const char* key, double ref) {
-      const auto& p = cal.at(key);
-      std::string v = pm(num(p, "value"), num(p, "error"));
-      if (p.value("fixed", false)) v += " (fixed)";
+    auto law_row = [&](const char* key, const calibration::LawParameter& p, double ref) {
+      std::string v = pm(p.value, p.error);
+      if (p.fixed.value_or(false)) v += " (fixed)";
       md << fmt::format("| {} | {} | {} | {} | {} |\n", key, v, paper ? fmt::format("{:.4g}", ref) : "–",
-                        paper ? difference(num(p, "value"), num(p, "error"), ref) : "–",
+                        paper ? difference(p.value, p.error, ref) : "–",
                         law_group && law_group->calibrated ? law_provenance(*law_group) : "–");
     };
-    law_row("mu_c", paper ? paper->mu_c : 0);
-    law_row("b", paper ? paper->b : 0);
-    law_row("alpha", paper ? paper->alpha : 0);
+    law_row("mu_c", sum.mu_c, paper ? paper->mu_c : 0);
+    law_row("b", sum.b, paper ? paper->b : 0);
+    law_row("alpha", sum.alpha, paper ? paper->alpha : 0);
     const std::string paper_nu = !paper ? "–" : pm(paper->nu, paper->nu_error);
-    if (cal.contains("nu_estimates")) {
+    if (!sum.nu_estimates.empty()) {
       for (const auto& [key, what] : kEstimators) {
-        const auto& all = cal.at("nu_estimates");
-        if (!all.contains(key)) continue;
-        const auto& e = all.at(key);
+        const auto e = std::find_if(sum.nu_estimates.begin(), sum.nu_estimates.end(),
+                                    [&](const calibration::EstimatorValue& v) { return v.name == key; });
+        if (e == sum.nu_estimates.end()) continue;
         // The runs' scatter, when it is larger than the combined statistical error.
-        const double err = e.contains("error_scatter") ? num(e, "error_scatter") : num(e, "error");
-        const bool none = !e.at("value").is_number();
+        const bool none = !std::isfinite(e->nu.value);
         md << fmt::format("| nu [{}] | {} | {} | {} | {}: {} of {} runs; {} |\n", key,
-                          none ? estimator_without_value(key) : pm(num(e, "value"), err), paper_nu,
-                          paper && !none ? difference(num(e, "value"), err, paper->nu, paper->nu_error) : "–",
-                          g.group->name, e.value("n_profiles", 0), g.run_dirs.size(), what);
+                          none ? estimator_without_value(key) : pm(e->nu.value, e->nu.error), paper_nu,
+                          paper && !none ? difference(e->nu.value, e->nu.error, paper->nu, paper->nu_error) : "–",
+                          g.group->name, e->n_profiles, g.run_dirs.size(), what);
       }
-    } else if (cal.contains("nu") && cal.at("nu").is_object()) {
-      md << fmt::format(
-          "| nu | {} | {} | {} | {} |\n", pm(num(cal.at("nu"), "value"), num(cal.at("nu"), "error")),
-          paper_nu,
-          paper ? difference(num(cal.at("nu"), "value"), num(cal.at("nu"), "error"), paper->nu) : "–",
-          g.group->name);
+    } else {
+      md << fmt::format("| nu | {} | {} | {} | {} |\n", pm(sum.nu.value, sum.nu.error), paper_nu,
+                        paper ? difference(sum.nu.value, sum.nu.error, paper->nu) : "–", g.group->name);
     }
     md << "\n";
-    if (cal.contains("nu") && cal.at("nu").is_object() && cal.at("nu").contains("estimator"))
+    if (!sum.nu_estimator.empty())
       md << fmt::format(
           "The calibrated nu (in `{}/calibration/rheology.toml` and the predictions) is the {} estimate "
           "({}). A good estimator gives the same nu in every run (nu_by_run.png).\n\n",
-          g.group->name, cal.at("nu").value("estimator", ""), cal.at("nu").value("why", ""));
+          g.group->name, sum.nu_estimator, sum.nu_why);
     if (law_group != &g && law_group && !law_group->group->note.empty())
       md << law_group->group->note << "\n\n";
     if (!g.group->note.empty()) md << g.group->note << "\n\n";
@@ -289,9 +285,8 @@ void calibrated_detail(std::ostringstream& md, const GroupReport& g) {
         nu_of[run_name(r.value("run", ""))][key] =
             pm(num(r, "nu"), num(r, "nu_err")) + (r.value("used", true) ? "" : " (left out)");
   const auto pred = predictions_by_run(g);
-  const double mu_c = num(cal.at("mu_c"), "value");
-  const Rheology law{PowerLaw{mu_c, num(cal.at("b"), "value"), num(cal.at("alpha"), "value")},
-                     num(cal.at("nu"), "value")};
+  const double mu_c = g.summary.mu_c.value;
+  const Rheology law = g.summary.rheology();
   auto model_length = [&](double Y) {  // l_< below, l_> above yield of the calibrated law
     const double l = std::isfinite(Y) && std::isfinite(law.nu) ? relaxation_length(law, Y) : NAN;
     return std::isfinite(l) ? fmt::format("{:.3g}", l) : std::string("–");
@@ -395,14 +390,9 @@ json group_json(const GroupReport& g) {
     gj["calibration_error"] = g.calibration_error;
     return gj;
   }
-  json v;
-  for (const char* k : {"mu_c", "b", "alpha", "nu", "nu_linear", "nu_nonlinear", "mu_fit"})
+  json v = g.summary.to_json();  // the headline; the fits' detail as calibration.json has it
+  for (const char* k : {"nu_linear", "nu_nonlinear", "mu_fit"})
     if (g.calibration.contains(k)) v[k] = g.calibration.at(k);
-  if (g.calibration.contains("nu_estimates"))  // the combined values; per run in calibration.json
-    for (const auto& [name, e] : g.calibration.at("nu_estimates").items())
-      v["nu_estimates"][name] = {{"value", e.at("value")},
-                                 {"error", e.value("error_scatter", e.at("error"))},
-                                 {"n_profiles", e.at("n_profiles")}};
   gj["calibration"] = v;
   gj["calibration_file"] = (fs::path(g.group->name) / "calibration" / "calibration.json").string();
   gj["predictions"] = g.predictions;

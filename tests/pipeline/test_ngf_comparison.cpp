@@ -60,7 +60,8 @@ TEST(NgfComparison, BothModelsPredictEveryProfileAndTheReportJudges) {
   const CampaignGroup& g = c.groups[0];
   const auto out = std::filesystem::temp_directory_path() / ("nlrheo-ngf-cmp-" + std::to_string(::getpid()));
   std::vector<std::string> warnings;
-  const nlohmann::json rows = predict_group(g, profiles, cal, out, false, warnings);
+  const auto summary = calibration::CalibrationSummary::from_json(cal);
+  const nlohmann::json rows = predict_group(g, profiles, summary, out, false, warnings);
   ASSERT_EQ(rows.size(), profiles.size());
   for (const auto& row : rows) {
     ASSERT_TRUE(row.contains("ngf")) << row.dump();
@@ -81,6 +82,7 @@ TEST(NgfComparison, BothModelsPredictEveryProfileAndTheReportJudges) {
   gr.group = &g;
   gr.calibrated = true;
   gr.calibration = cal;
+  gr.summary = summary;
   gr.predictions = rows;
   in.groups.push_back(gr);
   std::ostringstream md;

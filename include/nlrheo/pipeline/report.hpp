@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "nlrheo/calibration/calibration_summary.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/pipeline/campaign_file.hpp"
 
@@ -16,7 +17,8 @@ struct GroupReport {
   std::vector<std::filesystem::path> run_dirs;
   bool calibrated = false;
   std::string calibration_error;  ///< why a calibrate group has no calibration
-  nlohmann::json calibration;     ///< calibration.json
+  nlohmann::json calibration;     ///< calibration.json (the detail)
+  calibration::CalibrationSummary summary;  ///< its headline, typed
   nlohmann::json predictions;     ///< predict_group's rows
   nlohmann::json study;           ///< study rows (calibrate = false)
 };
@@ -31,11 +33,11 @@ struct ReportInput {
 
 /// Stage 4: every profile of a calibrated group solved with the calibrated continuum model
 /// (measured P(z) and tau; solvers/profile_model.hpp), `calibration` being the group's
-/// calibration.json (its top-level mu_c, b, alpha, nu). Writes <group>/predictions/<run>.csv
+/// calibration (its top-level mu_c, b, alpha, nu, and NGF when calibrated). Writes <group>/predictions/<run>.csv
 /// and predictions.png; returns one row per run (status, chi2 per point, rms deviation).
 nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibration::ProfileData>& profiles,
-                             const nlohmann::json& calibration, const std::filesystem::path& out, bool plot,
-                             std::vector<std::string>& warnings);
+                             const calibration::CalibrationSummary& calibration,
+                             const std::filesystem::path& out, bool plot, std::vector<std::string>& warnings);
 
 /// Stage 5: writes report.md and pipeline.json (returned).
 nlohmann::json write_report(const ReportInput& in);

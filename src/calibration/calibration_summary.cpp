@@ -1,0 +1,123 @@
+// The typed headline of calibration.json (include/nlrheo/calibration/calibration_summary.hpp).
+#include "nlrheo/calibration/calibration_summary.hpp"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "nlrheo/core/error.hpp"
+
+namespace nlrheo::calibration {
+
+namespace {
+
+using nlohmann::json;
+
+double number_or_nan(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
+}
+
+std::string string_or_empty(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_string() ? it->get<std::string>() : std::string();
+}
+
+const json& object_at(const json& j, const char* key) {
+  if (!j.is_object() || !j.contains(key) || !j.at(key).is_object())
+    throw InputError(fmt::format("calibration.json: \"{}\" is missing or not an object with value and error", key));
+  return j.at(key);
+}
+
+Estimate estimate_of(const json& j) { return {number_or_nan(j, "value"), number_or_nan(j, "error")}; }
+
+LawParameter law_parameter(const json& cal, const char* key) {
+  const json& j = object_at(cal, key);
+  LawParameter p;
+  static_cast<Estimate&>(p) = estimate_of(j);
+  if (!std::isfinite(p.value))
+    throw InputError(fmt::format("calibration.json: \"{}\".value is not a number", key));
+  if (j.contains("fixed") && j.at("fixed").is_boolean()) p.fixed = j.at("fixed").get<bool>();
+  p.method = string_or_empty(j, "method");
+  p.source = string_or_empty(j, "source");
+  return p;
+}
+
+// null where there is no number, as calibration.json has it (a NaN would compare unequal to itself).
+json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+json to_json(const Estimate& e) { return {{"value", number_or_null(e.value)}, {"error", number_or_null(e.error)}}; }
+
+json to_json(const LawParameter& p) {
+  json j = to_json(static_cast<const Estimate&>(p));
+  if (p.fixed) j["fixed"] = *p.fixed;
+  if (!p.method.empty()) j["method"] = p.method;
+  if (!p.source.empty()) j["source"] = p.source;
+  return j;
+}
+
+}  // namespace
+
+CalibrationSummary CalibrationSummary::from_json(const json& cal) {
+  CalibrationSummary s;
+  s.mu_c = law_parameter(cal, "mu_c");
+  s.b = law_parameter(cal, "b");
+  s.alpha = law_parameter(cal, "alpha");
+  const json& nu = object_at(cal, "nu");
+  s.nu = estimate_of(nu);
+  s.nu_method = string_or_empty(nu, "method");
+  s.nu_estimator = string_or_empty(nu, "estimator");
+  s.nu_why = string_or_empty(nu, "why");
+  if (cal.contains("nu_estimates"))
+    for (const auto& [name, e] : cal.at("nu_estimates").items()) {
+      EstimatorValue v;
+      v.name = name;
+      v.nu = {number_or_nan(e, "value"), number_or_nan(e, e.contains("error_scatter") ? "error_scatter" : "error")};
+      v.n_profiles = e.value("n_profiles", 0);
+      s.nu_estimates.push_back(v);
+    }
+  if (cal.contains("ngf") && cal.at("ngf").is_object()) {
+    const json& n = cal.at("ngf");
+    NgfSummary g;
+    g.A = estimate_of(object_at(n, "A"));
+    g.mu_s = estimate_of(object_at(n, "mu_s"));
+    g.b = estimate_of(object_at(n, "b"));
+    g.n_profiles = n.at("A").value("n_profiles", 0);
+    s.ngf = g;
+  }
+  return s;
+}
+
+json CalibrationSummary::to_json() const {
+  using calibration::to_json;
+  json j;
+  j["mu_c"] = to_json(mu_c);
+  j["b"] = to_json(b);
+  j["alpha"] = to_json(alpha);
+  j["nu"] = to_json(nu);
+  if (!nu_method.empty()) j["nu"]["method"] = nu_method;
+  if (!nu_estimator.empty()) j["nu"]["estimator"] = nu_estimator;
+  if (!nu_why.empty()) j["nu"]["why"] = nu_why;
+  for (const auto& e : nu_estimates)
+    j["nu_estimates"][e.name] = {
+        {"value", number_or_null(e.nu.value)}, {"error", number_or_null(e.nu.error)}, {"n_profiles", e.n_profiles}};
+  if (ngf) {
+    j["ngf"] = {{"A", to_json(ngf->A)}, {"mu_s", to_json(ngf->mu_s)}, {"b", to_json(ngf->b)}};
+    j["ngf"]["A"]["n_profiles"] = ngf->n_profiles;
+  }
+  return j;
+}
+
+Rheology CalibrationSummary::rheology() const {
+  Rheology r;
+  r.law = law();
+  r.nu = nu.value;
+  return r;
+}
+
+std::optional<Rheology> CalibrationSummary::ngf_rheology() const {
+  if (!ngf || !std::isfinite(ngf->A.value)) return std::nullopt;
+  return nlrheo::ngf_rheology(NgfParams{ngf->A.value, ngf->mu_s.value, ngf->b.value});
+}
+
+}  // namespace nlrheo::calibration

@@ -11,6 +11,7 @@
 
 #include "nlrheo/core/trace.hpp"
 #include "nlrheo/solvers/tridiagonal.hpp"
+#include "petsc_handles.hpp"
 #include "petsc_support.hpp"
 
 namespace nlrheo {
@@ -34,10 +35,11 @@ struct Newton1D::Impl {
   bool use_serial = false;  // the serial path first (see choose_backend)
   bool one_rank = true;
   // PETSc path (created on first use)
-  DM da = nullptr;
-  SNES snes = nullptr;
-  Mat J = nullptr;
-  Vec x = nullptr;  // the iterate, kept between solves
+  // (owned: destroyed in reverse order, x first, da last, also when set-up throws)
+  petsc::Handle<DM> da;
+  petsc::Handle<SNES> snes;
+  petsc::Handle<Mat> J;
+  petsc::Handle<Vec> x;  // the iterate, kept between solves
   std::vector<PetscReal> history;
   Tridiagonal tri;
   std::vector<double> thomas_c;  // Thomas scratch
@@ -50,13 +52,6 @@ struct Newton1D::Impl {
 
   Impl(const Discretization1D& d, NewtonOptions o)
       : disc(&d), options(o), tri(d.size()), thomas_c(d.size()) {}
-
-  ~Impl() {
-    if (x) VecDestroy(&x);
-    if (J) MatDestroy(&J);
-    if (snes) SNESDestroy(&snes);
-    if (da) DMDestroy(&da);
-  }
 
   // The one place that picks the path. The serial path needs the whole grid on this rank; the
   // PETSc path is kept whenever the user talks to PETSc (PETSC_OPTIONS), so that its options
@@ -202,13 +197,13 @@ void Newton1D::Impl::create_petsc() {
   petsc::ensure_initialized();
   auto& m = *this;
   const auto n = static_cast<PetscInt>(disc->size());
-  NLRHEO_PETSC(DMDACreate1d(PETSC_COMM_WORLD, DM_BOUNDARY_NONE, n, 1, 1, nullptr, &m.da));
+  NLRHEO_PETSC(DMDACreate1d(PETSC_COMM_WORLD, DM_BOUNDARY_NONE, n, 1, 1, nullptr, m.da.out()));
   NLRHEO_PETSC(DMSetUp(m.da));
-  NLRHEO_PETSC(SNESCreate(PETSC_COMM_WORLD, &m.snes));
+  NLRHEO_PETSC(SNESCreate(PETSC_COMM_WORLD, m.snes.out()));
   NLRHEO_PETSC(SNESSetDM(m.snes, m.da));
   NLRHEO_PETSC(SNESSetType(m.snes, SNESNEWTONLS));
   NLRHEO_PETSC(DMDASNESSetFunctionLocal(m.da, INSERT_VALUES, &Impl::residual, &m));
-  NLRHEO_PETSC(DMCreateMatrix(m.da, &m.J));
+  NLRHEO_PETSC(DMCreateMatrix(m.da, m.J.out()));
   NLRHEO_PETSC(SNESSetJacobian(m.snes, m.J, m.J, nullptr, nullptr));
   NLRHEO_PETSC(DMDASNESSetJacobianLocal(m.da, &Impl::jacobian, &m));
   NLRHEO_PETSC(SNESSetConvergenceTest(m.snes, &Impl::converged, &m, nullptr));
@@ -231,7 +226,7 @@ void Newton1D::Impl::create_petsc() {
   } else {
     NLRHEO_PETSC(PCSetType(pc, PCREDUNDANT));
   }
-  NLRHEO_PETSC(DMCreateGlobalVector(m.da, &m.x));
+  NLRHEO_PETSC(DMCreateGlobalVector(m.da, m.x.out()));
   m.history.assign(static_cast<std::size_t>(options.max_iterations) + 2, 0.0);
   NLRHEO_PETSC(SNESSetConvergenceHistory(m.snes, m.history.data(), nullptr,
                                          static_cast<PetscInt>(m.history.size()), PETSC_TRUE));
@@ -342,20 +337,14 @@ NewtonResult Newton1D::Impl::solve_petsc(std::span<double> s) {
   for (PetscInt i = lo; i < hi; ++i) xa[i - lo] = s[static_cast<std::size_t>(i)];
   NLRHEO_PETSC(VecRestoreArray(x, &xa));
 
-  const PetscErrorCode ierr = SNESSolve(m.snes, nullptr, x);
-  if (m.error) std::rethrow_exception(m.error);
-  NLRHEO_PETSC(ierr);
-
+  const petsc::SnesOutcome o = petsc::solve_snes(m.snes, x, m.error);
   NewtonResult r;
-  SNESConvergedReason reason;
-  PetscInt its = 0, nhist = 0;
-  NLRHEO_PETSC(SNESGetConvergedReason(m.snes, &reason));
-  NLRHEO_PETSC(SNESGetIterationNumber(m.snes, &its));
+  PetscInt nhist = 0;
   PetscReal* hist = nullptr;
   NLRHEO_PETSC(SNESGetConvergenceHistory(m.snes, &hist, nullptr, &nhist));
-  r.converged = reason > 0;
-  r.reason = SNESConvergedReasons[reason];
-  r.iterations = static_cast<int>(its);
+  r.converged = o.reason > 0;
+  r.reason = SNESConvergedReasons[o.reason];
+  r.iterations = static_cast<int>(o.iterations);
   r.residual_evaluations = m.residual_evaluations;
   r.residual_norm = m.last_inf_norm;
   r.history.assign(hist, hist + nhist);
@@ -367,17 +356,15 @@ NewtonResult Newton1D::Impl::solve_petsc(std::span<double> s) {
     NLRHEO_PETSC(VecRestoreArrayRead(x, &aa));
   } else {
     // Gather the solution (all of it on every rank: the 1D problem is small).
-    VecScatter scatter;
-    Vec all;
-    NLRHEO_PETSC(VecScatterCreateToAll(x, &scatter, &all));
+    petsc::Handle<VecScatter> scatter;
+    petsc::Handle<Vec> all;
+    NLRHEO_PETSC(VecScatterCreateToAll(x, scatter.out(), all.out()));
     NLRHEO_PETSC(VecScatterBegin(scatter, x, all, INSERT_VALUES, SCATTER_FORWARD));
     NLRHEO_PETSC(VecScatterEnd(scatter, x, all, INSERT_VALUES, SCATTER_FORWARD));
     const PetscScalar* aa;
     NLRHEO_PETSC(VecGetArrayRead(all, &aa));
     for (std::size_t i = 0; i < s.size(); ++i) s[i] = aa[i];
     NLRHEO_PETSC(VecRestoreArrayRead(all, &aa));
-    VecScatterDestroy(&scatter);
-    VecDestroy(&all);
   }
   return r;
 }

@@ -228,18 +228,13 @@ Newton2DResult Newton2D::solve(std::vector<double>& s) {
   petsc::Handle<Vec> x;
   NLRHEO_PETSC(DMCreateGlobalVector(m.da, x.out()));
   m.to_global(s, x);
-  const PetscErrorCode ierr = SNESSolve(m.snes, nullptr, x);
-  if (m.error) std::rethrow_exception(m.error);
-  NLRHEO_PETSC(ierr);
+  const petsc::SnesOutcome o = petsc::solve_snes(m.snes, x, m.error);
   Newton2DResult r;
-  SNESConvergedReason reason;
-  PetscInt its = 0, lits = 0;
-  NLRHEO_PETSC(SNESGetConvergedReason(m.snes, &reason));
-  NLRHEO_PETSC(SNESGetIterationNumber(m.snes, &its));
+  PetscInt lits = 0;
   NLRHEO_PETSC(SNESGetLinearSolveIterations(m.snes, &lits));
-  r.converged = reason > 0;
-  r.reason = SNESConvergedReasons[reason];
-  r.iterations = static_cast<int>(its);
+  r.converged = o.reason > 0;
+  r.reason = SNESConvergedReasons[o.reason];
+  r.iterations = static_cast<int>(o.iterations);
   r.linear_iterations = static_cast<int>(lits);
   int evals = m.residual_evaluations;  // per rank: identical on every rank (collective calls)
   r.residual_evaluations = evals;

@@ -109,4 +109,14 @@ void throw_error(PetscErrorCode code, const char* call, const char* file, int li
                                   text ? text : "?", call, file, line));
 }
 
+SnesOutcome solve_snes(SNES snes, Vec x, const std::exception_ptr& callback_error) {
+  const PetscErrorCode ierr = SNESSolve(snes, nullptr, x);
+  if (callback_error) std::rethrow_exception(callback_error);
+  NLRHEO_PETSC(ierr);
+  SnesOutcome o{};
+  NLRHEO_PETSC(SNESGetConvergedReason(snes, &o.reason));
+  NLRHEO_PETSC(SNESGetIterationNumber(snes, &o.iterations));
+  return o;
+}
+
 }  // namespace nlrheo::petsc

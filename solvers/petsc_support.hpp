@@ -4,6 +4,7 @@
 #include <petscsnes.h>
 #include <petscsys.h>
 
+#include <exception>
 #include <string>
 
 #include <fmt/format.h>
@@ -47,6 +48,15 @@ struct ConvergenceInput {
 /// round-off floor, when the step vanishes at a residual below 1e-9 * scale. At iteration 0 (a
 /// warm start) only the round-off floor counts.
 SNESConvergedReason classify_convergence(const ConvergenceInput& in);
+
+/// SNESSolve from `x`, shared by the 1D and 2D Newton solvers. An exception that a callback
+/// caught and stored in `callback_error` is rethrown first (PETSc's own code then only says that
+/// the callback failed), then a PETSc error; otherwise the converged reason and the iterations.
+struct SnesOutcome {
+  SNESConvergedReason reason;
+  PetscInt iterations;
+};
+SnesOutcome solve_snes(SNES snes, Vec x, const std::exception_ptr& callback_error);
 
 /// The two norms the rule needs from a SNES in its convergence test: max |R| and max |s|.
 PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf);

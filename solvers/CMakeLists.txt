@@ -1,6 +1,7 @@
 # ---- nlrheo_solvers: the numerical layer (PETSc SNES, SUNDIALS pseudo-time, Eigen) ------------
 add_library(nlrheo_solvers
   bulk_creep_fit.cpp
+  bulk_law.cpp
   calibration_run.cpp
   discretization1d.cpp
   discretization2d.cpp

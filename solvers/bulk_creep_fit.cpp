@@ -10,6 +10,7 @@
 
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/scene/scene.hpp"
+#include "nlrheo/solvers/bulk_law.hpp"
 #include "nlrheo/solvers/profile_model.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 
@@ -31,8 +32,8 @@ constexpr double kLawStep = 1e-5;
 class BulkModel {
  public:
   BulkModel(const calibration::ProfileData& p, double z_e, const BulkCreepOptions& o,
-            const calibration::RateWindows& w)
-      : p_(p), z_e_(z_e), w_(w) {
+            const calibration::RateWindows& w, const BulkLaw& model)
+      : p_(p), z_e_(z_e), w_(w), model_(model) {
     n_ = forward_model_grid_points(2 * z_e / p.d, o.max_grid_spacing);
     const double L = z_e / p.d;
     if (o.measured_pressure && !p.P.empty()) {
@@ -55,26 +56,19 @@ class BulkModel {
   }
 
   /// gamma_dot through the data's windows (data orientation), or empty when the solve fails.
-  std::vector<double> window_rates(const PowerLaw& law, double nu, double I_lo, double I_hi,
+  std::vector<double> window_rates(const PowerLaw& law, double a, double I_lo, double I_hi,
                                    std::string& why) {
-    if (!(nu > 0) || !std::isfinite(nu) || !(law.mu_c > 0)) {
-      why = fmt::format("nu = {:.6g}, mu_c = {:.6g}: need both > 0", nu, law.mu_c);
-      return {};
-    }
-    const double L = z_e_ / p_.d, h = 2 * L / (n_ - 1);
-    if (h * h / (12 * nu) > kCompact4Limit) {
-      why = fmt::format("nu = {:.6g} too small for the grid (h = {:.4g} d)", nu, h);
-      return {};
-    }
+    const double L = z_e_ / p_.d;
     Scene s;
-    s.rheology = {law, nu};
     auto& cell = s.as<ShearCellParams>();
     cell.H = 2 * L, cell.Delta = 0, cell.P_b = p_.P_b;
     cell.pressure_z = table_z_, cell.pressure_P = table_P_;
     cell.Y_b = p_.tau / (law.mu_c * p_.P_b);
-    s.bottom = {BoundaryType::Dirichlet, I_lo, 1};
-    s.top = {BoundaryType::Dirichlet, I_hi, 1};
     s.n = n_;
+    if (std::string broken = model_.set_up(s, law, a, I_lo, I_hi); !broken.empty()) {
+      why = std::move(broken);
+      return {};
+    }
     if (!solver_) solver_ = std::make_unique<Solver1D>(s);
     else solver_->set_scene(s);
     const Solution1D sol = last_s_.empty() ? solver_->solve() : solver_->solve(last_s_);
@@ -94,6 +88,7 @@ class BulkModel {
   const calibration::ProfileData& p_;
   double z_e_;
   const calibration::RateWindows& w_;
+  const BulkLaw& model_;
   int n_ = 0;
   std::vector<double> table_z_, table_P_;
   std::unique_ptr<Solver1D> solver_;
@@ -120,6 +115,12 @@ double BulkCreepRun::total_error() const { return std::hypot(nu_err_scaled, nu_e
 
 BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& law,
                             const Eigen::Matrix3d& law_cov, const BulkCreepOptions& o) {
+  return fit_bulk_creep(p, law, law_cov, o, gradient_bulk_law());
+}
+
+BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& law,
+                            const Eigen::Matrix3d& law_cov, const BulkCreepOptions& o,
+                            const BulkLaw& law_model) {
   BulkCreepRun run;
   run.source = p.source;
   const double mu_b = p.tau / p.P_b;
@@ -132,7 +133,7 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
     const double spacing = calibration::min_bin_spacing(p.z);
     const int per_window = std::max(2, static_cast<int>(std::lround(o.window * p.d / spacing)));
     run.data = calibration::rate_windows(p, -run.z_edge, run.z_edge, per_window);
-    model = std::make_unique<BulkModel>(p, run.z_edge, o, run.data);
+    model = std::make_unique<BulkModel>(p, run.z_edge, o, run.data, law_model);
   } catch (const InputError& e) {  // an unusable profile is a result: the run is left out
     run.message = e.what();
     return run;
@@ -247,6 +248,12 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
 
 BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& profiles, const PowerLaw& law,
                                    const Eigen::Matrix3d& law_cov, const BulkCreepOptions& o) {
+  return fit_bulk_creep_all(profiles, law, law_cov, o, gradient_bulk_law());
+}
+
+BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& profiles, const PowerLaw& law,
+                                   const Eigen::Matrix3d& law_cov, const BulkCreepOptions& o,
+                                   const BulkLaw& law_model) {
   if (!(o.margin >= 0) || !std::isfinite(o.margin))
     throw InputError(fmt::format("bulk_creep margin = {}: must be >= 0 (grain diameters)", o.margin));
   if (!(o.window > 0) || !std::isfinite(o.window))
@@ -261,7 +268,7 @@ BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& 
     if (!(o.margin * p.d < 0.5 * p.H))
       throw InputError(
           fmt::format("bulk_creep margin = {}: must be < H/2 = {} ('{}')", o.margin, 0.5 * p.H, p.source));
-    res.runs.push_back(fit_bulk_creep(p, law, law_cov, o));
+    res.runs.push_back(fit_bulk_creep(p, law, law_cov, o, law_model));
     auto& r = res.runs.back();
     r.used = determined(r);
     if (!r.used) continue;
@@ -285,14 +292,14 @@ BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& 
     res.error_scatter = res.value * std::hypot(rel_stat * inflate, rel_law);
     res.error_law = res.value * rel_law;
   }
+  const std::string a = law_model.parameter();
+  res.parameter = a;
   res.method = fmt::format(
-      "per run: the non-local law solved across the bulk |z| <= H/2 - {} d only, Dirichlet I at its edges "
-      "(fitted, "
+      "per run: {} solved across the bulk |z| <= H/2 - {} d only, Dirichlet {} at its edges (fitted, "
       "pinned by the edge windows), I_b = 0 below yield and free above, fitted to the shear rates of {} d "
-      "windows "
-      "(block errors); combined: mean of ln nu over the runs weighted by their statistical errors, the mu(I) "
-      "error added once (common to all runs)",
-      o.margin, o.window);
+      "windows (block errors); combined: mean of ln {} over the runs weighted by their statistical errors, "
+      "the mu(I) error added once (common to all runs)",
+      law_model.description(), o.margin, law_model.edge_variable(), o.window, a);
   return res;
 }
 

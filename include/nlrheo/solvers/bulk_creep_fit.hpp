@@ -2,6 +2,12 @@
 /// The `bulk_creep` estimator of nu (issue 14; docs/nu_estimators.md): one nu per profile from
 /// the bulk alone, with the buffers replaced by what they deliver at the bulk edge.
 ///
+/// The fit is generic over the non-local model solved across the bulk (bulk_law.hpp): the
+/// gradient law's nu (the overloads without a BulkLaw) or NGF's A (issue 17, ngf_bulk_law()).
+/// Below, "nu" is the model's parameter: for NGF every nu field of the results holds A
+/// (BulkCreepResult::parameter says which), and "the law" is NGF's local law mu_s + b I, a
+/// PowerLaw with alpha = 1.
+///
 /// Per profile, on the bulk |z| <= z_e = H/2 - margin:
 ///   - the data: the window shear rates of rate_windows.hpp (slopes of u over `window` d, with
 ///     block errors), which are what the creep decays in;
@@ -49,7 +55,7 @@ struct BulkCreepOptions {
       2.0;  ///< d: width of the shear-rate windows (bins per window = round(window / bin spacing), >= 2)
   double max_grid_spacing = 0.05;  ///< d
   bool measured_pressure = true;   ///< the bins' P (sigma_zz) when the profile has it
-  double start_nu = 5.0;           ///< LM start
+  double start_nu = 5.0;           ///< LM start of the model's parameter (nu; A for NGF)
   calibration::LeastSquaresOptions least_squares = [] {
     calibration::LeastSquaresOptions o;
     o.max_iterations = 80;
@@ -87,6 +93,7 @@ struct BulkCreepResult {
   double value = 0, error = 0, error_scatter = 0, error_law = 0, chi2 = 0;
   int n_used = 0;
   std::string method;
+  std::string parameter = "nu";  ///< the fitted parameter held in the nu fields: "nu", or "A" (NGF)
 };
 
 /// One profile. Never throws for a failed fit or an unusable profile (converged = false, message).
@@ -97,5 +104,14 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
 BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& profiles, const PowerLaw& law,
                                    const Eigen::Matrix3d& law_covariance,
                                    const BulkCreepOptions& options = {});
+
+class BulkLaw;
+/// The same with `model` solved across the bulk (gradient_bulk_law(), ngf_bulk_law()).
+BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& law,
+                            const Eigen::Matrix3d& law_covariance, const BulkCreepOptions& options,
+                            const BulkLaw& model);
+BulkCreepResult fit_bulk_creep_all(const std::vector<calibration::ProfileData>& profiles, const PowerLaw& law,
+                                   const Eigen::Matrix3d& law_covariance, const BulkCreepOptions& options,
+                                   const BulkLaw& model);
 
 }  // namespace nlrheo

@@ -9,6 +9,7 @@ add_library(nlrheo_solvers
   newton2d.cpp
   newton2d_gradient.cpp
   newton2d_march.cpp
+  ngf_estimates.cpp
   ngf1d.cpp
   ngf2d.cpp
   nonlinear_fit.cpp

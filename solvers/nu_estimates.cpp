@@ -12,8 +12,10 @@ namespace nlrheo {
 namespace {
 nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
-nlohmann::json per_run_row(const std::string& run, double Y_b, double nu, double nu_err) {
-  return {{"run", run}, {"Y_b", num(Y_b)}, {"nu", num(nu)}, {"nu_err", num(nu_err)}};
+// One run's value of the estimator's parameter (nu, or NGF's A: `name`) and its error.
+nlohmann::json per_run_row(const std::string& run, double Y_b, double value, double err,
+                           const std::string& name = "nu") {
+  return {{"run", run}, {"Y_b", num(Y_b)}, {name, num(value)}, {name + "_err", num(err)}};
 }
 
 nlohmann::json sinh_lengths(const calibration::StepsResult& r) {
@@ -43,13 +45,14 @@ nlohmann::json sinh_lengths(const calibration::StepsResult& r) {
 }
 
 nlohmann::json bulk_creep(const BulkCreepResult& b) {
+  const std::string& a = b.parameter;
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& r : b.runs) {
     nlohmann::json row =
-        per_run_row(r.source, r.Y_b, r.converged ? r.nu : NAN, r.converged ? r.total_error() : NAN);
-    row["nu_err_statistical"] = num(r.nu_err);
-    row["nu_err_scaled"] = num(r.nu_err_scaled);
-    row["nu_err_law"] = num(r.nu_err_law);
+        per_run_row(r.source, r.Y_b, r.converged ? r.nu : NAN, r.converged ? r.total_error() : NAN, a);
+    row[a + "_err_statistical"] = num(r.nu_err);
+    row[a + "_err_scaled"] = num(r.nu_err_scaled);
+    row[a + "_err_law"] = num(r.nu_err_law);
     row["reduced_chi2"] = num(r.reduced_chi2);
     row["dof"] = r.dof;
     row["windows"] = r.windows;
@@ -104,6 +107,8 @@ nlohmann::json whole_profile(const NonlinearFitResult* joint,
        "by sqrt(chi2/dof) when > 1, here and in the combined value)"}};
 }
 }  // namespace
+
+nlohmann::json bulk_creep_estimate_json(const BulkCreepResult& b) { return bulk_creep(b); }
 
 nlohmann::json nu_estimates_json(const NuEstimatorInputs& in) {
   nlohmann::json j = nlohmann::json::object();

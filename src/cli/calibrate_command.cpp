@@ -32,6 +32,7 @@
 #include "nlrheo/rheology/friction_law.hpp"
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
+#include "nlrheo/solvers/ngf_estimates.hpp"
 
 namespace nlrheo::cli {
 
@@ -135,10 +136,12 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   Calibration c = run_calibration(std::move(profiles), a.model == "ngf" ? opt_ngf : opt);
   nlohmann::json ngf_json;
   if (ngf) {
-    const auto& steps = ngf_run ? ngf_run->steps : c.steps;
-    const auto& mf = steps.mu_fit;
-    const auto fit = calibration::fit_ngf_amplitude(steps.profiles, mf.mu_c.value);
-    ngf_json = calibration::ngf_calibration_json(fit, mf.mu_c.value, mf.mu_c.error, mf.b.value, mf.b.error);
+    // A by every estimator of nu with NGF as the model (solvers/ngf_estimates.hpp).
+    const Calibration& nc = ngf_run ? *ngf_run : c;
+    NgfEstimatorOptions no;
+    no.bulk_creep_options = opt.bulk_creep_options;
+    no.bulk_creep_options.measured_pressure = !a.analytic_pressure;
+    ngf_json = ngf_calibration_block(nc.steps, nc.profiles, no);
     c.json["ngf"] = ngf_json;
     c.json["options"]["model"] = a.model;
   }
@@ -217,6 +220,9 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
                                v(ngf_json["A"]["value"]), v(ngf_json["A"]["error"]),
                                ngf_json["A"]["n_profiles"].dump(), v(ngf_json["mu_s"]["value"]),
                                v(ngf_json["mu_s"]["error"]), v(ngf_json["b"]["value"]), v(ngf_json["b"]["error"]));
+      for (const auto& [name, e] : ngf_json["A_estimates"].items())
+        std::cout << fmt::format("  A[{:<13}] = {} +- {} (mu(I) part {}; {} profiles)\n", name, v(e["value"]),
+                                 v(e["error"]), v(e["error_law"]), e["n_profiles"].dump());
     }
     std::cout << fmt::format("  wrote {}\n", out.string());
   }

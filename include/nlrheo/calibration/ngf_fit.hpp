@@ -7,11 +7,18 @@
 ///
 /// and A is their weighted mean. Its error is the larger of the internal one (1/sqrt(sum w))
 /// and the scatter's (sqrt(chi2/(n - 1)) times it; n >= 2), as for nu's estimators. mu_s and b
-/// are the gradient law's mu_c and b fitted with alpha = 1 (NGF's local law is mu_s + b I); mu_s's
-/// own error is not propagated into A (it shifts every A_k together; the per-run values show it).
+/// are the gradient law's mu_c and b fitted with alpha = 1 (NGF's local law is mu_s + b I).
 ///
-/// Only the sinh/length estimator is implemented for NGF: the profile-fitting estimators
-/// (whole profile, bulk creep) would need NGF as their forward model.
+/// mu_s's error (issue 17): it moves every A_k together (through |mu_k - mu_s| and through the
+/// weights), so it is propagated after the weighted mean, not into the A_k: dA/dmu_s in closed
+/// form, A_err_law = |dA/dmu_s| mu_s_err (b does not enter the lengths' A). With the weights w_k
+/// = 1/sigma_k^2 and s_k = mu_k - mu_s,
+///   dA_k/dmu_s = -A_k / (2 s_k),
+///   d ln w_k/dmu_s = 1/s_k - 2 c_k sgn(s_k) / (|s_k|^3 rel_k^2),  c_k = (sigma_mu,k / 2)^2,
+///   dA/dmu_s = sum w_k (dA_k/dmu_s + d ln w_k/dmu_s (A_k - A)) / sum w_k.
+///
+/// This is the `sinh_lengths` estimator of A; `bulk_creep` (NGF solved across the bulk) is in
+/// solvers/ngf_estimates.hpp, which builds calibration.json's whole ngf block.
 #include <string>
 #include <vector>
 
@@ -22,16 +29,20 @@
 namespace nlrheo::calibration {
 
 struct NgfAmplitudeFit {
-  double A = 0, A_err = 0;          ///< weighted mean and its error (NaN when no point)
+  double A = 0, A_err = 0;  ///< weighted mean and its error (NaN when no point)
   double A_err_internal = 0, A_err_scatter = 0, chi2 = 0;
-  std::vector<std::string> sources;  ///< the profiles used
+  double dA_dmu_s = 0, A_err_law = 0;  ///< mu_s's error propagated after the mean (see above)
+  std::vector<std::string> sources;    ///< the profiles used
   std::vector<double> mu, ell, A_k, A_k_err;
 };
 
-/// The fit above over the profiles' in_nu_fit points; mu_s > 0. No usable point: A = NaN.
-NgfAmplitudeFit fit_ngf_amplitude(const std::vector<ProfileResult>& profiles, double mu_s);
+/// The fit above over the profiles' in_nu_fit points; mu_s > 0, mu_s_err >= 0 its error. No
+/// usable point: A = NaN.
+NgfAmplitudeFit fit_ngf_amplitude(const std::vector<ProfileResult>& profiles, double mu_s,
+                                  double mu_s_err = 0);
 
-/// calibration.json's "ngf" object: A, mu_s, b with errors, the estimator and the per-run values.
+/// calibration.json's "ngf" object: A (the sinh value: error, error_law, error_total), mu_s, b
+/// with errors, the estimator and the per-run values.
 nlohmann::json ngf_calibration_json(const NgfAmplitudeFit& fit, double mu_s, double mu_s_err, double b,
                                     double b_err);
 

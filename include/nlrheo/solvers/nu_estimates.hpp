@@ -39,6 +39,11 @@ struct NuEstimatorInputs {
 
 nlohmann::json nu_estimates_json(const NuEstimatorInputs& in);
 
+/// One bulk_creep entry of the above: {value, error, error_scatter, error_law, chi2_between_runs,
+/// n_profiles, per_run, note}, the per-run keys named after b.parameter (nu_err_law, or A_err_law
+/// for NGF's A: ngf_estimates.hpp).
+nlohmann::json bulk_creep_estimate_json(const BulkCreepResult& b);
+
 /// Sets calibration.json's top-level nu {value, error, method, estimator, why} from
 /// nu_estimates by `choice` (see the header); the chosen estimator's value must be finite,
 /// else the next of the auto order is taken and a warning says so.

@@ -1,0 +1,37 @@
+#pragma once
+/// calibration.json's `ngf` block (issue 17; docs/nu_estimators.md#ngf): NGF's mu_s, b (the
+/// mu(I) fit with alpha = 1) and A by the estimators of nu, with NGF as their model:
+///   sinh_lengths   A_k = l_k sqrt(|mu_k - mu_s|), weighted mean (calibration/ngf_fit.hpp); the
+///                  top-level A, as before
+///   bulk_creep     NGF solved across the bulk in the measured P(z), tau, Dirichlet g at the
+///                  bulk edges (nuisance), a free bulk rate above yield, fitted to the window
+///                  rates (bulk_creep_fit.hpp with ngf_bulk_law())
+/// Each under A_estimates: {value, error (statistical and mu(I) together), error_law, n_profiles,
+/// per_run: [{run, Y_b, A, A_err}], note}; Y_b = tau/(mu_s P_b). The mu(I) fit's covariance
+/// (mu_s, b) is propagated into both (error_law). whole_profile has no NGF model yet.
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "nlrheo/calibration/calibrate_steps.hpp"
+#include "nlrheo/calibration/profile_inputs.hpp"
+#include "nlrheo/solvers/bulk_creep_fit.hpp"
+
+namespace nlrheo {
+
+struct NgfEstimatorOptions {
+  bool bulk_creep = true;
+  /// margin, window, measured_pressure as for nu's bulk_creep; start_nu is replaced by the sinh
+  /// A when that has a value, else sqrt(start_nu mu_s) (NGF's nu = A^2/mu_s).
+  BulkCreepOptions bulk_creep_options;
+};
+
+/// `steps`: calibration::calibrate with fixed_alpha = 1 on `profiles` (its mu_fit is NGF's
+/// local law, its profiles' lengths give the sinh A). `bulk_creep`, when given, receives the
+/// per-run fits (for plots or tests).
+nlohmann::json ngf_calibration_block(const calibration::StepsResult& steps,
+                                     const std::vector<calibration::ProfileData>& profiles,
+                                     const NgfEstimatorOptions& options = {},
+                                     BulkCreepResult* bulk_creep = nullptr);
+
+}  // namespace nlrheo

@@ -62,6 +62,7 @@ nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_solvers  # solver: 
   test_calibrate_steps.cpp
   test_calibration_options.cpp
   test_least_squares.cpp
+  test_ngf_estimators.cpp
   test_ngf_fit.cpp
   test_nonlinear_fit.cpp
   test_nu_estimators.cpp

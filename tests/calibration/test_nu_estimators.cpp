@@ -15,81 +15,29 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/solvers/bulk_creep_fit.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
+#include "dem_like_profiles.hpp"
 #include "synthetic_profiles.hpp"
 
 namespace nlrheo {
 namespace {
 using calibration::ProfileData;
+using test::noisy;
 
 constexpr double kPw = 0.5;   // P_b = 1: strong buffers
 constexpr int kGrid = 2201;   // h = 0.025 d on L = 27.5: every 0.5 d bin centre is a node
-constexpr double kBin = 0.5;  // the DEM's bin width
 // Noise-free recovery: the estimator's model is the generator's law, solved on its own grid
 // (h = 0.05 d, compact4) in P(z) interpolated between the bins; measured nu errors 6e-6 .. 1.4e-4.
 constexpr double kNoiseFreeRelTol = 1e-3;
-// Noise: 24 blocks, each bin's u with a block-common drift (sd 0.03, as the DEM's plug) and
-// independent bin noise of sd 5e-5 + 0.3 |du/dz| per block (the DEM's noise grows with the
-// local rate). Measured on 2 d windows at Y_b = 0.7: rate errors 5e-5 .. 5e-3, i.e. ~5-10 % of
-// the rate at the bulk edge and ~30 % where it is slowest; above yield 3-10 %. The committed
-// DEM runs: 1e-5 .. 8e-4, 6-30 % at the bulk edges below yield (nu_diagnosis), 1.5-9 % above
-// (the paper campaign); their edge rates are lower than these strong-buffer profiles'.
-constexpr int kBlocks = 24;
-constexpr double kDrift = 0.03, kBinNoiseFloor = 5e-5, kBinNoiseRelative = 0.3;
-
-Solution1D solve_text(const std::string& text) {
-  ParamReader p = ParamReader::from_string(text, "<test>");
-  Scene s = read_scene(p);
-  p.finish();
-  return solve_scene(s);
-}
-
 /// A DEM-like profile from our solver: bins of 0.5 d (centres at +-0.25, +-0.75, ...), the
 /// generator's P per bin; by default local walls under strong buffers.
 ProfileData strong_binned_profile(const test::PaperLaw& law, double Y_b, double P_w = kPw,
                                   const std::string& walls = "") {
-  const Solution1D sol = solve_text(fmt::format(
+  const Solution1D sol = test::solve_text(fmt::format(
       "[rheology]\nlaw='power'\nmu_c={:.17g}\nb={:.17g}\nalpha={:.17g}\nnu={:.17g}\n"
       "[cell]\nH={}\nDelta={}\nP_b=1\nP_w={}\nY_b={:.17g}\n[grid]\nn={}\n{}",
       law.mu_c, law.b, law.alpha, law.nu, test::kCellH, test::kCellDelta, P_w, Y_b, kGrid, walls));
-  if (sol.status != FlowStatus::Flowing)
-    throw NumericalError("synthetic profile not flowing: " + sol.message);
-  ProfileData d;
-  d.source = fmt::format("binned_{}_Y{:.2f}", law.name, Y_b);
-  d.format = "csv";
-  const double h = sol.field.z[1] - sol.field.z[0];
-  const auto step = static_cast<std::size_t>(std::lround(kBin / h));
-  for (std::size_t i = step / 2; i < sol.field.z.size(); i += step) {
-    d.z.push_back(sol.field.z[i]);
-    d.u.push_back(sol.u[i] - 0.21);
-    d.P.push_back(sol.field.P[i]);
-  }
-  d.tau = std::fabs(sol.tau), d.P_b = 1, d.P_w = P_w, d.H = test::kCellH, d.Delta = test::kCellDelta;
-  return d;
-}
-
-/// The same with seeded block noise: u = mean of the blocks, u_err their common-mode free errors.
-ProfileData noisy(ProfileData d, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> n01(0, 1);
-  std::vector<double> sd(d.z.size());
-  for (std::size_t k = 0; k < d.z.size(); ++k) {
-    const std::size_t a = k == 0 ? 0 : k - 1, b = std::min(k + 1, d.z.size() - 1);
-    sd[k] = kBinNoiseFloor + kBinNoiseRelative * std::fabs((d.u[b] - d.u[a]) / (d.z[b] - d.z[a]));
-  }
-  d.u_blocks.assign(kBlocks, d.u);
-  for (auto& b : d.u_blocks) {
-    const double drift = kDrift * n01(rng);
-    for (std::size_t k = 0; k < b.size(); ++k) b[k] += drift + sd[k] * n01(rng);
-  }
-  for (std::size_t k = 0; k < d.z.size(); ++k) {
-    double m = 0;
-    for (const auto& b : d.u_blocks) m += b[k];
-    d.u[k] = m / kBlocks;
-  }
-  d.u_err = calibration::deviation_errors(d.u_blocks, d.z, d.H);  // as the readers do (finish_profile)
-  d.u_err_kind = "block_deviation";
-  d.source += fmt::format("_noise{}", seed);
-  return d;
+  return test::binned_profile(sol, fmt::format("binned_{}_Y{:.2f}", law.name, Y_b), test::kCellH, test::kCellDelta,
+                              P_w);
 }
 
 PowerLaw power(const test::PaperLaw& l) { return {l.mu_c, l.b, l.alpha}; }

@@ -34,6 +34,67 @@ nlohmann::json sinh_entry(const calibration::NgfAmplitudeFit& f, double mu_s) {
        "error the larger of the internal and the scatter's; mu_s's error propagated after the mean "
        "(error_law). Linear response only, as for nu: biased by strong buffers"}};
 }
+// Relative step of mu_s and b for the whole_profile refits that propagate their covariance.
+constexpr double kLawStep = 1e-4;
+
+nlohmann::json whole_profile_entry(const std::vector<calibration::ProfileData>& profiles,
+                                   const NgfParams& start, const Eigen::Matrix3d& law_cov,
+                                   const NgfEstimatorOptions& o) {
+  NonlinearFitOptions no = o.whole_profile_options;
+  no.parameters = NonlinearFitParameters::Nu;  // A alone: mu_s, b are the mu(I) fit's
+  const NonlinearFitResult joint = fit_nonlinear(profiles, ngf_rheology(start), no);
+  const bool ok = joint.converged && joint.values.size() == 1;
+  const double A = ok ? joint.values[0] : NAN, err = ok ? joint.errors_scaled_by_reduced_chi2[0] : NAN;
+  // d A / d(mu_s, b) by refits from the optimum (each a few LM steps), var = g C g^T.
+  Eigen::RowVector2d g = Eigen::RowVector2d::Zero();
+  bool law_ok = ok;
+  for (int a = 0; a < 2 && ok; ++a) {
+    if (!(law_cov(a, a) > 0)) continue;
+    NgfParams up = joint.rheology.ngf, down = up;
+    const double h = kLawStep * (a == 0 ? up.mu_s : up.b);
+    (a == 0 ? up.mu_s : up.b) += h;
+    (a == 0 ? down.mu_s : down.b) -= h;
+    const NonlinearFitResult fu = fit_nonlinear(profiles, ngf_rheology(up), no);
+    const NonlinearFitResult fd = fit_nonlinear(profiles, ngf_rheology(down), no);
+    if (!fu.converged || !fd.converged) {
+      law_ok = false;
+      continue;
+    }
+    g[a] = (fu.values[0] - fd.values[0]) / (2 * h);
+  }
+  const double law_err =
+      law_ok ? std::sqrt(std::max(0.0, (g * law_cov.topLeftCorner<2, 2>() * g.transpose())(0, 0))) : NAN;
+  nlohmann::json rows = nlohmann::json::array();
+  if (o.whole_profile_per_run)
+    for (const auto& p : profiles) {
+      const NonlinearFitResult f = fit_nonlinear({p}, ngf_rheology(ok ? joint.rheology.ngf : start), no);
+      const bool used =
+          f.converged && f.values.size() == 1 && !f.profiles.empty() && f.profiles.front().included;
+      rows.push_back({{"run", p.source},
+                      {"Y_b", f.profiles.empty() ? nlohmann::json(nullptr) : num(f.profiles.front().Y_b)},
+                      {"A", used ? num(f.values[0]) : nlohmann::json(nullptr)},
+                      {"A_err", used ? num(f.errors_scaled_by_reduced_chi2[0]) : nlohmann::json(nullptr)},
+                      {"reduced_chi2", num(f.reduced_chi2)},
+                      {"converged", f.converged},
+                      {"used", used},
+                      {"message", f.message}});
+    }
+  int n = 0;
+  for (const auto& p : joint.profiles) n += p.included;
+  return {
+      {"value", num(A)},
+      {"error", num(std::hypot(err, law_err))},
+      {"error_statistical", num(err)},
+      {"error_law", num(law_err)},
+      {"dA_dmu_s_b", {num(g[0]), num(g[1])}},
+      {"reduced_chi2", num(joint.reduced_chi2)},
+      {"converged", joint.converged},
+      {"message", joint.message},
+      {"n_profiles", n},
+      {"per_run", rows},
+      {"note", joint.method + "; errors inflated by sqrt(chi2/dof) when > 1; per_run: each profile alone, "
+                              "statistical errors"}};
+}
 }  // namespace
 
 nlohmann::json ngf_calibration_block(const calibration::StepsResult& steps,
@@ -54,6 +115,15 @@ nlohmann::json ngf_calibration_block(const calibration::StepsResult& steps,
     BulkCreepResult b = fit_bulk_creep_all(profiles, law, mf.covariance, bo, ngf_bulk_law());
     j["A_estimates"]["bulk_creep"] = bulk_creep_estimate_json(b);
     if (bulk_out) *bulk_out = std::move(b);
+  }
+  if (o.whole_profile) {
+    // Start: the bulk_creep A when it has one (the least biased), else the sinh A, else nu's start.
+    double A0 = std::sqrt(o.bulk_creep_options.start_nu * mu_s);
+    const auto& bc = j["A_estimates"].value("bulk_creep", nlohmann::json::object());
+    if (bc.contains("value") && bc["value"].is_number()) A0 = bc["value"].get<double>();
+    else if (std::isfinite(sinh.A) && sinh.A > 0) A0 = sinh.A;
+    j["A_estimates"]["whole_profile"] =
+        whole_profile_entry(profiles, {A0, mu_s, mf.b.value}, mf.covariance, o);
   }
   return j;
 }

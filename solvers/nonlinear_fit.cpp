@@ -25,6 +25,10 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
   const bool all = options.parameters == NonlinearFitParameters::All;
   const PowerLaw* law0 = std::get_if<PowerLaw>(&start.law);
   if (all && law0 == nullptr) throw InputError("non-local fit of mu_c, b, alpha: needs law = \"power\"");
+  // NGF (issue 17): the non-local parameter is A, the local law mu_s + b I (alpha = 1, never fitted).
+  const bool ngf = start.is_ngf();
+  if (ngf && all && !options.fix_alpha)
+    throw InputError("non-local fit of NGF: alpha is 1 in NGF's local law; fit mu_s, b with fix_alpha");
 
   NonlinearFitResult res;
   res.model = options.model;
@@ -69,7 +73,9 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
     if (!options.fix_alpha) slots.push_back(kAlpha);
   }
   slots.push_back(kNu);
-  const char* slot_names[] = {"mu_c", "b", "alpha", "nu"};
+  const char* const gradient_names[] = {"mu_c", "b", "alpha", "nu"};
+  const char* const ngf_names[] = {"mu_s", "b", "alpha", "A"};
+  const char* const* slot_names = ngf ? ngf_names : gradient_names;
   const auto np = static_cast<Eigen::Index>(slots.size());
   Eigen::VectorXd x0(np);
   for (Eigen::Index j = 0; j < np; ++j) {
@@ -77,6 +83,7 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
     const double v = slots[j] == kMuC     ? law0->mu_c
                      : slots[j] == kB     ? law0->b
                      : slots[j] == kAlpha ? law0->alpha
+                     : ngf                ? start.ngf.A
                                           : start.nu;
     if (!(v > 0))
       throw InputError(fmt::format("non-local fit: start {} = {}: must be > 0", slot_names[slots[j]], v));
@@ -90,6 +97,15 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
                                  n_offsets, np));
 
   auto rheology_at = [&](const Eigen::VectorXd& x) {
+    if (ngf) {
+      NgfParams g = start.ngf;
+      for (Eigen::Index j = 0; j < np; ++j) {
+        if (slots[j] == kMuC) g.mu_s = std::exp(x[j]);
+        if (slots[j] == kB) g.b = std::exp(x[j]);
+      }
+      g.A = std::exp(x[np - 1]);
+      return ngf_rheology(g);
+    }
     Rheology r = start;
     if (all) {
       PowerLaw l = *law0;
@@ -112,7 +128,8 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
       if (!models[i].residuals(rh, block, &why)) {
         ++res.failed_solves;
         if (res.failures.size() < kMaxListedFailures)
-          res.failures.push_back(fmt::format("{} (nu = {:.6g}): {}", profiles[index[i]].source, rh.nu, why));
+          res.failures.push_back(fmt::format("{} ({} = {:.6g}): {}", profiles[index[i]].source,
+                                             slot_names[kNu], ngf ? rh.ngf.A : rh.nu, why));
       }
     }
   };
@@ -167,10 +184,11 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
     res.message += fmt::format("; {} forward solves failed (see failures)", res.failed_solves);
   if (!res.weighted) res.message += "; unweighted (some profile has no u errors): errors scaled by chi2/dof";
   res.method = fmt::format(
-      "non-local law solved in each profile's {} and tau (1D solver, local walls, h <= {} d), bins within {} "
+      "{} solved in each profile's {} and tau (1D solver, local walls, h <= {} d), bins within {} "
       "d of the "
       "walls excluded, per-profile velocity offsets eliminated; Levenberg-Marquardt in log-parameters, "
       "central-difference Jacobian",
+      ngf ? "NGF" : "non-local law",
       options.model.measured_pressure ? "measured P(z) (analytic where not measured)" : "analytic P(z)",
       options.model.max_grid_spacing, options.model.wall_exclusion);
 

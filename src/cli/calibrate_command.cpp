@@ -141,6 +141,10 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     NgfEstimatorOptions no;
     no.bulk_creep_options = opt.bulk_creep_options;
     no.bulk_creep_options.measured_pressure = !a.analytic_pressure;
+    no.whole_profile = opt.nonlinear;
+    no.whole_profile_per_run = opt.whole_profile_per_run;
+    no.whole_profile_options.model.wall_exclusion = a.wall_exclusion;
+    no.whole_profile_options.model.measured_pressure = !a.analytic_pressure;
     ngf_json = ngf_calibration_block(nc.steps, nc.profiles, no);
     c.json["ngf"] = ngf_json;
     c.json["options"]["model"] = a.model;

@@ -16,6 +16,7 @@
 #include "nlrheo/solvers/bulk_creep_fit.hpp"
 #include "nlrheo/solvers/bulk_law.hpp"
 #include "nlrheo/solvers/ngf_estimates.hpp"
+#include "nlrheo/solvers/nonlinear_fit.hpp"
 
 namespace nlrheo {
 namespace {
@@ -183,9 +184,11 @@ TEST(NgfFit, MuSErrorPropagatesAfterTheMeanAsRefitsMoveA) {
               f.A, f.dA_dmu_s, brute, f.A_err_law, one_sigma);
 }
 
-// calibration.json's ngf block: both estimators side by side, with per-run values, on the
-// strong-buffer set with the generator's local law given (as `--rheology` would).
-TEST(NgfEstimates, TheBlockHoldsEveryEstimatorAndBulkCreepRecoversA) {
+// calibration.json's ngf block: the three estimators side by side, with per-run values, on the
+// strong-buffer set with the generator's local law given (as `--rheology` would). bulk_creep and
+// whole_profile model what made the profiles (NGF, local walls): both exact; the sinh route
+// reads lengths the strong buffers have shortened.
+TEST(NgfEstimates, TheBlockHoldsEveryEstimatorAndTheFullModelsRecoverA) {
   std::vector<ProfileData> set;
   for (double Y : {0.7, 0.8, 0.9, 1.2, 1.3}) set.push_back(ngf_profile(Y));
   calibration::StepsOptions so;
@@ -195,17 +198,59 @@ TEST(NgfEstimates, TheBlockHoldsEveryEstimatorAndBulkCreepRecoversA) {
   const auto steps = calibration::calibrate(set, so);
   const nlohmann::json j = ngf_calibration_block(steps, set);
   const auto& e = j.at("A_estimates");
-  ASSERT_TRUE(e.contains("sinh_lengths") && e.contains("bulk_creep")) << e.dump();
-  EXPECT_NEAR(e["bulk_creep"]["value"].get<double>() / kA, 1.0, kNoiseFreeRelTol);
-  EXPECT_EQ(e["bulk_creep"]["n_profiles"], 5);
-  for (const auto& row : e["bulk_creep"]["per_run"]) {
-    ASSERT_TRUE(row.contains("A") && row.contains("A_err_law")) << row.dump();
-    EXPECT_NEAR(row["A"].get<double>() / kA, 1.0, kNoiseFreeRelTol) << row["run"];
+  for (const char* k : {"bulk_creep", "whole_profile"}) {
+    ASSERT_TRUE(e.contains(k)) << k;
+    EXPECT_NEAR(e[k]["value"].get<double>() / kA, 1.0, kNoiseFreeRelTol) << k;
+    EXPECT_EQ(e[k]["n_profiles"], 5) << k;
+    ASSERT_EQ(e[k]["per_run"].size(), 5u) << k;
+    for (const auto& row : e[k]["per_run"]) {
+      ASSERT_TRUE(row["A"].is_number()) << k << " " << row.dump();
+      EXPECT_NEAR(row["A"].get<double>() / kA, 1.0, kNoiseFreeRelTol) << k << " " << row["run"];
+    }
   }
   EXPECT_DOUBLE_EQ(j["A"]["value"].get<double>(), e["sinh_lengths"]["value"].get<double>());
-  std::printf("[ ngf estimates ] sinh_lengths A %.4g (%zu profiles), bulk_creep A %.6g\n",
-              e["sinh_lengths"]["value"].get<double>(), e["sinh_lengths"]["per_run"].size(),
-              e["bulk_creep"]["value"].get<double>());
+  std::printf(
+      "[ ngf estimates ] sinh_lengths A %.4g (%zu profiles), bulk_creep A %.7g, whole_profile A %.7g\n",
+      e["sinh_lengths"]["value"].get<double>(), e["sinh_lengths"]["per_run"].size(),
+      e["bulk_creep"]["value"].get<double>(), e["whole_profile"]["value"].get<double>());
+}
+
+// whole_profile's error_law (central differences of the joint refit) against brute-force refits
+// at mu_s +- sigma and b +- sigma, on noisy strong-buffer profiles.
+TEST(NgfEstimates, WholeProfileLawErrorIsWhatRefitsAtShiftedMuSAndBGive) {
+  std::vector<ProfileData> set;
+  unsigned seed = 21;
+  for (double Y : {0.75, 0.9, 1.25}) set.push_back(test::noisy(ngf_profile(Y), seed++));
+  for (int a : {0, 1}) {
+    const double sigma = a == 0 ? 0.003 : 0.03;
+    calibration::StepsOptions so;
+    so.given_law = kLocal;
+    so.given_law_covariance(a, a) = sigma * sigma;
+    so.include_degenerate = true;
+    so.allow_missing_nu = true;
+    const auto steps = calibration::calibrate(set, so);
+    NgfEstimatorOptions o;
+    o.bulk_creep = false;
+    o.whole_profile_per_run = false;
+    const auto w = ngf_calibration_block(steps, set, o)["A_estimates"]["whole_profile"];
+    ASSERT_TRUE(w["converged"].get<bool>()) << w["message"];
+    NonlinearFitOptions no;
+    auto refit = [&](double shift) {
+      NgfParams g{kA, kMuS, kB};
+      (a == 0 ? g.mu_s : g.b) += shift;
+      const auto f = fit_nonlinear(set, ngf_rheology(g), no);
+      EXPECT_TRUE(f.converged) << f.message;
+      return f.values[0];
+    };
+    const double brute = 0.5 * std::fabs(refit(sigma) - refit(-sigma));
+    const double law = w["error_law"].get<double>();
+    std::printf(
+        "[ ngf whole_profile ] %s +- %.3g: error_law %.4g, refits %.4g (A %.5g +- %.2g statistical)\n",
+        a == 0 ? "mu_s" : "b", sigma, law, brute, w["value"].get<double>(),
+        w["error_statistical"].get<double>());
+    EXPECT_GT(brute, 1e-3 * kA);  // the law matters: the test has teeth
+    EXPECT_NEAR(law / brute, 1.0, 0.05);
+  }
 }
 
 }  // namespace

@@ -6,9 +6,15 @@
 ///   bulk_creep     NGF solved across the bulk in the measured P(z), tau, Dirichlet g at the
 ///                  bulk edges (nuisance), a free bulk rate above yield, fitted to the window
 ///                  rates (bulk_creep_fit.hpp with ngf_bulk_law())
+///   whole_profile  NGF solved across the whole cell, buffers and local walls g = g_loc(wall)
+///                  included, fitted to u: all profiles jointly (the value) and each alone
+///                  (per_run) (nonlinear_fit.hpp with an NGF start)
 /// Each under A_estimates: {value, error (statistical and mu(I) together), error_law, n_profiles,
 /// per_run: [{run, Y_b, A, A_err}], note}; Y_b = tau/(mu_s P_b). The mu(I) fit's covariance
-/// (mu_s, b) is propagated into both (error_law). whole_profile has no NGF model yet.
+/// (mu_s, b) is propagated into every combined value (error_law): in closed form for
+/// sinh_lengths, by the implicit-function theorem for bulk_creep, and for whole_profile by central
+/// differences of the joint refit at mu_s, b +- 1e-4 of themselves (the per-run whole_profile
+/// errors are statistical only).
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -16,6 +22,7 @@
 #include "nlrheo/calibration/calibrate_steps.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/solvers/bulk_creep_fit.hpp"
+#include "nlrheo/solvers/nonlinear_fit.hpp"
 
 namespace nlrheo {
 
@@ -24,6 +31,9 @@ struct NgfEstimatorOptions {
   /// margin, window, measured_pressure as for nu's bulk_creep; start_nu is replaced by the sinh
   /// A when that has a value, else sqrt(start_nu mu_s) (NGF's nu = A^2/mu_s).
   BulkCreepOptions bulk_creep_options;
+  bool whole_profile = true, whole_profile_per_run = true;
+  /// wall_exclusion, measured_pressure as for nu's whole_profile; parameters is always A alone.
+  NonlinearFitOptions whole_profile_options;
 };
 
 /// `steps`: calibration::calibrate with fixed_alpha = 1 on `profiles` (its mu_fit is NGF's

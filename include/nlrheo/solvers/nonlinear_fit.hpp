@@ -84,6 +84,9 @@ struct NonlinearFitResult {
 };
 
 /// Fits from `start` (a power law: mu_c, b, alpha from the mu(I) fit, nu e.g. nu_linear).
+/// An NGF `start` (rheology.model = "ngf", issue 17) fits NGF's A instead of nu (names "A", or
+/// "mu_s", "b", "A" with All, which needs fix_alpha: NGF's alpha is 1); its local walls are
+/// g = factor g_loc(wall stress) (ProfileModel solves whichever model the rheology names).
 /// InputError: no profile, a non-power law with parameters = All, start nu <= 0, an unusable
 /// profile (see ProfileModel), fewer residuals than parameters. Never throws for
 /// non-convergence or failed solves: see converged, message, failures.

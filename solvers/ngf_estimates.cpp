@@ -68,12 +68,16 @@ nlohmann::json whole_profile_entry(const std::vector<calibration::ProfileData>& 
   if (o.whole_profile_per_run)
     for (const auto& p : profiles) {
       const NonlinearFitResult f = fit_nonlinear({p}, ngf_rheology(ok ? joint.rheology.ngf : start), no);
-      const bool used =
+      // Determined as bulk_creep's runs are: a finite error below A itself (a bulk that does not pin A
+      // drifts to A -> 0 or infinity with an infinite error).
+      const bool fitted =
           f.converged && f.values.size() == 1 && !f.profiles.empty() && f.profiles.front().included;
+      const double e = fitted ? f.errors_scaled_by_reduced_chi2[0] : NAN;
+      const bool used = fitted && e > 0 && std::isfinite(e) && e < f.values[0];
       rows.push_back({{"run", p.source},
                       {"Y_b", f.profiles.empty() ? nlohmann::json(nullptr) : num(f.profiles.front().Y_b)},
-                      {"A", used ? num(f.values[0]) : nlohmann::json(nullptr)},
-                      {"A_err", used ? num(f.errors_scaled_by_reduced_chi2[0]) : nlohmann::json(nullptr)},
+                      {"A", fitted ? num(f.values[0]) : nlohmann::json(nullptr)},
+                      {"A_err", num(e)},
                       {"reduced_chi2", num(f.reduced_chi2)},
                       {"converged", f.converged},
                       {"used", used},

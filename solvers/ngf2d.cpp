@@ -78,10 +78,11 @@ Solution2D solve_ngf_scene2d(const Scene2D& scene, bool on_world) {
     return sol;
   }
   sol.newton.residual_norm = (M * g - rhs).lpNorm<Eigen::Infinity>();
-  sol.I.resize(f.size()), sol.gamma_dot.resize(f.size());
+  sol.I.resize(f.size()), sol.gamma_dot.resize(f.size()), sol.g.resize(f.size());
   bool any = false;
   for (std::size_t n = 0; n < f.size(); ++n) {
     const double gn = g(static_cast<Eigen::Index>(n));
+    sol.g[n] = gn;
     sol.gamma_dot[n] = gn * f.mu_a[n];
     sol.I[n] = f.P[n] > 0 ? sol.gamma_dot[n] / std::sqrt(f.P[n]) : 0.0;
     any = any || gn > 0;

@@ -41,6 +41,7 @@ io::CsvTable field_table(const Solution2D& sol) {
   t.add("I", sol.I);
   t.add("gamma_dot", sol.gamma_dot);
   if (!sol.u.empty()) t.add("u", sol.u);
+  if (!sol.g.empty()) t.add("g", sol.g);  // NGF: the fluidity itself (gamma_dot = g mu)
   return t;
 }
 
@@ -56,6 +57,7 @@ std::string field_vtr(const Solution2D& sol) {
   std::vector<Array> points = {{"I", &sol.I}, {"gamma_dot", &sol.gamma_dot}, {"Y", &f.Y}, {"P", &f.P}};
   if (!sol.u.empty()) points.push_back({"u", &sol.u});
   if (!sol.s.empty()) points.push_back({"log_I", &sol.s});
+  if (!sol.g.empty()) points.push_back({"g", &sol.g});
   const std::vector<Array> coords = {{"x", &f.x}, {"z", &f.z}, {"y0", &zero}};
 
   std::string head, blob;

@@ -3,6 +3,7 @@
 // and a field that varies in x converges at second order.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -47,7 +48,25 @@ TEST(Ngf2D, XIndependentFieldReproduces1D) {
         const double a = sol2.gamma_dot[f.index(i, j)], b = sol1.gamma_dot[static_cast<std::size_t>(j)];
         ASSERT_NEAR(a, b, 1e-11 * std::fabs(b)) << "node (" << i << ", " << j << ")";
       }
+    // field.csv carries the fluidity itself: the 1D g, and gamma_dot = g mu at every node.
+    const io::CsvTable t = field_table(sol2);
+    const auto at = std::find(t.names.begin(), t.names.end(), "g");
+    ASSERT_NE(at, t.names.end());
+    const auto& g = t.columns[static_cast<std::size_t>(at - t.names.begin())];
+    ASSERT_EQ(g.size(), f.size());
+    for (int j = 0; j < f.n_z; ++j)
+      for (int i = 0; i < f.n_x; ++i) {
+        const std::size_t node = f.index(i, j);
+        ASSERT_NEAR(g[node], sol1.g[static_cast<std::size_t>(j)],
+                    1e-11 * std::fabs(sol1.g[static_cast<std::size_t>(j)]));
+        ASSERT_NEAR(g[node] * f.mu_a[node], sol2.gamma_dot[node], 1e-15 * std::fabs(sol2.gamma_dot[node]));
+      }
+    EXPECT_NE(field_vtr(sol2).find("Name=\"g\""), std::string::npos);
   }
+  // The gradient law's table has no g.
+  const Scene2D gradient = test2d::scene_from(test2d::step_scene(9, 11));
+  const io::CsvTable tg = field_table(solve_scene2d(gradient, false));
+  EXPECT_EQ(std::find(tg.names.begin(), tg.names.end(), "g"), tg.names.end());
 }
 
 // A field modulated in x (no closed form), above yield everywhere (Y = 1.1 ... 1.8: no kink of

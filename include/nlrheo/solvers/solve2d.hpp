@@ -38,6 +38,7 @@ struct Solution2D {
   const StressField2D* field = nullptr;  ///< the scene's field (the scene outlives the solution)
   std::vector<double> s;                 ///< ln I (full grid, index j * n_x + i; empty unless solved)
   std::vector<double> I, gamma_dot, u;   ///< u: anti-plane velocity u_y (empty otherwise)
+  std::vector<double> g;                 ///< NGF's fluidity (ngf2d.hpp; empty for the gradient law)
   double velocity_mismatch = 0;          ///< rms |grad u - gamma_dot e_theta| / rms |gamma_dot|
   Status2D status = Status2D::Failed;
   std::string method;  ///< "local", "static", "newton", "pseudo_time+newton"
@@ -55,9 +56,9 @@ Solution2D solve_scene2d(const Scene2D& scene, bool on_world = true);
 /// The initial guess described above (full grid).
 std::vector<double> initial_guess2d(const Scene2D& scene);
 
-/// Columns x, z, P, Y, I, gamma_dot [, u] (one row per node, x fastest).
+/// Columns x, z, P, Y, I, gamma_dot [, u] [, g] (one row per node, x fastest; g under NGF).
 io::CsvTable field_table(const Solution2D& sol);
-/// VTK XML RectilinearGrid (.vtr, raw appended Float64) with point fields I, gamma_dot, Y, P [, u];
+/// VTK XML RectilinearGrid (.vtr, raw appended Float64) with point fields I, gamma_dot, Y, P [, u] [, g];
 /// VTK's y axis is our z.
 std::string field_vtr(const Solution2D& sol);
 /// status, solver diagnostics, ranges of the fields, the resolved scene, version, git revision.

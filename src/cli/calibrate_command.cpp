@@ -114,7 +114,7 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   opt.validate(flag_name);  // the same rules, and words, as a campaign group's
 
   // --model ngf|both: NGF's local law is mu_s + b I, so its mu_s and b are the fit with alpha = 1,
-  // and A comes from the lengths (calibration/ngf_fit.hpp).
+  // and A comes from the estimators of nu with NGF as their model (solvers/ngf_estimates.hpp).
   const bool ngf = a.model != "gradient";
   if (ngf && alpha_given && a.alpha != 1)
     throw InputError(fmt::format("--alpha {}: --model {} fits NGF's local law mu_s + b I (alpha = 1); give "
@@ -315,7 +315,8 @@ Subcommand add_calibrate_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--model", args->model,
                   "gradient (the I-gradient law), ngf (nonlocal granular fluidity: mu_s, b with alpha = 1, A "
-                  "from the lengths; rheology.toml is NGF's) or both (rheology.toml and rheology_ngf.toml)")
+                  "by sinh_lengths, bulk_creep and whole_profile in calibration.json ngf.A_estimates, the sinh "
+                  "one in rheology.toml, which is NGF's) or both (rheology.toml and rheology_ngf.toml)")
       ->check(CLI::IsMember({"gradient", "ngf", "both"}))
       ->capture_default_str();
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();

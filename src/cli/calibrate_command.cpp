@@ -33,6 +33,7 @@
 #include "nlrheo/rheology/friction_law.hpp"
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
+#include "nlrheo/solvers/ngf_estimates.hpp"
 
 namespace nlrheo::cli {
 
@@ -114,7 +115,7 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   opt.validate(flag_name);  // the same rules, and words, as a campaign group's
 
   // --model ngf|both: NGF's local law is mu_s + b I, so its mu_s and b are the fit with alpha = 1,
-  // and A comes from the lengths (calibration/ngf_fit.hpp).
+  // and A comes from the estimators of nu with NGF as their model (solvers/ngf_estimates.hpp).
   const bool ngf = a.model != "gradient";
   if (ngf && alpha_given && a.alpha != 1)
     throw InputError(fmt::format("--alpha {}: --model {} fits NGF's local law mu_s + b I (alpha = 1); give "
@@ -136,10 +137,16 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   Calibration c = run_calibration(std::move(profiles), a.model == "ngf" ? opt_ngf : opt);
   nlohmann::json ngf_json;
   if (ngf) {
-    const auto& steps = ngf_run ? ngf_run->steps : c.steps;
-    const auto& mf = steps.mu_fit;
-    const auto fit = calibration::fit_ngf_amplitude(steps.profiles, mf.mu_c.value);
-    ngf_json = calibration::ngf_calibration_json(fit, mf.mu_c.value, mf.mu_c.error, mf.b.value, mf.b.error);
+    // A by every estimator of nu with NGF as the model (solvers/ngf_estimates.hpp).
+    const Calibration& nc = ngf_run ? *ngf_run : c;
+    NgfEstimatorOptions no;
+    no.bulk_creep_options = opt.bulk_creep_options;
+    no.bulk_creep_options.measured_pressure = !a.analytic_pressure;
+    no.whole_profile = opt.nonlinear;
+    no.whole_profile_per_run = opt.whole_profile_per_run;
+    no.whole_profile_options.model.wall_exclusion = a.wall_exclusion;
+    no.whole_profile_options.model.measured_pressure = !a.analytic_pressure;
+    ngf_json = ngf_calibration_block(nc.steps, nc.profiles, no);
     c.json["ngf"] = ngf_json;
     c.json["options"]["model"] = a.model;
   }
@@ -212,6 +219,14 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
       std::cout << fmt::format("  NGF: A = {} +- {} ({} profiles), mu_s = {} +- {}, b = {} +- {}\n", value(g.A.value),
                                value(g.A.error), g.n_profiles, value(g.mu_s.value), value(g.mu_s.error),
                                value(g.b.value), value(g.b.error));
+      // A by every estimator (solvers/ngf_estimates.hpp), as nu's lines above.
+      auto number = [&](const nlohmann::json& x) {
+        return x.is_number() ? value(x.get<double>()) : std::string("-");
+      };
+      for (const auto& [name, e] : ngf_json["A_estimates"].items())
+        std::cout << fmt::format("  A[{:<13}] = {} +- {} (mu(I) part {}; {} profiles)\n", name,
+                                 number(e["value"]), number(e["error"]), number(e["error_law"]),
+                                 e["n_profiles"].dump());
     }
     std::cout << fmt::format("  wrote {}\n", out.string());
   }
@@ -300,7 +315,8 @@ Subcommand add_calibrate_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--model", args->model,
                   "gradient (the I-gradient law), ngf (nonlocal granular fluidity: mu_s, b with alpha = 1, A "
-                  "from the lengths; rheology.toml is NGF's) or both (rheology.toml and rheology_ngf.toml)")
+                  "by sinh_lengths, bulk_creep and whole_profile in calibration.json ngf.A_estimates, the sinh "
+                  "one in rheology.toml, which is NGF's) or both (rheology.toml and rheology_ngf.toml)")
       ->check(CLI::IsMember({"gradient", "ngf", "both"}))
       ->capture_default_str();
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();

@@ -132,4 +132,22 @@ nlohmann::json ngf_calibration_block(const calibration::StepsResult& steps,
   return j;
 }
 
+NgfEstimatorOptions ngf_estimator_options(const CalibrationOptions& options) {
+  NgfEstimatorOptions no;
+  no.bulk_creep_options = options.bulk_creep_options;
+  no.bulk_creep_options.measured_pressure = !options.analytic_pressure;
+  no.whole_profile = options.nonlinear;
+  no.whole_profile_per_run = options.whole_profile_per_run;
+  no.whole_profile_options.model.wall_exclusion = options.wall_exclusion;
+  no.whole_profile_options.model.measured_pressure = !options.analytic_pressure;
+  return no;
+}
+
+nlohmann::json calibrate_ngf(const std::vector<calibration::ProfileData>& profiles, const CalibrationOptions& options) {
+  calibration::StepsOptions steps = options.steps;
+  steps.fixed_alpha = 1.0;
+  steps.allow_missing_nu = true;  // A has estimators beside the lengths
+  return ngf_calibration_block(calibration::calibrate(profiles, steps), profiles, ngf_estimator_options(options));
+}
+
 }  // namespace nlrheo

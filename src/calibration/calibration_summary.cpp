@@ -56,7 +56,38 @@ json to_json(const LawParameter& p) {
   return j;
 }
 
+std::vector<EstimatorValue> estimators_of(const json& all) {
+  std::vector<EstimatorValue> out;
+  for (const auto& [name, e] : all.items()) {
+    EstimatorValue v;
+    v.name = name;
+    v.estimate = {number_or_nan(e, "value"), number_or_nan(e, e.contains("error_scatter") ? "error_scatter" : "error")};
+    v.n_profiles = e.value("n_profiles", 0);
+    out.push_back(v);
+  }
+  return out;
+}
+
+json to_json(const std::vector<EstimatorValue>& all) {
+  json j = json::object();
+  for (const auto& e : all)
+    j[e.name] = {{"value", number_or_null(e.estimate.value)},
+                 {"error", number_or_null(e.estimate.error)},
+                 {"n_profiles", e.n_profiles}};
+  return j;
+}
+
 }  // namespace
+
+double NgfSummary::A_by(const std::string& estimator, std::string* used) const {
+  for (const auto& e : A_estimates)
+    if (e.name == estimator && std::isfinite(e.estimate.value)) {
+      if (used) *used = e.name;
+      return e.estimate.value;
+    }
+  if (used) *used = "sinh_lengths";
+  return A.value;
+}
 
 CalibrationSummary CalibrationSummary::from_json(const json& cal) {
   CalibrationSummary s;
@@ -68,14 +99,7 @@ CalibrationSummary CalibrationSummary::from_json(const json& cal) {
   s.nu_method = string_or_empty(nu, "method");
   s.nu_estimator = string_or_empty(nu, "estimator");
   s.nu_why = string_or_empty(nu, "why");
-  if (cal.contains("nu_estimates"))
-    for (const auto& [name, e] : cal.at("nu_estimates").items()) {
-      EstimatorValue v;
-      v.name = name;
-      v.nu = {number_or_nan(e, "value"), number_or_nan(e, e.contains("error_scatter") ? "error_scatter" : "error")};
-      v.n_profiles = e.value("n_profiles", 0);
-      s.nu_estimates.push_back(v);
-    }
+  if (cal.contains("nu_estimates")) s.nu_estimates = estimators_of(cal.at("nu_estimates"));
   if (cal.contains("ngf") && cal.at("ngf").is_object()) {
     const json& n = cal.at("ngf");
     NgfSummary g;
@@ -83,6 +107,7 @@ CalibrationSummary CalibrationSummary::from_json(const json& cal) {
     g.mu_s = estimate_of(object_at(n, "mu_s"));
     g.b = estimate_of(object_at(n, "b"));
     g.n_profiles = n.at("A").value("n_profiles", 0);
+    if (n.contains("A_estimates")) g.A_estimates = estimators_of(n.at("A_estimates"));
     s.ngf = g;
   }
   return s;
@@ -98,12 +123,11 @@ json CalibrationSummary::to_json() const {
   if (!nu_method.empty()) j["nu"]["method"] = nu_method;
   if (!nu_estimator.empty()) j["nu"]["estimator"] = nu_estimator;
   if (!nu_why.empty()) j["nu"]["why"] = nu_why;
-  for (const auto& e : nu_estimates)
-    j["nu_estimates"][e.name] = {
-        {"value", number_or_null(e.nu.value)}, {"error", number_or_null(e.nu.error)}, {"n_profiles", e.n_profiles}};
+  if (!nu_estimates.empty()) j["nu_estimates"] = calibration::to_json(nu_estimates);
   if (ngf) {
     j["ngf"] = {{"A", to_json(ngf->A)}, {"mu_s", to_json(ngf->mu_s)}, {"b", to_json(ngf->b)}};
     j["ngf"]["A"]["n_profiles"] = ngf->n_profiles;
+    if (!ngf->A_estimates.empty()) j["ngf"]["A_estimates"] = calibration::to_json(ngf->A_estimates);
   }
   return j;
 }
@@ -115,9 +139,11 @@ Rheology CalibrationSummary::rheology() const {
   return r;
 }
 
-std::optional<Rheology> CalibrationSummary::ngf_rheology() const {
-  if (!ngf || !std::isfinite(ngf->A.value)) return std::nullopt;
-  return nlrheo::ngf_rheology(NgfParams{ngf->A.value, ngf->mu_s.value, ngf->b.value});
+std::optional<Rheology> CalibrationSummary::ngf_rheology(const std::string& estimator) const {
+  if (!ngf) return std::nullopt;
+  const double A = ngf->A_by(estimator);
+  if (!std::isfinite(A)) return std::nullopt;
+  return nlrheo::ngf_rheology(NgfParams{A, ngf->mu_s.value, ngf->b.value});
 }
 
 }  // namespace nlrheo::calibration

@@ -132,21 +132,10 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   std::vector<std::string> skipped;
   auto profiles = calibration::read_profile_inputs(inputs, &skipped);
   for (const auto& s : skipped) warn(s);
-  std::optional<Calibration> ngf_run;
-  if (a.model == "both") ngf_run = run_calibration(profiles, opt_ngf);
+  // A by every estimator of nu with NGF as the model (solvers/ngf_estimates.hpp).
+  const nlohmann::json ngf_json = ngf ? calibrate_ngf(profiles, opt) : nlohmann::json();
   Calibration c = run_calibration(std::move(profiles), a.model == "ngf" ? opt_ngf : opt);
-  nlohmann::json ngf_json;
   if (ngf) {
-    // A by every estimator of nu with NGF as the model (solvers/ngf_estimates.hpp).
-    const Calibration& nc = ngf_run ? *ngf_run : c;
-    NgfEstimatorOptions no;
-    no.bulk_creep_options = opt.bulk_creep_options;
-    no.bulk_creep_options.measured_pressure = !a.analytic_pressure;
-    no.whole_profile = opt.nonlinear;
-    no.whole_profile_per_run = opt.whole_profile_per_run;
-    no.whole_profile_options.model.wall_exclusion = a.wall_exclusion;
-    no.whole_profile_options.model.measured_pressure = !a.analytic_pressure;
-    ngf_json = ngf_calibration_block(nc.steps, nc.profiles, no);
     c.json["ngf"] = ngf_json;
     c.json["options"]["model"] = a.model;
   }
@@ -209,8 +198,8 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     for (const auto& name : nu_estimator_names())
       for (const auto& e : sum.nu_estimates)
         if (e.name == name)
-          std::cout << fmt::format("  nu[{:<13}] = {} +- {}  ({} profiles)\n", name, value(e.nu.value),
-                                   value(e.nu.error), e.n_profiles);
+          std::cout << fmt::format("  nu[{:<13}] = {} +- {}  ({} profiles)\n", name, value(e.estimate.value),
+                                   value(e.estimate.error), e.n_profiles);
     if (std::isfinite(sum.nu.value))
       std::cout << fmt::format("  nu           = {:.6g}  ({})\n", sum.nu.value, sum.nu_method);
     else std::cout << "  nu           = none (--mu-only)\n";

@@ -44,18 +44,27 @@ void model_comparison_section(std::ostringstream& md, const ReportInput& in) {
   if (!any) return;
   md << "## The two non-local models side by side (gradient law against NGF)\n\n"
      << "Every DEM profile predicted by both calibrated models in its own measured P(z) and tau, "
-        "with the same compared bins and velocity-offset elimination (docs/physics.md#ngf). NGF's A "
-        "comes from the sinh lengths only (its profile-fitting estimators are not implemented), "
-        "the gradient law's nu from the group's usual estimator: the comparison favours the "
-        "gradient law where that estimator fitted whole profiles.\n\n";
+        "with the same compared bins and velocity-offset elimination (docs/physics.md#ngf). Both are "
+        "calibrated alike: NGF's mu_s and b are the mu(I) fit with alpha = 1, and its A comes from the "
+        "estimator that gave the gradient law's nu (docs/nu_estimators.md#ngf), so each model is at its "
+        "best by the same measure.\n\n";
   for (const auto& g : in.groups) {
     bool has = false;
     for (const auto& row : g.predictions) has = has || row.contains("ngf");
     if (!has) continue;
     const calibration::NgfSummary ngf = g.summary.ngf.value_or(calibration::NgfSummary{});
-    md << fmt::format("### {}\n\nNGF: A = {} ± {} ({} profiles), mu_s = {} ± {}, b = {} ± {}.\n\n",
-                      g.group->name, number(ngf.A.value), number(ngf.A.error), ngf.n_profiles,
-                      number(ngf.mu_s.value), number(ngf.mu_s.error), number(ngf.b.value), number(ngf.b.error));
+    std::string by;
+    const double A = ngf.A_by(g.summary.nu_estimator, &by);
+    double A_err = ngf.A.error;
+    int n_A = ngf.n_profiles;
+    for (const auto& e : ngf.A_estimates)
+      if (e.name == by) A_err = e.estimate.error, n_A = e.n_profiles;
+    md << fmt::format("### {}\n\nNGF: A = {} ± {} by {} ({} profiles), mu_s = {} ± {}, b = {} ± {}; the "
+                      "gradient law: nu = {} ± {} by {}.\n\n",
+                      g.group->name, number(A), number(A_err), by, n_A, number(ngf.mu_s.value),
+                      number(ngf.mu_s.error), number(ngf.b.value), number(ngf.b.error),
+                      number(g.summary.nu.value), number(g.summary.nu.error),
+                      g.summary.nu_estimator.empty() ? g.summary.nu_method : g.summary.nu_estimator);
     md << "| run | Y_b | rms u, gradient | chi2/pt, gradient | rms u, NGF | chi2/pt, NGF | chi2/pt at the "
           "bulk edge, gradient / NGF |\n| --- | --- | --- | --- | --- | --- | --- |\n";
     Tally all, below, near, above, edge;

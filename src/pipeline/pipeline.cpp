@@ -16,6 +16,7 @@
 #include <fmt/format.h>
 
 #include "nlrheo/calibration/ngf_fit.hpp"
+#include "nlrheo/solvers/ngf_estimates.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/version.hpp"
@@ -337,15 +338,9 @@ Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun
   Calibration c = run_calibration(calibration::read_profile_inputs(inputs), o);
   nlohmann::json ngf;
   if (g.model == "both") {
-    // NGF (issue 17): its local law is mu_s + b I, so steps 1-3 again with alpha = 1 (no
-    // profile-fitting estimators: A comes from the lengths, calibration/ngf_fit.hpp).
-    CalibrationOptions o1 = o;
-    o1.steps.fixed_alpha = 1.0;
-    o1.nonlinear = false, o1.bulk_creep = false, o1.window_scan.clear();
-    const Calibration c1 = run_calibration(calibration::read_profile_inputs(inputs), o1);
-    const calibration::MuFit& mf = c1.steps.mu_fit;
-    ngf = calibration::ngf_calibration_json(calibration::fit_ngf_amplitude(c1.steps.profiles, mf.mu_c.value),
-                                            mf.mu_c.value, mf.mu_c.error, mf.b.value, mf.b.error);
+    // NGF (issue 17): mu_s, b from the mu(I) fit with alpha = 1, A by the estimators of nu with
+    // NGF as their model, exactly as `nlrheo calibrate --model both` (solvers/ngf_estimates.hpp).
+    ngf = calibrate_ngf(c.profiles, o);
     c.json["ngf"] = ngf;
     c.json["options"]["model"] = "both";
   }

@@ -45,7 +45,10 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
                              const calibration::CalibrationSummary& calibration, const fs::path& out,
                              bool plot, std::vector<std::string>& warnings) {
   const Rheology rheology = calibration.rheology();
-  const std::optional<Rheology> ngf = calibration.ngf_rheology();
+  // NGF's A by the estimator that gave the gradient law's nu: both models calibrated alike.
+  const std::optional<Rheology> ngf = calibration.ngf_rheology(calibration.nu_estimator);
+  std::string ngf_estimator;
+  if (calibration.ngf) (void)calibration.ngf->A_by(calibration.nu_estimator, &ngf_estimator);
   const fs::path dir = out / g.name / "predictions";
   io::ensure_directory(dir);
   nlohmann::json rows = nlohmann::json::array();
@@ -109,8 +112,8 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
                               "model velocity offset {:.4g} eliminated; units d = rho = 1",
                               p.source, calibration.mu_c.value, calibration.b.value, calibration.alpha.value,
                               rheology.nu, m.offset) +
-                  (ngf ? fmt::format("; u_model_ngf: the calibrated NGF (A = {:.5g}, mu_s = {:.5g}, b = {:.5g})",
-                                     ngf->ngf.A, ngf->ngf.mu_s, ngf->ngf.b)
+                  (ngf ? fmt::format("; u_model_ngf: the calibrated NGF (A = {:.5g} by {}, mu_s = {:.5g}, b = {:.5g})",
+                                     ngf->ngf.A, ngf_estimator, ngf->ngf.mu_s, ngf->ngf.b)
                        : std::string())));
     rows.push_back(row);
     plot_data.push_back({{"run", run},

@@ -77,7 +77,7 @@ std::vector<Law> laws_of(const std::vector<std::pair<std::string, nlohmann::json
     const auto s = calibration::CalibrationSummary::from_json(cal);
     const double mu_c = s.mu_c.value, b = s.b.value, alpha = s.alpha.value;
     for (const auto& e : s.nu_estimates)
-      if (std::isfinite(e.nu.value)) out.push_back({label, e.name, mu_c, b, alpha, e.nu.value});
+      if (std::isfinite(e.estimate.value)) out.push_back({label, e.name, mu_c, b, alpha, e.estimate.value});
     out.push_back({label, "local (nu = 0)", mu_c, b, alpha, 0.0});
   }
   return out;

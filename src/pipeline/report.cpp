@@ -144,10 +144,10 @@ void result_section(std::ostringstream& md, const ReportInput& in) {
                                     [&](const calibration::EstimatorValue& v) { return v.name == key; });
         if (e == sum.nu_estimates.end()) continue;
         // The runs' scatter, when it is larger than the combined statistical error.
-        const bool none = !std::isfinite(e->nu.value);
+        const bool none = !std::isfinite(e->estimate.value);
         md << fmt::format("| nu [{}] | {} | {} | {} | {}: {} of {} runs; {} |\n", key,
-                          none ? estimator_without_value(key) : pm(e->nu.value, e->nu.error), paper_nu,
-                          paper && !none ? difference(e->nu.value, e->nu.error, paper->nu, paper->nu_error) : "–",
+                          none ? estimator_without_value(key) : pm(e->estimate.value, e->estimate.error), paper_nu,
+                          paper && !none ? difference(e->estimate.value, e->estimate.error, paper->nu, paper->nu_error) : "–",
                           g.group->name, e->n_profiles, g.run_dirs.size(), what);
       }
     } else {

@@ -29,18 +29,23 @@ struct LawParameter : Estimate {
   std::string method, source;
 };
 
-/// One estimator's combined nu (docs/nu_estimators.md). `nu.error` is the runs' scatter when the
-/// estimator reports one (error_scatter: larger than the statistical error when the runs disagree).
+/// One estimator's combined value of nu, or of NGF's A (docs/nu_estimators.md). The error is
+/// the runs' scatter when the estimator reports one (error_scatter: larger than the statistical
+/// error when the runs disagree).
 struct EstimatorValue {
   std::string name;
-  Estimate nu;
+  Estimate estimate;
   int n_profiles = 0;
 };
 
-/// NGF's calibrated parameters (docs/physics.md#ngf), `n_profiles` the profiles A comes from.
+/// NGF's calibrated parameters (docs/physics.md#ngf): A is the sinh-length value (rheology.toml's),
+/// `n_profiles` the profiles it comes from; `A_estimates` A by each estimator.
 struct NgfSummary {
   Estimate A, mu_s, b;
   int n_profiles = 0;
+  std::vector<EstimatorValue> A_estimates;
+  /// A by `estimator` when that has a value, else the top-level A; `used` says which.
+  double A_by(const std::string& estimator, std::string* used = nullptr) const;
 };
 
 struct CalibrationSummary {
@@ -58,8 +63,9 @@ struct CalibrationSummary {
   PowerLaw law() const { return PowerLaw{mu_c.value, b.value, alpha.value}; }
   /// The calibrated gradient-model rheology (its nu NaN with --mu-only).
   Rheology rheology() const;
-  /// The calibrated NGF rheology, when there is one.
-  std::optional<Rheology> ngf_rheology() const;
+  /// The calibrated NGF rheology, when there is one: A by `estimator` (ngf.A_estimates), else the
+  /// top-level A. The pipeline compares the models with A by the estimator of the gradient law's nu.
+  std::optional<Rheology> ngf_rheology(const std::string& estimator = "") const;
 };
 
 }  // namespace nlrheo::calibration

@@ -22,6 +22,7 @@
 #include "nlrheo/calibration/calibrate_steps.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/solvers/bulk_creep_fit.hpp"
+#include "nlrheo/solvers/calibration_run.hpp"
 #include "nlrheo/solvers/nonlinear_fit.hpp"
 
 namespace nlrheo {
@@ -43,5 +44,14 @@ nlohmann::json ngf_calibration_block(const calibration::StepsResult& steps,
                                      const std::vector<calibration::ProfileData>& profiles,
                                      const NgfEstimatorOptions& options = {},
                                      BulkCreepResult* bulk_creep = nullptr);
+
+/// NGF's estimator options from the gradient calibration's (the same bulk margin and windows,
+/// wall exclusion, pressure choice, and whole_profile only when the non-local fit is on).
+NgfEstimatorOptions ngf_estimator_options(const CalibrationOptions& options);
+
+/// The whole NGF calibration, as `nlrheo calibrate --model ngf|both` and a campaign group with
+/// model = "both" make it: steps 1-3 with alpha = 1 (NGF's local law mu_s + b I; the other step
+/// options as given), then ngf_calibration_block with ngf_estimator_options(options).
+nlohmann::json calibrate_ngf(const std::vector<calibration::ProfileData>& profiles, const CalibrationOptions& options);
 
 }  // namespace nlrheo

@@ -62,6 +62,18 @@ TEST(CalibrationSummary, NgfParametersAndMissingKeys) {
   EXPECT_EQ(s.ngf_rheology()->ngf.A, 0.48);
   EXPECT_EQ(s.ngf->n_profiles, 4);
   EXPECT_EQ(s.to_json()["ngf"]["A"]["n_profiles"], 4);
+  // A by an estimator when it has a value (the pipeline's comparison uses the one of nu), else the
+  // top-level (sinh) A.
+  cal["ngf"]["A_estimates"] = {{"whole_profile", {{"value", 1.1}, {"error", 0.03}, {"n_profiles", 20}}},
+                               {"bulk_creep", {{"value", nullptr}, {"error", nullptr}, {"n_profiles", 0}}}};
+  s = CalibrationSummary::from_json(cal);
+  std::string used;
+  EXPECT_EQ(s.ngf->A_by("whole_profile", &used), 1.1);
+  EXPECT_EQ(used, "whole_profile");
+  EXPECT_EQ(s.ngf->A_by("bulk_creep", &used), 0.48);
+  EXPECT_EQ(used, "sinh_lengths");
+  EXPECT_EQ(s.ngf_rheology("whole_profile")->ngf.A, 1.1);
+  EXPECT_EQ(s.to_json()["ngf"]["A_estimates"]["whole_profile"]["n_profiles"], 20);
   cal.erase("b");
   try {
     (void)CalibrationSummary::from_json(cal);

@@ -161,11 +161,13 @@ void check_calibration_rules(const Reader& rd, const toml::table& t, const std::
   o.nonlinear_parameters = g.nonlinear_fit_all ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   o.wall_exclusion = g.wall_exclusion;
   o.window_scan = g.window_scan;
+  o.creep_mu_c_scan = g.creep_mu_c_scan;
   auto key = [](CalibrationKey k) -> std::string_view {
     switch (k) {
       case CalibrationKey::Alpha: return "alpha";
       case CalibrationKey::WallExclusion: return "wall_exclusion";
       case CalibrationKey::WindowScan: return "window_scan";
+      case CalibrationKey::CreepMuCScan: return "creep_mu_c_scan";
       case CalibrationKey::GivenLaw: return "rheology_from";
       case CalibrationKey::MuOnly: return "calibrate";
       case CalibrationKey::NonlinearFit: return "nonlinear_fit";
@@ -242,7 +244,7 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       rd.fail(t.get("name"), "group.name", fmt::format("'{}' is used twice; names must be unique", g.name));
     rd.only(t, p,
             {"name", "scene", "calibrate", "rheology_from", "alpha", "nonlinear_fit", "wall_exclusion",
-             "window_scan", "model", "paper", "note", "set", "runs", "predict_from"});
+             "window_scan", "creep_mu_c_scan", "model", "paper", "note", "set", "runs", "predict_from"});
     g.scene = rd.string(t, p, "scene", true);
     load_scene(rd, t.get("scene"), p + "scene", g);
     read_incline_keys(rd, t, p, g);
@@ -282,6 +284,10 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       if (!n->is_array())
         rd.fail(n, p + "window_scan", "must be an array of wall exclusions in d, e.g. [1, 4, 7]");
       for (const auto& e : *n->as_array()) g.window_scan.push_back(rd.number(&e, p + "window_scan"));
+    }
+    if (const toml::node* n = t.get("creep_mu_c_scan")) {
+      if (!n->is_array()) rd.fail(n, p + "creep_mu_c_scan", "must be an array of mu_c values, e.g. [0.25, 0.267]");
+      for (const auto& e : *n->as_array()) g.creep_mu_c_scan.push_back(rd.number(&e, p + "creep_mu_c_scan"));
     }
     if (const toml::node* n = t.get("model")) {
       const std::string v = n->is_string() ? std::string(**n->as_string()) : "";

@@ -331,6 +331,7 @@ Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun
   o.nonlinear_parameters = g.nonlinear_fit_all ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   o.wall_exclusion = g.wall_exclusion;
   o.window_scan = g.window_scan;
+  o.creep_mu_c_scan = g.creep_mu_c_scan;
   // The published calibration, when the campaign gives one, is a second start of the non-local
   // fit (only a start: the lower chi2 on this campaign's profiles decides).
   if (g.paper)

@@ -91,6 +91,10 @@ TEST(CampaignFile, ErrorsNameFileLineKeyAndRule) {
   EXPECT_NE(e.find("must be > 0"), std::string::npos) << e;
   e = error_of(base + "window_scan = [1, -2]\nruns = [ { name = \"a\" } ]\n");
   EXPECT_NE(e.find("group.g.window_scan"), std::string::npos) << e;
+  e = error_of(base + "creep_mu_c_scan = [0.25, -0.1]\nruns = [ { name = \"a\" } ]\n");
+  EXPECT_NE(e.find("group.g.creep_mu_c_scan: entry -0.1: must be > 0"), std::string::npos) << e;
+  e = error_of(base + "creep_mu_c_scan = 0.25\nruns = [ { name = \"a\" } ]\n");
+  EXPECT_NE(e.find("group.g.creep_mu_c_scan"), std::string::npos) << e;
   e = error_of(base + "nonlinear_fit = \"some\"\nruns = [ { name = \"a\" } ]\n");
   EXPECT_NE(e.find("group.g.nonlinear_fit"), std::string::npos) << e;
   e = error_of(base + "runs = []\n");

@@ -26,6 +26,8 @@
 ///                                       walls (default 1; see data/campaigns/paper.toml)
 ///   window_scan = [1, 4, 7, 10]         optional: that fit repeated at these exclusions, a
 ///                                       diagnostic table in calibration.json and the report
+///   creep_mu_c_scan = [0.25, 0.267]     optional: bulk_creep again at these mu_c (b, alpha kept),
+///                                       as `nlrheo calibrate --creep-mu-c-scan` (diagnostic)
 ///   paper     = { mu_c, b, alpha, nu, nu_error }   optional reference values for the report
 ///   note      = "..."                   optional: printed under the group's results in the report
 ///                                       (why it differs from the paper, what to read next)
@@ -62,6 +64,7 @@ struct CampaignGroup {
   bool nonlinear_fit_all = true;
   double wall_exclusion = 1.0;
   std::vector<double> window_scan;
+  std::vector<double> creep_mu_c_scan;
   /// "gradient" (default) or "both": also NGF (issue 17): mu_s, b with alpha = 1 and A from the
   /// lengths (calibration/ngf_fit.hpp), and every prediction made with both models.
   std::string model = "gradient";

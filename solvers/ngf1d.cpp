@@ -129,10 +129,6 @@ double row_residual(const FluiditySystem& S, const std::vector<double>& g, const
 
 }  // namespace
 
-bool ngf_wall_imposes_flow(const BoundaryCondition& bc) {
-  return bc.type == BoundaryType::Local || (bc.type == BoundaryType::Dirichlet && bc.g > 0);
-}
-
 NgfFluidity solve_ngf_fluidity(const NgfParams& ngf, const StressField1D& field, Scheme scheme,
                                const BoundaryCondition& bottom, const BoundaryCondition& top) {
   NgfFluidity out;
@@ -198,7 +194,7 @@ Solution1D solve_at_stress(const Scene& scene, const StressField1D& field) {
     s.Y_parameter = stress_parameter(scene);
     return s;
   };
-  if (!ngf_wall_imposes_flow(scene.bottom) && !ngf_wall_imposes_flow(scene.top)) {
+  if (!walls_impose_flow(scene)) {
     // The threshold operator -A^2 psi'' + (mu_s - mu) psi is mu_s (-nu psi'' + (1 - Y) psi)
     // with the mapped nu = A^2/mu_s and Y = mu/mu_s: the gradient model's Sturm count applies.
     sol.lambda_min = lowest_eigenvalue(threshold_problem(field, scene));

@@ -29,10 +29,6 @@ constexpr double kNegInf = -std::numeric_limits<double>::infinity();
 // quadratically; the correction passes, Newton steps themselves, finish it (correct()).
 constexpr double kCompact6FirstStop = 0.1;
 
-bool imposes_flow(const BoundaryCondition& bc) {
-  return bc.type == BoundaryType::Local || (bc.type == BoundaryType::Dirichlet && bc.I > 0);
-}
-
 }  // namespace
 
 Solver1D::Solver1D(Scene scene) : scene_(std::move(scene)), field_(build_stress_field(scene_)) { rebuild(); }
@@ -119,7 +115,7 @@ Solution1D Solver1D::solve_at_fixed_stress(std::span<const double> s_guess) {
     return finish(std::move(sol));
   }
 
-  if (!imposes_flow(scene_.bottom) && !imposes_flow(scene_.top)) {
+  if (!walls_impose_flow(scene_)) {
     sol.lambda_min = lowest_eigenvalue(threshold_problem(field_, scene_));
     if (sol.lambda_min >= 0) {
       sol.status = FlowStatus::Static;

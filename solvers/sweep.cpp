@@ -13,11 +13,7 @@
 namespace nlrheo {
 
 double flow_threshold_eigenvalue(const Scene& s) {
-  auto imposes = [&s](const BoundaryCondition& bc) {
-    if (s.rheology.is_ngf()) return ngf_wall_imposes_flow(bc);  // the same operator (ngf1d.hpp)
-    return bc.type == BoundaryType::Local || (bc.type == BoundaryType::Dirichlet && bc.I > 0);
-  };
-  if (imposes(s.bottom) || imposes(s.top) || s.rheology.nu == 0) return SweepRow::kNaN();
+  if (walls_impose_flow(s) || s.rheology.nu == 0) return SweepRow::kNaN();
   const StressField1D f = build_stress_field(s);
   return lowest_eigenvalue(threshold_problem(f, s));
 }

@@ -61,4 +61,13 @@ ThresholdProblem threshold_problem(const StressField1D& field, const Scene& scen
   return tp;
 }
 
+bool wall_imposes_flow(const BoundaryCondition& bc, const Rheology& rheology) {
+  const double wall_value = rheology.is_ngf() ? bc.g : bc.I;
+  return bc.type == BoundaryType::Local || (bc.type == BoundaryType::Dirichlet && wall_value > 0);
+}
+
+bool walls_impose_flow(const Scene& scene) {
+  return wall_imposes_flow(scene.bottom, scene.rheology) || wall_imposes_flow(scene.top, scene.rheology);
+}
+
 }  // namespace nlrheo

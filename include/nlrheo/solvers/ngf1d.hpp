@@ -50,9 +50,6 @@ struct NgfFluidity {
 NgfFluidity solve_ngf_fluidity(const NgfParams& ngf, const StressField1D& field, Scheme scheme,
                                const BoundaryCondition& bottom, const BoundaryCondition& top);
 
-/// True if the wall imposes g > 0 (local, or dirichlet g > 0): no threshold then.
-bool ngf_wall_imposes_flow(const BoundaryCondition& bc);
-
 /// The whole 1D NGF solve of `scene` (rheology.model = "ngf"): threshold, fluidity, velocity,
 /// and velocity control when scene.U_target is set. `field` is the scene's stress field (at
 /// the scene's stress parameter).

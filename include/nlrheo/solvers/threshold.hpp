@@ -32,6 +32,12 @@ std::size_t count_eigenvalues_below(const ThresholdProblem& p, double lambda);
 /// [min(1 - Y), max(1 - Y)]; no-flow ends raise it.
 double lowest_eigenvalue(const ThresholdProblem& p);
 
+/// True when the wall imposes flow, so the scene has no threshold: a local wall, or a Dirichlet
+/// wall with I > 0 (the gradient law) or g > 0 (NGF, whose walls set the fluidity).
+bool wall_imposes_flow(const BoundaryCondition& bc, const Rheology& rheology);
+/// Either wall of `scene` imposes flow.
+bool walls_impose_flow(const Scene& scene);
+
 /// The problem of a scene whose walls impose no flow: its field's Y, h and r, the scene's nu,
 /// and each wall Neumann or no-flow. It views `field`, which must outlive it.
 ThresholdProblem threshold_problem(const StressField1D& field, const Scene& scene);

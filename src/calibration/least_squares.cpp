@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 
@@ -39,17 +40,41 @@ double scaled_gradient(const Eigen::MatrixXd& J, const Eigen::VectorXd& r) {
   return g;
 }
 
-/// Solve min |J d + r|^2 + lambda |D d|^2.
-Eigen::VectorXd damped_step(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, const Eigen::VectorXd& D,
-                            double lambda) {
-  const Eigen::Index m = J.rows(), n = J.cols();
-  if (lambda == 0) return J.colPivHouseholderQr().solve(-r);
-  Eigen::MatrixXd A(m + n, n);
-  A.topRows(m) = J;
-  A.bottomRows(n) = (std::sqrt(lambda) * D).asDiagonal();
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(m + n);
-  b.head(m) = -r;
-  return A.colPivHouseholderQr().solve(b);
+/// Solves min |J d + r|^2 + lambda |D d|^2 by column-pivoted QR of [J; sqrt(lambda) D] (of J
+/// alone for lambda = 0). A fit asks for a dozen or more steps of the same size: the matrices
+/// and decompositions are kept between calls, so Eigen's compute() reuses their storage. The
+/// arithmetic is that of a fresh `A.colPivHouseholderQr().solve(b)`, without its allocations.
+class DampedStep {
+ public:
+  const Eigen::VectorXd& operator()(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, const Eigen::VectorXd& D,
+                                    double lambda) {
+    const Eigen::Index m = J.rows(), n = J.cols();
+    if (lambda == 0) {
+      b_ = -r;
+      qr_gn_.compute(J);
+      d_ = qr_gn_.solve(b_);
+      return d_;
+    }
+    A_.resize(m + n, n);
+    A_.topRows(m) = J;
+    A_.bottomRows(n) = (std::sqrt(lambda) * D).asDiagonal();
+    b_.setZero(m + n);
+    b_.head(m) = -r;
+    qr_.compute(A_);
+    d_ = qr_.solve(b_);
+    return d_;
+  }
+
+ private:
+  Eigen::MatrixXd A_;
+  Eigen::VectorXd b_, d_;
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr_, qr_gn_;
+};
+
+// p + d == p bit for bit (the step is below half an ulp in every component).
+bool same_bits(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  return a.size() == b.size() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
 }
 
 }  // namespace
@@ -114,6 +139,8 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
     if (D[j] == 0) D[j] = 1;
   double lambda = opt.initial_lambda;
   double nu = 2;
+  DampedStep damped_step;
+  Eigen::VectorXd p_new(n);
   bool converged = false;
   std::string why;
   int it = 0;
@@ -143,18 +170,19 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
 
     bool accepted = false, done = false;
     while (!accepted) {
-      const Eigen::VectorXd d = damped_step(J, r, D, lambda);
-      const Eigen::VectorXd p_new = p + d;
+      const Eigen::VectorXd& d = damped_step(J, r, D, lambda);
+      p_new = p + d;
       const double pred = chi2 - (r + J * d).squaredNorm();
+      // At p_new == p (bit for bit) chi2_new would be chi2 and the step rejected: not evaluated.
       double chi2_new = kInf;
-      if (d.allFinite() && p_new.allFinite() && eval_residual(pr, p_new, r_new))
+      if (d.allFinite() && p_new.allFinite() && !same_bits(p_new, p) && eval_residual(pr, p_new, r_new))
         chi2_new = r_new.squaredNorm();
       if (chi2_new < chi2 && pred > 0) {
         const double rho = (chi2 - chi2_new) / pred;
         const double actual = chi2 - chi2_new;
         const double step_small = d.norm() <= opt.step_tol * (p.norm() + opt.step_tol);
         const bool red_small = actual <= opt.reduction_tol * chi2 && pred <= opt.reduction_tol * chi2;
-        p = p_new;
+        p.swap(p_new);
         r.swap(r_new);
         chi2 = chi2_new;
         eval_jacobian(pr, p, J);
@@ -176,7 +204,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
         if (lambda > opt.max_lambda || d.norm() <= 1e-3 * opt.step_tol * (p.norm() + 1e-300)) {
           // No damped step improves chi2: either the minimum is resolved to rounding, or we are
           // stuck. The undamped Gauss-Newton step tells which.
-          const Eigen::VectorXd gn = damped_step(J, r, D, 0.0);
+          const Eigen::VectorXd& gn = damped_step(J, r, D, 0.0);
           const bool tiny_step = gn.norm() <= opt.stall_step_tol * (p.norm() + opt.stall_step_tol);
           const bool orthogonal = (J * gn).norm() <= opt.stall_projection_tol * r.norm();
           if (gn.allFinite() && (tiny_step || orthogonal)) {

@@ -25,51 +25,98 @@ double c_coth(double c) { return c * (1.0 + std::exp(-2.0 * c)) / (-std::expm1(-
 /// cosh(a)/sinh(c) = e^(|a|-c) (1 + e^-2|a|) / -expm1(-2c). The operations and their order are
 /// those of detail::sinh_ratio and the per-point formulas this replaced (bit-identical results),
 /// but what depends on q alone (e^-q, expm1(-2c), c coth c) is computed once per q instead of
-/// once per point, and exp(|a| - c) is shared by S and dS/dq. A least-squares iteration asks for
-/// the residual and the Jacobian at the same q: the second reuses the first's exponentials (the
-/// fit's cost is these transcendental calls).
+/// once per point, and exp(|a| - c) is shared by S and dS/dq. The fit's cost is these
+/// transcendental calls, so none is made twice for the same argument:
+///  - points at mirrored heights (zeta_k = -zeta_m, as the sweep's samples on |z| <= H/2 are)
+///    have the same |a| bit for bit: one evaluation serves both, the sign is the point's own;
+///  - two q's are kept: the last one whose dS/dq was asked for (Levenberg-Marquardt asks for
+///    the Jacobian at accepted points only, so this is the current point) and the last other
+///    one (a trial step). A rejected trial then does not evict the current point, and one
+///    cache shared by the fits of the same heights serves the next fit's start from it.
 class ShapeCache {
  public:
-  explicit ShapeCache(const std::vector<double>* zeta) : zeta_(zeta) {}
-  const std::vector<double>& S(double q) {
-    at(q);
-    return S_;
-  }
+  explicit ShapeCache(std::vector<double> zeta) : zeta_(std::move(zeta)) { find_mirrors(); }
+  const std::vector<double>& zeta() const { return zeta_; }
+  const std::vector<double>& S(double q) { return at(q).S; }
   const std::vector<double>& dS_dq(double q) {
-    at(q);
-    if (!have_dS_) {
-      const double cc = c_ * (1.0 + std::exp(-2.0 * c_)) / (-D_);  // c_coth(c)
-      dS_.resize(S_.size());
-      for (std::size_t k = 0; k < S_.size(); ++k) {
-        const double a = (*zeta_)[k] * c_;
-        const double cos = E_[k] * (1.0 + std::exp(-2.0 * std::abs(a))) / (-D_);  // cosh_over_sinh(a, c)
-        dS_[k] = -a * cos + cc * S_[k];
+    Slot& s = at(q);
+    pinned_ = &s == &slot_[0] ? 0 : 1;
+    if (!s.have_dS) {
+      const double cc = s.c * (1.0 + std::exp(-2.0 * s.c)) / (-s.D);  // c_coth(c)
+      const std::size_t n = zeta_.size();
+      s.dS.resize(n), cos_.resize(n);
+      for (std::size_t k : own_) {
+        const double a = zeta_[k] * s.c;
+        cos_[k] = s.E[k] * (1.0 + std::exp(-2.0 * std::abs(a))) / (-s.D);  // cosh_over_sinh(a, c)
       }
-      have_dS_ = true;
+      for (auto [k, m] : mirror_) cos_[k] = cos_[m];
+      for (std::size_t k = 0; k < n; ++k) {
+        const double a = zeta_[k] * s.c;
+        s.dS[k] = -a * cos_[k] + cc * s.S[k];
+      }
+      s.have_dS = true;
     }
-    return dS_;
+    return s.dS;
   }
 
  private:
-  void at(double q) {
-    if (valid_ && q == q_) return;
-    q_ = q, valid_ = true, have_dS_ = false;
-    c_ = std::exp(-q);
-    D_ = std::expm1(-2.0 * c_);
-    const std::size_t n = zeta_->size();
-    E_.resize(n), S_.resize(n);
-    for (std::size_t k = 0; k < n; ++k) {
-      const double a = (*zeta_)[k] * c_;
-      const double x = std::abs(a);
-      E_[k] = std::exp(x - c_);
-      const double r = E_[k] * std::expm1(-2.0 * x) / D_;
-      S_[k] = a < 0 ? -r : r;
+  struct Slot {
+    bool valid = false, have_dS = false;
+    double q = 0, c = 0, D = 0;
+    std::vector<double> E, S, dS;
+  };
+
+  // own_: the points evaluated; mirror_: (k, m) with zeta_k = -zeta_m, m in own_. Sorted
+  // heights (every caller's) are paired by one pass from both ends; unsorted ones are all own.
+  void find_mirrors() {
+    const std::vector<double>& z = zeta_;
+    const std::size_t n = z.size();
+    std::vector<char> mirrored(n, 0);
+    if (n > 1 && std::is_sorted(z.begin(), z.end())) {
+      std::size_t i = 0, j = n - 1;
+      while (i < j && z[i] < 0 && z[j] > 0) {
+        if (-z[i] == z[j]) {
+          mirror_.emplace_back(i, j), mirrored[i] = 1;
+          ++i, --j;
+        } else if (-z[i] > z[j]) {
+          ++i;
+        } else {
+          --j;
+        }
+      }
     }
+    for (std::size_t k = 0; k < n; ++k)
+      if (!mirrored[k]) own_.push_back(k);
   }
-  const std::vector<double>* zeta_;
-  bool valid_ = false, have_dS_ = false;
-  double q_ = 0, c_ = 0, D_ = 0;
-  std::vector<double> E_, S_, dS_;
+
+  Slot& at(double q) {
+    for (Slot& s : slot_)
+      if (s.valid && s.q == q) return s;
+    Slot& s = slot_[1 - pinned_];
+    s.q = q, s.valid = true, s.have_dS = false;
+    s.c = std::exp(-q);
+    s.D = std::expm1(-2.0 * s.c);
+    const std::size_t n = zeta_.size();
+    s.E.resize(n), s.S.resize(n), R_.resize(n);
+    for (std::size_t k : own_) {
+      const double x = std::abs(zeta_[k] * s.c);
+      s.E[k] = std::exp(x - s.c);
+      R_[k] = s.E[k] * std::expm1(-2.0 * x) / s.D;
+    }
+    for (auto [k, m] : mirror_) s.E[k] = s.E[m], R_[k] = R_[m];
+    for (std::size_t k = 0; k < n; ++k) {
+      const double a = zeta_[k] * s.c;
+      s.S[k] = a < 0 ? -R_[k] : R_[k];
+    }
+    return s;
+  }
+
+  std::vector<double> zeta_;
+  std::vector<std::size_t> own_;
+  std::vector<std::pair<std::size_t, std::size_t>> mirror_;
+  Slot slot_[2];
+  int pinned_ = 0;
+  std::vector<double> R_, cos_;  // scratch
 };
 
 /// Linear-interpolation weights of u at z_star on sorted, distinct z (indices into z_sorted).
@@ -202,37 +249,49 @@ double sinh_profile(double z, double gd, double ell, double u_center, double u_e
   return u_center + gd * z + (u_edge - gd * h) * detail::sinh_ratio(z / ell, h / ell);
 }
 
-LeastSquaresProblem detail::sinh_problem(std::vector<double> zeta, std::vector<double> v,
-                                         std::vector<double> sigma, double v_edge) {
+namespace {
+// The fixed-edge problem on `shape`'s heights (detail::sinh_problem). Unit sigmas skip the
+// division by them (x / 1 == x exactly).
+LeastSquaresProblem sinh_problem_on(std::shared_ptr<ShapeCache> shape, std::vector<double> v,
+                                    std::vector<double> sigma, double v_edge) {
   struct Data {
-    std::vector<double> zeta, v, sigma;
+    std::shared_ptr<ShapeCache> shape;  // mutable state shared by residual and Jacobian (one thread)
+    std::vector<double> v, sigma;
     double ve;
-    ShapeCache shape{&zeta};  // mutable state shared by residual and Jacobian (one fit, one thread)
+    bool unit;
   };
-  auto d = std::make_shared<Data>(Data{std::move(zeta), std::move(v), std::move(sigma), v_edge});
-  d->shape = ShapeCache(&d->zeta);
+  const bool unit = std::all_of(sigma.begin(), sigma.end(), [](double x) { return x == 1.0; });
+  auto d = std::make_shared<const Data>(Data{std::move(shape), std::move(v), std::move(sigma), v_edge, unit});
   LeastSquaresProblem pr;
   pr.n_params = 2;
-  pr.n_residuals = d->zeta.size();
+  pr.n_residuals = d->shape->zeta().size();
   pr.residual = [d](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
     const double g = p[0], q = p[1];
-    const std::vector<double>& S = d->shape.S(q);
-    for (std::size_t k = 0; k < d->zeta.size(); ++k) {
-      const double m = g * d->zeta[k] + (d->ve - g) * S[k];
-      r[static_cast<Eigen::Index>(k)] = (m - d->v[k]) / d->sigma[k];
+    const std::vector<double>& S = d->shape->S(q);
+    const std::vector<double>& zeta = d->shape->zeta();
+    for (std::size_t k = 0; k < zeta.size(); ++k) {
+      const double m = g * zeta[k] + (d->ve - g) * S[k];
+      r[static_cast<Eigen::Index>(k)] = d->unit ? m - d->v[k] : (m - d->v[k]) / d->sigma[k];
     }
   };
   pr.jacobian = [d](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
     const double g = p[0], q = p[1];
-    const std::vector<double>& dS = d->shape.dS_dq(q);
-    const std::vector<double>& S = d->shape.S(q);
-    for (std::size_t k = 0; k < d->zeta.size(); ++k) {
+    const std::vector<double>& dS = d->shape->dS_dq(q);
+    const std::vector<double>& S = d->shape->S(q);
+    const std::vector<double>& zeta = d->shape->zeta();
+    for (std::size_t k = 0; k < zeta.size(); ++k) {
       const auto i = static_cast<Eigen::Index>(k);
-      J(i, 0) = (d->zeta[k] - S[k]) / d->sigma[k];
-      J(i, 1) = (d->ve - g) * dS[k] / d->sigma[k];
+      J(i, 0) = d->unit ? zeta[k] - S[k] : (zeta[k] - S[k]) / d->sigma[k];
+      J(i, 1) = d->unit ? (d->ve - g) * dS[k] : (d->ve - g) * dS[k] / d->sigma[k];
     }
   };
   return pr;
+}
+}  // namespace
+
+LeastSquaresProblem detail::sinh_problem(std::vector<double> zeta, std::vector<double> v,
+                                         std::vector<double> sigma, double v_edge) {
+  return sinh_problem_on(std::make_shared<ShapeCache>(std::move(zeta)), std::move(v), std::move(sigma), v_edge);
 }
 
 SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u_in,
@@ -308,15 +367,18 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   // Start: scan ln(lambda), gd in closed form at each; or, warm, the previous fit's ln(lambda).
   const double q_lo = std::log(1e-3), q_hi = std::log(1e2);
   double best_q = 0, best_g = 0;
+  // One shape cache for every evaluation on these heights: the fit, its final S, the free-edge
+  // fit (which starts where the fit ended).
+  const auto shape = std::make_shared<ShapeCache>(zeta);
   const bool warm = ws && ws->warm_start && ws->have_start_ && ws->scan_zeta_ == zeta;
   if (warm) {
     best_q = ws->start_q_;
-    best_g = closed_form_g(zeta, v, sig, ve, ShapeCache(&zeta).S(best_q));
+    best_g = closed_form_g(zeta, v, sig, ve, shape->S(best_q));
   } else {
     detail::scan_start(zeta, v, sig, ve, q_lo, q_hi, ws, &best_q, &best_g);
   }
 
-  const LeastSquaresProblem pr = detail::sinh_problem(zeta, v, sig, ve);
+  const LeastSquaresProblem pr = sinh_problem_on(shape, v, sig, ve);
   Eigen::VectorXd p0(2);
   p0 << best_g, best_q;
   const LeastSquaresResult ls = solve_least_squares(pr, p0, {}, /*scale_by_residual=*/false);
@@ -336,8 +398,7 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   //   dp = G eps, G = -(J^T J)^-1 J^T M,  cov = G G^T,
   //   E[chi2] = |(I - J (J^T J)^-1 J^T) M|_F^2 = |M|_F^2 - tr((J^T J)^-1 (J^T M)(J^T M)^T).
   const auto Ni = static_cast<Eigen::Index>(N);
-  ShapeCache final_shape(&zeta);
-  const std::vector<double>& S_final = final_shape.S(q);
+  const std::vector<double> S_final = shape->S(q);
   auto sig_all = [&](std::size_t i) { return weighted ? es[i] / U : 1.0; };
   Eigen::MatrixXd JtM = Eigen::MatrixXd::Zero(2, Ni);
   double M2 = 0;
@@ -378,9 +439,9 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
     // with u(+-H/2) free as well are white: s^2 = chi2_free / (points - 4).
     double s2 = kNaN;
     if (nF >= 5) {
-      const auto vz = std::make_shared<const std::vector<double>>(zeta);
       const auto vv = std::make_shared<const std::vector<double>>(v);
-      const auto sh = std::make_shared<ShapeCache>(vz.get());
+      const std::shared_ptr<ShapeCache>& sh = shape;
+      const std::vector<double>* vz = &shape->zeta();
       LeastSquaresProblem fr;
       fr.n_params = 4;
       fr.n_residuals = nF;

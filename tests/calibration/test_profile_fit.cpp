@@ -290,6 +290,41 @@ TEST(SinhFit, JacobianMatchesCentralDifferences) {
     }
 }
 
+// The fit's model evaluations share work between points at mirrored heights and keep two ln ell
+// values: each residual and Jacobian must still be the per-point formula bit for bit, at any
+// sequence of ln ell (a stale or mismatched cache entry would show here). With g = 0, v = 0,
+// sigma = 1, v_edge = 1 the residual is S_k and the Jacobian's second column dS_k/dq.
+TEST(SinhFit, ModelIsThePerPointFormulaBitForBit) {
+  std::vector<std::vector<double>> heights;
+  std::vector<double> mirrored, lopsided, unsorted;
+  for (int k = 0; k <= 180; ++k) mirrored.push_back(std::clamp((-22.5 + 0.25 * k) / 22.5, -1.0, 1.0));
+  for (int k = 0; k < 37; ++k) lopsided.push_back(-1.0 + 1.9 * k / 36.0);
+  lopsided.push_back(1.0);
+  unsorted = {0.3, -0.7, 1.0, -1.0, 0.7, 0.0, -0.3, 0.5};
+  for (const auto& zeta : {mirrored, lopsided, unsorted}) {
+    const std::size_t n = zeta.size();
+    const nc::LeastSquaresProblem pr =
+        nc::detail::sinh_problem(zeta, std::vector<double>(n, 0.0), std::vector<double>(n, 1.0), 1.0);
+    for (double q : {std::log(0.05), std::log(2.0), std::log(0.05), std::log(0.3), std::log(2.0), std::log(0.3)}) {
+      Eigen::VectorXd p(2);
+      p << 0.0, q;
+      Eigen::VectorXd r(static_cast<Eigen::Index>(n));
+      Eigen::MatrixXd J(static_cast<Eigen::Index>(n), 2);
+      pr.residual(p, r);
+      pr.jacobian(p, J);
+      const double c = std::exp(-q);
+      const double cc = c * (1.0 + std::exp(-2.0 * c)) / (-std::expm1(-2.0 * c));
+      for (std::size_t k = 0; k < n; ++k) {
+        const auto i = static_cast<Eigen::Index>(k);
+        const double a = zeta[k] * c, S = nc::detail::sinh_ratio(a, c);
+        const double cos = std::exp(std::abs(a) - c) * (1.0 + std::exp(-2.0 * std::abs(a))) / (-std::expm1(-2.0 * c));
+        EXPECT_EQ(r[i], S) << "zeta=" << zeta[k] << " q=" << q;
+        EXPECT_EQ(J(i, 1), -a * cos + cc * S) << "zeta=" << zeta[k] << " q=" << q;
+      }
+    }
+  }
+}
+
 TEST(SinhFit, NearlyLinearProfileIsDegenerate) {
   const double H = 45, gd = 0.02;
   for (double ell : {3.0 * H, 1.0 * H}) {

@@ -8,6 +8,7 @@
 // disturbed), with the median next to it.
 //
 // Sample run:  build/benchmarks/bench_sweep [repeats=5]        (prints tables)
+//              build/benchmarks/bench_sweep 50 201           (part 2 alone at the given n: for profiling)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -53,6 +54,10 @@ static std::string load() {
 
 int main(int argc, char** argv) {
   const int repeats = argc > 1 ? std::max(1, std::atoi(argv[1])) : 5;
+  std::vector<int> sizes;
+  for (int a = 2; a < argc; ++a) sizes.push_back(std::atoi(argv[a]));
+  const bool sweep_only = !sizes.empty();
+  if (sizes.empty()) sizes = {201, 1001, 2201};
   fmt::print("load average at start: {}\n", load());
   const auto t_first = Clock::now();
   solve_scene(scene_at(0.9, 1000, 0.4));
@@ -61,6 +66,7 @@ int main(int argc, char** argv) {
   // 1. Warm-started solves: step Y_b by +-0.001 around 0.9 and re-solve from the last solution
   //    (the issue-4 problem: strong buffers, P_w = 0.4).
   for (int n : {1000, 4000}) {
+    if (sweep_only) break;
     Solver1D solver(scene_at(0.9, n, 0.4));
     Solution1D sol = solver.solve();
     std::vector<Scene> scenes;
@@ -86,7 +92,7 @@ int main(int argc, char** argv) {
              repeats);
   fmt::print("| n | scene reading | full analysis | without the sinh fit | solves only | fit share |\n");
   fmt::print("| --- | --- | --- | --- | --- | --- |\n");
-  for (int n : {201, 1001, 2201}) {
+  for (int n : sizes) {
     const auto t_read = Clock::now();
     std::vector<Scene> scenes;
     for (double v : values) scenes.push_back(scene_at(v, n));

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <sstream>
@@ -13,10 +14,26 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+/// Eigen's allFinite() (x - x == x - x for every entry) as a test of the exponent bits, which
+/// the compiler vectorises: the same answer (a double is non-finite exactly when its exponent
+/// field is all ones), at a fraction of the cost on the fit's hot path.
+template <class M>
+bool all_finite(const M& x) {
+  constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL;
+  const double* a = x.data();
+  std::uint64_t bad = 0;
+  for (Eigen::Index k = 0; k < x.size(); ++k) {
+    std::uint64_t bits;
+    std::memcpy(&bits, a + k, sizeof bits);
+    bad |= static_cast<std::uint64_t>((bits & kExponent) == kExponent);
+  }
+  return bad == 0;
+}
+
 bool eval_residual(const LeastSquaresProblem& pr, const Eigen::VectorXd& p, Eigen::VectorXd& r) {
   r.setZero(static_cast<Eigen::Index>(pr.n_residuals));
   pr.residual(p, r);
-  return r.size() == static_cast<Eigen::Index>(pr.n_residuals) && r.allFinite();
+  return r.size() == static_cast<Eigen::Index>(pr.n_residuals) && all_finite(r);
 }
 
 void eval_jacobian(const LeastSquaresProblem& pr, const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
@@ -77,6 +94,32 @@ bool same_bits(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
          std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
 }
 
+// Covariance (J^T J)^-1 = V S^-2 V^T (scaled by chi2 / dof on request), its errors and the
+// condition number, into res.
+void covariance(const Eigen::MatrixXd& J, Eigen::Index n, double chi2, bool scale_by_residual,
+                LeastSquaresResult& res) {
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
+  const Eigen::VectorXd s = svd.singularValues();
+  const double smax = s.size() ? s[0] : 0, smin = s.size() ? s[s.size() - 1] : 0;
+  const double rank_tol =
+      std::numeric_limits<double>::epsilon() * static_cast<double>(std::max(J.rows(), J.cols())) * smax;
+  if (!all_finite(J) || !std::isfinite(smax) || smin <= rank_tol) {  // numerically rank deficient
+    res.condition_number = kInf;
+    res.covariance = Eigen::MatrixXd::Constant(n, n, kInf);
+  } else {
+    res.condition_number = (smax / smin) * (smax / smin);
+    const Eigen::MatrixXd V = svd.matrixV();
+    res.covariance = V * s.array().square().inverse().matrix().asDiagonal() * V.transpose();
+  }
+  if (scale_by_residual) {
+    if (res.dof > 0) res.covariance *= chi2 / res.dof;
+    else res.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
+  res.errors = res.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (std::isnan(res.covariance(j, j))) res.errors[j] = res.covariance(j, j);
+}
+
 }  // namespace
 
 Eigen::MatrixXd numerical_jacobian(const LeastSquaresProblem& pr, const Eigen::VectorXd& p) {
@@ -123,7 +166,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
 
   Eigen::VectorXd r, r_new;
   Eigen::MatrixXd J;
-  if (!p.allFinite() || !eval_residual(pr, p, r)) {
+  if (!all_finite(p) || !eval_residual(pr, p, r)) {
     res.params = p;
     res.chi2 = kInf;
     res.covariance = Eigen::MatrixXd::Constant(n, n, kInf);
@@ -151,7 +194,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
       why = chi2 == 0 ? "zero residual" : "chi2 at the exact-fit floor";
       break;
     }
-    if (!J.allFinite()) {
+    if (!all_finite(J)) {
       why = "non-finite Jacobian";
       break;
     }
@@ -175,7 +218,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
       const double pred = chi2 - (r + J * d).squaredNorm();
       // At p_new == p (bit for bit) chi2_new would be chi2 and the step rejected: not evaluated.
       double chi2_new = kInf;
-      if (d.allFinite() && p_new.allFinite() && !same_bits(p_new, p) && eval_residual(pr, p_new, r_new))
+      if (all_finite(d) && all_finite(p_new) && !same_bits(p_new, p) && eval_residual(pr, p_new, r_new))
         chi2_new = r_new.squaredNorm();
       if (chi2_new < chi2 && pred > 0) {
         const double rho = (chi2 - chi2_new) / pred;
@@ -207,7 +250,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
           const Eigen::VectorXd& gn = damped_step(J, r, D, 0.0);
           const bool tiny_step = gn.norm() <= opt.stall_step_tol * (p.norm() + opt.stall_step_tol);
           const bool orthogonal = (J * gn).norm() <= opt.stall_projection_tol * r.norm();
-          if (gn.allFinite() && (tiny_step || orthogonal)) {
+          if (all_finite(gn) && (tiny_step || orthogonal)) {
             converged = true;
             why = "minimum resolved to rounding (no further decrease possible)";
           } else {
@@ -228,27 +271,13 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
   res.converged = converged;
   res.jacobian = J;
 
-  // Covariance (J^T J)^-1 = V S^-2 V^T.
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
-  const Eigen::VectorXd s = svd.singularValues();
-  const double smax = s.size() ? s[0] : 0, smin = s.size() ? s[s.size() - 1] : 0;
-  const double rank_tol =
-      std::numeric_limits<double>::epsilon() * static_cast<double>(std::max(J.rows(), J.cols())) * smax;
-  if (!J.allFinite() || !std::isfinite(smax) || smin <= rank_tol) {  // numerically rank deficient
-    res.condition_number = kInf;
-    res.covariance = Eigen::MatrixXd::Constant(n, n, kInf);
+  if (!opt.covariance) {
+    res.condition_number = std::numeric_limits<double>::quiet_NaN();
+    res.covariance = Eigen::MatrixXd::Constant(n, n, std::numeric_limits<double>::quiet_NaN());
+    res.errors = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
   } else {
-    res.condition_number = (smax / smin) * (smax / smin);
-    const Eigen::MatrixXd V = svd.matrixV();
-    res.covariance = V * s.array().square().inverse().matrix().asDiagonal() * V.transpose();
+    covariance(J, n, chi2, scale_by_residual, res);
   }
-  if (scale_by_residual) {
-    if (res.dof > 0) res.covariance *= chi2 / res.dof;
-    else res.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
-  }
-  res.errors = res.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
-  for (Eigen::Index j = 0; j < n; ++j)
-    if (std::isnan(res.covariance(j, j))) res.errors[j] = res.covariance(j, j);
 
   std::ostringstream os;
   os << (converged ? "converged: " : "not converged: ") << why << " after " << it

@@ -178,64 +178,77 @@ double closed_form_g(const std::vector<double>& zeta, const std::vector<double>&
 
 }  // namespace
 
-// The table of S(zeta_j; q_i) depends on the heights alone: a workspace that
-// saw the same heights keeps it (a sweep fits profiles sampled at the same heights row after row).
+// The table of S(zeta_j; q_i) depends on the heights alone: a workspace that saw the same
+// heights keeps it (a sweep fits profiles sampled at the same heights row after row). It is
+// stored q fastest, at [j * n_scan + i], so that the unweighted scan runs over all q at once:
+// 120 independent sums, each in closed_form_g's order (j ascending), which the compiler can
+// vectorise without reassociating any of them.
 void detail::scan_start(const std::vector<double>& zeta, const std::vector<double>& v,
                         const std::vector<double>& sig, double ve, double q_lo, double q_hi, SinhFitWorkspace* ws,
                         double* best_q, double* best_g) {
-  const int n_scan = 120;
+  constexpr std::size_t n_scan = 120;
   const std::size_t nF = zeta.size();
+  auto q_at = [&](std::size_t i) {
+    return q_lo + (q_hi - q_lo) * static_cast<int>(i) / static_cast<int>(n_scan - 1);
+  };
   std::vector<double> local_table;
   std::vector<double>* table = ws ? &ws->scan_table_ : &local_table;
   if (!ws || ws->scan_zeta_ != zeta) {
-    table->resize(static_cast<std::size_t>(n_scan) * nF);
-    for (int i = 0; i < n_scan; ++i) {
-      const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
-      const double c = std::exp(-q);
-      for (std::size_t j = 0; j < nF; ++j)
-        (*table)[static_cast<std::size_t>(i) * nF + j] = detail::sinh_ratio(zeta[j] * c, c);
+    table->resize(n_scan * nF);
+    for (std::size_t i = 0; i < n_scan; ++i) {
+      const double c = std::exp(-q_at(i));
+      for (std::size_t j = 0; j < nF; ++j) (*table)[j * n_scan + i] = detail::sinh_ratio(zeta[j] * c, c);
     }
-    if (ws) ws->scan_zeta_ = zeta, ws->scan_xx_.clear();
+    if (ws) ws->scan_zeta_ = zeta, ws->scan_xx_.clear(), ws->scan_x_.clear();
   }
-  // Unit sigmas (unweighted fits): sum x^2 with x = zeta - S is data-free too, kept per q.
+  const double* T = table->data();
   const bool unit = std::all_of(sig.begin(), sig.end(), [](double s) { return s == 1.0; });
-  std::vector<double> local_xx;
-  std::vector<double>* sum_xx = ws ? &ws->scan_xx_ : &local_xx;
-  if (unit && sum_xx->size() != static_cast<std::size_t>(n_scan)) {
-    sum_xx->assign(n_scan, 0.0);
-    for (int i = 0; i < n_scan; ++i) {
-      const double* Si = table->data() + static_cast<std::size_t>(i) * nF;
-      double xx = 0;
-      for (std::size_t j = 0; j < nF; ++j) xx += (zeta[j] - Si[j]) * (zeta[j] - Si[j]);
-      (*sum_xx)[i] = xx;
-    }
-  }
-  std::vector<double> S(unit ? 0 : nF);
-  double best_chi2 = kInf;
-  for (int i = 0; i < n_scan; ++i) {
-    const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
-    const double* Si = table->data() + static_cast<std::size_t>(i) * nF;
-    double chi2 = 0, g = 0;
-    if (unit) {  // closed_form_g's sums in its order, x x from the table
-      double xy = 0, yy = 0;
-      for (std::size_t j = 0; j < nF; ++j) {
-        const double x = zeta[j] - Si[j], y = v[j] - ve * Si[j];
-        xy += x * y;
-        yy += y * y;
+  std::array<double, n_scan> chi2{}, g{};
+  if (unit) {
+    // x = zeta - S and sum x^2 are data-free too: kept with the table.
+    std::vector<double> local_x, local_xx;
+    std::vector<double>* X = ws ? &ws->scan_x_ : &local_x;
+    std::vector<double>* sum_xx = ws ? &ws->scan_xx_ : &local_xx;
+    if (sum_xx->size() != n_scan) {
+      X->resize(n_scan * nF);
+      for (std::size_t k = 0; k < n_scan * nF; ++k) (*X)[k] = zeta[k / n_scan] - T[k];
+      sum_xx->assign(n_scan, 0.0);
+      for (std::size_t i = 0; i < n_scan; ++i) {
+        double xx = 0;
+        for (std::size_t j = 0; j < nF; ++j) xx += (*X)[j * n_scan + i] * (*X)[j * n_scan + i];
+        (*sum_xx)[i] = xx;
       }
-      const double xx = (*sum_xx)[i];
-      g = xx > 0 ? xy / xx : 0.0;
-      chi2 = std::max(yy - g * xy, 0.0);
-    } else {
-      std::copy_n(Si, nF, S.begin());
-      g = closed_form_g(zeta, v, sig, ve, S, &chi2);
     }
-    if (chi2 < best_chi2) {
-      best_chi2 = chi2;
-      *best_q = q;
-      *best_g = g;
+    std::array<double, n_scan> xy{}, yy{};
+    for (std::size_t j = 0; j < nF; ++j) {
+      const double vj = v[j];
+      const double* Sj = T + j * n_scan;
+      const double* Xj = X->data() + j * n_scan;
+      for (std::size_t i = 0; i < n_scan; ++i) {
+        const double y = vj - ve * Sj[i];
+        xy[i] += Xj[i] * y;
+        yy[i] += y * y;
+      }
+    }
+    for (std::size_t i = 0; i < n_scan; ++i) {
+      const double xx = (*sum_xx)[i];
+      g[i] = xx > 0 ? xy[i] / xx : 0.0;
+      chi2[i] = std::max(yy[i] - g[i] * xy[i], 0.0);
+    }
+  } else {
+    std::vector<double> S(nF);
+    for (std::size_t i = 0; i < n_scan; ++i) {
+      for (std::size_t j = 0; j < nF; ++j) S[j] = T[j * n_scan + i];
+      g[i] = closed_form_g(zeta, v, sig, ve, S, &chi2[i]);
     }
   }
+  double best_chi2 = kInf;
+  for (std::size_t i = 0; i < n_scan; ++i)
+    if (chi2[i] < best_chi2) {
+      best_chi2 = chi2[i];
+      *best_q = q_at(i);
+      *best_g = g[i];
+    }
 }
 
 double detail::sinh_ratio(double a, double c) {
@@ -464,7 +477,9 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
       };
       Eigen::VectorXd p4(4);
       p4 << g, q, ve, -ve;
-      const LeastSquaresResult lf = solve_least_squares(fr, p4, {}, false);
+      LeastSquaresOptions free_options;
+      free_options.covariance = false;  // its chi2 is all that is used
+      const LeastSquaresResult lf = solve_least_squares(fr, p4, free_options, false);
       if (lf.converged) s2 = lf.chi2 / static_cast<double>(nF - 4);
     }
     if (!std::isfinite(s2)) {

@@ -154,3 +154,43 @@ TEST(LeastSquares, BadProblemIsInputError) {
   pr.residual = nullptr;
   EXPECT_THROW(nc::solve_least_squares(pr, Eigen::VectorXd::Zero(2)), nlrheo::InputError);
 }
+
+// covariance = false skips the final SVD and nothing else: the minimum, chi2, the iteration
+// count and the message are those of the default run bit for bit; the covariance outputs are NaN.
+TEST(LeastSquares, WithoutCovarianceTheMinimumIsUnchanged) {
+  nc::LeastSquaresProblem pr;
+  pr.n_params = 3;
+  pr.n_residuals = 40;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  Eigen::VectorXd t(40), y(40);
+  for (int k = 0; k < 40; ++k) t[k] = 0.1 * k, y[k] = 2.0 * std::exp(-0.7 * t[k]) + 0.3 + noise(rng);
+  pr.residual = [=](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
+    r = (p[0] * (-p[1] * t.array()).exp() + p[2] - y.array()).matrix();
+  };
+  pr.jacobian = [=](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
+    J.col(0) = (-p[1] * t.array()).exp().matrix();
+    J.col(1) = (-p[0] * t.array() * (-p[1] * t.array()).exp()).matrix();
+    J.col(2).setOnes();
+  };
+  Eigen::VectorXd p0(3);
+  p0 << 1.0, 0.2, 0.0;
+  nc::LeastSquaresOptions lean;
+  lean.covariance = false;
+  const auto full = nc::solve_least_squares(pr, p0, {}, true);
+  const auto bare = nc::solve_least_squares(pr, p0, lean, true);
+  ASSERT_TRUE(full.converged) << full.message;
+  EXPECT_NEAR(full.params[1], 0.7, 0.05);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_EQ(bare.params[j], full.params[j]);
+    EXPECT_TRUE(std::isfinite(full.errors[j]) && full.errors[j] > 0);
+    EXPECT_TRUE(std::isnan(bare.errors[j]));
+  }
+  EXPECT_EQ(bare.chi2, full.chi2);
+  EXPECT_EQ(bare.iterations, full.iterations);
+  EXPECT_EQ(bare.converged, full.converged);
+  EXPECT_EQ(bare.message, full.message);
+  EXPECT_TRUE(bare.covariance.array().isNaN().all());
+  EXPECT_TRUE(std::isnan(bare.condition_number));
+  EXPECT_TRUE(std::isfinite(full.condition_number));
+}

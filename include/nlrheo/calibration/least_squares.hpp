@@ -56,6 +56,9 @@ struct LeastSquaresOptions {
   double chi2_floor = 0;
   double initial_lambda = 1e-3;  ///< damping, relative to diag(J^T J)
   double max_lambda = 1e30;
+  /// false: no covariance at the end (no SVD): covariance, errors and condition_number are NaN.
+  /// For callers that need the minimum and chi2 alone (params, chi2, converged are unchanged).
+  bool covariance = true;
 };
 
 struct LeastSquaresResult {

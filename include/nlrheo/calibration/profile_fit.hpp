@@ -93,8 +93,9 @@ void scan_start(const std::vector<double>& zeta, const std::vector<double>& v, c
 
 /// What fits of many profiles sampled at the same heights (a sweep's rows) can share; serves
 /// one thread.
-///  - the start scan's table of sinh ratios, which depends on the heights alone: results stay
-///    bit-identical to the call without a workspace;
+///  - the start scan's table of sinh ratios (and, unweighted, of zeta - S and its sums of
+///    squares), which depend on the heights alone: results stay bit-identical to the call
+///    without a workspace;
 ///  - with warm_start, the previous fit's ln(ell) as the start instead of the scan (after a
 ///    converged, non-degenerate fit on the same heights). Levenberg-Marquardt then ends at the
 ///    same minimum from a different path: parameters agree to its stopping rule (its stall
@@ -110,7 +111,7 @@ class SinhFitWorkspace {
   friend void detail::scan_start(const std::vector<double>&, const std::vector<double>&,
                                  const std::vector<double>&, double, double, double, SinhFitWorkspace*, double*,
                                  double*);
-  std::vector<double> scan_zeta_, scan_table_, scan_xx_;
+  std::vector<double> scan_zeta_, scan_table_, scan_x_, scan_xx_;
   bool have_start_ = false;
   double start_q_ = 0;
 };

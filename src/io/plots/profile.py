@@ -1,12 +1,16 @@
 """profile.png for `nlrheo solve`: I(z) on a log scale and u(z), bulk and buffers marked,
-the paper's sinh fit of the bulk overlaid. Arguments: profile.csv summary.json out.png"""
+the paper's sinh fit of the bulk overlaid. Arguments: profile.csv summary.json out.png
+
+Drawn on a bare Figure with the Agg canvas (no pyplot: nothing of the GUI machinery is set up)
+and fixed margins (constrained layout measured every text twice; the figure's text is fixed, so
+fixed margins fit it): `nlrheo solve` then costs well under a second with its PNG, most of it
+the interpreter importing numpy and matplotlib (benchmarks/RESULTS.md, start-up)."""
 import json
 import sys
 
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 csv, summary_path, out = sys.argv[1:4]
 with open(csv) as f:  # '#' lines are provenance comments, the first other line the header
@@ -19,7 +23,10 @@ z = data["r"] if polar else data["z"]
 I = data["I"]
 u = data["u_theta"] if polar else data["u"]
 
-fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
+fig = Figure(figsize=(10, 4.2))
+FigureCanvasAgg(fig)
+ax1, ax2 = fig.subplots(1, 2)
+fig.subplots_adjust(left=0.065, right=0.99, bottom=0.11, top=0.93, wspace=0.2)
 positive = I > 0
 ax1.semilogy(z[positive], I[positive], color="C0", lw=1.5, label="non-local solution")
 ax2.plot(z, u, color="C0", lw=1.5, label="non-local solution")

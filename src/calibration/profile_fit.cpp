@@ -219,16 +219,24 @@ void detail::scan_start(const std::vector<double>& zeta, const std::vector<doubl
         (*sum_xx)[i] = xx;
       }
     }
+    // Blocks of 8 q's, their sums held in registers over all points.
+    constexpr std::size_t kBlock = 8;
+    static_assert(n_scan % kBlock == 0);
     std::array<double, n_scan> xy{}, yy{};
-    for (std::size_t j = 0; j < nF; ++j) {
-      const double vj = v[j];
-      const double* Sj = T + j * n_scan;
-      const double* Xj = X->data() + j * n_scan;
-      for (std::size_t i = 0; i < n_scan; ++i) {
-        const double y = vj - ve * Sj[i];
-        xy[i] += Xj[i] * y;
-        yy[i] += y * y;
+    for (std::size_t i0 = 0; i0 < n_scan; i0 += kBlock) {
+      std::array<double, kBlock> bxy{}, byy{};
+      for (std::size_t j = 0; j < nF; ++j) {
+        const double vj = v[j];
+        const double* Sj = T + j * n_scan + i0;
+        const double* Xj = X->data() + j * n_scan + i0;
+        for (std::size_t b = 0; b < kBlock; ++b) {
+          const double y = vj - ve * Sj[b];
+          bxy[b] += Xj[b] * y;
+          byy[b] += y * y;
+        }
       }
+      std::copy(bxy.begin(), bxy.end(), xy.begin() + static_cast<std::ptrdiff_t>(i0));
+      std::copy(byy.begin(), byy.end(), yy.begin() + static_cast<std::ptrdiff_t>(i0));
     }
     for (std::size_t i = 0; i < n_scan; ++i) {
       const double xx = (*sum_xx)[i];

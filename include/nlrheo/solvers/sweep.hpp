@@ -61,7 +61,7 @@ struct SweepOptions {
   int max_halvings = 6;
   SweepAnalysis analysis = SweepAnalysis::Full;
   /// Each row's sinh fit starts from the previous row's ln(ell) instead of its own scan.
-  /// false: every fit as in `nlrheo solve`, bit for bit. true: ~30 % less fit time, but the fit
+  /// false: every fit as in `nlrheo solve`, bit for bit. true: ~7 % less fit time, but the fit
   /// columns move by up to ~3e-8 relative (the paper cell, 301 rows: Levenberg-Marquardt's stall
   /// rule resolves the minimum to that from a different start; ell_fit_err/ell_fit is ~1e-3).
   bool warm_fit = false;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <sstream>
 
@@ -12,10 +14,26 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+/// Eigen's allFinite() (x - x == x - x for every entry) as a test of the exponent bits, which
+/// the compiler vectorises: the same answer (a double is non-finite exactly when its exponent
+/// field is all ones), at a fraction of the cost on the fit's hot path.
+template <class M>
+bool all_finite(const M& x) {
+  constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL;
+  const double* a = x.data();
+  std::uint64_t bad = 0;
+  for (Eigen::Index k = 0; k < x.size(); ++k) {
+    std::uint64_t bits;
+    std::memcpy(&bits, a + k, sizeof bits);
+    bad |= static_cast<std::uint64_t>((bits & kExponent) == kExponent);
+  }
+  return bad == 0;
+}
+
 bool eval_residual(const LeastSquaresProblem& pr, const Eigen::VectorXd& p, Eigen::VectorXd& r) {
   r.setZero(static_cast<Eigen::Index>(pr.n_residuals));
   pr.residual(p, r);
-  return r.size() == static_cast<Eigen::Index>(pr.n_residuals) && r.allFinite();
+  return r.size() == static_cast<Eigen::Index>(pr.n_residuals) && all_finite(r);
 }
 
 void eval_jacobian(const LeastSquaresProblem& pr, const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
@@ -39,17 +57,67 @@ double scaled_gradient(const Eigen::MatrixXd& J, const Eigen::VectorXd& r) {
   return g;
 }
 
-/// Solve min |J d + r|^2 + lambda |D d|^2.
-Eigen::VectorXd damped_step(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, const Eigen::VectorXd& D,
-                            double lambda) {
-  const Eigen::Index m = J.rows(), n = J.cols();
-  if (lambda == 0) return J.colPivHouseholderQr().solve(-r);
-  Eigen::MatrixXd A(m + n, n);
-  A.topRows(m) = J;
-  A.bottomRows(n) = (std::sqrt(lambda) * D).asDiagonal();
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(m + n);
-  b.head(m) = -r;
-  return A.colPivHouseholderQr().solve(b);
+/// Solves min |J d + r|^2 + lambda |D d|^2 by column-pivoted QR of [J; sqrt(lambda) D] (of J
+/// alone for lambda = 0). A fit asks for a dozen or more steps of the same size: the matrices
+/// and decompositions are kept between calls, so Eigen's compute() reuses their storage. The
+/// arithmetic is that of a fresh `A.colPivHouseholderQr().solve(b)`, without its allocations.
+class DampedStep {
+ public:
+  const Eigen::VectorXd& operator()(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, const Eigen::VectorXd& D,
+                                    double lambda) {
+    const Eigen::Index m = J.rows(), n = J.cols();
+    if (lambda == 0) {
+      b_ = -r;
+      qr_gn_.compute(J);
+      d_ = qr_gn_.solve(b_);
+      return d_;
+    }
+    A_.resize(m + n, n);
+    A_.topRows(m) = J;
+    A_.bottomRows(n) = (std::sqrt(lambda) * D).asDiagonal();
+    b_.setZero(m + n);
+    b_.head(m) = -r;
+    qr_.compute(A_);
+    d_ = qr_.solve(b_);
+    return d_;
+  }
+
+ private:
+  Eigen::MatrixXd A_;
+  Eigen::VectorXd b_, d_;
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr_, qr_gn_;
+};
+
+// p + d == p bit for bit (the step is below half an ulp in every component).
+bool same_bits(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  return a.size() == b.size() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
+}
+
+// Covariance (J^T J)^-1 = V S^-2 V^T (scaled by chi2 / dof on request), its errors and the
+// condition number, into res.
+void covariance(const Eigen::MatrixXd& J, Eigen::Index n, double chi2, bool scale_by_residual,
+                LeastSquaresResult& res) {
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
+  const Eigen::VectorXd s = svd.singularValues();
+  const double smax = s.size() ? s[0] : 0, smin = s.size() ? s[s.size() - 1] : 0;
+  const double rank_tol =
+      std::numeric_limits<double>::epsilon() * static_cast<double>(std::max(J.rows(), J.cols())) * smax;
+  if (!all_finite(J) || !std::isfinite(smax) || smin <= rank_tol) {  // numerically rank deficient
+    res.condition_number = kInf;
+    res.covariance = Eigen::MatrixXd::Constant(n, n, kInf);
+  } else {
+    res.condition_number = (smax / smin) * (smax / smin);
+    const Eigen::MatrixXd V = svd.matrixV();
+    res.covariance = V * s.array().square().inverse().matrix().asDiagonal() * V.transpose();
+  }
+  if (scale_by_residual) {
+    if (res.dof > 0) res.covariance *= chi2 / res.dof;
+    else res.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
+  res.errors = res.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (std::isnan(res.covariance(j, j))) res.errors[j] = res.covariance(j, j);
 }
 
 }  // namespace
@@ -98,7 +166,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
 
   Eigen::VectorXd r, r_new;
   Eigen::MatrixXd J;
-  if (!p.allFinite() || !eval_residual(pr, p, r)) {
+  if (!all_finite(p) || !eval_residual(pr, p, r)) {
     res.params = p;
     res.chi2 = kInf;
     res.covariance = Eigen::MatrixXd::Constant(n, n, kInf);
@@ -114,6 +182,8 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
     if (D[j] == 0) D[j] = 1;
   double lambda = opt.initial_lambda;
   double nu = 2;
+  DampedStep damped_step;
+  Eigen::VectorXd p_new(n);
   bool converged = false;
   std::string why;
   int it = 0;
@@ -124,7 +194,7 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
       why = chi2 == 0 ? "zero residual" : "chi2 at the exact-fit floor";
       break;
     }
-    if (!J.allFinite()) {
+    if (!all_finite(J)) {
       why = "non-finite Jacobian";
       break;
     }
@@ -143,18 +213,19 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
 
     bool accepted = false, done = false;
     while (!accepted) {
-      const Eigen::VectorXd d = damped_step(J, r, D, lambda);
-      const Eigen::VectorXd p_new = p + d;
+      const Eigen::VectorXd& d = damped_step(J, r, D, lambda);
+      p_new = p + d;
       const double pred = chi2 - (r + J * d).squaredNorm();
+      // At p_new == p (bit for bit) chi2_new would be chi2 and the step rejected: not evaluated.
       double chi2_new = kInf;
-      if (d.allFinite() && p_new.allFinite() && eval_residual(pr, p_new, r_new))
+      if (all_finite(d) && all_finite(p_new) && !same_bits(p_new, p) && eval_residual(pr, p_new, r_new))
         chi2_new = r_new.squaredNorm();
       if (chi2_new < chi2 && pred > 0) {
         const double rho = (chi2 - chi2_new) / pred;
         const double actual = chi2 - chi2_new;
         const double step_small = d.norm() <= opt.step_tol * (p.norm() + opt.step_tol);
         const bool red_small = actual <= opt.reduction_tol * chi2 && pred <= opt.reduction_tol * chi2;
-        p = p_new;
+        p.swap(p_new);
         r.swap(r_new);
         chi2 = chi2_new;
         eval_jacobian(pr, p, J);
@@ -176,10 +247,10 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
         if (lambda > opt.max_lambda || d.norm() <= 1e-3 * opt.step_tol * (p.norm() + 1e-300)) {
           // No damped step improves chi2: either the minimum is resolved to rounding, or we are
           // stuck. The undamped Gauss-Newton step tells which.
-          const Eigen::VectorXd gn = damped_step(J, r, D, 0.0);
+          const Eigen::VectorXd& gn = damped_step(J, r, D, 0.0);
           const bool tiny_step = gn.norm() <= opt.stall_step_tol * (p.norm() + opt.stall_step_tol);
           const bool orthogonal = (J * gn).norm() <= opt.stall_projection_tol * r.norm();
-          if (gn.allFinite() && (tiny_step || orthogonal)) {
+          if (all_finite(gn) && (tiny_step || orthogonal)) {
             converged = true;
             why = "minimum resolved to rounding (no further decrease possible)";
           } else {
@@ -200,27 +271,13 @@ LeastSquaresResult solve_least_squares(const LeastSquaresProblem& pr, Eigen::Vec
   res.converged = converged;
   res.jacobian = J;
 
-  // Covariance (J^T J)^-1 = V S^-2 V^T.
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
-  const Eigen::VectorXd s = svd.singularValues();
-  const double smax = s.size() ? s[0] : 0, smin = s.size() ? s[s.size() - 1] : 0;
-  const double rank_tol =
-      std::numeric_limits<double>::epsilon() * static_cast<double>(std::max(J.rows(), J.cols())) * smax;
-  if (!J.allFinite() || !std::isfinite(smax) || smin <= rank_tol) {  // numerically rank deficient
-    res.condition_number = kInf;
-    res.covariance = Eigen::MatrixXd::Constant(n, n, kInf);
+  if (!opt.covariance) {
+    res.condition_number = std::numeric_limits<double>::quiet_NaN();
+    res.covariance = Eigen::MatrixXd::Constant(n, n, std::numeric_limits<double>::quiet_NaN());
+    res.errors = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
   } else {
-    res.condition_number = (smax / smin) * (smax / smin);
-    const Eigen::MatrixXd V = svd.matrixV();
-    res.covariance = V * s.array().square().inverse().matrix().asDiagonal() * V.transpose();
+    covariance(J, n, chi2, scale_by_residual, res);
   }
-  if (scale_by_residual) {
-    if (res.dof > 0) res.covariance *= chi2 / res.dof;
-    else res.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
-  }
-  res.errors = res.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
-  for (Eigen::Index j = 0; j < n; ++j)
-    if (std::isnan(res.covariance(j, j))) res.errors[j] = res.covariance(j, j);
 
   std::ostringstream os;
   os << (converged ? "converged: " : "not converged: ") << why << " after " << it

@@ -8,6 +8,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "sinh_shape_cache.hpp"
 #include "validate.hpp"
 
 namespace nlrheo::calibration {
@@ -20,57 +21,7 @@ const std::string kFn = "fit_sinh_profile";
 /// c coth(c), c > 0.
 double c_coth(double c) { return c * (1.0 + std::exp(-2.0 * c)) / (-std::expm1(-2.0 * c)); }
 
-/// S_k = sinh(zeta_k/lam)/sinh(1/lam) (lam = e^q) for all points at one q, and on demand
-/// dS_k/dq = -a_k cosh(a_k)/sinh(c) + c coth(c) S_k (c = e^-q, a_k = zeta_k c), with
-/// cosh(a)/sinh(c) = e^(|a|-c) (1 + e^-2|a|) / -expm1(-2c). The operations and their order are
-/// those of detail::sinh_ratio and the per-point formulas this replaced (bit-identical results),
-/// but what depends on q alone (e^-q, expm1(-2c), c coth c) is computed once per q instead of
-/// once per point, and exp(|a| - c) is shared by S and dS/dq. A least-squares iteration asks for
-/// the residual and the Jacobian at the same q: the second reuses the first's exponentials (the
-/// fit's cost is these transcendental calls).
-class ShapeCache {
- public:
-  explicit ShapeCache(const std::vector<double>* zeta) : zeta_(zeta) {}
-  const std::vector<double>& S(double q) {
-    at(q);
-    return S_;
-  }
-  const std::vector<double>& dS_dq(double q) {
-    at(q);
-    if (!have_dS_) {
-      const double cc = c_ * (1.0 + std::exp(-2.0 * c_)) / (-D_);  // c_coth(c)
-      dS_.resize(S_.size());
-      for (std::size_t k = 0; k < S_.size(); ++k) {
-        const double a = (*zeta_)[k] * c_;
-        const double cos = E_[k] * (1.0 + std::exp(-2.0 * std::abs(a))) / (-D_);  // cosh_over_sinh(a, c)
-        dS_[k] = -a * cos + cc * S_[k];
-      }
-      have_dS_ = true;
-    }
-    return dS_;
-  }
-
- private:
-  void at(double q) {
-    if (valid_ && q == q_) return;
-    q_ = q, valid_ = true, have_dS_ = false;
-    c_ = std::exp(-q);
-    D_ = std::expm1(-2.0 * c_);
-    const std::size_t n = zeta_->size();
-    E_.resize(n), S_.resize(n);
-    for (std::size_t k = 0; k < n; ++k) {
-      const double a = (*zeta_)[k] * c_;
-      const double x = std::abs(a);
-      E_[k] = std::exp(x - c_);
-      const double r = E_[k] * std::expm1(-2.0 * x) / D_;
-      S_[k] = a < 0 ? -r : r;
-    }
-  }
-  const std::vector<double>* zeta_;
-  bool valid_ = false, have_dS_ = false;
-  double q_ = 0, c_ = 0, D_ = 0;
-  std::vector<double> E_, S_, dS_;
-};
+using internal::ShapeCache;
 
 /// Linear-interpolation weights of u at z_star on sorted, distinct z (indices into z_sorted).
 struct Interp {
@@ -131,64 +82,85 @@ double closed_form_g(const std::vector<double>& zeta, const std::vector<double>&
 
 }  // namespace
 
-// The table of S(zeta_j; q_i) depends on the heights alone: a workspace that
-// saw the same heights keeps it (a sweep fits profiles sampled at the same heights row after row).
+// The table of S(zeta_j; q_i) depends on the heights alone: a workspace that saw the same
+// heights keeps it (a sweep fits profiles sampled at the same heights row after row). It is
+// stored q fastest, at [j * n_scan + i], so that the unweighted scan runs over all q at once:
+// 120 independent sums, each in closed_form_g's order (j ascending), which the compiler can
+// vectorise without reassociating any of them.
 void detail::scan_start(const std::vector<double>& zeta, const std::vector<double>& v,
                         const std::vector<double>& sig, double ve, double q_lo, double q_hi, SinhFitWorkspace* ws,
                         double* best_q, double* best_g) {
-  const int n_scan = 120;
+  constexpr std::size_t n_scan = 120;
   const std::size_t nF = zeta.size();
+  auto q_at = [&](std::size_t i) {
+    return q_lo + (q_hi - q_lo) * static_cast<int>(i) / static_cast<int>(n_scan - 1);
+  };
   std::vector<double> local_table;
   std::vector<double>* table = ws ? &ws->scan_table_ : &local_table;
   if (!ws || ws->scan_zeta_ != zeta) {
-    table->resize(static_cast<std::size_t>(n_scan) * nF);
-    for (int i = 0; i < n_scan; ++i) {
-      const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
-      const double c = std::exp(-q);
-      for (std::size_t j = 0; j < nF; ++j)
-        (*table)[static_cast<std::size_t>(i) * nF + j] = detail::sinh_ratio(zeta[j] * c, c);
+    table->resize(n_scan * nF);
+    for (std::size_t i = 0; i < n_scan; ++i) {
+      const double c = std::exp(-q_at(i));
+      for (std::size_t j = 0; j < nF; ++j) (*table)[j * n_scan + i] = detail::sinh_ratio(zeta[j] * c, c);
     }
-    if (ws) ws->scan_zeta_ = zeta, ws->scan_xx_.clear();
+    if (ws) ws->scan_zeta_ = zeta, ws->scan_xx_.clear(), ws->scan_x_.clear();
   }
-  // Unit sigmas (unweighted fits): sum x^2 with x = zeta - S is data-free too, kept per q.
+  const double* T = table->data();
   const bool unit = std::all_of(sig.begin(), sig.end(), [](double s) { return s == 1.0; });
-  std::vector<double> local_xx;
-  std::vector<double>* sum_xx = ws ? &ws->scan_xx_ : &local_xx;
-  if (unit && sum_xx->size() != static_cast<std::size_t>(n_scan)) {
-    sum_xx->assign(n_scan, 0.0);
-    for (int i = 0; i < n_scan; ++i) {
-      const double* Si = table->data() + static_cast<std::size_t>(i) * nF;
-      double xx = 0;
-      for (std::size_t j = 0; j < nF; ++j) xx += (zeta[j] - Si[j]) * (zeta[j] - Si[j]);
-      (*sum_xx)[i] = xx;
-    }
-  }
-  std::vector<double> S(unit ? 0 : nF);
-  double best_chi2 = kInf;
-  for (int i = 0; i < n_scan; ++i) {
-    const double q = q_lo + (q_hi - q_lo) * i / (n_scan - 1);
-    const double* Si = table->data() + static_cast<std::size_t>(i) * nF;
-    double chi2 = 0, g = 0;
-    if (unit) {  // closed_form_g's sums in its order, x x from the table
-      double xy = 0, yy = 0;
-      for (std::size_t j = 0; j < nF; ++j) {
-        const double x = zeta[j] - Si[j], y = v[j] - ve * Si[j];
-        xy += x * y;
-        yy += y * y;
+  std::array<double, n_scan> chi2{}, g{};
+  if (unit) {
+    // x = zeta - S and sum x^2 are data-free too: kept with the table.
+    std::vector<double> local_x, local_xx;
+    std::vector<double>* X = ws ? &ws->scan_x_ : &local_x;
+    std::vector<double>* sum_xx = ws ? &ws->scan_xx_ : &local_xx;
+    if (sum_xx->size() != n_scan) {
+      X->resize(n_scan * nF);
+      for (std::size_t k = 0; k < n_scan * nF; ++k) (*X)[k] = zeta[k / n_scan] - T[k];
+      sum_xx->assign(n_scan, 0.0);
+      for (std::size_t i = 0; i < n_scan; ++i) {
+        double xx = 0;
+        for (std::size_t j = 0; j < nF; ++j) xx += (*X)[j * n_scan + i] * (*X)[j * n_scan + i];
+        (*sum_xx)[i] = xx;
       }
-      const double xx = (*sum_xx)[i];
-      g = xx > 0 ? xy / xx : 0.0;
-      chi2 = std::max(yy - g * xy, 0.0);
-    } else {
-      std::copy_n(Si, nF, S.begin());
-      g = closed_form_g(zeta, v, sig, ve, S, &chi2);
     }
-    if (chi2 < best_chi2) {
-      best_chi2 = chi2;
-      *best_q = q;
-      *best_g = g;
+    // Blocks of 8 q's, their sums held in registers over all points.
+    constexpr std::size_t kBlock = 8;
+    static_assert(n_scan % kBlock == 0);
+    std::array<double, n_scan> xy{}, yy{};
+    for (std::size_t i0 = 0; i0 < n_scan; i0 += kBlock) {
+      std::array<double, kBlock> bxy{}, byy{};
+      for (std::size_t j = 0; j < nF; ++j) {
+        const double vj = v[j];
+        const double* Sj = T + j * n_scan + i0;
+        const double* Xj = X->data() + j * n_scan + i0;
+        for (std::size_t b = 0; b < kBlock; ++b) {
+          const double y = vj - ve * Sj[b];
+          bxy[b] += Xj[b] * y;
+          byy[b] += y * y;
+        }
+      }
+      std::copy(bxy.begin(), bxy.end(), xy.begin() + static_cast<std::ptrdiff_t>(i0));
+      std::copy(byy.begin(), byy.end(), yy.begin() + static_cast<std::ptrdiff_t>(i0));
+    }
+    for (std::size_t i = 0; i < n_scan; ++i) {
+      const double xx = (*sum_xx)[i];
+      g[i] = xx > 0 ? xy[i] / xx : 0.0;
+      chi2[i] = std::max(yy[i] - g[i] * xy[i], 0.0);
+    }
+  } else {
+    std::vector<double> S(nF);
+    for (std::size_t i = 0; i < n_scan; ++i) {
+      for (std::size_t j = 0; j < nF; ++j) S[j] = T[j * n_scan + i];
+      g[i] = closed_form_g(zeta, v, sig, ve, S, &chi2[i]);
     }
   }
+  double best_chi2 = kInf;
+  for (std::size_t i = 0; i < n_scan; ++i)
+    if (chi2[i] < best_chi2) {
+      best_chi2 = chi2[i];
+      *best_q = q_at(i);
+      *best_g = g[i];
+    }
 }
 
 double detail::sinh_ratio(double a, double c) {
@@ -202,37 +174,49 @@ double sinh_profile(double z, double gd, double ell, double u_center, double u_e
   return u_center + gd * z + (u_edge - gd * h) * detail::sinh_ratio(z / ell, h / ell);
 }
 
-LeastSquaresProblem detail::sinh_problem(std::vector<double> zeta, std::vector<double> v,
-                                         std::vector<double> sigma, double v_edge) {
+namespace {
+// The fixed-edge problem on `shape`'s heights (detail::sinh_problem). Unit sigmas skip the
+// division by them (x / 1 == x exactly).
+LeastSquaresProblem sinh_problem_on(std::shared_ptr<ShapeCache> shape, std::vector<double> v,
+                                    std::vector<double> sigma, double v_edge) {
   struct Data {
-    std::vector<double> zeta, v, sigma;
+    std::shared_ptr<ShapeCache> shape;  // mutable state shared by residual and Jacobian (one thread)
+    std::vector<double> v, sigma;
     double ve;
-    ShapeCache shape{&zeta};  // mutable state shared by residual and Jacobian (one fit, one thread)
+    bool unit;
   };
-  auto d = std::make_shared<Data>(Data{std::move(zeta), std::move(v), std::move(sigma), v_edge});
-  d->shape = ShapeCache(&d->zeta);
+  const bool unit = std::all_of(sigma.begin(), sigma.end(), [](double x) { return x == 1.0; });
+  auto d = std::make_shared<const Data>(Data{std::move(shape), std::move(v), std::move(sigma), v_edge, unit});
   LeastSquaresProblem pr;
   pr.n_params = 2;
-  pr.n_residuals = d->zeta.size();
+  pr.n_residuals = d->shape->zeta().size();
   pr.residual = [d](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
     const double g = p[0], q = p[1];
-    const std::vector<double>& S = d->shape.S(q);
-    for (std::size_t k = 0; k < d->zeta.size(); ++k) {
-      const double m = g * d->zeta[k] + (d->ve - g) * S[k];
-      r[static_cast<Eigen::Index>(k)] = (m - d->v[k]) / d->sigma[k];
+    const std::vector<double>& S = d->shape->S(q);
+    const std::vector<double>& zeta = d->shape->zeta();
+    for (std::size_t k = 0; k < zeta.size(); ++k) {
+      const double m = g * zeta[k] + (d->ve - g) * S[k];
+      r[static_cast<Eigen::Index>(k)] = d->unit ? m - d->v[k] : (m - d->v[k]) / d->sigma[k];
     }
   };
   pr.jacobian = [d](const Eigen::VectorXd& p, Eigen::MatrixXd& J) {
     const double g = p[0], q = p[1];
-    const std::vector<double>& dS = d->shape.dS_dq(q);
-    const std::vector<double>& S = d->shape.S(q);
-    for (std::size_t k = 0; k < d->zeta.size(); ++k) {
+    const std::vector<double>& dS = d->shape->dS_dq(q);
+    const std::vector<double>& S = d->shape->S(q);
+    const std::vector<double>& zeta = d->shape->zeta();
+    for (std::size_t k = 0; k < zeta.size(); ++k) {
       const auto i = static_cast<Eigen::Index>(k);
-      J(i, 0) = (d->zeta[k] - S[k]) / d->sigma[k];
-      J(i, 1) = (d->ve - g) * dS[k] / d->sigma[k];
+      J(i, 0) = d->unit ? zeta[k] - S[k] : (zeta[k] - S[k]) / d->sigma[k];
+      J(i, 1) = d->unit ? (d->ve - g) * dS[k] : (d->ve - g) * dS[k] / d->sigma[k];
     }
   };
   return pr;
+}
+}  // namespace
+
+LeastSquaresProblem detail::sinh_problem(std::vector<double> zeta, std::vector<double> v,
+                                         std::vector<double> sigma, double v_edge) {
+  return sinh_problem_on(std::make_shared<ShapeCache>(std::move(zeta)), std::move(v), std::move(sigma), v_edge);
 }
 
 SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u_in,
@@ -308,15 +292,18 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   // Start: scan ln(lambda), gd in closed form at each; or, warm, the previous fit's ln(lambda).
   const double q_lo = std::log(1e-3), q_hi = std::log(1e2);
   double best_q = 0, best_g = 0;
+  // One shape cache for every evaluation on these heights: the fit, its final S, the free-edge
+  // fit (which starts where the fit ended).
+  const auto shape = std::make_shared<ShapeCache>(zeta);
   const bool warm = ws && ws->warm_start && ws->have_start_ && ws->scan_zeta_ == zeta;
   if (warm) {
     best_q = ws->start_q_;
-    best_g = closed_form_g(zeta, v, sig, ve, ShapeCache(&zeta).S(best_q));
+    best_g = closed_form_g(zeta, v, sig, ve, shape->S(best_q));
   } else {
     detail::scan_start(zeta, v, sig, ve, q_lo, q_hi, ws, &best_q, &best_g);
   }
 
-  const LeastSquaresProblem pr = detail::sinh_problem(zeta, v, sig, ve);
+  const LeastSquaresProblem pr = sinh_problem_on(shape, v, sig, ve);
   Eigen::VectorXd p0(2);
   p0 << best_g, best_q;
   const LeastSquaresResult ls = solve_least_squares(pr, p0, {}, /*scale_by_residual=*/false);
@@ -336,8 +323,7 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
   //   dp = G eps, G = -(J^T J)^-1 J^T M,  cov = G G^T,
   //   E[chi2] = |(I - J (J^T J)^-1 J^T) M|_F^2 = |M|_F^2 - tr((J^T J)^-1 (J^T M)(J^T M)^T).
   const auto Ni = static_cast<Eigen::Index>(N);
-  ShapeCache final_shape(&zeta);
-  const std::vector<double>& S_final = final_shape.S(q);
+  const std::vector<double> S_final = shape->S(q);
   auto sig_all = [&](std::size_t i) { return weighted ? es[i] / U : 1.0; };
   Eigen::MatrixXd JtM = Eigen::MatrixXd::Zero(2, Ni);
   double M2 = 0;
@@ -378,9 +364,9 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
     // with u(+-H/2) free as well are white: s^2 = chi2_free / (points - 4).
     double s2 = kNaN;
     if (nF >= 5) {
-      const auto vz = std::make_shared<const std::vector<double>>(zeta);
       const auto vv = std::make_shared<const std::vector<double>>(v);
-      const auto sh = std::make_shared<ShapeCache>(vz.get());
+      const std::shared_ptr<ShapeCache>& sh = shape;
+      const std::vector<double>* vz = &shape->zeta();
       LeastSquaresProblem fr;
       fr.n_params = 4;
       fr.n_residuals = nF;
@@ -403,7 +389,9 @@ SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u
       };
       Eigen::VectorXd p4(4);
       p4 << g, q, ve, -ve;
-      const LeastSquaresResult lf = solve_least_squares(fr, p4, {}, false);
+      LeastSquaresOptions free_options;
+      free_options.covariance = false;  // its chi2 is all that is used
+      const LeastSquaresResult lf = solve_least_squares(fr, p4, free_options, false);
       if (lf.converged) s2 = lf.chi2 / static_cast<double>(nF - 4);
     }
     if (!std::isfinite(s2)) {

@@ -199,19 +199,8 @@ void Newton1D::Impl::create_petsc() {
   const auto n = static_cast<PetscInt>(disc->size());
   NLRHEO_PETSC(DMDACreate1d(PETSC_COMM_WORLD, DM_BOUNDARY_NONE, n, 1, 1, nullptr, m.da.out()));
   NLRHEO_PETSC(DMSetUp(m.da));
-  NLRHEO_PETSC(SNESCreate(PETSC_COMM_WORLD, m.snes.out()));
-  NLRHEO_PETSC(SNESSetDM(m.snes, m.da));
-  NLRHEO_PETSC(SNESSetType(m.snes, SNESNEWTONLS));
-  NLRHEO_PETSC(DMDASNESSetFunctionLocal(m.da, INSERT_VALUES, &Impl::residual, &m));
-  NLRHEO_PETSC(DMCreateMatrix(m.da, m.J.out()));
-  NLRHEO_PETSC(SNESSetJacobian(m.snes, m.J, m.J, nullptr, nullptr));
-  NLRHEO_PETSC(DMDASNESSetJacobianLocal(m.da, &Impl::jacobian, &m));
-  NLRHEO_PETSC(SNESSetConvergenceTest(m.snes, &Impl::converged, &m, nullptr));
-  NLRHEO_PETSC(SNESSetTolerances(m.snes, 0, 0, 0, options.max_iterations + 1, 100000));
-
-  SNESLineSearch ls;
-  NLRHEO_PETSC(SNESGetLineSearch(m.snes, &ls));
-  NLRHEO_PETSC(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
+  petsc::create_dmda_newton(PETSC_COMM_WORLD, m.da, {&Impl::residual, &Impl::jacobian, &Impl::converged, &m},
+                            options.max_iterations + 1, 100000, m.snes.out(), m.J.out());
 
   KSP ksp;
   PC pc;

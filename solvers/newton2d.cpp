@@ -188,20 +188,10 @@ Newton2D::Newton2D(const Discretization2D& disc, const Solver2DOptions& options,
                             nullptr, nullptr, m.da.out()));
   NLRHEO_PETSC(DMSetUp(m.da));
   NLRHEO_PETSC(DMDASetUniformCoordinates(m.da, 0, f.L_x, 0, f.L_z, 0, 0));
-  NLRHEO_PETSC(SNESCreate(m.comm, m.snes.out()));
-  NLRHEO_PETSC(SNESSetDM(m.snes, m.da));
-  NLRHEO_PETSC(SNESSetType(m.snes, SNESNEWTONLS));
-  NLRHEO_PETSC(DMDASNESSetFunctionLocal(m.da, INSERT_VALUES, &Impl::residual, &m));
-  NLRHEO_PETSC(DMCreateMatrix(m.da, m.J.out()));
-  NLRHEO_PETSC(SNESSetJacobian(m.snes, m.J, m.J, nullptr, nullptr));
-  NLRHEO_PETSC(DMDASNESSetJacobianLocal(m.da, &Impl::jacobian, &m));
-  NLRHEO_PETSC(SNESSetConvergenceTest(m.snes, &Impl::converged, &m, nullptr));
-  NLRHEO_PETSC(SNESSetTolerances(m.snes, 0, 0, 0, options.max_iterations + 1, 1000000));
+  petsc::create_dmda_newton(m.comm, m.da, {&Impl::residual, &Impl::jacobian, &Impl::converged, &m},
+                            options.max_iterations + 1, 1000000, m.snes.out(), m.J.out());
   // An inexact linear solve still gives a descent direction: let the line search judge it.
   NLRHEO_PETSC(SNESSetMaxLinearSolveFailures(m.snes, 1000));
-  SNESLineSearch ls;
-  NLRHEO_PETSC(SNESGetLineSearch(m.snes, &ls));
-  NLRHEO_PETSC(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
 
   KSP ksp;
   NLRHEO_PETSC(SNESGetKSP(m.snes, &ksp));

@@ -109,6 +109,22 @@ void throw_error(PetscErrorCode code, const char* call, const char* file, int li
                                   text ? text : "?", call, file, line));
 }
 
+void create_dmda_newton(MPI_Comm comm, DM da, const DmdaNewtonCallbacks& cb, PetscInt max_iterations,
+                        PetscInt max_residuals, SNES* snes, Mat* J) {
+  NLRHEO_PETSC(SNESCreate(comm, snes));
+  NLRHEO_PETSC(SNESSetDM(*snes, da));
+  NLRHEO_PETSC(SNESSetType(*snes, SNESNEWTONLS));
+  NLRHEO_PETSC(DMDASNESSetFunctionLocal(da, INSERT_VALUES, cb.residual, cb.context));
+  NLRHEO_PETSC(DMCreateMatrix(da, J));
+  NLRHEO_PETSC(SNESSetJacobian(*snes, *J, *J, nullptr, nullptr));
+  NLRHEO_PETSC(DMDASNESSetJacobianLocal(da, cb.jacobian, cb.context));
+  NLRHEO_PETSC(SNESSetConvergenceTest(*snes, cb.converged, cb.context, nullptr));
+  NLRHEO_PETSC(SNESSetTolerances(*snes, 0, 0, 0, max_iterations, max_residuals));
+  SNESLineSearch ls;
+  NLRHEO_PETSC(SNESGetLineSearch(*snes, &ls));
+  NLRHEO_PETSC(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
+}
+
 SnesOutcome solve_snes(SNES snes, Vec x, const std::exception_ptr& callback_error) {
   const PetscErrorCode ierr = SNESSolve(snes, nullptr, x);
   if (callback_error) std::rethrow_exception(callback_error);

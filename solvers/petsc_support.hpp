@@ -1,6 +1,7 @@
 #pragma once
 // PETSc glue kept in one place: initialisation, the error-checking macro, version shims.
 // Private to the solvers layer: no PETSc type appears in a public header.
+#include <petscdmda.h>
 #include <petscsnes.h>
 #include <petscsys.h>
 
@@ -48,6 +49,21 @@ struct ConvergenceInput {
 /// round-off floor, when the step vanishes at a residual below 1e-9 * scale. At iteration 0 (a
 /// warm start) only the round-off floor counts.
 SNESConvergedReason classify_convergence(const ConvergenceInput& in);
+
+/// The callbacks of a Newton solve on a DMDA (the 1D and 2D solvers' Impl statics).
+struct DmdaNewtonCallbacks {
+  PetscErrorCode (*residual)(DMDALocalInfo*, void*, void*, void*);
+  PetscErrorCode (*jacobian)(DMDALocalInfo*, void*, Mat, Mat, void*);
+  PetscErrorCode (*converged)(SNES, PetscInt, PetscReal, PetscReal, PetscReal, SNESConvergedReason*, void*);
+  void* context;
+};
+
+/// The SNES both Newton solvers use on `da`: line-search Newton with a backtracking line search,
+/// the local residual and Jacobian on the DM's matrix (created into `*J`), the one convergence
+/// rule (petsc::classify_convergence through `converged`) and no tolerance of PETSc's own, at most
+/// `max_iterations` iterations and `max_residuals` residual evaluations. Created into `*snes`.
+void create_dmda_newton(MPI_Comm comm, DM da, const DmdaNewtonCallbacks& callbacks, PetscInt max_iterations,
+                        PetscInt max_residuals, SNES* snes, Mat* J);
 
 /// SNESSolve from `x`, shared by the 1D and 2D Newton solvers. An exception that a callback
 /// caught and stored in `callback_error` is rethrown first (PETSc's own code then only says that

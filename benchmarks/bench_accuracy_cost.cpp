@@ -194,7 +194,8 @@ int main(int argc, char** argv) try {
   const long n_profile = std::min(5633L, ladder.back());  // nodes of the profile written for the Python side
   double ell_ref_exact = 0, ell_ref_exact_half = 0;
   const auto ref_fit = fit_ell(ref, ref_scene.as<nlrheo::ShearCellParams>().H, n_fit, &ell_ref_exact);
-  const auto ref_fit_half = fit_ell(ref, ref_scene.as<nlrheo::ShearCellParams>().H, (n_fit - 1) / 2 + 1, &ell_ref_exact_half);
+  const auto ref_fit_half =
+      fit_ell(ref, ref_scene.as<nlrheo::ShearCellParams>().H, (n_fit - 1) / 2 + 1, &ell_ref_exact_half);
   const double U_ref = ref.wall_velocity, ell_ref = ref_fit.ell;
   std::printf("PETSc initialisation: %.3f s (excluded from every timing below)\n", t_petsc);
   std::printf("reference: compact4, n = %ld, h = %.4e, %d Newton iterations, max|R| = %.2e, %.2f s\n", n_ref,
@@ -238,7 +239,8 @@ int main(int argc, char** argv) try {
       r.scheme = scheme;
       r.n = n;
       const nlrheo::Scene scene = make_scene(opt.scene, scheme, n);
-      const nlrheo::Scene sweep_scene = make_scene(opt.scene, scheme, n, scene.as<nlrheo::ShearCellParams>().Y_b + 0.01);
+      const nlrheo::Scene sweep_scene =
+          make_scene(opt.scene, scheme, n, scene.as<nlrheo::ShearCellParams>().Y_b + 0.01);
 
       // Cold solves: fresh Solver1D each time, construction included.
       nlrheo::Solution1D sol;

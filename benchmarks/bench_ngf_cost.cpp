@@ -69,7 +69,8 @@ int main(int argc, char** argv) {
         const Solution1D sol = solve_scene(s);
         const Solution1D ref = solve_scene(scene_at(m.file, 8 * (n - 1) + 1, "compact6"));
         double err = 0;
-        for (std::size_t i = 0; i < sol.u.size(); ++i) err = std::max(err, std::fabs(sol.u[i] - ref.u[8 * i]));
+        for (std::size_t i = 0; i < sol.u.size(); ++i)
+          err = std::max(err, std::fabs(sol.u[i] - ref.u[8 * i]));
         fmt::print("{:>9} {:>13} {:>6} {:>12.4f} {:>12.3e} {:>10}\n", m.name, scheme, n,
                    1e3 * median_seconds(s, repeats), err / sol.wall_velocity, sol.newton.iterations);
       }

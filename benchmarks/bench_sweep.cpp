@@ -61,7 +61,8 @@ int main(int argc, char** argv) {
   fmt::print("load average at start: {}\n", load());
   const auto t_first = Clock::now();
   solve_scene(scene_at(0.9, 1000, 0.4));
-  fmt::print("first solve (one-time start-up included): {:.3f} s (excluded below)\n\n", seconds_since(t_first));
+  fmt::print("first solve (one-time start-up included): {:.3f} s (excluded below)\n\n",
+             seconds_since(t_first));
 
   // 1. Warm-started solves: step Y_b by +-0.001 around 0.9 and re-solve from the last solution
   //    (the issue-4 problem: strong buffers, P_w = 0.4).
@@ -88,8 +89,9 @@ int main(int argc, char** argv) {
   // 2. The issue-19 sweep, in-process.
   std::vector<double> values;
   for (int k = 0; k < 301; ++k) values.push_back(0.5 + (2.0 - 0.5) * (static_cast<double>(k) / 300));
-  fmt::print("\nthe issue-19 sweep: 301 values of Y_b in [0.5, 2], P_b/P_w = 4, local walls; best (median) of {}\n",
-             repeats);
+  fmt::print(
+      "\nthe issue-19 sweep: 301 values of Y_b in [0.5, 2], P_b/P_w = 4, local walls; best (median) of {}\n",
+      repeats);
   fmt::print("| n | scene reading | full analysis | without the sinh fit | solves only | fit share |\n");
   fmt::print("| --- | --- | --- | --- | --- | --- |\n");
   for (int n : sizes) {

@@ -25,11 +25,11 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/dem/lammps_data.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/dem/system.hpp"
 #include "nlrheo/io/output.hpp"
-#include "nlrheo/core/param_reader.hpp"
 
 using namespace nlrheo;
 using namespace nlrheo::dem;

@@ -166,11 +166,12 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
     if (m.options.verbose) {
       int rank = 0;
       MPI_Comm_rank(m.comm, &rank);
-      if (rank == 0) trace("  pseudo-time t = {:.3e}  steps = {}  max|ds/dt| = {:.3e}", t, nst, res.rate_norm);
+      if (rank == 0)
+        trace("  pseudo-time t = {:.3e}  steps = {}  max|ds/dt| = {:.3e}", t, nst, res.rate_norm);
     }
     if (flag < 0) {
-      res.message =
-          fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, sundials::cvode_flag_name(flag));
+      res.message = fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag,
+                                sundials::cvode_flag_name(flag));
       break;
     }
     if (res.rate_norm <= switch_tolerance) {

@@ -36,8 +36,8 @@ struct FluiditySystem {
   bool neumann_lo = false, neumann_hi = false;
 };
 
-FluiditySystem assemble(const NgfParams& ngf, const StressField1D& f, Scheme scheme, const BoundaryCondition& lo,
-                        const BoundaryCondition& hi) {
+FluiditySystem assemble(const NgfParams& ngf, const StressField1D& f, Scheme scheme,
+                        const BoundaryCondition& lo, const BoundaryCondition& hi) {
   const std::size_t n = f.z.size();
   const double h2 = f.h * f.h;
   FluiditySystem S{Tridiagonal(n), std::vector<double>(n), std::vector<double>(n), std::vector<double>(n)};
@@ -267,7 +267,8 @@ Solution1D solve_velocity_controlled(Scene scene) {
                                   std::exp(x), sol.message);
         return sol;
       }
-      if (sol.status == FlowStatus::Flowing && sol.wall_velocity > 0) F = std::log(sol.wall_velocity) - target;
+      if (sol.status == FlowStatus::Flowing && sol.wall_velocity > 0)
+        F = std::log(sol.wall_velocity) - target;
     }
     if (std::fabs(F) <= kTolerance) {
       sol.message += fmt::format("; velocity control: {} = {:.12g} in {} outer steps",
@@ -294,8 +295,9 @@ Solution1D solve_velocity_controlled(Scene scene) {
     }
   }
   sol.status = FlowStatus::Failed;
-  sol.message = fmt::format("NGF velocity control did not converge in {} outer steps (U = {:.6g}, target {:.6g})",
-                            kMaxOuter, sol.wall_velocity, *scene.U_target);
+  sol.message =
+      fmt::format("NGF velocity control did not converge in {} outer steps (U = {:.6g}, target {:.6g})",
+                  kMaxOuter, sol.wall_velocity, *scene.U_target);
   return sol;
 }
 

@@ -4,8 +4,8 @@
 #include <chrono>
 #include <cmath>
 
-#include <Eigen/SparseLU>
 #include <fmt/format.h>
+#include <Eigen/SparseLU>
 
 #include "nlrheo/solvers/discretization2d.hpp"
 #include "nlrheo/solvers/newton2d.hpp"
@@ -73,7 +73,8 @@ Solution2D solve_ngf_scene2d(const Scene2D& scene, bool on_world) {
   if (!finite) {
     sol.status = Status2D::Failed;
     sol.newton.converged = false;
-    sol.message = fmt::format("NGF: the sparse LU solve of the fluidity equation failed ({})", lu.lastErrorMessage());
+    sol.message =
+        fmt::format("NGF: the sparse LU solve of the fluidity equation failed ({})", lu.lastErrorMessage());
     sol.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return sol;
   }
@@ -88,8 +89,8 @@ Solution2D solve_ngf_scene2d(const Scene2D& scene, bool on_world) {
     any = any || gn > 0;
   }
   sol.status = any ? Status2D::Flowing : Status2D::Static;
-  sol.message = fmt::format("NGF: one sparse LU solve ({} unknowns), max|R| = {:.2e}{}", N, sol.newton.residual_norm,
-                            any ? "" : ": g = 0 everywhere");
+  sol.message = fmt::format("NGF: one sparse LU solve ({} unknowns), max|R| = {:.2e}{}", N,
+                            sol.newton.residual_norm, any ? "" : ": g = 0 everywhere");
   if (scene.antiplane && any) {
     // The velocity potential is the gradient model's Poisson solve (PETSc), on the mapped law.
     const auto disc = make_discretization2d(scene.rheology, f);

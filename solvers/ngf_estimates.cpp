@@ -143,11 +143,13 @@ NgfEstimatorOptions ngf_estimator_options(const CalibrationOptions& options) {
   return no;
 }
 
-nlohmann::json calibrate_ngf(const std::vector<calibration::ProfileData>& profiles, const CalibrationOptions& options) {
+nlohmann::json calibrate_ngf(const std::vector<calibration::ProfileData>& profiles,
+                             const CalibrationOptions& options) {
   calibration::StepsOptions steps = options.steps;
   steps.fixed_alpha = 1.0;
   steps.allow_missing_nu = true;  // A has estimators beside the lengths
-  return ngf_calibration_block(calibration::calibrate(profiles, steps), profiles, ngf_estimator_options(options));
+  return ngf_calibration_block(calibration::calibrate(profiles, steps), profiles,
+                               ngf_estimator_options(options));
 }
 
 }  // namespace nlrheo

@@ -116,8 +116,8 @@ PseudoTimeResult pseudo_time_march(const Discretization1D& disc, std::span<doubl
     if (opt.verbose)
       trace("  pseudo-time t = {:.3e}  steps = {}  max|ds/dt| = {:.3e}", t, nst, res.rate_norm);
     if (flag < 0) {
-      res.message =
-          fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag, sundials::cvode_flag_name(flag));
+      res.message = fmt::format("CVODE stopped at t = {:.3e} with flag {} ({})", t, flag,
+                                sundials::cvode_flag_name(flag));
       break;
     }
     if (res.rate_norm <= opt.switch_tolerance) {

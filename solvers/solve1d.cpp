@@ -246,7 +246,8 @@ bool Solver1D::correct(Solution1D& sol) {
       ++sol.newton.residual_evaluations;
       sol.newton.history.push_back(std::sqrt(r2));
       if (scene_.solver.verbose)
-        trace("  compact6 correction {}: |R|_2 = {:.3e}, |ds|_2 = {:.3e}", sol.corrections, std::sqrt(r2), change);
+        trace("  compact6 correction {}: |R|_2 = {:.3e}, |ds|_2 = {:.3e}", sol.corrections, std::sqrt(r2),
+              change);
       settled = change <= kMaxFinalChange;
     }
   }

@@ -147,7 +147,8 @@ SweepResult run_sweep(const std::string& param, const std::vector<double>& value
       }
     }
     const auto t_row = std::chrono::steady_clock::now();
-    SweepRow row = make_row(v, solver->scene(), sol, solves, options.analysis, &fit_workspace, &out.fit_seconds);
+    SweepRow row =
+        make_row(v, solver->scene(), sol, solves, options.analysis, &fit_workspace, &out.fit_seconds);
     const auto t_done = std::chrono::steady_clock::now();
     out.analysis_seconds += std::chrono::duration<double>(t_done - t_row).count();
     // The row's scene is the target (halvings may have left the solver at it already).

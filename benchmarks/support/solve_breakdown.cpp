@@ -50,7 +50,8 @@ Breakdown breakdown(const Scene& scene, const std::string& scheme, double budget
   std::vector<double> x;
   b.tridiagonal_solve = timed([&]() {
     x = R;
-    if (!solve_tridiagonal(J, x.data(), x.data(), work.data())) throw std::runtime_error("breakdown: zero pivot");
+    if (!solve_tridiagonal(J, x.data(), x.data(), work.data()))
+      throw std::runtime_error("breakdown: zero pivot");
   });
   return b;
 }

@@ -25,7 +25,8 @@ std::string string_or_empty(const json& j, const char* key) {
 
 const json& object_at(const json& j, const char* key) {
   if (!j.is_object() || !j.contains(key) || !j.at(key).is_object())
-    throw InputError(fmt::format("calibration.json: \"{}\" is missing or not an object with value and error", key));
+    throw InputError(
+        fmt::format("calibration.json: \"{}\" is missing or not an object with value and error", key));
   return j.at(key);
 }
 
@@ -46,7 +47,9 @@ LawParameter law_parameter(const json& cal, const char* key) {
 // null where there is no number, as calibration.json has it (a NaN would compare unequal to itself).
 json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
 
-json to_json(const Estimate& e) { return {{"value", number_or_null(e.value)}, {"error", number_or_null(e.error)}}; }
+json to_json(const Estimate& e) {
+  return {{"value", number_or_null(e.value)}, {"error", number_or_null(e.error)}};
+}
 
 json to_json(const LawParameter& p) {
   json j = to_json(static_cast<const Estimate&>(p));
@@ -61,7 +64,8 @@ std::vector<EstimatorValue> estimators_of(const json& all) {
   for (const auto& [name, e] : all.items()) {
     EstimatorValue v;
     v.name = name;
-    v.estimate = {number_or_nan(e, "value"), number_or_nan(e, e.contains("error_scatter") ? "error_scatter" : "error")};
+    v.estimate = {number_or_nan(e, "value"),
+                  number_or_nan(e, e.contains("error_scatter") ? "error_scatter" : "error")};
     v.n_profiles = e.value("n_profiles", 0);
     out.push_back(v);
   }

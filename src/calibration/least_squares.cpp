@@ -63,8 +63,8 @@ double scaled_gradient(const Eigen::MatrixXd& J, const Eigen::VectorXd& r) {
 /// arithmetic is that of a fresh `A.colPivHouseholderQr().solve(b)`, without its allocations.
 class DampedStep {
  public:
-  const Eigen::VectorXd& operator()(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, const Eigen::VectorXd& D,
-                                    double lambda) {
+  const Eigen::VectorXd& operator()(const Eigen::MatrixXd& J, const Eigen::VectorXd& r,
+                                    const Eigen::VectorXd& D, double lambda) {
     const Eigen::Index m = J.rows(), n = J.cols();
     if (lambda == 0) {
       b_ = -r;

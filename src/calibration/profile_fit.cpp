@@ -65,8 +65,9 @@ Interp interpolation(const std::vector<double>& zs, double z_star, const char* w
 
 // gd (dimensionless) in closed form at fixed S: the model is linear in it. x/1 = x exactly, so
 // skipping the division by unit sigmas changes no bit.
-double closed_form_g(const std::vector<double>& zeta, const std::vector<double>& v, const std::vector<double>& sig,
-                     double ve, const std::vector<double>& S, double* chi2 = nullptr) {
+double closed_form_g(const std::vector<double>& zeta, const std::vector<double>& v,
+                     const std::vector<double>& sig, double ve, const std::vector<double>& S,
+                     double* chi2 = nullptr) {
   double xx = 0, xy = 0, yy = 0;
   for (std::size_t j = 0; j < zeta.size(); ++j) {
     double x = zeta[j] - S[j], y = v[j] - ve * S[j];
@@ -88,8 +89,8 @@ double closed_form_g(const std::vector<double>& zeta, const std::vector<double>&
 // 120 independent sums, each in closed_form_g's order (j ascending), which the compiler can
 // vectorise without reassociating any of them.
 void detail::scan_start(const std::vector<double>& zeta, const std::vector<double>& v,
-                        const std::vector<double>& sig, double ve, double q_lo, double q_hi, SinhFitWorkspace* ws,
-                        double* best_q, double* best_g) {
+                        const std::vector<double>& sig, double ve, double q_lo, double q_hi,
+                        SinhFitWorkspace* ws, double* best_q, double* best_g) {
   constexpr std::size_t n_scan = 120;
   const std::size_t nF = zeta.size();
   auto q_at = [&](std::size_t i) {
@@ -216,7 +217,8 @@ LeastSquaresProblem sinh_problem_on(std::shared_ptr<ShapeCache> shape, std::vect
 
 LeastSquaresProblem detail::sinh_problem(std::vector<double> zeta, std::vector<double> v,
                                          std::vector<double> sigma, double v_edge) {
-  return sinh_problem_on(std::make_shared<ShapeCache>(std::move(zeta)), std::move(v), std::move(sigma), v_edge);
+  return sinh_problem_on(std::make_shared<ShapeCache>(std::move(zeta)), std::move(v), std::move(sigma),
+                         v_edge);
 }
 
 SinhFit fit_sinh_profile(std::span<const double> z_in, std::span<const double> u_in,

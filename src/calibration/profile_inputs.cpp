@@ -12,8 +12,8 @@
 
 #include "nlrheo/calibration/block_errors.hpp"
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/io/output.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/io/output.hpp"
 
 namespace nlrheo::calibration {
 namespace fs = std::filesystem;

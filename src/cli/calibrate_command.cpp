@@ -27,11 +27,11 @@
 #include "nlrheo/calibration/ngf_fit.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
-#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
 #include "nlrheo/solvers/ngf_estimates.hpp"
 
@@ -62,9 +62,10 @@ Rheology read_given_law(const std::string& file) {
   const Rheology r = read_rheology(p);
   p.finish();
   if (r.is_ngf())
-    throw InputError(fmt::format("--rheology {}: rheology.model = \"ngf\": the given law must be the gradient "
-                                 "model's power law (mu_c, b, alpha)",
-                                 file));
+    throw InputError(
+        fmt::format("--rheology {}: rheology.model = \"ngf\": the given law must be the gradient "
+                    "model's power law (mu_c, b, alpha)",
+                    file));
   if (!std::holds_alternative<PowerLaw>(r.law))
     throw InputError(
         fmt::format("--rheology {}: rheology.law = \"jop\": must be \"power\" (mu_c, b, alpha)", file));
@@ -118,9 +119,10 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   // and A comes from the estimators of nu with NGF as their model (solvers/ngf_estimates.hpp).
   const bool ngf = a.model != "gradient";
   if (ngf && alpha_given && a.alpha != 1)
-    throw InputError(fmt::format("--alpha {}: --model {} fits NGF's local law mu_s + b I (alpha = 1); give "
-                                 "--alpha 1 or leave it out",
-                                 a.alpha, a.model));
+    throw InputError(
+        fmt::format("--alpha {}: --model {} fits NGF's local law mu_s + b I (alpha = 1); give "
+                    "--alpha 1 or leave it out",
+                    a.alpha, a.model));
   if (ngf && !a.rheology.empty())
     throw InputError(fmt::format("--rheology {}: not supported with --model {}", a.rheology, a.model));
   if (ngf && a.mu_only)
@@ -149,8 +151,8 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   if (ngf && ngf_json["A"]["value"].is_number()) {
     // ngf: rheology.toml is the NGF table; both: the gradient table stays, NGF's goes beside it
     // (a scene reads one [rheology] table).
-    const std::string header = fmt::format("nlrheo calibrate {} ({}): NGF, paste into a scene", kVersion,
-                                           kGitRevision);
+    const std::string header =
+        fmt::format("nlrheo calibrate {} ({}): NGF, paste into a scene", kVersion, kGitRevision);
     io::write_file_atomic(out / (a.model == "ngf" ? "rheology.toml" : "rheology_ngf.toml"),
                           calibration::ngf_rheology_toml(ngf_json, header));
   } else if (ngf) {
@@ -205,9 +207,9 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     else std::cout << "  nu           = none (--mu-only)\n";
     if (sum.ngf) {
       const calibration::NgfSummary& g = *sum.ngf;
-      std::cout << fmt::format("  NGF: A = {} +- {} ({} profiles), mu_s = {} +- {}, b = {} +- {}\n", value(g.A.value),
-                               value(g.A.error), g.n_profiles, value(g.mu_s.value), value(g.mu_s.error),
-                               value(g.b.value), value(g.b.error));
+      std::cout << fmt::format("  NGF: A = {} +- {} ({} profiles), mu_s = {} +- {}, b = {} +- {}\n",
+                               value(g.A.value), value(g.A.error), g.n_profiles, value(g.mu_s.value),
+                               value(g.mu_s.error), value(g.b.value), value(g.b.error));
       // A by every estimator (solvers/ngf_estimates.hpp), as nu's lines above.
       auto number = [&](const nlohmann::json& x) {
         return x.is_number() ? value(x.get<double>()) : std::string("-");
@@ -302,10 +304,11 @@ Subcommand add_calibrate_command(CLI::App& app) {
          "sinh_lengths, bulk_creep or whole_profile; every estimator is in calibration.json nu_estimates")
       ->check(CLI::IsMember({"auto", "sinh_lengths", "bulk_creep", "whole_profile"}))
       ->capture_default_str();
-  sub->add_option("--model", args->model,
-                  "gradient (the I-gradient law), ngf (nonlocal granular fluidity: mu_s, b with alpha = 1, A "
-                  "by sinh_lengths, bulk_creep and whole_profile in calibration.json ngf.A_estimates, the sinh "
-                  "one in rheology.toml, which is NGF's) or both (rheology.toml and rheology_ngf.toml)")
+  sub->add_option(
+         "--model", args->model,
+         "gradient (the I-gradient law), ngf (nonlocal granular fluidity: mu_s, b with alpha = 1, A "
+         "by sinh_lengths, bulk_creep and whole_profile in calibration.json ngf.A_estimates, the sinh "
+         "one in rheology.toml, which is NGF's) or both (rheology.toml and rheology_ngf.toml)")
       ->check(CLI::IsMember({"gradient", "ngf", "both"}))
       ->capture_default_str();
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();

@@ -145,9 +145,10 @@ Subcommand add_sweep_command(CLI::App& app) {
   sub->add_flag("--no-fit", args->no_fit,
                 "Skip the sinh fit of each row (its columns ell_fit .. fit_degenerate stay blank; the "
                 "analysis's only costly part)");
-  sub->add_flag("--warm-fit", args->warm_fit,
-                "Start each row's sinh fit from the previous row's (~7 % less fit time at n = 201; the fit columns "
-                "then differ from `nlrheo solve`'s in the 8th digit)");
+  sub->add_flag(
+      "--warm-fit", args->warm_fit,
+      "Start each row's sinh fit from the previous row's (~7 % less fit time at n = 201; the fit columns "
+      "then differ from `nlrheo solve`'s in the 8th digit)");
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");
   return {sub, [args] { return run_sweep_command(*args); }};
 }

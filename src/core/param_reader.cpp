@@ -260,7 +260,9 @@ double ParamReader::get(std::string_view key, NumberRule rule, const Range& rang
   return in_range(key, get(key, rule), range);
 }
 
-double ParamReader::get(std::string_view key, const Range& range) { return in_range(key, get_double(key), range); }
+double ParamReader::get(std::string_view key, const Range& range) {
+  return in_range(key, get_double(key), range);
+}
 
 double ParamReader::in_range(std::string_view key, double value, const Range& range) const {
   if (!(value >= range.lo && value <= range.hi))

@@ -15,6 +15,7 @@
 #include "job_outputs.hpp"
 #include "job_schedule.hpp"
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/dem/checkpoint.hpp"
 #include "nlrheo/dem/incline.hpp"
@@ -24,7 +25,6 @@
 #include "nlrheo/dem/system.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
-#include "nlrheo/core/param_reader.hpp"
 
 // run_dem_job: the scene (or checkpoint) read and validated, the stepping loop with its samples,
 // checkpoints and progress reports, then the outputs (job_outputs.cpp). The schedule in steps is

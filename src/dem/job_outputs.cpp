@@ -55,15 +55,18 @@ void write_profile_tables(const std::filesystem::path& out, const ProfileAccumul
   for (int a = 0; a < 12; ++a) t.add(names[a], c[a]);
   if (extras)
     for (const auto& [name, col] : extras->columns) t.add(name, col);
-  const std::string comment = extras ? extras->comment : fmt::format(
-      "nlrheo dem {} ({}): time-averaged profiles of the 2D shear cell\n"
-      "units: d = rho = 1, stress in P, velocity in sqrt(P/rho); z = slab centre, slab width {} d\n"
-      "phi: exact disk area in the slab; u_x: area(mass)-weighted; sigma = kinetic + contact "
-      "(contact virial spread along the centre-to-centre branch line), compressive positive, so "
-      "sigma_xz < 0 when the top wall moves +x\n"
-      "Y = |sigma_xz| / (mu_c sigma_zz), mu_c = {}; *_err: standard error from {} block averages "
-      "of {} samples",
-      kVersion, kGitRevision, sc.bin, sc.mu_c, sc.blocks, pr.samples);
+  const std::string comment =
+      extras
+          ? extras->comment
+          : fmt::format(
+                "nlrheo dem {} ({}): time-averaged profiles of the 2D shear cell\n"
+                "units: d = rho = 1, stress in P, velocity in sqrt(P/rho); z = slab centre, slab width {} d\n"
+                "phi: exact disk area in the slab; u_x: area(mass)-weighted; sigma = kinetic + contact "
+                "(contact virial spread along the centre-to-centre branch line), compressive positive, so "
+                "sigma_xz < 0 when the top wall moves +x\n"
+                "Y = |sigma_xz| / (mu_c sigma_zz), mu_c = {}; *_err: standard error from {} block averages "
+                "of {} samples",
+                kVersion, kGitRevision, sc.bin, sc.mu_c, sc.blocks, pr.samples);
   io::write_file_atomic(out / "profiles.csv", t.to_text(comment));
   {
     // The block means behind the *_err columns, for u_x: the calibration needs them for errors
@@ -138,7 +141,9 @@ nlohmann::json run_summary(const RunFacts& f, const std::function<void(const std
                     {"sample_every_steps", plan.sample_steps},
                     {"samples", pr.samples},
                     {"blocks", sc.blocks}};
-  const char* mode = sc.mode == WallMode::kVelocity ? "velocity" : sc.mode == WallMode::kStress ? "stress" : "fixed";
+  const char* mode = sc.mode == WallMode::kVelocity ? "velocity"
+                     : sc.mode == WallMode::kStress ? "stress"
+                                                    : "fixed";
   j["walls"] = {{"mode", mode},
                 {"P_w", sc.P_w},
                 {"normal_stress_top", mean_err(pr.top_normal)},

@@ -3,9 +3,9 @@
 // window, the sampling and the checkpoints, checked against the scene.
 #include <cstdint>
 
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/dem/system.hpp"
-#include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo::dem::detail {
 

@@ -4,8 +4,8 @@
 // shape of the glued-grain walls or base ([walls] construction, amorphous_thickness, spacing,
 // roughness), and the run schedule and measurements ([run], [measure]). Each validates what it
 // reads and reports a rule broken through the reader (InputError naming the key).
-#include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/dem/shear_cell.hpp"
 
 namespace nlrheo::dem {
 

@@ -8,9 +8,9 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/value_ranges.hpp"
 #include "nlrheo/dem/walls.hpp"
 #include "nlrheo/rheology/paper_materials.hpp"
-#include "nlrheo/core/value_ranges.hpp"
 #include "scene_keys.hpp"
 
 namespace nlrheo::dem {
@@ -84,8 +84,7 @@ void read_grain_keys(ParamReader& p, ShearCellScene& s) {
     if (!(s.polydispersity >= 0 && s.polydispersity <= 0.4))
       p.fail("dem.polydispersity", "must be in [0, 0.4] (diameters uniform in [1 - w, 1 + w] d)");
   }
-  s.kn_over_P =
-      p.get("dem.kn_over_P", s.kn_over_P, rules::positive, ranges::kStiffness);
+  s.kn_over_P = p.get("dem.kn_over_P", s.kn_over_P, rules::positive, ranges::kStiffness);
   if (p.has("dem.dt") && p.has("dem.n_c")) p.fail("dem.dt", "give either dem.dt or dem.n_c, not both");
   if (p.has("dem.dt")) {
     s.dt = p.get("dem.dt", rules::positive);
@@ -167,22 +166,18 @@ void read_roughness_key(ParamReader& p, ShearCellScene& s) {
 
 void read_run_measure_keys(ParamReader& p, ShearCellScene& s) {
   auto duration = [&](const char* key, double v) { return p.in_range(key, v, ranges::kDuration); };
-  s.t_transient = duration("run.t_transient",
-                           p.get("run.t_transient", s.t_transient, rules::non_negative));
+  s.t_transient = duration("run.t_transient", p.get("run.t_transient", s.t_transient, rules::non_negative));
   if (p.has("run.steps")) {
     if (p.has("run.t_average")) p.fail("run.steps", "give either run.steps or run.t_average, not both");
     s.steps = p.get_int("run.steps");
     if (s.steps < 1) p.fail("run.steps", "must be >= 1");
     s.t_average = 0;
   } else {
-    s.t_average =
-        duration("run.t_average", p.get("run.t_average", s.t_average, rules::positive));
+    s.t_average = duration("run.t_average", p.get("run.t_average", s.t_average, rules::positive));
   }
-  s.sample_every = duration("run.sample_every",
-                            p.get("run.sample_every", s.sample_every, rules::positive));
-  s.checkpoint_every = duration(
-      "run.checkpoint_every",
-      p.get("run.checkpoint_every", s.checkpoint_every, rules::non_negative));
+  s.sample_every = duration("run.sample_every", p.get("run.sample_every", s.sample_every, rules::positive));
+  s.checkpoint_every = duration("run.checkpoint_every",
+                                p.get("run.checkpoint_every", s.checkpoint_every, rules::non_negative));
 
   s.bin = p.get("measure.bin", s.bin, rules::positive);
   if (s.bin > 0.5) p.fail("measure.bin", "must be <= 0.5 (half a grain diameter)");

@@ -286,7 +286,8 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       for (const auto& e : *n->as_array()) g.window_scan.push_back(rd.number(&e, p + "window_scan"));
     }
     if (const toml::node* n = t.get("creep_mu_c_scan")) {
-      if (!n->is_array()) rd.fail(n, p + "creep_mu_c_scan", "must be an array of mu_c values, e.g. [0.25, 0.267]");
+      if (!n->is_array())
+        rd.fail(n, p + "creep_mu_c_scan", "must be an array of mu_c values, e.g. [0.25, 0.267]");
       for (const auto& e : *n->as_array()) g.creep_mu_c_scan.push_back(rd.number(&e, p + "creep_mu_c_scan"));
     }
     if (const toml::node* n = t.get("model")) {

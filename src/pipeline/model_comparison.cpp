@@ -59,12 +59,12 @@ void model_comparison_section(std::ostringstream& md, const ReportInput& in) {
     int n_A = ngf.n_profiles;
     for (const auto& e : ngf.A_estimates)
       if (e.name == by) A_err = e.estimate.error, n_A = e.n_profiles;
-    md << fmt::format("### {}\n\nNGF: A = {} ± {} by {} ({} profiles), mu_s = {} ± {}, b = {} ± {}; the "
-                      "gradient law: nu = {} ± {} by {}.\n\n",
-                      g.group->name, number(A), number(A_err), by, n_A, number(ngf.mu_s.value),
-                      number(ngf.mu_s.error), number(ngf.b.value), number(ngf.b.error),
-                      number(g.summary.nu.value), number(g.summary.nu.error),
-                      g.summary.nu_estimator.empty() ? g.summary.nu_method : g.summary.nu_estimator);
+    md << fmt::format(
+        "### {}\n\nNGF: A = {} ± {} by {} ({} profiles), mu_s = {} ± {}, b = {} ± {}; the "
+        "gradient law: nu = {} ± {} by {}.\n\n",
+        g.group->name, number(A), number(A_err), by, n_A, number(ngf.mu_s.value), number(ngf.mu_s.error),
+        number(ngf.b.value), number(ngf.b.error), number(g.summary.nu.value), number(g.summary.nu.error),
+        g.summary.nu_estimator.empty() ? g.summary.nu_method : g.summary.nu_estimator);
     md << "| run | Y_b | rms u, gradient | chi2/pt, gradient | rms u, NGF | chi2/pt, NGF | chi2/pt at the "
           "bulk edge, gradient / NGF |\n| --- | --- | --- | --- | --- | --- | --- |\n";
     Tally all, below, near, above, edge;
@@ -73,16 +73,17 @@ void model_comparison_section(std::ostringstream& md, const ReportInput& in) {
       const json &a = row["gradient"], &b = row["ngf"];
       const double Y = value(row, "Y_b");
       const double ca = value(a, "chi2_per_point"), cb = value(b, "chi2_per_point");
-      md << fmt::format("| {} | {} | {} | {} | {} | {} | {} / {} |\n", row["run"].get<std::string>(), number(Y),
-                        number(value(a, "rms_u")), number(ca), number(value(b, "rms_u")), number(cb),
-                        number(value(a, "chi2_per_point_edge")), number(value(b, "chi2_per_point_edge")));
+      md << fmt::format("| {} | {} | {} | {} | {} | {} | {} / {} |\n", row["run"].get<std::string>(),
+                        number(Y), number(value(a, "rms_u")), number(ca), number(value(b, "rms_u")),
+                        number(cb), number(value(a, "chi2_per_point_edge")),
+                        number(value(b, "chi2_per_point_edge")));
       all.add(ca, cb);
       (Y < 0.95 ? below : Y > 1.05 ? above : near).add(ca, cb);
       edge.add(value(a, "chi2_per_point_edge"), value(b, "chi2_per_point_edge"));
     }
     md << "\n**Verdict, " << g.group->name << ":** " << all.verdict("all runs") << "; "
-       << below.verdict("below yield") << "; " << near.verdict("near yield") << "; " << above.verdict("above yield")
-       << "; " << edge.verdict("bulk edge next to the buffers") << ".\n\n";
+       << below.verdict("below yield") << "; " << near.verdict("near yield") << "; "
+       << above.verdict("above yield") << "; " << edge.verdict("bulk edge next to the buffers") << ".\n\n";
   }
 }
 

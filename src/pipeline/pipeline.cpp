@@ -16,19 +16,19 @@
 #include <fmt/format.h>
 
 #include "nlrheo/calibration/ngf_fit.hpp"
-#include "nlrheo/solvers/ngf_estimates.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/core/version.hpp"
-#include "nlrheo/dem/job.hpp"
 #include "nlrheo/dem/incline.hpp"
+#include "nlrheo/dem/job.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/pipeline/predict_incline.hpp"
 #include "nlrheo/pipeline/report.hpp"
-#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
+#include "nlrheo/solvers/ngf_estimates.hpp"
 
 namespace nlrheo::pipeline {
 
@@ -347,9 +347,10 @@ Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun
   }
   for (auto& w : write_calibration(out / g.name / "calibration", c, plot)) warnings.push_back(std::move(w));
   if (!ngf.is_null() && ngf["A"]["value"].is_number())
-    io::write_file_atomic(out / g.name / "calibration" / "rheology_ngf.toml",
-                          calibration::ngf_rheology_toml(
-                              ngf, fmt::format("nlrheo pipeline {} ({}): NGF, group {}", kVersion, kGitRevision, g.name)));
+    io::write_file_atomic(
+        out / g.name / "calibration" / "rheology_ngf.toml",
+        calibration::ngf_rheology_toml(
+            ngf, fmt::format("nlrheo pipeline {} ({}): NGF, group {}", kVersion, kGitRevision, g.name)));
   else if (!ngf.is_null())
     warnings.push_back(fmt::format("{}: NGF: no profile usable for A; no rheology_ngf.toml", g.name));
   for (const auto& w : c.json["warnings"])

@@ -102,19 +102,21 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
       row["gradient"] = misfit(p, m);
       row["ngf"] = misfit(p, mn);
       row["ngf"]["Y"] = mn.Y_b;  // tau/(mu_s P_b)
-      t.add("u_model_ngf", mn.status == FlowStatus::Flowing ? mn.u_at_data
-                                                            : std::vector<double>(p.z.size(), std::nan("")));
+      t.add("u_model_ngf",
+            mn.status == FlowStatus::Flowing ? mn.u_at_data : std::vector<double>(p.z.size(), std::nan("")));
     }
     io::write_file_atomic(
         dir / (run + ".csv"),
-        t.to_text(fmt::format("nlrheo pipeline: DEM profile {} and the continuum prediction with the "
-                              "calibrated rheology (mu_c = {:.5g}, b = {:.5g}, alpha = {:.5g}, nu = {:.5g}); "
-                              "model velocity offset {:.4g} eliminated; units d = rho = 1",
-                              p.source, calibration.mu_c.value, calibration.b.value, calibration.alpha.value,
-                              rheology.nu, m.offset) +
-                  (ngf ? fmt::format("; u_model_ngf: the calibrated NGF (A = {:.5g} by {}, mu_s = {:.5g}, b = {:.5g})",
-                                     ngf->ngf.A, ngf_estimator, ngf->ngf.mu_s, ngf->ngf.b)
-                       : std::string())));
+        t.to_text(
+            fmt::format("nlrheo pipeline: DEM profile {} and the continuum prediction with the "
+                        "calibrated rheology (mu_c = {:.5g}, b = {:.5g}, alpha = {:.5g}, nu = {:.5g}); "
+                        "model velocity offset {:.4g} eliminated; units d = rho = 1",
+                        p.source, calibration.mu_c.value, calibration.b.value, calibration.alpha.value,
+                        rheology.nu, m.offset) +
+            (ngf ? fmt::format(
+                       "; u_model_ngf: the calibrated NGF (A = {:.5g} by {}, mu_s = {:.5g}, b = {:.5g})",
+                       ngf->ngf.A, ngf_estimator, ngf->ngf.mu_s, ngf->ngf.b)
+                 : std::string())));
     rows.push_back(row);
     plot_data.push_back({{"run", run},
                          {"Y_b", m.Y_b},

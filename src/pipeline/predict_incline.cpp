@@ -12,8 +12,8 @@
 
 #include "nlrheo/calibration/calibration_summary.hpp"
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/io/output.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 

@@ -145,10 +145,12 @@ void result_section(std::ostringstream& md, const ReportInput& in) {
         if (e == sum.nu_estimates.end()) continue;
         // The runs' scatter, when it is larger than the combined statistical error.
         const bool none = !std::isfinite(e->estimate.value);
-        md << fmt::format("| nu [{}] | {} | {} | {} | {}: {} of {} runs; {} |\n", key,
-                          none ? estimator_without_value(key) : pm(e->estimate.value, e->estimate.error), paper_nu,
-                          paper && !none ? difference(e->estimate.value, e->estimate.error, paper->nu, paper->nu_error) : "–",
-                          g.group->name, e->n_profiles, g.run_dirs.size(), what);
+        md << fmt::format(
+            "| nu [{}] | {} | {} | {} | {}: {} of {} runs; {} |\n", key,
+            none ? estimator_without_value(key) : pm(e->estimate.value, e->estimate.error), paper_nu,
+            paper && !none ? difference(e->estimate.value, e->estimate.error, paper->nu, paper->nu_error)
+                           : "–",
+            g.group->name, e->n_profiles, g.run_dirs.size(), what);
       }
     } else {
       md << fmt::format("| nu | {} | {} | {} | {} |\n", pm(sum.nu.value, sum.nu.error), paper_nu,

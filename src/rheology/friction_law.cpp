@@ -75,8 +75,8 @@ constexpr Range kFriction{0, 10, "a friction coefficient: 0.1 to 1 for grains"};
 constexpr Range kNgfB{0, 1e3, "the slope of mu(I) = mu_s + b I: O(1) for grains"};
 
 // Keys that belong to one model only: given under the other, they are refused by name.
-constexpr const char* kGradientOnly[] = {"rheology.law", "rheology.mu_c", "rheology.alpha", "rheology.nu",
-                                         "rheology.mu_2", "rheology.I_0"};
+constexpr const char* kGradientOnly[] = {"rheology.law", "rheology.mu_c", "rheology.alpha",
+                                         "rheology.nu",  "rheology.mu_2", "rheology.I_0"};
 
 Rheology read_ngf(ParamReader& p) {
   for (const char* key : kGradientOnly)

@@ -1,8 +1,8 @@
 #include <fmt/format.h>
 
-#include "nlrheo/scene/geometry.hpp"
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/core/value_ranges.hpp"
+#include "nlrheo/scene/geometry.hpp"
 
 namespace nlrheo {
 
@@ -37,7 +37,8 @@ void GeometryReader::stress_or_velocity(const char* stress_name, const char* vel
 }
 
 void GeometryReader::below_mu_max(const char* name, double mu) const {
-  if (mu >= mu_max_) fail(name, fmt::format("stress ratio {:.6g} reaches mu_2 = {}: no steady flow", mu, mu_max_));
+  if (mu >= mu_max_)
+    fail(name, fmt::format("stress ratio {:.6g} reaches mu_2 = {}: no steady flow", mu, mu_max_));
 }
 
 void GeometryReader::fail(const char* name, const std::string& rule) const { p_.fail(key(name), rule); }

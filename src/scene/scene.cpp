@@ -64,7 +64,8 @@ BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const s
   const std::string type = p.get_choice(prefix + ".type", {"dirichlet", "local", "neumann"}, fallback);
   // The Dirichlet value is I for the gradient model and the fluidity g for NGF: the other key is refused.
   if (ngf && p.has(prefix + ".I"))
-    p.fail(prefix + ".I", "is a gradient-model wall value; under rheology.model = \"ngf\" give the fluidity g");
+    p.fail(prefix + ".I",
+           "is a gradient-model wall value; under rheology.model = \"ngf\" give the fluidity g");
   if (!ngf && p.has(prefix + ".g"))
     p.fail(prefix + ".g", "is an NGF wall value (fluidity); needs rheology.model = \"ngf\"");
   if (type == "dirichlet" && ngf) {

@@ -10,9 +10,9 @@
 #include <muParser.h>
 
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/io/output.hpp"
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/core/value_ranges.hpp"
+#include "nlrheo/io/output.hpp"
 
 namespace nlrheo {
 

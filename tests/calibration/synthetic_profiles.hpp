@@ -13,8 +13,8 @@
 #include <fmt/format.h>
 
 #include "nlrheo/calibration/profile_inputs.hpp"
-#include "nlrheo/rheology/paper_materials.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/rheology/paper_materials.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 

@@ -13,7 +13,8 @@ namespace nlrheo::calibration {
 namespace {
 
 nlohmann::json committed(const char* group) {
-  std::ifstream f(std::string(NLRHEO_SOURCE_DIR) + "/data/calibration/" + group + "/calibration/calibration.json");
+  std::ifstream f(std::string(NLRHEO_SOURCE_DIR) + "/data/calibration/" + group +
+                  "/calibration/calibration.json");
   return nlohmann::json::parse(f);
 }
 

@@ -50,7 +50,8 @@ TEST(NgfFit, RecoversAFromSyntheticNgfProfiles) {
   const auto fit = calibration::fit_ngf_amplitude(runs, kMuS);
   ASSERT_EQ(fit.A_k.size(), runs.size());
   for (std::size_t k = 0; k < runs.size(); ++k)
-    EXPECT_NEAR(fit.A_k[k] / kA, 1.0, fit.mu[k] < kMuS ? 2e-3 : 1e-2) << runs[k].source << ": ell = " << fit.ell[k];
+    EXPECT_NEAR(fit.A_k[k] / kA, 1.0, fit.mu[k] < kMuS ? 2e-3 : 1e-2)
+        << runs[k].source << ": ell = " << fit.ell[k];
   EXPECT_NEAR(fit.A / kA, 1.0, 5e-3);
   // The gradient law's estimator of nu on the same lengths would need l_> = sqrt(Y nu/(Y - 1)):
   // above yield NGF's xi lacks the sqrt(Y), which is what tells the models apart in l(Y_b).

@@ -10,12 +10,12 @@
 
 #include <fmt/format.h>
 
+#include "dem_like_profiles.hpp"
 #include "nlrheo/calibration/block_errors.hpp"
 #include "nlrheo/calibration/rate_windows.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/solvers/bulk_creep_fit.hpp"
 #include "nlrheo/solvers/calibration_run.hpp"
-#include "dem_like_profiles.hpp"
 #include "synthetic_profiles.hpp"
 
 namespace nlrheo {
@@ -23,8 +23,8 @@ namespace {
 using calibration::ProfileData;
 using test::noisy;
 
-constexpr double kPw = 0.5;   // P_b = 1: strong buffers
-constexpr int kGrid = 2201;   // h = 0.025 d on L = 27.5: every 0.5 d bin centre is a node
+constexpr double kPw = 0.5;  // P_b = 1: strong buffers
+constexpr int kGrid = 2201;  // h = 0.025 d on L = 27.5: every 0.5 d bin centre is a node
 // Noise-free recovery: the estimator's model is the generator's law, solved on its own grid
 // (h = 0.05 d, compact4) in P(z) interpolated between the bins; measured nu errors 6e-6 .. 1.4e-4.
 constexpr double kNoiseFreeRelTol = 1e-3;
@@ -36,8 +36,8 @@ ProfileData strong_binned_profile(const test::PaperLaw& law, double Y_b, double 
       "[rheology]\nlaw='power'\nmu_c={:.17g}\nb={:.17g}\nalpha={:.17g}\nnu={:.17g}\n"
       "[cell]\nH={}\nDelta={}\nP_b=1\nP_w={}\nY_b={:.17g}\n[grid]\nn={}\n{}",
       law.mu_c, law.b, law.alpha, law.nu, test::kCellH, test::kCellDelta, P_w, Y_b, kGrid, walls));
-  return test::binned_profile(sol, fmt::format("binned_{}_Y{:.2f}", law.name, Y_b), test::kCellH, test::kCellDelta,
-                              P_w);
+  return test::binned_profile(sol, fmt::format("binned_{}_Y{:.2f}", law.name, Y_b), test::kCellH,
+                              test::kCellDelta, P_w);
 }
 
 PowerLaw power(const test::PaperLaw& l) { return {l.mu_c, l.b, l.alpha}; }

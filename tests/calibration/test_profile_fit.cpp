@@ -305,7 +305,8 @@ TEST(SinhFit, ModelIsThePerPointFormulaBitForBit) {
     const std::size_t n = zeta.size();
     const nc::LeastSquaresProblem pr =
         nc::detail::sinh_problem(zeta, std::vector<double>(n, 0.0), std::vector<double>(n, 1.0), 1.0);
-    for (double q : {std::log(0.05), std::log(2.0), std::log(0.05), std::log(0.3), std::log(2.0), std::log(0.3)}) {
+    for (double q :
+         {std::log(0.05), std::log(2.0), std::log(0.05), std::log(0.3), std::log(2.0), std::log(0.3)}) {
       Eigen::VectorXd p(2);
       p << 0.0, q;
       Eigen::VectorXd r(static_cast<Eigen::Index>(n));
@@ -317,7 +318,8 @@ TEST(SinhFit, ModelIsThePerPointFormulaBitForBit) {
       for (std::size_t k = 0; k < n; ++k) {
         const auto i = static_cast<Eigen::Index>(k);
         const double a = zeta[k] * c, S = nc::detail::sinh_ratio(a, c);
-        const double cos = std::exp(std::abs(a) - c) * (1.0 + std::exp(-2.0 * std::abs(a))) / (-std::expm1(-2.0 * c));
+        const double cos =
+            std::exp(std::abs(a) - c) * (1.0 + std::exp(-2.0 * std::abs(a))) / (-std::expm1(-2.0 * c));
         EXPECT_EQ(r[i], S) << "zeta=" << zeta[k] << " q=" << q;
         EXPECT_EQ(J(i, 1), -a * cos + cc * S) << "zeta=" << zeta[k] << " q=" << q;
       }

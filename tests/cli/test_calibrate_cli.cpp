@@ -220,7 +220,8 @@ TEST(CalibrateCli, BadInputExitsTwoWithOneLineAndNoOutput) {
   expect_cal_input_error(kSynthetic + " --model nfg", {"--model"});
   expect_cal_input_error(kSynthetic + " --model both --mu-only", {"--mu-only"});
   std::ofstream(dir / "ngf.toml") << "[rheology]\nmodel = \"ngf\"\nA = 0.48\nmu_s = 0.38\nb = 0.94\n";
-  expect_cal_input_error(kSynthetic + " --rheology " + (dir / "ngf.toml").string(), {"ngf.toml", "rheology.model"});
+  expect_cal_input_error(kSynthetic + " --rheology " + (dir / "ngf.toml").string(),
+                         {"ngf.toml", "rheology.model"});
 }
 
 }  // namespace

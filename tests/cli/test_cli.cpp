@@ -60,7 +60,8 @@ TEST(Cli, BadNgfInputExitsTwoNamingTheKey) {
   expect_input_error(ngf + " --set rheology.mu_s=0", "rheology.mu_s = 0: must be > 0");
   expect_input_error(ngf + " --set rheology.b=-1", "rheology.b = -1: must be > 0");
   expect_input_error(ngf + " --set rheology.nu=8", "rheology.nu = 8: is a key of the gradient model");
-  expect_input_error(ngf + " --set rheology.mu_c=0.25", "rheology.mu_c = 0.25: is a key of the gradient model");
+  expect_input_error(ngf + " --set rheology.mu_c=0.25",
+                     "rheology.mu_c = 0.25: is a key of the gradient model");
   expect_input_error(ngf + " --set rheology.model=nfg", "rheology.model = \"nfg\": must be one of");
   expect_input_error(ngf + " --set boundary.bottom.type=dirichlet --set boundary.bottom.I=0.5",
                      "boundary.bottom.I = 0.5: is a gradient-model wall value");
@@ -71,8 +72,8 @@ TEST(Cli, BadNgfInputExitsTwoNamingTheKey) {
 
 TEST(Cli, NgfSolveWritesTheFluidity) {
   const fs::path out = scratch("out-ngf");
-  const RunResult r =
-      run("solve " + std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/ngf_glass_beads.toml --no-plot -o " + out.string());
+  const RunResult r = run("solve " + std::string(NLRHEO_SOURCE_DIR) +
+                          "/data/scenes/ngf_glass_beads.toml --no-plot -o " + out.string());
   ASSERT_EQ(r.code, 0) << r.err;
   const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
   EXPECT_EQ(summary["status"], "flowing");

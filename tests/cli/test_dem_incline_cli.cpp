@@ -112,12 +112,14 @@ TEST(DemInclineCli, InclineCampaignGroupsAreCheckedAndPlanned) {
 TEST(DemInclineCli, PipelineStudyPredictsWithEachLaw) {
   const std::string src = NLRHEO_SOURCE_DIR;
   const fs::path c = scratch("c_study.toml");
-  std::ofstream(c) << "[campaign]\nset = [\"incline.L_x=8\", \"incline.theta=18\", \"incline.theta_start=27\", "
-                      "\"incline.t_start=2\", \"run.t_transient=3\", \"run.t_average=3\", \"incline.stop_time=1\", "
-                      "\"measure.blocks=3\", \"run.checkpoint_every=0\"]\n"
-                   << "[[group]]\nname = \"g\"\nscene = \"" << src << "/data/scenes/dem_incline.toml\"\n"
-                   << "predict_from = [\"" << src << "/data/calibration/frictional/calibration/calibration.json\"]\n"
-                   << "runs = [ { name = \"thin\", set = [\"incline.h=5\"] }, { name = \"thick\", set = [\"incline.h=10\"] } ]\n";
+  std::ofstream(c)
+      << "[campaign]\nset = [\"incline.L_x=8\", \"incline.theta=18\", \"incline.theta_start=27\", "
+         "\"incline.t_start=2\", \"run.t_transient=3\", \"run.t_average=3\", \"incline.stop_time=1\", "
+         "\"measure.blocks=3\", \"run.checkpoint_every=0\"]\n"
+      << "[[group]]\nname = \"g\"\nscene = \"" << src << "/data/scenes/dem_incline.toml\"\n"
+      << "predict_from = [\"" << src << "/data/calibration/frictional/calibration/calibration.json\"]\n"
+      << "runs = [ { name = \"thin\", set = [\"incline.h=5\"] }, { name = \"thick\", set = "
+         "[\"incline.h=10\"] } ]\n";
   const fs::path out = scratch("incline-study");
   fs::remove_all(out);
   const RunResult r = run("pipeline " + c.string() + " -j 1 --no-plot -q -o " + out.string());

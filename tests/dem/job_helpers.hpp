@@ -10,10 +10,10 @@
 #include <gtest/gtest.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/dem/job.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/io/output.hpp"
-#include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo::dem::testing {
 

@@ -56,7 +56,6 @@ fs::path scene_file(const std::string& name, const std::string& text = kScene) {
   return dir / "scene.toml";
 }
 
-
 nlohmann::json run_json(const fs::path& out) { return nlohmann::json::parse(slurp(out / "run.json")); }
 
 const std::vector<double>& column(const io::CsvTable& t, const std::string& name) {

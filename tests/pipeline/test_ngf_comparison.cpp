@@ -12,11 +12,11 @@
 #include <sstream>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/pipeline/campaign_file.hpp"
 #include "nlrheo/pipeline/model_comparison.hpp"
 #include "nlrheo/pipeline/report.hpp"
-#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 // (after the headers it uses: it does not include them itself)
 #include "../calibration/synthetic_profiles.hpp"
@@ -73,7 +73,8 @@ TEST(NgfComparison, BothModelsPredictEveryProfileAndTheReportJudges) {
     EXPECT_GT(row["ngf"]["points_edge"].get<int>(), 0);
     EXPECT_EQ(row["gradient"]["rms_u"], row["rms_u"]);  // the gradient row's own numbers, repeated
   }
-  const std::string csv = io::read_csv(out / "g" / "predictions" / (profiles[0].source + ".csv")).names.back();
+  const std::string csv =
+      io::read_csv(out / "g" / "predictions" / (profiles[0].source + ".csv")).names.back();
   EXPECT_EQ(csv, "u_model_ngf");
 
   ReportInput in;

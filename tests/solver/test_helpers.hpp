@@ -3,7 +3,6 @@
 #include <string>
 #include <string_view>
 
-
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "paper_rheology.hpp"

@@ -25,9 +25,10 @@ double g_loc_of(double mu, double P) { return mu > kMuS ? std::sqrt(P) * (mu - k
 
 // A uniform slab: [slab] L, Y = mu/mu_s, P = 1, with the given walls and scheme.
 Scene slab(double L, double Y, const std::string& walls, int n, const std::string& scheme) {
-  return test::scene_from(kNgf + fmt::format("[scene]\ngeometry='slab'\n[slab]\nL={}\nY={}\nP=1\n{}[grid]\nn={}\n"
-                                             "[solver]\nscheme='{}'\n",
-                                             L, Y, walls, n, scheme));
+  return test::scene_from(kNgf +
+                          fmt::format("[scene]\ngeometry='slab'\n[slab]\nL={}\nY={}\nP=1\n{}[grid]\nn={}\n"
+                                      "[solver]\nscheme='{}'\n",
+                                      L, Y, walls, n, scheme));
 }
 
 TEST(Ngf, SceneMapsOntoTheGradientLawNearYield) {
@@ -49,9 +50,9 @@ TEST_P(NgfDecay, FarFieldLengthIsXi) {
   const double Y = GetParam(), mu = Y * kMuS, xi = xi_of(mu), L = 40 * xi;
   const double gl = g_loc_of(mu, 1.0), g0 = gl + 0.5;
   const int n = 2001;  // h = xi/50
-  const Scene s = slab(L, Y,
-                       fmt::format("[boundary.bottom]\ntype='dirichlet'\ng={}\n[boundary.top]\ntype='neumann'\n", g0),
-                       n, "compact4");
+  const Scene s = slab(
+      L, Y, fmt::format("[boundary.bottom]\ntype='dirichlet'\ng={}\n[boundary.top]\ntype='neumann'\n", g0), n,
+      "compact4");
   const Solution1D sol = solve_scene(s);
   ASSERT_EQ(sol.status, FlowStatus::Flowing) << sol.message;
   ASSERT_EQ(sol.g.size(), static_cast<std::size_t>(n));
@@ -72,11 +73,12 @@ INSTANTIATE_TEST_SUITE_P(BothSidesOfYield, NgfDecay, ::testing::Values(0.7, 0.95
 double slab_error(double Y, int n, const std::string& scheme) {
   const double L = 10, mu = Y * kMuS, xi = xi_of(mu), gl = g_loc_of(mu, 1.0);
   const double g0 = 0.4, gL = 0.05;
-  const Scene s = slab(L, Y,
-                       fmt::format("[boundary.bottom]\ntype='dirichlet'\ng={}\n[boundary.top]\ntype='dirichlet'\n"
-                                   "g={}\n",
-                                   g0, gL),
-                       n, scheme);
+  const Scene s =
+      slab(L, Y,
+           fmt::format("[boundary.bottom]\ntype='dirichlet'\ng={}\n[boundary.top]\ntype='dirichlet'\n"
+                       "g={}\n",
+                       g0, gL),
+           n, scheme);
   const Solution1D sol = solve_scene(s);
   EXPECT_EQ(sol.status, FlowStatus::Flowing) << sol.message;
   double err = 0;
@@ -108,7 +110,8 @@ class NgfOrder : public ::testing::TestWithParam<OrderCase> {};
 TEST_P(NgfOrder, ObservedOrderIsTheScheme) {
   const auto [scheme, order, tolerance] = GetParam();
   for (double Y : {0.8, 1.3}) {
-    const double e1 = slab_error(Y, 21, scheme), e2 = slab_error(Y, 41, scheme), e3 = slab_error(Y, 81, scheme);
+    const double e1 = slab_error(Y, 21, scheme), e2 = slab_error(Y, 41, scheme),
+                 e3 = slab_error(Y, 81, scheme);
     // The coarse pair is pre-asymptotic (h = xi/3): at least the order, less a margin.
     EXPECT_GT(std::log2(e1 / e2), order - 0.3) << scheme << " Y = " << Y << ": " << e1 << " " << e2;
     EXPECT_NEAR(std::log2(e2 / e3), order, tolerance) << scheme << " Y = " << Y << ": " << e2 << " " << e3;
@@ -125,9 +128,10 @@ INSTANTIATE_TEST_SUITE_P(Schemes, NgfOrder,
 // 2.09, 4.25, 4.55 for n = 101 ... 1601).
 TEST(Ngf, AnnulusConvergesAtSecondOrder) {
   auto g_outer = [](int n) {
-    const Scene s = test::scene_from(kNgf + fmt::format("[scene]\ngeometry='annulus'\n[annulus]\nR_i=10\nR_o=20\n"
-                                                        "P=1\nY_i=1.5\n[grid]\nn={}\n",
-                                                        n));
+    const Scene s =
+        test::scene_from(kNgf + fmt::format("[scene]\ngeometry='annulus'\n[annulus]\nR_i=10\nR_o=20\n"
+                                            "P=1\nY_i=1.5\n[grid]\nn={}\n",
+                                            n));
     const Solution1D sol = solve_scene(s);
     EXPECT_EQ(sol.status, FlowStatus::Flowing) << sol.message;
     return sol.g.back();  // at R_o (Neumann), a node of every grid
@@ -145,9 +149,10 @@ TEST(Ngf, InclineThresholdIsTheClosedForm) {
     const double theta = std::atan(tan_theta) * 180 / M_PI;
     const double H_stop = M_PI * kA / (2 * std::sqrt(tan_theta - kMuS));
     auto scene_at = [&](double h) {
-      return test::scene_from(kNgf + fmt::format("[scene]\ngeometry='incline'\n[incline]\nh={}\ntheta={:.17g}\n"
-                                                 "[grid]\nn=2001\n",
-                                                 h, theta));
+      return test::scene_from(kNgf +
+                              fmt::format("[scene]\ngeometry='incline'\n[incline]\nh={}\ntheta={:.17g}\n"
+                                          "[grid]\nn=2001\n",
+                                          h, theta));
     };
     double lo = 0.5 * H_stop, hi = 2 * H_stop;
     ASSERT_GT(flow_threshold_eigenvalue(scene_at(lo)), 0);
@@ -187,7 +192,8 @@ TEST(Ngf, VelocityControlRecoversTheStress) {
 }
 
 TEST(Ngf, ShearCellExampleFlowsSymmetrically) {
-  ParamReader p = ParamReader::from_file(std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/ngf_glass_beads.toml");
+  ParamReader p =
+      ParamReader::from_file(std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/ngf_glass_beads.toml");
   const Scene s = read_scene(p);
   p.finish();
   const Solution1D sol = solve_scene(s);

@@ -44,7 +44,8 @@ Table parse_csv(const std::string& text) {
 // The CLI's sweep: the shipped scene with --set cell.P_w=0.25 --set grid.n=N, values as
 // `--from 0.5 --to 2 --steps 301` makes them.
 SweepResult issue_sweep(int n, const SweepOptions& options) {
-  const std::string text = read_text(std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/shear_cell_frictional.toml");
+  const std::string text =
+      read_text(std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/shear_cell_frictional.toml");
   std::vector<double> values;
   for (int k = 0; k < 301; ++k) values.push_back(0.5 + (2.0 - 0.5) * (static_cast<double>(k) / 300));
   auto scene_at = [&](double v) {
@@ -60,8 +61,8 @@ SweepResult issue_sweep(int n, const SweepOptions& options) {
 }
 
 Table stored(int n) {
-  return parse_csv(read_text(fmt::format("{}/tests/solver/data/sweep_paper_cell_Pw0.25_n{}.csv",
-                                         NLRHEO_SOURCE_DIR, n)));
+  return parse_csv(
+      read_text(fmt::format("{}/tests/solver/data/sweep_paper_cell_Pw0.25_n{}.csv", NLRHEO_SOURCE_DIR, n)));
 }
 
 bool is_fit_column(const std::string& name) {
@@ -87,9 +88,10 @@ void compare(const Table& want, const Table& got, FitField fit_field) {
 
 void expect_identical(int n) {
   const Table got = parse_csv(sweep_csv(issue_sweep(n, {})));
-  compare(stored(n), got, [](const std::string& a, const std::string& b, const std::string& col, std::size_t i) {
-    EXPECT_EQ(a, b) << "row " << i << ", column " << col;
-  });
+  compare(stored(n), got,
+          [](const std::string& a, const std::string& b, const std::string& col, std::size_t i) {
+            EXPECT_EQ(a, b) << "row " << i << ", column " << col;
+          });
 }
 
 TEST(SweepReference, PaperCellN201PrintsEveryFieldAsStored) { expect_identical(201); }
@@ -99,9 +101,11 @@ TEST(SweepReference, NoFitBlanksOnlyTheFitColumns) {
   SweepOptions o;
   o.analysis = SweepAnalysis::NoFit;
   const Table got = parse_csv(sweep_csv(issue_sweep(201, o)));
-  compare(stored(201), got, [](const std::string&, const std::string& b, const std::string& col, std::size_t i) {
-    EXPECT_TRUE(b.empty() || (col == "fit_degenerate" && b == "0")) << "row " << i << ", column " << col << ": " << b;
-  });
+  compare(stored(201), got,
+          [](const std::string&, const std::string& b, const std::string& col, std::size_t i) {
+            EXPECT_TRUE(b.empty() || (col == "fit_degenerate" && b == "0"))
+                << "row " << i << ", column " << col << ": " << b;
+          });
 }
 
 // Levenberg-Marquardt from the previous row's ln(ell) ends at the same minimum; its stall rule
@@ -112,15 +116,16 @@ TEST(SweepReference, WarmStartedFitReachesTheSameMinimum) {
   o.warm_fit = true;
   const Table got = parse_csv(sweep_csv(issue_sweep(201, o)));
   double worst = 0;
-  compare(stored(201), got, [&](const std::string& a, const std::string& b, const std::string& col, std::size_t i) {
-    if (col == "fit_degenerate" || a.empty() || b.empty()) {
-      EXPECT_EQ(a, b) << "row " << i << ", column " << col;
-      return;
-    }
-    const double x = std::stod(a), y = std::stod(b);
-    worst = std::max(worst, std::fabs(x - y) / std::fabs(x));
-    EXPECT_NEAR(y, x, 1e-6 * std::fabs(x)) << "row " << i << ", column " << col;
-  });
+  compare(stored(201), got,
+          [&](const std::string& a, const std::string& b, const std::string& col, std::size_t i) {
+            if (col == "fit_degenerate" || a.empty() || b.empty()) {
+              EXPECT_EQ(a, b) << "row " << i << ", column " << col;
+              return;
+            }
+            const double x = std::stod(a), y = std::stod(b);
+            worst = std::max(worst, std::fabs(x - y) / std::fabs(x));
+            EXPECT_NEAR(y, x, 1e-6 * std::fabs(x)) << "row " << i << ", column " << col;
+          });
   EXPECT_GT(worst, 0.0) << "the warm start changed nothing: is it still used?";
 }
 

@@ -15,8 +15,7 @@ namespace {
 // Installs a capturing sink for the test's lifetime and restores the previous one.
 class CapturedTrace {
  public:
-  CapturedTrace()
-      : previous_(set_trace_sink([this](std::string_view line) { lines.emplace_back(line); })) {}
+  CapturedTrace() : previous_(set_trace_sink([this](std::string_view line) { lines.emplace_back(line); })) {}
   ~CapturedTrace() { set_trace_sink(previous_); }
   std::vector<std::string> lines;
 
@@ -25,8 +24,8 @@ class CapturedTrace {
 };
 
 std::string cell_scene(bool verbose) {
-  return std::string(test::kFrictional) + "[cell]\nY_b=0.9\nP_w=0.6\n[grid]\nn=401\n[solver]\nverbose=" +
-         (verbose ? "true" : "false") + "\n";
+  return std::string(test::kFrictional) +
+         "[cell]\nY_b=0.9\nP_w=0.6\n[grid]\nn=401\n[solver]\nverbose=" + (verbose ? "true" : "false") + "\n";
 }
 
 TEST(Trace, VerboseSolveTracesEveryNewtonIterationToTheSink) {

@@ -35,10 +35,10 @@ TEST(Ngf2D, XIndependentFieldReproduces1D) {
 
   for (const char* sides : {"[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n",
                             "[boundary.left]\ntype='neumann'\n[boundary.right]\ntype='neumann'\n"}) {
-    const Scene2D scene2 = test2d::scene_from(
-        fmt::format("{}[field2d]\nL_x=8\nL_z=20\ntau='1.2*mu_c'\nP='1 + 0.05*(L_z - z)'\n{}"
-                    "[boundary.bottom]\ntype='neumann'\n[boundary.top]\ntype='local'\n[grid]\nn_x=5\nn_z={}\n",
-                    kNgf, sides, n));
+    const Scene2D scene2 = test2d::scene_from(fmt::format(
+        "{}[field2d]\nL_x=8\nL_z=20\ntau='1.2*mu_c'\nP='1 + 0.05*(L_z - z)'\n{}"
+        "[boundary.bottom]\ntype='neumann'\n[boundary.top]\ntype='local'\n[grid]\nn_x=5\nn_z={}\n",
+        kNgf, sides, n));
     const Solution2D sol2 = solve_scene2d(scene2, false);
     ASSERT_EQ(sol2.status, Status2D::Flowing) << sol2.message;
     EXPECT_EQ(sol2.method, "ngf_direct");
@@ -74,11 +74,12 @@ TEST(Ngf2D, XIndependentFieldReproduces1D) {
 // node shared by three nested grids converges at second order in h (Richardson).
 TEST(Ngf2D, ModulatedFieldConvergesAtSecondOrder) {
   auto centre_rate = [](int n) {
-    const Scene2D s = test2d::scene_from(fmt::format(
-        "{}[field2d]\nL_x=20\nL_z=20\nmu_a='mu_c*(1.6 + 0.2*cos(2*pi*x/L_x) - 0.3*z/L_z)'\n"
-        "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n[boundary.bottom]\ntype='local'\n"
-        "[boundary.top]\ntype='neumann'\n[grid]\nn_x={}\nn_z={}\n",
-        kNgf, n - 1, n));
+    const Scene2D s = test2d::scene_from(
+        fmt::format("{}[field2d]\nL_x=20\nL_z=20\nmu_a='mu_c*(1.6 + 0.2*cos(2*pi*x/L_x) - 0.3*z/L_z)'\n"
+                    "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n[boundary.bottom]"
+                    "\ntype='local'\n"
+                    "[boundary.top]\ntype='neumann'\n[grid]\nn_x={}\nn_z={}\n",
+                    kNgf, n - 1, n));
     const Solution2D sol = solve_scene2d(s, false);
     EXPECT_EQ(sol.status, Status2D::Flowing) << sol.message;
     // Node (x, z) = (L_x/4, L_z/2): i = (n - 1)/4 with periodic spacing L_x/(n - 1), j = (n - 1)/2.

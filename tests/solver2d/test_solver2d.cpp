@@ -13,8 +13,8 @@
 
 #include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/io/output.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/discretization2d.hpp"
 #include "nlrheo/solvers/solve1d.hpp"

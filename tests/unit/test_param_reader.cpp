@@ -142,7 +142,8 @@ TEST(ParamReader, TypedReadChecksRuleThenRangeAndRecordsTheValue) {
   EXPECT_EQ(b, 0.0);
   EXPECT_EQ(c, 1.0);
   EXPECT_EQ(resolved.at("s").at("a").get<double>(), 1.5);
-  EXPECT_NE(message("[s]\nb = 0\nc = 5\n").find("s.c = 5: must be in [0, 2] (a test range)"), std::string::npos);
+  EXPECT_NE(message("[s]\nb = 0\nc = 5\n").find("s.c = 5: must be in [0, 2] (a test range)"),
+            std::string::npos);
   EXPECT_NE(message("[s]\na = -3\nb = 0\nc = 1\n").find("s.a = -3: must be > 0"), std::string::npos);
   EXPECT_NE(message("[s]\na = 3\nb = 0\nc = 1\n").find("s.a = 3: must be in [0, 2]"), std::string::npos);
   EXPECT_NE(message("[s]\nb = -1\nc = 1\n").find("s.b = -1: must be >= 0"), std::string::npos);

@@ -50,8 +50,8 @@ struct NgfSummary {
 
 struct CalibrationSummary {
   LawParameter mu_c, b, alpha;
-  Estimate nu;                    ///< the top-level nu (NaN with --mu-only)
-  std::string nu_method;          ///< "linear", "nonlinear", "bulk_creep", "none (mu_only)" ...
+  Estimate nu;            ///< the top-level nu (NaN with --mu-only)
+  std::string nu_method;  ///< "linear", "nonlinear", "bulk_creep", "none (mu_only)" ...
   std::string nu_estimator, nu_why;
   std::vector<EstimatorValue> nu_estimates;  ///< in the order of nu_estimates' keys
   std::optional<NgfSummary> ngf;             ///< when NGF was calibrated and A has a value

@@ -109,13 +109,12 @@ class SinhFitWorkspace {
   friend SinhFit fit_sinh_profile(std::span<const double>, std::span<const double>, std::span<const double>,
                                   double, SinhFitWorkspace*);
   friend void detail::scan_start(const std::vector<double>&, const std::vector<double>&,
-                                 const std::vector<double>&, double, double, double, SinhFitWorkspace*, double*,
-                                 double*);
+                                 const std::vector<double>&, double, double, double, SinhFitWorkspace*,
+                                 double*, double*);
   std::vector<double> scan_zeta_, scan_table_, scan_x_, scan_xx_;
   bool have_start_ = false;
   double start_q_ = 0;
 };
-
 
 /// The same fit, reusing `workspace` (may be null) across calls.
 SinhFit fit_sinh_profile(std::span<const double> z, std::span<const double> u, std::span<const double> u_err,

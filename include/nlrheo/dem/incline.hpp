@@ -38,9 +38,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
 #include "nlrheo/dem/system.hpp"
-#include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo::dem {
 

@@ -43,8 +43,8 @@
 #include <optional>
 #include <string>
 
-#include "nlrheo/dem/system.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/dem/system.hpp"
 
 namespace nlrheo::dem {
 

@@ -16,11 +16,11 @@ struct GroupReport {
   const CampaignGroup* group = nullptr;
   std::vector<std::filesystem::path> run_dirs;
   bool calibrated = false;
-  std::string calibration_error;  ///< why a calibrate group has no calibration
-  nlohmann::json calibration;     ///< calibration.json (the detail)
+  std::string calibration_error;            ///< why a calibrate group has no calibration
+  nlohmann::json calibration;               ///< calibration.json (the detail)
   calibration::CalibrationSummary summary;  ///< its headline, typed
-  nlohmann::json predictions;     ///< predict_group's rows
-  nlohmann::json study;           ///< study rows (calibrate = false)
+  nlohmann::json predictions;               ///< predict_group's rows
+  nlohmann::json study;                     ///< study rows (calibrate = false)
 };
 
 struct ReportInput {

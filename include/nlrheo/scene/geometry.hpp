@@ -53,7 +53,8 @@ struct Span {
 /// rules every geometry shares (ranges, stress or velocity control, the law's largest stress ratio).
 class GeometryReader {
  public:
-  GeometryReader(ParamReader& p, std::string table, double mu_c, double mu_max, std::optional<double>& U_target)
+  GeometryReader(ParamReader& p, std::string table, double mu_c, double mu_max,
+                 std::optional<double>& U_target)
       : p_(p), table_(std::move(table)), mu_c_(mu_c), mu_max_(mu_max), U_target_(U_target) {}
 
   ParamReader& params() { return p_; }

@@ -52,6 +52,7 @@ NgfEstimatorOptions ngf_estimator_options(const CalibrationOptions& options);
 /// The whole NGF calibration, as `nlrheo calibrate --model ngf|both` and a campaign group with
 /// model = "both" make it: steps 1-3 with alpha = 1 (NGF's local law mu_s + b I; the other step
 /// options as given), then ngf_calibration_block with ngf_estimator_options(options).
-nlohmann::json calibrate_ngf(const std::vector<calibration::ProfileData>& profiles, const CalibrationOptions& options);
+nlohmann::json calibrate_ngf(const std::vector<calibration::ProfileData>& profiles,
+                             const CalibrationOptions& options);
 
 }  // namespace nlrheo

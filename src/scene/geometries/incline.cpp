@@ -24,7 +24,8 @@ void InclineParams::fill(StressField1D& f, double /*mu_c*/) const {
   const double th = theta * M_PI / 180;
   f.tau = std::tan(th) * phi * std::cos(th) * h;  // at the base
   f.origin = VelocityOrigin::FixedBottom;
-  for (std::size_t i = 0; i < f.z.size(); ++i) f.P[i] = phi * std::cos(th) * (h - f.z[i]), f.mu_a[i] = std::tan(th);
+  for (std::size_t i = 0; i < f.z.size(); ++i)
+    f.P[i] = phi * std::cos(th) * (h - f.z[i]), f.mu_a[i] = std::tan(th);
 }
 
 }  // namespace nlrheo

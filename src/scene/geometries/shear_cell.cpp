@@ -7,8 +7,8 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/io/output.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/io/output.hpp"
 
 namespace nlrheo {
 namespace {
@@ -69,7 +69,8 @@ void ShearCellParams::read(GeometryReader& r) {
   if (p.has("cell.pressure_profile")) {
     // Measured P(z): P_b (the stress scale, tau = Y_b mu_c P_b) defaults to the table at z = 0.
     read_pressure_profile(p, *this);
-    if (p.has("cell.P_w")) r.fail("P_w", "not used with cell.pressure_profile (the table gives P at the walls)");
+    if (p.has("cell.P_w"))
+      r.fail("P_w", "not used with cell.pressure_profile (the table gives P at the walls)");
     P_b = r.scale("P_b", interpolate_table(pressure_z, pressure_P, 0.0));
     P_w = std::min(pressure_P.front(), pressure_P.back());
     r.stress_or_velocity("Y_b", "U_w", Y_b);
@@ -80,7 +81,8 @@ void ShearCellParams::read(GeometryReader& r) {
   P_b = r.scale("P_b", P_b);
   P_w = r.scale("P_w");
   r.stress_or_velocity("Y_b", "U_w", Y_b);
-  if (P_w > P_b) r.fail("P_w", fmt::format("must be <= cell.P_b = {} (the buffers raise P towards the bulk)", P_b));
+  if (P_w > P_b)
+    r.fail("P_w", fmt::format("must be <= cell.P_b = {} (the buffers raise P towards the bulk)", P_b));
   if (!r.velocity_control()) r.below_mu_max("Y_b", Y_b * mu_c * P_b / P_w);
 }
 

@@ -14,7 +14,8 @@ struct PlanarGravityParams {
   static constexpr const char* kTopWall = "local";
   static constexpr bool kPolar = false, kSymmetric = false;
 
-  double L = 40, P_top = 1, phi_g = 0.05, Y_top = 1.5;  ///< depth, top pressure, weight per volume, Y at the top
+  double L = 40, P_top = 1, phi_g = 0.05,
+         Y_top = 1.5;  ///< depth, top pressure, weight per volume, Y at the top
 
   double& stress_parameter() { return Y_top; }
   double bulk_Y(double /*mu_c*/) const { return Y_top; }

@@ -115,3 +115,7 @@ set_tests_properties(python.pytest PROPERTIES LABELS python
 # The library layers (docs/architecture.md): no file includes a header of a layer above its own.
 add_test(NAME unit.layers COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/unit/check_layers.py ${CMAKE_SOURCE_DIR})
 set_tests_properties(unit.layers PROPERTIES LABELS unit)
+
+# The tree as .clang-format says (clang-format 14, Debian 12's; skipped without it).
+add_test(NAME unit.format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/unit/check_format.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(unit.format PROPERTIES LABELS unit SKIP_RETURN_CODE 77)

@@ -54,6 +54,16 @@ std::string tiny_study(const std::string& extra_run_set = "") {
          " { name = \"kn1e4\", set = [\"dem.kn_over_P=1e4\"] } ]\n";
 }
 
+// The tiny study campaign into `out`, two jobs, no plots.
+PipelineOptions tiny_study_options(const fs::path& out) {
+  PipelineOptions o;
+  o.campaign = read_campaign_text(tiny_study(), "c.toml", ".");
+  o.out = out;
+  o.plot = false;
+  o.jobs = 2;
+  return o;
+}
+
 }  // namespace
 
 TEST(CampaignFile, OverridesMergeCampaignGroupRunLaterWins) {
@@ -176,11 +186,7 @@ TEST(Pipeline, BadOverrideInAnyRunIsRefusedBeforeAnythingIsWritten) {
 
 TEST(Pipeline, StudyCampaignRunsReusesAndRefusesAChangedScene) {
   const fs::path out = fresh_dir("study");
-  PipelineOptions o;
-  o.campaign = read_campaign_text(tiny_study(), "c.toml", ".");
-  o.out = out;
-  o.plot = false;
-  o.jobs = 2;
+  const PipelineOptions o = tiny_study_options(out);
   const PipelineResult r = run_pipeline(o);
   ASSERT_TRUE(r.completed);
   EXPECT_EQ(r.runs_total, 2);
@@ -221,11 +227,7 @@ TEST(Pipeline, StudyCampaignRunsReusesAndRefusesAChangedScene) {
 // campaign's runs are such runs). Any other value is another scene and is refused.
 TEST(Pipeline, RunWithoutAKeyAddedLaterIsReusedAsItsDefault) {
   const fs::path out = fresh_dir("added_later");
-  PipelineOptions o;
-  o.campaign = read_campaign_text(tiny_study(), "c.toml", ".");
-  o.out = out;
-  o.plot = false;
-  o.jobs = 2;
+  const PipelineOptions o = tiny_study_options(out);
   ASSERT_TRUE(run_pipeline(o).completed);
   const fs::path run_json = out / "study/kn1e3/run.json";
   auto rewrite = [&](auto&& edit) {

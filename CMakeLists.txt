@@ -82,6 +82,7 @@ add_custom_target(nlrheo_version
 
 add_subdirectory(src)
 add_subdirectory(solvers)
+add_subdirectory(src/estimators)
 add_subdirectory(src/app)
 add_subdirectory(src/pipeline)
 add_subdirectory(src/cli)

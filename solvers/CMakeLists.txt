@@ -1,19 +1,13 @@
 # ---- nlrheo_solvers: the numerical layer (PETSc SNES, SUNDIALS pseudo-time, Eigen) ------------
 add_library(nlrheo_solvers
-  bulk_creep_fit.cpp
-  bulk_law.cpp
-  calibration_run.cpp
   discretization1d.cpp
   discretization2d.cpp
   newton1d.cpp
   newton2d.cpp
   newton2d_gradient.cpp
   newton2d_march.cpp
-  ngf_estimates.cpp
   ngf1d.cpp
   ngf2d.cpp
-  nonlinear_fit.cpp
-  nu_estimates.cpp
   petsc_support.cpp
   profile_model.cpp
   pseudo_time.cpp

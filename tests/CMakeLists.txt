@@ -56,7 +56,7 @@ nlrheo_test_suite(dem LINK nlrheo_dem
   test_shear_cell_scene.cpp
   test_walls.cpp
 )
-nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_solvers  # solver: synthetic profiles
+nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_estimators nlrheo_solvers  # solver: synthetic profiles
   SOURCES
   test_block_errors.cpp
   test_calibrate_steps.cpp

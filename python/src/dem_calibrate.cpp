@@ -11,8 +11,8 @@
 #include "nlrheo/calibration/profile_inputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/dem/job.hpp"
+#include "nlrheo/estimators/calibration_run.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
-#include "nlrheo/solvers/calibration_run.hpp"
 
 namespace py = pybind11;
 namespace fs = std::filesystem;

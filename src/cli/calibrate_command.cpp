@@ -2,7 +2,7 @@
 //  [--nonlinear-fit nu|all] [--wall-exclusion D] [--analytic-pressure]`: mu(I) and nu from a set
 // of shear-cell velocity profiles (issue 6, steps 1-3: include/nlrheo/calibration/calibrate_steps.hpp;
 // step 4, the non-local fit of the whole profiles with our own solver in the measured P(z) and
-// tau: include/nlrheo/solvers/nonlinear_fit.hpp).
+// tau: include/nlrheo/estimators/nonlinear_fit.hpp).
 //
 // calibration.json keeps nu_linear and gains nu_nonlinear; the top-level nu is the non-local
 // estimate when that fit converged (nu.method = "nonlinear"), else the linear one (method
@@ -29,11 +29,11 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/core/version.hpp"
+#include "nlrheo/estimators/calibration_run.hpp"
+#include "nlrheo/estimators/ngf_estimates.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/rheology/friction_law.hpp"
-#include "nlrheo/solvers/calibration_run.hpp"
-#include "nlrheo/solvers/ngf_estimates.hpp"
 
 namespace nlrheo::cli {
 
@@ -116,7 +116,7 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   opt.validate(flag_name);  // the same rules, and words, as a campaign group's
 
   // --model ngf|both: NGF's local law is mu_s + b I, so its mu_s and b are the fit with alpha = 1,
-  // and A comes from the estimators of nu with NGF as their model (solvers/ngf_estimates.hpp).
+  // and A comes from the estimators of nu with NGF as their model (estimators/ngf_estimates.hpp).
   const bool ngf = a.model != "gradient";
   if (ngf && alpha_given && a.alpha != 1)
     throw InputError(
@@ -134,7 +134,7 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   std::vector<std::string> skipped;
   auto profiles = calibration::read_profile_inputs(inputs, &skipped);
   for (const auto& s : skipped) warn(s);
-  // A by every estimator of nu with NGF as the model (solvers/ngf_estimates.hpp).
+  // A by every estimator of nu with NGF as the model (estimators/ngf_estimates.hpp).
   const nlohmann::json ngf_json = ngf ? calibrate_ngf(profiles, opt) : nlohmann::json();
   Calibration c = run_calibration(std::move(profiles), a.model == "ngf" ? opt_ngf : opt);
   if (ngf) {
@@ -210,7 +210,7 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
       std::cout << fmt::format("  NGF: A = {} +- {} ({} profiles), mu_s = {} +- {}, b = {} +- {}\n",
                                value(g.A.value), value(g.A.error), g.n_profiles, value(g.mu_s.value),
                                value(g.mu_s.error), value(g.b.value), value(g.b.error));
-      // A by every estimator (solvers/ngf_estimates.hpp), as nu's lines above.
+      // A by every estimator (estimators/ngf_estimates.hpp), as nu's lines above.
       auto number = [&](const nlohmann::json& x) {
         return x.is_number() ? value(x.get<double>()) : std::string("-");
       };

@@ -10,5 +10,5 @@ add_library(nlrheo_pipeline
 )
 add_library(nlrheo::pipeline ALIAS nlrheo_pipeline)
 target_link_libraries(nlrheo_pipeline
-  PUBLIC nlrheo_solvers nlrheo_dem nlrheo_calibration Threads::Threads
+  PUBLIC nlrheo_estimators nlrheo_solvers nlrheo_dem nlrheo_calibration Threads::Threads
   PRIVATE tomlplusplus::tomlplusplus)

@@ -13,8 +13,8 @@
 
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/estimators/calibration_run.hpp"
 #include "nlrheo/scene/default_scenes.hpp"
-#include "nlrheo/solvers/calibration_run.hpp"
 
 namespace nlrheo::pipeline {
 

@@ -23,12 +23,12 @@
 #include "nlrheo/dem/incline.hpp"
 #include "nlrheo/dem/job.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
+#include "nlrheo/estimators/calibration_run.hpp"
+#include "nlrheo/estimators/ngf_estimates.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/pipeline/predict_incline.hpp"
 #include "nlrheo/pipeline/report.hpp"
-#include "nlrheo/solvers/calibration_run.hpp"
-#include "nlrheo/solvers/ngf_estimates.hpp"
 
 namespace nlrheo::pipeline {
 
@@ -340,7 +340,7 @@ Calibration calibrate_group(const CampaignGroup& g, const std::vector<PlannedRun
   nlohmann::json ngf;
   if (g.model == "both") {
     // NGF (issue 17): mu_s, b from the mu(I) fit with alpha = 1, A by the estimators of nu with
-    // NGF as their model, exactly as `nlrheo calibrate --model both` (solvers/ngf_estimates.hpp).
+    // NGF as their model, exactly as `nlrheo calibrate --model both` (estimators/ngf_estimates.hpp).
     ngf = calibrate_ngf(c.profiles, o);
     c.json["ngf"] = ngf;
     c.json["options"]["model"] = "both";

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/solvers/calibration_run.hpp"
+#include "nlrheo/estimators/calibration_run.hpp"
 
 namespace nlrheo {
 namespace {

@@ -1,4 +1,4 @@
-// Issue 17: NGF's A by the estimators of nu (solvers/ngf_estimates, bulk_creep_fit with
+// Issue 17: NGF's A by the estimators of nu (estimators/ngf_estimates, bulk_creep_fit with
 // ngf_bulk_law(), calibration/ngf_fit's mu_s propagation), validated as nu's are
 // (test_nu_estimators.cpp): on profiles made by our own NGF solver under the DEM campaigns'
 // conditions (0.5 d bins, strong buffers P_w = P_b/2, local walls g = g_loc(wall), an
@@ -13,10 +13,10 @@
 #include "dem_like_profiles.hpp"
 #include "nlrheo/calibration/calibrate_steps.hpp"
 #include "nlrheo/calibration/ngf_fit.hpp"
-#include "nlrheo/solvers/bulk_creep_fit.hpp"
-#include "nlrheo/solvers/bulk_law.hpp"
-#include "nlrheo/solvers/ngf_estimates.hpp"
-#include "nlrheo/solvers/nonlinear_fit.hpp"
+#include "nlrheo/estimators/bulk_creep_fit.hpp"
+#include "nlrheo/estimators/bulk_law.hpp"
+#include "nlrheo/estimators/ngf_estimates.hpp"
+#include "nlrheo/estimators/nonlinear_fit.hpp"
 
 namespace nlrheo {
 namespace {

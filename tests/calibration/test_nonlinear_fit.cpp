@@ -1,4 +1,4 @@
-// Issue 6, step 4: the non-local fit of whole profiles (solvers/nonlinear_fit) and its forward
+// Issue 6, step 4: the non-local fit of whole profiles (estimators/nonlinear_fit) and its forward
 // model (solvers/profile_model), on synthetic shear-cell profiles from our own solver with
 // STRONG buffers (P_w = P_b/2: the walls sit at Y = 2 Y_b and inject an inertial number far
 // above the bulk's linear window), where the linearised route (sinh fits -> l(Y_b) -> nu) is
@@ -21,8 +21,8 @@
 
 #include "coverage.hpp"
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/solvers/calibration_run.hpp"
-#include "nlrheo/solvers/nonlinear_fit.hpp"
+#include "nlrheo/estimators/calibration_run.hpp"
+#include "nlrheo/estimators/nonlinear_fit.hpp"
 #include "synthetic_profiles.hpp"
 
 namespace nlrheo {

@@ -1,4 +1,4 @@
-// Issue 14: the estimators of nu side by side (solvers/nu_estimates, solvers/bulk_creep_fit,
+// Issue 14: the estimators of nu side by side (estimators/nu_estimates, estimators/bulk_creep_fit,
 // calibration/rate_windows), validated on profiles made by our own solver under the DEM
 // campaigns' conditions: 0.5 d bins, strong buffers (P_w = P_b/2, as the DEM's P_b ~ 1.8 P_w),
 // local walls, an arbitrary velocity offset, and block noise of the committed runs' order (see kDrift).
@@ -14,8 +14,8 @@
 #include "nlrheo/calibration/block_errors.hpp"
 #include "nlrheo/calibration/rate_windows.hpp"
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/solvers/bulk_creep_fit.hpp"
-#include "nlrheo/solvers/calibration_run.hpp"
+#include "nlrheo/estimators/bulk_creep_fit.hpp"
+#include "nlrheo/estimators/calibration_run.hpp"
 #include "synthetic_profiles.hpp"
 
 namespace nlrheo {

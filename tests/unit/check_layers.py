@@ -14,10 +14,11 @@ BELOW = {
     "scene": ["core", "rheology", "io"],
     "calibration": ["core", "rheology", "io"],
     "solvers": ["core", "rheology", "io", "scene", "calibration"],
+    "estimators": ["core", "rheology", "io", "scene", "calibration", "solvers"],
     "dem": ["core", "rheology", "io", "scene"],
-    "pipeline": ["core", "rheology", "io", "scene", "calibration", "solvers", "dem"],
+    "pipeline": ["core", "rheology", "io", "scene", "calibration", "solvers", "estimators", "dem"],
     "app": ["core", "rheology", "io", "scene", "calibration", "solvers", "dem"],
-    "cli": ["core", "rheology", "io", "scene", "calibration", "solvers", "dem", "pipeline", "app"],
+    "cli": ["core", "rheology", "io", "scene", "calibration", "solvers", "estimators", "dem", "pipeline", "app"],
 }
 INCLUDE = re.compile(r'^\s*#\s*include\s+"nlrheo/([a-z0-9_]+)/')
 

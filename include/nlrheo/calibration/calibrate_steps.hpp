@@ -1,7 +1,7 @@
 #pragma once
 /// Steps 1-3 of issue 6: from shear-cell velocity profiles (profile_inputs.hpp) to mu(I) and the
 /// linear estimate of nu (Bouzid et al., PRL 111, 238301, 2013). Step 4, the non-local fit of the
-/// whole profiles, needs the solvers: include/nlrheo/solvers/calibration_run.hpp.
+/// whole profiles, needs the solvers: include/nlrheo/estimators/calibration_run.hpp.
 ///
 /// Per profile: mu = tau/P_b, the sinh fit of u on |z| <= H/2 (fit_sinh_profile),
 /// I = |gd_inf| d / sqrt(P_b/rho) (error from gd_inf_err), Y_b = mu/mu_c once mu_c is known,

@@ -1,6 +1,6 @@
 #pragma once
 /// The calibration.json of steps 1-3 (calibrate_steps.hpp; step 4 adds to it:
-/// include/nlrheo/solvers/calibration_run.hpp) and the rheology.toml made from it.
+/// include/nlrheo/estimators/calibration_run.hpp) and the rheology.toml made from it.
 #include <string>
 
 #include <nlohmann/json.hpp>

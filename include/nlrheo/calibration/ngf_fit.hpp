@@ -18,7 +18,7 @@
 ///   dA/dmu_s = sum w_k (dA_k/dmu_s + d ln w_k/dmu_s (A_k - A)) / sum w_k.
 ///
 /// This is the `sinh_lengths` estimator of A; `bulk_creep` (NGF solved across the bulk) is in
-/// solvers/ngf_estimates.hpp, which builds calibration.json's whole ngf block.
+/// estimators/ngf_estimates.hpp, which builds calibration.json's whole ngf block.
 #include <string>
 #include <vector>
 

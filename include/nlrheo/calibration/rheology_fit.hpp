@@ -19,7 +19,7 @@
 /// Caveat: l_< and l_> are linear-response results. Lengths from sinh fits whose
 /// bulk edge is outside the linear window (see linear_window_measure) or which are flagged
 /// degenerate bias nu; fitting nu by solving the full non-linear model is the better route
-/// (fit_nonlinear, include/nlrheo/solvers/nonlinear_fit.hpp), not done in this library.
+/// (fit_nonlinear, include/nlrheo/estimators/nonlinear_fit.hpp), not done in this library.
 #include <cstddef>
 #include <optional>
 #include <span>

@@ -1,5 +1,5 @@
-// The bulk fit's two forward models; see include/nlrheo/solvers/bulk_law.hpp.
-#include "nlrheo/solvers/bulk_law.hpp"
+// The bulk fit's two forward models; see include/nlrheo/estimators/bulk_law.hpp.
+#include "nlrheo/estimators/bulk_law.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,5 +1,5 @@
-// The estimators of nu side by side; see include/nlrheo/solvers/nu_estimates.hpp.
-#include "nlrheo/solvers/nu_estimates.hpp"
+// The estimators of nu side by side; see include/nlrheo/estimators/nu_estimates.hpp.
+#include "nlrheo/estimators/nu_estimates.hpp"
 
 #include <algorithm>
 #include <cmath>

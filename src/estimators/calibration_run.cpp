@@ -1,5 +1,5 @@
-// One calibration (steps 1-4) and its output folder; see include/nlrheo/solvers/calibration_run.hpp.
-#include "nlrheo/solvers/calibration_run.hpp"
+// One calibration (steps 1-4) and its output folder; see include/nlrheo/estimators/calibration_run.hpp.
+#include "nlrheo/estimators/calibration_run.hpp"
 
 #include <cctype>
 #include <cmath>

@@ -1,5 +1,5 @@
-// The bulk_creep estimator of nu; see include/nlrheo/solvers/bulk_creep_fit.hpp.
-#include "nlrheo/solvers/bulk_creep_fit.hpp"
+// The bulk_creep estimator of nu; see include/nlrheo/estimators/bulk_creep_fit.hpp.
+#include "nlrheo/estimators/bulk_creep_fit.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,8 +9,8 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/estimators/bulk_law.hpp"
 #include "nlrheo/scene/scene.hpp"
-#include "nlrheo/solvers/bulk_law.hpp"
 #include "nlrheo/solvers/profile_model.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 

@@ -18,9 +18,9 @@
 #include <nlohmann/json.hpp>
 
 #include "nlrheo/calibration/calibrate_steps.hpp"
-#include "nlrheo/solvers/bulk_creep_fit.hpp"
-#include "nlrheo/solvers/nonlinear_fit.hpp"
-#include "nlrheo/solvers/nu_estimates.hpp"
+#include "nlrheo/estimators/bulk_creep_fit.hpp"
+#include "nlrheo/estimators/nonlinear_fit.hpp"
+#include "nlrheo/estimators/nu_estimates.hpp"
 
 namespace nlrheo {
 

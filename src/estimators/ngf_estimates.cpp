@@ -1,5 +1,5 @@
-// NGF's A by the estimators of nu; see include/nlrheo/solvers/ngf_estimates.hpp.
-#include "nlrheo/solvers/ngf_estimates.hpp"
+// NGF's A by the estimators of nu; see include/nlrheo/estimators/ngf_estimates.hpp.
+#include "nlrheo/estimators/ngf_estimates.hpp"
 
 #include <cmath>
 
@@ -7,8 +7,8 @@
 
 #include "nlrheo/calibration/ngf_fit.hpp"
 #include "nlrheo/core/error.hpp"
-#include "nlrheo/solvers/bulk_law.hpp"
-#include "nlrheo/solvers/nu_estimates.hpp"
+#include "nlrheo/estimators/bulk_law.hpp"
+#include "nlrheo/estimators/nu_estimates.hpp"
 
 namespace nlrheo {
 namespace {

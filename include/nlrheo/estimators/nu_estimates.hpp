@@ -20,8 +20,8 @@
 #include <nlohmann/json.hpp>
 
 #include "nlrheo/calibration/calibrate_steps.hpp"
-#include "nlrheo/solvers/bulk_creep_fit.hpp"
-#include "nlrheo/solvers/nonlinear_fit.hpp"
+#include "nlrheo/estimators/bulk_creep_fit.hpp"
+#include "nlrheo/estimators/nonlinear_fit.hpp"
 
 namespace nlrheo {
 

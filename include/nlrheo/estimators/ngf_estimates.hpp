@@ -21,9 +21,9 @@
 
 #include "nlrheo/calibration/calibrate_steps.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
-#include "nlrheo/solvers/bulk_creep_fit.hpp"
-#include "nlrheo/solvers/calibration_run.hpp"
-#include "nlrheo/solvers/nonlinear_fit.hpp"
+#include "nlrheo/estimators/bulk_creep_fit.hpp"
+#include "nlrheo/estimators/calibration_run.hpp"
+#include "nlrheo/estimators/nonlinear_fit.hpp"
 
 namespace nlrheo {
 

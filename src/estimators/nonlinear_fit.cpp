@@ -1,4 +1,4 @@
-#include "nlrheo/solvers/nonlinear_fit.hpp"
+#include "nlrheo/estimators/nonlinear_fit.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -28,6 +28,18 @@ nc::LeastSquaresProblem line_problem(const Eigen::VectorXd& x, const Eigen::Vect
   return pr;
 }
 
+// Rosenbrock's valley as least squares, r = (10 (p1 - p0^2), 1 - p0): minimum 0 at (1, 1).
+nc::LeastSquaresProblem rosenbrock() {
+  nc::LeastSquaresProblem pr;
+  pr.n_params = 2;
+  pr.n_residuals = 2;
+  pr.residual = [](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
+    r[0] = 10 * (p[1] - p[0] * p[0]);
+    r[1] = 1 - p[0];
+  };
+  return pr;
+}
+
 }  // namespace
 
 TEST(LeastSquares, LinearModelGivesTheExactLinearRegressionAndCovariance) {
@@ -66,13 +78,7 @@ TEST(LeastSquares, LinearModelGivesTheExactLinearRegressionAndCovariance) {
 }
 
 TEST(LeastSquares, RosenbrockFromAFarStart) {
-  nc::LeastSquaresProblem pr;
-  pr.n_params = 2;
-  pr.n_residuals = 2;
-  pr.residual = [](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
-    r[0] = 10 * (p[1] - p[0] * p[0]);
-    r[1] = 1 - p[0];
-  };
+  nc::LeastSquaresProblem pr = rosenbrock();
   pr.jacobian = [](const Eigen::VectorXd& p, Eigen::MatrixXd& J) { J << -20 * p[0], 10, -1, 0; };
   Eigen::VectorXd p0(2);
   p0 << -1.2, 1.0;
@@ -84,13 +90,7 @@ TEST(LeastSquares, RosenbrockFromAFarStart) {
 }
 
 TEST(LeastSquares, NonConvergenceIsReportedNotHidden) {
-  nc::LeastSquaresProblem pr;
-  pr.n_params = 2;
-  pr.n_residuals = 2;
-  pr.residual = [](const Eigen::VectorXd& p, Eigen::VectorXd& r) {
-    r[0] = 10 * (p[1] - p[0] * p[0]);
-    r[1] = 1 - p[0];
-  };
+  const nc::LeastSquaresProblem pr = rosenbrock();  // finite-difference Jacobian
   Eigen::VectorXd p0(2);
   p0 << -1.2, 1.0;
   nc::LeastSquaresOptions o;

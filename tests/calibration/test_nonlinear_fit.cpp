@@ -232,37 +232,36 @@ TEST(PressureProfile, TabulatedAnalyticReproducesTheAnalyticCell) {
   const auto& law = test::kFrictionalLaw;
   const Solution1D a = solve_text(strong_scene(law, 0.8, law.nu));
   ASSERT_EQ(a.status, FlowStatus::Flowing);
-  std::string csv = "z,P\n";
-  for (std::size_t i = 0; i < a.field.z.size(); ++i)
-    csv += fmt::format("{:.17g},{:.17g}\n", a.field.z[i], a.field.P[i]);
-  const fs::path table = write_file("analytic.csv", csv);
-  std::string text = strong_scene(law, 0.8, law.nu);
-  text.replace(text.find("P_w=0.5\n"), 8, fmt::format("pressure_profile='{}'\n", table.string()));
-  const Solution1D t = solve_text(text);
+  // The strong scene again, P read from a table of a's nodes (every `stride`-th), column `column`.
+  auto solve_with_table = [&](const std::string& name, const char* column, std::size_t stride) {
+    std::string csv = fmt::format("z,{}\n", column);
+    for (std::size_t i = 0; i < a.field.z.size(); i += stride)
+      csv += fmt::format("{:.17g},{:.17g}\n", a.field.z[i], a.field.P[i]);
+    const fs::path table = write_file(name, csv);
+    std::string text = strong_scene(law, 0.8, law.nu);
+    text.replace(text.find("P_w=0.5\n"), 8, fmt::format("pressure_profile='{}'\n", table.string()));
+    return solve_text(text);
+  };
+  auto max_differences = [&](const Solution1D& t) {
+    double dP = 0, du = 0;
+    for (std::size_t i = 0; i < a.u.size(); ++i) {
+      dP = std::max(dP, std::fabs(t.field.P[i] - a.field.P[i]));
+      du = std::max(du, std::fabs(t.u[i] - a.u[i]));
+    }
+    return std::pair{dP, du};
+  };
+  double umax = 0;
+  for (double u : a.u) umax = std::max(umax, std::fabs(u));
+  const Solution1D t = solve_with_table("analytic.csv", "P", 1);
   ASSERT_EQ(t.status, FlowStatus::Flowing) << t.message;
-  double dP = 0, du = 0, umax = 0;
-  for (std::size_t i = 0; i < a.u.size(); ++i) {
-    dP = std::max(dP, std::fabs(t.field.P[i] - a.field.P[i]));
-    du = std::max(du, std::fabs(t.u[i] - a.u[i]));
-    umax = std::max(umax, std::fabs(a.u[i]));
-  }
+  const auto [dP, du] = max_differences(t);
   // Same nodes: the table returns the analytic values up to the printed 17 digits.
   EXPECT_LT(dP, 1e-14);
   EXPECT_LT(du, 1e-10 * umax);
   // A coarser table (every other node): between nodes the interpolation error shows.
-  std::string coarse = "z,sigma_zz\n";
-  for (std::size_t i = 0; i < a.field.z.size(); i += 2)
-    coarse += fmt::format("{:.17g},{:.17g}\n", a.field.z[i], a.field.P[i]);
-  const fs::path ct = write_file("coarse.csv", coarse);
-  std::string text2 = strong_scene(law, 0.8, law.nu);
-  text2.replace(text2.find("P_w=0.5\n"), 8, fmt::format("pressure_profile='{}'\n", ct.string()));
-  const Solution1D c = solve_text(text2);
+  const Solution1D c = solve_with_table("coarse.csv", "sigma_zz", 2);
   ASSERT_EQ(c.status, FlowStatus::Flowing) << c.message;
-  double dPc = 0, duc = 0;
-  for (std::size_t i = 0; i < a.u.size(); ++i) {
-    dPc = std::max(dPc, std::fabs(c.field.P[i] - a.field.P[i]));
-    duc = std::max(duc, std::fabs(c.u[i] - a.u[i]));
-  }
+  const auto [dPc, duc] = max_differences(c);
   std::printf("[ pressure ] table at 0.05 d: max|dP| %.1e, max|du|/max|u| %.1e; at 0.1 d: %.1e, %.1e\n", dP,
               du / umax, dPc, duc / umax);
   EXPECT_LT(dPc, 0.1 * 0.1 / 8 * 0.5 * 0.25);  // dz^2/8 max|P''|, P'' <= (P_b - P_w) phi(0)/F(0)

@@ -1,6 +1,7 @@
 // The typed headline of calibration.json (include/nlrheo/calibration/calibration_summary.hpp).
 #include "nlrheo/calibration/calibration_summary.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -83,14 +84,15 @@ json to_json(const std::vector<EstimatorValue>& all) {
 
 }  // namespace
 
-double NgfSummary::A_by(const std::string& estimator, std::string* used) const {
-  for (const auto& e : A_estimates)
-    if (e.name == estimator && std::isfinite(e.estimate.value)) {
-      if (used) *used = e.name;
-      return e.estimate.value;
-    }
-  if (used) *used = "sinh_lengths";
-  return A.value;
+EstimatorValue NgfSummary::A_by(const std::string& estimator) const {
+  const auto named = [&](const std::string& name) {
+    return std::find_if(A_estimates.begin(), A_estimates.end(), [&](const EstimatorValue& e) {
+      return e.name == name && std::isfinite(e.estimate.value);
+    });
+  };
+  if (auto it = named(estimator); it != A_estimates.end()) return *it;
+  if (auto it = named("sinh_lengths"); it != A_estimates.end()) return *it;
+  return {"sinh_lengths", A, n_profiles};
 }
 
 CalibrationSummary CalibrationSummary::from_json(const json& cal) {
@@ -145,7 +147,7 @@ Rheology CalibrationSummary::rheology() const {
 
 std::optional<Rheology> CalibrationSummary::ngf_rheology(const std::string& estimator) const {
   if (!ngf) return std::nullopt;
-  const double A = ngf->A_by(estimator);
+  const double A = ngf->A_by(estimator).estimate.value;
   if (!std::isfinite(A)) return std::nullopt;
   return nlrheo::ngf_rheology(NgfParams{A, ngf->mu_s.value, ngf->b.value});
 }

@@ -17,7 +17,6 @@
 // a bad input is one line and exit 2 with nothing written.
 #include <filesystem>
 #include <iostream>
-#include <optional>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>

@@ -53,17 +53,13 @@ void model_comparison_section(std::ostringstream& md, const ReportInput& in) {
     for (const auto& row : g.predictions) has = has || row.contains("ngf");
     if (!has) continue;
     const calibration::NgfSummary ngf = g.summary.ngf.value_or(calibration::NgfSummary{});
-    std::string by;
-    const double A = ngf.A_by(g.summary.nu_estimator, &by);
-    double A_err = ngf.A.error;
-    int n_A = ngf.n_profiles;
-    for (const auto& e : ngf.A_estimates)
-      if (e.name == by) A_err = e.estimate.error, n_A = e.n_profiles;
+    const calibration::EstimatorValue A = ngf.A_by(g.summary.nu_estimator);
     md << fmt::format(
         "### {}\n\nNGF: A = {} ± {} by {} ({} profiles), mu_s = {} ± {}, b = {} ± {}; the "
         "gradient law: nu = {} ± {} by {}.\n\n",
-        g.group->name, number(A), number(A_err), by, n_A, number(ngf.mu_s.value), number(ngf.mu_s.error),
-        number(ngf.b.value), number(ngf.b.error), number(g.summary.nu.value), number(g.summary.nu.error),
+        g.group->name, number(A.estimate.value), number(A.estimate.error), A.name, A.n_profiles,
+        number(ngf.mu_s.value), number(ngf.mu_s.error), number(ngf.b.value), number(ngf.b.error),
+        number(g.summary.nu.value), number(g.summary.nu.error),
         g.summary.nu_estimator.empty() ? g.summary.nu_method : g.summary.nu_estimator);
     md << "| run | Y_b | rms u, gradient | chi2/pt, gradient | rms u, NGF | chi2/pt, NGF | chi2/pt at the "
           "bulk edge, gradient / NGF |\n| --- | --- | --- | --- | --- | --- | --- |\n";

@@ -47,8 +47,8 @@ nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibrati
   const Rheology rheology = calibration.rheology();
   // NGF's A by the estimator that gave the gradient law's nu: both models calibrated alike.
   const std::optional<Rheology> ngf = calibration.ngf_rheology(calibration.nu_estimator);
-  std::string ngf_estimator;
-  if (calibration.ngf) (void)calibration.ngf->A_by(calibration.nu_estimator, &ngf_estimator);
+  const std::string ngf_estimator =
+      calibration.ngf ? calibration.ngf->A_by(calibration.nu_estimator).name : "";
   const fs::path dir = out / g.name / "predictions";
   io::ensure_directory(dir);
   nlohmann::json rows = nlohmann::json::array();

@@ -64,15 +64,23 @@ TEST(CalibrationSummary, NgfParametersAndMissingKeys) {
   EXPECT_EQ(s.ngf->n_profiles, 4);
   EXPECT_EQ(s.to_json()["ngf"]["A"]["n_profiles"], 4);
   // A by an estimator when it has a value (the pipeline's comparison uses the one of nu), else the
-  // top-level (sinh) A.
+  // top-level (sinh) A with its error and profiles; then the sinh_lengths entry, when there is one.
   cal["ngf"]["A_estimates"] = {{"whole_profile", {{"value", 1.1}, {"error", 0.03}, {"n_profiles", 20}}},
                                {"bulk_creep", {{"value", nullptr}, {"error", nullptr}, {"n_profiles", 0}}}};
   s = CalibrationSummary::from_json(cal);
-  std::string used;
-  EXPECT_EQ(s.ngf->A_by("whole_profile", &used), 1.1);
-  EXPECT_EQ(used, "whole_profile");
-  EXPECT_EQ(s.ngf->A_by("bulk_creep", &used), 0.48);
-  EXPECT_EQ(used, "sinh_lengths");
+  const EstimatorValue by_whole = s.ngf->A_by("whole_profile");
+  EXPECT_EQ(by_whole.name, "whole_profile");
+  EXPECT_EQ(by_whole.estimate.value, 1.1);
+  EXPECT_EQ(by_whole.estimate.error, 0.03);
+  EXPECT_EQ(by_whole.n_profiles, 20);
+  const EstimatorValue fallback = s.ngf->A_by("bulk_creep");
+  EXPECT_EQ(fallback.name, "sinh_lengths");
+  EXPECT_EQ(fallback.estimate.value, 0.48);
+  EXPECT_EQ(fallback.estimate.error, 0.02);
+  EXPECT_EQ(fallback.n_profiles, 4);
+  cal["ngf"]["A_estimates"]["sinh_lengths"] = {{"value", 0.48}, {"error", 0.025}, {"n_profiles", 4}};
+  EXPECT_EQ(CalibrationSummary::from_json(cal).ngf->A_by("bulk_creep").estimate.error, 0.025);
+  s = CalibrationSummary::from_json(cal);
   EXPECT_EQ(s.ngf_rheology("whole_profile")->ngf.A, 1.1);
   EXPECT_EQ(s.to_json()["ngf"]["A_estimates"]["whole_profile"]["n_profiles"], 20);
   cal.erase("b");

@@ -44,8 +44,9 @@ struct NgfSummary {
   Estimate A, mu_s, b;
   int n_profiles = 0;
   std::vector<EstimatorValue> A_estimates;
-  /// A by `estimator` when that has a value, else the top-level A; `used` says which.
-  double A_by(const std::string& estimator, std::string* used = nullptr) const;
+  /// A by `estimator` when that has a value, else by sinh_lengths (its A_estimates entry, or the
+  /// top-level A and n_profiles when there is none): value, error, profiles and the name used.
+  EstimatorValue A_by(const std::string& estimator) const;
 };
 
 struct CalibrationSummary {

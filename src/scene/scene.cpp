@@ -30,14 +30,14 @@ const char* to_string(Scheme s) {
   return "?";
 }
 const char* to_string(const GeometryParams& g) {
-  return std::visit([](const auto& geometry) { return std::decay_t<decltype(geometry)>::kName; }, g);
+  return std::visit([](const auto& geometry) { return std::decay_t<decltype(geometry)>::kTraits.name; }, g);
 }
 
 std::string stress_parameter_key(const GeometryParams& g) {
   return std::visit(
       [](const auto& geometry) {
         using G = std::decay_t<decltype(geometry)>;
-        return std::string(G::kTable) + "." + G::kStressKey;
+        return std::string(G::kTraits.table) + "." + G::kTraits.stress_key;
       },
       g);
 }
@@ -91,7 +91,7 @@ template <std::size_t K = 0>
 GeometryParams geometry_named(const std::string& name) {
   if constexpr (K < std::variant_size_v<GeometryParams>) {
     using G = std::variant_alternative_t<K, GeometryParams>;
-    return name == G::kName ? GeometryParams(G{}) : geometry_named<K + 1>(name);
+    return name == G::kTraits.name ? GeometryParams(G{}) : geometry_named<K + 1>(name);
   } else {
     return GeometryParams{};
   }
@@ -99,7 +99,7 @@ GeometryParams geometry_named(const std::string& name) {
 
 template <std::size_t... K>
 std::vector<std::string_view> geometry_names(std::index_sequence<K...>) {
-  return {std::variant_alternative_t<K, GeometryParams>::kName...};
+  return {std::variant_alternative_t<K, GeometryParams>::kTraits.name...};
 }
 
 }  // namespace
@@ -122,12 +122,12 @@ Scene read_scene(ParamReader& p) {
   std::visit(
       [&](auto& g) {
         using G = std::decay_t<decltype(g)>;
-        GeometryReader reader(p, G::kTable, mu_c, mu_max, s.U_target);
+        GeometryReader reader(p, G::kTraits.table, mu_c, mu_max, s.U_target);
         g.read(reader);
-        s.bottom = read_boundary(p, "bottom", G::kBottomWall, s.rheology.is_ngf());
-        s.top = read_boundary(p, "top", G::kTopWall, s.rheology.is_ngf());
-        polar = G::kPolar;
-        velocity_key = G::kVelocityKey;
+        s.bottom = read_boundary(p, "bottom", G::kTraits.bottom_wall, s.rheology.is_ngf());
+        s.top = read_boundary(p, "top", G::kTraits.top_wall, s.rheology.is_ngf());
+        polar = G::kTraits.polar;
+        velocity_key = G::kTraits.velocity_key;
       },
       s.geometry);
 
@@ -207,7 +207,7 @@ StressField1D build_stress_field(const Scene& s) {
         f.z.resize(n), f.P.resize(n), f.Y.resize(n), f.mu_a.resize(n), f.sign.assign(n, 1.0);
         for (int i = 0; i < n; ++i)  // from both ends, so a symmetric grid is symmetric to the last bit
           f.z[i] = (i <= (n - 1) / 2) ? z0 + i * f.h : z1 - (n - 1 - i) * f.h;
-        if (G::kSymmetric && n % 2 == 1) f.z[(n - 1) / 2] = 0.0;
+        if (G::kTraits.symmetric && n % 2 == 1) f.z[(n - 1) / 2] = 0.0;
         g.fill(f, mu_c);
       },
       s.geometry);

@@ -5,14 +5,7 @@
 /// the grid, sweeps, summaries) reaches a geometry only through this contract
 /// (docs/extending.md#a-geometry):
 ///
-///   static constexpr const char* kName          the [scene] geometry value
-///   static constexpr const char* kTable         its TOML table ("cell" for the shear cell)
-///   static constexpr const char* kStressKey     the key (in that table) of the stress parameter,
-///                                               the Y that sweeps and velocity control vary
-///   static constexpr const char* kVelocityKey   the wall-velocity key of velocity control, or nullptr
-///   static constexpr const char* kBottomWall, kTopWall   the default [boundary.*] types
-///   static constexpr bool kPolar                polar Laplacian with r = z (second-order scheme only)
-///   static constexpr bool kSymmetric            the grid is mirrored about z = 0 (a node at 0 for odd n)
+///   static constexpr GeometryTraits kTraits     its fixed facts (below)
 ///   double& stress_parameter()
 ///   double bulk_Y(double mu_c) const            the Y of the region whose relaxation length is reported
 ///   void read(GeometryReader&)                  its keys, validated
@@ -43,6 +36,19 @@ struct StressField1D {
   double tau = 0;                     ///< the stress scale: tau (uniform), tau at R_i, or tau at the wall
   double h = 0;                       ///< grid spacing
   VelocityOrigin origin = VelocityOrigin::OppositeWalls;
+};
+
+/// The fixed facts of a geometry, what the scene reader needs before it reads its keys.
+struct GeometryTraits {
+  const char* name;                    ///< the [scene] geometry value
+  const char* table;                   ///< its TOML table ("cell" for the shear cell)
+  const char* stress_key;              ///< the key (in that table) of the stress parameter: the Y that
+                                       ///< sweeps and velocity control vary
+  const char* velocity_key = nullptr;  ///< the wall-velocity key of velocity control, or none
+  const char* bottom_wall;             ///< the default [boundary.bottom] type
+  const char* top_wall;                ///< the default [boundary.top] type
+  bool polar = false;                  ///< polar Laplacian with r = z (second-order scheme only)
+  bool symmetric = false;              ///< the grid is mirrored about z = 0 (a node at 0 for odd n)
 };
 
 struct Span {

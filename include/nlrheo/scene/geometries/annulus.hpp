@@ -6,13 +6,13 @@
 namespace nlrheo {
 
 struct AnnulusParams {
-  static constexpr const char* kName = "annulus";
-  static constexpr const char* kTable = "annulus";
-  static constexpr const char* kStressKey = "Y_i";
-  static constexpr const char* kVelocityKey = "U_i";
-  static constexpr const char* kBottomWall = "local";
-  static constexpr const char* kTopWall = "neumann";
-  static constexpr bool kPolar = true, kSymmetric = false;
+  static constexpr GeometryTraits kTraits{.name = "annulus",
+                                          .table = "annulus",
+                                          .stress_key = "Y_i",
+                                          .velocity_key = "U_i",
+                                          .bottom_wall = "local",
+                                          .top_wall = "neumann",
+                                          .polar = true};
 
   double R_i = 20, R_o = 60, P = 1, Y_i = 1.5;  ///< radii (d), pressure, Y at the inner wall
 

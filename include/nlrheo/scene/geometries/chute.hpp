@@ -6,13 +6,12 @@
 namespace nlrheo {
 
 struct ChuteParams {
-  static constexpr const char* kName = "chute";
-  static constexpr const char* kTable = "chute";
-  static constexpr const char* kStressKey = "Y_w";
-  static constexpr const char* kVelocityKey = nullptr;
-  static constexpr const char* kBottomWall = "local";
-  static constexpr const char* kTopWall = "local";
-  static constexpr bool kPolar = false, kSymmetric = true;
+  static constexpr GeometryTraits kTraits{.name = "chute",
+                                          .table = "chute",
+                                          .stress_key = "Y_w",
+                                          .bottom_wall = "local",
+                                          .top_wall = "local",
+                                          .symmetric = true};
 
   double W = 40, P = 1, Y_w = 1.5;  ///< gap (d), pressure, Y at the walls
 

@@ -7,13 +7,11 @@
 namespace nlrheo {
 
 struct InclineParams {
-  static constexpr const char* kName = "incline";
-  static constexpr const char* kTable = "incline";
-  static constexpr const char* kStressKey = "theta";
-  static constexpr const char* kVelocityKey = nullptr;
-  static constexpr const char* kBottomWall = "dirichlet";
-  static constexpr const char* kTopWall = "neumann";
-  static constexpr bool kPolar = false, kSymmetric = false;
+  static constexpr GeometryTraits kTraits{.name = "incline",
+                                          .table = "incline",
+                                          .stress_key = "theta",
+                                          .bottom_wall = "dirichlet",
+                                          .top_wall = "neumann"};
 
   double h = 20, theta = 25, phi = 0.6;  ///< thickness (d), angle (degrees), packing fraction
 

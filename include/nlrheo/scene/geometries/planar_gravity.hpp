@@ -6,13 +6,12 @@
 namespace nlrheo {
 
 struct PlanarGravityParams {
-  static constexpr const char* kName = "planar_gravity";
-  static constexpr const char* kTable = "planar_gravity";
-  static constexpr const char* kStressKey = "Y_top";
-  static constexpr const char* kVelocityKey = "U_w";
-  static constexpr const char* kBottomWall = "neumann";
-  static constexpr const char* kTopWall = "local";
-  static constexpr bool kPolar = false, kSymmetric = false;
+  static constexpr GeometryTraits kTraits{.name = "planar_gravity",
+                                          .table = "planar_gravity",
+                                          .stress_key = "Y_top",
+                                          .velocity_key = "U_w",
+                                          .bottom_wall = "neumann",
+                                          .top_wall = "local"};
 
   double L = 40, P_top = 1, phi_g = 0.05,
          Y_top = 1.5;  ///< depth, top pressure, weight per volume, Y at the top

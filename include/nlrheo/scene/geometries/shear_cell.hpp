@@ -11,13 +11,13 @@
 namespace nlrheo {
 
 struct ShearCellParams {
-  static constexpr const char* kName = "shear_cell";
-  static constexpr const char* kTable = "cell";
-  static constexpr const char* kStressKey = "Y_b";
-  static constexpr const char* kVelocityKey = "U_w";
-  static constexpr const char* kBottomWall = "local";
-  static constexpr const char* kTopWall = "local";
-  static constexpr bool kPolar = false, kSymmetric = true;
+  static constexpr GeometryTraits kTraits{.name = "shear_cell",
+                                          .table = "cell",
+                                          .stress_key = "Y_b",
+                                          .velocity_key = "U_w",
+                                          .bottom_wall = "local",
+                                          .top_wall = "local",
+                                          .symmetric = true};
 
   double H = 45, Delta = 5, Y_b = 0.9, P_b = 1, P_w = 0.6;
   std::vector<double> pressure_z, pressure_P;          ///< measured P(z) (z from the centre, increasing)

@@ -5,13 +5,12 @@
 namespace nlrheo {
 
 struct SlabParams {
-  static constexpr const char* kName = "slab";
-  static constexpr const char* kTable = "slab";
-  static constexpr const char* kStressKey = "Y";
-  static constexpr const char* kVelocityKey = "U_w";
-  static constexpr const char* kBottomWall = "local";
-  static constexpr const char* kTopWall = "local";
-  static constexpr bool kPolar = false, kSymmetric = false;
+  static constexpr GeometryTraits kTraits{.name = "slab",
+                                          .table = "slab",
+                                          .stress_key = "Y",
+                                          .velocity_key = "U_w",
+                                          .bottom_wall = "local",
+                                          .top_wall = "local"};
 
   double L = 20, Y = 1.1, P = 1;
 

@@ -16,13 +16,24 @@ namespace {
 constexpr char kMagic[16] = {'N', 'L', 'R', 'H', 'E', 'O', '-', 'D', 'E', 'M', '-', 'C', 'K', 'P', 'T', '\n'};
 constexpr std::uint32_t kFormat = 1;
 
+static_assert(sizeof(std::size_t) == 8, "the format stores grain counts as 64-bit integers");
+static_assert(sizeof(GrainType) == sizeof(std::int32_t), "the format stores a grain type as a 32-bit int");
+
+/// Appends values in the checkpoint format: a trivially copyable value as its bytes (a grain
+/// type as its int), a bool as one byte, a string or a vector as its 64-bit length and then its
+/// elements.
 struct Writer {
   std::string out;
+  template <class... T>
+  void operator()(const T&... v) {
+    (put(v), ...);
+  }
   template <class T>
   void put(const T& v) {
     static_assert(std::is_trivially_copyable_v<T>);
     out.append(reinterpret_cast<const char*>(&v), sizeof v);
   }
+  void put(bool b) { put<std::uint8_t>(b ? 1 : 0); }
   void put(const std::string& s) {
     put<std::uint64_t>(s.size());
     out.append(s);
@@ -39,6 +50,7 @@ struct Writer {
   }
 };
 
+/// Reads what Writer wrote, checking every length against the bytes left.
 struct Reader {
   const std::string& in;
   std::size_t pos = 0;
@@ -46,29 +58,40 @@ struct Reader {
   [[noreturn]] void truncated() const {
     throw InputError(fmt::format("{}: checkpoint is truncated or corrupt", file));
   }
+  template <class... T>
+  void operator()(T&... v) {
+    (get(v), ...);
+  }
   template <class T>
-  T get() {
+  void get(T& v) {
     static_assert(std::is_trivially_copyable_v<T>);
     if (pos + sizeof(T) > in.size()) truncated();
-    T v;
     std::memcpy(&v, in.data() + pos, sizeof v);
     pos += sizeof v;
-    return v;
   }
-  std::string str() {
-    const auto n = get<std::uint64_t>();
+  void get(bool& b) {
+    std::uint8_t byte = 0;
+    get(byte);
+    b = byte != 0;
+  }
+  void get(std::string& s) {
+    std::uint64_t n = 0;
+    get(n);
     if (n > in.size() - pos) truncated();
-    std::string s = in.substr(pos, n);
+    s = in.substr(pos, n);
     pos += n;
-    return s;
   }
   template <class T>
-  std::vector<T> vec() {
-    const auto n = get<std::uint64_t>();
-    std::vector<T> v;
+  void get(std::vector<T>& v) {
+    std::uint64_t n = 0;
+    get(n);
+    v.clear();
     if constexpr (std::is_same_v<T, std::string>) {
-      for (std::uint64_t k = 0; k < n; ++k) v.push_back(str());
+      if (n > in.size() - pos) truncated();  // each string takes at least its 8-byte length
+      v.resize(n);
+      for (auto& s : v) get(s);
     } else {
+      static_assert(std::is_trivially_copyable_v<T>);
       if (n > (in.size() - pos) / sizeof(T)) truncated();
       v.resize(n);
       // An empty vector's data() may be null, and memcpy from or to null is undefined even
@@ -76,48 +99,28 @@ struct Reader {
       if (n > 0) std::memcpy(v.data(), in.data() + pos, n * sizeof(T));
       pos += n * sizeof(T);
     }
-    return v;
   }
 };
+
+/// The file's fields after its header, in file order, for both directions (a Writer on a const
+/// Checkpoint, a Reader on one to fill): one list, so writing and reading cannot drift apart.
+/// Only a geometry's own state follows, when it keeps one (see write_checkpoint).
+template <class Archive, class C>
+void transfer(Archive& a, C& c) {
+  auto& s = c.state;
+  a(c.version, c.scene_text, c.scene_name, c.scene_dir, c.overrides, s.Lx, s.Lz);
+  a(s.x, s.z, s.vx, s.vz, s.w, s.fx, s.fz, s.tq, s.r, s.x_ref, s.z_ref, s.type);
+  a(s.n_free, s.n_bottom, s.n_top, s.bottom_vx, s.top_vx, s.top_vz, s.top_dz, s.history, s.step);
+  a(s.forces_valid, s.sum_top_fz, s.sum_top_fx, s.sum_bottom_fx, s.sum_steps);
+  a(c.transient_steps, c.total_steps, c.sample_steps, c.averaging, c.accumulator, c.wall_seconds);
+}
 }  // namespace
 
 void write_checkpoint(const std::filesystem::path& path, const Checkpoint& c) {
   Writer w;
   w.out.append(kMagic, sizeof kMagic);
   w.put(kFormat);
-  w.put(c.version);
-  w.put(c.scene_text);
-  w.put(c.scene_name);
-  w.put(c.scene_dir);
-  w.put(c.overrides);
-  const State& s = c.state;
-  w.put(s.Lx);
-  w.put(s.Lz);
-  for (const auto* v : {&s.x, &s.z, &s.vx, &s.vz, &s.w, &s.fx, &s.fz, &s.tq, &s.r, &s.x_ref, &s.z_ref})
-    w.put(*v);
-  std::vector<std::int32_t> types;
-  for (auto t : s.type) types.push_back(static_cast<std::int32_t>(t));
-  w.put(types);
-  w.put<std::uint64_t>(s.n_free);
-  w.put<std::uint64_t>(s.n_bottom);
-  w.put<std::uint64_t>(s.n_top);
-  w.put(s.bottom_vx);
-  w.put(s.top_vx);
-  w.put(s.top_vz);
-  w.put(s.top_dz);
-  w.put(s.history);
-  w.put(s.step);
-  w.put<std::uint8_t>(s.forces_valid ? 1 : 0);
-  w.put(s.sum_top_fz);
-  w.put(s.sum_top_fx);
-  w.put(s.sum_bottom_fx);
-  w.put(s.sum_steps);
-  w.put(c.transient_steps);
-  w.put(c.total_steps);
-  w.put(c.sample_steps);
-  w.put<std::uint8_t>(c.averaging ? 1 : 0);
-  w.put(c.accumulator);
-  w.put(c.wall_seconds);
+  transfer(w, c);
   // Only when a geometry keeps one, so that shear-cell checkpoints are as before.
   if (!c.geometry_state.empty()) w.put(c.geometry_state);
   io::write_file_atomic(path, w.out);
@@ -131,43 +134,15 @@ Checkpoint read_checkpoint(const std::filesystem::path& path) {
   if (data.size() < sizeof kMagic || std::memcmp(data.data(), kMagic, sizeof kMagic) != 0)
     throw InputError(fmt::format("{}: not an nlrheo DEM checkpoint", path.string()));
   r.pos = sizeof kMagic;
-  const auto format = r.get<std::uint32_t>();
+  std::uint32_t format = 0;
+  r.get(format);
   if (format != kFormat)
     throw InputError(fmt::format("{}: checkpoint format {} is not the supported format {}", path.string(),
                                  format, kFormat));
   Checkpoint c;
-  c.version = r.str();
-  c.scene_text = r.str();
-  c.scene_name = r.str();
-  c.scene_dir = r.str();
-  c.overrides = r.vec<std::string>();
-  State& s = c.state;
-  s.Lx = r.get<double>();
-  s.Lz = r.get<double>();
-  for (auto* v : {&s.x, &s.z, &s.vx, &s.vz, &s.w, &s.fx, &s.fz, &s.tq, &s.r, &s.x_ref, &s.z_ref})
-    *v = r.vec<double>();
-  for (auto t : r.vec<std::int32_t>()) s.type.push_back(static_cast<GrainType>(t));
-  s.n_free = r.get<std::uint64_t>();
-  s.n_bottom = r.get<std::uint64_t>();
-  s.n_top = r.get<std::uint64_t>();
-  s.bottom_vx = r.get<double>();
-  s.top_vx = r.get<double>();
-  s.top_vz = r.get<double>();
-  s.top_dz = r.get<double>();
-  s.history = r.vec<State::History>();
-  s.step = r.get<std::uint64_t>();
-  s.forces_valid = r.get<std::uint8_t>() != 0;
-  s.sum_top_fz = r.get<double>();
-  s.sum_top_fx = r.get<double>();
-  s.sum_bottom_fx = r.get<double>();
-  s.sum_steps = r.get<std::uint64_t>();
-  c.transient_steps = r.get<std::uint64_t>();
-  c.total_steps = r.get<std::uint64_t>();
-  c.sample_steps = r.get<std::uint64_t>();
-  c.averaging = r.get<std::uint8_t>() != 0;
-  c.accumulator = r.vec<double>();
-  c.wall_seconds = r.get<double>();
-  if (r.pos < data.size()) c.geometry_state = r.vec<double>();
+  transfer(r, c);
+  if (r.pos < data.size()) r.get(c.geometry_state);
+  const State& s = c.state;
   const std::size_t n = s.x.size();
   for (const auto* v : {&s.z, &s.vx, &s.vz, &s.w, &s.fx, &s.fz, &s.tq, &s.r})
     if (v->size() != n) r.truncated();

@@ -149,30 +149,28 @@ MuFit fit_mu_power_law(std::span<const double> I, std::span<const double> mu, st
   if (!fixed_alpha) p0[2] = std::log(a0);
   const LeastSquaresResult ls = solve_least_squares(pr, p0, {}, /*scale_by_residual=*/!weighted);
 
-  MuFit out;
-  out.converged = ls.converged;
-  out.iterations = ls.iterations;
-  out.condition_number = ls.condition_number;
-  out.chi2 = ls.chi2;
-  out.dof = ls.dof;
   Eigen::Vector3d val;
   val << std::exp(ls.params[0]), std::exp(ls.params[1]), fixed_alpha ? *fixed_alpha : std::exp(ls.params[2]);
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   const auto npi = static_cast<Eigen::Index>(np);
   cov.topLeftCorner(npi, npi) = val.head(npi).asDiagonal() * ls.covariance * val.head(npi).asDiagonal();
-  out.covariance = cov;
   auto est = [&](int i) { return ParamEstimate{val[i], std::sqrt(cov(i, i))}; };
-  out.mu_c = est(0);
-  out.b = est(1);
-  out.alpha = fixed_alpha ? ParamEstimate{*fixed_alpha, 0.0} : est(2);
-  out.correlation_mu_c_b = corr(cov, 0, 1);
-  out.correlation_mu_c_alpha = fixed_alpha ? 0.0 : corr(cov, 0, 2);
-  out.correlation_b_alpha = fixed_alpha ? 0.0 : corr(cov, 1, 2);
   std::ostringstream os;
   os << ls.message << start_note;
   if (weighted && ls.dof > 0) os << "; chi2/dof = " << ls.chi2 / ls.dof;
-  out.message = os.str();
-  return out;
+  return MuFit{.mu_c = est(0),
+               .b = est(1),
+               .alpha = fixed_alpha ? ParamEstimate{*fixed_alpha, 0.0} : est(2),
+               .covariance = cov,
+               .chi2 = ls.chi2,
+               .dof = ls.dof,
+               .converged = ls.converged,
+               .message = os.str(),
+               .correlation_mu_c_b = corr(cov, 0, 1),
+               .correlation_mu_c_alpha = fixed_alpha ? 0.0 : corr(cov, 0, 2),
+               .correlation_b_alpha = fixed_alpha ? 0.0 : corr(cov, 1, 2),
+               .condition_number = ls.condition_number,
+               .iterations = ls.iterations};
 }
 
 LeastSquaresProblem detail::nu_problem(std::vector<double> Y, std::vector<double> ell,

@@ -395,25 +395,17 @@ void centre_between_walls(State& s) {
 }
 
 ContactParams contact_params(const ShearCellScene& s) {
-  ContactParams c;
-  c.kn = s.kn_over_P * s.P_w;
-  c.e = s.e;
-  c.mu_p = s.mu_p;
-  c.n_c = s.n_c;
-  c.damp_t = s.damp_t;
-  return c;
+  return {.kn = s.kn_over_P * s.P_w, .e = s.e, .mu_p = s.mu_p, .n_c = s.n_c, .damp_t = s.damp_t};
 }
 
 Drive drive(const ShearCellScene& s) {
-  Drive d;
-  d.mode = s.mode;
-  d.U_w = s.U_w;
-  d.tau = s.tau;
-  d.P_w = s.P_w;
-  d.both_walls_normal = s.both_walls_normal;
-  d.g = s.g;
-  d.z_c = 0.5 * (s.H + s.Delta);
-  return d;
+  return {.mode = s.mode,
+          .U_w = s.U_w,
+          .tau = s.tau,
+          .P_w = s.P_w,
+          .both_walls_normal = s.both_walls_normal,
+          .g = s.g,
+          .z_c = 0.5 * (s.H + s.Delta)};
 }
 
 double lightest_pair_contact_time(const ShearCellScene& s) {

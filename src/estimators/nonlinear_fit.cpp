@@ -195,16 +195,14 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
   // Each profile at the final parameters (fresh predictions: the warm starts are at x).
   for (std::size_t i = 0; i < models.size(); ++i) {
     ProfilePrediction pred = models[i].predict(res.rheology);
-    NonlinearProfileResult pr_i;
-    pr_i.source = profiles[index[i]].source;
-    pr_i.status = pred.status;
-    pr_i.message = pred.message;
-    pr_i.chi2 = pred.chi2;
-    pr_i.offset = pred.offset;
-    pr_i.points = pred.points;
-    pr_i.Y_b = pred.Y_b;
     if (pred.status != FlowStatus::Flowing) res.converged = false;
-    res.profiles.push_back(std::move(pr_i));
+    res.profiles.push_back({.source = profiles[index[i]].source,
+                            .status = pred.status,
+                            .message = pred.message,
+                            .chi2 = pred.chi2,
+                            .offset = pred.offset,
+                            .Y_b = pred.Y_b,
+                            .points = pred.points});
     res.predictions.push_back(std::move(pred));
   }
   if (!excluded.empty()) res.message += fmt::format("; {} profiles excluded (see profiles)", excluded.size());

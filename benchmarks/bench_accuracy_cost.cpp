@@ -422,12 +422,12 @@ int main(int argc, char** argv) try {
     j["profile_subsample_nodes"] = z_sub.size();
     j["newton_iterations"] = ref.newton.iterations;
     j["max_residual"] = ref.newton.residual_norm;
-    j["check_compact4_top_err_I"] = c4_top.first;
-    j["check_compact4_top_err_Uw"] = c4_top.second;
-    j["check_compact6_top_err_I"] = c6_top.first;
-    j["check_compact6_top_err_Uw"] = c6_top.second;
-    j["check_richardson_second_order_err_I"] = rich_check.first;
-    j["check_richardson_second_order_err_Uw"] = rich_check.second;
+    // The reference checked against the finer solves: errors in I and in U_w, by check.
+    for (const auto& [check, err] : {std::pair{"compact4_top", c4_top}, std::pair{"compact6_top", c6_top},
+                                     std::pair{"richardson_second_order", rich_check}}) {
+      j["check_" + std::string(check) + "_err_I"] = err.first;
+      j["check_" + std::string(check) + "_err_Uw"] = err.second;
+    }
     j["petsc_init_seconds"] = t_petsc;
     j["quick"] = opt.quick;
     std::ofstream f(opt.out / "accuracy_reference.json");

@@ -107,23 +107,22 @@ nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolv
   for (Side side : {Side::Left, Side::Right, Side::Bottom, Side::Top})
     j["boundary"][to_string(side)] = to_string(scene.side(side).type);
   j["stress_source"] = scene.stress_source;
+  const Newton2DResult& newton = sol.newton;
   j["solver"] = {{"method", sol.method},
                  {"ranks", sol.ranks},
                  {"seconds", sol.seconds},
                  {"preconditioner", to_string(resolve_preconditioner(f, scene.solver.preconditioner))},
                  {"ksp", "gmres"},
-                 {"newton_iterations", sol.newton.iterations},
-                 {"krylov_iterations", sol.newton.linear_iterations},
-                 {"residual_evaluations", sol.newton.residual_evaluations},
-                 {"residual_norm", sol.newton.residual_norm},
-                 {"residual_history", sol.newton.history},
-                 {"reason", sol.newton.reason},
+                 {"newton_iterations", newton.iterations},
+                 {"krylov_iterations", newton.linear_iterations},
+                 {"residual_evaluations", newton.residual_evaluations},
+                 {"residual_norm", newton.residual_norm},
+                 {"residual_history", newton.history},
+                 {"reason", newton.reason},
                  {"pseudo_time_used", sol.used_pseudo_time}};
-  if (sol.used_pseudo_time)
-    j["solver"]["pseudo_time"] = {{"t", sol.pseudo_time.t},
-                                  {"steps", sol.pseudo_time.steps},
-                                  {"max_ds_dt", sol.pseudo_time.rate_norm},
-                                  {"message", sol.pseudo_time.message}};
+  if (const auto& march = sol.pseudo_time; sol.used_pseudo_time)
+    j["solver"]["pseudo_time"] = {
+        {"t", march.t}, {"steps", march.steps}, {"max_ds_dt", march.rate_norm}, {"message", march.message}};
   j["ranges"] = {{"Y", range(f.Y)}, {"P", range(f.P)}};
   if (sol.status != Status2D::Failed) {
     j["ranges"]["I"] = range(sol.I);

@@ -55,26 +55,11 @@ target_link_libraries(nlrheo_core PRIVATE muparser::muparser)
 
 # ---- nlrheo_dem: the 2D DEM kernel (no PETSc, no SUNDIALS) -----------------------------------
 add_library(nlrheo_dem
-  dem/checkpoint.cpp
-  dem/incline.cpp
-  dem/incline_outputs.cpp
-  dem/job.cpp
-  dem/job_outputs.cpp
-  dem/job_schedule.cpp
-  dem/kernel_avx2.cpp
-  dem/kernel_avx512.cpp
-  dem/kernel_baseline.cpp
-  dem/kernel_select.cpp
-  dem/lammps_data.cpp
-  dem/measure.cpp
-  dem/neighbour_list.cpp
-  dem/shear_cell.cpp
-  dem/state_transfer.cpp
-  dem/step_loop.cpp
-  dem/system.cpp
-  dem/thread_shares.cpp
-  dem/walls.cpp
-)
+  dem/checkpoint.cpp dem/incline.cpp dem/incline_outputs.cpp dem/job.cpp dem/job_outputs.cpp
+  dem/job_schedule.cpp dem/kernel_avx2.cpp dem/kernel_avx512.cpp dem/kernel_baseline.cpp
+  dem/kernel_select.cpp dem/lammps_data.cpp dem/measure.cpp dem/neighbour_list.cpp
+  dem/shear_cell.cpp dem/state_transfer.cpp dem/step_loop.cpp dem/system.cpp dem/thread_shares.cpp
+  dem/walls.cpp)
 add_library(nlrheo::dem ALIAS nlrheo_dem)
 target_link_libraries(nlrheo_dem PUBLIC nlrheo_core Threads::Threads)
 # sqrt as one instruction (no errno branch); results are the same, sqrt is exactly rounded.
@@ -89,16 +74,9 @@ endif()
 
 # ---- nlrheo_calibration: fits (Eigen; no PETSc, no SUNDIALS) ---------------------------------
 add_library(nlrheo_calibration
-  calibration/block_errors.cpp
-  calibration/calibrate_steps.cpp
-  calibration/calibration_json.cpp
-  calibration/calibration_summary.cpp
-  calibration/least_squares.cpp
-  calibration/ngf_fit.cpp
-  calibration/profile_fit.cpp
-  calibration/profile_inputs.cpp
-  calibration/rate_windows.cpp
-  calibration/rheology_fit.cpp
-)
+  calibration/block_errors.cpp calibration/calibrate_steps.cpp calibration/calibration_json.cpp
+  calibration/calibration_summary.cpp calibration/least_squares.cpp calibration/ngf_fit.cpp
+  calibration/profile_fit.cpp calibration/profile_inputs.cpp calibration/rate_windows.cpp
+  calibration/rheology_fit.cpp)
 add_library(nlrheo::calibration ALIAS nlrheo_calibration)
 target_link_libraries(nlrheo_calibration PUBLIC nlrheo_core Eigen3::Eigen)

@@ -9,6 +9,20 @@ namespace nlrheo::calibration {
 
 namespace {
 nlohmann::json estimate(const ParamEstimate& e) { return {{"value", e.value}, {"error", e.error}}; }
+
+nlohmann::json bootstrap_json(const BootstrapFit& b) {
+  return {{"resamples", b.resamples},
+          {"converged", b.converged},
+          {"ell_err", b.ell_err},
+          {"gamma_dot_inf_err", b.gamma_dot_inf_err},
+          {"ell_p16", b.ell_p16},
+          {"ell_p84", b.ell_p84},
+          {"gamma_dot_inf_p16", b.gamma_dot_inf_p16},
+          {"gamma_dot_inf_p84", b.gamma_dot_inf_p84},
+          {"ell_sd", b.ell_sd},
+          {"gamma_dot_inf_sd", b.gamma_dot_inf_sd},
+          {"errors", "half the 16-84 percentile range"}};
+}
 }  // namespace
 
 nlohmann::json calibration_json(const StepsResult& r, const StepsOptions& options) {
@@ -105,18 +119,7 @@ nlohmann::json calibration_json(const StepsResult& r, const StepsOptions& option
                     {"ell_err", p.ell_err},
                     {"u_err_kind", p.u_err_kind},
                     {"fit_errors", {{"gamma_dot_inf_err", f.gamma_dot_inf_err}, {"ell_err", f.ell_err}}},
-                    {"bootstrap",
-                     {{"resamples", p.bootstrap.resamples},
-                      {"converged", p.bootstrap.converged},
-                      {"ell_err", p.bootstrap.ell_err},
-                      {"gamma_dot_inf_err", p.bootstrap.gamma_dot_inf_err},
-                      {"ell_p16", p.bootstrap.ell_p16},
-                      {"ell_p84", p.bootstrap.ell_p84},
-                      {"gamma_dot_inf_p16", p.bootstrap.gamma_dot_inf_p16},
-                      {"gamma_dot_inf_p84", p.bootstrap.gamma_dot_inf_p84},
-                      {"ell_sd", p.bootstrap.ell_sd},
-                      {"gamma_dot_inf_sd", p.bootstrap.gamma_dot_inf_sd},
-                      {"errors", "half the 16-84 percentile range"}}},
+                    {"bootstrap", bootstrap_json(p.bootstrap)},
                     {"covariance_gd_ell", f.covariance},
                     {"correlation_gd_ell", f.correlation},
                     {"u_edge", f.u_edge},

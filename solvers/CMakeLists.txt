@@ -9,7 +9,6 @@ add_library(nlrheo_solvers
   ngf1d.cpp
   ngf2d.cpp
   petsc_support.cpp
-  profile_model.cpp
   pseudo_time.cpp
   report.cpp
   report2d.cpp

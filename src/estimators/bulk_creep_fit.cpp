@@ -10,8 +10,8 @@
 
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/estimators/bulk_law.hpp"
+#include "nlrheo/estimators/profile_model.hpp"
 #include "nlrheo/scene/scene.hpp"
-#include "nlrheo/solvers/profile_model.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 
 namespace nlrheo {

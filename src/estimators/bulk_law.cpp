@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "nlrheo/solvers/profile_model.hpp"
+#include "nlrheo/estimators/profile_model.hpp"
 
 namespace nlrheo {
 namespace {

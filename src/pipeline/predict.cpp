@@ -1,16 +1,16 @@
 // Pipeline stage 4: each DEM profile of a calibrated group predicted by the continuum model
 // with the calibrated rheology, in the run's own measured P(z) and tau (ProfileModel,
-// include/nlrheo/solvers/profile_model.hpp). Nothing is fitted here: the prediction uses the
+// include/nlrheo/estimators/profile_model.hpp). Nothing is fitted here: the prediction uses the
 // group's calibration only, so its deviation from the DEM is the test of the calibrated model.
 #include <cmath>
 #include <optional>
 
 #include <fmt/format.h>
 
+#include "nlrheo/estimators/profile_model.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
 #include "nlrheo/pipeline/report.hpp"
-#include "nlrheo/solvers/profile_model.hpp"
 
 namespace nlrheo::pipeline {
 

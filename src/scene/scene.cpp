@@ -54,9 +54,6 @@ double bulk_Y(const Scene& s) {
 
 namespace {
 
-// Largest h^2/(12 nu) accepted for the compact scheme (positivity needs < 1; margin for Newton).
-constexpr double kCompact4Limit = 0.75;
-
 BoundaryCondition read_boundary(ParamReader& p, const std::string& side, const std::string& fallback,
                                 bool ngf) {
   const std::string prefix = "boundary." + side;

@@ -1,5 +1,5 @@
 // Issue 6, step 4: the non-local fit of whole profiles (estimators/nonlinear_fit) and its forward
-// model (solvers/profile_model), on synthetic shear-cell profiles from our own solver with
+// model (estimators/profile_model), on synthetic shear-cell profiles from our own solver with
 // STRONG buffers (P_w = P_b/2: the walls sit at Y = 2 Y_b and inject an inertial number far
 // above the bulk's linear window), where the linearised route (sinh fits -> l(Y_b) -> nu) is
 // biased; and the tabulated-pressure scene path (cell.pressure_profile).

@@ -32,7 +32,7 @@
 
 #include "nlrheo/calibration/least_squares.hpp"
 #include "nlrheo/calibration/profile_inputs.hpp"
-#include "nlrheo/solvers/profile_model.hpp"
+#include "nlrheo/estimators/profile_model.hpp"
 
 namespace nlrheo {
 

@@ -12,7 +12,7 @@
 ///                the same command again continues where it stopped.
 ///   3. calibrate per group with calibrate = true: nlrheo calibrate's fits on the group's runs.
 ///   4. predict   every run of a calibrated group solved with the calibrated continuum model,
-///                the run's measured P(z) and tau (solvers/profile_model.hpp).
+///                the run's measured P(z) and tau (estimators/profile_model.hpp).
 ///   5. report    report.md, pipeline.json and the plots.
 ///
 /// Output folder:

@@ -32,7 +32,7 @@ struct ReportInput {
 };
 
 /// Stage 4: every profile of a calibrated group solved with the calibrated continuum model
-/// (measured P(z) and tau; solvers/profile_model.hpp), `calibration` being the group's
+/// (measured P(z) and tau; estimators/profile_model.hpp), `calibration` being the group's
 /// calibration (its top-level mu_c, b, alpha, nu, and NGF when calibrated). Writes <group>/predictions/<run>.csv
 /// and predictions.png; returns one row per run (status, chi2 per point, rms deviation).
 nlohmann::json predict_group(const CampaignGroup& g, const std::vector<calibration::ProfileData>& profiles,

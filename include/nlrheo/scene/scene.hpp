@@ -82,6 +82,11 @@ struct SolverOptions {
   bool verbose = false;
 };
 
+/// The largest h^2/(12 nu) accepted for the compact4 (Numerov) scheme: its rows stay positive
+/// below 1, the margin is for Newton. read_scene refuses a finer nu for the grid, and the forward
+/// models of calibration refuse it rather than solve it wrongly.
+inline constexpr double kCompact4Limit = 0.75;
+
 struct Scene {
   GeometryParams geometry;  ///< the shear cell unless [scene] geometry says otherwise
   Rheology rheology;

@@ -101,10 +101,6 @@ class ProfileModel {
   std::vector<double> last_s_;
 };
 
-/// Numerov's positivity margin h^2/(12 nu) <= 0.75, as read_scene enforces for compact4: the
-/// forward models refuse a nu too small for their grid rather than solve it wrongly.
-inline constexpr double kCompact4Limit = 0.75;
-
 /// The forward models' grid on a length (d): spacing at most max_spacing, an odd point count (a
 /// node at the centre), at least 5 points.
 int forward_model_grid_points(double length, double max_spacing);

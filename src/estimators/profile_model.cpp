@@ -1,4 +1,4 @@
-#include "nlrheo/solvers/profile_model.hpp"
+#include "nlrheo/estimators/profile_model.hpp"
 
 #include <algorithm>
 #include <cmath>

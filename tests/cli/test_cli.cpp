@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -16,7 +17,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using namespace nlrheo::test_cli;  // run, RunResult, scratch, slurp
+using namespace nlrheo::test_cli;  // run, RunResult, scratch, slurp, expect_refused
 
 const std::string kScene = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/shear_cell_frictional.toml";
 
@@ -26,48 +27,42 @@ fs::path write_scene(const std::string& name, const std::string& text) {
   return p;
 }
 
-// A bad scene: exit 2, exactly one line on stderr naming the problem, no output folder.
-void expect_input_error(const std::string& args, const std::string& needle) {
-  const fs::path out = scratch("out-bad");
-  const RunResult r = run("solve " + args + " -o " + out.string());
-  EXPECT_EQ(r.code, 2) << args << "\n" << r.err;
-  EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  EXPECT_FALSE(fs::exists(out)) << "output written for a bad scene: " << args;
-}
-
 TEST(Cli, BadScenesExitTwoAndWriteNothing) {
-  expect_input_error(write_scene("typo.toml", slurp(kScene) + "\n[grid]\nnn = 5\n").string(), "");
-  expect_input_error(kScene + " --set rheology.nux=1", "unknown key 'rheology.nux'");
-  expect_input_error(kScene + " --set rheology.nu=-1", "rheology.nu = -1: must be >= 0");
-  expect_input_error(kScene + " --set rheology.alpha=0", "rheology.alpha = 0: must be > 0");
-  expect_input_error(kScene + " --set cell.P_w=2", "cell.P_w = 2: must be <= cell.P_b");
-  expect_input_error(kScene + " --set grid.n=2", "grid.n = 2: must be >= 3");
-  expect_input_error(kScene + " --set cell.Y_b=nan", "cell.Y_b = nan: must be finite");
-  expect_input_error(kScene + " --set solver.scheme=compact8",
-                     "must be one of \"compact4\", \"second_order\", \"compact6\"");
-  expect_input_error(kScene + " --set solver.scheme=compact6 --set grid.n=5",
-                     "must be >= 7 for \"compact6\"");
-  expect_input_error("/nonexistent/scene.toml", "not found");
-  expect_input_error("--no-such-option", "");
+  const std::vector<BadInput> cases = {
+      {write_scene("typo.toml", slurp(kScene) + "\n[grid]\nnn = 5\n").string(), ""},
+      {kScene + " --set rheology.nux=1", "unknown key 'rheology.nux'"},
+      {kScene + " --set rheology.nu=-1", "rheology.nu = -1: must be >= 0"},
+      {kScene + " --set rheology.alpha=0", "rheology.alpha = 0: must be > 0"},
+      {kScene + " --set cell.P_w=2", "cell.P_w = 2: must be <= cell.P_b"},
+      {kScene + " --set grid.n=2", "grid.n = 2: must be >= 3"},
+      {kScene + " --set cell.Y_b=nan", "cell.Y_b = nan: must be finite"},
+      {kScene + " --set solver.scheme=compact8",
+       "must be one of \"compact4\", \"second_order\", \"compact6\""},
+      {kScene + " --set solver.scheme=compact6 --set grid.n=5", "must be >= 7 for \"compact6\""},
+      {"/nonexistent/scene.toml", "not found"},
+      {"--no-such-option", ""},
+  };
+  expect_refused("solve", cases);
 }
 
 // NGF (rheology.model = "ngf"): A, mu_s, b > 0; a key of the other model is refused by name.
 TEST(Cli, BadNgfInputExitsTwoNamingTheKey) {
   const std::string ngf = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/ngf_glass_beads.toml";
-  expect_input_error(ngf + " --set rheology.A=0", "rheology.A = 0: must be > 0");
-  expect_input_error(ngf + " --set rheology.A=-0.5", "rheology.A = -0.5: must be > 0");
-  expect_input_error(ngf + " --set rheology.mu_s=0", "rheology.mu_s = 0: must be > 0");
-  expect_input_error(ngf + " --set rheology.b=-1", "rheology.b = -1: must be > 0");
-  expect_input_error(ngf + " --set rheology.nu=8", "rheology.nu = 8: is a key of the gradient model");
-  expect_input_error(ngf + " --set rheology.mu_c=0.25",
-                     "rheology.mu_c = 0.25: is a key of the gradient model");
-  expect_input_error(ngf + " --set rheology.model=nfg", "rheology.model = \"nfg\": must be one of");
-  expect_input_error(ngf + " --set boundary.bottom.type=dirichlet --set boundary.bottom.I=0.5",
-                     "boundary.bottom.I = 0.5: is a gradient-model wall value");
-  expect_input_error(kScene + " --set rheology.A=0.5", "rheology.A = 0.5: is a key of the NGF model");
-  expect_input_error(kScene + " --set boundary.top.type=dirichlet --set boundary.top.g=0.5",
-                     "boundary.top.g = 0.5: is an NGF wall value");
+  const std::vector<BadInput> cases = {
+      {ngf + " --set rheology.A=0", "rheology.A = 0: must be > 0"},
+      {ngf + " --set rheology.A=-0.5", "rheology.A = -0.5: must be > 0"},
+      {ngf + " --set rheology.mu_s=0", "rheology.mu_s = 0: must be > 0"},
+      {ngf + " --set rheology.b=-1", "rheology.b = -1: must be > 0"},
+      {ngf + " --set rheology.nu=8", "rheology.nu = 8: is a key of the gradient model"},
+      {ngf + " --set rheology.mu_c=0.25", "rheology.mu_c = 0.25: is a key of the gradient model"},
+      {ngf + " --set rheology.model=nfg", "rheology.model = \"nfg\": must be one of"},
+      {ngf + " --set boundary.bottom.type=dirichlet --set boundary.bottom.I=0.5",
+       "boundary.bottom.I = 0.5: is a gradient-model wall value"},
+      {kScene + " --set rheology.A=0.5", "rheology.A = 0.5: is a key of the NGF model"},
+      {kScene + " --set boundary.top.type=dirichlet --set boundary.top.g=0.5",
+       "boundary.top.g = 0.5: is an NGF wall value"},
+  };
+  expect_refused("solve", cases);
 }
 
 TEST(Cli, NgfSolveWritesTheFluidity) {
@@ -83,8 +78,8 @@ TEST(Cli, NgfSolveWritesTheFluidity) {
 }
 
 TEST(Cli, DuplicateKeyIsASyntaxError) {
-  expect_input_error(write_scene("dup.toml", slurp(kScene) + "\n[cell]\nH = 3\n").string(),
-                     "TOML syntax error");
+  expect_refused("solve", {{write_scene("dup.toml", slurp(kScene) + "\n[cell]\nH = 3\n").string(),
+                            "TOML syntax error"}});
 }
 
 TEST(Cli, SolveWritesCompleteOutputs) {

@@ -23,14 +23,11 @@ const char* kNgf = "[rheology]\nmodel='ngf'\nA=0.48\nmu_s=0.3819\nb=0.9377\n";
 // (Y = 1.2 at the top, 0.6 at the bottom); g = g_loc at the top wall, dg/dz = 0 at the bottom.
 TEST(Ngf2D, XIndependentFieldReproduces1D) {
   const int n = 201;
-  ParamReader p1 = ParamReader::from_string(
-      fmt::format("{}[scene]\ngeometry='planar_gravity'\n[planar_gravity]\nL=20\nP_top=1\nphi_g=0.05\n"
-                  "Y_top=1.2\n[grid]\nn={}\n[solver]\nscheme='second_order'\n",
-                  kNgf, n),
-      "<1d>");
-  const Scene scene1 = read_scene(p1);
-  p1.finish();
-  const Solution1D sol1 = solve_scene(scene1);
+  const std::string toml1 = fmt::format(
+      "{}[scene]\ngeometry='planar_gravity'\n[planar_gravity]\nL=20\nP_top=1\nphi_g=0.05\n"
+      "Y_top=1.2\n[grid]\nn={}\n[solver]\nscheme='second_order'\n",
+      kNgf, n);
+  const Solution1D sol1 = test2d::solve1d_from(toml1).sol;
   ASSERT_EQ(sol1.status, FlowStatus::Flowing) << sol1.message;
 
   for (const char* sides : {"[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n",

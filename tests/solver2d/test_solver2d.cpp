@@ -24,31 +24,24 @@
 namespace nlrheo {
 namespace {
 
+using test2d::all_finite;
 using test2d::kFrictional;
 using test2d::scene_from;
+using test2d::solve_flowing;
 
 // Newton on both sides reaches max|R| ~ 1e-13; the discrete solutions then agree to ~1e-11.
 constexpr double kAgreementWith1D = 1e-8;
 // Observed order from three nested grids; the asymptotic regime is reached within ~0.1 here.
 constexpr double kOrderTolerance = 0.15;
 
-bool all_finite(const std::vector<double>& v) {
-  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
-}
-
 // ---- 1D agreement ---------------------------------------------------------------------------
 // The paper's shear cell as a field2d scene: the 1D stress field written to a CSV grid that does
 // not depend on x (bilinear interpolation reproduces it exactly at the nodes), neumann sides.
 TEST(Solver2D, XIndependentFieldReproduces1D) {
   const int n = 201;
-  ParamReader p1 = ParamReader::from_string(
-      fmt::format(
-          "{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn={}\n[solver]\nscheme='second_order'\n",
-          kFrictional, n),
-      "<1d>");
-  const Scene scene1 = read_scene(p1);
-  p1.finish();
-  const Solution1D sol1 = solve_scene(scene1);
+  const auto [scene1, sol1] = test2d::solve1d_from(fmt::format(
+      "{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn={}\n[solver]\nscheme='second_order'\n",
+      kFrictional, n));
   ASSERT_EQ(sol1.status, FlowStatus::Flowing) << sol1.message;
 
   const auto dir = std::filesystem::temp_directory_path() / fmt::format("nlrheo-2d-{}", ::getpid());
@@ -258,9 +251,8 @@ TEST(Solver2D, JacobianMatchesCentralDifferences) {
 // ---- boundary conditions and rough fields ---------------------------------------------------
 TEST(Solver2D, StepInYWithPeriodicSidesConverges) {
   const Scene2D sc = scene_from(test2d::step_scene(129, 65));
-  const Solution2D sol = solve_scene2d(sc);
-  ASSERT_EQ(sol.status, Status2D::Flowing) << sol.message;
-  EXPECT_TRUE(all_finite(sol.I));
+  Solution2D sol;
+  ASSERT_NO_FATAL_FAILURE(solve_flowing(sc, sol));
   const auto& f = sc.field;
   // Far from the bottom the flowing strip (Y = 1.3) is near I_loc = 0.3 mu_c/b and the creeping
   // strip (Y = 0.7) well below it, with I decaying away from the interfaces.
@@ -280,9 +272,8 @@ TEST(Solver2D, MixedBoundaryConditionsConverge) {
                  "[field2d]\nL_x=30\nL_z=20\ntau='0.13*(1 + 0.2*z/L_z)'\nP='1 + 0.3*x/L_x'\n"
                  "[boundary.left]\ntype='dirichlet'\nI='1e-3*(1 + z)'\n[boundary.right]\ntype='neumann'\n"
                  "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n[grid]\nn_x=61\nn_z=41\n");
-  const Solution2D sol = solve_scene2d(sc);
-  ASSERT_EQ(sol.status, Status2D::Flowing) << sol.message;
-  EXPECT_TRUE(all_finite(sol.I));
+  Solution2D sol;
+  ASSERT_NO_FATAL_FAILURE(solve_flowing(sc, sol));
   EXPECT_LT(sol.newton.residual_norm, sc.solver.tolerance);
 }
 
@@ -325,9 +316,8 @@ TEST(Solver2D, LocalRheologyAndJopLaw) {
       "[field2d]\nL_x=20\nL_z=20\nmu_a='0.38*(1.2 - 0.3*z/L_z + 0.1*sin(2*pi*x/L_x))'\n"
       "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
       "[boundary.bottom]\ntype='local'\n[grid]\nn_x=32\nn_z=33\n");
-  const Solution2D sj = solve_scene2d(jop);
-  ASSERT_EQ(sj.status, Status2D::Flowing) << sj.message;
-  EXPECT_TRUE(all_finite(sj.I));
+  Solution2D sj;
+  ASSERT_NO_FATAL_FAILURE(solve_flowing(jop, sj));
 }
 
 TEST(Solver2D, StaticWhenNothingDrivesTheFlow) {
@@ -407,9 +397,9 @@ TEST(Solver2D, ShippedExampleScenesSolve) {
     ASSERT_EQ(p.get_string("scene.geometry"), "field2d");
     const Scene2D sc = read_scene2d(p);
     p.finish();
-    const Solution2D sol = solve_scene2d(sc);
-    ASSERT_EQ(sol.status, Status2D::Flowing) << name << ": " << sol.message;
-    EXPECT_TRUE(all_finite(sol.I)) << name;
+    SCOPED_TRACE(name);
+    Solution2D sol;
+    ASSERT_NO_FATAL_FAILURE(solve_flowing(sc, sol));
     ASSERT_EQ(sol.u.size(), sc.field.size()) << name;
     // These fields vary along the shear direction's normal, so gamma_dot e_theta is not exactly a
     // gradient: the least-squares u_y is a best fit whose mismatch is reported (here ~0.06-0.1).

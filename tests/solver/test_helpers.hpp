@@ -2,6 +2,7 @@
 // Scenes built in code for the solver tests (the same TOML keys users write).
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/scene.hpp"
@@ -9,8 +10,10 @@
 
 namespace nlrheo::test {
 
-inline Scene scene_from(const std::string& toml) {
+/// The scene of `toml`, with `overrides` ("key=value") applied as `--set` applies them.
+inline Scene scene_from(const std::string& toml, const std::vector<std::string>& overrides = {}) {
   ParamReader p = ParamReader::from_string(toml, "<test>");
+  for (const std::string& o : overrides) p.apply_override(o);
   Scene s = read_scene(p);
   p.finish();
   return s;

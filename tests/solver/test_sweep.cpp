@@ -14,13 +14,15 @@ namespace nlrheo {
 namespace {
 
 SceneBuilder builder(const std::string& base, const std::string& param) {
-  return [base, param](double v) {
-    ParamReader p = ParamReader::from_string(base, "<sweep test>");
-    p.apply_override(fmt::format("{}={:.17g}", param, v));
-    Scene s = read_scene(p);
-    p.finish();
-    return s;
-  };
+  return [base, param](double v) { return test::scene_from(base, {fmt::format("{}={:.17g}", param, v)}); };
+}
+
+// The base scene of the shear-cell sweeps: the paper's cell (H = 45, Delta = 5) under
+// `rheology`, with the same condition `wall` (the keys of one [boundary.*] table) on both walls.
+std::string cell_base(const char* rheology, double P_w, double Y_b, int n, const std::string& wall) {
+  return fmt::format(
+      "{}[cell]\nH=45\nDelta=5\nP_w={}\nY_b={}\n[grid]\nn={}\n[boundary.bottom]\n{}[boundary.top]\n{}",
+      rheology, P_w, Y_b, n, wall, wall);
 }
 
 std::vector<double> linspace(double a, double b, int n) {
@@ -44,48 +46,49 @@ double analytic_slope(const SweepResult& r) {
   return sxy / sxx;
 }
 
-// Uniform pressure (P_w = P_b) and a tiny wall perturbation: linear response, so the paper's
-// sinh fit of the solved profile must give the analytic length and the -1/2 divergence.
-TEST(Sweep, SmallAmplitudeBelowYieldDivergesWithExponentMinusHalf) {
-  const std::string base = fmt::format(
-      "{}[cell]\nH=45\nDelta=5\nP_w=1\nY_b=0.9\n[grid]\nn=1101\n"
-      "[boundary.bottom]\ntype='dirichlet'\nI=1e-12\n[boundary.top]\ntype='dirichlet'\nI=1e-12\n",
-      test::kFrictional);
-  const SweepResult r = run_sweep("cell.Y_b", linspace(0.6, 0.96, 19), builder(base, "cell.Y_b"));
-  ASSERT_EQ(r.rows.size(), 19u);
+// Linear response: every row flows, and the paper's sinh fit of its profile gives the analytic
+// length. Fatal on a row that does not flow: call it in ASSERT_NO_FATAL_FAILURE.
+void expect_fitted_lengths_analytic(const SweepResult& r) {
   for (const auto& row : r.rows) {
     ASSERT_EQ(row.status, "flowing") << row.message;
     EXPECT_NEAR(row.ell_fit / row.ell_analytic, 1.0, 2e-3) << "Y_b = " << row.value;
   }
+}
+
+// The indices of the rows where the state changes (status "transition"); no row may fail.
+std::vector<std::size_t> transition_rows(const SweepResult& r) {
+  std::vector<std::size_t> out;
+  for (std::size_t k = 0; k < r.rows.size(); ++k) {
+    EXPECT_NE(r.rows[k].status, "failed") << r.rows[k].message;
+    if (r.rows[k].status == "transition") out.push_back(k);
+  }
+  return out;
+}
+
+// Uniform pressure (P_w = P_b) and a tiny wall perturbation: linear response, so the paper's
+// sinh fit of the solved profile must give the analytic length and the -1/2 divergence.
+TEST(Sweep, SmallAmplitudeBelowYieldDivergesWithExponentMinusHalf) {
+  const std::string base = cell_base(test::kFrictional, 1, 0.9, 1101, "type='dirichlet'\nI=1e-12\n");
+  const SweepResult r = run_sweep("cell.Y_b", linspace(0.6, 0.96, 19), builder(base, "cell.Y_b"));
+  ASSERT_EQ(r.rows.size(), 19u);
+  ASSERT_NO_FATAL_FAILURE(expect_fitted_lengths_analytic(r));
   EXPECT_NEAR(r.exponent_below, -0.5, 0.01);
   EXPECT_NEAR(r.exponent_below, analytic_slope(r), 0.005);
 }
 
 TEST(Sweep, SmallAmplitudeAboveYieldFollowsTheAnalyticLength) {
-  const std::string base = fmt::format(
-      "{}[cell]\nH=45\nDelta=5\nP_w=1\nY_b=1.2\n[grid]\nn=1101\n"
-      "[boundary.bottom]\ntype='local'\nfactor=1.0001\n[boundary.top]\ntype='local'\nfactor=1.0001\n",
-      test::kFrictionless);
+  const std::string base = cell_base(test::kFrictionless, 1, 1.2, 1101, "type='local'\nfactor=1.0001\n");
   const SweepResult r = run_sweep("cell.Y_b", linspace(1.3, 2.5, 13), builder(base, "cell.Y_b"));
-  for (const auto& row : r.rows) {
-    ASSERT_EQ(row.status, "flowing") << row.message;
-    EXPECT_NEAR(row.ell_fit / row.ell_analytic, 1.0, 2e-3) << "Y_b = " << row.value;
-  }
+  ASSERT_NO_FATAL_FAILURE(expect_fitted_lengths_analytic(r));
   EXPECT_NEAR(r.exponent_above, analytic_slope(r), 0.01);
 }
 
 TEST(Sweep, NeumannThresholdIsLocatedAsARow) {
-  const std::string base = fmt::format(
-      "{}[cell]\nH=45\nDelta=5\nP_w=0.6\nY_b=0.9\n[grid]\nn=901\n"
-      "[boundary.bottom]\ntype='neumann'\n[boundary.top]\ntype='neumann'\n",
-      test::kFrictional);
+  const std::string base = cell_base(test::kFrictional, 0.6, 0.9, 901, "type='neumann'\n");
   const SweepResult r = run_sweep("cell.P_w", linspace(0.5, 0.9, 9), builder(base, "cell.P_w"));
-  int transitions = 0;
-  for (std::size_t k = 0; k < r.rows.size(); ++k) {
+  const std::vector<std::size_t> transitions = transition_rows(r);
+  for (std::size_t k : transitions) {
     const auto& row = r.rows[k];
-    EXPECT_NE(row.status, "failed") << row.message;
-    if (row.status != "transition") continue;
-    ++transitions;
     EXPECT_NEAR(row.lambda_min, 0.0, 1e-9);
     ASSERT_GT(k, 0u);
     EXPECT_EQ(r.rows[k - 1].status, "flowing");
@@ -93,7 +96,7 @@ TEST(Sweep, NeumannThresholdIsLocatedAsARow) {
     EXPECT_GT(row.value, r.rows[k - 1].value);
     EXPECT_LT(row.value, r.rows[k + 1].value);
   }
-  EXPECT_EQ(transitions, 1);
+  EXPECT_EQ(transitions.size(), 1u);
 }
 
 TEST(Sweep, ContinuationNeedsFewerNewtonIterationsThanColdStarts) {
@@ -110,11 +113,6 @@ TEST(Sweep, ContinuationNeedsFewerNewtonIterationsThanColdStarts) {
   std::printf("[ continuation ] Newton iterations over 40 steps: warm %d, cold %d\n", warm, cold);
 }
 
-}  // namespace
-}  // namespace nlrheo
-
-namespace nlrheo {
-namespace {
 TEST(Sweep, InclineThicknessSweepLocatesHStop) {
   // Sweeping h at fixed theta: the static -> flowing row sits at h_stop = (pi/2) sqrt(nu/(Y-1)).
   const double Y = 1.2, theta = std::atan(Y * 0.267) * 180 / M_PI;
@@ -124,15 +122,10 @@ TEST(Sweep, InclineThicknessSweepLocatesHStop) {
       "second_order'\n",
       test::kFrictional, theta);
   const SweepResult r = run_sweep("incline.h", linspace(5, 20, 7), builder(base, "incline.h"));
-  int found = 0;
-  for (const auto& row : r.rows) {
-    EXPECT_NE(row.status, "failed") << row.message;
-    if (row.status == "transition") {
-      ++found;
-      EXPECT_NEAR(row.value / h_stop, 1.0, 1e-3);
-    }
-  }
-  EXPECT_EQ(found, 1);
+  const std::vector<std::size_t> transitions = transition_rows(r);
+  for (std::size_t k : transitions) EXPECT_NEAR(r.rows[k].value / h_stop, 1.0, 1e-3);
+  EXPECT_EQ(transitions.size(), 1u);
 }
+
 }  // namespace
 }  // namespace nlrheo

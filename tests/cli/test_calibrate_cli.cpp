@@ -78,6 +78,21 @@ TEST(CalibrateCli, ModelBothWritesTheNgfTableBesideTheGradientOne) {
     const double expected = std::sqrt((Y > 1 ? Y : 1.0) * nu * mu_c);
     EXPECT_NEAR(run_k["A"].get<double>() / expected, 1.0, 1e-3) << "Y = " << Y;
   }
+  // The printout has one line per estimator of A in ngf.A_estimates, its value to 4 digits and
+  // its profile count; "-" where the estimator has no value.
+  ASSERT_EQ(j["ngf"]["A_estimates"].size(), 3u);
+  for (const auto& [name, e] : j["ngf"]["A_estimates"].items()) {
+    std::ostringstream head;
+    head << "  A[" << std::left << std::setw(13) << name << "] = ";
+    const auto at = r.out.find(head.str());
+    ASSERT_NE(at, std::string::npos) << name << " is not printed:\n" << r.out;
+    const std::string line = r.out.substr(at, r.out.find('\n', at) - at);
+    const std::string printed =
+        line.substr(head.str().size(), line.find(' ', head.str().size()) - head.str().size());
+    if (e["value"].is_number()) EXPECT_NEAR(std::stod(printed) / e["value"].get<double>(), 1.0, 5e-4) << line;
+    else EXPECT_EQ(printed, "-") << line;
+    EXPECT_NE(line.find("; " + e["n_profiles"].dump() + " profiles)"), std::string::npos) << line;
+  }
   const std::string gradient = slurp(out / "rheology.toml"), ngf = slurp(out / "rheology_ngf.toml");
   EXPECT_EQ(gradient.find("model"), std::string::npos);
   EXPECT_NE(ngf.find("model = \"ngf\""), std::string::npos);

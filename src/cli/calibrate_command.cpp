@@ -194,6 +194,7 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
           "  nu_nonlinear = {:.6g} +- {:.2g}  (whole profiles, fitted: {}; chi2/dof = {:.4g}/{}; {})\n",
           v(j["value"]), v(j["error"]), fmt::join(nl.names, ", "), v(j["chi2"]), nl.dof,
           nl.converged ? "converged" : "NOT converged");
+      if (!nl.converged) std::cout << "    why: " << nl.message << "\n";
     }
     auto value = [](double x) { return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("-"); };
     for (const auto& name : nu_estimator_names())

@@ -13,6 +13,30 @@ namespace nlrheo {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr std::size_t kMaxListedFailures = 20;
+// A parameter is not seen by the compared bins when a factor e in it moves the model by less than
+// this fraction of the data's own spread (|J_j| / spread, J in residual units per unit ln p).
+// Measured on the paper campaign (2026-12-22): every joint fit >= 0.06; of 80 single-profile
+// fits, 9 that drifted to where the model hardly depends on the parameter (A or nu -> 0 or
+// infinity) <= 1.4e-5, the next 3.2e-3. A parameter the model does not depend on at all gives 0
+// or the central differences' noise (~1e-7).
+constexpr double kUnseenParameter = 1e-4;
+
+// The spread of the compared bins about their weighted mean, in residual units (u / sigma),
+// summed over the profiles: what a column of the Jacobian is measured against.
+double compared_spread(const std::vector<ProfileModel>& models, const std::vector<ProfilePrediction>& preds) {
+  double sum = 0;
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    const calibration::ProfileData& d = models[i].data();
+    const auto sigma = [&](std::size_t k) { return d.u_err.empty() ? 1.0 : d.u_err[k]; };
+    double sw = 0, swu = 0;
+    for (std::size_t k = 0; k < d.u.size(); ++k)
+      if (preds[i].used[k]) sw += 1 / (sigma(k) * sigma(k)), swu += d.u[k] / (sigma(k) * sigma(k));
+    const double mean = swu / sw;
+    for (std::size_t k = 0; k < d.u.size(); ++k)
+      if (preds[i].used[k]) sum += std::pow((d.u[k] - mean) / sigma(k), 2);
+  }
+  return std::sqrt(sum);
+}
 }  // namespace
 
 NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& profiles, const Rheology& start,
@@ -204,6 +228,23 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
                             .Y_b = pred.Y_b,
                             .points = pred.points});
     res.predictions.push_back(std::move(pred));
+  }
+  // A parameter the compared bins do not see (docs/nu_estimators.md#whole-profile) would come back
+  // as if it were an estimate: its start (uniform stress with local walls, where the local solution
+  // holds for every nu), or wherever it drifted with an error larger than itself.
+  const double spread = compared_spread(models, res.predictions);
+  // (No Jacobian when the start itself failed: that fit is not converged already.)
+  for (Eigen::Index j = 0; j < lm.jacobian.cols(); ++j) {
+    const double seen = lm.jacobian.col(j).norm() / spread;
+    if (!(seen <= kUnseenParameter)) continue;  // NaN (failed solves) is reported as such
+    const std::string& name = res.names[static_cast<std::size_t>(j)];
+    res.converged = false;
+    const std::string why = fmt::format(
+        "{0} is not determined by these profiles: at {0} = {1:.4g} a factor e in it moves the model by "
+        "{2:.2g} of the data's spread (the model hardly depends on it there: {0} drifted to an extreme, "
+        "or the stress is uniform with local walls, where the local solution holds for every {0}); ",
+        name, res.values[j], seen);
+    res.message = why + res.message;
   }
   if (!excluded.empty()) res.message += fmt::format("; {} profiles excluded (see profiles)", excluded.size());
   for (auto& e : excluded) res.profiles.push_back(std::move(e));

@@ -144,6 +144,24 @@ TEST(NonlinearFit, RecoversNuNoiseFree) {
   EXPECT_EQ(r.profiles.size(), strong_set().size());
 }
 
+// Uniform pressure and local walls: the local solution holds for every nu (or A), so the compared
+// bins cannot tell it. The example set's profiles above yield are such (their lengths come from
+// walls at 1.0001 I_loc, which the forward model's local walls do not reproduce). The fit says the
+// parameter is not determined instead of returning its start; with buffers it is determined
+// (RecoversNuNoiseFree).
+TEST(NonlinearFit, ParameterTheProfilesDoNotSeeIsNotDetermined) {
+  std::vector<ProfileData> uniform;
+  for (double Y : {1.2, 1.4}) uniform.push_back(test::synthetic_profile(test::kFrictionalLaw, Y));
+  const auto r = fit_nonlinear(uniform, true_rheology(test::kFrictionalLaw), exact_options());
+  EXPECT_FALSE(r.converged) << r.message;
+  EXPECT_NE(r.message.find("nu is not determined by these profiles"), std::string::npos) << r.message;
+  const auto& law = test::kFrictionalLaw;
+  const auto g = fit_nonlinear(
+      uniform, ngf_rheology(NgfParams{std::sqrt(law.nu * law.mu_c), law.mu_c, law.b}), exact_options());
+  EXPECT_FALSE(g.converged) << g.message;
+  EXPECT_NE(g.message.find("A is not determined by these profiles"), std::string::npos) << g.message;
+}
+
 TEST(NonlinearFit, RecoversAllFourNoiseFree) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto& law = test::kFrictionalLaw;

@@ -47,6 +47,7 @@ nlrheo_test_suite(solver2d LINK nlrheo_app  # app: the outputs of `nlrheo solve`
 )
 nlrheo_test_suite(dem LINK nlrheo_dem
   SOURCES
+  test_checkpoint.cpp
   test_collision.cpp
   test_conservation.cpp
   test_friction.cpp

@@ -87,7 +87,8 @@ struct Reader {
     get(n);
     v.clear();
     if constexpr (std::is_same_v<T, std::string>) {
-      if (n > in.size() - pos) truncated();  // each string takes at least its 8-byte length
+      // Each string takes at least its 8-byte length: a corrupt count fails here, before resize.
+      if (n > (in.size() - pos) / sizeof(std::uint64_t)) truncated();
       v.resize(n);
       for (auto& s : v) get(s);
     } else {

@@ -229,14 +229,15 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
                             .points = pred.points});
     res.predictions.push_back(std::move(pred));
   }
-  // A parameter the compared bins do not see (docs/nu_estimators.md#whole-profile) would come back
+  // A parameter the compared bins do not see (docs/nu_estimators.md#whole_profile) would come back
   // as if it were an estimate: its start (uniform stress with local walls, where the local solution
   // holds for every nu), or wherever it drifted with an error larger than itself.
   const double spread = compared_spread(models, res.predictions);
   // (No Jacobian when the start itself failed: that fit is not converged already.)
   for (Eigen::Index j = 0; j < lm.jacobian.cols(); ++j) {
     const double seen = lm.jacobian.col(j).norm() / spread;
-    if (!(seen <= kUnseenParameter)) continue;  // NaN (failed solves) is reported as such
+    // NaN: failed solves (reported as such) or flat data (spread 0: nothing to compare with).
+    if (!(seen <= kUnseenParameter)) continue;
     const std::string& name = res.names[static_cast<std::size_t>(j)];
     res.converged = false;
     const std::string why = fmt::format(

@@ -20,23 +20,6 @@ constexpr std::size_t kMaxListedFailures = 20;
 // infinity) <= 1.4e-5, the next 3.2e-3. A parameter the model does not depend on at all gives 0
 // or the central differences' noise (~1e-7).
 constexpr double kUnseenParameter = 1e-4;
-
-// The spread of the compared bins about their weighted mean, in residual units (u / sigma),
-// summed over the profiles: what a column of the Jacobian is measured against.
-double compared_spread(const std::vector<ProfileModel>& models, const std::vector<ProfilePrediction>& preds) {
-  double sum = 0;
-  for (std::size_t i = 0; i < models.size(); ++i) {
-    const calibration::ProfileData& d = models[i].data();
-    const auto sigma = [&](std::size_t k) { return d.u_err.empty() ? 1.0 : d.u_err[k]; };
-    double sw = 0, swu = 0;
-    for (std::size_t k = 0; k < d.u.size(); ++k)
-      if (preds[i].used[k]) sw += 1 / (sigma(k) * sigma(k)), swu += d.u[k] / (sigma(k) * sigma(k));
-    const double mean = swu / sw;
-    for (std::size_t k = 0; k < d.u.size(); ++k)
-      if (preds[i].used[k]) sum += std::pow((d.u[k] - mean) / sigma(k), 2);
-  }
-  return std::sqrt(sum);
-}
 }  // namespace
 
 NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& profiles, const Rheology& start,
@@ -232,7 +215,9 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
   // A parameter the compared bins do not see (docs/nu_estimators.md#whole_profile) would come back
   // as if it were an estimate: its start (uniform stress with local walls, where the local solution
   // holds for every nu), or wherever it drifted with an error larger than itself.
-  const double spread = compared_spread(models, res.predictions);
+  double spread2 = 0;
+  for (const auto& m : models) spread2 += m.spread_squared();
+  const double spread = std::sqrt(spread2);
   // (No Jacobian when the start itself failed: that fit is not converged already.)
   for (Eigen::Index j = 0; j < lm.jacobian.cols(); ++j) {
     const double seen = lm.jacobian.col(j).norm() / spread;

@@ -100,6 +100,17 @@ ProfileModel::~ProfileModel() = default;
 ProfileModel::ProfileModel(ProfileModel&&) noexcept = default;
 ProfileModel& ProfileModel::operator=(ProfileModel&&) noexcept = default;
 
+double ProfileModel::spread_squared() const {
+  double sw = 0, swu = 0;
+  for (std::size_t k = 0; k < data_.u.size(); ++k)
+    if (used_[k]) sw += 1 / (sigma_[k] * sigma_[k]), swu += data_.u[k] / (sigma_[k] * sigma_[k]);
+  const double mean = swu / sw;
+  double sum = 0;
+  for (std::size_t k = 0; k < data_.u.size(); ++k)
+    if (used_[k]) sum += std::pow((data_.u[k] - mean) / sigma_[k], 2);
+  return sum;
+}
+
 Scene ProfileModel::scene_for(const Rheology& rheology) const {
   const auto& p = data_;
   Scene s;

@@ -3,34 +3,29 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <string>
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "job_helpers.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/dem/checkpoint.hpp"
+#include "nlrheo/io/output.hpp"
 
 namespace nlrheo::dem {
 namespace {
 
-namespace fs = std::filesystem;
+using testing::slurp;
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("nlrheo-checkpoint-" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d / name;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
-
-void write_bytes(const fs::path& p, const std::string& bytes) {
-  std::ofstream(p, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+// A scratch file, in a folder made afresh for this test process.
+std::filesystem::path scratch(const std::string& name) {
+  static const std::filesystem::path dir = [] {
+    const auto d = testing::fresh_dir("checkpoint_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(d);
+    return d;
+  }();
+  return dir / name;
 }
 
 // Three grains (one free, one per wall), every field set to a value of its own.
@@ -123,7 +118,7 @@ TEST(Checkpoint, ACutFileIsAnInputErrorWhereverItIsCut) {
   write_checkpoint(scratch("whole.bin"), sample());
   const std::string whole = slurp(scratch("whole.bin"));
   for (std::size_t n = 0; n < whole.size(); ++n) {
-    write_bytes(scratch("cut.bin"), whole.substr(0, n));
+    io::write_file_atomic(scratch("cut.bin"), whole.substr(0, n));
     EXPECT_THROW((void)read_checkpoint(scratch("cut.bin")), InputError) << "cut after " << n << " bytes";
   }
 }
@@ -144,7 +139,7 @@ TEST(Checkpoint, ACorruptCountIsAnInputError) {
                             std::uint64_t(whole.size()), std::uint64_t{1} << 62}) {
     std::string broken = whole;
     std::memcpy(broken.data() + at, &bad, sizeof bad);
-    write_bytes(scratch("broken.bin"), broken);
+    io::write_file_atomic(scratch("broken.bin"), broken);
     try {
       (void)read_checkpoint(scratch("broken.bin"));
       ADD_FAILURE() << "count " << bad << " accepted";

@@ -86,6 +86,9 @@ class ProfileModel {
   const ProfileModelOptions& options() const { return options_; }
   int used_points() const { return used_points_; }
   int grid_points() const { return n_; }
+  /// Sum over the compared bins of ((u - weighted mean of u) / sigma)^2: the data's own spread in
+  /// the units of the residuals, what a fit's Jacobian column is measured against.
+  double spread_squared() const;
   Scene scene_for(const Rheology& rheology) const;  ///< the shear-cell scene solved
 
  private:

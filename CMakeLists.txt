@@ -19,6 +19,19 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
+# ccache (Debian's, installed by scripts/setup.sh) as the compiler launcher when present: a clean
+# clone (CI builds twice: Release and the sanitizer build) then recompiles only what changed since
+# the cache, which lives outside the clone (ccache's default, ~/.cache/ccache).
+find_program(NLRHEO_CCACHE ccache)
+# CCACHE_BASEDIR and CCACHE_NOHASHDIR make the hashes independent of the clone's folder, so a clone
+# elsewhere hits the cache too.
+if(NLRHEO_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(nlrheo_launcher ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} CCACHE_NOHASHDIR=1
+                      ${NLRHEO_CCACHE})
+  set(CMAKE_C_COMPILER_LAUNCHER ${nlrheo_launcher})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${nlrheo_launcher})
+endif()
+
 include(CTest)
 find_package(PkgConfig REQUIRED)
 find_package(fmt REQUIRED)

@@ -5,7 +5,7 @@
 set -euo pipefail
 
 PKGS=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git ccache   # ccache: cheap rebuilds of a clean clone
   petsc-dev libsundials-dev libeigen3-dev       # numerics: SNES/DMDA, pseudo-time, dense algebra
   libtomlplusplus-dev libcli11-dev libfmt-dev nlohmann-json3-dev   # scenes, CLI, output
   libmuparser-dev                               # expressions in 2D scenes

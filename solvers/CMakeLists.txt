@@ -2,6 +2,9 @@
 add_library(nlrheo_solvers
   discretization1d.cpp
   discretization2d.cpp
+  flow2d_guess.cpp
+  flow2d_newton.cpp
+  flow2d_report.cpp
   newton1d.cpp
   newton2d.cpp
   newton2d_gradient.cpp

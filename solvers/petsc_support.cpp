@@ -104,9 +104,11 @@ PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf) {
 
 void throw_error(PetscErrorCode code, const char* call, const char* file, int line) {
   const char* text = nullptr;
-  PetscErrorMessage(code, &text, nullptr);
-  throw ExternalError(fmt::format("PETSc error {} ({}) in {} at {}:{}", static_cast<int>(code),
-                                  text ? text : "?", call, file, line));
+  char* specific = nullptr;  // the message of the error PETSc raised last (e.g. MUMPS's INFOG(1))
+  PetscErrorMessage(code, &text, &specific);
+  throw ExternalError(fmt::format("PETSc error {} ({}{}{}) in {} at {}:{}", static_cast<int>(code),
+                                  text ? text : "?", specific && *specific ? ": " : "",
+                                  specific ? specific : "", call, file, line));
 }
 
 void create_dmda_newton(MPI_Comm comm, DM da, const DmdaNewtonCallbacks& cb, PetscInt max_iterations,

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/version.hpp"
+#include "nlrheo/io/vtk.hpp"
 #include "nlrheo/solvers/solve2d.hpp"
 
 namespace nlrheo {
@@ -46,44 +47,12 @@ io::CsvTable field_table(const Solution2D& sol) {
 }
 
 std::string field_vtr(const Solution2D& sol) {
-  // VTK XML, raw appended binary (UInt64 byte count + little-endian Float64 data per array):
-  // compact and exact, read by ParaView and by VTK's vtkXMLRectilinearGridReader.
   const StressField2D& f = *sol.field;
-  struct Array {
-    std::string name;
-    const std::vector<double>* data;
-  };
-  const std::vector<double> zero{0.0};
-  std::vector<Array> points = {{"I", &sol.I}, {"gamma_dot", &sol.gamma_dot}, {"Y", &f.Y}, {"P", &f.P}};
+  std::vector<io::VtkArray> points = {{"I", &sol.I}, {"gamma_dot", &sol.gamma_dot}, {"Y", &f.Y}, {"P", &f.P}};
   if (!sol.u.empty()) points.push_back({"u", &sol.u});
   if (!sol.s.empty()) points.push_back({"log_I", &sol.s});
   if (!sol.g.empty()) points.push_back({"g", &sol.g});
-  const std::vector<Array> coords = {{"x", &f.x}, {"z", &f.z}, {"y0", &zero}};
-
-  std::string head, blob;
-  std::uint64_t offset = 0;
-  auto declare = [&](const Array& a) {
-    head +=
-        fmt::format("        <DataArray type=\"Float64\" Name=\"{}\" format=\"appended\" offset=\"{}\"/>\n",
-                    a.name, offset);
-    const std::uint64_t bytes = a.data->size() * sizeof(double);
-    blob.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
-    blob.append(reinterpret_cast<const char*>(a.data->data()), bytes);
-    offset += sizeof bytes + bytes;
-  };
-  const std::string extent = fmt::format("0 {} 0 {} 0 0", f.n_x - 1, f.n_z - 1);
-  head += "<?xml version=\"1.0\"?>\n";
-  head += "<!-- nlrheo 2D field: units d = rho = 1; VTK y is the scene's z -->\n";
-  head +=
-      "<VTKFile type=\"RectilinearGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
-      "header_type=\"UInt64\">\n";
-  head += fmt::format("  <RectilinearGrid WholeExtent=\"{}\">\n    <Piece Extent=\"{}\">\n", extent, extent);
-  head += "      <PointData Scalars=\"I\">\n";
-  for (const auto& a : points) declare(a);
-  head += "      </PointData>\n      <Coordinates>\n";
-  for (const auto& a : coords) declare(a);
-  head += "      </Coordinates>\n    </Piece>\n  </RectilinearGrid>\n  <AppendedData encoding=\"raw\">\n   _";
-  return head + blob + "\n  </AppendedData>\n</VTKFile>\n";
+  return io::rectilinear_vtr(f.x, f.z, points, "nlrheo 2D field: units d = rho = 1; VTK y is the scene's z");
 }
 
 nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolved, const Solution2D& sol) {

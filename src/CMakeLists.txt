@@ -12,6 +12,7 @@ set(PLOT_SCRIPTS  # looked up by file stem (io/plot.hpp)
   ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/calibration.py
   ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/dem_profiles.py
   ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/field.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/flow2d.py
   ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/predictions.py
   ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/profile.py
   ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/sweep.py)
@@ -28,7 +29,7 @@ nlrheo_embed_text(${EMBEDDED_SCENES} kDefaultScenes
 
 add_library(nlrheo_core
   core/param_reader.cpp
-  io/output.cpp
+  io/output.cpp io/vtk.cpp
   io/plot.cpp ${EMBEDDED_PLOTS}
   scene/default_scenes.cpp ${EMBEDDED_SCENES}
   rheology/friction_law.cpp
@@ -42,6 +43,7 @@ add_library(nlrheo_core
   scene/geometries/shear_cell.cpp
   scene/geometries/slab.cpp
   scene/scene2d.cpp
+  scene/flow2d.cpp
 )
 add_library(nlrheo::core ALIAS nlrheo_core)
 nlrheo_silence_gcc12_restrict(io/plot.cpp)  # run_plot's " " + shell_quote(a)

@@ -72,6 +72,36 @@ Solved2D solve2d_into(ParamReader& reader, const fs::path& out, bool plot,
   return r;
 }
 
+SolvedFlow solve_flow2d_into(ParamReader& reader, const fs::path& out, bool plot,
+                             std::vector<std::string>& warnings) {
+  SolvedFlow r(read_flow2d(reader));
+  reader.finish();
+  r.solution = solve_flow2d(r.scene);
+  const nlohmann::json summary = flow2d_summary(r.solution, reader.resolved());
+  const bool writer = output_rank();
+  const char* fields[] = {"field.vtr", "field.csv", "surface.csv", "field.png"};
+  if (!r.solution.converged) {
+    if (writer) {
+      io::ensure_directory(out);
+      for (const char* name : fields) fs::remove(out / name);
+      io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+    }
+    throw SolverError(fmt::format("{} (diagnostics in {})", r.solution.message, (out / "summary.json").string()));
+  }
+  if (!writer) return r;
+  io::ensure_directory(out);
+  io::write_file_atomic(out / "field.vtr", flow2d_vtr(r.solution));
+  io::write_file_atomic(out / "field.csv", flow2d_field_table(r.solution).to_text());
+  io::write_file_atomic(out / "surface.csv", flow2d_surface_table(r.solution).to_text());
+  io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+  if (plot) {
+    const auto p = io::run_plot("flow2d", {(out / "field.csv").string(), (out / "surface.csv").string(),
+                                           (out / "summary.json").string(), (out / "field.png").string()});
+    if (!p.ok) warnings.push_back(p.message);
+  }
+  return r;
+}
+
 nlohmann::json sweep_summary(const SweepResult& r, std::size_t values, const nlohmann::json& resolved_first) {
   int failed = 0, flowing = 0, stat = 0, transitions = 0;
   for (const auto& row : r.rows) {

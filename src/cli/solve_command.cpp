@@ -18,6 +18,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/default_scenes.hpp"
+#include "nlrheo/scene/flow2d.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/report.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
@@ -53,6 +54,34 @@ int run_solve2d(ParamReader& reader, const SolveArgs& a) {
   return kExitOk;
 }
 
+// `geometry = "split_bottom" | "channel"`: momentum balance with the non-local law (flow2d.hpp).
+int run_solve_flow(ParamReader& reader, const SolveArgs& a) {
+  std::vector<std::string> warnings;
+  const app::SolvedFlow solved = app::solve_flow2d_into(reader, a.out, !a.no_plot, warnings);
+  const FlowScene& scene = solved.scene;
+  const FlowSolution& sol = solved.solution;
+  if (!output_rank()) return kExitOk;
+  for (const auto& w : warnings) warn(w);
+  if (!a.quiet) {
+    std::cout << fmt::format("{}: {} ({}), {} x {} cells on {} rank(s), {:.3g} s\n", reader.source_name(),
+                             sol.converged ? "flowing" : "failed", sol.message, scene.n_x, scene.n_z, sol.ranks,
+                             sol.seconds);
+    const FlowBalance b = flow2d_balance(sol);
+    if (scene.polar) {
+      const ShearZone z = fit_shear_zone(sol);
+      if (z.fitted)
+        std::cout << fmt::format("  surface shear zone: r_c = {:.6g}, W = {:.4g} ({})\n", z.r_c, z.W, z.message);
+      std::cout << fmt::format("  torque: driven {:.6g}, resisting {:.6g}, balance error {:.1e}\n", b.driven,
+                               b.resisting, b.balance_error);
+    } else {
+      std::cout << fmt::format("  force: driving {:.6g} = base {:.6g} + sidewalls {:.6g} (balance error {:.1e})\n",
+                               b.driving, b.base, b.sidewalls, b.balance_error);
+    }
+    std::cout << fmt::format("  wrote {}\n", std::filesystem::path(a.out).string());
+  }
+  return kExitOk;
+}
+
 int run_solve(const SolveArgs& a) {
   ParamReader reader =
       a.scene.empty() ? ParamReader::from_string(embedded_scene("shear_cell_frictional"),
@@ -62,6 +91,8 @@ int run_solve(const SolveArgs& a) {
   // 2D fields have their own scene reader and outputs (field.vtr, field.csv, field.png).
   if (reader.has("scene.geometry") && reader.get_string("scene.geometry") == "field2d")
     return run_solve2d(reader, a);
+  if (reader.has("scene.geometry") && is_flow2d_geometry(reader.get_string("scene.geometry")))
+    return run_solve_flow(reader, a);
   const Scene scene = read_scene(reader);
   reader.finish();
 

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/solvers/flow2d.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 #include "nlrheo/solvers/solve2d.hpp"
 #include "nlrheo/solvers/sweep.hpp"
@@ -38,6 +39,24 @@ struct Solved2D {
 };
 Solved2D solve2d_into(ParamReader& reader, const std::filesystem::path& out, bool plot,
                       std::vector<std::string>& warnings);
+
+/// `nlrheo solve` of a coupled flow (`geometry = "split_bottom" | "channel"`, scene/flow2d.hpp):
+/// reads and finishes the scene, solves (collective), writes field.csv, surface.csv, field.vtr,
+/// summary.json and, with `plot`, field.png on the output rank. A failed solve writes summary.json
+/// only, removes stale field files, and throws SolverError.
+struct SolvedFlow {
+  FlowScene scene;
+  FlowSolution solution;  ///< its `scene` points at the member above, also after a move
+  explicit SolvedFlow(FlowScene s) : scene(std::move(s)) {}
+  SolvedFlow(SolvedFlow&& o) noexcept : scene(std::move(o.scene)), solution(std::move(o.solution)) {
+    solution.scene = &scene;
+  }
+  SolvedFlow(const SolvedFlow&) = delete;
+  SolvedFlow& operator=(const SolvedFlow&) = delete;
+  SolvedFlow& operator=(SolvedFlow&&) = delete;
+};
+SolvedFlow solve_flow2d_into(ParamReader& reader, const std::filesystem::path& out, bool plot,
+                             std::vector<std::string>& warnings);
 
 /// sweep.json's content: the row counts, solves, seconds, the divergence exponents and the
 /// resolved scene of the first value.

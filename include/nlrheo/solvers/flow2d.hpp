@@ -1,0 +1,95 @@
+#pragma once
+/// The coupled anti-plane solve (scene/flow2d.hpp for the equations and keys; docs/numerics.md
+/// #coupled-flows for the method):
+///
+///   Grid sequencing (coarse to fine, each level's guess the interpolated solution below it) of
+///   Newton (PETSc SNES, line search, on a DMDA with 3 unknowns per cell for the gradient law, v,
+///   ln I, ln mu, and 2 for NGF, v, ln g) with the exact Jacobian (forward-mode dual numbers over the 5-cell stencil) and a
+///   direct sparse solve (MUMPS) of each Newton system, from a built-in guess. When Newton does not
+///   converge from it: pseudo-transient continuation (the momentum and non-local rows relax in a
+///   pseudo-time whose step grows as the residual falls), then Newton again.
+///
+/// Everything is collective over PETSC_COMM_WORLD (`on_world = false`: this rank alone); the
+/// solution is gathered on every rank.
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "nlrheo/io/output.hpp"
+#include "nlrheo/scene/flow2d.hpp"
+
+namespace nlrheo {
+
+struct FlowSolution {
+  const FlowScene* scene = nullptr;
+  std::vector<double> unknowns;  ///< per cell: dof() values (index (j n_x + i) dof + field)
+  // Per cell, from the unknowns:
+  std::vector<double> v;          ///< omega (split bottom) or u (channel)
+  std::vector<double> I, mu, g;   ///< g: NGF's fluidity (empty for the gradient law)
+  std::vector<double> gamma_dot;  ///< |gamma_dot|
+  bool converged = false;
+  std::string method;  ///< "newton" or "pseudo_time+newton" (when a level needed it)
+  struct Level {
+    int n_x, n_z, newton_iterations, pseudo_time_steps;
+    bool converged;
+  };
+  std::vector<Level> levels;  ///< grid sequencing, coarsest first
+  std::string message;
+  int newton_iterations = 0, pseudo_time_steps = 0, residual_evaluations = 0;
+  double residual_norm = 0;  ///< max |R| at the end
+  int ranks = 1;
+  double seconds = 0;
+};
+
+/// Solves the scene (collective).
+FlowSolution solve_flow2d(const FlowScene& scene, bool on_world = true);
+
+/// The built-in initial guess (per cell, dof() values): an error-function band from the split
+/// point to the surface, or Bagnold's profile damped toward no-slip sidewalls.
+std::vector<double> flow2d_initial_guess(const FlowScene& scene);
+
+/// A full guess from the velocity variable alone (per cell): ln I (or ln g) from the discrete
+/// shear rate, mu from the local law and, for the gradient law, from its non-local row.
+std::vector<double> flow2d_guess_from_velocity(const FlowScene& scene, const std::vector<double>& velocity_variable);
+
+/// The unknowns `coarse_unknowns` of `coarse` interpolated onto the grid of `fine` (the same
+/// scene on another grid): the next level's guess in grid sequencing.
+std::vector<double> flow2d_prolong(const FlowScene& coarse, const std::vector<double>& coarse_unknowns,
+                                   const FlowScene& fine);
+
+/// The discrete residual of `unknowns` (every row; tests and diagnostics).
+std::vector<double> flow2d_residual(const FlowScene& scene, const std::vector<double>& unknowns);
+/// Its exact Jacobian as a dense row-major matrix (small grids only: tests of the Jacobian).
+std::vector<double> flow2d_jacobian(const FlowScene& scene, const std::vector<double>& unknowns);
+
+/// Wall loads from the solution's own face stresses (the discrete balance is conservative, so
+/// they balance to the solver's tolerance).
+struct FlowBalance {
+  // split bottom: torques 2 pi sum r^2 tau . n on the walls, on the material
+  double driven = 0, resisting = 0;
+  // channel (whole width, per unit length down the slope): forces on the material
+  double driving = 0, base = 0, sidewalls = 0;
+  double balance_error = 0;  ///< (driving - resisting) / driving
+};
+FlowBalance flow2d_balance(const FlowSolution& sol);
+
+/// The surface profile and its error-function fit omega/Omega = (1 - erf((r - r_c)/W))/2.
+struct ShearZone {
+  double r_c = 0, W = 0, r_c_error = 0, W_error = 0;
+  bool fitted = false;
+  std::string message;
+};
+ShearZone fit_shear_zone(const FlowSolution& sol);
+
+/// Columns r|y, z, omega|u, I, mu, P [, g]; one row per cell, x fastest.
+io::CsvTable flow2d_field_table(const FlowSolution& sol);
+/// r, omega_over_Omega (split bottom) or y, u (channel), along the surface row of cells.
+io::CsvTable flow2d_surface_table(const FlowSolution& sol);
+/// VTK XML RectilinearGrid of the cell centres with the fields of field.csv.
+std::string flow2d_vtr(const FlowSolution& sol);
+/// status, solver diagnostics, shear_zone and torque, or flux, u_surface_centre and force; the
+/// resolved scene, version and git revision.
+nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& resolved);
+
+}  // namespace nlrheo

@@ -1,0 +1,230 @@
+// The coupled anti-plane flows (scene/flow2d.hpp): the exact Jacobian, the reduction of a wide
+// channel to the 1D incline, the discrete balance and mesh convergence, both models.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/scene/flow2d.hpp"
+#include "nlrheo/solvers/flow2d.hpp"
+#include "scene2d_helpers.hpp"
+
+namespace nlrheo {
+namespace {
+
+FlowScene flow_from(const std::string& toml) {
+  ParamReader p = ParamReader::from_string(toml, "<test>");
+  FlowScene s = read_flow2d(p);
+  p.finish();
+  return s;
+}
+
+const char* kGradientLaw = R"(
+[rheology]
+law = "power"
+mu_c = 0.267
+b = 1.148
+alpha = 1.0
+nu = 8.08
+)";
+// The gradient law that matches the NGF glass beads below near yield (mu_c = mu_s, nu = A^2/mu_s,
+// b the same slope): the issue's comparison in the split-bottom cell.
+const char* kGradientGlassBeads = R"(
+[rheology]
+law = "power"
+mu_c = 0.3819
+b = 0.9377
+alpha = 1.0
+nu = 0.60330
+)";
+const char* kNgfLaw = R"(
+[rheology]
+model = "ngf"
+A = 0.48
+mu_s = 0.3819
+b = 0.9377
+)";
+
+std::string channel(const std::string& law, double theta, double W, double h, int n_y, int n_z,
+                    const std::string& extra = "") {
+  return fmt::format("[scene]\ngeometry = \"channel\"\n{}\n[channel]\ntheta = {}\nW = {}\nh = {}\n{}\n"
+                     "[grid]\nn_y = {}\nn_z = {}\n",
+                     law, theta, W, h, extra, n_y, n_z);
+}
+
+std::string split_bottom(const std::string& law, double R_s, double R, double H, int n_r, int n_z,
+                         const std::string& extra = "") {
+  return fmt::format("[scene]\ngeometry = \"split_bottom\"\n{}\n[split_bottom]\nR_s = {}\nR = {}\nH = {}\n"
+                     "Omega = 0.01\n{}\n[grid]\nn_r = {}\nn_z = {}\n",
+                     law, R_s, R, H, extra, n_r, n_z);
+}
+
+}  // namespace
+}  // namespace nlrheo
+
+namespace nlrheo {
+namespace {
+// The exact Jacobian against central differences at a perturbed guess, every row and column.
+void check_jacobian(const FlowScene& s) {
+  std::vector<double> x = flow2d_initial_guess(s);
+  for (std::size_t k = 0; k < x.size(); ++k) x[k] += 0.05 * std::sin(1.7 * k);  // away from the guess' symmetries
+  const std::vector<double> J = flow2d_jacobian(s, x);
+  const std::size_t n = x.size();
+  double worst = 0;
+  std::size_t wr = 0, wc = 0;
+  for (std::size_t c = 0; c < n; ++c) {
+    const double h = 1e-6 * std::max(1.0, std::fabs(x[c]));
+    std::vector<double> xp = x, xm = x;
+    xp[c] += h, xm[c] -= h;
+    const auto Rp = flow2d_residual(s, xp), Rm = flow2d_residual(s, xm);
+    for (std::size_t r = 0; r < n; ++r) {
+      const double fd = (Rp[r] - Rm[r]) / (2 * h);
+      const double err = std::fabs(fd - J[r * n + c]) / (1e-6 + std::fabs(fd));
+      if (err > worst) worst = err, wr = r, wc = c;
+    }
+  }
+  EXPECT_LT(worst, 1e-5) << "row " << wr << " (field " << wr % s.dof() << ") col " << wc << " (field "
+                         << wc % s.dof() << "): J = " << J[wr * n + wc];
+}
+
+TEST(Flow2D, JacobianMatchesFiniteDifferences) {
+  for (const char* law : {kGradientLaw, kNgfLaw}) {
+    SCOPED_TRACE(law);
+    check_jacobian(flow_from(channel(law, 24, 8, 4, 6, 4, "sidewalls = \"friction\"\nmu_w = 0.2\n")));
+    check_jacobian(flow_from(channel(law, 24, 8, 4, 6, 4, "[boundary.base]\ntype = \"local\"\n")));
+    check_jacobian(flow_from(split_bottom(law, 4, 6, 3, 6, 4, "R_i = 1\n")));
+  }
+}
+}  // namespace
+}  // namespace nlrheo
+
+namespace nlrheo {
+namespace {
+
+// The largest relative discrete momentum imbalance a converged solve may leave: the scheme is
+// conservative (every face stress enters its two cells with opposite signs), so the wall loads
+// balance the driving to the solver's tolerance, not to the discretisation's order.
+constexpr double kBalanceTolerance = 1e-9;
+
+FlowSolution solve_converged(const FlowScene& s) {
+  FlowSolution sol = solve_flow2d(s, false);
+  EXPECT_TRUE(sol.converged) << sol.message;
+  return sol;
+}
+
+// The 1D incline of the same law, angle, depth and base condition (free surface), on a fine
+// node grid: u(z) interpolated at the 2D cell centres.
+std::vector<double> incline_1d(const std::string& law, bool ngf, double theta, double h, const std::vector<double>& z,
+                               bool no_flow_base) {
+  const std::string base = no_flow_base ? fmt::format("type = \"dirichlet\"\n{} = 0.0", ngf ? "g" : "I") : "type = \"neumann\"";
+  const auto r = test2d::solve1d_from(fmt::format(
+      "[scene]\ngeometry = \"incline\"\n{}\n[incline]\nh = {}\ntheta = {}\nphi = 0.6\n[boundary.bottom]\n"
+      "{}\n[boundary.top]\ntype = \"neumann\"\n[grid]\nn = 4001\n[solver]\nscheme = \"compact4\"\n",
+      law, h, theta, base));
+  EXPECT_EQ(r.sol.status, FlowStatus::Flowing) << r.sol.message;
+  const std::vector<double>& zn = r.sol.field.z;
+  std::vector<double> u(z.size());
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    const auto it = std::upper_bound(zn.begin(), zn.end(), z[k]);
+    const std::size_t b = std::clamp<std::size_t>(it - zn.begin(), 1, zn.size() - 1), a = b - 1;
+    const double w = (z[k] - zn[a]) / (zn[b] - zn[a]);
+    u[k] = (1 - w) * r.sol.u[a] + w * r.sol.u[b];
+  }
+  return u;
+}
+
+// A channel 40 times wider than deep has the 1D incline's u(z) at its centre, for both models.
+// Measured (docs/numerics.md#coupled-flows): the difference falls at first order with the cell
+// size, set by the top cells, where P -> 0 (the bulk scheme is second order); with the default
+// neumann walls 4.2 % (gradient) and 6.9 % (NGF) of the surface speed at 20 cells over h, 2.1 %
+// and 2.4 % at 40, 1.0 % and 0.7 % at 80. A no-flow base (I or g = 0, as the 1D incline) adds a
+// first-order layer there: 16 % and 7 % at 20 cells, 8.7 % and 2.8 % at 40.
+struct ReductionCase {
+  const char* law;
+  bool ngf;
+  double theta;
+  bool no_flow_base;
+  double max_error_coarse;  ///< at 20 cells over h, relative to the surface speed
+};
+
+void expect_incline_reduction(const ReductionCase& c) {
+  const double h = 10;
+  double error[2];
+  for (int level = 0; level < 2; ++level) {
+    const int n_z = 20 << level;
+    std::string walls = "sidewalls = \"friction\"\nmu_w = 1e-4\n";  // the sidewalls carry 1e-5 of the weight
+    if (c.no_flow_base) walls += std::string("[boundary.base]\ntype = \"dirichlet\"\n") + (c.ngf ? "g" : "I") + " = 0\n";
+    const FlowScene s = flow_from(channel(c.law, c.theta, 40 * h, h, 200, n_z, walls));
+    const FlowSolution sol = solve_converged(s);
+    const std::vector<double> u1 = incline_1d(c.law, c.ngf, c.theta, h, s.z, c.no_flow_base);
+    error[level] = 0;
+    for (int j = 0; j < s.n_z; ++j)
+      error[level] = std::max(error[level], std::fabs(sol.v[s.index(s.n_x - 1, j)] - u1[j]) / u1.back());
+    EXPECT_LT(std::fabs(flow2d_balance(sol).balance_error), kBalanceTolerance);
+  }
+  EXPECT_LT(error[0], c.max_error_coarse);
+  EXPECT_GT(std::log2(error[0] / error[1]), 0.9) << "errors " << error[0] << ", " << error[1];
+}
+
+TEST(Flow2D, WideChannelCentreIsTheInclineProfile) {
+  expect_incline_reduction({kGradientLaw, false, 20.0, false, 0.05});
+  expect_incline_reduction({kNgfLaw, true, 24.0, false, 0.08});
+}
+
+TEST(Flow2D, WideChannelOnANoFlowBase) {
+  expect_incline_reduction({kGradientLaw, false, 20.0, true, 0.2});
+  expect_incline_reduction({kNgfLaw, true, 24.0, true, 0.1});
+}
+
+// The split-bottom cell under NGF: a shear zone at the surface inside the split radius (the band
+// leans inward as it rises), torques that balance, and r_c, W that converge with the grid.
+TEST(Flow2D, SplitBottomShearZoneConverges) {
+  double r_c[3], W[3];
+  for (int level = 0; level < 3; ++level) {
+    const FlowScene s = flow_from(split_bottom(kNgfLaw, 20, 30, 8, 28 << level, 8 << level, "R_i = 2\n"));
+    const FlowSolution sol = solve_converged(s);
+    const ShearZone z = fit_shear_zone(sol);
+    ASSERT_TRUE(z.fitted) << z.message;
+    r_c[level] = z.r_c, W[level] = z.W;
+    EXPECT_LT(z.r_c, 20.0);
+    EXPECT_GT(z.r_c, 15.0);
+    EXPECT_GT(z.W, 0.5);
+    EXPECT_LT(std::fabs(flow2d_balance(sol).balance_error), kBalanceTolerance);
+  }
+  // Successive differences shrink (measured: docs/numerics.md#coupled-flows).
+  EXPECT_LT(std::fabs(r_c[1] - r_c[2]), 0.05) << r_c[0] << " " << r_c[1] << " " << r_c[2];
+  EXPECT_LT(std::fabs(W[1] - W[2]), std::fabs(W[0] - W[1])) << W[0] << " " << W[1] << " " << W[2];
+}
+
+// The gradient law with NGF's glass-bead parameters mapped near yield: the same cell solves and
+// balances, and its shear zone sits where NGF's does to within the zone's width.
+TEST(Flow2D, SplitBottomGradientLawBesideNgf) {
+  ShearZone zone[2];
+  for (int k = 0; k < 2; ++k) {
+    const FlowScene s = flow_from(split_bottom(k == 0 ? kNgfLaw : kGradientGlassBeads, 20, 30, 8, 56, 16, "R_i = 2\n"));
+    const FlowSolution sol = solve_converged(s);
+    zone[k] = fit_shear_zone(sol);
+    ASSERT_TRUE(zone[k].fitted) << zone[k].message;
+    EXPECT_LT(std::fabs(flow2d_balance(sol).balance_error), kBalanceTolerance);
+  }
+  EXPECT_LT(std::fabs(zone[0].r_c - zone[1].r_c), zone[0].W) << zone[0].r_c << " vs " << zone[1].r_c;
+  std::printf("split bottom 56 x 16: NGF r_c %.4f W %.4f, gradient r_c %.4f W %.4f\n", zone[0].r_c, zone[0].W,
+              zone[1].r_c, zone[1].W);
+}
+
+// No-slip channel under NGF: the sidewalls carry part of the weight, and the balance holds.
+TEST(Flow2D, NoSlipChannelBalances) {
+  const FlowScene s = flow_from(channel(kNgfLaw, 24, 20, 10, 40, 20));
+  const FlowSolution sol = solve_converged(s);
+  const FlowBalance b = flow2d_balance(sol);
+  EXPECT_GT(b.sidewalls, 0.05 * b.driving);
+  EXPECT_LT(std::fabs(b.balance_error), kBalanceTolerance);
+}
+
+}  // namespace
+}  // namespace nlrheo

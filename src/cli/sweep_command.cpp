@@ -58,7 +58,7 @@ int run_sweep_command(const SweepArgs& a) {
   auto read_at = [&](double v) {
     ParamReader r = ParamReader::from_string(text, source);
     for (const auto& s : a.sets) r.apply_override(s);
-    r.apply_override(fmt::format("{}={:.17g}", a.param, v));
+    r.apply_override(fmt::format("{}={:.17g}", a.param, v), "--param");
     Scene scene = read_scene(r);
     r.finish();
     if (resolved.is_null()) resolved = r.resolved();

@@ -1,6 +1,7 @@
 #include "nlrheo/core/param_reader.hpp"
 
 #include <cmath>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -14,8 +15,8 @@ namespace nlrheo {
 struct ParamReader::Impl {
   toml::table root;
   std::string source;
-  std::set<std::string, std::less<>> read;        // keys consumed by the model builders
-  std::set<std::string, std::less<>> overridden;  // keys set with --set
+  std::set<std::string, std::less<>> read;                     // keys consumed by the model builders
+  std::map<std::string, std::string, std::less<>> overridden;  // key -> origin ("--set", "--param")
   nlohmann::json resolved = nlohmann::json::object();
 
   const toml::node* find(std::string_view key) const { return root.at_path(key).node(); }
@@ -69,10 +70,10 @@ ParamReader ParamReader::from_string(std::string_view text, std::string source_n
   return r;
 }
 
-void ParamReader::apply_override(std::string_view assignment) {
+void ParamReader::apply_override(std::string_view assignment, std::string_view origin) {
   const auto eq = assignment.find('=');
   if (eq == std::string_view::npos || eq == 0)
-    throw InputError(fmt::format("--set '{}': must have the form section.key=value", assignment));
+    throw InputError(fmt::format("{} '{}': must have the form section.key=value", origin, assignment));
   std::string key(assignment.substr(0, eq));
   std::string value(assignment.substr(eq + 1));
   while (!key.empty() && key.back() == ' ') key.pop_back();
@@ -90,7 +91,7 @@ void ParamReader::apply_override(std::string_view assignment) {
   while (true) {
     const auto dot = rest.find('.');
     const std::string part(rest.substr(0, dot));
-    if (part.empty()) throw InputError(fmt::format("--set '{}': empty key component", assignment));
+    if (part.empty()) throw InputError(fmt::format("{} '{}': empty key component", origin, assignment));
     if (dot == std::string_view::npos) {
       table->insert_or_assign(part, *parsed.get("v"));
       break;
@@ -101,11 +102,11 @@ void ParamReader::apply_override(std::string_view assignment) {
       child = table->get(part);
     }
     if (!child->is_table())
-      throw InputError(fmt::format("--set '{}': '{}' is a value, not a section", assignment, part));
+      throw InputError(fmt::format("{} '{}': '{}' is a value, not a section", origin, assignment, part));
     table = child->as_table();
     rest.remove_prefix(dot + 1);
   }
-  impl_->overridden.insert(key);
+  impl_->overridden.insert_or_assign(std::move(key), std::string(origin));
 }
 
 bool ParamReader::has(std::string_view key) const { return impl_->find(key) != nullptr; }
@@ -306,6 +307,12 @@ void ParamReader::finish() const {
     if (d < best_d) best_d = d, best = k;
   }
   std::string hint = best.empty() ? "" : fmt::format("; did you mean '{}'?", best);
+  // A file's key is located compiler-style ("scene.toml:12: ..."); an override's message starts
+  // with what is wrong, its origin in brackets (an override is not a place: "--set: unknown key"
+  // read as if --set itself were unknown, issue 28).
+  if (const auto o = impl_->overridden.find(*unused); o != impl_->overridden.end())
+    throw InputError(
+        fmt::format("unknown key '{}' (given by {}; not used by this scene){}", *unused, o->second, hint));
   throw InputError(
       fmt::format("{}: unknown key '{}' (not used by this scene){}", where(*unused), *unused, hint));
 }
@@ -313,7 +320,7 @@ void ParamReader::finish() const {
 const nlohmann::json& ParamReader::resolved() const { return impl_->resolved; }
 
 std::string ParamReader::where(std::string_view key) const {
-  if (impl_->overridden.contains(key)) return "--set";
+  if (const auto o = impl_->overridden.find(key); o != impl_->overridden.end()) return o->second;
   const toml::node* n = impl_->find(key);
   if (n == nullptr) return impl_->source;
   return fmt::format("{}:{}", impl_->source, n->source().begin.line);

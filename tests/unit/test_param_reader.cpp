@@ -33,6 +33,24 @@ TEST(ParamReader, MisspeltKeyNamesFileLineAndNearestKey) {
   EXPECT_NE(e.find("did you mean 'grid.n'"), std::string::npos) << e;
 }
 
+// An override is not a place: its unknown key is said first, its origin in brackets (issue 28:
+// "--set: unknown key" read as if --set were the unknown thing), and --param is named as such.
+TEST(ParamReader, MisspeltOverrideStartsWithTheProblemAndNamesItsOrigin) {
+  const auto e = error_of(kGood, {"cell.Yb=0.8"});
+  EXPECT_EQ(e.rfind("unknown key 'cell.Yb' (given by --set", 0), 0u) << e;
+  EXPECT_NE(e.find("did you mean 'cell.Y_b'"), std::string::npos) << e;
+  ParamReader p = ParamReader::from_string(kGood, "scene.toml");
+  p.apply_override("cell.Yb=0.8", "--param");
+  read_scene(p);
+  try {
+    p.finish();
+    ADD_FAILURE() << "cell.Yb accepted";
+  } catch (const InputError& x) {
+    EXPECT_EQ(std::string(x.what()).rfind("unknown key 'cell.Yb' (given by --param", 0), 0u) << x.what();
+  }
+  EXPECT_EQ(p.where("cell.Yb"), "--param");
+}
+
 TEST(ParamReader, RuleViolationsNameKeyValueAndRule) {
   EXPECT_NE(error_of("[rheology]\nmu_c=0.267\nb=1.148\nalpha=-1\nnu=8\n[cell]\nY_b=0.9\nP_w=0.6\n")
                 .find("rheology.alpha = -1: must be > 0"),

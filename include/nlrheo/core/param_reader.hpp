@@ -49,7 +49,8 @@ class ParamReader {
 
   /// `section.key=value`: the value is parsed as a TOML value (number, bool, "string", array);
   /// a bare word that is not a TOML value is taken as a string. Creates the key if absent.
-  void apply_override(std::string_view assignment);
+  /// `origin` is how the user gave it ("--set", "--param"): messages about the key name it.
+  void apply_override(std::string_view assignment, std::string_view origin = "--set");
 
   bool has(std::string_view key) const;
 
@@ -88,7 +89,7 @@ class ParamReader {
 
   /// Every key read, with the value used, as nested JSON.
   const nlohmann::json& resolved() const;
-  /// "file:line" of a key, or "--set" / "default".
+  /// "file:line" of a key, or its override's origin ("--set", "--param"), or the source name.
   std::string where(std::string_view key) const;
   const std::string& source_name() const;
 

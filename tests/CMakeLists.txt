@@ -75,6 +75,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   SOURCES
   test_absurd_values.cpp
   test_calibrate_cli.cpp
+  test_calibrate_defaults.cpp
   test_cli.cpp
   test_dem_incline_cli.cpp
   test_fuzz_scenes.cpp

@@ -159,9 +159,11 @@ def sweep(scene, param, values, progress=None):
 
 
 def calibrate(inputs, out=None, *, alpha=None, mu_only=False, all_flowing=False, include_degenerate=False,
-              rheology=None, wall_exclusion=1.0, nonlinear_fit="nu", nu_estimator="auto", plot=False):
+              rheology=None, wall_exclusion=1.0, nonlinear_fit=None, nu_estimator="auto", plot=False):
     """`nlrheo calibrate`: mu(I) and nu from DEM run folders or profile files; the calibration.json
-    dict. With ``out`` the calibration folder is written as the command line writes it."""
+    dict. With ``out`` the calibration folder is written as the command line writes it.
+    ``nonlinear_fit``: "all" (the default; "nu" with ``rheology``) or "nu", as --nonlinear-fit.
+    calibration.json's warnings are issued as UserWarning, as the command line prints them."""
     return json.loads(_core.calibrate([str(p) for p in inputs], None if out is None else str(out), alpha, mu_only,
                                       all_flowing, include_degenerate, None if rheology is None else str(rheology),
                                       wall_exclusion, nonlinear_fit, nu_estimator, plot))

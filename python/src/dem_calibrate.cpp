@@ -88,7 +88,8 @@ struct CalibrateArgs {
   bool mu_only = false, all_flowing = false, include_degenerate = false, plot = false;
   std::optional<fs::path> rheology;
   double wall_exclusion = 1.0;
-  std::string nonlinear_fit = "nu", nu_estimator = "auto";
+  std::optional<std::string> nonlinear_fit;  ///< none: all, or nu with a given law (as the command line)
+  std::string nu_estimator = "auto";
 };
 
 // The keyword of calibrate() that sets each option, for CalibrationOptions::validate's messages.
@@ -106,16 +107,16 @@ std::string keyword(CalibrationKey key) {
 
 std::string calibrate(const CalibrateArgs& a) {
   CalibrationOptions o;
-  if (a.nonlinear_fit != "nu" && a.nonlinear_fit != "all")
-    throw InputError(fmt::format("nonlinear_fit = {}: must be \"nu\" or \"all\"", a.nonlinear_fit));
+  const std::string nonlinear_fit = a.nonlinear_fit.value_or(a.rheology ? "nu" : "all");
+  if (nonlinear_fit != "nu" && nonlinear_fit != "all")
+    throw InputError(fmt::format("nonlinear_fit = {}: must be \"nu\" or \"all\"", nonlinear_fit));
   o.steps.fixed_alpha = a.alpha;
   o.mu_only = a.mu_only;
   o.nonlinear = !a.mu_only;
   o.bulk_creep = !a.mu_only;
   o.steps.all_flowing = a.all_flowing;
   o.steps.include_degenerate = a.include_degenerate;
-  o.nonlinear_parameters =
-      a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
+  o.nonlinear_parameters = nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   o.wall_exclusion = a.wall_exclusion;
   o.nu_estimator = a.nu_estimator;
   if (a.rheology) {
@@ -137,6 +138,9 @@ std::string calibrate(const CalibrateArgs& a) {
     c = run_calibration(std::move(profiles), o);
   }
   if (a.out) (void)write_calibration(*a.out, c, a.plot);
+  // What `nlrheo calibrate` prints as warning lines (a fit not determined, a biased point ...).
+  for (const auto& w : c.json["warnings"])
+    if (PyErr_WarnEx(PyExc_UserWarning, w.get<std::string>().c_str(), 1) != 0) throw py::error_already_set();
   return c.json.dump();
 }
 
@@ -150,15 +154,15 @@ void bind_dem_and_calibrate(py::module_& m) {
       "calibrate",
       [](std::vector<fs::path> inputs, std::optional<fs::path> out, std::optional<double> alpha, bool mu_only,
          bool all_flowing, bool include_degenerate, std::optional<fs::path> rheology, double wall_exclusion,
-         std::string nonlinear_fit, std::string nu_estimator, bool plot) {
+         std::optional<std::string> nonlinear_fit, std::string nu_estimator, bool plot) {
         return calibrate(CalibrateArgs{std::move(inputs), std::move(out), alpha, mu_only, all_flowing,
                                        include_degenerate, plot, std::move(rheology), wall_exclusion,
                                        std::move(nonlinear_fit), std::move(nu_estimator)});
       },
       py::arg("inputs"), py::arg("out") = py::none(), py::arg("alpha") = py::none(),
       py::arg("mu_only") = false, py::arg("all_flowing") = false, py::arg("include_degenerate") = false,
-      py::arg("rheology") = py::none(), py::arg("wall_exclusion") = 1.0, py::arg("nonlinear_fit") = "nu",
-      py::arg("nu_estimator") = "auto", py::arg("plot") = false);
+      py::arg("rheology") = py::none(), py::arg("wall_exclusion") = 1.0,
+      py::arg("nonlinear_fit") = py::none(), py::arg("nu_estimator") = "auto", py::arg("plot") = false);
 }
 
 }  // namespace nlrheo::python

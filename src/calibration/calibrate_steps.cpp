@@ -7,6 +7,7 @@
 #include <limits>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "nlrheo/calibration/rate_windows.hpp"
 #include "nlrheo/core/error.hpp"
@@ -351,6 +352,23 @@ void fit_mu_law(StepsResult& res, const std::vector<bool>& has_errors, const Ste
   for (std::size_t k : set) pr[k].in_mu_fit = true;
 }
 
+// After the flags: whether the fitted mu(I) law is determined by its points and whether it
+// rests on a biased one (StepsResult::mu_fit_not_determined, mu_fit_biased_points). The
+// warnings are worded by the caller, who knows whether a later fit replaced this law
+// (mu_fit_warnings).
+void assess_mu_fit(StepsResult& res, const StepsOptions& options) {
+  std::size_t points = 0;
+  for (const auto& p : res.profiles) {
+    points += p.in_mu_fit;
+    if (p.in_mu_fit && p.nonlinear) res.mu_fit_biased_points.push_back(p.source);
+  }
+  const int n_free = options.fixed_alpha ? 2 : 3;
+  if (res.mu_fit.dof <= 1)
+    res.mu_fit_not_determined = fmt::format(
+        "{} parameters on {} points (dof {}): {} to estimate errors from or to test the law's shape", n_free,
+        points, res.mu_fit.dof, res.mu_fit.dof == 1 ? "one residual" : "no residual");
+}
+
 }  // namespace
 
 StepsResult calibrate(const std::vector<ProfileData>& profiles, const StepsOptions& options) {
@@ -360,9 +378,33 @@ StepsResult calibrate(const std::vector<ProfileData>& profiles, const StepsOptio
     res.profiles.push_back(measure_profile(p));
     has_errors.push_back(!p.u_err.empty() || res.profiles.back().mu_err > 0);
   }
-  if (options.given_law) take_given_law(res, options);
-  else fit_mu_law(res, has_errors, options);
-  return finish_calibration(std::move(res), has_errors, options);
+  if (options.given_law) {
+    take_given_law(res, options);
+    return finish_calibration(std::move(res), has_errors, options);
+  }
+  fit_mu_law(res, has_errors, options);
+  res = finish_calibration(std::move(res), has_errors, options);
+  assess_mu_fit(res, options);
+  return res;
+}
+
+std::vector<std::string> mu_fit_warnings(const StepsResult& r, bool replaced) {
+  std::vector<std::string> out;
+  // Loud on purpose: a law from too few or biased points looks as converged as any other.
+  const std::string fate = replaced ? "the top level is the whole-profile fit's, which does not rest on it"
+                                    : "--nonlinear-fit all fits the law to the whole profiles instead";
+  if (!r.mu_fit_not_determined.empty())
+    out.push_back(fmt::format("mu(I) fit from the sinh fits not determined: {}; its errors are withheld ({})",
+                              r.mu_fit_not_determined, fate));
+  if (!r.mu_fit_biased_points.empty()) {
+    std::size_t points = 0;
+    for (const auto& p : r.profiles) points += p.in_mu_fit;
+    out.push_back(fmt::format(
+        "mu(I) fit from the sinh fits rests on {} of {} points flagged 'nonlinear' ({}): their rate carries "
+        "the buffers' forcing, a bias its errors do not contain ({})",
+        r.mu_fit_biased_points.size(), points, fmt::join(r.mu_fit_biased_points, ", "), fate));
+  }
+  return out;
 }
 
 }  // namespace nlrheo::calibration

@@ -40,6 +40,15 @@ nlohmann::json calibration_json(const StepsResult& r, const StepsOptions& option
   if (options.given_law)  // the law is data here, not a result
     for (const char* k : {"mu_c", "b", "alpha"})
       j[k]["method"] = "given", j[k]["source"] = options.given_law_source;
+  // An undetermined fit's formal errors are tight and meaningless: withheld, the reason in words
+  // (the formal value kept beside it for whoever wants it).
+  if (!r.mu_fit_not_determined.empty())
+    for (const char* k : {"mu_c", "b", "alpha"}) {
+      if (k == std::string("alpha") && options.fixed_alpha) continue;
+      j[k]["error_formal"] = j[k]["error"];
+      j[k]["error"] = nullptr;
+      j[k]["not_determined"] = "mu(I) fit: " + r.mu_fit_not_determined;
+    }
   j["nu"] = estimate(r.nu);
   j["nu"]["method"] = "linear";
   j["nu_linear"] = {{"value", r.nu.value},
@@ -90,6 +99,10 @@ nlohmann::json calibration_json(const StepsResult& r, const StepsOptions& option
         {"mu_c_alpha", r.mu_fit.correlation_mu_c_alpha},
         {"b_alpha", r.mu_fit.correlation_b_alpha}}},
       {"condition_number", r.mu_fit.condition_number},
+      {"determined", r.mu_fit_not_determined.empty()},
+      {"why_not_determined",
+       r.mu_fit_not_determined.empty() ? nlohmann::json() : nlohmann::json(r.mu_fit_not_determined)},
+      {"biased_points", r.mu_fit_biased_points},
       {"message", r.mu_fit.message},
       {"selection", options.given_law     ? "none: mu(I) given (" + options.given_law_source + ")"
                     : options.all_flowing ? "every usable profile (all_flowing)"
@@ -146,14 +159,17 @@ nlohmann::json calibration_json(const StepsResult& r, const StepsOptions& option
 
 std::string rheology_toml(const nlohmann::json& c) {
   auto value = [&](const char* k) { return c.at(k).at("value").get<double>(); };
-  auto error = [&](const char* k) { return c.at(k).at("error").get<double>(); };
+  auto error = [&](const char* k) {
+    const auto& e = c.at(k).at("error");
+    return e.is_number() ? fmt::format("{:.3g}", e.get<double>()) : std::string("not determined");
+  };
   auto method = [&](const char* k) {
     return c.at(k).contains("method") ? c.at(k).at("method").get<std::string>()
                                       : std::string("local mu(I) fit");
   };
   return fmt::format(
       "# nlrheo calibrate {} ({}): paste into a scene, or pass each key with --set rheology.KEY=VALUE\n"
-      "# errors (1 sigma): mu_c {:.3g}, b {:.3g}, alpha {:.3g}, nu {:.3g}\n"
+      "# errors (1 sigma): mu_c {}, b {}, alpha {}, nu {}\n"
       "# methods: mu_c, b, alpha: {}; nu: {}\n"
       "[rheology]\nlaw = \"power\"\nmu_c = {:.17g}\nb = {:.17g}\nalpha = {:.17g}\nnu = {:.17g}\n",
       kVersion, kGitRevision, error("mu_c"), error("b"), error("alpha"), error("nu"), method("mu_c"),

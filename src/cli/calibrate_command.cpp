@@ -1,13 +1,16 @@
 // `nlrheo calibrate INPUT... -o OUT [--alpha A] [--include-degenerate] [--no-nonlinear]
-//  [--nonlinear-fit nu|all] [--wall-exclusion D] [--analytic-pressure]`: mu(I) and nu from a set
+//  [--nonlinear-fit all|nu] [--wall-exclusion D] [--analytic-pressure]`: mu(I) and nu from a set
 // of shear-cell velocity profiles (issue 6, steps 1-3: include/nlrheo/calibration/calibrate_steps.hpp;
 // step 4, the non-local fit of the whole profiles with our own solver in the measured P(z) and
 // tau: include/nlrheo/estimators/nonlinear_fit.hpp).
 //
 // calibration.json keeps nu_linear and gains nu_nonlinear; the top-level nu is the non-local
 // estimate when that fit converged (nu.method = "nonlinear"), else the linear one (method
-// "linear"); with --nonlinear-fit all, mu_c, b (and alpha unless --alpha) too, the step-2 values
-// kept under mu_law_local_fit. rheology.toml takes the top-level values.
+// "linear"); with --nonlinear-fit all (the default, as in campaign files), mu_c, b (and alpha
+// unless --alpha) too, the step-2 values kept under mu_law_local_fit. rheology.toml takes the
+// top-level values. The default is `all` because the step-2 mu(I) fit rests on sinh-fit rates
+// that buffers bias and on as few as n_free + 1 points: holding mu(I) there (`nu`) turned exact
+// profiles into a wrong law (issue 28). With --rheology mu(I) is given, so the default is `nu`.
 //
 // Sample runs:
 //   nlrheo calibrate data/calibration/synthetic/* -o calib/
@@ -15,6 +18,7 @@
 //
 // Every input is read and validated, and the fits are done, before the output folder is created:
 // a bad input is one line and exit 2 with nothing written.
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 
@@ -44,7 +48,7 @@ struct CalibrateArgs {
   bool include_degenerate = false, no_plot = false, quiet = false;
   double linear_window_max = 0.1;
   bool no_nonlinear = false, analytic_pressure = false, mu_only = false, all_flowing = false;
-  std::string nonlinear_fit = "nu";
+  std::string nonlinear_fit;  ///< empty: the default (all; nu with --rheology)
   double wall_exclusion = 1.0;
   std::vector<double> window_scan;
   std::string rheology;  ///< --rheology FILE: mu(I) given
@@ -97,8 +101,11 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   opt.steps.all_flowing = a.all_flowing;
   opt.nonlinear = !a.no_nonlinear && !a.mu_only;
   opt.mu_only = a.mu_only;
+  const std::string nonlinear_fit = !a.nonlinear_fit.empty() ? a.nonlinear_fit
+                                    : a.rheology.empty()     ? "all"
+                                                             : "nu";
   opt.nonlinear_parameters =
-      a.nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
+      nonlinear_fit == "all" ? NonlinearFitParameters::All : NonlinearFitParameters::Nu;
   opt.wall_exclusion = a.wall_exclusion;
   opt.analytic_pressure = a.analytic_pressure;
   opt.window_scan = a.window_scan;
@@ -168,7 +175,10 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     const std::pair<const char*, const calibration::LawParameter*> law[] = {
         {"mu_c", &sum.mu_c}, {"b", &sum.b}, {"alpha", &sum.alpha}};
     for (const auto& [k, e] : law) {
-      std::cout << fmt::format("  {:<5} = {:.6g} +- {:.2g}{}{}\n", k, e->value, e->error,
+      // A withheld error (calibration.json "error": null) is said in words, not printed as nan.
+      const std::string err = std::isfinite(e->error) ? fmt::format("+- {:.2g}", e->error)
+                                                      : std::string("(error not determined)");
+      std::cout << fmt::format("  {:<5} = {:.6g} {}{}{}\n", k, e->value, err,
                                std::string(k) == "alpha" && opt.steps.fixed_alpha ? " (fixed)" : "",
                                e->method.empty()      ? ""
                                : e->method == "given" ? " (given: --rheology)"
@@ -269,9 +279,10 @@ Subcommand add_calibrate_command(CLI::App& app) {
       "Fit mu(I) only, no nu (profiles without relaxation lengths, e.g. uniform shear with buffer.g = 0); "
       "no rheology.toml");
   sub->add_option("--nonlinear-fit", args->nonlinear_fit,
-                  "Parameters of the non-local fit: nu (mu_c, b, alpha fixed at the mu(I) fit) or all")
-      ->check(CLI::IsMember({"nu", "all"}))
-      ->capture_default_str();
+                  "Parameters of the non-local fit: all (mu_c, b, alpha unless --alpha, and nu; the default, "
+                  "which recovers exact profiles) or nu (mu_c, b, alpha held at the sinh-fit mu(I) fit; the "
+                  "default with --rheology)")
+      ->check(CLI::IsMember({"nu", "all"}));
   sub->add_option(
          "--wall-exclusion", args->wall_exclusion,
          "Non-local fit: ignore bins within this distance (d) of the walls (wall slip, partial bins)")

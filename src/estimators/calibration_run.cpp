@@ -233,6 +233,12 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles,
     }
     choose_nu(c.json, options.nu_estimator);
   }
+  {
+    const auto& mu_c = c.json["mu_c"];
+    const bool replaced = mu_c.contains("method") && mu_c["method"] == "nonlinear";
+    for (auto& w : calibration::mu_fit_warnings(c.steps, replaced))
+      c.json["warnings"].push_back(std::move(w));
+  }
   c.json["options"]["nonlinear"] =
       !nonlinear ? "off" : (options.nonlinear_parameters == NonlinearFitParameters::All ? "all" : "nu");
   c.json["options"]["mu_only"] = options.mu_only;

@@ -367,7 +367,9 @@ TEST(NonlinearFitCli, CalibrateStrongBuffersReportsBothEstimates) {
     inputs += " " + f.string();
   }
   const fs::path out = dir / "out";
-  const CliRun r = run_nlrheo("calibrate" + inputs + " --analytic-pressure --no-plot -o " + out.string());
+  // nu alone, the default until issue 28 (the default is now all, below): the step-2 law held.
+  const CliRun r = run_nlrheo("calibrate" + inputs + " --analytic-pressure --nonlinear-fit nu --no-plot -o " +
+                              out.string());
   ASSERT_EQ(r.code, 0) << r.err;
   std::ifstream in(out / "calibration.json");
   const auto j = nlohmann::json::parse(in);
@@ -391,10 +393,9 @@ TEST(NonlinearFitCli, CalibrateStrongBuffersReportsBothEstimates) {
   ts << toml.rdbuf();
   EXPECT_NE(ts.str().find(fmt::format("nu = {:.17g}", nu)), std::string::npos) << ts.str();
 
-  // All four, and the switch-off.
+  // All four (the default), and the switch-off.
   const CliRun all =
-      run_nlrheo("calibrate" + inputs + " --analytic-pressure --nonlinear-fit all --no-plot -o " +
-                 (dir / "all").string());
+      run_nlrheo("calibrate" + inputs + " --analytic-pressure --no-plot -o " + (dir / "all").string());
   ASSERT_EQ(all.code, 0) << all.err;
   std::ifstream in_all(dir / "all" / "calibration.json");
   const auto ja = nlohmann::json::parse(in_all);

@@ -98,11 +98,25 @@ struct StepsResult {
   DivergenceFit divergence_below, divergence_above;  ///< l ~ |Y_b - 1|^p, per side, lengths used for nu
   /// The same on every converged, non-degenerate length (the "nonlinear" flag ignored).
   DivergenceFit divergence_below_resolved, divergence_above_resolved;
+  /// Why the fitted mu(I) law is not determined by its points (empty: it is; always empty for a
+  /// given law): dof <= 1, i.e. no more than one residual to estimate errors from and to test the
+  /// law's shape (3 parameters on 4 exact points fit to tight but meaningless errors, issue 28).
+  /// calibration.json then withholds the law's errors ("error": null, the reason in words).
+  std::string mu_fit_not_determined;
+  /// Points of the mu(I) fit whose rate is biased: flagged "nonlinear", so the sinh fit's
+  /// gamma_dot_inf carries the buffers' forcing, not the bulk rate alone. The law's errors are
+  /// statistical and do not contain that bias: a warning says so.
+  std::vector<std::string> mu_fit_biased_points;
   std::vector<std::string> warnings;
 };
 
 /// Steps 1-3. InputError if fewer than 3 (alpha fixed: 2) usable above-yield points (+1
 /// unweighted) or no point for nu (unless allow_missing_nu). NumericalError if the mu or nu fit does not converge.
 StepsResult calibrate(const std::vector<ProfileData>& profiles, const StepsOptions& options = {});
+
+/// The warnings a caller prints for a mu(I) fit that is not determined or rests on biased points
+/// (StepsResult::mu_fit_not_determined, mu_fit_biased_points; none when neither); `replaced`: a
+/// later fit (the whole-profile fit of all parameters) replaced that law at the top level.
+std::vector<std::string> mu_fit_warnings(const StepsResult& r, bool replaced);
 
 }  // namespace nlrheo::calibration

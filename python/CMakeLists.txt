@@ -3,7 +3,7 @@
 # extension _core; `PYTHONPATH=build/python python3 -c "import nlrheo"` finds it. Built for the
 # interpreter the tests use (Python3_EXECUTABLE, found in the top-level CMakeLists.txt).
 set(NLRHEO_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/nlrheo)
-pybind11_add_module(nlrheo_python MODULE NO_EXTRAS src/module.cpp src/dem_calibrate.cpp)  # NO_EXTRAS: no LTO (slow links)
+pybind11_add_module(nlrheo_python MODULE NO_EXTRAS src/module.cpp src/dem_calibrate.cpp src/scene_check.cpp)  # NO_EXTRAS: no LTO (slow links)
 set_target_properties(nlrheo_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${NLRHEO_PYTHON_DIR})
 target_link_libraries(nlrheo_python PRIVATE nlrheo_app nlrheo_pipeline tomlplusplus::tomlplusplus)
 

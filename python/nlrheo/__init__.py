@@ -6,8 +6,8 @@ and messages, the same output files. Errors: ``nlrheo.InputError`` where the com
 both subclasses of ``nlrheo.Error``. Solves, sweeps, DEM steps and fits release the GIL.
 
     import nlrheo
-    scene = nlrheo.Scene.from_file("data/scenes/shear_cell_frictional.toml")
-    scene.set("cell.Y_b", 0.8)
+    base = nlrheo.Scene.from_file("data/scenes/shear_cell_frictional.toml")
+    scene = base.set("cell.Y_b", 0.8)  # a new scene; base is unchanged (a scene is a value)
     r = nlrheo.solve(scene)            # r.z, r.I, r.u ... as numpy arrays; r.summary a dict
     s = nlrheo.sweep(scene, "cell.Y_b", numpy.linspace(0.5, 2, 31))   # s["ell_fit"] ...
     r.write("out/")                    # profile.csv and summary.json as `nlrheo solve` writes them
@@ -23,8 +23,22 @@ from ._core import Error, InputError, NumericalError
 __all__ = ["Scene", "solve", "sweep", "dem", "calibrate", "Error", "InputError", "NumericalError"]
 
 
+def _plain(value):
+    """numpy scalars (np.int64(501), np.float64, np.bool_) and 0-d arrays as the Python values they
+    hold, recursively through lists, tuples and dicts: they are numbers to a user, whatever their type."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    # np.float64 is a float, but its repr is "np.float64(0.1)" under numpy 2: converted too.
+    if type(value).__module__ == "numpy" and getattr(value, "ndim", None) == 0:
+        return value.item()
+    return value
+
+
 def _toml_literal(value):
     """A Python value as the right-hand side of a --set override."""
+    value = _plain(value)
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
@@ -43,7 +57,10 @@ def _toml_literal(value):
 
 
 class Scene:
-    """A scene: a TOML file or its tables as a dict, with ``set`` overrides applied in order."""
+    """A scene: a TOML file or its tables as a dict, with ``set`` overrides applied in order.
+
+    A scene is a value: ``set`` returns a new scene and never changes the one it is called on, so
+    ``a = base.set("rheology.nu", 0); b = base.set("rheology.nu", 8.08)`` are two scenes."""
 
     def __init__(self, source):
         self._source = source
@@ -55,12 +72,16 @@ class Scene:
     @classmethod
     def from_dict(cls, tables):
         """``{"scene": {"geometry": "shear_cell"}, "cell": {"Y_b": 0.8}, ...}``."""
-        return cls(_core.SceneSource.from_dict(tables))
+        return cls(_core.SceneSource.from_dict(_plain(tables)))
 
     def set(self, key, value):
-        """Override ``section.key`` (as ``--set section.key=value``); returns the scene."""
-        self._source.set_override(f"{key}={_toml_literal(value)}")
-        return self
+        """A new scene with ``section.key`` overridden (as ``--set section.key=value``).
+
+        Checked here: InputError, with the command line's message, for a key the scene does not
+        read (naming the nearest one that it does) or a value that breaks the key's rule; this
+        scene is unchanged either way. (A scene that cannot be read yet, e.g. a dict still missing
+        a required key, is checked when it can, at the latest by ``solve``.)"""
+        return Scene(self._source.with_override(f"{key}={_toml_literal(value)}"))
 
     @property
     def overrides(self):

@@ -21,6 +21,12 @@ struct SceneSource {
   ParamReader reader() const;
 };
 
+/// `s` with the override `assignment` ("section.key=value") appended, `s` untouched. InputError
+/// (the command line's message) if the override is malformed, names a key the scene does not
+/// read, or breaks a rule; a scene that cannot be read yet either way (a required key missing)
+/// defers the check to the solve.
+SceneSource with_override(const SceneSource& s, const std::string& assignment);
+
 /// TOML text of a dict of tables ({"cell": {"Y_b": 0.8}, ...}), nested dicts as sub-tables.
 std::string toml_from_dict(const pybind11::dict& d);
 

@@ -110,7 +110,7 @@ std::shared_ptr<SweepOutcome> sweep(const SceneSource& s, const std::string& par
   nlohmann::json resolved;
   auto scene_at = [&](double v) {
     ParamReader r = s.reader();
-    r.apply_override(fmt::format("{}={:.17g}", param, v));
+    r.apply_override(fmt::format("{}={:.17g}", param, v), "param");
     Scene scene = read_scene(r);
     r.finish();
     if (resolved.is_null()) resolved = r.resolved();
@@ -159,12 +159,7 @@ void bind_scene_and_solve(py::module_& m) {
                   [](const py::dict& d) {
                     return SceneSource{{}, toml_from_dict(d), "<dict>", {}};
                   })
-      .def("set_override",
-           [](SceneSource& s, const std::string& assignment) {
-             // Checked now (the key's form), so a bad one fails at set(), not at solve().
-             s.reader().apply_override(assignment);
-             s.overrides.push_back(assignment);
-           })
+      .def("with_override", &with_override, py::arg("assignment"))
       .def_readonly("path", &SceneSource::path)
       .def_readonly("source", &SceneSource::source)
       .def_readonly("overrides", &SceneSource::overrides)

@@ -112,7 +112,7 @@ def test_dem_run_equals_nlrheo_dem_and_reports_progress(tmp_path):
     scene = nlrheo.Scene.from_file(TINY_DEM)
     for s in sets:
         key, value = s.split("=")
-        scene.set(key, float(value) if "." in value else int(value))  # run.json echoes the overrides as written
+        scene = scene.set(key, float(value) if "." in value else int(value))  # run.json echoes them as written
     seen = []
     summary = nlrheo.dem.run(scene, tmp_path / "py", progress=lambda d, t: seen.append((d, t)))
     same_files(tmp_path / "cli", tmp_path / "py", ["profiles.csv"])
@@ -131,7 +131,7 @@ def test_calibrate_equals_nlrheo_calibrate(tmp_path):
 
 def test_an_interrupted_dem_run_resumes_bit_for_bit(tmp_path):
     scene = nlrheo.Scene.from_file(TINY_DEM).set("run.t_transient", 2).set("run.t_average", 3)
-    scene.set("run.sample_every", 0.5).set("measure.blocks", 2).set("run.checkpoint_every", 1)
+    scene = scene.set("run.sample_every", 0.5).set("measure.blocks", 2).set("run.checkpoint_every", 1)
     whole = nlrheo.dem.run(scene, tmp_path / "whole")
     with pytest.raises(nlrheo.Error, match="interrupted"):
         nlrheo._core.dem_run(scene._source, str(tmp_path / "cut"), False, 1, False, None, 3000)

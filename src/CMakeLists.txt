@@ -27,6 +27,7 @@ nlrheo_embed_text(${EMBEDDED_SCENES} kDefaultScenes
   ${CMAKE_SOURCE_DIR}/data/campaigns/default.toml)
 
 add_library(nlrheo_core
+  core/memory.cpp
   core/param_reader.cpp
   io/output.cpp
   io/plot.cpp ${EMBEDDED_PLOTS}

@@ -79,6 +79,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   test_cli.cpp
   test_dem_incline_cli.cpp
   test_fuzz_scenes.cpp
+  test_messages.cpp
   test_pipeline_plan.cpp
 )
 add_dependencies(test_cli nlrheo)  # the tests run the program

@@ -110,7 +110,7 @@ std::shared_ptr<SweepOutcome> sweep(const SceneSource& s, const std::string& par
   nlohmann::json resolved;
   auto scene_at = [&](double v) {
     ParamReader r = s.reader();
-    r.apply_override(fmt::format("{}={:.17g}", param, v), "param");
+    r.apply_override(fmt::format("{}={}", param, v), "param");  // shortest digits that read back as v
     Scene scene = read_scene(r);
     r.finish();
     if (resolved.is_null()) resolved = r.resolved();

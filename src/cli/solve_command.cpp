@@ -17,6 +17,7 @@
 #include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/default_scenes.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/report.hpp"
@@ -37,6 +38,7 @@ struct SolveArgs {
 // `geometry = "field2d"`: the 2D scene reader, the (collective) solve, the outputs on rank 0.
 int run_solve2d(ParamReader& reader, const SolveArgs& a) {
   std::vector<std::string> warnings;
+  io::check_output_folder(a.out);  // before the solve: -o naming a file is bad input
   const auto [scene, sol] = app::solve2d_into(reader, a.out, !a.no_plot, warnings);
   if (!output_rank()) return kExitOk;
   for (const auto& w : warnings) warn(w);
@@ -64,6 +66,7 @@ int run_solve(const SolveArgs& a) {
     return run_solve2d(reader, a);
   const Scene scene = read_scene(reader);
   reader.finish();
+  io::check_output_folder(a.out);  // before the solve: -o naming a file is bad input
 
   const Solution1D sol = solve_scene(scene);
   const BulkAnalysis bulk = analyse_bulk(scene, sol);

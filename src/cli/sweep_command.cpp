@@ -16,8 +16,10 @@
 
 #include "commands.hpp"
 #include "nlrheo/app/outputs.hpp"
+#include "nlrheo/app/resources.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/default_scenes.hpp"
 #include "nlrheo/solvers/sweep.hpp"
 
@@ -49,16 +51,22 @@ int run_sweep_command(const SweepArgs& a) {
   if (values.empty()) {
     if (a.steps < 1) throw InputError("--steps: must be >= 1 (or give --values)");
     if (a.log_spacing && !(a.from > 0 && a.to > 0)) throw InputError("--log: --from and --to must be > 0");
+    // Before the values are made: --steps 100000000 is refused, not a std::bad_alloc.
+    app::check_sweep_memory("--steps", static_cast<std::uint64_t>(a.steps), 0);
     for (int k = 0; k < a.steps; ++k) {
       const double t = a.steps == 1 ? 0.0 : static_cast<double>(k) / (a.steps - 1);
-      values.push_back(a.log_spacing ? a.from * std::pow(a.to / a.from, t) : a.from + (a.to - a.from) * t);
+      const double v = a.log_spacing ? a.from * std::pow(a.to / a.from, t) : a.from + (a.to - a.from) * t;
+      // The grid's arithmetic leaves rounding in the last digits (0.6 + 0.3 = 0.8999999999999999):
+      // 15 significant digits are the value meant, and print as the user wrote it (0.9).
+      values.push_back(std::stod(fmt::format("{:.15g}", v)));
     }
   }
   nlohmann::json resolved;
   auto read_at = [&](double v) {
     ParamReader r = ParamReader::from_string(text, source);
     for (const auto& s : a.sets) r.apply_override(s);
-    r.apply_override(fmt::format("{}={:.17g}", a.param, v), "--param");
+    // The shortest digits that read back as v: messages then show the value as given (0.9).
+    r.apply_override(fmt::format("{}={}", a.param, v), "--param");
     Scene scene = read_scene(r);
     r.finish();
     if (resolved.is_null()) resolved = r.resolved();
@@ -70,6 +78,8 @@ int run_sweep_command(const SweepArgs& a) {
   std::vector<std::pair<double, Scene>> read;
   read.reserve(values.size());
   for (double v : values) read.emplace_back(v, read_at(v));
+  io::check_output_folder(a.out);  // before the sweep's work: -o naming a file is bad input
+  if (!read.empty()) app::check_sweep_memory("--param", values.size(), solve1d_bytes(read.front().second.n));
   std::size_t next = 0;  // the sweep asks for the values in order
   auto scene_at = [&](double v) {
     if (next < read.size() && read[next].first == v) return read[next++].second;

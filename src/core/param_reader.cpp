@@ -1,11 +1,14 @@
 #include "nlrheo/core/param_reader.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <toml++/toml.h>
 
 #include "nlrheo/core/error.hpp"
@@ -20,6 +23,34 @@ struct ParamReader::Impl {
   nlohmann::json resolved = nlohmann::json::object();
 
   const toml::node* find(std::string_view key) const { return root.at_path(key).node(); }
+
+  /// Every leaf key of the scene ("cell.Y_b"), in file order.
+  std::vector<std::string> leaves() const {
+    std::vector<std::string> out;
+    auto walk = [&](auto&& self, const toml::table& t, const std::string& prefix) -> void {
+      for (auto&& [k, node] : t) {
+        const std::string full = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+        if (const auto* sub = node.as_table()) self(self, *sub, full);
+        else out.push_back(full);
+      }
+    };
+    walk(walk, root, "");
+    return out;
+  }
+
+  /// A key of the scene that nothing has read and that is spelt almost like `key` (at most 2
+  /// edits, and at most a third of the longer name, so `d` is no typo of `H`): the likely typo
+  /// behind a missing required key (`Yb = 0.9` for cell.Y_b, `[rheolgy]`, `tauu`).
+  std::optional<std::string> typo_of(std::string_view key) const {
+    std::optional<std::string> best;
+    std::size_t best_d = 3;
+    for (const auto& leaf : leaves()) {
+      if (read.contains(leaf) || leaf == key) continue;
+      const std::size_t d = edit_distance(leaf, key);
+      if (d < best_d && 3 * d <= std::max(leaf.size(), key.size())) best_d = d, best = leaf;
+    }
+    return best;
+  }
 
   void record(std::string_view key, nlohmann::json value) {
     read.emplace(key);
@@ -126,9 +157,18 @@ void ParamReader::fail(std::string_view key, std::string_view rule) const {
       rest.remove_prefix(dot + 1);
     }
     if (j != nullptr) value = j->dump() + " (default)";
+    // A required key that is missing is most often misspelt: name the spelling the scene has.
+    else if (const auto typo = impl_->typo_of(key))
+      throw InputError(fmt::format("{} = (missing): {} ({}); '{}' ({}) looks like a typo of it", key, rule,
+                                   where(key), *typo, where(*typo)));
   } else {
     if (auto s = n->value<std::string>()) {
       value = fmt::format("\"{}\"", *s);
+    } else if (const auto* d = n->as_floating_point()) {
+      // The shortest digits that read back as the value (0.9, not toml++'s 0.90000000000000002),
+      // with TOML's ".0" on a whole number (2500.0) so a float still reads as one.
+      value = fmt::format("{}", d->get());
+      if (value.find_first_of(".einf") == std::string::npos) value += ".0";
     } else {
       std::ostringstream os;
       n->visit([&os](const auto& v) { os << v; });
@@ -300,13 +340,53 @@ void ParamReader::finish() const {
   walk(walk, impl_->root, "");
   if (!unused) return;
 
-  std::string best;
-  std::size_t best_d = std::string::npos;
+  // The nearest key read in the same section; a section the scene reads nothing of is another
+  // geometry's or a misspelt one, and the nearest key elsewhere (cell.Y_b -> grid.n on an
+  // incline) would mislead: then the nearest section, or the scene's geometry and its keys.
+  const std::string section =
+      unused->substr(0, unused->rfind('.') == std::string::npos ? 0 : unused->rfind('.'));
+  auto section_of = [](const std::string& k) {
+    return k.substr(0, k.rfind('.') == std::string::npos ? 0 : k.rfind('.'));
+  };
+  std::string best, best_section;
+  std::size_t best_d = std::string::npos, best_section_d = std::string::npos;
+  std::vector<std::string> geometry_keys;
+  const std::string geometry = impl_->resolved.contains("scene") &&
+                                       impl_->resolved["scene"].contains("geometry") &&
+                                       impl_->resolved["scene"]["geometry"].is_string()
+                                   ? impl_->resolved["scene"]["geometry"].get<std::string>()
+                                   : std::string();
   for (const auto& k : impl_->read) {
-    const auto d = edit_distance(*unused, k);
-    if (d < best_d) best_d = d, best = k;
+    const std::string ks = section_of(k);
+    if (ks == section) {
+      const auto d = edit_distance(*unused, k);
+      if (d < best_d) best_d = d, best = k;
+    }
+    const auto sd = edit_distance(section, ks);
+    if (!ks.empty() && sd < best_section_d) best_section_d = sd, best_section = ks;
+    if (!geometry.empty() && ks == geometry) geometry_keys.push_back(k);
   }
-  std::string hint = best.empty() ? "" : fmt::format("; did you mean '{}'?", best);
+  std::string hint;
+  if (!best.empty()) hint = fmt::format("; did you mean '{}'?", best);
+  else if (!section.empty() && best_section_d <= 2 && best_section != section) {
+    // A misspelt section ([gird]): the nearest key of the nearest section (grid.n).
+    const std::string in_section = best_section + unused->substr(section.size());
+    for (const auto& k : impl_->read) {
+      const auto d = section_of(k) == best_section ? edit_distance(in_section, k) : std::string::npos;
+      if (d < best_d) best_d = d, best = k;
+    }
+    hint = fmt::format("; this scene reads no [{}]: did you mean '{}'?", section, best);
+  } else if (!section.empty() && !geometry_keys.empty())
+    hint = fmt::format("; this scene (geometry \"{}\") reads no [{}]; its own keys: {}", geometry, section,
+                       fmt::join(geometry_keys, ", "));
+  else if (!section.empty()) hint = fmt::format("; this scene reads no [{}]", section);
+  else {
+    for (const auto& k : impl_->read) {
+      const auto d = edit_distance(*unused, k);
+      if (d < best_d) best_d = d, best = k;
+    }
+    if (!best.empty()) hint = fmt::format("; did you mean '{}'?", best);
+  }
   // A file's key is located compiler-style ("scene.toml:12: ..."); an override's message starts
   // with what is wrong, its origin in brackets (an override is not a place: "--set: unknown key"
   // read as if --set itself were unknown, issue 28).

@@ -16,7 +16,23 @@
 
 namespace nlrheo::io {
 
+void check_output_folder(const std::filesystem::path& dir) {
+  std::error_code ec;
+  // The nearest part of the path that exists must be a folder; a file there is the user's slip
+  // (exit 2), not a failure of the system (issue 28: it was "failed: ... cannot create", exit 3).
+  for (std::filesystem::path p = dir; !p.empty(); p = p.parent_path()) {
+    if (std::filesystem::exists(p, ec)) {
+      if (!std::filesystem::is_directory(p, ec))
+        throw InputError(fmt::format("output folder '{}': {}is a file, not a folder", dir.string(),
+                                     p == dir ? std::string() : fmt::format("'{}' ", p.string())));
+      return;
+    }
+    if (p == p.parent_path()) return;
+  }
+}
+
 void ensure_directory(const std::filesystem::path& dir) {
+  check_output_folder(dir);
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec || !std::filesystem::is_directory(dir))

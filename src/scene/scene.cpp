@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/core/memory.hpp"
 #include "nlrheo/core/param_reader.hpp"
 
 namespace nlrheo {
@@ -131,6 +132,12 @@ Scene read_scene(ParamReader& p) {
   const long long n = p.get_int("grid.n", s.n);
   if (n < 3) p.fail("grid.n", "must be >= 3");
   if (n > 100'000'000) p.fail("grid.n", "must be <= 1e8");
+  // Before anything of n nodes is allocated (the stress field below, the solve): a grid beyond
+  // the memory is bad input, not a std::bad_alloc later.
+  if (const std::string why =
+          memory_shortfall(solve1d_bytes(n), fmt::format("{} bytes per node", kSolve1DBytesPerNode));
+      !why.empty())
+    p.fail("grid.n", why);
   s.n = static_cast<int>(n);
 
   auto& o = s.solver;

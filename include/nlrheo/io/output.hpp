@@ -17,7 +17,12 @@ namespace nlrheo::io {
 /// Writes `content` to `path` atomically (temporary file + fsync + rename). ExternalError on failure.
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);
 
-/// Creates `dir` (and parents) if needed; ExternalError naming the folder if that fails.
+/// InputError (bad input, exit 2) when `dir` cannot be an output folder because it, or a folder
+/// it would be made in, exists and is not a folder: `-o profile.csv` names a file.
+void check_output_folder(const std::filesystem::path& dir);
+
+/// Creates `dir` (and parents) if needed: check_output_folder's InputError, else ExternalError
+/// naming the folder if that fails.
 void ensure_directory(const std::filesystem::path& dir);
 
 /// JSON text with a trailing newline; non-finite numbers become null (JSON has no NaN).

@@ -37,6 +37,7 @@
 ///
 /// Velocity control (U_w / U_i instead of the Y key): the shear stress becomes an unknown fixed
 /// by the wall velocity; the summary reports tau and the resulting Y.
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <variant>
@@ -111,6 +112,15 @@ struct Scene {
     return std::holds_alternative<G>(geometry);
   }
 };
+
+/// Peak bytes of `nlrheo solve` on a 1D grid of n nodes, outputs included: measured peak RSS
+/// (compact4, Y_b = 0.9) 37 MB at n = 1e4, 106 MB at 2e5, 493 MB at 1e6, i.e. 460 bytes per node
+/// above a base; 600 per node leaves room for the other schemes and CVODE's work. read_scene
+/// refuses a grid.n beyond the memory the process can have (core/memory.hpp).
+inline constexpr std::uint64_t kSolve1DBytesPerNode = 600;
+inline constexpr std::uint64_t solve1d_bytes(long long n) {
+  return (64ull << 20) + static_cast<std::uint64_t>(n) * kSolve1DBytesPerNode;
+}
 
 /// Builds and validates the scene. Does not call `finish()`: the caller does, after any other
 /// reads (so a command may add keys of its own).

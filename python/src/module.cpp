@@ -116,7 +116,19 @@ std::shared_ptr<SweepOutcome> sweep(const SceneSource& s, const std::string& par
     if (resolved.is_null()) resolved = r.resolved();
     return scene;
   };
-  for (double v : values) scene_at(v);
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    try {
+      scene_at(values[k]);
+    } catch (const InputError& e) {
+      // As `nlrheo sweep`: one value of many says which, unless the message names param's own value.
+      const std::string what = e.what();
+      if (values.size() == 1 || what.find("(param)") != std::string::npos ||
+          what.find("given by param") != std::string::npos)
+        throw;
+      throw InputError(
+          fmt::format("at {} = {} (value {} of {}): {}", param, values[k], k + 1, values.size(), what));
+    }
+  }
   auto out = std::make_shared<SweepOutcome>();
   SweepOptions opt;
   if (progress)

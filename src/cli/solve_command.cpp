@@ -82,9 +82,11 @@ int run_solve(const SolveArgs& a) {
       std::cout << fmt::format("  wall velocity U_w = {:.10g}\n", sol.wall_velocity);
     if (bulk.has_fit)
       std::cout << fmt::format(
-          "  bulk fit: ell = {:.6g} +- {:.2g}, gamma_dot_inf = {:.6g} +- {:.2g}; analytic ell = {:.6g}{}\n",
+          "  bulk fit: ell = {:.6g} +- {:.2g}, gamma_dot_inf = {:.6g} +- {:.2g}; analytic ell = {:.6g}{}{}\n",
           bulk.fit.ell, bulk.fit.ell_err, bulk.fit.gamma_dot_inf, bulk.fit.gamma_dot_inf_err,
-          bulk.analytic_ell, bulk.linear_regime ? "" : "  [bulk edge outside the linear window]");
+          bulk.analytic_ell, bulk.linear_regime ? "" : "  [bulk edge outside the linear window]",
+          // summary.json's flag, on the console too: such an ell is no relaxation length.
+          bulk.fit.degenerate ? "  [degenerate: ell > H/2 or errors not finite]" : "");
     std::cout << fmt::format("  wrote {}\n", out.string());
   }
   return kExitOk;

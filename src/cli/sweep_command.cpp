@@ -77,7 +77,17 @@ int run_sweep_command(const SweepArgs& a) {
   // intermediate values of step halving are read again.
   std::vector<std::pair<double, Scene>> read;
   read.reserve(values.size());
-  for (double v : values) read.emplace_back(v, read_at(v));
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    try {
+      read.emplace_back(values[k], read_at(values[k]));
+    } catch (const InputError& e) {
+      // One value of many: say which, unless the message already names --param's own value.
+      const std::string what = e.what();
+      if (values.size() == 1 || what.find("--param") != std::string::npos) throw;
+      throw InputError(
+          fmt::format("at {} = {} (value {} of {}): {}", a.param, values[k], k + 1, values.size(), what));
+    }
+  }
   io::check_output_folder(a.out);  // before the sweep's work: -o naming a file is bad input
   if (!read.empty()) app::check_sweep_memory("--param", values.size(), solve1d_bytes(read.front().second.n));
   std::size_t next = 0;  // the sweep asks for the values in order

@@ -1,7 +1,8 @@
 // Issue 28, "messages and exit codes": what a new user's slips print. A misspelt required key is a
 // typo naming both spellings, an unknown key gets a suggestion from the scene's own keys, -o naming a
 // file is bad input, a size beyond the machine is refused up front with its estimate, and values
-// print as given (0.2, not -0.20000000000000001). Each: exit 2, one line, nothing written.
+// print as given (0.2, not -0.20000000000000001), a sweep names the value it fails at and the
+// console shows a degenerate fit. Each refusal: exit 2, one line, nothing written.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -119,6 +120,22 @@ TEST(Messages, ValuesPrintAsGivenAndParamIsNamed) {
                  kQuiet);
   expect_refused("solve", {{kCell + " --set rheology.alpha=-0.3", "rheology.alpha = -0.3: must be > 0"}},
                  kQuiet);
+}
+
+TEST(Messages, ASweepThatFailsAtOneValueSaysWhich) {
+  // P_w = 0.9 puts Y = 1 at the local walls (Y_b = 0.9): that value, not the scene, is refused.
+  expect_refused("sweep",
+                 {{kCell + " --param cell.P_w --from 0.3 --to 1.2 --steps 4",
+                   "error: at cell.P_w = 0.9 (value 3 of 4): boundary.bottom.type"}},
+                 kQuiet);
+}
+
+TEST(Messages, TheConsoleShowsADegenerateBulkFit) {
+  // Y_b = 0.999, P_w = 0.99: the sinh fit's l = 23.4 exceeds H/2 = 22.5 (summary.json flags it).
+  const RunResult r = run("solve " + kCell + " --set cell.Y_b=0.999 --set cell.P_w=0.99 --no-plot -o " +
+                          scratch("degenerate").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("[degenerate: ell > H/2"), std::string::npos) << r.out;
 }
 
 }  // namespace

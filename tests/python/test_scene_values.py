@@ -1,5 +1,5 @@
 """Scene.set (issue 28): a scene is a value, an override is checked when it is made, a failed one
-leaves no trace, and numpy scalars are numbers.
+leaves no trace, and numpy scalars are numbers; a sweep refused at one value says which.
 
 Run by ctest (label `python`) with PYTHONPATH=build/python and NLRHEO_SOURCE_DIR.
 """
@@ -75,3 +75,9 @@ def test_a_dict_scene_can_be_completed_key_by_key():
     partial = nlrheo.Scene.from_dict({"rheology": {"law": "power", "mu_c": 0.267, "b": 1.148, "alpha": 1.0}})
     s = partial.set("rheology.nu", 8.08).set("cell.P_w", 0.6).set("cell.Y_b", 0.8).set("grid.n", 201)
     assert nlrheo.solve(s).status == "flowing"
+
+
+def test_a_sweep_that_fails_at_one_value_says_which():
+    # P_w = 0.9 puts Y = 1 at the local walls (Y_b = 0.9): that value is refused, by its place.
+    with pytest.raises(nlrheo.InputError, match=r"^at cell.P_w = 0.9 \(value 3 of 3\): boundary.bottom.type"):
+        nlrheo.sweep(nlrheo.Scene.from_file(CELL), "cell.P_w", [0.3, 0.6, 0.9])

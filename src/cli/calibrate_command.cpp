@@ -200,18 +200,27 @@ int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
     if (opt.nonlinear) {
       const auto& j = cal["nu_nonlinear"];
       auto v = [](const nlohmann::json& x) { return x.is_number() ? x.get<double>() : std::nan(""); };
-      std::cout << fmt::format(
-          "  nu_nonlinear = {:.6g} +- {:.2g}  (whole profiles, fitted: {}; chi2/dof = {:.4g}/{}; {})\n",
-          v(j["value"]), v(j["error"]), fmt::join(nl.names, ", "), v(j["chi2"]), nl.dof,
-          nl.converged ? "converged" : "NOT converged");
-      if (!nl.converged) std::cout << "    why: " << nl.message << "\n";
+      // Without an estimate the fit's last point and a nan error are no result: said in words once.
+      const bool estimate = nl.converged && std::isfinite(v(j["error"]));
+      if (estimate)
+        std::cout << fmt::format(
+            "  nu_nonlinear = {:.6g} +- {:.2g}  (whole profiles, fitted: {}; chi2/dof = {:.4g}/{}; "
+            "converged)\n",
+            v(j["value"]), v(j["error"]), fmt::join(nl.names, ", "), v(j["chi2"]), nl.dof);
+      else
+        std::cout << fmt::format("  nu_nonlinear: no estimate (whole profiles, fitted: {}): {}\n",
+                                 fmt::join(nl.names, ", "), nl.message);
     }
     auto value = [](double x) { return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("-"); };
     for (const auto& name : nu_estimator_names())
       for (const auto& e : sum.nu_estimates)
         if (e.name == name)
-          std::cout << fmt::format("  nu[{:<13}] = {} +- {}  ({} profiles)\n", name, value(e.estimate.value),
-                                   value(e.estimate.error), e.n_profiles);
+          std::cout << (std::isfinite(e.estimate.value)
+                            ? fmt::format("  nu[{:<13}] = {} +- {}  ({} profiles)\n", name,
+                                          value(e.estimate.value), value(e.estimate.error), e.n_profiles)
+                            : fmt::format(
+                                  "  nu[{:<13}]: no estimate ({} profiles; calibration.json nu_estimates)\n",
+                                  name, e.n_profiles));
     if (std::isfinite(sum.nu.value))
       std::cout << fmt::format("  nu           = {:.6g}  ({})\n", sum.nu.value, sum.nu_method);
     else std::cout << "  nu           = none (--mu-only)\n";

@@ -225,11 +225,15 @@ NonlinearFitResult fit_nonlinear(const std::vector<calibration::ProfileData>& pr
     if (!(seen <= kUnseenParameter)) continue;
     const std::string& name = res.names[static_cast<std::size_t>(j)];
     res.converged = false;
+    // "moves the model by 0 of the data's spread" read as a number lost: 0 is said in words.
+    const std::string moves = seen > 0
+                                  ? fmt::format("moves the model by only {:.2g} of the data's spread", seen)
+                                  : std::string("does not move the model at all");
     const std::string why = fmt::format(
-        "{0} is not determined by these profiles: at {0} = {1:.4g} a factor e in it moves the model by "
-        "{2:.2g} of the data's spread (the model hardly depends on it there: {0} drifted to an extreme, "
-        "or the stress is uniform with local walls, where the local solution holds for every {0}); ",
-        name, res.values[j], seen);
+        "{0} is not determined by these profiles: at {0} = {1:.4g} a factor e in it {2} (the model "
+        "hardly depends on it there: {0} drifted to an extreme, or the stress is uniform with local walls, "
+        "where the local solution holds for every {0}); ",
+        name, res.values[j], moves);
     res.message = why + res.message;
   }
   if (!excluded.empty()) res.message += fmt::format("; {} profiles excluded (see profiles)", excluded.size());

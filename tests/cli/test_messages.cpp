@@ -2,7 +2,7 @@
 // typo naming both spellings, an unknown key gets a suggestion from the scene's own keys, -o naming a
 // file is bad input, a size beyond the machine is refused up front with its estimate, and values
 // print as given (0.2, not -0.20000000000000001), a sweep names the value it fails at and the
-// console shows a degenerate fit. Each refusal: exit 2, one line, nothing written.
+// console shows a degenerate fit and says in words what calibrate could not determine. Each refusal: exit 2, one line, nothing written.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -136,6 +136,19 @@ TEST(Messages, TheConsoleShowsADegenerateBulkFit) {
                           scratch("degenerate").string());
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("[degenerate: ell > H/2"), std::string::npos) << r.out;
+}
+
+TEST(Messages, CalibrateSaysInWordsWhatIsNotDetermined) {
+  // The README's example: above yield its walls inject no relaxation, so whole_profile has no nu.
+  const std::string synthetic = std::string(NLRHEO_SOURCE_DIR) + "/data/calibration/synthetic/*";
+  const RunResult r = run("calibrate " + synthetic + " --no-plot -o " + scratch("cal-words").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.find("nan"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("- +- -"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("nu_nonlinear: no estimate"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("nu[whole_profile]: no estimate"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("does not move the model at all"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("by 0 of the data's spread"), std::string::npos) << r.out;
 }
 
 }  // namespace

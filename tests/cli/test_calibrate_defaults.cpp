@@ -55,7 +55,7 @@ TEST(CalibrateDefaults, ExactBufferedProfilesGiveBackTheLaw) {
   const auto j = nlohmann::json::parse(slurp(out / "calibration.json"));
   EXPECT_EQ(j["options"]["nonlinear"], "all") << "the default must fit the whole law";
   auto relative = [&](const char* k, double exact) { return j[k]["value"].get<double>() / exact - 1; };
-  // The forward model solves the same law on the profiles' own nodes: it is recovered to ~1e-11
+  // The forward model solves the same law as the profiles' solve: it is recovered to 3e-9 relative
   // (measured); 1e-6 leaves room for another platform's rounding, none for a wrong law.
   EXPECT_NEAR(relative("mu_c", kMuC), 0, 1e-6) << r.out;
   EXPECT_NEAR(relative("b", kB), 0, 1e-6) << r.out;

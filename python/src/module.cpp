@@ -110,13 +110,25 @@ std::shared_ptr<SweepOutcome> sweep(const SceneSource& s, const std::string& par
   nlohmann::json resolved;
   auto scene_at = [&](double v) {
     ParamReader r = s.reader();
-    r.apply_override(fmt::format("{}={:.17g}", param, v));
+    r.apply_override(fmt::format("{}={}", param, v), "param");  // shortest digits that read back as v
     Scene scene = read_scene(r);
     r.finish();
     if (resolved.is_null()) resolved = r.resolved();
     return scene;
   };
-  for (double v : values) scene_at(v);
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    try {
+      scene_at(values[k]);
+    } catch (const InputError& e) {
+      // As `nlrheo sweep`: one value of many says which, unless the message names param's own value.
+      const std::string what = e.what();
+      if (values.size() == 1 || what.find("(param)") != std::string::npos ||
+          what.find("given by param") != std::string::npos)
+        throw;
+      throw InputError(
+          fmt::format("at {} = {} (value {} of {}): {}", param, values[k], k + 1, values.size(), what));
+    }
+  }
   auto out = std::make_shared<SweepOutcome>();
   SweepOptions opt;
   if (progress)
@@ -159,12 +171,7 @@ void bind_scene_and_solve(py::module_& m) {
                   [](const py::dict& d) {
                     return SceneSource{{}, toml_from_dict(d), "<dict>", {}};
                   })
-      .def("set_override",
-           [](SceneSource& s, const std::string& assignment) {
-             // Checked now (the key's form), so a bad one fails at set(), not at solve().
-             s.reader().apply_override(assignment);
-             s.overrides.push_back(assignment);
-           })
+      .def("with_override", &with_override, py::arg("assignment"))
       .def_readonly("path", &SceneSource::path)
       .def_readonly("source", &SceneSource::source)
       .def_readonly("overrides", &SceneSource::overrides)

@@ -17,6 +17,7 @@
 #include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/io/output.hpp"
 #include "nlrheo/scene/default_scenes.hpp"
 #include "nlrheo/scene/flow2d.hpp"
 #include "nlrheo/scene/scene.hpp"
@@ -38,6 +39,7 @@ struct SolveArgs {
 // `geometry = "field2d"`: the 2D scene reader, the (collective) solve, the outputs on rank 0.
 int run_solve2d(ParamReader& reader, const SolveArgs& a) {
   std::vector<std::string> warnings;
+  io::check_output_folder(a.out);  // before the solve: -o naming a file is bad input
   const auto [scene, sol] = app::solve2d_into(reader, a.out, !a.no_plot, warnings);
   if (!output_rank()) return kExitOk;
   for (const auto& w : warnings) warn(w);
@@ -95,6 +97,7 @@ int run_solve(const SolveArgs& a) {
     return run_solve_flow(reader, a);
   const Scene scene = read_scene(reader);
   reader.finish();
+  io::check_output_folder(a.out);  // before the solve: -o naming a file is bad input
 
   const Solution1D sol = solve_scene(scene);
   const BulkAnalysis bulk = analyse_bulk(scene, sol);
@@ -110,9 +113,11 @@ int run_solve(const SolveArgs& a) {
       std::cout << fmt::format("  wall velocity U_w = {:.10g}\n", sol.wall_velocity);
     if (bulk.has_fit)
       std::cout << fmt::format(
-          "  bulk fit: ell = {:.6g} +- {:.2g}, gamma_dot_inf = {:.6g} +- {:.2g}; analytic ell = {:.6g}{}\n",
+          "  bulk fit: ell = {:.6g} +- {:.2g}, gamma_dot_inf = {:.6g} +- {:.2g}; analytic ell = {:.6g}{}{}\n",
           bulk.fit.ell, bulk.fit.ell_err, bulk.fit.gamma_dot_inf, bulk.fit.gamma_dot_inf_err,
-          bulk.analytic_ell, bulk.linear_regime ? "" : "  [bulk edge outside the linear window]");
+          bulk.analytic_ell, bulk.linear_regime ? "" : "  [bulk edge outside the linear window]",
+          // summary.json's flag, on the console too: such an ell is no relaxation length.
+          bulk.fit.degenerate ? "  [degenerate: ell > H/2 or errors not finite]" : "");
     std::cout << fmt::format("  wrote {}\n", out.string());
   }
   return kExitOk;

@@ -65,17 +65,15 @@ std::vector<double> flow2d_initial_guess(const FlowScene& s) {
     // An error-function band from the split point to the surface, centred by Fenistein & van
     // Hecke's law (R_s - r_c)/R_s = (H/R_s)^{5/2} at the surface, widening as z^{2/3}.
     const double shift_top = std::min(0.7, std::pow(s.H / s.R_s, 2.5)) * (s.R_s - s.R_i);
-    const double ell = std::sqrt(std::max(s.rheology.nu, 1e-2));  // under NGF nu = A^2/mu_s (friction_law.hpp)
     for (int j = 0; j < s.n_z; ++j)
       for (int i = 0; i < s.n_x; ++i) {
         const double zeta = s.z[j] / s.H;
         const double r_c = s.split_radius_on_grid - shift_top * zeta * zeta;
         const double width = 1.0 + 0.5 * std::pow(s.z[j], 2.0 / 3.0);
-        // sigma(phi) = (1 + tanh phi)/2 ~ (1 - erf((r - r_c)/W))/2 with tanh(1.128 x) ~ erf(x) in the
-        // band; beyond it the creep decays as e^{-|r - r_c|/l} with the non-local length l =
-        // sqrt(nu) (A/sqrt(mu_s) under NGF), as the law's own creep does, not as the error function.
-        const double d = s.x[i] - r_c, slope_band = 1.128 / width, slope_creep = slope_band;
-        x[s.index(i, j) * dof] = -(slope_creep * d + (slope_band - slope_creep) * width * std::tanh(d / width));
+        // sigma(phi) = (1 + tanh phi)/2 ~ (1 - erf((r - r_c)/W))/2 with tanh(1.128 x) ~ erf(x). (A
+        // creep tail decaying at the non-local length instead, e^{-|r - r_c|/sqrt(nu)}, measured
+        // no better: the grid sequence's coarse levels settle the tails.)
+        x[s.index(i, j) * dof] = -1.128 * (s.x[i] - r_c) / width;
       }
     complete_guess(s, x, 0.5 * mu_c);
   } else {
@@ -101,14 +99,16 @@ std::vector<double> flow2d_initial_guess(const FlowScene& s) {
       for (int i = 0; i < s.n_x; ++i) {
         const double damping = 1 - std::exp(-s.x[i] / delta);
         x[s.index(i, j) * dof] =
-            u_z[j] * (s.wall(FlowSide::Left).velocity == VelocityWall::Friction ? 0.5 + 0.5 * damping : damping);
+            u_z[j] *
+            (s.wall(FlowSide::Left).velocity == VelocityWall::Friction ? 0.5 + 0.5 * damping : damping);
       }
     complete_guess(s, x, 0.5 * std::tan(th));
   }
   return x;
 }
 
-std::vector<double> flow2d_guess_from_velocity(const FlowScene& s, const std::vector<double>& velocity_variable) {
+std::vector<double> flow2d_guess_from_velocity(const FlowScene& s,
+                                               const std::vector<double>& velocity_variable) {
   const int dof = s.dof();
   std::vector<double> x(s.cells() * dof, 0.0);
   const double mu_c = critical_friction(s.rheology.law);
@@ -121,7 +121,8 @@ std::vector<double> flow2d_guess_from_velocity(const FlowScene& s, const std::ve
   return x;
 }
 
-std::vector<double> flow2d_prolong(const FlowScene& coarse, const std::vector<double>& xc, const FlowScene& fine) {
+std::vector<double> flow2d_prolong(const FlowScene& coarse, const std::vector<double>& xc,
+                                   const FlowScene& fine) {
   // Cubic (4-point Lagrange) in each direction through the coarse cell centres, the stencil
   // shifted inward at the edges. Bilinear is not enough: ln I enters the non-local row through
   // its second differences, and a piecewise-linear ln I has them all at the coarse nodes, an

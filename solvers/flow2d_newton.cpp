@@ -87,10 +87,8 @@ struct FlowNewton {
   static PetscErrorCode jacobian(DMDALocalInfo* info, void* x_, Mat, Mat P, void* ctx) {
     auto* self = static_cast<FlowNewton*>(ctx);
     try {
-      if (self->s.dof() == 3)
-        self->assemble<15>(info, static_cast<PetscScalar**>(x_), P);
-      else
-        self->assemble<10>(info, static_cast<PetscScalar**>(x_), P);
+      if (self->s.dof() == 3) self->assemble<15>(info, static_cast<PetscScalar**>(x_), P);
+      else self->assemble<10>(info, static_cast<PetscScalar**>(x_), P);
       NLRHEO_PETSC(MatAssemblyBegin(P, MAT_FINAL_ASSEMBLY));
       NLRHEO_PETSC(MatAssemblyEnd(P, MAT_FINAL_ASSEMBLY));
     } catch (...) {
@@ -113,7 +111,8 @@ struct FlowNewton {
         flow2d::cell_residual(s, i, j, u, R);
         for (int r = 0; r < dof; ++r) {
           for (int k = 0; k < Npartials; ++k)
-            if (!std::isfinite(R[r].d[k])) R[r].d[k] = 0;  // an overflowing iterate: no NaN into the factorisation
+            if (!std::isfinite(R[r].d[k]))
+              R[r].d[k] = 0;  // an overflowing iterate: no NaN into the factorisation
           MatStencil row{};
           row.i = i, row.j = j, row.c = r;
           MatStencil cols[Npartials]{};
@@ -152,12 +151,9 @@ struct FlowNewton {
               static_cast<int>(it), static_cast<double>(inf), static_cast<double>(step));
     }
     *reason = SNES_CONVERGED_ITERATING;
-    if (!std::isfinite(fnorm))
-      *reason = SNES_DIVERGED_FNORM_NAN;
-    else if (inf <= self->tolerance)
-      *reason = SNES_CONVERGED_FNORM_ABS;
-    else if (it >= self->max_iterations)
-      *reason = SNES_DIVERGED_MAX_IT;
+    if (!std::isfinite(fnorm)) *reason = SNES_DIVERGED_FNORM_NAN;
+    else if (inf <= self->tolerance) *reason = SNES_CONVERGED_FNORM_ABS;
+    else if (it >= self->max_iterations) *reason = SNES_DIVERGED_MAX_IT;
     return PETSC_SUCCESS;
   }
 
@@ -265,7 +261,8 @@ struct LevelOutcome {
   std::vector<double> x;
 };
 
-LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_Comm comm, int max_pseudo_steps) {
+LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_Comm comm,
+                         int max_pseudo_steps) {
   FlowNewton m(scene, comm);
   m.set_up();
   LevelOutcome out;
@@ -367,7 +364,8 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
       // gradient law's non-local row, which the second differences of NGF's I would upset).
       std::vector<double> x0(scene.cells() * 3);
       for (std::size_t c = 0; c < scene.cells(); ++c)
-        x0[c * 3] = start.unknowns[c * 2], x0[c * 3 + 1] = std::log(start.I[c]), x0[c * 3 + 2] = std::log(start.mu[c]);
+        x0[c * 3] = start.unknowns[c * 2], x0[c * 3 + 1] = std::log(start.I[c]),
+               x0[c * 3 + 2] = std::log(start.mu[c]);
       LevelOutcome out = solve_level(scene, std::move(x0), comm, 300);
       sol.newton_iterations += start.newton_iterations + out.newton;
       sol.pseudo_time_steps += out.pseudo_time_steps;
@@ -385,12 +383,14 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
   MPI_Comm_size(comm, &size);
   sol.ranks = size;
   const auto& last = sol.levels.back();
-  sol.message = sol.converged
-                    ? fmt::format("converged: max |R| = {:.2e}, {} Newton steps on {} grid levels", sol.residual_norm,
-                                  sol.newton_iterations, sol.levels.size())
-                    : fmt::format("not converged on the {} x {} grid: max |R| = {:.2e} after {} Newton steps ({} "
-                                  "pseudo-time steps)",
-                                  last.n_x, last.n_z, sol.residual_norm, last.newton_iterations, last.pseudo_time_steps);
+  sol.message =
+      sol.converged
+          ? fmt::format("converged: max |R| = {:.2e}, {} Newton steps on {} grid levels", sol.residual_norm,
+                        sol.newton_iterations, sol.levels.size())
+          : fmt::format(
+                "not converged on the {} x {} grid: max |R| = {:.2e} after {} Newton steps ({} "
+                "pseudo-time steps)",
+                last.n_x, last.n_z, sol.residual_norm, last.newton_iterations, last.pseudo_time_steps);
 
   // The fields of the outputs, from the unknowns (the same evaluation as the residual's).
   const std::size_t n = scene.cells();

@@ -39,10 +39,8 @@ FlowBalance flow2d_balance(const FlowSolution& sol) {
     for (int i = 0; i < s.n_x; ++i) {
       const auto st = state_at(sol, i, 0);
       const double T = 2 * M_PI * st.weight[kSouth] * st.flux[kSouth];
-      if (s.bottom_velocity[i] > 0)
-        b.driven += T;
-      else
-        b.resisting -= T;
+      if (s.bottom_velocity[i] > 0) b.driven += T;
+      else b.resisting -= T;
     }
     for (int j = 0; j < s.n_z; ++j) {
       const auto outer = state_at(sol, s.n_x - 1, j);
@@ -104,7 +102,8 @@ ShearZone fit_shear_zone(const FlowSolution& sol) {
   z.fitted = fit.converged && fit.params[1] > 0;
   z.r_c = fit.params[0], z.W = std::fabs(fit.params[1]);
   z.r_c_error = fit.errors[0], z.W_error = fit.errors[1];
-  z.message = z.fitted ? fmt::format("rms misfit {:.2e} of omega/Omega", std::sqrt(fit.chi2 / r.size())) : fit.message;
+  z.message = z.fitted ? fmt::format("rms misfit {:.2e} of omega/Omega", std::sqrt(fit.chi2 / r.size()))
+                       : fit.message;
   return z;
 }
 
@@ -138,12 +137,14 @@ io::CsvTable flow2d_surface_table(const FlowSolution& sol) {
 
 std::string flow2d_vtr(const FlowSolution& sol) {
   const FlowScene& s = *sol.scene;
-  std::vector<io::VtkArray> points = {{s.polar ? "omega" : "u", &sol.v}, {"I", &sol.I}, {"mu", &sol.mu}, {"P", &s.P}};
+  std::vector<io::VtkArray> points = {
+      {s.polar ? "omega" : "u", &sol.v}, {"I", &sol.I}, {"mu", &sol.mu}, {"P", &s.P}};
   if (!sol.g.empty()) points.push_back({"g", &sol.g});
-  return io::rectilinear_vtr(s.x, s.z, points,
-                             fmt::format("nlrheo {} cross-section at cell centres: units d = rho = g = 1; VTK x is {}, "
-                                         "VTK y is z",
-                                         to_string(s.geometry), s.polar ? "r" : "y"));
+  return io::rectilinear_vtr(
+      s.x, s.z, points,
+      fmt::format("nlrheo {} cross-section at cell centres: units d = rho = g = 1; VTK x is {}, "
+                  "VTK y is z",
+                  to_string(s.geometry), s.polar ? "r" : "y"));
 }
 
 nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& resolved) {
@@ -161,7 +162,11 @@ nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& res
                  {"residual_evaluations", sol.residual_evaluations},
                  {"ranks", sol.ranks},
                  {"seconds", sol.seconds}};
-  j["grid"] = {{"cells_x", s.n_x}, {"cells_z", s.n_z}, {"h_x", s.h_x}, {"h_z", s.h_z}, {"unknowns", s.cells() * s.dof()}};
+  j["grid"] = {{"cells_x", s.n_x},
+               {"cells_z", s.n_z},
+               {"h_x", s.h_x},
+               {"h_z", s.h_z},
+               {"unknowns", s.cells() * s.dof()}};
   if (sol.converged) {
     const FlowBalance b = flow2d_balance(sol);
     if (s.polar) {
@@ -178,7 +183,10 @@ nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& res
       for (std::size_t c = 0; c < s.cells(); ++c) flux += 2 * sol.v[c] * s.h_x * s.h_z;
       j["flux"] = flux;
       j["u_surface_centre"] = sol.v[s.index(s.n_x - 1, s.n_z - 1)];
-      j["force"] = {{"driving", b.driving}, {"base", b.base}, {"sidewalls", b.sidewalls}, {"balance_error", b.balance_error}};
+      j["force"] = {{"driving", b.driving},
+                    {"base", b.base},
+                    {"sidewalls", b.sidewalls},
+                    {"balance_error", b.balance_error}};
     }
   }
   j["scene"] = resolved;

@@ -9,7 +9,8 @@
 // guess or a Newton iterate with mu <= 0 would break). Rows:
 //   momentum    (sum over faces w_f tau_f + f V) / (P mu_ref sum w_f),  tau_f = K_f (dv/dn)_f,
 //               K = c P mu/|gamma_dot| per cell (gradient: c sqrt(P) e^{a2 - a1}; NGF: c P e^{-a1}),
-//               K_f the harmonic mean of the two cells (the exact one for a 1D flux)
+//               K_f = P_f times the harmonic mean of the two cells' K/P (the exact mean for a 1D
+//               flux; K/P stays smooth where P falls to zero at the free surface)
 //   kinematic   ln |gamma_dot| - ln sqrt(P) - a1 = 0              (gradient law only)
 //   non-local   nu L[a1] - (1 - mu/mu(e^{a1}))                     (gradient)
 //               A^2 L[a1] - |mu - mu_s| (1 - g_loc(mu, P) e^{-a1}), mu = |gamma_dot| e^{-a1}   (NGF)
@@ -48,10 +49,8 @@ struct CellState {
 template <class T>
 T mu_at_log(const FrictionLaw& law, const T& s) {
   const MuEval e = std::visit([&](const auto& l) { return l.at_log(ad::value(s)); }, law);
-  if constexpr (std::is_same_v<T, double>)
-    return e.mu;
-  else
-    return ad::chain(s, e.mu, e.I_dmu_dI);
+  if constexpr (std::is_same_v<T, double>) return e.mu;
+  else return ad::chain(s, e.mu, e.I_dmu_dI);
 }
 
 // I_loc(mu) with its derivative (0 below yield), for "local" walls.
@@ -64,12 +63,11 @@ T I_loc_at(const FrictionLaw& law, const T& m) {
   } else if (const auto* j = std::get_if<JopLaw>(&law)) {
     const double top = std::min(mv, j->mu_2 - 1e-12 * j->mu_2);
     if (top > j->mu_s)
-      f = j->I_0 * (top - j->mu_s) / (j->mu_2 - top), df = j->I_0 * (j->mu_2 - j->mu_s) / std::pow(j->mu_2 - top, 2);
+      f = j->I_0 * (top - j->mu_s) / (j->mu_2 - top),
+      df = j->I_0 * (j->mu_2 - j->mu_s) / std::pow(j->mu_2 - top, 2);
   }
-  if constexpr (std::is_same_v<T, double>)
-    return f;
-  else
-    return ad::chain(m, f, df);
+  if constexpr (std::is_same_v<T, double>) return f;
+  else return ad::chain(m, f, df);
 }
 
 // The logistic map v = Omega sigma(phi), sigma(x) = (1 + tanh x)/2 = 1/(1 + e^{-2x}), evaluated
@@ -110,7 +108,8 @@ inline double metric(const FlowScene& s, int i) { return s.polar ? s.x[i] : 1.0;
 
 /// The residual rows of cell (i, j) into R[0 .. dof). `state` (optional) receives its fluxes.
 template <class T>
-void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R, CellState<T>* state = nullptr) {
+void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R,
+                   CellState<T>* state = nullptr) {
   using std::exp, std::expm1, std::log, std::sqrt, std::fabs;
   const bool ngf = s.rheology.is_ngf();
   const int ni[kSlots] = {i, i - 1, i + 1, i, i};
@@ -155,7 +154,8 @@ void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R, 
     const double vw = f == 2 ? s.bottom_velocity[i] : (f == 0 ? s.left_velocity : s.right_velocity);
     diff[f] = *kind[f] == VelocityWall::Fixed ? wall_difference(s, vw, u.a0[C]) : T(0.0);
   }
-  const double P_face[4] = {P_c, P_c, P_c + 0.5 * s.h_z * s.P_slope, std::max(0.0, P_c - 0.5 * s.h_z * s.P_slope)};
+  const double P_face[4] = {P_c, P_c, P_c + 0.5 * s.h_z * s.P_slope,
+                            std::max(0.0, P_c - 0.5 * s.h_z * s.P_slope)};
 
   // Each direction's derivative of v at the cell centre, squared: the mean of the two face
   // derivatives squared (a checkerboard in v cannot hide from it). Next to a no-flow wall (I or
@@ -172,10 +172,13 @@ void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R, 
   for (int d = 0; d < 2; ++d) {
     const int a = 2 * d, b = a + 1;
     const double h = hf[a];
-    for (int f : {a, b}) dvdn[f] = kind[f] == nullptr ? diff[f] / h : (*kind[f] == VelocityWall::Fixed ? diff[f] / (0.5 * h) : T(0.0));
+    for (int f : {a, b})
+      dvdn[f] =
+          kind[f] == nullptr ? diff[f] / h : (*kind[f] == VelocityWall::Fixed ? diff[f] / (0.5 * h) : T(0.0));
     auto no_flow = [&](int f) {
       const FieldWall& fw = s.wall(side_of[f]).field;
-      return kind[f] && *kind[f] == VelocityWall::Fixed && fw.type == FieldWall::Type::Dirichlet && fw.value == 0;
+      return kind[f] && *kind[f] == VelocityWall::Fixed && fw.type == FieldWall::Type::Dirichlet &&
+             fw.value == 0;
     };
     const bool wall_a = no_flow(a), wall_b = no_flow(b);
     if (wall_a != wall_b && !(wall_a ? kind[b] : kind[a])) {
@@ -214,13 +217,10 @@ void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R, 
       const double Pk = s.P[s.index(ni[f + 1], nj[f + 1])];
       const T kc = K[C] / P_c, kk = K[f + 1] / Pk;
       flux[f] = P_face[f] * 2.0 * kc * kk / (kc + kk) * dvdn[f];
-    }
-    else if (*kind[f] == VelocityWall::Free)
-      flux[f] = 0.0;
+    } else if (*kind[f] == VelocityWall::Free) flux[f] = 0.0;
     else if (stress_vector_wall[f])
       flux[f] = cc * P_face[f] * mu * wall_normal_derivative[f] / sqrt(gamma_dot2);
-    else if (*kind[f] == VelocityWall::Fixed)
-      flux[f] = K[C] / P_c * P_face[f] * dvdn[f];
+    else if (*kind[f] == VelocityWall::Fixed) flux[f] = K[C] / P_c * P_face[f] * dvdn[f];
   }
 
   // Momentum (torque) balance, relative to the cell's stress scale.
@@ -242,8 +242,10 @@ void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R, 
     if (fw.type == FieldWall::Type::Neumann || wL[f] == 0) continue;
     T wall_value = fw.value;
     if (fw.type == FieldWall::Type::Local)
-      wall_value = ngf ? (mu > s.rheology.ngf.mu_s ? sqrt(P_c) * (mu - s.rheology.ngf.mu_s) / (s.rheology.ngf.b * mu) : T(0.0))
-                       : I_loc_at(s.rheology.law, mu);
+      wall_value =
+          ngf ? (mu > s.rheology.ngf.mu_s ? sqrt(P_c) * (mu - s.rheology.ngf.mu_s) / (s.rheology.ngf.b * mu)
+                                          : T(0.0))
+              : I_loc_at(s.rheology.law, mu);
     L = L + wL[f] * (wall_value * exp(-u.a1[C]) - 1.0) / (0.5 * hf[f]);
   }
   L = L / V_L;
@@ -280,10 +282,8 @@ Stencil<T> load_stencil(const FlowScene& s, const Get& get, int i, int j) {
     T* fields[3] = {&u.a0[k], &u.a1[k], &u.a2[k]};
     for (int f = 0; f < dof; ++f) {
       const double v = get(ni[k], nj[k], f);
-      if constexpr (std::is_same_v<T, double>)
-        *fields[f] = v;
-      else
-        *fields[f] = T::variable(v, k * dof + f);
+      if constexpr (std::is_same_v<T, double>) *fields[f] = v;
+      else *fields[f] = T::variable(v, k * dof + f);
     }
   }
   return u;

@@ -78,6 +78,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   test_calibrate_cli.cpp
   test_calibrate_defaults.cpp
   test_cli.cpp
+  test_flow2d_cli.cpp
   test_dem_incline_cli.cpp
   test_fuzz_scenes.cpp
   test_messages.cpp

@@ -86,7 +86,8 @@ SolvedFlow solve_flow2d_into(ParamReader& reader, const fs::path& out, bool plot
       for (const char* name : fields) fs::remove(out / name);
       io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
     }
-    throw SolverError(fmt::format("{} (diagnostics in {})", r.solution.message, (out / "summary.json").string()));
+    throw SolverError(
+        fmt::format("{} (diagnostics in {})", r.solution.message, (out / "summary.json").string()));
   }
   if (!writer) return r;
   io::ensure_directory(out);

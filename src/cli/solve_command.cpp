@@ -66,18 +66,20 @@ int run_solve_flow(ParamReader& reader, const SolveArgs& a) {
   for (const auto& w : warnings) warn(w);
   if (!a.quiet) {
     std::cout << fmt::format("{}: {} ({}), {} x {} cells on {} rank(s), {:.3g} s\n", reader.source_name(),
-                             sol.converged ? "flowing" : "failed", sol.message, scene.n_x, scene.n_z, sol.ranks,
-                             sol.seconds);
+                             sol.converged ? "flowing" : "failed", sol.message, scene.n_x, scene.n_z,
+                             sol.ranks, sol.seconds);
     const FlowBalance b = flow2d_balance(sol);
     if (scene.polar) {
       const ShearZone z = fit_shear_zone(sol);
       if (z.fitted)
-        std::cout << fmt::format("  surface shear zone: r_c = {:.6g}, W = {:.4g} ({})\n", z.r_c, z.W, z.message);
+        std::cout << fmt::format("  surface shear zone: r_c = {:.6g}, W = {:.4g} ({})\n", z.r_c, z.W,
+                                 z.message);
       std::cout << fmt::format("  torque: driven {:.6g}, resisting {:.6g}, balance error {:.1e}\n", b.driven,
                                b.resisting, b.balance_error);
     } else {
-      std::cout << fmt::format("  force: driving {:.6g} = base {:.6g} + sidewalls {:.6g} (balance error {:.1e})\n",
-                               b.driving, b.base, b.sidewalls, b.balance_error);
+      std::cout << fmt::format(
+          "  force: driving {:.6g} = base {:.6g} + sidewalls {:.6g} (balance error {:.1e})\n", b.driving,
+          b.base, b.sidewalls, b.balance_error);
     }
     std::cout << fmt::format("  wrote {}\n", std::filesystem::path(a.out).string());
   }

@@ -14,8 +14,9 @@ std::string rectilinear_vtr(const std::vector<double>& x, const std::vector<doub
   std::string head, blob;
   std::uint64_t offset = 0;
   auto declare = [&](const VtkArray& a) {
-    head += fmt::format("        <DataArray type=\"Float64\" Name=\"{}\" format=\"appended\" offset=\"{}\"/>\n",
-                        a.first, offset);
+    head +=
+        fmt::format("        <DataArray type=\"Float64\" Name=\"{}\" format=\"appended\" offset=\"{}\"/>\n",
+                    a.first, offset);
     const std::uint64_t bytes = a.second->size() * sizeof(double);
     blob.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
     blob.append(reinterpret_cast<const char*>(a.second->data()), bytes);

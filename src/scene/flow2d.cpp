@@ -24,7 +24,7 @@ constexpr double kDeg = M_PI / 180;
 
 int read_cells(ParamReader& p, const std::string& key) {
   const long long n = p.get_int(key);
-  if (n < 2) p.fail(key, "must be >= 2 (cells)");
+  if (n < 4) p.fail(key, "must be >= 4 (cells)");
   if (n > 16384) p.fail(key, "must be <= 16384 (cells)");
   return static_cast<int>(n);
 }
@@ -74,8 +74,8 @@ void read_split_bottom(ParamReader& p, FlowScene& s) {
   s.logistic_velocity = true;
   s.x0 = s.R_i, s.x1 = s.R, s.z1 = s.H;
   s.velocity_scale = s.Omega;
-  s.walls[int(FlowSide::Left)] = {s.R_i > 0 ? "inner" : "axis", s.R_i > 0 ? VelocityWall::Fixed : VelocityWall::Free,
-                                  {}};
+  s.walls[int(FlowSide::Left)] = {
+      s.R_i > 0 ? "inner" : "axis", s.R_i > 0 ? VelocityWall::Fixed : VelocityWall::Free, {}};
   s.walls[int(FlowSide::Right)] = {"cylinder", VelocityWall::Fixed, {}};
   s.walls[int(FlowSide::Bottom)] = {"bottom", VelocityWall::Fixed, {}};
   s.walls[int(FlowSide::Top)] = {"surface", VelocityWall::Free, {}};
@@ -87,8 +87,9 @@ void read_channel(ParamReader& p, FlowScene& s) {
   if (!(s.theta > 0 && s.theta < 90)) p.fail("channel.theta", "must be in (0, 90) degrees");
   const double mu_max = max_friction(s.rheology.law);
   if (!s.rheology.is_ngf() && std::tan(s.theta * kDeg) >= mu_max)
-    p.fail("channel.theta", fmt::format("tan(theta) = {:.6g} must stay below the law's largest friction mu_2 = {:.6g}",
-                                        std::tan(s.theta * kDeg), mu_max));
+    p.fail("channel.theta",
+           fmt::format("tan(theta) = {:.6g} must stay below the law's largest friction mu_2 = {:.6g}",
+                       std::tan(s.theta * kDeg), mu_max));
   s.W = p.get("channel.W", rules::positive, ranges::kLength);
   s.h = p.get("channel.h", rules::positive, ranges::kLength);
   s.phi = p.get("channel.phi", 0.6, rules::positive);
@@ -143,9 +144,9 @@ int set_grid(FlowScene& s, int n_x, int n_z) {
   s.split_radius_on_grid = s.x0 + k * s.h_x;
   for (int i = 0; i < s.n_x; ++i) {
     if (s.split_width > 0)
-      s.bottom_velocity[i] = s.Omega * std::clamp((s.R_s + 0.5 * s.split_width - s.x[i]) / s.split_width, 0.0, 1.0);
-    else
-      s.bottom_velocity[i] = i < k ? s.Omega : 0.0;
+      s.bottom_velocity[i] =
+          s.Omega * std::clamp((s.R_s + 0.5 * s.split_width - s.x[i]) / s.split_width, 0.0, 1.0);
+    else s.bottom_velocity[i] = i < k ? s.Omega : 0.0;
   }
   return static_cast<int>(std::lround((s.R_s - s.x0) / s.h_x));
 }
@@ -164,12 +165,11 @@ FlowScene read_flow2d(ParamReader& p) {
   s.geometry = geometry == "split_bottom" ? FlowGeometry::SplitBottom : FlowGeometry::Channel;
   s.rheology = read_rheology(p);
   if (!s.rheology.is_ngf() && !(s.rheology.nu > 0))
-    p.fail("rheology.nu", "must be > 0 in a coupled flow: the local law (nu = 0) leaves I undefined where "
-                          "the material does not flow (docs/physics.md#coupled-flows)");
-  if (s.geometry == FlowGeometry::SplitBottom)
-    read_split_bottom(p, s);
-  else
-    read_channel(p, s);
+    p.fail("rheology.nu",
+           "must be > 0 in a coupled flow: the local law (nu = 0) leaves I undefined where "
+           "the material does not flow (docs/physics.md#coupled-flows)");
+  if (s.geometry == FlowGeometry::SplitBottom) read_split_bottom(p, s);
+  else read_channel(p, s);
   if (static_cast<double>(s.n_x) * s.n_z * s.dof() > 2e8)
     p.fail(s.polar ? "grid.n_r" : "grid.n_y", "too many unknowns (cells x fields must stay below 2e8)");
   // Wall conditions of the non-local field, by the walls' names (a wall that is not there, the
@@ -177,13 +177,15 @@ FlowScene read_flow2d(ParamReader& p) {
   for (FlowWall& w : s.walls)
     if (w.name != "axis" && w.name != "centre") w.field = read_field_wall(p, w.name, s.rheology);
   if (s.polar && s.wall(FlowSide::Bottom).field.type == FieldWall::Type::Dirichlet)
-    p.fail("boundary.bottom.type", "dirichlet is not allowed on the split-bottom's bottom: the velocity jumps "
-                                   "at the split point, where the shear rate cannot be imposed (neumann or local)");
+    p.fail("boundary.bottom.type",
+           "dirichlet is not allowed on the split-bottom's bottom: the velocity jumps "
+           "at the split point, where the shear rate cannot be imposed (neumann or local)");
   read_solver(p, s.solver);
 
   const int k_split = set_grid(s, s.n_x, s.n_z);
   if (s.polar && (k_split < 1 || k_split >= s.n_x))
-    p.fail("grid.n_r", fmt::format("{} cells put no face between R_i and R near R_s: refine the grid", s.n_x));
+    p.fail("grid.n_r",
+           fmt::format("{} cells put no face between R_i and R near R_s: refine the grid", s.n_x));
   return s;
 }
 

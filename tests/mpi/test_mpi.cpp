@@ -7,6 +7,9 @@
 
 #include <cstdio>
 
+#include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/scene/flow2d.hpp"
+#include "nlrheo/solvers/flow2d.hpp"
 #include "scene2d_helpers.hpp"
 
 namespace nlrheo {
@@ -66,6 +69,30 @@ TEST(Mpi, GeometricMultigridAndVelocity) {
                          "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
                          "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n"
                          "[grid]\nn_x=40\nn_z=61\n"));
+}
+
+// The coupled split-bottom flow (NGF) on the ranks gives the one-rank field: MUMPS factorises the
+// same matrices, so the two agree to the solver's tolerance.
+TEST(Mpi, CoupledSplitBottomIndependentOfRankCount) {
+  ParamReader p = ParamReader::from_string(
+      "[scene]\ngeometry = \"split_bottom\"\n[rheology]\nmodel = \"ngf\"\nA = 0.48\nmu_s = 0.3819\nb = "
+      "0.9377\n"
+      "[split_bottom]\nR_s = 20\nR = 30\nH = 8\nOmega = 0.01\n[grid]\nn_r = 60\nn_z = 16\n",
+      "<mpi test>");
+  const FlowScene scene = read_flow2d(p);
+  p.finish();
+  const FlowSolution distributed = solve_flow2d(scene, true), alone = solve_flow2d(scene, false);
+  ASSERT_TRUE(distributed.converged) << distributed.message;
+  ASSERT_TRUE(alone.converged) << alone.message;
+  EXPECT_EQ(distributed.ranks, world_size());
+  double e = 0;
+  for (std::size_t k = 0; k < alone.v.size(); ++k)
+    e = std::max(e, std::fabs(alone.v[k] - distributed.v[k]) / scene.Omega);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (rank == 0)
+    std::printf("[ measured ] coupled flow, %d ranks vs 1: max |d omega|/Omega = %.2e\n", world_size(), e);
+  EXPECT_LT(e, 1e-10);
 }
 
 }  // namespace

@@ -52,16 +52,18 @@ b = 0.9377
 
 std::string channel(const std::string& law, double theta, double W, double h, int n_y, int n_z,
                     const std::string& extra = "") {
-  return fmt::format("[scene]\ngeometry = \"channel\"\n{}\n[channel]\ntheta = {}\nW = {}\nh = {}\n{}\n"
-                     "[grid]\nn_y = {}\nn_z = {}\n",
-                     law, theta, W, h, extra, n_y, n_z);
+  return fmt::format(
+      "[scene]\ngeometry = \"channel\"\n{}\n[channel]\ntheta = {}\nW = {}\nh = {}\n{}\n"
+      "[grid]\nn_y = {}\nn_z = {}\n",
+      law, theta, W, h, extra, n_y, n_z);
 }
 
 std::string split_bottom(const std::string& law, double R_s, double R, double H, int n_r, int n_z,
                          const std::string& extra = "") {
-  return fmt::format("[scene]\ngeometry = \"split_bottom\"\n{}\n[split_bottom]\nR_s = {}\nR = {}\nH = {}\n"
-                     "Omega = 0.01\n{}\n[grid]\nn_r = {}\nn_z = {}\n",
-                     law, R_s, R, H, extra, n_r, n_z);
+  return fmt::format(
+      "[scene]\ngeometry = \"split_bottom\"\n{}\n[split_bottom]\nR_s = {}\nR = {}\nH = {}\n"
+      "Omega = 0.01\n{}\n[grid]\nn_r = {}\nn_z = {}\n",
+      law, R_s, R, H, extra, n_r, n_z);
 }
 
 }  // namespace
@@ -72,7 +74,8 @@ namespace {
 // The exact Jacobian against central differences at a perturbed guess, every row and column.
 void check_jacobian(const FlowScene& s) {
   std::vector<double> x = flow2d_initial_guess(s);
-  for (std::size_t k = 0; k < x.size(); ++k) x[k] += 0.05 * std::sin(1.7 * k);  // away from the guess' symmetries
+  for (std::size_t k = 0; k < x.size(); ++k)
+    x[k] += 0.05 * std::sin(1.7 * k);  // away from the guess' symmetries
   const std::vector<double> J = flow2d_jacobian(s, x);
   const std::size_t n = x.size();
   double worst = 0;
@@ -119,9 +122,10 @@ FlowSolution solve_converged(const FlowScene& s) {
 
 // The 1D incline of the same law, angle, depth and base condition (free surface), on a fine
 // node grid: u(z) interpolated at the 2D cell centres.
-std::vector<double> incline_1d(const std::string& law, bool ngf, double theta, double h, const std::vector<double>& z,
-                               bool no_flow_base) {
-  const std::string base = no_flow_base ? fmt::format("type = \"dirichlet\"\n{} = 0.0", ngf ? "g" : "I") : "type = \"neumann\"";
+std::vector<double> incline_1d(const std::string& law, bool ngf, double theta, double h,
+                               const std::vector<double>& z, bool no_flow_base) {
+  const std::string base =
+      no_flow_base ? fmt::format("type = \"dirichlet\"\n{} = 0.0", ngf ? "g" : "I") : "type = \"neumann\"";
   const auto r = test2d::solve1d_from(fmt::format(
       "[scene]\ngeometry = \"incline\"\n{}\n[incline]\nh = {}\ntheta = {}\nphi = 0.6\n[boundary.bottom]\n"
       "{}\n[boundary.top]\ntype = \"neumann\"\n[grid]\nn = 4001\n[solver]\nscheme = \"compact4\"\n",
@@ -141,9 +145,9 @@ std::vector<double> incline_1d(const std::string& law, bool ngf, double theta, d
 // A channel 40 times wider than deep has the 1D incline's u(z) at its centre, for both models.
 // Measured (docs/numerics.md#coupled-flows): the difference falls at first order with the cell
 // size, set by the top cells, where P -> 0 (the bulk scheme is second order); with the default
-// neumann walls 4.2 % (gradient) and 6.9 % (NGF) of the surface speed at 20 cells over h, 2.1 %
-// and 2.4 % at 40, 1.0 % and 0.7 % at 80. A no-flow base (I or g = 0, as the 1D incline) adds a
-// first-order layer there: 16 % and 7 % at 20 cells, 8.7 % and 2.8 % at 40.
+// neumann walls 1.5 % (gradient) and 1.0 % (NGF) of the surface speed at 20 cells over h, 0.76 %
+// and 0.45 % at 40. A no-flow base (I or g = 0, as the 1D incline) adds a first-order layer
+// there: 9.0 % and 3.9 % at 20 cells.
 struct ReductionCase {
   const char* law;
   bool ngf;
@@ -158,7 +162,8 @@ void expect_incline_reduction(const ReductionCase& c) {
   for (int level = 0; level < 2; ++level) {
     const int n_z = 20 << level;
     std::string walls = "sidewalls = \"friction\"\nmu_w = 1e-4\n";  // the sidewalls carry 1e-5 of the weight
-    if (c.no_flow_base) walls += std::string("[boundary.base]\ntype = \"dirichlet\"\n") + (c.ngf ? "g" : "I") + " = 0\n";
+    if (c.no_flow_base)
+      walls += std::string("[boundary.base]\ntype = \"dirichlet\"\n") + (c.ngf ? "g" : "I") + " = 0\n";
     const FlowScene s = flow_from(channel(c.law, c.theta, 40 * h, h, 200, n_z, walls));
     const FlowSolution sol = solve_converged(s);
     const std::vector<double> u1 = incline_1d(c.law, c.ngf, c.theta, h, s.z, c.no_flow_base);
@@ -172,13 +177,13 @@ void expect_incline_reduction(const ReductionCase& c) {
 }
 
 TEST(Flow2D, WideChannelCentreIsTheInclineProfile) {
-  expect_incline_reduction({kGradientLaw, false, 20.0, false, 0.05});
-  expect_incline_reduction({kNgfLaw, true, 24.0, false, 0.08});
+  expect_incline_reduction({kGradientLaw, false, 20.0, false, 0.02});
+  expect_incline_reduction({kNgfLaw, true, 24.0, false, 0.015});
 }
 
 TEST(Flow2D, WideChannelOnANoFlowBase) {
-  expect_incline_reduction({kGradientLaw, false, 20.0, true, 0.2});
-  expect_incline_reduction({kNgfLaw, true, 24.0, true, 0.1});
+  expect_incline_reduction({kGradientLaw, false, 20.0, true, 0.12});
+  expect_incline_reduction({kNgfLaw, true, 24.0, true, 0.06});
 }
 
 // The split-bottom cell under NGF: a shear zone at the surface inside the split radius (the band
@@ -206,7 +211,8 @@ TEST(Flow2D, SplitBottomShearZoneConverges) {
 TEST(Flow2D, SplitBottomGradientLawBesideNgf) {
   ShearZone zone[2];
   for (int k = 0; k < 2; ++k) {
-    const FlowScene s = flow_from(split_bottom(k == 0 ? kNgfLaw : kGradientGlassBeads, 20, 30, 8, 56, 16, "R_i = 2\n"));
+    const FlowScene s =
+        flow_from(split_bottom(k == 0 ? kNgfLaw : kGradientGlassBeads, 20, 30, 8, 56, 16, "R_i = 2\n"));
     const FlowSolution sol = solve_converged(s);
     zone[k] = fit_shear_zone(sol);
     ASSERT_TRUE(zone[k].fitted) << zone[k].message;

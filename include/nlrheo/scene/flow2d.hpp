@@ -101,11 +101,11 @@ struct FlowScene {
   double mu_w = 0;  ///< friction walls
 
   // The geometry's own numbers, for the outputs.
-  double R_s = 0, R = 0, R_i = 0, H = 0, Omega = 0;        ///< split bottom
+  double R_s = 0, R = 0, R_i = 0, H = 0, Omega = 0;  ///< split bottom
   double split_width = 1;  ///< the disc's edge: Omega falls linearly to 0 over this width (0: sharp)
-  double theta = 0, W = 0, h = 0, phi = 0.6;              ///< channel (theta in degrees); phi both
-  std::string sidewalls;                                  ///< channel
-  double split_radius_on_grid = 0;                        ///< the face nearest R_s where the disc ends
+  double theta = 0, W = 0, h = 0, phi = 0.6;  ///< channel (theta in degrees); phi both
+  std::string sidewalls;                      ///< channel
+  double split_radius_on_grid = 0;            ///< the face nearest R_s where the disc ends
 
   std::size_t cells() const { return static_cast<std::size_t>(n_x) * static_cast<std::size_t>(n_z); }
   std::size_t index(int i, int j) const { return static_cast<std::size_t>(j) * n_x + i; }

@@ -51,7 +51,8 @@ std::vector<double> flow2d_initial_guess(const FlowScene& scene);
 
 /// A full guess from the velocity variable alone (per cell): ln I (or ln g) from the discrete
 /// shear rate, mu from the local law and, for the gradient law, from its non-local row.
-std::vector<double> flow2d_guess_from_velocity(const FlowScene& scene, const std::vector<double>& velocity_variable);
+std::vector<double> flow2d_guess_from_velocity(const FlowScene& scene,
+                                               const std::vector<double>& velocity_variable);
 
 /// The unknowns `coarse_unknowns` of `coarse` interpolated onto the grid of `fine` (the same
 /// scene on another grid): the next level's guess in grid sequencing.

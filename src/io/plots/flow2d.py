@@ -64,5 +64,6 @@ else:
 ax.set_xlabel(f"{xname} / d")
 ax.legend(fontsize=8)
 geom = scene["split_bottom"] if polar else scene["channel"]
-ax.set_title(", ".join(f"{k} = {geom[k]:g}" for k in geom if isinstance(geom[k], (int, float))))
+keys = ("R_s", "R", "H") if polar else ("theta", "W", "h")
+ax.set_title("surface: " + ", ".join(f"{k} = {geom[k]:g}" for k in keys))
 fig.savefig(out, dpi=120)

@@ -1,0 +1,100 @@
+// `nlrheo solve` on the coupled anti-plane scenes (split_bottom, channel): the files it writes and
+// what they hold, and bad keys refused before anything is written (exit 2, the key named).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_helpers.hpp"
+
+namespace {
+
+using nlrheo::test_cli::BadInput;
+using nlrheo::test_cli::expect_refused;
+using nlrheo::test_cli::run;
+using nlrheo::test_cli::scratch;
+using nlrheo::test_cli::slurp;
+
+const std::string kScenes = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/";
+
+nlohmann::json summary_of(const std::filesystem::path& out) {
+  return nlohmann::json::parse(slurp(out / "summary.json"));
+}
+
+// The first line of a CSV file: its header (no comment lines before it, so numpy and pandas read
+// the file as it is).
+std::string header_of(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  return line;
+}
+
+TEST(Flow2DCli, SplitBottomWritesItsFieldsAndShearZone) {
+  const auto out = scratch("split-bottom");
+  // A coarse grid of the shipped scene: the outputs, not the accuracy, are checked here.
+  const auto r = run("solve " + kScenes + "split_bottom.toml --set grid.n_r=60 --set grid.n_z=12 -o " +
+                     out.string() + " --no-plot");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* f : {"field.csv", "surface.csv", "field.vtr", "summary.json"})
+    EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+  EXPECT_EQ(header_of(out / "field.csv"), "r,z,omega,I,mu,P,g");
+  EXPECT_EQ(header_of(out / "surface.csv"), "r,omega_over_Omega");
+  const auto j = summary_of(out);
+  EXPECT_EQ(j["status"], "flowing");
+  EXPECT_EQ(j["geometry"], "split_bottom");
+  EXPECT_LT(j["shear_zone"]["r_c"].get<double>(), 40.0);  // the band leans inward from the split radius
+  EXPECT_GT(j["shear_zone"]["W"].get<double>(), 0.0);
+  EXPECT_LT(std::abs(j["torque"]["balance_error"].get<double>()), 1e-9);
+  EXPECT_NE(r.out.find("surface shear zone: r_c ="), std::string::npos) << r.out;
+}
+
+TEST(Flow2DCli, ChannelWritesFluxAndForces) {
+  const auto out = scratch("channel");
+  const auto r = run("solve " + kScenes + "channel.toml --set grid.n_y=40 --set grid.n_z=20 -o " +
+                     out.string() + " --no-plot");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(header_of(out / "field.csv"), "y,z,u,I,mu,P");
+  const auto j = summary_of(out);
+  EXPECT_GT(j["flux"].get<double>(), 0.0);
+  EXPECT_GT(j["u_surface_centre"].get<double>(), 0.0);
+  // Smooth walls sliding everywhere carry mu_w P over the depth on each side (Taberlet et al.):
+  // 2 mu_w phi cos(theta) h^2 / 2 per wall pair.
+  const double expected = 0.1 * 0.6 * std::cos(20.0 * M_PI / 180) * 20.0 * 20.0;
+  EXPECT_NEAR(j["force"]["sidewalls"].get<double>(), expected, 1e-3 * expected);
+  EXPECT_LT(std::abs(j["force"]["balance_error"].get<double>()), 1e-9);
+}
+
+TEST(Flow2DCli, BadKeysAreRefusedNamingTheKey) {
+  const std::string sb = kScenes + "split_bottom.toml", ch = kScenes + "channel.toml";
+  const std::vector<BadInput> cases = {
+      {sb + " --set split_bottom.R=30", "split_bottom.R = 30"},
+      {sb + " --set split_bottom.R_i=45", "split_bottom.R_i = 45"},
+      {sb + " --set split_bottom.Omega=-1", "split_bottom.Omega = -1"},
+      {sb + " --set split_bottom.phi=1.5", "split_bottom.phi = 1.5"},
+      {sb + " --set grid.n_r=2", "grid.n_r = 2"},
+      {sb + " --set boundary.bottom.type=dirichlet --set boundary.bottom.g=0", "boundary.bottom.type"},
+      {sb + " --set split_bottom.R_ss=3", "split_bottom.R_ss"},
+      {ch + " --set channel.theta=95", "channel.theta = 95"},
+      {ch + " --set grid.n_y=41", "grid.n_y = 41"},
+      {ch + " --set channel.sidewalls=glass", "channel.sidewalls"},
+      {ch + " --set rheology.nu=0", "rheology.nu = 0"},
+      {ch + " --set boundary.base.type=dirichlet --set boundary.base.I=-1", "boundary.base.I = -1"},
+  };
+  expect_refused("solve", cases, " --no-plot -q");
+}
+
+TEST(Flow2DCli, GradientLawNeedsAnInnerCylinderInTheSplitBottom) {
+  // The gradient law has no regular solution on an axis (docs/physics.md#coupled-flows).
+  const auto scene = scratch("split-bottom-axis.toml");
+  std::ofstream(scene) << "[scene]\ngeometry = \"split_bottom\"\n[rheology]\nlaw = \"power\"\nmu_c = 0.3819\n"
+                          "b = 0.9377\nalpha = 1.0\nnu = 0.6\n[split_bottom]\nR_s = 20\nR = 30\nH = 6\n"
+                          "Omega = 0.01\n[grid]\nn_r = 30\nn_z = 6\n";
+  expect_refused("solve", {{scene.string(), "split_bottom.R_i = 0"}}, " --no-plot -q");
+}
+
+}  // namespace

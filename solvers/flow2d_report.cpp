@@ -162,6 +162,14 @@ nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& res
                  {"residual_evaluations", sol.residual_evaluations},
                  {"ranks", sol.ranks},
                  {"seconds", sol.seconds}};
+  nlohmann::json levels = nlohmann::json::array();
+  for (const auto& l : sol.levels)
+    levels.push_back({{"cells_x", l.n_x},
+                      {"cells_z", l.n_z},
+                      {"newton_iterations", l.newton_iterations},
+                      {"pseudo_time_steps", l.pseudo_time_steps},
+                      {"converged", l.converged}});
+  j["solver"]["levels"] = levels;  // the grid sequence, coarsest first (the last: NGF's start, if used)
   j["grid"] = {{"cells_x", s.n_x},
                {"cells_z", s.n_z},
                {"h_x", s.h_x},

@@ -85,6 +85,11 @@ TEST(Messages, OutputNamingAFileIsBadInput) {
 }
 
 TEST(Messages, SizesBeyondTheMemoryAreRefusedWithTheEstimate) {
+#if defined(__SANITIZE_ADDRESS__)
+  // AddressSanitizer reserves terabytes of address space for its shadow memory, which no program
+  // gets under ulimit -v (the sanitizer build's binary aborts before main).
+  GTEST_SKIP() << "ulimit -v cannot run an AddressSanitizer build";
+#endif
   // Under a 4 GB limit on the process (ulimit -v): any machine refuses these as this one would
   // refuse them for its own memory, instead of std::bad_alloc or the OOM killer.
   auto limited = [](const std::string& args) {

@@ -206,20 +206,7 @@ struct FlowNewton {
     NLRHEO_PETSC(DMDAVecRestoreArray(da, x, &a));
   }
 
-  void gather(Vec x, std::vector<double>& full) const {
-    petsc::Handle<Vec> natural, all;
-    petsc::Handle<VecScatter> scatter;
-    NLRHEO_PETSC(DMDACreateNaturalVector(da, natural.out()));
-    NLRHEO_PETSC(DMDAGlobalToNaturalBegin(da, x, INSERT_VALUES, natural));
-    NLRHEO_PETSC(DMDAGlobalToNaturalEnd(da, x, INSERT_VALUES, natural));
-    NLRHEO_PETSC(VecScatterCreateToAll(natural, scatter.out(), all.out()));
-    NLRHEO_PETSC(VecScatterBegin(scatter, natural, all, INSERT_VALUES, SCATTER_FORWARD));
-    NLRHEO_PETSC(VecScatterEnd(scatter, natural, all, INSERT_VALUES, SCATTER_FORWARD));
-    const PetscScalar* a;
-    NLRHEO_PETSC(VecGetArrayRead(all, &a));
-    std::copy(a, a + full.size(), full.begin());
-    NLRHEO_PETSC(VecRestoreArrayRead(all, &a));
-  }
+  void gather(Vec x, std::vector<double>& full) const { petsc::gather_natural(da, x, full); }
 
   /// One SNES solve of the current stage from `x` in place; true when it converged.
   bool run(Vec x, int iterations, double tol, int& used) {

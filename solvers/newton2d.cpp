@@ -160,21 +160,7 @@ void Newton2D::Impl::to_global(const std::vector<double>& s, Vec x) const {
   NLRHEO_PETSC(DMDAVecRestoreArray(da, x, &a));
 }
 
-void Newton2D::Impl::gather(Vec x, std::vector<double>& s) const {
-  // Handles: the scatter and both vectors are freed on a throw too.
-  petsc::Handle<Vec> natural, all;
-  petsc::Handle<VecScatter> scatter;
-  NLRHEO_PETSC(DMDACreateNaturalVector(da, natural.out()));
-  NLRHEO_PETSC(DMDAGlobalToNaturalBegin(da, x, INSERT_VALUES, natural));
-  NLRHEO_PETSC(DMDAGlobalToNaturalEnd(da, x, INSERT_VALUES, natural));
-  NLRHEO_PETSC(VecScatterCreateToAll(natural, scatter.out(), all.out()));
-  NLRHEO_PETSC(VecScatterBegin(scatter, natural, all, INSERT_VALUES, SCATTER_FORWARD));
-  NLRHEO_PETSC(VecScatterEnd(scatter, natural, all, INSERT_VALUES, SCATTER_FORWARD));
-  const PetscScalar* a;
-  NLRHEO_PETSC(VecGetArrayRead(all, &a));
-  std::copy(a, a + s.size(), s.begin());
-  NLRHEO_PETSC(VecRestoreArrayRead(all, &a));
-}
+void Newton2D::Impl::gather(Vec x, std::vector<double>& s) const { petsc::gather_natural(da, x, s); }
 
 Newton2D::Newton2D(const Discretization2D& disc, const Solver2DOptions& options, bool on_world)
     : impl_(std::make_unique<Impl>(disc, options, on_world ? PETSC_COMM_WORLD : PETSC_COMM_SELF)) {

@@ -10,6 +10,8 @@
 #include <unistd.h>
 #include <limits>
 
+#include "petsc_handles.hpp"
+
 namespace nlrheo::petsc {
 
 namespace {
@@ -100,6 +102,22 @@ PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf) {
   PetscCall(SNESGetSolution(snes, &x));
   PetscCall(VecNorm(x, NORM_INFINITY, s_inf));
   return PETSC_SUCCESS;
+}
+
+void gather_natural(DM da, Vec x, std::vector<double>& full) {
+  // Handles: the scatter and both vectors are freed on a throw too.
+  Handle<Vec> natural, all;
+  Handle<VecScatter> scatter;
+  NLRHEO_PETSC(DMDACreateNaturalVector(da, natural.out()));
+  NLRHEO_PETSC(DMDAGlobalToNaturalBegin(da, x, INSERT_VALUES, natural));
+  NLRHEO_PETSC(DMDAGlobalToNaturalEnd(da, x, INSERT_VALUES, natural));
+  NLRHEO_PETSC(VecScatterCreateToAll(natural, scatter.out(), all.out()));
+  NLRHEO_PETSC(VecScatterBegin(scatter, natural, all, INSERT_VALUES, SCATTER_FORWARD));
+  NLRHEO_PETSC(VecScatterEnd(scatter, natural, all, INSERT_VALUES, SCATTER_FORWARD));
+  const PetscScalar* a;
+  NLRHEO_PETSC(VecGetArrayRead(all, &a));
+  std::copy(a, a + full.size(), full.begin());
+  NLRHEO_PETSC(VecRestoreArrayRead(all, &a));
 }
 
 void throw_error(PetscErrorCode code, const char* call, const char* file, int line) {

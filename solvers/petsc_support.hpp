@@ -7,6 +7,7 @@
 
 #include <exception>
 #include <string>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -73,6 +74,10 @@ struct SnesOutcome {
   PetscInt iterations;
 };
 SnesOutcome solve_snes(SNES snes, Vec x, const std::exception_ptr& callback_error);
+
+/// The whole of the DMDA vector `x` in natural order (index (j n_x + i) dof + component) on every
+/// rank, into `full` (pre-sized). Collective.
+void gather_natural(DM da, Vec x, std::vector<double>& full);
 
 /// The two norms the rule needs from a SNES in its convergence test: max |R| and max |s|.
 PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf);

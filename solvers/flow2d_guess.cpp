@@ -107,20 +107,6 @@ std::vector<double> flow2d_initial_guess(const FlowScene& s) {
   return x;
 }
 
-std::vector<double> flow2d_guess_from_velocity(const FlowScene& s,
-                                               const std::vector<double>& velocity_variable) {
-  const int dof = s.dof();
-  std::vector<double> x(s.cells() * dof, 0.0);
-  const double mu_c = critical_friction(s.rheology.law);
-  for (std::size_t c = 0; c < s.cells(); ++c) {
-    x[c * dof] = velocity_variable[c];
-    x[c * dof + 1] = std::log(1e-3);
-    if (dof == 3) x[c * dof + 2] = std::log(mu_c);
-  }
-  complete_guess(s, x, 0.5 * mu_c);
-  return x;
-}
-
 std::vector<double> flow2d_prolong(const FlowScene& coarse, const std::vector<double>& xc,
                                    const FlowScene& fine) {
   // Cubic (4-point Lagrange) in each direction through the coarse cell centres, the stencil

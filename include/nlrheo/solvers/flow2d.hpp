@@ -49,11 +49,6 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world = true);
 /// point to the surface, or Bagnold's profile damped toward no-slip sidewalls.
 std::vector<double> flow2d_initial_guess(const FlowScene& scene);
 
-/// A full guess from the velocity variable alone (per cell): ln I (or ln g) from the discrete
-/// shear rate, mu from the local law and, for the gradient law, from its non-local row.
-std::vector<double> flow2d_guess_from_velocity(const FlowScene& scene,
-                                               const std::vector<double>& velocity_variable);
-
 /// The unknowns `coarse_unknowns` of `coarse` interpolated onto the grid of `fine` (the same
 /// scene on another grid): the next level's guess in grid sequencing.
 std::vector<double> flow2d_prolong(const FlowScene& coarse, const std::vector<double>& coarse_unknowns,

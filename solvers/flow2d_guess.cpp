@@ -68,8 +68,10 @@ std::vector<double> flow2d_initial_guess(const FlowScene& s) {
     for (int j = 0; j < s.n_z; ++j)
       for (int i = 0; i < s.n_x; ++i) {
         const double zeta = s.z[j] / s.H;
-        const double r_c = s.split_radius_on_grid - shift_top * zeta * zeta;
-        const double width = 1.0 + 0.5 * std::pow(s.z[j], 2.0 / 3.0);
+        double r_c = s.split_radius_on_grid - shift_top * zeta * zeta;
+        double width = 1.0 + 0.5 * std::pow(s.z[j], 2.0 / 3.0);
+        // An inner cylinder alone drives: a band along it.
+        if (!s.disc_drive) r_c = s.R_i + 0.1 * (s.R - s.R_i), width = 0.1 * (s.R - s.R_i);
         // sigma(phi) = (1 + tanh phi)/2 ~ (1 - erf((r - r_c)/W))/2 with tanh(1.128 x) ~ erf(x). (A
         // creep tail decaying at the non-local length instead, e^{-|r - r_c|/sqrt(nu)}, measured
         // no better: the grid sequence's coarse levels settle the tails.)

@@ -246,7 +246,22 @@ struct LevelOutcome {
   int newton = 0, pseudo_time_steps = 0, residual_evaluations = 0;
   double residual = 0;
   std::vector<double> x;
+  FlowSolution::Worst worst;  ///< where the level's largest residual sits
 };
+
+// The row and cell of the largest residual of `x` on `scene`'s grid.
+FlowSolution::Worst worst_residual(const FlowScene& scene, const std::vector<double>& x) {
+  const std::vector<double> R = flow2d_residual(scene, x);
+  const int dof = scene.dof();
+  const char* const rows[3] = {"momentum", scene.rheology.is_ngf() ? "fluidity" : "kinematic", "non-local"};
+  FlowSolution::Worst w;
+  for (std::size_t k = 0; k < R.size(); ++k)
+    if (std::fabs(R[k]) > w.value) {
+      const std::size_t c = k / dof;
+      w = {rows[k % dof], scene.x[c % scene.n_x], scene.z[c / scene.n_x], std::fabs(R[k])};
+    }
+  return w;
+}
 
 LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_Comm comm,
                          int max_pseudo_steps) {
@@ -300,6 +315,7 @@ LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_
   out.residual_evaluations = m.residual_evaluations;
   out.x.resize(guess.size());
   m.gather(x, out.x);
+  if (!ok) out.worst = worst_residual(scene, out.x);
   return out;
 }
 
@@ -309,14 +325,24 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
   const auto start = std::chrono::steady_clock::now();
   petsc::ensure_initialized();
   const MPI_Comm comm = on_world ? PETSC_COMM_WORLD : PETSC_COMM_SELF;
-  // Grid sequencing: the grid halved while both directions keep >= 8 cells; the coarsest level
+  // Grid sequencing (coarsening rule below); the coarsest level
   // starts from the built-in guess, each finer one from the interpolated solution below it
   // (measured: docs/numerics.md#coupled-flows; the gradient law's Newton has no basin from the
   // built-in guess on fine grids). A coarse level that fails is passed over: the next one starts
   // from the built-in guess again; only the finest level's failure is the solve's.
   std::vector<std::pair<int, int>> sizes = {{scene.n_x, scene.n_z}};
-  while (std::min(sizes.back().first, sizes.back().second) >= 8)
-    sizes.push_back({(sizes.back().first + 1) / 2, (sizes.back().second + 1) / 2});
+  // Both directions halve while both have >= 8 cells; then only a direction whose cells are
+  // still much finer than the other's (a thin layer, n_z = 4, keeps coarsening in r). Measured:
+  // levels coarser than that (cells 4 d wide in the shipped split bottom) only fail.
+  const double L_x = scene.x1 - scene.x0, L_z = scene.z1;
+  for (;;) {
+    auto [n_x, n_z] = sizes.back();
+    const bool x_finer = L_x / n_x < 0.75 * L_z / n_z, z_finer = L_z / n_z < 0.75 * L_x / n_x;
+    const bool both = n_x >= 8 && n_z >= 8;
+    const bool cx = both || (n_x >= 8 && x_finer), cz = both || (n_z >= 8 && z_finer);
+    if (!cx && !cz) break;
+    sizes.push_back({cx ? (n_x + 1) / 2 : n_x, cz ? (n_z + 1) / 2 : n_z});
+  }
   FlowSolution sol;
   sol.scene = &scene;
   sol.method = "newton";
@@ -333,6 +359,7 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
     if (out.pseudo_time) sol.method = "pseudo_time+newton";
     sol.residual_norm = out.residual;
     sol.levels.push_back({grid.n_x, grid.n_z, out.newton, out.pseudo_time_steps, out.converged});
+    sol.worst = out.worst;
     guess = std::move(out.x);
     sol.converged = out.converged;
     previous = out.converged ? grid : FlowScene{};
@@ -360,24 +387,21 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
       sol.levels.push_back({scene.n_x, scene.n_z, out.newton, out.pseudo_time_steps, out.converged});
       sol.method = "ngf+" + std::string(out.pseudo_time ? "pseudo_time+newton" : "newton");
       sol.converged = out.converged;
+      sol.worst = out.worst;
       guess = std::move(out.x);
     } else {
       sol.method = "ngf+newton (NGF's own solve failed: " + start.message + ")";
     }
   }
+  // A failure on a coarse level leaves that level's unknowns: the outputs show them on the
+  // scene's grid.
+  const auto& last = sol.levels.back();
+  if (guess.size() != scene.cells() * scene.dof())
+    guess = flow2d_prolong(with_grid(scene, last.n_x, last.n_z), guess, scene);
   sol.unknowns = std::move(guess);
   PetscMPIInt size = 1;
   MPI_Comm_size(comm, &size);
   sol.ranks = size;
-  const auto& last = sol.levels.back();
-  sol.message =
-      sol.converged
-          ? fmt::format("converged: max |R| = {:.2e}, {} Newton steps on {} grid levels", sol.residual_norm,
-                        sol.newton_iterations, sol.levels.size())
-          : fmt::format(
-                "not converged on the {} x {} grid: max |R| = {:.2e} after {} Newton steps ({} "
-                "pseudo-time steps)",
-                last.n_x, last.n_z, sol.residual_norm, last.newton_iterations, last.pseudo_time_steps);
 
   // The fields of the outputs, from the unknowns (the same evaluation as the residual's).
   const std::size_t n = scene.cells();
@@ -398,6 +422,15 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
       sol.I[c] = scene.rheology.is_ngf() ? sol.gamma_dot[c] / std::sqrt(scene.P[c]) : std::exp(u.a1[0]);
       if (scene.rheology.is_ngf()) sol.g[c] = std::exp(u.a1[0]);
     }
+  sol.message =
+      sol.converged
+          ? fmt::format("converged: max |R| = {:.2e}, {} Newton steps on {} grid levels", sol.residual_norm,
+                        sol.newton_iterations, sol.levels.size())
+          : fmt::format(
+                "not converged on the {} x {} grid: max |R| = {:.2e} after {} Newton steps ({} "
+                "pseudo-time steps), largest in the {} row at {} = {:.3g}, z = {:.3g}",
+                last.n_x, last.n_z, sol.residual_norm, last.newton_iterations, last.pseudo_time_steps,
+                sol.worst.row, scene.polar ? "r" : "y", sol.worst.x, sol.worst.z);
   sol.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return sol;
 }

@@ -48,22 +48,31 @@ FieldWall read_field_wall(ParamReader& p, const std::string& name, const Rheolog
 }
 
 void read_split_bottom(ParamReader& p, FlowScene& s) {
-  s.R_s = p.get("split_bottom.R_s", rules::positive, ranges::kLength);
+  s.disc_drive =
+      p.get_choice("split_bottom.drive", {"disc", "inner_cylinder"}, std::string("disc")) == "disc";
   s.R = p.get("split_bottom.R", rules::positive, ranges::kLength);
   s.H = p.get("split_bottom.H", rules::positive, ranges::kLength);
   s.Omega = p.get("split_bottom.Omega", rules::positive, ranges::kScale);
   s.phi = p.get("split_bottom.phi", 0.6, rules::positive);
   if (s.phi > 1) p.fail("split_bottom.phi", "must be in (0, 1] (a solid fraction)");
+  if (!p.get_bool("split_bottom.gravity", true)) s.P_uniform = p.get("split_bottom.P", 1.0, rules::positive);
   s.R_i = p.get("split_bottom.R_i", 0.0, rules::non_negative);
-  s.split_width = p.get("split_bottom.split_width", 1.0, rules::non_negative);
-  if (s.split_width == 0 && !s.rheology.is_ngf())
-    p.fail("split_bottom.split_width",
-           "must be > 0 under the gradient law: at a sharp split the shear rate diverges and mu(I)(1 - nu "
-           "Laplacian(I)/I) turns negative within sqrt(nu) of it (docs/physics.md#coupled-flows)");
-  if (!(s.R > s.R_s)) p.fail("split_bottom.R", fmt::format("must be > R_s = {}", s.R_s));
-  if (!(s.R_i < s.R_s)) p.fail("split_bottom.R_i", fmt::format("must be < R_s = {}", s.R_s));
-  if (!(s.split_width < 2 * std::min(s.R_s - s.R_i, s.R - s.R_s)))
-    p.fail("split_bottom.split_width", "must be below twice the distance from R_s to R_i and to R");
+  if (s.disc_drive) {
+    s.R_s = p.get("split_bottom.R_s", rules::positive, ranges::kLength);
+    s.split_width = p.get("split_bottom.split_width", 1.0, rules::non_negative);
+    if (s.split_width == 0 && !s.rheology.is_ngf())
+      p.fail("split_bottom.split_width",
+             "must be > 0 under the gradient law: at a sharp split the shear rate diverges and mu(I)(1 - nu "
+             "Laplacian(I)/I) turns negative within sqrt(nu) of it (docs/physics.md#coupled-flows)");
+    if (!(s.R > s.R_s)) p.fail("split_bottom.R", fmt::format("must be > R_s = {}", s.R_s));
+    if (!(s.R_i < s.R_s)) p.fail("split_bottom.R_i", fmt::format("must be < R_s = {}", s.R_s));
+    if (!(s.split_width < 2 * std::min(s.R_s - s.R_i, s.R - s.R_s)))
+      p.fail("split_bottom.split_width", "must be below twice the distance from R_s to R_i and to R");
+  } else {
+    if (!(s.R_i > 0)) p.fail("split_bottom.R_i", "must be > 0 when split_bottom.drive = \"inner_cylinder\"");
+    if (!(s.R > s.R_i)) p.fail("split_bottom.R", fmt::format("must be > R_i = {}", s.R_i));
+    s.R_s = s.R_i;  // no disc: the whole bottom rests (and is stress free)
+  }
   if (s.R_i == 0 && !s.rheology.is_ngf())
     p.fail("split_bottom.R_i",
            "must be > 0 under the gradient law: the Laplacian of |gamma_dot| has no regular solution at an "
@@ -77,7 +86,7 @@ void read_split_bottom(ParamReader& p, FlowScene& s) {
   s.walls[int(FlowSide::Left)] = {
       s.R_i > 0 ? "inner" : "axis", s.R_i > 0 ? VelocityWall::Fixed : VelocityWall::Free, {}};
   s.walls[int(FlowSide::Right)] = {"cylinder", VelocityWall::Fixed, {}};
-  s.walls[int(FlowSide::Bottom)] = {"bottom", VelocityWall::Fixed, {}};
+  s.walls[int(FlowSide::Bottom)] = {"bottom", s.disc_drive ? VelocityWall::Fixed : VelocityWall::Free, {}};
   s.walls[int(FlowSide::Top)] = {"surface", VelocityWall::Free, {}};
   s.left_velocity = s.Omega, s.right_velocity = 0;
 }
@@ -131,12 +140,13 @@ int set_grid(FlowScene& s, int n_x, int n_z) {
   s.x.resize(s.n_x), s.z.resize(s.n_z);
   for (int i = 0; i < s.n_x; ++i) s.x[i] = s.x0 + (i + 0.5) * s.h_x;
   for (int j = 0; j < s.n_z; ++j) s.z[j] = (j + 0.5) * s.h_z;
-  s.P_slope = s.polar ? s.phi : s.phi * std::cos(s.theta * kDeg);
+  s.P_slope = s.P_uniform > 0 ? 0.0 : (s.polar ? s.phi : s.phi * std::cos(s.theta * kDeg));
   s.P.resize(s.cells());
   for (int j = 0; j < s.n_z; ++j)
-    for (int i = 0; i < s.n_x; ++i) s.P[s.index(i, j)] = s.P_slope * (s.z1 - s.z[j]);
+    for (int i = 0; i < s.n_x; ++i)
+      s.P[s.index(i, j)] = s.P_uniform > 0 ? s.P_uniform : s.P_slope * (s.z1 - s.z[j]);
   s.bottom_velocity.assign(s.n_x, 0.0);
-  if (!s.polar) return 0;
+  if (!s.polar || !s.disc_drive) return 0;
   // The disc's edge: a linear ramp from Omega to 0 over split_width centred on R_s, evaluated at
   // each bottom face's centre; a sharp split (width 0) ends at the face nearest R_s (reported as
   // split_radius_on_grid).
@@ -183,7 +193,7 @@ FlowScene read_flow2d(ParamReader& p) {
   read_solver(p, s.solver);
 
   const int k_split = set_grid(s, s.n_x, s.n_z);
-  if (s.polar && (k_split < 1 || k_split >= s.n_x))
+  if (s.polar && s.disc_drive && (k_split < 1 || k_split >= s.n_x))
     p.fail("grid.n_r",
            fmt::format("{} cells put no face between R_i and R near R_s: refine the grid", s.n_x));
   return s;

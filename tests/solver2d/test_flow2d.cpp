@@ -188,6 +188,49 @@ TEST(Flow2D, WideChannelOnANoFlowBase) {
 
 // The split-bottom cell under NGF: a shear zone at the surface inside the split radius (the band
 // leans inward as it rises), torques that balance, and r_c, W that converge with the grid.
+// Gravity off, uniform P, the inner cylinder alone turning and a stress-free bottom: the flow does
+// not depend on z and is the 1D annulus' (an independent code: node-based finite differences on
+// omega's shear rate) with the inner wall's speed Omega R_i and neumann walls, both models.
+// Measured (docs/numerics.md#coupled-flows): max |omega_2D - omega_1D| / Omega = 1.05e-2, 2.7e-3,
+// 6.7e-4, 1.7e-4 (gradient) and 2.1e-2, 5.8e-3, 1.5e-3, 3.7e-4 (NGF) at 40, 80, 160, 320 cells:
+// second order.
+TEST(Flow2D, GravityFreeInnerCylinderIsThe1DAnnulus) {
+  const double R_i = 20, R = 40, Omega = 0.005;
+  for (const bool ngf : {false, true}) {
+    const std::string law = ngf ? kNgfLaw : kGradientGlassBeads;
+    const auto ref = test2d::solve1d_from(fmt::format(
+        "[scene]\ngeometry = \"annulus\"\n{}\n[annulus]\nR_i = {}\nR_o = {}\nP = 1.0\nU_i = {}\n"
+        "[boundary.bottom]\ntype = \"neumann\"\n[boundary.top]\ntype = \"neumann\"\n[grid]\nn = 4001\n"
+        "[solver]\nscheme = \"second_order\"\n",
+        law, R_i, R, Omega * R_i));
+    ASSERT_EQ(ref.sol.status, FlowStatus::Flowing) << ref.sol.message;
+    const std::vector<double>& r1 = ref.sol.field.r;
+    std::vector<double> errors;
+    for (int n_r : {40, 80}) {
+      const FlowScene s = flow_from(fmt::format(
+          "[scene]\ngeometry = \"split_bottom\"\n{}\n[split_bottom]\ndrive = \"inner_cylinder\"\n"
+          "gravity = false\nP = 1.0\nR_i = {}\nR = {}\nH = 4\nOmega = {}\n[grid]\nn_r = {}\nn_z = 4\n",
+          law, R_i, R, Omega, n_r));
+      const FlowSolution sol = solve_converged(s);
+      double e = 0, spread = 0;
+      for (int i = 0; i < s.n_x; ++i) {
+        const auto it = std::upper_bound(r1.begin(), r1.end(), s.x[i]);
+        const std::size_t b = it - r1.begin(), a = b - 1;
+        const double w = (s.x[i] - r1[a]) / (r1[b] - r1[a]);
+        const double omega_1d = (1 - w) * ref.sol.omega[a] + w * ref.sol.omega[b];
+        for (int j = 0; j < s.n_z; ++j) {
+          e = std::max(e, std::fabs(sol.v[s.index(i, j)] - omega_1d) / Omega);
+          spread = std::max(spread, std::fabs(sol.v[s.index(i, j)] - sol.v[s.index(i, 0)]) / Omega);
+        }
+      }
+      EXPECT_LT(spread, 1e-9) << "the flow depends on z, n_r = " << n_r;
+      errors.push_back(e);
+    }
+    EXPECT_LT(errors[1], ngf ? 8e-3 : 4e-3) << (ngf ? "NGF" : "gradient");
+    EXPECT_GT(std::log2(errors[0] / errors[1]), 1.7) << (ngf ? "NGF" : "gradient") << ": not second order";
+  }
+}
+
 TEST(Flow2D, SplitBottomShearZoneConverges) {
   double r_c[3], W[3];
   for (int level = 0; level < 3; ++level) {

@@ -15,7 +15,9 @@
 ///                 (1/r^2) d_r(r^2 tau_r) + d_z tau_z = 0 (no body force), P = phi (H - z). The disc
 ///                 r < R_s of the bottom turns at Omega, the rest of the bottom and the cylinder r = R
 ///                 are at rest; free surface z = H. R_i > 0 puts an inner cylinder turning with the
-///                 disc (a regular axis at R_i = 0).
+///                 disc (a regular axis at R_i = 0). drive = "inner_cylinder": the inner cylinder
+///                 alone turns and the bottom is stress free; gravity = false: uniform P. With both,
+///                 the flow is the 1D annulus' (the reduction test).
 ///   channel       (x = y, z) across a channel inclined at theta, v = u (down the slope), c = 1,
 ///                 f = phi sin(theta), P = phi cos(theta) (h - z); rough no-slip base, sidewalls
 ///                 no-slip or with Coulomb friction |tau| = mu_w P; free surface z = h. Symmetric
@@ -25,7 +27,9 @@
 ///   [scene]        geometry = "split_bottom" | "channel"
 ///   [rheology]     as in 1D (gradient: law, mu_c, b, alpha | mu_s, mu_2, I_0; nu > 0; or NGF)
 ///   [split_bottom] R_s, R (> R_s), H, Omega (> 0), phi (0.6), R_i (0; < R_s), split_width (1 d:
-///                  the disc's edge, where Omega falls linearly to 0; 0 is a sharp split, NGF only)
+///                  the disc's edge, where Omega falls linearly to 0; 0 is a sharp split, NGF only),
+///                  drive = "disc" | "inner_cylinder" (R_i > 0; R_s not read), gravity (true),
+///                  P (1; the uniform pressure when gravity = false)
 ///   [channel]      theta (degrees), W, h, phi (0.6), sidewalls = "no_slip" | "friction", mu_w
 ///   [grid]         split_bottom: n_r, n_z; channel: n_y (cells across the whole width W, even),
 ///                  n_z. Cells, each one an unknown point at its centre.
@@ -87,6 +91,7 @@ struct FlowScene {
   std::vector<double> x, z;  ///< cell centres
   std::vector<double> P;     ///< pressure per cell, index j * n_x + i
   double P_slope = 0;        ///< -dP/dz (P is lithostatic, zero at the surface z1)
+  double P_uniform = 0;      ///< gravity off: the uniform pressure (0: lithostatic)
   double body_force = 0;     ///< f in the balance (channel: phi sin theta; split bottom: 0)
   bool polar = false;        ///< split bottom: x is r, c = r, the balance and Laplacian are axisymmetric
 
@@ -103,6 +108,7 @@ struct FlowScene {
   // The geometry's own numbers, for the outputs.
   double R_s = 0, R = 0, R_i = 0, H = 0, Omega = 0;  ///< split bottom
   double split_width = 1;  ///< the disc's edge: Omega falls linearly to 0 over this width (0: sharp)
+  bool disc_drive = true;  ///< false: the inner cylinder drives, the bottom is stress free
   double theta = 0, W = 0, h = 0, phi = 0.6;  ///< channel (theta in degrees); phi both
   std::string sidewalls;                      ///< channel
   double split_radius_on_grid = 0;            ///< the face nearest R_s where the disc ends

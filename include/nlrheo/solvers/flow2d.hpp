@@ -38,6 +38,12 @@ struct FlowSolution {
   std::string message;
   int newton_iterations = 0, pseudo_time_steps = 0, residual_evaluations = 0;
   double residual_norm = 0;  ///< max |R| at the end
+  /// Where the finest grid's largest residual sits: its row ("momentum", "kinematic",
+  /// "non-local" or "fluidity") and cell centre (diagnostics of a failed solve).
+  struct Worst {
+    std::string row;
+    double x = 0, z = 0, value = 0;
+  } worst;
   int ranks = 1;
   double seconds = 0;
 };

@@ -249,16 +249,28 @@ struct LevelOutcome {
   FlowSolution::Worst worst;  ///< where the level's largest residual sits
 };
 
-// The row and cell of the largest residual of `x` on `scene`'s grid.
+// The row and cell of the largest residual of `x` on `scene`'s grid, and where the gradient law
+// asks for a negative stress ratio.
 FlowSolution::Worst worst_residual(const FlowScene& scene, const std::vector<double>& x) {
-  const std::vector<double> R = flow2d_residual(scene, x);
   const int dof = scene.dof();
   const char* const rows[3] = {"momentum", scene.rheology.is_ngf() ? "fluidity" : "kinematic", "non-local"};
+  auto get = [&](int ii, int jj, int k) { return x[scene.index(ii, jj) * dof + k]; };
   FlowSolution::Worst w;
-  for (std::size_t k = 0; k < R.size(); ++k)
-    if (std::fabs(R[k]) > w.value) {
-      const std::size_t c = k / dof;
-      w = {rows[k % dof], scene.x[c % scene.n_x], scene.z[c / scene.n_x], std::fabs(R[k])};
+  double most_negative = 0;
+  for (int j = 0; j < scene.n_z; ++j)
+    for (int i = 0; i < scene.n_x; ++i) {
+      const Stencil<double> u = flow2d::load_stencil<double>(scene, get, i, j);
+      double R[3];
+      flow2d::CellState<double> st;
+      flow2d::cell_residual(scene, i, j, u, R, &st);
+      for (int k = 0; k < dof; ++k)
+        if (std::fabs(R[k]) > w.value)
+          w.row = rows[k], w.x = scene.x[i], w.z = scene.z[j], w.value = std::fabs(R[k]);
+      if (st.law_ratio < 0) {
+        ++w.negative_law_cells;
+        if (st.law_ratio < most_negative)
+          most_negative = st.law_ratio, w.negative_x = scene.x[i], w.negative_z = scene.z[j];
+      }
     }
   return w;
 }
@@ -431,6 +443,12 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
                 "pseudo-time steps), largest in the {} row at {} = {:.3g}, z = {:.3g}",
                 last.n_x, last.n_z, sol.residual_norm, last.newton_iterations, last.pseudo_time_steps,
                 sol.worst.row, scene.polar ? "r" : "y", sol.worst.x, sol.worst.z);
+  if (!sol.converged && sol.worst.negative_law_cells > 0)
+    sol.message += fmt::format(
+        "; the gradient law asks for mu < 0 (nu Laplacian(I)/I > 1) in {} cells, most at {} = {:.3g}, z = "
+        "{:.3g}; where the shear rate vanishes at a point (an axis, a corner of two walls at one speed) "
+        "the law has no regular solution (docs/physics.md#coupled-flows)",
+        sol.worst.negative_law_cells, scene.polar ? "r" : "y", sol.worst.negative_x, sol.worst.negative_z);
   sol.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return sol;
 }

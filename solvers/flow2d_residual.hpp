@@ -40,10 +40,11 @@ struct Stencil {
 /// What one cell's evaluation also yields (outputs and balances).
 template <class T>
 struct CellState {
-  T gamma_dot2;      ///< |gamma_dot|^2
-  T mu;              ///< |tau|/P
-  T flux[4];         ///< tau . n on faces W, E, S, N
-  double weight[4];  ///< the momentum weights w_f of those faces
+  T gamma_dot2;       ///< |gamma_dot|^2
+  T mu;               ///< |tau|/P
+  T law_ratio = 1.0;  ///< gradient law: 1 - nu Laplacian(I)/I, the mu/mu(I) it asks for (< 0: none)
+  T flux[4];          ///< tau . n on faces W, E, S, N
+  double weight[4];   ///< the momentum weights w_f of those faces
 };
 
 template <class T>
@@ -264,6 +265,7 @@ void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R,
   if (state) {
     state->gamma_dot2 = gamma_dot2;
     state->mu = mu;
+    if (!ngf) state->law_ratio = 1.0 - s.rheology.nu * L;
     for (int f = 0; f < 4; ++f) state->flux[f] = flux[f], state->weight[f] = wM[f];
   }
 }

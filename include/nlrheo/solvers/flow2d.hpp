@@ -43,6 +43,10 @@ struct FlowSolution {
   struct Worst {
     std::string row;
     double x = 0, z = 0, value = 0;
+    /// Gradient law: cells where 1 - nu Laplacian(I)/I < 0 (the law would need mu < 0), and
+    /// the most negative one's centre.
+    int negative_law_cells = 0;
+    double negative_x = 0, negative_z = 0;
   } worst;
   int ranks = 1;
   double seconds = 0;

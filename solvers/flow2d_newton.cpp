@@ -331,6 +331,10 @@ LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_
   return out;
 }
 
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
 }  // namespace
 
 FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
@@ -340,8 +344,8 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
   // Grid sequencing (coarsening rule below); the coarsest level
   // starts from the built-in guess, each finer one from the interpolated solution below it
   // (measured: docs/numerics.md#coupled-flows; the gradient law's Newton has no basin from the
-  // built-in guess on fine grids). A coarse level that fails is passed over: the next one starts
-  // from the built-in guess again; only the finest level's failure is the solve's.
+  // built-in guess on fine grids). A coarse level that fails still hands its last iterate on
+  // (below); only the finest level's failure is the solve's.
   std::vector<std::pair<int, int>> sizes = {{scene.n_x, scene.n_z}};
   // Both directions halve while both have >= 8 cells; then only a direction whose cells are
   // still much finer than the other's (a thin layer, n_z = 4, keeps coarsening in r). Measured:
@@ -364,17 +368,23 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
     const FlowScene grid = level == 0 ? scene : with_grid(scene, sizes[level].first, sizes[level].second);
     guess = previous.cells() == 0 ? flow2d_initial_guess(grid) : flow2d_prolong(previous, guess, grid);
     // A coarse level only helps: it gets a short pseudo-time budget before it is passed over.
+    const auto level_start = std::chrono::steady_clock::now();
     LevelOutcome out = solve_level(grid, std::move(guess), comm, level == 0 ? 300 : 100);
     sol.newton_iterations += out.newton;
     sol.pseudo_time_steps += out.pseudo_time_steps;
     sol.residual_evaluations += out.residual_evaluations;
     if (out.pseudo_time) sol.method = "pseudo_time+newton";
     sol.residual_norm = out.residual;
-    sol.levels.push_back({grid.n_x, grid.n_z, out.newton, out.pseudo_time_steps, out.converged});
+    sol.levels.push_back(
+        {grid.n_x, grid.n_z, out.newton, out.pseudo_time_steps, out.converged, seconds_since(level_start)});
     sol.worst = out.worst;
     guess = std::move(out.x);
     sol.converged = out.converged;
-    previous = out.converged ? grid : FlowScene{};
+    // A failed level's last (finite) iterate still starts the next one: measured, it is closer
+    // than the built-in guess (NGF, R_s = 80 d: converges instead of failing; the shipped scenes
+    // take 10-25 % fewer Newton steps).
+    const bool finite = std::all_of(guess.begin(), guess.end(), [](double v) { return std::isfinite(v); });
+    previous = finite ? grid : FlowScene{};
     // The gradient law goes to NGF's field (below) at its first failed level: measured, a finer
     // level from the built-in guess does not converge either when a coarser one did not.
     if (!out.converged && !scene.rheology.is_ngf()) break;
@@ -392,11 +402,13 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
       for (std::size_t c = 0; c < scene.cells(); ++c)
         x0[c * 3] = start.unknowns[c * 2], x0[c * 3 + 1] = std::log(start.I[c]),
                x0[c * 3 + 2] = std::log(start.mu[c]);
+      const auto level_start = std::chrono::steady_clock::now();
       LevelOutcome out = solve_level(scene, std::move(x0), comm, 300);
       sol.newton_iterations += start.newton_iterations + out.newton;
       sol.pseudo_time_steps += out.pseudo_time_steps;
       sol.residual_norm = out.residual;
-      sol.levels.push_back({scene.n_x, scene.n_z, out.newton, out.pseudo_time_steps, out.converged});
+      sol.levels.push_back({scene.n_x, scene.n_z, out.newton, out.pseudo_time_steps, out.converged,
+                            seconds_since(level_start)});
       sol.method = "ngf+" + std::string(out.pseudo_time ? "pseudo_time+newton" : "newton");
       sol.converged = out.converged;
       sol.worst = out.worst;
@@ -449,7 +461,7 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
         "{:.3g}; where the shear rate vanishes at a point (an axis, a corner of two walls at one speed) "
         "the law has no regular solution (docs/physics.md#coupled-flows)",
         sol.worst.negative_law_cells, scene.polar ? "r" : "y", sol.worst.negative_x, sol.worst.negative_z);
-  sol.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  sol.seconds = seconds_since(start);
   return sol;
 }
 

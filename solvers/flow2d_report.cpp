@@ -168,7 +168,8 @@ nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& res
                       {"cells_z", l.n_z},
                       {"newton_iterations", l.newton_iterations},
                       {"pseudo_time_steps", l.pseudo_time_steps},
-                      {"converged", l.converged}});
+                      {"converged", l.converged},
+                      {"seconds", l.seconds}});
   j["solver"]["levels"] = levels;  // the grid sequence, coarsest first (the last: NGF's start, if used)
   j["grid"] = {{"cells_x", s.n_x},
                {"cells_z", s.n_z},

@@ -255,7 +255,12 @@ void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R,
     const NgfParams& g = s.rheology.ngf;
     const T excess = mu - g.mu_s;
     // |mu - mu_s| (1 - g_loc/g) with g_loc = sqrt(P) (mu - mu_s)/(b mu) above mu_s.
-    T source = fabs(excess);
+    // |mu - mu_s| smoothed as sqrt((mu - mu_s)^2 + delta^2), delta = (A / 1000 d)^2: the
+    // cooperativity length capped at 1000 d, as Henann & Kamrin cap it. The kink of |mu - mu_s|
+    // let Newton cycle at max |R| ~ 1e-3 where the stress ratio crosses mu_s (measured:
+    // docs/numerics.md#coupled-flows); the solution moves by ~1e-10.
+    const double delta = g.A * g.A * 1e-6;
+    T source = sqrt(excess * excess + delta * delta);
     if (excess > 0.0) source = source - excess * excess * sqrt(P_c) / (g.b * mu) * exp(-u.a1[C]);
     R[1] = g.A * g.A * L - source;
   } else {

@@ -275,5 +275,48 @@ TEST(Flow2D, NoSlipChannelBalances) {
   EXPECT_LT(std::fabs(b.balance_error), kBalanceTolerance);
 }
 
+// Hard cases stay stable (NGF; the gradient law's limits: docs/physics.md#coupled-flows): a deep
+// fill (H/R_s = 0.7, where the band closes under the surface), a shear zone that reaches the
+// cylinder, rotation rates from 1e-6 to 1, and a channel just above the angle below which the
+// solve fails (measured: 22.2 degrees flows, 22.0 does not converge; the solver has no static
+// answer yet). Each converges with its wall loads balanced.
+// The solve of `toml` (converged, its wall loads balanced); what the test reads of it: the
+// surface shear zone (split bottom) or the sum of u over the cells (channel).
+struct HardCase {
+  ShearZone zone;
+  double u_sum = 0;
+};
+HardCase solve_balanced(const std::string& toml) {
+  const FlowScene s = flow_from(toml);
+  const FlowSolution sol = solve_converged(s);
+  EXPECT_LT(std::fabs(flow2d_balance(sol).balance_error), kBalanceTolerance) << toml;
+  HardCase c;
+  if (s.polar) c.zone = fit_shear_zone(sol);
+  for (double v : sol.v) c.u_sum += v;
+  return c;
+}
+
+std::string split_bottom_at(double Omega, double R, double H, int n_r, int n_z) {
+  return fmt::format(
+      "[scene]\ngeometry = \"split_bottom\"\n{}\n[split_bottom]\nR_s = 20\nR = {}\nH = {}\nOmega = {}\n"
+      "[grid]\nn_r = {}\nn_z = {}\n",
+      kNgfLaw, R, H, Omega, n_r, n_z);
+}
+
+TEST(Flow2D, HardCasesStayStable) {
+  // deep fill: the surface centre far inside R_s (Fenistein & van Hecke's law gives 0.41 R_s)
+  const ShearZone deep = solve_balanced(split_bottom_at(0.01, 30, 14, 60, 28)).zone;
+  EXPECT_GT((20 - deep.r_c) / 20, 0.3) << deep.r_c;
+  solve_balanced(split_bottom_at(0.01, 23, 8, 46, 16));  // the band reaches the cylinder
+  const ShearZone slow = solve_balanced(split_bottom_at(1e-6, 30, 8, 60, 16)).zone;
+  const ShearZone fast = solve_balanced(split_bottom_at(1.0, 30, 8, 60, 16)).zone;
+  // NGF's rate dependence (b): the inertial band is wider than the quasi-static one.
+  EXPECT_GT(fast.W, 1.5 * slow.W) << slow.W << " " << fast.W;
+  const std::string walls = "sidewalls = \"friction\"\nmu_w = 0.1";
+  const double q_near = solve_balanced(channel(kNgfLaw, 22.2, 20, 10, 40, 20, walls)).u_sum;
+  const double q_steep = solve_balanced(channel(kNgfLaw, 24, 20, 10, 40, 20, walls)).u_sum;
+  EXPECT_GT(q_near, 0);
+  EXPECT_LT(q_near, 0.5 * q_steep);
+}
 }  // namespace
 }  // namespace nlrheo

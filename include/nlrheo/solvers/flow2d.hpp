@@ -33,6 +33,7 @@ struct FlowSolution {
   struct Level {
     int n_x, n_z, newton_iterations, pseudo_time_steps;
     bool converged;
+    double seconds;  ///< wall time of the level's solve
   };
   std::vector<Level> levels;  ///< grid sequencing, coarsest first
   std::string message;

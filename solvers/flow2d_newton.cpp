@@ -285,7 +285,7 @@ LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_
   m.to_global(guess, x);
   const double tol = scene.solver.tolerance;
   bool ok = m.run(x, scene.solver.max_iterations, tol, out.newton);
-  if (!ok) {
+  if (!ok && max_pseudo_steps > 0) {  // 0: a warm start, whose failure goes to the full solve
     // Switched evolution relaxation (Mulder & van Leer): one Newton step of the shifted system
     // per pseudo-time step, dt = 1/shift growing as the steady residual falls (shift_new =
     // shift |R_new|/|R_old|); a step that raises the residual tenfold or overflows is undone
@@ -333,7 +333,7 @@ LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_
 
 }  // namespace
 
-FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
+FlowSolution solve_flow2d(const FlowScene& scene, bool on_world, const std::vector<double>* warm) {
   const auto start = std::chrono::steady_clock::now();
   petsc::ensure_initialized();
   const MPI_Comm comm = on_world ? PETSC_COMM_WORLD : PETSC_COMM_SELF;
@@ -360,6 +360,21 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world) {
   sol.method = "newton";
   FlowScene previous;
   std::vector<double> guess;
+  if (warm != nullptr && warm->size() == scene.cells() * static_cast<std::size_t>(scene.dof())) {
+    // Continuation: the fine grid from the neighbouring solution (each cell's unknowns at the same
+    // index, on the new scene's grid), no sequencing; measured in docs/sweeps.md#coupled-flows.
+    LevelOutcome out = solve_level(scene, *warm, comm, 0);
+    sol.newton_iterations += out.newton;
+    sol.residual_evaluations += out.residual_evaluations;
+    sol.residual_norm = out.residual;
+    sol.levels.push_back({scene.n_x, scene.n_z, out.newton, 0, out.converged});
+    if (out.converged) {
+      sol.method = "continuation";
+      sol.converged = true;
+      guess = std::move(out.x);
+      sizes.clear();  // done: no sequencing
+    }
+  }
   for (std::size_t level = sizes.size(); level-- > 0;) {
     const FlowScene grid = level == 0 ? scene : with_grid(scene, sizes[level].first, sizes[level].second);
     guess = previous.cells() == 0 ? flow2d_initial_guess(grid) : flow2d_prolong(previous, guess, grid);

@@ -31,6 +31,13 @@ SweepRow make_row(double value, const Scene& scene, const Solution1D& sol, int s
   row.used_pseudo_time = sol.used_pseudo_time;
   row.lambda_min = sol.lambda_min;
   row.message = sol.message;
+  if (sol.status == FlowStatus::Static) row.flux = 0;
+  if (sol.status == FlowStatus::Flowing && sol.u.size() == sol.field.z.size()) {
+    const std::vector<double> w =
+        quadrature_weights(sol.u.size(), sol.field.h, quadrature_order(scene.solver.scheme));
+    row.flux = 0;
+    for (std::size_t i = 0; i < w.size(); ++i) row.flux += w[i] * sol.u[i];
+  }
   if (analysis == SweepAnalysis::None) {
     if (sol.status != FlowStatus::Failed) row.wall_velocity = sol.wall_velocity, row.tau = sol.tau;
     return row;
@@ -175,16 +182,16 @@ std::string sweep_csv(const SweepResult& r) {
       "{},status,Y,newton_iterations,solves,pseudo_time,ell_fit,ell_fit_err,gamma_dot_inf,gamma_dot_inf_err,"
       "cov_gd_ell,corr_gd_ell,fit_degenerate,ell_analytic,I_center,I_edge,edge_nonlinearity,wall_velocity,"
       "tau,"
-      "lambda_min\n",
+      "lambda_min,flux\n",
       r.param);
   for (const auto& row : r.rows) {
-    out +=
-        fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", num(row.value),
-                    row.status, num(row.Y), row.newton_iterations, row.solves, row.used_pseudo_time ? 1 : 0,
-                    num(row.ell_fit), num(row.ell_fit_err), num(row.gamma_dot_inf),
-                    num(row.gamma_dot_inf_err), num(row.fit_covariance), num(row.fit_correlation),
-                    row.fit_degenerate ? 1 : 0, num(row.ell_analytic), num(row.I_center), num(row.I_edge),
-                    num(row.edge_nonlinearity), num(row.wall_velocity), num(row.tau), num(row.lambda_min));
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", num(row.value),
+                       row.status, num(row.Y), row.newton_iterations, row.solves,
+                       row.used_pseudo_time ? 1 : 0, num(row.ell_fit), num(row.ell_fit_err),
+                       num(row.gamma_dot_inf), num(row.gamma_dot_inf_err), num(row.fit_covariance),
+                       num(row.fit_correlation), row.fit_degenerate ? 1 : 0, num(row.ell_analytic),
+                       num(row.I_center), num(row.I_edge), num(row.edge_nonlinearity), num(row.wall_velocity),
+                       num(row.tau), num(row.lambda_min), num(row.flux));
   }
   return out;
 }

@@ -15,7 +15,9 @@ set(PLOT_SCRIPTS  # looked up by file stem (io/plot.hpp)
   ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/flow2d.py
   ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/predictions.py
   ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/profile.py
-  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/sweep.py)
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/sweep.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/sweep2d.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/plots/threshold.py)
 set(EMBEDDED_PLOTS ${CMAKE_BINARY_DIR}/generated/embedded_plots.hpp)
 nlrheo_embed_text(${EMBEDDED_PLOTS} kPlotScripts ${PLOT_SCRIPTS})
 set(EMBEDDED_SCENES ${CMAKE_BINARY_DIR}/generated/embedded_scenes.hpp)

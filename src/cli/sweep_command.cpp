@@ -1,14 +1,14 @@
 // `nlrheo sweep SCENE --param KEY --from A --to B --steps N` (or --values a,b,c): one solve per
 // value with continuation, one row each in sweep.csv, a summary in sweep.json, and sweep.png.
+// Two --param keys (each with its --from/--to/--steps): sweep_grid.cpp; a coupled-flow scene
+// (split_bottom, channel): sweep_flow2d.cpp (docs/sweeps.md).
 //
 // Every value's scene is read like a scene of its own (the file plus --set plus param=value),
 // so a value outside a key's range is the same exit-2 error as in a scene file, reported
 // before any output is written (all values are validated first).
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include <unistd.h>
 
@@ -20,53 +20,40 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/io/output.hpp"
-#include "nlrheo/scene/default_scenes.hpp"
+#include "nlrheo/scene/flow2d.hpp"
 #include "nlrheo/solvers/sweep.hpp"
+#include "process_pool.hpp"
+#include "sweep_common.hpp"
 
 namespace nlrheo::cli {
 
 namespace {
-struct SweepArgs {
-  std::string scene, param, out = "out-sweep";
-  double from = 0, to = 0;
-  int steps = 0;
-  std::vector<double> values;
-  std::vector<std::string> sets;
-  bool log_spacing = false, no_plot = false, quiet = false, no_fit = false, warm_fit = false;
-};
-
 int run_sweep_command(const SweepArgs& a) {
-  std::string text, source;
-  if (a.scene.empty()) {
-    text = std::string(embedded_scene("shear_cell_frictional"));
-    source = "<embedded default: data/scenes/shear_cell_frictional.toml>";
-  } else {
-    std::ifstream in(a.scene);
-    if (!in) throw InputError(fmt::format("scene file '{}': not found or not readable", a.scene));
-    std::stringstream ss;
-    ss << in.rdbuf();
-    text = ss.str(), source = a.scene;
-  }
-  std::vector<double> values = a.values;
-  if (values.empty()) {
-    if (a.steps < 1) throw InputError("--steps: must be >= 1 (or give --values)");
-    if (a.log_spacing && !(a.from > 0 && a.to > 0)) throw InputError("--log: --from and --to must be > 0");
-    // Before the values are made: --steps 100000000 is refused, not a std::bad_alloc.
-    app::check_sweep_memory("--steps", static_cast<std::uint64_t>(a.steps), 0);
-    for (int k = 0; k < a.steps; ++k) {
-      const double t = a.steps == 1 ? 0.0 : static_cast<double>(k) / (a.steps - 1);
-      const double v = a.log_spacing ? a.from * std::pow(a.to / a.from, t) : a.from + (a.to - a.from) * t;
-      // The grid's arithmetic leaves rounding in the last digits (0.6 + 0.3 = 0.8999999999999999):
-      // 15 significant digits are the value meant, and print as the user wrote it (0.9).
-      values.push_back(std::stod(fmt::format("{:.15g}", v)));
-    }
-  }
+  check_jobs(a.jobs);
+  const SceneSource src = scene_source(a.scene);
+  if (a.params.size() > 2)
+    throw InputError(fmt::format("--param: at most two keys (got {})", a.params.size()));
+  if (a.params.size() == 2 && !a.values.empty())
+    throw InputError("--values: one --param only; give each of two keys --from, --to and --steps");
+  if (a.values.empty() && (a.from.size() != a.params.size() || a.to.size() != a.params.size() ||
+                           a.steps.size() != a.params.size()))
+    throw InputError(
+        fmt::format("--param: each key needs one --from, --to and --steps (got {} keys, {} "
+                    "--from, {} --to, {} --steps)",
+                    a.params.size(), a.from.size(), a.to.size(), a.steps.size()));
+  if (a.params.size() == 2) return run_grid_sweep(a, src);
+  const std::string& param = a.params.front();
+  std::vector<double> values =
+      a.values.empty() ? range_values(a.from[0], a.to[0], a.steps[0], a.log_spacing) : a.values;
+  if (is_flow2d_geometry(scene_geometry(src, a.sets))) return run_flow2d_sweep(a, src, values);
+  if (a.jobs > 1)
+    throw InputError(
+        fmt::format("--jobs = {}: a one-key sweep continues each value from the last and runs "
+                    "in one process (--jobs is for two keys and the coupled flows)",
+                    a.jobs));
   nlohmann::json resolved;
   auto read_at = [&](double v) {
-    ParamReader r = ParamReader::from_string(text, source);
-    for (const auto& s : a.sets) r.apply_override(s);
-    // The shortest digits that read back as v: messages then show the value as given (0.9).
-    r.apply_override(fmt::format("{}={}", a.param, v), "--param");
+    ParamReader r = reader_at(src, a.sets, {{param, v}});
     Scene scene = read_scene(r);
     r.finish();
     if (resolved.is_null()) resolved = r.resolved();
@@ -85,7 +72,7 @@ int run_sweep_command(const SweepArgs& a) {
       const std::string what = e.what();
       if (values.size() == 1 || what.find("--param") != std::string::npos) throw;
       throw InputError(
-          fmt::format("at {} = {} (value {} of {}): {}", a.param, values[k], k + 1, values.size(), what));
+          fmt::format("at {} = {} (value {} of {}): {}", param, values[k], k + 1, values.size(), what));
     }
   }
   io::check_output_folder(a.out);  // before the sweep's work: -o naming a file is bad input
@@ -104,11 +91,11 @@ int run_sweep_command(const SweepArgs& a) {
   opt.warm_fit = a.warm_fit;
   opt.progress = [&](std::size_t done, std::size_t total, const SweepRow& row) {
     if (tty)
-      std::cerr << fmt::format("\r  sweep {:4d}/{:<4d} {} = {:<12.6g} {:<10}", done, total, a.param,
-                               row.value, row.status)
+      std::cerr << fmt::format("\r  sweep {:4d}/{:<4d} {} = {:<12.6g} {:<10}", done, total, param, row.value,
+                               row.status)
                 << std::flush;
   };
-  const SweepResult r = run_sweep(a.param, values, scene_at, opt);
+  const SweepResult r = run_sweep(param, values, scene_at, opt);
   if (tty) std::cerr << "\n";
 
   const std::filesystem::path out(a.out);
@@ -122,7 +109,7 @@ int run_sweep_command(const SweepArgs& a) {
   if (!a.quiet) {
     std::cout << fmt::format(
         "{} values of {} in {:.3f} s ({} solves): {} flowing, {} static, {} failed, {} transitions\n",
-        values.size(), a.param, r.seconds, r.solves, flowing, stat, failed, transitions);
+        values.size(), param, r.seconds, r.solves, flowing, stat, failed, transitions);
     std::cout << fmt::format(
         "  of which the per-row analysis {:.3f} s: the sinh fit (ell_fit .. fit_degenerate) {:.3f} s{}, the "
         "other columns {:.3f} s\n",
@@ -144,15 +131,20 @@ int run_sweep_command(const SweepArgs& a) {
 
 Subcommand add_sweep_command(CLI::App& app) {
   auto args = std::make_shared<SweepArgs>();
-  CLI::App* sub =
-      app.add_subcommand("sweep", "Sweep one scene key with continuation (sweep.csv, sweep.json, sweep.png)");
+  CLI::App* sub = app.add_subcommand(
+      "sweep", "Sweep one or two scene keys with continuation (sweep.csv, sweep.json, sweep.png)");
   sub->add_option("scene", args->scene, "Scene file (TOML); without one, the embedded default");
-  sub->add_option("--param", args->param,
-                  "The numeric scene key to vary, e.g. cell.Y_b, rheology.nu, incline.h")
-      ->required();
-  auto* from = sub->add_option("--from", args->from, "First value");
-  auto* to = sub->add_option("--to", args->to, "Last value");
-  auto* steps = sub->add_option("--steps", args->steps, "Number of values from --from to --to");
+  sub->add_option("--param", args->params,
+                  "The numeric scene key to vary, e.g. cell.Y_b, rheology.nu, incline.h; twice for a map "
+                  "(the first the rows, the second continued within each row)")
+      ->required()
+      ->allow_extra_args(false);
+  auto* from =
+      sub->add_option("--from", args->from, "First value (one per --param)")->allow_extra_args(false);
+  auto* to = sub->add_option("--to", args->to, "Last value (one per --param)")->allow_extra_args(false);
+  auto* steps =
+      sub->add_option("--steps", args->steps, "Number of values from --from to --to (one per --param)")
+          ->allow_extra_args(false);
   auto* values =
       sub->add_option("--values", args->values, "Explicit values (comma separated)")->delimiter(',');
   from->needs(to)->needs(steps)->excludes(values);
@@ -169,6 +161,10 @@ Subcommand add_sweep_command(CLI::App& app) {
       "--warm-fit", args->warm_fit,
       "Start each row's sinh fit from the previous row's (~7 % less fit time at n = 201; the fit columns "
       "then differ from `nlrheo solve`'s in the 8th digit)");
+  sub->add_option("-j,--jobs", args->jobs,
+                  "Processes for the rows of a two-key sweep or the values of a coupled-flow sweep (results "
+                  "identical to --jobs 1)")
+      ->capture_default_str();
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");
   return {sub, [args] { return run_sweep_command(*args); }};
 }

@@ -72,13 +72,15 @@ bool is_fit_column(const std::string& name) {
   return false;
 }
 
-// Compares field by field; fit columns go through `fit_field(stored, got, column)`.
+// Compares field by field; fit columns go through `fit_field(stored, got, column)`. Columns added
+// after the stored file was made (flux) follow the stored ones and are not compared here.
 template <class FitField>
 void compare(const Table& want, const Table& got, FitField fit_field) {
   ASSERT_EQ(want.size(), got.size());
-  ASSERT_EQ(want[0], got[0]);  // header
+  ASSERT_GE(got[0].size(), want[0].size());
+  ASSERT_EQ(want[0], std::vector<std::string>(got[0].begin(), got[0].begin() + want[0].size()));  // header
   for (std::size_t i = 1; i < want.size(); ++i) {
-    ASSERT_EQ(want[i].size(), got[i].size()) << "row " << i;
+    ASSERT_EQ(got[0].size(), got[i].size()) << "row " << i;
     for (std::size_t j = 0; j < want[i].size(); ++j) {
       if (is_fit_column(want[0][j])) fit_field(want[i][j], got[i][j], want[0][j], i);
       else EXPECT_EQ(want[i][j], got[i][j]) << "row " << i << ", column " << want[0][j];

@@ -29,7 +29,7 @@ struct FlowSolution {
   std::vector<double> I, mu, g;   ///< g: NGF's fluidity (empty for the gradient law)
   std::vector<double> gamma_dot;  ///< |gamma_dot|
   bool converged = false;
-  std::string method;  ///< "newton" or "pseudo_time+newton" (when a level needed it)
+  std::string method;  ///< "newton", "pseudo_time+newton" (when a level needed it) or "continuation"
   struct Level {
     int n_x, n_z, newton_iterations, pseudo_time_steps;
     bool converged;
@@ -52,8 +52,11 @@ struct FlowSolution {
   double seconds = 0;
 };
 
-/// Solves the scene (collective).
-FlowSolution solve_flow2d(const FlowScene& scene, bool on_world = true);
+/// Solves the scene (collective). `start`: the unknowns of a solution on the same grid (the
+/// previous value of a sweep, docs/sweeps.md#coupled-flows): Newton on the fine grid from it
+/// first, without pseudo-time; only when that fails the solve from the built-in guess as without.
+FlowSolution solve_flow2d(const FlowScene& scene, bool on_world = true,
+                          const std::vector<double>* start = nullptr);
 
 /// The built-in initial guess (per cell, dof() values): an error-function band from the split
 /// point to the surface, or Bagnold's profile damped toward no-slip sidewalls.

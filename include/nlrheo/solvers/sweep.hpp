@@ -33,6 +33,9 @@ struct SweepRow {
   double ell_analytic = kNaN(), Y = kNaN();
   double I_center = kNaN(), I_edge = kNaN(), edge_nonlinearity = kNaN();
   double wall_velocity = kNaN(), tau = kNaN(), lambda_min = kNaN();
+  /// Integral of the velocity over the grid (the incline's volume flux per unit width, d sqrt(g d));
+  /// 0 when static; the last column of sweep.csv, after the columns of earlier versions.
+  double flux = kNaN();
   std::string message;
 
   static constexpr double kNaN() { return std::numeric_limits<double>::quiet_NaN(); }

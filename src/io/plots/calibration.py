@@ -7,6 +7,7 @@ import json
 import math
 import os
 import sys
+import textwrap
 
 import matplotlib
 matplotlib.use("Agg")
@@ -95,10 +96,22 @@ def sinh_model(z, gd, ell, uc, ue, H):
     return uc + gd * z + (ue - gd * h) * ratio
 
 
+# calibration.json's per-profile flags (src/calibration/) in the words a title can show.
+FLAG_WORDS = {
+    "at_yield": "at yield",
+    "correlated": "fit correlated",
+    "degenerate": "fit degenerate",
+    "fit_failed": "fit failed",
+    "gamma_dot_inf_below_yield": "bulk rate below yield",
+    "linear_bulk": "linear bulk",
+    "nonlinear": "nonlinear",
+    "unresolved": "unresolved",
+}
+
 n = len(data)
 cols = min(4, n)
 nrows = (n + cols - 1) // cols
-fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.8 * nrows), squeeze=False)
+fig, axes = plt.subplots(nrows, cols, figsize=(3.4 * cols, 3.0 * nrows), squeeze=False)
 for k, (d, r) in enumerate(zip(data, rows)):
     ax = axes[k // cols][k % cols]
     # The relaxation shows in u - u_center - gd_inf z (above yield the sinh part is small next to
@@ -118,11 +131,16 @@ for k, (d, r) in enumerate(zip(data, rows)):
     if d.get("model_z"):  # the non-local model (nlrheo's solver in the measured stresses), whole cell
         ax.plot(d["model_z"], [mu - uc - gd * mz for mz, mu in zip(d["model_z"], d["model_u"])], "C2--", lw=1)
     ax.axvline(-Hk / 2, color="0.7", lw=0.6), ax.axvline(Hk / 2, color="0.7", lw=0.6)
-    flags = ",".join(r["flags"])
-    ax.set_title(f"Y_b={num(r['Y_b']):.3f} l={ell:.3g} {flags}", fontsize=8)
+    # Two short title lines: the numbers, then the flags in words (raw flag names overlapped the
+    # neighbouring panel's title and meant nothing to a reader); l is written as the script ell.
+    words = [FLAG_WORDS.get(f, f.replace("_", " ")) for f in r["flags"]]
+    ell_text = f"{ell:.3g}" if ell > 0 else "no fit"
+    title = f"$Y_b$ = {num(r['Y_b']):.3f}, $\\ell$ = {ell_text}"
+    ax.set_title(title + ("\n" + textwrap.fill(", ".join(words), 40) if words else ""), fontsize=8)
     ax.tick_params(labelsize=7)
+# The grid's unused cells are removed, not drawn as empty axes.
 for k in range(n, nrows * cols):
-    axes[k // cols][k % cols].axis("off")
+    fig.delaxes(axes[k // cols][k % cols])
 fig.supxlabel("z / d"), fig.supylabel(r"$u_x - u_c - \dot\gamma_\infty z$ (data, sinh fit, -- non-local model)")
 fig.tight_layout()
 fig.savefig(os.path.join(out_dir, "profiles.png"), dpi=110)
@@ -165,6 +183,7 @@ if est:
     ax1.legend(fontsize=7)
     ax1.set_title("nu per run (filled: used, open: flagged); a good estimator is flat in Y_b and H", fontsize=9)
     rates_dir = os.path.join(out_dir, "local_rates")
+    drawn = 0  # local-length curves on ax2; none: the panel is removed, not left empty
     if os.path.isdir(rates_dir):
         cmap = plt.get_cmap("viridis")
         Ys = [num(r["Y_b"]) for r in rows if math.isfinite(num(r["Y_b"]))]
@@ -186,10 +205,14 @@ if est:
             if xs:
                 Y = num(r["Y_b"])
                 ax2.plot(xs, ys, ".-", lw=0.7, ms=3, color=cmap((Y - lo) / (hi - lo) if hi > lo else 0.5))
+                drawn += 1
         ax2.set_xlabel("distance from the bulk edge, H/2 - |z| (d)")
         ax2.set_ylabel(r"$l_{loc} = 1/|d \ln\dot\gamma / dz|$ (d)")
         ax2.set_yscale("log")
         ax2.set_title(f"local length per run, where resolved to 50 % (colour: Y_b {lo:.2f} to {hi:.2f})", fontsize=9)
+    if drawn == 0:
+        fig.delaxes(ax2)
+        fig.set_size_inches(6.5, 4)
     fig.tight_layout()
     fig.savefig(os.path.join(out_dir, "nu_by_run.png"), dpi=120)
     plt.close(fig)

@@ -52,13 +52,29 @@ if summary.get("geometry") == "shear_cell":
 else:
     key = summary.get("Y_parameter", {}).get("key", "Y")
     title = f"{summary['geometry']}: {key} = {summary['Y_parameter']['value']:.4g}" if "Y_parameter" in summary else summary["geometry"]
+    inc, rh = scene.get("incline"), scene.get("rheology", {})
+    mu_c = rh.get("mu_c", rh.get("mu_s"))
+    if summary.get("geometry") == "incline" and inc and mu_c and rh.get("nu"):
+        # h_stop = (pi/2) sqrt(nu/(Y - 1)), Y = tan(theta)/mu_c (docs/physics.md#incline-threshold)
+        Y = np.tan(np.radians(inc["theta"])) / mu_c
+        stop = f"{np.pi / 2 * np.sqrt(rh['nu'] / (Y - 1)):.4g} d" if Y > 1 else "none (Y <= 1)"
+        title = f"incline: $\\theta$ = {inc['theta']:.4g}$\\degree$, h = {inc['h']:.4g} d, $h_{{stop}}$ = {stop}"
 
 ax1.set_xlabel("r / d" if polar else "z / d")
 ax1.set_ylabel("inertial number I")
 ax2.set_xlabel("r / d" if polar else "z / d")
-ax2.set_ylabel(r"$u_\theta$" if polar else r"velocity $u_x$ / $(d\,\sqrt{P/\rho})$")
+incline = summary.get("geometry") == "incline"
+# The incline's velocity unit is sqrt(g d) (P varies with depth) and its moving boundary is the free
+# surface, not a wall: its speed is u_s there, U_w only where a wall moves.
+if polar:
+    ax2.set_ylabel(r"$u_\theta$")
+elif incline:
+    ax2.set_ylabel(r"velocity $u_x$ / $\sqrt{g d}$")
+else:
+    ax2.set_ylabel(r"velocity $u_x$ / $(d\,\sqrt{P/\rho})$")
 ax1.set_title(title)
-ax2.set_title(f"status: {summary['status']}, $U_w$ = {summary.get('wall_velocity', float('nan')):.4g}")
+speed = "surface velocity $u_s$" if incline else "$U_w$"
+ax2.set_title(f"status: {summary['status']}, {speed} = {summary.get('wall_velocity', float('nan')):.4g}")
 ax1.legend(loc="best", fontsize=8)
 ax2.legend(loc="best", fontsize=8)
 fig.savefig(out, dpi=120)

@@ -75,9 +75,13 @@ class Problem {
       if (c == '.') c = '/';
     const nlohmann::json& j = r.resolved();
     const nlohmann::json::json_pointer p(pointer);
-    if (!j.contains(p) || !j[p].is_number())
+    if (!j.contains(p) || !j[p].is_number()) {
+      ParamReader typo = reader_at(s_, a_.sets, at(1.0));  // a misspelt key: the reader's own message
+      read_scene(typo);
+      typo.finish();
       throw InputError(
           fmt::format("--param {}: not a numeric key of this scene; give --lo and --hi", a_.param));
+    }
     return j[p].get<double>();
   }
 

@@ -111,7 +111,10 @@ int run_solve(const SolveArgs& a) {
   for (const auto& w : warnings) warn(w);
   if (!a.quiet) {
     std::cout << fmt::format("{}: {} ({})\n", reader.source_name(), to_string(sol.status), sol.message);
-    if (sol.status == FlowStatus::Flowing)
+    // The incline's moving boundary is its free surface, and its unit sqrt(g d) (docs/sweeps.md).
+    if (sol.status == FlowStatus::Flowing && std::string(to_string(scene.geometry)) == "incline")
+      std::cout << fmt::format("  surface velocity u_s = {:.10g} (sqrt(g d))\n", sol.wall_velocity);
+    else if (sol.status == FlowStatus::Flowing)
       std::cout << fmt::format("  wall velocity U_w = {:.10g}\n", sol.wall_velocity);
     if (bulk.has_fit)
       std::cout << fmt::format(

@@ -101,6 +101,7 @@ TEST(SweepTwoKeys, BadInputIsRefusedBeforeAnythingIsWritten) {
                       "5 --to 9 --steps 2",
            "the two keys must differ"},
           {kIncline + kGrid + " --jobs 0", "--jobs = 0: must be >= 1"},
+          {kIncline + " --param incline.h --values 5,10 --jobs 2", "a one-key sweep"},
           {kIncline + " --param incline.theta --from 17 --to 20 --steps 2 --param incline.h "
                       "--from -5 --to 9 --steps 3",
            "at incline.theta = 17, incline.h = -5:"},

@@ -105,3 +105,22 @@ def test_cell_sweep_never_draws_the_analytic_length_across_yield(tmp_path):
         for axis in (ax.xaxis, ax.yaxis):
             if axis.get_scale() == "log":
                 assert all(t.get_text() == "" for t in axis.get_minorticklabels())
+
+
+def test_profile_titles_have_words_for_every_calibration_flag():
+    """profiles.png (calibration.py) titles show flags in words: every flag the calibration can set
+    (src/calibration, src/estimators) must have its words, or a raw name would be printed."""
+    import ast
+    import re
+
+    text = (SOURCE / "src/io/plots/calibration.py").read_text()
+    tree = ast.parse(text)
+    words = next(ast.literal_eval(node.value) for node in ast.walk(tree)
+                 if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "FLAG_WORDS")
+    flags = set()
+    for folder in ("src", "include"):
+        for path in (SOURCE / folder).rglob("*.[ch]pp"):
+            flags |= set(re.findall(r'flags\.(?:push_back|emplace_back)\("([a-z_]+)"', path.read_text()))
+    assert flags, "no flags found: has the calibration's flag code moved?"
+    assert flags <= set(words), sorted(flags - set(words))
+    assert all("_" not in w for w in words.values())

@@ -161,9 +161,10 @@ Subcommand add_sweep_command(CLI::App& app) {
       "--warm-fit", args->warm_fit,
       "Start each row's sinh fit from the previous row's (~7 % less fit time at n = 201; the fit columns "
       "then differ from `nlrheo solve`'s in the 8th digit)");
-  sub->add_option("-j,--jobs", args->jobs,
-                  "Processes for the rows of a two-key sweep or the values of a coupled-flow sweep (results "
-                  "identical to --jobs 1)")
+  sub->add_option(
+         "-j,--jobs", args->jobs,
+         "Processes for the rows of a two-key sweep (the table identical to --jobs 1's) or the values "
+         "of a coupled-flow sweep (then each from the built-in guess, not the last value)")
       ->capture_default_str();
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");
   return {sub, [args] { return run_sweep_command(*args); }};

@@ -124,3 +124,25 @@ def test_profile_titles_have_words_for_every_calibration_flag():
     assert flags, "no flags found: has the calibration's flag code moved?"
     assert flags <= set(words), sorted(flags - set(words))
     assert all("_" not in w for w in words.values())
+
+
+def test_two_key_map_draws_status_and_the_threshold_curve(tmp_path):
+    out = sweep(tmp_path, str(SOURCE / "data/scenes/incline.toml"), "--param", "incline.theta", "--from", "17",
+                "--to", "21", "--steps", "3", "--param", "incline.h", "--from", "4", "--to", "20", "--steps", "5",
+                "--set", "grid.n=201")
+    spec = importlib.util.spec_from_file_location("sweep2d_plot", SOURCE / "src/io/plots/sweep2d.py")
+    m = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(m)
+    rows, summary = m.read(out / "sweep.csv", out / "sweep.json")
+    ya, xb, status = m.grid(rows, "incline.theta", "incline.h", lambda r: r["status"])
+    assert ya == [17, 19, 21] and xb == [4, 8, 12, 16, 20]  # the transition rows are not grid points
+    for theta, line in zip(ya, status):  # static below h_stop(theta), flowing above
+        stop = math.pi / 2 * math.sqrt(8.08 / (math.tan(math.radians(theta)) / 0.267 - 1))
+        assert line == ["static" if h < stop else "flowing" for h in xb]
+    fig = m.figure(rows, summary)
+    status_ax = fig.axes[0]
+    curve = [line for line in status_ax.get_lines() if line.get_label() == "threshold (per row)"]
+    assert len(curve) == 1
+    expected = sorted((float(r["incline.theta"]), float(r["incline.h"])) for r in rows if r["status"] == "transition")
+    assert list(curve[0].get_xdata()) == [e[1] for e in expected]
+    assert status_ax.get_xlabel() == "incline.h" and status_ax.get_ylabel() == "incline.theta"

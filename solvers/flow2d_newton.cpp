@@ -371,6 +371,7 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world, const std::vect
     if (out.converged) {
       sol.method = "continuation";
       sol.converged = true;
+      sol.worst = out.worst;
       guess = std::move(out.x);
       sizes.clear();  // done: no sequencing
     }

@@ -1,14 +1,23 @@
 # ---- the Python module `nlrheo` (pybind11) ------------------------------------------------------
-# build/python/nlrheo/ holds the package (python/nlrheo/*.py, copied at build time) and the
-# extension _core; `PYTHONPATH=build/python python3 -c "import nlrheo"` finds it. Built for the
-# interpreter the tests use (Python3_EXECUTABLE, found in the top-level CMakeLists.txt).
+# build/python/nlrheo/ holds the whole package: python/nlrheo/*.py (copied at build time), the
+# extension _core and the example scenes data/scenes/*.toml (nlrheo/scenes/, nlrheo.example_scene).
+# `PYTHONPATH=build/python python3 -c "import nlrheo"` finds it, and `pip install .` zips this
+# same folder into the wheel (python/build_backend/nlrheo_build.py), so the installed package
+# reads nothing from the source tree (plot scripts and default scenes are compiled into _core).
+# Built for the interpreter the tests use (Python3_EXECUTABLE, found in the top-level CMakeLists.txt).
 set(NLRHEO_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/nlrheo)
-pybind11_add_module(nlrheo_python MODULE NO_EXTRAS src/module.cpp src/dem_calibrate.cpp src/scene_check.cpp)  # NO_EXTRAS: no LTO (slow links)
+pybind11_add_module(nlrheo_python MODULE NO_EXTRAS  # NO_EXTRAS: no LTO (slow links)
+  src/module.cpp src/dem_calibrate.cpp src/scene_check.cpp src/solve2d.cpp)
 set_target_properties(nlrheo_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${NLRHEO_PYTHON_DIR})
 target_link_libraries(nlrheo_python PRIVATE nlrheo_app nlrheo_pipeline tomlplusplus::tomlplusplus)
 
-set(NLRHEO_PYTHON_FILES __init__.py dem.py)
+set(NLRHEO_PYTHON_FILES __init__.py dem.py fields.py)
 foreach(f ${NLRHEO_PYTHON_FILES})
   add_custom_command(TARGET nlrheo_python POST_BUILD
     COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/nlrheo/${f} ${NLRHEO_PYTHON_DIR}/${f})
 endforeach()
+# The scenes, re-globbed at configure time (a new scene file needs a cmake run, as any new file).
+file(GLOB NLRHEO_PYTHON_SCENES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/data/scenes/*.toml)
+add_custom_command(TARGET nlrheo_python POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${NLRHEO_PYTHON_DIR}/scenes
+  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${NLRHEO_PYTHON_SCENES} ${NLRHEO_PYTHON_DIR}/scenes/)

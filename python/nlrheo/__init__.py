@@ -11,16 +11,34 @@ both subclasses of ``nlrheo.Error``. Solves, sweeps, DEM steps and fits release 
     r = nlrheo.solve(scene)            # r.z, r.I, r.u ... as numpy arrays; r.summary a dict
     s = nlrheo.sweep(scene, "cell.Y_b", numpy.linspace(0.5, 2, 31))   # s["ell_fit"] ...
     r.write("out/")                    # profile.csv and summary.json as `nlrheo solve` writes them
+    f = nlrheo.solve(nlrheo.Scene.example("split_bottom"))  # 2D: f.fields["I"], f.x (= f.r), f.z
 
-Found after the README's build with ``PYTHONPATH=build/python``.
+Installed by `pip install .` (docs/python.md), or found after the README's build with
+``PYTHONPATH=build/python``. The example scenes (data/scenes/*.toml) ship inside the package:
+``nlrheo.example_scenes()`` lists them, ``Scene.example(name)`` reads one.
 """
 import json
 import math
+import pathlib
 
 from . import _core
 from ._core import Error, InputError, NumericalError
+from .fields import FieldResult
 
-__all__ = ["Scene", "solve", "sweep", "dem", "calibrate", "Error", "InputError", "NumericalError"]
+__all__ = ["Scene", "solve", "sweep", "dem", "calibrate", "example_scenes", "Error", "InputError",
+           "NumericalError", "SolveResult", "FieldResult", "SweepResult", "__version__"]
+
+#: The program's version, as `nlrheo --version` prints it (project() in CMakeLists.txt).
+__version__ = _core.__version__
+#: The git revision the module was built from (summary.json's "git_revision").
+git_revision = _core.git_revision
+
+_SCENES = pathlib.Path(__file__).resolve().parent / "scenes"
+
+
+def example_scenes():
+    """The names of the example scenes shipped with the package (data/scenes/*.toml)."""
+    return sorted(p.stem for p in _SCENES.glob("*.toml"))
 
 
 def _plain(value):
@@ -68,6 +86,16 @@ class Scene:
     @classmethod
     def from_file(cls, path):
         return cls(_core.SceneSource.from_file(str(path)))
+
+    @classmethod
+    def example(cls, name):
+        """An example scene shipped with the package: ``Scene.example("shear_cell_frictional")``
+        is data/scenes/shear_cell_frictional.toml (the names: ``nlrheo.example_scenes()``)."""
+        path = _SCENES / f"{name}.toml"
+        if not path.is_file():
+            raise InputError(f"example scene {name!r}: not one of the package's scenes "
+                             f"({', '.join(example_scenes())})")
+        return cls.from_file(path)
 
     @classmethod
     def from_dict(cls, tables):
@@ -169,8 +197,13 @@ class SweepResult:
 
 
 def solve(scene):
-    """Solves the scene's steady profile (1D geometries). NumericalError if the solver fails."""
-    return SolveResult(_core.solve(scene._source))
+    """Solves the scene as `nlrheo solve` does. A 1D geometry gives a SolveResult (profiles as 1D
+    arrays); ``field2d``, ``split_bottom`` and ``channel`` give a FieldResult (fields as 2D arrays,
+    nlrheo/fields.py). InputError for a bad scene, NumericalError if the solver fails."""
+    core = _core.solve(scene._source)
+    if isinstance(core, _core.SolveResult):
+        return SolveResult(core)
+    return FieldResult(core)
 
 
 def sweep(scene, param, values, progress=None):

@@ -30,7 +30,13 @@ SceneSource with_override(const SceneSource& s, const std::string& assignment);
 /// TOML text of a dict of tables ({"cell": {"Y_b": 0.8}, ...}), nested dicts as sub-tables.
 std::string toml_from_dict(const pybind11::dict& d);
 
+/// Whether the scene is solved by the 2D solvers (field2d, split_bottom, channel): solve2d.cpp.
+bool is_2d_scene(const SceneSource& s);
+/// Solves a 2D scene: a Field2DResult or a FlowResult (solve2d.cpp).
+pybind11::object solve_2d(const SceneSource& s);
+
 void bind_scene_and_solve(pybind11::module_& m);
+void bind_solve2d(pybind11::module_& m);
 void bind_dem_and_calibrate(pybind11::module_& m);
 
 }  // namespace nlrheo::python

@@ -14,8 +14,11 @@
 #include "bindings.hpp"
 #include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/version.hpp"
 #include "nlrheo/io/output.hpp"
+#include "nlrheo/scene/flow2d.hpp"
 #include "nlrheo/scene/scene.hpp"
+#include "nlrheo/scene/scene2d.hpp"
 #include "nlrheo/solvers/report.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 #include "nlrheo/solvers/sweep.hpp"
@@ -80,9 +83,6 @@ SceneSource from_file(const std::string& path) {
 
 std::shared_ptr<SolveResult> solve(const SceneSource& s) {
   ParamReader reader = s.reader();
-  if (reader.has("scene.geometry") && reader.get_string("scene.geometry") == "field2d")
-    throw InputError(
-        "scene.geometry = \"field2d\": 2D fields are not yet solved from Python; use `nlrheo solve`");
   const Scene scene = read_scene(reader);
   reader.finish();
   auto r = std::make_shared<SolveResult>();
@@ -177,7 +177,10 @@ void bind_scene_and_solve(py::module_& m) {
       .def_readonly("overrides", &SceneSource::overrides)
       .def("resolved", [](const SceneSource& s) {
         ParamReader r = s.reader();
-        if (!(r.has("scene.geometry") && r.get_string("scene.geometry") == "field2d")) (void)read_scene(r);
+        const std::string g = r.has("scene.geometry") ? r.get_string("scene.geometry") : "";
+        if (g == "field2d") (void)read_scene2d(r);
+        else if (is_flow2d_geometry(g)) (void)read_flow2d(r);
+        else (void)read_scene(r);
         return r.resolved().dump();
       });
 
@@ -200,7 +203,11 @@ void bind_scene_and_solve(py::module_& m) {
             return warnings;
           },
           py::arg("out"), py::arg("plot") = false);
-  m.def("solve", &solve, py::arg("scene"));
+  // 1D scenes here, field2d and the coupled flows in solve2d.cpp (a Field2DResult or FlowResult).
+  m.def(
+      "solve",
+      [](const SceneSource& s) -> py::object { return is_2d_scene(s) ? solve_2d(s) : py::cast(solve(s)); },
+      py::arg("scene"));
 
   py::class_<SweepOutcome, std::shared_ptr<SweepOutcome>>(m, "SweepOutcome")
       .def("csv", [](const SweepOutcome& s) { return sweep_csv(s.result); })
@@ -239,4 +246,8 @@ PYBIND11_MODULE(_core, m) {
   });
   nlrheo::python::bind_scene_and_solve(m);
   nlrheo::python::bind_dem_and_calibrate(m);
+  nlrheo::python::bind_solve2d(m);
+  // The program's version (`nlrheo --version`): nlrheo.__version__.
+  m.attr("__version__") = nlrheo::kVersion;
+  m.attr("git_revision") = nlrheo::kGitRevision;
 }

@@ -8,6 +8,7 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/dem/incline.hpp"
 #include "nlrheo/dem/shear_cell.hpp"
+#include "nlrheo/scene/flow2d.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/scene/scene2d.hpp"
 
@@ -26,6 +27,8 @@ void read_completely(const SceneSource& s) {
     else (void)dem::read_shear_cell_scene(r, dir);
   } else if (r.has("scene.geometry") && r.get_string("scene.geometry") == "field2d") {
     (void)read_scene2d(r);
+  } else if (r.has("scene.geometry") && is_flow2d_geometry(r.get_string("scene.geometry"))) {
+    (void)read_flow2d(r);
   } else {
     (void)read_scene(r);
   }

@@ -77,30 +77,33 @@ SolvedFlow solve_flow2d_into(ParamReader& reader, const fs::path& out, bool plot
   SolvedFlow r(read_flow2d(reader));
   reader.finish();
   r.solution = solve_flow2d(r.scene);
-  const nlohmann::json summary = flow2d_summary(r.solution, reader.resolved());
+  write_flow2d(out, r.solution, flow2d_summary(r.solution, reader.resolved()), plot, warnings);
+  return r;
+}
+
+void write_flow2d(const fs::path& out, const FlowSolution& sol, const nlohmann::json& summary, bool plot,
+                  std::vector<std::string>& warnings) {
   const bool writer = output_rank();
   const char* fields[] = {"field.vtr", "field.csv", "surface.csv", "field.png"};
-  if (!r.solution.converged) {
+  if (!sol.converged) {
     if (writer) {
       io::ensure_directory(out);
       for (const char* name : fields) fs::remove(out / name);
       io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
     }
-    throw SolverError(
-        fmt::format("{} (diagnostics in {})", r.solution.message, (out / "summary.json").string()));
+    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
   }
-  if (!writer) return r;
+  if (!writer) return;
   io::ensure_directory(out);
-  io::write_file_atomic(out / "field.vtr", flow2d_vtr(r.solution));
-  io::write_file_atomic(out / "field.csv", flow2d_field_table(r.solution).to_text());
-  io::write_file_atomic(out / "surface.csv", flow2d_surface_table(r.solution).to_text());
+  io::write_file_atomic(out / "field.vtr", flow2d_vtr(sol));
+  io::write_file_atomic(out / "field.csv", flow2d_field_table(sol).to_text());
+  io::write_file_atomic(out / "surface.csv", flow2d_surface_table(sol).to_text());
   io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
   if (plot) {
     const auto p = io::run_plot("flow2d", {(out / "field.csv").string(), (out / "surface.csv").string(),
                                            (out / "summary.json").string(), (out / "field.png").string()});
     if (!p.ok) warnings.push_back(p.message);
   }
-  return r;
 }
 
 nlohmann::json sweep_summary(const SweepResult& r, std::size_t values, const nlohmann::json& resolved_first) {

@@ -57,6 +57,10 @@ struct SolvedFlow {
 };
 SolvedFlow solve_flow2d_into(ParamReader& reader, const std::filesystem::path& out, bool plot,
                              std::vector<std::string>& warnings);
+/// The files of solve_flow2d_into for a solution already made (the Python module writes its own
+/// result with it): the same files, the same failure handling (SolverError when not converged).
+void write_flow2d(const std::filesystem::path& out, const FlowSolution& sol, const nlohmann::json& summary,
+                  bool plot, std::vector<std::string>& warnings);
 
 /// sweep.json's content: the row counts, solves, seconds, the divergence exponents and the
 /// resolved scene of the first value.

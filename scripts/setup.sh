@@ -13,6 +13,8 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev    # tests and micro-benchmarks
   python3-matplotlib python3-numpy python3-scipy  # PNG plots; scipy is the benchmark peer
   python3-dev pybind11-dev python3-pytest       # the Python module and its tests
+  python3-venv                                  # `pip install .` into a venv (README, CI)
+  python3-nbclient python3-nbformat python3-ipykernel  # runs examples/tour.ipynb in its test
 )
 
 missing=()

@@ -159,7 +159,13 @@ def prepare_metadata_for_build_wheel(metadata_directory, config_settings=None):
 
 
 def build_wheel(wheel_directory, config_settings=None, metadata_directory=None):
-    package = _build(config_settings)
+    return pack_wheel(_build(config_settings), wheel_directory)
+
+
+def pack_wheel(package, wheel_directory):
+    """The wheel of the package folder `package` (as CMake assembles it) in `wheel_directory`;
+    returns its file name. Separate from the build so that tests/python/test_build_backend.py
+    can check the wheel's format on the build tree's package."""
     name = f"{_project()['name']}-{_version()}-{_tag()}.whl"
     info = _dist_info_name()
     records = []

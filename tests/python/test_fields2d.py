@@ -75,6 +75,7 @@ def test_fields_are_2d_arrays_equal_to_the_command_lines_field_csv(name, tmp_pat
         assert numpy.array_equal(r.fields[column].ravel(), values), column  # row j * n_x + i
     cli_summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
     assert without_timings(r.summary) == without_timings(cli_summary)
+    assert scene_of(name).resolved() == cli_summary["scene"]  # every key read, defaults included
 
     # write() is `nlrheo solve`'s folder: the same field.csv to the byte.
     r.write(tmp_path / "py")
@@ -118,3 +119,11 @@ def test_a_misspelt_2d_key_is_refused_at_set():
     with pytest.raises(nlrheo.InputError) as e:
         nlrheo.Scene.example("split_bottom").set("split_bottom.Rs", 30.0)
     assert "split_bottom.Rs" in str(e.value)
+
+
+def test_a_failed_2d_solve_raises_numerical_error_with_the_command_lines_message(tmp_path):
+    # One Newton step per level is not enough: the command line exits 3 with the same diagnosis.
+    p = cli_solve("channel", tmp_path / "x", expect=3, extra=("--set", "solver.max_iterations=1"))
+    with pytest.raises(nlrheo.NumericalError) as e:
+        nlrheo.solve(scene_of("channel").set("solver.max_iterations", 1))
+    assert p.stderr.startswith(f"nlrheo: failed: {e.value} (diagnostics in ")

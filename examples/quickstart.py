@@ -1,6 +1,7 @@
 """nlrheo from Python in a dozen lines: the paper's cell, a sweep through Y = 1, l(Y_b) against
-the analytic law. After the README's build:
-    PYTHONPATH=build/python python3 examples/quickstart.py      (writes quickstart.png)
+the analytic law. After `pip install .` (README, "From Python"), from any folder (it writes
+quickstart.png there):  .venv/bin/python path/to/examples/quickstart.py
+or after the README's build: PYTHONPATH=build/python python3 examples/quickstart.py
 """
 import matplotlib
 matplotlib.use("Agg")
@@ -9,7 +10,7 @@ import numpy as np
 
 import nlrheo
 
-scene = nlrheo.Scene.from_file("data/scenes/shear_cell_frictional.toml").set("cell.P_w", 0.4)
+scene = nlrheo.Scene.example("shear_cell_frictional").set("cell.P_w", 0.4)  # data/scenes/, shipped in the package
 profile = nlrheo.solve(scene.set("cell.Y_b", 0.8))
 print(f"Y_b = 0.8: {profile.status}, wall velocity {profile.summary['wall_velocity']:.4g}")
 

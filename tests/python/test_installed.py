@@ -51,3 +51,10 @@ def test_imports_and_solves_from_another_folder(tmp_path):
     where, status = p.stdout.split()
     assert status == "flowing" and pathlib.Path(where).resolve().parent == PACKAGE
     assert (tmp_path / "out/profile.csv").is_file() and (tmp_path / "out/profile.png").is_file()
+
+
+def test_the_quickstart_runs_from_another_folder(tmp_path):
+    p = subprocess.run([sys.executable, str(SOURCE / "examples/quickstart.py")], cwd=tmp_path,
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "Y_b = 0.8: flowing" in p.stdout and (tmp_path / "quickstart.png").stat().st_size > 0

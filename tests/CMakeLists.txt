@@ -83,6 +83,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   test_fuzz_scenes.cpp
   test_messages.cpp
   test_pipeline_plan.cpp
+  test_predict_cli.cpp
 )
 add_dependencies(test_cli nlrheo)  # the tests run the program
 nlrheo_silence_gcc12_restrict(cli/test_calibrate_cli.cpp)  # "u" + std::to_string(k), " " + f.string()

@@ -1,6 +1,8 @@
 // The output folders of `nlrheo solve` and `nlrheo sweep` (include/nlrheo/app/outputs.hpp).
 #include "nlrheo/app/outputs.hpp"
 
+#include <cmath>
+
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
@@ -13,20 +15,49 @@ namespace nlrheo::app {
 
 namespace fs = std::filesystem;
 
+namespace {
+// profile.meta.toml: the metadata `nlrheo calibrate` and `nlrheo predict` read beside a measured
+// profile (include/nlrheo/calibration/profile_inputs.hpp), so a solved shear cell goes straight
+// back into them (docs/outputs.md#profile-meta). Built from the summary's resolved scene, which is
+// what was solved. Only the shear cell: the forward model of a measured profile is that cell.
+std::string profile_meta_toml(const nlohmann::json& summary) {
+  if (summary.value("geometry", "") != "shear_cell" || !summary.contains("scene")) return {};
+  const nlohmann::json& c = summary["scene"]["cell"];
+  const bool table = c.contains("pressure_profile") && c["pressure_profile"].is_string() &&
+                     !c["pressure_profile"].get<std::string>().empty();
+  return fmt::format(
+      "# nlrheo solve {} ({}): the metadata of profile.csv for nlrheo calibrate and nlrheo predict\n"
+      "file = \"profile.csv\"\nformat = \"csv\"\n"
+      "tau = {:.17g}\nP_b = {:.17g}\nH = {:.17g}\nDelta = {:.17g}\n"
+      "z_column = \"z\"\nvelocity_column = \"u\"\n{}",
+      kVersion, kGitRevision, std::fabs(summary["tau"].get<double>()), c["P_b"].get<double>(),
+      c["H"].get<double>(), c["Delta"].get<double>(),
+      // The pressure the solve used: its table as the profile's P column, else the analytic
+      // buffer profile of P_b and P_w.
+      table ? std::string("pressure_column = \"P\"\n")
+            : fmt::format("P_w = {:.17g}\n", c["P_w"].get<double>()));
+}
+}  // namespace
+
 void write_solve1d(const fs::path& out, const Solution1D& sol, const nlohmann::json& summary,
                    const std::string& source_name, bool plot, std::vector<std::string>& warnings) {
   io::ensure_directory(out);
+  nlohmann::json s = summary;
+  s["source"] = source_name;  // what profile.csv's comment line said before (docs/outputs.md)
   if (sol.status == FlowStatus::Failed) {
     fs::remove(out / "profile.csv");
+    fs::remove(out / "profile.meta.toml");
     fs::remove(out / "profile.png");
-    io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+    io::write_file_atomic(out / "summary.json", io::to_json_text(s));
     throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
   }
   io::CsvTable table = profile_table(sol);
   if (!sol.g.empty()) table.add("g", sol.g);  // NGF's fluidity; gradient-model tables are unchanged
-  io::write_file_atomic(out / "profile.csv",
-                        table.to_text(fmt::format("nlrheo solve {}: units d = rho = 1", source_name)));
-  io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+  io::write_file_atomic(out / "profile.csv", table.to_text());
+  if (const std::string meta = profile_meta_toml(summary); !meta.empty())
+    io::write_file_atomic(out / "profile.meta.toml", meta);
+  else fs::remove(out / "profile.meta.toml");  // an earlier shear cell's, in a reused folder
+  io::write_file_atomic(out / "summary.json", io::to_json_text(s));
   if (plot) {
     const auto r = io::run_plot("profile", {(out / "profile.csv").string(), (out / "summary.json").string(),
                                             (out / "profile.png").string()});
@@ -39,22 +70,23 @@ void write_solve2d(const fs::path& out, const Scene2D& scene, const Solution2D& 
                    std::vector<std::string>& warnings) {
   const bool writer = output_rank();
   const char* fields[] = {"field.vtr", "field.csv", "field.png"};
+  nlohmann::json s = summary;
+  s["source"] = source_name;
   if (sol.status == Status2D::Failed) {
     if (writer) {
       io::ensure_directory(out);
       for (const char* name : fields) fs::remove(out / name);
-      io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+      io::write_file_atomic(out / "summary.json", io::to_json_text(s));
     }
     throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
   }
   if (!writer) return;
   io::ensure_directory(out);
   io::write_file_atomic(out / "field.vtr", field_vtr(sol));
-  io::write_file_atomic(out / "field.csv", field_table(sol).to_text(fmt::format(
-                                               "nlrheo solve {}: units d = rho = 1; node (i, j) in row "
-                                               "j * n_x + i (n_x = {}, n_z = {})",
-                                               source_name, scene.field.n_x, scene.field.n_z)));
-  io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+  io::write_file_atomic(out / "field.csv", field_table(sol).to_text());
+  s["field_csv"] = fmt::format("node (i, j) in data row j * n_x + i (n_x = {}, n_z = {}): x varies fastest",
+                               scene.field.n_x, scene.field.n_z);
+  io::write_file_atomic(out / "summary.json", io::to_json_text(s));
   if (plot) {
     const auto r = io::run_plot("field", {(out / "field.csv").string(), (out / "summary.json").string(),
                                           (out / "field.png").string()});

@@ -220,6 +220,22 @@ fs::path data_of_metadata(const fs::path& meta) {
   return meta.parent_path() / name.substr(0, name.size() - std::string(".meta.toml").size());
 }
 
+// The metadata of a data file: FILE.meta.toml, else STEM.meta.toml when that one names FILE (its
+// `file` key, or none: `nlrheo solve` writes profile.csv with profile.meta.toml). Empty if neither.
+fs::path metadata_of(const fs::path& data) {
+  const fs::path full(data.string() + ".meta.toml");
+  if (fs::exists(full)) return full;
+  const fs::path stem = data.parent_path() / (data.stem().string() + ".meta.toml");
+  if (fs::exists(stem) && fs::weakly_canonical(data_of_metadata(stem)) == fs::weakly_canonical(data))
+    return stem;
+  return {};
+}
+
+// A folder `nlrheo solve` wrote for a shear cell: profile.csv and profile.meta.toml.
+bool is_solve_folder(const fs::path& dir) {
+  return fs::is_regular_file(dir / "profile.meta.toml") && !fs::exists(dir / "run.json");
+}
+
 bool is_documentation(const fs::path& p) {
   static const std::set<std::string> ext{".md", ".txt", ".png", ".pdf", ".json", ".py", ".sh"};
   return fs::is_regular_file(p) && ext.count(lower(p.extension().string())) > 0;
@@ -321,6 +337,14 @@ ChunkAverage parse_lammps_chunk(const std::string& text, const std::string& name
 }
 
 ProfileData read_profile(const fs::path& input) {
+  if (fs::is_directory(input) && is_solve_folder(input)) {
+    const fs::path meta = input / "profile.meta.toml", data = data_of_metadata(meta);
+    if (!fs::exists(data))
+      throw InputError(fmt::format("'{}': data file '{}' not found", meta.string(), data.string()));
+    ProfileData p = read_with_metadata(data, meta);
+    p.source = input.string();  // the folder names the case
+    return finish_profile(std::move(p));
+  }
   if (fs::is_directory(input)) return finish_profile(read_dem_run(input));
   if (!fs::exists(input)) throw InputError(fmt::format("'{}': no such file or folder", input.string()));
   if (is_metadata(input)) {
@@ -329,11 +353,11 @@ ProfileData read_profile(const fs::path& input) {
       throw InputError(fmt::format("'{}': data file '{}' not found", input.string(), data.string()));
     return finish_profile(read_with_metadata(data, input));
   }
-  const fs::path meta = fs::path(input.string() + ".meta.toml");
-  if (!fs::exists(meta))
+  const fs::path meta = metadata_of(input);
+  if (meta.empty())
     throw InputError(
         fmt::format("'{}': no metadata file '{}' (keys tau, P_b, H, Delta; see nlrheo calibrate --help)",
-                    input.string(), meta.string()));
+                    input.string(), input.string() + ".meta.toml"));
   return finish_profile(read_with_metadata(input, meta));
 }
 
@@ -343,11 +367,13 @@ std::vector<ProfileData> read_profile_inputs(const std::vector<fs::path>& inputs
   std::set<std::string> seen;
   for (const auto& in : inputs) {
     fs::path key;
-    if (fs::is_directory(in)) {
+    if (fs::is_directory(in) && is_solve_folder(in)) {
+      key = data_of_metadata(in / "profile.meta.toml");  // the folder and its profile.csv count once
+    } else if (fs::is_directory(in)) {
       key = in;
     } else if (is_metadata(in)) {
       key = data_of_metadata(in);
-    } else if (fs::exists(in) && is_documentation(in) && !fs::exists(fs::path(in.string() + ".meta.toml"))) {
+    } else if (fs::exists(in) && is_documentation(in) && metadata_of(in).empty()) {
       if (skipped)
         skipped->push_back(fmt::format("'{}': not a profile (documentation or image): skipped", in.string()));
       continue;

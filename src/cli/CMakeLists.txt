@@ -3,6 +3,7 @@ add_executable(nlrheo
   dem_command.cpp
   main.cpp
   pipeline_command.cpp
+  predict_command.cpp
   solve_command.cpp
   sweep_command.cpp
 )

@@ -19,6 +19,7 @@ Subcommand add_dem_command(CLI::App& app);
 Subcommand add_sweep_command(CLI::App& app);
 Subcommand add_calibrate_command(CLI::App& app);
 Subcommand add_pipeline_command(CLI::App& app);
+Subcommand add_predict_command(CLI::App& app);
 
 /// Prints "nlrheo: warning: ..." on stderr.
 void warn(const std::string& message);

@@ -6,6 +6,7 @@
 //   nlrheo sweep data/scenes/shear_cell_frictional.toml --param cell.Y_b --from 0.5 --to 2 --steps 301 -o sweep/
 //   nlrheo dem data/scenes/dem_shear_cell_frictional.toml -o run/
 //   nlrheo calibrate run_*/ -o calib/
+//   nlrheo predict calib/rheology.toml run_*/ -o predicted/
 //   nlrheo pipeline -o pipeline/          (the embedded default campaign: DEM -> calibrate -> predict -> report)
 #include <iostream>
 #include <vector>
@@ -26,9 +27,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", fmt::format("nlrheo {} ({})", kVersion, kGitRevision));
   app.require_subcommand(1);
 
-  std::vector<cli::Subcommand> commands{cli::add_solve_command(app), cli::add_sweep_command(app),
-                                        cli::add_dem_command(app), cli::add_calibrate_command(app),
-                                        cli::add_pipeline_command(app)};
+  std::vector<cli::Subcommand> commands{cli::add_solve_command(app),    cli::add_sweep_command(app),
+                                        cli::add_dem_command(app),      cli::add_calibrate_command(app),
+                                        cli::add_pipeline_command(app), cli::add_predict_command(app)};
 
   try {
     app.parse(argc, argv);

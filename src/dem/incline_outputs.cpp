@@ -80,7 +80,7 @@ ProfileExtras incline_profile_extras(const ProfileAccumulator& acc, const Profil
   }
   ProfileExtras e;
   e.columns = {{"I", I}, {"I_err", I_err}};
-  e.comment = fmt::format(
+  e.description = fmt::format(
       "nlrheo dem {} ({}): time-averaged profiles of a layer down a rough incline, theta = {} deg, "
       "h = {:.4g} d, L_x = {:g} d\n"
       "units: d = rho = g = 1, stress in rho g d, velocity in sqrt(g d); z = slab centre above the base "

@@ -10,7 +10,7 @@
 
 namespace nlrheo::dem::detail {
 
-// The I and I_err columns and the header comment of profiles.csv.
+// The I and I_err columns of profiles.csv and their description (run.json csv_files).
 ProfileExtras incline_profile_extras(const ProfileAccumulator& acc, const Profiles& pr,
                                      const InclineScene& s);
 

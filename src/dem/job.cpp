@@ -301,11 +301,14 @@ DemJobResult run_dem_job(const DemJobOptions& opt) {
   const Profiles pr = acc.result();
   std::optional<detail::ProfileExtras> extras;
   if (inc) extras = detail::incline_profile_extras(acc, pr, *inc);
-  detail::write_profile_tables(out, acc, pr, sc, plan, extras ? &*extras : nullptr);
-  detail::write_wall_series(out, acc, dt);
+  nlohmann::json csv_files =
+      detail::write_profile_tables(out, acc, pr, sc, plan, extras ? &*extras : nullptr);
+  if (const std::string walls = detail::write_wall_series(out, acc, dt); !walls.empty())
+    csv_files["walls.csv"] = walls;
   const detail::RunFacts facts{sc, in.scene_name,  in.overrides, reader.resolved(), plan,      sys, acc,
                                pr, ck.has_value(), start_step,   loop_seconds,      loop_steps};
   nlohmann::json j = detail::run_summary(facts, warn);
+  j["csv_files"] = csv_files;  // what each table holds (docs/outputs.md#dem)
   if (inc) {
     j["geometry"] = "incline";
     j["incline"] = detail::incline_summary(*inc, acc, pr, monitor, static_cast<double>(st.step) * dt);

@@ -32,8 +32,9 @@ WallSurfaces wall_surfaces(const State& st, bool amorphous) {
           top / static_cast<double>(std::max<std::size_t>(st.n_top, 1))};
 }
 
-void write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc, const Profiles& pr,
-                          const ShearCellScene& sc, const JobSchedule& plan, const ProfileExtras* extras) {
+nlohmann::json write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc,
+                                    const Profiles& pr, const ShearCellScene& sc, const JobSchedule& plan,
+                                    const ProfileExtras* extras) {
   io::CsvTable t;
   std::vector<double> c_z, c[12];
   for (std::size_t k = 0; k < pr.z.size(); ++k) {
@@ -55,9 +56,9 @@ void write_profile_tables(const std::filesystem::path& out, const ProfileAccumul
   for (int a = 0; a < 12; ++a) t.add(names[a], c[a]);
   if (extras)
     for (const auto& [name, col] : extras->columns) t.add(name, col);
-  const std::string comment =
+  const std::string description =
       extras
-          ? extras->comment
+          ? extras->description
           : fmt::format(
                 "nlrheo dem {} ({}): time-averaged profiles of the 2D shear cell\n"
                 "units: d = rho = 1, stress in P, velocity in sqrt(P/rho); z = slab centre, slab width {} d\n"
@@ -67,7 +68,9 @@ void write_profile_tables(const std::filesystem::path& out, const ProfileAccumul
                 "Y = |sigma_xz| / (mu_c sigma_zz), mu_c = {}; *_err: standard error from {} block averages "
                 "of {} samples",
                 kVersion, kGitRevision, sc.bin, sc.mu_c, sc.blocks, pr.samples);
-  io::write_file_atomic(out / "profiles.csv", t.to_text(comment));
+  nlohmann::json notes;
+  notes["profiles.csv"] = description;
+  io::write_file_atomic(out / "profiles.csv", t.to_text());
   {
     // The block means behind the *_err columns, for u_x: the calibration needs them for errors
     // that a mean error per bin cannot give (the common-mode drift of a creeping plug moves
@@ -76,19 +79,19 @@ void write_profile_tables(const std::filesystem::path& out, const ProfileAccumul
     tb.add("z", c_z);
     const auto blocks = acc.block_u_x();
     for (std::size_t b = 0; b < blocks.size(); ++b) tb.add(fmt::format("u_x_block{}", b), blocks[b]);
-    io::write_file_atomic(
-        out / "profiles_blocks.csv",
-        tb.to_text(fmt::format("nlrheo dem {} ({}): u_x per averaging block (area-weighted, as u_x in "
-                               "profiles.csv, whose u_x and u_x_err are the mean and standard error "
-                               "of these columns); {} blocks of {} time units, slabs of {} d",
-                               kVersion, kGitRevision, sc.blocks,
-                               static_cast<double>(plan.total - plan.transient) * plan.dt / sc.blocks,
-                               sc.bin)));
+    notes["profiles_blocks.csv"] = fmt::format(
+        "nlrheo dem {} ({}): u_x per averaging block (area-weighted, as u_x in "
+        "profiles.csv, whose u_x and u_x_err are the mean and standard error "
+        "of these columns); {} blocks of {} time units, slabs of {} d",
+        kVersion, kGitRevision, sc.blocks,
+        static_cast<double>(plan.total - plan.transient) * plan.dt / sc.blocks, sc.bin);
+    io::write_file_atomic(out / "profiles_blocks.csv", tb.to_text());
   }
+  return notes;
 }
 
-void write_wall_series(const std::filesystem::path& out, const ProfileAccumulator& acc, double dt) {
-  if (!acc.keeps_wall_series()) return;
+std::string write_wall_series(const std::filesystem::path& out, const ProfileAccumulator& acc, double dt) {
+  if (!acc.keeps_wall_series()) return {};
   const auto& v = acc.wall_series();
   constexpr std::size_t m = ProfileAccumulator::kSeries;
   std::vector<double> col[m];
@@ -101,15 +104,14 @@ void write_wall_series(const std::filesystem::path& out, const ProfileAccumulato
       "t",     "shear_stress_top", "normal_stress_top", "shear_stress_bottom", "normal_stress_bottom",
       "z_top", "z_bottom"};
   for (std::size_t a = 0; a < m; ++a) tw.add(wn[a], col[a]);
-  io::write_file_atomic(
-      out / "walls.csv",
-      tw.to_text(fmt::format(
-          "nlrheo dem {} ({}): the wall stresses at every sample of the averaging window\n"
-          "t: time (d sqrt(rho/P)); stresses in P from the contact forces on each wall per length "
-          "L_x: shear > 0 when the top wall moves +x (as run.json's walls.shear_stress_*, whose "
-          "means they are), normal > 0 compressive; z_top, z_bottom: mean z of each wall's grain "
-          "centres [d]",
-          kVersion, kGitRevision)));
+  io::write_file_atomic(out / "walls.csv", tw.to_text());
+  return fmt::format(
+      "nlrheo dem {} ({}): the wall stresses at every sample of the averaging window\n"
+      "t: time (d sqrt(rho/P)); stresses in P from the contact forces on each wall per length "
+      "L_x: shear > 0 when the top wall moves +x (as run.json's walls.shear_stress_*, whose "
+      "means they are), normal > 0 compressive; z_top, z_bottom: mean z of each wall's grain "
+      "centres [d]",
+      kVersion, kGitRevision);
 }
 
 nlohmann::json run_summary(const RunFacts& f, const std::function<void(const std::string&)>& warn) {

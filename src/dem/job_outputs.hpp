@@ -26,19 +26,21 @@ struct WallSurfaces {
 };
 WallSurfaces wall_surfaces(const State& st, bool amorphous);
 
-// What a geometry other than the shear cell puts into profiles.csv: its header comment (instead
-// of the shear cell's) and columns after the shear cell's.
+// What a geometry other than the shear cell puts into profiles.csv: its description (run.json's
+// csv_files, instead of the shear cell's) and columns after the shear cell's.
 struct ProfileExtras {
-  std::string comment;
+  std::string description;
   std::vector<std::pair<std::string, std::vector<double>>> columns;
 };
 
-// profiles.csv and profiles_blocks.csv.
-void write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc, const Profiles& pr,
-                          const ShearCellScene& sc, const JobSchedule& plan,
-                          const ProfileExtras* extras = nullptr);
-// walls.csv (only when the accumulator kept the wall series).
-void write_wall_series(const std::filesystem::path& out, const ProfileAccumulator& acc, double dt);
+// profiles.csv and profiles_blocks.csv; returns what each holds ({file: text}: run.json's
+// csv_files, since a CSV starts with its header line, docs/outputs.md).
+nlohmann::json write_profile_tables(const std::filesystem::path& out, const ProfileAccumulator& acc,
+                                    const Profiles& pr, const ShearCellScene& sc, const JobSchedule& plan,
+                                    const ProfileExtras* extras = nullptr);
+// walls.csv (only when the accumulator kept the wall series); returns its description ("" when
+// not written).
+std::string write_wall_series(const std::filesystem::path& out, const ProfileAccumulator& acc, double dt);
 
 // What run.json records of a completed run besides the scene.
 struct RunFacts {

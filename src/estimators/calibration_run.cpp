@@ -49,19 +49,13 @@ std::string run_name(const std::string& source) {
   return n.empty() ? std::string("profile") : n;
 }
 
-/// One row per window: its rate (data, bulk_creep model), I, and l_loc to the next window.
+/// One row per window: its rate (data, bulk_creep model), I, and l_loc to the next window. What
+/// the columns mean is in calibration.json (kLocalRatesColumns) and docs/outputs.md: the file
+/// starts with its header line.
 std::string local_rates_csv(const BulkCreepRun& r) {
   const auto& w = r.data;
   const calibration::LocalLengths ll = calibration::local_lengths(w);
-  std::string out = fmt::format(
-      "# nlrheo calibrate: shear rate in windows of the bulk of '{}' (z and rates in the profile's units; I "
-      "dimensionless)\n"
-      "# gamma_dot: least-squares slope of u over the window's bins (errors: {}); gamma_dot_model: the "
-      "bulk_creep fit "
-      "through the same windows ({}); l_loc: 1/|d ln gamma_dot/dz| from this window to the next, at z_mid "
-      "(NaN where a rate is not resolved at 2 sigma)\n"
-      "z,gamma_dot,gamma_dot_err,I,I_err,gamma_dot_model,z_mid,l_loc,l_loc_err\n",
-      r.source, w.error_kind, r.converged ? fmt::format("nu = {:.6g}", r.nu) : "not converged: " + r.message);
+  std::string out = "z,gamma_dot,gamma_dot_err,I,I_err,gamma_dot_model,z_mid,l_loc,l_loc_err\n";
   for (std::size_t i = 0; i < w.size(); ++i) {
     const double model = i < r.model_gamma_dot.size() ? r.model_gamma_dot[i] : NAN;
     const bool has_next = i < ll.z.size();
@@ -71,6 +65,13 @@ std::string local_rates_csv(const BulkCreepRun& r) {
   }
   return out;
 }
+
+constexpr const char* kLocalRatesColumns =
+    "shear rate in windows of the bulk of the run's profile (z and rates in the profile's units; I "
+    "dimensionless). gamma_dot: least-squares slope of u over the window's bins (errors: the run's "
+    "error_kind); gamma_dot_model: the bulk_creep fit through the same windows (NaN when it did not "
+    "converge); l_loc: 1/|d ln gamma_dot/dz| from this window to the next, at z_mid (NaN where a rate "
+    "is not resolved at 2 sigma)";
 
 }  // namespace
 
@@ -229,7 +230,10 @@ Calibration run_calibration(std::vector<calibration::ProfileData> profiles,
         std::string name = run_name(c.bulk_creep.runs[k].source), unique = name;
         for (int n = 2; !taken.insert(unique).second; ++n) unique = fmt::format("{}_{}", name, n);
         c.json["nu_estimates"]["bulk_creep"]["per_run"][k]["local_rates"] = "local_rates/" + unique + ".csv";
+        c.json["nu_estimates"]["bulk_creep"]["per_run"][k]["local_rates_error_kind"] =
+            c.bulk_creep.runs[k].data.error_kind;
       }
+      c.json["nu_estimates"]["bulk_creep"]["local_rates_columns"] = kLocalRatesColumns;
     }
     choose_nu(c.json, options.nu_estimator);
   }

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
-#include <sstream>
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -85,13 +84,10 @@ void CsvTable::add(std::string name, std::vector<double> values) {
   columns.push_back(std::move(values));
 }
 
-std::string CsvTable::to_text(std::string_view comment) const {
-  std::string out;
-  if (!comment.empty()) {
-    std::istringstream is{std::string(comment)};
-    for (std::string line; std::getline(is, line);) out += "# " + line + "\n";
-  }
-  out += fmt::format("{}\n", fmt::join(names, ","));
+std::string CsvTable::to_text() const {
+  // Line 1 is the header, always: numpy.genfromtxt(names=True) and pandas.read_csv read the file
+  // as it is. What a table means goes into the JSON beside it (docs/outputs.md).
+  std::string out = fmt::format("{}\n", fmt::join(names, ","));
   const std::size_t rows = columns.empty() ? 0 : columns.front().size();
   for (std::size_t r = 0; r < rows; ++r) {
     for (std::size_t c = 0; c < columns.size(); ++c) {

@@ -271,23 +271,21 @@ nlohmann::json incline_velocity_predictions(
       e["rms_u"] = rms;
       e["rms_u_over_surface"] = rms / u_surf;
       e["u_surface_model"] = interpolate(zc, um, h - 1);
+      e["column"] = fmt::format("u_model_{}", l);
+      e["law"] = {{"mu_c", law.mu_c}, {"b", law.b}, {"alpha", law.alpha}, {"nu", law.nu}};
       per_law.push_back(e);
       t.add(fmt::format("u_model_{}", l), um);
     }
-    std::string legend;
-    for (std::size_t l = 0; l < laws.size(); ++l)
-      legend += fmt::format("\nu_model_{}: {} {} (mu_c {:.4g}, b {:.4g}, alpha {:.4g}, nu {:.4g})", l,
-                            laws[l].calibration, laws[l].estimator, laws[l].mu_c, laws[l].b, laws[l].alpha,
-                            laws[l].nu);
-    io::write_file_atomic(
-        dir / (runs[r].first + ".csv"),
-        t.to_text(
-            fmt::format("incline run {}: theta = {:g} deg, h = {:.4g} d (mass thickness), phi = {:.4g}; "
-                        "u_dem from the DEM profiles.csv, u_model_k the continuum incline with law k "
-                        "(0 where it is static){}",
-                        runs[r].first, theta, h, phi, legend)));
-    out.push_back(
-        {{"run", runs[r].first}, {"theta", theta}, {"h", h}, {"u_surface_dem", u_surf}, {"laws", per_law}});
+    // What each column is goes into the study's JSON (the CSV starts with its header line,
+    // docs/outputs.md): law l of "laws" is column u_model_l (0 where the incline is static).
+    io::write_file_atomic(dir / (runs[r].first + ".csv"), t.to_text());
+    out.push_back({{"run", runs[r].first},
+                   {"theta", theta},
+                   {"h", h},
+                   {"phi", phi},
+                   {"csv", runs[r].first + ".csv"},
+                   {"u_surface_dem", u_surf},
+                   {"laws", per_law}});
   }
   return out;
 }

@@ -326,7 +326,7 @@ TEST(ProfileInputs, DemRunFolderGivesTauPbAndErrors) {
   tab.add("sigma_zz_err", szz_err);
   for (const char* c : {"sigma_xz", "sigma_xz_err", "sigma_xx", "sigma_xx_err", "Y", "Y_err"})
     tab.add(c, std::vector<double>(n, 0.0));
-  write(t.path / "profiles.csv", tab.to_text("nlrheo dem"));
+  write(t.path / "profiles.csv", tab.to_text());
   write(t.path / "run.json", R"({"scene": {"cell": {"H": 45.0, "Delta": 5.0}},
     "walls": {"shear_stress_top": {"mean": 0.15, "stderr": 0.004}, "shear_stress_bottom": {"mean": -0.13, "stderr": 0.003}}})");
   const ProfileData p = calibration::read_profile(t.path);
@@ -408,17 +408,15 @@ TEST(CalibrateStepsData, SyntheticExampleDataSet) {
       tab.add("z", z);
       tab.add("u_x", u);
       const std::string name = p.source + ".csv";
-      io::write_file_atomic(dir / name,
-                            tab.to_text(fmt::format(
-                                "synthetic shear-cell profile from nlrheo's 1D solver: {} paper law mu_c={} "
-                                "b={} alpha={} nu={}; "
-                                "scene in tests/calibration/synthetic_profiles.hpp; units d = rho = P_b = 1",
-                                law.name, law.mu_c, law.b, law.alpha, law.nu)));
+      // The CSV starts with its header line; what it is goes into the metadata's comment.
+      io::write_file_atomic(dir / name, tab.to_text());
       io::write_file_atomic(
           dir / (name + ".meta.toml"),
-          fmt::format("# metadata for {}\nformat = \"csv\"\ntau = {:.17g}\nP_b = 1.0\nH = {}\nDelta = {}\n"
+          fmt::format("# metadata for {}: synthetic shear-cell profile from nlrheo's 1D solver: {} paper law "
+                      "mu_c={} b={} alpha={} nu={}; scene in tests/calibration/synthetic_profiles.hpp; units "
+                      "d = rho = P_b = 1\nformat = \"csv\"\ntau = {:.17g}\nP_b = 1.0\nH = {}\nDelta = {}\n"
                       "z_center = 0.0\n",
-                      name, p.tau, p.H, p.Delta));
+                      name, law.name, law.mu_c, law.b, law.alpha, law.nu, p.tau, p.H, p.Delta));
     }
     GTEST_SKIP() << "wrote " << dir;
   }

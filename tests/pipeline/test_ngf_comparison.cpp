@@ -73,9 +73,11 @@ TEST(NgfComparison, BothModelsPredictEveryProfileAndTheReportJudges) {
     EXPECT_GT(row["ngf"]["points_edge"].get<int>(), 0);
     EXPECT_EQ(row["gradient"]["rms_u"], row["rms_u"]);  // the gradient row's own numbers, repeated
   }
-  const std::string csv =
-      io::read_csv(out / "g" / "predictions" / (profiles[0].source + ".csv")).names.back();
-  EXPECT_EQ(csv, "u_model_ngf");
+  // NGF's columns come after the gradient law's: its model and its residual u_model_ngf - u_dem.
+  const auto names = io::read_csv(out / "g" / "predictions" / (profiles[0].source + ".csv")).names;
+  ASSERT_GE(names.size(), 2u);
+  EXPECT_EQ(names[names.size() - 2], "u_model_ngf");
+  EXPECT_EQ(names.back(), "residual_ngf");
 
   ReportInput in;
   in.campaign = &c;

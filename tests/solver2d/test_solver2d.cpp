@@ -55,7 +55,7 @@ TEST(Solver2D, XIndependentFieldReproduces1D) {
       mu.push_back(sol1.field.mu_a[j]), P.push_back(sol1.field.P[j]);
     }
   t.add("x", xs), t.add("z", zs), t.add("mu_a", mu), t.add("P", P);
-  io::write_file_atomic(dir / "cell.csv", t.to_text("1D shear cell"));
+  io::write_file_atomic(dir / "cell.csv", t.to_text());
 
   const Scene2D scene2 =
       scene_from(fmt::format("{}[field2d]\nL_x=10\nL_z={}\nfile='{}'\n[boundary.left]\ntype='neumann'\n["

@@ -13,8 +13,14 @@
 ///     For the non-local forward
 ///     model: P(z) = sigma_zz per bin (P_err = sigma_zz_err) and P_w = mean |wall normal stress|
 ///     (walls.normal_stress_{top,bottom}.mean; else walls.P_w).
-///   - a profile file with a metadata file next to it, `<file>.meta.toml` (or the metadata file
-///     itself given as the input; a data file and its metadata given together count once):
+///   - a folder `nlrheo solve` wrote for a shear cell: profile.csv with its profile.meta.toml
+///     (docs/outputs.md#profile-meta); the folder is the profile's source.
+///   - a profile file with a metadata file next to it, `<file>.meta.toml`, or `<stem>.meta.toml`
+///     when that one's `file` key names the file or it has none (profile.csv, profile.meta.toml);
+///     or the metadata file itself given as the input (a data file, its folder and its metadata
+///     given together count once):
+///       file    the data file, relative to the metadata's folder (default: the metadata's
+///               name without .meta.toml)
 ///       format  = "lammps" | "csv"     (default: "lammps" unless the file ends in .csv)
 ///       tau, P_b, H, Delta             required; tau_err, P_b_err optional (default 0)
 ///       z_column        default "Coord1" (lammps) / "z" (csv)

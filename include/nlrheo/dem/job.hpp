@@ -12,7 +12,9 @@
 ///                  `calibrate` takes errors free of the plug's common-mode drift and a block
 ///                  bootstrap of the fitted lengths from it
 ///   run.json       resolved scene, seed, version, git revision, grains, dt, steps, transient,
-///                  averaging window, wall stresses and velocities, particle-steps per second
+///                  averaging window, wall stresses and velocities, particle-steps per second,
+///                  and csv_files: what each CSV holds (the CSVs start with their header line;
+///                  every column: docs/outputs.md#dem)
 ///   checkpoint.bin restart file (every run.checkpoint_every, on SIGINT/SIGTERM, and at the end)
 ///   final.data     the final packing as a LAMMPS data file
 ///   profiles.png   u_x, phi, sigma_zz and Y across the cell (a failed plot is only a warning)

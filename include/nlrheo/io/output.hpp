@@ -28,17 +28,19 @@ void ensure_directory(const std::filesystem::path& dir);
 /// JSON text with a trailing newline; non-finite numbers become null (JSON has no NaN).
 std::string to_json_text(const nlohmann::json& j);
 
-/// A CSV table of named double columns, written in round-trip precision (%.17g).
+/// A CSV table of named double columns, written in round-trip precision (%.17g). The text starts
+/// with its header line: no comment lines (their content belongs in the JSON summary beside the
+/// table; every column is described in docs/outputs.md).
 struct CsvTable {
   std::vector<std::string> names;
   std::vector<std::vector<double>> columns;  // columns[k][row]
 
   void add(std::string name, std::vector<double> values);
-  std::string to_text(std::string_view comment = {}) const;  ///< comment lines start with '#'
+  std::string to_text() const;
 };
 
 /// Reads a CSV table written by CsvTable (or any numeric CSV with a header row; '#' lines are
-/// comments). InputError naming the file, line and column on malformed content.
+/// comments, as user-supplied files and files of earlier versions may have them). InputError naming the file, line and column on malformed content.
 CsvTable read_csv(const std::filesystem::path& path);
 
 }  // namespace nlrheo::io

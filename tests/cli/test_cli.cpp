@@ -97,9 +97,10 @@ TEST(Cli, SolveWritesCompleteOutputs) {
   EXPECT_TRUE(summary.contains("version"));
   EXPECT_TRUE(summary.contains("git_revision"));
   const std::string csv = slurp(out / "profile.csv");
-  EXPECT_NE(csv.find("z,P,Y,I,gamma_dot,u\n"), std::string::npos);
-  // 2201 rows + header + one comment line.
-  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 2203);
+  // Line 1 is the header (no comment lines: numpy and pandas read it as it is), then 2201 rows.
+  EXPECT_EQ(csv.rfind("z,P,Y,I,gamma_dot,u\n", 0), 0u) << csv.substr(0, 200);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 2202);
+  EXPECT_EQ(summary["source"], kScene) << "what the comment line said is in summary.json";
 }
 
 TEST(Cli, EmbeddedDefaultSceneRunsWithoutAFile) {

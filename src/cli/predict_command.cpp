@@ -34,6 +34,7 @@ struct PredictArgs {
   std::vector<std::string> inputs;
   std::string out = "out-predict";
   double wall_exclusion = 1.0;
+  bool wall_exclusion_given = false;
   bool analytic_pressure = false, no_plot = false, quiet = false;
 };
 
@@ -42,11 +43,14 @@ std::string cell(const nlohmann::json& row, const char* key, const char* format)
   return fmt::format(fmt::runtime(format), row[key].get<double>());
 }
 
-int run_predict(const PredictArgs& a) {
+int run_predict(PredictArgs a) {
   if (!(a.wall_exclusion >= 0) || !std::isfinite(a.wall_exclusion))
     throw InputError(fmt::format("--wall-exclusion {}: must be >= 0 (d)", a.wall_exclusion));
   nlohmann::json law;
   const pipeline::PredictionLaws laws = pipeline::read_prediction_laws(a.rheology, law);
+  // A calibration compares its own bins: by default predict compares the same ones.
+  if (!a.wall_exclusion_given && law.contains("wall_exclusion"))
+    a.wall_exclusion = law["wall_exclusion"].get<double>();
   std::vector<std::filesystem::path> inputs(a.inputs.begin(), a.inputs.end());
   std::vector<std::string> skipped;
   const auto profiles = calibration::read_profile_inputs(inputs, &skipped);
@@ -123,15 +127,18 @@ Subcommand add_predict_command(CLI::App& app) {
   sub->add_option("rheology", args->rheology, "calibration.json or a [rheology] TOML file")->required();
   sub->add_option("inputs", args->inputs, "Profile inputs (run folders, profile files, metadata files)")
       ->required();
-  sub->add_option("--wall-exclusion", args->wall_exclusion,
-                  "Compare only bins farther than this (d) from the walls (as calibrate)")
-      ->capture_default_str();
+  auto* we = sub->add_option("--wall-exclusion", args->wall_exclusion,
+                             "Compare only bins farther than this (d) from the walls (default: a "
+                             "calibration.json's own, else 1 as calibrate's)");
   sub->add_flag("--analytic-pressure", args->analytic_pressure,
                 "Use the analytic buffer P(z) (P_b, P_w) even where P(z) was measured");
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
   sub->add_flag("--no-plot", args->no_plot, "Do not make predictions.png");
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");
-  return {sub, [args] { return run_predict(*args); }};
+  return {sub, [args, we] {
+            args->wall_exclusion_given = we->count() > 0;
+            return run_predict(*args);
+          }};
 }
 
 }  // namespace nlrheo::cli

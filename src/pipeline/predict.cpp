@@ -229,6 +229,10 @@ PredictionLaws read_prediction_laws(const fs::path& file, nlohmann::json& descri
                       "needs the whole non-local law",
                       file.string()));
     description["kind"] = "calibration.json";
+    // The bins the calibration compared: predict's default, so that it repeats the pipeline.
+    if (j.contains("options") && j["options"].contains("wall_exclusion") &&
+        j["options"]["wall_exclusion"].is_number())
+      description["wall_exclusion"] = j["options"]["wall_exclusion"];
     description["nu_method"] = s.nu_method;
     description["law"] = rheology_json(laws.law);
     if (laws.ngf) {

@@ -4,6 +4,7 @@
 // (docs/outputs.md#predict).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -14,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_helpers.hpp"
+#include "nlrheo/io/output.hpp"
 
 namespace fs = std::filesystem;
 
@@ -189,3 +191,37 @@ TEST_F(SolvedCells, PredictRefusesBadInput) {
 }
 
 }  // namespace
+
+// predict is the pipeline's prediction step: on the committed frictional campaign, with the
+// group's calibration.json (whose wall exclusion, 7 d, it takes by default), it repeats the
+// committed predictions/<run>.csv (measured: identical to the 17 digits written; 1e-9 of the
+// velocity span leaves room for another platform's rounding).
+TEST(PredictCli, RepeatsThePipelinesCommittedPredictions) {
+  const fs::path group = fs::path(NLRHEO_SOURCE_DIR) / "data/calibration/frictional";
+  const fs::path out = scratch("predict-campaign");
+  const char* runs[] = {"Yb0.8", "Yb1.2_s2"};
+  const RunResult r = run(
+      fmt::format("predict {0}/calibration/calibration.json {0}/runs/{1} {0}/runs/{2} --no-plot -q -o {3}",
+                  group.string(), runs[0], runs[1], out.string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* name : runs) {
+    SCOPED_TRACE(name);
+    // The committed files predate header-first CSVs: read_csv skips their comment line.
+    const auto committed = nlrheo::io::read_csv(group / "predictions" / (std::string(name) + ".csv"));
+    const auto made = nlrheo::io::read_csv(out / (std::string(name) + ".csv"));
+    auto column = [](const nlrheo::io::CsvTable& t, const std::string& c) {
+      const auto it = std::find(t.names.begin(), t.names.end(), c);
+      EXPECT_NE(it, t.names.end()) << c;
+      return it == t.names.end() ? std::vector<double>() : t.columns[it - t.names.begin()];
+    };
+    const auto u = column(committed, "u_dem");
+    const double span = *std::max_element(u.begin(), u.end()) - *std::min_element(u.begin(), u.end());
+    for (const char* c : {"z", "u_dem", "compared", "u_model", "u_model_ngf"}) {
+      const auto a = column(committed, c), b = column(made, c);
+      ASSERT_EQ(a.size(), b.size()) << c;
+      for (std::size_t k = 0; k < a.size(); ++k) EXPECT_NEAR(a[k], b[k], 1e-9 * span) << c << " row " << k;
+    }
+    const auto res = column(made, "residual"), um = column(made, "u_model"), ud = column(made, "u_dem");
+    for (std::size_t k = 0; k < res.size(); ++k) EXPECT_DOUBLE_EQ(res[k], um[k] - ud[k]);
+  }
+}

@@ -50,7 +50,8 @@ std::string misfit_csv(const nlohmann::json& rows, bool ngf);
 /// The law a prediction starts from, read from `file`: a calibration.json (`nlrheo calibrate`'s;
 /// its top-level law and nu, and NGF by the estimator of nu when both models were calibrated) or
 /// a TOML file whose only table is [rheology] (rheology.toml, rheology_ngf.toml, or written by
-/// hand). `description` receives what was read (file, kind, parameters) for summary.json.
+/// hand). `description` receives what was read (file, kind, parameters, and a calibration's
+/// options.wall_exclusion as "wall_exclusion") for summary.json.
 /// InputError naming the file and the key on anything else (a law without nu included).
 PredictionLaws read_prediction_laws(const std::filesystem::path& file, nlohmann::json& description);
 

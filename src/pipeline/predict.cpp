@@ -158,6 +158,9 @@ nlohmann::json predict_profiles(const std::vector<calibration::ProfileData>& pro
     io::write_file_atomic(dir / (run + ".csv"), t.to_text());
     rows.push_back(row);
     plot_data.push_back({{"run", run},
+                         {"data_label", p.format == "nlrheo_dem" ? "DEM"
+                                        : p.format == "lammps"   ? "LAMMPS"
+                                                                 : "data"},
                          {"Y_b", m.Y_b},
                          {"z", p.z},
                          {"u", p.u},

@@ -4,6 +4,7 @@ add_executable(nlrheo
   main.cpp
   pipeline_command.cpp
   process_pool.cpp
+  predict_command.cpp
   solve_command.cpp
   sweep_command.cpp
   sweep_common.cpp

@@ -7,6 +7,7 @@
 //   nlrheo dem data/scenes/dem_shear_cell_frictional.toml -o run/
 //   nlrheo calibrate run_*/ -o calib/
 //   nlrheo threshold data/scenes/incline.toml --param incline.h   (h_stop by bisection)
+//   nlrheo predict calib/rheology.toml run_*/ -o predicted/
 //   nlrheo pipeline -o pipeline/          (the embedded default campaign: DEM -> calibrate -> predict -> report)
 #include <iostream>
 #include <vector>
@@ -29,7 +30,8 @@ int main(int argc, char** argv) {
 
   std::vector<cli::Subcommand> commands{cli::add_solve_command(app),    cli::add_sweep_command(app),
                                         cli::add_dem_command(app),      cli::add_calibrate_command(app),
-                                        cli::add_pipeline_command(app), cli::add_threshold_command(app)};
+                                        cli::add_pipeline_command(app), cli::add_threshold_command(app),
+                                        cli::add_predict_command(app)};
 
   try {
     app.parse(argc, argv);

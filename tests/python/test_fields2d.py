@@ -50,8 +50,14 @@ def read_csv(path):
 
 
 def without_timings(summary):
+    """The summary less its wall times and what only the CLI's files carry: the input file's name
+    ("source") and field.csv's row order ("field_csv")."""
     s = json.loads(json.dumps(summary))
     s["solver"].pop("seconds", None)
+    for level in s["solver"].get("levels", []):
+        level.pop("seconds", None)
+    s.pop("source", None)
+    s.pop("field_csv", None)
     return s
 
 

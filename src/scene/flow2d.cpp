@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "nlrheo/core/memory.hpp"
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/core/value_ranges.hpp"
 
@@ -182,6 +183,14 @@ FlowScene read_flow2d(ParamReader& p) {
   else read_channel(p, s);
   if (static_cast<double>(s.n_x) * s.n_z * s.dof() > 2e8)
     p.fail(s.polar ? "grid.n_r" : "grid.n_y", "too many unknowns (cells x fields must stay below 2e8)");
+  // The direct solve's factors grow as u log2(u) for u unknowns (measured peaks: 128 MB at 65536
+  // unknowns, 429 MB at 262144; benchmarks/RESULTS.md#coupled-flows): refused before anything is
+  // allocated when they cannot fit.
+  const double u = static_cast<double>(s.n_x) * s.n_z * s.dof();
+  if (const std::string why = memory_shortfall(static_cast<std::uint64_t>((64 << 20) + 80 * u * std::log2(u)),
+                                               "80 log2(u) bytes per unknown u of the direct solve");
+      !why.empty())
+    p.fail(s.polar ? "grid.n_r" : "grid.n_y", why);
   // Wall conditions of the non-local field, by the walls' names (a wall that is not there, the
   // axis or the channel's centre plane, has none).
   for (FlowWall& w : s.walls)

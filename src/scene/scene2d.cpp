@@ -10,6 +10,7 @@
 #include <muParser.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/core/memory.hpp"
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/core/value_ranges.hpp"
 #include "nlrheo/io/output.hpp"
@@ -219,6 +220,12 @@ Scene2D read_scene2d(ParamReader& p) {
   f.n_z = read_n("grid.n_z");
   if (static_cast<double>(f.n_x) * f.n_z > 2.0e9)
     p.fail("grid.n_x", "n_x * n_z must stay below 2^31 (PETSc indices)");
+  // Before any field of n_x n_z nodes is allocated (docs/numerics.md: 650-800 bytes per node
+  // measured at one rank, multigrid included).
+  if (const std::string why =
+          memory_shortfall((64ull << 20) + 1000ull * f.n_x * f.n_z, "1000 bytes per node");
+      !why.empty())
+    p.fail("grid.n_x", why);
   f.h_x = f.L_x / (f.periodic_x ? f.n_x : f.n_x - 1);
   f.h_z = f.L_z / (f.periodic_z ? f.n_z : f.n_z - 1);
   f.x.resize(f.n_x), f.z.resize(f.n_z);

@@ -105,7 +105,9 @@ TEST(Messages, SizesBeyondTheMemoryAreRefusedWithTheEstimate) {
         "sweep " + kCell +
             " --param cell.Y_b --from 1.1 --to 1.3 "
             "--steps 100000000",
-        "sweep " + kCell + " --param cell.Y_b --values 1.1,1.2 --set grid.n=100000000"}) {
+        "sweep " + kCell + " --param cell.Y_b --values 1.1,1.2 --set grid.n=100000000",
+        "solve " + kScenes + "field2d_shear_band.toml --set grid.n_x=32768 --set grid.n_z=32768",
+        "solve " + kScenes + "split_bottom.toml --set grid.n_r=8192 --set grid.n_z=8192"}) {
     SCOPED_TRACE(args);
     const RunResult r = limited(args + " -o " + out.string() + kQuiet);
     EXPECT_EQ(r.code, 2) << r.err;

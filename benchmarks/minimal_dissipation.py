@@ -43,12 +43,13 @@ Usage: NLRHEO_BINARY=... benchmarks/minimal_dissipation.py [--quick] [--h-over-r
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
 
 import numpy as np
+
+from binary_runs import binary_id, run_binary
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize
 
@@ -193,27 +194,6 @@ def band_table(hs):
 
 # ---------------------------------------------------------------------------------------------
 # nlrheo.
-
-
-def binary_id(path):
-    """sha256 prefix and mtime of the binary (it may be rebuilt while the benchmark runs)."""
-    import hashlib
-    with open(path, "rb") as f:
-        digest = hashlib.sha256(f.read()).hexdigest()[:12]
-    return f"sha256 {digest}, mtime {time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime(os.path.getmtime(path)))} UTC"
-
-
-def run_binary(cmd, wait=300):
-    """subprocess.run, waiting (up to `wait` s) while the binary is missing or not executable
-    (being relinked)."""
-    t0 = time.time()
-    while True:
-        try:
-            return subprocess.run(cmd, capture_output=True, text=True)
-        except (PermissionError, FileNotFoundError, OSError):
-            if time.time() - t0 > wait:
-                raise
-            time.sleep(5)
 
 
 def solve(tmp, tag, R_s, b, A, cells_per_d, h_over_rs, tolerance=None):

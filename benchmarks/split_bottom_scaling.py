@@ -31,12 +31,13 @@ import argparse
 import csv
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
 
 import numpy as np
+
+from binary_runs import binary_id, run_binary
 
 import matplotlib
 
@@ -73,27 +74,6 @@ R_i = 2.0
 n_r = 240
 n_z = 48
 """
-
-
-def binary_id(path):
-    """sha256 prefix and mtime of the binary (it may be rebuilt while the benchmark runs)."""
-    import hashlib
-    with open(path, "rb") as f:
-        digest = hashlib.sha256(f.read()).hexdigest()[:12]
-    return f"sha256 {digest}, mtime {time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime(os.path.getmtime(path)))} UTC"
-
-
-def run_binary(cmd, wait=300):
-    """subprocess.run, waiting (up to `wait` s) while the binary is missing or not executable
-    (being relinked)."""
-    t0 = time.time()
-    while True:
-        try:
-            return subprocess.run(cmd, capture_output=True, text=True)
-        except (PermissionError, FileNotFoundError, OSError):
-            if time.time() - t0 > wait:
-                raise
-            time.sleep(5)
 
 
 def solve(model, scene, H, cells_per_d, tmp):

@@ -2,6 +2,7 @@
 #include "nlrheo/app/outputs.hpp"
 
 #include <cmath>
+#include <initializer_list>
 
 #include <fmt/format.h>
 
@@ -37,6 +38,18 @@ std::string profile_meta_toml(const nlohmann::json& summary) {
       table ? std::string("pressure_column = \"P\"\n")
             : fmt::format("P_w = {:.17g}\n", c["P_w"].get<double>()));
 }
+// A failed solve: the folder keeps only its diagnostics (summary.json); the outputs an earlier
+// solve left there are removed, so nothing stale sits beside them. Written by the writing rank;
+// every rank throws.
+[[noreturn]] void fail_with_summary(const fs::path& out, std::initializer_list<const char*> outputs,
+                                    const nlohmann::json& summary, const std::string& message, bool writer) {
+  if (writer) {
+    io::ensure_directory(out);
+    for (const char* name : outputs) fs::remove(out / name);
+    io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
+  }
+  throw SolverError(fmt::format("{} (diagnostics in {})", message, (out / "summary.json").string()));
+}
 }  // namespace
 
 void write_solve1d(const fs::path& out, const Solution1D& sol, const nlohmann::json& summary,
@@ -44,13 +57,8 @@ void write_solve1d(const fs::path& out, const Solution1D& sol, const nlohmann::j
   io::ensure_directory(out);
   nlohmann::json s = summary;
   s["source"] = source_name;  // what profile.csv's comment line said before (docs/outputs.md)
-  if (sol.status == FlowStatus::Failed) {
-    fs::remove(out / "profile.csv");
-    fs::remove(out / "profile.meta.toml");
-    fs::remove(out / "profile.png");
-    io::write_file_atomic(out / "summary.json", io::to_json_text(s));
-    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
-  }
+  if (sol.status == FlowStatus::Failed)
+    fail_with_summary(out, {"profile.csv", "profile.meta.toml", "profile.png"}, s, sol.message, true);
   io::CsvTable table = profile_table(sol);
   if (!sol.g.empty()) table.add("g", sol.g);  // NGF's fluidity; gradient-model tables are unchanged
   io::write_file_atomic(out / "profile.csv", table.to_text());
@@ -69,17 +77,10 @@ void write_solve2d(const fs::path& out, const Scene2D& scene, const Solution2D& 
                    const nlohmann::json& summary, const std::string& source_name, bool plot,
                    std::vector<std::string>& warnings) {
   const bool writer = output_rank();
-  const char* fields[] = {"field.vtr", "field.csv", "field.png"};
   nlohmann::json s = summary;
   s["source"] = source_name;
-  if (sol.status == Status2D::Failed) {
-    if (writer) {
-      io::ensure_directory(out);
-      for (const char* name : fields) fs::remove(out / name);
-      io::write_file_atomic(out / "summary.json", io::to_json_text(s));
-    }
-    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
-  }
+  if (sol.status == Status2D::Failed)
+    fail_with_summary(out, {"field.vtr", "field.csv", "field.png"}, s, sol.message, writer);
   if (!writer) return;
   io::ensure_directory(out);
   io::write_file_atomic(out / "field.vtr", field_vtr(sol));
@@ -116,15 +117,9 @@ SolvedFlow solve_flow2d_into(ParamReader& reader, const fs::path& out, bool plot
 void write_flow2d(const fs::path& out, const FlowSolution& sol, const nlohmann::json& summary, bool plot,
                   std::vector<std::string>& warnings) {
   const bool writer = output_rank();
-  const char* fields[] = {"field.vtr", "field.csv", "surface.csv", "field.png"};
-  if (!sol.converged) {
-    if (writer) {
-      io::ensure_directory(out);
-      for (const char* name : fields) fs::remove(out / name);
-      io::write_file_atomic(out / "summary.json", io::to_json_text(summary));
-    }
-    throw SolverError(fmt::format("{} (diagnostics in {})", sol.message, (out / "summary.json").string()));
-  }
+  if (!sol.converged)
+    fail_with_summary(out, {"field.vtr", "field.csv", "surface.csv", "field.png"}, summary, sol.message,
+                      writer);
   if (!writer) return;
   io::ensure_directory(out);
   io::write_file_atomic(out / "field.vtr", flow2d_vtr(sol));

@@ -11,10 +11,14 @@ pybind11_add_module(nlrheo_python MODULE NO_EXTRAS  # NO_EXTRAS: no LTO (slow li
 set_target_properties(nlrheo_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${NLRHEO_PYTHON_DIR})
 target_link_libraries(nlrheo_python PRIVATE nlrheo_app nlrheo_pipeline tomlplusplus::tomlplusplus)
 # The PETSc module (solvers/petsc_module.hpp) next to _core, where _core looks for it first; the
-# wheel takes it along with every .so of the package folder.
-add_dependencies(nlrheo_python nlrheo_petsc)
-add_custom_command(TARGET nlrheo_python POST_BUILD
-  COMMAND ${CMAKE_COMMAND} -E copy_if_different $<TARGET_FILE:nlrheo_petsc> ${NLRHEO_PYTHON_DIR}/)
+# wheel takes it along with every .so of the package folder. Copied whenever the module is
+# rebuilt (a change in the module alone does not relink _core, so a POST_BUILD step of _core
+# left a stale copy: the Python tests then ran the previous module).
+add_custom_command(OUTPUT ${NLRHEO_PYTHON_DIR}/${CMAKE_SHARED_MODULE_PREFIX}nlrheo_petsc${CMAKE_SHARED_MODULE_SUFFIX}
+  COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:nlrheo_petsc> ${NLRHEO_PYTHON_DIR}/
+  DEPENDS nlrheo_petsc)
+add_custom_target(nlrheo_python_petsc_module ALL DEPENDS ${NLRHEO_PYTHON_DIR}/${CMAKE_SHARED_MODULE_PREFIX}nlrheo_petsc${CMAKE_SHARED_MODULE_SUFFIX})
+add_dependencies(nlrheo_python nlrheo_python_petsc_module)
 
 set(NLRHEO_PYTHON_FILES __init__.py dem.py fields.py)
 foreach(f ${NLRHEO_PYTHON_FILES})

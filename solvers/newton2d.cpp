@@ -174,6 +174,10 @@ Newton2D::Newton2D(const Discretization2D& disc, const Solver2DOptions& options,
   NLRHEO_PETSC(SNESGetKSP(m.snes, &ksp));
   NLRHEO_PETSC(KSPSetType(ksp, KSPGMRES));
   NLRHEO_PETSC(KSPGMRESSetRestart(ksp, 100));
+  // Right preconditioning: GMRES then stops on the true residual, so ksp_rtol is the reduction
+  // the Newton step gets. With left, the preconditioned norm fell 1e-5 while the true one fell
+  // 2e-3, and a sweep's warm start took 3 Newton steps instead of 2 (docs/numerics.md#grid-sequencing).
+  NLRHEO_PETSC(KSPSetPCSide(ksp, PC_RIGHT));
   NLRHEO_PETSC(KSPSetTolerances(ksp, options.ksp_rtol, 1e-50, PETSC_DEFAULT, 1000));
   configure_pc(ksp, f, options.preconditioner, true, m.comm);
   NLRHEO_PETSC(SNESSetFromOptions(m.snes));  // PETSC_OPTIONS may override (-snes_test_jacobian, -pc_type ...)

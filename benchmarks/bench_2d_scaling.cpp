@@ -9,6 +9,12 @@
 //   mpirun -n 2 bench_2d_scaling --n 1024          # (as root: OMPI_ALLOW_RUN_AS_ROOT=1 ...)
 //   benchmarks/run_2d_scaling.sh                   # the whole table and plot of RESULTS.md
 //   bench_2d_scaling --scene S.toml --out DIR      # app::solve2d_into (what `nlrheo solve` does) on S as written
+//   bench_2d_scaling --n 512 --warm rheology.nu=0.1  # also the warm solves of a sweep (columns warm_*)
+//
+// --warm KEY=STEP: after the cold solve at the scene's KEY = v, the scenes at v + STEP and
+// v + 2 STEP are solved as `nlrheo sweep` does (docs/sweeps.md#field2d): the first from the cold
+// solution, the second from the secant through both. The warm_* columns are the second's, a
+// sweep's steady state; blank without --warm.
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -16,6 +22,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -35,7 +42,8 @@ int main(int argc, char** argv) {
   int n = 128;
   bool header = false;
   std::vector<std::string>
-      overrides;  // --set KEY=VALUE, applied after the grid (e.g. solver.grid_sequence=false)
+      overrides;     // --set KEY=VALUE, applied after the grid (e.g. solver.grid_sequence=false)
+  std::string warm;  // --warm KEY=STEP
   std::string
       out_dir;  // --out DIR: the whole `nlrheo solve` path (app::solve2d_into) at the scene's own grid
   for (int i = 1; i < argc; ++i) {
@@ -46,9 +54,10 @@ int main(int argc, char** argv) {
     else if (a == "--header") header = true;
     else if (a == "--out" && i + 1 < argc) out_dir = argv[++i];
     else if (a == "--set" && i + 1 < argc) overrides.push_back(argv[++i]);
+    else if (a == "--warm" && i + 1 < argc) warm = argv[++i];
     else {
       std::cerr << "usage: bench_2d_scaling [--n N] [--pc auto|mg|hypre|gamg|ilu|lu] [--scene FILE] "
-                   "[--header] [--out DIR] [--set KEY=VALUE]...\n";
+                   "[--header] [--out DIR] [--set KEY=VALUE]... [--warm KEY=STEP]\n";
       return 2;
     }
   }
@@ -72,22 +81,29 @@ int main(int argc, char** argv) {
       const nlrheo::Scene2D s = nlrheo::read_scene2d(w);
       (void)nlrheo::solve_scene2d(s);
     }
-    nlrheo::ParamReader r = nlrheo::ParamReader::from_file(scene_path);
-    // A non-periodic direction gets N + 1 nodes (N intervals), so that geometric multigrid can
-    // coarsen it; a periodic one N nodes (N intervals too).
-    const bool periodic_x = r.has("boundary.left.type") && r.get_string("boundary.left.type") == "periodic";
-    const bool periodic_z =
-        r.has("boundary.bottom.type") && r.get_string("boundary.bottom.type") == "periodic";
-    r.apply_override(fmt::format("grid.n_x={}", periodic_x ? n : n + 1));
-    r.apply_override(fmt::format("grid.n_z={}", periodic_z ? n : n + 1));
-    r.apply_override(fmt::format("solver.preconditioner=\"{}\"", pc));
-    for (const auto& o : overrides) r.apply_override(o);
-    if (r.has("field2d.velocity"))
-      r.apply_override("field2d.velocity=\"none\"");  // the solve only: velocity is a separate Poisson solve
-    (void)r.get_string("scene.geometry");
-    const nlrheo::Scene2D scene = nlrheo::read_scene2d(r);
-    if (r.has("field2d.direction")) (void)r.get_string("field2d.direction");  // unused without velocity
-    r.finish();
+    // The scene on the benchmark's grid, with KEY = value when `key` is given.
+    auto read_at = [&](const std::string& key, double value) {
+      nlrheo::ParamReader r = nlrheo::ParamReader::from_file(scene_path);
+      // A non-periodic direction gets N + 1 nodes (N intervals), so that geometric multigrid can
+      // coarsen it; a periodic one N nodes (N intervals too).
+      const bool periodic_x = r.has("boundary.left.type") && r.get_string("boundary.left.type") == "periodic";
+      const bool periodic_z =
+          r.has("boundary.bottom.type") && r.get_string("boundary.bottom.type") == "periodic";
+      r.apply_override(fmt::format("grid.n_x={}", periodic_x ? n : n + 1));
+      r.apply_override(fmt::format("grid.n_z={}", periodic_z ? n : n + 1));
+      r.apply_override(fmt::format("solver.preconditioner=\"{}\"", pc));
+      for (const auto& o : overrides) r.apply_override(o);
+      if (!key.empty()) r.apply_override(fmt::format("{}={:.17g}", key, value));
+      if (r.has("field2d.velocity"))
+        r.apply_override(
+            "field2d.velocity=\"none\"");  // the solve only: velocity is a separate Poisson solve
+      (void)r.get_string("scene.geometry");
+      nlrheo::Scene2D sc = nlrheo::read_scene2d(r);
+      if (r.has("field2d.direction")) (void)r.get_string("field2d.direction");  // unused without velocity
+      r.finish();
+      return sc;
+    };
+    const nlrheo::Scene2D scene = read_at("", 0);
     // CPU seconds beside the wall time: on a shared machine the wall time measures the load too.
     const double cpu0 = nlrheo::bench::cpu_seconds();
     const nlrheo::Solution2D sol = nlrheo::solve_scene2d(scene);
@@ -95,6 +111,27 @@ int main(int argc, char** argv) {
     for (const auto& l : sol.levels)  // the grid sequence's coarse levels, to stderr
       std::fprintf(stderr, "  level %d x %d: %d Newton, %d Krylov, %.4f s\n", l.n_x, l.n_z,
                    l.newton_iterations, l.krylov_iterations, l.seconds);
+    // --warm: two more values, as a sweep solves them (docs/sweeps.md#field2d).
+    nlrheo::Solution2D warm_sol;
+    double warm_cpu = 0;
+    if (!warm.empty() && sol.status == nlrheo::Status2D::Flowing) {
+      const std::size_t eq = warm.find('=');
+      if (eq == std::string::npos) throw std::runtime_error("--warm " + warm + ": want KEY=STEP");
+      const std::string key = warm.substr(0, eq);
+      const double step = std::stod(warm.substr(eq + 1));
+      nlrheo::ParamReader base = nlrheo::ParamReader::from_file(scene_path);
+      for (const auto& o : overrides) base.apply_override(o);
+      const double v0 = base.get_double(key);
+      const nlrheo::Scene2D s1 = read_at(key, v0 + step), s2 = read_at(key, v0 + 2 * step);
+      const nlrheo::Solution2D sol1 = nlrheo::solve_scene2d(s1, true, &sol.s);
+      const std::vector<double> start = nlrheo::secant_start(sol.s, v0, sol1.s, v0 + step, v0 + 2 * step);
+      const double w0 = nlrheo::bench::cpu_seconds();
+      warm_sol = nlrheo::solve_scene2d(s2, true, &start);
+      warm_cpu = nlrheo::bench::cpu_seconds() - w0;
+      std::fprintf(stderr, "  warm %s = %g: %s, %d Newton; %s = %g: %s, %d Newton\n", key.c_str(), v0 + step,
+                   sol1.method.c_str(), sol1.newton.iterations, key.c_str(), v0 + 2 * step,
+                   warm_sol.method.c_str(), warm_sol.newton.iterations);
+    }
     const nlrheo::StressField2D& f = scene.field;
     const nlrheo::bench::PoissonCost poisson = nlrheo::bench::poisson_yardstick(
         f.n_x, f.n_z, f.periodic_x, f.periodic_z, f.h_x, f.h_z, nlrheo::multigrid_levels(f));
@@ -107,12 +144,16 @@ int main(int argc, char** argv) {
         std::printf(
             "n_x,n_z,unknowns,ranks,preconditioner,seconds,newton,krylov,peak_rss_mib,us_per_unknown,"
             "residual,status,cpu_seconds,cpu_us_per_unknown,poisson_cpu_seconds,poisson_iterations,"
-            "poisson_solves\n");
-      std::printf("%d,%d,%.0f,%d,%s,%.4f,%d,%d,%.1f,%.4f,%.3e,%s,%.4f,%.4f,%.4f,%d,%.2f\n", scene.field.n_x,
+            "poisson_solves,warm_newton,warm_cpu_us_per_unknown,warm_poisson_solves\n");
+      std::printf("%d,%d,%.0f,%d,%s,%.4f,%d,%d,%.1f,%.4f,%.3e,%s,%.4f,%.4f,%.4f,%d,%.2f", scene.field.n_x,
                   scene.field.n_z, unknowns, sol.ranks, pc.c_str(), sol.seconds, sol.newton.iterations,
                   sol.newton.linear_iterations, ru.ru_maxrss / 1024.0, 1e6 * sol.seconds / unknowns,
                   sol.newton.residual_norm, nlrheo::to_string(sol.status), cpu, 1e6 * cpu / unknowns,
                   poisson.cpu_seconds, poisson.iterations, cpu / poisson.cpu_seconds);
+      if (warm_cpu > 0)
+        std::printf(",%d,%.4f,%.2f\n", warm_sol.newton.iterations, 1e6 * warm_cpu / unknowns,
+                    warm_cpu / poisson.cpu_seconds);
+      else std::printf(",,,\n");
     }
     return sol.status == nlrheo::Status2D::Failed ? 3 : 0;
   } catch (const std::exception& e) {

@@ -9,7 +9,7 @@
 
 namespace nlrheo::petsc {
 
-Solution2D solve_scene2d(const Scene2D& scene, bool on_world);
+Solution2D solve_scene2d(const Scene2D& scene, bool on_world, const std::vector<double>* start);
 FlowSolution solve_flow2d(const FlowScene& scene, bool on_world, const std::vector<double>* start);
 bool output_rank();
 std::unique_ptr<petsc_module::Newton1DSnes> make_newton1d_snes(petsc_module::Newton1DHost& host,

@@ -102,8 +102,8 @@ bool alone_and_uninitialized() {
 }  // namespace petsc_module
 
 // The public entry points of the 2D solvers (solve2d.hpp, flow2d.hpp): in the module.
-Solution2D solve_scene2d(const Scene2D& scene, bool on_world) {
-  return petsc_module::table().solve_scene2d(scene, on_world);
+Solution2D solve_scene2d(const Scene2D& scene, bool on_world, const std::vector<double>* start) {
+  return petsc_module::table().solve_scene2d(scene, on_world, start);
 }
 
 FlowSolution solve_flow2d(const FlowScene& scene, bool on_world, const std::vector<double>* start) {

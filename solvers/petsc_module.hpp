@@ -54,7 +54,7 @@ class Newton1DSnes {
   virtual NewtonResult solve(std::span<double> s) = 0;
 };
 
-inline constexpr int kAbiVersion = 1;
+inline constexpr int kAbiVersion = 2;
 
 struct Table {
   int abi_version;   ///< kAbiVersion of the module's build
@@ -64,7 +64,7 @@ struct Table {
   bool (*initialized)();  ///< PETSc initialised in this process
   int (*world_size)();    ///< ranks of PETSC_COMM_WORLD (initialises PETSc)
   bool (*output_rank)();
-  Solution2D (*solve_scene2d)(const Scene2D& scene, bool on_world);
+  Solution2D (*solve_scene2d)(const Scene2D& scene, bool on_world, const std::vector<double>* start);
   FlowSolution (*solve_flow2d)(const FlowScene& scene, bool on_world, const std::vector<double>* start);
   std::unique_ptr<Newton1DSnes> (*make_newton1d_snes)(Newton1DHost& host, bool one_rank);
 };

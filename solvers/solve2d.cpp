@@ -54,7 +54,7 @@ bool sequence_guess(const Scene2D& scene, bool on_world, std::vector<double>& s,
 
 }  // namespace
 
-Solution2D petsc::solve_scene2d(const Scene2D& scene, bool on_world) {
+Solution2D petsc::solve_scene2d(const Scene2D& scene, bool on_world, const std::vector<double>* start) {
   if (scene.rheology.is_ngf()) return solve_ngf_scene2d(scene, on_world);  // linear in g: one sparse solve
   const auto t0 = std::chrono::steady_clock::now();
   const StressField2D& f = scene.field;
@@ -100,7 +100,18 @@ Solution2D petsc::solve_scene2d(const Scene2D& scene, bool on_world) {
   sol.s = guess;
   bool ok = false;
   using PT = Solver2DOptions::PseudoTime;
-  if (opt.pseudo_time != PT::Always) {
+  // A warm start (a sweep's previous value, docs/sweeps.md#field2d): Newton from it alone; its
+  // fixed sides take this scene's values. On failure the cold path below runs as if unstarted.
+  if (start != nullptr && start->size() == N && opt.pseudo_time != PT::Always) {
+    sol.s = *start;
+    for (std::size_t k = 0; k < N; ++k)
+      if (!std::isnan(f.s_fixed[k])) sol.s[k] = f.s_fixed[k];
+    sol.newton = newton.solve(sol.s);
+    ok = sol.newton.converged;
+    sol.method = "warm+newton";
+    if (!ok) sol.s = guess;
+  }
+  if (!ok && opt.pseudo_time != PT::Always) {
     const bool sequenced = sequence_guess(scene, on_world, sol.s, sol.levels);
     sol.newton = newton.solve(sol.s);
     ok = sol.newton.converged;

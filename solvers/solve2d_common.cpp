@@ -88,4 +88,13 @@ Preconditioner resolve_preconditioner(const StressField2D& f, Preconditioner cho
   return choice;
 }
 
+std::vector<double> secant_start(const std::vector<double>& s1, double v1, const std::vector<double>& s2,
+                                 double v2, double v) {
+  if (s1.size() != s2.size() || v1 == v2) return s2;
+  const double t = (v - v2) / (v2 - v1);
+  std::vector<double> s(s2.size());
+  for (std::size_t i = 0; i < s.size(); ++i) s[i] = s2[i] + t * (s2[i] - s1[i]);
+  return s;
+}
+
 }  // namespace nlrheo

@@ -9,6 +9,8 @@ add_executable(nlrheo
   solve_command.cpp
   sweep_command.cpp
   sweep_common.cpp
+  sweep_2d.cpp
+  sweep_field2d.cpp
   sweep_flow2d.cpp
   sweep_grid.cpp
   threshold_command.cpp

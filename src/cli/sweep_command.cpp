@@ -1,7 +1,7 @@
 // `nlrheo sweep SCENE --param KEY --from A --to B --steps N` (or --values a,b,c): one solve per
 // value with continuation, one row each in sweep.csv, a summary in sweep.json, and sweep.png.
-// Two --param keys (each with its --from/--to/--steps): sweep_grid.cpp; a coupled-flow scene
-// (split_bottom, channel): sweep_flow2d.cpp (docs/sweeps.md).
+// Two --param keys (each with its --from/--to/--steps): sweep_grid.cpp; a 2D scene: sweep_2d.cpp
+// driving sweep_flow2d.cpp (split_bottom, channel) or sweep_field2d.cpp (docs/sweeps.md).
 //
 // Every value's scene is read like a scene of its own (the file plus --set plus param=value),
 // so a value outside a key's range is the same exit-2 error as in a scene file, reported
@@ -45,7 +45,9 @@ int run_sweep_command(const SweepArgs& a) {
   const std::string& param = a.params.front();
   std::vector<double> values =
       a.values.empty() ? range_values(a.from[0], a.to[0], a.steps[0], a.log_spacing) : a.values;
-  if (is_flow2d_geometry(scene_geometry(src, a.sets))) return run_flow2d_sweep(a, src, values);
+  const std::string geometry = scene_geometry(src, a.sets);
+  if (is_flow2d_geometry(geometry)) return run_flow2d_sweep(a, src, values);
+  if (geometry == "field2d") return run_field2d_sweep(a, src, values);
   if (a.jobs > 1)
     throw InputError(
         fmt::format("--jobs = {}: a one-key sweep continues each value from the last and runs "

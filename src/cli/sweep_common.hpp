@@ -41,8 +41,10 @@ std::string scene_geometry(const SceneSource& s, const std::vector<std::string>&
 /// Numbers as sweep.csv writes them: 17 significant digits, blank when not finite.
 std::string csv_number(double x);
 
-/// The two-key sweep (sweep_grid.cpp) and the coupled flows' sweep (sweep_flow2d.cpp).
+/// The two-key sweep (sweep_grid.cpp), the coupled flows' (sweep_flow2d.cpp) and field2d's
+/// (sweep_field2d.cpp).
 int run_grid_sweep(const SweepArgs& a, const SceneSource& s);
 int run_flow2d_sweep(const SweepArgs& a, const SceneSource& s, const std::vector<double>& values);
+int run_field2d_sweep(const SweepArgs& a, const SceneSource& s, const std::vector<double>& values);
 
 }  // namespace nlrheo::cli

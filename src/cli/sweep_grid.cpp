@@ -41,7 +41,7 @@ int run_grid_sweep(const SweepArgs& a, const SceneSource& src) {
   const std::string &A = a.params[0], &B = a.params[1];
   if (A == B) throw InputError(fmt::format("--param: the two keys must differ (both {})", A));
   const std::string geometry = scene_geometry(src, a.sets);
-  if (is_flow2d_geometry(geometry))
+  if (is_flow2d_geometry(geometry) || geometry == "field2d")
     throw InputError(
         fmt::format("--param: two keys on geometry = \"{}\" are not supported; sweep one key "
                     "(each value is a 2D solve)",

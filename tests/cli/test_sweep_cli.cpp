@@ -2,7 +2,8 @@
 // the two-key table is the same to the byte with --jobs 1 and --jobs 2, its threshold rows and
 // `threshold` land on the analytic incline threshold h_stop = (pi/2) sqrt(nu/(Y - 1)),
 // Y = tan(theta)/mu_c (docs/physics.md#incline-threshold), coupled-flow sweeps give one row per
-// value with the summary scalars, and bad input is exit 2 with nothing written.
+// value with the summary scalars, a field2d sweep's warm rows are its cold solves, and bad input
+// is exit 2 with nothing written.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -20,6 +21,7 @@ namespace fs = std::filesystem;
 const std::string kIncline = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/incline.toml";
 const std::string kSplit = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/split_bottom.toml";
 const std::string kChannel = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/channel.toml";
+const std::string kBand = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/field2d_shear_band.toml";
 constexpr double kMuC = 0.267, kNu = 8.08;  // data/scenes/incline.toml
 
 double h_stop(double theta_degrees) {
@@ -202,6 +204,51 @@ TEST(SweepCoupledFlows, ChannelRowsCarryFluxAndIndependentSolvesAgreeWithContinu
   EXPECT_EQ(a[1].at("method"), "continuation");
   expect_refused("sweep", {{kChannel + " --param channel.theta --values 20,95", "channel.theta = 95"},
                            {kChannel + " --param channel.theta --values 20 --no-fit", "no sinh fit"}});
+}
+
+// A field2d sweep (docs/sweeps.md#field2d): the warm-started rows are the cold solves of
+// `nlrheo solve` at the same value (to the solver's tolerance, far below the change between
+// values), --jobs 2's cold rows agree, and a longer non-local length spreads the band.
+TEST(SweepField2D, WarmRowsAreTheColdSolvesAtTheSameValue) {
+  const fs::path one = scratch("band-sweep-1"), two = scratch("band-sweep-2"), cold = scratch("band-solve");
+  const std::string grid = " --set grid.n_x=41 --set grid.n_z=20";
+  const std::string args =
+      "sweep " + kBand + " --param rheology.nu --values 2,2.5,3" + grid + " --no-plot -q";
+  RunResult r = run(args + " -o " + one.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = run(args + " --jobs 2 -o " + two.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto a = read_csv(one / "sweep.csv"), b = read_csv(two / "sweep.csv");
+  ASSERT_EQ(a.size(), 3u);
+  ASSERT_EQ(b.size(), 3u);
+  EXPECT_EQ(a[1].at("method"), "warm+newton");
+  EXPECT_EQ(a[2].at("method"), "warm+newton");
+  EXPECT_NE(b[2].at("method"), "warm+newton");  // --jobs 2: each value cold
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].at("status"), "flowing");
+    for (const char* c : {"I_min", "I_max", "I_mean"})
+      EXPECT_NEAR(std::stod(a[k].at(c)), std::stod(b[k].at(c)), 1e-9 * std::stod(b[k].at(c)))
+          << c << " " << k;
+  }
+  // The last value solved by `nlrheo solve`, cold.
+  r = run("solve " + kBand + grid + " --set rheology.nu=3 --no-plot -q -o " + cold.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json s = nlohmann::json::parse(slurp(cold / "summary.json"));
+  const double I_max = s["ranges"]["I"]["max"], I_min = s["ranges"]["I"]["min"];
+  EXPECT_NEAR(std::stod(a[2].at("I_max")), I_max, 1e-9 * I_max);
+  EXPECT_NEAR(std::stod(a[2].at("I_min")), I_min, 1e-9 * I_min);
+  // nu = 2 -> 3: the creeping side sees more of the band (its minimum I rises by far more than 1e-9).
+  EXPECT_GT(std::stod(a[2].at("I_min")), 1.01 * std::stod(a[0].at("I_min")));
+  const nlohmann::json j = nlohmann::json::parse(slurp(one / "sweep.json"));
+  EXPECT_EQ(j["geometry"], "field2d");
+  EXPECT_EQ(j["rows"]["flowing"], 3);
+  EXPECT_TRUE(j["continuation"].get<bool>());
+  expect_refused("sweep",
+                 {{kBand + " --param rheology.nu --values 2,-1", "rheology.nu = -1"},
+                  {kBand + " --param rheology.nu --values 2 --no-fit", "no sinh fit"},
+                  {kBand + " --param rheology.nu --from 1 --to 2 --steps 2 --param rheology.b --from 1 "
+                           "--to 2 --steps 2",
+                   "two keys"}});
 }
 
 }  // namespace

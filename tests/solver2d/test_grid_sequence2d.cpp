@@ -1,11 +1,13 @@
 // Grid sequencing of the 2D solve (docs/numerics.md#grid-sequencing): the coarse fields are the
 // scene read at the coarse grid, the prolongation is exact where it should be, and the solution
-// is the one Newton finds from the built-in guess, in fewer fine-grid steps.
+// is the one Newton finds from the built-in guess, in fewer fine-grid steps. A warm start (a
+// sweep's, docs/sweeps.md#field2d) finds the same solution as the cold solve of its scene.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "nlrheo/solvers/grid_sequence2d.hpp"
+#include "nlrheo/solvers/solve2d.hpp"
 #include "scene2d_helpers.hpp"
 
 namespace nlrheo {
@@ -92,6 +94,49 @@ TEST(GridSequence2D, SameSolutionAsFromTheGuessInFewerFineNewtonSteps) {
   EXPECT_LE(b.newton.iterations, 4) << "from the guess: " << a.newton.iterations;  // 3 where Y is smooth
   // Both converged to the same tolerance: the same discrete solution.
   EXPECT_LT(test2d::max_relative_difference(b.I, a.I), 1e-9);
+}
+
+TEST(WarmStart2D, SecantStartIsExactForLinearDependence) {
+  const std::vector<double> s1{1.0, -2.0, 0.5}, s2{1.5, -1.0, 0.5};  // s = a + b v at v = 2 and 3
+  const std::vector<double> s = secant_start(s1, 2.0, s2, 3.0, 4.5);
+  const std::vector<double> want{2.25, 0.5, 0.5};
+  for (std::size_t k = 0; k < s.size(); ++k) EXPECT_NEAR(s[k], want[k], 1e-15);
+  EXPECT_EQ(secant_start(s1, 2.0, s2, 2.0, 4.5), s2);  // no secant through one value
+}
+
+// The step scene with its bottom side's I scaled by `a` (0.05 in step_scene).
+Scene2D scaled_bottom(double a) {
+  std::string text = test2d::step_scene(64, 33);
+  const std::string from = "I='0.05*";
+  text.replace(text.find(from), from.size(), "I='" + std::to_string(a) + "*");
+  return scene_from(text);
+}
+
+TEST(WarmStart2D, WarmStartsFindTheColdSolutionAndTakeTheNewSideValues) {
+  const Scene2D A = scaled_bottom(0.05), B = scaled_bottom(0.055), C = scaled_bottom(0.06);
+  Solution2D a, b, c;
+  ASSERT_NO_FATAL_FAILURE(test2d::solve_flowing(A, a));
+  ASSERT_NO_FATAL_FAILURE(test2d::solve_flowing(B, b));
+  ASSERT_NO_FATAL_FAILURE(test2d::solve_flowing(C, c));
+  // B from A's solution: its own Dirichlet values replace A's in the start.
+  const Solution2D bw = solve_scene2d(B, true, &a.s);
+  ASSERT_EQ(bw.status, Status2D::Flowing) << bw.message;
+  EXPECT_EQ(bw.method, "warm+newton");
+  EXPECT_TRUE(bw.levels.empty());
+  EXPECT_LE(bw.newton.iterations, 4);
+  EXPECT_LT(test2d::max_relative_difference(bw.I, b.I), 1e-9);
+  EXPECT_GT(test2d::max_relative_difference(a.I, b.I), 1e-3);  // the two values' solutions differ
+  // C from the secant through A and B (the values of the bottom's scale): the same as C's cold solve.
+  const std::vector<double> start = secant_start(a.s, 0.05, bw.s, 0.055, 0.06);
+  const Solution2D cw = solve_scene2d(C, true, &start);
+  ASSERT_EQ(cw.status, Status2D::Flowing) << cw.message;
+  EXPECT_EQ(cw.method, "warm+newton");
+  EXPECT_LE(cw.newton.iterations, bw.newton.iterations);
+  EXPECT_LT(test2d::max_relative_difference(cw.I, c.I), 1e-9);
+  // A start of another grid's size is no start: the cold path.
+  const std::vector<double> wrong(a.s.size() + 1, 0.0);
+  const Solution2D cold = solve_scene2d(C, true, &wrong);
+  EXPECT_EQ(cold.method, "grid_sequence+newton");
 }
 
 }  // namespace

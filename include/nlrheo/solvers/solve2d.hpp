@@ -58,7 +58,16 @@ struct Solution2D {
 };
 
 /// Solves `scene` (collective). `on_world = false` solves on this rank alone (tests compare).
-Solution2D solve_scene2d(const Scene2D& scene, bool on_world = true);
+/// `start` (ln I on the full grid, e.g. a sweep's previous value) makes Newton start there
+/// instead of the grid sequence; method "warm+newton", or the cold path if that fails.
+Solution2D solve_scene2d(const Scene2D& scene, bool on_world = true,
+                         const std::vector<double>* start = nullptr);
+
+/// A continuation's start at parameter value v from the solutions s1 at v1 and s2 at v2 (the
+/// last): the secant through them, s2 + (v - v2)/(v2 - v1) (s2 - s1). Its error is second order
+/// in the step where s2's alone is first order; s2 when the sizes differ or v1 = v2.
+std::vector<double> secant_start(const std::vector<double>& s1, double v1, const std::vector<double>& s2,
+                                 double v2, double v);
 
 /// The initial guess described above (full grid).
 std::vector<double> initial_guess2d(const Scene2D& scene);

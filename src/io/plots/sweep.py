@@ -1,9 +1,11 @@
 """sweep.png for `nlrheo sweep` (docs/outputs.md, docs/sweeps.md). Arguments: sweep.csv sweep.json out.png
 
-Two kinds of figure, chosen by the scene's geometry:
+Three kinds of figure, chosen by the scene's geometry:
   incline   what changes on an incline: the surface velocity and the flux against the swept key,
             static rows grey (off the line), the analytic threshold h_stop = (pi/2) sqrt(nu/(Y - 1))
             (or theta_stop, nu_stop) marked, the solver's threshold row too; velocities in sqrt(g d).
+  2D        split_bottom, channel, field2d: the summary scalars of each row against the swept key
+            (r_c, W, the torque; the flux, surface velocity, sidewall force; the range of I).
   otherwise the relaxation length against the swept key (fitted and analytic, the analytic curve
             drawn on each side of Y = 1 separately: it diverges there), and log-log ell against |Y - 1|
             with the -1/2 slope of linear response.
@@ -203,9 +205,13 @@ def length_figure(rows, summary):
 
 
 def flow2d_figure(rows, summary):
-    """The coupled flows (split_bottom, channel): their summary scalars against the swept key."""
+    """The 2D scenes (split_bottom, channel, field2d): their summary scalars against the swept key."""
     param = summary["param"]
-    if summary["geometry"] == "split_bottom":
+    if summary["geometry"] == "field2d":
+        panels = (("I_max", None, "largest inertial number $I$"),
+                  ("I_mean", None, "mean inertial number $I$"),
+                  ("I_min", None, "smallest inertial number $I$"))
+    elif summary["geometry"] == "split_bottom":
         panels = (("r_c", "r_c_error", "surface shear zone centre $r_c$ / $d$"),
                   ("W", "W_error", "surface shear zone width $W$ / $d$"),
                   ("torque_driven", None, "torque on the disc"))
@@ -220,6 +226,8 @@ def flow2d_figure(rows, summary):
         y = [float(r[name]) for r in ok]
         e = [num(r[err]) for r in ok] if err else None
         ax.errorbar(x, y, yerr=e, fmt="o-", ms=3, color="C0", capsize=2)
+        if name.startswith("I_") and y and min(y) > 0:
+            ax.set_yscale("log")  # I spans decades between the band and the creep
         bad = [float(r[param]) for r in rows if r["status"] == "failed"]
         for k, b in enumerate(bad):
             ax.axvline(b, color="C3", ls=":", lw=1, label="failed" if k == 0 else None)
@@ -232,7 +240,7 @@ def flow2d_figure(rows, summary):
 
 def figure(rows, summary):
     geometry = summary.get("scene_first_value", {}).get("scene", {}).get("geometry")
-    if geometry in ("split_bottom", "channel"):
+    if geometry in ("split_bottom", "channel", "field2d"):
         return flow2d_figure(rows, summary)
     return incline_figure(rows, summary) if geometry == "incline" else length_figure(rows, summary)
 

@@ -1,0 +1,90 @@
+// `nlrheo sweep` of a field2d scene (docs/sweeps.md#field2d): one 2D solve per value of a key of
+// the scene (rheology.nu, rheology.mu_c, a boundary's I, ...), one row each in sweep.csv with the
+// solve's diagnostics and the ranges of I. With --jobs 1 each value starts Newton from the
+// secant through the last two values' ln I (solve_scene2d's `start`), skipping the grid
+// sequence; the driver is sweep_2d.cpp.
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+
+#include <fmt/format.h>
+
+#include "nlrheo/app/resources.hpp"
+#include "nlrheo/core/error.hpp"
+#include "nlrheo/io/output.hpp"
+#include "nlrheo/scene/scene2d.hpp"
+#include "nlrheo/solvers/solve2d.hpp"
+#include "sweep_2d.hpp"
+
+namespace nlrheo::cli {
+
+namespace {
+constexpr const char* kColumns =
+    "status,method,newton_iterations,krylov_iterations,residual_norm,I_min,I_max,I_mean,fraction_above_yield,"
+    "u_min,u_max,seconds";
+
+std::string field_row(double value, const Scene2D& scene, const Solution2D& sol) {
+  std::string line =
+      fmt::format("{},{},{},{},{},{}", csv_number(value), to_string(sol.status), sol.method,
+                  sol.newton.iterations, sol.newton.linear_iterations, csv_number(sol.newton.residual_norm));
+  double lo = NAN, hi = NAN, mean = NAN;
+  if (sol.status != Status2D::Failed && !sol.I.empty()) {
+    const auto [a, b] = std::minmax_element(sol.I.begin(), sol.I.end());
+    lo = *a, hi = *b, mean = 0;
+    for (double I : sol.I) mean += I;
+    mean /= static_cast<double>(sol.I.size());
+  }
+  std::size_t above = 0;
+  for (double y : scene.field.Y) above += y > 1;
+  const double fraction = static_cast<double>(above) / static_cast<double>(scene.field.size());
+  double u_lo = NAN, u_hi = NAN;  // the anti-plane velocity's range, blank without one
+  if (!sol.u.empty()) {
+    const auto [a, b] = std::minmax_element(sol.u.begin(), sol.u.end());
+    u_lo = *a, u_hi = *b;
+  }
+  for (double x : {lo, hi, mean, fraction, u_lo, u_hi, sol.seconds})
+    fmt::format_to(std::back_inserter(line), ",{}", csv_number(x));
+  return line + "\n";
+}
+}  // namespace
+
+int run_field2d_sweep(const SweepArgs& a, const SceneSource& src, const std::vector<double>& values) {
+  const std::string& param = a.params.front();
+  if (a.no_fit || a.warm_fit)
+    throw InputError(
+        fmt::format("{}: a field2d sweep has no sinh fit", a.no_fit ? "--no-fit" : "--warm-fit"));
+  // Every value's scene is read (and so validated) before any work or output.
+  std::vector<Scene2D> scenes;
+  scenes.reserve(values.size());
+  Sweep2DModel model;
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    try {
+      ParamReader r = reader_at(src, a.sets, {{param, values[k]}});
+      (void)r.get_string("scene.geometry");  // "field2d", which brought the sweep here
+      scenes.push_back(read_scene2d(r));
+      r.finish();
+      if (model.resolved.is_null()) model.resolved = r.resolved();
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      if (values.size() == 1 || what.find("--param") != std::string::npos) throw;
+      throw InputError(
+          fmt::format("at {} = {} (value {} of {}): {}", param, values[k], k + 1, values.size(), what));
+    }
+  }
+  // Every value's scene (its stress field, some 8 numbers a node) is held from the reading on.
+  app::check_sweep_memory("--param", values.size(),
+                          values.size() * 8 * sizeof(double) * scenes.front().field.size());
+  io::check_output_folder(a.out);
+  model.geometry = "field2d";
+  model.columns = kColumns;
+  model.secant_predictor = true;
+  model.solve = [&](std::size_t k, const std::vector<double>* start) {
+    Solution2D sol = solve_scene2d(scenes[k], true, start);
+    Sweep2DRow row{field_row(values[k], scenes[k], sol), {}};
+    if (sol.status == Status2D::Flowing) row.state = std::move(sol.s);
+    return row;
+  };
+  return run_2d_sweep(a, values, model);
+}
+
+}  // namespace nlrheo::cli

@@ -144,7 +144,7 @@ int main(int argc, char** argv) {
         std::printf(
             "n_x,n_z,unknowns,ranks,preconditioner,seconds,newton,krylov,peak_rss_mib,us_per_unknown,"
             "residual,status,cpu_seconds,cpu_us_per_unknown,poisson_cpu_seconds,poisson_iterations,"
-            "poisson_solves,warm_newton,warm_cpu_us_per_unknown,warm_poisson_solves\n");
+            "poisson_solves,warm_newton,warm_cpu_us_per_unknown,warm_poisson_solves,poisson_seconds\n");
       std::printf("%d,%d,%.0f,%d,%s,%.4f,%d,%d,%.1f,%.4f,%.3e,%s,%.4f,%.4f,%.4f,%d,%.2f", scene.field.n_x,
                   scene.field.n_z, unknowns, sol.ranks, pc.c_str(), sol.seconds, sol.newton.iterations,
                   sol.newton.linear_iterations, ru.ru_maxrss / 1024.0, 1e6 * sol.seconds / unknowns,

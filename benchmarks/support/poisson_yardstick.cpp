@@ -74,6 +74,7 @@ PoissonCost poisson_yardstick(int n_x, int n_z, bool periodic_x, bool periodic_z
                PETSC_DECIDE, PETSC_DECIDE, 1, 1, nullptr, nullptr, &da);
   DMSetUp(da);
   const double t0 = cpu_seconds();
+  const Clock::time_point w0 = Clock::now();
   KSP ksp;
   KSPCreate(PETSC_COMM_WORLD, &ksp);
   KSPSetOptionsPrefix(ksp, "poisson_");  // options of its own (-poisson_ksp_monitor)
@@ -91,6 +92,7 @@ PoissonCost poisson_yardstick(int n_x, int n_z, bool periodic_x, bool periodic_z
   KSPSolve(ksp, nullptr, nullptr);
   PoissonCost c;
   c.cpu_seconds = cpu_seconds() - t0;
+  c.seconds = seconds_since(w0);
   PetscInt its = 0;
   KSPGetIterationNumber(ksp, &its);
   c.iterations = static_cast<int>(its);

@@ -6,6 +6,7 @@ namespace nlrheo::bench {
 
 struct PoissonCost {
   double cpu_seconds = 0;  ///< operators, multigrid set-up and the solve (DMDA creation excluded)
+  double seconds = 0;      ///< the same, wall time (what 2 ranks divide; their CPU time counts MPI's polling)
   int iterations = 0;      ///< CG iterations to rtol 1e-8
 };
 

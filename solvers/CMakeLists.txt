@@ -11,6 +11,7 @@ add_library(nlrheo_solvers
   grid_sequence2d.cpp
   solve2d_common.cpp
   newton1d.cpp
+  newton1d_serial.cpp
   ngf1d.cpp
   petsc_module.cpp
   pseudo_time.cpp

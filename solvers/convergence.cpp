@@ -11,8 +11,13 @@ const char* reason_name(ConvergedReason r) {
     case ConvergedReason::Iterating: return "CONVERGED_ITERATING";
     case ConvergedReason::FnormAbs: return "CONVERGED_FNORM_ABS";
     case ConvergedReason::SnormRelative: return "CONVERGED_SNORM_RELATIVE";
+    case ConvergedReason::FunctionDomain: return "DIVERGED_FUNCTION_DOMAIN";
+    case ConvergedReason::FunctionCount: return "DIVERGED_FUNCTION_COUNT";
+    case ConvergedReason::LinearSolve: return "DIVERGED_LINEAR_SOLVE";
     case ConvergedReason::FnormNan: return "DIVERGED_FNORM_NAN";
     case ConvergedReason::MaxIterations: return "DIVERGED_MAX_IT";
+    case ConvergedReason::LineSearch: return "DIVERGED_LINE_SEARCH";
+    case ConvergedReason::LocalMin: return "DIVERGED_LOCAL_MIN";
   }
   return "?";
 }

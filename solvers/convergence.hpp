@@ -6,13 +6,20 @@
 namespace nlrheo {
 
 /// The verdicts the rule gives, numbered as PETSc's SNESConvergedReason (petsc_support.cpp
-/// checks the numbers at compile time), so SNES takes them as they are.
+/// checks the numbers at compile time), so SNES takes them as they are; the rule itself gives
+/// only the first five. The others are the verdicts SNES reaches on its own, which the 1D serial
+/// path (newton1d.cpp) gives in the same cases.
 enum class ConvergedReason : int {
   Iterating = 0,
-  FnormAbs = 2,       ///< SNES_CONVERGED_FNORM_ABS
-  SnormRelative = 4,  ///< SNES_CONVERGED_SNORM_RELATIVE
-  FnormNan = -4,      ///< SNES_DIVERGED_FNORM_NAN
-  MaxIterations = -5  ///< SNES_DIVERGED_MAX_IT
+  FnormAbs = 2,         ///< SNES_CONVERGED_FNORM_ABS
+  SnormRelative = 4,    ///< SNES_CONVERGED_SNORM_RELATIVE
+  FunctionDomain = -1,  ///< SNES_DIVERGED_FUNCTION_DOMAIN (a non-finite residual; serial path only)
+  FunctionCount = -2,   ///< SNES_DIVERGED_FUNCTION_COUNT (serial path only)
+  LinearSolve = -3,     ///< SNES_DIVERGED_LINEAR_SOLVE (a zero pivot; serial path only)
+  FnormNan = -4,        ///< SNES_DIVERGED_FNORM_NAN
+  MaxIterations = -5,   ///< SNES_DIVERGED_MAX_IT
+  LineSearch = -6,      ///< SNES_DIVERGED_LINE_SEARCH (serial path only)
+  LocalMin = -8         ///< SNES_DIVERGED_LOCAL_MIN (serial path only)
 };
 
 /// PETSc's name of the verdict (its SNESConvergedReasons[] text, e.g. "CONVERGED_FNORM_ABS").

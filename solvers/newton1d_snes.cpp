@@ -140,7 +140,7 @@ void SnesNewton1D::create() {
   NLRHEO_PETSC(DMDACreate1d(PETSC_COMM_WORLD, DM_BOUNDARY_NONE, n, 1, 1, nullptr, da_.out()));
   NLRHEO_PETSC(DMSetUp(da_));
   create_dmda_newton(PETSC_COMM_WORLD, da_, {&residual, &jacobian, &converged, this},
-                     host_.max_iterations() + 1, 100000, snes_.out(), J_.out());
+                     host_.max_iterations() + 1, petsc_module::kNewton1DMaxResiduals, snes_.out(), J_.out());
 
   KSP ksp;
   PC pc;

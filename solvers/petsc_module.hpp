@@ -46,6 +46,9 @@ class Newton1DHost {
   ~Newton1DHost() = default;
 };
 
+/// The residual evaluations a 1D solve may spend (SNES's max_funcs), the same on both paths.
+inline constexpr int kNewton1DMaxResiduals = 100000;
+
 /// The SNES solve of the 1D law (newtonls, bt line search, Thomas PCSHELL on one rank).
 class Newton1DSnes {
  public:

@@ -80,6 +80,12 @@ static_assert(static_cast<int>(ConvergedReason::FnormAbs) == SNES_CONVERGED_FNOR
 static_assert(static_cast<int>(ConvergedReason::SnormRelative) == SNES_CONVERGED_SNORM_RELATIVE);
 static_assert(static_cast<int>(ConvergedReason::FnormNan) == SNES_DIVERGED_FNORM_NAN);
 static_assert(static_cast<int>(ConvergedReason::MaxIterations) == SNES_DIVERGED_MAX_IT);
+// and so must the names the serial 1D path gives for SNES's own verdicts (reason_name)
+static_assert(static_cast<int>(ConvergedReason::FunctionDomain) == SNES_DIVERGED_FUNCTION_DOMAIN);
+static_assert(static_cast<int>(ConvergedReason::FunctionCount) == SNES_DIVERGED_FUNCTION_COUNT);
+static_assert(static_cast<int>(ConvergedReason::LinearSolve) == SNES_DIVERGED_LINEAR_SOLVE);
+static_assert(static_cast<int>(ConvergedReason::LineSearch) == SNES_DIVERGED_LINE_SEARCH);
+static_assert(static_cast<int>(ConvergedReason::LocalMin) == SNES_DIVERGED_LOCAL_MIN);
 
 PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf) {
   Vec F, x;

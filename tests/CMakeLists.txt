@@ -31,7 +31,9 @@ nlrheo_test_suite(solver LINK nlrheo_solvers
   test_geometries.cpp
   test_hard_cases.cpp
   test_jacobian.cpp
+  test_line_search_bt.cpp
   test_newton_backends.cpp
+  test_newton_backtracking.cpp
   test_ngf.cpp
   test_relaxation_length.cpp
   test_shear_cell.cpp

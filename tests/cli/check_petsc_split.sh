@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The PETSc split (docs/architecture.md#petsc-module): the program and the Python extension load
-# neither PETSc nor MPI, directly (ELF NEEDED) or through another library (ldd); a 1D solve and
-# a 1D sweep do not open the module at run time; the module libnlrheo_petsc.so links PETSc and
-# exports its table; and an installed tree (`cmake --install`) finds its own module and solves a
-# 2D scene with it.
+# neither PETSc nor MPI, directly (ELF NEEDED) or through another library (ldd); a 1D solve, a
+# 1D solve whose Newton backtracks (the incline) and a 1D sweep do not open the module at run
+# time; the module libnlrheo_petsc.so links PETSc and exports its table; and an installed tree
+# (`cmake --install`) finds its own module and solves a 2D scene with it.
 # Usage: check_petsc_split.sh BUILD_DIR NLRHEO_BINARY PYTHON_EXTENSION MODULE SOURCE_DIR
 set -u
 build=$1 bin=$2 ext=$3 module=$4 src=$5
@@ -33,6 +33,11 @@ if grep -E "calling init: .*(libnlrheo_petsc|libmuparser)" "$tmp/ld1.log"; then 
 LD_DEBUG=files "$bin" sweep "$src/data/scenes/shear_cell_frictional.toml" --param cell.Y_b --from 0.9 --to 1.1 \
   --steps 3 --set grid.n=101 -o "$tmp/sweep1d" --no-plot -q 2> "$tmp/ld2.log" || fail "1D sweep failed"
 if grep -E "calling init: .*(libnlrheo_petsc|libmuparser)" "$tmp/ld2.log"; then fail "a 1D sweep opened the above"; fi
+# The shipped incline from its guess: its Newton backtracks, which the serial path does itself
+# (solvers/newton1d_serial.cpp); it used to hand such solves to SNES, and so open the module.
+LD_DEBUG=files "$bin" solve "$src/data/scenes/incline.toml" -o "$tmp/incline" --no-plot -q 2> "$tmp/ld4.log" ||
+  fail "1D incline solve failed"
+if grep -E "calling init: .*(libnlrheo_petsc|libmuparser)" "$tmp/ld4.log"; then fail "a 1D incline solve opened the above"; fi
 cmake --install "$build" --prefix "$tmp/prefix" > "$tmp/install.log" 2>&1 || fail "cmake --install: $(cat "$tmp/install.log")"
 installed="$tmp/prefix/bin/nlrheo"
 version=$(env -u NLRHEO_PETSC_MODULE "$installed" --version) || fail "$installed --version failed"

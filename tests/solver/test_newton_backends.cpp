@@ -1,5 +1,5 @@
 // The two paths of Newton1D (serial, PETSc SNES) give the same answer: the serial path takes
-// SNES's iterates whenever it finishes, and hands everything else to SNES.
+// SNES's iterates (newtonls with bt, written out in solvers/newton1d_serial.cpp).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -82,7 +82,7 @@ TEST_P(NewtonBackends, SerialAndPetscGiveTheSameAnswer) {
   const NewtonResult petsc = run(solver.discretization(), scene, NewtonBackend::Petsc, s_petsc);
   ASSERT_TRUE(petsc.converged) << petsc.reason;
   EXPECT_EQ(petsc.backend, "petsc");
-  EXPECT_EQ(serial.backend, "serial") << "these cold starts need no backtracking";
+  EXPECT_EQ(serial.backend, "serial");
   expect_same(serial, s_serial, petsc, s_petsc, GetParam().name);
 
   // Warm start from the solution: same again (iteration 0 or one step, both paths).
@@ -95,21 +95,7 @@ TEST_P(NewtonBackends, SerialAndPetscGiveTheSameAnswer) {
 INSTANTIATE_TEST_SUITE_P(Scenes, NewtonBackends, ::testing::ValuesIn(backend_cases()),
                          [](const auto& info) { return std::string(info.param.name); });
 
-// A guess far from the solution needs the line search to backtrack: the serial path hands the
-// solve to SNES from the same guess, so the answer (converged or not) is SNES's.
-TEST(NewtonBackendsHandOver, BacktrackingGoesToPetscWithTheSameAnswer) {
-  const Scene scene = test::scene_from(
-      fmt::format("{}[cell]\nH=45\nDelta=5\nY_b=0.9\nP_w=0.6\n[grid]\nn=353\n[solver]\nscheme='compact4'\n",
-                  test::kFrictional));
-  const Solver1D solver(scene);
-  std::vector<double> guess = solver.initial_guess();
-  for (std::size_t i = 1; i + 1 < guess.size(); ++i) guess[i] += 8;  // I 3000x too large in the bulk
-  std::vector<double> s_serial = guess, s_petsc = guess;
-  const NewtonResult serial = run(solver.discretization(), scene, NewtonBackend::Serial, s_serial);
-  const NewtonResult petsc = run(solver.discretization(), scene, NewtonBackend::Petsc, s_petsc);
-  EXPECT_EQ(serial.backend, "serial->petsc");
-  expect_same(serial, s_serial, petsc, s_petsc, "hand-over");
-}
+// Guesses that backtrack, or on which SNES gives up: test_newton_backtracking.cpp.
 
 // The automatic choice: serial on one rank unless PETSC_OPTIONS talks to PETSc.
 TEST(NewtonBackendsChoice, AutomaticIsSerialOnOneRankWithoutPetscOptions) {

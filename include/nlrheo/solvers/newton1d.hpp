@@ -7,15 +7,12 @@
 ///    solve is a Thomas PCSHELL, on several PCREDUNDANT. Used on more than one rank, when
 ///    PETSC_OPTIONS is set (so -snes_monitor, -snes_test_jacobian, -log_view ... keep working), or
 ///    when asked for (NewtonBackend::Petsc).
-///  - Serial (default on one rank): the same iteration without the PETSc layer. Each step is the
-///    full Newton step x - J^-1 R with the same Thomas solve, accepted by the same sufficient-
-///    decrease test that PETSc's bt line search applies to a full step (0.5|G|^2 <= 0.5|F|^2 +
-///    1e-4 (F, J y)), and the same convergence rule (classify_convergence). So whenever it
-///    finishes, it has taken exactly the iterates SNES takes. Anything else (a step that would
-///    need backtracking, a non-finite residual, a zero pivot, no convergence) hands the solve, from
-///    the caller's initial guess, to the SNES path, created then: failures and backtracking behave
-///    exactly as with SNES. It saves the DMDA/SNES set-up (~40 us) and PETSc's per-iteration
-///    overhead (~12 us, and ~half the time at large n).
+///  - Serial (default on one rank): the same iteration without PETSc (solvers/newton1d_serial.cpp):
+///    newtonls with bt written out (line_search_bt.hpp), the same Thomas solve, the same
+///    convergence rule (classify_convergence), and SNES's verdicts where SNES gives up (a failed
+///    line search, a local minimum, a non-finite residual, a zero pivot, the evaluation budget).
+///    It takes the iterates SNES takes, so a 1D solve on one rank never loads the PETSc module;
+///    it also saves the DMDA/SNES set-up (~40 us) and PETSc's per-iteration overhead (~12 us).
 ///
 /// The solver objects are built once and reused: warm-started sweeps pay only for residual and
 /// Jacobian evaluations. Convergence is tested on the max-norm of the scaled residual
@@ -33,7 +30,7 @@ namespace nlrheo {
 enum class NewtonBackend {
   Automatic,  ///< serial on one rank without PETSC_OPTIONS, else PETSc SNES
   Petsc,      ///< always PETSc SNES
-  Serial,     ///< the serial path (with the SNES hand-over); PETSc SNES on more than one rank
+  Serial,     ///< the serial path even with PETSC_OPTIONS set; PETSc SNES on more than one rank
 };
 
 struct NewtonOptions {
@@ -50,7 +47,7 @@ struct NewtonResult {
   int residual_evaluations = 0;
   double residual_norm = 0;     ///< max |R_i| at the end
   std::vector<double> history;  ///< 2-norm of R per iteration (PETSc's history)
-  /// "serial", "petsc", or "serial->petsc" (the serial path handed the solve to SNES)
+  /// "serial" or "petsc": the path that solved
   std::string backend;
 };
 

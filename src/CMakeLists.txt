@@ -95,7 +95,7 @@ endif()
 add_library(nlrheo_calibration
   calibration/block_errors.cpp calibration/calibrate_steps.cpp calibration/calibration_json.cpp
   calibration/calibration_summary.cpp calibration/least_squares.cpp calibration/ngf_fit.cpp
-  calibration/profile_fit.cpp calibration/profile_inputs.cpp calibration/rate_windows.cpp
+  calibration/mu_c_table.cpp calibration/profile_fit.cpp calibration/profile_inputs.cpp calibration/rate_windows.cpp
   calibration/rheology_fit.cpp calibration/threshold_fit.cpp)
 add_library(nlrheo::calibration ALIAS nlrheo_calibration)
 target_link_libraries(nlrheo_calibration PUBLIC nlrheo_core Eigen3::Eigen)

@@ -230,6 +230,7 @@ ProfileResult measure_profile(const ProfileData& p) {
   ProfileResult r;
   r.source = p.source, r.tau = p.tau, r.P_b = p.P_b, r.H = p.H, r.Delta = p.Delta;
   r.u_err_kind = p.u_err_kind;
+  r.no_buffer_forcing = p.no_buffer_forcing;
   r.mu = p.tau / p.P_b;
   r.mu_err = r.mu * std::hypot(p.tau_err / p.tau, p.P_b_err / p.P_b);
   try {
@@ -361,7 +362,9 @@ void assess_mu_fit(StepsResult& res, const StepsOptions& options) {
   std::size_t points = 0;
   for (const auto& p : res.profiles) {
     points += p.in_mu_fit;
-    if (p.in_mu_fit && p.nonlinear) res.mu_fit_biased_points.push_back(p.source);
+    // Without buffer forcing (g = 0) there is no forcing for the rate to carry: the flag then
+    // says only that the sinh shape is not in its linear window, not that mu(I) is biased.
+    if (p.in_mu_fit && p.nonlinear && !p.no_buffer_forcing) res.mu_fit_biased_points.push_back(p.source);
   }
   const int n_free = options.fixed_alpha ? 2 : 3;
   if (res.mu_fit.dof <= 1)

@@ -78,6 +78,11 @@ ProfileData read_dem_run(const fs::path& dir) {
   p.source = dir.string(), p.format = "nlrheo_dem";
   p.H = json_number(j, "scene.cell.H", run);
   p.Delta = json_number(j, "scene.cell.Delta", run);
+  // No key (a run made before the buffers had one) says nothing: the forcing is then not known.
+  if (const auto& sc = j.value("scene", nlohmann::json::object()); sc.contains("buffer")) {
+    const auto& g = sc.at("buffer").value("g", nlohmann::json());
+    p.no_buffer_forcing = g.is_number() && g.get<double>() == 0.0;
+  }
   const double st = json_number(j, "walls.shear_stress_top.mean", run);
   const double sb = json_number(j, "walls.shear_stress_bottom.mean", run);
   const double et = json_number(j, "walls.shear_stress_top.stderr", run);

@@ -3,6 +3,7 @@
 add_library(nlrheo_pipeline
   campaign_file.cpp
   model_comparison.cpp
+  mu_c_report.cpp
   pipeline.cpp
   predict.cpp
   predict_incline.cpp

@@ -155,6 +155,34 @@ void read_incline_keys(const Reader& rd, const toml::table& t, const std::string
   }
 }
 
+// mu_c_table = [{ label, calibration, data }, ...]: the calibrations whose mu_c the incline
+// group's report sets beside its threshold fit (calibration/mu_c_table.hpp).
+void read_mu_c_table_key(const Reader& rd, const toml::table& t, const std::string& p, CampaignGroup& g) {
+  const toml::node* n = t.get("mu_c_table");
+  if (!n) return;
+  const std::string key = p + "mu_c_table";
+  if (!g.incline) rd.fail(n, key, "applies to incline groups only ([scene] geometry = \"incline\")");
+  if (!n->is_array()) rd.fail(n, key, "must be an array of { label, calibration, data } tables");
+  std::set<std::string> labels;
+  for (const auto& e : *n->as_array()) {
+    if (!e.is_table()) rd.fail(&e, key, "must be an array of { label, calibration, data } tables");
+    const toml::table& row = *e.as_table();
+    rd.only(row, key + ".", {"label", "calibration", "data"});
+    MuCTableEntry m;
+    m.label = rd.string(row, key + ".", "label", true);
+    if (m.label.empty()) rd.fail(&e, key + ".label", "must not be empty");
+    if (!labels.insert(m.label).second)
+      rd.fail(&e, key + ".label", fmt::format("'{}' is used twice; labels must be unique", m.label));
+    m.data = rd.string(row, key + ".", "data", false);
+    std::filesystem::path f(rd.string(row, key + ".", "calibration", true));
+    if (f.is_relative()) f = rd.base() / f;
+    if (!std::filesystem::is_regular_file(f))
+      rd.fail(&e, key + ".calibration", fmt::format("'{}': no such file", f.string()));
+    m.calibration = f.lexically_normal();
+    g.mu_c_table.push_back(std::move(m));
+  }
+}
+
 // The calibration's rules on this group's keys: CalibrationOptions::broken_rules, the same rules
 // and words as `nlrheo calibrate`'s flags. The law of rheology_from is not known yet; the rules
 // ask only whether there is one, so a placeholder stands for it.
@@ -251,10 +279,11 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
     rd.only(t, p,
             {"name", "scene", "calibrate", "rheology_from", "alpha", "nonlinear_fit", "wall_exclusion",
              "window_scan", "creep_mu_c_scan", "model", "paper", "note", "set", "runs", "predict_from",
-             "threshold_sigma"});
+             "threshold_sigma", "mu_c_table"});
     g.scene = rd.string(t, p, "scene", true);
     load_scene(rd, t.get("scene"), p + "scene", g);
     read_incline_keys(rd, t, p, g);
+    read_mu_c_table_key(rd, t, p, g);
     if (const toml::node* n = t.get("calibrate")) {
       if (n->is_string() && **n->as_string() == "mu_only") g.mu_only = true;
       else if (n->is_boolean()) g.calibrate = **n->as_boolean();

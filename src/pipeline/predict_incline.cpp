@@ -16,6 +16,7 @@
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/io/output.hpp"
+#include "nlrheo/pipeline/mu_c_report.hpp"
 #include "nlrheo/scene/scene.hpp"
 #include "nlrheo/solvers/solve1d.hpp"
 
@@ -379,12 +380,14 @@ nlohmann::json incline_study(const CampaignGroup& g,
   fit["program"] = {{"version", kVersion}, {"git_revision", kGitRevision}};
   if (!group_dir.empty() && !fit.contains("error"))
     io::write_file_atomic(group_dir / "threshold_fit.json", io::to_json_text(fit));
-  return {{"kind", "incline"},
-          {"runs", rows},
-          {"stopping", stopping},
-          {"threshold_fit", fit},
-          {"velocity", incline_velocity_predictions(runs, rows, cals, group_dir / "predictions")},
-          {"predict_from", sources}};
+  nlohmann::json study = {{"kind", "incline"},
+                          {"runs", rows},
+                          {"stopping", stopping},
+                          {"threshold_fit", fit},
+                          {"velocity", incline_velocity_predictions(runs, rows, cals, group_dir / "predictions")},
+                          {"predict_from", sources}};
+  if (!g.mu_c_table.empty()) study["mu_c_table"] = incline_mu_c_table(g, fit, group_dir);
+  return study;
 }
 
 nlohmann::json incline_threshold_fit(const nlohmann::json& stopping_brackets, double sigma_deg) {
@@ -436,6 +439,7 @@ bool incline_study_detail(std::ostringstream& md, const nlohmann::json& study) {
                         l.value("inside_brackets", 0), l.value("brackets", 0));
   }
   if (study.contains("threshold_fit")) threshold_fit_detail(md, study.at("threshold_fit"));
+  if (study.contains("mu_c_table")) mu_c_table_detail(md, study.at("mu_c_table"));
   if (study.contains("velocity") && !study.at("velocity").empty()) {
     md << "\nVelocity profiles of the flowing runs against each law's continuum incline (same h, "
           "theta, phi; predictions/<run>.csv): rms of u_model - u_dem over [0.5, h - 1] d over the "

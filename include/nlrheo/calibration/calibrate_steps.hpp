@@ -73,6 +73,7 @@ struct ProfileResult {
   /// bulk slope's, not gd_inf's (which the fixed-edge sinh form then does not pin); the point may
   /// enter mu(I), never nu.
   bool linear_bulk = false;
+  bool no_buffer_forcing = false;  ///< ProfileData::no_buffer_forcing: a "nonlinear" rate is not biased by buffers
   /// "degenerate", "unresolved", "nonlinear", "fit_failed", "at_yield", "correlated", "linear_bulk",
   /// "gamma_dot_inf_below_yield" (Y_b < 1 and |gamma_dot_inf| > 3 sigma: a creep floor the theory forbids)
   std::vector<std::string> flags;
@@ -108,7 +109,8 @@ struct StepsResult {
   std::string mu_fit_not_determined;
   /// Points of the mu(I) fit whose rate is biased: flagged "nonlinear", so the sinh fit's
   /// gamma_dot_inf carries the buffers' forcing, not the bulk rate alone. The law's errors are
-  /// statistical and do not contain that bias: a warning says so.
+  /// statistical and do not contain that bias: a warning says so. A profile whose input says its
+  /// buffers carry no forcing (uniform shear, g = 0) is never listed.
   std::vector<std::string> mu_fit_biased_points;
   std::vector<std::string> warnings;
 };

@@ -66,6 +66,9 @@ struct ProfileData {
   /// free deviation_errors (block_errors.hpp) and the sinh fit gets a block bootstrap.
   std::vector<std::vector<double>> u_blocks;
   std::string u_err_kind;  ///< what u_err is: "block_deviation", "block_mean", "column", "none"
+  /// The input says its buffers carry no forcing (an nlrheo dem run whose run.json has
+  /// scene.buffer.g = 0: uniform shear), so a sinh fit's rate cannot carry that forcing.
+  bool no_buffer_forcing = false;
 };
 
 /// Reads one profile from a DEM run folder, a metadata file or a data file with metadata.

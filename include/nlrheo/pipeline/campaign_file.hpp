@@ -33,6 +33,14 @@
 ///                                       (why it differs from the paper, what to read next)
 ///   set       = [...]                   optional: overrides for every run of the group
 ///   runs      = [ { name = "...", set = [...] }, ... ]   required, >= 1, names unique in the group
+/// Incline groups ([scene] geometry = "incline") only:
+///   predict_from = ["x/calibration.json", ...]  calibrations whose laws predict h_stop(theta)
+///   threshold_sigma = 0.5               degrees: the stopping-angle fit's scatter
+///   mu_c_table = [ { label = "...", calibration = "x/calibration.json", data = "..." }, ... ]
+///                                       optional: the mu_c side-by-side table (mu_c_table.json,
+///                                       docs/outputs.md#mu-c-table) of these mu(I) fits and the
+///                                       group's threshold fit; rows of the same runs name the
+///                                       same `data` (default: the label)
 /// A run's overrides are the campaign's, then the group's, then its own; a key given again
 /// replaces the earlier value (one entry per key, in first-seen order).
 #include <filesystem>
@@ -49,6 +57,14 @@ struct ReferenceValues {  ///< published calibration (the paper's table) for the
 struct CampaignRun {
   std::string name;
   std::vector<std::string> overrides;  ///< merged, "section.key=value"
+};
+
+/// A row of an incline group's mu_c table (calibration/mu_c_table.hpp): a calibration.json
+/// whose mu(I) fit the report sets beside the group's threshold fit.
+struct MuCTableEntry {
+  std::string label;                  ///< the row's name in the table
+  std::filesystem::path calibration;  ///< calibration.json (relative to the campaign file when read)
+  std::string data;                   ///< the data set (rows of the same runs share one); empty: label
 };
 
 struct CampaignGroup {
@@ -80,6 +96,8 @@ struct CampaignGroup {
   /// Incline groups: the scatter sigma (degrees) of the stopping-angle fit's likelihood
   /// (calibration/threshold_fit.hpp; docs/nu_estimators.md#stopping-angle).
   double threshold_sigma = 0.5;
+  /// Incline groups: calibrations whose mu_c the report tabulates beside the threshold fit's.
+  std::vector<MuCTableEntry> mu_c_table;
 };
 
 struct Campaign {

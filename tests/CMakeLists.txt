@@ -87,6 +87,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   test_dem_incline_cli.cpp
   test_fuzz_scenes.cpp
   test_messages.cpp
+  test_mu_c_table_cli.cpp
   test_pipeline_plan.cpp
   test_sweep_cli.cpp
   test_predict_cli.cpp

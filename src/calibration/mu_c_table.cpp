@@ -56,10 +56,11 @@ MuCSource mu_c_source_from_calibration(const std::string& label, const std::stri
   // range" would be a claim the file does not support.
   for (const LawParameter* p : {&s.mu_c, &s.b, &s.alpha})
     if (p->method == "nonlinear")
-      throw InputError(fmt::format(
-          "'{}': its mu(I) law is the whole-profile fit's (\"method\": \"nonlinear\"), not a fit of mu(I) points: "
-          "the mu_c table needs a calibration whose law is the mu(I) fit",
-          file));
+      throw InputError(
+          fmt::format("'{}': its mu(I) law is the whole-profile fit's (\"method\": \"nonlinear\"), not a fit "
+                      "of mu(I) points: "
+                      "the mu_c table needs a calibration whose law is the mu(I) fit",
+                      file));
   MuCSource r;
   r.label = label, r.data = data.empty() ? label : data, r.file = file;
   r.kind = MuCRowKind::MuFit;
@@ -79,12 +80,13 @@ MuCSource mu_c_source_from_calibration(const std::string& label, const std::stri
     m.mu = number_or_nan(p, "mu"), m.mu_err = number_or_nan(p, "mu_err");
     m.source = p.value("source", "");
     if (!(m.I > 0) || !std::isfinite(m.mu))
-      throw InputError(fmt::format("'{}': profile '{}' is in the mu(I) fit without a finite I > 0 and mu", file,
-                                   m.source));
+      throw InputError(fmt::format("'{}': profile '{}' is in the mu(I) fit without a finite I > 0 and mu",
+                                   file, m.source));
     r.points.push_back(std::move(m));
   }
   if (r.points.empty())
-    throw InputError(fmt::format("'{}': no profile has \"in_mu_fit\": true (no mu(I) points to tabulate)", file));
+    throw InputError(
+        fmt::format("'{}': no profile has \"in_mu_fit\": true (no mu(I) points to tabulate)", file));
   return r;
 }
 
@@ -129,12 +131,14 @@ MuCTable build_mu_c_table(const std::vector<MuCSource>& rows) {
   if (rows.empty()) throw InputError("mu_c table: no rows");
   std::set<std::string> labels;
   for (const auto& r : rows)
-    if (!labels.insert(r.label).second) throw InputError(fmt::format("mu_c table: label '{}' given twice", r.label));
+    if (!labels.insert(r.label).second)
+      throw InputError(fmt::format("mu_c table: label '{}' given twice", r.label));
   MuCTable t;
   // A data set's lowest point: the lowest I any of its rows fitted.
   for (const auto& r : rows) {
     const std::string name = r.data.empty() ? r.label : r.data;
-    auto it = std::find_if(t.data_sets.begin(), t.data_sets.end(), [&](const auto& d) { return d.name == name; });
+    auto it =
+        std::find_if(t.data_sets.begin(), t.data_sets.end(), [&](const auto& d) { return d.name == name; });
     for (const auto& p : r.points) {
       if (it == t.data_sets.end()) {
         t.data_sets.push_back({name, p});
@@ -163,7 +167,8 @@ MuCTable build_mu_c_table(const std::vector<MuCSource>& rows) {
 
 json mu_c_table_json(const MuCTable& t) {
   json data_sets = json::array();
-  for (const auto& d : t.data_sets) data_sets.push_back({{"name", d.name}, {"lowest_I", point_json(d.lowest)}});
+  for (const auto& d : t.data_sets)
+    data_sets.push_back({{"name", d.name}, {"lowest_I", point_json(d.lowest)}});
   json rows = json::array();
   for (const auto& row : t.rows) {
     const MuCSource& s = row.source;
@@ -189,16 +194,18 @@ json mu_c_table_json(const MuCTable& t) {
               {"lowest_I_measured", point_json(row.lowest_measured)},
               {"mu_at_lowest_I", at}};
     if (threshold)
-      r["h_range"] = {{"min", number_or_null(s.h_min)}, {"max", number_or_null(s.h_max)}, {"brackets", s.brackets}};
+      r["h_range"] = {
+          {"min", number_or_null(s.h_min)}, {"max", number_or_null(s.h_max)}, {"brackets", s.brackets}};
     rows.push_back(std::move(r));
   }
-  return {{"note",
-           "mu_c of each calibration with the I range of its fitted points, its data set's lowest measured I, "
-           "and every row's mu(I) = mu_c + b I^alpha at every data set's lowest I (error from the law's "
-           "covariance); a threshold fit rests on flows at I -> 0 (its h_range) and bounds mu(I) from below "
-           "(docs/nu_estimators.md#mu-c-table)"},
-          {"data_sets", data_sets},
-          {"rows", rows}};
+  return {
+      {"note",
+       "mu_c of each calibration with the I range of its fitted points, its data set's lowest measured I, "
+       "and every row's mu(I) = mu_c + b I^alpha at every data set's lowest I (error from the law's "
+       "covariance); a threshold fit rests on flows at I -> 0 (its h_range) and bounds mu(I) from below "
+       "(docs/nu_estimators.md#mu-c-table)"},
+      {"data_sets", data_sets},
+      {"rows", rows}};
 }
 
 }  // namespace nlrheo::calibration

@@ -43,11 +43,13 @@ json read_json(const std::filesystem::path& p) {
 
 std::string point_text(const json& p) {
   if (!p.is_object()) return "–";
-  return fmt::format("{:.2e}: mu = {}", num(p, "I"), pm(num(p, "mu"), num(p, "mu_err"), 4));
+  return fmt::format("I = {:.2e} ± {:.1e}: mu = {}", num(p, "I"), num(p, "I_err"),
+                     pm(num(p, "mu"), num(p, "mu_err"), 4));
 }
 }  // namespace
 
-json incline_mu_c_table(const CampaignGroup& g, const json& threshold_fit, const std::filesystem::path& group_dir) {
+json incline_mu_c_table(const CampaignGroup& g, const json& threshold_fit,
+                        const std::filesystem::path& group_dir) {
   std::vector<calibration::MuCSource> rows;
   for (const auto& e : g.mu_c_table)
     rows.push_back(calibration::mu_c_source_from_calibration(e.label, e.data, read_json(e.calibration),
@@ -67,7 +69,7 @@ void mu_c_table_detail(std::ostringstream& md, const json& t) {
   md << "\nmu_c side by side (mu_c_table.json; docs/nu_estimators.md#mu-c-table): each law's mu_c, the I "
         "range of the points it was fitted to, and the lowest I measured in its data (the lowest fitted "
         "point of any law of the same runs); a threshold fit rests on layers that stop, flows at I -> 0:\n\n"
-     << "| law | mu_c | b | alpha | fitted points, I range | lowest I measured: mu there |\n"
+     << "| law | mu_c | b | alpha | fitted points, I range | lowest I measured, mu there |\n"
      << "| --- | --- | --- | --- | --- | --- |\n";
   for (const auto& r : t.at("rows")) {
     const bool threshold = r.value("kind", "") == "threshold_fit";
@@ -77,11 +79,12 @@ void mu_c_table_detail(std::ostringstream& md, const json& t) {
       range = fmt::format("I -> 0: {} stopping brackets, h = {:.3g} ... {:.3g} d", h.value("brackets", 0),
                           num(h, "min"), num(h, "max"));
     } else {
-      range = fmt::format("{}, {:.2e} ... {:.2e}", r.value("fitted_points", 0), r.at("I_range")[0].get<double>(),
-                          r.at("I_range")[1].get<double>());
+      range = fmt::format("{}, {:.2e} ... {:.2e}", r.value("fitted_points", 0),
+                          r.at("I_range")[0].get<double>(), r.at("I_range")[1].get<double>());
       b = pm(num(r.at("b"), "value"), num(r.at("b"), "error"), 3);
-      alpha = r.at("alpha").value("fixed", false) ? fmt::format("{:g} (fixed)", num(r.at("alpha"), "value"))
-                                                  : pm(num(r.at("alpha"), "value"), num(r.at("alpha"), "error"), 2);
+      alpha = r.at("alpha").value("fixed", false)
+                  ? fmt::format("{:g} (fixed)", num(r.at("alpha"), "value"))
+                  : pm(num(r.at("alpha"), "value"), num(r.at("alpha"), "error"), 2);
     }
     md << fmt::format("| {} | {} | {} | {} | {} | {} |\n", r.value("label", ""),
                       pm(num(r.at("mu_c"), "value"), num(r.at("mu_c"), "error"), 4), b, alpha, range,
@@ -91,7 +94,9 @@ void mu_c_table_detail(std::ostringstream& md, const json& t) {
   if (sets.empty()) return;
   md << "\nEach law's mu(I) at each data set's lowest measured I (error from the law's covariance; a "
         "threshold fit gives the lower bound mu(I) >= mu_c), and the mu measured there:\n\n| law |";
-  for (const auto& d : sets) md << fmt::format(" {} (I = {:.2e}) |", d.value("name", ""), num(d.at("lowest_I"), "I"));
+  for (const auto& d : sets)
+    md << fmt::format(" {} (I = {:.2e} ± {:.1e}) |", d.value("name", ""), num(d.at("lowest_I"), "I"),
+                      num(d.at("lowest_I"), "I_err"));
   md << "\n| --- |";
   for (std::size_t k = 0; k < sets.size(); ++k) md << " --- |";
   md << "\n";
@@ -103,7 +108,8 @@ void mu_c_table_detail(std::ostringstream& md, const json& t) {
     md << "\n";
   }
   md << "| measured |";
-  for (const auto& d : sets) md << fmt::format(" {} |", pm(num(d.at("lowest_I"), "mu"), num(d.at("lowest_I"), "mu_err"), 4));
+  for (const auto& d : sets)
+    md << fmt::format(" {} |", pm(num(d.at("lowest_I"), "mu"), num(d.at("lowest_I"), "mu_err"), 4));
   md << "\n";
 }
 

@@ -380,12 +380,13 @@ nlohmann::json incline_study(const CampaignGroup& g,
   fit["program"] = {{"version", kVersion}, {"git_revision", kGitRevision}};
   if (!group_dir.empty() && !fit.contains("error"))
     io::write_file_atomic(group_dir / "threshold_fit.json", io::to_json_text(fit));
-  nlohmann::json study = {{"kind", "incline"},
-                          {"runs", rows},
-                          {"stopping", stopping},
-                          {"threshold_fit", fit},
-                          {"velocity", incline_velocity_predictions(runs, rows, cals, group_dir / "predictions")},
-                          {"predict_from", sources}};
+  nlohmann::json study = {
+      {"kind", "incline"},
+      {"runs", rows},
+      {"stopping", stopping},
+      {"threshold_fit", fit},
+      {"velocity", incline_velocity_predictions(runs, rows, cals, group_dir / "predictions")},
+      {"predict_from", sources}};
   if (!g.mu_c_table.empty()) study["mu_c_table"] = incline_mu_c_table(g, fit, group_dir);
   return study;
 }

@@ -35,9 +35,9 @@ struct Law {
 // the mu(I) fit and those at `left_out` I not.
 json calibration(const Law& l, const std::vector<double>& fitted, const std::vector<double>& left_out) {
   const double sa = l.alpha_fixed ? 0.0 : l.s_alpha;
-  json m = json::array({json::array({l.s_mu_c * l.s_mu_c, 0.0, 0.0, nullptr}),
-                        json::array({0.0, l.s_b * l.s_b, 0.0, nullptr}), json::array({0.0, 0.0, sa * sa, nullptr}),
-                        json::array({nullptr, nullptr, nullptr, nullptr})});
+  json m = json::array(
+      {json::array({l.s_mu_c * l.s_mu_c, 0.0, 0.0, nullptr}), json::array({0.0, l.s_b * l.s_b, 0.0, nullptr}),
+       json::array({0.0, 0.0, sa * sa, nullptr}), json::array({nullptr, nullptr, nullptr, nullptr})});
   json profiles = json::array();
   int k = 0;
   for (bool in : {true, false})
@@ -59,8 +59,9 @@ json calibration(const Law& l, const std::vector<double>& fitted, const std::vec
 json threshold_fit(double mu_c, double error, const std::vector<double>& h) {
   json brackets = json::array();
   for (double x : h) brackets.push_back({{"h", x}, {"theta_stopped", 15.0}, {"theta_flowing", 16.0}});
-  return {{"gradient", {{"mu_c", {{"value", mu_c}, {"error", error}}}, {"nu", {{"value", 4.6}, {"error", 1.4}}}}},
-          {"brackets", brackets}};
+  return {
+      {"gradient", {{"mu_c", {{"value", mu_c}, {"error", error}}}, {"nu", {{"value", 4.6}, {"error", 1.4}}}}},
+      {"brackets", brackets}};
 }
 
 const Law kFree{0.247, 1.24, 0.62, false, 0.003, 0.38, 0.12};
@@ -68,10 +69,13 @@ const Law kFixed{0.2474, 1.25, 1.0, true, 0.0016, 0.09, 0.0};
 const Law kBuffered{0.278, 1.05, 1.0, true, 0.004, 0.07, 0.0};
 
 std::vector<MuCSource> sources() {
-  return {mu_c_source_from_calibration("A free", "A", calibration(kFree, {3e-3, 1e-2, 3e-2, 0.1}, {1e-4}), "a.json"),
+  return {mu_c_source_from_calibration("A free", "A", calibration(kFree, {3e-3, 1e-2, 3e-2, 0.1}, {1e-4}),
+                                       "a.json"),
           // the same runs, the lowest one left out of this fit
-          mu_c_source_from_calibration("A alpha 1", "A", calibration(kFixed, {1e-2, 3e-2, 0.1}, {3e-3}), "a1.json"),
-          mu_c_source_from_calibration("B alpha 1", "", calibration(kBuffered, {2.5e-3, 0.02, 0.09}, {}), "b.json"),
+          mu_c_source_from_calibration("A alpha 1", "A", calibration(kFixed, {1e-2, 3e-2, 0.1}, {3e-3}),
+                                       "a1.json"),
+          mu_c_source_from_calibration("B alpha 1", "", calibration(kBuffered, {2.5e-3, 0.02, 0.09}, {}),
+                                       "b.json"),
           mu_c_source_from_threshold("incline", threshold_fit(0.282, 0.0085, {7.5, 11.6, 27.4}), "t.json")};
 }
 

@@ -73,7 +73,8 @@ struct ProfileResult {
   /// bulk slope's, not gd_inf's (which the fixed-edge sinh form then does not pin); the point may
   /// enter mu(I), never nu.
   bool linear_bulk = false;
-  bool no_buffer_forcing = false;  ///< ProfileData::no_buffer_forcing: a "nonlinear" rate is not biased by buffers
+  bool no_buffer_forcing =
+      false;  ///< ProfileData::no_buffer_forcing: a "nonlinear" rate is not biased by buffers
   /// "degenerate", "unresolved", "nonlinear", "fit_failed", "at_yield", "correlated", "linear_bulk",
   /// "gamma_dot_inf_below_yield" (Y_b < 1 and |gamma_dot_inf| > 3 sigma: a creep floor the theory forbids)
   std::vector<std::string> flags;

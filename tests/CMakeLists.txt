@@ -70,6 +70,7 @@ nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_estimators nlrheo_s
   test_calibration_options.cpp
   test_headline_estimate.cpp
   test_least_squares.cpp
+  test_mu_c_table.cpp
   test_ngf_estimators.cpp
   test_ngf_fit.cpp
   test_nonlinear_fit.cpp
@@ -88,6 +89,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   test_dem_incline_cli.cpp
   test_fuzz_scenes.cpp
   test_messages.cpp
+  test_mu_c_table_cli.cpp
   test_pipeline_plan.cpp
   test_sweep_cli.cpp
   test_predict_cli.cpp

@@ -330,8 +330,8 @@ Subcommand add_calibrate_command(CLI::App& app) {
       ->delimiter(',');
   sub->add_option(
          "--nu-estimator", args->nu_estimator,
-         "The top-level nu (and rheology.toml's): auto (whole_profile when it converged, else sinh_lengths, "
-         "else bulk_creep), "
+         "The top-level nu (and rheology.toml's): auto (the first with a value of bulk_creep, whole_profile, "
+         "sinh_lengths; docs/nu_estimators.md), "
          "sinh_lengths, bulk_creep or whole_profile; every estimator is in calibration.json nu_estimates")
       ->check(CLI::IsMember({"auto", "sinh_lengths", "bulk_creep", "whole_profile"}))
       ->capture_default_str();

@@ -49,28 +49,14 @@ std::string field_row(double value, const Scene2D& scene, const Solution2D& sol)
 }  // namespace
 
 int run_field2d_sweep(const SweepArgs& a, const SceneSource& src, const std::vector<double>& values) {
-  const std::string& param = a.params.front();
-  if (a.no_fit || a.warm_fit)
-    throw InputError(
-        fmt::format("{}: a field2d sweep has no sinh fit", a.no_fit ? "--no-fit" : "--warm-fit"));
-  // Every value's scene is read (and so validated) before any work or output.
-  std::vector<Scene2D> scenes;
-  scenes.reserve(values.size());
   Sweep2DModel model;
-  for (std::size_t k = 0; k < values.size(); ++k) {
-    try {
-      ParamReader r = reader_at(src, a.sets, {{param, values[k]}});
-      (void)r.get_string("scene.geometry");  // "field2d", which brought the sweep here
-      scenes.push_back(read_scene2d(r));
-      r.finish();
-      if (model.resolved.is_null()) model.resolved = r.resolved();
-    } catch (const InputError& e) {
-      const std::string what = e.what();
-      if (values.size() == 1 || what.find("--param") != std::string::npos) throw;
-      throw InputError(
-          fmt::format("at {} = {} (value {} of {}): {}", param, values[k], k + 1, values.size(), what));
-    }
-  }
+  const std::vector<Scene2D> scenes = read_2d_values(
+      a, src, values,
+      [](ParamReader& r) {
+        (void)r.get_string("scene.geometry");  // "field2d", which brought the sweep here
+        return read_scene2d(r);
+      },
+      model);
   // Every value's scene (its stress field, some 8 numbers a node) is held from the reading on.
   app::check_sweep_memory("--param", values.size(),
                           values.size() * 8 * sizeof(double) * scenes.front().field.size());

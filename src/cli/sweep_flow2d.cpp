@@ -56,28 +56,10 @@ std::string flow_row(double value, const FlowSolution& sol) {
 }  // namespace
 
 int run_flow2d_sweep(const SweepArgs& a, const SceneSource& src, const std::vector<double>& values) {
-  const std::string& param = a.params.front();
-  if (a.no_fit || a.warm_fit)
-    throw InputError(
-        fmt::format("{}: the coupled flows' sweep has no sinh fit", a.no_fit ? "--no-fit" : "--warm-fit"));
-  app::check_sweep_memory("--param", values.size(), 0);
-  // Every value's scene is read (and so validated) before any work or output.
-  std::vector<FlowScene> scenes;
-  scenes.reserve(values.size());
   Sweep2DModel model;
-  for (std::size_t k = 0; k < values.size(); ++k) {
-    try {
-      ParamReader r = reader_at(src, a.sets, {{param, values[k]}});
-      scenes.push_back(read_flow2d(r));
-      r.finish();
-      if (model.resolved.is_null()) model.resolved = r.resolved();
-    } catch (const InputError& e) {
-      const std::string what = e.what();
-      if (values.size() == 1 || what.find("--param") != std::string::npos) throw;
-      throw InputError(
-          fmt::format("at {} = {} (value {} of {}): {}", param, values[k], k + 1, values.size(), what));
-    }
-  }
+  const std::vector<FlowScene> scenes = read_2d_values(
+      a, src, values, [](ParamReader& r) { return read_flow2d(r); }, model);
+  app::check_sweep_memory("--param", values.size(), 0);
   io::check_output_folder(a.out);
   model.geometry = to_string(scenes.front().geometry);
   model.columns = scenes.front().polar ? kSplitBottomColumns : kChannelColumns;

@@ -10,6 +10,9 @@
 //   benchmarks/run_2d_scaling.sh                   # the whole table and plot of RESULTS.md
 //   bench_2d_scaling --scene S.toml --out DIR      # app::solve2d_into (what `nlrheo solve` does) on S as written
 //   bench_2d_scaling --n 512 --warm rheology.nu=0.1  # also the warm solves of a sweep (columns warm_*)
+//   bench_2d_scaling --flow data/scenes/split_bottom.toml --set grid.n_r=256 --set grid.n_z=128
+//       # a coupled flow (issue 27) on its own grid: unknowns = cells x fields; the yardstick on a
+//       # node grid of (cells + 1) per direction, i.e. as many intervals as cells
 //
 // --warm KEY=STEP: after the cold solve at the scene's KEY = v, the scenes at v + STEP and
 // v + 2 STEP are solved as `nlrheo sweep` does (docs/sweeps.md#field2d): the first from the cold
@@ -17,6 +20,7 @@
 // sweep's steady state; blank without --warm.
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -30,10 +34,53 @@
 
 #include "nlrheo/app/outputs.hpp"
 #include "nlrheo/core/param_reader.hpp"
+#include "nlrheo/scene/flow2d.hpp"
+#include "nlrheo/solvers/flow2d.hpp"
 #include "nlrheo/solvers/newton2d.hpp"
 #include "nlrheo/solvers/solve2d.hpp"
 #include "support/poisson_yardstick.hpp"
 #include "support/timing.hpp"
+
+namespace {
+// Multigrid levels of the yardstick on n nodes (n - 1 intervals): halvings while even and >= 8 after.
+int node_levels(int n) {
+  int levels = 1;
+  for (int m = n - 1; m % 2 == 0 && m / 2 >= 8; m /= 2) ++levels;
+  return levels;
+}
+
+// --flow: one cold coupled solve (solve_flow2d) and the yardstick on as many intervals as cells.
+int flow_row(const std::string& path, const std::vector<std::string>& overrides, bool header) {
+  nlrheo::ParamReader r = nlrheo::ParamReader::from_file(path);
+  for (const auto& o : overrides) r.apply_override(o);
+  const nlrheo::FlowScene scene = nlrheo::read_flow2d(r);
+  r.finish();
+  const double cpu0 = nlrheo::bench::cpu_seconds();
+  const nlrheo::FlowSolution sol = nlrheo::solve_flow2d(scene);
+  const double cpu = nlrheo::bench::cpu_seconds() - cpu0;
+  for (const auto& l : sol.levels)
+    std::fprintf(stderr, "  level %d x %d: %d Newton, %d pseudo-time, %.4f s\n", l.n_x, l.n_z,
+                 l.newton_iterations, l.pseudo_time_steps, l.seconds);
+  const int nx = scene.n_x + 1, nz = scene.n_z + 1;
+  const nlrheo::bench::PoissonCost poisson = nlrheo::bench::poisson_yardstick(
+      nx, nz, false, false, 1.0, 1.0, std::min(node_levels(nx), node_levels(nz)));
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  const char* rank = std::getenv("OMPI_COMM_WORLD_RANK");
+  if (rank != nullptr && std::strcmp(rank, "0") != 0) return sol.converged ? 0 : 3;
+  const double cells = static_cast<double>(scene.cells()), unknowns = cells * scene.dof();
+  if (header)
+    std::printf(
+        "geometry,model,n_x,n_z,cells,fields,unknowns,ranks,seconds,newton,cpu_seconds,cpu_us_per_unknown,"
+        "peak_rss_mib,poisson_cpu_seconds,poisson_solves,poisson_solves_per_field,status\n");
+  std::printf("%s,%s,%d,%d,%.0f,%d,%.0f,%d,%.4f,%d,%.4f,%.4f,%.1f,%.4f,%.2f,%.2f,%s\n",
+              nlrheo::to_string(scene.geometry), scene.rheology.is_ngf() ? "ngf" : "gradient", scene.n_x,
+              scene.n_z, cells, scene.dof(), unknowns, sol.ranks, sol.seconds, sol.newton_iterations, cpu,
+              1e6 * cpu / unknowns, ru.ru_maxrss / 1024.0, poisson.cpu_seconds, cpu / poisson.cpu_seconds,
+              cpu / poisson.cpu_seconds / scene.dof(), sol.converged ? "converged" : "failed");
+  return sol.converged ? 0 : 3;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   std::string scene_path =
@@ -44,6 +91,7 @@ int main(int argc, char** argv) {
   std::vector<std::string>
       overrides;     // --set KEY=VALUE, applied after the grid (e.g. solver.grid_sequence=false)
   std::string warm;  // --warm KEY=STEP
+  std::string flow;  // --flow SCENE: a split_bottom or channel scene instead of field2d
   std::string
       out_dir;  // --out DIR: the whole `nlrheo solve` path (app::solve2d_into) at the scene's own grid
   for (int i = 1; i < argc; ++i) {
@@ -55,9 +103,10 @@ int main(int argc, char** argv) {
     else if (a == "--out" && i + 1 < argc) out_dir = argv[++i];
     else if (a == "--set" && i + 1 < argc) overrides.push_back(argv[++i]);
     else if (a == "--warm" && i + 1 < argc) warm = argv[++i];
+    else if (a == "--flow" && i + 1 < argc) flow = argv[++i];
     else {
       std::cerr << "usage: bench_2d_scaling [--n N] [--pc auto|mg|hypre|gamg|ilu|lu] [--scene FILE] "
-                   "[--header] [--out DIR] [--set KEY=VALUE]... [--warm KEY=STEP]\n";
+                   "[--header] [--out DIR] [--set KEY=VALUE]... [--warm KEY=STEP] [--flow SCENE]\n";
       return 2;
     }
   }
@@ -81,6 +130,7 @@ int main(int argc, char** argv) {
       const nlrheo::Scene2D s = nlrheo::read_scene2d(w);
       (void)nlrheo::solve_scene2d(s);
     }
+    if (!flow.empty()) return flow_row(flow, overrides, header);
     // The scene on the benchmark's grid, with KEY = value when `key` is given.
     auto read_at = [&](const std::string& key, double value) {
       nlrheo::ParamReader r = nlrheo::ParamReader::from_file(scene_path);

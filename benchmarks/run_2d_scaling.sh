@@ -4,7 +4,9 @@
 # multigrid Poisson solve on the same DMDA (the yardstick, timed in the same process), for
 #   today     the shipped defaults (grid sequencing, Gauss-Seidel smoothing, ksp_rtol 1e-5)
 #   before    the solver of issue 5 (no sequencing, PETSc's Chebyshev smoother, ksp_rtol 1e-8)
-# at 1 rank, and today's at 2 ranks. Writes benchmarks/results/scaling_2d.csv and scaling_2d.png;
+# at 1 rank, and today's at 2 ranks, then (c) the coupled flows (issue 27) on their own grids:
+# the split bottom of RESULTS.md#coupled-flows (NGF) and data/scenes/channel.toml (gradient law),
+# into results/scaling_2d_flow.csv. Writes benchmarks/results/scaling_2d.csv and scaling_2d.png;
 # the load average before each run goes to stderr (timings on a shared machine need it; the CPU
 # seconds columns are what the comparison rests on).
 # Usage: benchmarks/run_2d_scaling.sh [build-dir] [max N, 1 rank] [max N, 2 ranks]
@@ -41,3 +43,19 @@ for n in 128 256 512 1024 2048; do
   row today $mpi "$bench" --n "$n"
 done
 /usr/bin/python3 "$root/benchmarks/plot_2d_scaling.py" "$out" "$root/benchmarks/results/scaling_2d.png"
+
+flow_out=$root/benchmarks/results/scaling_2d_flow.csv
+split="--set split_bottom.R_s=40 --set split_bottom.R=60 --set split_bottom.H=12 --set split_bottom.Omega=0.01"
+"$bench" --flow "$root/data/scenes/split_bottom.toml" $split --set grid.n_r=16 --set grid.n_z=8 --header \
+  2>/dev/null | head -1 > "$flow_out"
+for n in 64 128 256; do
+  echo "load: $(cut -d' ' -f1 /proc/loadavg)  split_bottom $n" >&2
+  # shellcheck disable=SC2086
+  "$bench" --flow "$root/data/scenes/split_bottom.toml" $split --set grid.n_r=$n --set grid.n_z=$((n / 2)) \
+    2>/dev/null | tee -a "$flow_out"
+done
+for n in 20 40 80; do  # cells across the whole width; the solver takes the half
+  echo "load: $(cut -d' ' -f1 /proc/loadavg)  channel $n" >&2
+  "$bench" --flow "$root/data/scenes/channel.toml" --set grid.n_y=$((2 * n)) --set grid.n_z=$((2 * n)) \
+    2>/dev/null | tee -a "$flow_out"
+done

@@ -158,7 +158,7 @@ struct FlowNewton {
     return PETSC_SUCCESS;
   }
 
-  void set_up() {
+  void set_up(bool iterative) {
     NLRHEO_PETSC(DMDACreate2d(comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, s.n_x, s.n_z,
                               PETSC_DECIDE, PETSC_DECIDE, s.dof(), 1, nullptr, nullptr, da.out()));
     NLRHEO_PETSC(DMSetUp(da));
@@ -180,9 +180,27 @@ struct FlowNewton {
     NLRHEO_PETSC(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
     KSP ksp;
     NLRHEO_PETSC(SNESGetKSP(snes, &ksp));
-    NLRHEO_PETSC(KSPSetType(ksp, KSPPREONLY));
     PC pc;
     NLRHEO_PETSC(KSPGetPC(ksp, &pc));
+    if (iterative) {
+      // FGMRES on a multiplicative split by field, BoomerAMG on each field's block (the DMDA's
+      // components: v, ln g for NGF). Measured at 256 x 128 (RESULTS.md#coupled-flows): the same 5
+      // Newton steps as LU's at 0.65x its time; 0.45x at 512 x 256. FGMRES: the blocks' V-cycles
+      // make the preconditioner vary between iterations.
+      NLRHEO_PETSC(KSPSetType(ksp, KSPFGMRES));
+      NLRHEO_PETSC(KSPSetTolerances(ksp, 1e-6, 1e-50, PETSC_DEFAULT, 500));
+      NLRHEO_PETSC(PCSetType(pc, PCFIELDSPLIT));
+      NLRHEO_PETSC(PCFieldSplitSetType(pc, PC_COMPOSITE_MULTIPLICATIVE));
+      for (int k = 0; k < s.dof(); ++k) {
+        const std::string key = fmt::format("-fieldsplit_{}_pc_type", k);
+        PetscBool given = PETSC_FALSE;
+        NLRHEO_PETSC(PetscOptionsHasName(nullptr, "flow_", key.c_str(), &given));
+        if (!given) NLRHEO_PETSC(PetscOptionsSetValue(nullptr, ("-flow_" + key.substr(1)).c_str(), "hypre"));
+      }
+      NLRHEO_PETSC(SNESSetFromOptions(snes));
+      return;
+    }
+    NLRHEO_PETSC(KSPSetType(ksp, KSPPREONLY));
     NLRHEO_PETSC(PCSetType(pc, PCLU));
     // MUMPS on any number of ranks (the same factorisation, so 1 and N ranks agree to rounding).
     NLRHEO_PETSC(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS));
@@ -248,6 +266,7 @@ struct LevelOutcome {
   double residual = 0;
   std::vector<double> x;
   FlowSolution::Worst worst;  ///< where the level's largest residual sits
+  const char* linear = "lu";  ///< the Newton steps' linear solve: lu, iterative, iterative->lu
 };
 
 // The row and cell of the largest residual of `x` on `scene`'s grid, and where the gradient law
@@ -276,11 +295,12 @@ FlowSolution::Worst worst_residual(const FlowScene& scene, const std::vector<dou
   return w;
 }
 
-LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_Comm comm,
-                         int max_pseudo_steps) {
+LevelOutcome solve_level_with(const FlowScene& scene, std::vector<double> guess, MPI_Comm comm,
+                              int max_pseudo_steps, bool iterative) {
   FlowNewton m(scene, comm);
-  m.set_up();
+  m.set_up(iterative);
   LevelOutcome out;
+  out.linear = iterative ? "iterative" : "lu";
   petsc::Handle<Vec> x;
   NLRHEO_PETSC(DMCreateGlobalVector(m.da, x.out()));
   m.to_global(guess, x);
@@ -332,6 +352,25 @@ LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_
   return out;
 }
 
+// One grid level with the linear solve solver.linear asks for. The iterative solve is for fine
+// levels, which start from a coarser level's solution: measured, on every level from the built-in
+// guess (without pseudo-time) NGF's Newton converged to another root (a shear zone at the inner
+// cylinder, r_c 0.23 instead of 17.9, at 112 x 32). It has no pseudo-time (its preconditioner is
+// built for the steady Jacobian); when its Newton fails, LU redoes the level from the same guess.
+LevelOutcome solve_level(const FlowScene& scene, std::vector<double> guess, MPI_Comm comm,
+                         int max_pseudo_steps) {
+  const bool iterative =
+      scene.solver.linear == FlowLinear::Auto && scene.rheology.is_ngf() && scene.cells() >= kIterativeCells;
+  if (!iterative) return solve_level_with(scene, std::move(guess), comm, max_pseudo_steps, false);
+  LevelOutcome first = solve_level_with(scene, guess, comm, 0, true);
+  if (first.converged) return first;
+  LevelOutcome out = solve_level_with(scene, std::move(guess), comm, max_pseudo_steps, false);
+  out.newton += first.newton;
+  out.residual_evaluations += first.residual_evaluations;
+  out.linear = "iterative->lu";
+  return out;
+}
+
 constexpr double kCoarseTolerance = 1e-6;  ///< max |R| at which a coarse level stops
 
 double seconds_since(std::chrono::steady_clock::time_point t) {
@@ -376,6 +415,7 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
     sol.residual_evaluations += out.residual_evaluations;
     sol.residual_norm = out.residual;
     sol.levels.push_back({scene.n_x, scene.n_z, out.newton, 0, out.converged, seconds_since(level_start)});
+    sol.levels.back().linear = out.linear;
     if (out.converged) {
       sol.method = "continuation";
       sol.converged = true;
@@ -400,6 +440,7 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
     sol.residual_norm = out.residual;
     sol.levels.push_back(
         {grid.n_x, grid.n_z, out.newton, out.pseudo_time_steps, out.converged, seconds_since(level_start)});
+    sol.levels.back().linear = out.linear;
     sol.worst = out.worst;
     guess = std::move(out.x);
     sol.converged = out.converged;
@@ -432,6 +473,7 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
       sol.residual_norm = out.residual;
       sol.levels.push_back({scene.n_x, scene.n_z, out.newton, out.pseudo_time_steps, out.converged,
                             seconds_since(level_start)});
+      sol.levels.back().linear = out.linear;
       sol.method = "ngf+" + std::string(out.pseudo_time ? "pseudo_time+newton" : "newton");
       sol.converged = out.converged;
       sol.worst = out.worst;

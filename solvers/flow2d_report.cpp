@@ -169,6 +169,7 @@ nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& res
                       {"newton_iterations", l.newton_iterations},
                       {"pseudo_time_steps", l.pseudo_time_steps},
                       {"converged", l.converged},
+                      {"linear", l.linear},
                       {"seconds", l.seconds}});
   j["solver"]["levels"] = levels;  // the grid sequence, coarsest first (the last: NGF's start, if used)
   j["grid"] = {{"cells_x", s.n_x},

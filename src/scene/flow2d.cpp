@@ -131,6 +131,8 @@ void read_solver(ParamReader& p, FlowSolverOptions& o) {
   if (it < 1 || it > 10000) p.fail("solver.max_iterations", "must be in [1, 10000]");
   o.max_iterations = static_cast<int>(it);
   o.verbose = p.get_bool("solver.verbose", false);
+  o.linear =
+      p.get_choice("solver.linear", {"auto", "lu"}, "auto") == "lu" ? FlowLinear::LU : FlowLinear::Auto;
 }
 
 // The cells of an n_x by n_z grid and what is fixed on them (pressure, the bottom's wall

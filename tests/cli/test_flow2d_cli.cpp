@@ -85,6 +85,7 @@ TEST(Flow2DCli, BadKeysAreRefusedNamingTheKey) {
       {ch + " --set channel.theta=95", "channel.theta = 95"},
       {ch + " --set grid.n_y=41", "grid.n_y = 41"},
       {ch + " --set channel.sidewalls=glass", "channel.sidewalls"},
+      {sb + " --set solver.linear=gmres", "solver.linear"},
       {ch + " --set rheology.nu=0", "rheology.nu = 0"},
       {ch + " --set boundary.base.type=dirichlet --set boundary.base.I=-1", "boundary.base.I = -1"},
   };

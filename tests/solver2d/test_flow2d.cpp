@@ -249,6 +249,29 @@ TEST(Flow2D, SplitBottomShearZoneConverges) {
   EXPECT_LT(std::fabs(W[1] - W[2]), std::fabs(W[0] - W[1])) << W[0] << " " << W[1] << " " << W[2];
 }
 
+// The Newton steps' linear solve (solver.linear, docs/numerics.md#coupled-flows): on NGF's levels
+// of kIterativeCells cells and more, FGMRES on a field split with BoomerAMG per field finds the
+// flow LU finds.
+TEST(Flow2D, IterativeLinearSolveFindsTheLuFlow) {
+  const std::string cell = split_bottom(kNgfLaw, 20, 30, 8, 128, 64, "R_i = 2\n");
+  const FlowScene fine = flow_from(cell);
+  ASSERT_GE(fine.cells(), kIterativeCells);
+  const FlowSolution it = solve_converged(fine);
+  const FlowScene fine_lu = flow_from(cell + "[solver]\nlinear = \"lu\"\n");  // outlives its solution
+  const FlowSolution lu = solve_converged(fine_lu);
+  ASSERT_TRUE(lu.converged && it.converged);
+  EXPECT_EQ(it.levels.back().linear, "iterative");
+  EXPECT_EQ(it.levels.front().linear, "lu");  // the coarse levels
+  EXPECT_EQ(lu.levels.back().linear, "lu");
+  const ShearZone a = fit_shear_zone(lu), b = fit_shear_zone(it);
+  ASSERT_TRUE(a.fitted && b.fitted);
+  EXPECT_NEAR(b.r_c, a.r_c, 1e-9 * a.r_c);
+  EXPECT_NEAR(b.W, a.W, 1e-9 * a.W);
+  EXPECT_NEAR(flow2d_balance(it).driven, flow2d_balance(lu).driven,
+              1e-9 * std::fabs(flow2d_balance(lu).driven));
+  EXPECT_LT(std::fabs(flow2d_balance(it).balance_error), kBalanceTolerance);
+}
+
 // The gradient law with NGF's glass-bead parameters mapped near yield: the same cell solves and
 // balances, and its shear zone sits where NGF's does to within the zone's width.
 TEST(Flow2D, SplitBottomGradientLawBesideNgf) {

@@ -72,10 +72,17 @@ struct FlowWall {
   FieldWall field;
 };
 
+/// The Newton step's linear solve (docs/numerics.md#coupled-flows): `auto` takes the iterative
+/// one for NGF on levels of >= kIterativeCells cells (each started from a coarser level's or a
+/// neighbouring value's solution) and LU otherwise; `lu` takes LU everywhere.
+enum class FlowLinear { Auto, LU };
+inline constexpr std::size_t kIterativeCells = 8192;
+
 struct FlowSolverOptions {
   double tolerance = 1e-10;  ///< on max |R| (every row dimensionless, terms of order one)
   int max_iterations = 60;
   bool verbose = false;
+  FlowLinear linear = FlowLinear::Auto;
 };
 
 /// Everything the coupled solver needs, computed once from the scene.

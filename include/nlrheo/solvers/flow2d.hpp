@@ -33,7 +33,8 @@ struct FlowSolution {
   struct Level {
     int n_x, n_z, newton_iterations, pseudo_time_steps;
     bool converged;
-    double seconds;  ///< wall time of the level's solve
+    double seconds;             ///< wall time of the level's solve
+    std::string linear = "lu";  ///< the Newton steps' linear solve: lu, iterative, iterative->lu
   };
   std::vector<Level> levels;  ///< grid sequencing, coarsest first
   std::string message;

@@ -5,6 +5,7 @@
 # solver-free fits of nlrheo_calibration; below the pipeline and the program.
 add_library(nlrheo_estimators
   bulk_creep_fit.cpp
+  bulk_creep_model.cpp
   bulk_law.cpp
   calibration_run.cpp
   ngf_estimates.cpp

@@ -9,91 +9,16 @@
 #include <fmt/format.h>
 
 #include "nlrheo/core/error.hpp"
+#include "nlrheo/estimators/bulk_creep_model.hpp"
 #include "nlrheo/estimators/bulk_law.hpp"
-#include "nlrheo/estimators/profile_model.hpp"
-#include "nlrheo/scene/scene.hpp"
-#include "nlrheo/solvers/solve1d.hpp"
 
 namespace nlrheo {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-// Start value of an edge rate whose window shows no flow: this fraction of the fastest window's
-// rate (or kFloorI when no window flows at all).
-constexpr double kFloorFraction = 1e-3;
-constexpr double kFloorI = 1e-12;
 // Relative residuals with a mean square at or below this fit the data exactly (rms 1e-10).
 constexpr double kExactRelativeChi2 = 1e-20;
-// Smallest sigma of an unweighted (relative) residual: a window with no flow at all.
-constexpr double kTiny = 1e-300;
 // Relative step of the law parameters for the propagation of their covariance.
 constexpr double kLawStep = 1e-5;
-
-/// The bulk model of one profile: the scene on [-z_e, z_e] and a warm-started solver.
-class BulkModel {
- public:
-  BulkModel(const calibration::ProfileData& p, double z_e, const BulkCreepOptions& o,
-            const calibration::RateWindows& w, const BulkLaw& model)
-      : p_(p), z_e_(z_e), w_(w), model_(model) {
-    n_ = forward_model_grid_points(2 * z_e / p.d, o.max_grid_spacing);
-    const double L = z_e / p.d;
-    if (o.measured_pressure && !p.P.empty()) {
-      std::vector<std::size_t> idx;
-      for (std::size_t k = 0; k < p.z.size(); ++k)
-        if (std::fabs(p.z[k]) <= z_e) idx.push_back(k);
-      std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return p.z[a] < p.z[b]; });
-      for (std::size_t k : idx) table_z_.push_back(p.z[k] / p.d), table_P_.push_back(p.P[k]);
-    } else {
-      // The analytic buffer profile of the whole cell, sampled across the bulk.
-      ShearCellParams c;
-      c.H = p.H / p.d, c.Delta = p.Delta / p.d, c.P_b = p.P_b, c.P_w = p.P_w > 0 ? p.P_w : p.P_b;
-      for (int i = 0; i < n_; ++i) {
-        const double z = -L + 2 * L * i / (n_ - 1);
-        table_z_.push_back(z), table_P_.push_back(shear_cell_pressure(c, z));
-      }
-    }
-    if (const std::string broken = check_pressure_table(table_z_, table_P_, L); !broken.empty())
-      throw InputError(fmt::format("'{}': bulk_creep: measured P(z): {}", p.source, broken));
-  }
-
-  /// gamma_dot through the data's windows (data orientation), or empty when the solve fails.
-  std::vector<double> window_rates(const PowerLaw& law, double a, double I_lo, double I_hi,
-                                   std::string& why) {
-    const double L = z_e_ / p_.d;
-    Scene s;
-    auto& cell = s.as<ShearCellParams>();
-    cell.H = 2 * L, cell.Delta = 0, cell.P_b = p_.P_b;
-    cell.pressure_z = table_z_, cell.pressure_P = table_P_;
-    cell.Y_b = p_.tau / (law.mu_c * p_.P_b);
-    s.n = n_;
-    if (std::string broken = model_.set_up(s, law, a, I_lo, I_hi); !broken.empty()) {
-      why = std::move(broken);
-      return {};
-    }
-    if (!solver_) solver_ = std::make_unique<Solver1D>(s);
-    else solver_->set_scene(s);
-    const Solution1D sol = last_s_.empty() ? solver_->solve() : solver_->solve(last_s_);
-    if (sol.status != FlowStatus::Flowing) {
-      why = fmt::format("{}: {}", to_string(sol.status), sol.message);
-      return {};
-    }
-    last_s_ = sol.s;
-    std::vector<double> u(p_.z.size(), 0.0);
-    const double scale = w_.orientation / std::sqrt(p_.rho);
-    for (const auto& bins : w_.bins)
-      for (std::size_t k : bins) u[k] = scale * hermite(sol.field.z, sol.u, sol.gamma_dot, p_.z[k] / p_.d);
-    return w_.slope_of(u);
-  }
-
- private:
-  const calibration::ProfileData& p_;
-  double z_e_;
-  const calibration::RateWindows& w_;
-  const BulkLaw& model_;
-  int n_ = 0;
-  std::vector<double> table_z_, table_P_;
-  std::unique_ptr<Solver1D> solver_;
-  std::vector<double> last_s_;
-};
 
 /// A run enters the combination when its fit converged with a finite statistical error below
 /// nu itself (a flat bulk, e.g. uniform shear, does not determine nu: its error is huge or
@@ -103,12 +28,6 @@ bool determined(const BulkCreepRun& r) {
   return r.converged && e > 0 && std::isfinite(e) && e < r.nu;
 }
 
-/// The law with mu_c' = mu_b - b I_b^alpha (the bulk flows at I_b), or the law itself.
-PowerLaw law_at(const PowerLaw& law, bool above, double I_b, double mu_b) {
-  PowerLaw l = law;
-  if (above) l.mu_c = mu_b - law.b * std::pow(I_b, law.alpha);
-  return l;
-}
 }  // namespace
 
 double scatter_term(double statistical, double birge_ratio) {
@@ -134,63 +53,24 @@ BulkCreepRun fit_bulk_creep(const calibration::ProfileData& p, const PowerLaw& l
   run.above_yield = run.Y_b > 1;
   run.z_edge = 0.5 * p.H - o.margin * p.d;  // margin and window are in grain diameters
   run.nu = run.nu_err = run.nu_err_scaled = run.nu_err_law = kNaN;
-  std::unique_ptr<BulkModel> model;
+  std::unique_ptr<BulkCreepModel> model;
   try {
-    const double spacing = calibration::min_bin_spacing(p.z);
-    const int per_window = std::max(2, static_cast<int>(std::lround(o.window * p.d / spacing)));
-    run.data = calibration::rate_windows(p, -run.z_edge, run.z_edge, per_window);
-    model = std::make_unique<BulkModel>(p, run.z_edge, o, run.data, law_model);
+    model = std::make_unique<BulkCreepModel>(p, o, law_model);
   } catch (const InputError& e) {  // an unusable profile is a result: the run is left out
     run.message = e.what();
     return run;
   }
+  run.data = model->data();
   const auto& w = run.data;
   run.windows = static_cast<int>(w.size());
-  const bool weighted = w.error_kind != "none";
-  // Without errors the residuals are relative (sigma = |rate|): every window counts alike, as in
-  // a fit of ln I, so the slow centre is not drowned by the fast edges.
-  std::vector<double> sigma(w.size(), 1.0);
-  if (!weighted)
-    for (std::size_t i = 0; i < w.size(); ++i) sigma[i] = std::max(std::fabs(w.gamma_dot[i]), kTiny);
-  if (weighted)
-    for (std::size_t i = 0; i < w.size(); ++i) {
-      sigma[i] = w.gamma_dot_err[i];
-      if (!(sigma[i] > 0) || !std::isfinite(sigma[i])) {
-        run.message = fmt::format("window at z = {:.3g}: rate error {}: must be > 0", w.z[i], sigma[i]);
-        return run;
-      }
-    }
+  const bool weighted = model->weighted();
+  const std::vector<double>& sigma = model->sigma();
 
   const Eigen::Index np = run.above_yield ? 4 : 3;
-  const double scale = std::sqrt(p.P_b / p.rho) / p.d;  // I -> gamma_dot in data units at P_b
-  // Start values from the measured rates; one at or below zero (noise) starts from a floor
-  // well below the fastest window's.
-  double fastest = 0;
-  for (std::size_t i = 0; i < w.size(); ++i)
-    fastest = std::max(fastest, w.orientation * w.gamma_dot[i] / scale);
-  const double floor = fastest > 0 ? kFloorFraction * fastest : kFloorI;
-  auto rate_of = [&](std::size_t i) { return std::max(w.orientation * w.gamma_dot[i] / scale, floor); };
-  Eigen::VectorXd x0(np);
-  x0[0] = std::log(o.start_nu);
-  x0[1] = std::log(rate_of(0)), x0[2] = std::log(rate_of(w.size() - 1));
-  if (run.above_yield) {
-    // Start: the smallest measured rate, which sits closest to the bulk's own I_b.
-    double I0 = rate_of(0);
-    for (std::size_t i = 0; i < w.size(); ++i) I0 = std::min(I0, rate_of(i));
-    x0[3] = std::log(I0);
-  }
+  const Eigen::VectorXd x0 = model->start(o.start_nu, run.above_yield);
   std::string last_why;
   auto residual_with = [&](const PowerLaw& base, const Eigen::VectorXd& x, Eigen::VectorXd& r) {
-    const double I_b = np == 4 ? std::exp(x[3]) : 0.0;
-    const PowerLaw l = law_at(base, run.above_yield, I_b, mu_b);
-    const std::vector<double> m =
-        model->window_rates(l, std::exp(x[0]), std::exp(x[1]), std::exp(x[2]), last_why);
-    if (m.empty()) {
-      r.setConstant(kNaN);
-      return;
-    }
-    for (std::size_t i = 0; i < w.size(); ++i)
-      r[static_cast<Eigen::Index>(i)] = (m[i] - w.gamma_dot[i]) / sigma[i];
+    model->residuals(base, x, r, &last_why);
   };
   calibration::LeastSquaresProblem prob;
   prob.n_params = static_cast<std::size_t>(np);

@@ -67,6 +67,7 @@ nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_estimators nlrheo_s
   test_calibration_summary.cpp
   test_calibration_options.cpp
   test_headline_estimate.cpp
+  test_joint_fit.cpp
   test_least_squares.cpp
   test_ngf_estimators.cpp
   test_ngf_fit.cpp

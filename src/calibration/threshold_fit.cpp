@@ -123,6 +123,20 @@ double profile_at(const Data& d, int i, double t, P2 p, double scale) {
 }
 }  // namespace
 
+double bracket_log_likelihood(const StoppingBracket& k, double f, double sigma) {
+  const double inf = std::numeric_limits<double>::infinity();
+  if (!std::isfinite(f)) return -inf;
+  const double lo = std::isnan(k.theta_stopped) ? -inf : (k.theta_stopped - f) / sigma;
+  const double hi = std::isnan(k.theta_flowing) ? inf : (k.theta_flowing - f) / sigma;
+  return log_phi_interval(lo, hi);
+}
+
+double bracket_saturated_log_likelihood(const StoppingBracket& k, double sigma) {
+  if (std::isnan(k.theta_stopped) || std::isnan(k.theta_flowing)) return 0.0;
+  const double half = 0.5 * (k.theta_flowing - k.theta_stopped) / sigma;
+  return log_phi_interval(-half, half);
+}
+
 double threshold_theta_stop(ThresholdModel m, const P2& p, double h) {
   const double t = m == ThresholdModel::Gradient ? p[0] * (1 + p[1] * x_of(h)) : p[0] + p[1] * p[1] * x_of(h);
   return t > 0 ? std::atan(t) / kDeg : kNaN;

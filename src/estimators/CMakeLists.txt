@@ -8,6 +8,8 @@ add_library(nlrheo_estimators
   bulk_creep_model.cpp
   bulk_law.cpp
   calibration_run.cpp
+  joint_fit.cpp
+  joint_fit_json.cpp
   ngf_estimates.cpp
   nonlinear_fit.cpp
   nu_estimates.cpp

@@ -37,6 +37,13 @@ enum class ThresholdModel { Gradient, Ngf };
 /// mu_s, A); NaN where tan would leave (0, 90 deg).
 double threshold_theta_stop(ThresholdModel m, const std::array<double, 2>& p, double h);
 
+/// ln of one bracket's likelihood, Phi((theta_flowing - f)/sigma) - Phi((theta_stopped - f)/sigma),
+/// for a law with stopping angle f = theta_model there (degrees); a missing end is infinite. The
+/// joint calibration's incline term (estimators/joint_fit.hpp).
+double bracket_log_likelihood(const StoppingBracket& b, double theta_model, double sigma_deg);
+/// Its saturated value: f at the bracket's middle; 0 (L = 1) for a one-sided bracket.
+double bracket_saturated_log_likelihood(const StoppingBracket& b, double sigma_deg);
+
 struct ThresholdFitOptions {
   double sigma_deg = 0.5;  ///< the scatter of a layer's stopping angle about the law (degrees)
 };

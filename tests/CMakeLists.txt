@@ -82,6 +82,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   test_absurd_values.cpp
   test_calibrate_cli.cpp
   test_calibrate_defaults.cpp
+  test_calibrate_joint_cli.cpp
   test_cli.cpp
   test_flow2d_cli.cpp
   test_dem_incline_cli.cpp

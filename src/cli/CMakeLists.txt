@@ -1,6 +1,7 @@
 add_executable(nlrheo
   calibrate_command.cpp
   calibrate_incline.cpp
+  calibrate_joint.cpp
   dem_command.cpp
   main.cpp
   pipeline_command.cpp

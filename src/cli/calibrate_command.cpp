@@ -26,6 +26,7 @@
 #include <fmt/ranges.h>
 
 #include "calibrate_incline.hpp"
+#include "calibrate_joint.hpp"
 #include "commands.hpp"
 #include "nlrheo/calibration/calibration_summary.hpp"
 #include "nlrheo/calibration/ngf_fit.hpp"
@@ -59,6 +60,8 @@ struct CalibrateArgs {
   std::string model = "gradient";  ///< --model: gradient (today's outputs), ngf or both
   bool incline = false;            ///< --incline: the inputs are DEM incline runs (stopping angles)
   double threshold_sigma = 0.5;    ///< --threshold-sigma (degrees)
+  bool joint = false;              ///< --joint: one law for uniform shear, bulk creep and incline
+  std::string joint_uniform_shear, joint_incline, joint_start;
 };
 
 /// The [rheology] table of a rheology.toml (as calibrate writes it; nothing else in the file):
@@ -98,6 +101,9 @@ std::string flag_name(CalibrationKey key) {
 
 int run_calibrate_command(const CalibrateArgs& a, bool alpha_given) {
   if (a.incline) return run_calibrate_incline(a.inputs, a.out, a.threshold_sigma, a.quiet);
+  if (a.joint)
+    return run_calibrate_joint({a.inputs, a.joint_uniform_shear, a.joint_incline, a.joint_start, a.model,
+                                a.bulk_margin, a.creep_window, a.analytic_pressure, a.out, a.quiet});
   CalibrationOptions opt;
   if (alpha_given) opt.steps.fixed_alpha = a.alpha;
   opt.steps.linear_window_max = a.linear_window_max;
@@ -354,6 +360,30 @@ Subcommand add_calibrate_command(CLI::App& app) {
   for (const char* name : {"--alpha", "--rheology", "--mu-only", "--model", "--nu-estimator", "--window-scan",
                            "--creep-mu-c-scan", "--nonlinear-fit", "--all-flowing", "--include-degenerate"})
     incline->excludes(sub->get_option(name));
+  auto* joint = sub->add_flag(
+      "--joint", args->joint,
+      "The inputs are a buffered shear cell's runs (bulk creep): fit one law (gradient: mu_c, b, alpha, nu; "
+      "NGF: mu_s, b, A) to them, --joint-uniform-shear's mu(I) points and --joint-incline's brackets "
+      "together, "
+      "and each set from the other two (leave-one-out); writes joint_fit.json and joint_fit.md only "
+      "(docs/joint_fit.md)");
+  joint->excludes(incline);
+  sub->add_option(
+         "--joint-uniform-shear", args->joint_uniform_shear,
+         "--joint: a uniform-shear calibration.json (`calibrate --mu-only --all-flowing`): its mu(I) points")
+      ->needs(joint);
+  sub->add_option("--joint-incline", args->joint_incline,
+                  "--joint: a threshold_fit.json (`calibrate --incline`): its brackets and sigma")
+      ->needs(joint);
+  sub->add_option(
+         "--joint-start", args->joint_start,
+         "--joint: a calibration.json whose law (mu_c, b, alpha, nu; ngf.mu_s, ngf.b, ngf.A) starts every "
+         "fit and holds a parameter the fitted sets do not determine")
+      ->needs(joint);
+  for (const char* name :
+       {"--alpha", "--rheology", "--mu-only", "--nu-estimator", "--window-scan", "--creep-mu-c-scan",
+        "--nonlinear-fit", "--all-flowing", "--include-degenerate", "--threshold-sigma"})
+    joint->excludes(sub->get_option(name));
   sub->add_option("-o,--out", args->out, "Output folder")->capture_default_str();
   sub->add_flag("--no-plot", args->no_plot, "Do not make the PNG plots");
   sub->add_flag("-q,--quiet", args->quiet, "Print nothing on success");

@@ -125,8 +125,11 @@ TEST(JointFit, OneGradientLawRecoversItsParametersAndFitsEverySet) {
   expect_recovered(c.joint, {kMuC, kB, kAlpha, kNu});
   ASSERT_EQ(c.leave_one_out.size(), 3u);
   for (const auto& r : c.leave_one_out) {
-    std::printf("[ joint ] without %-13s: held-out chi2 %.4g, alone %.4g, consistency %.3g on %d; law",
-                joint_set_name(r.held_out), r.misfit.chi2, r.alone.chi2, r.consistency, r.consistency_dof);
+    std::printf(
+        "[ joint ] without %-13s: held-out chi2 %.4g, alone %.4g, consistency %.3g on %d, others %.3g on %d; "
+        "law",
+        joint_set_name(r.held_out), r.misfit.chi2, r.alone.chi2, r.consistency, r.consistency_dof,
+        r.others_consistency, r.others_consistency_dof);
     for (std::size_t j = 0; j < r.without.names.size(); ++j)
       std::printf(" %s %.4g%s", r.without.names[j].c_str(), r.without.value[static_cast<Eigen::Index>(j)],
                   r.without.held[j] ? " (held)" : "");

@@ -105,8 +105,7 @@ void print(const std::string& key, const JointCalibration& c) {
                        f.held[j] ? fmt::format("{:.4g} (held)", f.value[i])
                                  : fmt::format("{:.4g} +- {:.2g}", f.value[i], f.error[i]));
   }
-  std::cout << fmt::format("  {:<8} joint: {}{}\n", key, law,
-                           f.converged ? "" : " (NOT converged: " + f.message + ")");
+  std::cout << fmt::format("  {:<8} joint: {}{}\n", key, law, f.converged ? "" : " (" + f.message + ")");
   for (const auto& s : f.sets)
     if (s.present)
       std::cout << fmt::format("           {:<13} chi2 {:.4g} on {} points{}\n", joint_set_name(s.set),
@@ -116,9 +115,12 @@ void print(const std::string& key, const JointCalibration& c) {
     std::cout << fmt::format(
         "           without {:<13}: its chi2 {:.4g} on {} points (alone {:.4g}); against the others {:.3g} "
         "on {} "
-        "dof, the others among themselves {:.3g} on {}\n",
+        "dof{}\n",
         joint_set_name(r.held_out), r.misfit.chi2, r.misfit.points, r.alone.chi2, r.consistency,
-        r.consistency_dof, r.others_consistency, r.others_consistency_dof);
+        r.consistency_dof,
+        r.others_consistency_dof > 0 ? fmt::format(", the others among themselves {:.3g} on {}",
+                                                   r.others_consistency, r.others_consistency_dof)
+                                     : std::string());
 }
 }  // namespace
 

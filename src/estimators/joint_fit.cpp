@@ -38,7 +38,7 @@ Solved solve(const Problem& pr, const JointOptions& o) {
   lp.n_params = pr.n_params(), lp.n_residuals = pr.n_rows();
   lp.residual = [&](const Vec& p, Vec& r) { pr.residual(p, r); };
   lp.jacobian = [&](const Vec& p, Mat& J) { pr.jacobian(p, J); };
-  calibration::LeastSquaresOptions lso = o.bulk.least_squares;
+  calibration::LeastSquaresOptions lso = o.least_squares;
   lso.covariance = false;
   const auto lm = calibration::solve_least_squares(lp, s.p, lso, /*scale_by_residual=*/false);
   s.p = lm.params, s.r = lm.residuals, s.J = lm.jacobian;

@@ -127,7 +127,7 @@ std::string joint_fit_markdown(const json& jf) {
         std::string(key) == "gradient" ? "Gradient law" : "NGF", fmt::join(names, ", "),
         joint["chi2"].get<double>(), joint["points"].get<int>(), joint["parameters_free"].get<int>(),
         joint["converged"].get<bool>() ? "converged"
-                                       : "NOT converged: " + joint["message"].get<std::string>());
+                                       : "NOT CONVERGED (" + joint["message"].get<std::string>() + ")");
     os << "| fit |";
     for (const auto& n : names) os << " " << n << " |";
     os << "\n| --- |";
@@ -151,8 +151,8 @@ std::string joint_fit_markdown(const json& jf) {
     for (const auto& r : m["leave_one_out"]) {
       std::string law;
       for (const auto& n : names) law += (law.empty() ? "" : ", ") + n + " " + value_text(r["law"][n]);
-      auto pg = [](const json& x) {
-        return x["chi2"].is_number()
+      auto pg = [](const json& x) {  // dof 0: one other set, nothing to compare
+        return x["chi2"].is_number() && x["dof"].get<int>() > 0
                    ? fmt::format("{:.3g} / {}", x["chi2"].get<double>(), x["dof"].get<int>())
                    : std::string("-");
       };

@@ -66,6 +66,14 @@ struct JointOptions {
   std::vector<double> start;
   BulkCreepOptions bulk;               ///< windows, margin, pressure (as the bulk_creep estimator's)
   double undetermined_ln_error = 1.0;  ///< hold a parameter whose error in ln is above this
+  /// The fits' stopping rules: the bulk's (its stall rule for warm-started solves), with more
+  /// iterations, since the law and some 50 nuisances move together (the committed NGF fits take
+  /// 70-110).
+  calibration::LeastSquaresOptions least_squares = [] {
+    calibration::LeastSquaresOptions o = BulkCreepOptions{}.least_squares;
+    o.max_iterations = 400;
+    return o;
+  }();
 };
 
 /// One bulk run of a fit: its misfit and nuisance parameters.

@@ -7,7 +7,6 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 
 #include <fmt/format.h>
@@ -16,85 +15,12 @@
 #include "nlrheo/core/error.hpp"
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/estimators/joint_fit.hpp"
+#include "nlrheo/estimators/joint_inputs.hpp"
 #include "nlrheo/io/output.hpp"
 
 namespace nlrheo::cli {
 namespace {
 using nlohmann::json;
-
-json read_json(const std::string& flag, const std::string& file) {
-  std::ifstream f(file);
-  if (!f) throw InputError(fmt::format("{} {}: cannot be read", flag, file));
-  try {
-    return json::parse(f);
-  } catch (const std::exception& e) {
-    throw InputError(fmt::format("{} {}: not readable JSON ({})", flag, file, e.what()));
-  }
-}
-
-/// The number at a dotted key ("ngf.mu_s"), or its "value" when the key holds {value, error}.
-double value_at(const std::string& flag, const std::string& file, const json& j, const std::string& key) {
-  const json* p = &j;
-  std::string path;
-  for (std::size_t a = 0; a <= key.size();) {
-    const std::size_t b = std::min(key.find('.', a), key.size());
-    const std::string part = key.substr(a, b - a);
-    path += (path.empty() ? "" : ".") + part;
-    if (!p->is_object() || !p->contains(part))
-      throw InputError(fmt::format("{} {}: no key {}", flag, file, path));
-    p = &(*p)[part];
-    a = b + 1;
-  }
-  if (p->is_object() && p->contains("value")) p = &(*p)["value"];
-  if (!p->is_number()) throw InputError(fmt::format("{} {}: {} is not a number", flag, file, key));
-  return p->get<double>();
-}
-
-/// The points the uniform-shear calibration fitted (profiles with in_mu_fit), sigma by its own
-/// effective variance: mu_err and I_err through the slope of its fitted law.
-std::vector<JointMuPoint> read_mu_points(const std::string& file) {
-  const std::string flag = "--joint-uniform-shear";
-  const json j = read_json(flag, file);
-  const double b = value_at(flag, file, j, "b"), alpha = value_at(flag, file, j, "alpha");
-  if (!j.contains("profiles") || !j["profiles"].is_array())
-    throw InputError(fmt::format("{} {}: no profiles array (not a calibration.json)", flag, file));
-  std::vector<JointMuPoint> out;
-  for (const auto& p : j["profiles"]) {
-    if (!p.value("in_mu_fit", false)) continue;
-    auto num = [&](const char* k) {
-      if (!p.contains(k) || !p[k].is_number())
-        throw InputError(
-            fmt::format("{} {}: profile {} has no number {}", flag, file, p.value("source", "?"), k));
-      return p[k].get<double>();
-    };
-    const double I = num("I"),
-                 sigma = std::hypot(num("mu_err"), alpha * b * std::pow(I, alpha - 1) * num("I_err"));
-    out.push_back({I, num("mu"), sigma, p.value("source", "")});
-  }
-  if (out.empty())
-    throw InputError(fmt::format("{} {}: no profile entered its mu(I) fit (in_mu_fit)", flag, file));
-  return out;
-}
-
-std::vector<calibration::StoppingBracket> read_brackets(const std::string& file, double& sigma) {
-  const std::string flag = "--joint-incline";
-  const json j = read_json(flag, file);
-  if (!j.contains("brackets") || !j["brackets"].is_array() || !j.contains("sigma_deg") ||
-      !j["sigma_deg"].is_number())
-    throw InputError(fmt::format("{} {}: needs brackets and sigma_deg (a threshold_fit.json)", flag, file));
-  sigma = j["sigma_deg"].get<double>();
-  std::vector<calibration::StoppingBracket> out;
-  for (const auto& b : j["brackets"]) {
-    calibration::StoppingBracket k;
-    auto num = [&](const char* key) {
-      return b.contains(key) && b[key].is_number() ? b[key].get<double>() : std::nan("");
-    };
-    k.h = num("h"), k.theta_stopped = num("theta_stopped"), k.theta_flowing = num("theta_flowing");
-    k.label = b.value("label", "");
-    out.push_back(k);
-  }
-  return out;
-}
 
 void print(const std::string& key, const JointCalibration& c) {
   const auto& f = c.joint;
@@ -130,14 +56,15 @@ int run_calibrate_joint(const JointArgs& a) {
   if (a.start.empty())
     throw InputError("--joint needs --joint-start CALIBRATION_JSON (the start and held values)");
   JointData data;
-  if (!a.uniform_shear.empty()) data.mu_points = read_mu_points(a.uniform_shear);
-  if (!a.incline.empty()) data.brackets = read_brackets(a.incline, data.sigma_deg);
+  if (!a.uniform_shear.empty())
+    data.mu_points = read_joint_mu_points("--joint-uniform-shear", a.uniform_shear);
+  if (!a.incline.empty()) data.brackets = read_joint_brackets("--joint-incline", a.incline, data.sigma_deg);
   if (!a.inputs.empty()) {
     std::vector<std::filesystem::path> inputs(a.inputs.begin(), a.inputs.end());
     std::vector<std::string> skipped;
     data.creep_profiles = calibration::read_profile_inputs(inputs, &skipped);
   }
-  const json start = read_json("--joint-start", a.start);
+  const json start = read_joint_json("--joint-start", a.start);
   JointOptions base;
   base.bulk.margin = a.bulk_margin, base.bulk.window = a.creep_window,
   base.bulk.measured_pressure = !a.analytic_pressure;
@@ -165,14 +92,7 @@ int run_calibrate_joint(const JointArgs& a) {
     if (a.model != "both" && a.model != key) continue;
     JointOptions o = base;
     const JointModel m = key == "gradient" ? JointModel::Gradient : JointModel::Ngf;
-    o.start = m == JointModel::Gradient
-                  ? std::vector<double>{value_at("--joint-start", a.start, start, "mu_c"),
-                                        value_at("--joint-start", a.start, start, "b"),
-                                        value_at("--joint-start", a.start, start, "alpha"),
-                                        value_at("--joint-start", a.start, start, "nu")}
-                  : std::vector<double>{value_at("--joint-start", a.start, start, "ngf.mu_s"),
-                                        value_at("--joint-start", a.start, start, "ngf.b"),
-                                        value_at("--joint-start", a.start, start, "ngf.A")};
+    o.start = joint_start("--joint-start", a.start, start, m);
     results.emplace_back(key, calibrate_joint(data, m, o));
     json section = joint_calibration_json(results.back().second);
     section["start"] = o.start;

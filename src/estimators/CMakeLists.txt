@@ -10,6 +10,7 @@ add_library(nlrheo_estimators
   calibration_run.cpp
   joint_fit.cpp
   joint_fit_json.cpp
+  joint_inputs.cpp
   ngf_estimates.cpp
   nonlinear_fit.cpp
   nu_estimates.cpp

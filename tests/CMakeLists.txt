@@ -101,6 +101,7 @@ set_tests_properties(cli.petsc_split PROPERTIES LABELS cli TIMEOUT 120)
 nlrheo_silence_gcc12_restrict(cli/test_calibrate_cli.cpp)  # "u" + std::to_string(k), " " + f.string()
 nlrheo_test_suite(pipeline LINK nlrheo_pipeline
   SOURCES
+  test_joint_pipeline.cpp
   test_ngf_comparison.cpp
   test_pipeline.cpp
 )

@@ -2,6 +2,7 @@
 # The one library that sees all others: it only orchestrates them.
 add_library(nlrheo_pipeline
   campaign_file.cpp
+  joint_calibration.cpp
   model_comparison.cpp
   pipeline.cpp
   predict.cpp

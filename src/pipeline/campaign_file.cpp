@@ -155,6 +155,24 @@ void read_incline_keys(const Reader& rd, const toml::table& t, const std::string
   }
 }
 
+// The joint calibration's other sets (docs/joint_fit.md): files the group's own bulk creep is
+// fitted with. A calibrated group with relaxation lengths only (not mu_only, not an incline).
+void read_joint_keys(const Reader& rd, const toml::table& t, const std::string& p, CampaignGroup& g) {
+  for (const auto& [key, field] : {std::pair{"joint_uniform_shear", &g.joint_uniform_shear},
+                                   std::pair{"joint_incline", &g.joint_incline}}) {
+    const toml::node* n = t.get(key);
+    if (!n) continue;
+    if (!g.calibrate || g.mu_only)
+      rd.fail(n, p + key, "applies to calibrated groups with bulk creep only (calibrate = true)");
+    const std::string v = rd.string(t, p, key, true);
+    std::filesystem::path f(v);
+    if (f.is_relative()) f = rd.base() / f;
+    if (!std::filesystem::is_regular_file(f))
+      rd.fail(n, p + key, fmt::format("'{}': no such file", f.string()));
+    *field = f.lexically_normal();
+  }
+}
+
 // The calibration's rules on this group's keys: CalibrationOptions::broken_rules, the same rules
 // and words as `nlrheo calibrate`'s flags. The law of rheology_from is not known yet; the rules
 // ask only whether there is one, so a placeholder stands for it.
@@ -251,7 +269,7 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
     rd.only(t, p,
             {"name", "scene", "calibrate", "rheology_from", "alpha", "nonlinear_fit", "wall_exclusion",
              "window_scan", "creep_mu_c_scan", "model", "paper", "note", "set", "runs", "predict_from",
-             "threshold_sigma"});
+             "threshold_sigma", "joint_uniform_shear", "joint_incline"});
     g.scene = rd.string(t, p, "scene", true);
     load_scene(rd, t.get("scene"), p + "scene", g);
     read_incline_keys(rd, t, p, g);
@@ -319,6 +337,7 @@ Campaign read_campaign_text(const std::string& text, const std::string& source_n
       g.paper = v;
     }
     g.note = rd.string(t, p, "note", false);
+    read_joint_keys(rd, t, p, g);
     const auto group_set = rd.overrides(t, p);
     const toml::node* runs = t.get("runs");
     if (!runs || !runs->is_array() || runs->as_array()->empty())

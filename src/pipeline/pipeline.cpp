@@ -27,6 +27,7 @@
 #include "nlrheo/estimators/ngf_estimates.hpp"
 #include "nlrheo/io/output.hpp"
 #include "nlrheo/io/plot.hpp"
+#include "nlrheo/pipeline/joint_calibration.hpp"
 #include "nlrheo/pipeline/predict_incline.hpp"
 #include "nlrheo/pipeline/report.hpp"
 
@@ -471,6 +472,15 @@ PipelineResult run_pipeline(const PipelineOptions& opt) {
         gr.calibrated = true;
         if (!g.mu_only)  // a law without nu predicts no profile
           gr.predictions = predict_group(g, gc.profiles, gr.summary, opt.out, opt.plot, report.warnings);
+        if (!g.joint_uniform_shear.empty() || !g.joint_incline.empty()) {
+          say(fmt::format("pipeline: joint calibration of {} (docs/joint_fit.md)", g.name));
+          try {
+            gr.joint = joint_calibrate_group(g, gc.profiles, gc.json, opt.out / g.name / "calibration");
+          } catch (const Error& e) {  // the group's own calibration stands; the report says why not
+            report.warnings.push_back(
+                fmt::format("{}: joint calibration not possible: {}", g.name, e.what()));
+          }
+        }
         calibrated.emplace(g.name, std::move(gc));
       } catch (const Error& e) {
         // Too few usable points (InputError) or no estimate of nu (NumericalError) is a result

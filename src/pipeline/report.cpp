@@ -18,6 +18,7 @@
 
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/io/output.hpp"
+#include "nlrheo/pipeline/joint_calibration.hpp"
 #include "nlrheo/pipeline/model_comparison.hpp"
 #include "nlrheo/pipeline/predict_incline.hpp"
 #include "nlrheo/pipeline/report.hpp"
@@ -408,6 +409,8 @@ json group_json(const GroupReport& g) {
   gj["calibration"] = v;
   gj["calibration_file"] = (fs::path(g.group->name) / "calibration" / "calibration.json").string();
   gj["predictions"] = g.predictions;
+  if (!g.joint.is_null())
+    gj["joint_fit_file"] = (fs::path(g.group->name) / "calibration" / "joint_fit.json").string();
   return gj;
 }
 
@@ -423,7 +426,8 @@ json write_report(const ReportInput& in) {
       "stresses in P_w, time in d sqrt(rho/P_w).\n\n",
       c.source_name, kVersion, kGitRevision, utc_now(), std::thread::hardware_concurrency());
   result_section(md, in);
-  model_comparison_section(md, in);  // only for groups with model = "both"
+  model_comparison_section(md, in);   // only for groups with model = "both"
+  joint_calibration_section(md, in);  // only for groups with joint_* keys
   figures_section(md, in, in.plots);
   problems_section(md, in);
   md << "## Per-run detail\n\n";

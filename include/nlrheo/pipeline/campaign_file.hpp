@@ -28,6 +28,11 @@
 ///                                       diagnostic table in calibration.json and the report
 ///   creep_mu_c_scan = [0.25, 0.267]     optional: bulk_creep again at these mu_c (b, alpha kept),
 ///                                       as `nlrheo calibrate --creep-mu-c-scan` (diagnostic)
+///   joint_uniform_shear = "..."          optional (calibrated groups): a uniform-shear calibration.json;
+///   joint_incline = "..."                and/or a threshold_fit.json: after the group's calibration, one
+///                                       law fitted to those sets and this group's bulk creep together
+///                                       (joint_fit.json, the report's "Joint calibration";
+///                                       docs/joint_fit.md)
 ///   paper     = { mu_c, b, alpha, nu, nu_error }   optional reference values for the report
 ///   note      = "..."                   optional: printed under the group's results in the report
 ///                                       (why it differs from the paper, what to read next)
@@ -80,6 +85,9 @@ struct CampaignGroup {
   /// Incline groups: the scatter sigma (degrees) of the stopping-angle fit's likelihood
   /// (calibration/threshold_fit.hpp; docs/nu_estimators.md#stopping-angle).
   double threshold_sigma = 0.5;
+  /// Calibrated groups: the joint calibration's other sets (estimators/joint_fit.hpp), empty
+  /// when not given (relative to the campaign file).
+  std::filesystem::path joint_uniform_shear, joint_incline;
 };
 
 struct Campaign {

@@ -21,6 +21,7 @@ struct GroupReport {
   calibration::CalibrationSummary summary;  ///< its headline, typed
   nlohmann::json predictions;               ///< predict_group's rows
   nlohmann::json study;                     ///< study rows (calibrate = false)
+  nlohmann::json joint;                     ///< joint_fit.json (pipeline/joint_calibration.hpp), or null
 };
 
 struct ReportInput {

@@ -68,7 +68,7 @@ struct JointOptions {
   double undetermined_ln_error = 1.0;  ///< hold a parameter whose error in ln is above this
   /// The fits' stopping rules: the bulk's (its stall rule for warm-started solves), with more
   /// iterations, since the law and some 50 nuisances move together (the committed NGF fits take
-  /// 70-110).
+  /// 70-170).
   calibration::LeastSquaresOptions least_squares = [] {
     calibration::LeastSquaresOptions o = BulkCreepOptions{}.least_squares;
     o.max_iterations = 400;

@@ -129,6 +129,9 @@ void validate(const JointData& d, JointModel m, const JointOptions& o, Use use) 
     if (!(o.start[j] > 0) || !std::isfinite(o.start[j]))
       throw InputError(
           fmt::format("joint fit: start {} = {}: must be a finite number > 0", names[j], o.start[j]));
+  if (!o.fixed.empty() && o.fixed.size() != names.size())
+    throw InputError(fmt::format("joint fit: fixed has {} flags: the model has {} parameters", o.fixed.size(),
+                                 names.size()));
   if (!(o.undetermined_ln_error > 0))
     throw InputError(
         fmt::format("joint fit: undetermined_ln_error = {}: must be > 0", o.undetermined_ln_error));
@@ -172,6 +175,8 @@ JointFit fit_in(Context& c, Use use_in) {
   for (int j = 0; j < np; ++j)
     if (!free[static_cast<std::size_t>(j)])
       f.why_held[static_cast<std::size_t>(j)] = "no fitted set depends on it";
+  for (std::size_t j = 0; j < c.options.fixed.size(); ++j)
+    if (c.options.fixed[j]) free[j] = false, f.why_held[j] = "held by the caller";
   // Stage 1: the bulk's nuisances alone at the start law (each run's edge and bulk rates), so
   // that the law's fit starts where every run is already fitted.
   if (use[1]) {

@@ -151,6 +151,29 @@ TEST(JointFit, OneGradientLawRecoversItsParametersAndFitsEverySet) {
   EXPECT_EQ(incline_alone.value[1], options(false).start[1]);
 }
 
+TEST(JointFit, ErrorsAreWhereTheProfileLikelihoodRisesByOne) {
+  // Each law parameter held at value + error, the rest (law and nuisances) refitted: chi2 rises
+  // by about 1 when the errors carry the nuisances' correlations (the Schur complement of the
+  // information) and the brackets' exact curvature.
+  const JointData d = data_set(false);
+  const JointFit best = fit_joint(d, JointModel::Gradient, options(false));
+  ASSERT_TRUE(best.converged) << best.message;
+  for (std::size_t j = 0; j < best.names.size(); ++j) {
+    JointOptions o = options(false);
+    o.start.assign(best.value.data(), best.value.data() + best.value.size());
+    o.start[j] += best.error[static_cast<Eigen::Index>(j)];
+    o.fixed.assign(best.names.size(), false);
+    o.fixed[j] = true;
+    const JointFit shifted = fit_joint(d, JointModel::Gradient, o);
+    ASSERT_TRUE(shifted.converged) << shifted.message;
+    EXPECT_TRUE(shifted.held[j]);
+    const double rise = shifted.chi2 - best.chi2;
+    std::printf("[ joint ] %-5s held at value + error: chi2 rises by %.3f\n", best.names[j].c_str(), rise);
+    EXPECT_GT(rise, 0.7) << best.names[j];
+    EXPECT_LT(rise, 1.4) << best.names[j];
+  }
+}
+
 TEST(JointFit, OneNgfLawRecoversItsParameters) {
   const JointFit f = fit_joint(data_set(true), JointModel::Ngf, options(true));
   expect_recovered(f, {kMuS, kBs, kA});

@@ -66,6 +66,9 @@ struct JointOptions {
   std::vector<double> start;
   BulkCreepOptions bulk;               ///< windows, margin, pressure (as the bulk_creep estimator's)
   double undetermined_ln_error = 1.0;  ///< hold a parameter whose error in ln is above this
+  /// Parameters held at their start in every fit (empty: none), e.g. alpha = 1, or one
+  /// parameter of a profile likelihood.
+  std::vector<bool> fixed;
   /// The fits' stopping rules: the bulk's (its stall rule for warm-started solves), with more
   /// iterations, since the law and some 50 nuisances move together (the committed NGF fits take
   /// 70-170).

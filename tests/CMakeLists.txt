@@ -69,6 +69,7 @@ nlrheo_test_suite(calibration LINK nlrheo_calibration nlrheo_estimators nlrheo_s
   test_calibration_summary.cpp
   test_calibration_options.cpp
   test_headline_estimate.cpp
+  test_joint_fit.cpp
   test_least_squares.cpp
   test_mu_c_table.cpp
   test_ngf_estimators.cpp
@@ -84,6 +85,7 @@ nlrheo_test_suite(cli LINK nlrheo_core
   test_absurd_values.cpp
   test_calibrate_cli.cpp
   test_calibrate_defaults.cpp
+  test_calibrate_joint_cli.cpp
   test_cli.cpp
   test_flow2d_cli.cpp
   test_dem_incline_cli.cpp
@@ -103,6 +105,7 @@ set_tests_properties(cli.petsc_split PROPERTIES LABELS cli TIMEOUT 120)
 nlrheo_silence_gcc12_restrict(cli/test_calibrate_cli.cpp)  # "u" + std::to_string(k), " " + f.string()
 nlrheo_test_suite(pipeline LINK nlrheo_pipeline
   SOURCES
+  test_joint_pipeline.cpp
   test_ngf_comparison.cpp
   test_pipeline.cpp
 )

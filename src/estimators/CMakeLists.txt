@@ -5,8 +5,12 @@
 # solver-free fits of nlrheo_calibration; below the pipeline and the program.
 add_library(nlrheo_estimators
   bulk_creep_fit.cpp
+  bulk_creep_model.cpp
   bulk_law.cpp
   calibration_run.cpp
+  joint_fit.cpp
+  joint_fit_json.cpp
+  joint_inputs.cpp
   ngf_estimates.cpp
   nonlinear_fit.cpp
   nu_estimates.cpp

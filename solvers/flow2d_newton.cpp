@@ -269,32 +269,6 @@ struct LevelOutcome {
   const char* linear = "lu";  ///< the Newton steps' linear solve: lu, iterative, iterative->lu
 };
 
-// The row and cell of the largest residual of `x` on `scene`'s grid, and where the gradient law
-// asks for a negative stress ratio.
-FlowSolution::Worst worst_residual(const FlowScene& scene, const std::vector<double>& x) {
-  const int dof = scene.dof();
-  const char* const rows[3] = {"momentum", scene.rheology.is_ngf() ? "fluidity" : "kinematic", "non-local"};
-  auto get = [&](int ii, int jj, int k) { return x[scene.index(ii, jj) * dof + k]; };
-  FlowSolution::Worst w;
-  double most_negative = 0;
-  for (int j = 0; j < scene.n_z; ++j)
-    for (int i = 0; i < scene.n_x; ++i) {
-      const Stencil<double> u = flow2d::load_stencil<double>(scene, get, i, j);
-      double R[3];
-      flow2d::CellState<double> st;
-      flow2d::cell_residual(scene, i, j, u, R, &st);
-      for (int k = 0; k < dof; ++k)
-        if (std::fabs(R[k]) > w.value)
-          w.row = rows[k], w.x = scene.x[i], w.z = scene.z[j], w.value = std::fabs(R[k]);
-      if (st.law_ratio < 0) {
-        ++w.negative_law_cells;
-        if (st.law_ratio < most_negative)
-          most_negative = st.law_ratio, w.negative_x = scene.x[i], w.negative_z = scene.z[j];
-      }
-    }
-  return w;
-}
-
 LevelOutcome solve_level_with(const FlowScene& scene, std::vector<double> guess, MPI_Comm comm,
                               int max_pseudo_steps, bool iterative) {
   FlowNewton m(scene, comm);
@@ -348,7 +322,7 @@ LevelOutcome solve_level_with(const FlowScene& scene, std::vector<double> guess,
   out.residual_evaluations = m.residual_evaluations;
   out.x.resize(guess.size());
   m.gather(x, out.x);
-  if (!ok) out.worst = worst_residual(scene, out.x);
+  if (!ok) out.worst = flow2d_worst_residual(scene, out.x);
   return out;
 }
 

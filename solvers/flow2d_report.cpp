@@ -205,4 +205,30 @@ nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& res
   return j;
 }
 
+// The row and cell of the largest residual of `x` on `scene`'s grid, and where the gradient law
+// asks for a negative stress ratio.
+FlowSolution::Worst flow2d_worst_residual(const FlowScene& scene, const std::vector<double>& x) {
+  const int dof = scene.dof();
+  const char* const rows[3] = {"momentum", scene.rheology.is_ngf() ? "fluidity" : "kinematic", "non-local"};
+  auto get = [&](int ii, int jj, int k) { return x[scene.index(ii, jj) * dof + k]; };
+  FlowSolution::Worst w;
+  double most_negative = 0;
+  for (int j = 0; j < scene.n_z; ++j)
+    for (int i = 0; i < scene.n_x; ++i) {
+      const flow2d::Stencil<double> u = flow2d::load_stencil<double>(scene, get, i, j);
+      double R[3];
+      flow2d::CellState<double> st;
+      flow2d::cell_residual(scene, i, j, u, R, &st);
+      for (int k = 0; k < dof; ++k)
+        if (std::fabs(R[k]) > w.value)
+          w.row = rows[k], w.x = scene.x[i], w.z = scene.z[j], w.value = std::fabs(R[k]);
+      if (st.law_ratio < 0) {
+        ++w.negative_law_cells;
+        if (st.law_ratio < most_negative)
+          most_negative = st.law_ratio, w.negative_x = scene.x[i], w.negative_z = scene.z[j];
+      }
+    }
+  return w;
+}
+
 }  // namespace nlrheo

@@ -71,6 +71,9 @@ std::vector<double> flow2d_prolong(const FlowScene& coarse, const std::vector<do
 
 /// The discrete residual of `unknowns` (every row; tests and diagnostics).
 std::vector<double> flow2d_residual(const FlowScene& scene, const std::vector<double>& unknowns);
+/// The row and cell of the largest residual of `unknowns`, and where the gradient law asks for a
+/// negative stress ratio (a failed solve's diagnostics).
+FlowSolution::Worst flow2d_worst_residual(const FlowScene& scene, const std::vector<double>& unknowns);
 /// Its exact Jacobian as a dense row-major matrix (small grids only: tests of the Jacobian).
 std::vector<double> flow2d_jacobian(const FlowScene& scene, const std::vector<double>& unknowns);
 

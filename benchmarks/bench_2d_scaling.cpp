@@ -201,9 +201,10 @@ int main(int argc, char** argv) {
                   sol.newton.residual_norm, nlrheo::to_string(sol.status), cpu, 1e6 * cpu / unknowns,
                   poisson.cpu_seconds, poisson.iterations, cpu / poisson.cpu_seconds);
       if (warm_cpu > 0)
-        std::printf(",%d,%.4f,%.2f\n", warm_sol.newton.iterations, 1e6 * warm_cpu / unknowns,
+        std::printf(",%d,%.4f,%.2f", warm_sol.newton.iterations, 1e6 * warm_cpu / unknowns,
                     warm_cpu / poisson.cpu_seconds);
-      else std::printf(",,,\n");
+      else std::printf(",,,");
+      std::printf(",%.4f\n", poisson.seconds);
     }
     return sol.status == nlrheo::Status2D::Failed ? 3 : 0;
   } catch (const std::exception& e) {

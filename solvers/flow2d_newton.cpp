@@ -189,6 +189,8 @@ struct FlowNewton {
       // make the preconditioner vary between iterations.
       NLRHEO_PETSC(KSPSetType(ksp, KSPFGMRES));
       NLRHEO_PETSC(KSPSetTolerances(ksp, 1e-6, 1e-50, PETSC_DEFAULT, 500));
+      // Eisenstat-Walker forcing terms: -27 % CPU at 512 x 256 (docs/numerics.md#coupled-flows).
+      NLRHEO_PETSC(SNESKSPSetUseEW(snes, PETSC_TRUE));
       NLRHEO_PETSC(PCSetType(pc, PCFIELDSPLIT));
       NLRHEO_PETSC(PCFieldSplitSetType(pc, PC_COMPOSITE_MULTIPLICATIVE));
       for (int k = 0; k < s.dof(); ++k) {

@@ -271,6 +271,8 @@ struct LevelOutcome {
   const char* linear = "lu";  ///< the Newton steps' linear solve: lu, iterative, iterative->lu
 };
 
+constexpr int kStallSteps = 50;  ///< pseudo-time steps without a 1 % fall that end a march
+
 LevelOutcome solve_level_with(const FlowScene& scene, std::vector<double> guess, MPI_Comm comm,
                               int max_pseudo_steps, bool iterative) {
   FlowNewton m(scene, comm);
@@ -301,7 +303,12 @@ LevelOutcome solve_level_with(const FlowScene& scene, std::vector<double> guess,
       return static_cast<double>(r);
     };
     double shift = 1.0, r_old = steady_norm();
-    for (int step = 0; step < max_pseudo_steps && r_old > 1e-4; ++step) {
+    // A march whose residual has not fallen 1 % in 50 steps has stalled: measured, stalls of up to
+    // 24 steps were followed by progress, none longer (docs/numerics.md#coupled-flows), and a
+    // hopeless fine level otherwise spends its whole budget of LU steps.
+    double r_best = r_old;
+    int best_step = 0;
+    for (int step = 0; step < max_pseudo_steps && r_old > 1e-4 && step - best_step < kStallSteps; ++step) {
       NLRHEO_PETSC(VecCopy(x, m.old));
       m.shift = shift;
       m.run(x, 1, 0.0, out.newton);
@@ -315,6 +322,7 @@ LevelOutcome solve_level_with(const FlowScene& scene, std::vector<double> guess,
       ++out.pseudo_time_steps;
       shift *= std::clamp(r / r_old, 0.1, 10.0);
       r_old = r;
+      if (r < 0.99 * r_best) r_best = r, best_step = step;
     }
     m.shift = 0;
     ok = m.run(x, scene.solver.max_iterations, tol, out.newton);

@@ -34,6 +34,7 @@ target_link_libraries(nlrheo_solvers
 # install prefix or in this build tree. Its copy of the PETSc-free libraries is hidden
 # (--exclude-libs), so the only symbol it exports is nlrheo_petsc_module_table.
 add_library(nlrheo_petsc MODULE
+  flow2d_level.cpp
   flow2d_newton.cpp
   newton1d_snes.cpp
   newton2d.cpp

@@ -57,7 +57,7 @@ class Newton1DSnes {
   virtual NewtonResult solve(std::span<double> s) = 0;
 };
 
-inline constexpr int kAbiVersion = 2;
+inline constexpr int kAbiVersion = 3;
 
 struct Table {
   int abi_version;   ///< kAbiVersion of the module's build

@@ -106,9 +106,10 @@ Solved2D solve2d_into(ParamReader& reader, const fs::path& out, bool plot,
 }
 
 SolvedFlow solve_flow2d_into(ParamReader& reader, const fs::path& out, bool plot,
-                             std::vector<std::string>& warnings) {
+                             std::vector<std::string>& warnings, bool progress) {
   SolvedFlow r(read_flow2d(reader));
   reader.finish();
+  r.scene.solver.progress = progress;
   r.solution = solve_flow2d(r.scene);
   write_flow2d(out, r.solution, flow2d_summary(r.solution, reader.resolved()), plot, warnings);
   return r;

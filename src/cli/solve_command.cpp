@@ -12,6 +12,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include "commands.hpp"
 #include "nlrheo/app/outputs.hpp"
@@ -59,7 +60,8 @@ int run_solve2d(ParamReader& reader, const SolveArgs& a) {
 // `geometry = "split_bottom" | "channel"`: momentum balance with the non-local law (flow2d.hpp).
 int run_solve_flow(ParamReader& reader, const SolveArgs& a) {
   std::vector<std::string> warnings;
-  const app::SolvedFlow solved = app::solve_flow2d_into(reader, a.out, !a.no_plot, warnings);
+  const app::SolvedFlow solved =
+      app::solve_flow2d_into(reader, a.out, !a.no_plot, warnings, !a.quiet && ::isatty(STDERR_FILENO) == 1);
   const FlowScene& scene = solved.scene;
   const FlowSolution& sol = solved.solution;
   if (!output_rank()) return kExitOk;

@@ -56,7 +56,7 @@ struct SolvedFlow {
   SolvedFlow& operator=(SolvedFlow&&) = delete;
 };
 SolvedFlow solve_flow2d_into(ParamReader& reader, const std::filesystem::path& out, bool plot,
-                             std::vector<std::string>& warnings);
+                             std::vector<std::string>& warnings, bool progress = false);
 /// The files of solve_flow2d_into for a solution already made (the Python module writes its own
 /// result with it): the same files, the same failure handling (SolverError when not converged).
 void write_flow2d(const std::filesystem::path& out, const FlowSolution& sol, const nlohmann::json& summary,

@@ -83,6 +83,9 @@ struct FlowSolverOptions {
   int max_iterations = 60;
   bool verbose = false;
   FlowLinear linear = FlowLinear::Auto;
+  /// One line per finished grid level through trace() (not a scene key: `nlrheo solve` sets it
+  /// when stderr is a terminal, since a fine or failing solve can take minutes).
+  bool progress = false;
 };
 
 /// Everything the coupled solver needs, computed once from the scene.

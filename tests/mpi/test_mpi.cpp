@@ -7,6 +7,8 @@
 
 #include <cstdio>
 
+#include <fmt/format.h>
+
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/flow2d.hpp"
 #include "nlrheo/solvers/flow2d.hpp"
@@ -71,28 +73,45 @@ TEST(Mpi, GeometricMultigridAndVelocity) {
                          "[grid]\nn_x=40\nn_z=61\n"));
 }
 
-// The coupled split-bottom flow (NGF) on the ranks gives the one-rank field: MUMPS factorises the
-// same matrices, so the two agree to the solver's tolerance.
-TEST(Mpi, CoupledSplitBottomIndependentOfRankCount) {
+// The coupled split-bottom flow (NGF) on the ranks against the one-rank field, as
+// max |d omega| / Omega.
+double coupled_rank_difference(int n_r, int n_z, const char* finest_linear) {
   ParamReader p = ParamReader::from_string(
-      "[scene]\ngeometry = \"split_bottom\"\n[rheology]\nmodel = \"ngf\"\nA = 0.48\nmu_s = 0.3819\nb = "
-      "0.9377\n"
-      "[split_bottom]\nR_s = 20\nR = 30\nH = 8\nOmega = 0.01\n[grid]\nn_r = 60\nn_z = 16\n",
+      fmt::format("[scene]\ngeometry = \"split_bottom\"\n[rheology]\nmodel = \"ngf\"\nA = 0.48\nmu_s = "
+                  "0.3819\nb = 0.9377\n[split_bottom]\nR_s = 20\nR = 30\nH = 8\nOmega = 0.01\n[grid]\nn_r = "
+                  "{}\nn_z = {}\n",
+                  n_r, n_z),
       "<mpi test>");
   const FlowScene scene = read_flow2d(p);
   p.finish();
   const FlowSolution distributed = solve_flow2d(scene, true), alone = solve_flow2d(scene, false);
-  ASSERT_TRUE(distributed.converged) << distributed.message;
-  ASSERT_TRUE(alone.converged) << alone.message;
+  EXPECT_TRUE(distributed.converged) << distributed.message;
+  EXPECT_TRUE(alone.converged) << alone.message;
   EXPECT_EQ(distributed.ranks, world_size());
+  EXPECT_EQ(distributed.levels.back().linear, finest_linear);
+  EXPECT_EQ(alone.levels.back().linear, finest_linear);
   double e = 0;
   for (std::size_t k = 0; k < alone.v.size(); ++k)
     e = std::max(e, std::fabs(alone.v[k] - distributed.v[k]) / scene.Omega);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   if (rank == 0)
-    std::printf("[ measured ] coupled flow, %d ranks vs 1: max |d omega|/Omega = %.2e\n", world_size(), e);
-  EXPECT_LT(e, 1e-10);
+    std::printf("[ measured ] coupled flow %d x %d, %d ranks vs 1: max |d omega|/Omega = %.2e\n", n_r, n_z,
+                world_size(), e);
+  return e;
+}
+
+// LU on every level (960 cells): MUMPS factorises the same matrices, so the two agree to the
+// solver's tolerance.
+TEST(Mpi, CoupledSplitBottomIndependentOfRankCount) {
+  EXPECT_LT(coupled_rank_difference(60, 16, "lu"), 1e-10);
+}
+
+// The finest level (8192 cells) solved iteratively with inexact Newton steps
+// (docs/numerics.md#coupled-flows): the Krylov histories differ between the rank counts, the
+// answers only by the solver's tolerance.
+TEST(Mpi, CoupledIterativeLevelIndependentOfRankCount) {
+  EXPECT_LT(coupled_rank_difference(128, 64, "iterative"), 1e-10);
 }
 
 }  // namespace

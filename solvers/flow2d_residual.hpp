@@ -16,7 +16,8 @@
 //               A^2 L[a1] - |mu - mu_s| (1 - g_loc(mu, P) e^{-a1}), mu = |gamma_dot| e^{-a1}   (NGF)
 // with L[a] = Laplacian(e^a)/e^a = sum_f w_f expm1(a_nb - a)/(h_f V): only differences of a, so a
 // creep that spans hundreds of decades stays well scaled. |gamma_dot|^2 = c^2 (mean over the two
-// x faces of (dv/dn)^2 + the same over the z faces): a checkerboard in v cannot hide from it.
+// x faces of (dv/dn)^2 + the same over the z faces): a checkerboard in v cannot hide from it;
+// under NGF the free surface (P = 0) is no zero of the shear rate (docs/numerics.md#coupled-flows).
 #include <cmath>
 #include <type_traits>
 #include <variant>
@@ -157,6 +158,14 @@ void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R,
   }
   const double P_face[4] = {P_c, P_c, P_c + 0.5 * s.h_z * s.P_slope,
                             std::max(0.0, P_c - 0.5 * s.h_z * s.P_slope)};
+  // The free surface is stress free because P = 0 there, not because the shear rate vanishes:
+  // under NGF |gamma_dot| = g mu stays smooth up to it (g has a neumann condition there), so the
+  // top cell takes its lower face's z derivative for the surface's instead of a zero, which made
+  // the whole first-order error and put the top cell's mu 30 % low (docs/numerics.md
+  // #coupled-flows). The gradient law keeps the zero: its |gamma_dot| = I sqrt(P) does vanish
+  // there, and the consistent treatment (in I) measured second order but lost the solve at
+  // corners of the surface with a sidewall (same place).
+  const bool ngf_free_surface = ngf && kind[3] && *kind[3] == VelocityWall::Free && s.P_slope > 0;
 
   // Each direction's derivative of v at the cell centre, squared: the mean of the two face
   // derivatives squared (a checkerboard in v cannot hide from it). Next to a no-flow wall (I or
@@ -189,7 +198,8 @@ void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R,
       stress_vector_wall[w] = true;
       G2[d] = toward_other * toward_other;
     } else {
-      G2[d] = 0.5 * (dvdn[a] * dvdn[a] + dvdn[b] * dvdn[b]);
+      const T& db = d == 1 && ngf_free_surface ? dvdn[a] : dvdn[b];
+      G2[d] = 0.5 * (dvdn[a] * dvdn[a] + db * db);
     }
   }
   // Friction walls: the derivative that carries the sliding stress through the cell's K.

@@ -143,22 +143,25 @@ std::vector<double> incline_1d(const std::string& law, bool ngf, double theta, d
 }
 
 // A channel 40 times wider than deep has the 1D incline's u(z) at its centre, for both models.
-// Measured (docs/numerics.md#coupled-flows): the difference falls at first order with the cell
-// size, set by the top cells, where P -> 0 (the bulk scheme is second order); with the default
-// neumann walls 1.5 % (gradient) and 1.0 % (NGF) of the surface speed at 20 cells over h, 0.76 %
-// and 0.45 % at 40. A no-flow base (I or g = 0, as the 1D incline) adds a first-order layer
-// there: 9.0 % and 3.9 % at 20 cells.
+// Measured (docs/numerics.md#coupled-flows), the largest difference relative to the surface speed
+// at 20 cells over h: NGF 0.35 % (neumann base) and 2.8 % (no-flow base, g = 0 as the 1D incline),
+// 4.0 and 5.1 times less at 40 cells (second order since the top cell no longer takes the free
+// surface for a zero of the shear rate: it was 1.0 % and 3.9 %, first order, the top cell's mu 29 %
+// low). The gradient law: 1.5 % and 9.0 %, first order, set by the top cells (its |gamma_dot| ~
+// sqrt(depth)); the top cell's mu is 6 % low at any resolution.
 struct ReductionCase {
   const char* law;
   bool ngf;
   double theta;
   bool no_flow_base;
   double max_error_coarse;  ///< at 20 cells over h, relative to the surface speed
+  double min_ratio;         ///< error at 20 cells over the error at 40 (4: second order)
+  double max_top_mu_error;  ///< the top cell's |mu/tan(theta) - 1| at 40 cells (0: not checked)
 };
 
 void expect_incline_reduction(const ReductionCase& c) {
   const double h = 10;
-  double error[2];
+  double error[2], top_mu_error[2];
   for (int level = 0; level < 2; ++level) {
     const int n_z = 20 << level;
     std::string walls = "sidewalls = \"friction\"\nmu_w = 1e-4\n";  // the sidewalls carry 1e-5 of the weight
@@ -170,20 +173,26 @@ void expect_incline_reduction(const ReductionCase& c) {
     error[level] = 0;
     for (int j = 0; j < s.n_z; ++j)
       error[level] = std::max(error[level], std::fabs(sol.v[s.index(s.n_x - 1, j)] - u1[j]) / u1.back());
+    // The stress ratio is tan(theta) throughout the 1D incline, the top cell's too.
+    top_mu_error[level] =
+        std::fabs(sol.mu[s.index(s.n_x - 1, s.n_z - 1)] / std::tan(c.theta * M_PI / 180) - 1);
     EXPECT_LT(std::fabs(flow2d_balance(sol).balance_error), kBalanceTolerance);
   }
   EXPECT_LT(error[0], c.max_error_coarse);
-  EXPECT_GT(std::log2(error[0] / error[1]), 0.9) << "errors " << error[0] << ", " << error[1];
+  EXPECT_GT(error[0] / error[1], c.min_ratio) << "errors " << error[0] << ", " << error[1];
+  if (c.max_top_mu_error > 0) {
+    EXPECT_LT(top_mu_error[1], c.max_top_mu_error) << "top cell's mu off by " << top_mu_error[1];
+  }
 }
 
 TEST(Flow2D, WideChannelCentreIsTheInclineProfile) {
-  expect_incline_reduction({kGradientLaw, false, 20.0, false, 0.02});
-  expect_incline_reduction({kNgfLaw, true, 24.0, false, 0.015});
+  expect_incline_reduction({kGradientLaw, false, 20.0, false, 0.02, 1.87, 0});
+  expect_incline_reduction({kNgfLaw, true, 24.0, false, 0.005, 3.3, 0.01});
 }
 
 TEST(Flow2D, WideChannelOnANoFlowBase) {
-  expect_incline_reduction({kGradientLaw, false, 20.0, true, 0.12});
-  expect_incline_reduction({kNgfLaw, true, 24.0, true, 0.06});
+  expect_incline_reduction({kGradientLaw, false, 20.0, true, 0.12, 1.87, 0});
+  expect_incline_reduction({kNgfLaw, true, 24.0, true, 0.035, 3.3, 0.01});
 }
 
 // The split-bottom cell under NGF: a shear zone at the surface inside the split radius (the band

@@ -124,8 +124,9 @@ io::CsvTable flow2d_field_table(const FlowSolution& sol) {
 }
 
 io::CsvTable flow2d_surface_table(const FlowSolution& sol) {
-  // The top row of cells: the surface is stress free, so dv/dz = 0 there and the top cell's
-  // value is the surface's to O(h_z^2).
+  // The top row of cells, h_z/2 below the surface. Stress free there because P = 0, the surface
+  // keeps a shear rate (docs/numerics.md#coupled-flows): the top cell's value is the surface's to
+  // O(h_z) under NGF, O(h_z^1.5) under the gradient law (|gamma_dot| ~ sqrt(depth)).
   const FlowScene& s = *sol.scene;
   std::vector<double> v(s.n_x);
   for (int i = 0; i < s.n_x; ++i) v[i] = sol.v[s.index(i, s.n_z - 1)] / (s.polar ? s.Omega : 1.0);

@@ -161,7 +161,7 @@ void cell_residual(const FlowScene& s, int i, int j, const Stencil<T>& u, T* R,
   // The free surface is stress free because P = 0 there, not because the shear rate vanishes:
   // under NGF |gamma_dot| = g mu stays smooth up to it (g has a neumann condition there), so the
   // top cell takes its lower face's z derivative for the surface's instead of a zero, which made
-  // the whole first-order error and put the top cell's mu 30 % low (docs/numerics.md
+  // the whole first-order error and put the top cell's mu 27-29 % low (docs/numerics.md
   // #coupled-flows). The gradient law keeps the zero: its |gamma_dot| = I sqrt(P) does vanish
   // there, and the consistent treatment (in I) measured second order but lost the solve at
   // corners of the surface with a sidewall (same place).

@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
+#include <stdexcept>
+
+#include <fmt/format.h>
 
 #include <petscdmda.h>
 #include <petscsnes.h>
@@ -127,7 +130,7 @@ PetscErrorCode Newton2D::Impl::converged(SNES snes, PetscInt it, PetscReal, Pets
   }
   // The 2D residual is not scaled by h^2/nu the way 1D's is: its scale is 1.
   *reason = petsc::classify_convergence(
-      {static_cast<int>(it), inf, fnorm, step_norm, s_inf, static_cast<double>(self->disc.field().size()),
+      {static_cast<int>(it), inf, fnorm, step_norm, s_inf, static_cast<double>(self->disc->field().size()),
        self->options.tolerance, 1.0, self->options.max_iterations, self->options.max_final_step});
   return PETSC_SUCCESS;
 }
@@ -135,13 +138,13 @@ PetscErrorCode Newton2D::Impl::converged(SNES snes, PetscInt it, PetscReal, Pets
 void Newton2D::Impl::assemble(const DMDALocalInfo* info, PetscScalar** s, Mat P) const {
   StencilSink sink;
   sink.P = P;
-  disc.jacobian(&s[info->gys][info->gxs], patch_of(info), sink);
+  disc->jacobian(&s[info->gys][info->gxs], patch_of(info), sink);
   NLRHEO_PETSC(MatAssemblyBegin(P, MAT_FINAL_ASSEMBLY));
   NLRHEO_PETSC(MatAssemblyEnd(P, MAT_FINAL_ASSEMBLY));
 }
 
 void Newton2D::Impl::to_global(const std::vector<double>& s, Vec x) const {
-  const StressField2D& f = disc.field();
+  const StressField2D& f = disc->field();
   DMDALocalInfo info;
   NLRHEO_PETSC(DMDAGetLocalInfo(da, &info));
   PetscScalar** a;
@@ -151,10 +154,10 @@ void Newton2D::Impl::to_global(const std::vector<double>& s, Vec x) const {
   NLRHEO_PETSC(DMDAVecRestoreArray(da, x, &a));
 }
 
-void Newton2D::Impl::gather(Vec x, std::vector<double>& s) const { petsc::gather_natural(da, x, s); }
+void Newton2D::Impl::gather(Vec x, std::vector<double>& s) { petsc::gather_natural(da, x, s, gathered); }
 
 Newton2D::Newton2D(const Discretization2D& disc, const Solver2DOptions& options, bool on_world)
-    : impl_(std::make_unique<Impl>(disc, options, on_world ? PETSC_COMM_WORLD : PETSC_COMM_SELF)) {
+    : impl_(std::make_unique<Impl>(disc, options, on_world)) {
   petsc::ensure_initialized();
   auto& m = *impl_;
   if (on_world) m.comm = PETSC_COMM_WORLD;  // valid only after initialisation
@@ -184,6 +187,19 @@ Newton2D::Newton2D(const Discretization2D& disc, const Solver2DOptions& options,
 }
 
 Newton2D::~Newton2D() = default;  // the handles in Impl destroy J, the SNES and the DMDA
+
+bool Newton2D::fits(const StressField2D& field, const Solver2DOptions& options, bool on_world) const {
+  return impl_->same_grid(field) && options == impl_->options && on_world == impl_->on_world;
+}
+
+void Newton2D::rebind(const Discretization2D& disc) {
+  if (!impl_->same_grid(disc.field()))
+    throw std::logic_error(fmt::format("Newton2D::rebind: a {} x {} discretisation on a {} x {} DMDA",
+                                       disc.field().n_x, disc.field().n_z, impl_->n_x, impl_->n_z));
+  // The callbacks read the discretisation through this pointer; the SNES, its Jacobian and the
+  // multigrid hierarchy stay (the next PCSetUp recomputes the Galerkin operators, docs/numerics.md#two-d).
+  impl_->disc = &disc;
+}
 
 int Newton2D::ranks() const {
   PetscMPIInt size = 1;

@@ -9,7 +9,7 @@ namespace nlrheo {
 double Newton2D::integrate_gradient(const std::vector<double>& gx, const std::vector<double>& gz,
                                     std::vector<double>& u) {
   auto& m = *impl_;
-  const StressField2D& f = m.disc.field();
+  const StressField2D& f = m.disc->field();
   const double wx = 1 / (f.h_x * f.h_x), wz = 1 / (f.h_z * f.h_z);
   auto wrap = [](int i, int n) { return (i + n) % n; };
   // Oriented edge a -> b along x (b = a + 1) or z: d = h * average of the gradient component.

@@ -23,19 +23,40 @@ int mg_levels(int n, bool periodic);
 void configure_pc(KSP ksp, const StressField2D& f, Preconditioner choice, bool with_dm, MPI_Comm comm);
 
 struct Newton2D::Impl {
-  const Discretization2D& disc;
+  const Discretization2D* disc;  // the bound one (rebind: a sweep's next value on the same grid)
   Solver2DOptions options;
   MPI_Comm comm;
+  bool on_world;
+  // The grid the DMDA was made for: rebind and fits compare against these.
+  int n_x, n_z;
+  bool periodic_x, periodic_z;
+  double L_x, L_z;
   // Declared in creation order, so they are destroyed in reverse: J, snes, then the DMDA.
   petsc::Handle<DM> da;
   petsc::Handle<SNES> snes;
   petsc::Handle<Mat> J;
+  petsc::NaturalGather gathered;  // gather's objects, destroyed before the DMDA
   std::vector<double> history;
   int residual_evaluations = 0;
   double last_inf_norm = 0;
   std::exception_ptr error;  // exceptions never cross the C callbacks
 
-  Impl(const Discretization2D& d, const Solver2DOptions& o, MPI_Comm c) : disc(d), options(o), comm(c) {}
+  Impl(const Discretization2D& d, const Solver2DOptions& o, bool world)
+      : disc(&d),
+        options(o),
+        comm(world ? PETSC_COMM_WORLD : PETSC_COMM_SELF),
+        on_world(world),
+        n_x(d.field().n_x),
+        n_z(d.field().n_z),
+        periodic_x(d.field().periodic_x),
+        periodic_z(d.field().periodic_z),
+        L_x(d.field().L_x),
+        L_z(d.field().L_z) {}
+  /// True when `f` has the grid of the DMDA (nodes, periodicity and lengths).
+  bool same_grid(const StressField2D& f) const {
+    return f.n_x == n_x && f.n_z == n_z && f.periodic_x == periodic_x && f.periodic_z == periodic_z &&
+           f.L_x == L_x && f.L_z == L_z;
+  }
 
   static Patch2D patch_of(const DMDALocalInfo* info) {
     return Patch2D{info->xs, info->xm, info->ys, info->ym, info->gxs, info->gxm, info->gys, info->gym};
@@ -43,7 +64,7 @@ struct Newton2D::Impl {
 
   /// R on the owned patch from a ghosted array (PETSc's [j][i] arrays are contiguous).
   void eval_residual(const DMDALocalInfo* info, PetscScalar** s, PetscScalar** R) const {
-    disc.residual(&s[info->gys][info->gxs], patch_of(info), &R[info->ys][info->xs]);
+    disc->residual(&s[info->gys][info->gxs], patch_of(info), &R[info->ys][info->xs]);
   }
   /// The Jacobian dR/ds at the ghosted patch `s` into `P` (assembled).
   void assemble(const DMDALocalInfo* info, PetscScalar** s, Mat P) const;
@@ -51,7 +72,7 @@ struct Newton2D::Impl {
   /// The full-grid `s` (natural order) into the distributed vector `x` (this rank's part).
   void to_global(const std::vector<double>& s, Vec x) const;
   /// The full grid on every rank, in natural order j * n_x + i.
-  void gather(Vec x, std::vector<double>& s) const;
+  void gather(Vec x, std::vector<double>& s);
 
   // SNES callbacks (newton2d.cpp).
   static PetscErrorCode residual(DMDALocalInfo* info, void* s_, void* R_, void* ctx);

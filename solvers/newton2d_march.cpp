@@ -49,9 +49,9 @@ struct Newton2D::Impl::March {
       DMDALocalInfo info;
       PetscScalar** s = m->ghosted(y, &info);
       double* f = N_VGetArrayPointer(ydot);
-      self.disc.residual(&s[info.gys][info.gxs], patch_of(&info), f);
+      self.disc->residual(&s[info.gys][info.gxs], patch_of(&info), f);
       NLRHEO_PETSC(DMDAVecRestoreArrayRead(self.da, m->local, &s));
-      const double k = self.disc.rate();
+      const double k = self.disc->rate();
       const PetscInt n = info.xm * info.ym;
       for (PetscInt i = 0; i < n; ++i) {
         f[i] *= k;
@@ -76,7 +76,7 @@ struct Newton2D::Impl::March {
       PetscScalar** s = m->ghosted(y, &info);
       self.assemble(&info, s, m->M);
       NLRHEO_PETSC(DMDAVecRestoreArrayRead(self.da, m->local, &s));
-      NLRHEO_PETSC(MatScale(m->M, -gamma * self.disc.rate()));
+      NLRHEO_PETSC(MatScale(m->M, -gamma * self.disc->rate()));
       NLRHEO_PETSC(MatShift(m->M, 1.0));
       NLRHEO_PETSC(KSPSetOperators(m->ksp, m->M, m->M));
       NLRHEO_PETSC(KSPSetUp(m->ksp));
@@ -108,7 +108,7 @@ struct Newton2D::Impl::March {
 PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_tolerance, double t_max,
                                    long max_steps) {
   auto& m = *impl_;
-  const StressField2D& f = m.disc.field();
+  const StressField2D& f = m.disc->field();
   Impl::March mr;
   mr.self = &m;
 
@@ -150,7 +150,7 @@ PseudoTime2DResult Newton2D::march(std::vector<double>& s, double switch_toleran
   sundials::check(CVodeSetMaxNumSteps(mem, max_steps), "CVodeSetMaxNumSteps");
   sundials::check(CVodeSetMaxErrTestFails(mem, 20), "CVodeSetMaxErrTestFails");
   sundials::check(CVodeSetMaxConvFails(mem, 50), "CVodeSetMaxConvFails");
-  sundials::check(CVodeSetInitStep(mem, 1e-6 / m.disc.rate()), "CVodeSetInitStep");
+  sundials::check(CVodeSetInitStep(mem, 1e-6 / m.disc->rate()), "CVodeSetInitStep");
 
   PseudoTime2DResult res;
   sundials::Vector rate(N_VClone(y));

@@ -32,6 +32,7 @@ constexpr petsc_module::Table kTable{
     &world_size,
     &output_rank,
     &solve_scene2d,
+    &destroy_solver2d_state,
     &solve_flow2d,
     &make_newton1d_snes,
 };

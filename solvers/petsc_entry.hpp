@@ -9,7 +9,9 @@
 
 namespace nlrheo::petsc {
 
-Solution2D solve_scene2d(const Scene2D& scene, bool on_world, const std::vector<double>* start);
+Solution2D solve_scene2d(const Scene2D& scene, bool on_world, const std::vector<double>* start,
+                         Solver2DContext* context);
+void destroy_solver2d_state(Solver2DContext::State* state);
 FlowSolution solve_flow2d(const FlowScene& scene, bool on_world, const std::vector<double>* start);
 bool output_rank();
 std::unique_ptr<petsc_module::Newton1DSnes> make_newton1d_snes(petsc_module::Newton1DHost& host,

@@ -102,8 +102,14 @@ bool alone_and_uninitialized() {
 }  // namespace petsc_module
 
 // The public entry points of the 2D solvers (solve2d.hpp, flow2d.hpp): in the module.
-Solution2D solve_scene2d(const Scene2D& scene, bool on_world, const std::vector<double>* start) {
-  return petsc_module::table().solve_scene2d(scene, on_world, start);
+Solution2D solve_scene2d(const Scene2D& scene, bool on_world, const std::vector<double>* start,
+                         Solver2DContext* context) {
+  return petsc_module::table().solve_scene2d(scene, on_world, start, context);
+}
+
+// A state exists only once a solve made it, so the module is loaded then.
+Solver2DContext::~Solver2DContext() {
+  if (state_ != nullptr) petsc_module::table().destroy_solver2d_state(state_);
 }
 
 FlowSolution solve_flow2d(const FlowScene& scene, bool on_world, const std::vector<double>* start) {

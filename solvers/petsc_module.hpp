@@ -57,7 +57,7 @@ class Newton1DSnes {
   virtual NewtonResult solve(std::span<double> s) = 0;
 };
 
-inline constexpr int kAbiVersion = 2;
+inline constexpr int kAbiVersion = 3;  // 3: solve_scene2d's context, destroy_solver2d_state
 
 struct Table {
   int abi_version;   ///< kAbiVersion of the module's build
@@ -67,7 +67,10 @@ struct Table {
   bool (*initialized)();  ///< PETSc initialised in this process
   int (*world_size)();    ///< ranks of PETSC_COMM_WORLD (initialises PETSc)
   bool (*output_rank)();
-  Solution2D (*solve_scene2d)(const Scene2D& scene, bool on_world, const std::vector<double>* start);
+  Solution2D (*solve_scene2d)(const Scene2D& scene, bool on_world, const std::vector<double>* start,
+                              Solver2DContext* context);
+  /// Destroys a Solver2DContext's state (its PETSc objects), made by solve_scene2d.
+  void (*destroy_solver2d_state)(Solver2DContext::State* state);
   FlowSolution (*solve_flow2d)(const FlowScene& scene, bool on_world, const std::vector<double>* start);
   std::unique_ptr<Newton1DSnes> (*make_newton1d_snes)(Newton1DHost& host, bool one_rank);
 };

@@ -97,19 +97,23 @@ PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf) {
 }
 
 void gather_natural(DM da, Vec x, std::vector<double>& full) {
-  // Handles: the scatter and both vectors are freed on a throw too.
-  Handle<Vec> natural, all;
-  Handle<VecScatter> scatter;
-  NLRHEO_PETSC(DMDACreateNaturalVector(da, natural.out()));
-  NLRHEO_PETSC(DMDAGlobalToNaturalBegin(da, x, INSERT_VALUES, natural));
-  NLRHEO_PETSC(DMDAGlobalToNaturalEnd(da, x, INSERT_VALUES, natural));
-  NLRHEO_PETSC(VecScatterCreateToAll(natural, scatter.out(), all.out()));
-  NLRHEO_PETSC(VecScatterBegin(scatter, natural, all, INSERT_VALUES, SCATTER_FORWARD));
-  NLRHEO_PETSC(VecScatterEnd(scatter, natural, all, INSERT_VALUES, SCATTER_FORWARD));
+  NaturalGather once;  // handles: the scatter and both vectors are freed on a throw too
+  gather_natural(da, x, full, once);
+}
+
+void gather_natural(DM da, Vec x, std::vector<double>& full, NaturalGather& kept) {
+  if (!kept.scatter) {
+    NLRHEO_PETSC(DMDACreateNaturalVector(da, kept.natural.out()));
+    NLRHEO_PETSC(VecScatterCreateToAll(kept.natural, kept.scatter.out(), kept.all.out()));
+  }
+  NLRHEO_PETSC(DMDAGlobalToNaturalBegin(da, x, INSERT_VALUES, kept.natural));
+  NLRHEO_PETSC(DMDAGlobalToNaturalEnd(da, x, INSERT_VALUES, kept.natural));
+  NLRHEO_PETSC(VecScatterBegin(kept.scatter, kept.natural, kept.all, INSERT_VALUES, SCATTER_FORWARD));
+  NLRHEO_PETSC(VecScatterEnd(kept.scatter, kept.natural, kept.all, INSERT_VALUES, SCATTER_FORWARD));
   const PetscScalar* a;
-  NLRHEO_PETSC(VecGetArrayRead(all, &a));
+  NLRHEO_PETSC(VecGetArrayRead(kept.all, &a));
   std::copy(a, a + full.size(), full.begin());
-  NLRHEO_PETSC(VecRestoreArrayRead(all, &a));
+  NLRHEO_PETSC(VecRestoreArrayRead(kept.all, &a));
 }
 
 void throw_error(PetscErrorCode code, const char* call, const char* file, int line) {

@@ -13,6 +13,7 @@
 
 #include "convergence.hpp"
 #include "nlrheo/core/error.hpp"
+#include "petsc_handles.hpp"
 
 // PETSc 3.18 (Debian 12) has no PETSC_SUCCESS yet.
 #ifndef PETSC_SUCCESS
@@ -63,6 +64,16 @@ SnesOutcome solve_snes(SNES snes, Vec x, const std::exception_ptr& callback_erro
 /// The whole of the DMDA vector `x` in natural order (index (j n_x + i) dof + component) on every
 /// rank, into `full` (pre-sized). Collective.
 void gather_natural(DM da, Vec x, std::vector<double>& full);
+
+/// What gather_natural makes on `da`: the natural-order vector, its copy on every rank and the
+/// scatter between them. Kept by a solver that gathers once per solve, many solves (a Newton2D
+/// across a sweep's values: making them was ~2 % of a warm solve).
+struct NaturalGather {
+  Handle<Vec> natural, all;
+  Handle<VecScatter> scatter;
+};
+/// gather_natural with the objects in `kept`, made on the first call (`da` must stay the same).
+void gather_natural(DM da, Vec x, std::vector<double>& full, NaturalGather& kept);
 
 /// The two norms the rule needs from a SNES in its convergence test: max |R| and max |s|.
 PetscErrorCode max_norms(SNES snes, PetscReal* residual_inf, PetscReal* s_inf);

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <memory>
 
 #include <fmt/format.h>
 
@@ -16,6 +18,14 @@
 #include "petsc_support.hpp"
 
 namespace nlrheo {
+
+// The fine grid's Newton and the discretisation it is bound to (the last solve's, rebound by the
+// next; it refers to that solve's scene, so it is used only during a solve). A solve without a
+// context has one of its own.
+struct Solver2DContext::State {
+  std::unique_ptr<Discretization2D> disc;
+  std::unique_ptr<Newton2D> newton;  // after disc: destroyed first
+};
 
 namespace {
 
@@ -52,9 +62,45 @@ bool sequence_guess(const Scene2D& scene, bool on_world, std::vector<double>& s,
   return true;
 }
 
+/// The fine grid's Newton on `disc`: the kept one when it fits this scene (rebound to `disc`,
+/// this value's stress field), else a new one. The objects of the last solve go before the new
+/// ones are made (at 1024^2 they are ~0.5 GB). `context` (may be null) counts which it was.
+Newton2D& fine_newton(Solver2DContext::State& state, std::unique_ptr<Discretization2D> disc,
+                      const Solver2DOptions& opt, bool on_world, Solver2DContext* context) {
+  if (state.newton && state.newton->fits(disc->field(), opt, on_world)) {
+    state.newton->rebind(*disc);
+    state.disc = std::move(disc);
+    if (context != nullptr) ++context->reused;
+    return *state.newton;
+  }
+  state.newton.reset();
+  state.disc = std::move(disc);
+  state.newton = std::make_unique<Newton2D>(*state.disc, opt, on_world);
+  if (context != nullptr) ++context->built;
+  return *state.newton;
+}
+
+/// A solve that throws drops the kept objects: a failed PETSc call may leave them half set up.
+struct DropOnThrow {
+  Solver2DContext::State& state;
+  int exceptions = std::uncaught_exceptions();
+  ~DropOnThrow() {
+    if (std::uncaught_exceptions() > exceptions) state.newton.reset(), state.disc.reset();
+  }
+};
+
 }  // namespace
 
-Solution2D petsc::solve_scene2d(const Scene2D& scene, bool on_world, const std::vector<double>* start) {
+void petsc::destroy_solver2d_state(Solver2DContext::State* state) {
+  PetscBool finalized = PETSC_FALSE;
+  PetscFinalized(&finalized);
+  // After PetscFinalize (a context outliving main) its objects are gone with PETSc: destroying
+  // them would fault, so the shell is left to the process's exit.
+  if (finalized == PETSC_FALSE) delete state;
+}
+
+Solution2D petsc::solve_scene2d(const Scene2D& scene, bool on_world, const std::vector<double>* start,
+                                Solver2DContext* context) {
   if (scene.rheology.is_ngf()) return solve_ngf_scene2d(scene, on_world);  // linear in g: one sparse solve
   const auto t0 = std::chrono::steady_clock::now();
   const StressField2D& f = scene.field;
@@ -93,11 +139,19 @@ Solution2D petsc::solve_scene2d(const Scene2D& scene, bool on_world, const std::
     return sol;
   }
 
-  const auto disc = make_discretization2d(scene.rheology, f);
-  Newton2D newton(*disc, opt, on_world);
+  Solver2DContext::State own;
+  if (context != nullptr && context->state() == nullptr) context->state() = new Solver2DContext::State;
+  Solver2DContext::State& state = context != nullptr ? *context->state() : own;
+  const DropOnThrow drop{state};
+  Newton2D& newton = fine_newton(state, make_discretization2d(scene.rheology, f), opt, on_world, context);
   sol.ranks = newton.ranks();
-  const std::vector<double> guess = initial_guess2d(scene);
-  sol.s = guess;
+  // The built-in guess only when a path needs it: a warm start that converges does not (its
+  // computation was ~4 % of a warm solve at 512^2).
+  std::vector<double> guess_kept;
+  auto guess = [&]() -> const std::vector<double>& {
+    if (guess_kept.empty()) guess_kept = initial_guess2d(scene);
+    return guess_kept;
+  };
   bool ok = false;
   using PT = Solver2DOptions::PseudoTime;
   // A warm start (a sweep's previous value, docs/sweeps.md#field2d): Newton from it alone; its
@@ -109,22 +163,22 @@ Solution2D petsc::solve_scene2d(const Scene2D& scene, bool on_world, const std::
     sol.newton = newton.solve(sol.s);
     ok = sol.newton.converged;
     sol.method = "warm+newton";
-    if (!ok) sol.s = guess;
   }
+  if (!ok) sol.s = guess();
   if (!ok && opt.pseudo_time != PT::Always) {
     const bool sequenced = sequence_guess(scene, on_world, sol.s, sol.levels);
     sol.newton = newton.solve(sol.s);
     ok = sol.newton.converged;
     sol.method = sequenced ? "grid_sequence+newton" : "newton";
     if (!ok && sequenced) {  // the coarse grids' answer was no basin: start again from the guess
-      sol.s = guess;
+      sol.s = guess();
       sol.newton = newton.solve(sol.s);
       ok = sol.newton.converged;
       sol.method = "newton";
     }
   }
   if (!ok && opt.pseudo_time != PT::Never) {
-    sol.s = guess;  // a diverged Newton iterate is no better than the guess
+    sol.s = guess();  // a diverged Newton iterate is no better than the guess
     double switch_tolerance = 1e-5;
     for (int attempt = 0; attempt < 3 && !ok; ++attempt) {
       sol.pseudo_time = newton.march(sol.s, switch_tolerance);

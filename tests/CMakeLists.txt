@@ -49,6 +49,7 @@ nlrheo_test_suite(solver2d LINK nlrheo_app  # app: the outputs of `nlrheo solve`
   test_grid_sequence2d.cpp
   test_ngf2d.cpp
   test_solver2d.cpp
+  test_solver2d_context.cpp
 )
 nlrheo_test_suite(dem LINK nlrheo_dem
   SOURCES

@@ -2,7 +2,8 @@
 // the scene (rheology.nu, rheology.mu_c, a boundary's I, ...), one row each in sweep.csv with the
 // solve's diagnostics and the ranges of I. With --jobs 1 each value starts Newton from the
 // secant through the last two values' ln I (solve_scene2d's `start`), skipping the grid
-// sequence; the driver is sweep_2d.cpp.
+// sequence; the fine grid's PETSc objects are kept from value to value. The driver is
+// sweep_2d.cpp.
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -64,8 +65,11 @@ int run_field2d_sweep(const SweepArgs& a, const SceneSource& src, const std::vec
   model.geometry = "field2d";
   model.columns = kColumns;
   model.secant_predictor = true;
+  // One Newton's PETSc objects for the whole sweep, rebuilt only when a value changes the grid or
+  // the solver options (Solver2DContext in solve2d.hpp); the rows are those without it.
+  Solver2DContext context;
   model.solve = [&](std::size_t k, const std::vector<double>* start) {
-    Solution2D sol = solve_scene2d(scenes[k], true, start);
+    Solution2D sol = solve_scene2d(scenes[k], true, start, &context);
     Sweep2DRow row{field_row(values[k], scenes[k], sol), {}};
     if (sol.status == Status2D::Flowing) row.state = std::move(sol.s);
     return row;

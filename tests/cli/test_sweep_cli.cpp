@@ -251,5 +251,20 @@ TEST(SweepField2D, WarmRowsAreTheColdSolvesAtTheSameValue) {
                    "two keys"}});
 }
 
+// A field2d sweep keeps one Newton's PETSc objects from value to value (Solver2DContext): a value
+// on another grid gets its own, so the sweep 41, 21, 41 nodes across gives its first row again.
+TEST(SweepField2D, AValueOnAnotherGridGetsSolverObjectsOfItsOwn) {
+  const fs::path out = scratch("band-grid-sweep");
+  RunResult r = run("sweep " + kBand +
+                    " --param grid.n_x --values 41,21,41 --set grid.n_z=20 --no-plot -q -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto a = read_csv(out / "sweep.csv");
+  ASSERT_EQ(a.size(), 3u);
+  for (const char* c : {"status", "method", "newton_iterations", "krylov_iterations", "residual_norm",
+                        "I_min", "I_max", "I_mean", "u_min", "u_max"})
+    EXPECT_EQ(a[2].at(c), a[0].at(c)) << c;
+  EXPECT_NE(a[1].at("I_max"), a[0].at("I_max"));  // the coarser grid's solution is another
+}
+
 }  // namespace
 }  // namespace nlrheo::test_cli

@@ -6,6 +6,7 @@
 #include <mpi.h>
 
 #include <cstdio>
+#include <string>
 
 #include "nlrheo/core/param_reader.hpp"
 #include "nlrheo/scene/flow2d.hpp"
@@ -69,6 +70,26 @@ TEST(Mpi, GeometricMultigridAndVelocity) {
                          "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
                          "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n"
                          "[grid]\nn_x=40\nn_z=61\n"));
+}
+
+// A sweep's kept objects on the ranks (Solver2DContext, docs/sweeps.md#field2d): the warm value
+// solved through the context is the one solved without it, bit for bit, on every rank.
+TEST(Mpi, KeptSolverObjectsGiveTheSameSweep) {
+  std::string text = test2d::step_scene(65, 33);
+  const Scene2D first = test2d::scene_from(text);
+  text.replace(text.find("I='0.05*"), 8, "I='0.055*");  // the bottom side's I, 10 % up
+  const Scene2D second = test2d::scene_from(text);
+  Solver2DContext context;
+  const Solution2D a = solve_scene2d(first, true, nullptr, &context);
+  ASSERT_EQ(a.status, Status2D::Flowing) << a.message;
+  const Solution2D kept = solve_scene2d(second, true, &a.s, &context);
+  const Solution2D fresh = solve_scene2d(second, true, &a.s);
+  ASSERT_EQ(kept.status, Status2D::Flowing) << kept.message;
+  EXPECT_EQ(kept.method, "warm+newton");
+  EXPECT_EQ(context.reused, 1);
+  EXPECT_EQ(kept.newton.linear_iterations, fresh.newton.linear_iterations);
+  EXPECT_EQ(kept.s, fresh.s);
+  EXPECT_GT(test2d::max_relative_difference(a.I, kept.I), 1e-4);  // the two values differ
 }
 
 // The coupled split-bottom flow (NGF) on the ranks gives the one-rank field: MUMPS factorises the

@@ -68,6 +68,8 @@ struct Solver2DOptions {
   /// sequence loosens it on its coarse grids, whose answer is only a guess.
   double max_final_step = 1e-6;
   bool verbose = false;
+  /// Every field equal (a 2D solver context reuses its objects only then, solve2d.hpp).
+  bool operator==(const Solver2DOptions&) const = default;
 };
 
 /// The applied field on the grid, computed once. Node (i, j) is at index j * n_x + i.

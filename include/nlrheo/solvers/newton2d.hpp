@@ -51,6 +51,15 @@ class Newton2D {
   Newton2D(const Newton2D&) = delete;
   Newton2D& operator=(const Newton2D&) = delete;
 
+  /// True when this solver's objects serve `field` with `options` on the same communicator:
+  /// the same nodes, periodicity and lengths (the DMDA, its coordinates and the multigrid
+  /// levels depend on nothing else) and equal options (the KSP, SNES and PC were set from them).
+  bool fits(const StressField2D& field, const Solver2DOptions& options, bool on_world) const;
+  /// Solves `disc` from now on, keeping the DMDA, SNES, Jacobian and multigrid hierarchy (a
+  /// sweep's next value, docs/sweeps.md#field2d). `disc` must be on this grid (std::logic_error
+  /// otherwise) and outlive its use here.
+  void rebind(const Discretization2D& disc);
+
   /// Solves from the full-grid guess `s` (index j * n_x + i, the same on every rank); on
   /// return `s` holds the full-grid result (last iterate on failure) on every rank.
   Newton2DResult solve(std::vector<double>& s);

@@ -57,11 +57,36 @@ struct Solution2D {
   double seconds = 0;  ///< wall time of the solve (set-up included)
 };
 
+/// The fine grid's PETSc objects (DMDA, SNES, Jacobian matrix, KSP and multigrid hierarchy with
+/// its interpolations) kept from one solve_scene2d call to the next, e.g. across a sweep's
+/// values (docs/sweeps.md#field2d): a solve given a context reuses them when the grid, the
+/// communicator and the solver options are those of the last solve, and builds new ones
+/// otherwise. Results are bit-identical to solves without it (Solver2DContext.* tests). Opaque:
+/// its state is made and destroyed by the PETSc module. Collective like the solves: every rank
+/// passes its own context through the same calls. Destroy it before the program exits.
+class Solver2DContext {
+ public:
+  struct State;  ///< the PETSc module's (solvers/solve2d.cpp)
+  Solver2DContext() = default;
+  ~Solver2DContext();
+  Solver2DContext(const Solver2DContext&) = delete;
+  Solver2DContext& operator=(const Solver2DContext&) = delete;
+
+  /// The kept objects; nullptr until a solve keeps some. Only solve_scene2d uses it.
+  State*& state() { return state_; }
+  /// Solves that built the objects / reused them (tests and benchmarks read these).
+  int built = 0, reused = 0;
+
+ private:
+  State* state_ = nullptr;
+};
+
 /// Solves `scene` (collective). `on_world = false` solves on this rank alone (tests compare).
 /// `start` (ln I on the full grid, e.g. a sweep's previous value) makes Newton start there
 /// instead of the grid sequence; method "warm+newton", or the cold path if that fails.
+/// `context`: keep the fine grid's PETSc objects there for the next call (see Solver2DContext).
 Solution2D solve_scene2d(const Scene2D& scene, bool on_world = true,
-                         const std::vector<double>* start = nullptr);
+                         const std::vector<double>* start = nullptr, Solver2DContext* context = nullptr);
 
 /// A continuation's start at parameter value v from the solutions s1 at v1 and s2 at v2 (the
 /// last): the secant through them, s2 + (v - v2)/(v2 - v1) (s2 - s1). Its error is second order

@@ -17,7 +17,9 @@
 // --warm KEY=STEP: after the cold solve at the scene's KEY = v, the scenes at v + STEP and
 // v + 2 STEP are solved as `nlrheo sweep` does (docs/sweeps.md#field2d): the first from the cold
 // solution, the second from the secant through both. The warm_* columns are the second's, a
-// sweep's steady state; blank without --warm.
+// sweep's steady state; blank without --warm. As in a sweep, the three solves share one
+// Solver2DContext (the fine grid's PETSc objects are built once); --no-reuse builds them for
+// every solve (the behaviour before the context, issue 29).
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -26,6 +28,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -89,9 +92,10 @@ int main(int argc, char** argv) {
   int n = 128;
   bool header = false;
   std::vector<std::string>
-      overrides;     // --set KEY=VALUE, applied after the grid (e.g. solver.grid_sequence=false)
-  std::string warm;  // --warm KEY=STEP
-  std::string flow;  // --flow SCENE: a split_bottom or channel scene instead of field2d
+      overrides;      // --set KEY=VALUE, applied after the grid (e.g. solver.grid_sequence=false)
+  std::string warm;   // --warm KEY=STEP
+  bool reuse = true;  // --no-reuse: no Solver2DContext across the --warm solves
+  std::string flow;   // --flow SCENE: a split_bottom or channel scene instead of field2d
   std::string
       out_dir;  // --out DIR: the whole `nlrheo solve` path (app::solve2d_into) at the scene's own grid
   for (int i = 1; i < argc; ++i) {
@@ -103,10 +107,12 @@ int main(int argc, char** argv) {
     else if (a == "--out" && i + 1 < argc) out_dir = argv[++i];
     else if (a == "--set" && i + 1 < argc) overrides.push_back(argv[++i]);
     else if (a == "--warm" && i + 1 < argc) warm = argv[++i];
+    else if (a == "--no-reuse") reuse = false;
     else if (a == "--flow" && i + 1 < argc) flow = argv[++i];
     else {
-      std::cerr << "usage: bench_2d_scaling [--n N] [--pc auto|mg|hypre|gamg|ilu|lu] [--scene FILE] "
-                   "[--header] [--out DIR] [--set KEY=VALUE]... [--warm KEY=STEP] [--flow SCENE]\n";
+      std::cerr
+          << "usage: bench_2d_scaling [--n N] [--pc auto|mg|hypre|gamg|ilu|lu] [--scene FILE] "
+             "[--header] [--out DIR] [--set KEY=VALUE]... [--warm KEY=STEP [--no-reuse]] [--flow SCENE]\n";
       return 2;
     }
   }
@@ -155,8 +161,10 @@ int main(int argc, char** argv) {
     };
     const nlrheo::Scene2D scene = read_at("", 0);
     // CPU seconds beside the wall time: on a shared machine the wall time measures the load too.
+    // Made before the clock starts, freed before the yardstick runs (the peak RSS stays the solve's).
+    auto context = !warm.empty() && reuse ? std::make_unique<nlrheo::Solver2DContext>() : nullptr;
     const double cpu0 = nlrheo::bench::cpu_seconds();
-    const nlrheo::Solution2D sol = nlrheo::solve_scene2d(scene);
+    const nlrheo::Solution2D sol = nlrheo::solve_scene2d(scene, true, nullptr, context.get());
     const double cpu = nlrheo::bench::cpu_seconds() - cpu0;
     for (const auto& l : sol.levels)  // the grid sequence's coarse levels, to stderr
       std::fprintf(stderr, "  level %d x %d: %d Newton, %d Krylov, %.4f s\n", l.n_x, l.n_z,
@@ -173,15 +181,18 @@ int main(int argc, char** argv) {
       for (const auto& o : overrides) base.apply_override(o);
       const double v0 = base.get_double(key);
       const nlrheo::Scene2D s1 = read_at(key, v0 + step), s2 = read_at(key, v0 + 2 * step);
-      const nlrheo::Solution2D sol1 = nlrheo::solve_scene2d(s1, true, &sol.s);
+      const nlrheo::Solution2D sol1 = nlrheo::solve_scene2d(s1, true, &sol.s, context.get());
       const std::vector<double> start = nlrheo::secant_start(sol.s, v0, sol1.s, v0 + step, v0 + 2 * step);
       const double w0 = nlrheo::bench::cpu_seconds();
-      warm_sol = nlrheo::solve_scene2d(s2, true, &start);
+      warm_sol = nlrheo::solve_scene2d(s2, true, &start, context.get());
       warm_cpu = nlrheo::bench::cpu_seconds() - w0;
       std::fprintf(stderr, "  warm %s = %g: %s, %d Newton; %s = %g: %s, %d Newton\n", key.c_str(), v0 + step,
                    sol1.method.c_str(), sol1.newton.iterations, key.c_str(), v0 + 2 * step,
                    warm_sol.method.c_str(), warm_sol.newton.iterations);
+      if (context)
+        std::fprintf(stderr, "  solver objects built %d, reused %d times\n", context->built, context->reused);
     }
+    context.reset();
     const nlrheo::StressField2D& f = scene.field;
     const nlrheo::bench::PoissonCost poisson = nlrheo::bench::poisson_yardstick(
         f.n_x, f.n_z, f.periodic_x, f.periodic_z, f.h_x, f.h_z, nlrheo::multigrid_levels(f));

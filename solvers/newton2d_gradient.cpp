@@ -1,5 +1,8 @@
 // Newton2D::integrate_gradient: the anti-plane velocity as the least-squares potential of the
-// shear-rate field, a Poisson problem on the DMDA of the Newton solve (CG + GAMG).
+// shear-rate field, a Poisson problem on the DMDA of the Newton solve (CG + GAMG). Its operator
+// depends on the grid alone, so it and the set-up CG + GAMG are made at the first call and kept
+// (a sweep's values share them, docs/numerics.md#solver-context); each call assembles its
+// right-hand side.
 #include <cmath>
 
 #include "newton2d_impl.hpp"
@@ -21,9 +24,10 @@ double Newton2D::integrate_gradient(const std::vector<double>& gx, const std::ve
   };
   const bool has_e_edge_at_end = f.periodic_x, has_n_edge_at_end = f.periodic_z;
 
-  petsc::Handle<Mat> A;
+  const bool build = !m.poisson_ksp;
+  if (build) NLRHEO_PETSC(DMCreateMatrix(m.da, m.poisson.out()));
+  Mat A = m.poisson;
   petsc::Handle<Vec> b, x;
-  NLRHEO_PETSC(DMCreateMatrix(m.da, A.out()));
   NLRHEO_PETSC(DMCreateGlobalVector(m.da, b.out()));
   NLRHEO_PETSC(VecDuplicate(b, x.out()));
   DMDALocalInfo info;
@@ -47,26 +51,27 @@ double Newton2D::integrate_gradient(const std::vector<double>& gx, const std::ve
       if (j + 1 < f.n_z || has_n_edge_at_end) edge(i, j + 1, wz, dz(i, j));
       if (j > 0 || has_n_edge_at_end) edge(i, j - 1, wz, -dz(i, wrap(j - 1, f.n_z)));
       cols[k].i = i, cols[k].j = j, vals[k++] = diag;
-      NLRHEO_PETSC(MatSetValuesStencil(A, 1, &row, k, cols, vals, INSERT_VALUES));
+      if (build) NLRHEO_PETSC(MatSetValuesStencil(A, 1, &row, k, cols, vals, INSERT_VALUES));
       rhs[j][i] = r;
     }
   NLRHEO_PETSC(DMDAVecRestoreArray(m.da, b, &rhs));
-  NLRHEO_PETSC(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
-  NLRHEO_PETSC(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
-  petsc::Handle<MatNullSpace> constants;
-  NLRHEO_PETSC(MatNullSpaceCreate(m.comm, PETSC_TRUE, 0, nullptr, constants.out()));
-  NLRHEO_PETSC(MatSetNullSpace(A, constants));
-  NLRHEO_PETSC(MatNullSpaceRemove(constants, b));  // the normal equations are consistent; round-off is not
-  petsc::Handle<KSP> ksp;
-  PC pc;
-  NLRHEO_PETSC(KSPCreate(m.comm, ksp.out()));
-  NLRHEO_PETSC(KSPSetOperators(ksp, A, A));
-  NLRHEO_PETSC(KSPSetType(ksp, KSPCG));
-  NLRHEO_PETSC(KSPGetPC(ksp, &pc));
-  NLRHEO_PETSC(PCSetType(pc, PCGAMG));
-  NLRHEO_PETSC(KSPSetTolerances(ksp, 1e-12, 1e-300, PETSC_DEFAULT, 2000));
-  NLRHEO_PETSC(KSPSolve(ksp, b, x));
-  NLRHEO_PETSC(MatNullSpaceRemove(constants, x));  // zero mean
+  if (build) {
+    NLRHEO_PETSC(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
+    NLRHEO_PETSC(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
+    NLRHEO_PETSC(MatNullSpaceCreate(m.comm, PETSC_TRUE, 0, nullptr, m.poisson_constants.out()));
+    NLRHEO_PETSC(MatSetNullSpace(A, m.poisson_constants));
+    PC pc;
+    NLRHEO_PETSC(KSPCreate(m.comm, m.poisson_ksp.out()));
+    NLRHEO_PETSC(KSPSetOperators(m.poisson_ksp, A, A));
+    NLRHEO_PETSC(KSPSetType(m.poisson_ksp, KSPCG));
+    NLRHEO_PETSC(KSPGetPC(m.poisson_ksp, &pc));
+    NLRHEO_PETSC(PCSetType(pc, PCGAMG));
+    NLRHEO_PETSC(KSPSetTolerances(m.poisson_ksp, 1e-12, 1e-300, PETSC_DEFAULT, 2000));
+  }
+  // The normal equations are consistent; round-off is not.
+  NLRHEO_PETSC(MatNullSpaceRemove(m.poisson_constants, b));
+  NLRHEO_PETSC(KSPSolve(m.poisson_ksp, b, x));  // GAMG is set up at the first solve only (A is unchanged)
+  NLRHEO_PETSC(MatNullSpaceRemove(m.poisson_constants, x));  // zero mean
   u.assign(f.size(), 0.0);
   m.gather(x, u);
 

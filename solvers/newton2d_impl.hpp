@@ -36,6 +36,11 @@ struct Newton2D::Impl {
   petsc::Handle<SNES> snes;
   petsc::Handle<Mat> J;
   petsc::NaturalGather gathered;  // gather's objects, destroyed before the DMDA
+  // integrate_gradient's Poisson operator, its null space (the constants) and CG + GAMG on it,
+  // made at its first call (newton2d_gradient.cpp); destroyed KSP first.
+  petsc::Handle<Mat> poisson;
+  petsc::Handle<MatNullSpace> poisson_constants;
+  petsc::Handle<KSP> poisson_ksp;
   std::vector<double> history;
   int residual_evaluations = 0;
   double last_inf_norm = 0;

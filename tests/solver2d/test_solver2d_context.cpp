@@ -4,6 +4,8 @@
 // objects of its own instead of the kept ones.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -62,6 +64,35 @@ TEST(Solver2DContext, ASweepWithKeptObjectsIsBitIdenticalToOneWithout) {
   EXPECT_EQ(kept[2].method, "warm+newton");
   // The values' solutions differ: a solve that kept the last value's stress field would show.
   EXPECT_GT(test2d::max_relative_difference(kept[0].I, kept[2].I), 1e-3);
+}
+
+// An anti-plane flow (the velocity's Poisson operator and its CG + GAMG are kept too) whose
+// friction rises by `dmu` at every node.
+Scene2D antiplane(double dmu) {
+  return test2d::scene_from(std::string(test2d::kFrictional) + "[field2d]\nL_x=20\nL_z=30\nmu_a='mu_c*(" +
+                            std::to_string(1.2 + dmu) +
+                            " - 0.4*z/L_z + 0.1*sin(2*pi*x/L_x))'\n"
+                            "velocity='antiplane'\ndirection='pi/2 + 0.2*sin(2*pi*x/L_x)'\n"
+                            "[boundary.left]\ntype='periodic'\n[boundary.right]\ntype='periodic'\n"
+                            "[boundary.bottom]\ntype='local'\n[boundary.top]\ntype='neumann'\n"
+                            "[grid]\nn_x=40\nn_z=61\n");
+}
+
+TEST(Solver2DContext, TheVelocityOfTheNextValueIsTheOneWithoutKeptObjects) {
+  const Scene2D first = antiplane(0), second = antiplane(0.02);
+  Solver2DContext context;
+  const Solution2D a = solve_scene2d(first, true, nullptr, &context);
+  ASSERT_EQ(a.status, Status2D::Flowing) << a.message;
+  const Solution2D kept = solve_scene2d(second, true, &a.s, &context);
+  const Solution2D fresh = solve_scene2d(second, true, &a.s);
+  EXPECT_EQ(context.reused, 1);
+  expect_identical(kept, fresh, "anti-plane");
+  ASSERT_FALSE(kept.u.empty());
+  EXPECT_EQ(kept.u, fresh.u);
+  EXPECT_EQ(kept.velocity_mismatch, fresh.velocity_mismatch);
+  double du = 0;  // the two values' velocities differ: a kept right-hand side would show
+  for (std::size_t k = 0; k < a.u.size(); ++k) du = std::max(du, std::fabs(a.u[k] - kept.u[k]));
+  EXPECT_GT(du, 1e-3 * *std::max_element(a.u.begin(), a.u.end()));
 }
 
 TEST(Solver2DContext, AnotherGridOptionsOrCommunicatorGetsObjectsOfItsOwn) {

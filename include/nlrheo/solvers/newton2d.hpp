@@ -69,7 +69,8 @@ class Newton2D {
 
   /// Least-squares potential u of the edge-averaged gradient field (g_x, g_z) (full grid, every
   /// rank): minimises sum over grid edges of w_e (u_b - u_a - h_e g_e)^2, w_e = 1/h_e^2, a
-  /// Poisson problem (CG + GAMG, constants removed); u has zero mean. Returns the rms edge
+  /// Poisson problem (CG + GAMG, constants removed; the operator and its set-up solver are kept
+  /// for the next call, the grid being the same); u has zero mean. Returns the rms edge
   /// mismatch |du/dh - g_e| divided by the rms |g|.
   double integrate_gradient(const std::vector<double>& g_x, const std::vector<double>& g_z,
                             std::vector<double>& u);

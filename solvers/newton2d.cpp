@@ -197,7 +197,8 @@ void Newton2D::rebind(const Discretization2D& disc) {
     throw std::logic_error(fmt::format("Newton2D::rebind: a {} x {} discretisation on a {} x {} DMDA",
                                        disc.field().n_x, disc.field().n_z, impl_->n_x, impl_->n_z));
   // The callbacks read the discretisation through this pointer; the SNES, its Jacobian and the
-  // multigrid hierarchy stay (the next PCSetUp recomputes the Galerkin operators, docs/numerics.md#two-d).
+  // multigrid hierarchy stay (the next PCSetUp recomputes the Galerkin operators,
+  // docs/numerics.md#solver-context).
   impl_->disc = &disc;
 }
 

@@ -64,7 +64,7 @@ bool sequence_guess(const Scene2D& scene, bool on_world, std::vector<double>& s,
 
 /// The fine grid's Newton on `disc`: the kept one when it fits this scene (rebound to `disc`,
 /// this value's stress field), else a new one. The objects of the last solve go before the new
-/// ones are made (at 1024^2 they are ~0.5 GB). `context` (may be null) counts which it was.
+/// ones are made, so two sets never share the memory. `context` (may be null) counts which it was.
 Newton2D& fine_newton(Solver2DContext::State& state, std::unique_ptr<Discretization2D> disc,
                       const Solver2DOptions& opt, bool on_world, Solver2DContext* context) {
   if (state.newton && state.newton->fits(disc->field(), opt, on_world)) {

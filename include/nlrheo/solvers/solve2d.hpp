@@ -58,12 +58,13 @@ struct Solution2D {
 };
 
 /// The fine grid's PETSc objects (DMDA, SNES, Jacobian matrix, KSP and multigrid hierarchy with
-/// its interpolations) kept from one solve_scene2d call to the next, e.g. across a sweep's
-/// values (docs/sweeps.md#field2d): a solve given a context reuses them when the grid, the
-/// communicator and the solver options are those of the last solve, and builds new ones
-/// otherwise. Results are bit-identical to solves without it (Solver2DContext.* tests). Opaque:
-/// its state is made and destroyed by the PETSc module. Collective like the solves: every rank
-/// passes its own context through the same calls. Destroy it before the program exits.
+/// its interpolations, the velocity's Poisson solver) kept from one solve_scene2d call to the
+/// next, e.g. across a sweep's values (docs/numerics.md#solver-context): a solve given a context
+/// reuses them when the grid, the communicator and the solver options are those of the last
+/// solve, and builds new ones otherwise. Results are bit-identical to solves without it
+/// (Solver2DContext.* tests). Opaque: its state is made and destroyed by the PETSc module.
+/// Collective like the solves: every rank passes its own context through the same calls. One
+/// still alive when PETSc is finalised at exit is left to the process's end.
 class Solver2DContext {
  public:
   struct State;  ///< the PETSc module's (solvers/solve2d.cpp)

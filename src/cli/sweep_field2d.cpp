@@ -66,10 +66,14 @@ int run_field2d_sweep(const SweepArgs& a, const SceneSource& src, const std::vec
   model.columns = kColumns;
   model.secant_predictor = true;
   // One Newton's PETSc objects for the whole sweep, rebuilt only when a value changes the grid or
-  // the solver options (Solver2DContext in solve2d.hpp); the rows are those without it.
+  // the solver options (Solver2DContext in solve2d.hpp); the rows are those without it. With
+  // --jobs > 1 every value is a child process of its own, which ends by std::exit without this
+  // frame's destructors: a context there would keep nothing for a second value and its objects
+  // would outlive PETSc (LeakSanitizer reports them), so those solves take none.
   Solver2DContext context;
-  model.solve = [&](std::size_t k, const std::vector<double>* start) {
-    Solution2D sol = solve_scene2d(scenes[k], true, start, &context);
+  Solver2DContext* const kept = a.jobs == 1 ? &context : nullptr;
+  model.solve = [&, kept](std::size_t k, const std::vector<double>* start) {
+    Solution2D sol = solve_scene2d(scenes[k], true, start, kept);
     Sweep2DRow row{field_row(values[k], scenes[k], sol), {}};
     if (sol.status == Status2D::Flowing) row.state = std::move(sol.s);
     return row;

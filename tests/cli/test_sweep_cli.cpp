@@ -52,6 +52,19 @@ std::vector<std::map<std::string, std::string>> read_csv(const fs::path& p) {
   return rows;
 }
 
+// Runs `args` once with -o `one` and once with --jobs 2 -o `two`; false (the run's stderr
+// reported) when either exits non-zero.
+bool run_jobs_1_and_2(const std::string& args, const fs::path& one, const fs::path& two) {
+  for (const std::string& tail : {" -o " + one.string(), " --jobs 2 -o " + two.string()}) {
+    const RunResult r = run(args + tail);
+    if (r.code != 0) {
+      ADD_FAILURE() << args << tail << ": exit " << r.code << "\n" << r.err;
+      return false;
+    }
+  }
+  return true;
+}
+
 const std::string kGrid =
     " --param incline.theta --from 17 --to 23 --steps 4 --param incline.h --from 4 --to 24 --steps 6 "
     "--set grid.n=201 --no-fit";
@@ -138,10 +151,7 @@ TEST(Threshold, CurveOverASecondKeyFollowsHStopOfThetaWithAnyJobs) {
   const std::string args =
       "threshold " + kIncline +
       " --param incline.h --param2 incline.theta --values 16,18,20,25 --tol 1e-5 -q --no-plot";
-  RunResult r = run(args + " -o " + one.string());
-  ASSERT_EQ(r.code, 0) << r.err;
-  r = run(args + " --jobs 2 -o " + two.string());
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_TRUE(run_jobs_1_and_2(args, one, two));
   EXPECT_EQ(slurp(one / "threshold.csv"), slurp(two / "threshold.csv"));
   const auto rows = read_csv(one / "threshold.csv");
   ASSERT_EQ(rows.size(), 4u);
@@ -186,10 +196,7 @@ TEST(SweepCoupledFlows, ChannelRowsCarryFluxAndIndependentSolvesAgreeWithContinu
   const std::string args =
       "sweep " + kChannel +
       " --param channel.theta --values 19,20,21 --set grid.n_y=20 --set grid.n_z=10 --no-plot -q";
-  RunResult r = run(args + " -o " + one.string());
-  ASSERT_EQ(r.code, 0) << r.err;
-  r = run(args + " --jobs 2 -o " + two.string());
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_TRUE(run_jobs_1_and_2(args, one, two));
   const auto a = read_csv(one / "sweep.csv"), b = read_csv(two / "sweep.csv");
   ASSERT_EQ(a.size(), 3u);
   ASSERT_EQ(b.size(), 3u);
@@ -214,10 +221,7 @@ TEST(SweepField2D, WarmRowsAreTheColdSolvesAtTheSameValue) {
   const std::string grid = " --set grid.n_x=41 --set grid.n_z=20";
   const std::string args =
       "sweep " + kBand + " --param rheology.nu --values 2,2.5,3" + grid + " --no-plot -q";
-  RunResult r = run(args + " -o " + one.string());
-  ASSERT_EQ(r.code, 0) << r.err;
-  r = run(args + " --jobs 2 -o " + two.string());
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_TRUE(run_jobs_1_and_2(args, one, two));
   const auto a = read_csv(one / "sweep.csv"), b = read_csv(two / "sweep.csv");
   ASSERT_EQ(a.size(), 3u);
   ASSERT_EQ(b.size(), 3u);
@@ -231,7 +235,7 @@ TEST(SweepField2D, WarmRowsAreTheColdSolvesAtTheSameValue) {
           << c << " " << k;
   }
   // The last value solved by `nlrheo solve`, cold.
-  r = run("solve " + kBand + grid + " --set rheology.nu=3 --no-plot -q -o " + cold.string());
+  const RunResult r = run("solve " + kBand + grid + " --set rheology.nu=3 --no-plot -q -o " + cold.string());
   ASSERT_EQ(r.code, 0) << r.err;
   const nlohmann::json s = nlohmann::json::parse(slurp(cold / "summary.json"));
   const double I_max = s["ranges"]["I"]["max"], I_min = s["ranges"]["I"]["min"];

@@ -111,6 +111,31 @@ PetscErrorCode Newton2D::Impl::jacobian(DMDALocalInfo* info, void* s_, Mat, Mat 
   return PETSC_SUCCESS;
 }
 
+// Before each Newton step. The convergence test asks for max|R| <= tolerance and a small last
+// step; when an iterate already meets the first, the step left only checks the second (and
+// lowers max|R| further): it is solved on the last Jacobian and its preconditioner, which skips
+// an assembly and a multigrid set-up (docs/numerics.md#certifying-step). The linear tolerance
+// stays ksp_rtol, so the step is as exact as any other. One that turns out large is followed by
+// a full Newton step.
+PetscErrorCode Newton2D::Impl::update(SNES snes, PetscInt) {
+  Impl* self = nullptr;
+  PetscCall(SNESGetApplicationContext(snes, &self));
+  // history holds max|R| of every iterate so far: two or more means this solve made a Jacobian.
+  const bool certify = self->options.certifying_step && !self->certifying && self->history.size() >= 2 &&
+                       self->last_inf_norm <= self->options.tolerance;
+  if (certify == self->certifying) return PETSC_SUCCESS;
+  if (certify) ++self->certifying_steps;
+  return set_certifying(snes, *self, certify);
+}
+
+PetscErrorCode Newton2D::Impl::set_certifying(SNES snes, Impl& m, bool on) {
+  m.certifying = on;
+  // Lag -1: SNES keeps the last Jacobian, and the KSP, whose operator is then unchanged, its
+  // preconditioner.
+  PetscCall(SNESSetLagJacobian(snes, on ? -1 : 1));
+  return PETSC_SUCCESS;
+}
+
 // The rule shared with 1D: petsc::classify_convergence.
 PetscErrorCode Newton2D::Impl::converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm,
                                          PetscReal fnorm, SNESConvergedReason* reason, void* ctx) {
@@ -125,8 +150,9 @@ PetscErrorCode Newton2D::Impl::converged(SNES snes, PetscInt it, PetscReal, Pets
     int rank = 0;
     MPI_Comm_rank(self->comm, &rank);
     if (rank == 0)  // one trace line per iteration, from the communicator's first rank
-      trace("  newton {:3d}  |R|_inf = {:.3e}  |R|_2 = {:.3e}  krylov (total) {}", static_cast<int>(it),
-            static_cast<double>(inf), static_cast<double>(fnorm), static_cast<int>(lits));
+      trace("  newton {:3d}  |R|_inf = {:.3e}  |R|_2 = {:.3e}  step {:.3e}  krylov (total) {}",
+            static_cast<int>(it), static_cast<double>(inf), static_cast<double>(fnorm),
+            static_cast<double>(step_norm), static_cast<int>(lits));
   }
   // The 2D residual is not scaled by h^2/nu the way 1D's is: its scale is 1.
   *reason = petsc::classify_convergence(
@@ -170,6 +196,8 @@ Newton2D::Newton2D(const Discretization2D& disc, const Solver2DOptions& options,
   NLRHEO_PETSC(DMDASetUniformCoordinates(m.da, 0, f.L_x, 0, f.L_z, 0, 0));
   petsc::create_dmda_newton(m.comm, m.da, {&Impl::residual, &Impl::jacobian, &Impl::converged, &m},
                             options.max_iterations + 1, 1000000, m.snes.out(), m.J.out());
+  NLRHEO_PETSC(SNESSetApplicationContext(m.snes, &m));
+  NLRHEO_PETSC(SNESSetUpdate(m.snes, &Impl::update));
   // An inexact linear solve still gives a descent direction: let the line search judge it.
   NLRHEO_PETSC(SNESSetMaxLinearSolveFailures(m.snes, 1000));
 
@@ -213,10 +241,13 @@ Newton2DResult Newton2D::solve(std::vector<double>& s) {
   m.residual_evaluations = 0;
   m.error = nullptr;
   m.history.clear();
+  m.certifying_steps = 0;
+  if (m.certifying) NLRHEO_PETSC(Impl::set_certifying(m.snes, m, false));  // a solve starts with a full step
   petsc::Handle<Vec> x;
   NLRHEO_PETSC(DMCreateGlobalVector(m.da, x.out()));
   m.to_global(s, x);
   const petsc::SnesOutcome o = petsc::solve_snes(m.snes, x, m.error);
+  if (m.certifying) NLRHEO_PETSC(Impl::set_certifying(m.snes, m, false));
   Newton2DResult r;
   PetscInt lits = 0;
   NLRHEO_PETSC(SNESGetLinearSolveIterations(m.snes, &lits));
@@ -227,6 +258,7 @@ Newton2DResult Newton2D::solve(std::vector<double>& s) {
   int evals = m.residual_evaluations;  // per rank: identical on every rank (collective calls)
   r.residual_evaluations = evals;
   r.residual_norm = m.last_inf_norm;
+  r.certifying_steps = m.certifying_steps;
   r.history = m.history;
   m.gather(x, s);
   return r;

@@ -42,6 +42,10 @@ struct Newton2D::Impl {
   petsc::Handle<MatNullSpace> poisson_constants;
   petsc::Handle<KSP> poisson_ksp;
   std::vector<double> history;
+  // The certifying step (docs/numerics.md#certifying-step): set by update() when the iterate
+  // already meets the tolerance and only the last step's size is left to check.
+  bool certifying = false;
+  int certifying_steps = 0;
   int residual_evaluations = 0;
   double last_inf_norm = 0;
   std::exception_ptr error;  // exceptions never cross the C callbacks
@@ -82,6 +86,8 @@ struct Newton2D::Impl {
   // SNES callbacks (newton2d.cpp).
   static PetscErrorCode residual(DMDALocalInfo* info, void* s_, void* R_, void* ctx);
   static PetscErrorCode jacobian(DMDALocalInfo* info, void* s_, Mat, Mat P, void* ctx);
+  static PetscErrorCode update(SNES snes, PetscInt step);
+  static PetscErrorCode set_certifying(SNES snes, Impl& m, bool on);
   static PetscErrorCode converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm, PetscReal fnorm,
                                   SNESConvergedReason* reason, void* ctx);
 

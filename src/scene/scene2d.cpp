@@ -328,6 +328,7 @@ Scene2D read_scene2d(ParamReader& p) {
   o.ksp_rtol = p.get_double("solver.ksp_rtol", o.ksp_rtol);
   if (!(o.ksp_rtol > 0 && o.ksp_rtol < 1)) p.fail("solver.ksp_rtol", "must be in (0, 1)");
   o.grid_sequence = p.get_bool("solver.grid_sequence", o.grid_sequence);
+  o.certifying_step = p.get_bool("solver.certifying_step", o.certifying_step);
   o.verbose = p.get_bool("solver.verbose", false);
   return s;
 }

@@ -32,6 +32,9 @@ struct Newton2DResult {
   int iterations = 0;
   int linear_iterations = 0;  ///< Krylov iterations summed over the Newton steps
   int residual_evaluations = 0;
+  /// Steps on the last Jacobian and preconditioner, taken once max|R| met the tolerance
+  /// (solver.certifying_step, docs/numerics.md#certifying-step); counted in `iterations`.
+  int certifying_steps = 0;
   double residual_norm = 0;     ///< max |R| at the end
   std::vector<double> history;  ///< max |R| per iteration
 };

@@ -57,7 +57,7 @@ class Newton1DSnes {
   virtual NewtonResult solve(std::span<double> s) = 0;
 };
 
-inline constexpr int kAbiVersion = 4;  // 3: FlowSolverOptions::progress; 4: solve_scene2d's context
+inline constexpr int kAbiVersion = 5;  // 4: solve_scene2d's context; 5: Solver2DOptions::certifying_step
 
 struct Table {
   int abi_version;   ///< kAbiVersion of the module's build

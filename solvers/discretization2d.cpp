@@ -9,7 +9,7 @@ namespace {
 template <class Law>
 class LawDiscretization2D final : public Discretization2D {
  public:
-  LawDiscretization2D(const Law& law, double nu, const StressField2D& f) : law_(law) {
+  LawDiscretization2D(const Law& law, double nu, const StressField2D& f) : law_(law), nu_(nu) {
     field_ = &f;
     const double ix = 1 / (f.h_x * f.h_x), iz = 1 / (f.h_z * f.h_z);
     const double k = 1 / (ix + iz);
@@ -17,6 +17,10 @@ class LawDiscretization2D final : public Discretization2D {
     wz_ = k * iz;
     c_ = k / nu;
     rate_ = nu / k;
+  }
+
+  std::unique_ptr<Discretization2D> on_field(const StressField2D& f) const override {
+    return std::make_unique<LawDiscretization2D>(law_, nu_, f);
   }
 
   void residual(const double* s, const Patch2D& p, double* R) const override {
@@ -97,6 +101,7 @@ class LawDiscretization2D final : public Discretization2D {
   }
 
   Law law_;
+  double nu_;
   double wx_ = 0, wz_ = 0, c_ = 0;
 };
 

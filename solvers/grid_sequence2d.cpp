@@ -8,8 +8,9 @@ namespace {
 
 int intervals(int n, bool periodic) { return periodic ? n : n - 1; }
 
-/// Every other node of `f` in the directions flagged (the coarse nodes are fine nodes 2i, 2j).
-StressField2D halve(const StressField2D& f, bool in_x, bool in_z) {
+}  // namespace
+
+StressField2D halve_field(const StressField2D& f, bool in_x, bool in_z) {
   StressField2D c;
   c.L_x = f.L_x, c.L_z = f.L_z, c.periodic_x = f.periodic_x, c.periodic_z = f.periodic_z;
   const int sx = in_x ? 2 : 1, sz = in_z ? 2 : 1;
@@ -30,8 +31,6 @@ StressField2D halve(const StressField2D& f, bool in_x, bool in_z) {
   return c;
 }
 
-}  // namespace
-
 std::vector<StressField2D> coarse_fields(const StressField2D& fine, int min_intervals) {
   std::vector<StressField2D> levels;
   const StressField2D* f = &fine;
@@ -40,7 +39,7 @@ std::vector<StressField2D> coarse_fields(const StressField2D& fine, int min_inte
     const bool in_x = mx % 2 == 0 && mx / 2 >= min_intervals;
     const bool in_z = mz % 2 == 0 && mz / 2 >= min_intervals;
     if (!in_x && !in_z) break;
-    levels.push_back(halve(*f, in_x, in_z));  // halve reads *f before push_back may move it
+    levels.push_back(halve_field(*f, in_x, in_z));  // halve_field reads *f before push_back may move it
     f = &levels.back();
   }
   return {levels.rbegin(), levels.rend()};

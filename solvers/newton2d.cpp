@@ -14,6 +14,7 @@
 #include <petscsnes.h>
 
 #include "nlrheo/core/trace.hpp"
+#include "nlrheo/solvers/grid_sequence2d.hpp"
 
 #include "newton2d_impl.hpp"
 
@@ -100,6 +101,25 @@ PetscErrorCode Newton2D::Impl::residual(DMDALocalInfo* info, void* s_, void* R_,
   return PETSC_SUCCESS;
 }
 
+const Discretization2D& Newton2D::Impl::disc_on(const DMDALocalInfo* info) {
+  if (info->mx == n_x && info->my == n_z) return *disc;
+  for (const auto& d : level_discs)
+    if (d->field().n_x == info->mx && d->field().n_z == info->my) return *d;
+  // The coarse DMDAs halve both directions together (multigrid_levels); PCMG asks for them
+  // coarsest first, so the chain is made down to the one asked for.
+  for (;;) {
+    const StressField2D& from = level_fields.empty() ? disc->field() : *level_fields.back();
+    if (from.n_x <= info->mx || from.n_z <= info->my)
+      throw std::logic_error(
+          fmt::format("Newton2D: no halving of the {} x {} grid gives the {} x {} multigrid level", n_x, n_z,
+                      info->mx, info->my));
+    level_fields.push_back(std::make_unique<StressField2D>(halve_field(from, true, true)));
+    level_discs.push_back(disc->on_field(*level_fields.back()));
+    if (level_fields.back()->n_x == info->mx && level_fields.back()->n_z == info->my) break;
+  }
+  return *level_discs.back();
+}
+
 PetscErrorCode Newton2D::Impl::jacobian(DMDALocalInfo* info, void* s_, Mat, Mat P, void* ctx) {
   auto* self = static_cast<Impl*>(ctx);
   try {
@@ -161,10 +181,10 @@ PetscErrorCode Newton2D::Impl::converged(SNES snes, PetscInt it, PetscReal, Pets
   return PETSC_SUCCESS;
 }
 
-void Newton2D::Impl::assemble(const DMDALocalInfo* info, PetscScalar** s, Mat P) const {
+void Newton2D::Impl::assemble(const DMDALocalInfo* info, PetscScalar** s, Mat P) {
   StencilSink sink;
   sink.P = P;
-  disc->jacobian(&s[info->gys][info->gxs], patch_of(info), sink);
+  disc_on(info).jacobian(&s[info->gys][info->gxs], patch_of(info), sink);
   NLRHEO_PETSC(MatAssemblyBegin(P, MAT_FINAL_ASSEMBLY));
   NLRHEO_PETSC(MatAssemblyEnd(P, MAT_FINAL_ASSEMBLY));
 }
@@ -211,6 +231,15 @@ Newton2D::Newton2D(const Discretization2D& disc, const Solver2DOptions& options,
   NLRHEO_PETSC(KSPSetPCSide(ksp, PC_RIGHT));
   NLRHEO_PETSC(KSPSetTolerances(ksp, options.ksp_rtol, 1e-50, PETSC_DEFAULT, 1000));
   configure_pc(ksp, f, options.preconditioner, true, m.comm);
+  PC pc;
+  NLRHEO_PETSC(KSPGetPC(ksp, &pc));
+  PetscBool is_mg = PETSC_FALSE;
+  NLRHEO_PETSC(PetscObjectTypeCompare(reinterpret_cast<PetscObject>(pc), PCMG, &is_mg));
+  // Rediscretised: PCMG makes each coarse level's operator through the KSP's DM, which SNES
+  // answers with the Jacobian callback at the iterate injected onto that DMDA; disc_on picks
+  // that grid's discretisation.
+  if (is_mg && options.coarse_operators == Solver2DOptions::CoarseOperators::Rediscretised)
+    NLRHEO_PETSC(PCMGSetGalerkin(pc, PC_MG_GALERKIN_NONE));
   NLRHEO_PETSC(SNESSetFromOptions(m.snes));  // PETSC_OPTIONS may override (-snes_test_jacobian, -pc_type ...)
 }
 
@@ -228,6 +257,7 @@ void Newton2D::rebind(const Discretization2D& disc) {
   // multigrid hierarchy stay (the next PCSetUp recomputes the Galerkin operators,
   // docs/numerics.md#solver-context).
   impl_->disc = &disc;
+  impl_->level_discs.clear(), impl_->level_fields.clear();  // the levels of the last field
 }
 
 int Newton2D::ranks() const {

@@ -3,6 +3,7 @@
 // (newton2d.cpp), the CVODE pseudo-time march (newton2d_march.cpp) and the gradient
 // integration (newton2d_gradient.cpp). Private to the solvers layer.
 #include <exception>
+#include <memory>
 #include <vector>
 
 #include <petscdmda.h>
@@ -41,6 +42,12 @@ struct Newton2D::Impl {
   petsc::Handle<Mat> poisson;
   petsc::Handle<MatNullSpace> poisson_constants;
   petsc::Handle<KSP> poisson_ksp;
+  // Rediscretised multigrid levels (solver.coarse_operators): each coarse DMDA's field (the fine
+  // one sampled at its nodes) and the law on it, made at the level's first Jacobian after a bind.
+  std::vector<std::unique_ptr<StressField2D>> level_fields;
+  std::vector<std::unique_ptr<Discretization2D>> level_discs;
+  /// The discretisation on the grid of `info` (the bound one on the fine grid).
+  const Discretization2D& disc_on(const DMDALocalInfo* info);
   std::vector<double> history;
   // The certifying step (docs/numerics.md#certifying-step): set by update() when the iterate
   // already meets the tolerance and only the last step's size is left to check.
@@ -76,7 +83,7 @@ struct Newton2D::Impl {
     disc->residual(&s[info->gys][info->gxs], patch_of(info), &R[info->ys][info->xs]);
   }
   /// The Jacobian dR/ds at the ghosted patch `s` into `P` (assembled).
-  void assemble(const DMDALocalInfo* info, PetscScalar** s, Mat P) const;
+  void assemble(const DMDALocalInfo* info, PetscScalar** s, Mat P);
 
   /// The full-grid `s` (natural order) into the distributed vector `x` (this rank's part).
   void to_global(const std::vector<double>& s, Vec x) const;

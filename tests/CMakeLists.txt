@@ -47,6 +47,7 @@ nlrheo_test_suite(solver2d LINK nlrheo_app  # app: the outputs of `nlrheo solve`
   SOURCES
   test_flow2d.cpp
   test_certifying_step.cpp
+  test_coarse_operators.cpp
   test_grid_sequence2d.cpp
   test_ngf2d.cpp
   test_solver2d.cpp

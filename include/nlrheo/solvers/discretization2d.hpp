@@ -58,6 +58,9 @@ class Discretization2D {
   /// dR/ds row by row over the owned nodes.
   virtual void jacobian(const double* s, const Patch2D& p, JacobianSink& sink) const = 0;
 
+  /// The same law and nu on another field (kept by reference): a multigrid level's operator.
+  virtual std::unique_ptr<Discretization2D> on_field(const StressField2D& field) const = 0;
+
   const StressField2D& field() const { return *field_; }
   double rate() const { return rate_; }
 

@@ -14,6 +14,10 @@ namespace nlrheo {
 /// the scene itself gives there: its stress is nodal.
 std::vector<StressField2D> coarse_fields(const StressField2D& fine, int min_intervals);
 
+/// The field on every other node of `fine` in the directions flagged (coarse node i is fine
+/// node 2i), sampled as coarse_fields does: the grids of a DMDA coarsened by two.
+StressField2D halve_field(const StressField2D& fine, bool in_x, bool in_z);
+
 /// ln I of `coarse` interpolated bilinearly onto `fine` (whose nodes include the coarse ones);
 /// fine nodes with a fixed value take it.
 std::vector<double> prolong_log_I(const StressField2D& coarse, const std::vector<double>& s,

@@ -74,6 +74,13 @@ TEST(Mpi, GeometricMultigridAndVelocity) {
                          "[grid]\nn_x=40\nn_z=61\n"));
 }
 
+// Rediscretised coarse operators (docs/numerics.md#coarse-operators): each rank assembles its
+// patch of every coarse DMDA's Jacobian.
+TEST(Mpi, RediscretisedMultigridIndependentOfRankCount) {
+  expect_same_field(
+      test2d::scene_from(test2d::step_scene(128, 65, "[solver]\ncoarse_operators='rediscretised'\n")));
+}
+
 // A sweep's kept objects on the ranks (Solver2DContext, docs/sweeps.md#field2d): the warm value
 // solved through the context is the one solved without it, bit for bit, on every rank.
 TEST(Mpi, KeptSolverObjectsGiveTheSameSweep) {

@@ -196,12 +196,18 @@ struct FlowNewton {
       NLRHEO_PETSC(SNESKSPSetUseEW(snes, PETSC_TRUE));
       NLRHEO_PETSC(PCSetType(pc, PCFIELDSPLIT));
       NLRHEO_PETSC(PCFieldSplitSetType(pc, PC_COMPOSITE_MULTIPLICATIVE));
-      for (int k = 0; k < s.dof(); ++k) {
-        const std::string key = fmt::format("-fieldsplit_{}_pc_type", k);
-        PetscBool given = PETSC_FALSE;
-        NLRHEO_PETSC(PetscOptionsHasName(nullptr, "flow_", key.c_str(), &given));
-        if (!given) NLRHEO_PETSC(PetscOptionsSetValue(nullptr, ("-flow_" + key.substr(1)).c_str(), "hypre"));
-      }
+      // BoomerAMG with one level of aggressive coarsening: cheaper set-ups (one per field and
+      // Newton step) and V-cycles (operator complexity 2.2 instead of ~3) for a few more
+      // iterations; measured -12 % CPU at 512 x 256 (docs/numerics.md#coupled-flows).
+      // PETSC_OPTIONS with the prefix flow_fieldsplit_<k>_ may override either.
+      for (int k = 0; k < s.dof(); ++k)
+        for (const auto& [name, value] :
+             {std::pair<const char*, const char*>{"pc_type", "hypre"}, {"pc_hypre_boomeramg_agg_nl", "1"}}) {
+          const std::string key = fmt::format("-fieldsplit_{}_{}", k, name);
+          PetscBool given = PETSC_FALSE;
+          NLRHEO_PETSC(PetscOptionsHasName(nullptr, "flow_", key.c_str(), &given));
+          if (!given) NLRHEO_PETSC(PetscOptionsSetValue(nullptr, ("-flow_" + key.substr(1)).c_str(), value));
+        }
       NLRHEO_PETSC(SNESSetFromOptions(snes));
       return;
     }

@@ -10,6 +10,7 @@
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/io/vtk.hpp"
 #include "nlrheo/solvers/flow2d.hpp"
+#include "petsc_module.hpp"
 
 namespace nlrheo {
 
@@ -162,6 +163,7 @@ nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& res
                  {"residual_norm", sol.residual_norm},
                  {"residual_evaluations", sol.residual_evaluations},
                  {"ranks", sol.ranks},
+                 {"malloc_huge_pages", petsc_module::malloc_huge_pages()},
                  {"seconds", sol.seconds}};
   nlohmann::json levels = nlohmann::json::array();
   for (const auto& l : sol.levels)

@@ -3,9 +3,13 @@
 #include "petsc_module.hpp"
 
 #include <dlfcn.h>
+#include <pthread.h>
+#include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <mutex>
 #include <string>
@@ -25,6 +29,30 @@ namespace fs = std::filesystem;
 constexpr const char* kFileName = "libnlrheo_petsc.so";
 
 std::atomic<const Table*> loaded_table{nullptr};
+
+char** restart_argv = nullptr;  // set by allow_restart_with_malloc_tuning, cleared in forked children
+
+// glibc's malloc for PETSc's large, short-lived arrays: transparent huge pages (fewer page faults
+// and TLB misses) and freed memory kept for the next grid level instead of trimmed (measured in
+// docs/numerics.md#huge-pages; the trim threshold alone or hugetlb alone gave much less).
+constexpr const char* kMallocTuning = "glibc.malloc.hugetlb=1:glibc.malloc.trim_threshold=4294967296";
+
+/// Starts the program again with kMallocTuning in GLIBC_TUNABLES (see petsc_module.hpp); returns
+/// when that is not wanted or exec fails (the solve then runs in this process as it is).
+void restart_with_malloc_tuning() {
+  if (restart_argv == nullptr || malloc_huge_pages()) return;
+  if (const char* v = std::getenv("NLRHEO_MALLOC_TUNING"); v != nullptr && std::strcmp(v, "0") == 0) return;
+  const char* old = std::getenv("GLIBC_TUNABLES");
+  const std::string tunables =
+      (old != nullptr && *old != '\0') ? std::string(old) + ":" + kMallocTuning : std::string(kMallocTuning);
+  if (setenv("GLIBC_TUNABLES", tunables.c_str(), 1) != 0) return;
+  std::fflush(stdout), std::fflush(stderr);
+  execv("/proc/self/exe", restart_argv);
+  // exec failed: go on without, and do not try again.
+  if (old != nullptr) setenv("GLIBC_TUNABLES", old, 1);
+  else unsetenv("GLIBC_TUNABLES");
+  restart_argv = nullptr;
+}
 
 // Where the module may be, in the order tried (petsc_module.hpp).
 std::vector<fs::path> candidates() {
@@ -86,11 +114,28 @@ const Table& table() {
   // A mutex rather than std::call_once: a failed load throws, and the next call tries again.
   static std::mutex mutex;
   const std::lock_guard<std::mutex> lock(mutex);
-  if (loaded_table.load() == nullptr) loaded_table = open_module();
+  if (loaded_table.load() == nullptr) {
+    restart_with_malloc_tuning();
+    loaded_table = open_module();
+  }
   return *loaded_table.load();
 }
 
 bool loaded() { return loaded_table != nullptr; }
+
+void allow_restart_with_malloc_tuning(char** argv) {
+  restart_argv = argv;
+  static const bool once = [] {
+    pthread_atfork(nullptr, nullptr, [] { restart_argv = nullptr; });
+    return true;
+  }();
+  (void)once;
+}
+
+bool malloc_huge_pages() {
+  const char* t = std::getenv("GLIBC_TUNABLES");
+  return t != nullptr && std::strstr(t, "glibc.malloc.hugetlb=1") != nullptr;
+}
 
 bool alone_and_uninitialized() {
   if (const Table* t = loaded_table.load(); t != nullptr && t->initialized()) return false;
@@ -117,6 +162,8 @@ FlowSolution solve_flow2d(const FlowScene& scene, bool on_world, const std::vect
 }
 
 bool output_rank() { return petsc_module::table().output_rank(); }
+
+void allow_restart_with_malloc_tuning(char** argv) { petsc_module::allow_restart_with_malloc_tuning(argv); }
 
 std::string petsc_module_path() {
   for (const auto& p : petsc_module::candidates()) {

@@ -57,7 +57,8 @@ class Newton1DSnes {
   virtual NewtonResult solve(std::span<double> s) = 0;
 };
 
-inline constexpr int kAbiVersion = 5;  // 4: solve_scene2d's context; 5: Solver2DOptions::certifying_step, coarse_operators
+inline constexpr int kAbiVersion =
+    5;  // 4: solve_scene2d's context; 5: Solver2DOptions::certifying_step, coarse_operators
 
 struct Table {
   int abi_version;   ///< kAbiVersion of the module's build
@@ -83,6 +84,17 @@ const Table& table();
 
 /// True when the module is loaded (PETSc may be initialised only then).
 bool loaded();
+
+/// The program (not the Python module) may start itself again when it first loads the module:
+/// with glibc's malloc set to advise transparent huge pages and not to trim (GLIBC_TUNABLES,
+/// read only at start-up), unless GLIBC_TUNABLES already sets glibc.malloc.hugetlb or
+/// NLRHEO_MALLOC_TUNING=0. A cold 1024^2 field2d solve then costs 2.0 instead of 3.4 µs a node
+/// (docs/numerics.md#huge-pages). `argv` must stay valid. Forked children (a sweep's jobs)
+/// never restart: they would run the parent's command.
+void allow_restart_with_malloc_tuning(char** argv);
+
+/// True when this process's malloc advises huge pages (GLIBC_TUNABLES has glibc.malloc.hugetlb=1).
+bool malloc_huge_pages();
 
 /// True when PETSc is not initialised and no MPI launcher started this process (no
 /// OMPI_COMM_WORLD_SIZE, PMI_SIZE or PMIX_RANK): the process is one rank, and a serial solve

@@ -9,6 +9,7 @@
 #include "nlrheo/core/version.hpp"
 #include "nlrheo/io/vtk.hpp"
 #include "nlrheo/solvers/solve2d.hpp"
+#include "petsc_module.hpp"
 
 namespace nlrheo {
 
@@ -79,6 +80,7 @@ nlohmann::json summary2d_json(const Scene2D& scene, const nlohmann::json& resolv
   const Newton2DResult& newton = sol.newton;
   j["solver"] = {{"method", sol.method},
                  {"ranks", sol.ranks},
+                 {"malloc_huge_pages", petsc_module::malloc_huge_pages()},
                  {"seconds", sol.seconds},
                  {"preconditioner", to_string(resolve_preconditioner(f, scene.solver.preconditioner))},
                  {"ksp", "gmres"},

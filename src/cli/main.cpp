@@ -26,6 +26,7 @@ void warn(const std::string& message) { std::cerr << "nlrheo: warning: " << mess
 
 int main(int argc, char** argv) {
   using namespace nlrheo;
+  allow_restart_with_malloc_tuning(argv);
   CLI::App app{"nlrheo: non-local rheology of dense granular flows (Bouzid et al. 2013)"};
   // The second line says where the 2D solvers would come from (opened only when a scene needs them).
   app.set_version_flag("--version", [] {

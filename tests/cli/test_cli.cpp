@@ -3,6 +3,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -182,4 +183,29 @@ TEST(Cli, Field2dScenesGoToThe2dSolver) {
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("did you mean 'field2d.L_x'"), std::string::npos) << bad.err;
 }
+// The first 2D solve of the program starts it again with glibc's malloc tuned for PETSc's arrays
+// (docs/numerics.md#huge-pages); the summary says which malloc solved, and the answer and the
+// lines printed are the same with and without (nothing printed twice).
+TEST(Cli, A2dSolveRestartsOnceWithMallocTunedForHugePages) {
+  const char* kept = std::getenv("GLIBC_TUNABLES");
+  const std::string saved = kept != nullptr ? kept : "";
+  unsetenv("GLIBC_TUNABLES");
+  const std::string scene = std::string(NLRHEO_SOURCE_DIR) + "/data/scenes/field2d_shear_band.toml";
+  const std::string args = "solve " + scene + " --no-plot --set grid.n_x=81 --set grid.n_z=40 -o ";
+  const fs::path tuned = scratch("out-2d-tuned"), plain = scratch("out-2d-plain");
+  const RunResult a = run(args + tuned.string());
+  setenv("NLRHEO_MALLOC_TUNING", "0", 1);
+  const RunResult b = run(args + plain.string());
+  unsetenv("NLRHEO_MALLOC_TUNING");
+  if (kept != nullptr) setenv("GLIBC_TUNABLES", saved.c_str(), 1);
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(nlohmann::json::parse(slurp(tuned / "summary.json"))["solver"]["malloc_huge_pages"], true);
+  EXPECT_EQ(nlohmann::json::parse(slurp(plain / "summary.json"))["solver"]["malloc_huge_pages"], false);
+  EXPECT_EQ(slurp(tuned / "field.csv"), slurp(plain / "field.csv"));
+  auto lines = [](const std::string& text) { return std::count(text.begin(), text.end(), '\n'); };
+  EXPECT_EQ(lines(a.out), lines(b.out)) << a.out << "---\n" << b.out;
+  EXPECT_EQ(lines(a.err), lines(b.err)) << a.err << "---\n" << b.err;
+}
+
 }  // namespace

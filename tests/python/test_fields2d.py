@@ -50,10 +50,12 @@ def read_csv(path):
 
 
 def without_timings(summary):
-    """The summary less its wall times and what only the CLI's files carry: the input file's name
-    ("source") and field.csv's row order ("field_csv")."""
+    """The summary less its wall times, the process's malloc (the program restarts itself with
+    huge pages, the Python module does not: docs/numerics.md#huge-pages) and what only the CLI's
+    files carry: the input file's name ("source") and field.csv's row order ("field_csv")."""
     s = json.loads(json.dumps(summary))
     s["solver"].pop("seconds", None)
+    s["solver"].pop("malloc_huge_pages", None)
     for level in s["solver"].get("levels", []):
         level.pop("seconds", None)
     s.pop("source", None)

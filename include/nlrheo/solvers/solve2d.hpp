@@ -115,4 +115,9 @@ bool output_rank();
 /// opened from, without opening it; empty when it is nowhere it is looked for.
 std::string petsc_module_path();
 
+/// For the program's main: when a scene first needs the PETSc module, the process starts itself
+/// again (same argv) with glibc's malloc tuned for it (huge pages, no trimming), unless the
+/// environment already sets that or NLRHEO_MALLOC_TUNING=0 (docs/numerics.md#huge-pages).
+void allow_restart_with_malloc_tuning(char** argv);
+
 }  // namespace nlrheo

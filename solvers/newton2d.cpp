@@ -237,9 +237,13 @@ Newton2D::Newton2D(const Discretization2D& disc, const Solver2DOptions& options,
   NLRHEO_PETSC(PetscObjectTypeCompare(reinterpret_cast<PetscObject>(pc), PCMG, &is_mg));
   // Rediscretised: PCMG makes each coarse level's operator through the KSP's DM, which SNES
   // answers with the Jacobian callback at the iterate injected onto that DMDA; disc_on picks
-  // that grid's discretisation.
-  if (is_mg && options.coarse_operators == Solver2DOptions::CoarseOperators::Rediscretised)
-    NLRHEO_PETSC(PCMGSetGalerkin(pc, PC_MG_GALERKIN_NONE));
+  // that grid's discretisation. Auto takes it on more than one rank, where PETSc's parallel
+  // PtAP made a cold 1024^2 solve 1.26x slower; on one rank the two cost the same cold and
+  // Galerkin's warm solve is 5 % cheaper (docs/numerics.md#coarse-operators).
+  using CO = Solver2DOptions::CoarseOperators;
+  const bool rediscretise =
+      options.coarse_operators == CO::Rediscretised || (options.coarse_operators == CO::Auto && ranks() > 1);
+  if (is_mg && rediscretise) NLRHEO_PETSC(PCMGSetGalerkin(pc, PC_MG_GALERKIN_NONE));
   NLRHEO_PETSC(SNESSetFromOptions(m.snes));  // PETSC_OPTIONS may override (-snes_test_jacobian, -pc_type ...)
 }
 

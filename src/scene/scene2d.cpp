@@ -329,10 +329,11 @@ Scene2D read_scene2d(ParamReader& p) {
   if (!(o.ksp_rtol > 0 && o.ksp_rtol < 1)) p.fail("solver.ksp_rtol", "must be in (0, 1)");
   o.grid_sequence = p.get_bool("solver.grid_sequence", o.grid_sequence);
   o.certifying_step = p.get_bool("solver.certifying_step", o.certifying_step);
-  o.coarse_operators = p.get_choice("solver.coarse_operators", {"galerkin", "rediscretised"},
-                                    std::string("galerkin")) == "rediscretised"
-                           ? Solver2DOptions::CoarseOperators::Rediscretised
-                           : Solver2DOptions::CoarseOperators::Galerkin;
+  const std::string co =
+      p.get_choice("solver.coarse_operators", {"auto", "galerkin", "rediscretised"}, std::string("auto"));
+  o.coarse_operators = co == "galerkin"        ? Solver2DOptions::CoarseOperators::Galerkin
+                       : co == "rediscretised" ? Solver2DOptions::CoarseOperators::Rediscretised
+                                               : Solver2DOptions::CoarseOperators::Auto;
   o.verbose = p.get_bool("solver.verbose", false);
   return s;
 }

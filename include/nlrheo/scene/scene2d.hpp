@@ -24,7 +24,7 @@
 ///   [solver]   tolerance (max |R|, default 1e-11), max_iterations, pseudo_time = auto|always|never,
 ///              preconditioner = "auto" | "mg" | "hypre" | "gamg" | "ilu" | "lu", ksp_rtol,
 ///              grid_sequence (default true), certifying_step (default true),
-///              coarse_operators = "galerkin" | "rediscretised", verbose
+///              coarse_operators = "auto" | "galerkin" | "rediscretised", verbose
 ///
 /// Expressions are muparser syntax (sin, exp, tanh, ^, ?: ...; erf and erfc added) in x and z,
 /// with the constants pi, L_x, L_z and mu_c (the law's critical friction). Corners belong to the bottom/top side
@@ -72,8 +72,9 @@ struct Solver2DOptions {
   /// last Jacobian and preconditioner with a loose ksp_rtol (docs/numerics.md#certifying-step).
   bool certifying_step = true;
   /// Multigrid's coarse operators: Galerkin products P^T J P, or the law's Jacobian on each
-  /// coarse grid at the injected iterate (docs/numerics.md#coarse-operators).
-  enum class CoarseOperators { Galerkin, Rediscretised } coarse_operators = CoarseOperators::Galerkin;
+  /// coarse grid at the injected iterate; auto: Galerkin on one rank, rediscretised on more
+  /// (measured, docs/numerics.md#coarse-operators).
+  enum class CoarseOperators { Auto, Galerkin, Rediscretised } coarse_operators = CoarseOperators::Auto;
   bool verbose = false;
   /// Every field equal (a 2D solver context reuses its objects only then, solve2d.hpp).
   bool operator==(const Solver2DOptions&) const = default;

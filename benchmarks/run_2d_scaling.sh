@@ -19,8 +19,13 @@ max2=${3:-1024}
 bench=$build/benchmarks/bench_2d_scaling
 out=$root/benchmarks/results/scaling_2d.csv
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+# The malloc that `nlrheo` restarts itself with for 2D scenes (docs/numerics.md#huge-pages); the
+# benchmark is not the program, so it is set here. NLRHEO_MALLOC_TUNING=0 measures without.
+if [ "${NLRHEO_MALLOC_TUNING:-1}" != 0 ] && [ -z "${GLIBC_TUNABLES:-}" ]; then
+  export GLIBC_TUNABLES=glibc.malloc.hugetlb=1:glibc.malloc.trim_threshold=4294967296
+fi
 # OpenMPI's shared-memory single-copy (CMA) is slow or refused in containers: 2x on this VM.
-mpi="mpirun -n 2 --mca btl_vader_single_copy_mechanism none"
+mpi="mpirun -n 2 --mca btl_vader_single_copy_mechanism none${GLIBC_TUNABLES:+ -x GLIBC_TUNABLES}"
 # PETSc's own PCMG smoother (Chebyshev with its eigenvalue estimate, SOR) as issue 5 had it.
 before_options="-mg_levels_ksp_type chebyshev -mg_levels_ksp_chebyshev_esteig 0,0.1,0,1.1 -mg_levels_ksp_max_it 2 -mg_levels_pc_type sor -mg_levels_pc_sor_local_symmetric"
 before_keys="--set solver.grid_sequence=false --set solver.ksp_rtol=1e-8"

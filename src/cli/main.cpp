@@ -26,7 +26,6 @@ void warn(const std::string& message) { std::cerr << "nlrheo: warning: " << mess
 
 int main(int argc, char** argv) {
   using namespace nlrheo;
-  allow_restart_with_malloc_tuning(argv);
   CLI::App app{"nlrheo: non-local rheology of dense granular flows (Bouzid et al. 2013)"};
   // The second line says where the 2D solvers would come from (opened only when a scene needs them).
   app.set_version_flag("--version", [] {
@@ -50,6 +49,9 @@ int main(int argc, char** argv) {
     return kExitInput;
   }
 
+  // solve and sweep open the PETSc module at their first 2D solve, before any work that a restart
+  // would repeat; the others (a pipeline's DEM first, say) do not restart.
+  if (app.got_subcommand("solve") || app.got_subcommand("sweep")) allow_restart_with_malloc_tuning(argv);
   try {
     for (auto& c : commands)
       if (c.app->parsed()) return c.run();

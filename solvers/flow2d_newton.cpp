@@ -195,6 +195,18 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
         "{:.3g}; where the shear rate vanishes at a point (an axis, a corner of two walls at one speed) "
         "the law has no regular solution (docs/physics.md#coupled-flows)",
         sol.worst.negative_law_cells, scene.polar ? "r" : "y", sol.worst.negative_x, sol.worst.negative_z);
+  // A channel no steeper than the friction threshold has rest as an exact answer (the wide
+  // incline's stress, |tau|/P = tan(theta) <= mu_c in every cell and no wall shear), which the
+  // unknowns ln I or ln g cannot reach: the failure says so.
+  if (!sol.converged && scene.geometry == FlowGeometry::Channel) {
+    const double slope = std::tan(scene.theta * M_PI / 180), mu_c = critical_friction(scene.rheology.law);
+    if (slope <= mu_c)
+      sol.message += fmt::format(
+          "; tan(theta) = {:.4g} <= {} = {:.4g}: the layer can rest (v = 0 with the incline's stress), "
+          "a state the solver's unknowns (ln I, ln g) cannot reach; steepen the channel above the "
+          "threshold (docs/physics.md#coupled-flows)",
+          slope, scene.rheology.is_ngf() ? "mu_s" : "mu_c", mu_c);
+  }
   sol.seconds = seconds_since(start);
   return sol;
 }

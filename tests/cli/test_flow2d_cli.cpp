@@ -92,6 +92,22 @@ TEST(Flow2DCli, BadKeysAreRefusedNamingTheKey) {
   expect_refused("solve", cases, " --no-plot -q");
 }
 
+TEST(Flow2DCli, AChannelBelowTheThresholdFailsSayingItCanRest) {
+  // tan(14 deg) = 0.249 < mu_c = 0.267: rest is an answer the unknowns ln I cannot reach; the
+  // failure (exit 3) names the threshold rather than only a residual.
+  const auto out = scratch("channel-rest");
+  const auto r =
+      run("solve " + kScenes + "channel.toml --set channel.theta=14 --set grid.n_y=20 --set grid.n_z=10 -o " +
+          out.string() + " --no-plot");
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("tan(theta) = 0.2493 <= mu_c = 0.267: the layer can rest"), std::string::npos)
+      << r.err;
+  // Steeper than the threshold, the same message does not appear whatever the outcome.
+  const auto steep = run("solve " + kScenes + "channel.toml --set grid.n_y=20 --set grid.n_z=10 -o " +
+                         scratch("channel-steep").string() + " --no-plot");
+  EXPECT_EQ(steep.err.find("can rest"), std::string::npos) << steep.err;
+}
+
 TEST(Flow2DCli, GradientLawNeedsAnInnerCylinderInTheSplitBottom) {
   // The gradient law has no regular solution on an axis (docs/physics.md#coupled-flows).
   const auto scene = scratch("split-bottom-axis.toml");

@@ -145,11 +145,11 @@ PetscErrorCode Newton2D::Impl::update(SNES snes, PetscInt) {
                        self->last_inf_norm <= self->options.tolerance;
   if (certify == self->certifying) return PETSC_SUCCESS;
   if (certify) ++self->certifying_steps;
-  return set_certifying(snes, *self, certify);
+  return self->set_certifying(certify);
 }
 
-PetscErrorCode Newton2D::Impl::set_certifying(SNES snes, Impl& m, bool on) {
-  m.certifying = on;
+PetscErrorCode Newton2D::Impl::set_certifying(bool on) {
+  certifying = on;
   // Lag -1: SNES keeps the last Jacobian, and the KSP, whose operator is then unchanged, its
   // preconditioner.
   PetscCall(SNESSetLagJacobian(snes, on ? -1 : 1));
@@ -276,12 +276,12 @@ Newton2DResult Newton2D::solve(std::vector<double>& s) {
   m.error = nullptr;
   m.history.clear();
   m.certifying_steps = 0;
-  if (m.certifying) NLRHEO_PETSC(Impl::set_certifying(m.snes, m, false));  // a solve starts with a full step
+  if (m.certifying) NLRHEO_PETSC(m.set_certifying(false));  // a solve starts with a full step
   petsc::Handle<Vec> x;
   NLRHEO_PETSC(DMCreateGlobalVector(m.da, x.out()));
   m.to_global(s, x);
   const petsc::SnesOutcome o = petsc::solve_snes(m.snes, x, m.error);
-  if (m.certifying) NLRHEO_PETSC(Impl::set_certifying(m.snes, m, false));
+  if (m.certifying) NLRHEO_PETSC(m.set_certifying(false));
   Newton2DResult r;
   PetscInt lits = 0;
   NLRHEO_PETSC(SNESGetLinearSolveIterations(m.snes, &lits));

@@ -94,7 +94,8 @@ struct Newton2D::Impl {
   static PetscErrorCode residual(DMDALocalInfo* info, void* s_, void* R_, void* ctx);
   static PetscErrorCode jacobian(DMDALocalInfo* info, void* s_, Mat, Mat P, void* ctx);
   static PetscErrorCode update(SNES snes, PetscInt step);
-  static PetscErrorCode set_certifying(SNES snes, Impl& m, bool on);
+  /// Switches the certifying step on or off (SNES's Jacobian lag -1 or 1).
+  PetscErrorCode set_certifying(bool on);
   static PetscErrorCode converged(SNES snes, PetscInt it, PetscReal, PetscReal step_norm, PetscReal fnorm,
                                   SNESConvergedReason* reason, void* ctx);
 

@@ -69,7 +69,7 @@ struct Solver2DOptions {
   /// sequence loosens it on its coarse grids, whose answer is only a guess.
   double max_final_step = 1e-6;
   /// Once max|R| meets the tolerance, the step that checks the last step's size reuses the
-  /// last Jacobian and preconditioner with a loose ksp_rtol (docs/numerics.md#certifying-step).
+  /// last Jacobian and preconditioner, at the same ksp_rtol (docs/numerics.md#certifying-step).
   bool certifying_step = true;
   /// Multigrid's coarse operators: Galerkin products P^T J P, or the law's Jacobian on each
   /// coarse grid at the injected iterate; auto: Galerkin on one rank, rediscretised on more

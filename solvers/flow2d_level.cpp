@@ -25,6 +25,9 @@ namespace {
 
 using flow2d::Stencil;
 
+/// FGMRES iterations of a Newton step beyond which the lagged preconditioner is rebuilt.
+constexpr PetscInt kRebuildIterations = 60;
+
 struct FlowNewton {
   const FlowScene& s;
   MPI_Comm comm;
@@ -38,6 +41,8 @@ struct FlowNewton {
   std::exception_ptr error;
   int residual_evaluations = 0;
   double last_inf = 0;
+  bool lagged = false;  ///< the preconditioner is kept across Newton steps (iterative levels)
+  int preconditioner_builds = 0;
 
   FlowNewton(const FlowScene& scene, MPI_Comm c) : s(scene), comm(c) {}
 
@@ -154,10 +159,24 @@ struct FlowNewton {
         trace("  flow2d {} {:3d}  |R|_inf = {:.3e}  |step|_2 = {:.3e}", self->shift > 0 ? "ptc   " : "newton",
               static_cast<int>(it), static_cast<double>(inf), static_cast<double>(step));
     }
+    bool rebuild = false;
+    if (self->lagged && it > 0) {
+      // The lagged preconditioner (set_up) is rebuilt at the next step once it has made a
+      // linear solve long: the Jacobian has moved away from the one it was built on.
+      KSP ksp;
+      PetscInt its = 0;
+      PetscCall(SNESGetKSP(snes, &ksp));
+      PetscCall(KSPGetIterationNumber(ksp, &its));
+      rebuild = its > kRebuildIterations;
+    }
     *reason = SNES_CONVERGED_ITERATING;
     if (!std::isfinite(fnorm)) *reason = SNES_DIVERGED_FNORM_NAN;
     else if (inf <= self->tolerance) *reason = SNES_CONVERGED_FNORM_ABS;
     else if (it >= self->max_iterations) *reason = SNES_DIVERGED_MAX_IT;
+    if (self->lagged && (it == 0 || rebuild) && *reason == SNES_CONVERGED_ITERATING) {
+      ++self->preconditioner_builds;  // the first step builds it; -2: once more at the next step
+      if (rebuild) PetscCall(SNESSetLagPreconditioner(snes, -2));
+    }
     return PETSC_SUCCESS;
   }
 
@@ -194,6 +213,12 @@ struct FlowNewton {
       NLRHEO_PETSC(KSPSetTolerances(ksp, 1e-6, 1e-50, PETSC_DEFAULT, 500));
       // Eisenstat-Walker forcing terms: -27 % CPU at 512 x 256 (docs/numerics.md#coupled-flows).
       NLRHEO_PETSC(SNESKSPSetUseEW(snes, PETSC_TRUE));
+      // The preconditioner is built on the level's first Jacobian and kept (FGMRES takes it
+      // against each step's own Jacobian), rebuilt only after a long linear solve (converged):
+      // the split's sub-matrices and two BoomerAMG set-ups per Newton step cost more than the
+      // few extra iterations (docs/numerics.md#coupled-flows).
+      NLRHEO_PETSC(SNESSetLagPreconditioner(snes, -1));
+      lagged = true;
       NLRHEO_PETSC(PCSetType(pc, PCFIELDSPLIT));
       NLRHEO_PETSC(PCFieldSplitSetType(pc, PC_COMPOSITE_MULTIPLICATIVE));
       // BoomerAMG with one level of aggressive coarsening: cheaper set-ups (one per field and
@@ -320,6 +345,7 @@ LevelOutcome solve_level_with(const FlowScene& scene, std::vector<double> guess,
   out.converged = ok;
   out.residual = m.last_inf;
   out.residual_evaluations = m.residual_evaluations;
+  out.preconditioner_builds = m.preconditioner_builds;
   out.x.resize(guess.size());
   m.gather(x, out.x);
   if (!ok) out.worst = flow2d_worst_residual(scene, out.x);
@@ -343,6 +369,7 @@ LevelOutcome solve_flow_level(const FlowScene& scene, std::vector<double> guess,
   LevelOutcome out = solve_level_with(scene, std::move(guess), comm, max_pseudo_steps, false);
   out.newton += first.newton;
   out.residual_evaluations += first.residual_evaluations;
+  out.preconditioner_builds += first.preconditioner_builds;
   out.linear = "iterative->lu";
   return out;
 }

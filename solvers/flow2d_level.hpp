@@ -16,6 +16,7 @@ struct LevelOutcome {
   bool converged = false;
   bool pseudo_time = false;
   int newton = 0, pseudo_time_steps = 0, residual_evaluations = 0;
+  int preconditioner_builds = 0;  ///< iterative solve: set-ups of the kept preconditioner
   double residual = 0;
   std::vector<double> x;
   FlowSolution::Worst worst;  ///< where the level's largest residual sits

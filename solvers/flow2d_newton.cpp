@@ -68,6 +68,13 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
       trace("  {} {} x {} cells: {} after {} Newton and {} pseudo-time steps, {:.2f} s", what, l.n_x, l.n_z,
             l.converged ? "converged" : "not converged", l.newton_iterations, l.pseudo_time_steps, l.seconds);
   };
+  auto push_level = [&](const FlowScene& grid, const flow2d::LevelOutcome& out,
+                        std::chrono::steady_clock::time_point level_start) {
+    sol.levels.push_back(
+        {grid.n_x, grid.n_z, out.newton, out.pseudo_time_steps, out.converged, seconds_since(level_start)});
+    sol.levels.back().linear = out.linear;
+    sol.levels.back().preconditioner_builds = out.preconditioner_builds;
+  };
   FlowScene previous;
   std::vector<double> guess;
   if (warm != nullptr && warm->size() == scene.cells() * static_cast<std::size_t>(scene.dof())) {
@@ -78,8 +85,7 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
     sol.newton_iterations += out.newton;
     sol.residual_evaluations += out.residual_evaluations;
     sol.residual_norm = out.residual;
-    sol.levels.push_back({scene.n_x, scene.n_z, out.newton, 0, out.converged, seconds_since(level_start)});
-    sol.levels.back().linear = out.linear;
+    push_level(scene, out, level_start);
     show("continuation,");
     if (out.converged) {
       sol.method = "continuation";
@@ -104,9 +110,7 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
     sol.residual_evaluations += out.residual_evaluations;
     if (out.pseudo_time) sol.method = "pseudo_time+newton";
     sol.residual_norm = out.residual;
-    sol.levels.push_back(
-        {grid.n_x, grid.n_z, out.newton, out.pseudo_time_steps, out.converged, seconds_since(level_start)});
-    sol.levels.back().linear = out.linear;
+    push_level(grid, out, level_start);
     show("level");
     sol.worst = out.worst;
     guess = std::move(out.x);
@@ -139,9 +143,7 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
       sol.newton_iterations += start.newton_iterations + out.newton;
       sol.pseudo_time_steps += out.pseudo_time_steps;
       sol.residual_norm = out.residual;
-      sol.levels.push_back({scene.n_x, scene.n_z, out.newton, out.pseudo_time_steps, out.converged,
-                            seconds_since(level_start)});
-      sol.levels.back().linear = out.linear;
+      push_level(scene, out, level_start);
       show("from NGF's field,");
       sol.method = "ngf+" + std::string(out.pseudo_time ? "pseudo_time+newton" : "newton");
       sol.converged = out.converged;

@@ -173,6 +173,7 @@ nlohmann::json flow2d_summary(const FlowSolution& sol, const nlohmann::json& res
                       {"pseudo_time_steps", l.pseudo_time_steps},
                       {"converged", l.converged},
                       {"linear", l.linear},
+                      {"preconditioner_builds", l.preconditioner_builds},
                       {"seconds", l.seconds}});
   j["solver"]["levels"] = levels;  // the grid sequence, coarsest first (the last: NGF's start, if used)
   j["grid"] = {{"cells_x", s.n_x},

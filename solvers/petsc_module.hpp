@@ -57,8 +57,9 @@ class Newton1DSnes {
   virtual NewtonResult solve(std::span<double> s) = 0;
 };
 
-inline constexpr int kAbiVersion =
-    5;  // 4: solve_scene2d's context; 5: Solver2DOptions::certifying_step, coarse_operators
+// 4: solve_scene2d's context; 5: Solver2DOptions::certifying_step, coarse_operators;
+// 6: FlowSolution::Level::preconditioner_builds
+inline constexpr int kAbiVersion = 6;
 
 struct Table {
   int abi_version;   ///< kAbiVersion of the module's build

@@ -2,6 +2,7 @@
 // what they hold, and bad keys refused before anything is written (exit 2, the key named).
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -51,6 +52,36 @@ TEST(Flow2DCli, SplitBottomWritesItsFieldsAndShearZone) {
   EXPECT_GT(j["shear_zone"]["W"].get<double>(), 0.0);
   EXPECT_LT(std::abs(j["torque"]["balance_error"].get<double>()), 1e-9);
   EXPECT_NE(r.out.find("surface shear zone: r_c ="), std::string::npos) << r.out;
+}
+
+// The iterative levels keep their preconditioner across Newton steps and build it again only
+// after a long linear solve (docs/numerics.md#coupled-flows): the shipped scene builds it once;
+// with Jacobi in place of BoomerAMG on ln g (PETSc's options) the linear solves grow long, the
+// preconditioner is built again, and the flow is the same.
+TEST(Flow2DCli, AKeptPreconditionerIsBuiltAgainAfterALongLinearSolve) {
+  const std::string args = "solve " + kScenes + "split_bottom.toml --no-plot -o ";
+  const auto kept = scratch("split-bottom-kept"), rebuilt = scratch("split-bottom-rebuilt");
+  const char* env = std::getenv("PETSC_OPTIONS");
+  const std::string saved = env != nullptr ? env : "";
+  unsetenv("PETSC_OPTIONS");
+  const auto a = run(args + kept.string());
+  setenv("PETSC_OPTIONS", "-flow_fieldsplit_1_pc_type jacobi", 1);
+  const auto b = run(args + rebuilt.string());
+  if (env != nullptr) setenv("PETSC_OPTIONS", saved.c_str(), 1);
+  else unsetenv("PETSC_OPTIONS");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  const auto ja = summary_of(kept), jb = summary_of(rebuilt);
+  const auto& fa = ja["solver"]["levels"].back();
+  const auto& fb = jb["solver"]["levels"].back();
+  ASSERT_EQ(fa["linear"], "iterative");
+  ASSERT_EQ(fb["linear"], "iterative");
+  EXPECT_EQ(fa["preconditioner_builds"], 1);
+  EXPECT_GT(fb["preconditioner_builds"].get<int>(), 1);
+  EXPECT_EQ(ja["solver"]["levels"].front()["preconditioner_builds"], 0);  // LU on the coarsest
+  const double r_a = ja["shear_zone"]["r_c"].get<double>(), r_b = jb["shear_zone"]["r_c"].get<double>();
+  EXPECT_NEAR(r_b, r_a, 1e-9 * r_a);
+  EXPECT_NEAR(jb["shear_zone"]["W"].get<double>(), ja["shear_zone"]["W"].get<double>(), 1e-9 * r_a);
 }
 
 TEST(Flow2DCli, ChannelWritesFluxAndForces) {

@@ -33,8 +33,9 @@ struct FlowSolution {
   struct Level {
     int n_x, n_z, newton_iterations, pseudo_time_steps;
     bool converged;
-    double seconds;             ///< wall time of the level's solve
-    std::string linear = "lu";  ///< the Newton steps' linear solve: lu, iterative, iterative->lu
+    double seconds;                 ///< wall time of the level's solve
+    std::string linear = "lu";      ///< the Newton steps' linear solve: lu, iterative, iterative->lu
+    int preconditioner_builds = 0;  ///< iterative solve: how often its kept preconditioner was built
   };
   std::vector<Level> levels;  ///< grid sequencing, coarsest first
   std::string message;

@@ -33,6 +33,50 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
+// The slope continuation below runs cold solves of steeper channels, which must not march again.
+thread_local bool t_marching = false;
+
+struct SlopeMarch {
+  bool converged = false;
+  double theta_start = 0;
+  int slopes = 0, newton = 0;
+  std::vector<double> x;      ///< the unknowns at the scene's slope (when converged)
+  flow2d::LevelOutcome last;  ///< the last slope's Newton solve
+};
+
+// From the first of theta + 2, 4, 8, 16 degrees (below the law's largest friction) that solves
+// cold, down to theta in steps of a quarter of the way, growing 1.5x after a converged slope and
+// halving after a failed one (at most down to 1e-3 degrees).
+SlopeMarch march_down_slope(const FlowScene& scene, bool on_world, MPI_Comm comm) {
+  SlopeMarch m;
+  const double mu_max = scene.rheology.is_ngf() ? 1e300 : max_friction(scene.rheology.law);
+  const double theta_max = std::min(60.0, std::atan(0.99 * mu_max) * 180 / M_PI);
+  for (double extra : {2.0, 4.0, 8.0, 16.0}) {
+    m.theta_start = std::min(scene.theta + extra, theta_max);
+    if (m.theta_start <= scene.theta) return m;
+    const FlowScene steeper = with_slope(scene, m.theta_start);
+    const FlowSolution start = petsc::solve_flow2d(steeper, on_world, nullptr);
+    m.newton += start.newton_iterations;
+    if (start.converged) {
+      m.x = start.unknowns;
+      break;
+    }
+    if (m.theta_start >= theta_max) return m;
+  }
+  if (m.x.empty()) return m;
+  double at = m.theta_start, step = (m.theta_start - scene.theta) / 4;
+  while (at > scene.theta && step >= 1e-3) {
+    const double next = std::max(scene.theta, at - step);
+    const FlowScene s = next == scene.theta ? scene : with_slope(scene, next);
+    m.last = flow2d::solve_flow_level(s, m.x, comm, 0);
+    m.newton += m.last.newton;
+    if (m.last.converged) m.x = m.last.x, at = next, step *= 1.5, ++m.slopes;
+    else step /= 2;
+  }
+  m.converged = at == scene.theta && m.last.converged;
+  return m;
+}
+
 }  // namespace
 
 FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const std::vector<double>* warm) {
@@ -151,6 +195,32 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
       guess = std::move(out.x);
     } else {
       sol.method = "ngf+newton (NGF's own solve failed: " + start.message + ")";
+    }
+  }
+  // A channel near its threshold: the sequence (and NGF's start) can fail where the flow exists,
+  // the finest level's Newton without a basin from the prolonged guess (measured on the shipped
+  // channel's 80 x 40 cells: cold solves fail at 17-18.5 degrees, continuation down from 20 finds
+  // every flow to 16.25; docs/numerics.md#coupled-flows). Continuation in the slope: a steeper
+  // channel solved cold, then walked down to the scene's slope, each slope from the last.
+  // (At tan(theta) <= mu_c rest is the answer: below.)
+  if (!sol.converged && scene.geometry == FlowGeometry::Channel && warm == nullptr && !t_marching &&
+      std::tan(scene.theta * M_PI / 180) > critical_friction(scene.rheology.law)) {
+    const auto level_start = std::chrono::steady_clock::now();
+    t_marching = true;
+    const SlopeMarch m = march_down_slope(scene, on_world, comm);
+    t_marching = false;
+    sol.newton_iterations += m.newton;
+    sol.residual_evaluations += m.last.residual_evaluations;
+    if (scene.solver.progress && rank == 0)
+      trace("  slope continuation from theta = {:.4g}: {}", m.theta_start,
+            m.converged ? fmt::format("{} slopes", m.slopes) : std::string("failed"));
+    if (m.converged) {
+      push_level(scene, m.last, level_start);
+      sol.method = fmt::format("slope_continuation from theta = {:.4g}", m.theta_start);
+      sol.converged = true;
+      sol.residual_norm = m.last.residual;
+      sol.worst = m.last.worst;
+      guess = m.x;
     }
   }
   // A failure on a coarse level leaves that level's unknowns: the outputs show them on the

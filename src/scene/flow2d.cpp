@@ -92,6 +92,15 @@ void read_split_bottom(ParamReader& p, FlowScene& s) {
   s.left_velocity = s.Omega, s.right_velocity = 0;
 }
 
+// What the channel's slope sets besides P (set_grid): the body force and the velocity scale.
+void set_slope(FlowScene& s, double theta) {
+  s.theta = theta;
+  const double th = s.theta * kDeg;
+  s.body_force = s.phi * std::sin(th);
+  // Velocity scale of the guess and of the pseudo-time rows: Bagnold's surface speed at I = 0.1.
+  s.velocity_scale = std::max(1e-3, 0.1 * std::sqrt(s.phi * std::cos(th)) * std::pow(s.h, 1.5));
+}
+
 void read_channel(ParamReader& p, FlowScene& s) {
   s.theta = p.get_double("channel.theta");
   if (!(s.theta > 0 && s.theta < 90)) p.fail("channel.theta", "must be in (0, 90) degrees");
@@ -114,10 +123,7 @@ void read_channel(ParamReader& p, FlowScene& s) {
   s.n_x = n_y / 2;
   s.n_z = read_cells(p, "grid.n_z");
   s.x0 = 0, s.x1 = s.W / 2, s.z1 = s.h;
-  const double th = s.theta * kDeg;
-  s.body_force = s.phi * std::sin(th);
-  // Velocity scale of the guess and of the pseudo-time rows: Bagnold's surface speed at I = 0.1.
-  s.velocity_scale = std::max(1e-3, 0.1 * std::sqrt(s.phi * std::cos(th)) * std::pow(s.h, 1.5));
+  set_slope(s, s.theta);
   s.walls[int(FlowSide::Left)] = {"sidewalls", s.mu_w > 0 ? VelocityWall::Friction : VelocityWall::Fixed, {}};
   s.walls[int(FlowSide::Right)] = {"centre", VelocityWall::Free, {}};
   s.walls[int(FlowSide::Bottom)] = {"base", VelocityWall::Fixed, {}};
@@ -169,6 +175,13 @@ int set_grid(FlowScene& s, int n_x, int n_z) {
 FlowScene with_grid(const FlowScene& scene, int n_x, int n_z) {
   FlowScene s = scene;
   set_grid(s, n_x, n_z);
+  return s;
+}
+
+FlowScene with_slope(const FlowScene& scene, double theta) {
+  FlowScene s = scene;
+  set_slope(s, theta);
+  set_grid(s, s.n_x, s.n_z);
   return s;
 }
 

@@ -2,9 +2,11 @@
 // what they hold, and bad keys refused before anything is written (exit 2, the key named).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -98,6 +100,36 @@ TEST(Flow2DCli, ChannelWritesFluxAndForces) {
   const double expected = 0.1 * 0.6 * std::cos(20.0 * M_PI / 180) * 20.0 * 20.0;
   EXPECT_NEAR(j["force"]["sidewalls"].get<double>(), expected, 1e-3 * expected);
   EXPECT_LT(std::abs(j["force"]["balance_error"].get<double>()), 1e-9);
+}
+
+// Near its threshold the shipped channel's cold grid sequence fails (80 x 40 cells at 18
+// degrees, measured) where the flow exists: the solve walks down from a steeper slope and finds
+// the flow that a sweep continued down from 20 degrees finds, balanced (docs/numerics.md
+// #coupled-flows).
+TEST(Flow2DCli, AChannelNearItsThresholdIsReachedFromASteeperSlope) {
+  const auto out = scratch("channel-18"), sweep = scratch("channel-sweep-18");
+  const auto r = run("solve " + kScenes + "channel.toml --set channel.theta=18 --no-plot -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = summary_of(out);
+  EXPECT_EQ(j["status"], "flowing");
+  EXPECT_EQ(j["solver"]["method"].get<std::string>().rfind("slope_continuation from theta = ", 0), 0u)
+      << j["solver"]["method"];
+  EXPECT_LT(std::abs(j["force"]["balance_error"].get<double>()), 1e-9);
+  const auto s =
+      run("sweep " + kScenes +
+          "channel.toml --param channel.theta --from 20 --to 18 --steps 9 --no-plot -o " + sweep.string());
+  ASSERT_EQ(s.code, 0) << s.err;
+  std::ifstream csv(sweep / "sweep.csv");
+  std::string line, last;
+  std::getline(csv, line);
+  const std::size_t flux_column = std::count(line.begin(), line.begin() + line.find("flux"), ',');
+  while (std::getline(csv, line))
+    if (!line.empty()) last = line;
+  std::stringstream row(last);
+  std::string cell;
+  for (std::size_t k = 0; k <= flux_column; ++k) std::getline(row, cell, ',');
+  const double flux = j["flux"].get<double>();
+  EXPECT_NEAR(std::stod(cell), flux, 1e-8 * flux) << last;
 }
 
 TEST(Flow2DCli, BadKeysAreRefusedNamingTheKey) {

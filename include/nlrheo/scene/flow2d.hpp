@@ -133,6 +133,9 @@ struct FlowScene {
 /// The same scene on an n_x by n_z grid (the solver's coarse levels).
 FlowScene with_grid(const FlowScene& scene, int n_x, int n_z);
 
+/// The same channel at slope `theta` (degrees): body force, pressure and velocity scale follow.
+FlowScene with_slope(const FlowScene& scene, double theta);
+
 /// True when `geometry` (the [scene] geometry string) is one of the coupled flows.
 bool is_flow2d_geometry(const std::string& geometry);
 

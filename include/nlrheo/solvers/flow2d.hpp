@@ -29,7 +29,9 @@ struct FlowSolution {
   std::vector<double> I, mu, g;   ///< g: NGF's fluidity (empty for the gradient law)
   std::vector<double> gamma_dot;  ///< |gamma_dot|
   bool converged = false;
-  std::string method;  ///< "newton", "pseudo_time+newton" (when a level needed it) or "continuation"
+  /// "newton", "pseudo_time+newton" (when a level needed it), "continuation", "ngf+..." or
+  /// "slope_continuation from theta = X" (docs/outputs.md)
+  std::string method;
   struct Level {
     int n_x, n_z, newton_iterations, pseudo_time_steps;
     bool converged;

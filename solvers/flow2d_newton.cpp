@@ -206,9 +206,16 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
   if (!sol.converged && scene.geometry == FlowGeometry::Channel && warm == nullptr && !t_marching &&
       std::tan(scene.theta * M_PI / 180) > critical_friction(scene.rheology.law)) {
     const auto level_start = std::chrono::steady_clock::now();
-    t_marching = true;
-    const SlopeMarch m = march_down_slope(scene, on_world, comm);
-    t_marching = false;
+    struct Marching {  // reset also when a solve throws
+      Marching() { t_marching = true; }
+      ~Marching() { t_marching = false; }
+      Marching(const Marching&) = delete;
+      Marching& operator=(const Marching&) = delete;
+    };
+    const SlopeMarch m = [&] {
+      const Marching guard;
+      return march_down_slope(scene, on_world, comm);
+    }();
     sol.newton_iterations += m.newton;
     sol.residual_evaluations += m.last.residual_evaluations;
     if (scene.solver.progress && rank == 0)

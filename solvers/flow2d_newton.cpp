@@ -27,7 +27,7 @@ NgfParams ngf_analogue(const FlowScene& s) {
   return {std::sqrt(s.rheology.nu * mu_c), mu_c, (mu_of(s.rheology.law, I_ref) - mu_c) / I_ref};
 }
 
-constexpr double kCoarseTolerance = 1e-4;  ///< max |R| at which a coarse level stops
+constexpr double kCoarseTolerance = 1e-2;  ///< max |R| at which a coarse level stops
 
 double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
@@ -142,8 +142,9 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
   for (std::size_t level = sizes.size(); level-- > 0;) {
     FlowScene grid = level == 0 ? scene : with_grid(scene, sizes[level].first, sizes[level].second);
     // A coarse level's answer is only the next one's guess, whose interpolation error is far
-    // above 1e-4 (the prolonged guess starts at max|R| ~ 3): it stops there. Measured 1e-6 ->
-    // 1e-4: the finest level's Newton steps unchanged, ~4 % less CPU (docs/numerics.md#coupled-flows).
+    // above 1e-2 (the prolonged guess starts at max|R| ~ 3): it stops there. Measured 1e-4 ->
+    // 1e-2 with the kept preconditioner: the finest level's Newton steps unchanged, -10..-30 % CPU
+    // (docs/numerics.md#coupled-flows).
     if (level > 0) grid.solver.tolerance = std::max(grid.solver.tolerance, kCoarseTolerance);
     guess = previous.cells() == 0 ? flow2d_initial_guess(grid) : flow2d_prolong(previous, guess, grid);
     // A coarse level only helps: it gets a short pseudo-time budget before it is passed over.

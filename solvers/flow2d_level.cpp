@@ -27,6 +27,9 @@ using flow2d::Stencil;
 
 /// FGMRES iterations of a Newton step beyond which the lagged preconditioner is rebuilt.
 constexpr PetscInt kRebuildIterations = 60;
+/// max |R| below which an iterative level's next Newton step keeps the last Jacobian (measured:
+/// docs/numerics.md#coupled-flows).
+constexpr double kChordResidual = 1e-6;
 
 struct FlowNewton {
   const FlowScene& s;
@@ -43,6 +46,7 @@ struct FlowNewton {
   double last_inf = 0;
   bool lagged = false;  ///< the preconditioner is kept across Newton steps (iterative levels)
   int preconditioner_builds = 0;
+  bool chord_taken = false;  ///< the level's one chord step was taken
 
   FlowNewton(const FlowScene& scene, MPI_Comm c) : s(scene), comm(c) {}
 
@@ -173,6 +177,14 @@ struct FlowNewton {
     if (!std::isfinite(fnorm)) *reason = SNES_DIVERGED_FNORM_NAN;
     else if (inf <= self->tolerance) *reason = SNES_CONVERGED_FNORM_ABS;
     else if (it >= self->max_iterations) *reason = SNES_DIVERGED_MAX_IT;
+    if (self->lagged && *reason == SNES_CONVERGED_ITERATING) {
+      // A chord step: once max|R| <= kChordResidual, the next step keeps the last Jacobian (its
+      // error is then of the order of that step's, so one chord step still lands below the
+      // tolerance), once per level; any later step takes a fresh one.
+      const bool chord = inf <= kChordResidual && !self->chord_taken;
+      self->chord_taken = self->chord_taken || chord;
+      PetscCall(SNESSetLagJacobian(snes, chord ? -1 : 1));
+    }
     if (self->lagged && (it == 0 || rebuild) && *reason == SNES_CONVERGED_ITERATING) {
       ++self->preconditioner_builds;  // the first step builds it; -2: once more at the next step
       if (rebuild) PetscCall(SNESSetLagPreconditioner(snes, -2));

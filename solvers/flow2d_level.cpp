@@ -180,8 +180,9 @@ struct FlowNewton {
     if (self->lagged && *reason == SNES_CONVERGED_ITERATING) {
       // A chord step: once max|R| <= kChordResidual, the next step keeps the last Jacobian (its
       // error is then of the order of that step's, so one chord step still lands below the
-      // tolerance), once per level; any later step takes a fresh one.
-      const bool chord = inf <= kChordResidual && !self->chord_taken;
+      // tolerance), once per level; any later step takes a fresh one. Not when the
+      // preconditioner is to be rebuilt (below): SNES rebuilds it only with a fresh Jacobian.
+      const bool chord = inf <= kChordResidual && !self->chord_taken && !rebuild;
       self->chord_taken = self->chord_taken || chord;
       PetscCall(SNESSetLagJacobian(snes, chord ? -1 : 1));
     }

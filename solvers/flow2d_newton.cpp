@@ -33,20 +33,35 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-// The slope continuation below runs cold solves of steeper channels, which must not march again.
-thread_local bool t_marching = false;
+// The fallbacks below (NGF's field, the slope continuation) run whole solves of other scenes,
+// which do not take the slope continuation themselves (measured: NGF's channel marching inside
+// the gradient law's fallback doubled the cost of a failure).
+thread_local bool t_inner_solve = false;
+
+struct InnerSolve {  // restores the flag as it was (inner solves nest), also when a solve throws
+  bool was = t_inner_solve;
+  InnerSolve() { t_inner_solve = true; }
+  ~InnerSolve() { t_inner_solve = was; }
+  InnerSolve(const InnerSolve&) = delete;
+  InnerSolve& operator=(const InnerSolve&) = delete;
+};
+
+/// Degrees: the slope continuation gives up below (measured on the shipped channel: 1e-3 solved
+/// no slope of 15.05-16 degrees that 0.01 missed, and its failure at 15.5 took 45 s instead of 19).
+constexpr double kSmallestSlopeStep = 0.01;
 
 struct SlopeMarch {
   bool converged = false;
   double theta_start = 0;
   int slopes = 0, newton = 0;
+  double reached = 0;         ///< the gentlest slope solved (0: not even the steepest start)
   std::vector<double> x;      ///< the unknowns at the scene's slope (when converged)
   flow2d::LevelOutcome last;  ///< the last slope's Newton solve
 };
 
 // From the first of theta + 2, 4, 8, 16 degrees (below the law's largest friction) that solves
 // cold, down to theta in steps of a quarter of the way, growing 1.5x after a converged slope and
-// halving after a failed one (at most down to 1e-3 degrees).
+// halving after a failed one (down to kSmallestSlopeStep).
 SlopeMarch march_down_slope(const FlowScene& scene, bool on_world, MPI_Comm comm) {
   SlopeMarch m;
   const double mu_max = scene.rheology.is_ngf() ? 1e300 : max_friction(scene.rheology.law);
@@ -59,18 +74,19 @@ SlopeMarch march_down_slope(const FlowScene& scene, bool on_world, MPI_Comm comm
     m.newton += start.newton_iterations;
     if (start.converged) {
       m.x = start.unknowns;
+      m.reached = m.theta_start;
       break;
     }
     if (m.theta_start >= theta_max) return m;
   }
   if (m.x.empty()) return m;
   double at = m.theta_start, step = (m.theta_start - scene.theta) / 4;
-  while (at > scene.theta && step >= 1e-3) {
+  while (at > scene.theta && step >= kSmallestSlopeStep) {
     const double next = std::max(scene.theta, at - step);
     const FlowScene s = next == scene.theta ? scene : with_slope(scene, next);
     m.last = flow2d::solve_flow_level(s, m.x, comm, 0);
     m.newton += m.last.newton;
-    if (m.last.converged) m.x = m.last.x, at = next, step *= 1.5, ++m.slopes;
+    if (m.last.converged) m.x = m.last.x, at = m.reached = next, step *= 1.5, ++m.slopes;
     else step /= 2;
   }
   m.converged = at == scene.theta && m.last.converged;
@@ -175,7 +191,10 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
     FlowScene ngf = scene;
     ngf.rheology = ngf_rheology(ngf_analogue(scene));
     if (scene.solver.progress && rank == 0) trace("  the gradient law failed: NGF's analogue for a start");
-    const FlowSolution start = solve_flow2d(ngf, on_world);
+    const FlowSolution start = [&] {
+      const InnerSolve inner;
+      return solve_flow2d(ngf, on_world);
+    }();
     if (start.converged) {
       // NGF's whole state: its velocity, and ln I and ln mu of its stresses (not mu from the
       // gradient law's non-local row, which the second differences of NGF's I would upset).
@@ -198,23 +217,18 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
       sol.method = "ngf+newton (NGF's own solve failed: " + start.message + ")";
     }
   }
+  std::string march_note;  // what the slope continuation found, for a failure's message
   // A channel near its threshold: the sequence (and NGF's start) can fail where the flow exists,
   // the finest level's Newton without a basin from the prolonged guess (measured on the shipped
   // channel's 80 x 40 cells: cold solves fail at 17-18.5 degrees, continuation down from 20 finds
   // every flow to 16.25; docs/numerics.md#coupled-flows). Continuation in the slope: a steeper
   // channel solved cold, then walked down to the scene's slope, each slope from the last.
   // (At tan(theta) <= mu_c rest is the answer: below.)
-  if (!sol.converged && scene.geometry == FlowGeometry::Channel && warm == nullptr && !t_marching &&
+  if (!sol.converged && scene.geometry == FlowGeometry::Channel && warm == nullptr && !t_inner_solve &&
       std::tan(scene.theta * M_PI / 180) > critical_friction(scene.rheology.law)) {
     const auto level_start = std::chrono::steady_clock::now();
-    struct Marching {  // reset also when a solve throws
-      Marching() { t_marching = true; }
-      ~Marching() { t_marching = false; }
-      Marching(const Marching&) = delete;
-      Marching& operator=(const Marching&) = delete;
-    };
     const SlopeMarch m = [&] {
-      const Marching guard;
+      const InnerSolve inner;
       return march_down_slope(scene, on_world, comm);
     }();
     sol.newton_iterations += m.newton;
@@ -229,6 +243,14 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
       sol.residual_norm = m.last.residual;
       sol.worst = m.last.worst;
       guess = m.x;
+    } else if (m.reached > 0) {
+      march_note = fmt::format(
+          "; continued in the slope from theta = {:.4g}, the channel flows down to theta = {:.4g} but no "
+          "further",
+          m.theta_start, m.reached);
+    } else {
+      march_note =
+          fmt::format("; a steeper channel (theta up to {:.4g}) did not solve either", m.theta_start);
     }
   }
   // A failure on a coarse level leaves that level's unknowns: the outputs show them on the
@@ -269,6 +291,7 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
                 "pseudo-time steps), largest in the {} row at {} = {:.3g}, z = {:.3g}",
                 last.n_x, last.n_z, sol.residual_norm, last.newton_iterations, last.pseudo_time_steps,
                 sol.worst.row, scene.polar ? "r" : "y", sol.worst.x, sol.worst.z);
+  sol.message += march_note;
   if (!sol.converged && sol.worst.negative_law_cells > 0)
     sol.message += fmt::format(
         "; the gradient law asks for mu < 0 (nu Laplacian(I)/I > 1) in {} cells, most at {} = {:.3g}, z = "

@@ -132,6 +132,23 @@ TEST(Flow2DCli, AChannelNearItsThresholdIsReachedFromASteeperSlope) {
   EXPECT_NEAR(std::stod(cell), flux, 1e-8 * flux) << last;
 }
 
+// A channel that no slope solves (one Newton step allowed) fails after one slope continuation:
+// the solves inside it (the steeper channels, NGF's field) do not continue in the slope again,
+// and the message says the steeper channels failed too.
+TEST(Flow2DCli, AChannelThatNeverSolvesFailsAfterOneSlopeContinuation) {
+  const auto out = scratch("channel-hopeless");
+  const auto r =
+      run("solve " + kScenes +
+          "channel.toml --set grid.n_y=20 --set grid.n_z=10 --set solver.max_iterations=1 --no-plot -o " +
+          out.string());
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("a steeper channel (theta up to 36) did not solve either"), std::string::npos)
+      << r.err;
+  const auto j = summary_of(out);
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_LT(j["solver"]["newton_iterations"].get<int>(), 500);  // nested continuations: thousands
+}
+
 TEST(Flow2DCli, BadKeysAreRefusedNamingTheKey) {
   const std::string sb = kScenes + "split_bottom.toml", ch = kScenes + "channel.toml";
   const std::vector<BadInput> cases = {

@@ -47,7 +47,8 @@ struct InnerSolve {  // restores the flag as it was (inner solves nest), also wh
 };
 
 /// Degrees: the slope continuation gives up below (measured on the shipped channel: 1e-3 solved
-/// no slope of 15.05-16 degrees that 0.01 missed, and its failure at 15.5 took 45 s instead of 19).
+/// no slope of 15.5-16 degrees that 0.01 missed, reaching 15.65 instead of 15.72, and its failure
+/// at 15.5 took 52 s instead of 19).
 constexpr double kSmallestSlopeStep = 0.01;
 
 struct SlopeMarch {

@@ -34,8 +34,9 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
 }
 
 // The fallbacks below (NGF's field, the slope continuation) run whole solves of other scenes,
-// which do not take the slope continuation themselves (measured: NGF's channel marching inside
-// the gradient law's fallback doubled the cost of a failure).
+// which do not take the slope continuation themselves: a steeper channel that failed would start
+// one of its own, and so on without end (a first version did; benchmarks/RESULTS.md
+// #coupled-flows).
 thread_local bool t_inner_solve = false;
 
 struct InnerSolve {  // restores the flag as it was (inner solves nest), also when a solve throws

@@ -82,16 +82,16 @@ SlopeMarch march_down_slope(const FlowScene& scene, bool on_world, MPI_Comm comm
     if (m.theta_start >= theta_max) return m;
   }
   if (m.x.empty()) return m;
-  double at = m.theta_start, step = (m.theta_start - scene.theta) / 4;
-  while (at > scene.theta && step >= kSmallestSlopeStep) {
-    const double next = std::max(scene.theta, at - step);
+  double step = (m.theta_start - scene.theta) / 4;
+  while (m.reached > scene.theta && step >= kSmallestSlopeStep) {
+    const double next = std::max(scene.theta, m.reached - step);
     const FlowScene s = next == scene.theta ? scene : with_slope(scene, next);
     m.last = flow2d::solve_flow_level(s, m.x, comm, 0);
     m.newton += m.last.newton;
-    if (m.last.converged) m.x = m.last.x, at = m.reached = next, step *= 1.5, ++m.slopes;
+    if (m.last.converged) m.x = m.last.x, m.reached = next, step *= 1.5, ++m.slopes;
     else step /= 2;
   }
-  m.converged = at == scene.theta && m.last.converged;
+  m.converged = m.reached == scene.theta;  // reached moves only on a converged slope
   return m;
 }
 
@@ -226,8 +226,9 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
   // every flow to 16.25; docs/numerics.md#coupled-flows). Continuation in the slope: a steeper
   // channel solved cold, then walked down to the scene's slope, each slope from the last.
   // (At tan(theta) <= mu_c rest is the answer: below.)
+  const double tan_theta = std::tan(scene.theta * M_PI / 180), mu_c = critical_friction(scene.rheology.law);
   if (!sol.converged && scene.geometry == FlowGeometry::Channel && warm == nullptr && !t_inner_solve &&
-      std::tan(scene.theta * M_PI / 180) > critical_friction(scene.rheology.law)) {
+      tan_theta > mu_c) {
     const auto level_start = std::chrono::steady_clock::now();
     const SlopeMarch m = [&] {
       const InnerSolve inner;
@@ -303,15 +304,12 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
   // A channel no steeper than the friction threshold has rest as an exact answer (the wide
   // incline's stress, |tau|/P = tan(theta) <= mu_c in every cell and no wall shear), which the
   // unknowns ln I or ln g cannot reach: the failure says so.
-  if (!sol.converged && scene.geometry == FlowGeometry::Channel) {
-    const double slope = std::tan(scene.theta * M_PI / 180), mu_c = critical_friction(scene.rheology.law);
-    if (slope <= mu_c)
-      sol.message += fmt::format(
-          "; tan(theta) = {:.4g} <= {} = {:.4g}: the layer can rest (v = 0 with the incline's stress), "
-          "a state the solver's unknowns (ln I, ln g) cannot reach; steepen the channel above the "
-          "threshold (docs/physics.md#coupled-flows)",
-          slope, scene.rheology.is_ngf() ? "mu_s" : "mu_c", mu_c);
-  }
+  if (!sol.converged && scene.geometry == FlowGeometry::Channel && tan_theta <= mu_c)
+    sol.message += fmt::format(
+        "; tan(theta) = {:.4g} <= {} = {:.4g}: the layer can rest (v = 0 with the incline's stress), "
+        "a state the solver's unknowns (ln I, ln g) cannot reach; steepen the channel above the "
+        "threshold (docs/physics.md#coupled-flows)",
+        tan_theta, scene.rheology.is_ngf() ? "mu_s" : "mu_c", mu_c);
   sol.seconds = seconds_since(start);
   return sol;
 }

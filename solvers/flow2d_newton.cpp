@@ -55,7 +55,7 @@ constexpr double kSmallestSlopeStep = 0.01;
 struct SlopeMarch {
   bool converged = false;
   double theta_start = 0;
-  int slopes = 0, newton = 0;
+  int slopes = 0, newton = 0, residual_evaluations = 0;  ///< newton, evaluations: over all its solves
   double reached = 0;         ///< the gentlest slope solved (0: not even the steepest start)
   std::vector<double> x;      ///< the unknowns at the scene's slope (when converged)
   flow2d::LevelOutcome last;  ///< the last slope's Newton solve
@@ -73,7 +73,7 @@ SlopeMarch march_down_slope(const FlowScene& scene, bool on_world, MPI_Comm comm
     if (m.theta_start <= scene.theta) return m;
     const FlowScene steeper = with_slope(scene, m.theta_start);
     const FlowSolution start = petsc::solve_flow2d(steeper, on_world, nullptr);
-    m.newton += start.newton_iterations;
+    m.newton += start.newton_iterations, m.residual_evaluations += start.residual_evaluations;
     if (start.converged) {
       m.x = start.unknowns;
       m.reached = m.theta_start;
@@ -87,7 +87,7 @@ SlopeMarch march_down_slope(const FlowScene& scene, bool on_world, MPI_Comm comm
     const double next = std::max(scene.theta, m.reached - step);
     const FlowScene s = next == scene.theta ? scene : with_slope(scene, next);
     m.last = flow2d::solve_flow_level(s, m.x, comm, 0);
-    m.newton += m.last.newton;
+    m.newton += m.last.newton, m.residual_evaluations += m.last.residual_evaluations;
     if (m.last.converged) m.x = m.last.x, m.reached = next, step *= 1.5, ++m.slopes;
     else step /= 2;
   }
@@ -235,7 +235,7 @@ FlowSolution petsc::solve_flow2d(const FlowScene& scene, bool on_world, const st
       return march_down_slope(scene, on_world, comm);
     }();
     sol.newton_iterations += m.newton;
-    sol.residual_evaluations += m.last.residual_evaluations;
+    sol.residual_evaluations += m.residual_evaluations;
     if (scene.solver.progress && rank == 0)
       trace("  slope continuation from theta = {:.4g}: {}", m.theta_start,
             m.converged ? fmt::format("{} slopes", m.slopes) : std::string("failed"));
